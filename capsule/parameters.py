@@ -1,0 +1,199 @@
+"""The model's parameters: one frozen, validated object, with SI conversion.
+
+Defaults are the paper's basic dataset (Eq. 8): ``r = 0.2 m``, ``mu = 0.4``,
+``beta = 0.3``, ``Omega = 1.7``, with zero initial conditions (Sec. 4).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from enum import StrEnum
+from typing import Any
+
+STANDARD_GRAVITY = 9.81  # m/s^2
+
+
+class FrictionLaw(StrEnum):
+    """Friction characteristic; each has a smoothed (paper) and an exact (stick-slip) form."""
+
+    COULOMB = "coulomb"  # Eqs. 13 and 14
+    STRIBECK = "stribeck"  # Eq. 15
+
+
+class ParameterError(ValueError):
+    """A parameter is outside its allowed range; the message names it and the range."""
+
+
+def _require_finite(name: str, value: float) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(value):
+        raise ParameterError(f"{name} must be finite, got {value}")
+    return value
+
+
+def check_range(
+    name: str,
+    value: float,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_inclusive: bool = True,
+) -> float:
+    """Validate one number; raise ``ParameterError`` naming ``name`` and the allowed range."""
+    value = _require_finite(name, value)
+    bad_low = low is not None and (value < low if low_inclusive else value <= low)
+    bad_high = high is not None and value > high
+    if bad_low or bad_high:
+        lower = "" if low is None else (f"{low} <= " if low_inclusive else f"{low} < ")
+        upper = "" if high is None else f" <= {high}"
+        raise ParameterError(f"{name} must satisfy {lower}{name}{upper}, got {value}")
+    return value
+
+
+def parse_friction(value: str | FrictionLaw) -> FrictionLaw:
+    try:
+        return FrictionLaw(str(value).lower())
+    except ValueError:
+        allowed = ", ".join(law.value for law in FrictionLaw)
+        raise ParameterError(f"friction must be one of {allowed}, got {value!r}") from None
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Dimensionless parameters of the capsule model (paper, Eqs. 6-9 and 13-16).
+
+    Attributes:
+        mu: friction coefficient, ``mu >= 0`` (``mu = 0`` is frictionless).
+        beta: mass ratio ``m / M`` of one particle to the box, ``> 0``.
+        omega: rotor speed ``Omega = omega / omega0``, ``omega0 = sqrt(g / r)``, ``> 0``.
+        r: rotor radius [m], ``> 0``; only for SI conversion.
+        alpha0: initial rotor angle [rad].
+        x0: initial position ``X(0) = x(0) / r``.
+        v0: initial velocity ``V(0) = x'(0) / (r omega0)``.
+        friction: friction law, ``"coulomb"`` or ``"stribeck"``.
+        eta: smoothing steepness of Eqs. 14-15, ``> 0`` (used by the smoothed solver).
+        delta: Stribeck decay of Eq. 15, ``>= 0``; must be 0 for Coulomb friction.
+        g: gravitational acceleration [m/s^2], ``> 0``; only for SI conversion.
+    """
+
+    mu: float = 0.4
+    beta: float = 0.3
+    omega: float = 1.7
+    r: float = 0.2
+    alpha0: float = 0.0
+    x0: float = 0.0
+    v0: float = 0.0
+    friction: FrictionLaw = FrictionLaw.COULOMB
+    eta: float = 1e4
+    delta: float = 0.0
+    g: float = field(default=STANDARD_GRAVITY)
+
+    def __post_init__(self) -> None:
+        checked = {
+            "mu": check_range("mu", self.mu, low=0.0),
+            "beta": check_range("beta", self.beta, low=0.0, low_inclusive=False),
+            "omega": check_range("omega", self.omega, low=0.0, low_inclusive=False),
+            "r": check_range("r", self.r, low=0.0, low_inclusive=False),
+            "alpha0": _require_finite("alpha0", self.alpha0),
+            "x0": _require_finite("x0", self.x0),
+            "v0": _require_finite("v0", self.v0),
+            "eta": check_range("eta", self.eta, low=0.0, low_inclusive=False),
+            "delta": check_range("delta", self.delta, low=0.0),
+            "g": check_range("g", self.g, low=0.0, low_inclusive=False),
+            "friction": parse_friction(self.friction),
+        }
+        if checked["friction"] is FrictionLaw.COULOMB and checked["delta"] != 0.0:
+            raise ParameterError(
+                f"delta must be 0 for friction='coulomb' (got {checked['delta']}); "
+                "use friction='stribeck' for delta > 0"
+            )
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+
+    # -- derived quantities -------------------------------------------------------
+    @property
+    def period(self) -> float:
+        """Dimensionless excitation period ``tau_p = 2 pi / Omega`` (Eq. 16)."""
+        return 2.0 * math.pi / self.omega
+
+    @property
+    def omega0(self) -> float:
+        """Time scale ``omega0 = sqrt(g / r)`` [rad/s] (Eq. 6)."""
+        return math.sqrt(self.g / self.r)
+
+    def replace(self, **changes: Any) -> Parameters:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["friction"] = self.friction.value
+        return data
+
+    # -- SI conversion -------------------------------------------------------------
+    @property
+    def omega_rad_s(self) -> float:
+        """Rotor speed [rad/s]."""
+        return self.omega * self.omega0
+
+    @property
+    def omega_rpm(self) -> float:
+        """Rotor speed [rev/min]."""
+        return self.omega_rad_s * 60.0 / (2.0 * math.pi)
+
+    def time_s(self, tau: float) -> float:
+        """Dimensionless time ``tau`` in seconds."""
+        return tau / self.omega0
+
+    def position_m(self, position: float) -> float:
+        """Dimensionless position ``X`` in metres."""
+        return position * self.r
+
+    def velocity_m_s(self, velocity: float) -> float:
+        """Dimensionless velocity ``V`` in m/s."""
+        return velocity * self.r * self.omega0
+
+    @classmethod
+    def from_si(
+        cls,
+        *,
+        mu: float,
+        box_mass_kg: float,
+        particle_mass_kg: float,
+        r_m: float,
+        omega_rad_s: float | None = None,
+        rpm: float | None = None,
+        g: float = STANDARD_GRAVITY,
+        x0_m: float = 0.0,
+        v0_m_s: float = 0.0,
+        **others: Any,
+    ) -> Parameters:
+        """Build dimensionless parameters from SI quantities; give one of ``omega_rad_s``, ``rpm``."""
+        if (omega_rad_s is None) == (rpm is None):
+            raise ParameterError("give exactly one of omega_rad_s or rpm")
+        box = check_range("box_mass_kg", box_mass_kg, low=0.0, low_inclusive=False)
+        particle = check_range("particle_mass_kg", particle_mass_kg, low=0.0, low_inclusive=False)
+        r = check_range("r_m", r_m, low=0.0, low_inclusive=False)
+        g = check_range("g", g, low=0.0, low_inclusive=False)
+        speed = omega_rad_s if omega_rad_s is not None else rpm * 2.0 * math.pi / 60.0
+        speed = check_range(
+            "omega_rad_s" if rpm is None else "rpm", speed, low=0.0, low_inclusive=False
+        )
+        omega0 = math.sqrt(g / r)
+        return cls(
+            mu=mu,
+            beta=particle / box,
+            omega=speed / omega0,
+            r=r,
+            g=g,
+            x0=x0_m / r,
+            v0=v0_m_s / (r * omega0),
+            **others,
+        )
+
+
+BASIC_DATASET = Parameters()
