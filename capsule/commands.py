@@ -1,4 +1,0 @@
-"""Subcommands of the ``capsule`` package beyond ``derive`` and ``limits``.
-
-Each module that adds subcommands is imported here so that ``capsule.cli`` finds it.
-"""
