@@ -1,0 +1,38 @@
+"""The import direction derivation <- capsule <- ocp <- reports, with no cycles."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = ["derivation", "capsule", "ocp", "reports"]
+
+
+def imported_top_level_packages(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+@pytest.mark.parametrize("layer", LAYERS)
+def test_layer_imports_only_lower_layers(layer: str) -> None:
+    forbidden = set(LAYERS[LAYERS.index(layer) + 1 :])
+    offenders = {}
+    for path in sorted((ROOT / layer).rglob("*.py")):
+        bad = imported_top_level_packages(path) & forbidden
+        if bad:
+            offenders[str(path.relative_to(ROOT))] = sorted(bad)
+    assert not offenders, f"{layer} imports layers above it: {offenders}"
+
+
+def test_every_layer_is_a_package() -> None:
+    for layer in LAYERS:
+        assert (ROOT / layer / "__init__.py").is_file()
