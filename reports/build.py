@@ -1,0 +1,269 @@
+"""Build the PDF report: run the sections, write figures and data beside it, compile Typst.
+
+``build_report("report.pdf")`` writes
+
+* ``report.pdf`` — the report (deterministic: identical inputs give identical bytes);
+* ``report_files/`` — the figures (vector PDF), the maps' NetCDF, the Typst source;
+* ``report.json`` — every table number by section, the figure list, the paper-item
+  index, and the machine-dependent facts kept out of the PDF (run times per section).
+
+Progress goes to stderr, one line per section.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import sys
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import typst
+
+from reports import markup
+from reports.sections import BuildContext, Section, SectionBuilder, Unavailable, default_sections
+from reports.sections import provenance as provenance_section
+
+TITLE = "Inertial forces and friction in propulsion of a rigid body"
+SUBTITLE = (
+    "A reproduction of Starosta & Fritzkowski, Appl. Sci. 2025, 15, 517, with exact "
+    "stick-slip, full parameter maps and optimal rotor-speed profiles"
+)
+
+# The paper's figures and tables, in order, for the index at the end of the report.
+PAPER_ITEMS = (
+    ("Fig. 1", "the box with two internal masses (schematic)"),
+    ("Fig. 2", "configurations of the internal masses (schematic)"),
+    ("Fig. 3", "propelling force and maximum friction against alpha"),
+    ("Fig. 4", "characteristic speeds against mu: the working region"),
+    ("Fig. 5", "forces at Omega1, Omega2, Omegamax and 1.3"),
+    ("Fig. 6", "friction characteristics, smoothed"),
+    ("Fig. 7", "time histories X, V for several Omega (Coulomb)"),
+    ("Fig. 8", "phase portraits of the Table 1 cases"),
+    ("Fig. 9", "maps of Xp and Vp, Coulomb"),
+    ("Fig. 10", "time histories for modified Omega or beta (Coulomb)"),
+    ("Fig. 11", "maps of Xp and Vp, Stribeck delta = 2"),
+    ("Fig. 12", "time histories, Stribeck"),
+    ("Fig. 13", "Xp and Vp against Omega for delta = 0, 1, 2, 3"),
+    ("Table 1", "Xp and Vp for four speeds (Coulomb)"),
+    ("Table 2", "parameter ranges of the maps"),
+)
+
+
+@dataclass
+class BuildResult:
+    """What a build wrote, and how each section fared."""
+
+    pdf: Path
+    files_dir: Path
+    json_path: Path
+    pages: int
+    sections: dict[str, Section]
+    status: dict[str, str]  # section key -> ok | partial | unavailable | failed
+    run_times_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def failed(self) -> list[str]:
+        return [key for key, status in self.status.items() if status == "failed"]
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _section_identity(builder: SectionBuilder) -> tuple[str, str]:
+    """Key and title: a section module's ``KEY``/``TITLE``, or the function's name."""
+    module = sys.modules.get(getattr(builder, "__module__", ""))
+    if getattr(builder, "__name__", "") == "build" and module is not None:
+        key = getattr(module, "KEY", module.__name__.rsplit(".", 1)[-1])
+        return key, getattr(module, "TITLE", key.replace("_", " ").capitalize())
+    name = getattr(builder, "__name__", type(builder).__name__)
+    return name, name.replace("_", " ").capitalize()
+
+
+def _run_section(builder: SectionBuilder, ctx: BuildContext) -> tuple[Section, str]:
+    key, title = _section_identity(builder)
+    ctx.begin_section()
+    try:
+        section = builder(ctx)
+    except Unavailable as gap:
+        section = Section(key, title, ctx.unavailable(gap.what, gap.reason))
+        return ctx.collect(section), "unavailable"
+    except Exception as error:  # a bug: show it in the PDF and fail the build's status
+        traceback.print_exc(file=sys.stderr)
+        message = f"{type(error).__name__}: {error}"
+        body = f"#unavailable[this section, which failed while building][{markup.text(message)}]\n"
+        section = Section(key, title, body, missing=[f"section failed: {message}"])
+        return ctx.collect(section), "failed"
+    section = ctx.collect(section)
+    return section, ("partial" if section.missing else "ok")
+
+
+def _index_markup(sections: Sequence[Section]) -> str:
+    """The paper's figures and tables with where each appears (label and page)."""
+    located: dict[str, str] = {}
+    for section in sections:
+        for item, label in section.paper_items.items():
+            located.setdefault(item, label)
+    rows = []
+    for item, description in PAPER_ITEMS:
+        label = located.get(item)
+        if label is None:
+            where = "not in this build"
+            page = "–"
+        else:
+            where = f"@{label}" if label.startswith(("fig-", "tab-")) else f"#link(<{label}>)[§]"
+            page = f"#context locate(<{label}>).page()"
+        rows.append([item, markup.text(description), where, page])
+    extra = sorted(set(located) - {item for item, _ in PAPER_ITEMS})
+    for item in extra:
+        label = located[item]
+        rows.append(
+            [
+                markup.text(item),
+                "",
+                f"#link(<{label}>)[{markup.text(label)}]",
+                f"#context locate(<{label}>).page()",
+            ]
+        )
+    return markup.table(
+        ["paper", "content", "in this report", "page"], rows, align="(left, left, left, right)"
+    )
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if hasattr(value, "item") and callable(value.item):
+        return _json_ready(value.item())
+    if isinstance(value, Path):
+        return value.as_posix()
+    return value
+
+
+def _count_pages(pdf: bytes) -> int:
+    return len(re.findall(rb"/Type\s*/Page(?![a-zA-Z])", pdf))
+
+
+def build_report(
+    out: str | Path = "report.pdf",
+    *,
+    quick: bool = False,
+    sections: Sequence[SectionBuilder] | None = None,
+    log: Callable[[str], None] = _stderr,
+) -> BuildResult:
+    """Build the report at ``out`` (and ``<stem>_files/``, ``<stem>.json`` beside it)."""
+    start = time.perf_counter()
+    out = Path(out).resolve()
+    if out.suffix.lower() != ".pdf":
+        raise ValueError(f"the report is a PDF: --out must end in .pdf, got {out.name}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    files_dir = out.with_name(out.stem + "_files")
+    # Stale figures from an earlier build must not linger beside a new one.
+    shutil.rmtree(files_dir / "figures", ignore_errors=True)
+    files_dir.mkdir(parents=True, exist_ok=True)
+    builders = list(default_sections() if sections is None else sections)
+    ctx = BuildContext(files_dir=files_dir, quick=quick, log=log)
+    ctx.shared["provenance"] = provenance_section.collect()
+    mode = "quick build (coarse grids)" if quick else "full build"
+    log(f"[report] {mode}: {len(builders)} sections -> {out}")
+
+    run_times: dict[str, float] = {}
+    status: dict[str, str] = {}
+    built: list[Section] = []
+    for number, builder in enumerate(builders, start=1):
+        key, _ = _section_identity(builder)
+        log(f"[report] {number}/{len(builders)} {key} ...")
+        section_start = time.perf_counter()
+        section, state = _run_section(builder, ctx)
+        if section.key in ctx.results:
+            raise ValueError(f"two sections have the key {section.key!r}")
+        ctx.results[section.key] = section
+        built.append(section)
+        run_times[section.key] = round(time.perf_counter() - section_start, 3)
+        status[section.key] = state
+        gaps = f", {len(section.missing)} missing" if section.missing else ""
+        log(
+            f"[report] {number}/{len(builders)} {section.key}: {state}{gaps} "
+            f"({run_times[section.key]:.1f} s)"
+        )
+        for gap in section.missing:
+            log(f"[report]     missing: {gap}")
+
+    provenance = ctx.shared.get("provenance", {})
+    body = [
+        '#import "template.typ": *\n',
+        "#show: report.with(",
+        f"  title: {markup.string(TITLE)},",
+        f"  subtitle: {markup.string(SUBTITLE)},",
+        f"  version: {markup.string(provenance.get('version', 'unknown'))},",
+        f"  commit: {markup.string(provenance.get('commit_short', 'unknown'))},",
+        f"  mode: {markup.string(mode)},",
+        ")\n",
+    ]
+    for section in built:
+        body.append(f"= {section.title} <sec-{section.key}>\n")
+        body.append(section.markup.rstrip() + "\n\n")
+    body.append("= Where the paper's figures and tables appear <sec-paper-index>\n")
+    body.append(_index_markup(built))
+    source = "\n".join(body)
+
+    (files_dir / "report.typ").write_text(source, encoding="utf-8")
+    template = resources.files("reports").joinpath("template.typ").read_text(encoding="utf-8")
+    (files_dir / "template.typ").write_text(template, encoding="utf-8")
+    log("[report] compiling Typst ...")
+    compile_start = time.perf_counter()
+    pdf = typst.compile(
+        str(files_dir / "report.typ"), root=str(files_dir), ignore_system_fonts=True
+    )
+    run_times["typst_compile"] = round(time.perf_counter() - compile_start, 3)
+    out.write_bytes(pdf)
+    pages = _count_pages(pdf)
+    run_times["total"] = round(time.perf_counter() - start, 3)
+
+    json_path = out.with_suffix(".json")
+    record = {
+        "report": out.name,
+        "files_dir": files_dir.name,
+        "mode": "quick" if quick else "full",
+        "pages": pages,
+        "provenance": provenance,
+        "status": status,
+        "sections": {
+            s.key: {
+                "title": s.title,
+                "status": status[s.key],
+                "numbers": s.numbers,
+                "figures": [
+                    {"file": f.path.as_posix(), "label": f.label, "paper_item": f.paper_item}
+                    for f in s.figures
+                ],
+                "missing": s.missing,
+                "paper_items": s.paper_items,
+            }
+            for s in built
+        },
+        "paper_index": {
+            item: next((s.paper_items[item] for s in built if item in s.paper_items), None)
+            for item, _ in PAPER_ITEMS
+        },
+        "run_times_s": run_times,
+        "machine": provenance_section.machine(),
+    }
+    json_path.write_text(json.dumps(_json_ready(record), indent=2, allow_nan=False) + "\n")
+    log(
+        f"[report] wrote {out} ({pages} pages), {json_path.name}, {files_dir.name}/ "
+        f"in {run_times['total']:.1f} s"
+    )
+    return BuildResult(out, files_dir, json_path, pages, ctx.results, status, run_times)

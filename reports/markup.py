@@ -1,0 +1,90 @@
+"""Small helpers that write Typst markup: escaped text, numbers, tables, notes.
+
+Everything here returns ``str`` (Typst markup) and is deterministic: numbers are
+formatted with explicit digits, never with ``repr``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+_SPECIAL = set("\\#$*_`<>@[]~/=+-\"'")
+
+
+def text(value: object) -> str:
+    """Escape plain text for Typst markup mode (no formatting survives)."""
+    out = []
+    for char in str(value):
+        out.append("\\" + char if char in _SPECIAL else char)
+    return "".join(out)
+
+
+def string(value: object) -> str:
+    """A Typst string literal (for code mode, e.g. ``image("...")``)."""
+    escaped = str(value).replace("\\", "\\\\").replace('"', '\\"')
+    return f'"{escaped}"'
+
+
+def number(value: float | None, digits: int = 3, *, signed: bool = False) -> str:
+    """A fixed-point number, or an en dash for a missing value (None or NaN)."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "–"
+    formatted = f"{value:+.{digits}f}" if signed else f"{value:.{digits}f}"
+    if formatted.startswith("-"):
+        formatted = "−" + formatted[1:]  # a true minus sign
+    return formatted
+
+
+def scientific(value: float | None, digits: int = 2) -> str:
+    """``1.2 × 10^-3`` as Typst math, or an en dash for a missing value."""
+    if value is None or not math.isfinite(value):
+        return "–"
+    if value == 0:
+        return "0"
+    exponent = math.floor(math.log10(abs(value)))
+    mantissa = value / 10**exponent
+    if exponent == 0:
+        return number(value, digits)
+    return f"${number(mantissa, digits)} times 10^({exponent})$"
+
+
+def table(
+    header: Sequence[str],
+    rows: Iterable[Sequence[str]],
+    *,
+    align: str | None = None,
+    caption: str | None = None,
+    label: str | None = None,
+) -> str:
+    """A Typst table (cells are markup already), in a ``figure`` when captioned."""
+    columns = len(header)
+    align = align or "(" + ", ".join(["left"] + ["right"] * (columns - 1)) + ")"
+    cells = [f"table.header({', '.join(f'[*{h}*]' for h in header)})"]
+    for row in rows:
+        if len(row) != columns:
+            raise ValueError(f"row has {len(row)} cells, header has {columns}: {row}")
+        cells.append(", ".join(f"[{cell}]" for cell in row))
+    body = (
+        f"table(columns: {columns}, align: {align}, stroke: none,"
+        f" table.hline(), {', '.join(cells[:1])}, table.hline(stroke: 0.5pt),"
+        f" {', '.join(cells[1:])}, table.hline())"
+    )
+    if caption is None:
+        return f"#{body}\n"
+    tag = f" <{label}>" if label else ""
+    return f"#figure({body}, caption: [{caption}], kind: table){tag}\n"
+
+
+def unavailable(what: str, reason: str) -> str:
+    """The clearly labelled paragraph that stands where a capability is missing."""
+    return f"#unavailable[{text(what)}][{text(reason)}]\n"
+
+
+def note(body: str) -> str:
+    """A boxed remark (markup)."""
+    return f"#remark[{body}]\n"
+
+
+def paragraph(*parts: str) -> str:
+    return " ".join(parts) + "\n\n"

@@ -1,0 +1,212 @@
+"""The report's section API: a section is a function ``build(ctx) -> Section``.
+
+A section computes what it shows, saves its figures through ``ctx.figure(...)`` (vector
+PDF files beside the report, deterministic), and returns Typst markup plus the numbers
+of its tables (written to the JSON beside the PDF). A section that needs a capability
+this build lacks calls ``ctx.unavailable(what, reason)`` (or lets ``Unavailable``
+propagate): the PDF then shows a clearly labelled "not available in this build"
+paragraph in its place, never a made-up number.
+
+A custom section (see ``examples/custom_report_section.py``)::
+
+    from reports.sections import BuildContext, Section
+
+    def my_section(ctx: BuildContext) -> Section:
+        fig, ax = plt.subplots()
+        ...
+        markup = ctx.figure(fig, "my-figure", caption="What it shows, with parameters")
+        return Section("mine", "My section", markup, numbers={"answer": 42})
+
+    build_report("report.pdf", sections=[*default_sections(), my_section])
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.figure
+import matplotlib.pyplot as plt
+
+from reports import markup
+
+# Deterministic vector figures: no dates, fixed SVG ids, a fixed embedded font (PDF
+# Type 42 subset of matplotlib's bundled DejaVu Sans), no system fonts looked up.
+FIGURE_RC = {
+    "svg.hashsalt": "capsule-report",
+    "pdf.fonttype": 42,
+    "font.family": "DejaVu Sans",
+    "font.size": 9,
+    "axes.titlesize": 9,
+    "axes.labelsize": 9,
+    "legend.fontsize": 8,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "figure.dpi": 100,
+    "savefig.dpi": 100,
+    "path.simplify": False,
+}
+matplotlib.rcParams.update(FIGURE_RC)
+
+
+class Unavailable(Exception):
+    """A capability this build does not have (a module or function not yet present)."""
+
+    def __init__(self, what: str, reason: str) -> None:
+        super().__init__(f"{what}: {reason}")
+        self.what = what
+        self.reason = reason
+
+
+def require(module: str, *names: str) -> ModuleType:
+    """Import ``module`` and check it has ``names``; raise ``Unavailable`` if not."""
+    try:
+        loaded = importlib.import_module(module)
+    except ImportError as error:
+        raise Unavailable(module, f"module {module} is not in this build ({error})") from None
+    missing = [name for name in names if not hasattr(loaded, name)]
+    if missing:
+        raise Unavailable(
+            f"{module}.{missing[0]}", f"{module} has no {', '.join(missing)} in this build"
+        )
+    return loaded
+
+
+@dataclass(frozen=True)
+class FigureFile:
+    """A figure written beside the report."""
+
+    name: str  # file stem, unique in the report
+    path: Path  # relative to the files directory
+    caption: str  # Typst markup
+    label: str  # Typst label, "fig-<name>"
+    paper_item: str | None = None  # e.g. "Fig. 3" if it regenerates a paper figure
+
+
+@dataclass
+class Section:
+    """What a section returns: markup for the PDF, numbers for the JSON.
+
+    Attributes:
+        key: identifier (the JSON key and the Typst label ``sec-<key>``).
+        title: the section heading.
+        markup: Typst markup of the body (the heading is added by the build).
+        numbers: JSON-able numbers of the section's tables (table values, settings).
+        figures: files written by ``ctx.figure`` (filled in by the build if empty).
+        missing: what this build lacks, one line each (filled in from ``ctx.unavailable``).
+        paper_items: ``{"Table 1": "tab-table1", ...}`` paper items shown, by label.
+    """
+
+    key: str
+    title: str
+    markup: str
+    numbers: dict[str, Any] = field(default_factory=dict)
+    figures: list[FigureFile] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+    paper_items: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class BuildContext:
+    """What a section may use: output folder, build mode, earlier sections' results.
+
+    Attributes:
+        files_dir: folder beside the PDF for figures and data (absolute).
+        quick: coarse grids and fewer stages (tests, ``--quick``).
+        results: ``Section`` objects of the sections built so far, by key.
+        shared: objects sections hand each other (e.g. the maps' dataset), by name.
+        log: progress printer (stderr).
+    """
+
+    files_dir: Path
+    quick: bool = False
+    results: dict[str, Section] = field(default_factory=dict)
+    shared: dict[str, Any] = field(default_factory=dict)
+    log: Callable[[str], None] = print
+    _figures: list[FigureFile] = field(default_factory=list)
+    _missing: list[str] = field(default_factory=list)
+    _paper_items: dict[str, str] = field(default_factory=dict)
+
+    def begin_section(self) -> None:
+        self._figures, self._missing, self._paper_items = [], [], {}
+
+    def figure(
+        self,
+        fig: matplotlib.figure.Figure,
+        name: str,
+        caption: str,
+        *,
+        paper_item: str | None = None,
+        width: str = "100%",
+    ) -> str:
+        """Save ``fig`` as ``figures/<name>.pdf`` (deterministic), close it, return markup.
+
+        ``caption`` is Typst markup and should state the parameters that made the figure.
+        ``paper_item`` ("Fig. 3") records that it regenerates a figure of the paper.
+        """
+        if any(f.name == name for f in self._figures):
+            raise ValueError(f"figure name {name!r} used twice")
+        relative = Path("figures") / f"{name}.pdf"
+        target = self.files_dir / relative
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with matplotlib.rc_context(FIGURE_RC):
+            fig.savefig(target, format="pdf", metadata={"CreationDate": None, "ModDate": None})
+        plt.close(fig)
+        label = f"fig-{name}"
+        self._figures.append(FigureFile(name, relative, caption, label, paper_item))
+        if paper_item:
+            self._paper_items[paper_item] = label
+        return (
+            f"#figure(image({markup.string(relative.as_posix())}, width: {width}),"
+            f" caption: [{caption}]) <{label}>\n"
+        )
+
+    def paper_item(self, item: str, label: str) -> None:
+        """Record that the element labelled ``label`` reproduces ``item`` of the paper."""
+        self._paper_items[item] = label
+
+    def unavailable(self, what: str, reason: str) -> str:
+        """Record a missing capability; return the labelled paragraph for the PDF."""
+        self._missing.append(f"{what}: {reason}")
+        return markup.unavailable(what, reason)
+
+    def collect(self, section: Section) -> Section:
+        """Attach the figures, gaps and paper items recorded while building ``section``."""
+        section.figures = section.figures or list(self._figures)
+        section.missing = [*section.missing, *self._missing]
+        section.paper_items = {**self._paper_items, **section.paper_items}
+        return section
+
+
+SectionBuilder = Callable[[BuildContext], Section]
+
+
+def default_sections() -> list[SectionBuilder]:
+    """The report's sections, in order."""
+    from reports.sections import (
+        beyond,
+        derivation,
+        maps,
+        optimal_control,
+        paper_figures,
+        provenance,
+        table1,
+    )
+
+    return [
+        derivation.build,
+        table1.build,
+        paper_figures.build,
+        maps.build,
+        beyond.build,
+        optimal_control.build,
+        provenance.build,
+    ]

@@ -1,0 +1,196 @@
+"""Section: the model, typeset from the SymPy derivation (paper, Eqs. 1-15).
+
+Every displayed equation is printed by ``derivation.typst`` from the expressions of
+``derivation.artifacts.equations()`` and ``derivation.limits.characteristic_limits()``;
+compact forms (``N = 1 + 2 beta - F_X``) are shown only after SymPy has verified that
+they equal the derived expression.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from derivation import paper
+from derivation.artifacts import equations
+from derivation.checks import run_checks
+from derivation.limits import characteristic_limits, constant_speed_forces
+from derivation.mechanics import (
+    Omega,
+    alpha_d,
+    alpha_dd,
+    beta,
+    friction_force,
+    mu,
+)
+from derivation.typst import typst_math
+from reports import markup
+from reports.sections import BuildContext, Section
+
+KEY = "derivation"
+TITLE = "Model and derivation"
+
+FX = sp.Symbol("F_X")
+
+
+def _math(expr: sp.Expr) -> str:
+    return typst_math(expr, function_arguments=False)
+
+
+def _display(lhs: str, expr: sp.Expr, tag: str | None = None) -> str:
+    """A displayed equation; ``tag`` is the paper's equation number it generalises."""
+    equation = f"$ {lhs} = {_math(expr)} $"
+    if tag is None:
+        return equation + "\n"
+    return f"#grid(columns: (1fr, auto), align: horizon, [{equation}], [({tag})])\n"
+
+
+def _verified(compact: sp.Expr, derived: sp.Expr) -> sp.Expr:
+    """Return ``compact`` after SymPy confirms it equals ``derived``; raise otherwise."""
+    if sp.simplify(sp.expand_trig(compact - derived)) != 0:
+        raise AssertionError(f"compact form {compact} differs from the derivation {derived}")
+    return compact
+
+
+def _collected(expr: sp.Expr) -> sp.Expr:
+    return sp.collect(sp.factor_terms(expr), [alpha_d**2, alpha_dd])
+
+
+def _limit_form(expr: sp.Expr) -> sp.Expr:
+    """``sqrt(simplified square)``: the derived limit in the paper's shape."""
+    return sp.Pow(sp.factor(sp.simplify(expr**2)), sp.Rational(1, 2), evaluate=False)
+
+
+def build(ctx: BuildContext) -> Section:
+    eqs = equations()
+    lim = characteristic_limits()
+    fx_general = eqs["propelling_force"]
+    normal_general = eqs["normal_reaction"]
+    fx_compact = _verified(_collected(fx_general), fx_general)
+    normal_compact = _verified(
+        sp.Add(1 + 2 * beta, -_collected(fx_general), evaluate=False), normal_general
+    )
+    # The equation of motion in terms of F_X, checked by substituting F_X back.
+    acceleration_in_fx = (FX - friction_force) / (1 + 2 * beta)
+    _verified(acceleration_in_fx.subs(FX, fx_general), eqs["acceleration"])
+    fx_constant, normal_constant = constant_speed_forces()
+    fx_constant = _verified(sp.factor_terms(fx_constant), fx_constant)
+
+    out = [
+        markup.paragraph(
+            "A box of mass $M$ slides along $x$ on a rough floor (friction coefficient $mu$);",
+            "two particles of mass $m$ revolve on circles of radius $r$ about axes fixed to",
+            "the box, in opposite directions, with a common angle $alpha(t)$. The rotor angle is",
+            "a prescribed function of time, not necessarily $omega t$. Lagrange's equations, with",
+            "the floor's reaction $N$ as the multiplier of $y = 0$ and friction $T$ as the",
+            "generalised force on $x$, are derived by SymPy (`derivation.mechanics`);",
+            "every equation below is printed from the derived expressions by",
+            "`derivation.typst`, not retyped.",
+        ),
+        "== Equations of motion for a time-varying rotor angle\n",
+        markup.paragraph("In SI units, with dots for $d/(d t)$:"),
+        _display("dot.double(x)", eqs["dimensional_acceleration"]),
+        _display("N", eqs["dimensional_normal_reaction"]),
+        markup.paragraph(
+            "Dimensionless form (paper, Eq. 6): $tau = omega_0 t$, $omega_0 = sqrt(g/r)$,",
+            "$X = x/r$, $beta = m/M$; primes are $d/(d tau)$, forces are divided by $M g$.",
+            "The $alpha''$ terms are what a time-varying rotor speed adds to the paper's",
+            "Eqs. (9a, 9b):",
+        ),
+        _display("F_X", fx_compact, "9a"),
+        _display("N", normal_compact, "9b"),
+        _display("X''", acceleration_in_fx, "7"),
+        markup.paragraph(
+            "At constant speed ($alpha' = Omega$, $alpha'' = 0$) the propelling force is",
+            f"$F_X = {_math(fx_constant)}$ and $N = {_math(normal_constant)}$, the paper's",
+            "Eq. (9). Lift-off is $N < 0$; the planar model then no longer holds.",
+        ),
+        "== Friction laws\n",
+        markup.paragraph("Friction over $M g$, for sliding velocity $V = X'$ (paper, Eqs. 13-15):"),
+        _display("T", eqs["friction_coulomb"], "13"),
+        _display("T_1", eqs["friction_smoothed_coulomb"], "14"),
+        _display("T_2", eqs["friction_smoothed_stribeck"], "15"),
+        markup.paragraph(
+            "Both smoothed laws vanish at $V = 0$, so a smoothed box never truly sticks; the",
+            "exact (Filippov) model instead holds the box at rest while",
+            "$abs(F_X) <= mu N$, and slips with the kinetic law",
+            '$T = mu N op("sgn")(V) \\/ (1 + delta abs(V))$, the limit $eta -> infinity$ of',
+            "Eq. (15) ($delta = 0$: Coulomb).",
+        ),
+        "== Characteristic speeds and mass ratios\n",
+        markup.paragraph(
+            f"$F_X$ peaks at $alpha_1 = {_math(lim.alpha_max)}$ and is least at",
+            f"$alpha_2 = {_math(lim.alpha_min)}$. Motion starts when",
+            "$F_X(alpha_1) > mu N(alpha_1)$, backward slip when $-F_X(alpha_2) > mu N(alpha_2)$,",
+            "lift-off when $N(alpha_1) < 0$. SymPy solves each for $Omega$ and for $beta$",
+            "(Eqs. 11, 12):",
+        ),
+    ]
+    limit_rows = [
+        ("Omega_1", lim.omega1, "omega1"),
+        ("Omega_2", lim.omega2, "omega2"),
+        ('Omega_"max"', lim.omega_max, "omega_max"),
+    ]
+    for lhs, expr, _ in limit_rows:
+        out.append(_display(lhs, _verified(_limit_form(expr), expr)))
+    for lhs, expr in (("beta_1", lim.beta1), ("beta_2", lim.beta2), ('beta_"max"', lim.beta_max)):
+        out.append(_display(lhs, expr))
+
+    basic = {mu: sp.Rational(2, 5), beta: sp.Rational(3, 10), Omega: sp.Rational(17, 10)}
+    values = {name: float(expr.subs(basic)) for name, expr in lim.as_dict().items()}
+    labels = {
+        "omega1": "$Omega_1$",
+        "omega2": "$Omega_2$",
+        "omega_max": '$Omega_"max"$',
+        "beta1": "$beta_1$ at $Omega = 1.7$",
+        "beta2": "$beta_2$ at $Omega = 1.7$",
+        "beta_max": '$beta_"max"$ at $Omega = 1.7$',
+    }
+    rows = []
+    for name in ("omega1", "omega2", "omega_max", "beta1", "beta2", "beta_max"):
+        printed = paper.PRINTED_LIMITS.get(name)
+        rows.append(
+            [
+                labels[name],
+                markup.number(values[name], 6),
+                markup.number(printed, 2) if printed is not None else "not printed",
+            ]
+        )
+    out.append(
+        markup.table(
+            ["limit", "derived (6 digits)", "paper"],
+            rows,
+            caption="Characteristic limits for the basic dataset (Eq. 8: $mu = 0.4$, "
+            "$beta = 0.3$), evaluated from the derived expressions.",
+            label="tab-limits",
+        )
+    )
+    out.append(
+        markup.paragraph(
+            "The paper's Table 1 rows labelled 1.59 and 1.94 are $Omega_2$ and",
+            '$Omega_"max"$ themselves, unrounded: their periods $tau_p = 2 pi \\/ Omega$',
+            f"({markup.number(2 * 3.141592653589793 / values['omega2'], 4)} and",
+            f"{markup.number(2 * 3.141592653589793 / values['omega_max'], 4)}) round to the",
+            "printed 3.96 and 3.24, whereas $2 pi \\/ 1.59$ and $2 pi \\/ 1.94$ would give",
+            f"{markup.number(2 * 3.141592653589793 / 1.59, 2)} and",
+            f"{markup.number(2 * 3.141592653589793 / 1.94, 2)}.",
+        )
+    )
+    checks = run_checks()
+    out.append(
+        markup.table(
+            ["check against the paper", "result"],
+            [[markup.text(c.name), "pass" if c.passed else "*FAIL*"] for c in checks],
+            caption="The derivation checked against the paper's printed equations "
+            "(symbolic: SymPy simplifies the difference to zero) and printed values "
+            "(rounded to the printed digits).",
+            label="tab-checks",
+        )
+    )
+    ctx.paper_item("Eqs. 1-16", "sec-derivation")
+    numbers = {
+        "limits_basic_dataset": values,
+        "limits_paper": dict(sorted(paper.PRINTED_LIMITS.items())),
+        "checks": {c.name: c.passed for c in checks},
+        "expressions": {name: str(expr) for name, expr in sorted(eqs.items())},
+    }
+    return Section("derivation", TITLE, "".join(out), numbers=numbers)

@@ -1,0 +1,131 @@
+"""Section: provenance — package version, git commit, library versions, parameters, settings.
+
+Everything printed here is deterministic for a given checkout and installation; run
+times and the machine are machine-dependent and go to the JSON beside the PDF only.
+"""
+
+from __future__ import annotations
+
+import platform
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any
+
+import capsule
+from capsule.parameters import BASIC_DATASET
+from reports import markup
+from reports.sections import BuildContext, Section, Unavailable, require
+
+KEY = "provenance"
+TITLE = "Provenance"
+
+LIBRARIES = ("numpy", "scipy", "sympy", "casadi", "numba", "xarray", "matplotlib", "typst")
+
+
+def _library_versions() -> dict[str, str]:
+    versions = {}
+    for name in LIBRARIES:
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def collect() -> dict[str, Any]:
+    """Version, commit and libraries (deterministic); also used for the title page."""
+    info: dict[str, Any] = {"version": capsule.__version__, "libraries": _library_versions()}
+    try:
+        prov = require("capsule.provenance")
+    except Unavailable as gap:
+        info["commit"] = None
+        info["commit_reason"] = gap.reason
+        return info
+    info.update(_from_provenance_module(prov))
+    return info
+
+
+def _from_provenance_module(prov: Any) -> dict[str, Any]:
+    """Read what ``capsule.provenance`` offers (its API is the simulator helper's)."""
+    for name in ("provenance", "provenance_record", "record"):
+        fn = getattr(prov, name, None)
+        if callable(fn):
+            record = dict(fn())
+            commit = record.get("git_commit") or record.get("commit")
+            return {
+                "commit": commit,
+                "commit_short": commit[:12] if isinstance(commit, str) else "unknown",
+                "dirty": record.get("git_dirty", record.get("dirty")),
+            }
+    for name in ("git_commit", "commit"):
+        fn = getattr(prov, name, None)
+        if callable(fn):
+            commit = fn()
+            return {"commit": commit, "commit_short": str(commit)[:12]}
+    return {"commit": None, "commit_reason": "capsule.provenance offers no commit function"}
+
+
+def machine() -> dict[str, Any]:
+    """Machine-dependent facts: for the JSON only."""
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor(),
+    }
+
+
+def build(ctx: BuildContext) -> Section:
+    info = ctx.shared.setdefault("provenance", collect())
+    out = []
+    commit = info.get("commit")
+    rows = [
+        ["package", f"capsule {markup.text(info['version'])}"],
+        [
+            "git commit",
+            f"`{commit}`" + (" (uncommitted changes)" if info.get("dirty") else "")
+            if commit
+            else "unknown — " + markup.text(info.get("commit_reason", "")),
+        ],
+        ["build", "quick (coarse grids)" if ctx.quick else "full"],
+        ["Python", markup.text(platform.python_version())],
+    ]
+    rows += [[markup.text(k), markup.text(v)] for k, v in sorted(info["libraries"].items())]
+    out.append(markup.table(["item", "value"], rows, caption="Software.", label="tab-software"))
+    basic = BASIC_DATASET.as_dict()
+    out.append(
+        markup.table(
+            ["parameter", "basic dataset (Eq. 8)"],
+            [[markup.text(k), markup.text(v)] for k, v in sorted(basic.items())],
+            caption="Default parameters; each figure caption states its own.",
+            label="tab-parameters",
+        )
+    )
+    settings_rows = []
+    for key, section in ctx.results.items():
+        for name, value in sorted(section.numbers.get("settings", {}).items()):
+            settings_rows.append([markup.text(key), markup.text(name), markup.text(value)])
+    if settings_rows:
+        out.append(
+            markup.table(
+                ["section", "setting", "value"],
+                settings_rows,
+                caption="Solver settings used by the sections.",
+                label="tab-settings",
+            )
+        )
+    missing = [(key, gap) for key, s in ctx.results.items() for gap in s.missing]
+    if missing:
+        out.append(
+            markup.paragraph(
+                f"*Gaps of this build* ({len(missing)}): each stands in the report as a",
+                "labelled paragraph where the result would be.",
+            )
+        )
+        out.append("".join(f"- {markup.text(k)}: {markup.text(g)}\n" for k, g in missing))
+    out.append(
+        markup.paragraph(
+            "Run times and the machine are not printed here, so that identical inputs give",
+            "a byte-identical PDF: they are in the JSON file beside this PDF",
+            "(`run_times_s`, `machine`), and the build prints them per section on stderr.",
+        )
+    )
+    return Section(KEY, TITLE, "".join(out), numbers={"provenance": info})

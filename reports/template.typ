@@ -1,0 +1,64 @@
+// Page layout and helpers of the capsule report. Deterministic: no date, fonts
+// embedded in the typst package only (the build passes ignore_system_fonts).
+
+#let unavailable(what, reason) = block(
+  width: 100%,
+  inset: 8pt,
+  radius: 2pt,
+  stroke: 0.8pt + rgb("#b03a2e"),
+  fill: rgb("#fbeeee"),
+)[*Not available in this build:* #what. #text(size: 0.9em)[#reason]]
+
+#let remark(body) = block(
+  width: 100%,
+  inset: 8pt,
+  radius: 2pt,
+  stroke: 0.5pt + luma(160),
+  fill: luma(246),
+)[#body]
+
+#let report(
+  title: "",
+  subtitle: "",
+  version: "",
+  commit: "",
+  mode: "",
+  body,
+) = {
+  set document(title: title, author: "capsule", date: none)
+  set page(
+    paper: "a4",
+    margin: (x: 2.2cm, top: 2.4cm, bottom: 2.4cm),
+    numbering: "1",
+    header: context {
+      if counter(page).get().first() > 1 [
+        #set text(size: 8pt, fill: luma(110))
+        #title #h(1fr) capsule #version
+      ]
+    },
+  )
+  set text(font: "New Computer Modern", size: 10.5pt, lang: "en")
+  set par(justify: true)
+  set heading(numbering: "1.1")
+  show heading.where(level: 1): it => {
+    pagebreak(weak: true)
+    block(above: 1.2em, below: 1em, text(size: 1.3em, it))
+  }
+  set math.equation(numbering: none)
+  show figure.where(kind: table): set figure.caption(position: top)
+  set figure(gap: 0.8em)
+  show figure: set block(breakable: false)
+  show link: set text(fill: rgb("#1f4e79"))
+
+  align(center)[
+    #v(3cm)
+    #text(size: 20pt, weight: "bold")[#title]
+    #v(0.6em)
+    #text(size: 12pt)[#subtitle]
+    #v(1.5em)
+    capsule #version · commit #raw(commit) · #mode
+  ]
+  v(1.5cm)
+  outline(depth: 2, indent: auto)
+  body
+}
