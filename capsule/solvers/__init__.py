@@ -1,0 +1,1 @@
+"""Solvers behind ``capsule.simulate``: exact stick-slip and the paper's smoothed ODE."""

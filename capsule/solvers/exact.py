@@ -1,0 +1,385 @@
+"""Exact (Filippov) stick-slip: the limit eta -> infinity of the smoothed laws.
+
+Modes: ``stick`` (``V = 0``, held by static friction while ``|FX| <= mu N``),
+``forward`` and ``backward`` slip (kinetic friction ``mu N / (1 + delta |V|)``
+opposing the motion; paper Eqs. 7, 13, 15 with ``eta -> infinity``).
+
+* Slip arcs at constant speed with Coulomb friction: the closed form
+  ``coulomb_arc`` of the derivation. The end of the arc (``V = 0``) is bracketed on
+  pieces where ``V`` is monotone -- between the extrema of ``FX`` and the zeros of
+  the slip acceleration, which is affine in ``FX`` -- and located with ``brentq``.
+* Other slip arcs (Stribeck, prescribed rotor profiles, or on request): DOP853 with
+  dense output over each segment; ``V = 0`` is located on the dense output; every local
+  minimum of ``slip * V`` (a zero of the acceleration, tracked as its own event) is
+  checked too, so a dip of ``V`` through zero and back inside one step is not missed.
+* Stick: ends at the first time ``FX - mu N`` rises above 0 (forward) or ``FX + mu N``
+  falls below 0 (backward), bracketed on the same segments.
+
+Traps handled (each has a test):
+* a slip starting tangentially from stick: the acceleration is ~0 at the start; roots
+  of ``V`` within ``start_guard`` of the start are ignored, and a slip whose acceleration
+  points the wrong way after ``start_guard`` is a zero-length arc;
+* a stick end computed a hair before the current time: brackets always start at the
+  current time and the exit time is clamped to it, so no period is skipped;
+* two sign changes of ``V`` in one integrator step: see above.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from capsule.solvers.drive import BACKWARD, FORWARD, STICK, Drive
+
+ROOT_XTOL = 1e-15
+ROOT_RTOL = 4.0 * np.finfo(float).eps
+
+
+def _root(f: Callable[[float], float], a: float, b: float) -> float:
+    return brentq(f, a, b, xtol=ROOT_XTOL, rtol=ROOT_RTOL, maxiter=200)
+
+
+@dataclass(frozen=True)
+class ExactOptions:
+    """Tolerances of the exact solver (dimensionless).
+
+    margin_tolerance: static friction fails only when ``FX - mu N > tol`` (or
+        ``FX + mu N < -tol``); touching within ``tol`` is not a slip (tangency).
+    start_guard: time after a slip starts from rest during which ``V = 0`` is not an
+        arc end (the acceleration is ~0 there, ``V ~ 1e-20``).
+    rtol, atol: DOP853 tolerances of integrated arcs.
+    max_step_fraction: integrated arcs take steps of at most this fraction of a period.
+    arc_method: ``auto`` (closed form where it exists), ``closed_form`` or ``integrate``.
+    max_arcs_per_period: a guard against Zeno-like chattering; exceeding it is a failure.
+    """
+
+    margin_tolerance: float = 1e-12
+    start_guard: float = 1e-10
+    rtol: float = 1e-12
+    atol: float = 1e-13
+    max_step_fraction: float = 1.0 / 32.0
+    arc_method: str = "auto"
+    max_arcs_per_period: int = 1000
+
+    def __post_init__(self) -> None:
+        if self.arc_method not in ("auto", "closed_form", "integrate"):
+            raise ValueError(
+                f"arc_method must be auto, closed_form or integrate, got {self.arc_method!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Arc:
+    """One phase of motion on ``[start, stop]``; ``evaluate(tau) -> (X, V)``."""
+
+    mode: int
+    start: float
+    stop: float
+    x_start: float
+    v_start: float
+    x_stop: float
+    v_stop: float
+    evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+    @property
+    def duration(self) -> float:
+        return self.stop - self.start
+
+
+class SolverFailure(RuntimeError):
+    """The exact solver could not continue (reported as a result status, not raised out)."""
+
+
+class ExactSolver:
+    """Event-driven stick-slip integration of one ``Drive``."""
+
+    def __init__(self, drive: Drive, options: ExactOptions | None = None) -> None:
+        self.drive = drive
+        self.options = options or ExactOptions()
+        method = self.options.arc_method
+        can_close = drive.constant_speed and drive.coulomb
+        if method == "closed_form" and not can_close:
+            raise ValueError("closed-form arcs need constant speed and Coulomb friction")
+        self.closed_form = can_close if method == "auto" else method == "closed_form"
+
+    # -- stick ------------------------------------------------------------------------
+    def stick_exit(self, start: float, stop: float) -> tuple[float, int]:
+        """First ``tau`` in ``[start, stop]`` where static friction fails.
+
+        Returns ``(tau, FORWARD | BACKWARD)``, or ``(stop, STICK)`` if it holds throughout.
+        The search starts *at* ``start``: a margin already failed there exits at once.
+        """
+        tol = self.options.margin_tolerance
+        forward = self.drive.forward_margin
+        backward = self.drive.backward_margin
+        ends = [start, *self.drive.segment_ends(start, stop).tolist(), stop]
+        fa, ba = forward(start), backward(start)
+        if fa > tol:
+            return start, FORWARD
+        if ba < -tol:
+            return start, BACKWARD
+        for a, b in itertools.pairwise(ends):
+            fb, bb = forward(b), backward(b)
+            candidates = []
+            if fb > tol:
+                t = a if fa >= 0.0 else _root(forward, a, b)
+                candidates.append((max(t, start), FORWARD))
+            if bb < -tol:
+                t = a if ba <= 0.0 else _root(backward, a, b)
+                candidates.append((max(t, start), BACKWARD))
+            if candidates:
+                return min(candidates)
+            fa, ba = fb, bb
+        return stop, STICK
+
+    # -- slip -------------------------------------------------------------------------
+    def slip_arc(self, slip: int, start: float, x0: float, v0: float, stop: float) -> Arc:
+        """Slip in direction ``slip`` from ``(start, x0, v0)`` until ``V = 0`` or ``stop``."""
+        if v0 == 0.0:
+            probe = start + self.options.start_guard
+            if probe >= stop or slip * float(self.drive.slip_acceleration(probe, 0.0, slip)) <= 0:
+                return self._zero_length(slip, start, x0)
+        if self.closed_form:
+            return self._closed_form_arc(slip, start, x0, v0, stop)
+        return self._integrated_arc(slip, start, x0, v0, stop)
+
+    def _zero_length(self, slip: int, start: float, x0: float) -> Arc:
+        def evaluate(tau):
+            tau = np.asarray(tau, dtype=float)
+            return np.full_like(tau, x0), np.zeros_like(tau)
+
+        return Arc(slip, start, start, x0, 0.0, x0, 0.0, evaluate)
+
+    def _closed_form_arc(self, slip: int, start: float, x0: float, v0: float, stop: float) -> Arc:
+        drive = self.drive
+
+        def velocity(t: float) -> float:
+            return float(drive.coulomb_arc(t, start, x0, v0, slip)[1])
+
+        def acceleration(t: float) -> float:
+            return float(drive.coulomb_arc(t, start, x0, v0, slip)[2])
+
+        guard = start + self.options.start_guard if v0 == 0.0 else start
+        low = start  # last piece end with slip * V > 0 (or the start)
+        for _a, b in _pieces(drive, start, stop, acceleration):
+            if b <= guard and b < stop:
+                continue
+            vb = slip * velocity(b)
+            if vb <= 0.0:
+                if v0 == 0.0 and low == start:
+                    # V moved the wrong way on the first piece: no motion in this direction.
+                    return self._zero_length(slip, start, x0)
+                end = _root(velocity, low, b) if low != b else b
+                return self._closed_arc(slip, start, x0, v0, max(end, start), True)
+            low = b
+        return self._closed_arc(slip, start, x0, v0, stop, False)
+
+    def _closed_arc(
+        self, slip: int, start: float, x0: float, v0: float, end: float, stopped: bool
+    ) -> Arc:
+        drive = self.drive
+
+        def evaluate(tau):
+            x, v, _ = drive.coulomb_arc(tau, start, x0, v0, slip)
+            return np.asarray(x, dtype=float), np.asarray(v, dtype=float)
+
+        x_end, v_end, _ = drive.coulomb_arc(end, start, x0, v0, slip)
+        return Arc(
+            slip, start, end, x0, v0, float(x_end), 0.0 if stopped else float(v_end), evaluate
+        )
+
+    def _integrated_arc(self, slip: int, start: float, x0: float, v0: float, stop: float) -> Arc:
+        drive, opt = self.drive, self.options
+
+        def rhs(t, y):
+            return np.array([y[1], float(drive.slip_acceleration(t, y[1], slip))])
+
+        guard = start + opt.start_guard if v0 == 0.0 else start
+        ends = [start, *drive.segment_ends(start, stop).tolist(), stop]
+        pieces: list[tuple[float, float, object]] = []
+        y = np.array([x0, v0], dtype=float)
+        max_step = opt.max_step_fraction * drive.period
+        for a, b in itertools.pairwise(ends):
+            sol = solve_ivp(
+                rhs,
+                (a, b),
+                y,
+                method="DOP853",
+                rtol=opt.rtol,
+                atol=opt.atol,
+                dense_output=True,
+                max_step=max_step,
+            )
+            if sol.status < 0:
+                raise SolverFailure(f"slip arc integration failed at tau={a}: {sol.message}")
+            dense = sol.sol
+            end = self._first_stop(slip, dense, sol.t, guard, rhs)
+            if end is not None:
+                pieces.append((a, end, dense))
+                x_end = float(dense(end)[0])
+                return Arc(slip, start, end, x0, v0, x_end, 0.0, _piecewise_evaluate(pieces))
+            pieces.append((a, b, dense))
+            y = sol.y[:, -1].copy()
+        return Arc(slip, start, stop, x0, v0, float(y[0]), float(y[1]), _piecewise_evaluate(pieces))
+
+    @staticmethod
+    def _first_stop(slip, dense, steps, guard, rhs) -> float | None:
+        """First ``tau`` after ``guard`` on this dense solution where ``slip * V`` reaches 0.
+
+        Per step: a sign change of ``V`` at the step ends, or a local minimum of
+        ``slip * V`` inside the step (zero of the acceleration) at which ``slip * V <= 0``
+        -- the double sign change a plain event function would miss.
+        """
+
+        def velocity(t):
+            return float(dense(t)[1])
+
+        def acceleration(t):
+            return float(rhs(t, dense(t))[1])
+
+        steps = np.asarray(steps, dtype=float)
+        if guard >= steps[-1]:
+            return None
+        if guard > steps[0]:
+            steps = np.concatenate(([guard], steps[steps > guard]))
+        va = slip * velocity(steps[0])
+        for a, b in itertools.pairwise(steps):
+            vb = slip * velocity(b)
+            aa, ab = slip * acceleration(a), slip * acceleration(b)
+            if aa < 0.0 < ab:
+                turn = _root(acceleration, a, b)
+                if slip * velocity(turn) <= 0.0:
+                    return _root(velocity, a, turn) if va > 0.0 else a
+            if vb <= 0.0:
+                if va > 0.0:
+                    return _root(velocity, a, b)
+                # First step after a start from rest (V ~ 0 at the guard): V rose to a
+                # maximum (acceleration + to -) and came back through zero after it.
+                if aa > 0.0 > ab:
+                    peak = _root(acceleration, a, b)
+                    if slip * velocity(peak) > 0.0:
+                        return _root(velocity, peak, b)
+                return a
+            va = vb
+        return None
+
+    # -- driver -----------------------------------------------------------------------
+    def run(
+        self, start: float, x0: float, v0: float, periods: int
+    ) -> tuple[list[Arc], np.ndarray, np.ndarray]:
+        """Integrate ``periods`` periods from ``start``; arcs and the state at each boundary.
+
+        Every arc ends at a period boundary at the latest, so boundary states are exact.
+        """
+        drive = self.drive
+        period = drive.period
+        arcs: list[Arc] = []
+        boundary_x = [x0]
+        boundary_v = [v0]
+        t, x, v = start, x0, v0
+        mode = FORWARD if v > 0 else BACKWARD if v < 0 else STICK
+        search_from = t
+        for j in range(periods):
+            t_end = start + (j + 1) * period
+            count = 0
+            while t < t_end:
+                count += 1
+                if count > self.options.max_arcs_per_period:
+                    raise SolverFailure(
+                        f"more than {self.options.max_arcs_per_period} arcs in period {j} "
+                        f"(chattering near tau={t:.6g})"
+                    )
+                if mode == STICK:
+                    exit_time, next_mode = self.stick_exit(max(search_from, t), t_end)
+                    arcs.append(_stick_arc(t, exit_time, x))
+                    t, v, mode = exit_time, 0.0, next_mode
+                    continue
+                arc = self.slip_arc(mode, t, x, v, t_end)
+                arcs.append(arc)
+                t, x, v = arc.stop, arc.x_stop, arc.v_stop
+                if arc.duration == 0.0:
+                    # Zero-length slip: static friction holds again; search past the guard.
+                    mode, search_from = STICK, t + self.options.start_guard
+                elif v == 0.0:
+                    mode, search_from = STICK, t
+            t = t_end  # exactly the boundary
+            boundary_x.append(x)
+            boundary_v.append(v)
+        return arcs, np.array(boundary_x), np.array(boundary_v)
+
+
+def _stick_arc(start: float, stop: float, x: float) -> Arc:
+    def evaluate(tau):
+        tau = np.asarray(tau, dtype=float)
+        return np.full_like(tau, x), np.zeros_like(tau)
+
+    return Arc(STICK, start, stop, x, 0.0, x, 0.0, evaluate)
+
+
+def _pieces(drive: Drive, start: float, stop: float, acceleration: Callable[[float], float]):
+    """Pieces of ``[start, stop]`` on which ``V`` is monotone (closed-form arcs).
+
+    Between extrema of ``FX`` the Coulomb slip acceleration is monotone, so it has at
+    most one zero there; splitting at that zero leaves ``V`` monotone on each piece.
+    Generated lazily: most arcs end within the first few pieces.
+    """
+    ends = [start, *drive.segment_ends(start, stop).tolist(), stop]
+    for a, b in itertools.pairwise(ends):
+        fa, fb = acceleration(a), acceleration(b)
+        if fa * fb < 0.0:
+            z = _root(acceleration, a, b)
+            if a < z < b:
+                yield a, z
+                yield z, b
+                continue
+        yield a, b
+
+
+def _piecewise_evaluate(pieces: list[tuple[float, float, object]]):
+    starts = np.array([p[0] for p in pieces])
+
+    def evaluate(tau):
+        tau = np.atleast_1d(np.asarray(tau, dtype=float))
+        index = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(pieces) - 1)
+        x = np.empty_like(tau)
+        v = np.empty_like(tau)
+        for i in np.unique(index):
+            mask = index == i
+            y = pieces[i][2](np.clip(tau[mask], pieces[i][0], pieces[i][1]))
+            x[mask], v[mask] = y[0], y[1]
+        return x, v
+
+    return evaluate
+
+
+def arc_time_in(arcs: list[Arc], start: float, stop: float) -> dict[int, float]:
+    """Time spent in each mode within ``[start, stop]``."""
+    totals = {STICK: 0.0, FORWARD: 0.0, BACKWARD: 0.0}
+    for arc in arcs:
+        overlap = min(arc.stop, stop) - max(arc.start, start)
+        if overlap > 0:
+            totals[arc.mode] += overlap
+    return totals
+
+
+def sample_arcs(arcs: list[Arc], period: float, per_period: int) -> tuple[np.ndarray, ...]:
+    """Time histories ``(tau, X, V)`` at ~``per_period`` points per period plus arc ends."""
+    taus, xs, vs = [], [], []
+    for arc in arcs:
+        if arc.duration <= 0.0:
+            continue
+        n = max(2, math.ceil(arc.duration / period * per_period) + 1)
+        tau = np.linspace(arc.start, arc.stop, n)
+        x, v = arc.evaluate(tau)
+        taus.append(tau)
+        xs.append(np.broadcast_to(x, tau.shape))
+        vs.append(np.broadcast_to(v, tau.shape))
+    if not taus:
+        return np.empty(0), np.empty(0), np.empty(0)
+    return np.concatenate(taus), np.concatenate(xs), np.concatenate(vs)

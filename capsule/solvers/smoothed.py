@@ -1,0 +1,119 @@
+"""The paper's method: arctan-smoothed friction (Eqs. 14, 15) integrated as one smooth ODE.
+
+``X'' = smoothed_acceleration(V, A, A', A'', mu, beta, eta, delta)`` from the derivation;
+near ``V = 0`` the friction slope ``(2/pi) mu N eta`` makes the system stiff, so an
+stiff-switching method (LSODA, default) or Radau is used. The default tolerances
+(``rtol = 1e-10``, ``atol = 1e-12``) keep the 6th significant digit of ``Xp`` fixed at
+``eta = 1e4`` (measured: tests and ``benchmarks/``).
+
+The smoothed laws never stick (``V = 0`` carries zero friction); for the mode fractions
+a velocity ``|V| <= stick_velocity`` (default ``10 / eta``) counts as stick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from capsule.solvers.drive import Drive
+
+
+@dataclass(frozen=True)
+class SmoothedOptions:
+    """Integrator settings of the smoothed solver.
+
+    method: ``Radau``, ``LSODA`` or ``BDF`` (stiff-capable scipy methods).
+    rtol, atol: integrator tolerances.
+    stick_velocity: ``|V|`` counted as stick in the mode fractions; ``None`` is ``10/eta``.
+    samples_per_period: samples used for fractions and histories.
+    """
+
+    method: str = "LSODA"
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    stick_velocity: float | None = None
+    samples_per_period: int = 2000
+
+    def __post_init__(self) -> None:
+        if self.method not in ("Radau", "LSODA", "BDF"):
+            raise ValueError(f"method must be Radau, LSODA or BDF, got {self.method!r}")
+        if not (self.rtol > 0 and self.atol > 0):
+            raise ValueError("rtol and atol must be > 0")
+
+
+class SmoothedFailure(RuntimeError):
+    pass
+
+
+class SmoothedSolver:
+    def __init__(self, drive: Drive, options: SmoothedOptions | None = None) -> None:
+        self.drive = drive
+        self.options = options or SmoothedOptions()
+
+    @property
+    def stick_velocity(self) -> float:
+        v = self.options.stick_velocity
+        return 10.0 / self.drive.params.eta if v is None else v
+
+    def _rhs(self):
+        drive = self.drive
+
+        def rhs(t, y):
+            return np.array([y[1], float(drive.smoothed_acceleration(t, y[1]))])
+
+        return rhs
+
+    def run(self, start: float, x0: float, v0: float, periods: int, record: bool = True):
+        """Integrate ``periods`` periods; samples ``(tau, X, V)`` and boundary states."""
+        opt, drive = self.options, self.drive
+        rhs = self._rhs()
+        period = drive.period
+        n = opt.samples_per_period
+        taus, xs, vs = [], [], []
+        bx, bv = [x0], [v0]
+        y = np.array([x0, v0], dtype=float)
+        for j in range(periods):
+            a, b = start + j * period, start + (j + 1) * period
+            grid = np.linspace(a, b, n + 1)
+            sol = solve_ivp(
+                rhs,
+                (a, b),
+                y,
+                method=opt.method,
+                rtol=opt.rtol,
+                atol=opt.atol,
+                t_eval=grid,
+                first_step=min(1e-6, period * 1e-6),
+            )
+            if sol.status < 0 or sol.t.size != grid.size:
+                raise SmoothedFailure(f"integration failed in period {j}: {sol.message}")
+            y = sol.y[:, -1].copy()
+            bx.append(float(y[0]))
+            bv.append(float(y[1]))
+            keep = slice(None) if j == 0 else slice(1, None)
+            taus.append(sol.t[keep])
+            xs.append(sol.y[0, keep])
+            vs.append(sol.y[1, keep])
+        return (np.concatenate(taus), np.concatenate(xs), np.concatenate(vs)), (
+            np.array(bx),
+            np.array(bv),
+        )
+
+    def fractions(self, tau: np.ndarray, velocity: np.ndarray, start: float, stop: float):
+        """Fractions of ``[start, stop]`` in stick / forward / backward (sampled, trapezoid)."""
+        mask = (tau >= start - 1e-12) & (tau <= stop + 1e-12)
+        t, v = tau[mask], velocity[mask]
+        if t.size < 2:
+            return math.nan, math.nan, math.nan
+        w = np.diff(t)
+        mid = 0.5 * (v[:-1] + v[1:])
+        total = stop - start
+        vs = self.stick_velocity
+        return (
+            float(w[np.abs(mid) <= vs].sum() / total),
+            float(w[mid > vs].sum() / total),
+            float(w[mid < -vs].sum() / total),
+        )
