@@ -138,6 +138,8 @@ def simulate(
     smoothed_options: SmoothedOptions | None = None,
     steady_tolerance: float | None = None,
     max_steady_periods: int = 5000,
+    ignore_lift_off: bool = False,
+    mirror: bool = False,
 ) -> SimulationResult:
     """Simulate ``periods`` rotor periods from ``(params.x0, params.v0)`` at ``tau = 0``.
 
@@ -153,6 +155,11 @@ def simulate(
             (as at ``Omega = Omegamax``) is not.
         steady_tolerance: ``|Xp - Xp(previous or steady)|`` below which the measured period
             counts as steady; default 1e-10 (exact) or 1e-7 (smoothed).
+        ignore_lift_off: integrate the planar model even where ``N < 0`` (for reproducing
+            published numbers computed that way). The regime stays ``lift_off`` and the
+            message says the numbers are outside the model's validity.
+        mirror: simulate the mirror-image robot (propelling force reversed, normal
+            reaction unchanged); its motion is the original's with ``X -> -X``.
     """
     if solver not in SOLVERS:
         raise ParameterError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -170,7 +177,7 @@ def simulate(
         raise ParameterError("rotor must be a RotorProfile (ConstantSpeed, PiecewiseAcceleration)")
     if steady_tolerance is None:
         steady_tolerance = 1e-10 if solver == "exact" else 1e-7
-    drive = Drive(params, rotor)
+    drive = Drive(params, rotor, mirror=bool(mirror))
     period = drive.period
     horizon = periods * period
     min_n, min_n_tau = drive.normal_reaction_min(0.0, horizon)
@@ -185,7 +192,8 @@ def simulate(
         "rotor": rotor,
     }
     nan = math.nan
-    if min_n < -liftoff_tolerance:
+    lifts_off = min_n < -liftoff_tolerance
+    if lifts_off and not ignore_lift_off:
         return SimulationResult(
             **common,
             displacement_per_period=nan,
@@ -240,7 +248,7 @@ def simulate(
 
     xp = float(bx[k + 1] - bx[k])
     previous = float(bx[k] - bx[k - 1]) if k >= 1 else nan
-    regime = _regime(forward, backward, exact=fractions_exact)
+    regime = Regime.LIFT_OFF if lifts_off else _regime(forward, backward, exact=fractions_exact)
     steady = (
         k >= 1
         and abs(xp - previous) <= steady_tolerance
@@ -248,6 +256,11 @@ def simulate(
     )
     extra: dict[str, Any] = {}
     message = "success"
+    if lifts_off:
+        message = (
+            f"lift-off ignored on request: N reaches {min_n:.6g} < 0 at tau={min_n_tau:.6g}; "
+            "Xp is the planar model extrapolated beyond its validity"
+        )
     if steady_state:
         if not drive.forces_periodic:
             message = "no steady state: the rotor angle does not advance by a multiple of 2 pi"

@@ -36,6 +36,7 @@ class Drive:
     params: Parameters
     rotor: RotorProfile
     grid_per_period: int = 64
+    mirror: bool = False  # the mirror-image robot: FX -> -FX with N unchanged (x -> -x)
     _f: dict = field(init=False, repr=False, compare=False)
     _phase: float = field(init=False, repr=False, compare=False)
     _amplitude: float = field(init=False, repr=False, compare=False)
@@ -58,6 +59,10 @@ class Drive:
     @property
     def constant_speed(self) -> bool:
         return isinstance(self.rotor, ConstantSpeed)
+
+    @property
+    def sign(self) -> float:
+        return -1.0 if self.mirror else 1.0
 
     @property
     def period(self) -> float:
@@ -89,7 +94,8 @@ class Drive:
     def forces(self, tau):
         """``(FX, N)`` at ``tau`` (Eqs. 9a, 9b with ``A''``)."""
         a, w, u = self.kinematics(tau)
-        return self._f["forces"](a, w, u, self.params.beta)
+        fx, n = self._f["forces"](a, w, u, self.params.beta)
+        return (-fx if self.mirror else fx), n
 
     def static_margins(self, tau):
         """``(FX - mu N, FX + mu N)``: stick holds while the first <= 0 <= the second."""
@@ -104,15 +110,32 @@ class Drive:
         return float(self.static_margins(tau)[1])
 
     def slip_acceleration(self, tau, velocity, slip: int):
-        """``X''`` in kinetic slip with direction ``slip`` (Coulomb or Stribeck, delta)."""
+        """``X''`` in kinetic slip with direction ``slip`` (Coulomb or Stribeck, delta).
+
+        Mirror image: ``x -> -x`` maps the mirrored robot onto the original, so its
+        acceleration is ``-a(-V, -slip)`` of the original (friction is odd in ``V``).
+        """
         a, w, u = self.kinematics(tau)
         p = self.params
-        return self._f["slip_acceleration"](velocity, a, w, u, p.mu, p.beta, p.delta, slip)[0]
+        s = self.sign
+        return (
+            s
+            * self._f["slip_acceleration"](s * velocity, a, w, u, p.mu, p.beta, p.delta, s * slip)[
+                0
+            ]
+        )
 
     def smoothed_acceleration(self, tau, velocity):
+        """``X''`` with the smoothed law (Eqs. 14-15); mirrored as ``slip_acceleration``."""
         a, w, u = self.kinematics(tau)
         p = self.params
-        return self._f["smoothed_acceleration"](velocity, a, w, u, p.mu, p.beta, p.eta, p.delta)[0]
+        s = self.sign
+        return (
+            s
+            * self._f["smoothed_acceleration"](s * velocity, a, w, u, p.mu, p.beta, p.eta, p.delta)[
+                0
+            ]
+        )
 
     def coulomb_arc(self, tau, tau0: float, x0: float, v0: float, slip: int):
         """Closed-form Coulomb arc from ``(tau0, x0, v0)``; ``(X, V, X'')`` at ``tau``.

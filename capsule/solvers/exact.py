@@ -86,6 +86,7 @@ class Arc:
     x_stop: float
     v_stop: float
     evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+    blocked: bool = False  # a slip that could not start (acceleration the wrong way)
 
     @property
     def duration(self) -> float:
@@ -103,7 +104,7 @@ class ExactSolver:
         self.drive = drive
         self.options = options or ExactOptions()
         method = self.options.arc_method
-        can_close = drive.constant_speed and drive.coulomb
+        can_close = drive.constant_speed and drive.coulomb and not drive.mirror
         if method == "closed_form" and not can_close:
             raise ValueError("closed-form arcs need constant speed and Coulomb friction")
         self.closed_form = can_close if method == "auto" else method == "closed_form"
@@ -154,7 +155,7 @@ class ExactSolver:
             tau = np.asarray(tau, dtype=float)
             return np.full_like(tau, x0), np.zeros_like(tau)
 
-        return Arc(slip, start, start, x0, 0.0, x0, 0.0, evaluate)
+        return Arc(slip, start, start, x0, 0.0, x0, 0.0, evaluate, blocked=True)
 
     def _closed_form_arc(self, slip: int, start: float, x0: float, v0: float, stop: float) -> Arc:
         drive = self.drive
@@ -303,8 +304,9 @@ class ExactSolver:
                 arc = self.slip_arc(mode, t, x, v, t_end)
                 arcs.append(arc)
                 t, x, v = arc.stop, arc.x_stop, arc.v_stop
-                if arc.duration == 0.0:
-                    # Zero-length slip: static friction holds again; search past the guard.
+                if arc.blocked:
+                    # The slip could not start: static friction holds; search past the
+                    # guard, or the same exit would be found again and again.
                     mode, search_from = STICK, t + self.options.start_guard
                 elif v == 0.0:
                     mode, search_from = STICK, t
