@@ -119,7 +119,7 @@ def _index_markup(sections: Sequence[Section]) -> str:
             where = "not in this build"
             page = "–"
         else:
-            where = f"@{label}" if label.startswith(("fig-", "tab-")) else f"#link(<{label}>)[§]"
+            where = f"@{label}"
             page = f"#context locate(<{label}>).page()"
         rows.append([item, markup.text(description), where, page])
     extra = sorted(set(located) - {item for item, _ in PAPER_ITEMS})

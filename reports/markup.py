@@ -30,23 +30,28 @@ def number(value: float | None, digits: int = 3, *, signed: bool = False) -> str
     """A fixed-point number, or an en dash for a missing value (None or NaN)."""
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
+    if round(value, digits) == 0:
+        value = 0.0  # no "-0.000"
     formatted = f"{value:+.{digits}f}" if signed else f"{value:.{digits}f}"
     if formatted.startswith("-"):
         formatted = "−" + formatted[1:]  # a true minus sign
     return formatted
 
 
-def scientific(value: float | None, digits: int = 2) -> str:
-    """``1.2 × 10^-3`` as Typst math, or an en dash for a missing value."""
+def scientific(value: float | None, digits: int = 1) -> str:
+    """``1.2 × 10^-3`` as Typst markup (``digits`` after the point), or an en dash."""
     if value is None or not math.isfinite(value):
         return "–"
     if value == 0:
         return "0"
     exponent = math.floor(math.log10(abs(value)))
     mantissa = value / 10**exponent
+    if round(abs(mantissa), digits) >= 10:
+        exponent, mantissa = exponent + 1, mantissa / 10
     if exponent == 0:
         return number(value, digits)
-    return f"${number(mantissa, digits)} times 10^({exponent})$"
+    sign = "-" if mantissa < 0 else ""
+    return f"${sign}{abs(mantissa):.{digits}f} times 10^({exponent})$"
 
 
 def table(
@@ -56,11 +61,24 @@ def table(
     align: str | None = None,
     caption: str | None = None,
     label: str | None = None,
+    groups: Sequence[tuple[str, int]] | None = None,
 ) -> str:
-    """A Typst table (cells are markup already), in a ``figure`` when captioned."""
+    """A Typst table (cells are markup already), in a ``figure`` when captioned.
+
+    ``groups``: an optional first header row of ``(title, columns spanned)`` cells.
+    """
     columns = len(header)
     align = align or "(" + ", ".join(["left"] + ["right"] * (columns - 1)) + ")"
-    cells = [f"table.header({', '.join(f'[*{h}*]' for h in header)})"]
+    head = [f"[*{h}*]" for h in header]
+    if groups:
+        if sum(span for _, span in groups) != columns:
+            raise ValueError("header groups must span all columns")
+        group_cells = [
+            f"table.cell(colspan: {span}, align: center)[*{title}*]" if span > 1 else f"[*{title}*]"
+            for title, span in groups
+        ]
+        head = [*group_cells, *head]
+    cells = [f"table.header({', '.join(head)})"]
     for row in rows:
         if len(row) != columns:
             raise ValueError(f"row has {len(row)} cells, header has {columns}: {row}")

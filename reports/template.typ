@@ -46,6 +46,7 @@
   }
   set math.equation(numbering: none)
   show figure.where(kind: table): set figure.caption(position: top)
+  show table: set text(size: 9pt)
   set figure(gap: 0.8em)
   show figure: set block(breakable: false)
   show link: set text(fill: rgb("#1f4e79"))

@@ -102,6 +102,8 @@ def build(ctx: BuildContext) -> Section:
     settings_rows = []
     for key, section in ctx.results.items():
         for name, value in sorted(section.numbers.get("settings", {}).items()):
+            if isinstance(value, dict):
+                value = ", ".join(f"{k} = {v}" for k, v in sorted(value.items()))
             settings_rows.append([markup.text(key), markup.text(name), markup.text(value)])
     if settings_rows:
         out.append(

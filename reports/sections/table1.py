@@ -1,13 +1,252 @@
-"""Section: Table 1 and the Figure 10 quotes (placeholder until its capability lands)."""
+"""Section: Table 1 and the Figure 10 quotes, paper against smoothed against exact.
+
+Table 1 (paper, Sec. 4): Coulomb friction, mu = 0.4, beta = 0.3, zero initial
+conditions, k = 2, smoothed with eta = 1e4. Its rows labelled 1.59 and 1.94 are
+Omega2 and Omegamax unrounded (their tau_p, 3.96 and 3.24, say so); both the labelled
+and the unrounded speeds are simulated here, so the reader sees which one the paper ran.
+The Figure 10 quotes come from ``capsule.paper_cases`` (the simulator's record of what
+parameters the paper's runs used).
+"""
 
 from __future__ import annotations
 
-from reports.sections import BuildContext, Section, require
+import dataclasses
+import math
+from typing import Any
+
+from capsule.limits import characteristic_limits
+from capsule.parameters import Parameters
+from derivation import paper
+from reports import markup
+from reports.sections import BuildContext, Section, Unavailable, require
 
 KEY = "table1"
 TITLE = "Table 1 and the Figure 10 quotes"
 
+MU, BETA, K = 0.4, 0.3, 2
+
+
+def _run(simulate: Any, params: Parameters, solver: str, k: int = K) -> dict[str, Any]:
+    result = simulate(params, solver=solver, k=k, record=False)
+    return {
+        "tau_p": result.tau_p,
+        "Xp": result.Xp,
+        "Vp": result.Vp,
+        "regime": None if result.regime is None else result.regime.value,
+        "status": result.status,
+        "message": result.message,
+    }
+
+
+def _diff(a: float | None, b: float | None) -> float | None:
+    if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
+        return None
+    return a - b
+
+
+def table1_rows(simulate: Any) -> list[dict[str, Any]]:
+    """Each paper row: the speed it was labelled with and the speed it was run at."""
+    limits = characteristic_limits(MU, BETA)
+    actual = {1.30: 1.3, 1.59: limits["omega2"], 1.70: 1.7, 1.94: limits["omega_max"]}
+    rows = []
+    for label, (tau_p, xp, vp) in sorted(paper.TABLE1.items()):
+        omega = float(actual[label])
+        params = Parameters(mu=MU, beta=BETA, omega=omega)
+        row: dict[str, Any] = {
+            "label": label,
+            "omega": omega,
+            "omega_name": {1.59: "Omega2", 1.94: "Omegamax"}.get(label, f"{label}"),
+            "paper": {"tau_p": tau_p, "Xp": xp, "Vp": vp},
+            "smoothed": _run(simulate, params, "smoothed"),
+            "exact": _run(simulate, params, "exact"),
+        }
+        if not math.isclose(omega, label):
+            labelled = Parameters(mu=MU, beta=BETA, omega=label)
+            row["smoothed_at_label"] = _run(simulate, labelled, "smoothed")
+        rows.append(row)
+    return rows
+
+
+def _table1_markup(rows: list[dict[str, Any]]) -> str:
+    n = markup.number
+    main_rows = []
+    for row in rows:
+        p, s, e = row["paper"], row["smoothed"], row["exact"]
+        if row["label"] in (1.30, 1.70):
+            omega_cell = n(row["omega"], 2)
+        else:
+            name = "Omega_2" if row["label"] == 1.59 else 'Omega_"max"'
+            omega_cell = f"{n(row['omega'], 6)} (${name}$)"
+        main_rows.append(
+            [
+                n(row["label"], 2),
+                omega_cell,
+                n(p["tau_p"], 2),
+                n(s["tau_p"], 4),
+                n(p["Xp"], 3),
+                n(s["Xp"], 4),
+                n(e["Xp"], 4),
+                n(p["Vp"], 3),
+                n(s["Vp"], 4),
+                n(e["Vp"], 4),
+            ]
+        )
+    header = ["label", "run at", "paper", "here"] + ["paper", "smoothed", "exact"] * 2
+    groups = [("$Omega$", 2), ("$tau_p$", 2), ("$X_p$", 3), ("$V_p$", 3)]
+    out = markup.table(
+        header,
+        main_rows,
+        groups=groups,
+        caption="Table 1 of the paper reproduced: Coulomb friction, $mu = 0.4$, "
+        "$beta = 0.3$, $X(0) = V(0) = 0$, $alpha_0 = 0$, measured period $k = 2$ (Eq. 16). "
+        "Smoothed: Eq. (14) with $eta = 10^4$ (the paper's method); exact: stick-slip "
+        "(Filippov), the limit $eta -> infinity$.",
+        label="tab-table1",
+    )
+    diff_rows = []
+    for row in rows:
+        p, s, e = row["paper"], row["smoothed"], row["exact"]
+        at_label = row.get("smoothed_at_label")
+        diff_rows.append(
+            [
+                n(row["label"], 2),
+                n(_diff(round(s["Xp"], 3), p["Xp"]), 3, signed=True),
+                n(_diff(round(s["Vp"], 3), p["Vp"]), 3, signed=True),
+                markup.scientific(_diff(e["Xp"], s["Xp"])),
+                markup.scientific(_diff(e["Vp"], s["Vp"])),
+                n(at_label["tau_p"], 2) if at_label else "(same)",
+                n(at_label["Xp"], 3) if at_label else "(same)",
+            ]
+        )
+    out += markup.table(
+        ["label", "$X_p$", "$V_p$", "$X_p$", "$V_p$", "$tau_p$", "$X_p$"],
+        diff_rows,
+        groups=[("", 1), ("smoothed − paper", 2), ("exact − smoothed", 2), ("at the label", 2)],
+        caption="Differences. The smoothed values rounded to the paper's digits, minus the "
+        "paper's; exact minus smoothed (the cost of the smoothing: the smoothed box creeps "
+        "where the exact one sticks); and, for the rows labelled 1.59 and 1.94, the smoothed "
+        "run at the labelled speed itself, whose $tau_p$ and $X_p$ do not match the paper's.",
+        label="tab-table1-diff",
+    )
+    return out
+
+
+def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
+    """The Figure 10 quotes, from ``capsule.paper_cases`` (the simulator's findings)."""
+    try:
+        cases = require("capsule.paper_cases")
+    except Unavailable as gap:
+        return ctx.unavailable("the Figure 10 quotes (capsule.paper_cases)", gap.reason), {}
+    builder = getattr(cases, "figure10_quotes", None) or getattr(cases, "FIGURE10", None)
+    if builder is None:
+        return ctx.unavailable(
+            "the Figure 10 quotes",
+            "capsule.paper_cases has neither figure10_quotes() nor FIGURE10 in this build",
+        ), {}
+    quotes = builder() if callable(builder) else builder
+    return _figure10_from_quotes(ctx, simulate, quotes)
+
+
+def _figure10_from_quotes(
+    ctx: BuildContext, simulate: Any, quotes: Any
+) -> tuple[str, dict[str, Any]]:
+    n = markup.number
+    rows, numbers, notes = [], {}, []
+    for quote in quotes:
+        q = quote if isinstance(quote, dict) else dataclasses.asdict(quote)
+        params = q.get("parameters")
+        if params is None:
+            params = Parameters(**{k: q[k] for k in ("mu", "beta", "omega") if k in q})
+        elif isinstance(params, dict):
+            params = Parameters(**params)
+        k = int(q.get("k", K))
+        smoothed = _run(simulate, params, "smoothed", k)
+        exact = _run(simulate, params, "exact", k)
+        name = str(q.get("name") or q.get("label") or q.get("case"))
+        numbers[name] = {
+            "parameters": params.as_dict(),
+            "k": k,
+            "paper": {"Xp": q.get("Xp"), "Vp": q.get("Vp")},
+            "smoothed": smoothed,
+            "exact": exact,
+            "note": q.get("note") or q.get("finding"),
+        }
+        if numbers[name]["note"]:
+            notes.append(f"- {markup.text(name)}: {markup.text(numbers[name]['note'])}\n")
+        rows.append(
+            [
+                markup.text(name),
+                f"{n(params.omega, 4)}, {n(params.beta, 4)}",
+                n(q.get("Xp"), 3),
+                n(smoothed["Xp"], 4),
+                n(exact["Xp"], 4),
+                n(q.get("Vp"), 3),
+                n(smoothed["Vp"], 4),
+                n(exact["Vp"], 4),
+            ]
+        )
+    out = markup.table(
+        ["case", "$Omega$, $beta$ run"] + ["paper", "smoothed", "exact"] * 2,
+        rows,
+        groups=[("", 2), ("$X_p$", 3), ("$V_p$", 3)],
+        caption="The values quoted with Figure 10 (Sec. 4), with the parameters the "
+        "simulator found the paper's runs used ($mu = 0.4$ unless stated, Coulomb, "
+        "$eta = 10^4$ for the smoothed column).",
+        label="tab-figure10",
+    )
+    if notes:
+        out += markup.paragraph("What the paper's labels say and what its numbers show:")
+        out += "".join(notes) + "\n"
+    ctx.paper_item("Fig. 10 quotes", "tab-figure10")
+    return out, numbers
+
 
 def build(ctx: BuildContext) -> Section:
-    require("capsule.simulate")
-    return Section(KEY, TITLE, "")
+    sim = require("capsule.simulate", "simulate")
+    smoothed_options = require("capsule.solvers.smoothed", "SmoothedOptions")
+    exact_options = require("capsule.solvers.exact", "ExactOptions")
+    rows = table1_rows(sim.simulate)
+    mismatches = [
+        f"{row['label']:.2f}"
+        for row in rows
+        for key, digits in (("tau_p", 2), ("Xp", 3), ("Vp", 3))
+        if row["smoothed"][key] is None or round(row["smoothed"][key], digits) != row["paper"][key]
+    ]
+    if mismatches:
+        verdict = (
+            "The smoothed solver here does *not* reproduce every printed digit: rows "
+            + ", ".join(sorted(set(mismatches)))
+            + " differ (see @tab-table1-diff)."
+        )
+    else:
+        verdict = (
+            "The smoothed solver here reproduces every printed digit of $tau_p$, $X_p$ and "
+            "$V_p$ when the rows labelled 1.59 and 1.94 are run at $Omega_2$ and "
+            '$Omega_"max"$ unrounded.'
+        )
+    out = [
+        markup.paragraph(
+            "The paper integrates Eq. (7) with the smoothed Coulomb law (14) and",
+            "$eta = 10^4$ from rest, and measures the third period ($k = 2$).",
+            verdict,
+            "At the labelled speeds themselves the periods and displacements differ in the",
+            "printed digits (last two columns of @tab-table1-diff).",
+        ),
+        _table1_markup(rows),
+    ]
+    ctx.paper_item("Table 1", "tab-table1")
+    out.append("== The Figure 10 quotes\n")
+    fig10, fig10_numbers = _figure10_markup(ctx, sim.simulate)
+    out.append(fig10)
+    numbers = {
+        "table1": {f"{row['label']:.2f}": row for row in rows},
+        "table1_digits_reproduced": not mismatches,
+        "figure10": fig10_numbers,
+        "settings": {
+            "k": K,
+            "eta": 1e4,
+            "smoothed": dataclasses.asdict(smoothed_options.SmoothedOptions()),
+            "exact": dataclasses.asdict(exact_options.ExactOptions()),
+        },
+    }
+    return Section(KEY, TITLE, "".join(out), numbers=numbers)

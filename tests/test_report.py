@@ -1,0 +1,112 @@
+"""The PDF report: it builds, opens, has its sections, Table 1's values and its figures,
+and two ``--quick`` builds are byte-identical.
+
+Both quick builds run once per module (``--quick``: coarse grids, few stages).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pypdf
+import pytest
+
+from derivation import paper
+from reports.build import PAPER_ITEMS, build_report
+from reports.sections import default_sections
+
+
+@pytest.fixture(scope="module")
+def builds(tmp_path_factory: pytest.TempPathFactory) -> tuple:
+    first = build_report(tmp_path_factory.mktemp("a") / "report.pdf", quick=True)
+    second = build_report(tmp_path_factory.mktemp("b") / "report.pdf", quick=True)
+    return first, second
+
+
+@pytest.fixture(scope="module")
+def pdf_text(builds: tuple) -> str:
+    reader = pypdf.PdfReader(builds[0].pdf)
+    return "\n".join(page.extract_text() for page in reader.pages)
+
+
+def test_two_quick_builds_are_byte_identical(builds: tuple) -> None:
+    first, second = builds
+    assert first.pdf.read_bytes() == second.pdf.read_bytes()
+    figures_a = sorted(p.name for p in (first.files_dir / "figures").glob("*"))
+    figures_b = sorted(p.name for p in (second.files_dir / "figures").glob("*"))
+    assert figures_a == figures_b
+    for name in figures_a:
+        assert (first.files_dir / "figures" / name).read_bytes() == (
+            second.files_dir / "figures" / name
+        ).read_bytes(), name
+
+
+def test_pdf_opens_and_counts_its_pages(builds: tuple) -> None:
+    reader = pypdf.PdfReader(builds[0].pdf)
+    assert len(reader.pages) == builds[0].pages
+    assert builds[0].pages >= 5
+
+
+def test_no_section_failed(builds: tuple) -> None:
+    assert builds[0].failed == [], builds[0].status
+
+
+def test_section_titles_are_in_the_text(builds: tuple, pdf_text: str) -> None:
+    flat = " ".join(pdf_text.split()).replace("’", "'")
+    for section in builds[0].sections.values():
+        assert " ".join(section.title.split()) in flat, section.title
+    assert "Where the paper's figures and tables appear" in flat
+
+
+def test_table1_paper_values_and_reproduction_are_in_the_text(builds: tuple, pdf_text: str) -> None:
+    for tau_p, xp, vp in paper.TABLE1.values():
+        for value in (f"{tau_p:.2f}", f"{xp:.3f}", f"{vp:.3f}"):
+            assert value in pdf_text, value
+    table1 = builds[0].sections["table1"]
+    rows = table1.numbers["table1"]
+    assert set(rows) == {f"{label:.2f}" for label in paper.TABLE1}
+    for label, row in rows.items():
+        # The smoothed solver reproduces the printed digits (paper Table 1, at Omega2 and
+        # Omegamax unrounded for the rows labelled 1.59 and 1.94); tolerance: half a unit
+        # in the last printed digit.
+        assert abs(row["smoothed"]["Xp"] - row["paper"]["Xp"]) <= 5e-4, label
+        assert abs(row["smoothed"]["Vp"] - row["paper"]["Vp"]) <= 5e-4, label
+        assert f"{row['smoothed']['Xp']:.4f}" in pdf_text
+        assert f"{row['exact']['Xp']:.4f}" in pdf_text
+
+
+def test_figures_are_embedded_as_vector_objects(builds: tuple) -> None:
+    record = json.loads(builds[0].json_path.read_text())
+    figures = [f for s in record["sections"].values() for f in s["figures"]]
+    reader = pypdf.PdfReader(builds[0].pdf)
+    forms = 0
+    for page in reader.pages:
+        xobjects = page.get("/Resources", {}).get("/XObject", {})
+        for ref in xobjects.values():
+            if ref.get_object().get("/Subtype") == "/Form":
+                forms += 1
+    assert forms >= len(figures)
+    for figure in figures:
+        path = builds[0].files_dir / figure["file"]
+        assert path.read_bytes().startswith(b"%PDF"), path
+
+
+def test_json_beside_the_pdf_has_numbers_and_run_times(builds: tuple) -> None:
+    record = json.loads(builds[0].json_path.read_text())
+    assert record["pages"] == builds[0].pages
+    assert set(record["sections"]) == {s.key for s in builds[0].sections.values()}
+    assert record["run_times_s"]["total"] > 0
+    assert set(record["paper_index"]) == {item for item, _ in PAPER_ITEMS}
+    assert record["paper_index"]["Table 1"] == "tab-table1"
+
+
+def test_run_times_are_not_in_the_pdf(builds: tuple, pdf_text: str) -> None:
+    """Machine-dependent numbers stay out of the PDF (they live in the JSON)."""
+    assert "run_times_s" in pdf_text.replace("\n", "")
+    total = builds[0].run_times_s["total"]
+    assert f"{total:.3f}" not in pdf_text
+
+
+def test_default_sections_have_distinct_keys() -> None:
+    keys = [builder.__module__ for builder in default_sections()]
+    assert len(keys) == len(set(keys))
