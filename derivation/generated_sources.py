@@ -41,6 +41,25 @@ def smoothed_acceleration(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta):
     return acceleration, propelling_force, normal_reaction
 """,
     ),
+    'smoothed_jacobian': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'eta', 'delta'),
+        ('acceleration', 'd_acceleration_dV'),
+        """\
+def smoothed_jacobian(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = (1.0/((delta*np.abs(V) + 1.0)))
+    _cse3 = _cse2*np.arctan(V*eta)
+    _cse4 = beta*np.sin(alpha)
+    _cse5 = ((alpha_d)*(alpha_d))
+    _cse6 = beta*np.cos(alpha)
+    _cse7 = _cse4*_cse5 + _cse4*alpha_dd + _cse5*_cse6 - _cse6*alpha_dd
+    _cse8 = 2.0*mu*(-_cse0 + _cse7 - 1.0)/3.141592653589793
+    acceleration = _cse1*(_cse3*_cse8 + _cse7)
+    d_acceleration_dV = -_cse1*_cse2*_cse8*(_cse3*delta*np.sign(V) - eta/(((V)*(V))*((eta)*(eta)) + 1.0))
+    return acceleration, d_acceleration_dV
+""",
+    ),
     'slip_acceleration': (
         ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'delta', 'slip'),
         ('acceleration', 'propelling_force', 'normal_reaction'),

@@ -11,6 +11,9 @@ Functions (all dimensionless, paper's scaling; primes are ``d/dtau``):
 ``smoothed_acceleration(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta)``
     -> ``acceleration`` X'' with arctan-smoothed Stribeck friction (Eq. 15; ``delta = 0``
     is smoothed Coulomb, Eq. 14), ``propelling_force``, ``normal_reaction``.
+``smoothed_jacobian(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta)``
+    -> ``acceleration`` (as above) and ``d_acceleration_dV``, its derivative in ``V``
+    (the stiff direction; Newton iterations of implicit integrators).
 ``slip_acceleration(V, alpha, alpha_d, alpha_dd, mu, beta, delta, slip)``
     -> ``acceleration`` X'' in slip with direction ``slip = +-1`` and kinetic friction
     ``slip mu N / (1 + delta |V|)`` (Eq. 7 for ``delta = 0``), ``propelling_force``,
@@ -88,6 +91,11 @@ def derive_sources() -> dict[str, GeneratedSource]:
             "smoothed_acceleration",
             (V, *kinematics, mu, beta, eta, delta),
             {"acceleration": smoothed, "propelling_force": fx, "normal_reaction": normal},
+        ),
+        generate_source(
+            "smoothed_jacobian",
+            (V, *kinematics, mu, beta, eta, delta),
+            {"acceleration": smoothed, "d_acceleration_dV": sp.diff(smoothed, V)},
         ),
         generate_source(
             "slip_acceleration",

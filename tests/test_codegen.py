@@ -84,6 +84,9 @@ def _reference_expressions(name: str) -> list[sp.Expr]:
     if name == "smoothed_acceleration":
         smoothed = eqs.acceleration.subs(friction_force, friction.smoothed_stribeck(V, normal))
         return [smoothed, fx, normal]
+    if name == "smoothed_jacobian":
+        smoothed = eqs.acceleration.subs(friction_force, friction.smoothed_stribeck(V, normal))
+        return [smoothed, sp.diff(smoothed, V)]
     if name == "slip_acceleration":
         kinetic = slip * mu * normal / (1 + delta * sp.Abs(V))
         return [eqs.acceleration.subs(friction_force, kinetic), fx, normal]
