@@ -1,13 +1,286 @@
-"""Section: Beyond the paper (placeholder until its capability lands)."""
+"""Section: beyond the paper — exact against smoothed friction, steady state against the
+k = 5 transient, and the Stribeck comparison, all from ``capsule.simulate``.
+
+* eta convergence: the smoothed solver's Xp approaches the exact stick-slip Xp as eta
+  grows; the gap is measured for eta = 1e2 .. 1e6 and its slope fitted (log-log);
+* creep below Omega1: from rest the exact box never moves (Xp = 0 exactly), the
+  smoothed box creeps because Eqs. (14)-(15) give no friction at V = 0;
+* steady state: at small mu the box never sticks and k = 5 is still a transient; the
+  periodic steady state (fixed point of the period map) is compared with it;
+* Stribeck against Coulomb (paper, Sec. 4 and Fig. 13: "from about 50% for Omega = 1.3
+  to about 20% for Omega ~ 1.94" for delta = 2).
+"""
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from capsule.limits import characteristic_limits
+from capsule.parameters import Parameters
+from reports import markup
 from reports.sections import BuildContext, Section, require
 
 KEY = "beyond"
-TITLE = "Beyond the paper"
+TITLE = "Beyond the paper: exact stick-slip, steady states, Stribeck"
+
+ETAS = (1e2, 1e3, 1e4, 1e5, 1e6)
+MU, BETA = 0.4, 0.3
+
+
+def _eta_convergence(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
+    n = markup.number
+    limits = characteristic_limits(MU, BETA)
+    speeds = (1.0, 1.3) if ctx.quick else (1.0, 1.3, 1.7)
+    etas = ETAS[:3] if ctx.quick else ETAS
+    k = 5
+    data: dict[str, Any] = {}
+    rows = []
+    fig, ax = plt.subplots(figsize=(5.2, 3.2))
+    for omega in speeds:
+        exact = simulate(Parameters(omega=omega), solver="exact", k=k, record=False)
+        gaps, values = [], []
+        for eta in etas:
+            smoothed = simulate(
+                Parameters(omega=omega, eta=eta), solver="smoothed", k=k, record=False
+            )
+            values.append(smoothed.Xp)
+            gaps.append(abs(smoothed.Xp - exact.Xp))
+        slope = float(np.polyfit(np.log10(etas), np.log10(gaps), 1)[0])
+        data[f"{omega:.2f}"] = {
+            "exact_Xp": exact.Xp,
+            "exact_regime": exact.regime.value,
+            "smoothed_Xp": dict(zip([f"{e:.0e}" for e in etas], values, strict=True)),
+            "gap": dict(zip([f"{e:.0e}" for e in etas], gaps, strict=True)),
+            "loglog_slope": slope,
+            "gap_decreasing": bool(np.all(np.diff(gaps) < 0)),
+        }
+        ax.loglog(etas, gaps, marker="o", label=f"Ω = {omega:g} (slope {slope:.2f})")
+        for eta, value, gap in zip(etas, values, gaps, strict=True):
+            rows.append(
+                [
+                    n(omega, 2),
+                    markup.scientific(eta, 0),
+                    n(value, 6),
+                    n(exact.Xp, 6),
+                    markup.scientific(gap),
+                ]
+            )
+    ax.set_xlabel("smoothing η")
+    ax.set_ylabel("|Xp smoothed − Xp exact|")
+    ax.grid(True, which="both", linewidth=0.3)
+    ax.legend()
+    fig.tight_layout()
+    figure = ctx.figure(
+        fig,
+        "eta-convergence",
+        caption="Gap between the smoothed (Eq. 14) and the exact stick-slip displacement "
+        "per period against $eta$: Coulomb, $mu = 0.4$, $beta = 0.3$, $k = 5$, from rest. "
+        f"$Omega = 1.0 < Omega_1 = {n(limits['omega1'], 4)}$ is pure creep (exact "
+        "$X_p = 0$).",
+        width="75%",
+    )
+    slopes = ", ".join(f"{data[f'{o:.2f}']['loglog_slope']:.2f}" for o in speeds)
+    monotone = all(v["gap_decreasing"] for v in data.values())
+    trend = "shrinks steadily (at every step)" if monotone else "does *not* shrink at every step"
+    text = markup.paragraph(
+        "The smoothed laws (14)-(15) are the paper's method; the exact solver treats stick",
+        "as a set-valued friction force (Filippov) and is their limit $eta -> infinity$. The",
+        f"gap {trend} as $eta$ grows; fitted log-log slopes {slopes} for",
+        f"$Omega = {', '.join(f'{o:g}' for o in speeds)}$ (a slope of $-1$ is a gap",
+        "proportional to $1 \\/ eta$).",
+    )
+    table = markup.table(
+        ["$Omega$", "$eta$", "$X_p$ smoothed", "$X_p$ exact", "gap"],
+        rows,
+        caption="Convergence of the smoothed solver to the exact one (Coulomb, "
+        "$mu = 0.4$, $beta = 0.3$, $k = 5$).",
+        label="tab-eta-convergence",
+    )
+    return text + figure + table, data
+
+
+def _creep(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
+    omega = 1.0
+    periods = 6
+    fig, ax = plt.subplots(figsize=(5.2, 3.0))
+    data = {}
+    for eta in (1e2, 1e3, 1e4):
+        result = simulate(
+            Parameters(omega=omega, eta=eta),
+            solver="smoothed",
+            k=periods - 1,
+            samples_per_period=200,
+        )
+        ax.plot(result.tau, result.X, label=f"smoothed, η = {eta:.0e}")
+        data[f"{eta:.0e}"] = {"Xp": result.Xp, "X_end": float(result.X[-1])}
+    exact = simulate(Parameters(omega=omega), solver="exact", k=periods - 1, samples_per_period=200)
+    ax.plot(exact.tau, exact.X, color="black", linewidth=1.5, label="exact (sticks)")
+    data["exact"] = {"Xp": exact.Xp, "X_end": float(exact.X[-1]), "regime": exact.regime.value}
+    ax.set_xlabel("τ")
+    ax.set_ylabel("X")
+    ax.legend()
+    fig.tight_layout()
+    figure = ctx.figure(
+        fig,
+        "creep-below-omega1",
+        caption="Creep below $Omega_1$: $X(tau)$ from rest at $Omega = 1.0$, Coulomb, "
+        "$mu = 0.4$, $beta = 0.3$, six periods. The exact box stays at rest "
+        f"(regime {markup.text(exact.regime.value)}, $X_p = {markup.number(exact.Xp, 1)}$); "
+        f"the smoothed box drifts by about ${markup.number(data['1e+04']['Xp'] * 1e4, 1)} \\/ eta$ "
+        "per period.",
+        width="75%",
+    )
+    return figure, data
+
+
+def _steady_state(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
+    n = markup.number
+    mus = (0.02, 0.05, 0.4) if ctx.quick else (0.02, 0.03, 0.05, 0.1, 0.2, 0.4)
+    rows, data = [], {}
+    for mu in mus:
+        result = simulate(Parameters(mu=mu), solver="exact", k=5, steady_state=True, record=False)
+        steady_xp = result.steady_displacement_per_period
+        data[f"{mu:g}"] = {
+            "Xp_k5": result.Xp,
+            "Xp_k4": result.previous_displacement_per_period,
+            "steady_Xp": steady_xp,
+            "steady": result.steady,
+            "periods_to_steady": result.steady_periods,
+            "stick_fraction": result.stick_fraction,
+            "regime": result.regime.value,
+        }
+        rel = None if steady_xp in (None, 0) else (result.Xp - steady_xp) / steady_xp
+        rows.append(
+            [
+                n(mu, 2),
+                n(result.Xp, 4),
+                n(steady_xp, 4),
+                n(None if rel is None else 100 * rel, 1),
+                n(result.stick_fraction, 3),
+                "yes" if result.steady else "*no*",
+            ]
+        )
+    fig, ax = plt.subplots(figsize=(5.2, 3.0))
+    for mu in (0.02, 0.05, 0.1):
+        result = simulate(
+            Parameters(mu=mu), solver="exact", k=29 if ctx.quick else 59, record=False
+        )
+        per_period = np.diff(result.boundary_X)
+        ax.plot(np.arange(per_period.size), per_period, marker=".", label=f"μ = {mu:g}")
+    ax.axvline(5, color="grey", linestyle=":", linewidth=1)
+    ax.set_xlabel("period index k")
+    ax.set_ylabel("X((k+1)τp) − X(kτp)")
+    ax.legend()
+    fig.tight_layout()
+    figure = ctx.figure(
+        fig,
+        "transient-small-mu",
+        caption="Displacement of each period from rest, exact Coulomb solver, "
+        "$beta = 0.3$, $Omega = 1.7$: at small $mu$ the box never sticks and the motion "
+        "settles slowly; the dotted line is $k = 5$, the paper's measured period.",
+        width="75%",
+    )
+    table = markup.table(
+        [
+            "$mu$",
+            "$X_p$ at $k = 5$",
+            "steady $X_p$",
+            "$k = 5$ − steady",
+            "stick fraction",
+            "steady at $k = 5$",
+        ],
+        rows,
+        caption="The $k = 5$ measure against the periodic steady state (fixed point of the "
+        "period map), exact Coulomb, $beta = 0.3$, $Omega = 1.7$.",
+        label="tab-steady",
+    )
+    text = markup.paragraph(
+        "The paper measures the sixth period ($k = 5$) on its maps. Where the box sticks",
+        "once per period the motion forgets its start and $k = 5$ is steady; at small",
+        "$mu$ it never sticks, velocity carries over from period to period, and $k = 5$",
+        "is still a transient:",
+    )
+    return text + table + figure, data
+
+
+def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
+    n = markup.number
+    limits = characteristic_limits(MU, BETA)
+    speeds = (
+        (1.3, limits["omega_max"])
+        if ctx.quick
+        else (1.3, limits["omega2"], 1.7, limits["omega_max"])
+    )
+    k = 2
+    rows, data = [], {}
+    for omega in speeds:
+        reference: dict[str, float] = {}
+        for delta in (0, 1, 2, 3):
+            params = Parameters(
+                omega=omega, friction="stribeck" if delta else "coulomb", delta=float(delta)
+            )
+            smoothed = simulate(params, solver="smoothed", k=k, record=False)
+            exact = simulate(params, solver="exact", k=k, record=False)
+            if delta == 0:
+                reference = {"smoothed": smoothed.Xp, "exact": exact.Xp}
+            gain_s = 100 * (smoothed.Xp / reference["smoothed"] - 1)
+            gain_e = 100 * (exact.Xp / reference["exact"] - 1)
+            data[f"omega={omega:.6f},delta={delta}"] = {
+                "smoothed_Xp": smoothed.Xp,
+                "exact_Xp": exact.Xp,
+                "smoothed_gain_percent": gain_s,
+                "exact_gain_percent": gain_e,
+            }
+            rows.append(
+                [
+                    n(omega, 4),
+                    str(delta),
+                    n(smoothed.Xp, 4),
+                    n(gain_s, 1),
+                    n(exact.Xp, 4),
+                    n(gain_e, 1),
+                ]
+            )
+    gain_13 = data[f"omega={1.3:.6f},delta=2"]["smoothed_gain_percent"]
+    gain_max = data[f"omega={limits['omega_max']:.6f},delta=2"]["smoothed_gain_percent"]
+    text = markup.paragraph(
+        "The paper (Sec. 4) compares Stribeck friction with Coulomb friction on the",
+        'Table 1 speeds and finds, for $delta = 2$, relative differences "from about 50%',
+        'for $Omega = 1.3$ to about 20% for $Omega approx 1.94$". Recomputed with the',
+        f"paper's method: {n(gain_13, 1)} % at $Omega = 1.3$ and {n(gain_max, 1)} % at",
+        '$Omega_"max"$; the exact solver agrees to within a few percent.',
+    )
+    table = markup.table(
+        ["$Omega$", "$delta$", "$X_p$ smoothed", "vs Coulomb [%]", "$X_p$ exact", "vs Coulomb [%]"],
+        rows,
+        caption="Stribeck ($delta = 1, 2, 3$) against Coulomb ($delta = 0$) friction: "
+        "$mu = 0.4$, $beta = 0.3$, $k = 2$ as in Table 1, smoothed with $eta = 10^4$ and "
+        "exact.",
+        label="tab-stribeck",
+    )
+    return text + table, data
 
 
 def build(ctx: BuildContext) -> Section:
-    require("capsule.simulate")
-    return Section(KEY, TITLE, "")
+    sim = require("capsule.simulate", "simulate")
+    out, numbers = [], {}
+    parts = (
+        ("Exact against smoothed friction", "eta_convergence", _eta_convergence),
+        ("Creep below $Omega_1$", "creep", _creep),
+        ("Steady state against the $k = 5$ transient", "steady_state", _steady_state),
+        ("Stribeck against Coulomb friction", "stribeck", _stribeck),
+    )
+    for heading, key, part in parts:
+        out.append(f"== {heading}\n")
+        body, data = part(ctx, sim.simulate)
+        out.append(body)
+        numbers[key] = data
+    numbers["settings"] = {"etas": list(ETAS), "k_eta_convergence": 5, "k_stribeck": 2}
+    finite = all(math.isfinite(v["exact_Xp"]) for v in numbers["eta_convergence"].values())
+    if not finite:
+        raise RuntimeError("the exact solver returned a non-finite Xp on the basic dataset")
+    return Section(KEY, TITLE, "".join(out), numbers=numbers)
