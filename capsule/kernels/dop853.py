@@ -1,0 +1,117 @@
+"""A compiled Dormand-Prince 8(5,3) step for the slip arcs of the exact Stribeck solver.
+
+The Butcher tableau and error weights are scipy's (``scipy.integrate._ivp.
+dop853_coefficients``, Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.10), read at
+import and frozen into the compiled code as constants. The state is ``(X, V)`` with
+``X' = V`` and ``V' = a(tau, V)``: the right-hand side does not depend on ``X``, so the
+``X`` stages are the ``V`` stage values.
+
+Event location uses the step itself: ``one step of length s`` from the start of an
+accepted step is an 8th-order solution at ``t + s`` for every ``s <= h``, so the zero of
+``V`` inside a step is found by safeguarded Newton on ``s`` (derivative: the acceleration
+at the end of the sub-step), with no interpolant error.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _coefficients
+
+from capsule.kernels.model import slip_acceleration
+
+N_STAGES = _coefficients.N_STAGES  # 12
+A = np.ascontiguousarray(_coefficients.A[:N_STAGES, :N_STAGES])
+B = np.ascontiguousarray(_coefficients.B)
+C = np.ascontiguousarray(_coefficients.C[:N_STAGES])
+E3 = np.ascontiguousarray(_coefficients.E3)
+E5 = np.ascontiguousarray(_coefficients.E5)
+
+RTOL = 1e-12
+ATOL = 1e-14
+SAFETY = 0.9
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+
+
+@numba.njit(cache=False)
+def slip_rhs(
+    tau: float,
+    v: float,
+    slip: float,
+    omega: float,
+    alpha0: float,
+    mu: float,
+    beta: float,
+    delta: float,
+) -> float:
+    """``X''`` in slip with kinetic Stribeck friction (generated ``slip_acceleration``)."""
+    return slip_acceleration(v, alpha0 + omega * tau, omega, 0.0, mu, beta, delta, slip)[0]
+
+
+@numba.njit(cache=False)
+def step(
+    t: float,
+    x: float,
+    v: float,
+    a0: float,
+    h: float,
+    slip: float,
+    omega: float,
+    alpha0: float,
+    mu: float,
+    beta: float,
+    delta: float,
+    kv: np.ndarray,
+    kx: np.ndarray,
+) -> tuple[float, float, float, float]:
+    """One DOP853 step of length ``h``; returns ``(X, V, a, error_norm)`` at ``t + h``.
+
+    ``a0`` is the acceleration at ``t`` (first-same-as-last); ``kv``, ``kx`` are
+    work arrays of length 13 for the stages.
+    """
+    kv[0] = a0
+    kx[0] = v
+    for i in range(1, N_STAGES):
+        dv = 0.0
+        for j in range(i):
+            dv += A[i, j] * kv[j]
+        vi = v + h * dv
+        kx[i] = vi
+        kv[i] = slip_rhs(t + C[i] * h, vi, slip, omega, alpha0, mu, beta, delta)
+    sx = 0.0
+    sv = 0.0
+    for i in range(N_STAGES):
+        sx += B[i] * kx[i]
+        sv += B[i] * kv[i]
+    x_new = x + h * sx
+    v_new = v + h * sv
+    a_new = slip_rhs(t + h, v_new, slip, omega, alpha0, mu, beta, delta)
+    kv[N_STAGES] = a_new
+    kx[N_STAGES] = v_new
+    e5x = 0.0
+    e5v = 0.0
+    e3x = 0.0
+    e3v = 0.0
+    for i in range(N_STAGES + 1):
+        e5x += E5[i] * kx[i]
+        e5v += E5[i] * kv[i]
+        e3x += E3[i] * kx[i]
+        e3v += E3[i] * kv[i]
+    scale_x = ATOL + max(abs(x), abs(x_new)) * RTOL
+    scale_v = ATOL + max(abs(v), abs(v_new)) * RTOL
+    err5 = (e5x / scale_x) ** 2 + (e5v / scale_v) ** 2
+    err3 = (e3x / scale_x) ** 2 + (e3v / scale_v) ** 2
+    if err5 == 0.0 and err3 == 0.0:
+        return x_new, v_new, a_new, 0.0
+    error_norm = abs(h) * err5 / math.sqrt((err5 + 0.01 * err3) * 2.0)
+    return x_new, v_new, a_new, error_norm
+
+
+@numba.njit(cache=False)
+def step_factor(error_norm: float) -> float:
+    if error_norm == 0.0:
+        return MAX_FACTOR
+    return min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * error_norm ** (-1.0 / 8.0)))

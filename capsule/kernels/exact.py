@@ -1,0 +1,440 @@
+"""Exact stick-slip (Filippov) kernels at constant rotor speed, compiled with numba.
+
+Law (paper, Eqs. 7, 9, 13; ``MODEL.md``): in slip ``(1 + 2 beta) X'' = FX - s mu N / (1 + delta |V|)``
+with ``s = sgn V`` (``delta = 0`` is Coulomb); in stick ``V = 0`` while ``|FX| <= mu N``.
+
+- Coulomb slip arcs use the closed form ``coulomb_arc`` from the derivation. Within one
+  arc the acceleration is ``(FX -/+ mu N) / (1 + 2 beta)``, whose zeros are the four
+  exit angles (``model.exit_angles``); between consecutive zeros (and the ``FX``
+  extremes) ``V`` is monotone, so each piece holds at most one zero of ``V``, bracketed
+  and found by safeguarded Newton. No sampling, no missed double crossings.
+- Stribeck slip arcs are integrated with the compiled DOP853 step (``dop853``); a
+  zero of ``V`` in a step is detected from the end value or from an interior minimum of
+  the cubic Hermite interpolant, then located by Newton on the sub-step length.
+- Stick ends at the next stick-exit angle, a closed set of two angles: the next exit
+  is found from the angle alone, so a stick entered a hair past an exit angle by
+  rounding ends at once rather than one period later (``model.exit_time``).
+
+Periodicity: leaving stick happens at a fixed angle with ``V = 0``, so two stick exits
+of the same kind a whole number ``m`` of periods apart close a cycle: the motion is
+exactly ``m tau_p``-periodic from the first one on (``m = 1`` is the steady period).
+Where the box never sticks (small ``mu``), the steady state is the fixed point of the
+period map ``V(j tau_p) -> V((j + 1) tau_p)``, found by Steffensen iteration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from capsule.kernels import dop853
+from capsule.kernels.model import (
+    ALPHA_FX_MAX,
+    ALPHA_FX_MIN,
+    TWO_PI,
+    coulomb_arc,
+    exit_angles,
+    exit_time,
+    next_angle_time,
+    static_margin,
+)
+
+# Indices into the per-point parameter array.
+P_OMEGA, P_MU, P_BETA, P_DELTA, P_ALPHA0 = 0, 1, 2, 3, 4
+P_FWD_UP, P_FWD_DOWN, P_BWD_DOWN, P_BWD_UP = 5, 6, 7, 8
+P_PERIOD, P_LAW = 9, 10
+N_PARAMS = 11
+LAW_COULOMB_CLOSED_FORM = 0.0
+LAW_INTEGRATED = 1.0
+
+# Indices into the accumulator array (statistics of the measured window and run state).
+A_W0, A_W1, A_STICK, A_FWD, A_BWD = 0, 1, 2, 3, 4
+A_EVENTS, A_FAILED, A_STEP, A_NEXITS = 5, 6, 7, 8
+A_CYCLE, A_CYCLE_T, A_CYCLE_M, A_CYCLE_XP, A_FOREVER = 9, 10, 11, 12, 13
+N_ACC = 14
+EXIT_CAPACITY = 64
+MAX_EVENTS_PER_PERIOD = 64
+STEADY_TOLERANCE = 1e-10
+"""Period-boundary states equal to this (in ``V``) count as periodic: ``steady``."""
+
+
+@numba.njit(cache=False)
+def make_parameters(
+    omega: float, mu: float, beta: float, delta: float, alpha0: float, law: float
+) -> np.ndarray:
+    p = np.empty(N_PARAMS)
+    p[P_OMEGA], p[P_MU], p[P_BETA], p[P_DELTA], p[P_ALPHA0] = omega, mu, beta, delta, alpha0
+    fu, fd, bd, bu = exit_angles(omega, mu, beta)
+    p[P_FWD_UP], p[P_FWD_DOWN], p[P_BWD_DOWN], p[P_BWD_UP] = fu, fd, bd, bu
+    p[P_PERIOD] = TWO_PI / omega
+    p[P_LAW] = law
+    return p
+
+
+@numba.njit(cache=False)
+def mode_at_rest(p: np.ndarray, t: float) -> int:
+    """Motion from ``V = 0`` at time ``t``: +1 forward slip, -1 backward slip, 0 stick."""
+    angle = p[P_ALPHA0] + p[P_OMEGA] * t
+    if static_margin(angle, p[P_OMEGA], p[P_MU], p[P_BETA], 1.0) > 0.0:
+        return 1
+    if static_margin(angle, p[P_OMEGA], p[P_MU], p[P_BETA], -1.0) < 0.0:
+        return -1
+    return 0
+
+
+@numba.njit(cache=False)
+def _overlap(a: float, b: float, acc: np.ndarray) -> float:
+    return max(0.0, min(b, acc[A_W1]) - max(a, acc[A_W0]))
+
+
+@numba.njit(cache=False)
+def _next_boundary(p: np.ndarray, t: float, slip: float) -> float:
+    """Next time ``> t`` at which the slip acceleration may change sign (or FX peaks)."""
+    omega, alpha0 = p[P_OMEGA], p[P_ALPHA0]
+    best = min(
+        next_angle_time(ALPHA_FX_MAX, t, omega, alpha0),
+        next_angle_time(ALPHA_FX_MIN, t, omega, alpha0),
+    )
+    first = P_FWD_UP if slip > 0 else P_BWD_DOWN
+    for i in (first, first + 1):
+        if not math.isnan(p[i]):
+            best = min(best, next_angle_time(p[i], t, omega, alpha0))
+    return best
+
+
+@numba.njit(cache=False)
+def _coulomb_zero(
+    lo: float, hi: float, g_lo: float, g_hi: float, t0: float, x0: float, v0: float, s: float, p
+) -> float:
+    """Zero of ``s V`` on ``[lo, hi]`` (decreasing there) by Newton safeguarded by bisection."""
+    omega, alpha0, mu, beta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA]
+    t = lo + (hi - lo) * g_lo / (g_lo - g_hi)
+    if not (lo < t < hi):
+        t = 0.5 * (lo + hi)
+    for _ in range(100):
+        _, v, a = coulomb_arc(t, t0, x0, v0, s, omega, alpha0, mu, beta)
+        g = s * v
+        if g > 0.0:
+            lo = t
+        elif g < 0.0:
+            hi = t
+        else:
+            return t
+        dg = s * a
+        t_new = t - g / dg if dg != 0.0 else 0.5 * (lo + hi)
+        if not (lo <= t_new <= hi):
+            t_new = 0.5 * (lo + hi)
+        if abs(t_new - t) <= 2e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(1.0, abs(t)):
+            return t_new
+        t = t_new
+    return t
+
+
+@numba.njit(cache=False)
+def coulomb_slip(
+    p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float
+) -> tuple[float, float, float, bool]:
+    """Follow a Coulomb slip arc from ``t0`` to ``V = 0`` or ``t_stop``: ``(t, X, V, stopped)``."""
+    omega, alpha0, mu, beta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA]
+    ta = t0
+    g_a = s * v0
+    while ta < t_stop:
+        tb = min(_next_boundary(p, ta, s), t_stop)
+        _, _, a_mid = coulomb_arc(0.5 * (ta + tb), t0, x0, v0, s, omega, alpha0, mu, beta)
+        _, v_b, _ = coulomb_arc(tb, t0, x0, v0, s, omega, alpha0, mu, beta)
+        g_b = s * v_b
+        # An arc that starts at rest starts where the slip direction's margin is >= 0: its
+        # first piece rises (a piece that seems to fall is rounding at an exit angle).
+        first_from_rest = ta == t0 and g_a == 0.0
+        if s * a_mid < 0.0 and g_b <= 0.0 and not first_from_rest:  # |V| falls to 0 here
+            t_zero = tb if g_b == 0.0 else _coulomb_zero(ta, tb, g_a, g_b, t0, x0, v0, s, p)
+            x_zero, _, _ = coulomb_arc(t_zero, t0, x0, v0, s, omega, alpha0, mu, beta)
+            return t_zero, x_zero, 0.0, True
+        ta, g_a = tb, g_b
+    x_end, v_end, _ = coulomb_arc(t_stop, t0, x0, v0, s, omega, alpha0, mu, beta)
+    return t_stop, x_end, v_end, False
+
+
+@numba.njit(cache=False)
+def _hermite_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
+    """Fraction in (0, 1) where the cubic Hermite interpolant of ``g`` is least, if negative there; else -1."""
+    c1 = h * d0
+    c2 = -3.0 * g0 - 2.0 * h * d0 + 3.0 * g1 - h * d1
+    c3 = 2.0 * g0 + h * d0 - 2.0 * g1 + h * d1
+    # p'(u) = c1 + 2 c2 u + 3 c3 u^2
+    qa, qb, qc = 3.0 * c3, 2.0 * c2, c1
+    best_u, best = -1.0, 0.0
+    if abs(qa) < 1e-300:
+        roots = (-qc / qb if qb != 0.0 else -1.0, -1.0)
+    else:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc < 0.0:
+            return -1.0
+        sq = math.sqrt(disc)
+        roots = ((-qb - sq) / (2.0 * qa), (-qb + sq) / (2.0 * qa))
+    for u in roots:
+        if 0.0 < u < 1.0:
+            val = g0 + u * (c1 + u * (c2 + u * c3))
+            if val < best:
+                best, best_u = val, u
+    return best_u
+
+
+@numba.njit(cache=False)
+def integrated_slip(
+    p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float, acc: np.ndarray
+) -> tuple[float, float, float, bool]:
+    """Integrate a Stribeck slip arc from ``t0`` to ``V = 0`` or ``t_stop``: ``(t, X, V, stopped)``."""
+    omega, alpha0, mu, beta, delta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA], p[P_DELTA]
+    kv = np.empty(dop853.N_STAGES + 1)
+    kx = np.empty(dop853.N_STAGES + 1)
+    t, x, v = t0, x0, v0
+    a = dop853.slip_rhs(t, v, s, omega, alpha0, mu, beta, delta)
+    h = acc[A_STEP]
+    for _ in range(1_000_000):
+        if t >= t_stop:
+            break
+        h = min(h, t_stop - t)
+        last = h == t_stop - t
+        x1, v1, a1, err = dop853.step(t, x, v, a, h, s, omega, alpha0, mu, beta, delta, kv, kx)
+        if err > 1.0:
+            h *= max(dop853.MIN_FACTOR, dop853.SAFETY * err ** (-1.0 / 8.0))
+            if h < 1e-14 * max(1.0, abs(t)):
+                acc[A_FAILED] = 1.0
+                return t, x, v, False
+            continue
+        g0, g1 = s * v, s * v1
+        u = -1.0
+        if g1 <= 0.0:
+            u = 1.0
+        elif g0 >= 0.0:
+            # From rest the slip direction was chosen with a margin >= 0: a negative
+            # start slope is rounding at an exit angle, not a dip.
+            d0 = max(s * a, 0.0) if g0 == 0.0 else s * a
+            u = _hermite_dip(g0, g1, d0, s * a1, h)
+        if u > 0.0:
+            hi = h * u
+            _, vh, _, _ = dop853.step(t, x, v, a, hi, s, omega, alpha0, mu, beta, delta, kv, kx)
+            if s * vh <= 0.0:
+                # Zero of V in (t, t + hi]: Newton on the sub-step length.
+                lo, sub = 0.0, hi * g0 / (g0 - s * vh) if g0 - s * vh > 0.0 else 0.5 * hi
+                if sub <= 0.0:
+                    sub = 0.5 * hi
+                for _ in range(60):
+                    xs, vs, as_, _ = dop853.step(
+                        t, x, v, a, sub, s, omega, alpha0, mu, beta, delta, kv, kx
+                    )
+                    gs = s * vs
+                    if gs > 0.0:
+                        lo = sub
+                    elif gs < 0.0:
+                        hi = sub
+                    else:
+                        break
+                    nxt = sub - gs / (s * as_) if as_ != 0.0 else 0.5 * (lo + hi)
+                    if not (lo <= nxt <= hi):
+                        nxt = 0.5 * (lo + hi)
+                    if abs(nxt - sub) <= 2e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(
+                        1.0, abs(t)
+                    ):
+                        sub = nxt
+                        xs, vs, as_, _ = dop853.step(
+                            t, x, v, a, sub, s, omega, alpha0, mu, beta, delta, kv, kx
+                        )
+                        break
+                    sub = nxt
+                acc[A_STEP] = max(h, 1e-6)
+                return t + sub, xs, 0.0, True
+        t, x, v, a = (t_stop if last else t + h), x1, v1, a1
+        h *= dop853.step_factor(err)
+    acc[A_STEP] = h
+    return t, x, v, False
+
+
+@numba.njit(cache=False)
+def _record_exit(
+    t: float, kind: int, x: float, p: np.ndarray, acc: np.ndarray, exits: np.ndarray
+) -> None:
+    """Store a stick exit and close the cycle when one of the same kind lies m periods back."""
+    n = int(acc[A_NEXITS])
+    if acc[A_CYCLE] == 0.0:
+        period = p[P_PERIOD]
+        for j in range(n - 1, -1, -1):
+            if exits[j, 1] == kind:
+                m = (t - exits[j, 0]) / period
+                mr = round(m)
+                if mr >= 1 and abs(m - mr) <= 1e-9 * max(1.0, m):
+                    acc[A_CYCLE] = 1.0
+                    acc[A_CYCLE_T] = exits[j, 0]
+                    acc[A_CYCLE_M] = mr
+                    acc[A_CYCLE_XP] = (x - exits[j, 2]) / mr
+                    break
+    if n < exits.shape[0]:
+        exits[n, 0], exits[n, 1], exits[n, 2] = t, kind, x
+        acc[A_NEXITS] = n + 1
+
+
+@numba.njit(cache=False)
+def advance(
+    p: np.ndarray,
+    t: float,
+    x: float,
+    v: float,
+    mode: int,
+    t_stop: float,
+    acc: np.ndarray,
+    exits: np.ndarray,
+) -> tuple[float, float, float, int]:
+    """Run the stick-slip motion from ``(t, X, V, mode)`` to ``t_stop``; return the state there."""
+    max_events = MAX_EVENTS_PER_PERIOD * (2.0 + (t_stop - t) / p[P_PERIOD])
+    events = 0
+    while t < t_stop and acc[A_FAILED] == 0.0:
+        if mode == 0:
+            t_exit = min(
+                exit_time(p[P_FWD_UP], t, p[P_OMEGA], p[P_ALPHA0]),
+                exit_time(p[P_BWD_DOWN], t, p[P_OMEGA], p[P_ALPHA0]),
+            )
+            if math.isinf(t_exit):
+                acc[A_FOREVER] = 1.0  # static friction holds at every angle: rest for ever
+                if acc[A_CYCLE] == 0.0:
+                    acc[A_CYCLE], acc[A_CYCLE_T], acc[A_CYCLE_M], acc[A_CYCLE_XP] = 1.0, t, 1.0, 0.0
+            if t_exit >= t_stop:
+                acc[A_STICK] += _overlap(t, t_stop, acc)
+                return t_stop, x, 0.0, 0
+            acc[A_STICK] += _overlap(t, t_exit, acc)
+            t = t_exit
+            forward = t_exit == exit_time(p[P_FWD_UP], t, p[P_OMEGA], p[P_ALPHA0])
+            mode = 1 if forward else -1
+            _record_exit(t, mode, x, p, acc, exits)
+            v = 0.0
+        else:
+            s = float(mode)
+            if p[P_LAW] == LAW_COULOMB_CLOSED_FORM:
+                t1, x1, v1, stopped = coulomb_slip(p, t, x, v, s, t_stop)
+            else:
+                t1, x1, v1, stopped = integrated_slip(p, t, x, v, s, t_stop, acc)
+            acc[A_FWD if mode > 0 else A_BWD] += _overlap(t, t1, acc)
+            t, x, v = t1, x1, v1
+            if stopped:
+                v = 0.0
+                mode = mode_at_rest(p, t)
+                events += 1
+                if events > max_events:
+                    acc[A_FAILED] = 1.0
+    return t, x, v, mode
+
+
+@numba.njit(cache=False)
+def _initial_mode(p: np.ndarray, v0: float) -> int:
+    if v0 > 0.0:
+        return 1
+    if v0 < 0.0:
+        return -1
+    return mode_at_rest(p, 0.0)
+
+
+@numba.njit(cache=False)
+def _period_map(
+    p: np.ndarray, v: float, acc: np.ndarray, exits: np.ndarray
+) -> tuple[float, float, int]:
+    """One period from phase 0 with velocity ``v``: ``(V after, displacement, mode after)``."""
+    saved_w0, saved_w1 = acc[A_W0], acc[A_W1]
+    acc[A_W0], acc[A_W1] = 0.0, 0.0  # statistics off
+    mode = _initial_mode(p, v)
+    _, x1, v1, mode1 = advance(p, 0.0, 0.0, v, mode, p[P_PERIOD], acc, exits)
+    acc[A_W0], acc[A_W1] = saved_w0, saved_w1
+    return v1, x1, mode1
+
+
+@numba.njit(cache=False)
+def steady_state_no_stick(p: np.ndarray, v: float, acc: np.ndarray) -> tuple[float, bool]:
+    """Fixed point of the period map by Steffensen iteration: ``(Xp, converged)``."""
+    exits = np.empty((EXIT_CAPACITY, 3))
+    acc2 = acc.copy()
+    acc2[A_NEXITS] = 0.0
+    acc2[A_CYCLE] = 0.0
+    for _ in range(40):
+        v1, x1, _ = _period_map(p, v, acc2, exits)
+        if abs(v1 - v) <= 1e-13 * max(1.0, abs(v)):
+            return x1, acc2[A_FAILED] == 0.0
+        v2, _, _ = _period_map(p, v1, acc2, exits)
+        denom = v2 - 2.0 * v1 + v
+        if denom == 0.0 or not math.isfinite(denom):
+            v = v2
+        else:
+            v = v - (v1 - v) ** 2 / denom
+        if acc2[A_FAILED] != 0.0 or not math.isfinite(v):
+            return np.nan, False
+    v1, x1, _ = _period_map(p, v, acc2, exits)
+    return x1, abs(v1 - v) <= 1e-10 * max(1.0, abs(v))
+
+
+@numba.njit(cache=False)
+def exact_point(
+    omega: float,
+    mu: float,
+    beta: float,
+    delta: float,
+    alpha0: float,
+    x0: float,
+    v0: float,
+    k: int,
+    law: float,
+    want_steady: bool,
+    max_steady_periods: int,
+    out: np.ndarray,
+) -> None:
+    """One parameter point; writes ``out = [Xp, Vp, stick_fraction, steady, failed, Xp_steady, had_fwd, had_bwd]``.
+
+    ``Xp = X((k + 1) tau_p) - X(k tau_p)`` (Eq. 16). Lift-off is decided by the caller.
+    """
+    p = make_parameters(omega, mu, beta, delta, alpha0, law)
+    period = p[P_PERIOD]
+    acc = np.zeros(N_ACC)
+    acc[A_STEP] = 0.05 * period
+    exits = np.empty((EXIT_CAPACITY, 3))
+    t_k = k * period
+    t_k1 = (k + 1) * period
+    acc[A_W0], acc[A_W1] = t_k, t_k1
+    mode = _initial_mode(p, v0)
+    t, x, v, mode = advance(p, 0.0, x0, v0, mode, t_k, acc, exits)
+    x_k, v_k, mode_k = x, v, mode
+    t, x, v, mode = advance(p, t_k, x, v, mode, t_k1, acc, exits)
+    xp = x - x_k
+    failed = acc[A_FAILED] != 0.0
+    cycle_before = (
+        acc[A_CYCLE] != 0.0 and acc[A_CYCLE_M] == 1.0 and acc[A_CYCLE_T] <= t_k * (1.0 + 1e-12)
+    )
+    same_state = mode == mode_k and abs(v - v_k) <= STEADY_TOLERANCE
+    steady = cycle_before or same_state
+    xp_steady = np.nan
+    if want_steady and not failed:
+        if steady:
+            xp_steady = xp
+        else:
+            # Run on until a stick-exit cycle closes; if no stick ever happens, solve
+            # for the fixed point of the period map instead.
+            for j in range(max_steady_periods):
+                if acc[A_CYCLE] != 0.0 or acc[A_FAILED] != 0.0:
+                    break
+                t_next = (k + 2 + j) * period
+                acc[A_W0], acc[A_W1] = 0.0, 0.0
+                t, x, v, mode = advance(p, t, x, v, mode, t_next, acc, exits)
+                if acc[A_NEXITS] == 0.0 and j >= 2:
+                    break
+            if acc[A_CYCLE] != 0.0 and acc[A_FAILED] == 0.0:
+                xp_steady = acc[A_CYCLE_XP]
+            elif acc[A_NEXITS] == 0.0 and acc[A_FAILED] == 0.0:
+                value, converged = steady_state_no_stick(p, v, acc)
+                if converged:
+                    xp_steady = value
+    out[0] = np.nan if failed else xp
+    out[1] = np.nan if failed else xp / period
+    out[2] = np.nan if failed else acc[A_STICK] / period
+    out[3] = 1.0 if (steady and not failed) else 0.0
+    out[4] = 1.0 if failed else 0.0
+    out[5] = xp_steady
+    out[6] = 1.0 if acc[A_FWD] > 0.0 else 0.0
+    out[7] = 1.0 if acc[A_BWD] > 0.0 else 0.0

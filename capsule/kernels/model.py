@@ -1,0 +1,128 @@
+"""The derived model functions compiled with numba, plus per-point constants of the exact solver.
+
+Every equation comes from ``derivation.model.numpy_functions()`` (printed from the SymPy
+derivation) and is jitted as it is; nothing is retyped here. What this module adds is
+numerics: root finding of the stick-exit angles on the monotone pieces of the
+propelling force, and the time at which a rotor angle is next reached.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from derivation.model import numpy_functions
+
+_generated = numpy_functions()
+forces = numba.njit(cache=False)(_generated["forces"])
+coulomb_arc = numba.njit(cache=False)(_generated["coulomb_arc"])
+slip_acceleration = numba.njit(cache=False)(_generated["slip_acceleration"])
+smoothed_acceleration = numba.njit(cache=False)(_generated["smoothed_acceleration"])
+
+TWO_PI = 2.0 * math.pi
+# Extremes of the propelling force at constant speed (paper, Sec. 3): max at a1 = pi/4,
+# min at a2 = 5 pi/4. Between them FX, hence FX -/+ mu N, is monotone in the angle.
+ALPHA_FX_MAX = 0.25 * math.pi
+ALPHA_FX_MIN = 1.25 * math.pi
+
+LIFT_OFF_TOLERANCE = 1e-9
+"""``min N < -LIFT_OFF_TOLERANCE`` is lift-off; ``N`` only touching zero (Omega = Omegamax) is not."""
+
+
+@numba.njit(cache=False)
+def static_margin(alpha: float, omega: float, mu: float, beta: float, side: float) -> float:
+    """``FX - side mu N`` at constant speed: ``> 0`` for ``side = +1`` means forward slip
+    starts, ``< 0`` for ``side = -1`` means backward slip starts (stick: ``|FX| <= mu N``)."""
+    fx, normal = forces(alpha, omega, 0.0, beta)
+    return fx - side * mu * normal
+
+
+@numba.njit(cache=False)
+def monotone_root(lo: float, hi: float, omega: float, mu: float, beta: float, side: float) -> float:
+    """Root of ``static_margin`` on ``[lo, hi]`` where it is monotone and changes sign.
+
+    Illinois regula falsi: superlinear, never leaves the bracket. Returns NaN when the
+    margin does not change sign on the interval (no such exit angle).
+    """
+    fa = static_margin(lo, omega, mu, beta, side)
+    fb = static_margin(hi, omega, mu, beta, side)
+    if fa == 0.0:
+        return lo
+    if fb == 0.0:
+        return hi
+    if (fa > 0.0) == (fb > 0.0):
+        return np.nan
+    a, b = lo, hi
+    last = 0
+    for _ in range(200):
+        c = b - fb * (b - a) / (fb - fa)
+        if not (min(a, b) < c < max(a, b)):
+            c = 0.5 * (a + b)
+        fc = static_margin(c, omega, mu, beta, side)
+        if fc == 0.0:
+            return c
+        if (fc > 0.0) == (fb > 0.0):
+            b, fb = c, fc
+            if last == -1:
+                fa *= 0.5
+            last = -1
+        else:
+            a, fa = c, fc
+            if last == 1:
+                fb *= 0.5
+            last = 1
+        if abs(b - a) <= 4e-16 * max(1.0, abs(a)):
+            break
+    return c
+
+
+@numba.njit(cache=False)
+def exit_angles(omega: float, mu: float, beta: float) -> tuple[float, float, float, float]:
+    """The four zeros of ``FX -/+ mu N`` over one revolution, in radians (NaN if absent).
+
+    ``forward_up`` (rising ``FX - mu N``: forward slip starts from stick),
+    ``forward_down`` (falling ``FX - mu N``: a forward slip starts decelerating),
+    ``backward_down`` (falling ``FX + mu N``: backward slip starts from stick),
+    ``backward_up`` (rising ``FX + mu N``: a backward slip starts decelerating).
+    """
+    rising_lo, rising_hi = ALPHA_FX_MIN - TWO_PI, ALPHA_FX_MAX
+    falling_lo, falling_hi = ALPHA_FX_MAX, ALPHA_FX_MIN
+    forward_up = monotone_root(rising_lo, rising_hi, omega, mu, beta, 1.0)
+    forward_down = monotone_root(falling_lo, falling_hi, omega, mu, beta, 1.0)
+    backward_down = monotone_root(falling_lo, falling_hi, omega, mu, beta, -1.0)
+    backward_up = monotone_root(rising_lo, rising_hi, omega, mu, beta, -1.0)
+    return forward_up, forward_down, backward_down, backward_up
+
+
+@numba.njit(cache=False)
+def minimum_normal_reaction(omega: float, beta: float) -> float:
+    """``min N`` over a revolution at constant speed: ``N`` at the ``FX`` maximum ``a1 = pi/4``."""
+    return forces(ALPHA_FX_MAX, omega, 0.0, beta)[1]
+
+
+@numba.njit(cache=False)
+def next_angle_time(angle: float, tau: float, omega: float, alpha0: float) -> float:
+    """First time ``> tau`` at which the rotor angle ``alpha0 + omega tau`` equals ``angle`` mod 2 pi."""
+    phase = alpha0 + omega * tau
+    turns = math.floor((phase - angle) / TWO_PI) + 1.0
+    t = (angle + TWO_PI * turns - alpha0) / omega
+    if t <= tau:
+        t = (angle + TWO_PI * (turns + 1.0) - alpha0) / omega
+    return t
+
+
+@numba.njit(cache=False)
+def exit_time(angle: float, tau: float, omega: float, alpha0: float) -> float:
+    """First time ``>= tau`` at which the stick-exit ``angle`` is reached (inf if NaN).
+
+    A phase within 1e-10 rad of the angle counts as reached now: a stick entered a hair
+    past the exit angle by rounding must end at once, not one period later.
+    """
+    if math.isnan(angle):
+        return np.inf
+    phase = alpha0 + omega * tau
+    turns = math.ceil((phase - angle) / TWO_PI - 1e-10 / TWO_PI)
+    t = (angle + TWO_PI * turns - alpha0) / omega
+    return max(t, tau)
