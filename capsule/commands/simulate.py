@@ -1,0 +1,201 @@
+"""``capsule simulate``: one simulation, or a batch of JSON lines (paper, Eq. 16).
+
+Examples::
+
+    capsule simulate --omega 1.3 --json
+    capsule simulate --friction stribeck --delta 2 --solver smoothed --json
+    capsule simulate --batch cases.jsonl --json      # one JSON result line per input line
+    capsule simulate --omega 1.7 --plot history.pdf  # X(tau), V(tau)
+
+Batch lines are JSON objects with the keys of the flags (``mu``, ``beta``, ``omega``,
+``friction``, ``delta``, ``solver``, ``eta``, ``k``, ``alpha0``, ``v0``, plus ``x0``,
+``periods``, ``steady_state``); keys a line leaves out take the values of the flags.
+Each result line carries ``line`` (1-based); a bad line (not JSON, unknown key, value out
+of range, blank) yields ``{"line": N, "error": ...}`` and the other lines still run.
+The exit status is 1 if any line failed. Progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+BATCH_KEYS = (
+    "mu",
+    "beta",
+    "omega",
+    "friction",
+    "delta",
+    "solver",
+    "eta",
+    "k",
+    "alpha0",
+    "v0",
+    "x0",
+    "periods",
+    "steady_state",
+)
+STRIBECK_DEFAULT_DELTA = 2.0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="simulate the capsule (exact stick-slip or the paper's smoothed law): Xp, Vp, regime",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
+    p.add_argument("--beta", type=float, default=0.3, help="mass ratio m/M (default 0.3)")
+    p.add_argument("--omega", type=float, default=1.7, help="rotor speed Omega (default 1.7)")
+    p.add_argument(
+        "--friction", choices=("coulomb", "stribeck"), default="coulomb", help="friction law"
+    )
+    p.add_argument(
+        "--delta",
+        type=float,
+        default=None,
+        help=f"Stribeck decay (default {STRIBECK_DEFAULT_DELTA} for stribeck, 0 for coulomb)",
+    )
+    p.add_argument("--solver", choices=("exact", "smoothed"), default="exact")
+    p.add_argument("--eta", type=float, default=1e4, help="smoothing steepness (default 1e4)")
+    p.add_argument("--k", type=int, default=5, help="measured period index (Eq. 16, default 5)")
+    p.add_argument("--periods", type=int, default=None, help="periods integrated (default k+1)")
+    p.add_argument("--alpha0", type=float, default=0.0, help="initial rotor angle [rad]")
+    p.add_argument("--v0", type=float, default=0.0, help="initial velocity V(0)")
+    p.add_argument("--x0", type=float, default=0.0, help="initial position X(0)")
+    p.add_argument(
+        "--steady-state",
+        action="store_true",
+        help="also compute the periodic steady state (fixed point of the period map)",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
+    p.add_argument("--plot", metavar="FILE", help="save the time history X(tau), V(tau)")
+    p.add_argument("--batch", metavar="FILE", help="JSON lines of parameter sets ('-' = stdin)")
+    p.set_defaults(handler=_simulate)
+
+
+def _case_from(values: dict[str, Any]):
+    """``(Parameters, simulate kwargs)`` from flag-like values (validated)."""
+    from capsule.parameters import ParameterError, Parameters
+
+    friction = str(values.get("friction") or "coulomb").lower()
+    delta = values.get("delta")
+    if delta is None:
+        delta = STRIBECK_DEFAULT_DELTA if friction == "stribeck" else 0.0
+    params = Parameters(
+        mu=values["mu"],
+        beta=values["beta"],
+        omega=values["omega"],
+        friction=friction,
+        delta=delta,
+        eta=values["eta"],
+        alpha0=values["alpha0"],
+        v0=values["v0"],
+        x0=values["x0"],
+    )
+    solver = values["solver"]
+    if solver not in ("exact", "smoothed"):
+        raise ParameterError(f"solver must be exact or smoothed, got {solver!r}")
+    for name in ("k", "periods"):
+        value = values.get(name)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ParameterError(f"{name} must be an integer, got {value!r}")
+    steady = values.get("steady_state", False)
+    if not isinstance(steady, bool):
+        raise ParameterError(f"steady_state must be true or false, got {steady!r}")
+    kwargs = {
+        "solver": solver,
+        "k": values["k"],
+        "periods": values.get("periods"),
+        "steady_state": steady,
+    }
+    return params, kwargs
+
+
+def _run_case(values: dict[str, Any], record: bool = False) -> tuple[dict[str, Any], Any]:
+    from capsule.provenance import provenance
+    from capsule.simulate import simulate
+
+    params, kwargs = _case_from(values)
+    result = simulate(params, record=record, **kwargs)
+    data = result.as_dict()
+    data["provenance"] = provenance()
+    return data, result
+
+
+def _flag_values(args: argparse.Namespace) -> dict[str, Any]:
+    return {key: getattr(args, key) for key in BATCH_KEYS}
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from capsule.cli import CommandError, to_json
+
+    if args.batch:
+        if args.plot:
+            raise CommandError("--plot cannot be combined with --batch")
+        return _batch(args)
+    data, result = _run_case(_flag_values(args), record=bool(args.plot))
+    if args.plot:
+        from capsule.figures import save_figure, time_history_figure
+
+        save_figure(time_history_figure([result]), args.plot)
+        print(f"capsule simulate: wrote {args.plot}", file=sys.stderr)
+    if args.json:
+        print(to_json(data))
+    else:
+        for key, value in data.items():
+            if key not in ("parameters", "provenance"):
+                print(f"{key:>20}: {value}")
+    return 0 if result.success else 1
+
+
+def _batch(args: argparse.Namespace) -> int:
+    from capsule.cli import CommandError, to_json
+
+    if args.batch == "-":
+        lines = sys.stdin.read().splitlines()
+    else:
+        path = Path(args.batch)
+        if not path.is_file():
+            raise CommandError(f"batch file not found: {args.batch}")
+        lines = path.read_text().splitlines()
+    defaults = _flag_values(args)
+    failed = 0
+    total = len(lines)
+    for number, line in enumerate(lines, start=1):
+        try:
+            values = _parse_line(line, number, defaults)
+            data, result = _run_case(values)
+            if not result.success:
+                failed += 1
+        except (ValueError, TypeError, KeyError) as error:
+            failed += 1
+            data = {"error": f"line {number}: {error}", "status": -1, "Xp": None, "Vp": None}
+        print(to_json({"line": number, **data}), flush=True)
+        print(
+            f"capsule simulate: {number}/{total} done" + (f" ({failed} failed)" if failed else ""),
+            file=sys.stderr,
+        )
+    return 1 if failed else 0
+
+
+def _parse_line(line: str, number: int, defaults: dict[str, Any]) -> dict[str, Any]:
+    if not line.strip():
+        raise ValueError("blank line, expected a JSON object")
+    try:
+        item = json.loads(line)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"not valid JSON ({error.msg} at column {error.colno})") from None
+    if not isinstance(item, dict):
+        raise ValueError(f"expected a JSON object, got {type(item).__name__}")
+    unknown = sorted(set(item) - set(BATCH_KEYS))
+    if unknown:
+        raise ValueError(f"unknown key(s) {', '.join(unknown)}; allowed: {', '.join(BATCH_KEYS)}")
+    values = dict(defaults)
+    if "friction" in item and "delta" not in item:
+        values["delta"] = None  # the law's own default
+    values.update(item)
+    return values

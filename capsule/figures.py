@@ -1,0 +1,432 @@
+"""The paper's figures, recomputed from the derivation and the simulator (matplotlib).
+
+One function per figure, ``fig_N(...) -> matplotlib.figure.Figure``, parameters as
+arguments with the paper's defaults. Each figure carries ``figure.caption``: a sentence
+stating what is drawn and with which parameters. ``save_figure(fig, path)`` writes
+deterministic vector files (PDF or SVG: no creation date, fixed SVG ids), so the same
+inputs give byte-identical outputs.
+
+No pyplot: figures are plain ``matplotlib.figure.Figure`` objects (no global backend
+state, safe in threads and headless runs).
+
+Figures (paper numbering): 3 and 5 forces against the rotor angle with the active
+(yellow) and rest (grey) phases; 4 characteristic speeds against mu with the working
+region; 6 friction characteristics; 7, 10, 12 time histories; 8 phase portraits.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from capsule.limits import characteristic_limits
+from capsule.parameters import Parameters
+from capsule.simulate import SimulationResult, simulate
+from derivation.model import numpy_functions
+
+ACTIVE_COLOR = "#f5d76e"  # yellow: active phase (FM, BM)
+REST_COLOR = "#d0d0d0"  # grey: rest phase
+BASIC_COLOR = "0.55"  # the basic solution is solid grey in the paper
+LINE_STYLES = ("-", "--", ":", "-.")
+
+
+def save_figure(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` (.pdf, .svg or .png) deterministically; returns the path."""
+    import matplotlib
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    suffix = path.suffix.lower()
+    if suffix == ".pdf":
+        metadata = {"CreationDate": None, "ModDate": None, "Producer": None, "Creator": None}
+    elif suffix == ".svg":
+        metadata = {"Date": None, "Creator": None}
+    elif suffix == ".png":
+        metadata = {"Software": None}
+    else:
+        raise ValueError(f"figure format must be .pdf, .svg or .png, got {path.name!r}")
+    with matplotlib.rc_context({"svg.hashsalt": "capsule", "pdf.compression": 6}):
+        fig.savefig(path, metadata=metadata)
+    return path
+
+
+def _figure(width: float = 7.0, height: float = 4.0) -> Figure:
+    return Figure(figsize=(width, height), layout="constrained")
+
+
+def _with_caption(fig: Figure, caption: str) -> Figure:
+    fig.caption = caption  # type: ignore[attr-defined]
+    return fig
+
+
+def _forces_over_angle(mu: float, beta: float, omega: float, samples: int = 721):
+    """``alpha``, FX, N and Tmax = mu N sgn(FX) at constant speed (Eq. 9)."""
+    alpha = np.linspace(0.0, 2.0 * math.pi, samples)
+    fx, normal = numpy_functions()["forces"](alpha, omega, 0.0, beta)
+    fx = np.broadcast_to(fx, alpha.shape)
+    normal = np.broadcast_to(normal, alpha.shape)
+    t_max = mu * normal * np.sign(fx)
+    return alpha, fx, normal, t_max
+
+
+def _shade_phases(ax, alpha, fx, normal, mu) -> None:
+    """Yellow where static friction fails (|FX| > mu N: FM or BM), grey where it holds."""
+    active = np.abs(fx) > mu * normal + 1e-9  # touching (at Omega1, Omega2) is not active
+    edges = np.flatnonzero(np.diff(active.astype(int))) + 1
+    bounds = [0, *edges.tolist(), alpha.size - 1]
+    for i0, i1 in itertools.pairwise(bounds):
+        color = ACTIVE_COLOR if active[i0] else REST_COLOR
+        ax.axvspan(alpha[i0], alpha[i1], color=color, alpha=0.6, lw=0)
+        if active[i0]:
+            label = "FM" if fx[(i0 + i1) // 2] > 0 else "BM"
+            ax.text(
+                0.5 * (alpha[i0] + alpha[i1]),
+                0.92,
+                label,
+                ha="center",
+                va="top",
+                transform=ax.get_xaxis_transform(),
+                fontsize=8,
+            )
+
+
+def _angle_axis(ax) -> None:
+    ax.set_xlim(0.0, 2.0 * math.pi)
+    ax.set_xticks(np.arange(5) * 0.5 * math.pi, ["0", "π/2", "π", "3π/2", "2π"])
+    ax.set_xlabel("α")
+
+
+def fig_3(mu: float = 0.4, beta: float = 0.3, omega: float = 1.7) -> Figure:
+    """Fig. 3: propelling force FX and maximum friction Tmax against alpha (Eq. 9)."""
+    alpha, fx, normal, t_max = _forces_over_angle(mu, beta, omega)
+    fig = _figure(6.0, 3.6)
+    ax = fig.add_subplot()
+    _shade_phases(ax, alpha, fx, normal, mu)
+    ax.plot(alpha, fx, "k-", label="F̂X")
+    ax.plot(alpha, t_max, "k--", label="T̂max")
+    ax.axhline(0.0, color="k", lw=0.5)
+    _angle_axis(ax)
+    ax.set_ylabel("force / (M g)")
+    ax.legend(loc="lower left")
+    return _with_caption(
+        fig,
+        f"Propelling force F̂X and maximum friction force T̂max = μN̂ sgn F̂X against the rotor "
+        f"angle (Eq. 9) for μ = {mu}, β = {beta}, Ω = {omega}; active phase (FM forward, BM "
+        "backward motion) yellow, rest phase grey.",
+    )
+
+
+def fig_5(mu: float = 0.4, beta: float = 0.3, omegas: Sequence[float] | None = None) -> Figure:
+    """Fig. 5: FX, Tmax, N and G = 1 + 2 beta at Omega1, Omega2, Omegamax and 1.3."""
+    limits = characteristic_limits(mu, beta)
+    if omegas is None:
+        omegas = [limits["omega1"], limits["omega2"], limits["omega_max"], 1.3]
+    names = ["Ω1", "Ω2", "Ωmax", ""]
+    fig = _figure(8.0, 6.0)
+    axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
+    for i, (ax, omega) in enumerate(zip(axes, omegas, strict=False)):
+        if omega is None:
+            ax.set_visible(False)
+            continue
+        alpha, fx, normal, t_max = _forces_over_angle(mu, beta, omega)
+        _shade_phases(ax, alpha, fx, normal, mu)
+        ax.plot(alpha, fx, "k-", label="F̂X")
+        ax.plot(alpha, t_max, "k--", label="T̂max")
+        ax.plot(alpha, normal, "b-", lw=1.0, label="N̂")
+        ax.axhline(1.0 + 2.0 * beta, color="b", ls=":", lw=1.0, label="Ĝ = 1 + 2β")
+        ax.axhline(0.0, color="k", lw=0.5)
+        name = names[i] if i < len(names) and omegas is not None else ""
+        ax.set_title(f"({'abcd'[i]}) Ω = {omega:.4g}" + (f" = {name}" if name else ""), fontsize=9)
+        _angle_axis(ax)
+    axes[0].legend(fontsize=7, loc="lower left")
+    listed = ", ".join(f"{w:.4g}" for w in omegas if w is not None)
+    return _with_caption(
+        fig,
+        f"Dimensionless forces F̂X, T̂max, N̂ and weight Ĝ = 1 + 2β against α for μ = {mu}, "
+        f"β = {beta} at Ω = {listed} (Ω1, Ω2, Ωmax, and 1.3); active phase yellow, rest grey.",
+    )
+
+
+def fig_4(beta: float = 0.3, mu_max: float = 1.0, omega_top: float = 4.0) -> Figure:
+    """Fig. 4: Omega1(mu), Omega2(mu), Omegamax against mu; working region shaded."""
+    mus = np.linspace(1e-3, mu_max, 500)
+    with np.errstate(all="ignore"):
+        raw = numpy_functions()["limits"](mus, beta, 1.0)[:3]
+    omega1, omega2, omega_max = (np.broadcast_to(np.asarray(v, float), mus.shape) for v in raw)
+    omega2 = np.where(mus < 1.0, omega2, np.nan)
+    fig = _figure(6.0, 4.0)
+    ax = fig.add_subplot()
+    ax.fill_between(
+        mus,
+        omega1,
+        omega_max,
+        where=omega_max > omega1,
+        color=ACTIVE_COLOR,
+        alpha=0.6,
+        lw=0,
+        label="working region Ω1 < Ω < Ωmax",
+    )
+    ax.plot(mus, omega1, "k-", label="Ω1")
+    ax.plot(mus, omega2, "k--", label="Ω2")
+    ax.plot(mus, omega_max, "k:", label="Ωmax")
+    ax.axvline(0.5, color="0.4", lw=0.5)
+    ax.set_xlim(0.0, mu_max)
+    ax.set_ylim(0.0, omega_top)
+    ax.set_xlabel("μ")
+    ax.set_ylabel("Ω")
+    ax.legend(loc="upper left", fontsize=8)
+    return _with_caption(
+        fig,
+        f"Characteristic speeds Ω1 (motion starts), Ω2 (backward motion starts) and Ωmax "
+        f"(lift-off) against μ for β = {beta} (Eqs. 11-12); Ω2 and Ωmax cross at μ = 1/2. "
+        "Working region yellow.",
+    )
+
+
+def _friction_ratio(velocity, eta, delta):
+    """T / (mu N) of the smoothed law, backed out of the derived acceleration (Eq. 15)."""
+    f = numpy_functions()["smoothed_acceleration"]
+    mu, beta = 1.0, 0.3
+    acc, fx, normal = f(velocity, 0.0, 0.0, 0.0, mu, beta, eta, delta)
+    return (fx - (1.0 + 2.0 * beta) * acc) / (mu * normal)
+
+
+def fig_6(
+    etas: Sequence[float] = (1e1, 1e2, 1e4),
+    delta_b: float = 3.0,
+    deltas: Sequence[float] = (0.0, 1.0, 2.0, 3.0),
+    eta_c: float = 1e4,
+    v_max: float = 1.0,
+) -> Figure:
+    """Fig. 6: friction characteristics T/(mu N) against V (Eqs. 13-15)."""
+    v = np.linspace(-v_max, v_max, 2001)
+    fig = _figure(9.0, 3.2)
+    axes = fig.subplots(1, 3, sharey=True)
+    for i, eta in enumerate(etas):
+        axes[0].plot(v, _friction_ratio(v, eta, 0.0), ls=LINE_STYLES[i % 4], label=f"η = {eta:g}")
+        axes[1].plot(
+            v, _friction_ratio(v, eta, delta_b), ls=LINE_STYLES[i % 4], label=f"η = {eta:g}"
+        )
+    for i, delta in enumerate(deltas):
+        axes[2].plot(
+            v, _friction_ratio(v, eta_c, delta), ls=LINE_STYLES[i % 4], label=f"δ = {delta:g}"
+        )
+    titles = ["(a) smoothed Coulomb", f"(b) Stribeck, δ = {delta_b:g}", f"(c) η = {eta_c:g}"]
+    for ax, title in zip(axes, titles, strict=True):
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("V")
+        ax.axhline(0, color="k", lw=0.4)
+        ax.axvline(0, color="k", lw=0.4)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("T / (μ N)")
+    return _with_caption(
+        fig,
+        "Friction characteristics T/(μN) against V: (a) Coulomb smoothed with η = "
+        f"{', '.join(f'{e:g}' for e in etas)} (Eq. 14); (b) Stribeck with δ = {delta_b:g} "
+        f"and the same η (Eq. 15); (c) Stribeck with η = {eta_c:g} and δ = "
+        f"{', '.join(f'{d:g}' for d in deltas)}.",
+    )
+
+
+def time_history_figure(
+    results: Sequence[SimulationResult],
+    labels: Sequence[str] | None = None,
+    *,
+    basic_index: int | None = None,
+    velocity: bool = True,
+) -> Figure:
+    """X(tau) (and V(tau)) of several simulations; ``basic_index`` is drawn solid grey."""
+    fig = _figure(7.0, 5.0 if velocity else 3.2)
+    axes = fig.subplots(2 if velocity else 1, 1, sharex=True)
+    axes = np.atleast_1d(axes)
+    labels = labels or [f"Ω = {r.parameters.omega:.4g}" for r in results]
+    style = 0
+    for i, (result, label) in enumerate(zip(results, labels, strict=True)):
+        if i == basic_index:
+            kw = {"color": BASIC_COLOR, "ls": "-", "lw": 2.0}
+        else:
+            kw = {"color": "tab:blue", "ls": LINE_STYLES[style % 4], "lw": 1.2}
+            style += 1
+        axes[0].plot(result.tau, result.X, label=label, **kw)
+        if velocity:
+            axes[1].plot(result.tau, result.V, **kw)
+    axes[0].set_ylabel("X")
+    axes[0].legend(fontsize=8)
+    if velocity:
+        axes[1].set_ylabel("V")
+        axes[1].axhline(0, color="k", lw=0.4)
+    axes[-1].set_xlabel("τ")
+    first = results[0]
+    fig.caption = (  # type: ignore[attr-defined]
+        f"Time histories from X(0) = V(0) = 0, {first.solver} solver, "
+        f"{first.parameters.friction.value} friction."
+    )
+    return fig
+
+
+def _describe(params: Parameters, solver: str) -> str:
+    text = f"μ = {params.mu}, β = {params.beta}, {params.friction.value} friction"
+    if params.friction.value == "stribeck":
+        text += f" with δ = {params.delta:g}"
+    if solver == "smoothed":
+        text += f", smoothed with η = {params.eta:g}"
+    else:
+        text += ", exact stick-slip"
+    return text
+
+
+def fig_7(
+    omegas: Sequence[float] | None = None,
+    mu: float = 0.4,
+    beta: float = 0.3,
+    solver: str = "smoothed",
+    periods: int = 3,
+) -> Figure:
+    """Fig. 7: X(tau), V(tau) at Omega2, Omegamax, 1.3 and the basic 1.7 (Coulomb)."""
+    limits = characteristic_limits(mu, beta)
+    if omegas is None:
+        omegas = [1.7, limits["omega2"], limits["omega_max"], 1.3]
+    base = Parameters(mu=mu, beta=beta)
+    results = [simulate(base.replace(omega=w), solver=solver, k=periods - 1) for w in omegas]
+    fig = time_history_figure(
+        results, [f"Ω = {w:.4g}" for w in omegas], basic_index=_basic_index(omegas, 1.7)
+    )
+    return _with_caption(
+        fig,
+        f"Displacement X and velocity V against τ for Ω = "
+        f"{', '.join(f'{w:.4g}' for w in omegas)}; {_describe(base, solver)}; "
+        "zero initial conditions; basic solution (Ω = 1.7) solid grey.",
+    )
+
+
+def _basic_index(values: Sequence[float], basic: float) -> int | None:
+    for i, v in enumerate(values):
+        if abs(v - basic) < 1e-12:
+            return i
+    return None
+
+
+def fig_8(
+    omegas: Sequence[float] | None = None,
+    mu: float = 0.4,
+    beta: float = 0.3,
+    solver: str = "smoothed",
+    k: int = 2,
+) -> Figure:
+    """Fig. 8: steady phase portraits (X* = mod(X, Xp), V) of the Table 1 cases."""
+    limits = characteristic_limits(mu, beta)
+    if omegas is None:
+        omegas = [1.3, limits["omega2"], 1.7, limits["omega_max"]]
+    base = Parameters(mu=mu, beta=beta)
+    fig = _figure(8.0, 6.0)
+    axes = fig.subplots(2, 2).ravel()
+    for i, (ax, omega) in enumerate(zip(axes, omegas, strict=False)):
+        result = simulate(base.replace(omega=omega), solver=solver, k=k, periods=k + 2)
+        xp = result.displacement_per_period
+        steady = result.tau >= k * result.period
+        if math.isfinite(xp) and xp > 0:
+            x_star = np.mod(result.X[steady], xp)
+            v = result.V[steady].copy()
+            # Break the line where X* wraps from Xp back to 0 (the paper's horizontal jumps).
+            wraps = np.flatnonzero(np.abs(np.diff(x_star)) > 0.5 * xp) + 1
+            x_star, v = np.insert(x_star, wraps, np.nan), np.insert(v, wraps, np.nan)
+            ax.plot(x_star, v, "k-", lw=1.0)
+        ax.set_title(f"({'abcd'[i]}) Ω = {omega:.4g}, Xp = {xp:.3f}", fontsize=9)
+        ax.set_xlabel("X*")
+        ax.set_ylabel("V")
+        ax.axhline(0, color="k", lw=0.4)
+    return _with_caption(
+        fig,
+        f"Phase portraits of the steady motion, X* = mod(X, Xp) against V, for Ω = "
+        f"{', '.join(f'{w:.4g}' for w in omegas)}; {_describe(base, solver)}; "
+        f"τ > {k} τp.",
+    )
+
+
+def fig_10(solver: str = "smoothed", periods: int = 3) -> Figure:
+    """Fig. 10: modified Omega or beta against the basic dataset (Coulomb)."""
+    from capsule.paper_cases import FIGURE10_CASES
+
+    base = Parameters()
+    cases = [("basic dataset", base)] + [(case.label, case.parameters) for case in FIGURE10_CASES]
+    results = [simulate(p, solver=solver, k=periods - 1) for _, p in cases]
+    fig = time_history_figure(results, [label for label, _ in cases], basic_index=0)
+    listed = "; ".join(
+        f"{case.label}: Ω = {case.parameters.omega:g}, β = {case.parameters.beta:g}"
+        for case in FIGURE10_CASES
+    )
+    return _with_caption(
+        fig,
+        f"X and V against τ for modified Ω or β ({listed}) and the basic dataset (solid "
+        f"grey); {_describe(base, solver)}. The values reproduce the quotes of Sec. 4 "
+        "(see capsule.paper_cases).",
+    )
+
+
+def fig_12(
+    omegas: Sequence[float] | None = None,
+    delta: float = 2.0,
+    solver: str = "smoothed",
+    periods: int = 3,
+) -> Figure:
+    """Fig. 12: Stribeck (delta = 2) displacements: (a) various Omega, (b) modified cases."""
+    from capsule.paper_cases import FIGURE10_CASES
+
+    limits = characteristic_limits(0.4, 0.3)
+    if omegas is None:
+        omegas = [1.7, limits["omega2"], limits["omega_max"], 1.3]
+    base = Parameters(friction="stribeck", delta=delta)
+    fig = _figure(7.0, 5.0)
+    axes = fig.subplots(2, 1, sharex=True)
+    style = 0
+    for omega in omegas:
+        r = simulate(base.replace(omega=omega), solver=solver, k=periods - 1)
+        basic = abs(omega - 1.7) < 1e-12
+        kw = (
+            {"color": BASIC_COLOR, "lw": 2.0}
+            if basic
+            else {"color": "tab:blue", "ls": LINE_STYLES[style % 4]}
+        )
+        style += 0 if basic else 1
+        axes[0].plot(r.tau, r.X, label=f"Ω = {omega:.4g}", **kw)
+    cases = [("basic dataset", base)] + [
+        (c.label, base.replace(omega=c.parameters.omega, beta=c.parameters.beta))
+        for c in FIGURE10_CASES
+    ]
+    for i, (label, p) in enumerate(cases):
+        r = simulate(p, solver=solver, k=periods - 1)
+        kw = (
+            {"color": BASIC_COLOR, "lw": 2.0}
+            if i == 0
+            else {"color": "tab:blue", "ls": LINE_STYLES[(i - 1) % 4]}
+        )
+        axes[1].plot(r.tau, r.X, label=label, **kw)
+    for ax, title in zip(axes, ["(a)", "(b)"], strict=True):
+        ax.set_ylabel("X")
+        ax.set_title(title, fontsize=9, loc="left")
+        ax.legend(fontsize=7)
+    axes[-1].set_xlabel("τ")
+    return _with_caption(
+        fig,
+        f"Displacement X against τ with Stribeck friction, δ = {delta:g}: (a) Ω = "
+        f"{', '.join(f'{w:.4g}' for w in omegas)}; (b) the modified Ω or β cases of Fig. 10 "
+        f"and the basic dataset (grey); {_describe(base, solver)}.",
+    )
+
+
+FIGURES = {
+    "3": fig_3,
+    "4": fig_4,
+    "5": fig_5,
+    "6": fig_6,
+    "7": fig_7,
+    "8": fig_8,
+    "10": fig_10,
+    "12": fig_12,
+}
+"""The paper's figures by number."""
