@@ -1,0 +1,137 @@
+"""``capsule sweep``: compute a parameter map over a grid and save it as NetCDF (issue 4)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from capsule.cli import CommandError, to_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from capsule.sweep import DEFAULT_CHUNK_SIZE, TABLE2_GRID
+
+    p = sub.add_parser(
+        "sweep",
+        help="parameter map over a (mu, beta, omega[, delta, alpha0]) grid -> NetCDF",
+        description=(
+            "Compute Xp, Vp, regime, steady flag, min normal reaction and stick fraction on a "
+            "grid (each axis A:B:STEP inclusive, or one value). Finished chunks are kept in "
+            "OUT.parts/ so an interrupted sweep resumes where it stopped."
+        ),
+    )
+    p.add_argument(
+        "--mu", default=TABLE2_GRID["mu"], help=f"A:B:STEP or value (default {TABLE2_GRID['mu']})"
+    )
+    p.add_argument(
+        "--beta",
+        default=TABLE2_GRID["beta"],
+        help=f"A:B:STEP or value (default {TABLE2_GRID['beta']})",
+    )
+    p.add_argument(
+        "--omega",
+        default=TABLE2_GRID["omega"],
+        help=f"A:B:STEP or value (default {TABLE2_GRID['omega']})",
+    )
+    p.add_argument("--friction", default="coulomb", choices=("coulomb", "stribeck"))
+    p.add_argument(
+        "--delta",
+        default=None,
+        help="Stribeck decay, value or A:B:STEP (default 2 for stribeck, 0 for coulomb)",
+    )
+    p.add_argument(
+        "--alpha0", default=None, help="initial rotor angle [rad], value or A:B:STEP (default 0)"
+    )
+    p.add_argument("--solver", default="exact", choices=("exact", "smoothed"))
+    p.add_argument(
+        "--eta", type=float, default=1e4, help="smoothing steepness (smoothed solver), default 1e4"
+    )
+    p.add_argument(
+        "--k", type=int, default=5, help="measured period [k tau_p, (k+1) tau_p], default 5"
+    )
+    p.add_argument("--v0", type=float, default=0.0, help="initial velocity V(0), default 0")
+    p.add_argument("--steady", action="store_true", help="also compute the steady periodic Xp, Vp")
+    p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="points per chunk")
+    p.add_argument("--out", required=True, help="output NetCDF file (FILE.nc)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=int, help="run on a local Dask cluster of N worker processes (127.0.0.1)"
+    )
+    where.add_argument(
+        "--scheduler", help="address of an existing Dask scheduler, e.g. tcp://10.0.0.1:8786"
+    )
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar on stderr (default: when a terminal)",
+    )
+    p.add_argument("--keep-parts", action="store_true", help="keep OUT.parts/ after writing OUT")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.set_defaults(handler=_sweep)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from capsule.kernels import KernelOptions
+    from capsule.results import Regime
+    from capsule.sweep import finished_chunks, grid_from_strings, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise CommandError("--workers must be >= 1")
+    delta = args.delta
+    if delta is None:
+        delta = "2" if args.friction == "stribeck" else "0"
+    options = KernelOptions(
+        friction=args.friction,
+        solver=args.solver,
+        eta=args.eta,
+        k=args.k,
+        v0=args.v0,
+        steady_values=args.steady,
+    )
+    spec = grid_from_strings(
+        mu=args.mu,
+        beta=args.beta,
+        omega=args.omega,
+        delta=delta,
+        alpha0=args.alpha0,
+        options=options,
+        chunk_size=args.chunk_size,
+    )
+    resumed = len(finished_chunks(spec, args.out))
+    start = time.perf_counter()
+    dataset = run_sweep(
+        spec,
+        args.out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=args.progress,
+        keep_parts=args.keep_parts,
+    )
+    elapsed = time.perf_counter() - start
+    codes = dataset["regime"].values.ravel()
+    counts = {r.value: int(np.sum(codes == i)) for i, r in enumerate(Regime)}
+    counts["failed"] = int(np.sum(codes < 0))
+    summary = {
+        "out": str(args.out),
+        "dims": {d: int(dataset.sizes[d]) for d in dataset["Xp"].dims},
+        "points": spec.n_points,
+        "chunks": spec.n_chunks,
+        "chunks_resumed": resumed,
+        "seconds": round(elapsed, 3),
+        "regimes": counts,
+        "steady_points": int(dataset["steady"].values.sum()),
+    }
+    if args.json:
+        print(to_json(summary))
+    else:
+        dims = " x ".join(f"{d}={n}" for d, n in summary["dims"].items())
+        print(
+            f"wrote {args.out}: {dims} = {spec.n_points} points in {elapsed:.2f} s "
+            f"({resumed} of {spec.n_chunks} chunks resumed)"
+        )
+        print("regimes: " + ", ".join(f"{k} {v}" for k, v in counts.items()), file=sys.stdout)
+    return 0

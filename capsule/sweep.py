@@ -1,0 +1,519 @@
+"""Parameter sweeps: grid specification, chunked and resumable computation, NetCDF maps.
+
+A sweep evaluates the compiled kernels (``capsule.kernels``) on the Cartesian grid of
+``mu, beta, omega`` and optionally ``delta`` and ``alpha0`` (paper, Table 2), in chunks of
+consecutive grid points (C order over the dimensions). Each finished chunk is written
+at once to ``OUT.parts/chunk-NNNNNN.npz`` (atomically: written aside, then renamed),
+next to a ``manifest.json`` describing the sweep; an interrupted sweep resumes from the
+chunks on disk, recomputing none and losing none. The finished sweep is assembled into
+an ``xarray.Dataset`` with dimensions ``(mu, beta, omega[, delta][, alpha0])`` and saved
+as NetCDF (h5netcdf engine) with its provenance; the parts folder is then removed.
+
+Chunks are independent, so they can run on Dask distributed workers (an existing
+scheduler, or a ``distributed.LocalCluster`` on loopback): each point's computation
+does not depend on where or with which other points it runs, so results are
+identical to the local run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import sys
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from capsule.kernels import OUTPUT_FIELDS, KernelOptions, compute_points
+from capsule.parameters import FrictionLaw, ParameterError, check_range
+from capsule.results import REGIME_CODES
+
+GRID_DIMS = ("mu", "beta", "omega", "delta", "alpha0")
+"""Dimension order of every sweep (``delta``, ``alpha0`` only when swept)."""
+
+TABLE2_GRID = {"mu": "0.02:1:0.01", "beta": "0.05:1.5:0.05", "omega": "0.5:2.5:0.05"}
+"""The paper's Table 2 grid: 99 x 30 x 41 = 121,770 points."""
+
+_AXIS_LIMITS = {
+    "mu": {"low": 0.0},
+    "beta": {"low": 0.0, "low_inclusive": False},
+    "omega": {"low": 0.0, "low_inclusive": False},
+    "delta": {"low": 0.0},
+    "alpha0": {},
+}
+_DECIMALS = 12  # grid values are rounded so that 0.1 + 2 * 0.05 prints as 0.2
+DEFAULT_CHUNK_SIZE = 4096
+PARTS_SUFFIX = ".parts"
+MANIFEST = "manifest.json"
+MANIFEST_VERSION = 1
+
+
+def parse_axis(name: str, spec: str | float | Sequence[float]) -> np.ndarray:
+    """Values of one grid axis from ``"A:B:STEP"`` (inclusive), ``"A"``, a number or a list.
+
+    Raises ``ParameterError`` naming the axis when the range is malformed (not three
+    numbers, ``STEP <= 0``, ``B < A``, ``(B - A) / STEP`` not a whole number) or leaves
+    the axis's allowed range.
+    """
+    if name not in _AXIS_LIMITS:
+        raise ParameterError(f"unknown sweep axis {name!r}; axes are {', '.join(GRID_DIMS)}")
+    if isinstance(spec, str):
+        text = spec.strip()
+        parts = text.split(":")
+        try:
+            numbers = [float(p) for p in parts]
+        except ValueError:
+            raise ParameterError(
+                f"{name}: expected A:B:STEP or a single number, got {spec!r}"
+            ) from None
+        if len(numbers) == 1:
+            values = np.array(numbers)
+        elif len(numbers) == 3:
+            start, stop, step = numbers
+            if not all(math.isfinite(v) for v in numbers):
+                raise ParameterError(f"{name}: range {spec!r} must be finite")
+            if step <= 0:
+                raise ParameterError(f"{name}: STEP must be > 0 in {spec!r}")
+            if stop < start:
+                raise ParameterError(f"{name}: B must be >= A in {spec!r}")
+            count = (stop - start) / step
+            if abs(count - round(count)) > 1e-9 * max(1.0, count):
+                raise ParameterError(
+                    f"{name}: (B - A) / STEP must be a whole number in {spec!r}, got {count:.6g}"
+                )
+            values = start + step * np.arange(round(count) + 1)
+        else:
+            raise ParameterError(f"{name}: expected A:B:STEP or a single number, got {spec!r}")
+    else:
+        values = np.atleast_1d(np.asarray(spec, dtype=float))
+        if values.ndim != 1 or values.size == 0:
+            raise ParameterError(f"{name}: expected one or more numbers")
+    values = np.round(values.astype(np.float64), _DECIMALS) + 0.0  # no -0.0
+    for value in (values.min(), values.max()):
+        check_range(name, float(value), **_AXIS_LIMITS[name])
+    if np.unique(values).size != values.size:
+        raise ParameterError(f"{name}: values must be distinct")
+    return values
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A grid and how to compute it.
+
+    Attributes:
+        axes: axis name -> values, for ``mu``, ``beta``, ``omega`` (required) and
+            optionally ``delta``, ``alpha0``; values are validated by ``parse_axis``.
+        options: the kernel options (friction, solver, eta, k, initial conditions).
+        delta: Stribeck decay when not swept (0 for Coulomb).
+        alpha0: initial rotor angle when not swept.
+        chunk_size: grid points per chunk (the unit of resume and distribution).
+    """
+
+    axes: dict[str, np.ndarray]
+    options: KernelOptions = field(default_factory=KernelOptions)
+    delta: float = 0.0
+    alpha0: float = 0.0
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+
+    def __post_init__(self) -> None:
+        missing = [n for n in ("mu", "beta", "omega") if n not in self.axes]
+        if missing:
+            raise ParameterError(f"sweep needs the axes {', '.join(missing)}")
+        axes = {n: parse_axis(n, self.axes[n]) for n in GRID_DIMS if n in self.axes}
+        extra = set(self.axes) - set(GRID_DIMS)
+        if extra:
+            raise ParameterError(f"unknown sweep axis {sorted(extra)[0]!r}")
+        object.__setattr__(self, "axes", axes)
+        object.__setattr__(self, "delta", check_range("delta", self.delta, low=0.0))
+        object.__setattr__(self, "alpha0", check_range("alpha0", self.alpha0))
+        coulomb = self.options.friction is FrictionLaw.COULOMB
+        if coulomb and (self.delta != 0.0 or np.any(axes.get("delta", np.zeros(1)) != 0.0)):
+            raise ParameterError("delta must be 0 for friction='coulomb'")
+        if int(self.chunk_size) != self.chunk_size or self.chunk_size < 1:
+            raise ParameterError(f"chunk_size must be an integer >= 1, got {self.chunk_size}")
+        object.__setattr__(self, "chunk_size", int(self.chunk_size))
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        return tuple(n for n in GRID_DIMS if n in self.axes)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(self.axes[n].size for n in self.dims)
+
+    @property
+    def n_points(self) -> int:
+        return int(np.prod(self.shape))
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.n_points // self.chunk_size)
+
+    def chunk_points(self, index: int) -> dict[str, np.ndarray]:
+        """Parameter values of the points of chunk ``index`` (flat C order over ``dims``)."""
+        start = index * self.chunk_size
+        flat = np.arange(start, min(start + self.chunk_size, self.n_points))
+        coords = np.unravel_index(flat, self.shape)
+        points = {n: self.axes[n][c] for n, c in zip(self.dims, coords, strict=True)}
+        points.setdefault("delta", np.full(flat.size, self.delta))
+        points.setdefault("alpha0", np.full(flat.size, self.alpha0))
+        return points
+
+    def describe(self) -> dict[str, Any]:
+        """JSON description (manifest): what a set of chunks belongs to."""
+        o = self.options
+        return {
+            "manifest_version": MANIFEST_VERSION,
+            "axes": {n: self.axes[n].tolist() for n in self.dims},
+            "friction": o.friction.value,
+            "solver": o.solver,
+            "eta": o.eta,
+            "k": o.k,
+            "x0": o.x0,
+            "v0": o.v0,
+            "steady_values": o.steady_values,
+            "delta": self.delta,
+            "alpha0": self.alpha0,
+            "chunk_size": self.chunk_size,
+            "n_chunks": self.n_chunks,
+        }
+
+
+def grid_from_strings(
+    *,
+    mu: str | float,
+    beta: str | float,
+    omega: str | float,
+    delta: str | float | None = None,
+    alpha0: str | float | None = None,
+    options: KernelOptions | None = None,
+    chunk_size: int = DEFAULT_CHUNK_SIZE,
+) -> SweepSpec:
+    """A ``SweepSpec`` from command-line style ranges; ``delta``/``alpha0`` are swept when
+    they give more than one value, otherwise they are attributes."""
+    options = options or KernelOptions()
+    axes: dict[str, Any] = {"mu": mu, "beta": beta, "omega": omega}
+    scalars = {"delta": 0.0, "alpha0": 0.0}
+    for name, spec in (("delta", delta), ("alpha0", alpha0)):
+        if spec is None:
+            continue
+        values = parse_axis(name, spec)
+        if values.size > 1:
+            axes[name] = values
+        else:
+            scalars[name] = float(values[0])
+    return SweepSpec(
+        axes=axes,
+        options=options,
+        delta=scalars["delta"],
+        alpha0=scalars["alpha0"],
+        chunk_size=chunk_size,
+    )
+
+
+def compute_chunk(spec: SweepSpec, index: int) -> dict[str, np.ndarray]:
+    """The kernel outputs of chunk ``index`` (a pure function of ``spec`` and ``index``)."""
+    points = spec.chunk_points(index)
+    return compute_points(
+        points["mu"],
+        points["beta"],
+        points["omega"],
+        spec.options,
+        delta=points["delta"],
+        alpha0=points["alpha0"],
+    )
+
+
+# --- parts folder ------------------------------------------------------------------
+
+
+def parts_folder(out: str | os.PathLike) -> Path:
+    return Path(str(out) + PARTS_SUFFIX)
+
+
+def _chunk_path(folder: Path, index: int) -> Path:
+    return folder / f"chunk-{index:06d}.npz"
+
+
+def _write_atomic(path: Path, write) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as handle:
+        write(handle)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
+def _open_parts(spec: SweepSpec, folder: Path) -> None:
+    """Create the parts folder with its manifest, or check an existing one matches."""
+    description = spec.describe()
+    manifest = folder / MANIFEST
+    if manifest.exists():
+        existing = json.loads(manifest.read_text())
+        if existing != json.loads(json.dumps(description)):
+            raise ParameterError(
+                f"{folder} holds chunks of a different sweep; remove it or choose another --out"
+            )
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(description, indent=1, sort_keys=True).encode()
+    _write_atomic(manifest, lambda h: h.write(text))
+
+
+def _load_chunk(folder: Path, index: int) -> dict[str, np.ndarray] | None:
+    path = _chunk_path(folder, index)
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {name: data[name] for name in data.files}
+    except (OSError, ValueError, KeyError):
+        return None  # a damaged chunk is recomputed
+
+
+def _save_chunk(folder: Path, index: int, result: dict[str, np.ndarray]) -> None:
+    _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **result))
+
+
+def finished_chunks(spec: SweepSpec, out: str | os.PathLike) -> list[int]:
+    """Indices of chunks already on disk for this sweep."""
+    folder = parts_folder(out)
+    return [i for i in range(spec.n_chunks) if _chunk_path(folder, i).exists()]
+
+
+# --- running ------------------------------------------------------------------------
+
+
+def _progress(total: int, initial: int, enabled: bool | None):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        unit="pt",
+        unit_scale=True,
+        desc="sweep",
+        file=sys.stderr,
+        disable=(not enabled) if enabled is not None else None,
+        dynamic_ncols=True,
+    )
+
+
+def _local_results(spec: SweepSpec, todo: Iterable[int]) -> Iterator[tuple[int, dict]]:
+    for index in todo:
+        yield index, compute_chunk(spec, index)
+
+
+def _dask_results(
+    spec: SweepSpec, todo: list[int], scheduler: str | None, workers: int | None
+) -> Iterator[tuple[int, dict]]:
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            host="127.0.0.1",
+            dashboard_address=None,
+            processes=True,
+        )
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        yield from _client_results(client, spec, todo)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | os.PathLike,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+    keep_parts: bool = False,
+    client: Any = None,
+):
+    """Compute (or resume) the sweep, write ``out`` (NetCDF) and return the Dataset.
+
+    Args:
+        spec: the grid and kernel options.
+        out: the NetCDF file to write; chunks go to ``out + ".parts/"`` meanwhile.
+        scheduler: address of an existing Dask scheduler (``tcp://HOST:PORT``).
+        workers: run on a local ``distributed.LocalCluster`` of this many worker
+            processes on 127.0.0.1 (ignored with ``scheduler``).
+        progress: progress bar on stderr (default: only when stderr is a terminal).
+        keep_parts: keep the parts folder after assembling the file.
+        client: an existing ``distributed.Client`` to submit to (tests, notebooks).
+    """
+    out = Path(out)
+    folder = parts_folder(out)
+    _open_parts(spec, folder)
+    todo = [i for i in range(spec.n_chunks) if _load_chunk(folder, i) is None]
+    done_points = spec.n_points - sum(len(spec.chunk_points(i)["mu"]) for i in todo)
+    bar = _progress(spec.n_points, done_points, progress)
+    try:
+        if client is not None:
+            results = _client_results(client, spec, todo)
+        elif scheduler is not None or workers is not None:
+            results = _dask_results(spec, todo, scheduler, workers)
+        else:
+            results = _local_results(spec, todo)
+        for index, result in results:
+            _save_chunk(folder, index, result)
+            bar.update(result["Xp"].size)
+    finally:
+        bar.close()
+    dataset = assemble(spec, folder)
+    write_netcdf(dataset, out)
+    if not keep_parts:
+        shutil.rmtree(folder)
+    return dataset
+
+
+def _client_results(client, spec: SweepSpec, todo: list[int]) -> Iterator[tuple[int, dict]]:
+    from distributed import as_completed
+
+    futures = [client.submit(compute_chunk, spec, i, key=f"capsule-chunk-{i}") for i in todo]
+    index_of = {f.key: i for f, i in zip(futures, todo, strict=True)}
+    for future in as_completed(futures):
+        yield index_of[future.key], future.result()
+        future.release()
+
+
+# --- assembly -----------------------------------------------------------------------
+
+_VARIABLE_ATTRS = {
+    "Xp": {
+        "long_name": "displacement per period X((k+1) tau_p) - X(k tau_p) (Eq. 16)",
+        "units": "r",
+    },
+    "Vp": {"long_name": "average velocity per period Xp / tau_p (Eq. 16)", "units": "r omega0"},
+    "stick_fraction": {"long_name": "fraction of the measured period in stick", "units": "1"},
+    "steady": {"long_name": "the measured period is the periodic steady state"},
+    "failed": {"long_name": "the solver failed at this point (measures are NaN)"},
+    "min_normal_reaction": {
+        "long_name": "minimum normal reaction N / (M g) (Eq. 9b)",
+        "units": "1",
+    },
+    "Xp_steady": {
+        "long_name": "displacement per period in the periodic steady state",
+        "units": "r",
+    },
+    "Vp_steady": {
+        "long_name": "average velocity in the periodic steady state",
+        "units": "r omega0",
+    },
+}
+
+
+def assemble(spec: SweepSpec, folder: Path):
+    """The Dataset from the chunks in ``folder`` (all must be present)."""
+    import xarray as xr
+
+    parts: list[dict[str, np.ndarray]] = []
+    for index in range(spec.n_chunks):
+        chunk = _load_chunk(folder, index)
+        if chunk is None:
+            raise ParameterError(f"chunk {index} of {folder} is missing; run the sweep again")
+        parts.append(chunk)
+    names = [n for n in OUTPUT_FIELDS if n in parts[0]]
+    data_vars = {}
+    for name in names:
+        values = np.concatenate([p[name] for p in parts]).reshape(spec.shape)
+        attrs = dict(_VARIABLE_ATTRS.get(name, {}))
+        if name == "regime":
+            codes = sorted(REGIME_CODES.items(), key=lambda item: item[1])
+            attrs = {
+                "long_name": "motion regime over the measured period (-1: solver failed)",
+                "flag_values": np.array([c for _, c in codes], dtype=np.int8),
+                "flag_meanings": " ".join(r.value for r, _ in codes),
+            }
+        data_vars[name] = (spec.dims, values, attrs)
+    coords = {n: (n, spec.axes[n]) for n in spec.dims}
+    return xr.Dataset(data_vars, coords=coords, attrs=dataset_attrs(spec))
+
+
+def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
+    """Provenance and settings recorded on every sweep file."""
+    from capsule.provenance import provenance
+
+    o = spec.options
+    info = provenance()
+    attrs: dict[str, Any] = {
+        "title": "capsule parameter map: displacement and velocity per period (Eq. 16)",
+        "model": str(info["model"]),
+        "friction": o.friction.value,
+        "solver": o.solver,
+        "solver_detail": (
+            "exact stick-slip: closed-form Coulomb arcs"
+            if o.solver == "exact" and o.friction is FrictionLaw.COULOMB
+            else "exact stick-slip: DOP853 Stribeck arcs with event location"
+            if o.solver == "exact"
+            else "smoothed friction (Eqs. 14-15): Radau IIA order 5, rtol 1e-9"
+        ),
+        "eta": o.eta,
+        "eta_used": int(o.solver == "smoothed"),
+        "k": o.k,
+        "x0": o.x0,
+        "v0": o.v0,
+        "steady_values": int(o.steady_values),
+        "package": str(info["package"]),
+        "package_version": str(info["version"]),
+        "git_commit": str(info["commit"]),
+        "lift_off": "min N < -1e-9: Xp, Vp, stick_fraction NaN, regime lift_off",
+    }
+    if "delta" not in spec.axes:
+        attrs["delta"] = spec.delta
+    if "alpha0" not in spec.axes:
+        attrs["alpha0"] = spec.alpha0
+    return attrs
+
+
+def write_netcdf(dataset, out: str | os.PathLike) -> Path:
+    """Save as NetCDF4 (h5netcdf engine), written aside then renamed into place."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    encoding = {name: {"zlib": True, "complevel": 4} for name in dataset.data_vars}
+    dataset.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
+    os.replace(tmp, out)
+    return out
+
+
+def open_sweep(path: str | os.PathLike):
+    """Load a sweep file written by ``run_sweep`` (fully into memory)."""
+    import xarray as xr
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no such sweep file: {path}")
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return ds.load()
+
+
+__all__ = [
+    "DEFAULT_CHUNK_SIZE",
+    "GRID_DIMS",
+    "TABLE2_GRID",
+    "SweepSpec",
+    "assemble",
+    "compute_chunk",
+    "finished_chunks",
+    "grid_from_strings",
+    "open_sweep",
+    "parse_axis",
+    "parts_folder",
+    "run_sweep",
+    "write_netcdf",
+]
