@@ -1,13 +1,102 @@
-"""Section: The paper's figures regenerated (placeholder until its capability lands)."""
+"""Section: the paper's figures regenerated (Figs. 3-8, 10, 12; the maps 9, 11, 13 are in
+the maps section), from ``capsule.figures`` (the simulator's figure functions).
+
+Each figure is drawn with the paper's parameters (the defaults of its ``fig_N``) and
+captioned with the sentence ``capsule.figures`` attaches (``figure.caption``), which
+states those parameters. A figure whose function is missing or fails stands as a
+labelled "not available" paragraph.
+"""
 
 from __future__ import annotations
 
-from reports.sections import BuildContext, Section, require
+import inspect
+import traceback
+from typing import Any
+
+from reports import markup
+from reports.sections import BuildContext, Section, Unavailable, require
 
 KEY = "paper_figures"
 TITLE = "The paper's figures regenerated"
 
+# What each figure shows in the paper (its caption, shortened), for the heading.
+PAPER_CAPTIONS = {
+    "3": "propelling force and maximum friction force; active and rest phases",
+    "4": "characteristic speeds against the friction coefficient; working region",
+    "5": "the forces at Omega1, Omega2, Omegamax and Omega = 1.3",
+    "6": "friction characteristics smoothed with various eta and delta",
+    "7": "time histories for various speeds, Coulomb friction",
+    "8": "phase portraits of the Table 1 cases",
+    "10": "time histories for modified Omega or beta, Coulomb friction",
+    "12": "time histories with Stribeck friction",
+}
+MAP_FIGURES = ("9", "11", "13")
+
+
+def _caption(number: str, fig: Any) -> str:
+    sentence = getattr(fig, "caption", None)
+    described = markup.text(sentence) if sentence else "(no caption recorded by capsule.figures)"
+    return f"*Paper Fig. {number}* regenerated. {described}"
+
+
+def _quick_arguments(function: Any) -> dict[str, Any]:
+    """``--quick``: time histories from the exact solver (fast); the caption says so."""
+    parameters = inspect.signature(function).parameters
+    return {"solver": "exact"} if "solver" in parameters else {}
+
 
 def build(ctx: BuildContext) -> Section:
-    require("capsule.figures")
-    return Section(KEY, TITLE, "")
+    figures = require("capsule.figures", "FIGURES")
+    out = [
+        markup.paragraph(
+            "Each figure below is recomputed by `capsule.figures` from the derivation and the",
+            "simulator with the parameters the paper states; the caption gives them. Time",
+            "histories use the paper's method (smoothed friction, $eta = 10^4$) unless the",
+            "caption says otherwise"
+            + (" (this quick build draws them with the exact solver)." if ctx.quick else "."),
+            "The maps (Figs. 9, 11, 13) are in @sec-maps.",
+        )
+    ]
+    numbers: dict[str, Any] = {"figures": {}}
+    available = dict(figures.FIGURES)
+    for number in sorted(set(available) | set(PAPER_CAPTIONS), key=int):
+        if number in MAP_FIGURES:
+            continue
+        heading = PAPER_CAPTIONS.get(number, "")
+        function = available.get(number)
+        if function is None:
+            out.append(
+                ctx.unavailable(
+                    f"paper Fig. {number} ({heading})",
+                    f"capsule.figures has no fig_{number} in this build",
+                )
+            )
+            continue
+        kwargs = _quick_arguments(function) if ctx.quick else {}
+        try:
+            fig = function(**kwargs)
+        except Unavailable as gap:
+            out.append(ctx.unavailable(f"paper Fig. {number}", gap.reason))
+            continue
+        except ImportError as error:
+            out.append(ctx.unavailable(f"paper Fig. {number} ({heading})", str(error)))
+            continue
+        except Exception as error:  # one broken figure must not hide the others
+            traceback.print_exc()
+            out.append(
+                ctx.unavailable(
+                    f"paper Fig. {number} ({heading}): it failed",
+                    f"{type(error).__name__}: {error}",
+                )
+            )
+            continue
+        out.append(
+            ctx.figure(
+                fig,
+                f"paper-fig{int(number):02d}",
+                _caption(number, fig),
+                paper_item=f"Fig. {number}",
+            )
+        )
+        numbers["figures"][number] = {"caption": getattr(fig, "caption", None)}
+    return Section(KEY, TITLE, "".join(out), numbers=numbers)

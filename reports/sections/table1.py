@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from typing import Any
 
 from capsule.limits import characteristic_limits
@@ -132,73 +133,76 @@ def _table1_markup(rows: list[dict[str, Any]]) -> str:
 
 
 def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
-    """The Figure 10 quotes, from ``capsule.paper_cases`` (the simulator's findings)."""
+    """The Figure 10 quotes, with the parameters ``capsule.paper_cases`` found they need."""
     try:
-        cases = require("capsule.paper_cases")
+        cases = require("capsule.paper_cases", "FIGURE10_CASES")
     except Unavailable as gap:
         return ctx.unavailable("the Figure 10 quotes (capsule.paper_cases)", gap.reason), {}
-    builder = getattr(cases, "figure10_quotes", None) or getattr(cases, "FIGURE10", None)
-    if builder is None:
-        return ctx.unavailable(
-            "the Figure 10 quotes",
-            "capsule.paper_cases has neither figure10_quotes() nor FIGURE10 in this build",
-        ), {}
-    quotes = builder() if callable(builder) else builder
-    return _figure10_from_quotes(ctx, simulate, quotes)
-
-
-def _figure10_from_quotes(
-    ctx: BuildContext, simulate: Any, quotes: Any
-) -> tuple[str, dict[str, Any]]:
     n = markup.number
     rows, numbers, notes = [], {}, []
-    for quote in quotes:
-        q = quote if isinstance(quote, dict) else dataclasses.asdict(quote)
-        params = q.get("parameters")
-        if params is None:
-            params = Parameters(**{k: q[k] for k in ("mu", "beta", "omega") if k in q})
-        elif isinstance(params, dict):
-            params = Parameters(**params)
-        k = int(q.get("k", K))
-        smoothed = _run(simulate, params, "smoothed", k)
-        exact = _run(simulate, params, "exact", k)
-        name = str(q.get("name") or q.get("label") or q.get("case"))
-        numbers[name] = {
+    for case in cases.FIGURE10_CASES:
+        params = case.parameters
+        smoothed = _run(simulate, params, "smoothed", case.k)
+        exact = _run(simulate, params, "exact", case.k)
+        at_label = _at_label(simulate, case)
+        numbers[case.label] = {
             "parameters": params.as_dict(),
-            "k": k,
-            "paper": {"Xp": q.get("Xp"), "Vp": q.get("Vp")},
+            "k": case.k,
+            "paper": {"Xp": case.Xp, "Vp": case.Vp},
             "smoothed": smoothed,
             "exact": exact,
-            "note": q.get("note") or q.get("finding"),
+            "at_label": at_label,
+            "note": case.note,
         }
-        if numbers[name]["note"]:
-            notes.append(f"- {markup.text(name)}: {markup.text(numbers[name]['note'])}\n")
+        if case.note:
+            notes.append(f"- {markup.text(case.label)}: {markup.text(case.note)}\n")
+        label_cell = "–"
+        if at_label is not None:
+            label_cell = (
+                "lift-off"
+                if at_label["Xp"] is None or not math.isfinite(at_label["Xp"])
+                else n(at_label["Xp"], 3)
+            )
         rows.append(
             [
-                markup.text(name),
-                f"{n(params.omega, 4)}, {n(params.beta, 4)}",
-                n(q.get("Xp"), 3),
+                markup.text(case.label),
+                f"{n(params.omega, 2)}, {n(params.beta, 2)}",
+                n(case.Xp, 3),
                 n(smoothed["Xp"], 4),
                 n(exact["Xp"], 4),
-                n(q.get("Vp"), 3),
+                n(case.Vp, 3),
                 n(smoothed["Vp"], 4),
                 n(exact["Vp"], 4),
+                label_cell,
             ]
         )
     out = markup.table(
-        ["case", "$Omega$, $beta$ run"] + ["paper", "smoothed", "exact"] * 2,
+        ["quote", "$Omega$, $beta$ run", *(["paper", "smoothed", "exact"] * 2), "$X_p$"],
         rows,
-        groups=[("", 2), ("$X_p$", 3), ("$V_p$", 3)],
-        caption="The values quoted with Figure 10 (Sec. 4), with the parameters the "
-        "simulator found the paper's runs used ($mu = 0.4$ unless stated, Coulomb, "
-        "$eta = 10^4$ for the smoothed column).",
+        groups=[("", 2), ("$X_p$", 3), ("$V_p$", 3), ("at label", 1)],
+        caption="The values quoted with Figure 10 (Sec. 4) and the parameters that "
+        "reproduce them (found by the simulator, `capsule.paper_cases`): Coulomb, "
+        f"$mu = 0.4$, smoothed with $eta = 10^4$, $k = {cases.FIGURE10_CASES[0].k}$. The last "
+        "column runs the value the label names (for $beta_2 approx 0.24$ that is the value run).",
         label="tab-figure10",
     )
-    if notes:
-        out += markup.paragraph("What the paper's labels say and what its numbers show:")
-        out += "".join(notes) + "\n"
+    out += markup.paragraph(
+        "The labels of Figure 10 name rounded characteristic values, but the runs that",
+        "give the quoted numbers used other values:",
+    )
+    out += "".join(notes) + "\n"
     ctx.paper_item("Fig. 10 quotes", "tab-figure10")
     return out, numbers
+
+
+def _at_label(simulate: Any, case: Any) -> dict[str, Any] | None:
+    """Run the value the label names ("Ωmax ≈ 1.94" -> Omega = 1.94), if it names one."""
+    match = re.match(r"\s*([ΩβΩ])\S*\s*≈\s*([0-9.]+)", case.label)
+    if match is None:
+        return None
+    name = "omega" if match.group(1) in "ΩΩ" else "beta"
+    params = case.parameters.replace(**{name: float(match.group(2))})
+    return _run(simulate, params, case.solver, case.k)
 
 
 def build(ctx: BuildContext) -> Section:
