@@ -29,8 +29,8 @@ C = np.ascontiguousarray(_coefficients.C[:N_STAGES])
 E3 = np.ascontiguousarray(_coefficients.E3)
 E5 = np.ascontiguousarray(_coefficients.E5)
 
-RTOL = 1e-12
-ATOL = 1e-14
+RTOL = 1e-13
+ATOL = 1e-15
 SAFETY = 0.9
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0

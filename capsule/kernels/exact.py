@@ -33,6 +33,7 @@ from capsule.kernels import dop853
 from capsule.kernels.model import (
     ALPHA_FX_MAX,
     ALPHA_FX_MIN,
+    MARGIN_TOLERANCE,
     TWO_PI,
     coulomb_arc,
     exit_angles,
@@ -77,9 +78,9 @@ def make_parameters(
 def mode_at_rest(p: np.ndarray, t: float) -> int:
     """Motion from ``V = 0`` at time ``t``: +1 forward slip, -1 backward slip, 0 stick."""
     angle = p[P_ALPHA0] + p[P_OMEGA] * t
-    if static_margin(angle, p[P_OMEGA], p[P_MU], p[P_BETA], 1.0) > 0.0:
+    if static_margin(angle, p[P_OMEGA], p[P_MU], p[P_BETA], 1.0) > MARGIN_TOLERANCE:
         return 1
-    if static_margin(angle, p[P_OMEGA], p[P_MU], p[P_BETA], -1.0) < 0.0:
+    if static_margin(angle, p[P_OMEGA], p[P_MU], p[P_BETA], -1.0) < -MARGIN_TOLERANCE:
         return -1
     return 0
 
@@ -399,7 +400,12 @@ def exact_point(
     t_k1 = (k + 1) * period
     acc[A_W0], acc[A_W1] = t_k, t_k1
     mode = _initial_mode(p, v0)
-    t, x, v, mode = advance(p, 0.0, x0, v0, mode, t_k, acc, exits)
+    x_prev = np.nan
+    t, x, v = 0.0, x0, v0
+    if k >= 1:
+        t, x, v, mode = advance(p, 0.0, x, v, mode, (k - 1) * period, acc, exits)
+        x_prev = x
+    t, x, v, mode = advance(p, t, x, v, mode, t_k, acc, exits)
     x_k, v_k, mode_k = x, v, mode
     t, x, v, mode = advance(p, t_k, x, v, mode, t_k1, acc, exits)
     xp = x - x_k
@@ -407,7 +413,13 @@ def exact_point(
     cycle_before = (
         acc[A_CYCLE] != 0.0 and acc[A_CYCLE_M] == 1.0 and acc[A_CYCLE_T] <= t_k * (1.0 + 1e-12)
     )
-    same_state = mode == mode_k and abs(v - v_k) <= STEADY_TOLERANCE
+    # As the simulator: the last two periods agree in Xp and the boundary velocity.
+    same_state = (
+        k >= 1
+        and mode == mode_k
+        and abs(v - v_k) <= STEADY_TOLERANCE
+        and abs(xp - (x_k - x_prev)) <= STEADY_TOLERANCE
+    )
     steady = cycle_before or same_state
     xp_steady = np.nan
     if want_steady and not failed:

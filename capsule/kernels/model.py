@@ -27,6 +27,10 @@ TWO_PI = 2.0 * math.pi
 ALPHA_FX_MAX = 0.25 * math.pi
 ALPHA_FX_MIN = 1.25 * math.pi
 
+MARGIN_TOLERANCE = 1e-12
+"""Static friction fails only when ``FX - mu N > tol`` or ``FX + mu N < -tol`` (tangency is
+not slip), as the simulator's ``ExactOptions.margin_tolerance``."""
+
 LIFT_OFF_TOLERANCE = 1e-9
 """``min N < -LIFT_OFF_TOLERANCE`` is lift-off; ``N`` only touching zero (Omega = Omegamax) is not."""
 
@@ -87,12 +91,24 @@ def exit_angles(omega: float, mu: float, beta: float) -> tuple[float, float, flo
     ``backward_down`` (falling ``FX + mu N``: backward slip starts from stick),
     ``backward_up`` (rising ``FX + mu N``: a backward slip starts decelerating).
     """
+    # A margin that only touches zero at its extreme (Omega = Omega1 or Omega2 exactly)
+    # is a double root, not a crossing: static friction still holds there.
+    if static_margin(ALPHA_FX_MAX, omega, mu, beta, 1.0) <= MARGIN_TOLERANCE:
+        forward_up = forward_down = np.nan
+    else:
+        forward_up = forward_down = 0.0
+    if static_margin(ALPHA_FX_MIN, omega, mu, beta, -1.0) >= -MARGIN_TOLERANCE:
+        backward_down = backward_up = np.nan
+    else:
+        backward_down = backward_up = 0.0
     rising_lo, rising_hi = ALPHA_FX_MIN - TWO_PI, ALPHA_FX_MAX
     falling_lo, falling_hi = ALPHA_FX_MAX, ALPHA_FX_MIN
-    forward_up = monotone_root(rising_lo, rising_hi, omega, mu, beta, 1.0)
-    forward_down = monotone_root(falling_lo, falling_hi, omega, mu, beta, 1.0)
-    backward_down = monotone_root(falling_lo, falling_hi, omega, mu, beta, -1.0)
-    backward_up = monotone_root(rising_lo, rising_hi, omega, mu, beta, -1.0)
+    if not math.isnan(forward_up):
+        forward_up = monotone_root(rising_lo, rising_hi, omega, mu, beta, 1.0)
+        forward_down = monotone_root(falling_lo, falling_hi, omega, mu, beta, 1.0)
+    if not math.isnan(backward_down):
+        backward_down = monotone_root(falling_lo, falling_hi, omega, mu, beta, -1.0)
+        backward_up = monotone_root(rising_lo, rising_hi, omega, mu, beta, -1.0)
     return forward_up, forward_down, backward_down, backward_up
 
 

@@ -1,0 +1,434 @@
+"""Parameter maps of the paper (Figs. 9, 11, 13) from sweep Datasets (``capsule.sweep``).
+
+- ``plane_map(ds, plane, variable)``: filled contours of ``Xp`` or ``Vp`` on one of the
+  planes ``(omega, beta)``, ``(mu, omega)``, ``(mu, beta)`` of a sweep, the other
+  parameters held at ``at`` (default: the basic dataset, Eq. 8), with the limit curves
+  overlaid (dashed): ``beta1, beta2, beta_max`` on planes with a ``beta`` axis,
+  ``Omega1, Omega2, Omegamax`` on the ``(mu, omega)`` plane (Eqs. 11, 12; values from
+  ``derivation.model`` ``limits``). Lift-off points (NaN) stay blank.
+- ``map_figure(ds)``: the 3 x 2 layout of Figs. 9 (Coulomb) and 11 (Stribeck): rows
+  the three planes, columns ``Xp`` and ``Vp``.
+- ``fig_13()``: ``Xp`` and ``Vp`` against ``Omega`` for ``delta`` in 0, 1, 2, 3.
+- ``stribeck_gain(coulomb, stribeck)``: the ratio of the two maps over the working
+  region, to check the paper's "higher by about 25%".
+
+Steady values: where ``k = 5`` is not yet the periodic steady state (small ``mu``, no
+stick), ``use_steady=True`` draws the steady value (``Xp_steady``, sweeps with
+``steady_values``) and ``mark_unsteady=True`` hatches the points whose measured period
+is not steady.
+
+Every function returns a ``matplotlib.figure.Figure`` with a ``caption`` attribute
+stating the parameters; save with ``capsule.figures.save_figure`` (deterministic).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from capsule.results import REGIME_CODES, Regime
+from derivation.model import LIMIT_NAMES, numpy_functions
+
+PLANES = {
+    ("omega", "beta"): "mu",
+    ("mu", "omega"): "beta",
+    ("mu", "beta"): "omega",
+}
+"""Each plane (x axis, y axis) of the paper's maps and the parameter held fixed."""
+
+BASIC_POINT = {"mu": 0.4, "beta": 0.3, "omega": 1.7, "delta": 0.0, "alpha0": 0.0}
+AXIS_LABELS = {"mu": r"$\mu$", "beta": r"$\beta$", "omega": r"$\Omega$", "delta": r"$\delta$"}
+VARIABLE_LABELS = {
+    "Xp": r"$X_p$",
+    "Vp": r"$V_p$",
+    "Xp_steady": r"$X_p$ (steady)",
+    "Vp_steady": r"$V_p$ (steady)",
+    "stick_fraction": "stick fraction",
+}
+LIMIT_LABELS = {
+    "omega1": r"$\Omega_1$",
+    "omega2": r"$\Omega_2$",
+    "omega_max": r"$\Omega_{max}$",
+    "beta1": r"$\beta_1$",
+    "beta2": r"$\beta_2$",
+    "beta_max": r"$\beta_{max}$",
+}
+LIMIT_STYLES = {
+    "omega1": "--",
+    "omega2": "-.",
+    "omega_max": ":",
+    "beta1": "--",
+    "beta2": "-.",
+    "beta_max": ":",
+}
+
+
+def parse_plane(plane: str | Sequence[str]) -> tuple[str, str]:
+    """``"omega,beta"`` or ``("omega", "beta")`` -> a key of ``PLANES``."""
+    if isinstance(plane, str):
+        names = tuple(p.strip().lower() for p in plane.split(","))
+    else:
+        names = tuple(str(p).lower() for p in plane)
+    if names not in PLANES:
+        choices = ", ".join(",".join(p) for p in PLANES)
+        raise ValueError(f"plane must be one of {choices}, got {','.join(names)!r}")
+    return names  # type: ignore[return-value]
+
+
+def limit_values(mu: Any, beta: Any, omega: Any) -> dict[str, np.ndarray]:
+    """The six limit functions (Eqs. 11, 12) by the generated ``limits``; NaN where none."""
+    with np.errstate(all="ignore"):
+        raw = numpy_functions()["limits"](
+            np.asarray(mu, dtype=float),
+            np.asarray(beta, dtype=float),
+            np.asarray(omega, dtype=float),
+        )
+    out = {}
+    for name, value in zip(LIMIT_NAMES, raw, strict=True):
+        value = np.broadcast_to(np.asarray(value, dtype=float), np.broadcast(mu, beta, omega).shape)
+        out[name] = np.where(np.isfinite(value) & (value > 0), value, np.nan)
+    return out
+
+
+def select_plane(ds, plane: tuple[str, str], at: dict[str, float] | None = None):
+    """The 2-D slice of ``ds`` on ``plane`` (nearest grid values of the others to ``at``)."""
+    at = {**BASIC_POINT, **(at or {})}
+    selection = {}
+    for dim in ds["Xp"].dims:
+        if dim in plane:
+            continue
+        selection[dim] = at[dim]
+    for dim in plane:
+        if dim not in ds.dims:
+            raise ValueError(f"the sweep has no {dim} axis; plane {','.join(plane)} needs one")
+    sliced = ds.sel(selection, method="nearest") if selection else ds
+    return sliced.transpose(plane[1], plane[0], ...), {
+        d: float(sliced[d].values) for d in selection
+    }
+
+
+def _fixed_value(ds, dim: str, fixed: dict[str, float]) -> float:
+    if dim in fixed:
+        return fixed[dim]
+    if dim in ds.attrs:
+        return float(ds.attrs[dim])
+    return float(BASIC_POINT[dim])
+
+
+def _overlay_limits(ax, ds, plane: tuple[str, str], fixed: dict[str, float]) -> None:
+    x_name, y_name = plane
+    x = np.linspace(float(ds[x_name].min()), float(ds[x_name].max()), 400)
+    y_min, y_max = float(ds[y_name].min()), float(ds[y_name].max())
+    if y_name == "beta":
+        mu = x if x_name == "mu" else _fixed_value(ds, "mu", fixed)
+        omega = x if x_name == "omega" else _fixed_value(ds, "omega", fixed)
+        limits = limit_values(mu, 1.0, omega)
+        names = ("beta1", "beta2", "beta_max")
+    else:  # (mu, omega): Omega limits against mu at fixed beta
+        limits = limit_values(x, _fixed_value(ds, "beta", fixed), 1.0)
+        names = ("omega1", "omega2", "omega_max")
+    for name in names:
+        curve = np.asarray(limits[name], dtype=float)
+        curve = np.where((curve >= y_min) & (curve <= y_max), curve, np.nan)
+        if np.all(np.isnan(curve)):
+            continue
+        ax.plot(x, curve, LIMIT_STYLES[name], color="k", lw=1.0, label=LIMIT_LABELS[name])
+        last = np.flatnonzero(np.isfinite(curve))[-1]
+        ax.annotate(
+            LIMIT_LABELS[name],
+            (x[last], curve[last]),
+            textcoords="offset points",
+            xytext=(2, 2),
+            fontsize=7,
+        )
+
+
+def plane_map(
+    ds,
+    plane: str | Sequence[str] = ("omega", "beta"),
+    variable: str = "Xp",
+    *,
+    at: dict[str, float] | None = None,
+    use_steady: bool = False,
+    mark_unsteady: bool = True,
+    levels: int | Sequence[float] = 12,
+    ax=None,
+) -> Figure:
+    """Filled contours of ``variable`` on ``plane`` with the limit curves (Figs. 9, 11)."""
+    plane = parse_plane(plane)
+    sliced, fixed = select_plane(ds, plane, at)
+    name = variable
+    if use_steady:
+        name = f"{variable}_steady"
+        if name not in sliced:
+            raise ValueError(f"the sweep has no {name}; run it with steady values (--steady)")
+    own = ax is None
+    fig = Figure(figsize=(4.6, 3.6), layout="constrained") if own else ax.figure
+    ax = fig.add_subplot() if own else ax
+    x = sliced[plane[0]].values
+    y = sliced[plane[1]].values
+    z = np.asarray(sliced[name].values, dtype=float)
+    if np.any(np.isfinite(z)):
+        filled = ax.contourf(x, y, np.ma.masked_invalid(z), levels=levels, cmap="viridis")
+        fig.colorbar(filled, ax=ax, label=VARIABLE_LABELS.get(name, name))
+    if mark_unsteady and "steady" in sliced:
+        unsteady = (~sliced["steady"].values.astype(bool)) & np.isfinite(sliced[variable].values)
+        if use_steady:
+            # Mark where the measured period (k) differs from the steady value.
+            unsteady = unsteady & ~np.isclose(
+                sliced[variable].values, sliced[name].values, rtol=0, atol=1e-6
+            )
+        if np.any(unsteady):
+            ax.contourf(
+                x, y, unsteady.astype(float), levels=[0.5, 1.5], colors="none", hatches=["////"]
+            )
+    lift = sliced["regime"].values == REGIME_CODES[Regime.LIFT_OFF]
+    if np.any(lift):
+        ax.contour(x, y, lift.astype(float), levels=[0.5], colors="0.4", linewidths=0.6)
+    _overlay_limits(ax, ds, plane, fixed)
+    ax.set_xlabel(AXIS_LABELS[plane[0]])
+    ax.set_ylabel(AXIS_LABELS[plane[1]])
+    ax.set_xlim(x.min(), x.max())
+    ax.set_ylim(y.min(), y.max())
+    fixed_text = ", ".join(f"{AXIS_LABELS.get(d, d)} = {v:g}" for d, v in fixed.items())
+    ax.set_title(f"{VARIABLE_LABELS.get(name, name)}; {fixed_text}", fontsize=9)
+    caption = (
+        f"{VARIABLE_LABELS.get(name, name)} on the ({plane[0]}, {plane[1]}) plane at "
+        f"{_describe_fixed(ds, fixed)}; {_describe_run(ds)}. Dashed/dash-dotted/dotted: "
+        "limit curves (Eqs. 11-12); blank: lift-off (min N < 0)"
+        + ("; hatched: measured period not yet steady" if mark_unsteady else "")
+        + "."
+    )
+    if own:
+        fig.caption = caption  # type: ignore[attr-defined]
+    return fig
+
+
+def _describe_fixed(ds, fixed: dict[str, float]) -> str:
+    parts = [f"{d} = {v:g}" for d, v in fixed.items()]
+    for attr in ("delta", "alpha0"):
+        if attr in ds.attrs and attr not in fixed:
+            parts.append(f"{attr} = {float(ds.attrs[attr]):g}")
+    return ", ".join(parts)
+
+
+def _describe_run(ds) -> str:
+    a = ds.attrs
+    text = f"{a.get('friction', '?')} friction, {a.get('solver', '?')} solver"
+    if a.get("solver") == "smoothed":
+        text += f" (eta = {float(a.get('eta', np.nan)):g})"
+    text += f", k = {a.get('k', '?')}, X(0) = {a.get('x0', 0):g}, V(0) = {a.get('v0', 0):g}"
+    return text
+
+
+def map_figure(
+    ds,
+    *,
+    at: dict[str, float] | None = None,
+    use_steady: bool = False,
+    mark_unsteady: bool = True,
+    planes: Sequence[tuple[str, str]] = tuple(PLANES),
+    levels: int = 12,
+) -> Figure:
+    """Figs. 9 / 11: rows the planes, columns ``Xp`` and ``Vp``, with limit curves."""
+    fig = Figure(figsize=(9.0, 3.2 * len(planes)), layout="constrained")
+    axes = fig.subplots(len(planes), 2, squeeze=False)
+    fixed_all = {}
+    for row, plane in enumerate(planes):
+        for col, variable in enumerate(("Xp", "Vp")):
+            plane_map(
+                ds,
+                plane,
+                variable,
+                at=at,
+                use_steady=use_steady,
+                mark_unsteady=mark_unsteady,
+                levels=levels,
+                ax=axes[row, col],
+            )
+        fixed_all.update(select_plane(ds, parse_plane(plane), at)[1])
+    figure_number = 11 if ds.attrs.get("friction") == "stribeck" else 9
+    fig.caption = (  # type: ignore[attr-defined]
+        f"Fig. {figure_number} recomputed: Xp (left) and Vp (right) on the planes "
+        + "; ".join(f"({p[0]}, {p[1]})" for p in planes)
+        + f", others fixed at {_describe_fixed(ds, fixed_all)}; {_describe_run(ds)}"
+        + ("; steady values" if use_steady else "")
+        + ". Dashed lines: limit curves (Eqs. 11-12); blank: lift-off"
+        + ("; hatched: not steady at k" if mark_unsteady else "")
+        + "."
+    )
+    return fig
+
+
+def working_region(ds, *, no_backward: bool = True) -> np.ndarray:
+    """Mask of ``Omega1 < Omega < min(Omega2, Omegamax)`` (or ``< Omegamax``) on the grid of ``ds``."""
+    mu = ds["mu"].values[:, None, None]
+    beta = ds["beta"].values[None, :, None]
+    omega = ds["omega"].values[None, None, :]
+    lim = limit_values(mu, beta, omega)
+    upper = lim["omega_max"]
+    if no_backward:
+        upper = np.fmin(upper, np.where(np.isnan(lim["omega2"]), np.inf, lim["omega2"]))
+    lower = np.where(np.isnan(lim["omega1"]), 0.0, lim["omega1"])
+    mask = (omega > lower) & (omega < upper)
+    shape = tuple(ds.sizes[d] for d in ("mu", "beta", "omega"))
+    return np.broadcast_to(mask, shape)
+
+
+def stribeck_gain(
+    coulomb, stribeck, *, variable: str = "Xp", no_backward: bool = True
+) -> dict[str, Any]:
+    """Ratio Stribeck / Coulomb of ``variable`` over the working region of the full grid.
+
+    Both Datasets must be on the same ``(mu, beta, omega)`` grid (a ``delta`` axis of the
+    Stribeck sweep must already be selected). Points where either value is NaN or the
+    Coulomb value is not positive are left out. Returns the number of points and the
+    median, mean, quartiles of the ratio, and the ratio of the maxima.
+    """
+    a = np.asarray(coulomb[variable].transpose("mu", "beta", "omega").values, dtype=float)
+    b = np.asarray(stribeck[variable].transpose("mu", "beta", "omega").values, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError("the two sweeps are not on the same grid")
+    mask = (
+        working_region(coulomb, no_backward=no_backward) & np.isfinite(a) & np.isfinite(b) & (a > 0)
+    )
+    ratio = b[mask] / a[mask]
+    if ratio.size == 0:
+        return {"points": 0}
+    return {
+        "variable": variable,
+        "region": "Omega1 < Omega < min(Omega2, Omegamax)"
+        if no_backward
+        else "Omega1 < Omega < Omegamax",
+        "points": int(ratio.size),
+        "median_ratio": float(np.median(ratio)),
+        "mean_ratio": float(np.mean(ratio)),
+        "q25_ratio": float(np.quantile(ratio, 0.25)),
+        "q75_ratio": float(np.quantile(ratio, 0.75)),
+        "max_ratio": float(np.max(b[mask]) / np.max(a[mask])),
+    }
+
+
+def table1_omegas(mu: float = 0.4, beta: float = 0.3) -> np.ndarray:
+    """The speeds of Table 1: 1.3, Omega2, 1.7, Omegamax (the paper's 1.59 and 1.94 unrounded)."""
+    lim = limit_values(mu, beta, 1.0)
+    return np.array([1.3, float(lim["omega2"]), 1.7, float(lim["omega_max"])])
+
+
+def fig_13_data(
+    deltas: Sequence[float] = (0.0, 1.0, 2.0, 3.0),
+    omegas: Sequence[float] | np.ndarray | None = None,
+    *,
+    mu: float = 0.4,
+    beta: float = 0.3,
+    solver: str = "exact",
+    eta: float = 1e4,
+    k: int = 5,
+) -> dict[str, np.ndarray]:
+    """``Xp``, ``Vp`` (shape ``(len(deltas), len(omegas))``) for Fig. 13 by the kernels.
+
+    ``delta = 0`` is Coulomb friction, ``delta > 0`` Stribeck (Eq. 15). Default speeds:
+    from ``Omega1`` to ``Omegamax`` (the working region).
+    """
+    from capsule.kernels import KernelOptions, compute_points
+
+    if omegas is None:
+        lim = limit_values(mu, beta, 1.0)
+        omegas = np.linspace(float(lim["omega1"]) + 1e-3, float(lim["omega_max"]), 120)
+    omegas = np.asarray(omegas, dtype=float)
+    xp = np.empty((len(deltas), omegas.size))
+    vp = np.empty_like(xp)
+    for i, delta in enumerate(deltas):
+        options = KernelOptions(
+            friction="coulomb" if delta == 0 else "stribeck", solver=solver, eta=eta, k=k
+        )
+        result = compute_points(mu, beta, omegas, options, delta=delta)
+        xp[i], vp[i] = result["Xp"], result["Vp"]
+    return {"deltas": np.asarray(deltas, dtype=float), "omegas": omegas, "Xp": xp, "Vp": vp}
+
+
+def fig_13(
+    deltas: Sequence[float] = (0.0, 1.0, 2.0, 3.0),
+    *,
+    mu: float = 0.4,
+    beta: float = 0.3,
+    solver: str = "exact",
+    eta: float = 1e4,
+    k: int = 5,
+    marks: Sequence[float] | None = None,
+) -> Figure:
+    """Fig. 13: ``Xp`` and ``Vp`` against ``Omega`` for Coulomb (delta = 0) and Stribeck."""
+    data = fig_13_data(deltas, mu=mu, beta=beta, solver=solver, eta=eta, k=k)
+    marks = table1_omegas(mu, beta) if marks is None else marks
+    marked = fig_13_data(deltas, np.asarray(marks), mu=mu, beta=beta, solver=solver, eta=eta, k=k)
+    fig = Figure(figsize=(9.0, 3.4), layout="constrained")
+    axes = fig.subplots(1, 2)
+    styles = ("-", "--", "-.", ":")
+    for col, variable in enumerate(("Xp", "Vp")):
+        ax = axes[col]
+        for i, delta in enumerate(data["deltas"]):
+            label = "Coulomb (δ = 0)" if delta == 0 else f"Stribeck δ = {delta:g}"
+            (line,) = ax.plot(data["omegas"], data[variable][i], styles[i % 4], label=label)
+            ax.plot(marked["omegas"], marked[variable][i], "o", ms=3.5, color=line.get_color())
+        lim = limit_values(mu, beta, 1.0)
+        for name in ("omega1", "omega2", "omega_max"):
+            value = float(lim[name])
+            if np.isfinite(value):
+                ax.axvline(value, color="0.6", lw=0.7, ls=LIMIT_STYLES[name])
+                ax.annotate(LIMIT_LABELS[name], (value, 0), xytext=(2, 2),
+                            textcoords="offset points", fontsize=7)  # fmt: skip
+        ax.set_xlabel(r"$\Omega$")
+        ax.set_ylabel(VARIABLE_LABELS[variable])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.caption = (  # type: ignore[attr-defined]
+        f"Fig. 13 recomputed: (a) Xp and (b) Vp against Omega for delta in "
+        f"{', '.join(f'{d:g}' for d in deltas)} (delta = 0: Coulomb), mu = {mu:g}, "
+        f"beta = {beta:g}, {solver} solver"
+        + (f" (eta = {eta:g})" if solver == "smoothed" else "")
+        + f", k = {k}, zero initial conditions; dots at the speeds of Table 1; vertical lines "
+        "Omega1, Omega2, Omegamax."
+    )
+    return fig
+
+
+def fig_13_relative_differences(
+    deltas: Sequence[float] = (1.0, 2.0, 3.0),
+    omegas: Sequence[float] | None = None,
+    **kwargs: Any,
+) -> dict[str, Any]:
+    """Relative differences ``(Xp(delta) - Xp(0)) / Xp(0)`` (same for ``Vp``) at ``omegas``
+    (default: the speeds of Table 1)."""
+    if omegas is None:
+        omegas = table1_omegas(kwargs.get("mu", 0.4), kwargs.get("beta", 0.3))
+    data = fig_13_data((0.0, *deltas), np.asarray(omegas, dtype=float), **kwargs)
+    base_x, base_v = data["Xp"][0], data["Vp"][0]
+    return {
+        "omegas": data["omegas"].tolist(),
+        "Xp_coulomb": base_x.tolist(),
+        "relative_Xp": {
+            f"{d:g}": ((data["Xp"][i + 1] - base_x) / base_x).tolist() for i, d in enumerate(deltas)
+        },
+        "relative_Vp": {
+            f"{d:g}": ((data["Vp"][i + 1] - base_v) / base_v).tolist() for i, d in enumerate(deltas)
+        },
+    }
+
+
+__all__ = [
+    "PLANES",
+    "fig_13",
+    "fig_13_data",
+    "fig_13_relative_differences",
+    "limit_values",
+    "map_figure",
+    "parse_plane",
+    "plane_map",
+    "select_plane",
+    "stribeck_gain",
+    "table1_omegas",
+    "working_region",
+]
