@@ -16,8 +16,10 @@ region; 6 friction characteristics; 7, 10, 12 time histories; 8 phase portraits.
 
 from __future__ import annotations
 
+import io
 import itertools
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -51,7 +53,18 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
     else:
         raise ValueError(f"figure format must be .pdf, .svg or .png, got {path.name!r}")
     with matplotlib.rc_context({"svg.hashsalt": "capsule", "pdf.compression": 6}):
-        fig.savefig(path, metadata=metadata)
+        if suffix != ".svg":
+            fig.savefig(path, metadata=metadata)
+            return path
+        buffer = io.StringIO()
+        fig.savefig(buffer, format="svg", metadata=metadata)
+    # Clip-path ids hash object ids (memory addresses): renumber them in order of use.
+    text = buffer.getvalue()
+    ids: dict[str, str] = {}
+    for match in re.finditer(r"\bp[0-9a-f]{10}\b", text):
+        ids.setdefault(match.group(0), f"clip{len(ids) + 1}")
+    text = re.sub(r"\bp[0-9a-f]{10}\b", lambda m: ids[m.group(0)], text)
+    path.write_text(text, encoding="utf-8")
     return path
 
 
@@ -60,7 +73,14 @@ def _figure(width: float = 7.0, height: float = 4.0) -> Figure:
 
 
 def _with_caption(fig: Figure, caption: str) -> Figure:
+    """Attach the caption and freeze the layout.
+
+    Constrained layout moves things by ~1e-6 pt on every redraw; computing it once and
+    switching the engine off makes every later save (PDF, then SVG, ...) byte-identical.
+    """
     fig.caption = caption  # type: ignore[attr-defined]
+    fig.draw_without_rendering()
+    fig.set_layout_engine("none")
     return fig
 
 
@@ -262,11 +282,11 @@ def time_history_figure(
         axes[1].axhline(0, color="k", lw=0.4)
     axes[-1].set_xlabel("τ")
     first = results[0]
-    fig.caption = (  # type: ignore[attr-defined]
+    return _with_caption(
+        fig,
         f"Time histories from X(0) = V(0) = 0, {first.solver} solver, "
-        f"{first.parameters.friction.value} friction."
+        f"{first.parameters.friction.value} friction.",
     )
-    return fig
 
 
 def _describe(params: Parameters, solver: str) -> str:

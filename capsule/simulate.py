@@ -215,7 +215,8 @@ def simulate(
             engine = ExactSolver(drive, exact_options)
             arcs, bx, bv = engine.run(0.0, params.x0, params.v0, periods)
             times = arc_time_in(arcs, k * period, (k + 1) * period)
-            stick, forward, backward = (times[m] / period for m in (STICK, FORWARD, BACKWARD))
+            total = sum(times.values())  # = tau_p up to rounding of the period ends
+            stick, forward, backward = (times[m] / total for m in (STICK, FORWARD, BACKWARD))
             if record:
                 tau, x, v = sample_arcs(arcs, period, samples_per_period)
             else:

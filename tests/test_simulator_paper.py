@@ -1,0 +1,71 @@
+"""The paper's numbers: Table 1 and the Figure 10 quotes (Sec. 4), to the printed digits.
+
+The parameter values that reproduce them are documented in ``capsule.paper_cases``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from capsule.paper_cases import (
+    FIGURE10_CASES,
+    OMEGA2,
+    OMEGA_MAX,
+    TABLE1_CASES,
+    TABLE1_ROUNDED,
+    evaluate,
+    rounds_to,
+)
+from capsule.simulate import simulate
+
+
+@pytest.mark.parametrize("case", TABLE1_CASES, ids=lambda c: c.label)
+def test_table1_smoothed_reproduces_the_printed_digits(case):
+    row = evaluate(case, "smoothed")
+    assert rounds_to(row["tau_p"], case.tau_p)
+    assert rounds_to(row["Xp"], case.Xp), row
+    assert rounds_to(row["Vp"], case.Vp), row
+
+
+def test_table1_labels_are_the_unrounded_characteristic_speeds():
+    assert rounds_to(2 * math.pi / OMEGA2, 3.96) and not rounds_to(2 * math.pi / 1.59, 3.96)
+    assert rounds_to(2 * math.pi / OMEGA_MAX, 3.24)
+    # The rounded labels do not reproduce Xp: 1.59 -> 0.634 (paper 0.629), 1.94 -> 0.978 (0.979).
+    published = {1.59: 0.629, 1.94: 0.979}
+    for params in TABLE1_ROUNDED:
+        xp = simulate(params, solver="smoothed", k=2, record=False).displacement_per_period
+        assert not rounds_to(xp, published[params.omega]), (params.omega, xp)
+
+
+def test_table1_exact_differs_from_smoothed_where_the_box_sticks_long():
+    # At Omega = 1.3 the box sticks ~57 % of the period; the smoothed law creeps then.
+    case = TABLE1_CASES[0]
+    exact = evaluate(case, "exact")
+    assert exact["Xp"] == pytest.approx(0.23797, abs=1e-5)
+    assert not rounds_to(exact["Xp"], case.Xp)
+    # At Omega = 1.7 the stick phase is short and both agree to 4e-5.
+    basic = TABLE1_CASES[2]
+    assert evaluate(basic, "exact")["Xp"] == pytest.approx(
+        evaluate(basic, "smoothed")["Xp"], abs=4e-5
+    )
+
+
+@pytest.mark.parametrize("case", FIGURE10_CASES, ids=lambda c: c.note)
+def test_figure10_quotes_are_reproduced(case):
+    row = evaluate(case, "smoothed")
+    assert row["reproduced"], row
+    assert row["regime"] != "lift_off"
+
+
+def test_figure10_vp_over_xp_reveals_the_speed():
+    # 1 / tau_p = Vp / Xp: 0.285 / 0.943 -> Omega = 1.90, not 1.94.
+    omega = 2 * math.pi * 0.285 / 0.943
+    assert omega == pytest.approx(1.90, abs=0.01)
+    assert abs(omega - 1.94) > 0.03
+
+
+def test_figure10_beta_048_would_lift_off():
+    case = FIGURE10_CASES[1]
+    assert simulate(case.parameters.replace(beta=0.48)).regime.value == "lift_off"
