@@ -132,6 +132,53 @@ def evaluate(case: PaperCase, solver: str | None = None) -> dict[str, object]:
     }
 
 
+ETAS = (1e2, 1e3, 1e4, 1e5, 1e6)
+
+
+def eta_convergence(
+    omega: float = 1.3, etas: tuple[float, ...] = ETAS, k: int = 5
+) -> list[dict[str, float]]:
+    """``|Xp_smoothed(eta) - Xp_exact|`` at the basic dataset with ``omega`` (Coulomb)."""
+    from capsule.simulate import simulate
+
+    params = BASIC.replace(omega=omega)
+    exact = simulate(params, k=k, record=False).displacement_per_period
+    rows = []
+    for eta in etas:
+        xp = simulate(
+            params.replace(eta=eta), solver="smoothed", k=k, record=False
+        ).displacement_per_period
+        rows.append({"eta": eta, "Xp_smoothed": xp, "Xp_exact": exact, "gap": abs(xp - exact)})
+    return rows
+
+
+def steady_state_check(
+    mus: tuple[float, ...] = (0.02, 0.05, 0.1, 0.2, 0.4), omegas: tuple[float, ...] = (1.3, 1.7)
+) -> list[dict[str, object]]:
+    """Xp at k = 5 against the periodic steady state (exact Coulomb, basic beta)."""
+    from capsule.simulate import simulate
+
+    rows = []
+    for mu in mus:
+        for omega in omegas:
+            r = simulate(BASIC.replace(mu=mu, omega=omega), k=5, steady_state=True, record=False)
+            rows.append(
+                {
+                    "mu": mu,
+                    "omega": omega,
+                    "regime": r.regime.value if r.regime else None,
+                    "Xp_k5": r.displacement_per_period,
+                    "Xp_steady": r.steady_displacement_per_period,
+                    "difference": None
+                    if r.steady_displacement_per_period is None
+                    else r.displacement_per_period - r.steady_displacement_per_period,
+                    "steady": r.steady,
+                    "stick_fraction": r.stick_fraction,
+                }
+            )
+    return rows
+
+
 def main() -> None:  # pragma: no cover - a printing script
     from capsule.simulate import simulate
 
@@ -161,6 +208,21 @@ def main() -> None:  # pragma: no cover - a printing script
             f"{case.label:>12} Omega={case.parameters.omega:<5g} beta={case.parameters.beta:<5g}"
             f" | {case.Xp:6.3f} {case.Vp:6.3f} | {s['Xp']:8.5f} {s['Vp']:8.5f} | "
             f"{e['Xp']:8.5f} {e['Vp']:8.5f}  reproduced={s['reproduced']}"
+        )
+
+    print("\neta convergence at Omega = 1.3 (basic dataset, Coulomb, k = 5)")
+    for row in eta_convergence():
+        print(
+            f"  eta={row['eta']:8.0e}  Xp_smoothed={row['Xp_smoothed']:.10f}  "
+            f"Xp_exact={row['Xp_exact']:.10f}  gap={row['gap']:.3e}"
+        )
+    print("\nk = 5 against the periodic steady state (exact Coulomb, beta = 0.3)")
+    for row in steady_state_check():
+        mark = "" if row["Xp_steady"] is None else f"{row['Xp_steady']:.6f}"
+        print(
+            f"  mu={row['mu']:<5g} Omega={row['omega']:<4g} {row['regime']:>16}  "
+            f"Xp(k=5)={row['Xp_k5']:.6f}  Xp(steady)={mark}  diff={row['difference']:+.2e}  "
+            f"steady={row['steady']}  stick={row['stick_fraction']:.3f}"
         )
 
 

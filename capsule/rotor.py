@@ -11,6 +11,7 @@ All quantities are dimensionless (paper, Eq. 6): ``tau = omega0 t``, angles in r
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -144,6 +145,15 @@ class PiecewiseAcceleration:
     def angle_per_period(self) -> float:
         return float(self._angles[-1] - self._angles[0])
 
+    def _scalar(self, tau: float) -> tuple[int, int, float]:
+        """``(period index, interval index, offset)`` of one ``tau``, without numpy (hot path)."""
+        knots = self.tau_knots
+        period = knots[-1] - knots[0]
+        n_period = math.floor((tau - knots[0]) / period)
+        local = tau - n_period * period
+        i = min(max(bisect.bisect_right(knots, local) - 1, 0), len(self.u) - 1)
+        return n_period, i, local - knots[i]
+
     def _locate(self, tau):
         """Period index, interval index and offset into the interval of each ``tau``."""
         tau = np.asarray(tau, dtype=float)
@@ -155,6 +165,14 @@ class PiecewiseAcceleration:
         return n_period, index, local - knots[index]
 
     def angle(self, tau):
+        if isinstance(tau, float | int):
+            n, i, s = self._scalar(float(tau))
+            return (
+                float(self._angles[i])
+                + float(self._speeds[i]) * s
+                + 0.5 * self.u[i] * s * s
+                + n * self.angle_per_period
+            )
         n_period, i, s = self._locate(tau)
         u = np.asarray(self.u)[i]
         return (
@@ -165,10 +183,15 @@ class PiecewiseAcceleration:
         )
 
     def speed(self, tau):
+        if isinstance(tau, float | int):
+            _, i, s = self._scalar(float(tau))
+            return float(self._speeds[i]) + self.u[i] * s
         _, i, s = self._locate(tau)
         return self._speeds[i] + np.asarray(self.u)[i] * s
 
     def acceleration(self, tau):
+        if isinstance(tau, float | int):
+            return self.u[self._scalar(float(tau))[1]]
         _, i, _ = self._locate(tau)
         return np.asarray(self.u)[i] * np.ones_like(np.asarray(tau, dtype=float))
 

@@ -206,7 +206,8 @@ def simulate(
             status=1,
             message=(
                 f"lift-off: the normal reaction reaches {min_n:.6g} < 0 at tau={min_n_tau:.6g} "
-                "(Omega > Omegamax, Eq. 12); the planar model does not hold"
+                + ("(Omega > Omegamax, Eq. 12)" if drive.constant_speed else "(Eq. 9b)")
+                + "; the planar model does not hold"
             ),
         )
 

@@ -256,3 +256,39 @@ def test_smoothed_tolerance_keeps_the_sixth_digit():
         smoothed_options=SmoothedOptions(method="Radau", rtol=1e-12, atol=1e-14),
     ).displacement_per_period
     assert abs(default - tight) < 5e-7 * abs(tight)
+
+
+# -- speed-varying rotor profiles ----------------------------------------------------------------
+def varying_profile(w0=1.7, a=0.4):
+    """Four equal intervals with u = (a, -a, -a, a): the angle advances exactly 2 pi."""
+    period = 2 * math.pi / w0
+    return PiecewiseAcceleration(tuple(np.linspace(0, period, 5)), (a, -a, -a, a), w0=w0)
+
+
+@pytest.mark.parametrize(("w0", "a"), [(1.3, 0.3), (1.7, 0.4)])
+def test_varying_profile_exact_is_the_smoothed_limit(w0, a):
+    profile = varying_profile(w0, a)
+    assert profile.angle_per_period == pytest.approx(2 * math.pi)
+    p = Parameters(eta=1e6)
+    exact = simulate(p, rotor=profile)
+    assert exact.stick_fraction > 0  # the stick exits are bracketed on the profile grid
+    tight = simulate(
+        p,
+        rotor=profile,
+        exact_options=ExactOptions(rtol=1e-13, atol=1e-14, max_step_fraction=1 / 128),
+    )
+    assert exact.displacement_per_period == pytest.approx(tight.displacement_per_period, abs=1e-10)
+    smoothed = simulate(p, rotor=profile, solver="smoothed")
+    assert smoothed.displacement_per_period == pytest.approx(
+        exact.displacement_per_period, abs=3e-4
+    )
+
+
+def test_varying_profile_lift_off_is_found_between_samples():
+    # Speeds up to 1.7 + 0.6 * 0.92: N < 0 near the fastest point although Omega0 = 1.7 is safe.
+    profile = varying_profile(1.7, 0.6)
+    result = simulate(Parameters(), rotor=profile)
+    drive = Drive(Parameters(), profile)
+    dense = np.linspace(0, 6 * profile.period, 200001)
+    assert result.regime is Regime.LIFT_OFF
+    assert result.min_normal_reaction == pytest.approx(drive.forces(dense)[1].min(), abs=1e-8)

@@ -11,7 +11,7 @@ bracket their roots:
   those extrema, found from ``FX`` at two angles (a test checks the sinusoid form).
   Root brackets built on them can never miss two sign changes.
 * a prescribed profile: its breakpoints (where ``A''`` jumps) plus a uniform grid
-  of ``grid_per_period`` points per period.
+  of ``grid_per_period`` (32) points per period.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ class Drive:
 
     params: Parameters
     rotor: RotorProfile
-    grid_per_period: int = 64
+    grid_per_period: int = 32
     mirror: bool = False  # the mirror-image robot: FX -> -FX with N unchanged (x -> -x)
     _f: dict = field(init=False, repr=False, compare=False)
     _phase: float = field(init=False, repr=False, compare=False)
