@@ -182,6 +182,36 @@ def build_report(
     run_times: dict[str, float] = {}
     status: dict[str, str] = {}
     built: list[Section] = []
+    try:
+        _prefetch(builders, ctx)
+        built = _build_sections(builders, ctx, run_times, status)
+    finally:
+        ctx.shutdown()
+    return _write_outputs(out, files_dir, ctx, built, run_times, status, mode, start)
+
+
+def _prefetch(builders: Sequence[SectionBuilder], ctx: BuildContext) -> None:
+    """Let sections start their background jobs before the first section is built."""
+    for builder in builders:
+        module = sys.modules.get(getattr(builder, "__module__", ""))
+        hook = getattr(module, "prefetch", None) if builder.__name__ == "build" else None
+        if callable(hook):
+            try:
+                hook(ctx)
+            except Unavailable:
+                pass  # the section reports the gap when it is built
+            except Exception:
+                traceback.print_exc(file=sys.stderr)
+
+
+def _build_sections(
+    builders: Sequence[SectionBuilder],
+    ctx: BuildContext,
+    run_times: dict[str, float],
+    status: dict[str, str],
+) -> list[Section]:
+    log = ctx.log
+    built: list[Section] = []
     for number, builder in enumerate(builders, start=1):
         key, _ = _section_identity(builder)
         log(f"[report] {number}/{len(builders)} {key} ...")
@@ -200,7 +230,21 @@ def build_report(
         )
         for gap in section.missing:
             log(f"[report]     missing: {gap}")
+    return built
 
+
+def _write_outputs(
+    out: Path,
+    files_dir: Path,
+    ctx: BuildContext,
+    built: list[Section],
+    run_times: dict[str, float],
+    status: dict[str, str],
+    mode: str,
+    start: float,
+) -> BuildResult:
+    log = ctx.log
+    quick = ctx.quick
     provenance = ctx.shared.get("provenance", {})
     body = [
         '#import "template.typ": *\n',

@@ -23,7 +23,9 @@ A custom section (see ``examples/custom_report_section.py``)::
 from __future__ import annotations
 
 import importlib
+import multiprocessing
 from collections.abc import Callable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -131,9 +133,48 @@ class BuildContext:
     results: dict[str, Section] = field(default_factory=dict)
     shared: dict[str, Any] = field(default_factory=dict)
     log: Callable[[str], None] = print
+    _executor: Executor | None = None
+    _jobs: dict[str, Future] = field(default_factory=dict)
     _figures: list[FigureFile] = field(default_factory=list)
     _missing: list[str] = field(default_factory=list)
     _paper_items: dict[str, str] = field(default_factory=dict)
+
+    def submit(self, key: str, function: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
+        """Start ``function(*args, **kwargs)`` in the background worker process.
+
+        Sections start their heavy computations here from a ``prefetch(ctx)`` hook (the
+        build calls every section's hook before building the first section), so they
+        run on the second core while the other sections build. ``function`` must be a
+        module-level function and its result picklable (a matplotlib Figure is).
+        """
+        if key in self._jobs:
+            raise ValueError(f"background job {key!r} submitted twice")
+        if self._executor is None:
+            # fork: the worker inherits the imported modules (no re-import cost).
+            self._executor = ProcessPoolExecutor(
+                max_workers=1, mp_context=multiprocessing.get_context("fork")
+            )
+        self._jobs[key] = self._executor.submit(function, *args, **kwargs)
+
+    def result(
+        self, key: str, function: Callable[..., Any] | None = None, *args: Any, **kwargs: Any
+    ) -> Any:
+        """The result of background job ``key``; runs ``function`` here if never submitted."""
+        job = self._jobs.pop(key, None)
+        if job is None:
+            if function is None:
+                raise KeyError(f"no background job {key!r}")
+            return function(*args, **kwargs)
+        return job.result()
+
+    def shutdown(self) -> None:
+        """Stop the background worker (cancelling jobs nobody collected)."""
+        for job in self._jobs.values():
+            job.cancel()
+        self._jobs.clear()
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
 
     def begin_section(self) -> None:
         self._figures, self._missing, self._paper_items = [], [], {}
@@ -187,6 +228,9 @@ class BuildContext:
 
 
 SectionBuilder = Callable[[BuildContext], Section]
+"""A section: ``build(ctx) -> Section``. A section module may also define
+``prefetch(ctx)``, called before any section is built, to start background jobs
+(``ctx.submit``) whose results ``build`` collects with ``ctx.result``."""
 
 
 def default_sections() -> list[SectionBuilder]:

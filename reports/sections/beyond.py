@@ -34,7 +34,7 @@ MU, BETA = 0.4, 0.3
 def _eta_convergence(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     n = markup.number
     limits = characteristic_limits(MU, BETA)
-    speeds = (1.0, 1.3) if ctx.quick else (1.0, 1.3, 1.7)
+    speeds = (1.3,) if ctx.quick else (1.0, 1.3, 1.7)
     etas = ETAS[:3] if ctx.quick else ETAS
     k = 5
     data: dict[str, Any] = {}
@@ -153,13 +153,13 @@ def _steady_state(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]
             "stick_fraction": result.stick_fraction,
             "regime": result.regime.value,
         }
-        rel = None if steady_xp in (None, 0) else (result.Xp - steady_xp) / steady_xp
+        gap = None if steady_xp is None else result.Xp - steady_xp
         rows.append(
             [
                 n(mu, 2),
                 n(result.Xp, 4),
                 n(steady_xp, 4),
-                n(None if rel is None else 100 * rel, 1),
+                markup.scientific(gap),
                 n(result.stick_fraction, 3),
                 "yes" if result.steady else "*no*",
             ]

@@ -1,13 +1,368 @@
-"""Section: Parameter maps (placeholder until its capability lands)."""
+"""Section: parameter maps (paper, Figs. 9, 11, 13 and Table 2) and the full cube.
+
+Sweeps come from ``capsule.sweep`` (compiled kernels), plots from ``capsule.maps``.
+
+* Figs. 9 and 11 by the paper's method: smoothed friction, eta = 1e4, k = 5, on the
+  three planes through the basic dataset (Table 2 steps). ``--quick`` draws them from a
+  coarse exact cube instead (the captions say which).
+* The full Table 2 cube (99 x 30 x 41 points), exact Coulomb and exact Stribeck
+  (delta = 2), with the periodic steady state at every point: saved as NetCDF beside
+  the report, summarised by regime, sliced at several mu, and used to check the
+  paper's "higher by about 25%" for Stribeck friction.
+* Fig. 13: Xp, Vp against Omega for delta = 0, 1, 2, 3.
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from capsule.results import REGIME_CODES, Regime
+from reports import markup
 from reports.sections import BuildContext, Section, require
 
 KEY = "maps"
 TITLE = "Parameter maps"
 
+QUICK_GRID = {"mu": "0.1:1:0.1", "beta": "0.1:1.5:0.1", "omega": "0.5:2.5:0.1"}
+PLANE_GRIDS = {  # the paper's Table 2 steps on the planes through the basic dataset
+    ("omega", "beta"): {"mu": "0.4", "beta": "0.05:1.5:0.05", "omega": "0.5:2.5:0.05"},
+    ("mu", "omega"): {"mu": "0.02:1:0.01", "beta": "0.3", "omega": "0.5:2.5:0.05"},
+    ("mu", "beta"): {"mu": "0.02:1:0.01", "beta": "0.05:1.5:0.05", "omega": "1.7"},
+}
+SLICE_MUS = (0.1, 0.2, 0.4, 0.6, 0.8)
+
+
+def _one_thread() -> None:
+    """The worker keeps to one core: the report's main process uses the other."""
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def compute_sweep(files_dir: str, axes: dict[str, str], name: str, options: dict[str, Any]) -> str:
+    """Run one sweep and write ``<files_dir>/<name>.nc``; returns the path (worker side)."""
+    from capsule.kernels import KernelOptions
+    from capsule.sweep import SweepSpec, run_sweep
+
+    _one_thread()
+    options = dict(options)
+    delta = options.pop("delta", 0.0)
+    spec = SweepSpec(axes=dict(axes), options=KernelOptions(**options), delta=delta)
+    out = Path(files_dir) / f"{name}.nc"
+    run_sweep(spec, out, progress=False)
+    return str(out)
+
+
+def compute_fig13(solver: str) -> tuple[Figure, dict[str, Any]]:
+    """Fig. 13 and its relative differences at the Table 1 speeds (worker side)."""
+    import capsule.maps as maps
+
+    _one_thread()
+    return maps.fig_13(solver=solver, k=2), maps.fig_13_relative_differences(solver=solver, k=2)
+
+
+def sweep_plan(quick: bool) -> dict[str, tuple[dict[str, str], dict[str, Any]]]:
+    """Every sweep of the section: name -> (axes, kernel options)."""
+    from capsule.sweep import TABLE2_GRID
+
+    cube = QUICK_GRID if quick else dict(TABLE2_GRID)
+    plan = {
+        "cube_coulomb_exact": (cube, {"solver": "exact", "k": 5, "steady_values": True}),
+        "cube_stribeck2_exact": (
+            cube,
+            {
+                "friction": "stribeck",
+                "delta": 2.0,
+                "solver": "exact",
+                "k": 5,
+                "steady_values": True,
+            },
+        ),
+    }
+    if not quick:
+        for plane, axes in PLANE_GRIDS.items():
+            tag = "_".join(plane)
+            plan[f"plane_{tag}_coulomb_smoothed"] = (
+                axes,
+                {"solver": "smoothed", "eta": 1e4, "k": 5},
+            )
+            plan[f"plane_{tag}_stribeck2_smoothed"] = (
+                axes,
+                {"friction": "stribeck", "delta": 2.0, "solver": "smoothed", "eta": 1e4, "k": 5},
+            )
+    return plan
+
+
+def prefetch(ctx: BuildContext) -> None:
+    """Start the sweeps and Fig. 13 in the background worker (second core)."""
+    require("capsule.sweep", "SweepSpec", "run_sweep", "TABLE2_GRID", "open_sweep")
+    require("capsule.maps", "plane_map", "stribeck_gain", "fig_13")
+    ctx.submit("maps:fig13", compute_fig13, "exact" if ctx.quick else "smoothed")
+    for name, (axes, options) in sweep_plan(ctx.quick).items():
+        ctx.submit(f"maps:{name}", compute_sweep, str(ctx.files_dir), axes, name, options)
+
+
+def _sweep(ctx: BuildContext, sweep: Any, name: str) -> Any:
+    axes, options = sweep_plan(ctx.quick)[name]
+    path = ctx.result(f"maps:{name}", compute_sweep, str(ctx.files_dir), axes, name, options)
+    ctx.shared.setdefault("netcdf", []).append(Path(path).name)
+    return sweep.open_sweep(path)
+
+
+def _paper_map_figure(maps: Any, planes: dict[tuple[str, str], Any], number: int) -> Figure:
+    """Figs. 9/11 from one dataset per plane: rows the planes, columns Xp and Vp."""
+    fig = Figure(figsize=(9.0, 9.6), layout="constrained")
+    axes = fig.subplots(3, 2, squeeze=False)
+    for row, (plane, dataset) in enumerate(planes.items()):
+        for col, variable in enumerate(("Xp", "Vp")):
+            maps.plane_map(dataset, plane, variable, ax=axes[row, col])
+    return fig
+
+
+def _caption_run(ds: Any) -> str:
+    a = ds.attrs
+    text = f"{a.get('friction')} friction"
+    if a.get("friction") == "stribeck":
+        text += f" with $delta = {float(a.get('delta', 0)):g}$"
+    if a.get("solver") == "smoothed":
+        text += f", smoothed with $eta = {float(a.get('eta')):g}$ (the paper's method)"
+    else:
+        text += ", exact stick-slip solver"
+    return text + f", $k = {a.get('k')}$, $X(0) = V(0) = 0$"
+
+
+def _regime_summary(ds: Any) -> dict[str, Any]:
+    regime = ds["regime"].values
+    counts = {r.value: int(np.sum(regime == code)) for r, code in REGIME_CODES.items()}
+    counts["failed"] = int(np.sum(regime < 0))
+    moving = np.isfinite(ds["Xp"].values)
+    steady = ds["steady"].values.astype(bool) & moving
+    summary = {
+        "points": int(regime.size),
+        "regimes": counts,
+        "unsteady_at_k": int(np.sum(moving & ~steady)),
+    }
+    vp = np.where(moving, ds["Vp"].values, -np.inf)
+    best = np.unravel_index(int(np.argmax(vp)), vp.shape)
+    summary["best_Vp"] = {
+        "Vp": float(vp[best]),
+        **{dim: float(ds[dim].values[i]) for dim, i in zip(ds["Vp"].dims, best, strict=True)},
+    }
+    if "Xp_steady" in ds:
+        gap = np.abs(ds["Xp"].values - ds["Xp_steady"].values)
+        summary["max_gap_k_vs_steady"] = float(np.nanmax(gap)) if np.any(moving) else None
+    return summary
+
+
+def _summary_table(summaries: dict[str, dict[str, Any]]) -> str:
+    names = [r.value for r in REGIME_CODES] + ["failed"]
+    rows = []
+    for label, s in summaries.items():
+        best = s["best_Vp"]
+        rows.append(
+            [markup.text(label), str(s["points"])]
+            + [str(s["regimes"].get(n, 0)) for n in names]
+            + [
+                str(s["unsteady_at_k"]),
+                f"{markup.number(best['Vp'], 3)} at $mu = {best['mu']:g}$, "
+                f"$beta = {best['beta']:g}$, $Omega = {best['omega']:g}$",
+            ]
+        )
+    header = [
+        "cube",
+        "points",
+        *[markup.text(n.replace("_", " ")) for n in names],
+        "not steady at $k = 5$",
+        "largest $V_p$",
+    ]
+    return markup.table(
+        header,
+        rows,
+        caption="The cube by regime (number of points), exact solver, $k = 5$.",
+        label="tab-cube-regimes",
+    )
+
+
+def _gain_table(maps: Any, coulomb: Any, stribeck: Any, grid: str) -> tuple[str, dict[str, Any]]:
+    gains = {}
+    rows = []
+    for variable in ("Xp", "Vp"):
+        for no_backward in (True, False):
+            g = maps.stribeck_gain(coulomb, stribeck, variable=variable, no_backward=no_backward)
+            key = f"{variable}, {'no backward' if no_backward else 'up to Omegamax'}"
+            gains[key] = g
+            if g.get("points", 0) == 0:
+                rows.append([f"${variable[0]}_p$", markup.text(key), "0", "–", "–", "–"])
+                continue
+            rows.append(
+                [
+                    f"${variable[0]}_p$",
+                    '$Omega_1 < Omega < min(Omega_2, Omega_"max")$'
+                    if no_backward
+                    else '$Omega_1 < Omega < Omega_"max"$',
+                    str(g["points"]),
+                    markup.number(100 * (g["median_ratio"] - 1), 1),
+                    f"{markup.number(100 * (g['q25_ratio'] - 1), 1)} to "
+                    f"{markup.number(100 * (g['q75_ratio'] - 1), 1)}",
+                    markup.number(100 * (g["max_ratio"] - 1), 1),
+                ]
+            )
+    table = markup.table(
+        ["", "region", "points", "median gain [%]", "quartiles [%]", "gain of the maximum [%]"],
+        rows,
+        caption="Stribeck ($delta = 2$) against Coulomb over the working region of the "
+        f'{grid} (exact solver, $k = 5$): the paper says "higher by about 25%".',
+        label="tab-stribeck-gain",
+    )
+    return table, gains
+
 
 def build(ctx: BuildContext) -> Section:
-    require("capsule.maps")
-    return Section(KEY, TITLE, "")
+    sweep = require("capsule.sweep", "SweepSpec", "run_sweep", "TABLE2_GRID")
+    require("capsule.kernels", "KernelOptions")
+    maps = require("capsule.maps", "plane_map", "stribeck_gain", "fig_13")
+    out: list[str] = []
+    numbers: dict[str, Any] = {}
+    cube_axes = QUICK_GRID if ctx.quick else dict(sweep.TABLE2_GRID)
+
+    # The cubes: exact Coulomb and exact Stribeck (delta = 2), with steady values.
+    coulomb = _sweep(ctx, sweep, "cube_coulomb_exact")
+    stribeck = _sweep(ctx, sweep, "cube_stribeck2_exact")
+    shape = " × ".join(str(coulomb.sizes[d]) for d in ("mu", "beta", "omega"))
+
+    # Figs. 9 and 11.
+    if ctx.quick:
+        planes_c = dict.fromkeys(PLANE_GRIDS, coulomb)
+        planes_s = dict.fromkeys(PLANE_GRIDS, stribeck)
+        source = f"the coarse exact cube ({shape} points; quick build)"
+    else:
+        planes_c, planes_s = {}, {}
+        for plane in PLANE_GRIDS:
+            tag = "_".join(plane)
+            planes_c[plane] = _sweep(ctx, sweep, f"plane_{tag}_coulomb_smoothed")
+            planes_s[plane] = _sweep(ctx, sweep, f"plane_{tag}_stribeck2_smoothed")
+        source = "the three planes through the basic dataset at the Table 2 steps"
+    out.append(
+        markup.paragraph(
+            "The paper maps $X_p$ and $V_p$ on three planes through the basic dataset",
+            "(Table 2 ranges and steps: $mu$ 0.02..1 by 0.01, $beta$ 0.05..1.5 by 0.05,",
+            "$Omega$ 0.5..2.5 by 0.05), with the limit curves of Eqs. (11)-(12). Here they",
+            f"are computed on {source} by the compiled kernels of `capsule.sweep`; the",
+            "datasets are NetCDF files beside this PDF.",
+        )
+    )
+    ctx.paper_item("Table 2", "fig-paper-fig09")
+    for number, planes in ((9, planes_c), (11, planes_s)):
+        fig = _paper_map_figure(maps, planes, number)
+        first = next(iter(planes.values()))
+        caption = (
+            f"*Paper Fig. {number}* regenerated: $X_p$ (left) and $V_p$ (right) on the planes "
+            "$(Omega, beta)$ at $mu = 0.4$, $(mu, Omega)$ at $beta = 0.3$ and $(mu, beta)$ at "
+            f"$Omega = 1.7$; {_caption_run(first)}. Dashed: limit curves "
+            '$Omega_1, Omega_2, Omega_"max"$, $beta_1, beta_2, beta_"max"$ (Eqs. 11-12); '
+            "blank: lift-off; hatched: the measured period is not yet steady."
+        )
+        out.append(
+            ctx.figure(
+                fig, f"paper-fig{number:02d}", caption, paper_item=f"Fig. {number}", width="92%"
+            )
+        )
+
+    # Fig. 13.
+    solver13 = "exact" if ctx.quick else "smoothed"
+    fig13, relative = ctx.result("maps:fig13", compute_fig13, solver13)
+    numbers["figure13_relative"] = relative
+    out.append(
+        ctx.figure(
+            fig13,
+            "paper-fig13",
+            "*Paper Fig. 13* regenerated: $X_p$ and $V_p$ against $Omega$ for $delta = 0$ "
+            "(Coulomb) and Stribeck $delta = 1, 2, 3$; $mu = 0.4$, $beta = 0.3$, $k = 2$ as in "
+            f"Table 1, {'exact' if ctx.quick else 'smoothed ($eta = 10^4$)'} solver; dots at the "
+            "Table 1 speeds.",
+            paper_item="Fig. 13",
+            width="92%",
+        )
+    )
+    rel = relative["relative_Xp"]["2"]
+    out.append(
+        markup.paragraph(
+            "At the Table 1 speeds $delta = 2$ raises $X_p$ by",
+            ", ".join(f"{100 * r:.1f} %" for r in rel),
+            f"(for $Omega = {', '.join(f'{w:.4g}' for w in relative['omegas'])}$); the paper",
+            'reads "from about 50% for $Omega = 1.3$ to about 20% for $Omega approx 1.94$".',
+        )
+    )
+
+    # The full cube.
+    out.append("== The full cube\n")
+    summaries = {"Coulomb": _regime_summary(coulomb), "Stribeck δ = 2": _regime_summary(stribeck)}
+    numbers["cube_summary"] = summaries
+    out.append(
+        markup.paragraph(
+            f"Beyond the paper's three planes, the whole cube ({shape} points) is computed, exact",
+            "solver, with the periodic steady state at every point.",
+        )
+    )
+    out.append(_summary_table(summaries))
+    grid = (
+        f"coarse quick-build cube ({shape} points)"
+        if ctx.quick
+        else (f"full Table 2 cube ({shape} points)")
+    )
+    gain_table, gains = _gain_table(maps, coulomb, stribeck, grid)
+    numbers["stribeck_gain"] = gains
+    out.append(gain_table)
+    slice_mus = [m for m in SLICE_MUS if np.any(np.isclose(coulomb["mu"].values, m))]
+    fig = Figure(figsize=(9.0, 2.6 * ((len(slice_mus) + 1) // 2)), layout="constrained")
+    axes = fig.subplots((len(slice_mus) + 1) // 2, 2, squeeze=False).ravel()
+    for ax, mu in zip(axes, slice_mus, strict=False):
+        maps.plane_map(coulomb, ("omega", "beta"), "Vp", at={"mu": mu}, ax=ax)
+    for ax in axes[len(slice_mus) :]:
+        ax.set_visible(False)
+    out.append(
+        ctx.figure(
+            fig,
+            "cube-slices",
+            "Slices of the full cube: $V_p$ on the $(Omega, beta)$ plane at $mu = "
+            + ", ".join(f"{m:g}" for m in slice_mus)
+            + f"$; {_caption_run(coulomb)}; limit curves dashed, hatched where $k = 5$ is not "
+            "steady.",
+            width="92%",
+        )
+    )
+    fig = Figure(figsize=(9.0, 3.4), layout="constrained")
+    axes = fig.subplots(1, 2)
+    maps.plane_map(coulomb, ("mu", "omega"), "Xp", at={"beta": 0.3}, ax=axes[0])
+    maps.plane_map(coulomb, ("mu", "omega"), "Xp", at={"beta": 0.3}, use_steady=True, ax=axes[1])
+    out.append(
+        ctx.figure(
+            fig,
+            "cube-steady",
+            "Transient against steady state on the $(mu, Omega)$ plane at $beta = 0.3$: $X_p$ "
+            "of the sixth period ($k = 5$, left) and of the periodic steady state (right); "
+            f"{_caption_run(coulomb)}; hatched where they differ.",
+            width="92%",
+        )
+    )
+    netcdf = sorted(ctx.shared.get("netcdf", []))
+    out.append(
+        markup.paragraph(
+            "Datasets beside this PDF (in the files folder): "
+            + ", ".join(f"`{name}`" for name in netcdf)
+            + "."
+        )
+    )
+    numbers["netcdf"] = netcdf
+    numbers["settings"] = {
+        "cube_grid": cube_axes,
+        "plane_grids": {"_".join(p): g for p, g in PLANE_GRIDS.items()} if not ctx.quick else None,
+        "k": 5,
+        "eta_smoothed": 1e4,
+    }
+    numbers["lift_off_code"] = REGIME_CODES[Regime.LIFT_OFF]
+    return Section(KEY, TITLE, "".join(out), numbers=numbers)
