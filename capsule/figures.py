@@ -373,7 +373,10 @@ def fig_10(solver: str = "smoothed", periods: int = 3) -> Figure:
     from capsule.paper_cases import FIGURE10_CASES
 
     base = Parameters()
-    cases = [("basic dataset", base)] + [(case.label, case.parameters) for case in FIGURE10_CASES]
+    cases = [("basic dataset", base)] + [
+        (f"{c.label} (run: Ω = {c.parameters.omega:g}, β = {c.parameters.beta:g})", c.parameters)
+        for c in FIGURE10_CASES
+    ]
     results = [simulate(p, solver=solver, k=periods - 1) for _, p in cases]
     fig = time_history_figure(results, [label for label, _ in cases], basic_index=0)
     listed = "; ".join(
