@@ -1,0 +1,196 @@
+"""What the optimal rotor-speed problem is: one frozen, validated options object.
+
+The problem (dimensionless, paper's scaling; primes are ``d/dtau``)::
+
+    maximise     Xp = X(T) - X(0)                (or Xp / T with a free period)
+    states       X, V = X', alpha (rotor angle), w = alpha' (rotor speed)
+    control      u = alpha'' = w' (rotor angular acceleration), piecewise constant
+    dynamics     (1 + 2 beta) X'' = FX - friction,  N = 1 + 2 beta - FX,
+                 FX = beta (w^2 (sin alpha + cos alpha) + u (sin alpha - cos alpha))
+                 (``derivation.model.casadi_functions()``; the ``u`` term is what a
+                 time-varying speed adds to the paper's Eq. 9)
+    periodicity  alpha(T) = alpha(0) + 2 pi, w(T) = w(0), V(T) = V(0), X(0) = 0
+    bounds       0 <= w <= w_max, |u| <= u_max, N >= normal_reaction_margin.
+
+Why the problem is bounded: for a periodic rotor (one revolution per period, w
+periodic) FX is an exact derivative, ``FX = beta d/dtau [w (sin alpha - cos alpha)]``,
+so its period mean is zero and no profile pushes the box on average. The box moves
+only because the friction force is asymmetric (it scales with ``N = 1 + 2 beta - FX``,
+smaller when FX pushes forward). Large Xp needs large |FX|, i.e. large ``w^2`` and
+``|u|``; these are limited by ``w_max``, ``u_max`` and above all by the no-lift-off
+constraint ``N >= margin``, i.e. ``FX <= 1 + 2 beta - margin``. The constraints, not
+the objective, limit the optimum; without them Xp is unbounded.
+
+Defaults: the paper's basic dataset (Eq. 8) ``mu = 0.4``, ``beta = 0.3``, mean speed
+``Omega_bar = 1.7`` so ``T = 2 pi / 1.7``; ``w_max = 3`` (about 1.8 times the mean
+speed, a motor speed limit), ``u_max = 10`` (the motor's angular-acceleration limit,
+i.e. torque / rotor inertia in the dimensionless time; 10 lets the speed change by
+its mean value in 0.17 time units), ``normal_reaction_margin = 0`` (touch-down
+allowed, lift-off not).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+from enum import StrEnum
+from typing import Any
+
+from capsule.parameters import FrictionLaw, ParameterError, check_range, parse_friction
+
+
+class Formulation(StrEnum):
+    """How friction enters the NLP.
+
+    ``exact``: multi-phase stick / slip with free phase durations (non-smooth Coulomb or
+    Stribeck friction, true stick with ``|FX| <= mu N``); the mode sequence is searched.
+    ``smoothed``: the paper's arctan law (Eqs. 14-15) with steepness ``eta``, solved on
+    the mode-adapted mesh of the exact solution and warm-started from it.
+    """
+
+    EXACT = "exact"
+    SMOOTHED = "smoothed"
+
+
+class Mode(StrEnum):
+    """Contact mode of one phase."""
+
+    STICK = "stick"  # V = 0, |FX| <= mu N (static friction, Eq. 4)
+    FORWARD = "forward"  # V >= 0, kinetic friction +mu N / (1 + delta V)
+    BACKWARD = "backward"  # V <= 0, kinetic friction -mu N / (1 - delta V)
+
+
+# Cyclic mode sequences tried by default (each a closed period; rotations are
+# equivalent when alpha(0) is free). A stick phase may shrink to zero duration, so
+# "stick forward stick backward" also covers most neighbours.
+DEFAULT_MODE_SEQUENCES: tuple[tuple[Mode, ...], ...] = (
+    (Mode.STICK, Mode.FORWARD),
+    (Mode.STICK, Mode.FORWARD, Mode.STICK, Mode.BACKWARD),
+    (Mode.STICK, Mode.FORWARD, Mode.BACKWARD),
+    (Mode.FORWARD, Mode.BACKWARD),
+    (Mode.STICK, Mode.FORWARD, Mode.STICK, Mode.FORWARD),
+)
+
+
+def parse_mode_sequence(text: str | tuple) -> tuple[Mode, ...]:
+    """``"stick,forward,stick,backward"`` (or a tuple of names) -> a tuple of ``Mode``."""
+    items = text.replace("-", ",").split(",") if isinstance(text, str) else list(text)
+    try:
+        modes = tuple(Mode(str(item).strip().lower()) for item in items if str(item).strip())
+    except ValueError:
+        raise ParameterError(
+            f"mode sequence must list stick, forward, backward; got {text!r}"
+        ) from None
+    if not modes or all(m is Mode.STICK for m in modes):
+        raise ParameterError(f"mode sequence needs at least one slip phase, got {text!r}")
+    return modes
+
+
+@dataclass(frozen=True)
+class RotorProblem:
+    """The optimal rotor-speed problem (validated at construction).
+
+    Attributes:
+        mu: friction coefficient, ``>= 0``.
+        beta: mass ratio ``m / M``, ``> 0``.
+        friction: ``"coulomb"`` or ``"stribeck"``.
+        delta: Stribeck decay (Eq. 15), ``>= 0``; must be 0 for Coulomb.
+        eta: arctan steepness (Eqs. 14-15), used by ``Formulation.SMOOTHED`` only.
+        mean_speed: mean rotor speed ``Omega_bar``; with a fixed period ``T = 2 pi / Omega_bar``.
+        period: the period ``T`` (dimensionless); ``None`` means ``2 pi / mean_speed``.
+            With ``free_period`` it is the initial guess.
+        free_period: maximise the mean velocity ``Xp / T`` over ``T`` in
+            ``[period_min, period_max]`` (one revolution per period still).
+        period_min, period_max: bounds on ``T`` for ``free_period``.
+        w_max: upper bound on the rotor speed ``w = alpha'``, ``> 0`` (lower bound 0: the
+            rotor never reverses).
+        u_max: bound on ``|u| = |alpha''|``, ``> 0`` (motor torque / rotor inertia).
+        normal_reaction_margin: ``N >= margin`` everywhere, ``0 <= margin < 1 + 2 beta``.
+        alpha0: initial rotor angle when fixed; ``None`` (default) leaves ``alpha(0)`` free
+            (Xp of a periodic steady state does not depend on it; the time origin
+            then sits at the start of the first phase).
+    """
+
+    mu: float = 0.4
+    beta: float = 0.3
+    friction: FrictionLaw = FrictionLaw.COULOMB
+    delta: float = 0.0
+    eta: float = 1e4
+    mean_speed: float = 1.7
+    period: float | None = None
+    free_period: bool = False
+    period_min: float = 1.0
+    period_max: float = 20.0
+    w_max: float = 3.0
+    u_max: float = 10.0
+    normal_reaction_margin: float = 0.0
+    alpha0: float | None = None
+
+    def __post_init__(self) -> None:
+        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
+        set_("mu", check_range("mu", self.mu, low=0.0))
+        set_("beta", check_range("beta", self.beta, low=0.0, low_inclusive=False))
+        set_("friction", parse_friction(self.friction))
+        set_("delta", check_range("delta", self.delta, low=0.0))
+        if self.friction is FrictionLaw.COULOMB and self.delta != 0.0:
+            raise ParameterError("delta must be 0 for friction='coulomb'")
+        set_("eta", check_range("eta", self.eta, low=0.0, low_inclusive=False))
+        set_("mean_speed", check_range("mean_speed", self.mean_speed, low=0.0, low_inclusive=False))
+        set_("w_max", check_range("w_max", self.w_max, low=0.0, low_inclusive=False))
+        set_("u_max", check_range("u_max", self.u_max, low=0.0, low_inclusive=False))
+        set_(
+            "normal_reaction_margin",
+            check_range("normal_reaction_margin", self.normal_reaction_margin, low=0.0),
+        )
+        if self.normal_reaction_margin >= 1.0 + 2.0 * self.beta:
+            raise ParameterError(
+                f"normal_reaction_margin must be below the weight 1 + 2 beta = {1 + 2 * self.beta}"
+            )
+        if self.period is not None:
+            set_("period", check_range("period", self.period, low=0.0, low_inclusive=False))
+        set_("period_min", check_range("period_min", self.period_min, low=0.0, low_inclusive=False))
+        set_("period_max", check_range("period_max", self.period_max, low=self.period_min))
+        if self.alpha0 is not None:
+            set_("alpha0", check_range("alpha0", self.alpha0))
+        set_("free_period", bool(self.free_period))
+
+    @property
+    def T(self) -> float:
+        """The (initial) period: ``period`` or ``2 pi / mean_speed``."""
+        return self.period if self.period is not None else 2.0 * math.pi / self.mean_speed
+
+    @property
+    def friction_exponent(self) -> float:
+        """Stribeck ``delta`` (0 for Coulomb), as passed to the generated functions."""
+        return self.delta if self.friction is FrictionLaw.STRIBECK else 0.0
+
+    def replace(self, **changes: Any) -> RotorProblem:
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["friction"] = self.friction.value
+        data["T"] = self.T
+        return data
+
+    def relaxes(self, other: RotorProblem) -> bool:
+        """True when every feasible profile of ``other`` is feasible here (same physics)."""
+        same = (
+            self.mu == other.mu
+            and self.beta == other.beta
+            and self.friction == other.friction
+            and self.delta == other.delta
+            and self.free_period == other.free_period
+            and (self.free_period or math.isclose(self.T, other.T))
+        )
+        return (
+            same
+            and self.w_max >= other.w_max
+            and self.u_max >= other.u_max
+            and self.normal_reaction_margin <= other.normal_reaction_margin
+            and (self.alpha0 is None or self.alpha0 == other.alpha0)
+            and (
+                not self.free_period
+                or (self.period_min <= other.period_min and self.period_max >= other.period_max)
+            )
+        )

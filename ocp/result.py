@@ -1,0 +1,165 @@
+"""The result of an optimal rotor-speed solve: a status contract, not exceptions.
+
+``status`` is ``converged`` (IPOPT reported success and the constraints hold),
+``not_converged`` (IPOPT stopped without success; the best iterate is kept) or
+``infeasible`` (the constraints cannot be met, e.g. a mean speed above ``w_max`` or
+a lift-off no admissible profile avoids); ``message`` carries IPOPT's return status.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+
+from ocp.problem import Mode, RotorProblem
+
+
+class Status(StrEnum):
+    CONVERGED = "converged"
+    NOT_CONVERGED = "not_converged"
+    INFEASIBLE = "infeasible"
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Exact stick-slip re-simulation of the optimal rotor profile.
+
+    ``Xp_from_ocp_state``: Xp of the first period simulated from the OCP's initial state;
+    ``Xp_from_rest``: Xp of the last of ``periods`` periods from ``X = V = 0``; mismatches
+    are relative to the OCP's Xp. ``periodicity_residual``: ``max(|V(T) - V(0)|,
+    |Xp_2 - Xp_1|)`` of two periods from the OCP's state. ``min_normal_reaction``: minimum of ``N`` on a dense
+    grid (20 points per control interval) of the replayed profile.
+    """
+
+    passed: bool
+    Xp_ocp: float
+    Xp_from_ocp_state: float
+    Xp_from_rest: float
+    mismatch_from_ocp_state: float
+    mismatch_from_rest: float
+    periodicity_residual: float
+    min_normal_reaction: float
+    periods: int
+    regime: str
+    message: str
+    tolerance: float = 0.01
+
+    @property
+    def error(self) -> float:
+        """The larger relative mismatch (the figure reported as ``verification_error``)."""
+        return max(self.mismatch_from_ocp_state, self.mismatch_from_rest)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__} | {"error": self.error}
+
+
+@dataclass
+class StageStats:
+    """One stage of a solve: name, IPOPT iterations, wall time [s], return status."""
+
+    name: str
+    iterations: int
+    wall_time_s: float
+    return_status: str
+    objective: float = math.nan
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class OcpResult:
+    """Optimal rotor-speed profile over one period, with its verification.
+
+    Profiles are on the solution grid ``tau`` = ``[0]`` + every Radau point (the last is
+    ``T``), so both ends of the period are included. ``u`` there is the control of the
+    interval the point closes (the first point takes the first interval's). ``knots`` and
+    ``u_intervals`` define the piecewise-constant control exactly.
+    """
+
+    problem: RotorProblem
+    status: Status
+    message: str
+    objective: float  # Xp, or Xp / T with a free period
+    Xp: float
+    T: float
+    modes: tuple[Mode, ...] = ()
+    durations: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tau: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    X: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    V: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    alpha: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    w: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    u: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    FX: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    N: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    knots: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    u_intervals: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    Xp_constant_speed: float = math.nan
+    constant_speed_feasible: bool = False
+    stages: list[StageStats] = field(default_factory=list)
+    verification: Verification | None = None
+    formulation: str = "exact"
+    degree: int = 3
+    intervals: int = 0
+    raw: dict | None = field(default=None, repr=False)  # warm-start data (x, lam_x, lam_g)
+
+    @property
+    def converged(self) -> bool:
+        return self.status is Status.CONVERGED
+
+    @property
+    def Vp(self) -> float:
+        """Mean velocity ``Xp / T``."""
+        return self.Xp / self.T if self.T else math.nan
+
+    @property
+    def solve_time_s(self) -> float:
+        return float(sum(s.wall_time_s for s in self.stages if s.name != "verify"))
+
+    @property
+    def iterations(self) -> int:
+        return int(sum(s.iterations for s in self.stages))
+
+    @property
+    def gain_over_constant_speed(self) -> float:
+        """``Xp / Xp_constant_speed`` (NaN when the constant speed is infeasible or at rest)."""
+        if not self.constant_speed_feasible or not self.Xp_constant_speed > 0:
+            return math.nan
+        return self.Xp / self.Xp_constant_speed
+
+    def summary(self) -> dict[str, Any]:
+        """The flat figures the CLI prints (``--json``)."""
+        ver = self.verification
+        return {
+            "status": self.status.value,
+            "message": self.message,
+            "Xp": self.Xp,
+            "Vp": self.Vp,
+            "T": self.T,
+            "objective": self.objective,
+            "Xp_constant_speed": self.Xp_constant_speed,
+            "constant_speed_feasible": self.constant_speed_feasible,
+            "gain_over_constant_speed": self.gain_over_constant_speed,
+            "Xp_verified": ver.Xp_from_ocp_state if ver else math.nan,
+            "Xp_verified_from_rest": ver.Xp_from_rest if ver else math.nan,
+            "verification_error": ver.error if ver else math.nan,
+            "verification_passed": ver.passed if ver else False,
+            "periodicity_residual": ver.periodicity_residual if ver else math.nan,
+            "min_normal_reaction": ver.min_normal_reaction
+            if ver
+            else (float(np.min(self.N)) if self.N.size else math.nan),
+            "solve_time_s": self.solve_time_s,
+            "iterations": self.iterations,
+            "modes": [m.value for m in self.modes],
+            "durations": [float(h) for h in self.durations],
+            "formulation": self.formulation,
+            "degree": self.degree,
+            "intervals": self.intervals,
+            "stages": [s.as_dict() for s in self.stages],
+            "problem": self.problem.as_dict(),
+        }

@@ -1,0 +1,588 @@
+"""Solving the optimal rotor-speed problem: mode-sequence search, warm starts, checks.
+
+What converged, measured (basic dataset, 200 intervals, Radau degree 3, 2 shared cores):
+
+* **Exact multi-phase formulation** (``Formulation.EXACT``, default): stick / forward
+  slip / stick / backward slip phases with free durations, the non-smooth friction law
+  applied per phase, so every NLP function is smooth and no ``eta`` is needed. Each
+  mode sequence of ``DEFAULT_MODE_SEQUENCES`` is solved from the constant-speed steady
+  state (time origin at the start of its stick phase) and from the warm start if one is
+  given; the best converged candidate wins. The mode sequence is a discrete choice the
+  NLP cannot make by itself (a phase can shrink to zero duration but not appear), so it
+  is searched, not guessed. Solve times and iterations per stage are in ``stages``.
+* **Smoothed formulation** (``Formulation.SMOOTHED``, eta = 1e4): solved on the exact
+  optimum's mode-adapted mesh (switch times are mesh nodes, durations fixed) and
+  warm-started from it: a homotopy from the exact limit, not from small eta. Naive
+  eta-continuation on a uniform mesh (10 -> 1e4) puts the stiff stick/slip layer
+  (width ~ 1/eta in V) inside intervals; that is what failed on the prototype.
+* **Rotor feasibility first**: ``N``, ``w`` and ``u`` depend on the rotor alone, so the
+  OCP is feasible if and only if a periodic rotor profile meets ``N >= margin``,
+  ``0 <= w <= w_max``, ``|u| <= u_max`` (the box then moves in some mode sequence).
+  A small rotor-only NLP decides this before any friction is involved; when it is
+  infeasible the result says ``infeasible`` with IPOPT's message.
+* **Monotone in the bounds**: given ``warm_start`` from a problem this one relaxes, its
+  solution is feasible here; the relaxed solve starts from it and the result is never
+  worse than it (if IPOPT lands on a worse local optimum, the warm start is kept and a
+  stage says so). ``solve_bounds_path`` runs a sequence of relaxations this way.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ocp.problem import DEFAULT_MODE_SEQUENCES, Formulation, Mode, RotorProblem
+from ocp.result import OcpResult, StageStats, Status
+from ocp.transcription import Guess, Transcription, rotor_feasibility_nlp, split_intervals
+
+SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+INFEASIBLE = {"Infeasible_Problem_Detected"}
+FEASIBILITY_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """How to solve (not what): transcription, search and verification settings.
+
+    Attributes:
+        formulation: ``exact`` (multi-phase stick/slip) or ``smoothed`` (arctan, eta).
+        degree: Radau collocation degree (2..9).
+        intervals: total collocation intervals over the period (split over phases in
+            proportion to the guessed durations, at least 4 per phase).
+        mode_sequences: cyclic mode sequences searched; ``None`` uses the defaults.
+        max_iter, tol: IPOPT iteration limit and tolerance.
+        verify: re-simulate the optimum with the exact simulator.
+        verify_periods: periods simulated for verification.
+        keep_best_of_warm_start: never report worse than a warm start this problem relaxes.
+    """
+
+    formulation: Formulation = Formulation.EXACT
+    degree: int = 3
+    intervals: int = 200
+    mode_sequences: tuple[tuple[Mode, ...], ...] | None = None
+    max_iter: int = 3000
+    tol: float = 1e-9
+    verify: bool = True
+    verify_periods: int = 3
+    keep_best_of_warm_start: bool = True
+    ipopt_options: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "formulation", Formulation(self.formulation))
+        if not 2 <= int(self.degree) <= 9:
+            raise ValueError(f"degree must satisfy 2 <= degree <= 9, got {self.degree}")
+        if int(self.intervals) < 8:
+            raise ValueError(f"intervals must be >= 8, got {self.intervals}")
+        if int(self.verify_periods) < 2:
+            raise ValueError(f"verify_periods must be >= 2, got {self.verify_periods}")
+
+    @property
+    def sequences(self) -> tuple[tuple[Mode, ...], ...]:
+        seqs = self.mode_sequences if self.mode_sequences is not None else DEFAULT_MODE_SEQUENCES
+        return tuple(tuple(Mode(m) for m in s) for s in seqs)
+
+    def ipopt(self) -> dict:
+        opts = {"ipopt.max_iter": int(self.max_iter), "ipopt.tol": float(self.tol)}
+        opts.update(self.ipopt_options)
+        return opts
+
+
+QUICK = SolverOptions(intervals=60, degree=3, verify_periods=2)
+
+
+# -- guesses ----------------------------------------------------------------------------
+@dataclass
+class Trajectory:
+    """A periodic trajectory sampled on one period, with a piecewise-constant control."""
+
+    tau: np.ndarray
+    X: np.ndarray
+    V: np.ndarray
+    alpha: np.ndarray
+    w: np.ndarray
+    knots: np.ndarray
+    u: np.ndarray
+    T: float
+
+    def shifted(self, start: float) -> Trajectory:
+        """The same periodic motion with the time origin moved to ``start``."""
+        T = self.T
+        n = len(self.tau)
+        base = self.tau[:-1] if np.isclose(self.tau[-1] - self.tau[0], T) else self.tau
+        k = len(base)
+        tau = np.concatenate([base, base + T])
+        Xp = self.X[-1] - self.X[0] if n > 1 else 0.0
+        X = np.concatenate([self.X[:k], self.X[:k] + Xp])
+        V = np.concatenate([self.V[:k], self.V[:k]])
+        alpha = np.concatenate([self.alpha[:k], self.alpha[:k] + 2 * np.pi])
+        w = np.concatenate([self.w[:k], self.w[:k]])
+        s = start % T
+        keep = (tau >= s - 1e-12) & (tau <= s + T + 1e-12)
+        tau, X, V, alpha, w = tau[keep] - s, X[keep], V[keep], alpha[keep], w[keep]
+        X = X - np.interp(0.0, tau, X)
+        knots = np.concatenate([self.knots[:-1], self.knots[:-1] + T, [self.knots[-1] + T]])
+        u = np.concatenate([self.u, self.u])
+        kk = (knots >= s - 1e-12) & (knots <= s + T + 1e-12)
+        knots_s = np.unique(np.concatenate([[s], knots[kk], [s + T]]))
+        u_s = np.array(
+            [
+                u[min(np.searchsorted(knots, 0.5 * (a + b), "right") - 1, len(u) - 1)]
+                for a, b in itertools.pairwise(knots_s)
+            ]
+        )
+        return Trajectory(tau, X, V, alpha, w, knots_s - s, u_s, T)
+
+    def guess(self, durations: Sequence[float]) -> Guess:
+        tau = self.tau
+
+        def interp(values):
+            return lambda t: np.interp(np.asarray(t, float), tau, values)
+
+        def control(t):
+            t = np.asarray(t, float)
+            i = np.clip(np.searchsorted(self.knots, t, "right") - 1, 0, len(self.u) - 1)
+            return self.u[i]
+
+        return Guess(
+            np.asarray(durations, float),
+            interp(self.X),
+            interp(self.V),
+            interp(self.alpha),
+            interp(self.w),
+            control,
+        )
+
+
+def contact_segments(
+    tau: np.ndarray, V: np.ndarray, tol: float = 1e-9
+) -> list[tuple[Mode, float, float]]:
+    """Run-length encode a sampled velocity into (mode, start, end) segments."""
+    modes = np.where(V > tol, 1, np.where(V < -tol, -1, 0))
+    segments = []
+    start = tau[0]
+    for i in range(1, len(tau)):
+        if modes[i] != modes[i - 1]:
+            segments.append((modes[i - 1], start, tau[i - 1] if modes[i - 1] != 0 else tau[i]))
+            start = tau[i - 1] if modes[i - 1] != 0 else tau[i]
+    segments.append((modes[-1], start, tau[-1]))
+    names = {1: Mode.FORWARD, -1: Mode.BACKWARD, 0: Mode.STICK}
+    merged: list[list] = []
+    for m, a, b in segments:
+        if merged and merged[-1][0] is names[m]:
+            merged[-1][2] = b
+        else:
+            merged.append([names[m], a, b])
+    return [(m, a, b) for m, a, b in merged if b - a > 0 or m is not Mode.STICK]
+
+
+def durations_for(sequence: Sequence[Mode], segments, T: float) -> tuple[np.ndarray, float]:
+    """Phase durations for ``sequence`` from a reference's segments, and a time shift.
+
+    The shift puts the time origin at the start of the reference segment matching the
+    first phase; phases with no match get a small duration (they may grow or vanish).
+    """
+    ref = [(m, b - a, a) for m, a, b in segments if b - a > 1e-9]
+    if not ref:
+        return np.full(len(sequence), T / len(sequence)), 0.0
+    # cyclic merge of first and last segment of the same mode
+    if len(ref) > 1 and ref[0][0] is ref[-1][0]:
+        m, h, a = ref[-1]
+        ref = [(m, h + ref[0][1], a), *ref[1:-1]]
+    best = None
+    for start in range(len(ref)):
+        order = ref[start:] + ref[:start]
+        durations = np.zeros(len(sequence))
+        j = 0
+        matched = 0.0
+        for i, mode in enumerate(sequence):
+            if j < len(order) and order[j][0] is mode:
+                durations[i] = order[j][1]
+                matched += order[j][1]
+                j += 1
+        score = matched
+        if best is None or score > best[0] + 1e-12:
+            best = (score, durations, order[0][2])
+    _, durations, shift = best
+    small = 0.04 * T
+    durations = np.where(durations > 0, durations, small)
+    durations *= T / durations.sum()
+    return durations, shift
+
+
+# -- problem-level helpers ---------------------------------------------------------------
+def _ipopt_status(stats: dict) -> str:
+    return str(stats.get("return_status", "unknown"))
+
+
+def rotor_feasibility(
+    problem: RotorProblem, intervals: int = 60, degree: int = 3
+) -> tuple[bool, str, StageStats]:
+    """Is there a periodic rotor profile meeting N >= margin, 0 <= w <= w_max, |u| <= u_max?
+
+    The box's motion does not enter these constraints, so this decides feasibility of the
+    whole OCP (up to IPOPT's local infeasibility detection). See ``rotor_feasibility_nlp``.
+    """
+    solver, bounds, x0 = rotor_feasibility_nlp(problem, intervals, degree)
+    start = time.perf_counter()
+    solver(x0=x0, **bounds)
+    stats = solver.stats()
+    status = _ipopt_status(stats)
+    stage = StageStats(
+        "rotor_feasibility", int(stats.get("iter_count", 0)), time.perf_counter() - start, status
+    )
+    return status in SUCCESS, status, stage
+
+
+def constant_speed_reference(
+    problem: RotorProblem, periods: int = 8
+) -> tuple[Trajectory, float, bool]:
+    """Steady periodic motion at constant speed ``mean_speed`` (exact simulator).
+
+    Returns the last period as a ``Trajectory``, its Xp and whether the constant speed is
+    admissible (``w <= w_max`` and ``N >= margin``).
+    """
+    from capsule.rotor import ConstantSpeed
+    from capsule.simulate import simulate
+    from ocp.verify import LIFT_OFF_TOL, _parameters
+
+    T = problem.T
+    w = problem.mean_speed
+    alpha0 = 0.0 if problem.alpha0 is None else problem.alpha0
+    params = _parameters(problem, alpha0, w, 0.0, 0.0)
+    run = simulate(
+        params,
+        solver="exact",
+        rotor=ConstantSpeed(w, alpha0),
+        k=periods - 1,
+        periods=periods,
+        ignore_lift_off=True,  # a guess is still useful when constant speed lifts off
+        liftoff_tolerance=-LIFT_OFF_TOL,
+    )
+    if not run.success or run.tau.size < 2:
+        t = np.linspace(0.0, T, 50)
+        traj = Trajectory(
+            t, 0 * t, 0 * t, alpha0 + w * t, np.full_like(t, w), np.array([0.0, T]), np.zeros(1), T
+        )
+        return traj, math.nan, False
+    tau = np.asarray(run.tau, float)
+    last = tau >= (periods - 1) * T - 1e-9
+    t = tau[last] - (periods - 1) * T
+    X = np.asarray(run.X, float)[last]
+    traj = Trajectory(
+        t,
+        X - X[0],
+        np.asarray(run.V, float)[last],
+        alpha0 + w * t,
+        np.full_like(t, w),
+        np.array([0.0, T]),
+        np.array([0.0]),
+        T,
+    )
+    lifts_off = run.min_normal_reaction < problem.normal_reaction_margin + LIFT_OFF_TOL
+    Xp = float(run.displacement_per_period)
+    feasible = w <= problem.w_max and not lifts_off
+    return traj, Xp, feasible
+
+
+def trajectory_of(result: OcpResult) -> Trajectory:
+    return Trajectory(
+        result.tau,
+        result.X,
+        result.V,
+        result.alpha,
+        result.w,
+        result.knots,
+        result.u_intervals,
+        result.T,
+    )
+
+
+def _fill_result(
+    problem, transcription: Transcription, sol: dict, status: Status, message: str
+) -> OcpResult:
+    from derivation.model import numpy_functions as npf
+
+    forces = npf()["forces"]
+    fx, normal = forces(sol["alpha"], sol["w"], sol["u_grid"], problem.beta)
+    T = sol["period"]
+    return OcpResult(
+        problem=problem,
+        status=status,
+        message=message,
+        objective=sol["objective"],
+        Xp=sol["displacement"],
+        T=T,
+        modes=transcription.modes,
+        durations=sol["durations"],
+        tau=sol["tau"],
+        X=sol["X"],
+        V=sol["V"],
+        alpha=sol["alpha"],
+        w=sol["w"],
+        u=sol["u_grid"],
+        FX=np.asarray(fx, float) * np.ones_like(sol["tau"]),
+        N=np.asarray(normal, float) * np.ones_like(sol["tau"]),
+        knots=sol["knots"],
+        u_intervals=sol["u"],
+        formulation=transcription.formulation.value,
+        degree=transcription.degree,
+        intervals=int(sum(transcription.counts)),
+        raw={
+            "x": sol["x"],
+            "lam_x": sol["lam_x"],
+            "lam_g": sol["lam_g"],
+            "counts": transcription.counts,
+        },
+    )
+
+
+def _run(transcription: Transcription, guess: Guess, name: str, warm: dict | None = None):
+    x0 = transcription.initial_vector(guess)
+    start = time.perf_counter()
+    if warm is not None:
+        sol = transcription.solve(warm["x"], warm.get("lam_x"), warm.get("lam_g"))
+    else:
+        sol = transcription.solve(x0)
+    wall = time.perf_counter() - start
+    status = _ipopt_status(sol["stats"])
+    stage = StageStats(name, int(sol["stats"].get("iter_count", 0)), wall, status, sol["objective"])
+    ok = status in SUCCESS and sol["constraint_violation"] < FEASIBILITY_TOL
+    return sol, stage, ok, status
+
+
+def solve(
+    problem: RotorProblem,
+    options: SolverOptions | None = None,
+    *,
+    warm_start: OcpResult | None = None,
+) -> OcpResult:
+    """Maximise Xp (or Xp / T) over periodic rotor profiles; never raises for solver failures."""
+    options = options or SolverOptions()
+    stages: list[StageStats] = []
+    if not problem.free_period and problem.mean_speed > problem.w_max:
+        return OcpResult(
+            problem,
+            Status.INFEASIBLE,
+            f"mean speed {problem.mean_speed} above w_max {problem.w_max}: w <= w_max bounds the mean",
+            math.nan,
+            math.nan,
+            problem.T,
+        )
+    feasible, message, stage = rotor_feasibility(problem)
+    stages.append(stage)
+    reference, Xp_const, const_ok = constant_speed_reference(problem)
+    if not feasible:
+        result = OcpResult(
+            problem,
+            Status.INFEASIBLE,
+            f"no periodic rotor profile meets N >= {problem.normal_reaction_margin}, "
+            f"w <= {problem.w_max}, |u| <= {problem.u_max} (IPOPT: {message})",
+            math.nan,
+            math.nan,
+            problem.T,
+        )
+        result.stages = stages
+        result.Xp_constant_speed, result.constant_speed_feasible = Xp_const, const_ok
+        return result
+
+    exact = Formulation.EXACT
+    ref_segments = contact_segments(reference.tau, reference.V)
+    candidates: list[tuple[OcpResult, bool, str]] = []
+    sequences = list(options.sequences)
+    warm_traj = None
+    if warm_start is not None and warm_start.tau.size:
+        warm_traj = trajectory_of(warm_start)
+        if warm_start.modes and tuple(warm_start.modes) in sequences:
+            sequences.remove(tuple(warm_start.modes))
+        if warm_start.modes:
+            sequences.insert(0, tuple(warm_start.modes))
+
+    for seq in sequences:
+        # Rotations of the sequence matter only when alpha(0) is fixed.
+        rotations = (
+            [seq] if problem.alpha0 is None else [seq[k:] + seq[:k] for k in range(len(seq))]
+        )
+        for rot in rotations:
+            starts = []
+            if warm_traj is not None and warm_start.modes and tuple(rot) == tuple(warm_start.modes):
+                starts.append(("warm", warm_traj, np.asarray(warm_start.durations, float)))
+            durations, shift = durations_for(rot, ref_segments, problem.T)
+            if problem.alpha0 is not None:
+                shift = 0.0
+            starts.append(("constant_speed", reference.shifted(shift), durations))
+            for label, traj, dur in starts:
+                counts = split_intervals(dur, options.intervals)
+                transcription = Transcription(
+                    problem, rot, counts, options.degree, exact, ipopt_options=options.ipopt()
+                )
+                name = f"{'-'.join(m.value for m in rot)} from {label}"
+                sol, stage, ok, status = _run(transcription, traj.guess(dur), name)
+                stages.append(stage)
+                res = _fill_result(
+                    problem,
+                    transcription,
+                    sol,
+                    Status.CONVERGED if ok else Status.NOT_CONVERGED,
+                    status,
+                )
+                candidates.append((res, ok, status))
+    converged = [c[0] for c in candidates if c[1]]
+    if converged:
+        best = max(converged, key=lambda r: r.objective)
+        # Re-mesh: intervals in proportion to the optimal phase durations (vanished
+        # phases keep the minimum), warm-started by interpolation of the optimum.
+        counts = split_intervals(np.maximum(best.durations, 1e-3 * problem.T), options.intervals)
+        if tuple(counts) != tuple(best.raw["counts"]):
+            transcription = Transcription(
+                problem, best.modes, counts, options.degree, exact, ipopt_options=options.ipopt()
+            )
+            traj = trajectory_of(best)
+            name = f"{'-'.join(m.value for m in best.modes)} re-meshed"
+            sol, stage, ok, status = _run(transcription, traj.guess(best.durations), name)
+            stages.append(stage)
+            if ok and sol["objective"] >= best.objective - 1e-6 * max(1.0, abs(best.objective)):
+                best = _fill_result(problem, transcription, sol, Status.CONVERGED, status)
+    else:
+        best = min((c[0] for c in candidates), key=lambda r: -r.objective)
+        if all(c[2] in INFEASIBLE for c in candidates):
+            best.status = Status.INFEASIBLE
+
+    if (
+        options.keep_best_of_warm_start
+        and warm_start is not None
+        and warm_start.converged
+        and problem.relaxes(warm_start.problem)
+        and (not best.converged or warm_start.objective > best.objective + 1e-9)
+    ):
+        kept = _relabel(warm_start, problem)
+        stages.append(
+            StageStats("kept warm start (relaxed solve found less)", 0, 0.0, "kept", kept.objective)
+        )
+        best = kept
+
+    if options.formulation is Formulation.SMOOTHED and best.converged:
+        best = _smoothed_polish(problem, best, options, stages)
+    best.stages = stages
+    best.Xp_constant_speed, best.constant_speed_feasible = Xp_const, const_ok
+    if options.verify and best.tau.size:
+        from ocp.verify import verify
+
+        start = time.perf_counter()
+        best.verification = verify(best, periods=options.verify_periods)
+        stages.append(
+            StageStats(
+                "verify",
+                0,
+                time.perf_counter() - start,
+                "passed" if best.verification.passed else "failed",
+            )
+        )
+    return best
+
+
+def _relabel(result: OcpResult, problem: RotorProblem) -> OcpResult:
+    import copy
+
+    kept = copy.copy(result)
+    kept.problem = problem
+    kept.verification = None
+    return kept
+
+
+def _smoothed_polish(
+    problem: RotorProblem, exact_result: OcpResult, options: SolverOptions, stages
+) -> OcpResult:
+    """The smoothed (arctan, eta) optimum on the exact optimum's mode-adapted mesh."""
+    counts = exact_result.raw["counts"]
+    transcription = Transcription(
+        problem,
+        exact_result.modes,
+        counts,
+        options.degree,
+        Formulation.SMOOTHED,
+        fixed_durations=exact_result.durations,
+        ipopt_options=options.ipopt(),
+    )
+    traj = trajectory_of(exact_result)
+    sol, stage, ok, status = _run(
+        transcription, traj.guess(exact_result.durations), f"smoothed eta={problem.eta:g}"
+    )
+    stage.name = f"smoothed eta={problem.eta:g} on mode-adapted mesh"
+    stages.append(stage)
+    res = _fill_result(
+        problem, transcription, sol, Status.CONVERGED if ok else Status.NOT_CONVERGED, status
+    )
+    return res
+
+
+# -- families ------------------------------------------------------------------------------
+def solve_family(
+    problem: RotorProblem,
+    name: str,
+    values: Iterable[float],
+    options: SolverOptions | None = None,
+    progress: Callable[[OcpResult], None] | None = None,
+) -> list[OcpResult]:
+    """The optimum along one parameter (``mu``, ``beta``, ``w_max``, ...), by continuation.
+
+    Each solve is warm-started from the previous solution (its mode sequence first, its
+    profile as the guess); the constant-speed guesses are still tried.
+    """
+    results = []
+    previous = None
+    for value in values:
+        result = solve(problem.replace(**{name: float(value)}), options, warm_start=previous)
+        results.append(result)
+        if progress:
+            progress(result)
+        if result.converged:
+            previous = result
+    return results
+
+
+def solve_bounds_path(
+    problems: Sequence[RotorProblem], options: SolverOptions | None = None
+) -> list[OcpResult]:
+    """Solve problems ordered from tight to relaxed, each warm-started from the previous.
+
+    With ``keep_best_of_warm_start`` the optima are then non-decreasing along the path
+    wherever each problem relaxes its predecessor.
+    """
+    return solve_family_list(problems, options)
+
+
+def solve_family_list(
+    problems: Sequence[RotorProblem], options: SolverOptions | None = None
+) -> list[OcpResult]:
+    results = []
+    previous = None
+    for problem in problems:
+        result = solve(problem, options, warm_start=previous)
+        results.append(result)
+        if result.converged:
+            previous = result
+    return results
+
+
+def solve_grid(
+    problems: Sequence[RotorProblem],
+    options: SolverOptions | None = None,
+    client=None,
+) -> list[dict]:
+    """Independent OCPs (e.g. a (mu, beta) grid), optionally on a ``dask.distributed`` client.
+
+    Returns ``summary()`` dicts (picklable, small). Without a client a plain loop is used.
+    """
+    if client is None:
+        return [_solve_summary(p, options) for p in problems]
+    futures = client.map(_solve_summary, list(problems), options=options, pure=False)
+    return client.gather(futures)
+
+
+def _solve_summary(problem: RotorProblem, options: SolverOptions | None = None) -> dict:
+    return solve(problem, options).summary()

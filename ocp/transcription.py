@@ -1,0 +1,483 @@
+"""How the problem becomes an NLP: multi-phase Radau direct collocation.
+
+The period is split into phases, each with one contact mode (``ocp.problem.Mode``)
+and a free duration ``h_p >= 0`` (``sum h_p = T``); phase ``p`` holds ``n_p``
+collocation intervals of equal length ``h_p / n_p`` and one piecewise-constant
+control ``u`` per interval. States ``z = (X, V, alpha, w)`` are collocated at the
+Radau points of degree ``d`` (coefficients from ``casadi.collocation_coeff``); the
+last Radau point is the interval end, so states are continuous by construction.
+
+Per mode, at every collocation point and at each interval's start (with that
+interval's ``u``, since ``N`` jumps where ``u`` does):
+
+* all: ``N >= margin`` (no lift-off), ``0 <= w <= w_max``, ``|u| <= u_max``;
+* ``forward``/``backward`` slip: ``V' = slip_acceleration(..., slip = +-1)`` and
+  ``V >= 0`` / ``V <= 0`` (variable bounds, kept strictly by IPOPT's interior point);
+* ``stick``: ``V = 0`` (bounds) and ``|FX| <= mu N`` (static friction).
+
+Switch times are the free phase boundaries, so the non-smooth friction law is never
+differentiated across a switch: every NLP function is smooth. The rotor's states are
+integrated exactly (``alpha`` is quadratic in time on each interval, ``d >= 2``), so
+the collocated profile is exactly the one ``capsule.rotor.PiecewiseAcceleration``
+replays for verification.
+
+``Formulation.SMOOTHED`` uses the same mesh with the arctan law (Eqs. 14-15) in every
+phase, no sign or stick constraints, and phase durations fixed to those of a
+reference (the exact solution): the switch times stay mesh points, which is what
+makes eta = 1e4 tractable (the stiff layer sits at a mesh node, not inside an
+interval).
+
+Dynamics come only from ``derivation.model.casadi_functions()``. All NLP bookkeeping
+(variable vector, bounds, constraint vector) stays inside ``Transcription``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import casadi
+import numpy as np
+
+from derivation.model import casadi_functions
+from ocp.problem import Formulation, Mode, RotorProblem
+
+STATE_NAMES = ("X", "V", "alpha", "w")
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """Collocation settings: Radau ``degree`` and total number of ``intervals``."""
+
+    degree: int = 3
+    intervals: int = 200
+
+    def __post_init__(self) -> None:
+        if not (2 <= int(self.degree) <= 9):
+            raise ValueError(f"degree must satisfy 2 <= degree <= 9, got {self.degree}")
+        if int(self.intervals) < 4:
+            raise ValueError(f"intervals must be >= 4, got {self.intervals}")
+
+
+@dataclass
+class Guess:
+    """An initial guess: phase durations and the trajectory as a function of tau."""
+
+    durations: np.ndarray  # one per phase
+    X: object  # callables tau -> value (numpy-vectorised)
+    V: object
+    alpha: object
+    w: object
+    u: object
+
+
+def split_intervals(durations: Sequence[float], total: int, minimum: int = 4) -> list[int]:
+    """Intervals per phase, proportional to the guessed durations, at least ``minimum``."""
+    durations = np.maximum(np.asarray(durations, float), 0.0)
+    share = durations / max(durations.sum(), 1e-12)
+    counts = np.maximum(minimum, np.floor(share * total)).astype(int)
+    while counts.sum() > max(total, minimum * len(counts)):
+        counts[np.argmax(counts)] -= 1
+    while counts.sum() < total:
+        counts[np.argmax(share * total - counts)] += 1
+    return [int(c) for c in counts]
+
+
+class Transcription:
+    """The NLP of one problem, mode sequence and mesh; solve it repeatedly with guesses.
+
+    ``fixed_durations`` (smoothed formulation) fixes the phase durations;
+    ``fixed_control`` (``(u, w0)``) fixes the rotor, turning the OCP into a periodic
+    boundary-value problem (used to reproduce the constant-speed steady state).
+    """
+
+    def __init__(
+        self,
+        problem: RotorProblem,
+        modes: Sequence[Mode],
+        counts: Sequence[int],
+        degree: int = 3,
+        formulation: Formulation = Formulation.EXACT,
+        fixed_durations: Sequence[float] | None = None,
+        fixed_control: tuple[float, float] | None = None,
+        ipopt_options: dict | None = None,
+        checks_per_interval: int = 5,
+        normal_reaction_backoff: float = 1e-4,
+    ) -> None:
+        self.problem = problem
+        self.checks_per_interval = max(2, int(checks_per_interval))
+        self.normal_reaction_backoff = float(normal_reaction_backoff)
+        self.modes = tuple(Mode(m) for m in modes)
+        self.counts = tuple(int(c) for c in counts)
+        self.degree = int(degree)
+        self.formulation = Formulation(formulation)
+        self._fixed_durations = fixed_durations
+        self._fixed_control = fixed_control
+        self._build()
+        options = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": 3000,
+            "ipopt.tol": 1e-9,
+            "ipopt.acceptable_tol": 1e-6,
+            "ipopt.mu_strategy": "adaptive",
+            "ipopt.linear_solver": "mumps",
+        }
+        options.update(ipopt_options or {})
+        self.solver = casadi.nlpsol(
+            "rotor_ocp", "ipopt", {"x": self._x, "f": self._f, "g": self._g}, options
+        )
+
+    # -- construction ---------------------------------------------------------------
+    def _build(self) -> None:
+        pr = self.problem
+        funcs = casadi_functions()
+        forces, slip_acc, smooth_acc = (
+            funcs["forces"],
+            funcs["slip_acceleration"],
+            funcs["smoothed_acceleration"],
+        )
+        mu, beta, delta = pr.mu, pr.beta, pr.friction_exponent
+        d = self.degree
+        tau_root = casadi.collocation_points(d, "radau")
+        C, D, _ = casadi.collocation_coeff(tau_root)
+        C, D = np.array(C), np.array(D).ravel()
+        self.tau_root = np.array(tau_root)
+        inf = np.inf
+        n_phase = len(self.modes)
+        exact = self.formulation is Formulation.EXACT
+
+        # Layout of the variable vector: [T] [h] z0 then per phase u_p, zc_p (4 d x n_p,
+        # one column per interval, column-major).
+        sizes = []
+        if pr.free_period:
+            sizes.append(("T", 1))
+        if self._fixed_durations is None:
+            sizes.append(("h", n_phase))
+        sizes.append(("z0", 4))
+        for p, n in enumerate(self.counts):
+            sizes.extend([(f"u{p}", n), (f"zc{p}", 4 * d * n)])
+        index, offset = {}, 0
+        for name, n in sizes:
+            index[name] = slice(offset, offset + n)
+            offset += n
+        x = casadi.MX.sym("x", offset)
+        lbx, ubx = np.full(offset, -inf), np.full(offset, inf)
+        gs, lbg, ubg = [], [], []
+
+        def con(expr, lb, ub):
+            gs.append(casadi.vec(expr))
+            n = int(expr.numel())
+            lbg.append(
+                np.broadcast_to(lb, expr.shape).ravel(order="F") if np.ndim(lb) else np.full(n, lb)
+            )
+            ubg.append(
+                np.broadcast_to(ub, expr.shape).ravel(order="F") if np.ndim(ub) else np.full(n, ub)
+            )
+
+        def state_bounds(mode):
+            lb = [-inf, -inf, -inf, 0.0]
+            ub = [inf, inf, inf, pr.w_max]
+            if exact:
+                if mode is Mode.STICK:
+                    lb[1] = ub[1] = 0.0
+                elif mode is Mode.FORWARD:
+                    lb[1] = 0.0
+                else:
+                    ub[1] = 0.0
+            return lb, ub
+
+        if pr.free_period:
+            period = x[index["T"]]
+            lbx[index["T"]], ubx[index["T"]] = pr.period_min, pr.period_max
+        else:
+            period = pr.T
+        if self._fixed_durations is None:
+            h = x[index["h"]]
+            lbx[index["h"]], ubx[index["h"]] = 0.0, (pr.period_max if pr.free_period else pr.T)
+            con(casadi.sum1(h) - period, 0.0, 0.0)
+            durations = [h[p] for p in range(n_phase)]
+        else:
+            durations = [float(v) for v in self._fixed_durations]
+
+        lb0, ub0 = state_bounds(self.modes[0])
+        lb0[0] = ub0[0] = 0.0
+        if pr.alpha0 is not None:
+            lb0[2] = ub0[2] = pr.alpha0
+        if self._fixed_control is not None:
+            lb0[3] = ub0[3] = self._fixed_control[1]
+        lbx[index["z0"]], ubx[index["z0"]] = lb0, ub0
+        z0 = x[index["z0"]]
+        if self._fixed_control is not None:
+            u_lb = u_ub = self._fixed_control[0]
+        else:
+            u_lb, u_ub = -pr.u_max, pr.u_max
+
+        checks = np.linspace(0.0, 1.0, self.checks_per_interval)
+        margin = pr.normal_reaction_margin + self.normal_reaction_backoff
+
+        def interval_function(mode: Mode) -> tuple[casadi.Function, np.ndarray, np.ndarray]:
+            """Collocation residuals and path constraints of one interval of ``mode``."""
+            zs = casadi.SX.sym("zs", 4)
+            zcf = casadi.SX.sym("zc", 4 * d)
+            u = casadi.SX.sym("u")
+            step = casadi.SX.sym("step")
+            zc = casadi.reshape(zcf, 4, d)
+            Z = casadi.horzcat(zs, zc)
+            residuals = []
+            for j in range(d):
+                z = zc[:, j]
+                if not exact:
+                    acc = smooth_acc(z[1], z[2], z[3], u, mu, beta, pr.eta, delta)[0]
+                elif mode is Mode.STICK:
+                    acc = 0.0
+                else:
+                    slip = 1.0 if mode is Mode.FORWARD else -1.0
+                    acc = slip_acc(z[1], z[2], z[3], u, mu, beta, delta, slip)[0]
+                residuals.append(
+                    casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
+                )
+            # N (and static friction) on an equispaced grid of the interval, from the exact
+            # rotor kinematics (alpha quadratic, w linear in time): N dips between
+            # collocation points where the speed is high.
+            normals, stick = [], []
+            for s in checks:
+                t = s * step
+                fx, normal = forces(zs[2] + zs[3] * t + 0.5 * u * t * t, zs[3] + u * t, u, beta)
+                normals.append(normal)
+                if exact and mode is Mode.STICK:
+                    stick.extend([fx - mu * normal, -fx - mu * normal])
+            path = casadi.vertcat(*normals, *stick)
+            lower = np.concatenate([np.full(len(normals), margin), np.full(len(stick), -inf)])
+            upper = np.concatenate([np.full(len(normals), inf), np.zeros(len(stick))])
+            fn = casadi.Function(
+                f"interval_{mode.value}", [zs, zcf, u, step], [casadi.vertcat(*residuals), path]
+            )
+            return fn, lower, upper
+
+        functions = {}
+        z_prev = z0
+        for p, (mode, n) in enumerate(zip(self.modes, self.counts, strict=True)):
+            if mode not in functions:
+                functions[mode] = interval_function(mode)
+            fn, lower, upper = functions[mode]
+            lb, ub = state_bounds(mode)
+            lbx[index[f"u{p}"]], ubx[index[f"u{p}"]] = u_lb, u_ub
+            lbx[index[f"zc{p}"]] = np.tile(lb, d * n)
+            ubx[index[f"zc{p}"]] = np.tile(ub, d * n)
+            U = casadi.reshape(x[index[f"u{p}"]], 1, n)
+            ZC = casadi.reshape(x[index[f"zc{p}"]], 4 * d, n)
+            ends = ZC[4 * (d - 1) :, :] if np.allclose(D[:-1], 0.0) else None
+            if ends is None:  # general collocation: end state from the D weights
+                raise ValueError("Radau collocation expected (last point at the interval end)")
+            starts = casadi.horzcat(z_prev, ends[:, : n - 1]) if n > 1 else z_prev
+            steps = casadi.repmat(durations[p] / n, 1, n)
+            residual, path = fn.map(n)(starts, ZC, U, steps)
+            con(residual, 0.0, 0.0)
+            con(path, np.tile(lower[:, None], (1, n)), np.tile(upper[:, None], (1, n)))
+            z_prev = ends[:, n - 1]
+        z_end = z_prev
+        # Periodicity: one revolution per period; V and w periodic.
+        con(z_end[1] - z0[1], 0.0, 0.0)
+        con(z_end[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
+        con(z_end[3] - z0[3], 0.0, 0.0)
+        displacement = z_end[0] - z0[0]
+        objective = displacement / period if pr.free_period else displacement
+
+        self._x = x
+        self._g = casadi.vertcat(*gs)
+        self._f = -objective
+        self._lbx, self._ubx = lbx, ubx
+        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
+        self._index = index
+
+    # -- guesses and solving ----------------------------------------------------------
+    @property
+    def n_variables(self) -> int:
+        return int(self._x.numel())
+
+    def grid(self, durations: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """Interval knots (``n + 1``) and collocation times (``n x d``) for given durations."""
+        knots = [0.0]
+        for h, n in zip(durations, self.counts, strict=True):
+            start, step = knots[-1], h / n
+            knots.extend([start + step * (k + 1) for k in range(n)])
+        knots = np.array(knots)
+        steps = np.diff(knots)
+        col = knots[:-1, None] + steps[:, None] * self.tau_root[None, :]
+        return knots, col
+
+    def initial_vector(self, guess: Guess) -> np.ndarray:
+        """The NLP variable vector from a guess (clipped into the bounds)."""
+        durations = np.asarray(
+            self._fixed_durations if self._fixed_durations is not None else guess.durations,
+            float,
+        )
+        x = np.zeros(self.n_variables)
+        T = float(np.sum(durations))
+        knots, col = self.grid(durations)
+        if "T" in self._index:
+            x[self._index["T"]] = T
+        if "h" in self._index:
+            x[self._index["h"]] = durations
+
+        def state(t):
+            t = np.asarray(t, float)
+            return np.stack([guess.X(t), guess.V(t), guess.alpha(t), guess.w(t)])
+
+        x[self._index["z0"]] = state(0.0).ravel()
+        k = 0
+        for p, n in enumerate(self.counts):
+            x[self._index[f"u{p}"]] = guess.u(0.5 * (knots[k : k + n] + knots[k + 1 : k + n + 1]))
+            x[self._index[f"zc{p}"]] = state(col[k : k + n].ravel()).T.ravel()
+            k += n
+        return np.clip(x, self._lbx, self._ubx)
+
+    def solve(self, x0: np.ndarray, lam_x0=None, lam_g0=None) -> dict:
+        """Run IPOPT from ``x0``; returns the raw solution, stats and the unpacked profiles."""
+        args = {
+            "x0": x0,
+            "lbx": self._lbx,
+            "ubx": self._ubx,
+            "lbg": self._lbg,
+            "ubg": self._ubg,
+        }
+        if lam_x0 is not None:
+            args["lam_x0"] = lam_x0
+        if lam_g0 is not None:
+            args["lam_g0"] = lam_g0
+        sol = self.solver(**args)
+        stats = self.solver.stats()
+        x = np.array(sol["x"]).ravel()
+        out = {
+            "x": x,
+            "lam_x": np.array(sol["lam_x"]).ravel(),
+            "lam_g": np.array(sol["lam_g"]).ravel(),
+            "objective": -float(sol["f"]),
+            "stats": stats,
+            "constraint_violation": self.constraint_violation(x, np.array(sol["g"]).ravel()),
+        }
+        out.update(self.profiles(x))
+        return out
+
+    def constraint_violation(self, x: np.ndarray, g: np.ndarray) -> float:
+        viol = [
+            np.maximum(self._lbg - g, 0.0),
+            np.maximum(g - self._ubg, 0.0),
+            np.maximum(self._lbx - x, 0.0),
+            np.maximum(x - self._ubx, 0.0),
+        ]
+        return float(max(np.max(v) if v.size else 0.0 for v in viol))
+
+    def profiles(self, x: np.ndarray) -> dict:
+        """States on the solution grid ``[0] + collocation points`` (both period ends)."""
+        ix = self._index
+        z0 = x[ix["z0"]]
+        cols = np.concatenate(
+            [x[ix[f"zc{p}"]].reshape(-1, 4).T for p in range(len(self.counts))], axis=1
+        )
+        u = np.concatenate([x[ix[f"u{p}"]] for p in range(len(self.counts))])
+        if "h" in ix:
+            durations = np.maximum(x[ix["h"]], 0.0)
+        else:
+            durations = np.asarray(self._fixed_durations, float)
+        period = float(x[ix["T"]][0]) if "T" in ix else self.problem.T
+        displacement = float(cols[0, -1] - z0[0])
+        knots, col = self.grid(durations)
+        tau = np.concatenate([[0.0], col.ravel()])
+        states = np.concatenate([z0.reshape(4, 1), cols], axis=1)
+        u_grid = np.concatenate([[u[0]], np.repeat(u, self.degree)])
+        phase_of_interval = np.repeat(np.arange(len(self.counts)), self.counts)
+        return {
+            "tau": tau,
+            "X": states[0],
+            "V": states[1],
+            "alpha": states[2],
+            "w": states[3],
+            "u_grid": u_grid,
+            "knots": knots,
+            "u": u,
+            "durations": durations,
+            "period": period,
+            "displacement": displacement,
+            "phase_of_interval": phase_of_interval,
+        }
+
+
+def rotor_feasibility_nlp(problem: RotorProblem, intervals: int = 60, degree: int = 3):
+    """A rotor-only NLP: periodic ``(alpha, w)`` with ``N >= margin`` and the bounds.
+
+    Minimises the mean of ``u^2`` (any feasible point would do). Returns the IPOPT
+    solver, its bound arguments and an initial vector (constant mean speed, or
+    ``w_max / 2`` when the mean speed is out of bounds).
+    """
+    forces = casadi_functions()["forces"]
+    tau_root = casadi.collocation_points(degree, "radau")
+    C, D, _ = casadi.collocation_coeff(tau_root)
+    C, D = np.array(C), np.array(D).ravel()
+    T_guess = problem.T
+    xs, lbx, ubx, x0, gs, lbg, ubg = [], [], [], [], [], [], []
+
+    def var(n, lb, ub, init):
+        sym = casadi.SX.sym("v", n)
+        xs.append(sym)
+        lbx.extend(np.broadcast_to(lb, (n,)).tolist())
+        ubx.extend(np.broadcast_to(ub, (n,)).tolist())
+        x0.extend(np.broadcast_to(init, (n,)).tolist())
+        return sym
+
+    def con(expr, lb, ub):
+        gs.append(expr)
+        lbg.extend([lb] * int(expr.numel()))
+        ubg.extend([ub] * int(expr.numel()))
+
+    if problem.free_period:
+        T = var(1, problem.period_min, problem.period_max, T_guess)[0]
+    else:
+        T = T_guess
+    w_init = min(problem.mean_speed, 0.5 * problem.w_max)
+    a_fixed = problem.alpha0
+    z0 = var(
+        2,
+        [-np.inf if a_fixed is None else a_fixed, 0.0],
+        [np.inf if a_fixed is None else a_fixed, problem.w_max],
+        [0.0 if a_fixed is None else a_fixed, w_init],
+    )
+    u = var(intervals, -problem.u_max, problem.u_max, 0.0)
+    step = T / intervals
+    z = z0
+    for i in range(intervals):
+        init = np.array(
+            [
+                [z0_a + (i + float(c)) * T_guess / intervals * 2 * np.pi / T_guess, w_init]
+                for c in np.array(tau_root).ravel()
+                for z0_a in [0.0 if a_fixed is None else a_fixed]
+            ]
+        ).T.ravel(order="F")
+        zc = casadi.reshape(
+            var(2 * degree, [-np.inf, 0.0] * degree, [np.inf, problem.w_max] * degree, init),
+            2,
+            degree,
+        )
+        Z = casadi.horzcat(z, zc)
+        for j in range(degree):
+            con(casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(zc[1, j], u[i]), 0.0, 0.0)
+        for k in range(degree + 1):
+            con(
+                forces(Z[0, k], Z[1, k], u[i], problem.beta)[1],
+                problem.normal_reaction_margin,
+                np.inf,
+            )
+        z = casadi.mtimes(Z, D)
+    con(z[0] - z0[0] - 2 * np.pi, 0.0, 0.0)
+    con(z[1] - z0[1], 0.0, 0.0)
+    nlp = {"x": casadi.vertcat(*xs), "f": casadi.sumsqr(u) / intervals, "g": casadi.vertcat(*gs)}
+    solver = casadi.nlpsol(
+        "rotor_feasibility",
+        "ipopt",
+        nlp,
+        {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 500},
+    )
+    bounds = {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+    return solver, bounds, np.array(x0)
