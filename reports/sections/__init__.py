@@ -133,28 +133,37 @@ class BuildContext:
     results: dict[str, Section] = field(default_factory=dict)
     shared: dict[str, Any] = field(default_factory=dict)
     log: Callable[[str], None] = print
-    _executor: Executor | None = None
+    _executors: dict[str, Executor] = field(default_factory=dict)
     _jobs: dict[str, Future] = field(default_factory=dict)
     _figures: list[FigureFile] = field(default_factory=list)
     _missing: list[str] = field(default_factory=list)
     _paper_items: dict[str, str] = field(default_factory=dict)
 
-    def submit(self, key: str, function: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
-        """Start ``function(*args, **kwargs)`` in the background worker process.
+    def submit(
+        self,
+        key: str,
+        function: Callable[..., Any],
+        *args: Any,
+        lane: str = "default",
+        **kwargs: Any,
+    ) -> None:
+        """Start ``function(*args, **kwargs)`` in a background worker process.
 
         Sections start their heavy computations here from a ``prefetch(ctx)`` hook (the
         build calls every section's hook before building the first section), so they
-        run on the second core while the other sections build. ``function`` must be a
-        module-level function and its result picklable (a matplotlib Figure is).
+        run on the other core while the sections build. Each ``lane`` is one worker
+        process running its jobs in order (jobs sharing compiled kernels share a lane).
+        ``function`` must be a module-level function and its result picklable (a
+        matplotlib Figure is).
         """
         if key in self._jobs:
             raise ValueError(f"background job {key!r} submitted twice")
-        if self._executor is None:
+        if lane not in self._executors:
             # fork: the worker inherits the imported modules (no re-import cost).
-            self._executor = ProcessPoolExecutor(
+            self._executors[lane] = ProcessPoolExecutor(
                 max_workers=1, mp_context=multiprocessing.get_context("fork")
             )
-        self._jobs[key] = self._executor.submit(function, *args, **kwargs)
+        self._jobs[key] = self._executors[lane].submit(function, *args, **kwargs)
 
     def result(
         self, key: str, function: Callable[..., Any] | None = None, *args: Any, **kwargs: Any
@@ -172,9 +181,9 @@ class BuildContext:
         for job in self._jobs.values():
             job.cancel()
         self._jobs.clear()
-        if self._executor is not None:
-            self._executor.shutdown(wait=True, cancel_futures=True)
-            self._executor = None
+        for executor in self._executors.values():
+            executor.shutdown(wait=True, cancel_futures=True)
+        self._executors.clear()
 
     def begin_section(self) -> None:
         self._figures, self._missing, self._paper_items = [], [], {}

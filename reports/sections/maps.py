@@ -101,9 +101,11 @@ def prefetch(ctx: BuildContext) -> None:
     """Start the sweeps and Fig. 13 in the background worker (second core)."""
     require("capsule.sweep", "SweepSpec", "run_sweep", "TABLE2_GRID", "open_sweep")
     require("capsule.maps", "plane_map", "stribeck_gain", "fig_13")
-    ctx.submit("maps:fig13", compute_fig13, "exact" if ctx.quick else "smoothed")
     for name, (axes, options) in sweep_plan(ctx.quick).items():
-        ctx.submit(f"maps:{name}", compute_sweep, str(ctx.files_dir), axes, name, options)
+        ctx.submit(
+            f"maps:{name}", compute_sweep, str(ctx.files_dir), axes, name, options, lane="maps"
+        )
+    ctx.submit("maps:fig13", compute_fig13, "exact" if ctx.quick else "smoothed", lane="maps")
 
 
 def _sweep(ctx: BuildContext, sweep: Any, name: str) -> Any:

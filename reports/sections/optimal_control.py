@@ -1,13 +1,241 @@
-"""Section: Optimal rotor-speed profiles (placeholder until its capability lands)."""
+"""Section: the optimal rotor-speed profile (beyond the paper), from ``ocp``.
+
+The rotor speed ``w = alpha'`` may vary over the period; its mean stays the basic
+dataset's ``Omega_bar = 1.7`` (period ``T = 2 pi / 1.7``, one revolution per period).
+``ocp.solve`` maximises Xp under ``N >= 0``, ``0 <= w <= w_max``, ``|u| <= u_max``
+(``u = w'``) and re-simulates the optimum with the exact stick-slip simulator
+(verification). Shown for Coulomb and Stribeck (delta = 2) friction: the optimum, its
+verification, the gain over constant speed, and the profiles against constant speed.
+
+The solves run in the background worker (``prefetch``); wall times are
+machine-dependent and go to the JSON only (IPOPT iteration counts are in the PDF).
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from reports import markup
 from reports.sections import BuildContext, Section, require
 
 KEY = "optimal_control"
 TITLE = "Optimal rotor-speed profiles"
 
+CASES = {
+    "coulomb": {"mu": 0.4, "beta": 0.3, "friction": "coulomb", "mean_speed": 1.7},
+    "stribeck2": {"mu": 0.4, "beta": 0.3, "friction": "stribeck", "delta": 2.0, "mean_speed": 1.7},
+}
+QUICK_MODE_SEQUENCES = (("stick", "forward", "stick", "backward"), ("forward", "backward"))
+CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
+
+
+def _array(values: Any) -> list[float]:
+    return [float(v) for v in np.asarray(values, dtype=float).ravel()]
+
+
+def solve_case(problem_kwargs: dict[str, Any], quick: bool) -> dict[str, Any]:
+    """Solve one problem and return plain data (picklable; worker side)."""
+    import numba
+
+    from ocp.problem import RotorProblem
+    from ocp.solve import QUICK, SolverOptions, constant_speed_reference, solve
+
+    numba.set_num_threads(1)
+    problem = RotorProblem(**problem_kwargs)
+    options = SolverOptions()
+    if quick:  # coarse mesh, two of the default mode sequences
+        options = dataclasses.replace(QUICK, mode_sequences=QUICK_MODE_SEQUENCES)
+    result = solve(problem, options)
+    summary = result.summary()
+    reference, xp_constant, feasible = constant_speed_reference(problem)
+    from derivation.model import numpy_functions
+
+    fx_ref, n_ref = numpy_functions()["forces"](
+        np.asarray(reference.alpha), np.asarray(reference.w), 0.0, problem.beta
+    )
+    return {
+        "summary": summary,
+        "options": {
+            "formulation": str(options.formulation),
+            "degree": options.degree,
+            "intervals": options.intervals,
+            "tol": options.tol,
+            "verify_periods": options.verify_periods,
+        },
+        "profiles": {
+            name: _array(getattr(result, name))
+            for name in ("tau", "X", "V", "alpha", "w", "u", "FX", "N")
+        },
+        "knots": _array(result.knots),
+        "u_intervals": _array(result.u_intervals),
+        "reference": {
+            "tau": _array(reference.tau),
+            "X": _array(reference.X),
+            "V": _array(reference.V),
+            "w": _array(reference.w),
+            "FX": _array(np.broadcast_to(fx_ref, np.shape(reference.tau))),
+            "N": _array(np.broadcast_to(n_ref, np.shape(reference.tau))),
+            "Xp": xp_constant,
+            "feasible": feasible,
+        },
+    }
+
+
+def prefetch(ctx: BuildContext) -> None:
+    require("ocp.solve", "solve", "SolverOptions", "QUICK", "constant_speed_reference")
+    require("ocp.problem", "RotorProblem")
+    for key, kwargs in CASES.items():
+        ctx.submit(f"ocp:{key}", solve_case, kwargs, ctx.quick, lane="ocp")
+
+
+def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
+    fig, axes = plt.subplots(3, 2, figsize=(9.0, 7.2), sharex=True, layout="constrained")
+    panels = (
+        ("w", "rotor speed w = α′"),
+        ("u", "rotor acceleration u = α″"),
+        ("FX", "propelling force F̂X"),
+        ("N", "normal reaction N̂"),
+        ("V", "velocity V"),
+        ("X", "displacement X"),
+    )
+    colors = {"coulomb": "tab:blue", "stribeck2": "tab:orange"}
+    for ax, (name, label) in zip(axes.ravel(), panels, strict=True):
+        for key, case in data.items():
+            p = case["profiles"]
+            if name == "u" and case["knots"]:
+                ax.stairs(
+                    case["u_intervals"],
+                    case["knots"],
+                    color=colors[key],
+                    label=f"optimal, {CASE_NAMES[key]}",
+                )
+            elif p[name]:
+                ax.plot(p["tau"], p[name], color=colors[key], label=f"optimal, {CASE_NAMES[key]}")
+            ref = case["reference"]
+            if ref.get(name):
+                ax.plot(
+                    ref["tau"],
+                    ref[name],
+                    color=colors[key],
+                    linestyle=":",
+                    linewidth=1.0,
+                    label=f"constant speed, {CASE_NAMES[key]}",
+                )
+            elif name == "u":
+                ax.axhline(0.0, color="0.5", linestyle=":", linewidth=1.0)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[1, 1].axhline(0.0, color="k", linewidth=0.5)
+    for ax in axes[-1]:
+        ax.set_xlabel("τ")
+    axes[0, 0].legend(fontsize=7)
+    return fig
+
 
 def build(ctx: BuildContext) -> Section:
-    require("ocp.solve")
-    return Section(KEY, TITLE, "")
+    require("ocp.solve", "solve")
+    n = markup.number
+    data = {
+        key: ctx.result(f"ocp:{key}", solve_case, kwargs, ctx.quick)
+        for key, kwargs in CASES.items()
+    }
+    first = next(iter(data.values()))
+    problem = first["summary"]["problem"]
+    opts = first["options"]
+    out = [
+        markup.paragraph(
+            "The paper turns the rotors at constant speed. Here the speed may vary within",
+            "the period: maximise $X_p$ over periodic rotor profiles with one revolution per",
+            f"period $T = 2 pi \\/ {problem['mean_speed']:g} = {n(problem['T'], 4)}$ (the basic",
+            "dataset's mean speed), subject to $N >= 0$ everywhere (no lift-off, with the",
+            "$alpha''$ terms of the derived $N$), $0 <= w = alpha' <=",
+            f"{problem['w_max']:g}$ and $abs(u) = abs(alpha'') <= {problem['u_max']:g}$.",
+            "The period mean of $F_X$ is zero, so the objective alone is bounded only",
+            "through these constraints. Solved by `ocp` (CasADi, Radau collocation of degree",
+            f"{opts['degree']} on {opts['intervals']} intervals, IPOPT, {opts['formulation']}",
+            "formulation: stick and slip phases with free durations, the mode sequence",
+            "searched), then re-simulated by the exact stick-slip simulator.",
+        )
+    ]
+    rows = []
+    numbers: dict[str, Any] = {}
+    for key, case in data.items():
+        s = case["summary"]
+        gain = s["gain_over_constant_speed"]
+        passed = s["verification_passed"]
+        rows.append(
+            [
+                markup.text(CASE_NAMES[key]),
+                n(s["Xp"], 4),
+                n(s["Xp_verified"], 4),
+                n(s["Xp_verified_from_rest"], 4),
+                markup.scientific(s["verification_error"]),
+                markup.scientific(s["periodicity_residual"]),
+                markup.scientific(s["min_normal_reaction"]),
+                n(s["Xp_constant_speed"], 4),
+                "–" if gain is None or not math.isfinite(gain) else f"×{n(gain, 3)}",
+                "passed" if passed else "*failed*",
+            ]
+        )
+        numbers[key] = {
+            "summary": s,
+            "options": case["options"],
+            "reference_Xp": case["reference"]["Xp"],
+        }
+    out.append(
+        markup.table(
+            [
+                "friction",
+                "status",
+                "OCP",
+                "from OCP state",
+                "from rest",
+                "error",
+                "periodicity",
+                "min $N$",
+                "const. speed",
+                "gain",
+                "verification",
+            ],
+            rows,
+            groups=[("", 2), ("$X_p$", 3), ("verification", 3), ("", 3)],
+            caption="Optimal rotor-speed profiles: $mu = 0.4$, $beta = 0.3$, mean speed "
+            f"{problem['mean_speed']:g}, $w <= {problem['w_max']:g}$, "
+            f"$abs(u) <= {problem['u_max']:g}$. Verified $X_p$: the exact simulator replays "
+            "the optimal control for several periods, from the OCP's initial state and from "
+            "rest (replay: from the OCP's state); error: the larger relative mismatch with the OCP's $X_p$ (failed above 1% "
+            "or at lift-off); period.: periodicity residual; min $N$ on a dense grid. Gain: $X_p$ over the constant-speed "
+            "$X_p$ at the same mean speed.",
+            label="tab-ocp",
+        )
+    )
+    details = []
+    for key, case in data.items():
+        s = case["summary"]
+        modes = " → ".join(s["modes"]) or "–"
+        durations = ", ".join(f"{d:.3f}" for d in s["durations"])
+        details.append(
+            f"- {markup.text(CASE_NAMES[key])}: status {markup.text(s['status'])}, mode "
+            f"sequence {markup.text(modes)} "
+            f"(durations {markup.text(durations)}); {s['iterations']} IPOPT iterations over "
+            f"{len(s['stages'])} stages; IPOPT: {markup.text(s['message'])}.\n"
+        )
+    out.append("".join(details) + "\n")
+    out.append(
+        ctx.figure(
+            _profile_figure(data),
+            "ocp-profiles",
+            "The optimal profiles over one period (solid) against constant speed "
+            f"$Omega = {problem['mean_speed']:g}$ (dotted), Coulomb and Stribeck ($delta = 2$) "
+            "friction, $mu = 0.4$, $beta = 0.3$: rotor speed and acceleration, propelling "
+            "force and normal reaction (scaled by $M g$), velocity and displacement of the box.",
+            width="95%",
+        )
+    )
+    numbers["settings"] = {"ocp": opts}
+    return Section(KEY, TITLE, "".join(out), numbers=numbers)
