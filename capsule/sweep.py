@@ -319,6 +319,7 @@ def _dask_results(
         cluster = LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
+            protocol="tcp://",
             host="127.0.0.1",
             dashboard_address=None,
             processes=True,

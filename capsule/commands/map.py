@@ -1,0 +1,81 @@
+"""``capsule map``: filled contour maps of a sweep file (paper, Figs. 9 and 11)."""
+
+from __future__ import annotations
+
+import argparse
+
+from capsule.cli import CommandError, to_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "map",
+        help="contour map of Xp / Vp from a sweep file, with the limit curves (Figs. 9, 11)",
+    )
+    p.add_argument("file", help="sweep NetCDF file written by `capsule sweep`")
+    p.add_argument(
+        "--plane",
+        default="omega,beta",
+        help="omega,beta | mu,omega | mu,beta | all (the 3 x 2 layout of Figs. 9/11)",
+    )
+    p.add_argument("--variable", default="both", choices=("Xp", "Vp", "both"))
+    p.add_argument(
+        "--at",
+        default="",
+        help="values of the other parameters, e.g. mu=0.4,beta=0.3 (nearest grid value; "
+        "default: the basic dataset mu=0.4, beta=0.3, omega=1.7)",
+    )
+    p.add_argument(
+        "--steady", action="store_true", help="draw the steady values (sweep made with --steady)"
+    )
+    p.add_argument(
+        "--no-hatch", action="store_true", help="do not hatch points that are not steady at k"
+    )
+    p.add_argument("--out", required=True, help="figure file (.pdf, .svg or .png)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary (file, caption)")
+    p.set_defaults(handler=_map)
+
+
+def _parse_at(text: str) -> dict[str, float]:
+    at: dict[str, float] = {}
+    for item in filter(None, (t.strip() for t in text.split(","))):
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise CommandError(f"--at: expected NAME=VALUE, got {item!r}")
+        try:
+            at[name.strip()] = float(value)
+        except ValueError:
+            raise CommandError(f"--at: {name.strip()} must be a number, got {value!r}") from None
+    return at
+
+
+def _map(args: argparse.Namespace) -> int:
+    from capsule import maps
+    from capsule.figures import save_figure
+    from capsule.sweep import open_sweep
+
+    ds = open_sweep(args.file)
+    at = _parse_at(args.at)
+    unknown = set(at) - set(maps.BASIC_POINT)
+    if unknown:
+        raise CommandError(f"--at: unknown parameter {sorted(unknown)[0]!r}")
+    hatch = not args.no_hatch
+    if args.plane == "all":
+        fig = maps.map_figure(ds, at=at, use_steady=args.steady, mark_unsteady=hatch)
+    else:
+        plane = maps.parse_plane(args.plane)
+        if args.variable == "both":
+            fig = maps.map_figure(
+                ds, at=at, use_steady=args.steady, mark_unsteady=hatch, planes=(plane,)
+            )
+        else:
+            fig = maps.plane_map(
+                ds, plane, args.variable, at=at, use_steady=args.steady, mark_unsteady=hatch
+            )
+    path = save_figure(fig, args.out)
+    if args.json:
+        print(to_json({"out": str(path), "caption": fig.caption}))
+    else:
+        print(f"wrote {path}")
+        print(fig.caption)
+    return 0
