@@ -8,6 +8,9 @@ they equal the derived expression.
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
 import sympy as sp
 
 from derivation import paper
@@ -85,6 +88,17 @@ def build(ctx: BuildContext) -> Section:
             "generalised force on $x$, are derived by SymPy (`derivation.mechanics`);",
             "every equation below is printed from the derived expressions by",
             "`derivation.typst`, not retyped.",
+        ),
+        ctx.figure(
+            schematic_figure(),
+            "schematic",
+            "*Paper Figs. 1 and 2* redrawn from the model: the box on the rough floor with the "
+            "two particles (blue) on their circles of radius $r$ about axes fixed to the box, "
+            "at $alpha = pi\\/4, 3pi\\/4, 5pi\\/4, 7pi\\/4$ (Fig. 2a-d); red: the inertial "
+            "forces $F_1, F_2$ on the axes; black: their horizontal resultant "
+            "$F_x prop sin alpha + cos alpha$.",
+            paper_item="Fig. 1",
+            width="95%",
         ),
         "== Equations of motion for a time-varying rotor angle\n",
         markup.paragraph("In SI units, with dots for $d/(d t)$:"),
@@ -187,6 +201,7 @@ def build(ctx: BuildContext) -> Section:
         )
     )
     ctx.paper_item("Eqs. 1-16", "sec-derivation")
+    ctx.paper_item("Fig. 2", "fig-schematic")
     numbers = {
         "limits_basic_dataset": values,
         "limits_paper": dict(sorted(paper.PRINTED_LIMITS.items())),
@@ -194,3 +209,59 @@ def build(ctx: BuildContext) -> Section:
         "expressions": {name: str(expr) for name, expr in sorted(eqs.items())},
     }
     return Section("derivation", TITLE, "".join(out), numbers=numbers)
+
+
+def schematic_figure() -> Any:
+    """Figs. 1-2: the box and the particles at four rotor angles, from the model's positions.
+
+    Positions come from ``derivation.mechanics.particle_positions`` (relative to each
+    axis: particle 1 at ``r (sin a, cos a)``, particle 2 at ``r (cos a, sin a)``); the
+    arrows are the inertial (centrifugal) forces on the axes, along axis -> particle.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
+
+    from derivation.mechanics import particle_positions, r
+
+    angle = sp.Symbol("a", real=True)
+    p1, p2 = particle_positions(sp.Integer(0), sp.Integer(0), angle)
+    positions = sp.lambdify(angle, (p1.subs(r, 1), p2.subs(r, 1)), "numpy")
+    fig, axes = plt.subplots(1, 4, figsize=(9.0, 2.6), layout="constrained")
+    cases = (
+        ("(a)", np.pi / 4),
+        ("(b)", 3 * np.pi / 4),
+        ("(c)", 5 * np.pi / 4),
+        ("(d)", 7 * np.pi / 4),
+    )
+    for ax, (tag, a) in zip(axes, cases, strict=True):
+        ax.add_patch(Rectangle((-2.2, -1.4), 4.4, 2.8, fill=False, linewidth=1.2))
+        ax.plot([-3.0, 3.0], [-1.4, -1.4], color="0.3", linewidth=0.8)
+        ax.fill_between([-3.0, 3.0], -1.7, -1.4, color="0.85", linewidth=0)
+        first, second = positions(a)
+        for centre, particle, name in (((-1.0, 0.0), first, "1"), ((1.0, 0.0), second, "2")):
+            cx, cy = centre
+            px, py = cx + float(np.ravel(particle)[0]), cy + float(np.ravel(particle)[1])
+            ax.add_patch(Circle(centre, 1.0, fill=False, linestyle="--", linewidth=0.6))
+            ax.plot([cx, px], [cy, py], color="0.4", linewidth=0.8)
+            ax.plot(cx, cy, "k+", markersize=5)
+            ax.plot(px, py, "o", color="tab:blue", markersize=6)
+            ax.annotate(
+                "",
+                xy=(px + 0.8 * (px - cx), py + 0.8 * (py - cy)),
+                xytext=(px, py),
+                arrowprops={"arrowstyle": "->", "color": "tab:red", "linewidth": 1.0},
+            )
+            ax.text(px, py + 0.25, f"m{name}", fontsize=7, ha="center")
+        fx = np.sin(a) + np.cos(a)
+        ax.annotate(
+            "",
+            xy=(0.9 * fx, 1.9),
+            xytext=(0.0, 1.9),
+            arrowprops={"arrowstyle": "->", "color": "k", "linewidth": 1.4},
+        )
+        ax.set_title(f"{tag} α = {a / np.pi:.2f}π", fontsize=8)
+        ax.set_xlim(-3.0, 3.0)
+        ax.set_ylim(-1.8, 2.3)
+        ax.set_aspect("equal")
+        ax.axis("off")
+    return fig

@@ -170,8 +170,8 @@ def _summary_table(summaries: dict[str, dict[str, Any]]) -> str:
             + [str(s["regimes"].get(n, 0)) for n in names]
             + [
                 str(s["unsteady_at_k"]),
-                f"{markup.number(best['Vp'], 3)} at $mu = {best['mu']:g}$, "
-                f"$beta = {best['beta']:g}$, $Omega = {best['omega']:g}$",
+                f"{markup.number(best['Vp'], 3)} ({best['mu']:g}, {best['beta']:g}, "
+                f"{best['omega']:g})",
             ]
         )
     header = [
@@ -179,7 +179,7 @@ def _summary_table(summaries: dict[str, dict[str, Any]]) -> str:
         "points",
         *[markup.text(n.replace("_", " ")) for n in names],
         "not steady at $k = 5$",
-        "largest $V_p$",
+        "largest $V_p$ ($mu$, $beta$, $Omega$)",
     ]
     return markup.table(
         header,
@@ -319,6 +319,18 @@ def build(ctx: BuildContext) -> Section:
     gain_table, gains = _gain_table(maps, coulomb, stribeck, grid)
     numbers["stribeck_gain"] = gains
     out.append(gain_table)
+    main_gain = gains.get("Xp, no backward", {})
+    if main_gain.get("points"):
+        out.append(
+            markup.paragraph(
+                "Pointwise, Stribeck friction raises $X_p$ by a median",
+                f"{markup.number(100 * (main_gain['median_ratio'] - 1), 0)} % over the working region",
+                '(more near $Omega_1$, where friction dominates); the paper\'s "about 25%" matches',
+                "the gain of the largest values,",
+                f"{markup.number(100 * (main_gain['max_ratio'] - 1), 0)} % for $X_p$,",
+                "which is what comparing the colour scales of Figs. 9 and 11 shows.",
+            )
+        )
     slice_mus = [m for m in SLICE_MUS if np.any(np.isclose(coulomb["mu"].values, m))]
     fig = Figure(figsize=(9.0, 2.6 * ((len(slice_mus) + 1) // 2)), layout="constrained")
     axes = fig.subplots((len(slice_mus) + 1) // 2, 2, squeeze=False).ravel()

@@ -191,19 +191,18 @@ def build(ctx: BuildContext) -> Section:
         markup.table(
             [
                 "friction",
-                "status",
                 "OCP",
-                "from OCP state",
+                "replay",
                 "from rest",
                 "error",
-                "periodicity",
+                "period.",
                 "min $N$",
                 "const. speed",
                 "gain",
-                "verification",
+                "verified",
             ],
             rows,
-            groups=[("", 2), ("$X_p$", 3), ("verification", 3), ("", 3)],
+            groups=[("", 1), ("$X_p$", 3), ("verification", 3), ("", 3)],
             caption="Optimal rotor-speed profiles: $mu = 0.4$, $beta = 0.3$, mean speed "
             f"{problem['mean_speed']:g}, $w <= {problem['w_max']:g}$, "
             f"$abs(u) <= {problem['u_max']:g}$. Verified $X_p$: the exact simulator replays "
