@@ -1,0 +1,99 @@
+"""Maps (Figs. 9, 11, 13): limit curves, working region, Stribeck gain, figures and CLI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from capsule import maps
+from capsule.cli import main
+from capsule.figures import save_figure
+from capsule.kernels import KernelOptions
+from capsule.sweep import grid_from_strings, run_sweep
+
+
+@pytest.fixture(scope="module")
+def sweeps(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("maps")
+    grid = {"mu": "0.1:0.7:0.1", "beta": "0.1:0.6:0.1", "omega": "0.8:2.2:0.1"}
+    coulomb = run_sweep(grid_from_strings(**grid), folder / "c.nc", progress=False)
+    stribeck = run_sweep(
+        grid_from_strings(**grid, delta="2", options=KernelOptions(friction="stribeck")),
+        folder / "s.nc",
+        progress=False,
+    )
+    return folder, coulomb, stribeck
+
+
+def test_limit_values_are_the_papers() -> None:
+    """Sec. 3: Omega1 ~ 1.04, Omega2 ~ 1.59, Omegamax ~ 1.94 (basic dataset); at Omega = 1.7
+    beta_max ~ 0.48 and beta2 ~ 0.24; Omega2 = Omegamax at mu = 1/2 for every beta."""
+    lim = maps.limit_values(0.4, 0.3, 1.7)
+    assert float(lim["omega1"]) == pytest.approx(1.04, abs=0.005)
+    assert float(lim["omega2"]) == pytest.approx(1.59, abs=0.005)
+    assert float(lim["omega_max"]) == pytest.approx(1.94, abs=0.005)
+    assert float(lim["beta_max"]) == pytest.approx(0.48, abs=0.005)
+    assert float(lim["beta2"]) == pytest.approx(0.24, abs=0.005)
+    for beta in (0.1, 0.7, 1.4):
+        half = maps.limit_values(0.5, beta, 1.0)
+        assert float(half["omega2"]) == pytest.approx(float(half["omega_max"]), rel=1e-12)
+
+
+def test_working_region_excludes_rest_and_backward(sweeps) -> None:
+    _, coulomb, _ = sweeps
+    region = maps.working_region(coulomb)
+    regime = coulomb["regime"].values
+    assert region.any()
+    assert np.all(regime[region] == 1)  # forward only inside Omega1 < Omega < min(Omega2, Omegamax)
+
+
+def test_stribeck_gives_higher_values_in_the_working_region(sweeps) -> None:
+    """Paper, Sec. 4: Stribeck (delta = 2) gives Xp and Vp higher than Coulomb there."""
+    _, coulomb, stribeck = sweeps
+    gain = maps.stribeck_gain(coulomb, stribeck)
+    assert gain["points"] > 20
+    assert 1.1 < gain["median_ratio"] < 2.0 and gain["q25_ratio"] > 1.0
+
+
+def test_fig_13_relative_differences_match_the_paper() -> None:
+    """Paper: delta = 2 vs 0 differ by about 50% at Omega = 1.3 and about 20% at Omega ~ 1.94;
+    values grow with delta."""
+    rel = maps.fig_13_relative_differences()
+    x2 = rel["relative_Xp"]["2"]
+    assert 0.40 < x2[0] < 0.60 and 0.15 < x2[-1] < 0.25
+    for i in range(len(rel["omegas"])):
+        assert rel["relative_Xp"]["1"][i] < rel["relative_Xp"]["2"][i] < rel["relative_Xp"]["3"][i]
+    np.testing.assert_allclose(rel["relative_Vp"]["2"], x2, rtol=1e-12)  # Vp = Xp / tau_p
+
+
+def test_plane_maps_have_captions_and_limit_curves(sweeps, tmp_path) -> None:
+    _, coulomb, stribeck = sweeps
+    fig = maps.plane_map(coulomb, "omega,beta", "Xp")
+    assert "mu = 0.4" in fig.caption and "coulomb" in fig.caption and "k = 5" in fig.caption
+    labels = {line.get_label() for line in fig.axes[0].get_lines()}
+    assert {r"$\beta_1$", r"$\beta_{max}$"} <= labels
+    fig = maps.plane_map(coulomb, ("mu", "omega"), "Vp")
+    labels = {line.get_label() for line in fig.axes[0].get_lines()}
+    assert {r"$\Omega_1$", r"$\Omega_2$", r"$\Omega_{max}$"} <= labels
+    full = maps.map_figure(stribeck)
+    assert full.caption.startswith("Fig. 11") and len(full.axes) == 12  # 6 panels + colorbars
+    # Deterministic: the same inputs give the same bytes (a fresh figure each time, as
+    # constrained layout refines itself on every draw of one figure).
+    a = save_figure(full, tmp_path / "a.pdf")
+    b = save_figure(maps.map_figure(stribeck), tmp_path / "b.pdf")
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_steady_values_map_needs_them(sweeps) -> None:
+    _, coulomb, _ = sweeps
+    with pytest.raises(ValueError, match="steady"):
+        maps.plane_map(coulomb, "mu,omega", use_steady=True)
+
+
+def test_map_cli(sweeps, tmp_path, capsys) -> None:
+    folder, _, _ = sweeps
+    out = tmp_path / "map.pdf"
+    assert main(["map", str(folder / "c.nc"), "--plane", "omega,beta", "--out", str(out)]) == 0
+    assert out.exists() and out.read_bytes().startswith(b"%PDF")
+    assert main(["map", str(folder / "c.nc"), "--plane", "beta,mu", "--out", str(out)]) == 2
+    assert "plane must be one of" in capsys.readouterr().err
