@@ -1,9 +1,201 @@
-"""Subcommands contributed to ``capsule`` through the ``capsule.commands`` entry point."""
+"""``capsule ocp``: the optimal rotor-speed profile (issue 5), and the OCP result file.
+
+Examples::
+
+    capsule ocp --json                                   # basic dataset, exact Coulomb
+    capsule ocp --friction stribeck --w-max 2 --u-max 3 --json
+    capsule ocp --quick --json                           # 60 intervals: a few seconds
+    capsule ocp --out optimum.nc                         # NetCDF + optimum.png plot
+
+Prints ``status``, ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
+``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more. A failed or
+infeasible solve is a result (exit 0, ``status`` says so), not an error; bad options
+exit 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+import numpy as np
+
+STRIBECK_DEFAULT_DELTA = 2.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add this package's subcommands to the ``capsule`` parser."""
+    """Add ``capsule ocp`` to the ``capsule`` parser."""
+    p = sub.add_parser(
+        "ocp",
+        help="optimal rotor-speed profile maximising Xp (exact stick-slip collocation, IPOPT)",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
+    p.add_argument("--beta", type=float, default=0.3, help="mass ratio m/M (default 0.3)")
+    p.add_argument(
+        "--mean-speed", type=float, default=1.7, help="mean rotor speed Omega_bar (default 1.7)"
+    )
+    p.add_argument("--w-max", type=float, default=3.0, help="rotor speed bound (default 3)")
+    p.add_argument(
+        "--u-max", type=float, default=10.0, help="angular acceleration bound (default 10)"
+    )
+    p.add_argument(
+        "--margin", type=float, default=0.0, help="normal reaction margin N >= margin (default 0)"
+    )
+    p.add_argument("--friction", choices=("coulomb", "stribeck"), default="coulomb")
+    p.add_argument(
+        "--delta",
+        type=float,
+        default=None,
+        help=f"Stribeck decay (default {STRIBECK_DEFAULT_DELTA} for stribeck, 0 for coulomb)",
+    )
+    p.add_argument(
+        "--eta", type=float, default=1e4, help="arctan steepness of --formulation smoothed"
+    )
+    p.add_argument(
+        "--formulation",
+        choices=("exact", "smoothed"),
+        default="exact",
+        help="exact multi-phase stick/slip (default) or smoothed arctan law at --eta",
+    )
+    p.add_argument("--free-period", action="store_true", help="maximise Xp / T over the period")
+    p.add_argument(
+        "--period", type=float, default=None, help="period T (default 2 pi / mean speed)"
+    )
+    p.add_argument("--alpha0", type=float, default=None, help="fix alpha(0) (default free)")
+    p.add_argument("--intervals", type=int, default=None, help="collocation intervals (200)")
+    p.add_argument("--degree", type=int, default=3, help="Radau degree (default 3)")
+    p.add_argument(
+        "--modes",
+        action="append",
+        default=None,
+        metavar="SEQ",
+        help="mode sequence to search, e.g. stick,forward,stick,backward (repeatable)",
+    )
+    p.add_argument("--quick", action="store_true", help="60 intervals, short verification")
+    p.add_argument("--no-verify", action="store_true", help="skip the exact re-simulation")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--out", metavar="FILE.nc", help="save NetCDF (and FILE.png, the plot)")
+    p.set_defaults(handler=_ocp)
+
+
+def problem_from_args(args: argparse.Namespace):
+    from ocp.problem import RotorProblem
+
+    delta = args.delta
+    if delta is None:
+        delta = STRIBECK_DEFAULT_DELTA if args.friction == "stribeck" else 0.0
+    return RotorProblem(
+        mu=args.mu,
+        beta=args.beta,
+        friction=args.friction,
+        delta=delta,
+        eta=args.eta,
+        mean_speed=args.mean_speed,
+        period=args.period,
+        free_period=args.free_period,
+        w_max=args.w_max,
+        u_max=args.u_max,
+        normal_reaction_margin=args.margin,
+        alpha0=args.alpha0,
+    )
+
+
+def options_from_args(args: argparse.Namespace):
+    from ocp.problem import parse_mode_sequence
+    from ocp.solve import QUICK, SolverOptions
+
+    base = QUICK if args.quick else SolverOptions()
+    changes = {"formulation": args.formulation, "degree": args.degree, "verify": not args.no_verify}
+    if args.intervals is not None:
+        changes["intervals"] = args.intervals
+    if args.modes:
+        changes["mode_sequences"] = tuple(parse_mode_sequence(m) for m in args.modes)
+    from dataclasses import replace
+
+    return replace(base, **changes)
+
+
+def write_netcdf(result, path: str | Path) -> Path:
+    """The optimum on its solution grid (``tau`` includes both period ends), with provenance."""
+    import xarray as xr
+
+    from capsule.provenance import provenance
+
+    path = Path(path)
+    data = {
+        name: ("tau", np.asarray(getattr(result, name), float))
+        for name in ("alpha", "w", "u", "X", "V", "FX", "N")
+    }
+    data["u_interval"] = ("interval", np.asarray(result.u_intervals, float))
+    data["knot"] = ("knot", np.asarray(result.knots, float))
+    ds = xr.Dataset(data, coords={"tau": np.asarray(result.tau, float)})
+    attrs = {
+        "T": float(result.T),
+        "Xp": float(result.Xp),
+        "status": result.status.value,
+        "message": result.message,
+        "Xp_constant_speed": float(result.Xp_constant_speed),
+        "modes": ",".join(m.value for m in result.modes),
+        "formulation": result.formulation,
+        "degree": int(result.degree),
+        "intervals": int(result.intervals),
+        "description": "optimal rotor-speed profile over one period (capsule ocp, issue 5)",
+    }
+    if result.verification is not None:
+        attrs["Xp_verified"] = float(result.verification.Xp_from_ocp_state)
+        attrs["verification_passed"] = int(result.verification.passed)
+        attrs["verification_message"] = result.verification.message
+    for key, value in result.problem.as_dict().items():
+        attrs[f"problem_{key}"] = (
+            "none" if value is None else (int(value) if isinstance(value, bool) else value)
+        )
+    for key, value in provenance().items():
+        attrs[str(key)] = str(value)
+    ds.attrs.update(attrs)
+    ds["u"].attrs["meaning"] = (
+        "control of the interval each point closes (first point: first interval)"
+    )
+    ds.to_netcdf(path, engine="h5netcdf")
+    return path
+
+
+def _ocp(args: argparse.Namespace) -> int:
+    from capsule.cli import to_json
+    from ocp.solve import solve
+
+    problem = problem_from_args(args)
+    options = options_from_args(args)
+    result = solve(problem, options)
+    summary = result.summary()
+    if args.out:
+        out = write_netcdf(result, args.out) if result.tau.size else None
+        if out is not None:
+            from ocp.plots import plot_result
+
+            summary["out"] = str(out)
+            summary["plot"] = str(plot_result(result, Path(args.out).with_suffix(".png")))
+    if args.json:
+        print(to_json(summary))
+    else:
+        keys = (
+            "status",
+            "message",
+            "Xp",
+            "Vp",
+            "Xp_constant_speed",
+            "gain_over_constant_speed",
+            "Xp_verified",
+            "verification_error",
+            "verification_passed",
+            "min_normal_reaction",
+            "solve_time_s",
+            "modes",
+            "durations",
+            "out",
+            "plot",
+        )
+        for key in keys:
+            if key in summary:
+                print(f"{key:>26}: {summary[key]}")
+    return 0

@@ -61,13 +61,18 @@ class Mode(StrEnum):
 
 
 # Cyclic mode sequences tried by default (each a closed period; rotations are
-# equivalent when alpha(0) is free). A stick phase may shrink to zero duration, so
-# "stick forward stick backward" also covers most neighbours.
+# equivalent when alpha(0) is free). A phase may shrink to zero duration, so
+# "stick forward stick backward" also covers "forward stick backward" etc.; a phase
+# cannot appear, hence the search. EXTENDED_MODE_SEQUENCES adds two forward pulses per
+# period (measured: slower, 500+ IPOPT iterations, and not better on the basic data).
 DEFAULT_MODE_SEQUENCES: tuple[tuple[Mode, ...], ...] = (
-    (Mode.STICK, Mode.FORWARD),
     (Mode.STICK, Mode.FORWARD, Mode.STICK, Mode.BACKWARD),
+    (Mode.STICK, Mode.FORWARD),
     (Mode.STICK, Mode.FORWARD, Mode.BACKWARD),
     (Mode.FORWARD, Mode.BACKWARD),
+)
+EXTENDED_MODE_SEQUENCES: tuple[tuple[Mode, ...], ...] = (
+    *DEFAULT_MODE_SEQUENCES,
     (Mode.STICK, Mode.FORWARD, Mode.STICK, Mode.FORWARD),
 )
 

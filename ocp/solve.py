@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from derivation.model import numpy_functions
 from ocp.problem import DEFAULT_MODE_SEQUENCES, Formulation, Mode, RotorProblem
 from ocp.result import OcpResult, StageStats, Status
 from ocp.transcription import Guess, Transcription, rotor_feasibility_nlp, split_intervals
@@ -65,7 +66,7 @@ class SolverOptions:
     degree: int = 3
     intervals: int = 200
     mode_sequences: tuple[tuple[Mode, ...], ...] | None = None
-    max_iter: int = 3000
+    max_iter: int = 1000
     tol: float = 1e-9
     verify: bool = True
     verify_periods: int = 3
@@ -92,7 +93,12 @@ class SolverOptions:
         return opts
 
 
-QUICK = SolverOptions(intervals=60, degree=3, verify_periods=2)
+QUICK = SolverOptions(
+    intervals=60,
+    degree=3,
+    verify_periods=2,
+    mode_sequences=DEFAULT_MODE_SEQUENCES[:2],
+)
 
 
 # -- guesses ----------------------------------------------------------------------------
@@ -167,8 +173,14 @@ def contact_segments(
     start = tau[0]
     for i in range(1, len(tau)):
         if modes[i] != modes[i - 1]:
-            segments.append((modes[i - 1], start, tau[i - 1] if modes[i - 1] != 0 else tau[i]))
-            start = tau[i - 1] if modes[i - 1] != 0 else tau[i]
+            if modes[i] == 0:  # slip ends at the first sample at rest
+                boundary = tau[i]
+            elif modes[i - 1] == 0:  # slip starts at the last sample at rest
+                boundary = tau[i - 1]
+            else:  # direct reversal between two samples
+                boundary = 0.5 * (tau[i - 1] + tau[i])
+            segments.append((modes[i - 1], start, boundary))
+            start = boundary
     segments.append((modes[-1], start, tau[-1]))
     names = {1: Mode.FORWARD, -1: Mode.BACKWARD, 0: Mode.STICK}
     merged: list[list] = []
@@ -306,9 +318,17 @@ def _fill_result(
     problem, transcription: Transcription, sol: dict, status: Status, message: str
 ) -> OcpResult:
     from derivation.model import numpy_functions as npf
+    from ocp.verify import clean_knots
 
     forces = npf()["forces"]
-    fx, normal = forces(sol["alpha"], sol["w"], sol["u_grid"], problem.beta)
+    # Points of vanished (zero-duration) intervals repeat a time: drop them, so that
+    # tau increases strictly from 0 to T.
+    widths = np.diff(sol["knots"])
+    alive = widths > 1e-12 * max(1.0, sol["period"])
+    keep = np.concatenate([[True], np.repeat(alive, transcription.degree)])
+    pick = {k: np.asarray(sol[k])[keep] for k in ("tau", "X", "V", "alpha", "w", "u_grid")}
+    knots, u_intervals = clean_knots(sol["knots"], sol["u"])
+    fx, normal = forces(pick["alpha"], pick["w"], pick["u_grid"], problem.beta)
     T = sol["period"]
     return OcpResult(
         problem=problem,
@@ -319,16 +339,16 @@ def _fill_result(
         T=T,
         modes=transcription.modes,
         durations=sol["durations"],
-        tau=sol["tau"],
-        X=sol["X"],
-        V=sol["V"],
-        alpha=sol["alpha"],
-        w=sol["w"],
-        u=sol["u_grid"],
-        FX=np.asarray(fx, float) * np.ones_like(sol["tau"]),
-        N=np.asarray(normal, float) * np.ones_like(sol["tau"]),
-        knots=sol["knots"],
-        u_intervals=sol["u"],
+        tau=pick["tau"],
+        X=pick["X"],
+        V=pick["V"],
+        alpha=pick["alpha"],
+        w=pick["w"],
+        u=pick["u_grid"],
+        FX=np.asarray(fx, float) * np.ones_like(pick["tau"]),
+        N=np.asarray(normal, float) * np.ones_like(pick["tau"]),
+        knots=knots,
+        u_intervals=u_intervals,
         formulation=transcription.formulation.value,
         degree=transcription.degree,
         intervals=int(sum(transcription.counts)),
@@ -348,7 +368,7 @@ def _run(transcription: Transcription, guess: Guess, name: str, warm: dict | Non
         sol = transcription.solve(warm["x"], warm.get("lam_x"), warm.get("lam_g"))
     else:
         sol = transcription.solve(x0)
-    wall = time.perf_counter() - start
+    wall = time.perf_counter() - start + transcription.build_time_s
     status = _ipopt_status(sol["stats"])
     stage = StageStats(name, int(sol["stats"].get("iter_count", 0)), wall, status, sol["objective"])
     ok = status in SUCCESS and sol["constraint_violation"] < FEASIBILITY_TOL
@@ -495,7 +515,11 @@ def _relabel(result: OcpResult, problem: RotorProblem) -> OcpResult:
 
 
 def _smoothed_polish(
-    problem: RotorProblem, exact_result: OcpResult, options: SolverOptions, stages
+    problem: RotorProblem,
+    exact_result: OcpResult,
+    options: SolverOptions,
+    stages,
+    fixed_control: tuple[float, float] | None = None,
 ) -> OcpResult:
     """The smoothed (arctan, eta) optimum on the exact optimum's mode-adapted mesh."""
     counts = exact_result.raw["counts"]
@@ -506,18 +530,80 @@ def _smoothed_polish(
         options.degree,
         Formulation.SMOOTHED,
         fixed_durations=exact_result.durations,
+        fixed_control=fixed_control,
         ipopt_options=options.ipopt(),
     )
     traj = trajectory_of(exact_result)
-    sol, stage, ok, status = _run(
-        transcription, traj.guess(exact_result.durations), f"smoothed eta={problem.eta:g}"
-    )
+    guess = traj.guess(exact_result.durations)
+    forces = numpy_functions()["forces"]
+    exact_V, control = guess.V, guess.u
+
+    def creeping_V(t):
+        # Where the exact solution sticks, the smoothed law creeps at the velocity that
+        # balances the force, FX = (2/pi) mu N arctan(eta V): a far better start for
+        # Newton than V = 0, where arctan(eta V) is steepest.
+        t = np.asarray(t, float)
+        v = exact_V(t)
+        fx, normal = forces(guess.alpha(t), guess.w(t), control(t), problem.beta)
+        ratio = np.clip(fx / np.maximum(problem.mu * normal, 1e-12), -0.999, 0.999)
+        creep = np.tan(0.5 * np.pi * ratio) / problem.eta
+        return np.where(np.abs(v) < 1e-9, creep, v)
+
+    guess.V = creeping_V
+    sol, stage, ok, status = _run(transcription, guess, f"smoothed eta={problem.eta:g}")
     stage.name = f"smoothed eta={problem.eta:g} on mode-adapted mesh"
     stages.append(stage)
     res = _fill_result(
         problem, transcription, sol, Status.CONVERGED if ok else Status.NOT_CONVERGED, status
     )
     return res
+
+
+def solve_fixed_rotor(
+    problem: RotorProblem,
+    speed: float | None = None,
+    options: SolverOptions | None = None,
+) -> OcpResult:
+    """The OCP with the control fixed, ``u = 0`` and ``w = speed`` (default the mean speed).
+
+    A periodic boundary-value problem for the box (switch times free): its Xp must be
+    the constant-speed steady state of the simulator. ``problem.mean_speed`` is set to
+    ``speed`` so that one revolution takes the period.
+    """
+    options = options or SolverOptions()
+    speed = problem.mean_speed if speed is None else float(speed)
+    problem = problem.replace(mean_speed=speed, period=None, free_period=False)
+    reference, Xp_const, const_ok = constant_speed_reference(problem)
+    segments = contact_segments(reference.tau, reference.V)
+    sequence = tuple(m for m, _, _ in segments)
+    if len(sequence) > 1 and sequence[0] is sequence[-1]:
+        sequence = sequence[:-1]
+    durations, shift = durations_for(sequence, segments, problem.T)
+    if problem.alpha0 is not None:
+        shift = 0.0
+    counts = split_intervals(durations, options.intervals)
+    transcription = Transcription(
+        problem,
+        sequence,
+        counts,
+        options.degree,
+        Formulation.EXACT,
+        fixed_control=(0.0, speed),
+        ipopt_options=options.ipopt(),
+    )
+    guess = reference.shifted(shift).guess(durations)
+    sol, stage, ok, status = _run(
+        transcription, guess, "fixed rotor " + "-".join(m.value for m in sequence)
+    )
+    result = _fill_result(
+        problem, transcription, sol, Status.CONVERGED if ok else Status.NOT_CONVERGED, status
+    )
+    stages = [stage]
+    if options.formulation is Formulation.SMOOTHED and result.converged:
+        result = _smoothed_polish(problem, result, options, stages, fixed_control=(0.0, speed))
+    result.stages = stages
+    result.Xp_constant_speed, result.constant_speed_feasible = Xp_const, const_ok
+    return result
 
 
 # -- families ------------------------------------------------------------------------------

@@ -33,6 +33,7 @@ Dynamics come only from ``derivation.model.casadi_functions()``. All NLP bookkee
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -101,18 +102,23 @@ class Transcription:
         fixed_durations: Sequence[float] | None = None,
         fixed_control: tuple[float, float] | None = None,
         ipopt_options: dict | None = None,
-        checks_per_interval: int = 5,
+        checks_per_interval: int | None = None,
         normal_reaction_backoff: float = 1e-4,
     ) -> None:
         self.problem = problem
-        self.checks_per_interval = max(2, int(checks_per_interval))
         self.normal_reaction_backoff = float(normal_reaction_backoff)
         self.modes = tuple(Mode(m) for m in modes)
         self.counts = tuple(int(c) for c in counts)
+        # N dips between check points by ~ (step / checks)^2: keep that spacing fixed
+        # (about T / 1000) whatever the interval count.
+        if checks_per_interval is None:
+            checks_per_interval = max(5, round(1000 / max(1, sum(self.counts))) + 1)
+        self.checks_per_interval = max(2, int(checks_per_interval))
         self.degree = int(degree)
         self.formulation = Formulation(formulation)
         self._fixed_durations = fixed_durations
         self._fixed_control = fixed_control
+        started = time.perf_counter()
         self._build()
         options = {
             "ipopt.print_level": 0,
@@ -128,6 +134,7 @@ class Transcription:
         self.solver = casadi.nlpsol(
             "rotor_ocp", "ipopt", {"x": self._x, "f": self._f, "g": self._g}, options
         )
+        self.build_time_s = time.perf_counter() - started
 
     # -- construction ---------------------------------------------------------------
     def _build(self) -> None:
@@ -257,6 +264,7 @@ class Transcription:
             return fn, lower, upper
 
         functions = {}
+        boundaries = []
         z_prev = z0
         for p, (mode, n) in enumerate(zip(self.modes, self.counts, strict=True)):
             if mode not in functions:
@@ -277,7 +285,22 @@ class Transcription:
             con(residual, 0.0, 0.0)
             con(path, np.tile(lower[:, None], (1, n)), np.tile(upper[:, None], (1, n)))
             z_prev = ends[:, n - 1]
+            boundaries.append((p, z_prev, U[0, n - 1]))
         z_end = z_prev
+        if exact:
+            # A slip can only start, or reverse, where static friction fails: at the start
+            # of a forward (backward) phase that follows another mode, FX >= mu N
+            # (FX <= -mu N). Without this a forward -> backward sequence could reverse
+            # where the box must stick.
+            u_first = {p: x[index[f"u{p}"]][0] for p in range(n_phase)}
+            for p, z_b, _ in boundaries:
+                q = (p + 1) % n_phase
+                mode, before = self.modes[q], self.modes[p]
+                if mode is before or mode is Mode.STICK:
+                    continue
+                fx, normal = forces(z_b[2], z_b[3], u_first[q], beta)
+                sign = 1.0 if mode is Mode.FORWARD else -1.0
+                con(sign * fx - mu * normal, 0.0, inf)
         # Periodicity: one revolution per period; V and w periodic.
         con(z_end[1] - z0[1], 0.0, 0.0)
         con(z_end[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
