@@ -325,10 +325,10 @@ def build(ctx: BuildContext) -> Section:
             markup.paragraph(
                 "Pointwise, Stribeck friction raises $X_p$ by a median",
                 f"{markup.number(100 * (main_gain['median_ratio'] - 1), 0)} % over the working region",
-                '(more near $Omega_1$, where friction dominates); the paper\'s "about 25%" matches',
+                '(quartiles in the table); the paper\'s "about 25%" matches',
                 "the gain of the largest values,",
                 f"{markup.number(100 * (main_gain['max_ratio'] - 1), 0)} % for $X_p$,",
-                "which is what comparing the colour scales of Figs. 9 and 11 shows.",
+                "that is, what a comparison of the colour scales of Figs. 9 and 11 gives.",
             )
         )
     slice_mus = [m for m in SLICE_MUS if np.any(np.isclose(coulomb["mu"].values, m))]
