@@ -1,0 +1,104 @@
+"""The optimum of the basic problem: at least the constant-speed value, verified by the
+exact simulator, within its constraints, and the result file."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from capsule.cli import main
+from derivation.model import numpy_functions
+from ocp.problem import RotorProblem
+from ocp.result import Status
+from ocp.solve import SolverOptions, solve
+
+OPTIONS = SolverOptions(intervals=80, mode_sequences=(("stick", "forward", "stick", "backward"),))
+
+
+@pytest.fixture(scope="module")
+def basic_optimum():
+    return solve(RotorProblem(w_max=2.0, u_max=3.0), OPTIONS)
+
+
+def test_optimum_beats_constant_speed(basic_optimum):
+    r = basic_optimum
+    assert r.status is Status.CONVERGED, r.message
+    # The constant speed is a feasible profile (w = 1.7 <= 2, N > 0), so the optimum
+    # cannot be lower; it is well above it.
+    assert r.constant_speed_feasible
+    assert r.Xp >= r.Xp_constant_speed - 1e-9
+    assert r.Xp > 1.05 * r.Xp_constant_speed
+
+
+def test_verification_passes(basic_optimum):
+    v = basic_optimum.verification
+    assert v is not None and v.passed, v.message
+    assert v.mismatch_from_ocp_state < 0.01 and v.mismatch_from_rest < 0.01
+    assert v.min_normal_reaction >= -1e-6
+
+
+def test_constraints_hold_on_the_profile(basic_optimum):
+    r = basic_optimum
+    p = r.problem
+    assert np.all(r.w <= p.w_max + 1e-7) and np.all(r.w >= -1e-7)
+    assert np.all(np.abs(r.u_intervals) <= p.u_max + 1e-7)
+    # one revolution per period, w periodic, X(0) = 0
+    assert r.alpha[-1] - r.alpha[0] == pytest.approx(2 * math.pi, abs=1e-8)
+    assert r.w[-1] == pytest.approx(r.w[0], abs=1e-8)
+    assert r.tau[0] == 0.0 and r.tau[-1] == pytest.approx(r.T)
+    # FX and N on the grid are the derivation's forces of the profile
+    fx, n = numpy_functions()["forces"](r.alpha, r.w, r.u, p.beta)
+    assert np.allclose(r.FX, fx) and np.allclose(r.N, n)
+    # the period mean of FX vanishes for a periodic rotor (why the problem is bounded)
+    fine = np.linspace(0.0, r.T, 20001)
+    alpha = np.interp(fine, r.tau, r.alpha)
+    w = np.interp(fine, r.tau, r.w)
+    # FX = beta d/dtau[w (sin a - cos a)]: integral over the period is zero
+    antiderivative = p.beta * w * (np.sin(alpha) - np.cos(alpha))
+    assert antiderivative[-1] - antiderivative[0] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_cli_json_and_netcdf(tmp_path, capsys):
+    out = tmp_path / "opt.nc"
+    code = main(
+        [
+            "ocp",
+            "--w-max",
+            "2",
+            "--u-max",
+            "3",
+            "--intervals",
+            "40",
+            "--modes",
+            "stick,forward,stick,backward",
+            "--no-verify",
+            "--json",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    import json
+
+    summary = json.loads(capsys.readouterr().out)
+    for key in (
+        "status",
+        "Xp",
+        "Vp",
+        "Xp_constant_speed",
+        "Xp_verified",
+        "verification_error",
+        "min_normal_reaction",
+        "solve_time_s",
+    ):
+        assert key in summary
+    assert summary["status"] == "converged"
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    for name in ("alpha", "w", "u", "X", "V"):
+        assert name in ds
+    assert float(ds.tau[0]) == 0.0 and float(ds.tau[-1]) == pytest.approx(ds.attrs["T"])
+    assert ds.attrs["Xp"] == pytest.approx(summary["Xp"])
+    assert (tmp_path / "opt.png").exists()

@@ -1,0 +1,60 @@
+"""Relaxing a bound never lowers the reported optimum; infeasible settings give a status."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+from capsule.cli import main
+from ocp.problem import RotorProblem
+from ocp.result import Status
+from ocp.solve import SolverOptions, solve, solve_bounds_path
+
+OPTIONS = SolverOptions(
+    intervals=60,
+    verify=False,
+    mode_sequences=(("stick", "forward", "stick", "backward"), ("stick", "forward")),
+)
+
+
+def test_relaxing_bounds_never_lowers_the_optimum():
+    problems = [
+        RotorProblem(w_max=2.0, u_max=1.0),
+        RotorProblem(w_max=2.0, u_max=3.0),
+        RotorProblem(w_max=3.0, u_max=3.0),
+    ]
+    results = solve_bounds_path(problems, OPTIONS)
+    assert all(r.converged for r in results), [r.message for r in results]
+    for tight, relaxed in itertools.pairwise(results):
+        assert relaxed.problem.relaxes(tight.problem)
+        assert relaxed.Xp >= tight.Xp - 1e-9
+    # against a cold start of the relaxed problem: the warm path tries the cold start's
+    # guesses too, so it is never worse
+    cold = solve(problems[1], OPTIONS)
+    assert results[1].Xp >= cold.Xp - 1e-9
+
+
+def test_mean_speed_above_omega_max_with_tight_u_max_is_infeasible():
+    # Omega_max = 1.94 at beta = 0.3: at alpha = pi/4 the speed must be below it, which a
+    # mean of 2.3 cannot allow with |u| <= 0.2.
+    result = solve(RotorProblem(mean_speed=2.3, w_max=3.0, u_max=0.2), OPTIONS)
+    assert result.status is Status.INFEASIBLE
+    assert "IPOPT" in result.message or "meets" in result.message
+    assert math.isnan(result.Xp)
+    assert not result.constant_speed_feasible
+
+
+def test_mean_speed_above_w_max_is_infeasible():
+    result = solve(RotorProblem(mean_speed=2.5, w_max=2.0), OPTIONS)
+    assert result.status is Status.INFEASIBLE
+    assert "w_max" in result.message
+
+
+def test_cli_reports_infeasible_status(capsys):
+    code = main(["ocp", "--mean-speed", "2.3", "--u-max", "0.2", "--quick", "--json"])
+    assert code == 0
+    assert '"status": "infeasible"' in capsys.readouterr().out
+
+
+def test_bad_option_is_an_error(capsys):
+    assert main(["ocp", "--u-max", "-1", "--json"]) == 2
