@@ -38,7 +38,6 @@ from capsule.kernels.model import (
     coulomb_arc,
     exit_angles,
     exit_time,
-    next_angle_time,
     static_margin,
 )
 
@@ -46,7 +45,11 @@ from capsule.kernels.model import (
 P_OMEGA, P_MU, P_BETA, P_DELTA, P_ALPHA0 = 0, 1, 2, 3, 4
 P_FWD_UP, P_FWD_DOWN, P_BWD_DOWN, P_BWD_UP = 5, 6, 7, 8
 P_PERIOD, P_LAW = 9, 10
-N_PARAMS = 11
+# Sorted boundary angles in [0, 2 pi) of forward arcs (P_FWD_B0, count P_FWD_NB) and of
+# backward arcs: the zeros of the slip acceleration and the FX extremes.
+P_FWD_NB, P_FWD_B0 = 11, 12
+P_BWD_NB, P_BWD_B0 = 16, 17
+N_PARAMS = 21
 LAW_COULOMB_CLOSED_FORM = 0.0
 LAW_INTEGRATED = 1.0
 
@@ -71,6 +74,19 @@ def make_parameters(
     p[P_FWD_UP], p[P_FWD_DOWN], p[P_BWD_DOWN], p[P_BWD_UP] = fu, fd, bd, bu
     p[P_PERIOD] = TWO_PI / omega
     p[P_LAW] = law
+    for count_at, first_at, zeros in (
+        (P_FWD_NB, P_FWD_B0, (fu, fd)),
+        (P_BWD_NB, P_BWD_B0, (bd, bu)),
+    ):
+        angles = np.empty(4)
+        n = 0
+        for a in (ALPHA_FX_MAX, ALPHA_FX_MIN, zeros[0], zeros[1]):
+            if not math.isnan(a):
+                angles[n] = a % TWO_PI
+                n += 1
+        angles[:n] = np.sort(angles[:n])
+        p[count_at] = n
+        p[first_at : first_at + n] = angles[:n]
     return p
 
 
@@ -94,15 +110,18 @@ def _overlap(a: float, b: float, acc: np.ndarray) -> float:
 def _next_boundary(p: np.ndarray, t: float, slip: float) -> float:
     """Next time ``> t`` at which the slip acceleration may change sign (or FX peaks)."""
     omega, alpha0 = p[P_OMEGA], p[P_ALPHA0]
-    best = min(
-        next_angle_time(ALPHA_FX_MAX, t, omega, alpha0),
-        next_angle_time(ALPHA_FX_MIN, t, omega, alpha0),
-    )
-    first = P_FWD_UP if slip > 0 else P_BWD_DOWN
-    for i in (first, first + 1):
-        if not math.isnan(p[i]):
-            best = min(best, next_angle_time(p[i], t, omega, alpha0))
-    return best
+    count_at, first_at = (P_FWD_NB, P_FWD_B0) if slip > 0 else (P_BWD_NB, P_BWD_B0)
+    n = int(p[count_at])
+    phase = alpha0 + omega * t
+    turns = math.floor(phase / TWO_PI)
+    base = TWO_PI * turns
+    for _ in range(3):
+        for i in range(n):
+            tb = (base + p[first_at + i] - alpha0) / omega
+            if tb > t:
+                return tb
+        base += TWO_PI
+    return np.inf
 
 
 @numba.njit(cache=False)
@@ -143,7 +162,8 @@ def coulomb_slip(
     g_a = s * v0
     while ta < t_stop:
         tb = min(_next_boundary(p, ta, s), t_stop)
-        _, _, a_mid = coulomb_arc(0.5 * (ta + tb), t0, x0, v0, s, omega, alpha0, mu, beta)
+        # Sign of the slip acceleration on the piece: that of the margin FX - s mu N.
+        a_mid = static_margin(alpha0 + omega * 0.5 * (ta + tb), omega, mu, beta, s)
         _, v_b, _ = coulomb_arc(tb, t0, x0, v0, s, omega, alpha0, mu, beta)
         g_b = s * v_b
         # An arc that starts at rest starts where the slip direction's margin is >= 0: its
