@@ -382,6 +382,21 @@ def run_sweep(
     return dataset
 
 
+def sweep_dataset(spec: SweepSpec):
+    """Compute the sweep in memory (no files) and return the Dataset ``run_sweep`` would save."""
+    import xarray as xr
+
+    names = None
+    columns: dict[str, list[np.ndarray]] = {}
+    for index in range(spec.n_chunks):
+        result = compute_chunk(spec, index)
+        names = names or list(result)
+        for name in names:
+            columns.setdefault(name, []).append(result[name])
+    merged = {name: np.concatenate(columns[name]) for name in names or []}
+    return _dataset(spec, merged, xr)
+
+
 def _client_results(client, spec: SweepSpec, todo: list[int]) -> Iterator[tuple[int, dict]]:
     from distributed import as_completed
 
@@ -428,10 +443,15 @@ def assemble(spec: SweepSpec, folder: Path):
         if chunk is None:
             raise ParameterError(f"chunk {index} of {folder} is missing; run the sweep again")
         parts.append(chunk)
-    names = [n for n in OUTPUT_FIELDS if n in parts[0]]
+    merged = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+    return _dataset(spec, merged, xr)
+
+
+def _dataset(spec: SweepSpec, merged: dict[str, np.ndarray], xr):
+    names = [n for n in OUTPUT_FIELDS if n in merged]
     data_vars = {}
     for name in names:
-        values = np.concatenate([p[name] for p in parts]).reshape(spec.shape)
+        values = merged[name].reshape(spec.shape)
         attrs = dict(_VARIABLE_ATTRS.get(name, {}))
         if name == "regime":
             codes = sorted(REGIME_CODES.items(), key=lambda item: item[1])
@@ -516,5 +536,6 @@ __all__ = [
     "parse_axis",
     "parts_folder",
     "run_sweep",
+    "sweep_dataset",
     "write_netcdf",
 ]
