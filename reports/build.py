@@ -138,6 +138,73 @@ def _index_markup(sections: Sequence[Section]) -> str:
     )
 
 
+def _summary_markup(results: dict[str, Section]) -> str:
+    """Key findings for the first page, each from the numbers its section computed."""
+    n = markup.number
+    items: list[str] = []
+    derivation = results.get("derivation")
+    if derivation and "checks" in derivation.numbers:
+        checks = derivation.numbers["checks"]
+        items.append(
+            f"The SymPy derivation matches {sum(checks.values())} of {len(checks)} checks of "
+            "the paper's equations and printed values (@sec-derivation)."
+        )
+    table1 = results.get("table1")
+    if table1 and "table1" in table1.numbers:
+        verdict = (
+            "reproduces"
+            if table1.numbers.get("table1_digits_reproduced")
+            else ("does *not* reproduce")
+        )
+        items.append(
+            f"The paper's method (smoothed Coulomb, $eta = 10^4$) {verdict} every printed digit "
+            "of Table 1 once its rows labelled 1.59 and 1.94 are run at $Omega_2$ and "
+            '$Omega_"max"$ unrounded (@tab-table1).'
+        )
+        if table1.numbers.get("figure10"):
+            items.append(
+                "The Figure 10 quotes are reproduced with parameter values other than their "
+                "labels name (@tab-figure10)."
+            )
+    beyond = results.get("beyond")
+    if beyond and "eta_convergence" in beyond.numbers:
+        gap = beyond.numbers["eta_convergence"].get("1.30", {}).get("gap", {}).get("1e+04")
+        if gap is not None:
+            items.append(
+                "Exact stick-slip against the paper's smoothing: at $Omega = 1.3$ the smoothed "
+                f"$X_p$ is off by {n(gap, 4)} at $eta = 10^4$, and below $Omega_1$ the smoothed "
+                "box creeps where the real one sticks (@sec-beyond)."
+            )
+    maps = results.get("maps")
+    if maps and "stribeck_gain" in maps.numbers:
+        gain = maps.numbers["stribeck_gain"].get("Xp, no backward", {})
+        if gain.get("points"):
+            items.append(
+                f"Stribeck friction ($delta = 2$) raises $X_p$ by a median "
+                f"{n(100 * (gain['median_ratio'] - 1), 0)} % over the working region and its "
+                f'largest value by {n(100 * (gain["max_ratio"] - 1), 0)} % (paper: "about '
+                '25%") (@tab-stribeck-gain).'
+            )
+    ocp = results.get("optimal_control")
+    if ocp and "coulomb" in ocp.numbers:
+        s = ocp.numbers["coulomb"]["summary"]
+        gain = s.get("gain_over_constant_speed")
+        if gain is not None and math.isfinite(gain):
+            verified = "verified" if s.get("verification_passed") else "*not verified*"
+            items.append(
+                f"A time-varying rotor speed with the same mean (1.7) moves the box "
+                f"{n(gain, 2)} times as far per period as constant speed (Coulomb, "
+                f"$w <= {s['problem']['w_max']:g}$, $abs(u) <= {s['problem']['u_max']:g}$; "
+                f"{verified} by exact re-simulation, @tab-ocp)."
+            )
+    gaps = sum(len(section.missing) for section in results.values())
+    if gaps:
+        items.append(f"*{gaps} item(s) are not available in this build* (@sec-provenance).")
+    if not items:
+        return ""
+    return "*Summary.*\n" + "".join(f"- {item}\n" for item in items) + "\n"
+
+
 def _json_ready(value: Any) -> Any:
     if isinstance(value, float):
         return value if math.isfinite(value) else None
@@ -255,6 +322,8 @@ def _write_outputs(
         f"  commit: {markup.string(provenance.get('commit_short', 'unknown'))},",
         f"  mode: {markup.string(mode)},",
         ")\n",
+        _summary_markup(ctx.results),
+        "#outline(depth: 2, indent: auto)\n",
     ]
     for section in built:
         body.append(f"= {section.title} <sec-{section.key}>\n")

@@ -52,14 +52,13 @@
   show link: set text(fill: rgb("#1f4e79"))
 
   align(center)[
-    #v(3cm)
+    #v(1.5cm)
     #text(size: 20pt, weight: "bold")[#title]
     #v(0.6em)
     #text(size: 12pt)[#subtitle]
     #v(1.5em)
     capsule #version · commit #raw(commit) · #mode
   ]
-  v(1.5cm)
-  outline(depth: 2, indent: auto)
+  v(1cm)
   body
 }

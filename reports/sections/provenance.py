@@ -51,10 +51,13 @@ def _from_provenance_module(prov: Any) -> dict[str, Any]:
         if callable(fn):
             record = dict(fn())
             commit = record.get("git_commit") or record.get("commit")
+            dirty = record.get("git_dirty", record.get("dirty"))
+            if dirty is None and callable(getattr(prov, "git_dirty", None)):
+                dirty = prov.git_dirty()
             return {
                 "commit": commit,
                 "commit_short": commit[:12] if isinstance(commit, str) else "unknown",
-                "dirty": record.get("git_dirty", record.get("dirty")),
+                "dirty": dirty,
             }
     for name in ("git_commit", "commit"):
         fn = getattr(prov, name, None)
