@@ -337,9 +337,11 @@ def _write_outputs(
     (files_dir / "template.typ").write_text(template, encoding="utf-8")
     log("[report] compiling Typst ...")
     compile_start = time.perf_counter()
-    pdf = typst.compile(
+    pdf, warnings = typst.compile_with_warnings(
         str(files_dir / "report.typ"), root=str(files_dir), ignore_system_fonts=True
     )
+    for warning in warnings:
+        log(f"[report]     typst warning: {warning}")
     run_times["typst_compile"] = round(time.perf_counter() - compile_start, 3)
     out.write_bytes(pdf)
     pages = _count_pages(pdf)
@@ -371,6 +373,7 @@ def _write_outputs(
             item: next((s.paper_items[item] for s in built if item in s.paper_items), None)
             for item, _ in PAPER_ITEMS
         },
+        "typst_warnings": [str(w) for w in warnings],
         "run_times_s": run_times,
         "machine": provenance_section.machine(),
     }

@@ -69,12 +69,14 @@ def table(
     """
     columns = len(header)
     align = align or "(" + ", ".join(["left"] + ["right"] * (columns - 1)) + ")"
-    head = [f"[*{h}*]" for h in header]
+    head = [f"[{_bold(h)}]" for h in header]
     if groups:
         if sum(span for _, span in groups) != columns:
             raise ValueError("header groups must span all columns")
         group_cells = [
-            f"table.cell(colspan: {span}, align: center)[*{title}*]" if span > 1 else f"[*{title}*]"
+            f"table.cell(colspan: {span}, align: center)[{_bold(title)}]"
+            if span > 1
+            else f"[{_bold(title)}]"
             for title, span in groups
         ]
         head = [*group_cells, *head]
@@ -92,6 +94,10 @@ def table(
         return f"#{body}\n"
     tag = f" <{label}>" if label else ""
     return f"#figure({body}, caption: [{caption}], kind: table){tag}\n"
+
+
+def _bold(cell: str) -> str:
+    return f"*{cell}*" if cell.strip() else ""
 
 
 def unavailable(what: str, reason: str) -> str:

@@ -100,6 +100,19 @@ def test_json_beside_the_pdf_has_numbers_and_run_times(builds: tuple) -> None:
     assert record["paper_index"]["Table 1"] == "tab-table1"
 
 
+def test_every_paper_figure_and_table_has_a_place(builds: tuple) -> None:
+    """Figs. 1-13 and Tables 1-2 of the paper each appear somewhere in the report."""
+    record = json.loads(builds[0].json_path.read_text())
+    missing = [item for item, label in record["paper_index"].items() if label is None]
+    assert missing == []
+    assert record["paper_index"]["Fig. 9"] == "fig-paper-fig09"
+
+
+def test_typst_compiles_without_warnings(builds: tuple) -> None:
+    record = json.loads(builds[0].json_path.read_text())
+    assert record["typst_warnings"] == []
+
+
 def test_run_times_are_not_in_the_pdf(builds: tuple, pdf_text: str) -> None:
     """Machine-dependent numbers stay out of the PDF (they live in the JSON)."""
     assert "run_times_s" in pdf_text.replace("\n", "")
