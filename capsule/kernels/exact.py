@@ -416,23 +416,29 @@ def exact_point(
     acc = np.zeros(N_ACC)
     acc[A_STEP] = 0.05 * period
     exits = np.empty((EXIT_CAPACITY, 3))
-    t_k = k * period
-    t_k1 = (k + 1) * period
-    acc[A_W0], acc[A_W1] = t_k, t_k1
     mode = _initial_mode(p, v0)
-    x_prev = np.nan
     t, x, v = 0.0, x0, v0
-    if k >= 1:
-        t, x, v, mode = advance(p, 0.0, x, v, mode, (k - 1) * period, acc, exits)
+    x_prev = np.nan  # X at the start of the period before the measured one
+    # Period by period up to the measured one. Once a stick-exit cycle of one period has
+    # closed, every later period repeats it exactly: measure the next one and stop.
+    cycle_before = False
+    j = 0
+    while j < k:
+        if acc[A_CYCLE] != 0.0 and acc[A_CYCLE_M] == 1.0:
+            cycle_before = True
+            break
         x_prev = x
-    t, x, v, mode = advance(p, t, x, v, mode, t_k, acc, exits)
+        t, x, v, mode = advance(p, t, x, v, mode, (j + 1) * period, acc, exits)
+        j += 1
+    if not cycle_before and acc[A_CYCLE] != 0.0 and acc[A_CYCLE_M] == 1.0:
+        cycle_before = True  # closed during period k - 1: period k repeats it
+    t_k = j * period
+    t_k1 = (j + 1) * period
+    acc[A_W0], acc[A_W1] = t_k, t_k1
     x_k, v_k, mode_k = x, v, mode
     t, x, v, mode = advance(p, t_k, x, v, mode, t_k1, acc, exits)
     xp = x - x_k
     failed = acc[A_FAILED] != 0.0
-    cycle_before = (
-        acc[A_CYCLE] != 0.0 and acc[A_CYCLE_M] == 1.0 and acc[A_CYCLE_T] <= t_k * (1.0 + 1e-12)
-    )
     # As the simulator: the last two periods agree in Xp and the boundary velocity.
     same_state = (
         k >= 1
