@@ -8,6 +8,7 @@ they equal the derived expression.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -77,6 +78,10 @@ def build(ctx: BuildContext) -> Section:
     _verified(acceleration_in_fx.subs(FX, fx_general), eqs["acceleration"])
     fx_constant, normal_constant = constant_speed_forces()
     fx_constant = _verified(sp.factor_terms(fx_constant), fx_constant)
+    normal_constant = _verified(
+        sp.Add(1 + 2 * beta, sp.factor_terms(normal_constant - 1 - 2 * beta), evaluate=False),
+        normal_constant,
+    )
 
     out = [
         markup.paragraph(
@@ -178,15 +183,24 @@ def build(ctx: BuildContext) -> Section:
             label="tab-limits",
         )
     )
+    tau = {name: 2 * math.pi / values[name] for name in ("omega2", "omega_max")}
+    tau_label = {1.59: 2 * math.pi / 1.59, 1.94: 2 * math.pi / 1.94}
+    printed_tau = {1.59: paper.TABLE1[1.59][0], 1.94: paper.TABLE1[1.94][0]}
+    discriminates = [
+        label for label in (1.59, 1.94) if round(tau_label[label], 2) != printed_tau[label]
+    ]
     out.append(
         markup.paragraph(
-            "The paper's Table 1 rows labelled 1.59 and 1.94 are $Omega_2$ and",
-            '$Omega_"max"$ themselves, unrounded: their periods $tau_p = 2 pi \\/ Omega$',
-            f"({markup.number(2 * 3.141592653589793 / values['omega2'], 4)} and",
-            f"{markup.number(2 * 3.141592653589793 / values['omega_max'], 4)}) round to the",
-            "printed 3.96 and 3.24, whereas $2 pi \\/ 1.59$ and $2 pi \\/ 1.94$ would give",
-            f"{markup.number(2 * 3.141592653589793 / 1.59, 2)} and",
-            f"{markup.number(2 * 3.141592653589793 / 1.94, 2)}.",
+            'Table 1\'s rows labelled 1.59 and 1.94 sit at $Omega_2$ and $Omega_"max"$:',
+            f"$2 pi \\/ Omega_2 = {markup.number(tau['omega2'], 4)}$ and",
+            f'$2 pi \\/ Omega_"max" = {markup.number(tau["omega_max"], 4)}$ round to the',
+            f"printed periods {printed_tau[1.59]:.2f} and {printed_tau[1.94]:.2f}, while",
+            f"$2 pi \\/ 1.59 = {markup.number(tau_label[1.59], 4)}$ and",
+            f"$2 pi \\/ 1.94 = {markup.number(tau_label[1.94], 4)}$.",
+            "The period alone rules out the labelled speed for the row"
+            + ("s " if len(discriminates) > 1 else " ")
+            + (" and ".join(f"{d:.2f}" for d in discriminates) or "(none)")
+            + "; the displacements decide the rest (@sec-table1).",
         )
     )
     checks = run_checks()

@@ -126,7 +126,7 @@ def _table1_markup(rows: list[dict[str, Any]]) -> str:
         caption="Differences. The smoothed values rounded to the paper's digits, minus the "
         "paper's; exact minus smoothed (the cost of the smoothing: the smoothed box creeps "
         "where the exact one sticks); and, for the rows labelled 1.59 and 1.94, the smoothed "
-        "run at the labelled speed itself, whose $tau_p$ and $X_p$ do not match the paper's.",
+        "run at the labelled speed itself, to compare with the paper's $tau_p$ and $X_p$.",
         label="tab-table1-diff",
     )
     return out
@@ -228,13 +228,35 @@ def build(ctx: BuildContext) -> Section:
             "$V_p$ when the rows labelled 1.59 and 1.94 are run at $Omega_2$ and "
             '$Omega_"max"$ unrounded.'
         )
+    differing = []
+    for row in rows:
+        at_label = row.get("smoothed_at_label")
+        if at_label is None:
+            continue
+        names = [
+            name
+            for key, digits, name in (("tau_p", 2, "$tau_p$"), ("Xp", 3, "$X_p$"))
+            if at_label[key] is None or round(at_label[key], digits) != row["paper"][key]
+        ]
+        differing.append(
+            f"at {row['label']:.2f} "
+            + (
+                " and ".join(names) + (" differ" if len(names) > 1 else " differs")
+                if names
+                else "all agree"
+            )
+        )
+    at_label_text = (
+        "Run at the labelled speeds themselves, the printed digits are not all reproduced ("
+        + "; ".join(differing)
+        + "; last two columns of @tab-table1-diff)."
+    )
     out = [
         markup.paragraph(
             "The paper integrates Eq. (7) with the smoothed Coulomb law (14) and",
             "$eta = 10^4$ from rest, and measures the third period ($k = 2$).",
             verdict,
-            "At the labelled speeds themselves the periods and displacements differ in the",
-            "printed digits (last two columns of @tab-table1-diff).",
+            at_label_text,
         ),
         _table1_markup(rows),
     ]
