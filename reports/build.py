@@ -99,7 +99,7 @@ def _run_section(builder: SectionBuilder, ctx: BuildContext) -> tuple[Section, s
     except Exception as error:  # a bug: show it in the PDF and fail the build's status
         traceback.print_exc(file=sys.stderr)
         message = f"{type(error).__name__}: {error}"
-        body = f"#unavailable[this section, which failed while building][{markup.text(message)}]\n"
+        body = f"#failed[this section raised an error][{markup.text(message)}]\n"
         section = Section(key, title, body, missing=[f"section failed: {message}"])
         return ctx.collect(section), "failed"
     section = ctx.collect(section)
@@ -199,7 +199,8 @@ def _summary_markup(results: dict[str, Section]) -> str:
             )
     gaps = sum(len(section.missing) for section in results.values())
     if gaps:
-        items.append(f"*{gaps} item(s) are not available in this build* (@sec-provenance).")
+        where = " (@sec-provenance)" if "provenance" in results else ""
+        items.append(f"*{gaps} item(s) are not available in this build*{where}.")
     if not items:
         return ""
     return "*Summary.*\n" + "".join(f"- {item}\n" for item in items) + "\n"

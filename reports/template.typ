@@ -9,6 +9,14 @@
   fill: rgb("#fbeeee"),
 )[*Not available in this build:* #what. #text(size: 0.9em)[#reason]]
 
+#let failed(what, reason) = block(
+  width: 100%,
+  inset: 8pt,
+  radius: 2pt,
+  stroke: 1.2pt + rgb("#b03a2e"),
+  fill: rgb("#f6dcdc"),
+)[*Failed in this build:* #what. #text(size: 0.9em)[#reason]]
+
 #let remark(body) = block(
   width: 100%,
   inset: 8pt,
