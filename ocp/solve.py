@@ -57,6 +57,9 @@ class SolverOptions:
             proportion to the guessed durations, at least 4 per phase).
         mode_sequences: cyclic mode sequences searched; ``None`` uses the defaults.
         max_iter, tol: IPOPT iteration limit and tolerance.
+        max_wall_time_s: wall-time limit of one IPOPT run (a candidate that stalls,
+            measured once at 650 iterations / 440 s on a loaded machine, is cut off and
+            counts as not converged).
         verify: re-simulate the optimum with the exact simulator.
         verify_periods: periods simulated for verification.
         keep_best_of_warm_start: never report worse than a warm start this problem relaxes.
@@ -67,6 +70,7 @@ class SolverOptions:
     intervals: int = 200
     mode_sequences: tuple[tuple[Mode, ...], ...] | None = None
     max_iter: int = 1000
+    max_wall_time_s: float = 15.0
     tol: float = 1e-9
     verify: bool = True
     verify_periods: int = 3
@@ -88,7 +92,11 @@ class SolverOptions:
         return tuple(tuple(Mode(m) for m in s) for s in seqs)
 
     def ipopt(self) -> dict:
-        opts = {"ipopt.max_iter": int(self.max_iter), "ipopt.tol": float(self.tol)}
+        opts = {
+            "ipopt.max_iter": int(self.max_iter),
+            "ipopt.tol": float(self.tol),
+            "ipopt.max_wall_time": float(self.max_wall_time_s),
+        }
         opts.update(self.ipopt_options)
         return opts
 

@@ -13,7 +13,12 @@ interval's ``u``, since ``N`` jumps where ``u`` does):
 * all: ``N >= margin`` (no lift-off), ``0 <= w <= w_max``, ``|u| <= u_max``;
 * ``forward``/``backward`` slip: ``V' = slip_acceleration(..., slip = +-1)`` and
   ``V >= 0`` / ``V <= 0`` (variable bounds, kept strictly by IPOPT's interior point);
-* ``stick``: ``V = 0`` (bounds) and ``|FX| <= mu N`` (static friction).
+* ``stick``: ``V = 0`` (bounds) and ``|FX| <= mu N`` (static friction). The V rows of
+  the stick collocation equations are redundant (they force the entering V to 0 d
+  times); replacing them by one ``V_start = 0`` was measured to make MUMPS ~50x slower
+  per iteration (the equality then pins a variable at its bound ``V >= 0``), so they stay.
+* at a slip start after another mode, ``FX >= mu N`` (forward) or ``FX <= -mu N``
+  (backward): static friction must fail where a slip starts or reverses.
 
 Switch times are the free phase boundaries, so the non-smooth friction law is never
 differentiated across a switch: every NLP function is smooth. The rotor's states are
@@ -242,9 +247,8 @@ class Transcription:
                 else:
                     slip = 1.0 if mode is Mode.FORWARD else -1.0
                     acc = slip_acc(z[1], z[2], z[3], u, mu, beta, delta, slip)[0]
-                residuals.append(
-                    casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
-                )
+                residual = casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
+                residuals.append(residual)
             # N (and static friction) on an equispaced grid of the interval, from the exact
             # rotor kinematics (alpha quadratic, w linear in time): N dips between
             # collocation points where the speed is high.

@@ -1,0 +1,45 @@
+"""Optimal rotor-speed profile for the basic dataset (issue 5), exact stick-slip friction.
+
+Objective: maximise the displacement per period ``Xp = X(T) - X(0)`` of the periodic
+steady state, ``T = 2 pi / 1.7`` (one rotor revolution per period, mean speed 1.7).
+Constants: ``mu = 0.4``, ``beta = 0.3`` (paper, Eq. 8), Coulomb friction, rotor speed
+``0 <= w <= 2``, angular acceleration ``|u| <= 3``, no lift-off (``N >= 0``).
+States: ``X, V`` (box position, velocity), ``alpha, w`` (rotor angle, speed);
+control ``u = alpha''``, piecewise constant on 80 Radau collocation intervals.
+
+Run: ``MPLBACKEND=Agg python examples/ocp_basic.py`` (about 10 s); writes
+``ocp_basic.png`` next to the current directory's files.
+"""
+
+from __future__ import annotations
+
+from ocp.plots import plot_result
+from ocp.problem import RotorProblem
+from ocp.solve import SolverOptions, solve
+
+
+def main() -> None:
+    problem = RotorProblem(mu=0.4, beta=0.3, mean_speed=1.7, w_max=2.0, u_max=3.0)
+    options = SolverOptions(
+        intervals=80, mode_sequences=(("stick", "forward", "stick", "backward"),)
+    )
+    result = solve(problem, options)
+    summary = result.summary()
+    for key in (
+        "status",
+        "Xp",
+        "Xp_constant_speed",
+        "gain_over_constant_speed",
+        "Xp_verified",
+        "verification_error",
+        "min_normal_reaction",
+        "solve_time_s",
+        "modes",
+        "durations",
+    ):
+        print(f"{key:>26}: {summary[key]}")
+    print(f"{'plot':>26}: {plot_result(result, 'ocp_basic.png')}")
+
+
+if __name__ == "__main__":
+    main()
