@@ -312,8 +312,12 @@ def _local_results(spec: SweepSpec, todo: Iterable[int]) -> Iterator[tuple[int, 
 def _dask_results(
     spec: SweepSpec, todo: list[int], scheduler: str | None, workers: int | None
 ) -> Iterator[tuple[int, dict]]:
+    import logging
+
     from distributed import Client, LocalCluster
 
+    # The cluster's INFO chatter would bury the progress bar; warnings still show.
+    logging.getLogger("distributed").setLevel(logging.WARNING)
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(
