@@ -129,7 +129,7 @@ def _index_markup(sections: Sequence[Section]) -> str:
             [
                 markup.text(item),
                 "",
-                f"#link(<{label}>)[{markup.text(label)}]",
+                f"@{label}",
                 f"#context locate(<{label}>).page()",
             ]
         )

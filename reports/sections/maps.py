@@ -137,6 +137,29 @@ def _caption_run(ds: Any) -> str:
     return text + f", $k = {a.get('k')}$, $X(0) = V(0) = 0$"
 
 
+def _table2(grid: dict[str, str], quick_grid: dict[str, str] | None) -> str:
+    """The paper's Table 2 (ranges and steps) with the number of grid values."""
+    names = {"mu": "$mu$", "beta": "$beta$", "omega": "$Omega$"}
+    rows = []
+    for name in ("mu", "beta", "omega"):
+        start, stop, step = (float(v) for v in grid[name].split(":"))
+        count = round((stop - start) / step) + 1
+        row = [names[name], f"{start:g}", f"{stop:g}", f"{step:g}", str(count)]
+        if quick_grid is not None:
+            row.append(markup.text(quick_grid[name]))
+        rows.append(row)
+    header = ["parameter", "from", "to", "step", "values"]
+    if quick_grid is not None:
+        header.append("this quick build")
+    return markup.table(
+        header,
+        rows,
+        caption="The paper's Table 2: ranges and steps of the maps (all three planes and, "
+        "here, the whole cube).",
+        label="tab-table2",
+    )
+
+
 def _regime_summary(ds: Any) -> dict[str, Any]:
     regime = ds["regime"].values
     counts = {r.value: int(np.sum(regime == code)) for r, code in REGIME_CODES.items()}
@@ -257,7 +280,8 @@ def build(ctx: BuildContext) -> Section:
             "datasets are NetCDF files beside this PDF.",
         )
     )
-    ctx.paper_item("Table 2", "fig-paper-fig09")
+    out.append(_table2(sweep.TABLE2_GRID, cube_axes if ctx.quick else None))
+    ctx.paper_item("Table 2", "tab-table2")
     for number, planes in ((9, planes_c), (11, planes_s)):
         fig = _paper_map_figure(maps, planes, number)
         first = next(iter(planes.values()))
