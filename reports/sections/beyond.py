@@ -247,12 +247,14 @@ def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
             )
     gain_13 = data[f"omega={1.3:.6f},delta=2"]["smoothed_gain_percent"]
     gain_max = data[f"omega={limits['omega_max']:.6f},delta=2"]["smoothed_gain_percent"]
+    spread = max(abs(v["smoothed_gain_percent"] - v["exact_gain_percent"]) for v in data.values())
     text = markup.paragraph(
         "The paper (Sec. 4) compares Stribeck friction with Coulomb friction on the",
         'Table 1 speeds and finds, for $delta = 2$, relative differences "from about 50%',
         'for $Omega = 1.3$ to about 20% for $Omega approx 1.94$". Recomputed with the',
         f"paper's method: {n(gain_13, 1)} % at $Omega = 1.3$ and {n(gain_max, 1)} % at",
-        '$Omega_"max"$; the exact solver agrees to within a few percent.',
+        f'$Omega_"max"$; over the whole table the exact solver\'s gains differ from the smoothed ones by at most {n(spread, 1)}',
+        "percentage points.",
     )
     table = markup.table(
         ["$Omega$", "$delta$", "$X_p$ smoothed", "vs Coulomb [%]", "$X_p$ exact", "vs Coulomb [%]"],
