@@ -74,6 +74,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--quick", action="store_true", help="60 intervals, short verification")
     p.add_argument("--no-verify", action="store_true", help="skip the exact re-simulation")
+    p.add_argument(
+        "--prefer-verified",
+        action="store_true",
+        help="if the best orbit fails verification, report the best candidate that passes",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--out", metavar="FILE.nc", help="save NetCDF (and FILE.png, the plot)")
     p.set_defaults(handler=_ocp)
@@ -106,7 +111,12 @@ def options_from_args(args: argparse.Namespace):
     from ocp.solve import QUICK, SolverOptions
 
     base = QUICK if args.quick else SolverOptions()
-    changes = {"formulation": args.formulation, "degree": args.degree, "verify": not args.no_verify}
+    changes = {
+        "formulation": args.formulation,
+        "degree": args.degree,
+        "verify": not args.no_verify,
+        "prefer_verified": args.prefer_verified,
+    }
     if args.intervals is not None:
         changes["intervals"] = args.intervals
     if args.modes:

@@ -119,7 +119,7 @@ class OcpResult:
 
     @property
     def solve_time_s(self) -> float:
-        return float(sum(s.wall_time_s for s in self.stages if s.name != "verify"))
+        return float(sum(s.wall_time_s for s in self.stages if not s.name.startswith("verify")))
 
     @property
     def iterations(self) -> int:

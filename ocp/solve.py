@@ -63,6 +63,8 @@ class SolverOptions:
         verify: re-simulate the optimum with the exact simulator.
         verify_periods: periods simulated for verification.
         keep_best_of_warm_start: never report worse than a warm start this problem relaxes.
+        prefer_verified: when the best candidate fails verification, report the best one
+            that passes (the message names the rejected one).
     """
 
     formulation: Formulation = Formulation.EXACT
@@ -75,6 +77,7 @@ class SolverOptions:
     verify: bool = True
     verify_periods: int = 3
     keep_best_of_warm_start: bool = True
+    prefer_verified: bool = False
     ipopt_options: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -510,6 +513,35 @@ def solve(
                 "passed" if best.verification.passed else "failed",
             )
         )
+        if options.prefer_verified and not best.verification.passed and best.converged:
+            # The best periodic orbit fails verification (typically: it is not the motion
+            # reached from rest). Try the next converged candidates in objective order;
+            # the stage list keeps the record of the rejected one.
+            others = sorted((r for r in converged if r is not best), key=lambda r: -r.objective)
+            for other in others[:3]:
+                start = time.perf_counter()
+                other.verification = verify(other, periods=options.verify_periods)
+                name = f"verify next: {'-'.join(m.value for m in other.modes)} Xp={other.Xp:.5f}"
+                stages.append(
+                    StageStats(
+                        name,
+                        0,
+                        time.perf_counter() - start,
+                        "passed" if other.verification.passed else "failed",
+                        other.objective,
+                    )
+                )
+                if other.verification.passed:
+                    rejected = best
+                    best = other
+                    best.message = (
+                        f"{best.message}; best orbit Xp={rejected.Xp:.5f} "
+                        f"({'-'.join(m.value for m in rejected.modes)}) failed verification: "
+                        f"{rejected.verification.message}"
+                    )
+                    break
+        best.stages = stages
+        best.Xp_constant_speed, best.constant_speed_feasible = Xp_const, const_ok
     return best
 
 
@@ -680,3 +712,49 @@ def solve_grid(
 
 def _solve_summary(problem: RotorProblem, options: SolverOptions | None = None) -> dict:
     return solve(problem, options).summary()
+
+
+def grid_dataset(
+    base: RotorProblem,
+    axes: dict[str, Sequence[float]],
+    options: SolverOptions | None = None,
+    client=None,
+):
+    """A Cartesian grid of OCPs (e.g. ``{"mu": [...], "beta": [...]}``) as an ``xarray.Dataset``.
+
+    Points are independent solves (``solve_grid``; on ``client`` with Dask). Variables:
+    ``Xp``, ``Xp_verified``, ``Xp_constant_speed``, ``gain``, ``solve_time_s``,
+    ``converged`` (1/0), ``verification_passed`` (1/0).
+    """
+    import itertools
+
+    import xarray as xr
+
+    names = list(axes)
+    values = [np.asarray(axes[n], float) for n in names]
+    points = list(itertools.product(*values))
+    problems = [base.replace(**dict(zip(names, map(float, p), strict=True))) for p in points]
+    summaries = solve_grid(problems, options, client)
+    shape = tuple(len(v) for v in values)
+
+    def field(key, cast=float):
+        data = np.array([np.nan if s.get(key) is None else cast(s[key]) for s in summaries], float)
+        return (names, data.reshape(shape))
+
+    ds = xr.Dataset(
+        {
+            "Xp": field("Xp"),
+            "Xp_verified": field("Xp_verified"),
+            "Xp_constant_speed": field("Xp_constant_speed"),
+            "gain": field("gain_over_constant_speed"),
+            "solve_time_s": field("solve_time_s"),
+            "converged": (
+                names,
+                np.array([s["status"] == "converged" for s in summaries], float).reshape(shape),
+            ),
+            "verification_passed": field("verification_passed", lambda v: float(bool(v))),
+        },
+        coords=dict(zip(names, values, strict=True)),
+    )
+    ds.attrs.update({f"problem_{k}": str(v) for k, v in base.as_dict().items()})
+    return ds

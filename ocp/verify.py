@@ -23,6 +23,7 @@ from ocp.problem import RotorProblem
 from ocp.result import OcpResult, Verification
 
 TOLERANCE = 0.01
+MAX_PERIODS = 12  # periods from rest when the first ones have not settled
 # DOP853 tolerances of the re-simulation: 1e-9 is far below the 1 % test and 2.5x
 # faster than the simulator's default 1e-12 (it integrates every control interval).
 VERIFY_OPTIONS = ExactOptions(rtol=1e-9, atol=1e-11, max_step_fraction=0.5)
@@ -117,7 +118,8 @@ def verify(result: OcpResult, periods: int = 3) -> Verification:
     """Re-simulate ``result``'s rotor profile exactly; see the module docstring.
 
     Two periods from the OCP's initial state (the first gives the mismatch, the pair the
-    periodicity residual) and ``periods`` from rest (its last period is ``Xp_from_rest``).
+    periodicity residual) and ``periods`` from rest (its last period is ``Xp_from_rest``;
+    ``MAX_PERIODS`` when the last two differ by more than 1e-4 relative).
     """
     problem = result.problem
     alpha0, w0 = float(result.alpha[0]), float(result.w[0])
@@ -127,6 +129,13 @@ def verify(result: OcpResult, periods: int = 3) -> Verification:
     try:
         run = replay(problem, knots, u, alpha0, w0, x0=0.0, v0=float(result.V[0]), periods=2)
         rest = replay(problem, knots, u, alpha0, w0, x0=0.0, v0=0.0, periods=periods)
+        settled = np.diff(rest.boundary_X)[-2:] if rest.success else np.zeros(2)
+        if rest.success and abs(settled[1] - settled[0]) > 1e-4 * max(abs(Xp), 1e-12):
+            # Without stick phases (and with Stribeck's weaker damping) the approach to
+            # the periodic orbit is slow: simulate longer before comparing.
+            rest = replay(
+                problem, knots, u, alpha0, w0, x0=0.0, v0=0.0, periods=max(periods, MAX_PERIODS)
+            )
         if not (run.success and rest.success) or run.regime is Regime.LIFT_OFF:
             raise RuntimeError(run.message if not run.success else rest.message)
         steps = np.diff(run.boundary_X)
@@ -171,7 +180,7 @@ def verify(result: OcpResult, periods: int = 3) -> Verification:
         mismatch_from_rest=mismatch_rest,
         periodicity_residual=periodicity,
         min_normal_reaction=min_normal,
-        periods=periods,
+        periods=len(rest.boundary_X) - 1,
         regime=regime,
         message="; ".join(problems) if problems else "passed",
     )
