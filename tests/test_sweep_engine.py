@@ -116,14 +116,26 @@ def test_swept_delta_is_a_dimension(tmp_path) -> None:
 
 
 def test_dask_local_cluster_gives_identical_results(tmp_path) -> None:
-    distributed = pytest.importorskip("distributed")
+    import dask
+    import distributed
+
     spec = _small_spec(chunk_size=5, friction="stribeck")
     local = run_sweep(spec, tmp_path / "local.nc", progress=False)
-    with distributed.LocalCluster(
+    # Generous timeouts: the machine running the suite may be heavily loaded.
+    timeouts = {
+        "distributed.comm.timeouts.connect": "120s",
+        "distributed.comm.timeouts.tcp": "120s",
+    }
+    with dask.config.set(timeouts), distributed.LocalCluster(
         n_workers=1, threads_per_worker=2, processes=False, protocol="tcp://",
         host="127.0.0.1", dashboard_address=None,
     ) as cluster, distributed.Client(cluster) as client:  # fmt: skip
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         remote = run_sweep(spec, tmp_path / "dask.nc", progress=False, client=client)
+        # --scheduler ADDRESS: a client of its own connects to the running cluster.
+        by_address = run_sweep(
+            spec, tmp_path / "address.nc", progress=False, scheduler=cluster.scheduler_address
+        )
     xr.testing.assert_identical(local, remote)
+    xr.testing.assert_identical(local, by_address)
     assert (tmp_path / "local.nc").read_bytes() == (tmp_path / "dask.nc").read_bytes()
