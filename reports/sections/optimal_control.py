@@ -30,6 +30,7 @@ CASES = {
     "coulomb": {"mu": 0.4, "beta": 0.3, "friction": "coulomb", "mean_speed": 1.7},
     "stribeck2": {"mu": 0.4, "beta": 0.3, "friction": "stribeck", "delta": 2.0, "mean_speed": 1.7},
 }
+MAX_ITER = 400
 QUICK_MODE_SEQUENCES = (("stick", "forward", "stick", "backward"), ("forward", "backward"))
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
 
@@ -47,9 +48,13 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool) -> dict[str, Any]:
 
     numba.set_num_threads(1)
     problem = RotorProblem(**problem_kwargs)
-    options = SolverOptions()
+    # An iteration cap (deterministic, unlike a wall-time limit) keeps one stuck mode
+    # sequence from holding the build: the search keeps the best converged candidate.
+    options = SolverOptions(max_iter=MAX_ITER)
     if quick:  # coarse mesh, two of the default mode sequences
-        options = dataclasses.replace(QUICK, mode_sequences=QUICK_MODE_SEQUENCES)
+        options = dataclasses.replace(
+            QUICK, mode_sequences=QUICK_MODE_SEQUENCES, max_iter=min(QUICK.max_iter, MAX_ITER)
+        )
     result = solve(problem, options)
     summary = result.summary()
     reference, xp_constant, feasible = constant_speed_reference(problem)
@@ -63,6 +68,7 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool) -> dict[str, Any]:
         "options": {
             "formulation": str(options.formulation),
             "degree": options.degree,
+            "max_iter": options.max_iter,
             "intervals": options.intervals,
             "tol": options.tol,
             "verify_periods": options.verify_periods,
