@@ -485,7 +485,7 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
             if o.solver == "exact" and o.friction is FrictionLaw.COULOMB
             else "exact stick-slip: DOP853 Stribeck arcs with event location"
             if o.solver == "exact"
-            else "smoothed friction (Eqs. 14-15): Radau IIA order 5, rtol 1e-9"
+            else "smoothed friction (Eqs. 14-15): Radau IIA order 5, rtol 1e-8, atol 1e-10"
         ),
         "eta": o.eta,
         "eta_used": int(o.solver == "smoothed"),

@@ -52,8 +52,8 @@ A = _collocation_matrix(C)
 # Nodes of the extrapolating polynomial through the previous step's stages, with 0.
 _NODES = np.array([0.0, C[0], C[1], C[2]])
 
-RTOL = 1e-9
-ATOL = 1e-11
+RTOL = 1e-8
+ATOL = 1e-10
 NEWTON_MAXITER = 8
 MAX_FACTOR = 8.0
 MIN_FACTOR = 0.2
