@@ -110,5 +110,10 @@ def note(body: str) -> str:
     return f"#remark[{body}]\n"
 
 
+def xref(label: str, fallback: str = "elsewhere in the report") -> str:
+    """A reference to ``<label>`` that degrades to ``fallback`` text if it is absent."""
+    return f"#xref(<{label}>, fallback: [{text(fallback)}])"
+
+
 def paragraph(*parts: str) -> str:
     return " ".join(parts) + "\n\n"

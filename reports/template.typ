@@ -17,6 +17,12 @@
   fill: rgb("#f6dcdc"),
 )[*Failed in this build:* #what. #text(size: 0.9em)[#reason]]
 
+// A reference to another section's element that may be absent from this build
+// (custom section lists): the reference where it exists, the fallback text if not.
+#let xref(target, fallback: [elsewhere in the report]) = context {
+  if query(target).len() > 0 { ref(target) } else { fallback }
+}
+
 #let remark(body) = block(
   width: 100%,
   inset: 8pt,

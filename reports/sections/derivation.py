@@ -200,7 +200,7 @@ def build(ctx: BuildContext) -> Section:
             "The period alone rules out the labelled speed for the row"
             + ("s " if len(discriminates) > 1 else " ")
             + (" and ".join(f"{d:.2f}" for d in discriminates) or "(none)")
-            + "; the displacements decide the rest (@sec-table1).",
+            + f"; the displacements decide the rest ({markup.xref('sec-table1', 'Table 1 section')}).",
         )
     )
     checks = run_checks()

@@ -54,7 +54,7 @@ def build(ctx: BuildContext) -> Section:
             "histories use the paper's method (smoothed friction, $eta = 10^4$) unless the",
             "caption says otherwise"
             + (" (this quick build draws them with the exact solver)." if ctx.quick else "."),
-            "The maps (Figs. 9, 11, 13) are in @sec-maps.",
+            f"The maps (Figs. 9, 11, 13) are in {markup.xref('sec-maps', 'the maps section')}.",
         )
     ]
     numbers: dict[str, Any] = {"figures": {}}
