@@ -312,6 +312,37 @@ def stribeck_gain(
     }
 
 
+def stribeck_gain_by_plane(
+    coulomb, stribeck, *, at: dict[str, float] | None = None, variable: str = "Xp"
+) -> dict[str, dict[str, Any]]:
+    """Per plane of the maps (others at ``at``, default the basic dataset): the number of
+    working-region points (``Omega1 < Omega < min(Omega2, Omegamax)``), the median ratio
+    Stribeck / Coulomb there, the ratio of the maxima there, and the ratio of the maxima
+    over the whole plane (lift-off excluded) -- the colour-scale tops of Figs. 9 and 11."""
+    region = working_region(coulomb)
+    at = {**BASIC_POINT, **(at or {})}
+    out: dict[str, dict[str, Any]] = {}
+    for plane, fixed_dim in PLANES.items():
+        index = int(np.argmin(np.abs(coulomb[fixed_dim].values - at[fixed_dim])))
+        a = np.asarray(coulomb[variable].transpose("mu", "beta", "omega").values, dtype=float)
+        b = np.asarray(stribeck[variable].transpose("mu", "beta", "omega").values, dtype=float)
+        axis = ("mu", "beta", "omega").index(fixed_dim)
+        a, b, m = (np.take(arr, index, axis=axis) for arr in (a, b, region))
+        m = m & np.isfinite(a) & np.isfinite(b) & (a > 0)
+        key = ",".join(plane)
+        if not m.any():
+            out[key] = {"points": 0}
+            continue
+        out[key] = {
+            "fixed": {fixed_dim: float(coulomb[fixed_dim].values[index])},
+            "points": int(m.sum()),
+            "median_ratio": float(np.median(b[m] / a[m])),
+            "max_ratio_in_region": float(b[m].max() / a[m].max()),
+            "max_ratio_whole_plane": float(np.nanmax(b) / np.nanmax(a)),
+        }
+    return out
+
+
 def table1_omegas(mu: float = 0.4, beta: float = 0.3) -> np.ndarray:
     """The speeds of Table 1: 1.3, Omega2, 1.7, Omegamax (the paper's 1.59 and 1.94 unrounded)."""
     lim = limit_values(mu, beta, 1.0)
@@ -429,6 +460,7 @@ __all__ = [
     "plane_map",
     "select_plane",
     "stribeck_gain",
+    "stribeck_gain_by_plane",
     "table1_omegas",
     "working_region",
 ]

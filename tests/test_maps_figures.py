@@ -53,6 +53,10 @@ def test_stribeck_gives_higher_values_in_the_working_region(sweeps) -> None:
     gain = maps.stribeck_gain(coulomb, stribeck)
     assert gain["points"] > 20
     assert 1.1 < gain["median_ratio"] < 2.0 and gain["q25_ratio"] > 1.0
+    by_plane = maps.stribeck_gain_by_plane(coulomb, stribeck)
+    assert set(by_plane) == {"omega,beta", "mu,omega", "mu,beta"}
+    for stats in by_plane.values():
+        assert stats["points"] > 0 and stats["max_ratio_whole_plane"] > 1.0
 
 
 def test_fig_13_relative_differences_match_the_paper() -> None:
