@@ -246,6 +246,49 @@ def _gain_table(maps: Any, coulomb: Any, stribeck: Any, grid: str) -> tuple[str,
     return table, gains
 
 
+def _plane_gain_table(planes_gain: dict[str, dict[str, Any]], grid: str) -> str:
+    names = {
+        "omega,beta": "$(Omega, beta)$",
+        "mu,omega": "$(mu, Omega)$",
+        "mu,beta": "$(mu, beta)$",
+    }
+    pct = lambda ratio: markup.number(100 * (ratio - 1), 1)  # noqa: E731
+    rows = []
+    for variable, planes in planes_gain.items():
+        for plane, g in planes.items():
+            if not g.get("points"):
+                rows.append([f"${variable[0]}_p$", names.get(plane, plane), "", "0", "–", "–", "–"])
+                continue
+            fixed = ", ".join(f"{k} = {v:g}" for k, v in g["fixed"].items())
+            rows.append(
+                [
+                    f"${variable[0]}_p$",
+                    names.get(plane, plane),
+                    markup.text(fixed),
+                    str(g["points"]),
+                    pct(g["median_ratio"]),
+                    pct(g["max_ratio_in_region"]),
+                    pct(g["max_ratio_whole_plane"]),
+                ]
+            )
+    return markup.table(
+        [
+            "",
+            "plane",
+            "at",
+            "points",
+            "median gain [%]",
+            "gain of the maximum [%]",
+            "gain of the plane's maximum [%]",
+        ],
+        rows,
+        caption="The same per map plane (others at the basic dataset), in the working region "
+        '$Omega_1 < Omega < min(Omega_2, Omega_"max")$; the last column compares the '
+        f"maxima over the whole plane, the tops of the colour scales of Figs. 9 and 11 ({grid}).",
+        label="tab-stribeck-gain-planes",
+    )
+
+
 def build(ctx: BuildContext) -> Section:
     sweep = require("capsule.sweep", "SweepSpec", "run_sweep", "TABLE2_GRID")
     require("capsule.kernels", "KernelOptions")
@@ -343,16 +386,39 @@ def build(ctx: BuildContext) -> Section:
     gain_table, gains = _gain_table(maps, coulomb, stribeck, grid)
     numbers["stribeck_gain"] = gains
     out.append(gain_table)
+    by_plane = getattr(maps, "stribeck_gain_by_plane", None)
+    if callable(by_plane):
+        planes_gain = {v: by_plane(coulomb, stribeck, variable=v) for v in ("Xp", "Vp")}
+        numbers["stribeck_gain_by_plane"] = planes_gain
+        out.append(_plane_gain_table(planes_gain, grid))
+    else:
+        out.append(
+            ctx.unavailable(
+                "Stribeck gain per map plane",
+                "capsule.maps has no stribeck_gain_by_plane in this build",
+            )
+        )
     main_gain = gains.get("Xp, no backward", {})
     if main_gain.get("points"):
+        plane_tops = [
+            100 * (g["max_ratio_whole_plane"] - 1)
+            for g in numbers.get("stribeck_gain_by_plane", {}).get("Xp", {}).values()
+            if g.get("points")
+        ]
+        tops = (
+            f", and {markup.number(min(plane_tops), 0)}-{markup.number(max(plane_tops), 0)} % "
+            "for the maxima of the three map planes"
+            if plane_tops
+            else ""
+        )
         out.append(
             markup.paragraph(
                 "Pointwise, Stribeck friction raises $X_p$ by a median",
-                f"{markup.number(100 * (main_gain['median_ratio'] - 1), 0)} % over the working region",
-                '(quartiles in the table); the paper\'s "about 25%" matches',
-                "the gain of the largest values,",
-                f"{markup.number(100 * (main_gain['max_ratio'] - 1), 0)} % for $X_p$,",
-                "that is, what a comparison of the colour scales of Figs. 9 and 11 gives.",
+                f"{markup.number(100 * (main_gain['median_ratio'] - 1), 0)} % over the working",
+                'region (quartiles in the table). The paper\'s "about 25%" matches the gain of',
+                f"the largest values: {markup.number(100 * (main_gain['max_ratio'] - 1), 0)} % for",
+                f"$X_p$ over the cube{tops}, which is what comparing the colour scales of",
+                "Figs. 9 and 11 gives.",
             )
         )
     slice_mus = [m for m in SLICE_MUS if np.any(np.isclose(coulomb["mu"].values, m))]
