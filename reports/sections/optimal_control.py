@@ -31,6 +31,7 @@ CASES = {
     "stribeck2": {"mu": 0.4, "beta": 0.3, "friction": "stribeck", "delta": 2.0, "mean_speed": 1.7},
 }
 MAX_ITER = 400
+QUICK_UNVERIFIED = ("stribeck2",)
 QUICK_MODE_SEQUENCES = (("stick", "forward", "stick", "backward"), ("forward", "backward"))
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
 
@@ -39,7 +40,7 @@ def _array(values: Any) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=float).ravel()]
 
 
-def solve_case(problem_kwargs: dict[str, Any], quick: bool) -> dict[str, Any]:
+def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True) -> dict[str, Any]:
     """Solve one problem and return plain data (picklable; worker side)."""
     import numba
 
@@ -55,6 +56,7 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool) -> dict[str, Any]:
         options = dataclasses.replace(
             QUICK, mode_sequences=QUICK_MODE_SEQUENCES, max_iter=min(QUICK.max_iter, MAX_ITER)
         )
+    options = dataclasses.replace(options, verify=options.verify and verify)
     result = solve(problem, options)
     summary = result.summary()
     reference, xp_constant, feasible = constant_speed_reference(problem)
@@ -72,6 +74,7 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool) -> dict[str, Any]:
             "intervals": options.intervals,
             "tol": options.tol,
             "verify_periods": options.verify_periods,
+            "verify": options.verify,
         },
         "profiles": {
             name: _array(getattr(result, name))
@@ -92,11 +95,16 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool) -> dict[str, Any]:
     }
 
 
+def _verify(ctx: BuildContext, key: str) -> bool:
+    """``--quick`` skips the slow Stribeck verification (integrated arcs); the table says so."""
+    return not (ctx.quick and key in QUICK_UNVERIFIED)
+
+
 def prefetch(ctx: BuildContext) -> None:
     require("ocp.solve", "solve", "SolverOptions", "QUICK", "constant_speed_reference")
     require("ocp.problem", "RotorProblem")
     for key, kwargs in CASES.items():
-        ctx.submit(f"ocp:{key}", solve_case, kwargs, ctx.quick, lane="ocp")
+        ctx.submit(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key), lane="ocp")
 
 
 def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
@@ -147,7 +155,7 @@ def build(ctx: BuildContext) -> Section:
     require("ocp.solve", "solve")
     n = markup.number
     data = {
-        key: ctx.result(f"ocp:{key}", solve_case, kwargs, ctx.quick)
+        key: ctx.result(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key))
         for key, kwargs in CASES.items()
     }
     first = next(iter(data.values()))
@@ -185,7 +193,9 @@ def build(ctx: BuildContext) -> Section:
                 markup.scientific(s["min_normal_reaction"]),
                 n(s["Xp_constant_speed"], 4),
                 "–" if gain is None or not math.isfinite(gain) else f"×{n(gain, 3)}",
-                "passed" if passed else "*failed*",
+                ("passed" if passed else "*failed*")
+                if case["options"]["verify"]
+                else "not run (quick build)",
             ]
         )
         numbers[key] = {
