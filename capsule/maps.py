@@ -104,6 +104,11 @@ def select_plane(ds, plane: tuple[str, str], at: dict[str, float] | None = None)
     for dim in plane:
         if dim not in ds.dims:
             raise ValueError(f"the sweep has no {dim} axis; plane {','.join(plane)} needs one")
+        if ds.sizes[dim] < 2:
+            raise ValueError(
+                f"the sweep has a single {dim} value ({float(ds[dim].values.ravel()[0]):g}); "
+                f"plane {','.join(plane)} needs at least 2 values on the {dim} axis"
+            )
     sliced = ds.sel(selection, method="nearest") if selection else ds
     return sliced.transpose(plane[1], plane[0], ...), {
         d: float(sliced[d].values) for d in selection

@@ -361,7 +361,7 @@ def run_sweep(
         keep_parts: keep the parts folder after assembling the file.
         client: an existing ``distributed.Client`` to submit to (tests, notebooks).
     """
-    out = Path(out)
+    out = check_output_path(out)
     folder = parts_folder(out)
     _open_parts(spec, folder)
     todo = [i for i in range(spec.n_chunks) if _load_chunk(folder, i) is None]
@@ -412,6 +412,9 @@ def _client_results(client, spec: SweepSpec, todo: list[int]) -> Iterator[tuple[
 
 
 # --- assembly -----------------------------------------------------------------------
+
+SWEEP_TITLE_PREFIX = "capsule parameter map"
+SWEEP_REQUIRED_VARIABLES = ("Xp", "Vp", "regime")
 
 _VARIABLE_ATTRS = {
     "Xp": {
@@ -476,7 +479,7 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
     o = spec.options
     info = provenance()
     attrs: dict[str, Any] = {
-        "title": "capsule parameter map: displacement and velocity per period (Eq. 16)",
+        "title": f"{SWEEP_TITLE_PREFIX}: displacement and velocity per period (Eq. 16)",
         "model": str(info["model"]),
         "friction": o.friction.value,
         "solver": o.solver,
@@ -523,8 +526,41 @@ def open_sweep(path: str | os.PathLike):
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no such sweep file: {path}")
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
-        return ds.load()
+    if path.is_dir():
+        raise ValueError(f"{path} is a directory, not a sweep file")
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            dataset = ds.load()
+    except (OSError, ValueError) as exc:
+        # h5py raises OSError for non-HDF5 files; xarray raises ValueError for
+        # unreadable contents. Both mean: not a sweep file.
+        raise ValueError(f"{path} is not a NetCDF sweep file ({type(exc).__name__})") from None
+    missing = [name for name in SWEEP_REQUIRED_VARIABLES if name not in dataset.data_vars]
+    missing += [dim for dim in ("mu", "beta", "omega") if dim not in dataset.coords]
+    if missing or not str(dataset.attrs.get("title", "")).startswith(SWEEP_TITLE_PREFIX):
+        what = f"missing {', '.join(missing)}" if missing else "no capsule sweep title"
+        raise ValueError(f"{path} is not a capsule sweep file ({what})")
+    return dataset
+
+
+def check_output_path(out: str | os.PathLike) -> Path:
+    """Refuse an ``--out`` that cannot be written, before any computing.
+
+    Raises ValueError if ``out`` is a directory, its parent is a file, or the
+    parent exists but is not writable.
+    """
+    out = Path(out)
+    if out.is_dir():
+        raise ValueError(f"--out {out} is a directory; give a file name such as {out / 'sweep.nc'}")
+    parent = out.parent
+    for ancestor in (parent, *parent.parents):
+        if ancestor.exists():
+            if not ancestor.is_dir():
+                raise ValueError(f"--out {out}: {ancestor} is not a directory")
+            if not os.access(ancestor, os.W_OK):
+                raise ValueError(f"--out {out}: {ancestor} is not writable")
+            break
+    return out
 
 
 __all__ = [
@@ -533,6 +569,7 @@ __all__ = [
     "TABLE2_GRID",
     "SweepSpec",
     "assemble",
+    "check_output_path",
     "compute_chunk",
     "finished_chunks",
     "grid_from_strings",

@@ -101,3 +101,41 @@ def test_map_cli(sweeps, tmp_path, capsys) -> None:
     assert out.exists() and out.read_bytes().startswith(b"%PDF")
     assert main(["map", str(folder / "c.nc"), "--plane", "beta,mu", "--out", str(out)]) == 2
     assert "plane must be one of" in capsys.readouterr().err
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err
+    return err
+
+
+def test_map_of_a_file_that_is_not_netcdf_is_a_one_line_error(tmp_path, capsys) -> None:
+    junk = tmp_path / "passwd"
+    junk.write_text("root:x:0:0:root:/root:/bin/bash\n")
+    argv = ["map", str(junk), "--plane", "omega,beta", "--out", str(tmp_path / "x.pdf")]
+    assert main(argv) == 2
+    err = _one_line_error(capsys)
+    assert err.startswith("capsule map: error:") and "not a NetCDF sweep file" in err
+
+
+def test_map_of_a_netcdf_that_is_not_a_sweep_is_a_one_line_error(tmp_path, capsys) -> None:
+    import xarray as xr
+
+    other = tmp_path / "other.nc"
+    xr.Dataset({"T": ("x", np.arange(3.0))}, coords={"x": [0, 1, 2]}).to_netcdf(
+        other, engine="h5netcdf"
+    )
+    argv = ["map", str(other), "--out", str(tmp_path / "x.pdf")]
+    assert main(argv) == 2
+    err = _one_line_error(capsys)
+    assert "not a capsule sweep file" in err and "Xp" in err
+
+
+def test_map_on_a_single_valued_axis_names_the_axis(tmp_path, capsys) -> None:
+    sweep = tmp_path / "line.nc"
+    run_sweep(grid_from_strings(mu="0.4", beta="0.3", omega="1.0:2.0:0.5"), sweep, progress=False)
+    argv = ["map", str(sweep), "--plane", "omega,beta", "--out", str(tmp_path / "x.pdf")]
+    assert main(argv) == 2
+    err = _one_line_error(capsys)
+    assert "single beta value" in err
+    assert not (tmp_path / "x.pdf").exists()

@@ -139,3 +139,17 @@ def test_dask_local_cluster_gives_identical_results(tmp_path) -> None:
     xr.testing.assert_identical(local, remote)
     xr.testing.assert_identical(local, by_address)
     assert (tmp_path / "local.nc").read_bytes() == (tmp_path / "dask.nc").read_bytes()
+
+
+def test_cli_out_directory_is_refused_before_computing(tmp_path, capsys, monkeypatch) -> None:
+    import capsule.sweep
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the sweep ran although --out is a directory")
+
+    monkeypatch.setattr(capsule.sweep, "run_sweep", must_not_run)
+    argv = ["sweep", "--mu", "0.4", "--beta", "0.3", "--omega", "1.7", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("capsule sweep: error: --out") and "directory" in err
+    assert "\n" not in err

@@ -77,10 +77,11 @@ def _sweep(args: argparse.Namespace) -> int:
 
     from capsule.kernels import KernelOptions
     from capsule.results import Regime
-    from capsule.sweep import finished_chunks, grid_from_strings, run_sweep
+    from capsule.sweep import check_output_path, finished_chunks, grid_from_strings, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers must be >= 1")
+    check_output_path(args.out)  # before computing: a bad --out must not waste the sweep
     delta = args.delta
     if delta is None:
         delta = "2" if args.friction == "stribeck" else "0"
