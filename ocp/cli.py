@@ -72,6 +72,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="SEQ",
         help="mode sequence to search, e.g. stick,forward,stick,backward (repeatable)",
     )
+    p.add_argument(
+        "--extended-search",
+        action="store_true",
+        help="also try forward-backward and stick-forward-stick-forward sequences (slower)",
+    )
     p.add_argument("--quick", action="store_true", help="60 intervals, short verification")
     p.add_argument("--no-verify", action="store_true", help="skip the exact re-simulation")
     p.add_argument(
@@ -119,6 +124,10 @@ def options_from_args(args: argparse.Namespace):
     }
     if args.intervals is not None:
         changes["intervals"] = args.intervals
+    if args.extended_search:
+        from ocp.problem import EXTENDED_MODE_SEQUENCES
+
+        changes["mode_sequences"] = EXTENDED_MODE_SEQUENCES
     if args.modes:
         changes["mode_sequences"] = tuple(parse_mode_sequence(m) for m in args.modes)
     from dataclasses import replace

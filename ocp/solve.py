@@ -1,29 +1,49 @@
 """Solving the optimal rotor-speed problem: mode-sequence search, warm starts, checks.
 
-What converged, measured (basic dataset, 200 intervals, Radau degree 3, 2 shared cores):
+What converged, and why (basic dataset, 200 intervals, Radau degree 3, 2 shared cores):
 
-* **Exact multi-phase formulation** (``Formulation.EXACT``, default): stick / forward
-  slip / stick / backward slip phases with free durations, the non-smooth friction law
-  applied per phase, so every NLP function is smooth and no ``eta`` is needed. Each
-  mode sequence of ``DEFAULT_MODE_SEQUENCES`` is solved from the constant-speed steady
-  state (time origin at the start of its stick phase) and from the warm start if one is
-  given; the best converged candidate wins. The mode sequence is a discrete choice the
-  NLP cannot make by itself (a phase can shrink to zero duration but not appear), so it
-  is searched, not guessed. Solve times and iterations per stage are in ``stages``.
-* **Smoothed formulation** (``Formulation.SMOOTHED``, eta = 1e4): solved on the exact
-  optimum's mode-adapted mesh (switch times are mesh nodes, durations fixed) and
-  warm-started from it: a homotopy from the exact limit, not from small eta. Naive
-  eta-continuation on a uniform mesh (10 -> 1e4) puts the stiff stick/slip layer
-  (width ~ 1/eta in V) inside intervals; that is what failed on the prototype.
+* **Exact multi-phase formulation** (``Formulation.EXACT``, the default and the one that
+  converges reliably): stick / forward slip / stick / backward slip phases with free
+  durations; in each phase the non-smooth friction law is replaced by its smooth branch
+  (kinetic ``+-mu N / (1 + delta |V|)`` with a sign bound on ``V``, or ``V = 0`` with
+  ``|FX| <= mu N``), so every NLP function is smooth, no ``eta`` is needed and the
+  switch times are exact (free phase boundaries). Measured: every one of the 12 cases
+  (Coulomb and Stribeck delta = 2, w_max in {2, 3}, u_max in {1, 3, 10}) converged;
+  one sequence takes 0.5 to 3 s (30 to 150 IPOPT iterations); the fixed-rotor problem
+  reproduces the simulator's constant-speed Xp to 5e-8 (Coulomb).
+* **The mode sequence is searched**, not guessed: a phase can shrink to zero duration
+  but cannot appear, so each cyclic sequence of ``DEFAULT_MODE_SEQUENCES`` is solved from
+  the constant-speed steady state (time origin at the start of the matching phase;
+  alpha(0) free) and, given ``warm_start``, from that solution; the best converged
+  candidate is re-meshed (intervals in proportion to the optimal phase durations) and
+  re-solved. Optima of different sequences differ by up to 2 % (local optima), which is
+  why a single sequence is not enough.
+* **Smoothed formulation** (``Formulation.SMOOTHED``, eta = 1e4) is experimental: it is
+  solved on the exact optimum's mode-adapted mesh (durations fixed, switch times are
+  mesh nodes) from the exact solution with the stick velocity replaced by the creeping
+  velocity ``tan(pi FX / (2 mu N)) / eta``. Measured on the fixed-rotor problem: Coulomb
+  converged (Xp 0.755992 vs the smoothed simulator's 0.755943) in 19 to 741 iterations
+  depending on the starting mesh; Stribeck did not converge. The steepness
+  ``eta |dV|`` ~ 1e4 makes the Newton steps of IPOPT unreliable, as the prototype's
+  eta-continuation showed; the exact limit avoids the stiffness altogether.
 * **Rotor feasibility first**: ``N``, ``w`` and ``u`` depend on the rotor alone, so the
   OCP is feasible if and only if a periodic rotor profile meets ``N >= margin``,
-  ``0 <= w <= w_max``, ``|u| <= u_max`` (the box then moves in some mode sequence).
-  A small rotor-only NLP decides this before any friction is involved; when it is
-  infeasible the result says ``infeasible`` with IPOPT's message.
+  ``0 <= w <= w_max``, ``|u| <= u_max`` (the box then moves in some mode sequence). A
+  small rotor-only NLP decides this first; infeasible settings return
+  ``Status.INFEASIBLE`` with IPOPT's message (in ~0.1 s, not after a failed search).
 * **Monotone in the bounds**: given ``warm_start`` from a problem this one relaxes, its
-  solution is feasible here; the relaxed solve starts from it and the result is never
-  worse than it (if IPOPT lands on a worse local optimum, the warm start is kept and a
-  stage says so). ``solve_bounds_path`` runs a sequence of relaxations this way.
+  solution is feasible here; the relaxed solve starts from it as well as from the
+  constant-speed guesses and the result is never worse than it (if IPOPT lands on a
+  worse local optimum, the warm start is kept and a stage says so).
+  ``solve_bounds_path`` runs a chain of relaxations this way; ``solve_family`` continues
+  in ``mu``, ``beta`` or any field; ``solve_grid`` / ``grid_dataset`` run independent
+  OCPs on a ``dask.distributed`` client (``capsule.sweep`` is specific to the simulation
+  kernels, so it is not used here).
+* **Verification** (``ocp.verify``) re-simulates every optimum exactly. Periodic orbits
+  without stick (forward-backward) can fail it from rest: measured for Stribeck,
+  w_max = 3, u_max = 10, the best orbit (Xp = 1.944) is not the motion reached from
+  rest (1.681 after 12 periods); ``prefer_verified`` then reports the best candidate
+  that passes (Xp = 1.928, stick-forward-stick-backward).
 """
 
 from __future__ import annotations

@@ -52,13 +52,20 @@ def test_constraints_hold_on_the_profile(basic_optimum):
     # FX and N on the grid are the derivation's forces of the profile
     fx, n = numpy_functions()["forces"](r.alpha, r.w, r.u, p.beta)
     assert np.allclose(r.FX, fx) and np.allclose(r.N, n)
-    # the period mean of FX vanishes for a periodic rotor (why the problem is bounded)
-    fine = np.linspace(0.0, r.T, 20001)
-    alpha = np.interp(fine, r.tau, r.alpha)
-    w = np.interp(fine, r.tau, r.w)
-    # FX = beta d/dtau[w (sin a - cos a)]: integral over the period is zero
-    antiderivative = p.beta * w * (np.sin(alpha) - np.cos(alpha))
-    assert antiderivative[-1] - antiderivative[0] == pytest.approx(0.0, abs=1e-6)
+    # The period mean of FX vanishes for a periodic rotor (why the problem is bounded):
+    # integrate the derivation's FX over the replayed piecewise-quadratic rotor profile.
+    forces = numpy_functions()["forces"]
+    a, w = r.alpha[0], r.w[0]
+    integral = 0.0
+    s = np.linspace(0.0, 1.0, 201)
+    for i, ui in enumerate(r.u_intervals):
+        h = r.knots[i + 1] - r.knots[i]
+        t = s * h
+        fx_t = forces(a + w * t + 0.5 * ui * t * t, w + ui * t, ui + 0 * t, p.beta)[0]
+        integral += np.sum(0.5 * (fx_t[1:] + fx_t[:-1]) * np.diff(t))
+        a, w = a + w * h + 0.5 * ui * h * h, w + ui * h
+    assert abs(integral) / r.T < 1e-6
+    assert np.max(np.abs(r.FX)) > 0.5  # while FX itself is large
 
 
 def test_cli_json_and_netcdf(tmp_path, capsys):
