@@ -49,7 +49,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     register_all(sub)
     for entry in sorted(entry_points(group="capsule.commands"), key=lambda e: e.name):
-        entry.load()(sub)
+        # A broken optional layer (ocp, reports) must not take the other commands down.
+        try:
+            register_entry = entry.load()
+        except Exception as error:
+            print(f"capsule: command {entry.name!r} unavailable: {error}", file=sys.stderr)
+            continue
+        register_entry(sub)
     return parser
 
 

@@ -13,36 +13,41 @@ import numpy as np
 from capsule.parameters import check_range
 from derivation.model import LIMIT_NAMES, numpy_functions
 
+_NO_SOLUTION = {
+    "omega1": "no speed starts the motion",
+    "omega2": "mu >= 1: static friction always holds the backward force, no backward slip at any speed",
+    "beta1": "the propelling force cannot overcome friction at this speed for any beta",
+    "beta2": "no backward slip at this speed for any beta",
+    "beta_max": "no lift-off at this speed for any beta (sqrt(2) Omega^2 <= 2)",
+}
+
 
 def characteristic_limits(mu: float, beta: float, omega: float | None = None) -> dict[str, object]:
-    """``omega1, omega2, omega_max`` for ``(mu, beta)``; with ``omega`` also ``beta1, beta2, beta_max``.
+    """Limits of the working region (paper, Eqs. 11-12), dimensionless.
 
-    Where a condition has no solution the value is ``None`` and ``<name>_reason`` says why.
+    Returns ``omega1, omega2, omega_max`` for ``(mu, beta)``, and with ``omega`` also
+    ``beta1, beta2, beta_max``. Where a condition has no solution the value is ``None``
+    and ``<name>_reason`` says why. Frictionless (``mu = 0``): every speed and mass
+    ratio moves the box and slips it backward, so ``omega1 = omega2 = beta1 = beta2 = 0``.
     """
     mu = check_range("mu", mu, low=0.0)
     beta = check_range("beta", beta, low=0.0, low_inclusive=False)
     if omega is not None:
         omega = check_range("omega", omega, low=0.0, low_inclusive=False)
+    # numpy scalars, so that 1/(mu - 1) at mu = 1 is inf/nan rather than ZeroDivisionError.
+    args = (np.float64(mu), np.float64(beta), np.float64(1.0 if omega is None else omega))
     with np.errstate(all="ignore"):
-        raw = numpy_functions()["limits"](mu, beta, 1.0 if omega is None else omega)
+        raw = numpy_functions()["limits"](*args)
     values = dict(zip(LIMIT_NAMES, (float(v) for v in raw), strict=True))
-    reasons = {
-        "omega2": "mu >= 1: static friction always holds the backward force, no backward slip at any speed",
-        "beta1": "the propelling force cannot overcome friction at this speed for any beta",
-        "beta2": "no backward slip at this speed for any beta",
-        "beta_max": "no lift-off at this speed for any beta (sqrt(2) Omega^2 <= 2)",
-    }
-    if omega is None:
-        values = {k: v for k, v in values.items() if k.startswith("omega")}
+    names = LIMIT_NAMES if omega is not None else ("omega1", "omega2", "omega_max")
     result: dict[str, object] = {}
-    for name, value in values.items():
-        if math.isfinite(value) and value > 0:
-            result[name] = value
-        elif name == "omega1" and mu == 0:
-            result[name] = 0.0  # frictionless: any speed moves the box
-        elif name == "beta1" and mu == 0:
+    for name in names:
+        value = values[name]
+        if mu == 0.0 and name in ("omega1", "omega2", "beta1", "beta2"):
             result[name] = 0.0
+        elif math.isfinite(value) and value > 0:
+            result[name] = value
         else:
             result[name] = None
-            result[f"{name}_reason"] = reasons.get(name, "no solution")
+            result[f"{name}_reason"] = _NO_SOLUTION[name]
     return result

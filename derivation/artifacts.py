@@ -70,8 +70,11 @@ def latex_document(checks: list[Check]) -> str:
     return "\n".join(lines)
 
 
-def write_artifacts(out_dir: Path) -> list[Check]:
-    """Write ``equations.tex`` and ``derivation.json`` to ``out_dir``; return the checks."""
+def write_artifacts(out_dir: Path, provenance: dict[str, object] | None = None) -> list[Check]:
+    """Write ``equations.tex`` and ``derivation.json`` to ``out_dir``; return the checks.
+
+    ``provenance`` (package version, git commit, ...) is recorded in the JSON.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     checks = run_checks()
     (out_dir / "equations.tex").write_text(latex_document(checks))
@@ -86,6 +89,8 @@ def write_artifacts(out_dir: Path) -> list[Check]:
         "equations_text": {name: str(expr) for name, expr in equations().items()},
         "generated_sources": {name: src.source for name, src in model_sources().items()},
         "checks": [c.__dict__ for c in checks],
+        "provenance": provenance or {},
     }
-    (out_dir / "derivation.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+    text = json.dumps(data, indent=2, sort_keys=True, allow_nan=False)
+    (out_dir / "derivation.json").write_text(text + "\n")
     return checks

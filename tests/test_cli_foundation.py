@@ -40,6 +40,26 @@ def test_limits_without_solution_are_null_with_reason(capsys: pytest.CaptureFixt
     assert data["beta2"] is None and data["beta2_reason"]
 
 
+@pytest.mark.parametrize("mu", ["1", "1.0"])
+def test_limits_at_unit_friction_is_null_not_a_crash(
+    mu: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """mu = 1 is the edge of the paper's grid (Table 2): Omega2 -> infinity (Eq. 11)."""
+    assert main(["limits", "--mu", mu, "--beta", "0.3", "--omega", "1.7", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["omega2"] is None and "mu >= 1" in data["omega2_reason"]
+    assert data["beta2"] is None
+    assert data["omega1"] == pytest.approx(math.sqrt(1.6 / (math.sqrt(2) * 2 * 0.3)), rel=1e-13)
+
+
+def test_frictionless_limits_are_zero(capsys: pytest.CaptureFixture[str]) -> None:
+    """mu = 0: any speed moves the box and slips it backward (Eq. 11 gives 0)."""
+    assert main(["limits", "--mu", "0", "--beta", "0.3", "--omega", "1.7", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["omega1"] == data["omega2"] == data["beta1"] == data["beta2"] == 0.0
+    assert data["omega_max"] == pytest.approx(math.sqrt(1.6 / (math.sqrt(2) * 0.3)), rel=1e-13)
+
+
 def test_limits_without_omega_has_only_speeds(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["limits", "--mu", "0.4", "--beta", "0.3", "--json"]) == 0
     assert set(json.loads(capsys.readouterr().out)) == {"omega1", "omega2", "omega_max"}

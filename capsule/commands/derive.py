@@ -16,10 +16,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _derive(args: argparse.Namespace) -> int:
+    from capsule.provenance import provenance
     from derivation.artifacts import write_artifacts
     from derivation.checks import format_table
 
-    checks = write_artifacts(Path(args.out))
+    checks = write_artifacts(Path(args.out), provenance())
     if args.json:
         print(to_json({"out": str(args.out), "checks": [c.__dict__ for c in checks]}))
     else:
