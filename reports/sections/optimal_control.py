@@ -241,6 +241,21 @@ def build(ctx: BuildContext) -> Section:
             f"{len(s['stages'])} stages; IPOPT: {markup.text(s['message'])}.\n"
         )
     out.append("".join(details) + "\n")
+    for key, case in data.items():
+        s = case["summary"]
+        xp, replay, rest = s["Xp"], s["Xp_verified"], s["Xp_verified_from_rest"]
+        if None in (xp, replay, rest) or not all(map(math.isfinite, (xp, replay, rest))):
+            continue
+        if abs(replay - xp) <= 0.01 * abs(xp) < abs(rest - xp):
+            out.append(
+                markup.paragraph(
+                    f"{markup.text(CASE_NAMES[key])}: replayed from the OCP's own initial state the",
+                    f"optimal control gives $X_p = {n(replay, 4)}$, within 1 % of the optimum; started",
+                    f"from rest, the last of {case['options']['verify_periods']} simulated periods gives",
+                    f"$X_p = {n(rest, 4)}$: within that time the box does not reach the optimal",
+                    "periodic motion from rest, and the verification, which requires both, fails.",
+                )
+            )
     out.append(
         ctx.figure(
             _profile_figure(data),
