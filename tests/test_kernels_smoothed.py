@@ -58,3 +58,27 @@ def test_smoothed_tends_to_exact_as_eta_grows() -> None:
         for eta in (1e2, 1e3, 1e4, 1e5)
     ]
     assert all(b < 0.5 * a for a, b in itertools.pairwise(gaps)), gaps
+
+
+# Omega2 = 1.5856 at mu = 0.4, beta = 0.3 (capsule.limits): below it the exact solver never
+# slips backward; the smoothed law creeps backward near FX = -mu N (V ~ -0.002 at 1.55), which
+# is stick, not slip (capsule.solvers.creep). Above Omega2 both slip backward.
+CREEP_CASES = [(1.3, Regime.FORWARD), (1.55, Regime.FORWARD), (1.7, Regime.FORWARD_BACKWARD)]
+
+
+def test_smoothed_creep_is_not_backward_slip_in_simulate_and_kernels() -> None:
+    from capsule.limits import characteristic_limits
+
+    omega2 = characteristic_limits(0.4, 0.3)["omega2"]
+    assert CREEP_CASES[1][0] < omega2 < CREEP_CASES[2][0]
+    omegas = np.array([om for om, _ in CREEP_CASES])
+    for solver in ("exact", "smoothed"):
+        got = compute_points(0.4, 0.3, omegas, KernelOptions(solver=solver))
+        for j, (omega, expected) in enumerate(CREEP_CASES):
+            ref = simulate(Parameters(omega=omega), solver=solver, record=False)
+            assert ref.regime is expected, (solver, omega, ref.regime)
+            assert got["regime"][j] == REGIME_CODES[expected], (solver, omega)
+            if expected is Regime.FORWARD:
+                assert ref.backward_fraction == 0.0
+            else:
+                assert ref.backward_fraction > 0.1  # exact: 0.2485 at Omega = 1.7

@@ -13,8 +13,9 @@ formula ``(gamma0/h - J)^-1 (f_n + sum e_i Z_i / h)`` with scipy's weights ``e_i
 rejected step re-filters its estimate once; Newton starts from the previous step's
 collocation polynomial. Steps land exactly on period boundaries.
 
-Stick, forward and backward fractions use the simulator's convention: ``|V| <= 10 / eta``
-is stick (``capsule.solvers.smoothed.SmoothedSolver.stick_velocity``).
+Stick, forward and backward fractions use the simulator's rule, the same function
+``capsule.solvers.creep.motion_mode`` jitted: stick (creep) when ``|FX| <= mu N`` and ``|V|``
+is within a multiple of the quasi-static creep speed ``tan(pi |FX| / (2 mu N)) / eta``.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ import math
 import numba
 import numpy as np
 
+from capsule.kernels.model import forces
+from capsule.solvers import creep
 from derivation.model import numpy_functions
 
 _generated = numpy_functions()
@@ -57,7 +60,9 @@ ATOL = 1e-10
 NEWTON_MAXITER = 8
 MAX_FACTOR = 8.0
 MIN_FACTOR = 0.2
-STICK_VELOCITY_ETA = 10.0  # |V| <= 10 / eta counts as stick (the simulator's convention)
+motion_mode = numba.njit(cache=False)(creep.motion_mode)
+CLASSIFY_SAMPLES_PER_PERIOD = 2000
+"""Mode samples per period in the measured window, as ``SmoothedOptions.samples_per_period``."""
 STEADY_TOLERANCE = 1e-7  # as the simulator's smoothed default
 
 
@@ -127,9 +132,8 @@ def integrate(
     """Integrate from ``t`` to ``t_end``: ``(X, V, next step, ok)``.
 
     ``stats`` accumulates over ``[stats[0], stats[1]]``: ``stats[2]`` stick time,
-    ``stats[3]`` forward time, ``stats[4]`` backward time (``|V| <= 10/eta`` is stick).
+    ``stats[3]`` forward time, ``stats[4]`` backward time (``creep.motion_mode``).
     """
-    v_stick = STICK_VELOCITY_ETA / eta
     zv = np.zeros(3)
     zv_prev = np.zeros(3)
     vs = np.empty(3)
@@ -221,7 +225,7 @@ def integrate(
         w0, w1 = stats[0], stats[1]
         a, b = max(t, w0), min(t_new, w1)
         if b > a:
-            _classify(t, t_new, v, v_new, a, b, v_stick, stats)
+            _classify(t, t_new, v, v_new, a, b, omega, alpha0, mu, beta, eta, stats)
         t, x, v = t_new, x_new, v_new
         f_n, j_n = fs[2], js[2]
         zv_prev[:] = zv
@@ -237,29 +241,24 @@ def integrate(
 
 
 @numba.njit(cache=False)
-def _classify(t0, t1, v0, v1, a, b, v_stick, stats):
-    """Split ``[a, b]`` of a step by the stick band ``|V| <= v_stick`` (linear in time)."""
-    # Breakpoints where the linear interpolant crosses +-v_stick.
-    pts = np.empty(4)
-    pts[0] = a
-    n = 1
+def _classify(t0, t1, v0, v1, a, b, omega, alpha0, mu, beta, eta, stats):
+    """Add ``[a, b]`` of a step to the stick / forward / backward times of ``stats``.
+
+    The piece is cut into sub-intervals of at most ``tau_p / CLASSIFY_SAMPLES_PER_PERIOD``,
+    each classified at its midpoint by ``motion_mode`` (``V`` linear over the step).
+    """
+    period = 2.0 * math.pi / omega
+    n = max(1, math.ceil((b - a) * CLASSIFY_SAMPLES_PER_PERIOD / period))
+    length = (b - a) / n
     dv = v1 - v0
-    for level in (-v_stick, v_stick):
-        if dv != 0.0:
-            s = t0 + (level - v0) / dv * (t1 - t0)
-            if a < s < b:
-                pts[n] = s
-                n += 1
-    pts[n] = b
-    n += 1
-    seg = np.sort(pts[:n])
-    for i in range(n - 1):
-        mid = 0.5 * (seg[i] + seg[i + 1])
+    for i in range(n):
+        mid = a + (i + 0.5) * length
         vm = v0 + (mid - t0) / (t1 - t0) * dv
-        length = seg[i + 1] - seg[i]
-        if vm > v_stick:
+        fx, normal = forces(alpha0 + omega * mid, omega, 0.0, beta)
+        mode = motion_mode(vm, fx, normal, mu, eta)
+        if mode == creep.FORWARD:
             stats[3] += length
-        elif vm < -v_stick:
+        elif mode == creep.BACKWARD:
             stats[4] += length
         else:
             stats[2] += length

@@ -7,7 +7,9 @@ stiff-switching method (LSODA, default) or Radau is used. The default tolerances
 ``eta = 1e4`` (measured: tests and ``benchmarks/``).
 
 The smoothed laws never stick (``V = 0`` carries zero friction); for the mode fractions
-a velocity ``|V| <= stick_velocity`` (default ``10 / eta``) counts as stick.
+a sample counts as stick (creep) by ``capsule.solvers.creep.motion_mode``: static friction
+could hold it (``|FX| <= mu N``) and ``|V|`` is within a multiple of the quasi-static creep
+speed ``tan(pi |FX| / (2 mu N)) / eta``. The sweep kernel uses the same function.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from capsule.solvers.creep import BACKWARD, FORWARD, STICK, motion_mode
 from capsule.solvers.drive import Drive
 
 
@@ -27,7 +30,8 @@ class SmoothedOptions:
 
     method: ``Radau``, ``LSODA`` or ``BDF`` (stiff-capable scipy methods).
     rtol, atol: integrator tolerances.
-    stick_velocity: ``|V|`` counted as stick in the mode fractions; ``None`` is ``10/eta``.
+    stick_velocity: a fixed ``|V|`` stick band for the mode fractions instead of the creep
+        rule (``None``, default: ``capsule.solvers.creep.motion_mode``).
     samples_per_period: samples used for fractions and histories.
     """
 
@@ -53,10 +57,22 @@ class SmoothedSolver:
         self.drive = drive
         self.options = options or SmoothedOptions()
 
-    @property
-    def stick_velocity(self) -> float:
-        v = self.options.stick_velocity
-        return 10.0 / self.drive.params.eta if v is None else v
+    def modes(self, tau: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """Stick (0) / forward (+1) / backward (-1) of each sample (``motion_mode``)."""
+        fixed = self.options.stick_velocity
+        if fixed is not None:
+            return np.where(np.abs(velocity) <= fixed, STICK, np.sign(velocity)).astype(int)
+        fx, normal = self.drive.forces(np.asarray(tau, dtype=float))
+        fx = np.broadcast_to(fx, np.shape(tau))
+        normal = np.broadcast_to(normal, np.shape(tau))
+        mu, eta = self.drive.params.mu, self.drive.params.eta
+        return np.array(
+            [
+                motion_mode(float(v), float(f), float(n), mu, eta)
+                for v, f, n in zip(velocity, fx, normal, strict=True)
+            ],
+            dtype=int,
+        )
 
     def _rhs(self):
         drive = self.drive
@@ -109,11 +125,10 @@ class SmoothedSolver:
         if t.size < 2:
             return math.nan, math.nan, math.nan
         w = np.diff(t)
-        mid = 0.5 * (v[:-1] + v[1:])
+        mode = self.modes(0.5 * (t[:-1] + t[1:]), 0.5 * (v[:-1] + v[1:]))
         total = stop - start
-        vs = self.stick_velocity
         return (
-            float(w[np.abs(mid) <= vs].sum() / total),
-            float(w[mid > vs].sum() / total),
-            float(w[mid < -vs].sum() / total),
+            float(w[mode == STICK].sum() / total),
+            float(w[mode == FORWARD].sum() / total),
+            float(w[mode == BACKWARD].sum() / total),
         )
