@@ -1,0 +1,17 @@
+"""Optimal rotor-speed profiles for the capsule robot (issue 5).
+
+* ``ocp.problem`` -- what: ``RotorProblem`` (frozen, validated), ``Mode``, ``Formulation``.
+* ``ocp.transcription`` -- how: multi-phase Radau collocation (``Transcription``).
+* ``ocp.solve`` -- solving: ``solve``, ``solve_fixed_rotor``, ``solve_family``,
+  ``solve_bounds_path``, ``solve_grid``, ``grid_dataset``; ``SolverOptions``, ``QUICK``.
+* ``ocp.result`` -- ``OcpResult`` with ``Status`` and ``Verification``.
+* ``ocp.verify`` -- exact re-simulation of an optimum.
+* ``ocp.plots``, ``ocp.cli`` -- figure, ``capsule ocp`` and its NetCDF file.
+
+Example::
+
+    from ocp.problem import RotorProblem
+    from ocp.solve import solve
+    result = solve(RotorProblem(w_max=2.0, u_max=3.0))
+    print(result.status, result.Xp, result.verification.passed)
+"""
