@@ -7,11 +7,14 @@ Constants: ``mu = 0.4``, ``beta = 0.3`` (paper, Eq. 8), Coulomb friction, rotor 
 States: ``X, V`` (box position, velocity), ``alpha, w`` (rotor angle, speed);
 control ``u = alpha''``, piecewise constant on 80 Radau collocation intervals.
 
-Run: ``MPLBACKEND=Agg python examples/ocp_basic.py`` (about 10 s); writes
-``ocp_basic.png`` next to the current directory's files.
+Run: ``MPLBACKEND=Agg python examples/ocp_basic.py`` (a few seconds); writes
+``ocp_basic.png`` in the current directory. With ``CAPSULE_EXAMPLES_SMALL=1`` (the
+examples smoke test) it uses 40 intervals.
 """
 
 from __future__ import annotations
+
+import os
 
 from ocp.plots import plot_result
 from ocp.problem import RotorProblem
@@ -20,8 +23,9 @@ from ocp.solve import SolverOptions, solve
 
 def main() -> None:
     problem = RotorProblem(mu=0.4, beta=0.3, mean_speed=1.7, w_max=2.0, u_max=3.0)
+    intervals = 40 if os.environ.get("CAPSULE_EXAMPLES_SMALL") else 80
     options = SolverOptions(
-        intervals=80, mode_sequences=(("stick", "forward", "stick", "backward"),)
+        intervals=intervals, mode_sequences=(("stick", "forward", "stick", "backward"),)
     )
     result = solve(problem, options)
     summary = result.summary()
