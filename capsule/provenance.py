@@ -1,20 +1,22 @@
 """Provenance of result files: package version, git commit, model name.
 
-``provenance()`` never fails: outside a git checkout the commit is ``"unknown"``.
+``provenance()`` never fails: outside a git checkout the commit is ``"unknown"`` and
+``dirty`` is ``None`` (unknown).
 """
 
 from __future__ import annotations
 
 import subprocess
-from functools import cache
 from pathlib import Path
 
 MODEL_NAME = "capsule-rigid-box-two-counter-rotating-particles (Starosta & Fritzkowski 2025)"
 
 
-@cache
 def git_commit(path: str | None = None) -> str:
-    """``git rev-parse HEAD`` of the source tree holding this package, or ``"unknown"``."""
+    """``git rev-parse HEAD`` of the source tree holding this package, or ``"unknown"``.
+
+    Not cached: a long session (notebook, Dask worker) may see new commits.
+    """
     where = Path(path) if path else Path(__file__).resolve().parent
     try:
         out = subprocess.run(
@@ -34,11 +36,14 @@ def git_commit(path: str | None = None) -> str:
 
 
 def git_dirty(path: str | None = None) -> bool | None:
-    """Whether the source tree has uncommitted changes (None if unknown)."""
+    """Whether ``git status --porcelain`` of the source tree is non-empty (None if unknown).
+
+    Untracked files count: a new, uncommitted module can change the results too.
+    """
     where = Path(path) if path else Path(__file__).resolve().parent
     try:
         out = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            ["git", "status", "--porcelain"],
             cwd=where,
             capture_output=True,
             text=True,
@@ -50,13 +55,19 @@ def git_dirty(path: str | None = None) -> bool | None:
     return None if out.returncode != 0 else bool(out.stdout.strip())
 
 
-def provenance() -> dict[str, object]:
-    """``{"package", "version", "commit", "model"}`` for result files."""
+def provenance(path: str | None = None) -> dict[str, object]:
+    """``{"package", "version", "commit", "dirty", "model"}`` for result files.
+
+    ``path``: a directory inside the source tree (default: this package's). ``dirty`` is
+    True when the checkout has uncommitted changes (the commit alone does not reproduce
+    the result), False when clean and None outside a git checkout.
+    """
     from capsule import __version__
 
     return {
         "package": "capsule",
         "version": __version__,
-        "commit": git_commit(),
+        "commit": git_commit(path),
+        "dirty": git_dirty(path),
         "model": MODEL_NAME,
     }

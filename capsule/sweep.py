@@ -423,8 +423,8 @@ _VARIABLE_ATTRS = {
     },
     "Vp": {"long_name": "average velocity per period Xp / tau_p (Eq. 16)", "units": "r omega0"},
     "stick_fraction": {"long_name": "fraction of the measured period in stick", "units": "1"},
-    "steady": {"long_name": "the measured period is the periodic steady state"},
-    "failed": {"long_name": "the solver failed at this point (measures are NaN)"},
+    "steady": {"long_name": "the measured period is the periodic steady state", "units": "1"},
+    "failed": {"long_name": "the solver failed at this point (measures are NaN)", "units": "1"},
     "min_normal_reaction": {
         "long_name": "minimum normal reaction N / (M g) (Eq. 9b)",
         "units": "1",
@@ -437,6 +437,18 @@ _VARIABLE_ATTRS = {
         "long_name": "average velocity in the periodic steady state",
         "units": "r omega0",
     },
+}
+
+
+_COORDINATE_ATTRS = {
+    "mu": {"long_name": "friction coefficient mu", "units": "1"},
+    "beta": {"long_name": "mass ratio beta = m / M", "units": "1"},
+    "omega": {
+        "long_name": "rotor speed Omega = omega / omega0, omega0 = sqrt(g / r)",
+        "units": "1",
+    },
+    "delta": {"long_name": "Stribeck decay delta (Eq. 15)", "units": "1 / (r omega0)"},
+    "alpha0": {"long_name": "initial rotor angle alpha0", "units": "rad"},
 }
 
 
@@ -466,9 +478,10 @@ def _dataset(spec: SweepSpec, merged: dict[str, np.ndarray], xr):
                 "long_name": "motion regime over the measured period (-1: solver failed)",
                 "flag_values": np.array([c for _, c in codes], dtype=np.int8),
                 "flag_meanings": " ".join(r.value for r, _ in codes),
+                "units": "1",
             }
         data_vars[name] = (spec.dims, values, attrs)
-    coords = {n: (n, spec.axes[n]) for n in spec.dims}
+    coords = {n: (n, spec.axes[n], dict(_COORDINATE_ATTRS.get(n, {}))) for n in spec.dims}
     return xr.Dataset(data_vars, coords=coords, attrs=dataset_attrs(spec))
 
 
@@ -496,7 +509,12 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
         "x0": o.x0,
         "v0": o.v0,
         "steady_values": int(o.steady_values),
+        # The keys of capsule.provenance.provenance() (NetCDF has no bool/None: "dirty" is
+        # "true", "false" or "unknown"), plus the older names examples/ and tests read.
         "package": str(info["package"]),
+        "version": str(info["version"]),
+        "commit": str(info["commit"]),
+        "dirty": {True: "true", False: "false"}.get(info["dirty"], "unknown"),
         "package_version": str(info["version"]),
         "git_commit": str(info["commit"]),
         "lift_off": "min N < -1e-9: Xp, Vp, stick_fraction NaN, regime lift_off",

@@ -153,3 +153,38 @@ def test_cli_out_directory_is_refused_before_computing(tmp_path, capsys, monkeyp
     err = capsys.readouterr().err.strip()
     assert err.startswith("capsule sweep: error: --out") and "directory" in err
     assert "\n" not in err
+
+
+def test_provenance_dirty_flag_and_outside_a_checkout(tmp_path) -> None:
+    import subprocess
+
+    from capsule.provenance import provenance
+
+    outside = provenance(str(tmp_path))  # not a git checkout: never fails
+    assert outside["commit"] == "unknown" and outside["dirty"] is None
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false"]
+    subprocess.run([*git, "init", "-q"], cwd=tmp_path, check=True)
+    (tmp_path / "a.txt").write_text("a\n")
+    subprocess.run([*git, "add", "a.txt"], cwd=tmp_path, check=True)
+    subprocess.run([*git, "commit", "-qm", "a"], cwd=tmp_path, check=True)
+    clean = provenance(str(tmp_path))
+    assert len(clean["commit"]) == 40 and clean["dirty"] is False
+    (tmp_path / "a.txt").write_text("b\n")
+    assert provenance(str(tmp_path))["dirty"] is True
+
+
+def test_netcdf_records_the_provenance_keys_and_units(tmp_path) -> None:
+    from capsule.provenance import provenance
+
+    out = tmp_path / "map.nc"
+    run_sweep(_small_spec(), out, progress=False)
+    ds = open_sweep(out)
+    info = provenance()
+    assert set(info) <= set(ds.attrs)
+    assert ds.attrs["commit"] == info["commit"] and ds.attrs["version"] == info["version"]
+    assert ds.attrs["dirty"] == {True: "true", False: "false", None: "unknown"}[info["dirty"]]
+    for name in ("mu", "beta", "omega"):
+        assert ds[name].attrs["units"] == "1" and ds[name].attrs["long_name"]
+    for name in ds.data_vars:
+        assert "units" in ds[name].attrs and ds[name].attrs["long_name"], name
+    assert ds["Xp"].attrs["units"] == "r"
