@@ -7,10 +7,12 @@ What converged, and why (basic dataset, 200 intervals, Radau degree 3, 2 shared 
   durations; in each phase the non-smooth friction law is replaced by its smooth branch
   (kinetic ``+-mu N / (1 + delta |V|)`` with a sign bound on ``V``, or ``V = 0`` with
   ``|FX| <= mu N``), so every NLP function is smooth, no ``eta`` is needed and the
-  switch times are exact (free phase boundaries). Measured: every one of the 12 cases
-  (Coulomb and Stribeck delta = 2, w_max in {2, 3}, u_max in {1, 3, 10}) converged;
-  one sequence takes 0.5 to 3 s (30 to 150 IPOPT iterations); the fixed-rotor problem
-  reproduces the simulator's constant-speed Xp to 5e-8 (Coulomb).
+  switch times are exact (free phase boundaries). Measured (``capsule ocp --friction
+  F --w-max W --u-max U --json``): all 12 cases (Coulomb and Stribeck delta = 2,
+  w_max in {2, 3}, u_max in {1, 3, 10}) converged, the whole search in 2.7 to 7.8 s
+  (one sequence: 0.5 to 3 s, 30 to 150 IPOPT iterations); the optima are monotone in
+  both bounds; the fixed-rotor problem reproduces the simulator's constant-speed Xp to
+  5e-8 (Coulomb).
 * **The mode sequence is searched**, not guessed: a phase can shrink to zero duration
   but cannot appear, so each cyclic sequence of ``DEFAULT_MODE_SEQUENCES`` is solved from
   the constant-speed steady state (time origin at the start of the matching phase;
@@ -41,9 +43,10 @@ What converged, and why (basic dataset, 200 intervals, Radau degree 3, 2 shared 
   kernels, so it is not used here).
 * **Verification** (``ocp.verify``) re-simulates every optimum exactly. Periodic orbits
   without stick (forward-backward) can fail it from rest: measured for Stribeck,
-  w_max = 3, u_max = 10, the best orbit (Xp = 1.944) is not the motion reached from
-  rest (1.681 after 12 periods); ``prefer_verified`` then reports the best candidate
-  that passes (Xp = 1.928, stick-forward-stick-backward).
+  w_max = 3, u_max = 10, the best orbit (Xp = 1.944, stick-forward-backward with a
+  vanished stick) is not the motion reached from rest (1.677 after 12 periods);
+  ``prefer_verified`` then reports the best candidate that passes (Xp = 1.928,
+  stick-forward-stick-backward; u_max = 3: 1.922 rejected, 1.908 verified).
 """
 
 from __future__ import annotations
