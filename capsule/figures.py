@@ -209,11 +209,12 @@ def fig_4(beta: float = 0.3, mu_max: float = 1.0, omega_top: float = 4.0) -> Fig
 
 
 def _friction_ratio(velocity, eta, delta):
-    """T / (mu N) of the smoothed law, backed out of the derived acceleration (Eq. 15)."""
-    f = numpy_functions()["smoothed_acceleration"]
-    mu, beta = 1.0, 0.3
-    acc, fx, normal = f(velocity, 0.0, 0.0, 0.0, mu, beta, eta, delta)
-    return (fx - (1.0 + 2.0 * beta) * acc) / (mu * normal)
+    """T / (mu N) of the smoothed law (Eq. 15; Eq. 14 at delta = 0), from the derivation."""
+    mu, beta = 1.0, 0.3  # T / (mu N) depends on neither (nor on the rotor state)
+    smoothed, _, normal = numpy_functions()["friction_force"](
+        velocity, 0.0, 0.0, 0.0, mu, beta, eta, delta
+    )
+    return smoothed / (mu * normal)
 
 
 def fig_6(

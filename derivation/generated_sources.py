@@ -81,6 +81,22 @@ def slip_acceleration(V, alpha, alpha_d, alpha_dd, mu, beta, delta, slip):
     return acceleration, propelling_force, normal_reaction
 """,
     ),
+    'friction_force': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'eta', 'delta'),
+        ('smoothed_friction', 'kinetic_friction', 'normal_reaction'),
+        """\
+def friction_force(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta):
+    _cse0 = beta*np.sin(alpha)
+    _cse1 = beta*np.cos(alpha)
+    _cse2 = ((alpha_d)*(alpha_d))
+    _cse3 = _cse0*_cse2 + _cse0*alpha_dd + _cse1*_cse2 - _cse1*alpha_dd - 2.0*beta - 1.0
+    _cse4 = _cse3*mu/(delta*np.abs(V) + 1.0)
+    smoothed_friction = -2.0*_cse4*np.arctan(V*eta)/3.141592653589793
+    kinetic_friction = -_cse4*np.sign(V)
+    normal_reaction = -_cse3
+    return smoothed_friction, kinetic_friction, normal_reaction
+""",
+    ),
     'coulomb_arc': (
         ('tau', 'tau0', 'X0', 'V0', 'slip', 'Omega', 'alpha0', 'mu', 'beta'),
         ('X', 'V', 'acceleration'),

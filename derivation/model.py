@@ -103,6 +103,17 @@ def derive_sources() -> dict[str, GeneratedSource]:
             {"acceleration": kinetic, "propelling_force": fx, "normal_reaction": normal},
         ),
         generate_source(
+            "friction_force",
+            (V, *kinematics, mu, beta, eta, delta),
+            {
+                # T of the smoothed law (Eq. 15; delta = 0 is Eq. 14) and its eta -> infinity
+                # limit, the kinetic friction mu N sgn(V) / (1 + delta |V|) (Eq. 13).
+                "smoothed_friction": friction.smoothed_stribeck(V, normal),
+                "kinetic_friction": mu * normal * sp.sign(V) / (1 + delta * sp.Abs(V)),
+                "normal_reaction": normal,
+            },
+        ),
+        generate_source(
             "coulomb_arc",
             (tau, tau0, X0, V0, slip, Omega, alpha0, mu, beta),
             {"X": arc_x, "V": arc_v, "acceleration": arc_a},

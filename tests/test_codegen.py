@@ -90,6 +90,12 @@ def _reference_expressions(name: str) -> list[sp.Expr]:
     if name == "slip_acceleration":
         kinetic = slip * mu * normal / (1 + delta * sp.Abs(V))
         return [eqs.acceleration.subs(friction_force, kinetic), fx, normal]
+    if name == "friction_force":
+        return [
+            friction.smoothed_stribeck(V, normal),
+            mu * normal * sp.sign(V) / (1 + delta * sp.Abs(V)),
+            normal,
+        ]
     if name == "coulomb_arc":
         return list(coulomb_arc_expressions())
     if name == "limits":

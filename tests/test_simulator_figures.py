@@ -36,3 +36,43 @@ def test_fig5_panels_at_the_characteristic_speeds():
 def test_save_rejects_unknown_format(tmp_path):
     with pytest.raises(ValueError, match="format"):
         figures.save_figure(figures.fig_4(), tmp_path / "x.jpg")
+
+
+def test_generated_friction_closes_the_motion_equation():
+    """friction_force and smoothed_acceleration come from one derivation: at random states
+    (1 + 2 beta) X'' = FX - T holds with T = smoothed_friction (Eq. 7), to rounding."""
+    import numpy as np
+
+    from derivation.model import numpy_functions
+
+    rng = np.random.default_rng(6)
+    n = 50
+    v, alpha = rng.uniform(-1, 1, n), rng.uniform(0, 2 * np.pi, n)
+    alpha_d, alpha_dd = rng.uniform(0.5, 2, n), rng.uniform(-1, 1, n)
+    mu, beta = rng.uniform(0.05, 1, n), rng.uniform(0.05, 1.5, n)
+    eta, delta = 10 ** rng.uniform(1, 4, n), rng.uniform(0, 3, n)
+    f = numpy_functions()
+    acc, fx, normal = f["smoothed_acceleration"](v, alpha, alpha_d, alpha_dd, mu, beta, eta, delta)
+    smoothed, kinetic, normal_2 = f["friction_force"](
+        v, alpha, alpha_d, alpha_dd, mu, beta, eta, delta
+    )
+    np.testing.assert_allclose(normal_2, normal, rtol=0, atol=1e-14)
+    np.testing.assert_allclose((1 + 2 * beta) * acc, fx - smoothed, rtol=1e-12, atol=1e-12)
+    # eta -> infinity: the smoothed law tends to the kinetic one (Eq. 13), gap ~ 2/(pi eta V)
+    gap = np.abs(smoothed - kinetic) / (mu * np.abs(normal))
+    assert np.all(gap <= 2 / (np.pi * eta * np.abs(v)) + 1e-12)
+
+
+def test_fig6_curves_are_the_friction_laws():
+    """Fig. 6: T/(mu N) saturates at sgn V for Coulomb (eta = 1e4, Eq. 14) and falls to
+    1/(1 + delta) at |V| = 1 for Stribeck (Eq. 15)."""
+    import numpy as np
+
+    fig = figures.fig_6()
+    coulomb_eta_1e4 = fig.axes[0].lines[2].get_ydata()
+    stribeck = {d: fig.axes[2].lines[i].get_ydata() for i, d in enumerate((0.0, 1.0, 2.0, 3.0))}
+    assert coulomb_eta_1e4[-1] == pytest.approx(1.0, abs=1e-4)
+    assert coulomb_eta_1e4[0] == pytest.approx(-1.0, abs=1e-4)
+    for d, y in stribeck.items():
+        assert y[-1] == pytest.approx(1 / (1 + d), rel=1e-4), d
+        assert np.all(np.abs(y) <= 1.0)
