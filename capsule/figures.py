@@ -144,9 +144,11 @@ def fig_3(mu: float = 0.4, beta: float = 0.3, omega: float = 1.7) -> Figure:
 def fig_5(mu: float = 0.4, beta: float = 0.3, omegas: Sequence[float] | None = None) -> Figure:
     """Fig. 5: FX, Tmax, N and G = 1 + 2 beta at Omega1, Omega2, Omegamax and 1.3."""
     limits = characteristic_limits(mu, beta)
-    if omegas is None:
+    # Panel names only for the default speeds; custom speeds are labelled by value only.
+    default_speeds = omegas is None
+    if default_speeds:
         omegas = [limits["omega1"], limits["omega2"], limits["omega_max"], 1.3]
-    names = ["Ω1", "Ω2", "Ωmax", ""]
+    names = ["Ω1", "Ω2", "Ωmax", ""] if default_speeds else []
     fig = _figure(8.0, 6.0)
     axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
     for i, (ax, omega) in enumerate(zip(axes, omegas, strict=False)):
@@ -160,7 +162,7 @@ def fig_5(mu: float = 0.4, beta: float = 0.3, omegas: Sequence[float] | None = N
         ax.plot(alpha, normal, "b-", lw=1.0, label="N̂")
         ax.axhline(1.0 + 2.0 * beta, color="b", ls=":", lw=1.0, label="Ĝ = 1 + 2β")
         ax.axhline(0.0, color="k", lw=0.5)
-        name = names[i] if i < len(names) and omegas is not None else ""
+        name = names[i] if i < len(names) else ""
         ax.set_title(f"({'abcd'[i]}) Ω = {omega:.4g}" + (f" = {name}" if name else ""), fontsize=9)
         _angle_axis(ax)
     axes[0].legend(fontsize=7, loc="lower left")
@@ -168,7 +170,9 @@ def fig_5(mu: float = 0.4, beta: float = 0.3, omegas: Sequence[float] | None = N
     return _with_caption(
         fig,
         f"Dimensionless forces F̂X, T̂max, N̂ and weight Ĝ = 1 + 2β against α for μ = {mu}, "
-        f"β = {beta} at Ω = {listed} (Ω1, Ω2, Ωmax, and 1.3); active phase yellow, rest grey.",
+        f"β = {beta} at Ω = {listed}"
+        + (" (Ω1, Ω2, Ωmax, and 1.3)" if default_speeds else "")
+        + "; active phase yellow, rest grey.",
     )
 
 

@@ -76,3 +76,10 @@ def test_fig6_curves_are_the_friction_laws():
     for d, y in stribeck.items():
         assert y[-1] == pytest.approx(1 / (1 + d), rel=1e-4), d
         assert np.all(np.abs(y) <= 1.0)
+
+
+def test_fig5_custom_speeds_are_not_named_as_the_limits():
+    fig = figures.fig_5(omegas=[1.2, 1.4, 1.6, 1.8])
+    titles = [ax.get_title() for ax in fig.axes if ax.get_visible()]
+    assert [t.split("Ω = ")[1] for t in titles] == ["1.2", "1.4", "1.6", "1.8"]
+    assert not any(name in fig.caption for name in ("Ω1", "Ω2", "Ωmax"))
