@@ -230,8 +230,13 @@ def build_report(
     quick: bool = False,
     sections: Sequence[SectionBuilder] | None = None,
     log: Callable[[str], None] = _stderr,
+    provenance: dict[str, Any] | None = None,
 ) -> BuildResult:
-    """Build the report at ``out`` (and ``<stem>_files/``, ``<stem>.json`` beside it)."""
+    """Build the report at ``out`` (and ``<stem>_files/``, ``<stem>.json`` beside it).
+
+    ``provenance`` (version, commit, libraries; default: collected now) is printed in the
+    PDF; pass the same record to two builds to compare them across a commit in between.
+    """
     start = time.perf_counter()
     out = Path(out).resolve()
     if out.suffix.lower() != ".pdf":
@@ -243,7 +248,7 @@ def build_report(
     files_dir.mkdir(parents=True, exist_ok=True)
     builders = list(default_sections() if sections is None else sections)
     ctx = BuildContext(files_dir=files_dir, quick=quick, log=log)
-    ctx.shared["provenance"] = provenance_section.collect()
+    ctx.shared["provenance"] = provenance or provenance_section.collect()
     mode = "quick build (coarse grids)" if quick else "full build"
     log(f"[report] {mode}: {len(builders)} sections -> {out}")
 

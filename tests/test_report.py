@@ -14,12 +14,20 @@ import pytest
 from derivation import paper
 from reports.build import PAPER_ITEMS, build_report
 from reports.sections import default_sections
+from reports.sections.provenance import collect
 
 
 @pytest.fixture(scope="module")
 def builds(tmp_path_factory: pytest.TempPathFactory) -> tuple:
-    first = build_report(tmp_path_factory.mktemp("a") / "report.pdf", quick=True)
-    second = build_report(tmp_path_factory.mktemp("b") / "report.pdf", quick=True)
+    # The same provenance record for both: other work may commit to the tree between the
+    # two builds, and the commit is printed in the PDF.
+    provenance = collect()
+    first = build_report(
+        tmp_path_factory.mktemp("a") / "report.pdf", quick=True, provenance=provenance
+    )
+    second = build_report(
+        tmp_path_factory.mktemp("b") / "report.pdf", quick=True, provenance=provenance
+    )
     return first, second
 
 
