@@ -127,11 +127,12 @@ class SolverOptions:
         return opts
 
 
+# A few seconds: 60 intervals, the general four-phase sequence only (phases may vanish).
 QUICK = SolverOptions(
     intervals=60,
     degree=3,
     verify_periods=2,
-    mode_sequences=DEFAULT_MODE_SEQUENCES[:2],
+    mode_sequences=DEFAULT_MODE_SEQUENCES[:1],
 )
 
 
