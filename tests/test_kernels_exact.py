@@ -11,6 +11,7 @@ import pytest
 
 from capsule.kernels import KernelOptions, compute_points
 from capsule.kernels.model import exit_angles, static_margin
+from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
 from capsule.results import REGIME_CODES, Regime
 from capsule.simulate import simulate
@@ -73,7 +74,8 @@ def test_integrated_arcs_match_closed_form_coulomb() -> None:
 def test_table1_and_paper_limits() -> None:
     """Below Omega1 from rest Xp = 0 exactly; at the speeds of Table 1 the exact Coulomb
     values lie within 2% of the paper's smoothed ones (0.242, 0.629, 0.756, 0.979)."""
-    omegas = np.array([1.0, 1.3, 1.585609486670295, 1.7, 1.941967086829294])
+    limits = characteristic_limits(0.4, 0.3)
+    omegas = np.array([1.0, 1.3, limits["omega2"], 1.7, limits["omega_max"]])
     got = compute_points(0.4, 0.3, omegas, KernelOptions())
     assert got["Xp"][0] == 0.0 and got["regime"][0] == REGIME_CODES[Regime.REST]
     np.testing.assert_allclose(got["Xp"][1:], [0.242, 0.629, 0.756, 0.979], rtol=0.02)

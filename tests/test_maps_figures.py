@@ -52,11 +52,18 @@ def test_stribeck_gives_higher_values_in_the_working_region(sweeps) -> None:
     _, coulomb, stribeck = sweeps
     gain = maps.stribeck_gain(coulomb, stribeck)
     assert gain["points"] > 20
-    assert 1.1 < gain["median_ratio"] < 2.0 and gain["q25_ratio"] > 1.0
+    assert gain["q25_ratio"] > 1.0  # higher at (at least) three quarters of the region
+    # The paper's "about 25%" is read off the colour-scale tops of Figs. 9 and 11, i.e.
+    # the ratio of the maxima: to +-0.1 (a reading of two colour bars; this coarse grid,
+    # step 0.1, gives 1.24; the Table 2 grid 1.27).
+    assert gain["max_ratio"] == pytest.approx(1.25, abs=0.1)
+    # Pointwise, the gain lies between Fig. 13's ~20% (Omegamax) and ~50% (Omega = 1.3).
+    assert 1.2 <= gain["median_ratio"] <= 1.5
     by_plane = maps.stribeck_gain_by_plane(coulomb, stribeck)
     assert set(by_plane) == {"omega,beta", "mu,omega", "mu,beta"}
-    for stats in by_plane.values():
-        assert stats["points"] > 0 and stats["max_ratio_whole_plane"] > 1.0
+    for plane, stats in by_plane.items():
+        assert stats["points"] > 0
+        assert stats["max_ratio_whole_plane"] == pytest.approx(1.25, abs=0.1), plane
 
 
 def test_fig_13_relative_differences_match_the_paper() -> None:
@@ -67,7 +74,16 @@ def test_fig_13_relative_differences_match_the_paper() -> None:
     assert 0.40 < x2[0] < 0.60 and 0.15 < x2[-1] < 0.25
     for i in range(len(rel["omegas"])):
         assert rel["relative_Xp"]["1"][i] < rel["relative_Xp"]["2"][i] < rel["relative_Xp"]["3"][i]
-    np.testing.assert_allclose(rel["relative_Vp"]["2"], x2, rtol=1e-12)  # Vp = Xp / tau_p
+    # Independent of the kernels: the simulator's exact solver at Omega = 1.3 (k = 5).
+    from capsule.parameters import Parameters
+    from capsule.simulate import simulate
+
+    assert rel["omegas"][0] == pytest.approx(1.3)
+    base = Parameters(omega=1.3)
+    coulomb_vp = simulate(base, record=False).Vp
+    stribeck_vp = simulate(base.replace(friction="stribeck", delta=2.0), record=False).Vp
+    expected = (stribeck_vp - coulomb_vp) / coulomb_vp
+    assert rel["relative_Vp"]["2"][0] == pytest.approx(expected, abs=1e-6)
 
 
 def test_plane_maps_have_captions_and_limit_curves(sweeps, tmp_path) -> None:

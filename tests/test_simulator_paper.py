@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
+from capsule.kernels import KernelOptions, compute_points
+from capsule.limits import characteristic_limits
 from capsule.paper_cases import (
     FIGURE10_CASES,
     OMEGA2,
@@ -43,8 +46,14 @@ def test_table1_exact_differs_from_smoothed_where_the_box_sticks_long():
     # At Omega = 1.3 the box sticks ~57 % of the period; the smoothed law creeps then.
     case = TABLE1_CASES[0]
     exact = evaluate(case, "exact")
-    assert exact["Xp"] == pytest.approx(0.23797, abs=1e-5)
-    assert not rounds_to(exact["Xp"], case.Xp)
+    # Independent method: the sweep kernel's event-located DOP853 integration of the
+    # same Coulomb law (Stribeck path with delta = 0), not the simulator's closed-form arcs.
+    p = case.parameters
+    integrated = compute_points(
+        p.mu, p.beta, np.array([p.omega]), KernelOptions(friction="stribeck", k=case.k), delta=0.0
+    )["Xp"][0]
+    assert exact["Xp"] == pytest.approx(integrated, abs=1e-8)
+    assert not rounds_to(exact["Xp"], case.Xp)  # 0.2380 vs the paper's smoothed 0.242
     # At Omega = 1.7 the stick phase is short and both agree to 4e-5.
     basic = TABLE1_CASES[2]
     assert evaluate(basic, "exact")["Xp"] == pytest.approx(
@@ -60,10 +69,18 @@ def test_figure10_quotes_are_reproduced(case):
 
 
 def test_figure10_vp_over_xp_reveals_the_speed():
-    # 1 / tau_p = Vp / Xp: 0.285 / 0.943 -> Omega = 1.90, not 1.94.
-    omega = 2 * math.pi * 0.285 / 0.943
-    assert omega == pytest.approx(1.90, abs=0.01)
-    assert abs(omega - 1.94) > 0.03
+    """The quote labelled Omegamax ~ 1.94 was computed at Omega = 1.90: its printed
+    Xp / Vp is tau_p of a simulation at 1.90, not at Omegamax (characteristic_limits)."""
+    case = FIGURE10_CASES[0]
+    result = simulate(case.parameters, solver="smoothed", k=case.k, record=False)
+    assert rounds_to(result.Xp, case.Xp) and rounds_to(result.Vp, case.Vp)
+    printed_tau = case.Xp / case.Vp
+    # Half a unit in the last printed digit of Xp and Vp bounds the printed ratio's error.
+    uncertainty = printed_tau * (0.0005 / case.Xp + 0.0005 / case.Vp)
+    assert abs(printed_tau - result.period) <= uncertainty
+    assert abs(printed_tau - result.Xp / result.Vp) <= uncertainty
+    omega_max = characteristic_limits(0.4, 0.3)["omega_max"]
+    assert abs(printed_tau - 2 * math.pi / omega_max) > 5 * uncertainty
 
 
 def test_figure10_beta_048_would_lift_off():

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
 from capsule.rotor import ConstantSpeed
 from capsule.simulate import simulate
@@ -71,7 +72,7 @@ def test_no_spurious_short_arcs_in_a_run():
 
 
 def test_tangency_just_above_omega1_moves_a_little_without_chattering():
-    omega1 = 1.0380250707581  # Eq. 11 for mu = 0.4, beta = 0.3
+    omega1 = characteristic_limits(0.4, 0.3)["omega1"]  # Eq. 11
     result = simulate(Parameters(omega=omega1 * (1 + 1e-4)), k=3)
     assert result.status == 0
     assert 0.0 < result.displacement_per_period < 1e-4
