@@ -8,7 +8,10 @@ Examples::
     capsule ocp --out optimum.nc                         # NetCDF + optimum.png plot
 
 Prints ``status``, ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
-``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more. A failed or
+``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more.
+``Xp_constant_speed`` is null when the constant mean speed lifts off
+(``constant_speed_regime: "lift_off"``, mean speed above Omegamax): the planar model
+gives no valid number there. A failed or
 infeasible solve is a result (exit 0, ``status`` says so), not an error; bad options
 exit 2.
 """
@@ -154,7 +157,8 @@ def write_netcdf(result, path: str | Path) -> Path:
         "Xp": float(result.Xp),
         "status": result.status.value,
         "message": result.message,
-        "Xp_constant_speed": float(result.Xp_constant_speed),
+        "Xp_constant_speed": float(result.Xp_constant_speed),  # NaN at lift-off
+        "constant_speed_regime": result.constant_speed_regime,
         "modes": ",".join(m.value for m in result.modes),
         "formulation": result.formulation,
         "degree": int(result.degree),
@@ -203,6 +207,7 @@ def _ocp(args: argparse.Namespace) -> int:
             "Xp",
             "Vp",
             "Xp_constant_speed",
+            "constant_speed_regime",
             "gain_over_constant_speed",
             "Xp_verified",
             "verification_error",

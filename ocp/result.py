@@ -99,14 +99,21 @@ class OcpResult:
     N: np.ndarray = field(default_factory=lambda: np.zeros(0))
     knots: np.ndarray = field(default_factory=lambda: np.zeros(0))
     u_intervals: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    Xp_constant_speed: float = math.nan
+    Xp_constant_speed: float = math.nan  # NaN when the constant speed lifts off
     constant_speed_feasible: bool = False
+    constant_speed_regime: str = ""  # simulator regime at constant mean speed ("lift_off", ...)
     stages: list[StageStats] = field(default_factory=list)
     verification: Verification | None = None
     formulation: str = "exact"
     degree: int = 3
     intervals: int = 0
     raw: dict | None = field(default=None, repr=False)  # warm-start data (x, lam_x, lam_g)
+
+    def set_constant_speed(self, reference: Any) -> None:
+        """Record an ``ocp.solve.ConstantSpeedSteadyState`` (Xp, feasible, regime)."""
+        self.Xp_constant_speed = reference.Xp
+        self.constant_speed_feasible = reference.feasible
+        self.constant_speed_regime = reference.regime
 
     @property
     def converged(self) -> bool:
@@ -144,6 +151,7 @@ class OcpResult:
             "objective": self.objective,
             "Xp_constant_speed": self.Xp_constant_speed,
             "constant_speed_feasible": self.constant_speed_feasible,
+            "constant_speed_regime": self.constant_speed_regime,
             "gain_over_constant_speed": self.gain_over_constant_speed,
             "Xp_verified": ver.Xp_from_ocp_state if ver else math.nan,
             "Xp_verified_from_rest": ver.Xp_from_rest if ver else math.nan,

@@ -285,22 +285,40 @@ def rotor_feasibility(
     return status in SUCCESS, status, stage
 
 
-def constant_speed_reference(
-    problem: RotorProblem, periods: int = 8
-) -> tuple[Trajectory, float, bool]:
+@dataclass(frozen=True)
+class ConstantSpeedSteadyState:
     """Steady periodic motion at constant speed ``mean_speed`` (exact simulator).
 
-    Returns the last period as a ``Trajectory``, its Xp and whether the constant speed is
-    admissible (``w <= w_max`` and ``N >= margin``).
+    Attributes:
+        trajectory: the last simulated period (used as an initial guess even when the
+            constant speed lifts off: the planar model past its validity still gives a
+            useful starting motion).
+        Xp: displacement per period; NaN when the constant speed lifts off
+            (``regime == "lift_off"``, Omega above Omegamax, Eq. 12): the planar model
+            does not hold there, so no number is reported.
+        feasible: admissible in the OCP (``w <= w_max`` and ``N >= margin``).
+        regime: the simulator's regime (``rest``, ``forward``, ..., ``lift_off``), or
+            ``"unknown"`` when the simulation failed.
     """
+
+    trajectory: Trajectory
+    Xp: float
+    feasible: bool
+    regime: str
+
+
+def constant_speed_steady_state(
+    problem: RotorProblem, periods: int = 8, speed: float | None = None
+) -> ConstantSpeedSteadyState:
+    """Steady periodic motion at constant ``speed`` (default ``mean_speed``), exact simulator."""
     from capsule.rotor import ConstantSpeed
     from capsule.simulate import simulate
-    from ocp.verify import LIFT_OFF_TOL, _parameters
+    from ocp.verify import LIFT_OFF_TOLERANCE, parameters_for
 
-    T = problem.T
-    w = problem.mean_speed
+    w = problem.mean_speed if speed is None else float(speed)
+    T = 2.0 * math.pi / w if speed is not None else problem.T
     alpha0 = 0.0 if problem.alpha0 is None else problem.alpha0
-    params = _parameters(problem, alpha0, w, 0.0, 0.0)
+    params = parameters_for(problem, alpha0, w, 0.0, 0.0)
     run = simulate(
         params,
         solver="exact",
@@ -308,14 +326,14 @@ def constant_speed_reference(
         k=periods - 1,
         periods=periods,
         ignore_lift_off=True,  # a guess is still useful when constant speed lifts off
-        liftoff_tolerance=-LIFT_OFF_TOL,
+        liftoff_tolerance=LIFT_OFF_TOLERANCE,
     )
     if not run.success or run.tau.size < 2:
         t = np.linspace(0.0, T, 50)
         traj = Trajectory(
             t, 0 * t, 0 * t, alpha0 + w * t, np.full_like(t, w), np.array([0.0, T]), np.zeros(1), T
         )
-        return traj, math.nan, False
+        return ConstantSpeedSteadyState(traj, math.nan, False, "unknown")
     tau = np.asarray(run.tau, float)
     last = tau >= (periods - 1) * T - 1e-9
     t = tau[last] - (periods - 1) * T
@@ -330,10 +348,22 @@ def constant_speed_reference(
         np.array([0.0]),
         T,
     )
-    lifts_off = run.min_normal_reaction < problem.normal_reaction_margin + LIFT_OFF_TOL
-    Xp = float(run.displacement_per_period)
+    lifts_off = run.min_normal_reaction < problem.normal_reaction_margin - LIFT_OFF_TOLERANCE
+    planar_lift_off = run.min_normal_reaction < -LIFT_OFF_TOLERANCE
+    # Past lift-off (N < 0) the planar model is invalid: no Xp. Above a positive margin
+    # only, the motion is valid but not admissible: Xp is reported, feasible is False.
+    Xp = math.nan if planar_lift_off else float(run.displacement_per_period)
+    regime = "lift_off" if planar_lift_off else run.regime.value
     feasible = w <= problem.w_max and not lifts_off
-    return traj, Xp, feasible
+    return ConstantSpeedSteadyState(traj, Xp, feasible, regime)
+
+
+def constant_speed_reference(
+    problem: RotorProblem, periods: int = 8
+) -> tuple[Trajectory, float, bool]:
+    """``(trajectory, Xp, feasible)`` of ``constant_speed_steady_state`` (Xp NaN at lift-off)."""
+    ref = constant_speed_steady_state(problem, periods)
+    return ref.trajectory, ref.Xp, ref.feasible
 
 
 def trajectory_of(result: OcpResult) -> Trajectory:
@@ -430,7 +460,8 @@ def solve(
         )
     feasible, message, stage = rotor_feasibility(problem)
     stages.append(stage)
-    reference, Xp_const, const_ok = constant_speed_reference(problem)
+    const_ref = constant_speed_steady_state(problem)
+    reference = const_ref.trajectory
     if not feasible:
         result = OcpResult(
             problem,
@@ -442,7 +473,7 @@ def solve(
             problem.T,
         )
         result.stages = stages
-        result.Xp_constant_speed, result.constant_speed_feasible = Xp_const, const_ok
+        result.set_constant_speed(const_ref)
         return result
 
     exact = Formulation.EXACT
@@ -523,7 +554,7 @@ def solve(
     if options.formulation is Formulation.SMOOTHED and best.converged:
         best = _smoothed_polish(problem, best, options, stages)
     best.stages = stages
-    best.Xp_constant_speed, best.constant_speed_feasible = Xp_const, const_ok
+    best.set_constant_speed(const_ref)
     if options.verify and best.tau.size:
         from ocp.verify import verify
 
@@ -565,7 +596,7 @@ def solve(
                     )
                     break
         best.stages = stages
-        best.Xp_constant_speed, best.constant_speed_feasible = Xp_const, const_ok
+        best.set_constant_speed(const_ref)
     return best
 
 
@@ -637,7 +668,8 @@ def solve_fixed_rotor(
     options = options or SolverOptions()
     speed = problem.mean_speed if speed is None else float(speed)
     problem = problem.replace(mean_speed=speed, period=None, free_period=False)
-    reference, Xp_const, const_ok = constant_speed_reference(problem)
+    const_ref = constant_speed_steady_state(problem)
+    reference = const_ref.trajectory
     segments = contact_segments(reference.tau, reference.V)
     sequence = tuple(m for m, _, _ in segments)
     if len(sequence) > 1 and sequence[0] is sequence[-1]:
@@ -666,7 +698,7 @@ def solve_fixed_rotor(
     if options.formulation is Formulation.SMOOTHED and result.converged:
         result = _smoothed_polish(problem, result, options, stages, fixed_control=(0.0, speed))
     result.stages = stages
-    result.Xp_constant_speed, result.constant_speed_feasible = Xp_const, const_ok
+    result.set_constant_speed(const_ref)
     return result
 
 
@@ -777,6 +809,12 @@ def grid_dataset(
                 np.array([s["status"] == "converged" for s in summaries], float).reshape(shape),
             ),
             "verification_passed": field("verification_passed", lambda v: float(bool(v))),
+            "constant_speed_lifts_off": (
+                names,
+                np.array(
+                    [s.get("constant_speed_regime") == "lift_off" for s in summaries], float
+                ).reshape(shape),
+            ),
         },
         coords=dict(zip(names, values, strict=True)),
     )

@@ -27,10 +27,18 @@ MAX_PERIODS = 12  # periods from rest when the first ones have not settled
 # DOP853 tolerances of the re-simulation: 1e-9 is far below the 1 % test and 2.5x
 # faster than the simulator's default 1e-12 (it integrates every control interval).
 VERIFY_OPTIONS = ExactOptions(rtol=1e-9, atol=1e-11, max_step_fraction=0.5)
-LIFT_OFF_TOL = -1e-6  # N / (M g) below -1e-6 is lift-off; touching zero is not
+# Lift-off is ``N < margin - LIFT_OFF_TOLERANCE`` (N in units of M g): touching the margin
+# (as N = 0 at Omega = Omegamax) is not lift-off. Same sign convention as the simulator's
+# ``liftoff_tolerance`` (``min N < -liftoff_tolerance`` is lift-off).
+LIFT_OFF_TOLERANCE = 1e-6
 
 
-def _parameters(problem: RotorProblem, alpha0: float, w0: float, x0: float, v0: float):
+def parameters_for(problem: RotorProblem, alpha0: float, w0: float, x0: float, v0: float):
+    """``capsule.parameters.Parameters`` of ``problem`` for the simulator.
+
+    ``w0`` becomes ``omega`` (the mean speed when ``w0 <= 0``); ``alpha0, x0, v0`` the
+    initial rotor angle, position and velocity.
+    """
     from capsule.parameters import Parameters
 
     return Parameters(
@@ -80,14 +88,14 @@ def replay(
     rotor = PiecewiseAcceleration(
         tuple(knots - knots[0]), tuple(u), alpha0=alpha0, w0=w0, speed_tolerance=1e-6
     )
-    params = _parameters(problem, alpha0, w0, x0, v0)
+    params = parameters_for(problem, alpha0, w0, x0, v0)
     return simulate(
         params,
         solver="exact",
         rotor=rotor,
         k=periods - 1,
         periods=periods,
-        liftoff_tolerance=-LIFT_OFF_TOL,
+        liftoff_tolerance=LIFT_OFF_TOLERANCE,
         record=False,
         exact_options=VERIFY_OPTIONS,
     )
@@ -152,7 +160,9 @@ def verify(result: OcpResult, periods: int = 3) -> Verification:
             math.nan,
             min_normal,
             periods,
-            "lift_off" if min_normal < problem.normal_reaction_margin + LIFT_OFF_TOL else "unknown",
+            "lift_off"
+            if min_normal < problem.normal_reaction_margin - LIFT_OFF_TOLERANCE
+            else "unknown",
             f"simulation failed: {type(error).__name__}: {error}",
         )
     from_state, from_rest = float(steps[0]), float(steps_rest[-1])
@@ -160,7 +170,7 @@ def verify(result: OcpResult, periods: int = 3) -> Verification:
     mismatch_state = abs(from_state - Xp) / scale
     mismatch_rest = abs(from_rest - Xp) / scale
     periodicity = max(abs(v_end - float(result.V[0])), abs(float(steps[1]) - from_state))
-    lift_off = min_normal < problem.normal_reaction_margin + LIFT_OFF_TOL
+    lift_off = min_normal < problem.normal_reaction_margin - LIFT_OFF_TOLERANCE
     regime = run.regime.value
     problems = []
     if mismatch_state > TOLERANCE:

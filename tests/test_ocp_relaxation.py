@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import itertools
+import json
 import math
+
+import pytest
 
 from capsule.cli import main
 from ocp.problem import RotorProblem
 from ocp.result import Status
-from ocp.solve import SolverOptions, solve, solve_bounds_path
+from ocp.solve import SolverOptions, constant_speed_steady_state, solve, solve_bounds_path
 
 OPTIONS = SolverOptions(
     intervals=60,
@@ -58,3 +61,22 @@ def test_cli_reports_infeasible_status(capsys):
 
 def test_bad_option_is_an_error(capsys):
     assert main(["ocp", "--u-max", "-1", "--json"]) == 2
+
+
+def test_constant_speed_above_omega_max_reports_no_xp(capsys):
+    # Omega_max = 1.94 at the basic dataset (characteristic_limits): the constant speed
+    # 2.5 lifts off, so the planar model's Xp there (1.3067, past its validity) must not
+    # be reported; the regime says why.
+    from capsule.limits import characteristic_limits
+
+    assert 2.5 > characteristic_limits(0.4, 0.3)["omega_max"]
+    code = main(["ocp", "--mean-speed", "2.5", "--u-max", "0.1", "--quick", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["Xp_constant_speed"] is None
+    assert out["constant_speed_regime"] == "lift_off"
+    assert out["constant_speed_feasible"] is False
+    # Below Omega_max the number is reported, with the simulator's regime.
+    ref = constant_speed_steady_state(RotorProblem(mean_speed=1.7))
+    assert ref.regime == "forward_backward" and ref.feasible
+    assert ref.Xp == pytest.approx(0.756, abs=5e-4)
