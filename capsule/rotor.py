@@ -210,8 +210,3 @@ class PiecewiseAcceleration:
         period = TWO_PI / check_range("omega", omega, low=0.0, low_inclusive=False)
         knots = np.linspace(0.0, period, intervals + 1)
         return cls(tuple(knots), tuple([0.0] * intervals), alpha0=alpha0, w0=omega)
-
-
-def rotor_kinematics(profile: RotorProfile, tau):
-    """``(A, A', A'')`` at ``tau`` (arrays)."""
-    return profile.angle(tau), profile.speed(tau), profile.acceleration(tau)

@@ -28,7 +28,7 @@ import numpy as np
 from capsule.parameters import ParameterError, Parameters, check_range
 from capsule.results import Regime
 from capsule.rotor import ConstantSpeed, RotorProfile
-from capsule.solvers.drive import BACKWARD, FORWARD, STICK, Drive
+from capsule.solvers.drive import BACKWARD, FORWARD, LIFT_OFF_TOLERANCE, STICK, Drive
 from capsule.solvers.exact import (
     ExactOptions,
     ExactSolver,
@@ -74,6 +74,25 @@ class SimulationResult:
     V: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     arcs: tuple = field(default=(), repr=False)  # exact solver: the phases of motion
     rotor: RotorProfile | None = field(default=None, repr=False)
+
+    @classmethod
+    def without_measures(
+        cls, *, regime: Regime | None, status: int, message: str, **common: Any
+    ) -> SimulationResult:
+        """A result with NaN measures (lift-off, ``status = 1``; failure, ``status = -1``)."""
+        nan = math.nan
+        return cls(
+            **common,
+            displacement_per_period=nan,
+            mean_velocity=nan,
+            regime=regime,
+            steady=False,
+            stick_fraction=nan,
+            forward_fraction=nan,
+            backward_fraction=nan,
+            status=status,
+            message=message,
+        )
 
     @property
     def success(self) -> bool:
@@ -132,7 +151,7 @@ def simulate(
     periods: int | None = None,
     steady_state: bool = False,
     record: bool = True,
-    liftoff_tolerance: float = 1e-9,
+    liftoff_tolerance: float = LIFT_OFF_TOLERANCE,
     samples_per_period: int = 400,
     exact_options: ExactOptions | None = None,
     smoothed_options: SmoothedOptions | None = None,
@@ -194,15 +213,9 @@ def simulate(
     nan = math.nan
     lifts_off = min_n < -liftoff_tolerance
     if lifts_off and not ignore_lift_off:
-        return SimulationResult(
+        return SimulationResult.without_measures(
             **common,
-            displacement_per_period=nan,
-            mean_velocity=nan,
             regime=Regime.LIFT_OFF,
-            steady=False,
-            stick_fraction=nan,
-            forward_fraction=nan,
-            backward_fraction=nan,
             status=1,
             message=(
                 f"lift-off: the normal reaction reaches {min_n:.6g} < 0 at tau={min_n_tau:.6g} "
@@ -235,15 +248,9 @@ def simulate(
                 tau = x = v = np.empty(0)
             fractions_exact = False
     except (SolverFailure, SmoothedFailure) as failure:
-        return SimulationResult(
+        return SimulationResult.without_measures(
             **common,
-            displacement_per_period=nan,
-            mean_velocity=nan,
             regime=None,
-            steady=False,
-            stick_fraction=nan,
-            forward_fraction=nan,
-            backward_fraction=nan,
             status=-1,
             message=f"{solver} solver failed: {failure}",
         )

@@ -32,6 +32,7 @@ import numpy as np
 from capsule.kernels import OUTPUT_FIELDS, KernelOptions, compute_points
 from capsule.parameters import FrictionLaw, ParameterError, check_range
 from capsule.results import REGIME_CODES
+from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
 GRID_DIMS = ("mu", "beta", "omega", "delta", "alpha0")
 """Dimension order of every sweep (``delta``, ``alpha0`` only when swept)."""
@@ -517,7 +518,7 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
         "dirty": {True: "true", False: "false"}.get(info["dirty"], "unknown"),
         "package_version": str(info["version"]),
         "git_commit": str(info["commit"]),
-        "lift_off": "min N < -1e-9: Xp, Vp, stick_fraction NaN, regime lift_off",
+        "lift_off": f"min N < -{LIFT_OFF_TOLERANCE:g}: Xp, Vp, stick_fraction NaN, regime lift_off",
     }
     if "delta" not in spec.axes:
         attrs["delta"] = spec.delta

@@ -188,3 +188,17 @@ def test_netcdf_records_the_provenance_keys_and_units(tmp_path) -> None:
     for name in ds.data_vars:
         assert "units" in ds[name].attrs and ds[name].attrs["long_name"], name
     assert ds["Xp"].attrs["units"] == "r"
+
+
+def test_one_lift_off_tolerance_for_simulator_kernels_and_files(tmp_path) -> None:
+    import inspect
+
+    from capsule import kernels
+    from capsule.simulate import simulate
+    from capsule.solvers.drive import LIFT_OFF_TOLERANCE
+
+    default = inspect.signature(simulate).parameters["liftoff_tolerance"].default
+    assert default is LIFT_OFF_TOLERANCE and kernels.LIFT_OFF_TOLERANCE is LIFT_OFF_TOLERANCE
+    out = tmp_path / "m.nc"
+    run_sweep(_small_spec(), out, progress=False)
+    assert open_sweep(out).attrs["lift_off"].startswith(f"min N < -{LIFT_OFF_TOLERANCE:g}:")

@@ -98,55 +98,52 @@ def _regime(had_forward: float, had_backward: float) -> int:
     return _REST
 
 
-@numba.njit(cache=False)
-def _lift_off_row(row: np.ndarray, min_normal: float) -> None:
-    row[:] = np.nan
-    row[3] = 0.0
-    row[4] = 0.0
-    row[6] = _LIFT_OFF
-    row[7] = min_normal
+# Named columns of the result rows (OUTPUT_FIELDS order) and of a point's output
+# (``exact.exact_point`` / ``smoothed.smoothed_point``: POINT_FIELDS order).
+(_XP, _VP, _STICK, _STEADY, _FAILED, _XP_STEADY, _REGIME, _MIN_N, _VP_STEADY) = range(_N_OUT)
+POINT_FIELDS = (
+    "Xp", "Vp", "stick_fraction", "steady", "failed", "Xp_steady", "had_forward", "had_backward",
+)  # fmt: skip
+(_P_XP, _P_VP, _P_STICK, _P_STEADY, _P_FAILED, _P_XP_STEADY, _P_FWD, _P_BWD) = range(
+    len(POINT_FIELDS)
+)
+_SOLVER_EXACT, _SOLVER_SMOOTHED = 0, 1
 
 
 @numba.njit(parallel=True, cache=False)
-def _exact_kernel(omega, mu, beta, delta, alpha0, x0, v0, k, law, want_steady, out):
+def _kernel(solver, omega, mu, beta, delta, alpha0, x0, v0, k, law, eta, want_steady, out):
+    """Every point: lift-off check, then the exact or smoothed point solver, into ``out``."""
     for i in numba.prange(omega.size):
         row = out[i]
         min_normal = minimum_normal_reaction(omega[i], beta[i])
         if min_normal < -LIFT_OFF_TOLERANCE:
-            _lift_off_row(row, min_normal)
+            row[:] = np.nan
+            row[_STEADY] = 0.0
+            row[_FAILED] = 0.0
+            row[_REGIME] = _LIFT_OFF
+            row[_MIN_N] = min_normal
             continue
-        res = np.empty(8)
-        exact.exact_point(
-            omega[i], mu[i], beta[i], delta[i], alpha0[i], x0, v0, k, law, want_steady,
-            STEADY_PERIODS, res,
-        )  # fmt: skip
+        res = np.empty(len(POINT_FIELDS))
+        if solver == _SOLVER_EXACT:
+            exact.exact_point(
+                omega[i], mu[i], beta[i], delta[i], alpha0[i], x0, v0, k, law, want_steady,
+                STEADY_PERIODS, res,
+            )  # fmt: skip
+        else:
+            smoothed.smoothed_point(
+                omega[i], mu[i], beta[i], delta[i], alpha0[i], x0, v0, k, eta, want_steady,
+                STEADY_PERIODS, res,
+            )  # fmt: skip
         period = 2.0 * np.pi / omega[i]
-        row[0], row[1], row[2], row[3], row[4] = res[0], res[1], res[2], res[3], res[4]
-        row[5] = res[5]
-        row[6] = _regime(res[6], res[7]) if res[4] == 0.0 else -1
-        row[7] = min_normal
-        row[8] = res[5] / period
-
-
-@numba.njit(parallel=True, cache=False)
-def _smoothed_kernel(omega, mu, beta, delta, alpha0, x0, v0, k, eta, want_steady, out):
-    for i in numba.prange(omega.size):
-        row = out[i]
-        min_normal = minimum_normal_reaction(omega[i], beta[i])
-        if min_normal < -LIFT_OFF_TOLERANCE:
-            _lift_off_row(row, min_normal)
-            continue
-        res = np.empty(8)
-        smoothed.smoothed_point(
-            omega[i], mu[i], beta[i], delta[i], alpha0[i], x0, v0, k, eta, want_steady,
-            STEADY_PERIODS, res,
-        )  # fmt: skip
-        period = 2.0 * np.pi / omega[i]
-        row[0], row[1], row[2], row[3], row[4] = res[0], res[1], res[2], res[3], res[4]
-        row[5] = res[5]
-        row[6] = _regime(res[6], res[7]) if res[4] == 0.0 else -1
-        row[7] = min_normal
-        row[8] = res[5] / period
+        row[_XP] = res[_P_XP]
+        row[_VP] = res[_P_VP]
+        row[_STICK] = res[_P_STICK]
+        row[_STEADY] = res[_P_STEADY]
+        row[_FAILED] = res[_P_FAILED]
+        row[_XP_STEADY] = res[_P_XP_STEADY]
+        row[_REGIME] = _regime(res[_P_FWD], res[_P_BWD]) if res[_P_FAILED] == 0.0 else -1
+        row[_MIN_N] = min_normal
+        row[_VP_STEADY] = res[_P_XP_STEADY] / period
 
 
 def compute_points(
@@ -183,21 +180,16 @@ def compute_points(
             check_range(name, float(values[np.argmax(bad)]), low=low, low_inclusive=inclusive)
     out = np.empty((omega_.size, _N_OUT))
     if omega_.size:
-        if options.solver == "exact":
-            law = (
-                exact.LAW_COULOMB_CLOSED_FORM
-                if options.friction is FrictionLaw.COULOMB
-                else exact.LAW_INTEGRATED
-            )
-            _exact_kernel(
-                omega_, mu_, beta_, delta_, alpha0_, options.x0, options.v0, options.k, law,
-                options.steady_values, out,
-            )  # fmt: skip
-        else:
-            _smoothed_kernel(
-                omega_, mu_, beta_, delta_, alpha0_, options.x0, options.v0, options.k,
-                options.eta, options.steady_values, out,
-            )  # fmt: skip
+        law = (
+            exact.LAW_COULOMB_CLOSED_FORM
+            if options.friction is FrictionLaw.COULOMB
+            else exact.LAW_INTEGRATED
+        )
+        solver = _SOLVER_EXACT if options.solver == "exact" else _SOLVER_SMOOTHED
+        _kernel(
+            solver, omega_, mu_, beta_, delta_, alpha0_, options.x0, options.v0, options.k,
+            law, options.eta, options.steady_values, out,
+        )  # fmt: skip
     result: dict[str, np.ndarray] = {}
     for j, name in enumerate(OUTPUT_FIELDS):
         column = out[:, j].reshape(shape)

@@ -3,7 +3,7 @@
 Every equation comes from ``derivation.model.numpy_functions()`` (printed from the SymPy
 derivation) and is jitted as it is; nothing is retyped here. What this module adds is
 numerics: root finding of the stick-exit angles on the monotone pieces of the
-propelling force, and the time at which a rotor angle is next reached.
+propelling force, and the time at which a stick-exit angle is next reached.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import math
 import numba
 import numpy as np
 
+from capsule.solvers.drive import LIFT_OFF_TOLERANCE  # noqa: F401  (re-exported)
 from derivation.model import numpy_functions
 
 _generated = numpy_functions()
@@ -30,9 +31,6 @@ ALPHA_FX_MIN = 1.25 * math.pi
 MARGIN_TOLERANCE = 1e-12
 """Static friction fails only when ``FX - mu N > tol`` or ``FX + mu N < -tol`` (tangency is
 not slip), as the simulator's ``ExactOptions.margin_tolerance``."""
-
-LIFT_OFF_TOLERANCE = 1e-9
-"""``min N < -LIFT_OFF_TOLERANCE`` is lift-off; ``N`` only touching zero (Omega = Omegamax) is not."""
 
 
 @numba.njit(cache=False)
@@ -116,17 +114,6 @@ def exit_angles(omega: float, mu: float, beta: float) -> tuple[float, float, flo
 def minimum_normal_reaction(omega: float, beta: float) -> float:
     """``min N`` over a revolution at constant speed: ``N`` at the ``FX`` maximum ``a1 = pi/4``."""
     return forces(ALPHA_FX_MAX, omega, 0.0, beta)[1]
-
-
-@numba.njit(cache=False)
-def next_angle_time(angle: float, tau: float, omega: float, alpha0: float) -> float:
-    """First time ``> tau`` at which the rotor angle ``alpha0 + omega tau`` equals ``angle`` mod 2 pi."""
-    phase = alpha0 + omega * tau
-    turns = math.floor((phase - angle) / TWO_PI) + 1.0
-    t = (angle + TWO_PI * turns - alpha0) / omega
-    if t <= tau:
-        t = (angle + TWO_PI * (turns + 1.0) - alpha0) / omega
-    return t
 
 
 @numba.njit(cache=False)

@@ -26,6 +26,9 @@ from capsule.rotor import ConstantSpeed, RotorProfile
 from derivation.model import numpy_functions
 
 STICK, FORWARD, BACKWARD = 0, 1, -1
+LIFT_OFF_TOLERANCE = 1e-9
+"""``min N < -LIFT_OFF_TOLERANCE`` is lift-off (Eq. 12); ``N`` only touching zero, as at
+Omega = Omegamax, is not. Shared by the simulator, the sweep kernels and the sweep files."""
 MODE_NAMES = {STICK: "stick", FORWARD: "forward", BACKWARD: "backward"}
 
 
