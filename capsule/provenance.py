@@ -12,27 +12,25 @@ from pathlib import Path
 MODEL_NAME = "capsule-rigid-box-two-counter-rotating-particles (Starosta & Fritzkowski 2025)"
 
 
+def _git(arguments: list[str], path: str | None) -> str | None:
+    """Standard output of ``git ARGUMENTS`` in the source tree, or None if git fails."""
+    where = Path(path) if path else Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", *arguments], cwd=where, capture_output=True, text=True, timeout=10, check=False
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout if out.returncode == 0 else None
+
+
 def git_commit(path: str | None = None) -> str:
     """``git rev-parse HEAD`` of the source tree holding this package, or ``"unknown"``.
 
     Not cached: a long session (notebook, Dask worker) may see new commits.
     """
-    where = Path(path) if path else Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=where,
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=False,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    commit = out.stdout.strip()
-    if out.returncode != 0 or len(commit) != 40:
-        return "unknown"
-    return commit
+    commit = (_git(["rev-parse", "HEAD"], path) or "").strip()
+    return commit if len(commit) == 40 else "unknown"
 
 
 def git_dirty(path: str | None = None) -> bool | None:
@@ -40,19 +38,8 @@ def git_dirty(path: str | None = None) -> bool | None:
 
     Untracked files count: a new, uncommitted module can change the results too.
     """
-    where = Path(path) if path else Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(
-            ["git", "status", "--porcelain"],
-            cwd=where,
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=False,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return None if out.returncode != 0 else bool(out.stdout.strip())
+    status = _git(["status", "--porcelain"], path)
+    return None if status is None else bool(status.strip())
 
 
 def provenance(path: str | None = None) -> dict[str, object]:
