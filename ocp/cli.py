@@ -11,7 +11,10 @@ Prints ``status``, ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
 ``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more.
 ``Xp_constant_speed`` is null when the constant mean speed lifts off
 (``constant_speed_regime: "lift_off"``, mean speed above Omegamax): the planar model
-gives no valid number there. A failed or
+gives no valid number there. ``gain_over_constant_speed`` is in the objective's measure
+(``gain_measure``): Xp for a fixed period, Vp = Xp / T with ``--free-period``, which
+also reports ``best_constant_speed``, ``Vp_best_constant_speed`` and
+``gain_over_best_constant_speed`` (``--mean-speed`` only seeds the guess there). A failed or
 infeasible solve is a result (exit 0, ``status`` says so), not an error; bad options
 exit 2.
 """
@@ -61,7 +64,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="exact",
         help="exact multi-phase stick/slip (default) or smoothed arctan law at --eta",
     )
-    p.add_argument("--free-period", action="store_true", help="maximise Xp / T over the period")
+    p.add_argument(
+        "--free-period",
+        action="store_true",
+        help=(
+            "maximise Vp = Xp / T over the period T too (--mean-speed then only seeds the "
+            "guess); gains are in Vp, over the constant mean speed and over the best "
+            "admissible constant speed (Omega <= min(w_max, Omegamax))"
+        ),
+    )
     p.add_argument(
         "--period", type=float, default=None, help="period T (default 2 pi / mean speed)"
     )
@@ -208,7 +219,11 @@ def _ocp(args: argparse.Namespace) -> int:
             "Vp",
             "Xp_constant_speed",
             "constant_speed_regime",
+            "gain_measure",
             "gain_over_constant_speed",
+            "best_constant_speed",
+            "Vp_best_constant_speed",
+            "gain_over_best_constant_speed",
             "Xp_verified",
             "verification_error",
             "verification_passed",

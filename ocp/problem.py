@@ -105,10 +105,15 @@ class RotorProblem:
         delta: Stribeck decay (Eq. 15), ``>= 0``; must be 0 for Coulomb.
         eta: arctan steepness (Eqs. 14-15), used by ``Formulation.SMOOTHED`` only.
         mean_speed: mean rotor speed ``Omega_bar``; with a fixed period ``T = 2 pi / Omega_bar``.
+            With ``free_period`` it only seeds the initial guess (period and
+            constant-speed start) and the ``Vp_constant_speed`` reference; the optimum's
+            mean speed is ``2 pi / T`` at its optimal ``T``.
         period: the period ``T`` (dimensionless); ``None`` means ``2 pi / mean_speed``.
             With ``free_period`` it is the initial guess.
-        free_period: maximise the mean velocity ``Xp / T`` over ``T`` in
-            ``[period_min, period_max]`` (one revolution per period still).
+        free_period: maximise the mean velocity ``Vp = Xp / T`` over ``T`` in
+            ``[period_min, period_max]`` (one revolution per period still). Gains are
+            then reported in Vp: over the constant mean speed and over the best
+            admissible constant speed (``ocp.solve.best_constant_speed``).
         period_min, period_max: bounds on ``T`` for ``free_period``.
         w_max: upper bound on the rotor speed ``w = alpha'``, ``> 0`` (lower bound 0: the
             rotor never reverses).

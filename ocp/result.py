@@ -102,6 +102,10 @@ class OcpResult:
     Xp_constant_speed: float = math.nan  # NaN when the constant speed lifts off
     constant_speed_feasible: bool = False
     constant_speed_regime: str = ""  # simulator regime at constant mean speed ("lift_off", ...)
+    # Free period only: the admissible constant speed of largest Vp (see
+    # ``ocp.solve.best_constant_speed``); NaN for a fixed period.
+    best_constant_speed: float = math.nan
+    Vp_best_constant_speed: float = math.nan
     stages: list[StageStats] = field(default_factory=list)
     verification: Verification | None = None
     formulation: str = "exact"
@@ -133,11 +137,36 @@ class OcpResult:
         return int(sum(s.iterations for s in self.stages))
 
     @property
+    def Vp_constant_speed(self) -> float:
+        """Mean velocity at the constant mean speed: ``Xp_constant_speed * mean_speed / 2 pi``."""
+        return self.Xp_constant_speed * self.problem.mean_speed / (2.0 * math.pi)
+
+    @property
+    def gain_measure(self) -> str:
+        """What ``gain_over_constant_speed`` compares: ``"Xp"`` (fixed period) or ``"Vp"``."""
+        return "Vp" if self.problem.free_period else "Xp"
+
+    @property
     def gain_over_constant_speed(self) -> float:
-        """``Xp / Xp_constant_speed`` (NaN when the constant speed is infeasible or at rest)."""
+        """The optimum over the constant mean speed, in the objective's measure.
+
+        Fixed period: ``Xp / Xp_constant_speed`` (same period, so equal to the Vp ratio).
+        Free period: ``Vp / Vp_constant_speed`` (the optimum's period differs from
+        ``2 pi / mean_speed``, so an Xp ratio would compare different periods). NaN
+        when the constant speed is inadmissible or at rest.
+        """
         if not self.constant_speed_feasible or not self.Xp_constant_speed > 0:
             return math.nan
+        if self.problem.free_period:
+            return self.Vp / self.Vp_constant_speed
         return self.Xp / self.Xp_constant_speed
+
+    @property
+    def gain_over_best_constant_speed(self) -> float:
+        """Free period: ``Vp / Vp_best_constant_speed`` (NaN for a fixed period or none > 0)."""
+        if not self.Vp_best_constant_speed > 0:
+            return math.nan
+        return self.Vp / self.Vp_best_constant_speed
 
     def summary(self) -> dict[str, Any]:
         """The flat figures the CLI prints (``--json``)."""
@@ -152,7 +181,12 @@ class OcpResult:
             "Xp_constant_speed": self.Xp_constant_speed,
             "constant_speed_feasible": self.constant_speed_feasible,
             "constant_speed_regime": self.constant_speed_regime,
+            "Vp_constant_speed": self.Vp_constant_speed,
+            "gain_measure": self.gain_measure,
             "gain_over_constant_speed": self.gain_over_constant_speed,
+            "best_constant_speed": self.best_constant_speed,
+            "Vp_best_constant_speed": self.Vp_best_constant_speed,
+            "gain_over_best_constant_speed": self.gain_over_best_constant_speed,
             "Xp_verified": ver.Xp_from_ocp_state if ver else math.nan,
             "Xp_verified_from_rest": ver.Xp_from_rest if ver else math.nan,
             "verification_error": ver.error if ver else math.nan,

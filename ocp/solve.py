@@ -358,6 +358,51 @@ def constant_speed_steady_state(
     return ConstantSpeedSteadyState(traj, Xp, feasible, regime)
 
 
+def best_constant_speed(
+    problem: RotorProblem, samples: int = 120, periods: int = 8
+) -> tuple[float, float]:
+    """The admissible constant speed of largest mean velocity Vp, and that Vp (simulator).
+
+    Admissible: ``Omega <= min(w_max, Omegamax)`` (Eq. 12; lift-off above it), the
+    period ``2 pi / Omega`` within ``[period_min, period_max]`` and ``N >= margin``.
+    Vp = Xp(Omega) * Omega / (2 pi) from the exact steady state on ``samples`` speeds
+    (the upper end included, where Vp is typically largest), refined by a bounded
+    scalar search between the best sample's neighbours. ``(nan, nan)`` if none is
+    admissible.
+    """
+    from scipy.optimize import minimize_scalar
+
+    from capsule.limits import characteristic_limits
+
+    omega_max = characteristic_limits(problem.mu, problem.beta).get("omega_max")
+    upper = problem.w_max if omega_max is None else min(problem.w_max, float(omega_max))
+    upper = min(upper, 2.0 * math.pi / problem.period_min)
+    lower = 2.0 * math.pi / problem.period_max
+    if not upper > lower:
+        return math.nan, math.nan
+
+    def vp(speed: float) -> float:
+        ref = constant_speed_steady_state(problem, periods, speed=speed)
+        if not ref.feasible or not math.isfinite(ref.Xp):
+            return -math.inf
+        return ref.Xp * speed / (2.0 * math.pi)
+
+    speeds = np.linspace(lower, upper, samples)
+    values = np.array([vp(float(w)) for w in speeds])
+    i = int(np.argmax(values))
+    if not np.isfinite(values[i]):
+        return math.nan, math.nan
+    best_speed, best_vp = float(speeds[i]), float(values[i])
+    a, b = speeds[max(i - 1, 0)], speeds[min(i + 1, samples - 1)]
+    if b > a:
+        found = minimize_scalar(
+            lambda w: -vp(w), bounds=(a, b), method="bounded", options={"xatol": 1e-6}
+        )
+        if found.success and -found.fun > best_vp:
+            best_speed, best_vp = float(found.x), float(-found.fun)
+    return best_speed, best_vp
+
+
 def constant_speed_reference(
     problem: RotorProblem, periods: int = 8
 ) -> tuple[Trajectory, float, bool]:
@@ -597,6 +642,8 @@ def solve(
                     break
         best.stages = stages
         best.set_constant_speed(const_ref)
+    if problem.free_period:
+        best.best_constant_speed, best.Vp_best_constant_speed = best_constant_speed(problem)
     return best
 
 

@@ -3,6 +3,7 @@ exact simulator, within its constraints, and the result file."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -109,3 +110,39 @@ def test_cli_json_and_netcdf(tmp_path, capsys):
     assert float(ds.tau[0]) == 0.0 and float(ds.tau[-1]) == pytest.approx(ds.attrs["T"])
     assert ds.attrs["Xp"] == pytest.approx(summary["Xp"])
     assert (tmp_path / "opt.png").exists()
+
+
+def test_free_period_gains_are_in_mean_velocity():
+    # Free period: the objective is Vp = Xp / T, so the gains are Vp ratios. A constant
+    # speed Omega <= min(w_max, Omegamax) with 2 pi / Omega in [period_min, period_max] is
+    # a feasible profile of the free-period OCP, so the optimum's Vp is at least the best
+    # of them. At the basic dataset Vp(Omega) = Xp Omega / 2 pi increases up to Omegamax
+    # (1.94 < w_max = 3), so the best admissible constant speed is Omegamax itself.
+    from capsule.limits import characteristic_limits
+    from capsule.parameters import Parameters
+    from capsule.simulate import simulate
+
+    r = solve(RotorProblem(free_period=True), dataclasses.replace(OPTIONS, verify=False))
+    assert r.converged, r.message
+    s = r.summary()
+    assert s["gain_measure"] == "Vp"
+    omega_max = characteristic_limits(0.4, 0.3)["omega_max"]
+    assert s["best_constant_speed"] == pytest.approx(omega_max, rel=1e-4)
+    steady = simulate(Parameters(omega=omega_max), k=6, periods=7, steady_state=True)
+    vp_omega_max = steady.steady_displacement_per_period * omega_max / (2 * math.pi)
+    assert s["Vp_best_constant_speed"] == pytest.approx(vp_omega_max, rel=1e-4)
+    vp_mean = simulate(Parameters(omega=1.7), k=6, periods=7, steady_state=True)
+    steady_vp = vp_mean.steady_displacement_per_period * 1.7 / (2 * math.pi)
+    assert s["Vp_constant_speed"] == pytest.approx(steady_vp, rel=1e-4)
+    # The period changed (T != 2 pi / 1.7), so the Xp ratio would not be the Vp ratio.
+    assert not math.isclose(r.T, 2 * math.pi / 1.7, rel_tol=1e-3)
+    assert s["gain_over_constant_speed"] == pytest.approx(r.Vp / steady_vp, rel=1e-4)
+    assert s["gain_over_best_constant_speed"] >= 1.0 - 1e-9
+    assert s["gain_over_constant_speed"] > s["gain_over_best_constant_speed"]
+
+
+def test_fixed_period_gain_is_in_displacement(basic_optimum):
+    s = basic_optimum.summary()
+    assert s["gain_measure"] == "Xp"
+    assert s["gain_over_constant_speed"] == pytest.approx(s["Xp"] / s["Xp_constant_speed"])
+    assert math.isnan(s["Vp_best_constant_speed"])
