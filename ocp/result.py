@@ -108,6 +108,10 @@ class OcpResult:
     Vp_best_constant_speed: float = math.nan
     stages: list[StageStats] = field(default_factory=list)
     verification: Verification | None = None
+    # "solved": the reported optimum is a converged NLP solve of this problem;
+    # "kept_warm_start": the relaxed solve found less (or failed) and the solution of the
+    # tighter problem it relaxes, feasible here, is reported instead (see ocp.solve).
+    origin: str = "solved"
     formulation: str = "exact"
     degree: int = 3
     intervals: int = 0
@@ -195,6 +199,7 @@ class OcpResult:
             "min_normal_reaction": ver.min_normal_reaction
             if ver
             else (float(np.min(self.N)) if self.N.size else math.nan),
+            "origin": self.origin,
             "solve_time_s": self.solve_time_s,
             "iterations": self.iterations,
             "modes": [m.value for m in self.modes],

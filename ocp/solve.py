@@ -36,7 +36,8 @@ What converged, and why (basic dataset, 200 intervals, Radau degree 3, 2 shared 
 * **Monotone in the bounds**: given ``warm_start`` from a problem this one relaxes, its
   solution is feasible here; the relaxed solve starts from it as well as from the
   constant-speed guesses and the result is never worse than it (if IPOPT lands on a
-  worse local optimum, the warm start is kept and a stage says so).
+  worse local optimum, the warm start is kept, a stage says so and the result's
+  ``origin`` is ``kept_warm_start`` instead of ``solved``).
   ``solve_bounds_path`` runs a chain of relaxations this way; ``solve_family`` continues
   in ``mu``, ``beta`` or any field; ``solve_grid`` / ``grid_dataset`` run independent
   OCPs on a ``dask.distributed`` client (``capsule.sweep`` is specific to the simulation
@@ -653,6 +654,7 @@ def _relabel(result: OcpResult, problem: RotorProblem) -> OcpResult:
     kept = copy.copy(result)
     kept.problem = problem
     kept.verification = None
+    kept.origin = "kept_warm_start"
     return kept
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -35,6 +36,31 @@ def test_relaxing_bounds_never_lowers_the_optimum():
     # guesses too, so it is never worse
     cold = solve(problems[1], OPTIONS)
     assert results[1].Xp >= cold.Xp - 1e-9
+
+
+def test_relaxing_an_active_bound_strictly_improves_by_a_solve():
+    # The monotonicity above holds by construction (a worse relaxed solve keeps the warm
+    # start). This one can fail: where |u| <= u_max is active in the tighter optimum, its
+    # multiplier is nonzero, so raising u_max must raise the optimum, and the relaxed
+    # optimum must come from a converged NLP solve, not from the kept warm start.
+    # Measured (60 intervals): Coulomb, w_max = 3, Xp 1.2921 at u_max = 1, 1.4355 at 3.
+    tight_problem = RotorProblem(w_max=3.0, u_max=1.0)
+    relaxed_problem = RotorProblem(w_max=3.0, u_max=3.0)
+    tight, relaxed = solve_bounds_path([tight_problem, relaxed_problem], OPTIONS)
+    assert tight.converged and relaxed.converged, (tight.message, relaxed.message)
+    assert tight.origin == "solved"
+    assert max(abs(tight.u_intervals)) == pytest.approx(1.0, abs=1e-6)  # bound active
+    assert relaxed.Xp > tight.Xp + 0.05
+    assert relaxed.origin == "solved"
+    assert not any(s.name.startswith("kept warm start") for s in relaxed.stages)
+    assert relaxed.summary()["origin"] == "solved"
+    # And the record says so when the warm start is kept: an iteration cap of 1 lets no
+    # relaxed candidate converge, so the tighter solution is reported, labelled.
+    capped = dataclasses.replace(OPTIONS, max_iter=1)
+    kept = solve(relaxed_problem, capped, warm_start=tight)
+    assert kept.origin == "kept_warm_start"
+    assert kept.Xp == tight.Xp and kept.problem == relaxed_problem
+    assert any(s.name.startswith("kept warm start") for s in kept.stages)
 
 
 def test_mean_speed_above_omega_max_with_tight_u_max_is_infeasible():
