@@ -23,9 +23,14 @@ What converged, and why (basic dataset, 200 intervals, Radau degree 3, 2 shared 
 * **Smoothed formulation** (``Formulation.SMOOTHED``, eta = 1e4) is experimental: it is
   solved on the exact optimum's mode-adapted mesh (durations fixed, switch times are
   mesh nodes) from the exact solution with the stick velocity replaced by the creeping
-  velocity ``tan(pi FX / (2 mu N)) / eta``. Measured on the fixed-rotor problem: Coulomb
-  converged (Xp 0.755992 vs the smoothed simulator's 0.755943) in 19 to 741 iterations
-  depending on the starting mesh; Stribeck did not converge. The steepness
+  velocity ``tan(pi FX / (2 mu N)) / eta``. Measured on the fixed-rotor problem, Coulomb
+  (``tests/test_ocp_constant_speed.py``), against the smoothed simulator's 0.7559434
+  (a stiff scipy Radau integration of the same ODE agrees to 3e-10): relative error
+  1.5e-4 at 200 intervals / degree 3 (13 iterations), 5.6e-5 at 400 / degree 3 (183),
+  5.7e-5 at 200 / degree 5 (13); it shrinks with refinement (the creep layers at the
+  stick/slip transitions, time scale ~3e-4, are under-resolved). Not robust: 100 /
+  degree 3 and 50 / degree 5 did not converge (522 / 744 iterations, wall-time limit).
+  Stribeck did not converge. The steepness
   ``eta |dV|`` ~ 1e4 makes the Newton steps of IPOPT unreliable, as the prototype's
   eta-continuation showed; the exact limit avoids the stiffness altogether.
 * **Rotor feasibility first**: ``N``, ``w`` and ``u`` depend on the rotor alone, so the
