@@ -36,8 +36,10 @@ What converged, and why (basic dataset, 200 intervals, Radau degree 3, 2 shared 
 * **Rotor feasibility first**: ``N``, ``w`` and ``u`` depend on the rotor alone, so the
   OCP is feasible if and only if a periodic rotor profile meets ``N >= margin``,
   ``0 <= w <= w_max``, ``|u| <= u_max`` (the box then moves in some mode sequence). A
-  small rotor-only NLP decides this first; infeasible settings return
-  ``Status.INFEASIBLE`` with IPOPT's message (in ~0.1 s, not after a failed search).
+  small rotor-only NLP decides this first, on a 60-interval mesh; a failure there is
+  retried on the OCP's own mesh (IPOPT's infeasibility detection is local) before
+  settings return ``Status.INFEASIBLE`` with the message "locally infeasible (IPOPT:
+  ...)" (in ~1 s, not after a failed search).
 * **Monotone in the bounds**: given ``warm_start`` from a problem this one relaxes, its
   solution is feasible here; the relaxed solve starts from it as well as from the
   constant-speed guesses and the result is never worse than it (if IPOPT lands on a
@@ -286,9 +288,35 @@ def rotor_feasibility(
     stats = solver.stats()
     status = _ipopt_status(stats)
     stage = StageStats(
-        "rotor_feasibility", int(stats.get("iter_count", 0)), time.perf_counter() - start, status
+        f"rotor_feasibility ({intervals} intervals, degree {degree})",
+        int(stats.get("iter_count", 0)),
+        time.perf_counter() - start,
+        status,
     )
     return status in SUCCESS, status, stage
+
+
+COARSE_FEASIBILITY_MESH = (60, 3)  # intervals, degree of the first (cheap) feasibility check
+
+
+def decide_rotor_feasibility(
+    problem: RotorProblem, intervals: int, degree: int
+) -> tuple[bool, str, list[StageStats]]:
+    """``rotor_feasibility`` on the coarse mesh, retried on the problem's own mesh.
+
+    IPOPT's infeasibility detection is local and mesh dependent: a failure on the coarse
+    60-interval mesh is confirmed on ``intervals`` / ``degree`` (the mesh of the OCP)
+    before the problem is declared infeasible. Returns (feasible, IPOPT statuses joined
+    by "; ", stages).
+    """
+    feasible, status, stage = rotor_feasibility(problem, *COARSE_FEASIBILITY_MESH)
+    stages = [stage]
+    statuses = [f"{status} at {COARSE_FEASIBILITY_MESH[0]} intervals"]
+    if not feasible and (int(intervals), int(degree)) != COARSE_FEASIBILITY_MESH:
+        feasible, status, stage = rotor_feasibility(problem, int(intervals), int(degree))
+        stages.append(stage)
+        statuses.append(f"{status} at {intervals} intervals, degree {degree}")
+    return feasible, "; ".join(statuses), stages
 
 
 @dataclass(frozen=True)
@@ -509,16 +537,19 @@ def solve(
             math.nan,
             problem.T,
         )
-    feasible, message, stage = rotor_feasibility(problem)
-    stages.append(stage)
+    feasible, message, feasibility_stages = decide_rotor_feasibility(
+        problem, options.intervals, options.degree
+    )
+    stages.extend(feasibility_stages)
     const_ref = constant_speed_steady_state(problem)
     reference = const_ref.trajectory
     if not feasible:
         result = OcpResult(
             problem,
             Status.INFEASIBLE,
-            f"no periodic rotor profile meets N >= {problem.normal_reaction_margin}, "
-            f"w <= {problem.w_max}, |u| <= {problem.u_max} (IPOPT: {message})",
+            f"locally infeasible (IPOPT: {message}): no periodic rotor profile found "
+            f"meeting N >= {problem.normal_reaction_margin}, w <= {problem.w_max}, "
+            f"|u| <= {problem.u_max}",
             math.nan,
             math.nan,
             problem.T,

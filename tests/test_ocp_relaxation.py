@@ -68,9 +68,44 @@ def test_mean_speed_above_omega_max_with_tight_u_max_is_infeasible():
     # mean of 2.3 cannot allow with |u| <= 0.2.
     result = solve(RotorProblem(mean_speed=2.3, w_max=3.0, u_max=0.2), OPTIONS)
     assert result.status is Status.INFEASIBLE
-    assert "IPOPT" in result.message or "meets" in result.message
+    assert result.message.startswith("locally infeasible (IPOPT: ")
     assert math.isnan(result.Xp)
     assert not result.constant_speed_feasible
+
+
+def test_infeasible_is_confirmed_on_the_problems_own_mesh():
+    # The 60-interval feasibility NLP's verdict is local and mesh dependent: it is
+    # retried on the OCP's mesh (here 80 intervals, degree 3) before "infeasible".
+    options = dataclasses.replace(OPTIONS, intervals=80)
+    result = solve(RotorProblem(mean_speed=2.3, w_max=3.0, u_max=0.2), options)
+    assert result.status is Status.INFEASIBLE
+    names = [s.name for s in result.stages]
+    assert names == [
+        "rotor_feasibility (60 intervals, degree 3)",
+        "rotor_feasibility (80 intervals, degree 3)",
+    ]
+    assert "at 60 intervals" in result.message and "at 80 intervals" in result.message
+
+
+def test_coarse_feasibility_failure_alone_does_not_declare_infeasible(monkeypatch):
+    # A spurious failure on the coarse mesh only (simulated): the retry on the OCP's own
+    # mesh succeeds and the search runs.
+    import ocp.solve as solve_module
+
+    real = solve_module.rotor_feasibility
+
+    def coarse_fails(problem, intervals=60, degree=3):
+        feasible, status, stage = real(problem, intervals, degree)
+        if (intervals, degree) == solve_module.COARSE_FEASIBILITY_MESH:
+            return False, "Infeasible_Problem_Detected", stage
+        return feasible, status, stage
+
+    monkeypatch.setattr(solve_module, "rotor_feasibility", coarse_fails)
+    options = dataclasses.replace(OPTIONS, intervals=80, mode_sequences=OPTIONS.mode_sequences[:1])
+    result = solve(RotorProblem(w_max=2.0, u_max=3.0), options)
+    assert result.converged, result.message
+    assert result.stages[1].name == "rotor_feasibility (80 intervals, degree 3)"
+    assert result.stages[1].return_status == "Solve_Succeeded"
 
 
 def test_mean_speed_above_w_max_is_infeasible():
