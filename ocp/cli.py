@@ -153,7 +153,7 @@ def write_netcdf(result, path: str | Path) -> Path:
     """The optimum on its solution grid (``tau`` includes both period ends), with provenance."""
     import xarray as xr
 
-    from capsule.provenance import provenance
+    from ocp.result import provenance_attributes
 
     path = Path(path)
     data = {
@@ -184,8 +184,7 @@ def write_netcdf(result, path: str | Path) -> Path:
         attrs[f"problem_{key}"] = (
             "none" if value is None else (int(value) if isinstance(value, bool) else value)
         )
-    for key, value in provenance().items():
-        attrs[str(key)] = str(value)
+    attrs.update(provenance_attributes())
     ds.attrs.update(attrs)
     ds["u"].attrs["meaning"] = (
         "control of the interval each point closes (first point: first interval)"

@@ -210,3 +210,20 @@ class OcpResult:
             "stages": [s.as_dict() for s in self.stages],
             "problem": self.problem.as_dict(),
         }
+
+
+def provenance_attributes() -> dict[str, str]:
+    """``capsule.provenance.provenance()`` as NetCDF attributes (same keys, strings).
+
+    NetCDF has no bool or None: ``dirty`` is ``"true"``, ``"false"`` or ``"unknown"``,
+    as in ``capsule.sweep``'s files.
+    """
+    from capsule.provenance import provenance
+
+    attrs = {}
+    for key, value in provenance().items():
+        if key == "dirty":
+            attrs[key] = {True: "true", False: "false"}.get(value, "unknown")
+        else:
+            attrs[str(key)] = str(value)
+    return attrs

@@ -864,13 +864,25 @@ def grid_dataset(
     """A Cartesian grid of OCPs (e.g. ``{"mu": [...], "beta": [...]}``) as an ``xarray.Dataset``.
 
     Points are independent solves (``solve_grid``; on ``client`` with Dask). Variables:
-    ``Xp``, ``Xp_verified``, ``Xp_constant_speed``, ``gain``, ``solve_time_s``,
-    ``converged`` (1/0), ``verification_passed`` (1/0).
+    ``Xp``, ``Xp_verified``, ``Xp_constant_speed`` (NaN where the constant speed lifts
+    off: ``constant_speed_lifts_off`` = 1), ``gain`` (``gain_over_constant_speed``, in
+    Xp, or in Vp with a free period: attribute ``gain_measure``),
+    ``gain_over_best_constant_speed`` (free period only), ``converged`` and
+    ``verification_passed`` (1/0), ``iterations`` (IPOPT, all stages): all
+    deterministic for the same inputs and commit. ``wall_time_s`` is the one
+    machine-dependent variable (wall time of the solve stages, excluding verification):
+    ignore it when comparing files. Attributes: ``problem_*`` (the base problem),
+    ``solver_*`` (options) and the ``capsule.provenance.provenance()`` keys (package,
+    version, commit, dirty, model).
     """
+    import dataclasses
     import itertools
 
     import xarray as xr
 
+    from ocp.result import provenance_attributes
+
+    options = options or SolverOptions()
     names = list(axes)
     values = [np.asarray(axes[n], float) for n in names]
     points = list(itertools.product(*values))
@@ -882,26 +894,43 @@ def grid_dataset(
         data = np.array([np.nan if s.get(key) is None else cast(s[key]) for s in summaries], float)
         return (names, data.reshape(shape))
 
+    def flag(test):
+        return (names, np.array([test(s) for s in summaries], float).reshape(shape))
+
     ds = xr.Dataset(
         {
             "Xp": field("Xp"),
             "Xp_verified": field("Xp_verified"),
             "Xp_constant_speed": field("Xp_constant_speed"),
+            "constant_speed_lifts_off": flag(
+                lambda s: s.get("constant_speed_regime") == "lift_off"
+            ),
             "gain": field("gain_over_constant_speed"),
-            "solve_time_s": field("solve_time_s"),
-            "converged": (
-                names,
-                np.array([s["status"] == "converged" for s in summaries], float).reshape(shape),
-            ),
+            "gain_over_best_constant_speed": field("gain_over_best_constant_speed"),
+            "converged": flag(lambda s: s["status"] == "converged"),
             "verification_passed": field("verification_passed", lambda v: float(bool(v))),
-            "constant_speed_lifts_off": (
-                names,
-                np.array(
-                    [s.get("constant_speed_regime") == "lift_off" for s in summaries], float
-                ).reshape(shape),
-            ),
+            "iterations": field("iterations"),
+            "wall_time_s": field("solve_time_s"),
         },
         coords=dict(zip(names, values, strict=True)),
     )
+    ds["Xp_constant_speed"].attrs["meaning"] = "NaN where the constant mean speed lifts off"
+    ds["gain"].attrs["meaning"] = "gain_over_constant_speed (measure: attribute gain_measure)"
+    ds["wall_time_s"].attrs.update(
+        {
+            "units": "s",
+            "meaning": "wall time of the solve stages (verification excluded)",
+            "deterministic": "no: machine and load dependent; ignore when comparing files",
+        }
+    )
     ds.attrs.update({f"problem_{k}": str(v) for k, v in base.as_dict().items()})
+    ds.attrs.update(
+        {
+            f"solver_{f.name}": str(getattr(options, f.name))
+            for f in dataclasses.fields(options)
+            if f.name != "ipopt_options"
+        }
+    )
+    ds.attrs["gain_measure"] = "Vp" if base.free_period else "Xp"
+    ds.attrs.update(provenance_attributes())
     return ds

@@ -146,3 +146,22 @@ def test_fixed_period_gain_is_in_displacement(basic_optimum):
     assert s["gain_measure"] == "Xp"
     assert s["gain_over_constant_speed"] == pytest.approx(s["Xp"] / s["Xp_constant_speed"])
     assert math.isnan(s["Vp_best_constant_speed"])
+
+
+def test_grid_dataset_records_provenance_and_separates_timing():
+    from capsule.provenance import provenance
+    from ocp.solve import grid_dataset
+
+    options = dataclasses.replace(OPTIONS, intervals=60, verify=False)
+    ds = grid_dataset(RotorProblem(w_max=2.0, u_max=3.0), {"mu": [0.4, 0.5]}, options)
+    info = provenance()
+    for key in ("package", "version", "commit", "model"):
+        assert ds.attrs[key] == str(info[key])
+    assert ds.attrs["dirty"] in {"true", "false", "unknown"}
+    assert ds.attrs["problem_u_max"] == "3.0" and ds.attrs["solver_intervals"] == "60"
+    assert "solve_time_s" not in ds
+    assert ds["wall_time_s"].attrs["deterministic"].startswith("no")
+    assert (ds["converged"] == 1).all()
+    assert (ds["constant_speed_lifts_off"] == 0).all()
+    # A larger mu sticks longer at constant speed: the two points differ.
+    assert float(ds["Xp_constant_speed"].sel(mu=0.5)) < float(ds["Xp_constant_speed"].sel(mu=0.4))
