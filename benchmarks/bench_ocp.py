@@ -28,30 +28,9 @@ from scipy.optimize import minimize
 from capsule.parameters import Parameters
 from capsule.rotor import PiecewiseAcceleration
 from capsule.simulate import simulate
-from derivation.model import numpy_functions
 from ocp.problem import RotorProblem
-from ocp.solve import SolverOptions, solve
+from ocp.solve import SolverOptions, best_constant_speed, solve
 from ocp.verify import VERIFY_OPTIONS, dense_min_normal_reaction
-
-
-def best_constant_speed(problem: RotorProblem, speeds: np.ndarray) -> tuple[float, float, float]:
-    """(speed, Vp, Xp) of the fastest admissible constant speed (exact simulator, k = 5)."""
-    omega_max = numpy_functions()["limits"](problem.mu, problem.beta, 1.0)[2]
-    best = (math.nan, -math.inf, math.nan)
-    for w in speeds:
-        if w > min(problem.w_max, omega_max):
-            continue
-        params = Parameters(
-            mu=problem.mu,
-            beta=problem.beta,
-            omega=float(w),
-            friction=problem.friction,
-            delta=problem.friction_exponent,
-        )
-        run = simulate(params, solver="exact", k=5)
-        if run.success and math.isfinite(run.Vp) and run.Vp > best[1]:
-            best = (float(w), float(run.Vp), float(run.Xp))
-    return best
 
 
 class FourierPeer:
@@ -139,9 +118,16 @@ def main() -> None:
         f"{s['gain_over_constant_speed']:.3f}"
     )
 
-    speed, vp_best, xp_best = best_constant_speed(problem, np.arange(0.5, args.w_max + 1e-9, 0.02))
+    # Where the time goes: NLP build + IPOPT per stage (solve_time_s), verification apart.
+    for stage in result.stages:
+        print(
+            f"  stage {stage.name:<55} {stage.iterations:4d} it {stage.wall_time_s:6.2f} s "
+            f"{stage.return_status}"
+        )
+    speed, vp_best = best_constant_speed(problem)  # same definition as --free-period
+    xp_best = vp_best * 2 * math.pi / speed
     print(
-        f"best constant speed within bounds: Omega={speed:.2f} Vp={vp_best:.5f} (Xp={xp_best:.5f}); "
+        f"best constant speed within bounds: Omega={speed:.4f} Vp={vp_best:.5f} (Xp={xp_best:.5f}); "
         f"gain Vp/Vp_best = {s['Vp'] / vp_best:.3f}"
     )
 
