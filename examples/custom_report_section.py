@@ -8,8 +8,9 @@ constant speed (basic dataset, Eq. 9) for three speeds, from the generated model
 functions, and tabulates their extremes.
 
 Run: ``python examples/custom_report_section.py [OUT.pdf]`` (default
-``custom_report.pdf``); with ``CAPSULE_EXAMPLES_SMALL=1`` only the derivation section
-is added beside the custom one.
+``custom_report.pdf``); with ``CAPSULE_EXAMPLES_SMALL=1`` (the smoke test) the report
+has the custom section alone: the toolkit's sections are tested by the report's own tests,
+and rebuilding them here would only repeat that work.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ from derivation.model import numpy_functions
 from reports import markup
 from reports.build import build_report
 from reports.sections import BuildContext, Section, default_sections
-from reports.sections import derivation as derivation_section
 
 
 def forces_section(ctx: BuildContext) -> Section:
@@ -68,7 +68,7 @@ def forces_section(ctx: BuildContext) -> Section:
 def main() -> None:
     out = sys.argv[1] if len(sys.argv) > 1 else "custom_report.pdf"
     small = os.environ.get("CAPSULE_EXAMPLES_SMALL") == "1"
-    sections = [derivation_section.build] if small else default_sections()
+    sections = [] if small else default_sections()
     result = build_report(out, quick=small, sections=[*sections, forces_section])
     print(f"wrote {result.pdf} ({result.pages} pages); numbers in {result.json_path}")
     print(f"section status: {result.status}")

@@ -1,7 +1,8 @@
 """Every script in ``examples/`` runs to completion (smoke test, small sizes).
 
 Scripts run in a fresh temporary folder with ``MPLBACKEND=Agg`` and
-``CAPSULE_EXAMPLES_SMALL=1`` (scripts that sweep or solve use small grids then).
+``CAPSULE_EXAMPLES_SMALL=1`` (scripts that sweep or solve use small grids then), with
+HOME pointing to an empty folder that must stay empty.
 """
 
 from __future__ import annotations
@@ -24,7 +25,11 @@ def test_there_are_examples() -> None:
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.name for s in SCRIPTS])
 def test_example_runs(script: Path, tmp_path: Path) -> None:
-    env = {**os.environ, "MPLBACKEND": "Agg", "CAPSULE_EXAMPLES_SMALL": "1"}
+    # A HOME of its own: the scripts must write only where they are run (and into the
+    # session's MPLCONFIGDIR, see conftest.py), never into the user's home.
+    home = tmp_path / "home"
+    home.mkdir()
+    env = {**os.environ, "MPLBACKEND": "Agg", "CAPSULE_EXAMPLES_SMALL": "1", "HOME": str(home)}
     completed = subprocess.run(
         [sys.executable, str(script)],
         cwd=tmp_path,
@@ -39,3 +44,4 @@ def test_example_runs(script: Path, tmp_path: Path) -> None:
         f"stdout:\n{completed.stdout[-2000:]}\nstderr:\n{completed.stderr[-4000:]}"
     )
     assert completed.stdout.strip(), f"{script.name} printed nothing"
+    assert sorted(p.name for p in home.iterdir()) == [], f"{script.name} wrote into HOME"

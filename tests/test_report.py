@@ -1,7 +1,8 @@
 """The PDF report: it builds, opens, has its sections, Table 1's values and its figures,
 and two ``--quick`` builds are byte-identical.
 
-Both quick builds run once per module (``--quick``: coarse grids, few stages).
+Both quick builds run once per test session (``quick_report_builds`` in conftest.py,
+``--quick``: coarse grids, few stages).
 """
 
 from __future__ import annotations
@@ -12,23 +13,13 @@ import pypdf
 import pytest
 
 from derivation import paper
-from reports.build import PAPER_ITEMS, build_report
+from reports.build import PAPER_ITEMS
 from reports.sections import default_sections
-from reports.sections.provenance import collect
 
 
 @pytest.fixture(scope="module")
-def builds(tmp_path_factory: pytest.TempPathFactory) -> tuple:
-    # The same provenance record for both: other work may commit to the tree between the
-    # two builds, and the commit is printed in the PDF.
-    provenance = collect()
-    first = build_report(
-        tmp_path_factory.mktemp("a") / "report.pdf", quick=True, provenance=provenance
-    )
-    second = build_report(
-        tmp_path_factory.mktemp("b") / "report.pdf", quick=True, provenance=provenance
-    )
-    return first, second
+def builds(quick_report_builds: tuple) -> tuple:
+    return quick_report_builds
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,54 @@
+"""Shared fixtures.
+
+``quick_report_builds``: the two ``--quick`` report builds of the whole test session
+(the report's tests share them; a quick build is the slowest thing the report tests do,
+so it runs exactly twice per session, the second only to check byte-identity).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from typing import Any
+
+import pytest
+
+# Matplotlib (imported by the report, its worker processes and the examples) writes its
+# font cache under $HOME (~/.cache, ~/.config) unless MPLCONFIGDIR says otherwise: with
+# HOME=/nonexistent_dir a quick build created that folder at the filesystem root. Tests
+# keep it in a temporary folder (set before any test module imports matplotlib;
+# subprocesses inherit it).
+_MPLCONFIGDIR = None
+if "MPLCONFIGDIR" not in os.environ:
+    _MPLCONFIGDIR = tempfile.mkdtemp(prefix="capsule-tests-mpl-")
+    os.environ["MPLCONFIGDIR"] = _MPLCONFIGDIR
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if _MPLCONFIGDIR is not None:
+        shutil.rmtree(_MPLCONFIGDIR, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def quick_report_builds(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any]:
+    """Two ``--quick`` builds of the default report, each in its own session temp folder."""
+    from reports.build import build_report
+    from reports.sections.provenance import collect
+
+    # The same provenance record for both: other work may commit to the tree between the
+    # two builds, and the commit is printed in the PDF.
+    provenance = collect()
+    first = build_report(
+        tmp_path_factory.mktemp("report_a") / "report.pdf", quick=True, provenance=provenance
+    )
+    second = build_report(
+        tmp_path_factory.mktemp("report_b") / "report.pdf", quick=True, provenance=provenance
+    )
+    return first, second
+
+
+@pytest.fixture(scope="session")
+def quick_report(quick_report_builds: tuple[Any, Any]) -> Any:
+    """The first quick build (what tests that only read a report use)."""
+    return quick_report_builds[0]
