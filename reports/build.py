@@ -12,6 +12,7 @@ Progress goes to stderr, one line per section.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import re
@@ -161,11 +162,9 @@ def _summary_markup(results: dict[str, Section]) -> str:
             "of Table 1 once its rows labelled 1.59 and 1.94 are run at $Omega_2$ and "
             '$Omega_"max"$ unrounded (@tab-table1).'
         )
-        if table1.numbers.get("figure10"):
-            items.append(
-                "The Figure 10 quotes are reproduced with parameter values other than their "
-                "labels name (@tab-figure10)."
-            )
+        figure10 = table1.numbers.get("figure10")
+        if figure10:
+            items.append(_figure10_summary(figure10))
     beyond = results.get("beyond")
     if beyond and "eta_convergence" in beyond.numbers:
         gap = beyond.numbers["eta_convergence"].get("1.30", {}).get("gap", {}).get("1e+04")
@@ -192,7 +191,8 @@ def _summary_markup(results: dict[str, Section]) -> str:
         if gain is not None and math.isfinite(gain):
             verified = "verified" if s.get("verification_passed") else "*not verified*"
             items.append(
-                f"A time-varying rotor speed with the same mean (1.7) moves the box "
+                "A time-varying rotor speed with the same mean "
+                f"({s['problem']['mean_speed']:g}) moves the box "
                 f"{n(gain, 2)} times as far per period as constant speed (Coulomb, "
                 f"$w <= {s['problem']['w_max']:g}$, $abs(u) <= {s['problem']['u_max']:g}$; "
                 f"{verified} by exact re-simulation, @tab-ocp)."
@@ -204,6 +204,22 @@ def _summary_markup(results: dict[str, Section]) -> str:
     if not items:
         return ""
     return "*Summary.*\n" + "".join(f"- {item}\n" for item in items) + "\n"
+
+
+def _figure10_summary(figure10: dict[str, dict[str, Any]]) -> str:
+    """The Figure 10 finding, from each row's ``reproduced`` and ``label_differs`` flags."""
+    total = len(figure10)
+    reproduced = sum(bool(row.get("reproduced")) for row in figure10.values())
+    differing = sum(bool(row.get("label_differs")) for row in figure10.values())
+    if reproduced == total:
+        text = f"All {total} Figure 10 quotes are reproduced"
+    else:
+        text = f"Only {reproduced} of the {total} Figure 10 quotes are reproduced"
+    if differing:
+        text += f"; {differing} of the runs use parameter values other than their labels name"
+    else:
+        text += " at the parameter values their labels name"
+    return text + " (@tab-figure10)."
 
 
 def _json_ready(value: Any) -> Any:
@@ -221,6 +237,21 @@ def _json_ready(value: Any) -> Any:
 
 
 def _count_pages(pdf: bytes) -> int:
+    """Pages of a PDF: pypdf's page tree when pypdf is installed (the ``test`` extra).
+
+    pypdf is not a run-time dependency; without it the page objects are counted in the
+    bytes, which holds for Typst's output (its page dictionaries are not compressed into
+    object streams) and is checked against pypdf by the tests.
+    """
+    try:
+        import pypdf
+    except ImportError:
+        return _count_page_objects(pdf)
+    return len(pypdf.PdfReader(io.BytesIO(pdf)).pages)
+
+
+def _count_page_objects(pdf: bytes) -> int:
+    """Dependency-free fallback of ``_count_pages``: ``/Type /Page`` dictionaries."""
     return len(re.findall(rb"/Type\s*/Page(?![a-zA-Z])", pdf))
 
 
@@ -284,8 +315,13 @@ def _build_sections(
     status: dict[str, str],
 ) -> list[Section]:
     log = ctx.log
-    built: list[Section] = []
-    for number, builder in enumerate(builders, start=1):
+    built: dict[int, Section] = {}
+    # Sections waiting on background workers (a module's BUILD_ORDER > 0) are built after
+    # the others, so the main process keeps computing while the workers finish; the PDF
+    # keeps the given order.
+    order = sorted(range(len(builders)), key=lambda i: (_build_order(builders[i]), i))
+    for index in order:
+        builder, number = builders[index], index + 1
         key, _ = _section_identity(builder)
         log(f"[report] {number}/{len(builders)} {key} ...")
         section_start = time.perf_counter()
@@ -293,7 +329,7 @@ def _build_sections(
         if section.key in ctx.results:
             raise ValueError(f"two sections have the key {section.key!r}")
         ctx.results[section.key] = section
-        built.append(section)
+        built[index] = section
         run_times[section.key] = round(time.perf_counter() - section_start, 3)
         status[section.key] = state
         gaps = f", {len(section.missing)} missing" if section.missing else ""
@@ -303,7 +339,15 @@ def _build_sections(
         )
         for gap in section.missing:
             log(f"[report]     missing: {gap}")
-    return built
+    return [built[index] for index in sorted(built)]
+
+
+def _build_order(builder: SectionBuilder) -> int:
+    """A section module's ``BUILD_ORDER`` (default 0: built first, in the given order)."""
+    module = sys.modules.get(getattr(builder, "__module__", ""))
+    if getattr(builder, "__name__", "") != "build" or module is None:
+        return 0
+    return int(getattr(module, "BUILD_ORDER", 0))
 
 
 def _write_outputs(

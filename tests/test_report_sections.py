@@ -142,3 +142,124 @@ def test_escaped_text_survives_typst() -> None:
     pdf = typst.compile(f"#set document(date: none)\n{markup.text(nasty)}\n".encode())
     page = pypdf.PdfReader(__import__("io").BytesIO(pdf)).pages[0].extract_text()
     assert "a_b *c* #d $e$ [f] <g> @h" in page
+
+
+def test_schematic_arrow_is_the_generated_propelling_force() -> None:
+    """Fig. 2's black arrow: 0.9 (sin a + cos a), the paper's F_X / (beta Omega^2) (Eq. 9)."""
+    import numpy as np
+
+    from reports.sections.derivation import schematic_figure
+
+    fig = schematic_figure()
+    try:
+        for ax, a in zip(fig.axes, np.pi / 4 * np.array([1, 3, 5, 7]), strict=True):
+            arrows = [t for t in ax.texts if getattr(t, "arrow_patch", None) is not None]
+            black = [t for t in arrows if t.arrow_patch.get_edgecolor()[:3] == (0.0, 0.0, 0.0)]
+            assert len(black) == 1
+            assert black[0].xy[0] == pytest.approx(0.9 * (np.sin(a) + np.cos(a)), abs=1e-12)
+    finally:
+        plt.close(fig)
+
+
+def _ocp_section(mean_speed: float) -> Section:
+    problem = {"mean_speed": mean_speed, "w_max": 3.0, "u_max": 5.0}
+    summary = {"gain_over_constant_speed": 1.5, "verification_passed": True, "problem": problem}
+    return Section("optimal_control", "OCP", "", numbers={"coulomb": {"summary": summary}})
+
+
+def _table1_section(flags: list[tuple[bool, bool]]) -> Section:
+    figure10 = {
+        f"case {i}": {"reproduced": reproduced, "label_differs": differs}
+        for i, (reproduced, differs) in enumerate(flags)
+    }
+    return Section("table1", "T1", "", numbers={"table1": {}, "figure10": figure10})
+
+
+def test_summary_quotes_the_ocp_problem_mean_speed() -> None:
+    from reports.build import _summary_markup
+
+    text = _summary_markup({"optimal_control": _ocp_section(1.25)})
+    assert "same mean (1.25)" in text
+    assert "1.7" not in text
+
+
+@pytest.mark.parametrize(
+    ("flags", "expected", "absent"),
+    [
+        ([(True, True), (True, False)], "All 2 Figure 10 quotes are reproduced; 1 of", "Only"),
+        ([(True, False), (True, False)], "at the parameter values their labels name", "other"),
+        ([(True, True), (False, True)], "Only 1 of the 2 Figure 10 quotes", "All"),
+    ],
+)
+def test_summary_figure10_sentence_follows_the_rows(flags, expected, absent) -> None:
+    from reports.build import _summary_markup
+
+    text = _summary_markup({"table1": _table1_section(flags)})
+    (line,) = [line for line in text.splitlines() if "Figure 10" in line]
+    assert expected in line
+    assert absent not in line
+
+
+def test_page_count_fallback_agrees_with_pypdf() -> None:
+    from reports.build import _count_page_objects, _count_pages
+
+    pdf = typst.compile(b"#set document(date: none)\none\n#pagebreak()\ntwo\n#pagebreak()\nthree\n")
+    assert _count_pages(pdf) == len(pypdf.PdfReader(__import__("io").BytesIO(pdf)).pages) == 3
+    assert _count_page_objects(pdf) == 3
+
+
+_OMP_SCRIPT = """
+import numba, numpy as np
+from pathlib import Path
+from reports.sections import BuildContext
+
+@numba.njit(parallel=True)
+def total(x):
+    s = 0.0
+    for i in numba.prange(x.size):
+        s += x[i]
+    return s
+
+assert total(np.ones(1000)) == 1000.0  # starts numba's thread pool in this process
+if numba.threading_layer() != "omp":
+    print("no OpenMP layer: fork is safe here")
+ctx = BuildContext(files_dir=Path("."))
+try:
+    ctx.submit("job", abs, -3.0)
+    print("worker result", ctx.result("job"))
+finally:
+    ctx.shutdown()
+"""
+
+
+def test_background_jobs_survive_an_openmp_parent(tmp_path: Path) -> None:
+    """A build in a process that already ran a parallel kernel (as in a full test session)
+    still gets its worker results: forking under GNU OpenMP would kill the worker."""
+    import subprocess
+    import sys
+
+    completed = subprocess.run(
+        [sys.executable, "-c", _OMP_SCRIPT],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert completed.returncode == 0, completed.stderr[-3000:]
+    assert "worker result 3.0" in completed.stdout
+
+
+def test_fig10_caption_gives_each_case_its_own_beta() -> None:
+    """The report's Fig. 10 caption names every run's Omega and beta (capsule.paper_cases),
+    not the basic dataset's beta = 0.3 for all."""
+    from capsule.paper_cases import FIGURE10_CASES
+    from reports.sections.paper_figures import _caption
+
+    caption = _caption("10", None, "smoothed")
+    for case in FIGURE10_CASES:
+        values = f"$Omega = {case.parameters.omega:g}$, $beta = {case.parameters.beta:g}$"
+        assert f"{markup.text(case.label)}: {values}" in caption
+    assert {case.parameters.beta for case in FIGURE10_CASES} - {0.3}  # the point of it
+    assert "smoothed with $eta = 10000$" in caption
+    assert "exact stick-slip" in _caption("10", None, "exact")

@@ -159,10 +159,7 @@ class BuildContext:
         if key in self._jobs:
             raise ValueError(f"background job {key!r} submitted twice")
         if lane not in self._executors:
-            # fork: the worker inherits the imported modules (no re-import cost).
-            self._executors[lane] = ProcessPoolExecutor(
-                max_workers=1, mp_context=multiprocessing.get_context("fork")
-            )
+            self._executors[lane] = ProcessPoolExecutor(max_workers=1, mp_context=_worker_context())
         self._jobs[key] = self._executors[lane].submit(function, *args, **kwargs)
 
     def result(
@@ -184,6 +181,19 @@ class BuildContext:
         for executor in self._executors.values():
             executor.shutdown(wait=True, cancel_futures=True)
         self._executors.clear()
+
+    def simulate(self, simulate: Callable[..., Any], params: Any, **kwargs: Any) -> Any:
+        """``simulate(params, **kwargs)``, computed once per build for equal arguments.
+
+        Sections ask for the same runs (Table 1's rows, their labelled speeds, the
+        eta-convergence point at Omega = 1.3); the result objects are only read.
+        """
+        key = (getattr(simulate, "__module__", ""), getattr(simulate, "__qualname__", ""))
+        key += (params, tuple(sorted(kwargs.items())))
+        cache = self.shared.setdefault("simulations", {})
+        if key not in cache:
+            cache[key] = simulate(params, **kwargs)
+        return cache[key]
 
     def begin_section(self) -> None:
         self._figures, self._missing, self._paper_items = [], [], {}
@@ -207,7 +217,10 @@ class BuildContext:
         relative = Path("figures") / f"{name}.pdf"
         target = self.files_dir / relative
         target.parent.mkdir(parents=True, exist_ok=True)
-        with matplotlib.rc_context(FIGURE_RC):
+        # Quick builds embed Type 3 glyph outlines: five times faster to write than the
+        # Type 42 subsets (fontTools) of the full build, equally deterministic and vector.
+        rc = {**FIGURE_RC, "pdf.fonttype": 3} if self.quick else FIGURE_RC
+        with matplotlib.rc_context(rc):
             fig.savefig(target, format="pdf", metadata={"CreationDate": None, "ModDate": None})
         plt.close(fig)
         label = f"fig-{name}"
@@ -234,6 +247,15 @@ class BuildContext:
         section.missing = [*section.missing, *self._missing]
         section.paper_items = {**self._paper_items, **section.paper_items}
         return section
+
+
+def _worker_context() -> multiprocessing.context.BaseContext:
+    """Always ``spawn``: forking a process that already runs an OpenMP thread pool (numba's
+    parallel kernels, or a library linked against GNU OpenMP) kills the child with
+    "fork() called from a process already using GNU OpenMP". Whether such a pool exists
+    cannot be told reliably from here (it happened in the full test session although
+    numba reported no OpenMP layer), so the worker never inherits the parent's state."""
+    return multiprocessing.get_context("spawn")
 
 
 SectionBuilder = Callable[[BuildContext], Section]

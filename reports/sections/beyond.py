@@ -13,6 +13,7 @@ k = 5 transient, and the Stribeck comparison, all from ``capsule.simulate``.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -278,7 +279,7 @@ def build(ctx: BuildContext) -> Section:
     )
     for heading, key, part in parts:
         out.append(f"== {heading}\n")
-        body, data = part(ctx, sim.simulate)
+        body, data = part(ctx, functools.partial(ctx.simulate, sim.simulate))
         out.append(body)
         numbers[key] = data
     numbers["settings"] = {"etas": list(ETAS), "k_eta_convergence": 5, "k_stribeck": 2}

@@ -100,8 +100,8 @@ def build(ctx: BuildContext) -> Section:
             "*Paper Figs. 1 and 2* redrawn from the model: the box on the rough floor with the "
             "two particles (blue) on their circles of radius $r$ about axes fixed to the box, "
             "at $alpha = pi\\/4, 3pi\\/4, 5pi\\/4, 7pi\\/4$ (Fig. 2a-d); red: the inertial "
-            "forces $F_1, F_2$ on the axes; black: their horizontal resultant "
-            "$F_x prop sin alpha + cos alpha$.",
+            "forces $F_1, F_2$ on the axes; black: their horizontal resultant, the "
+            f"propelling force at constant speed $F_X = {_math(fx_constant)}$ (Eq. 9a).",
             paper_item="Fig. 1",
             width="95%",
         ),
@@ -229,13 +229,18 @@ def schematic_figure() -> Any:
     """Figs. 1-2: the box and the particles at four rotor angles, from the model's positions.
 
     Positions come from ``derivation.mechanics.particle_positions`` (relative to each
-    axis: particle 1 at ``r (sin a, cos a)``, particle 2 at ``r (cos a, sin a)``); the
-    arrows are the inertial (centrifugal) forces on the axes, along axis -> particle.
+    axis: particle 1 at ``r (sin a, cos a)``, particle 2 at ``r (cos a, sin a)``); the red
+    arrows are the inertial (centrifugal) forces on the axes, along axis -> particle; the
+    black arrow is the propelling force ``F_X`` of the generated ``forces`` function
+    (Eq. 9a) at unit speed and mass ratio.
     """
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Rectangle
 
     from derivation.mechanics import particle_positions, r
+    from derivation.model import numpy_functions
+
+    forces = numpy_functions()["forces"]
 
     angle = sp.Symbol("a", real=True)
     p1, p2 = particle_positions(sp.Integer(0), sp.Integer(0), angle)
@@ -266,7 +271,9 @@ def schematic_figure() -> Any:
                 arrowprops={"arrowstyle": "->", "color": "tab:red", "linewidth": 1.0},
             )
             ax.text(px, py + 0.25, f"m{name}", fontsize=7, ha="center")
-        fx = np.sin(a) + np.cos(a)
+        # The horizontal resultant at unit speed and unit mass ratio, from the generated
+        # model (Eq. 9a at alpha' = 1, alpha'' = 0, beta = 1): proportional to F_X.
+        fx = float(forces(a, 1.0, 0.0, 1.0)[0])
         ax.annotate(
             "",
             xy=(0.9 * fx, 1.9),

@@ -25,6 +25,7 @@ from reports.sections import BuildContext, Section, require
 
 KEY = "optimal_control"
 TITLE = "Optimal rotor-speed profiles"
+BUILD_ORDER = 1  # built after the others: it waits on the OCP worker
 
 CASES = {
     "coulomb": {"mu": 0.4, "beta": 0.3, "friction": "coulomb", "mean_speed": 1.7},

@@ -33,10 +33,39 @@ PAPER_CAPTIONS = {
 MAP_FIGURES = ("9", "11", "13")
 
 
-def _caption(number: str, fig: Any) -> str:
-    sentence = getattr(fig, "caption", None)
-    described = markup.text(sentence) if sentence else "(no caption recorded by capsule.figures)"
+def _caption(number: str, fig: Any, solver: str = "smoothed") -> str:
+    if number == "10":
+        described = _fig10_caption(solver)
+    else:
+        sentence = getattr(fig, "caption", None)
+        described = (
+            markup.text(sentence) if sentence else "(no caption recorded by capsule.figures)"
+        )
     return f"*Paper Fig. {number}* regenerated. {described}"
+
+
+def _fig10_caption(solver: str) -> str:
+    """Fig. 10's runs with each one's own Omega and beta (``capsule.paper_cases``).
+
+    ``capsule.figures.fig_10`` captions the common settings with the basic dataset's
+    beta = 0.3, which two of the cases do not use; this caption gives every run's values.
+    """
+    from capsule.paper_cases import FIGURE10_CASES
+    from capsule.parameters import Parameters
+
+    base = Parameters()
+    runs = "; ".join(
+        f"{markup.text(case.label)}: $Omega = {case.parameters.omega:g}$, "
+        f"$beta = {case.parameters.beta:g}$"
+        for case in FIGURE10_CASES
+    )
+    method = f"smoothed with $eta = {base.eta:g}$" if solver == "smoothed" else "exact stick-slip"
+    return (
+        f"$X$ and $V$ against $tau$, Coulomb friction, $mu = {base.mu:g}$, {method}, from "
+        f"rest: the basic dataset ($Omega = {base.omega:g}$, $beta = {base.beta:g}$; solid "
+        f"grey) and the cases of Sec. 4, each run at its own values ({runs}). Their "
+        f"measures against the quotes: {markup.xref('tab-figure10', 'the Table 1 section')}."
+    )
 
 
 def _quick_arguments(function: Any) -> dict[str, Any]:
@@ -94,7 +123,7 @@ def build(ctx: BuildContext) -> Section:
             ctx.figure(
                 fig,
                 f"paper-fig{int(number):02d}",
-                _caption(number, fig),
+                _caption(number, fig, kwargs.get("solver", "smoothed")),
                 paper_item=f"Fig. {number}",
             )
         )

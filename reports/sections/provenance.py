@@ -17,6 +17,7 @@ from reports.sections import BuildContext, Section, Unavailable, require
 
 KEY = "provenance"
 TITLE = "Provenance"
+BUILD_ORDER = 2  # built after the others: it lists every other section's status and run time
 
 LIBRARIES = ("numpy", "scipy", "sympy", "casadi", "numba", "xarray", "matplotlib", "typst")
 

@@ -11,6 +11,7 @@ parameters the paper's runs used).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from typing import Any
@@ -145,6 +146,10 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
         smoothed = _run(simulate, params, "smoothed", case.k)
         exact = _run(simulate, params, "exact", case.k)
         at_label = _at_label(simulate, case)
+        named = _label_value(case)
+        label_differs = named is not None and not math.isclose(
+            named[1], getattr(params, named[0]), abs_tol=1e-12
+        )
         numbers[case.label] = {
             "parameters": params.as_dict(),
             "k": case.k,
@@ -153,6 +158,14 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
             "exact": exact,
             "at_label": at_label,
             "note": case.note,
+            # The smoothed run (the paper's method) gives every quoted digit.
+            "reproduced": all(
+                _rounds_to(smoothed[key], quoted)
+                for key, quoted in (("Xp", case.Xp), ("Vp", case.Vp))
+                if quoted is not None
+            ),
+            "label_names": None if named is None else {named[0]: named[1]},
+            "label_differs": label_differs,
         }
         if case.note:
             notes.append(f"- {markup.text(case.label)}: {markup.text(case.note)}\n")
@@ -186,30 +199,66 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
         "column runs the value the label names (for $beta_2 approx 0.24$ that is the value run).",
         label="tab-figure10",
     )
-    out += markup.paragraph(
-        "The labels of Figure 10 name rounded characteristic values, but the runs that",
-        "give the quoted numbers used other values:",
-    )
+    out += markup.paragraph(_figure10_verdict(numbers))
     out += "".join(notes) + "\n"
     ctx.paper_item("Fig. 10 quotes", "tab-figure10")
     return out, numbers
 
 
-def _at_label(simulate: Any, case: Any) -> dict[str, Any] | None:
-    """Run the value the label names ("Ωmax ≈ 1.94" -> Omega = 1.94), if it names one."""
+def _rounds_to(value: float | None, quoted: float) -> bool:
+    """``value`` printed with the quoted number of decimals equals ``quoted``."""
+    if value is None or not math.isfinite(value):
+        return False
+    text = repr(float(quoted))
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    return round(value, decimals) == quoted
+
+
+def _label_value(case: Any) -> tuple[str, float] | None:
+    """The parameter and value a label names ("Ωmax ≈ 1.94" -> ("omega", 1.94)), if any."""
     match = re.match(r"\s*([ΩβΩ])\S*\s*≈\s*([0-9.]+)", case.label)
     if match is None:
         return None
-    name = "omega" if match.group(1) in "ΩΩ" else "beta"
-    params = case.parameters.replace(**{name: float(match.group(2))})
+    return ("omega" if match.group(1) in "ΩΩ" else "beta"), float(match.group(2))
+
+
+def _at_label(simulate: Any, case: Any) -> dict[str, Any] | None:
+    """Run the value the label names ("Ωmax ≈ 1.94" -> Omega = 1.94), if it names one."""
+    named = _label_value(case)
+    if named is None:
+        return None
+    params = case.parameters.replace(**{named[0]: named[1]})
     return _run(simulate, params, case.solver, case.k)
+
+
+def _figure10_verdict(numbers: dict[str, dict[str, Any]]) -> str:
+    """What the Figure 10 rows show, from their ``reproduced``/``label_differs`` flags."""
+    total = len(numbers)
+    reproduced = [label for label, row in numbers.items() if row["reproduced"]]
+    differing = [label for label, row in numbers.items() if row["label_differs"]]
+    if len(reproduced) == total:
+        first = f"The smoothed runs reproduce all {total} quotes to the printed digits"
+    else:
+        missed = [label for label in numbers if label not in reproduced]
+        first = (
+            f"The smoothed runs reproduce {len(reproduced)} of the {total} quotes to the "
+            f"printed digits (not: {markup.text(', '.join(missed))})"
+        )
+    if differing:
+        second = (
+            f"; for {len(differing)} of them the run uses a value other than the one its "
+            "label names (the label's own value is in the last column):"
+        )
+    else:
+        second = "; every run uses the value its label names:"
+    return first + second
 
 
 def build(ctx: BuildContext) -> Section:
     sim = require("capsule.simulate", "simulate")
     smoothed_options = require("capsule.solvers.smoothed", "SmoothedOptions")
     exact_options = require("capsule.solvers.exact", "ExactOptions")
-    rows = table1_rows(sim.simulate)
+    rows = table1_rows(functools.partial(ctx.simulate, sim.simulate))
     mismatches = [
         f"{row['label']:.2f}"
         for row in rows
@@ -262,12 +311,17 @@ def build(ctx: BuildContext) -> Section:
     ]
     ctx.paper_item("Table 1", "tab-table1")
     out.append("== The Figure 10 quotes\n")
-    fig10, fig10_numbers = _figure10_markup(ctx, sim.simulate)
+    fig10, fig10_numbers = _figure10_markup(ctx, functools.partial(ctx.simulate, sim.simulate))
     out.append(fig10)
     numbers = {
         "table1": {f"{row['label']:.2f}": row for row in rows},
         "table1_digits_reproduced": not mismatches,
         "figure10": fig10_numbers,
+        "figure10_all_reproduced": bool(fig10_numbers)
+        and all(row["reproduced"] for row in fig10_numbers.values()),
+        "figure10_labels_differing": [
+            label for label, row in fig10_numbers.items() if row["label_differs"]
+        ],
         "settings": {
             "k": K,
             "eta": 1e4,
