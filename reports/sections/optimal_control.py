@@ -13,8 +13,10 @@ machine-dependent and go to the JSON only (IPOPT iteration counts are in the PDF
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import os
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -33,7 +35,13 @@ CASES = {
 }
 MAX_ITER = 400
 QUICK_UNVERIFIED = ("stribeck2",)
-QUICK_MODE_SEQUENCES = (("stick", "forward", "stick", "backward"), ("forward", "backward"))
+# --quick tries one mode sequence per friction law: the one the full search picks for it
+# (Coulomb: four phases, gain 1.929; Stribeck delta = 2: forward-backward, 1.984, ahead of
+# the four-phase 1.960), so the quick optimum is the two-candidate one at half the solves.
+QUICK_MODE_SEQUENCES = {
+    "coulomb": (("stick", "forward", "stick", "backward"),),
+    "stribeck": (("forward", "backward"),),
+}
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
 
 
@@ -53,9 +61,11 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
     # An iteration cap (deterministic, unlike a wall-time limit) keeps one stuck mode
     # sequence from holding the build: the search keeps the best converged candidate.
     options = SolverOptions(max_iter=MAX_ITER)
-    if quick:  # coarse mesh, two of the default mode sequences
+    if quick:  # coarse mesh, the one mode sequence the law's optimum uses
         options = dataclasses.replace(
-            QUICK, mode_sequences=QUICK_MODE_SEQUENCES, max_iter=min(QUICK.max_iter, MAX_ITER)
+            QUICK,
+            mode_sequences=QUICK_MODE_SEQUENCES[str(problem_kwargs.get("friction", "coulomb"))],
+            max_iter=min(QUICK.max_iter, MAX_ITER),
         )
     options = dataclasses.replace(options, verify=options.verify and verify)
     result = solve(problem, options)
@@ -101,11 +111,31 @@ def _verify(ctx: BuildContext, key: str) -> bool:
     return not (ctx.quick and key in QUICK_UNVERIFIED)
 
 
+def solve_case_in_background(
+    problem_kwargs: dict[str, Any], quick: bool, verify: bool = True
+) -> dict[str, Any]:
+    """``solve_case`` in the OCP worker at a lower CPU priority (nice +10).
+
+    The OCP results are needed last, while the maps worker's numba compilation is the
+    longest job of the build: on two cores it should not share its core with the OCP.
+    """
+    with contextlib.suppress(OSError):
+        os.nice(10)
+    return solve_case(problem_kwargs, quick, verify)
+
+
 def prefetch(ctx: BuildContext) -> None:
     require("ocp.solve", "solve", "SolverOptions", "QUICK", "constant_speed_reference")
     require("ocp.problem", "RotorProblem")
     for key, kwargs in CASES.items():
-        ctx.submit(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key), lane="ocp")
+        ctx.submit(
+            f"ocp:{key}",
+            solve_case_in_background,
+            kwargs,
+            ctx.quick,
+            _verify(ctx, key),
+            lane="ocp",
+        )
 
 
 def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
