@@ -41,7 +41,19 @@ def _caption(number: str, fig: Any, solver: str = "smoothed") -> str:
         described = (
             markup.text(sentence) if sentence else "(no caption recorded by capsule.figures)"
         )
+        if number == "12":  # panel (b) reruns the Fig. 10 cases, not all at beta = 0.3
+            described += f" In (b) each case runs at its own values ({_fig10_runs()})."
     return f"*Paper Fig. {number}* regenerated. {described}"
+
+
+def _fig10_runs() -> str:
+    from capsule.paper_cases import FIGURE10_CASES
+
+    return "; ".join(
+        f"{markup.text(case.label)}: $Omega = {case.parameters.omega:g}$, "
+        f"$beta = {case.parameters.beta:g}$"
+        for case in FIGURE10_CASES
+    )
 
 
 def _fig10_caption(solver: str) -> str:
@@ -50,15 +62,10 @@ def _fig10_caption(solver: str) -> str:
     ``capsule.figures.fig_10`` captions the common settings with the basic dataset's
     beta = 0.3, which two of the cases do not use; this caption gives every run's values.
     """
-    from capsule.paper_cases import FIGURE10_CASES
     from capsule.parameters import Parameters
 
     base = Parameters()
-    runs = "; ".join(
-        f"{markup.text(case.label)}: $Omega = {case.parameters.omega:g}$, "
-        f"$beta = {case.parameters.beta:g}$"
-        for case in FIGURE10_CASES
-    )
+    runs = _fig10_runs()
     method = f"smoothed with $eta = {base.eta:g}$" if solver == "smoothed" else "exact stick-slip"
     return (
         f"$X$ and $V$ against $tau$, Coulomb friction, $mu = {base.mu:g}$, {method}, from "
