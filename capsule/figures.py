@@ -391,7 +391,7 @@ def fig_10(solver: str = "smoothed", periods: int = 3) -> Figure:
     return _with_caption(
         fig,
         f"X and V against τ for modified Ω or β ({listed}) and the basic dataset (solid "
-        f"grey); {_describe(base, solver)}. The values reproduce the quotes of Sec. 4 "
+        f"grey: Ω = {base.omega:g}, {_describe(base, solver)}). The values reproduce the quotes of Sec. 4 "
         "(see capsule.paper_cases).",
     )
 
@@ -442,8 +442,13 @@ def fig_12(
     return _with_caption(
         fig,
         f"Displacement X against τ with Stribeck friction, δ = {delta:g}: (a) Ω = "
-        f"{', '.join(f'{w:.4g}' for w in omegas)}; (b) the modified Ω or β cases of Fig. 10 "
-        f"and the basic dataset (grey); {_describe(base, solver)}.",
+        f"{', '.join(f'{w:.4g}' for w in omegas)}; (b) the modified cases of Fig. 10 ("
+        + "; ".join(
+            f"{c.label}: Ω = {c.parameters.omega:g}, β = {c.parameters.beta:g}"
+            for c in FIGURE10_CASES
+        )
+        + f") and the basic dataset (grey: Ω = 1.7, β = {base.beta:g}); {_describe(base, solver)}"
+        + " (β of each (b) case as listed).",
     )
 
 
