@@ -12,6 +12,7 @@ from enum import StrEnum
 from typing import Any
 
 STANDARD_GRAVITY = 9.81  # m/s^2
+STRIBECK_DEFAULT_DELTA = 2.0  # the paper's Stribeck decay for its maps and runs (Sec. 4)
 
 
 class FrictionLaw(StrEnum):

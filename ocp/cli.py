@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-STRIBECK_DEFAULT_DELTA = 2.0
+from capsule.parameters import STRIBECK_DEFAULT_DELTA
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -23,6 +23,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from capsule.parameters import STRIBECK_DEFAULT_DELTA
+
 BATCH_KEYS = (
     "mu",
     "beta",
@@ -38,7 +40,6 @@ BATCH_KEYS = (
     "periods",
     "steady_state",
 )
-STRIBECK_DEFAULT_DELTA = 2.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
