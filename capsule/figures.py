@@ -373,6 +373,16 @@ def fig_8(
     )
 
 
+def _figure10_runs() -> str:
+    """Each Figure 10 quote with the Omega and beta it was actually run at (paper_cases)."""
+    from capsule.paper_cases import FIGURE10_CASES
+
+    return "; ".join(
+        f"{case.label}: Ω = {case.parameters.omega:g}, β = {case.parameters.beta:g}"
+        for case in FIGURE10_CASES
+    )
+
+
 def fig_10(solver: str = "smoothed", periods: int = 3) -> Figure:
     """Fig. 10: modified Omega or beta against the basic dataset (Coulomb)."""
     from capsule.paper_cases import FIGURE10_CASES
@@ -384,10 +394,7 @@ def fig_10(solver: str = "smoothed", periods: int = 3) -> Figure:
     ]
     results = [simulate(p, solver=solver, k=periods - 1) for _, p in cases]
     fig = time_history_figure(results, [label for label, _ in cases], basic_index=0)
-    listed = "; ".join(
-        f"{case.label}: Ω = {case.parameters.omega:g}, β = {case.parameters.beta:g}"
-        for case in FIGURE10_CASES
-    )
+    listed = _figure10_runs()
     return _with_caption(
         fig,
         f"X and V against τ for modified Ω or β ({listed}) and the basic dataset (solid "
@@ -414,7 +421,7 @@ def fig_12(
     style = 0
     for omega in omegas:
         r = simulate(base.replace(omega=omega), solver=solver, k=periods - 1)
-        basic = abs(omega - 1.7) < 1e-12
+        basic = _basic_index([omega], 1.7) == 0
         kw = (
             {"color": BASIC_COLOR, "lw": 2.0}
             if basic
@@ -443,10 +450,7 @@ def fig_12(
         fig,
         f"Displacement X against τ with Stribeck friction, δ = {delta:g}: (a) Ω = "
         f"{', '.join(f'{w:.4g}' for w in omegas)}; (b) the modified cases of Fig. 10 ("
-        + "; ".join(
-            f"{c.label}: Ω = {c.parameters.omega:g}, β = {c.parameters.beta:g}"
-            for c in FIGURE10_CASES
-        )
+        + _figure10_runs()
         + f") and the basic dataset (grey: Ω = 1.7, β = {base.beta:g}); {_describe(base, solver)}"
         + " (β of each (b) case as listed).",
     )
