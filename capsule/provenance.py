@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import subprocess
 from pathlib import Path
 
@@ -58,3 +60,19 @@ def provenance(path: str | None = None) -> dict[str, object]:
         "dirty": git_dirty(path),
         "model": MODEL_NAME,
     }
+
+
+@functools.cache
+def derivation_hash() -> str:
+    """SHA-256 (hex, first 16 digits) of the ``derivation`` package's source files.
+
+    Changes whenever an equation, friction law or generated source changes, so results
+    (sweep chunks, compiled-kernel caches) made by another derivation can be told apart.
+    """
+    import derivation
+
+    digest = hashlib.sha256()
+    for source in sorted(Path(derivation.__file__).resolve().parent.glob("*.py")):
+        digest.update(source.name.encode())
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:16]
