@@ -28,7 +28,7 @@ from typing import Any
 
 import typst
 
-from reports import markup
+from reports import document, markup
 from reports.sections import BuildContext, Section, SectionBuilder, Unavailable, default_sections
 from reports.sections import provenance as provenance_section
 
@@ -137,89 +137,6 @@ def _index_markup(sections: Sequence[Section]) -> str:
     return markup.table(
         ["paper", "content", "in this report", "page"], rows, align="(left, left, left, right)"
     )
-
-
-def _summary_markup(results: dict[str, Section]) -> str:
-    """Key findings for the first page, each from the numbers its section computed."""
-    n = markup.number
-    items: list[str] = []
-    derivation = results.get("derivation")
-    if derivation and "checks" in derivation.numbers:
-        checks = derivation.numbers["checks"]
-        items.append(
-            f"The SymPy derivation matches {sum(checks.values())} of {len(checks)} checks of "
-            "the paper's equations and printed values (@sec-derivation)."
-        )
-    table1 = results.get("table1")
-    if table1 and "table1" in table1.numbers:
-        verdict = (
-            "reproduces"
-            if table1.numbers.get("table1_digits_reproduced")
-            else ("does *not* reproduce")
-        )
-        items.append(
-            f"The paper's method (smoothed Coulomb, $eta = 10^4$) {verdict} every printed digit "
-            "of Table 1 once its rows labelled 1.59 and 1.94 are run at $Omega_2$ and "
-            '$Omega_"max"$ unrounded (@tab-table1).'
-        )
-        figure10 = table1.numbers.get("figure10")
-        if figure10:
-            items.append(_figure10_summary(figure10))
-    beyond = results.get("beyond")
-    if beyond and "eta_convergence" in beyond.numbers:
-        gap = beyond.numbers["eta_convergence"].get("1.30", {}).get("gap", {}).get("1e+04")
-        if gap is not None:
-            items.append(
-                "Exact stick-slip against the paper's smoothing: at $Omega = 1.3$ the smoothed "
-                f"$X_p$ is off by {n(gap, 4)} at $eta = 10^4$, and below $Omega_1$ the smoothed "
-                "box creeps where the real one sticks (@sec-beyond)."
-            )
-    maps = results.get("maps")
-    if maps and "stribeck_gain" in maps.numbers:
-        gain = maps.numbers["stribeck_gain"].get("Xp, no backward", {})
-        if gain.get("points"):
-            items.append(
-                f"Stribeck friction ($delta = 2$) raises $X_p$ by a median "
-                f"{n(100 * (gain['median_ratio'] - 1), 0)} % over the working region and its "
-                f'largest value by {n(100 * (gain["max_ratio"] - 1), 0)} % (paper: "about '
-                '25%") (@tab-stribeck-gain).'
-            )
-    ocp = results.get("optimal_control")
-    if ocp and "coulomb" in ocp.numbers:
-        s = ocp.numbers["coulomb"]["summary"]
-        gain = s.get("gain_over_constant_speed")
-        if gain is not None and math.isfinite(gain):
-            verified = "verified" if s.get("verification_passed") else "*not verified*"
-            items.append(
-                "A time-varying rotor speed with the same mean "
-                f"({s['problem']['mean_speed']:g}) moves the box "
-                f"{n(gain, 2)} times as far per period as constant speed (Coulomb, "
-                f"$w <= {s['problem']['w_max']:g}$, $abs(u) <= {s['problem']['u_max']:g}$; "
-                f"{verified} by exact re-simulation, @tab-ocp)."
-            )
-    gaps = sum(len(section.missing) for section in results.values())
-    if gaps:
-        where = " (@sec-provenance)" if "provenance" in results else ""
-        items.append(f"*{gaps} item(s) are not available in this build*{where}.")
-    if not items:
-        return ""
-    return "*Summary.*\n" + "".join(f"- {item}\n" for item in items) + "\n"
-
-
-def _figure10_summary(figure10: dict[str, dict[str, Any]]) -> str:
-    """The Figure 10 finding, from each row's ``reproduced`` and ``label_differs`` flags."""
-    total = len(figure10)
-    reproduced = sum(bool(row.get("reproduced")) for row in figure10.values())
-    differing = sum(bool(row.get("label_differs")) for row in figure10.values())
-    if reproduced == total:
-        text = f"All {total} Figure 10 quotes are reproduced"
-    else:
-        text = f"Only {reproduced} of the {total} Figure 10 quotes are reproduced"
-    if differing:
-        text += f"; {differing} of the runs use parameter values other than their labels name"
-    else:
-        text += " at the parameter values their labels name"
-    return text + " (@tab-figure10)."
 
 
 def _json_ready(value: Any) -> Any:
@@ -363,28 +280,19 @@ def _write_outputs(
     log = ctx.log
     quick = ctx.quick
     provenance = ctx.shared.get("provenance", {})
-    body = [
-        '#import "template.typ": *\n',
-        "#show: report.with(",
-        f"  title: {markup.string(TITLE)},",
-        f"  subtitle: {markup.string(SUBTITLE)},",
-        f"  version: {markup.string(provenance.get('version', 'unknown'))},",
-        f"  commit: {markup.string(provenance.get('commit_short', 'unknown'))},",
-        f"  mode: {markup.string(mode)},",
-        ")\n",
-        _summary_markup(ctx.results),
-        "#outline(depth: 2, indent: auto)\n",
-    ]
-    for section in built:
-        body.append(f"= {section.title} <sec-{section.key}>\n")
-        body.append(section.markup.rstrip() + "\n\n")
-    body.append("= Where the paper's figures and tables appear <sec-paper-index>\n")
-    body.append(_index_markup(built))
-    source = "\n".join(body)
+    source = document.document_markup(
+        built,
+        provenance,
+        title=TITLE,
+        subtitle=SUBTITLE,
+        mode=mode,
+        paper_index=_index_markup(built),
+    )
 
     (files_dir / "report.typ").write_text(source, encoding="utf-8")
     template = resources.files("reports").joinpath("template.typ").read_text(encoding="utf-8")
     (files_dir / "template.typ").write_text(template, encoding="utf-8")
+    (files_dir / document.BIBLIOGRAPHY_FILE).write_text(document.BIBLIOGRAPHY, encoding="utf-8")
     log("[report] compiling Typst ...")
     compile_start = time.perf_counter()
     pdf, warnings = typst.compile_with_warnings(

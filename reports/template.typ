@@ -31,11 +31,19 @@
   fill: luma(246),
 )[#body]
 
+// Back matter after the references: headings lettered A, A.1, ... and counted afresh.
+#let appendix(body) = {
+  set heading(numbering: "A.1", supplement: [Appendix])
+  counter(heading).update(0)
+  body
+}
+
 #let report(
   title: "",
   subtitle: "",
   version: "",
   commit: "",
+  date: "",
   mode: "",
   body,
 ) = {
@@ -54,10 +62,11 @@
   set text(font: "New Computer Modern", size: 10.5pt, lang: "en")
   set par(justify: true)
   set heading(numbering: "1.1")
-  show heading.where(level: 1): it => {
-    pagebreak(weak: true)
-    block(above: 1.2em, below: 1em, text(size: 1.3em, it))
-  }
+  // Sections run on without page breaks and figures float to the top or bottom of a
+  // page, as in a journal: no page is left half empty before a figure that does not fit.
+  show heading.where(level: 1): it => block(above: 1.8em, below: 1em, text(size: 1.3em, it))
+  set figure(placement: auto)
+  show figure.where(kind: table): set figure(placement: none)
   set math.equation(numbering: none)
   show figure.where(kind: table): set figure.caption(position: top)
   show table: set text(size: 9pt)
@@ -72,6 +81,8 @@
     #text(size: 12pt)[#subtitle]
     #v(1.5em)
     capsule #version · commit #raw(commit) · #mode
+    #v(0.3em)
+    #date
   ]
   v(1cm)
   body

@@ -122,3 +122,59 @@ def test_run_times_are_not_in_the_pdf(builds: tuple, pdf_text: str) -> None:
 def test_default_sections_have_distinct_keys() -> None:
     keys = [builder.__module__ for builder in default_sections()]
     assert len(keys) == len(set(keys))
+
+
+def test_the_report_has_the_parts_of_a_paper(builds: tuple, pdf_text: str) -> None:
+    flat = " ".join(pdf_text.split()).replace("’", "'")
+    parts = [
+        "Abstract",
+        "Contents",
+        "Introduction",
+        "Model and derivation",
+        "Methods",
+        "Reproduction of the paper",
+        "New results",
+        "Conclusions",
+        "References",
+        "A Provenance",
+        "B Where the paper's figures and tables appear",
+    ]
+    positions = [flat.find(part, flat.find("Introduction")) for part in parts[2:]]
+    assert all(position >= 0 for position in positions), dict(
+        zip(parts[2:], positions, strict=True)
+    )
+    assert "Abstract" in flat and "Contents" in flat
+    # The body in reading order (the contents list names the parts first).
+    body = flat[flat.rfind("Introduction Vibration-driven") :]
+    order = [body.find(part) for part in parts[3:]]
+    assert order == sorted(order) and order[0] >= 0, dict(zip(parts[3:], order, strict=True))
+    # The source paper and the methods it relies on are cited.
+    for reference in ("Starosta", "Andersson", "Wächter", "Meurer", "Lam", "Typst", "Filippov"):
+        assert reference in body[body.find("References") :], reference
+
+
+def test_no_page_is_more_than_half_empty(builds: tuple) -> None:
+    """Rendered pages: at most two (the last aside) end above half of the text area."""
+    import io
+
+    import matplotlib.image
+    import typst
+
+    files_dir = builds[0].files_dir
+    pages = typst.compile(
+        str(files_dir / "report.typ"),
+        root=str(files_dir),
+        format="png",
+        ppi=30,
+        ignore_system_fonts=True,
+    )
+    assert len(pages) == builds[0].pages
+    fills = []
+    for png in pages:
+        grey = matplotlib.image.imread(io.BytesIO(png))[..., :3].mean(axis=2)
+        height = grey.shape[0]
+        margin = int(height * 2.4 / 29.7) + 2  # the template's A4 top and bottom margins
+        ink = (grey[margin : height - margin] < 0.9).any(axis=1).nonzero()[0]
+        fills.append(0.0 if ink.size == 0 else (ink[-1] + 1) / (height - 2 * margin))
+    half_empty = [number for number, fill in enumerate(fills[:-1], 1) if fill < 0.5]
+    assert len(half_empty) <= 2, (half_empty, [round(f, 2) for f in fills])

@@ -176,9 +176,9 @@ def _table1_section(flags: list[tuple[bool, bool]]) -> Section:
 
 
 def test_summary_quotes_the_ocp_problem_mean_speed() -> None:
-    from reports.build import _summary_markup
+    from reports.document import findings
 
-    text = _summary_markup({"optimal_control": _ocp_section(1.25)})
+    text = "\n".join(findings({"optimal_control": _ocp_section(1.25)}))
     assert "same mean (1.25)" in text
     assert "1.7" not in text
 
@@ -186,16 +186,24 @@ def test_summary_quotes_the_ocp_problem_mean_speed() -> None:
 @pytest.mark.parametrize(
     ("flags", "expected", "absent"),
     [
-        ([(True, True), (True, False)], "All 2 Figure 10 quotes are reproduced; 1 of", "Only"),
+        (
+            [(True, True), (True, False)],
+            "All 2 quotes given with the paper's Fig. 10 are reproduced; 1 of the runs uses",
+            "Only",
+        ),
         ([(True, False), (True, False)], "at the parameter values their labels name", "other"),
-        ([(True, True), (False, True)], "Only 1 of the 2 Figure 10 quotes", "All"),
+        ([(True, True), (False, True)], "Only 1 of the 2 quotes given with the paper's", "All"),
+        (
+            [(True, True)],
+            "The quote given with the paper's Fig. 10 is reproduced; 1 of the runs uses",
+            "All",
+        ),
     ],
 )
 def test_summary_figure10_sentence_follows_the_rows(flags, expected, absent) -> None:
-    from reports.build import _summary_markup
+    from reports.document import findings
 
-    text = _summary_markup({"table1": _table1_section(flags)})
-    (line,) = [line for line in text.splitlines() if "Figure 10" in line]
+    (line,) = [line for line in findings({"table1": _table1_section(flags)}) if "Fig. 10" in line]
     assert expected in line
     assert absent not in line
 

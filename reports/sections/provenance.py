@@ -58,6 +58,7 @@ def _from_provenance_module(prov: Any) -> dict[str, Any]:
             return {
                 "commit": commit,
                 "commit_short": commit[:12] if isinstance(commit, str) else "unknown",
+                "commit_date": record.get("commit_date"),
                 "dirty": dirty,
             }
     for name in ("git_commit", "commit"):
