@@ -31,6 +31,16 @@ from capsule.parameters import Parameters
 from capsule.simulate import SimulationResult, simulate
 from derivation.model import numpy_functions
 
+
+def number_label(value: float) -> str:
+    """A number for a figure label: powers of ten as mathtext ``$10^{4}$``, others ``:g``."""
+    if value > 0:
+        exponent = round(math.log10(value))
+        if abs(exponent) >= 2 and math.isclose(value, 10.0**exponent):
+            return f"$10^{{{exponent}}}$"
+    return f"{value:g}"
+
+
 ACTIVE_COLOR = "#f5d76e"  # yellow: active phase (FM, BM)
 REST_COLOR = "#d0d0d0"  # grey: rest phase
 BASIC_COLOR = "0.55"  # the basic solution is solid grey in the paper
@@ -136,7 +146,7 @@ def fig_3(mu: float = 0.4, beta: float = 0.3, omega: float = 1.7) -> Figure:
     return _with_caption(
         fig,
         f"Propelling force F̂X and maximum friction force T̂max = μN̂ sgn F̂X against the rotor "
-        f"angle (Eq. 9) for μ = {mu}, β = {beta}, Ω = {omega}; active phase (FM forward, BM "
+        f"angle (the paper's Eq. 9) for μ = {mu}, β = {beta}, Ω = {omega}; active phase (FM forward, BM "
         "backward motion) yellow, rest phase grey.",
     )
 
@@ -207,7 +217,7 @@ def fig_4(beta: float = 0.3, mu_max: float = 1.0, omega_top: float = 4.0) -> Fig
     return _with_caption(
         fig,
         f"Characteristic speeds Ω1 (motion starts), Ω2 (backward motion starts) and Ωmax "
-        f"(lift-off) against μ for β = {beta} (Eqs. 11-12); Ω2 and Ωmax cross at μ = 1/2. "
+        f"(lift-off) against μ for β = {beta} (the paper's Eqs. 11-12); Ω2 and Ωmax cross at μ = 1/2. "
         "Working region yellow.",
     )
 
@@ -233,15 +243,24 @@ def fig_6(
     fig = _figure(9.0, 3.2)
     axes = fig.subplots(1, 3, sharey=True)
     for i, eta in enumerate(etas):
-        axes[0].plot(v, _friction_ratio(v, eta, 0.0), ls=LINE_STYLES[i % 4], label=f"η = {eta:g}")
+        axes[0].plot(
+            v, _friction_ratio(v, eta, 0.0), ls=LINE_STYLES[i % 4], label=f"η = {number_label(eta)}"
+        )
         axes[1].plot(
-            v, _friction_ratio(v, eta, delta_b), ls=LINE_STYLES[i % 4], label=f"η = {eta:g}"
+            v,
+            _friction_ratio(v, eta, delta_b),
+            ls=LINE_STYLES[i % 4],
+            label=f"η = {number_label(eta)}",
         )
     for i, delta in enumerate(deltas):
         axes[2].plot(
             v, _friction_ratio(v, eta_c, delta), ls=LINE_STYLES[i % 4], label=f"δ = {delta:g}"
         )
-    titles = ["(a) smoothed Coulomb", f"(b) Stribeck, δ = {delta_b:g}", f"(c) η = {eta_c:g}"]
+    titles = [
+        "(a) smoothed Coulomb",
+        f"(b) Stribeck, δ = {delta_b:g}",
+        f"(c) η = {number_label(eta_c)}",
+    ]
     for ax, title in zip(axes, titles, strict=True):
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("V")
@@ -252,8 +271,8 @@ def fig_6(
     return _with_caption(
         fig,
         "Friction characteristics T/(μN) against V: (a) Coulomb smoothed with η = "
-        f"{', '.join(f'{e:g}' for e in etas)} (Eq. 14); (b) Stribeck with δ = {delta_b:g} "
-        f"and the same η (Eq. 15); (c) Stribeck with η = {eta_c:g} and δ = "
+        f"{', '.join(f'{e:g}' for e in etas)} (the paper's Eq. 14); (b) Stribeck with δ = {delta_b:g} "
+        f"and the same η (the paper's Eq. 15); (c) Stribeck with η = {eta_c:g} and δ = "
         f"{', '.join(f'{d:g}' for d in deltas)}.",
     )
 
@@ -361,13 +380,13 @@ def fig_8(
             wraps = np.flatnonzero(np.abs(np.diff(x_star)) > 0.5 * xp) + 1
             x_star, v = np.insert(x_star, wraps, np.nan), np.insert(v, wraps, np.nan)
             ax.plot(x_star, v, "k-", lw=1.0)
-        ax.set_title(f"({'abcd'[i]}) Ω = {omega:.4g}, Xp = {xp:.3f}", fontsize=9)
+        ax.set_title(f"({'abcd'[i]}) Ω = {omega:.4g}, $X_p$ = {xp:.3f}", fontsize=9)
         ax.set_xlabel("X*")
         ax.set_ylabel("V")
         ax.axhline(0, color="k", lw=0.4)
     return _with_caption(
         fig,
-        f"Phase portraits of the steady motion, X* = mod(X, Xp) against V, for Ω = "
+        f"Phase portraits of the steady motion, X* = mod(X, Xₚ) against V, for Ω = "
         f"{', '.join(f'{w:.4g}' for w in omegas)}; {_describe(base, solver)}; "
         f"τ > {k} τp.",
     )
@@ -398,7 +417,7 @@ def fig_10(solver: str = "smoothed", periods: int = 3) -> Figure:
     return _with_caption(
         fig,
         f"X and V against τ for modified Ω or β ({listed}) and the basic dataset (solid "
-        f"grey: Ω = {base.omega:g}, {_describe(base, solver)}). The values reproduce the quotes of Sec. 4 "
+        f"grey: Ω = {base.omega:g}, {_describe(base, solver)}). The values reproduce the quotes of the paper's Sec. 4 "
         "(see capsule.paper_cases).",
     )
 
@@ -449,7 +468,7 @@ def fig_12(
     return _with_caption(
         fig,
         f"Displacement X against τ with Stribeck friction, δ = {delta:g}: (a) Ω = "
-        f"{', '.join(f'{w:.4g}' for w in omegas)}; (b) the modified cases of Fig. 10 ("
+        f"{', '.join(f'{w:.4g}' for w in omegas)}; (b) the modified cases of the paper's Fig. 10 ("
         + _figure10_runs()
         + f") and the basic dataset (grey: Ω = 1.7, β = {base.beta:g}); {_describe(base, solver)}"
         + " (β of each (b) case as listed).",

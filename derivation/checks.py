@@ -31,6 +31,7 @@ class Check:
     derived: str  # derived value or expression (as text)
     paper: str  # the paper's value or expression
     passed: bool
+    statement: str = ""  # the same as ``name``, in Typst markup (math typeset), for the report
 
 
 def is_zero(expr: sp.Expr) -> bool:
@@ -57,26 +58,50 @@ def symbolic_checks() -> list[Check]:
     coulomb = mu * eqs.normal_reaction * sp.sign(V)
     eq7 = constant_speed(eqs.acceleration.subs(friction_force, coulomb)).subs(alpha0, 0)
     rows = [
-        ("Eq. (2): Fx = m r w^2 (sin a + cos a)", eq2_x, paper.eq2_force),
-        ("Eq. (2): Fy = Fx", eq2_y, paper.eq2_force),
+        (
+            "Eq. (2): Fx = m r w^2 (sin a + cos a)",
+            "Eq. (2): $F_x = m r omega^2 (sin alpha + cos alpha)$",
+            eq2_x,
+            paper.eq2_force,
+        ),
+        ("Eq. (2): Fy = Fx", "Eq. (2): $F_y = F_x$", eq2_y, paper.eq2_force),
         (
             "Eq. (5): (M + 2m) x'' with Coulomb friction",
+            "Eq. (5): $(M + 2 m) dot.double(x)$ with Coulomb friction",
             eq5 * (paper.M + 2 * paper.m),
             paper.eq5_rhs,
         ),
-        ("Eq. (7): dimensionless equation of motion", eq7, paper.eq7_rhs),
-        ("Eq. (9a): propelling force FX", fx, paper.eq9a_propelling_force),
-        ("Eq. (9b): normal reaction N", normal, paper.eq9b_normal_reaction),
-        ("Eq. (11): Omega1", lim.omega1, paper.eq11_omega1),
-        ("Eq. (11): Omega2", lim.omega2, paper.eq11_omega2),
-        ("Eq. (12): Omegamax", lim.omega_max, paper.eq12_omega_max),
+        (
+            "Eq. (7): dimensionless equation of motion",
+            "Eq. (7): the dimensionless equation of motion",
+            eq7,
+            paper.eq7_rhs,
+        ),
+        (
+            "Eq. (9a): propelling force FX",
+            "Eq. (9a): the propelling force $F_X$",
+            fx,
+            paper.eq9a_propelling_force,
+        ),
+        (
+            "Eq. (9b): normal reaction N",
+            "Eq. (9b): the normal reaction $N$",
+            normal,
+            paper.eq9b_normal_reaction,
+        ),
+        ("Eq. (11): Omega1", "Eq. (11): $Omega_1$", lim.omega1, paper.eq11_omega1),
+        ("Eq. (11): Omega2", "Eq. (11): $Omega_2$", lim.omega2, paper.eq11_omega2),
+        ("Eq. (12): Omegamax", 'Eq. (12): $Omega_"max"$', lim.omega_max, paper.eq12_omega_max),
         (
             "Sec. 3: Omega2 = Omegamax at mu = 1/2, any beta",
+            'Sec. 3: $Omega_2 = Omega_"max"$ at $mu = 1 slash 2$, for every $beta$',
             lim.omega2.subs(mu, sp.Rational(1, 2)),
             lim.omega_max,
         ),
     ]
-    checks = [Check(name, str(d), str(p), is_zero(d - p)) for name, d, p in rows]
+    checks = [
+        Check(name, str(d), str(p), is_zero(d - p), statement) for name, statement, d, p in rows
+    ]
     extremes_ok = (lim.alpha_max, lim.alpha_min) == (sp.pi / 4, 5 * sp.pi / 4)
     checks.append(
         Check(
@@ -84,6 +109,7 @@ def symbolic_checks() -> list[Check]:
             f"{lim.alpha_max}, {lim.alpha_min}",
             "pi/4, 5*pi/4",
             extremes_ok,
+            "Sec. 3: $F_X$ is largest at $alpha = pi slash 4$ and least at $5 pi slash 4$",
         )
     )
     return checks
@@ -94,14 +120,26 @@ def numeric_checks() -> list[Check]:
     lim = characteristic_limits().as_dict()
     values = {name: float(lim[name].subs(paper.BASIC)) for name in paper.PRINTED_LIMITS}
     labels = {
-        "omega1": "Sec. 3: Omega1 (basic dataset)",
-        "omega2": "Sec. 3: Omega2 (basic dataset)",
-        "omega_max": "Sec. 3: Omegamax (basic dataset)",
-        "beta2": "Sec. 4: beta2 at Omega = 1.7",
-        "beta_max": "Sec. 4: betamax at Omega = 1.7",
+        "omega1": ("Sec. 3: Omega1 (basic dataset)", "Sec. 3: $Omega_1$ (basic dataset)"),
+        "omega2": ("Sec. 3: Omega2 (basic dataset)", "Sec. 3: $Omega_2$ (basic dataset)"),
+        "omega_max": (
+            "Sec. 3: Omegamax (basic dataset)",
+            'Sec. 3: $Omega_"max"$ (basic dataset)',
+        ),
+        "beta2": ("Sec. 4: beta2 at Omega = 1.7", "Sec. 4: $beta_2$ at $Omega = 1.7$"),
+        "beta_max": (
+            "Sec. 4: betamax at Omega = 1.7",
+            'Sec. 4: $beta_"max"$ at $Omega = 1.7$',
+        ),
     }
     return [
-        Check(labels[name], f"{values[name]:.6f}", str(printed), _printed(values[name], printed))
+        Check(
+            labels[name][0],
+            f"{values[name]:.6f}",
+            str(printed),
+            _printed(values[name], printed),
+            labels[name][1],
+        )
         for name, printed in paper.PRINTED_LIMITS.items()
     ]
 

@@ -38,22 +38,23 @@ SUBTITLE = (
     "stick-slip, full parameter maps and optimal rotor-speed profiles"
 )
 
-# The paper's figures and tables, in order, for the index at the end of the report.
+# The paper's figures and tables, in order, for the index at the end of the report
+# (descriptions are Typst markup).
 PAPER_ITEMS = (
     ("Fig. 1", "the box with two internal masses (schematic)"),
     ("Fig. 2", "configurations of the internal masses (schematic)"),
-    ("Fig. 3", "propelling force and maximum friction against alpha"),
-    ("Fig. 4", "characteristic speeds against mu: the working region"),
-    ("Fig. 5", "forces at Omega1, Omega2, Omegamax and 1.3"),
+    ("Fig. 3", "propelling force and maximum friction against $alpha$"),
+    ("Fig. 4", "characteristic speeds against $mu$: the working region"),
+    ("Fig. 5", 'forces at $Omega_1$, $Omega_2$, $Omega_"max"$ and $Omega = 1.3$'),
     ("Fig. 6", "friction characteristics, smoothed"),
-    ("Fig. 7", "time histories X, V for several Omega (Coulomb)"),
-    ("Fig. 8", "phase portraits of the Table 1 cases"),
-    ("Fig. 9", "maps of Xp and Vp, Coulomb"),
-    ("Fig. 10", "time histories for modified Omega or beta (Coulomb)"),
-    ("Fig. 11", "maps of Xp and Vp, Stribeck delta = 2"),
+    ("Fig. 7", "time histories of $X$ and $V$ for several $Omega$ (Coulomb)"),
+    ("Fig. 8", "phase portraits of the cases of the paper's Table 1"),
+    ("Fig. 9", "maps of $X_p$ and $V_p$, Coulomb"),
+    ("Fig. 10", "time histories for modified $Omega$ or $beta$ (Coulomb)"),
+    ("Fig. 11", "maps of $X_p$ and $V_p$, Stribeck $delta = 2$"),
     ("Fig. 12", "time histories, Stribeck"),
-    ("Fig. 13", "Xp and Vp against Omega for delta = 0, 1, 2, 3"),
-    ("Table 1", "Xp and Vp for four speeds (Coulomb)"),
+    ("Fig. 13", "$X_p$ and $V_p$ against $Omega$ for $delta = 0, 1, 2, 3$"),
+    ("Table 1", "$X_p$ and $V_p$ at four speeds (Coulomb)"),
     ("Table 2", "parameter ranges of the maps"),
 )
 
@@ -122,7 +123,7 @@ def _index_markup(sections: Sequence[Section]) -> str:
         else:
             where = f"@{label}"
             page = f"#context locate(<{label}>).page()"
-        rows.append([item, markup.text(description), where, page])
+        rows.append([item, description, where, page])
     extra = sorted(set(located) - {item for item, _ in PAPER_ITEMS})
     for item in extra:
         label = located[item]

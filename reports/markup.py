@@ -7,6 +7,7 @@ formatted with explicit digits, never with ``repr``.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Sequence
 
 _SPECIAL = set("\\#$*_`<>@[]~/=+-\"'")
@@ -18,6 +19,11 @@ def text(value: object) -> str:
     for char in str(value):
         out.append("\\" + char if char in _SPECIAL else char)
     return "".join(out)
+
+
+def raw(value: object) -> str:
+    """Inline raw (monospace) text, for code names such as solver options."""
+    return "`" + str(value).replace("`", "'") + "`"
 
 
 def string(value: object) -> str:
@@ -117,3 +123,35 @@ def xref(label: str, fallback: str = "elsewhere in the report") -> str:
 
 def paragraph(*parts: str) -> str:
     return " ".join(parts) + "\n\n"
+
+
+# Plain-text names of the model's symbols (as the simulator's notes and the command line
+# spell them) and their typeset form; longest names first so that "Omega2" is not read
+# as "Omega" followed by "2".
+_SYMBOLS = {
+    "Omegamax": '$Omega_"max"$',
+    "betamax": '$beta_"max"$',
+    "Omega1": "$Omega_1$",
+    "Omega2": "$Omega_2$",
+    "beta1": "$beta_1$",
+    "beta2": "$beta_2$",
+    "Omega": "$Omega$",
+    "omega": "$Omega$",
+    "alpha0": "$alpha_0$",
+    "alpha": "$alpha$",
+    "beta": "$beta$",
+    "delta": "$delta$",
+    "eta": "$eta$",
+    "tau": "$tau$",
+    "mu": "$mu$",
+    "Xp": "$X_p$",
+    "Vp": "$V_p$",
+}
+_SYMBOL_PATTERN = re.compile(r"\b(" + "|".join(sorted(_SYMBOLS, key=len, reverse=True)) + r")\b")
+
+
+def symbols(value: object) -> str:
+    """Plain text with the model's symbol names (``beta = 0.47``) typeset as math."""
+    parts = _SYMBOL_PATTERN.split(str(value))
+    # re.split with one group alternates: text, symbol, text, symbol, ...
+    return "".join(_SYMBOLS[part] if i % 2 else text(part) for i, part in enumerate(parts))

@@ -67,7 +67,7 @@
   show heading.where(level: 1): it => block(above: 1.8em, below: 1em, text(size: 1.3em, it))
   set figure(placement: auto)
   show figure.where(kind: table): set figure(placement: none)
-  set math.equation(numbering: none)
+  set math.equation(numbering: "(1)")
   show figure.where(kind: table): set figure.caption(position: top)
   show table: set text(size: 9pt)
   set figure(gap: 0.8em)

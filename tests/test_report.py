@@ -178,3 +178,34 @@ def test_no_page_is_more_than_half_empty(builds: tuple) -> None:
         fills.append(0.0 if ink.size == 0 else (ink[-1] + 1) / (height - 2 * margin))
     half_empty = [number for number, fill in enumerate(fills[:-1], 1) if fill < 0.5]
     assert len(half_empty) <= 2, (half_empty, [round(f, 2) for f in fills])
+
+
+def _prose(source: str) -> str:
+    """The typeset words of a Typst source: math, code calls, labels and references removed."""
+    import re
+
+    source = re.sub(r"\$[^$]*\$", " ", source)  # math is typeset, whatever its names
+    source = re.sub(r"`[^`]*`", " ", source)  # raw text: code names, commit hashes
+    source = re.sub(r'"[^"\n]*"', " ", source)  # strings: file names, options
+    source = re.sub(r"<[a-z0-9-]+>|@[a-z0-9-]+", " ", source)  # labels and references
+    source = re.sub(r"#[a-z.]+", " ", source)  # function names
+    return source
+
+
+def test_no_raw_values_or_ascii_symbol_names_in_the_text(builds: tuple) -> None:
+    """Symbols are typeset as math and numbers are formatted: no repr() slips through."""
+    import re
+
+    source = (builds[0].files_dir / "report.typ").read_text()
+    start = source.index("#show: report.with(")
+    prose = _prose(source[start:])
+    patterns = {
+        "Python None": r"\bNone\b",
+        "nan": r"\b[Nn]a[Nn]\b",
+        "repr float": r"\d[eE][+-]?\d",
+        "Python bool": r"\b(True|False)\b",
+        "ASCII symbol": r"\b(Omega\w*|omega|beta\w*|mu|eta|delta|Xp|Vp|alpha0?|tau)\b",
+    }
+    for what, pattern in patterns.items():
+        hits = [prose[max(0, m.start() - 40) : m.end() + 20] for m in re.finditer(pattern, prose)]
+        assert hits == [], (what, hits[:5])

@@ -20,6 +20,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
+from capsule.figures import number_label
 from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
 from reports import markup
@@ -71,14 +72,14 @@ def _eta_convergence(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
                 ]
             )
     ax.set_xlabel("smoothing η")
-    ax.set_ylabel("|Xp smoothed − Xp exact|")
+    ax.set_ylabel("$|X_p^{smoothed} - X_p^{exact}|$")
     ax.grid(True, which="both", linewidth=0.3)
     ax.legend()
     fig.tight_layout()
     figure = ctx.figure(
         fig,
         "eta-convergence",
-        caption="Gap between the smoothed (Eq. 14) and the exact stick-slip displacement "
+        caption="Gap between the smoothed (the paper's Eq. 14) and the exact stick-slip displacement "
         "per period against $eta$: Coulomb, $mu = 0.4$, $beta = 0.3$, $k = 5$, from rest. "
         f"$Omega = 1.0 < Omega_1 = {n(limits['omega1'], 4)}$ is pure creep (exact "
         "$X_p = 0$).",
@@ -116,7 +117,7 @@ def _creep(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
             k=periods - 1,
             samples_per_period=200,
         )
-        ax.plot(result.tau, result.X, label=f"smoothed, η = {eta:.0e}")
+        ax.plot(result.tau, result.X, label=f"smoothed, η = {number_label(eta)}")
         data[f"{eta:.0e}"] = {"Xp": result.Xp, "X_end": float(result.X[-1])}
     exact = simulate(Parameters(omega=omega), solver="exact", k=periods - 1, samples_per_period=200)
     ax.plot(exact.tau, exact.X, color="black", linewidth=1.5, label="exact (sticks)")
@@ -250,8 +251,8 @@ def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     gain_max = data[f"omega={limits['omega_max']:.6f},delta=2"]["smoothed_gain_percent"]
     spread = max(abs(v["smoothed_gain_percent"] - v["exact_gain_percent"]) for v in data.values())
     text = markup.paragraph(
-        "The paper (Sec. 4) compares Stribeck friction with Coulomb friction on the",
-        'Table 1 speeds and finds, for $delta = 2$, relative differences "from about 50%',
+        "The paper (its Sec. 4) compares Stribeck friction with Coulomb friction on the",
+        'speeds of its Table 1 and finds, for $delta = 2$, relative differences "from about 50%',
         'for $Omega = 1.3$ to about 20% for $Omega approx 1.94$". Recomputed with the',
         f"paper's method: {n(gain_13, 1)} % at $Omega = 1.3$ and {n(gain_max, 1)} % at",
         f'$Omega_"max"$; over the whole table the exact solver\'s gains differ from the smoothed ones by at most {n(spread, 1)}',
@@ -261,7 +262,7 @@ def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
         ["$Omega$", "$delta$", "$X_p$ smoothed", "vs Coulomb [%]", "$X_p$ exact", "vs Coulomb [%]"],
         rows,
         caption="Stribeck ($delta = 1, 2, 3$) against Coulomb ($delta = 0$) friction: "
-        "$mu = 0.4$, $beta = 0.3$, $k = 2$ as in Table 1, smoothed with $eta = 10^4$ and "
+        "$mu = 0.4$, $beta = 0.3$, $k = 2$ as in the paper's Table 1, smoothed with $eta = 10^4$ and "
         "exact.",
         label="tab-stribeck",
     )

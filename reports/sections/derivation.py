@@ -41,11 +41,14 @@ def _math(expr: sp.Expr) -> str:
 
 
 def _display(lhs: str, expr: sp.Expr, tag: str | None = None) -> str:
-    """A displayed equation; ``tag`` is the paper's equation number it generalises."""
+    """A displayed equation, numbered by the report; ``tag`` is the paper's number it generalises."""
     equation = f"$ {lhs} = {_math(expr)} $"
     if tag is None:
         return equation + "\n"
-    return f"#grid(columns: (1fr, auto), align: horizon, [{equation}], [({tag})])\n"
+    return (
+        f"#grid(columns: (1fr, auto), align: horizon, column-gutter: 1em, [{equation}],"
+        f" [#text(size: 0.85em)[paper: ({tag})]])\n"
+    )
 
 
 def _verified(compact: sp.Expr, derived: sp.Expr) -> sp.Expr:
@@ -99,9 +102,9 @@ def build(ctx: BuildContext) -> Section:
             "schematic",
             "*Paper Figs. 1 and 2* redrawn from the model: the box on the rough floor with the "
             "two particles (blue) on their circles of radius $r$ about axes fixed to the box, "
-            "at $alpha = pi\\/4, 3pi\\/4, 5pi\\/4, 7pi\\/4$ (Fig. 2a-d); red: the inertial "
+            "at $alpha = pi\\/4, 3pi\\/4, 5pi\\/4, 7pi\\/4$ (the paper's Fig. 2a-d); red: the inertial "
             "forces $F_1, F_2$ on the axes; black: their horizontal resultant, the "
-            f"propelling force at constant speed $F_X = {_math(fx_constant)}$ (Eq. 9a).",
+            f"propelling force at constant speed $F_X = {_math(fx_constant)}$ (the paper's Eq. 9a).",
             paper_item="Fig. 1",
             width="95%",
         ),
@@ -110,7 +113,7 @@ def build(ctx: BuildContext) -> Section:
         _display("dot.double(x)", eqs["dimensional_acceleration"]),
         _display("N", eqs["dimensional_normal_reaction"]),
         markup.paragraph(
-            "Dimensionless form (paper, Eq. 6): $tau = omega_0 t$, $omega_0 = sqrt(g/r)$,",
+            "Dimensionless form (the paper's Eq. 6): $tau = omega_0 t$, $omega_0 = sqrt(g/r)$,",
             "$X = x/r$, $beta = m/M$; primes are $d/(d tau)$, forces are divided by $M g$.",
             "The $alpha''$ terms are what a time-varying rotor speed adds to the paper's",
             "Eqs. (9a, 9b):",
@@ -124,7 +127,9 @@ def build(ctx: BuildContext) -> Section:
             "Eq. (9). Lift-off is $N < 0$; the planar model then no longer holds.",
         ),
         "== Friction laws\n",
-        markup.paragraph("Friction over $M g$, for sliding velocity $V = X'$ (paper, Eqs. 13-15):"),
+        markup.paragraph(
+            "Friction over $M g$, for sliding velocity $V = X'$ (the paper's Eqs. 13-15):"
+        ),
         _display("T", eqs["friction_coulomb"], "13"),
         _display("T_1", eqs["friction_smoothed_coulomb"], "14"),
         _display("T_2", eqs["friction_smoothed_stribeck"], "15"),
@@ -133,7 +138,7 @@ def build(ctx: BuildContext) -> Section:
             "exact (Filippov) model instead holds the box at rest while",
             "$abs(F_X) <= mu N$, and slips with the kinetic law",
             '$T = mu N op("sgn")(V) \\/ (1 + delta abs(V))$, the limit $eta -> infinity$ of',
-            "Eq. (15) ($delta = 0$: Coulomb).",
+            "the paper's Eq. (15) ($delta = 0$: Coulomb).",
         ),
         "== Characteristic speeds and mass ratios\n",
         markup.paragraph(
@@ -141,7 +146,7 @@ def build(ctx: BuildContext) -> Section:
             f"$alpha_2 = {_math(lim.alpha_min)}$. Motion starts when",
             "$F_X(alpha_1) > mu N(alpha_1)$, backward slip when $-F_X(alpha_2) > mu N(alpha_2)$,",
             "lift-off when $N(alpha_1) < 0$. SymPy solves each for $Omega$ and for $beta$",
-            "(Eqs. 11, 12):",
+            "(the paper's Eqs. 11, 12):",
         ),
     ]
     limit_rows = [
@@ -178,7 +183,7 @@ def build(ctx: BuildContext) -> Section:
         markup.table(
             ["limit", "derived (6 digits)", "paper"],
             rows,
-            caption="Characteristic limits for the basic dataset (Eq. 8: $mu = 0.4$, "
+            caption="Characteristic limits for the basic dataset (the paper's Eq. 8: $mu = 0.4$, "
             "$beta = 0.3$), evaluated from the derived expressions.",
             label="tab-limits",
         )
@@ -191,7 +196,7 @@ def build(ctx: BuildContext) -> Section:
     ]
     out.append(
         markup.paragraph(
-            'Table 1\'s rows labelled 1.59 and 1.94 sit at $Omega_2$ and $Omega_"max"$:',
+            'The rows of the paper\'s Table 1 labelled 1.59 and 1.94 sit at $Omega_2$ and $Omega_"max"$:',
             f"$2 pi \\/ Omega_2 = {markup.number(tau['omega2'], 4)}$ and",
             f'$2 pi \\/ Omega_"max" = {markup.number(tau["omega_max"], 4)}$ round to the',
             f"printed periods {printed_tau[1.59]:.2f} and {printed_tau[1.94]:.2f}, while",
@@ -200,14 +205,17 @@ def build(ctx: BuildContext) -> Section:
             "The period alone rules out the labelled speed for the row"
             + ("s " if len(discriminates) > 1 else " ")
             + (" and ".join(f"{d:.2f}" for d in discriminates) or "(none)")
-            + f"; the displacements decide the rest ({markup.xref('sec-table1', 'Table 1 section')}).",
+            + f"; the displacements decide the rest ({markup.xref('sec-table1', 'the Table 1 section')}).",
         )
     )
     checks = run_checks()
     out.append(
         markup.table(
             ["check against the paper", "result"],
-            [[markup.text(c.name), "pass" if c.passed else "*FAIL*"] for c in checks],
+            [
+                [c.statement or markup.text(c.name), "pass" if c.passed else "*FAIL*"]
+                for c in checks
+            ],
             caption="The derivation checked against the paper's printed equations "
             "(symbolic: SymPy simplifies the difference to zero) and printed values "
             "(rounded to the printed digits).",

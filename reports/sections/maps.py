@@ -265,7 +265,7 @@ def _plane_gain_table(planes_gain: dict[str, dict[str, Any]], grid: str) -> str:
                 [
                     f"${variable[0]}_p$",
                     names.get(plane, plane),
-                    markup.text(fixed),
+                    markup.symbols(fixed),
                     str(g["points"]),
                     pct(g["median_ratio"]),
                     pct(g["max_ratio_in_region"]),
@@ -285,7 +285,7 @@ def _plane_gain_table(planes_gain: dict[str, dict[str, Any]], grid: str) -> str:
         rows,
         caption="The same per map plane (others at the basic dataset), in the working region "
         '$Omega_1 < Omega < min(Omega_2, Omega_"max")$; the last column compares the '
-        f"maxima over the whole plane, the tops of the colour scales of Figs. 9 and 11 ({grid}).",
+        f"maxima over the whole plane, the tops of the colour scales of the paper's Figs. 9 and 11 ({grid}).",
         label="tab-stribeck-gain-planes",
     )
 
@@ -314,11 +314,11 @@ def build(ctx: BuildContext) -> Section:
             tag = "_".join(plane)
             planes_c[plane] = _sweep(ctx, sweep, f"plane_{tag}_coulomb_smoothed")
             planes_s[plane] = _sweep(ctx, sweep, f"plane_{tag}_stribeck2_smoothed")
-        source = "the three planes through the basic dataset at the Table 2 steps"
+        source = "the three planes through the basic dataset at the steps of the paper's Table 2"
     out.append(
         markup.paragraph(
             "The paper maps $X_p$ and $V_p$ on three planes through the basic dataset",
-            "(Table 2 ranges and steps: $mu$ 0.02..1 by 0.01, $beta$ 0.05..1.5 by 0.05,",
+            "(the paper's Table 2 ranges and steps: $mu$ 0.02..1 by 0.01, $beta$ 0.05..1.5 by 0.05,",
             "$Omega$ 0.5..2.5 by 0.05), with the limit curves of Eqs. (11)-(12). Here they",
             f"are computed on {source} by the compiled kernels of `capsule.sweep`; the",
             "datasets are NetCDF files beside this PDF.",
@@ -333,7 +333,8 @@ def build(ctx: BuildContext) -> Section:
             f"*Paper Fig. {number}* regenerated: $X_p$ (left) and $V_p$ (right) on the planes "
             "$(Omega, beta)$ at $mu = 0.4$, $(mu, Omega)$ at $beta = 0.3$ and $(mu, beta)$ at "
             f"$Omega = 1.7$; {_caption_run(first)}. Dashed: limit curves "
-            '$Omega_1, Omega_2, Omega_"max"$, $beta_1, beta_2, beta_"max"$ (Eqs. 11-12); '
+            '$Omega_1, Omega_2, Omega_"max"$, $beta_1, beta_2, beta_"max"$ '
+            "(the paper's Eqs. 11-12); "
             "blank: lift-off; hatched: the measured period is not yet steady."
         )
         out.append(
@@ -352,8 +353,8 @@ def build(ctx: BuildContext) -> Section:
             "paper-fig13",
             "*Paper Fig. 13* regenerated: $X_p$ and $V_p$ against $Omega$ for $delta = 0$ "
             "(Coulomb) and Stribeck $delta = 1, 2, 3$; $mu = 0.4$, $beta = 0.3$, $k = 2$ as in "
-            f"Table 1, {'exact' if ctx.quick else 'smoothed ($eta = 10^4$)'} solver; dots at the "
-            "Table 1 speeds.",
+            f"the paper's Table 1, {'exact' if ctx.quick else 'smoothed ($eta = 10^4$)'} solver; dots at the "
+            "speeds of the paper's Table 1.",
             paper_item="Fig. 13",
             width="92%",
         )
@@ -361,7 +362,7 @@ def build(ctx: BuildContext) -> Section:
     rel = relative["relative_Xp"]["2"]
     out.append(
         markup.paragraph(
-            "At the Table 1 speeds $delta = 2$ raises $X_p$ by",
+            "At the speeds of the paper's Table 1, $delta = 2$ raises $X_p$ by",
             ", ".join(f"{100 * r:.1f} %" for r in rel),
             f"(for $Omega = {', '.join(f'{w:.4g}' for w in relative['omegas'])}$); the paper",
             'reads "from about 50% for $Omega = 1.3$ to about 20% for $Omega approx 1.94$".',
@@ -382,7 +383,7 @@ def build(ctx: BuildContext) -> Section:
     grid = (
         f"coarse quick-build cube ({shape} points)"
         if ctx.quick
-        else (f"full Table 2 cube ({shape} points)")
+        else (f"full cube of the paper's Table 2 ({shape} points)")
     )
     gain_table, gains = _gain_table(maps, coulomb, stribeck, grid)
     numbers["stribeck_gain"] = gains
@@ -419,7 +420,7 @@ def build(ctx: BuildContext) -> Section:
                 'region (quartiles in the table). The paper\'s "about 25%" matches the gain of',
                 f"the largest values: {markup.number(100 * (main_gain['max_ratio'] - 1), 0)} % for",
                 f"$X_p$ over the cube{tops}, which is what comparing the colour scales of",
-                "Figs. 9 and 11 gives.",
+                "the paper's Figs. 9 and 11 gives.",
             )
         )
     slice_mus = [m for m in SLICE_MUS if np.any(np.isclose(coulomb["mu"].values, m))]

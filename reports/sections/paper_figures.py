@@ -70,7 +70,7 @@ def _fig10_caption(solver: str) -> str:
     return (
         f"$X$ and $V$ against $tau$, Coulomb friction, $mu = {base.mu:g}$, {method}, from "
         f"rest: the basic dataset ($Omega = {base.omega:g}$, $beta = {base.beta:g}$; solid "
-        f"grey) and the cases of Sec. 4, each run at its own values ({runs}). Their "
+        f"grey) and the cases of the paper's Sec. 4, each run at its own values ({runs}). Their "
         f"measures against the quotes: {markup.xref('tab-figure10', 'the Table 1 section')}."
     )
 
@@ -90,7 +90,7 @@ def build(ctx: BuildContext) -> Section:
             "histories use the paper's method (smoothed friction, $eta = 10^4$) unless the",
             "caption says otherwise"
             + (" (this quick build draws them with the exact solver)." if ctx.quick else "."),
-            f"The maps (Figs. 9, 11, 13) are in {markup.xref('sec-maps', 'the maps section')}.",
+            f"The maps (the paper's Figs. 9, 11, 13) are in {markup.xref('sec-maps', 'the maps section')}.",
         )
     ]
     numbers: dict[str, Any] = {"figures": {}}

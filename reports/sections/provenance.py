@@ -6,6 +6,7 @@ times and the machine are machine-dependent and go to the JSON beside the PDF on
 
 from __future__ import annotations
 
+import math
 import platform
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
@@ -69,6 +70,48 @@ def _from_provenance_module(prov: Any) -> dict[str, Any]:
     return {"commit": None, "commit_reason": "capsule.provenance offers no commit function"}
 
 
+# The parameters of the basic dataset as the report typesets them, with their meaning.
+PARAMETER_SYMBOLS = {
+    "mu": ("$mu$", "friction coefficient"),
+    "beta": ("$beta$", "mass ratio $m slash M$"),
+    "omega": ("$Omega$", "rotor speed $omega slash omega_0$"),
+    "r": ("$r$", "radius of the particles' circles [m]"),
+    "alpha0": ("$alpha_0$", "rotor angle at $tau = 0$ [rad]"),
+    "x0": ("$X_0$", "initial position"),
+    "v0": ("$V_0$", "initial velocity"),
+    "friction": ("friction law", ""),
+    "eta": ("$eta$", "smoothing of the sign function"),
+    "delta": ("$delta$", "Stribeck decay (0: Coulomb)"),
+    "g": ("$g$", "gravity [m/s²]"),
+}
+
+
+def setting_value(value: Any) -> str:
+    """A parameter or solver setting as Typst markup: numbers as numbers, no Python repr.
+
+    ``None`` is "none", booleans "yes"/"no", powers of ten are typeset as such, lists and
+    mappings are spelled out item by item.
+    """
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if value != 0 and (abs(value) >= 1e4 or abs(value) < 1e-3):
+            exponent = round(math.log10(abs(value)))
+            if math.isclose(abs(value), 10.0**exponent):
+                return f"${'-' if value < 0 else ''}10^({exponent})$"
+            return markup.scientific(value, 2)
+        return f"{value:g}"
+    if isinstance(value, dict):
+        return ", ".join(f"{markup.raw(k)} = {setting_value(v)}" for k, v in sorted(value.items()))
+    if isinstance(value, list | tuple):
+        return ", ".join(setting_value(v) for v in value)
+    return markup.symbols(value)
+
+
 def machine() -> dict[str, Any]:
     """Machine-dependent facts: for the JSON only."""
     return {
@@ -98,8 +141,15 @@ def build(ctx: BuildContext) -> Section:
     basic = BASIC_DATASET.as_dict()
     out.append(
         markup.table(
-            ["parameter", "basic dataset (Eq. 8)"],
-            [[markup.text(k), markup.text(v)] for k, v in sorted(basic.items())],
+            ["parameter", "basic dataset (the paper's Eq. 8)", "meaning"],
+            [
+                [
+                    PARAMETER_SYMBOLS.get(k, (markup.text(k), ""))[0],
+                    setting_value(v),
+                    PARAMETER_SYMBOLS.get(k, ("", ""))[1],
+                ]
+                for k, v in basic.items()
+            ],
             caption="Default parameters; each figure caption states its own.",
             label="tab-parameters",
         )
@@ -107,9 +157,7 @@ def build(ctx: BuildContext) -> Section:
     settings_rows = []
     for key, section in ctx.results.items():
         for name, value in sorted(section.numbers.get("settings", {}).items()):
-            if isinstance(value, dict):
-                value = ", ".join(f"{k} = {v}" for k, v in sorted(value.items()))
-            settings_rows.append([markup.text(key), markup.text(name), markup.text(value)])
+            settings_rows.append([markup.text(key), markup.raw(name), setting_value(value)])
     if settings_rows:
         out.append(
             markup.table(

@@ -23,7 +23,7 @@ from reports import markup
 from reports.sections import BuildContext, Section, Unavailable, require
 
 KEY = "table1"
-TITLE = "Table 1 and the Figure 10 quotes"
+TITLE = "The paper's Table 1 and the quotes with its Fig. 10"
 
 MU, BETA, K = 0.4, 0.3, 2
 
@@ -100,8 +100,8 @@ def _table1_markup(rows: list[dict[str, Any]]) -> str:
         main_rows,
         groups=groups,
         caption="Table 1 of the paper reproduced: Coulomb friction, $mu = 0.4$, "
-        "$beta = 0.3$, $X(0) = V(0) = 0$, $alpha_0 = 0$, measured period $k = 2$ (Eq. 16). "
-        "Smoothed: Eq. (14) with $eta = 10^4$ (the paper's method); exact: stick-slip "
+        "$beta = 0.3$, $X(0) = V(0) = 0$, $alpha_0 = 0$, measured period $k = 2$ (the paper's Eq. 16). "
+        "Smoothed: the paper's Eq. (14) with $eta = 10^4$ (the paper's method); exact: stick-slip "
         "(Filippov), the limit $eta -> infinity$.",
         label="tab-table1",
     )
@@ -168,7 +168,7 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
             "label_differs": label_differs,
         }
         if case.note:
-            notes.append(f"- {markup.text(case.label)}: {markup.text(case.note)}\n")
+            notes.append(f"- {markup.text(case.label)}: {markup.symbols(case.note)}\n")
         label_cell = "–"
         if at_label is not None:
             label_cell = (
@@ -193,7 +193,7 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
         ["quote", "$Omega$, $beta$ run", *(["paper", "smoothed", "exact"] * 2), "$X_p$"],
         rows,
         groups=[("", 2), ("$X_p$", 3), ("$V_p$", 3), ("at label", 1)],
-        caption="The values quoted with Figure 10 (Sec. 4) and the parameters that "
+        caption="The values quoted with the paper's Fig. 10 (its Sec. 4) and the parameters that "
         "reproduce them (found by the simulator, `capsule.paper_cases`): Coulomb, "
         f"$mu = 0.4$, smoothed with $eta = 10^4$, $k = {cases.FIGURE10_CASES[0].k}$. The last "
         "column runs the value the label names (for $beta_2 approx 0.24$ that is the value run).",
@@ -302,7 +302,7 @@ def build(ctx: BuildContext) -> Section:
     )
     out = [
         markup.paragraph(
-            "The paper integrates Eq. (7) with the smoothed Coulomb law (14) and",
+            "The paper integrates its Eq. (7) with the smoothed Coulomb law (its Eq. 14) and",
             "$eta = 10^4$ from rest, and measures the third period ($k = 2$).",
             verdict,
             at_label_text,
@@ -310,7 +310,7 @@ def build(ctx: BuildContext) -> Section:
         _table1_markup(rows),
     ]
     ctx.paper_item("Table 1", "tab-table1")
-    out.append("== The Figure 10 quotes\n")
+    out.append("== The quotes with the paper's Fig. 10\n")
     fig10, fig10_numbers = _figure10_markup(ctx, functools.partial(ctx.simulate, sim.simulate))
     out.append(fig10)
     numbers = {
