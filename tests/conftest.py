@@ -32,7 +32,14 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 
 @pytest.fixture(scope="session")
 def quick_report_builds(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any]:
-    """Two ``--quick`` builds of the default report, each in its own session temp folder."""
+    """Two ``--quick`` builds of the default report, each in its own session temp folder.
+
+    The second runs while another process keeps a core busy: a result that depends on the
+    machine's load (a wall-clock limit anywhere in the build) makes the two PDFs differ.
+    """
+    import subprocess
+    import sys
+
     from reports.build import build_report
     from reports.sections.provenance import collect
 
@@ -42,9 +49,14 @@ def quick_report_builds(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, 
     first = build_report(
         tmp_path_factory.mktemp("report_a") / "report.pdf", quick=True, provenance=provenance
     )
-    second = build_report(
-        tmp_path_factory.mktemp("report_b") / "report.pdf", quick=True, provenance=provenance
-    )
+    load = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        second = build_report(
+            tmp_path_factory.mktemp("report_b") / "report.pdf", quick=True, provenance=provenance
+        )
+    finally:
+        load.kill()
+        load.wait()
     return first, second
 
 

@@ -209,3 +209,16 @@ def test_no_raw_values_or_ascii_symbol_names_in_the_text(builds: tuple) -> None:
     for what, pattern in patterns.items():
         hits = [prose[max(0, m.start() - 40) : m.end() + 20] for m in re.finditer(pattern, prose)]
         assert hits == [], (what, hits[:5])
+
+
+def test_the_fig10_verdict_counts_the_list_it_introduces(builds: tuple) -> None:
+    """'for N of them the run uses a value other than ...:' is followed by N items."""
+    import re
+
+    section = builds[0].sections["table1"]
+    match = re.search(r"for (\d+) of them the run uses a value other than[^\n]*:\n", section.markup)
+    flagged = sum(row["label_differs"] for row in section.numbers["figure10"].values())
+    assert match is not None and int(match.group(1)) == flagged
+    following = section.markup[match.end() :].lstrip("\n").split("\n\n")[0]
+    items = [line for line in following.splitlines() if line.startswith("- ")]
+    assert len(items) == flagged, items

@@ -167,7 +167,8 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
             "label_names": None if named is None else {named[0]: named[1]},
             "label_differs": label_differs,
         }
-        if case.note:
+        # The list under the verdict names exactly the runs the verdict counts.
+        if case.note and label_differs:
             notes.append(f"- {markup.text(case.label)}: {markup.symbols(case.note)}\n")
         label_cell = "–"
         if at_label is not None:
