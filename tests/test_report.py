@@ -222,3 +222,25 @@ def test_the_fig10_verdict_counts_the_list_it_introduces(builds: tuple) -> None:
     following = section.markup[match.end() :].lstrip("\n").split("\n\n")[0]
     items = [line for line in following.splitlines() if line.startswith("- ")]
     assert len(items) == flagged, items
+
+
+def test_coulomb_and_stribeck_maps_share_one_colour_scale_per_panel(builds: tuple) -> None:
+    """Each panel's scale covers both friction laws' values on that plane (the NetCDF data)."""
+    import numpy as np
+
+    from capsule.maps import select_plane
+    from capsule.sweep import open_sweep
+
+    scales = builds[0].sections["maps"].numbers["map_colour_scales"]
+    files_dir = builds[0].files_dir
+    laws = [open_sweep(files_dir / f"cube_{law}_exact.nc") for law in ("coulomb", "stribeck2")]
+    assert len(scales) == 6
+    for key, (low, high) in scales.items():
+        plane, variable = key.split()
+        values = np.concatenate(
+            [np.ravel(select_plane(ds, tuple(plane.split(",")))[0][variable].values) for ds in laws]
+        )
+        values = values[np.isfinite(values)]
+        assert low <= values.min() and values.max() <= high, key
+        # Round steps, no wider than needed: the top is within one step of the largest value.
+        assert high - values.max() <= (high - low) / 6, key

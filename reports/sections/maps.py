@@ -14,11 +14,13 @@ Sweeps come from ``capsule.sweep`` (compiled kernels), plots from ``capsule.maps
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from capsule.results import REGIME_CODES, Regime
 from reports import markup
@@ -116,14 +118,45 @@ def _sweep(ctx: BuildContext, sweep: Any, name: str) -> Any:
     return sweep.open_sweep(path)
 
 
-def _paper_map_figure(maps: Any, planes: dict[tuple[str, str], Any], number: int) -> Figure:
+def _paper_map_figure(
+    maps: Any,
+    planes: dict[tuple[str, str], Any],
+    levels: dict[tuple[tuple[str, str], str], Any],
+) -> Figure:
     """Figs. 9/11 from one dataset per plane: rows the planes, columns Xp and Vp."""
     fig = Figure(figsize=(9.0, 9.6), layout="constrained")
     axes = fig.subplots(3, 2, squeeze=False)
     for row, (plane, dataset) in enumerate(planes.items()):
         for col, variable in enumerate(("Xp", "Vp")):
-            maps.plane_map(dataset, plane, variable, ax=axes[row, col])
+            maps.plane_map(
+                dataset, plane, variable, levels=levels[(plane, variable)], ax=axes[row, col]
+            )
     return fig
+
+
+def _shared_levels(
+    maps: Any, laws: Sequence[dict[tuple[str, str], Any]], count: int = 12
+) -> dict[tuple[tuple[str, str], str], Any]:
+    """Contour levels per plane and variable, common to every friction law's map.
+
+    A reader compares the Coulomb and the Stribeck map of one plane by their colours, so
+    both use one scale, in round steps, covering the least to the largest value either law
+    reaches there.
+    """
+    levels: dict[tuple[tuple[str, str], str], Any] = {}
+    for plane in PLANE_GRIDS:
+        for variable in ("Xp", "Vp"):
+            finite = []
+            for planes in laws:
+                sliced, _ = maps.select_plane(planes[plane], maps.parse_plane(plane), None)
+                values = np.asarray(sliced[variable].values, dtype=float)
+                finite.append(values[np.isfinite(values)])
+            values = np.concatenate(finite)
+            low, high = (min(0.0, values.min()), values.max()) if values.size else (0.0, 0.0)
+            levels[(plane, variable)] = (
+                MaxNLocator(count).tick_values(low, high) if high > low else count
+            )
+    return levels
 
 
 def _caption_run(ds: Any) -> str:
@@ -319,15 +352,23 @@ def build(ctx: BuildContext) -> Section:
         markup.paragraph(
             "The paper maps $X_p$ and $V_p$ on three planes through the basic dataset",
             "(the paper's Table 2 ranges and steps: $mu$ 0.02..1 by 0.01, $beta$ 0.05..1.5 by 0.05,",
-            "$Omega$ 0.5..2.5 by 0.05), with the limit curves of Eqs. (11)-(12). Here they",
+            "$Omega$ 0.5..2.5 by 0.05), with the limit curves of the paper's Eqs. (11)-(12).",
+            "Here they",
             f"are computed on {source} by the compiled kernels of `capsule.sweep`; the",
             "datasets are NetCDF files beside this PDF.",
         )
     )
     out.append(_table2(sweep.TABLE2_GRID, cube_axes if ctx.quick else None))
     ctx.paper_item("Table 2", "tab-table2")
+    levels = _shared_levels(maps, (planes_c, planes_s))
+    numbers["map_colour_scales"] = {
+        f"{','.join(plane)} {variable}": [float(level[0]), float(level[-1])]
+        for (plane, variable), level in levels.items()
+        if not isinstance(level, int)
+    }
+    other = {9: 11, 11: 9}
     for number, planes in ((9, planes_c), (11, planes_s)):
-        fig = _paper_map_figure(maps, planes, number)
+        fig = _paper_map_figure(maps, planes, levels)
         first = next(iter(planes.values()))
         caption = (
             f"*Paper Fig. {number}* regenerated: $X_p$ (left) and $V_p$ (right) on the planes "
@@ -335,7 +376,9 @@ def build(ctx: BuildContext) -> Section:
             f"$Omega = 1.7$; {_caption_run(first)}. Dashed: limit curves "
             '$Omega_1, Omega_2, Omega_"max"$, $beta_1, beta_2, beta_"max"$ '
             "(the paper's Eqs. 11-12); "
-            "blank: lift-off; hatched: the measured period is not yet steady."
+            "blank: lift-off; hatched: the measured period is not yet steady. Each panel "
+            f"shares its colour scale with the same panel of @fig-paper-fig{other[number]:02d}, "
+            "so the two friction laws compare by colour."
         )
         out.append(
             ctx.figure(
