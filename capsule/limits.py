@@ -11,7 +11,9 @@ import math
 import numpy as np
 
 from capsule.parameters import check_range
-from derivation.model import LIMIT_NAMES, numpy_functions
+from derivation.generated_numpy import OUTPUTS, numpy_functions
+
+LIMIT_NAMES = OUTPUTS["limits"]
 
 _NO_SOLUTION = {
     "omega1": "no speed starts the motion",

@@ -1,14 +1,25 @@
-"""Regenerate ``derivation/generated_sources.py`` from the SymPy derivation.
+"""Regenerate the generated sources from the SymPy derivation.
 
-Run ``python -m derivation.generate`` after changing anything in ``derivation/``.
+Run ``python -m derivation.generate`` after changing anything in ``derivation/``. Writes
+``derivation/generated_sources.py`` (the printed sources, as data) and
+``derivation/generated_numpy.py`` (the same sources as a numpy module, which numba
+compiles with an on-disk cache).
 """
 
+from pathlib import Path
+
+from derivation.codegen import render_numpy_module
 from derivation.model import GENERATED_MODULE, derive_sources, render_generated_module
+
+GENERATED_NUMPY_MODULE = Path(__file__).with_name("generated_numpy.py")
 
 
 def main() -> None:
-    GENERATED_MODULE.write_text(render_generated_module(derive_sources()))
+    sources = derive_sources()
+    GENERATED_MODULE.write_text(render_generated_module(sources))
     print(f"wrote {GENERATED_MODULE}")
+    GENERATED_NUMPY_MODULE.write_text(render_numpy_module(sources))
+    print(f"wrote {GENERATED_NUMPY_MODULE}")
 
 
 if __name__ == "__main__":

@@ -11,7 +11,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derivation.codegen import casadi_function, generate_source, numpy_function
+from derivation.codegen import (
+    casadi_function,
+    generate_source,
+    numpy_function,
+    render_numpy_module,
+)
 from derivation.model import casadi_functions, derive_sources, numpy_functions
 
 RNG_SEED = 20250107
@@ -115,6 +120,33 @@ def test_numba_compiles_generated_numpy_source() -> None:
         for i in range(20):
             args = [float(sample[a][i]) for a in src.arguments]
             np.testing.assert_allclose(jitted(*args), python_f(*args), rtol=1e-14, atol=1e-14)
+
+
+def test_generated_numpy_module_is_fresh() -> None:
+    """``derivation/generated_numpy.py`` equals a fresh derivation (run derivation.generate)."""
+    from pathlib import Path
+
+    from derivation import generated_numpy
+
+    assert Path(generated_numpy.__file__).read_text() == render_numpy_module(derive_sources())
+
+
+def test_generated_numpy_module_gives_the_numbers_of_the_exec_binding() -> None:
+    """The module's functions are the same source as ``numpy_functions()``: equal bits."""
+    from derivation import generated_numpy
+
+    rng = np.random.default_rng(RNG_SEED)
+    module_functions = generated_numpy.numpy_functions()
+    assert set(module_functions) == set(numpy_functions())
+    for name, exec_function in numpy_functions().items():
+        arguments = generated_numpy.ARGUMENTS[name]
+        assert arguments == derive_sources()[name].arguments
+        sample = _sample(arguments, rng)
+        with np.errstate(all="ignore"):
+            expected = np.array(exec_function(*(sample[a] for a in arguments)))
+            got = np.array(module_functions[name](*(sample[a] for a in arguments)))
+        assert got.shape == (len(generated_numpy.OUTPUTS[name]), POINTS)
+        np.testing.assert_array_equal(got, expected)
 
 
 def test_sign_abs_atan_and_piecewise_in_both_backends() -> None:

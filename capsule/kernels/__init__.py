@@ -16,21 +16,21 @@ Outputs per point: ``Xp``, ``Vp``, ``regime`` (``capsule.results.REGIME_CODES``)
 (``min N < -LIFT_OFF_TOLERANCE``; at constant speed ``min N`` is ``N`` at ``alpha = pi/4``)
 are NaN with regime ``lift_off`` and are never integrated.
 
-Numba compiles each kernel on first use (``cache=False``: nothing is written into the
-source tree); a process pays that once per solver.
+The compiled code lives in ``capsule.kernels.points`` and its helpers; importing this
+package does not import numba. Numba compiles the kernels on their first use in an
+installation and keeps them on disk (``capsule.kernels.cache``: ``NUMBA_CACHE_DIR`` or a
+user cache folder, never the source tree); later processes load them in well under a
+second. The compilation is announced on stderr (``capsule.progress``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from capsule.kernels import exact, smoothed
-from capsule.kernels.model import LIFT_OFF_TOLERANCE, minimum_normal_reaction
 from capsule.parameters import FrictionLaw, ParameterError, check_range, parse_friction
-from capsule.results import REGIME_CODES, Regime
+from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
 SOLVERS = ("exact", "smoothed")
 OUTPUT_FIELDS = (
@@ -44,12 +44,6 @@ OUTPUT_FIELDS = (
     "min_normal_reaction",
     "Vp_steady",
 )
-_N_OUT = len(OUTPUT_FIELDS)
-_REST = REGIME_CODES[Regime.REST]
-_FORWARD = REGIME_CODES[Regime.FORWARD]
-_FORWARD_BACKWARD = REGIME_CODES[Regime.FORWARD_BACKWARD]
-_BACKWARD = REGIME_CODES[Regime.BACKWARD]
-_LIFT_OFF = REGIME_CODES[Regime.LIFT_OFF]
 STEADY_PERIODS = 400
 """Extra periods allowed when looking for the steady state (``steady_values=True``)."""
 
@@ -87,65 +81,6 @@ class KernelOptions:
         object.__setattr__(self, "v0", check_range("v0", self.v0))
 
 
-@numba.njit(cache=False)
-def _regime(had_forward: float, had_backward: float) -> int:
-    if had_forward > 0.0 and had_backward > 0.0:
-        return _FORWARD_BACKWARD
-    if had_forward > 0.0:
-        return _FORWARD
-    if had_backward > 0.0:
-        return _BACKWARD
-    return _REST
-
-
-# Named columns of the result rows (OUTPUT_FIELDS order) and of a point's output
-# (``exact.exact_point`` / ``smoothed.smoothed_point``: POINT_FIELDS order).
-(_XP, _VP, _STICK, _STEADY, _FAILED, _XP_STEADY, _REGIME, _MIN_N, _VP_STEADY) = range(_N_OUT)
-POINT_FIELDS = (
-    "Xp", "Vp", "stick_fraction", "steady", "failed", "Xp_steady", "had_forward", "had_backward",
-)  # fmt: skip
-(_P_XP, _P_VP, _P_STICK, _P_STEADY, _P_FAILED, _P_XP_STEADY, _P_FWD, _P_BWD) = range(
-    len(POINT_FIELDS)
-)
-_SOLVER_EXACT, _SOLVER_SMOOTHED = 0, 1
-
-
-@numba.njit(parallel=True, cache=False)
-def _kernel(solver, omega, mu, beta, delta, alpha0, x0, v0, k, law, eta, want_steady, out):
-    """Every point: lift-off check, then the exact or smoothed point solver, into ``out``."""
-    for i in numba.prange(omega.size):
-        row = out[i]
-        min_normal = minimum_normal_reaction(omega[i], beta[i])
-        if min_normal < -LIFT_OFF_TOLERANCE:
-            row[:] = np.nan
-            row[_STEADY] = 0.0
-            row[_FAILED] = 0.0
-            row[_REGIME] = _LIFT_OFF
-            row[_MIN_N] = min_normal
-            continue
-        res = np.empty(len(POINT_FIELDS))
-        if solver == _SOLVER_EXACT:
-            exact.exact_point(
-                omega[i], mu[i], beta[i], delta[i], alpha0[i], x0, v0, k, law, want_steady,
-                STEADY_PERIODS, res,
-            )  # fmt: skip
-        else:
-            smoothed.smoothed_point(
-                omega[i], mu[i], beta[i], delta[i], alpha0[i], x0, v0, k, eta, want_steady,
-                STEADY_PERIODS, res,
-            )  # fmt: skip
-        period = 2.0 * np.pi / omega[i]
-        row[_XP] = res[_P_XP]
-        row[_VP] = res[_P_VP]
-        row[_STICK] = res[_P_STICK]
-        row[_STEADY] = res[_P_STEADY]
-        row[_FAILED] = res[_P_FAILED]
-        row[_XP_STEADY] = res[_P_XP_STEADY]
-        row[_REGIME] = _regime(res[_P_FWD], res[_P_BWD]) if res[_P_FAILED] == 0.0 else -1
-        row[_MIN_N] = min_normal
-        row[_VP_STEADY] = res[_P_XP_STEADY] / period
-
-
 def compute_points(
     mu: np.ndarray,
     beta: np.ndarray,
@@ -178,17 +113,14 @@ def compute_points(
         bad = ~np.isfinite(values) | ((values < low) if inclusive else (values <= low))
         if np.any(bad):
             check_range(name, float(values[np.argmax(bad)]), low=low, low_inclusive=inclusive)
-    out = np.empty((omega_.size, _N_OUT))
+    out = np.empty((omega_.size, len(OUTPUT_FIELDS)))
     if omega_.size:
-        law = (
-            exact.LAW_COULOMB_CLOSED_FORM
-            if options.friction is FrictionLaw.COULOMB
-            else exact.LAW_INTEGRATED
-        )
-        solver = _SOLVER_EXACT if options.solver == "exact" else _SOLVER_SMOOTHED
-        _kernel(
-            solver, omega_, mu_, beta_, delta_, alpha0_, options.x0, options.v0, options.k,
-            law, options.eta, options.steady_values, out,
+        from capsule.kernels import points
+
+        points.evaluate(
+            options.solver, omega_, mu_, beta_, delta_, alpha0_, options.x0, options.v0,
+            options.k, options.friction is not FrictionLaw.COULOMB, options.eta,
+            options.steady_values, out,
         )  # fmt: skip
     result: dict[str, np.ndarray] = {}
     for j, name in enumerate(OUTPUT_FIELDS):

@@ -20,6 +20,7 @@ import numba
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _coefficients
 
+from capsule.kernels import cache  # noqa: F401  (registers the on-disk cache first)
 from capsule.kernels.model import slip_acceleration
 
 N_STAGES = _coefficients.N_STAGES  # 12
@@ -36,7 +37,7 @@ MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def slip_rhs(
     tau: float,
     v: float,
@@ -51,7 +52,7 @@ def slip_rhs(
     return slip_acceleration(v, alpha0 + omega * tau, omega, 0.0, mu, beta, delta, slip)[0]
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def step(
     t: float,
     x: float,
@@ -110,7 +111,7 @@ def step(
     return x_new, v_new, a_new, error_norm
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def step_factor(error_norm: float) -> float:
     if error_norm == 0.0:
         return MAX_FACTOR

@@ -29,7 +29,10 @@ import math
 import numba
 import numpy as np
 
-from capsule.kernels import dop853
+from capsule.kernels import (
+    cache,  # noqa: F401  (registers the on-disk cache first)
+    dop853,
+)
 from capsule.kernels.model import (
     ALPHA_FX_MAX,
     ALPHA_FX_MIN,
@@ -64,7 +67,7 @@ STEADY_TOLERANCE = 1e-10
 """Period-boundary states equal to this (in ``V``) count as periodic: ``steady``."""
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def make_parameters(
     omega: float, mu: float, beta: float, delta: float, alpha0: float, law: float
 ) -> np.ndarray:
@@ -90,7 +93,7 @@ def make_parameters(
     return p
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def mode_at_rest(p: np.ndarray, t: float) -> int:
     """Motion from ``V = 0`` at time ``t``: +1 forward slip, -1 backward slip, 0 stick."""
     angle = p[P_ALPHA0] + p[P_OMEGA] * t
@@ -101,12 +104,12 @@ def mode_at_rest(p: np.ndarray, t: float) -> int:
     return 0
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def _overlap(a: float, b: float, acc: np.ndarray) -> float:
     return max(0.0, min(b, acc[A_W1]) - max(a, acc[A_W0]))
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def _next_boundary(p: np.ndarray, t: float, slip: float) -> float:
     """Next time ``> t`` at which the slip acceleration may change sign (or FX peaks)."""
     omega, alpha0 = p[P_OMEGA], p[P_ALPHA0]
@@ -124,7 +127,7 @@ def _next_boundary(p: np.ndarray, t: float, slip: float) -> float:
     return np.inf
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def _coulomb_zero(
     lo: float, hi: float, g_lo: float, g_hi: float, t0: float, x0: float, v0: float, s: float, p
 ) -> float:
@@ -152,7 +155,7 @@ def _coulomb_zero(
     return t
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def coulomb_slip(
     p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float
 ) -> tuple[float, float, float, bool]:
@@ -178,7 +181,7 @@ def coulomb_slip(
     return t_stop, x_end, v_end, False
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def _hermite_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
     """Fraction in (0, 1) where the cubic Hermite interpolant of ``g`` is least, if negative there; else -1."""
     c1 = h * d0
@@ -203,7 +206,7 @@ def _hermite_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
     return best_u
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def integrated_slip(
     p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float, acc: np.ndarray
 ) -> tuple[float, float, float, bool]:
@@ -274,7 +277,7 @@ def integrated_slip(
     return t, x, v, False
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def _record_exit(
     t: float, kind: int, x: float, p: np.ndarray, acc: np.ndarray, exits: np.ndarray
 ) -> None:
@@ -297,7 +300,7 @@ def _record_exit(
         acc[A_NEXITS] = n + 1
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def advance(
     p: np.ndarray,
     t: float,
@@ -347,7 +350,7 @@ def advance(
     return t, x, v, mode
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def _initial_mode(p: np.ndarray, v0: float) -> int:
     if v0 > 0.0:
         return 1
@@ -356,7 +359,7 @@ def _initial_mode(p: np.ndarray, v0: float) -> int:
     return mode_at_rest(p, 0.0)
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def _period_map(
     p: np.ndarray, v: float, acc: np.ndarray, exits: np.ndarray
 ) -> tuple[float, float, int]:
@@ -369,7 +372,7 @@ def _period_map(
     return v1, x1, mode1
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def steady_state_no_stick(p: np.ndarray, v: float, acc: np.ndarray) -> tuple[float, bool]:
     """Fixed point of the period map by Steffensen iteration: ``(Xp, converged)``."""
     exits = np.empty((EXIT_CAPACITY, 3))
@@ -392,7 +395,7 @@ def steady_state_no_stick(p: np.ndarray, v: float, acc: np.ndarray) -> tuple[flo
     return x1, abs(v1 - v) <= 1e-10 * max(1.0, abs(v))
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def exact_point(
     omega: float,
     mu: float,

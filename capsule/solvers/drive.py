@@ -1,7 +1,7 @@
 """The forced system seen by the solvers: rotor profile + model functions + parameters.
 
 ``Drive`` evaluates the propelling force ``FX``, normal reaction ``N`` and the slip
-accelerations along the rotor profile through ``derivation.model.numpy_functions()``
+accelerations along the rotor profile through ``derivation.generated_numpy.numpy_functions()``
 (the one source of equations), and supplies the *segments* on which the solvers
 bracket their roots:
 
@@ -23,7 +23,7 @@ import numpy as np
 
 from capsule.parameters import FrictionLaw, Parameters
 from capsule.rotor import ConstantSpeed, RotorProfile
-from derivation.model import numpy_functions
+from derivation.generated_numpy import numpy_functions
 
 STICK, FORWARD, BACKWARD = 0, 1, -1
 LIFT_OFF_TOLERANCE = 1e-9

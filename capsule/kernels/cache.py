@@ -1,0 +1,177 @@
+"""Where numba keeps the compiled kernels between processes, and when it must recompile.
+
+Every kernel is jitted with ``cache=True``. Importing this module registers a numba cache
+locator for the files of ``capsule`` and ``derivation`` (other code jitted in the same
+process keeps numba's own rules). Its folder:
+
+1. ``NUMBA_CACHE_DIR`` if set (numba's own setting, respected as it is);
+2. otherwise ``$XDG_CACHE_HOME/capsule/numba``, or ``~/.cache/capsule/numba`` when the home
+   folder exists (it is never created);
+3. otherwise a private folder in the system temporary directory.
+
+The package's source tree is never written to, so a read-only install works as well as an
+editable one. A compiled kernel inlines the functions it calls and the module constants it
+reads, which numba's own check (the content of the kernel's own file) does not see; so the
+freshness stamp also holds :func:`build_key`: the package version, the derivation's hash
+(``capsule.provenance.derivation_hash``, which covers the generated model functions), the
+content of the kernel sources and of the modules whose constants they freeze, and the
+SciPy version (the DOP853 coefficients). When any of these changes the cache is stale and
+numba recompiles, overwriting the stale entries (the folder does not grow per version).
+
+``NUMBA_CACHE_LOCATOR_CLASSES`` (numba's override of the locator list) disables all this.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import stat
+import tempfile
+import time
+from pathlib import Path
+
+from numba.core import caching, config
+
+from capsule.progress import step
+
+_CAPSULE_DIR = Path(__file__).resolve().parents[1]
+_DERIVATION_DIR = _CAPSULE_DIR.parent / "derivation"
+_FROZEN_SOURCES = (
+    "capsule/kernels/*.py",
+    "capsule/solvers/creep.py",
+    "capsule/solvers/drive.py",
+    "capsule/results.py",
+    "capsule/parameters.py",
+)
+"""Files whose code or constants end up inside the compiled kernels."""
+
+
+@functools.cache
+def build_key() -> str:
+    """Hex digest that changes whenever a compiled kernel could have changed (see above)."""
+    import scipy
+
+    from capsule import __version__
+    from capsule.provenance import derivation_hash
+
+    digest = hashlib.sha256()
+    digest.update(f"capsule {__version__}\0scipy {scipy.__version__}\0".encode())
+    digest.update(derivation_hash().encode())
+    root = _CAPSULE_DIR.parent
+    for pattern in _FROZEN_SOURCES:
+        for path in sorted(root.glob(pattern)):
+            digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return False
+    return True
+
+
+def _private(folder: Path) -> bool:
+    """Owned by this user and not writable by others (a shared /tmp must not feed us code)."""
+    try:
+        info = folder.stat()
+    except OSError:
+        return False
+    return info.st_uid == os.getuid() and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+
+
+@functools.cache
+def cache_directory() -> Path | None:
+    """The folder the kernels are cached in (rules in the module docstring), or None."""
+    if config.CACHE_DIR:
+        folder = Path(config.CACHE_DIR)
+        return folder if _writable(folder) else None
+    candidates = []
+    if os.environ.get("XDG_CACHE_HOME"):
+        candidates.append(Path(os.environ["XDG_CACHE_HOME"]) / "capsule" / "numba")
+    try:
+        home = Path.home()
+    except (RuntimeError, KeyError):
+        home = None
+    if home is not None and home.is_dir():
+        candidates.append(home / ".cache" / "capsule" / "numba")
+    for folder in candidates:
+        if _writable(folder):
+            return folder
+    private = Path(tempfile.gettempdir()) / f"capsule-numba-{os.getuid()}"
+    try:
+        private.mkdir(mode=0o700, exist_ok=True)
+    except OSError:
+        return None
+    return private if _private(private) and _writable(private) else None
+
+
+def _is_package_file(path: str) -> bool:
+    resolved = Path(path).resolve()
+    return any(resolved.is_relative_to(folder) for folder in (_CAPSULE_DIR, _DERIVATION_DIR))
+
+
+class PackageCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+    """numba cache locator for this package's files: :func:`cache_directory`, stamped
+    with the source file's content and :func:`build_key`."""
+
+    def __init__(self, py_func, py_file: str) -> None:
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        subfolder = self.get_suitable_cache_subpath(py_file)
+        self._cache_path = str(cache_directory() / subfolder)
+
+    def get_cache_path(self) -> str:
+        return self._cache_path
+
+    def get_source_stamp(self) -> object:
+        return (super().get_source_stamp(), build_key())
+
+    @classmethod
+    def from_function(cls, py_func, py_file: str):
+        if not _is_package_file(py_file) or cache_directory() is None:
+            return None
+        return super().from_function(py_func, py_file)
+
+
+def _register() -> None:
+    implementation = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    if PackageCacheLocator not in implementation._locator_classes:
+        implementation._locator_classes.insert(0, PackageCacheLocator)
+
+
+_register()
+
+
+def _cached_signatures(dispatcher) -> int:
+    """How many signatures of ``dispatcher`` have a fresh on-disk cache entry (0 if unknown)."""
+    try:
+        return len(dispatcher._cache._cache_file._load_index())
+    except Exception:  # a numba without these internals: announce the compilation anyway
+        return 0
+
+
+def call_compiled(dispatcher, description: str, *args):
+    """``dispatcher(*args)``, announcing on stderr when numba has to compile it first.
+
+    Before a call that will compile (nothing in memory, nothing fresh on disk) prints
+    ``capsule: compiling DESCRIPTION ...``; after any call that did compile, the time it
+    took. Calls served from memory or from the disk cache print nothing.
+    """
+    if dispatcher.signatures:
+        return dispatcher(*args)
+    announced = _cached_signatures(dispatcher) == 0
+    if announced:
+        where = cache_directory()
+        note = f"once; kept in {where}" if where else "no writable cache folder"
+        step(f"compiling {description} ({note}) ...")
+    misses = sum(dispatcher.stats.cache_misses.values())
+    start = time.perf_counter()
+    result = dispatcher(*args)
+    if sum(dispatcher.stats.cache_misses.values()) > misses:
+        step(f"compiled {description} in {time.perf_counter() - start:.1f} s")
+    return result
