@@ -3,7 +3,11 @@
 Subcommands of this package live in ``capsule.commands``; packages above ``capsule`` in the
 import direction (``ocp``, ``reports``) contribute theirs through the
 ``capsule.commands`` entry-point group, so ``capsule`` never imports them.
-Every subcommand that computes something has ``--json``.
+Every subcommand that computes something has ``--json``; ``--quiet`` (before or after
+the subcommand) silences the progress lines on stderr; ``--version`` prints the version.
+
+Starting is cheap: registering the subcommands imports no numerical library (numba,
+SciPy, SymPy, CasADi, xarray, Dask, matplotlib); each handler imports what it uses.
 """
 
 from __future__ import annotations
@@ -18,6 +22,9 @@ from typing import Any
 
 from capsule.commands import register_all
 from capsule.parameters import ParameterError
+from capsule.progress import is_quiet, set_quiet
+
+_QUIET_HELP = "no progress lines on stderr (results and errors are still printed)"
 
 
 class CommandError(Exception):
@@ -41,11 +48,19 @@ def to_json(data: Any) -> str:
     return json.dumps(clean(data), allow_nan=False)
 
 
+def _version() -> str:
+    from capsule import __version__
+
+    return f"capsule {__version__}"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="capsule",
         description="Inertially driven capsule robot: derivation, simulation, maps, optimal control, report.",
     )
+    parser.add_argument("--version", action="version", version=_version())
+    parser.add_argument("--quiet", "-q", action="store_true", help=_QUIET_HELP)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     register_all(sub)
     for entry in sorted(entry_points(group="capsule.commands"), key=lambda e: e.name):
@@ -56,12 +71,23 @@ def build_parser() -> argparse.ArgumentParser:
             print(f"capsule: command {entry.name!r} unavailable: {error}", file=sys.stderr)
             continue
         register_entry(sub)
+    for command_parser in set(sub.choices.values()):
+        # SUPPRESS: a subcommand without the flag must not reset ``capsule --quiet``.
+        try:
+            command_parser.add_argument(
+                "--quiet", action="store_true", default=argparse.SUPPRESS, help=_QUIET_HELP
+            )
+        except argparse.ArgumentError:
+            pass  # the subcommand defines its own --quiet
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    was_quiet = is_quiet()
+    if args.quiet:
+        set_quiet(True)
     try:
         return int(args.handler(args) or 0)
     except (ParameterError, CommandError, ValueError, FileNotFoundError) as error:
@@ -70,3 +96,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"capsule {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        set_quiet(was_quiet)

@@ -1,7 +1,13 @@
 """Provenance of result files: package version, git commit, model name.
 
 ``provenance()`` never fails: outside a git checkout the commit is ``"unknown"`` and
-``dirty`` is ``None`` (unknown).
+``dirty`` is ``None`` (unknown); so it is without git installed.
+
+Git runs only for the package's own checkout: the folder holding the ``capsule``
+package must have a ``.git`` entry and be the top of that checkout (an installed copy
+inside some other repository, e.g. a virtual environment in a project folder, would
+otherwise record that project's commit). The package's state is read once per process,
+when a result first asks for it, and then reused.
 """
 
 from __future__ import annotations
@@ -12,52 +18,75 @@ import subprocess
 from pathlib import Path
 
 MODEL_NAME = "capsule-rigid-box-two-counter-rotating-particles (Starosta & Fritzkowski 2025)"
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+"""The folder holding the ``capsule`` package: a checkout's top folder in a source tree."""
 
 
-def _git(arguments: list[str], path: str | None) -> str | None:
-    """Standard output of ``git ARGUMENTS`` in the source tree, or None if git fails."""
-    where = Path(path) if path else Path(__file__).resolve().parent
+def _git(arguments: list[str], root: Path) -> str | None:
+    """Standard output of ``git ARGUMENTS`` run in ``root``, or None if git fails or is absent."""
     try:
         out = subprocess.run(
-            ["git", *arguments], cwd=where, capture_output=True, text=True, timeout=10, check=False
+            ["git", *arguments], cwd=root, capture_output=True, text=True, timeout=10, check=False
         )
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout if out.returncode == 0 else None
 
 
-def git_commit(path: str | None = None) -> str:
-    """``git rev-parse HEAD`` of the source tree holding this package, or ``"unknown"``.
+def _checkout_state(root: Path) -> tuple[str, bool | None]:
+    """``(commit, dirty)`` of the checkout whose top folder is ``root``, else unknown."""
+    unknown = ("unknown", None)
+    if not (root / ".git").exists():  # a plain folder or an installed copy: no git at all
+        return unknown
+    lines = (_git(["rev-parse", "--show-toplevel", "HEAD"], root) or "").splitlines()
+    if len(lines) != 2 or len(lines[1]) != 40:
+        return unknown
+    try:
+        if Path(lines[0]).resolve() != root.resolve():
+            return unknown
+    except OSError:
+        return unknown
+    status = _git(["status", "--porcelain"], root)
+    # Untracked files count: a new, uncommitted module can change the results too.
+    return lines[1], (None if status is None else bool(status.strip()))
 
-    Not cached: a long session (notebook, Dask worker) may see new commits.
-    """
-    commit = (_git(["rev-parse", "HEAD"], path) or "").strip()
-    return commit if len(commit) == 40 else "unknown"
+
+@functools.cache
+def _package_state() -> tuple[str, bool | None]:
+    return _checkout_state(PACKAGE_ROOT)
+
+
+def _state(path: str | None) -> tuple[str, bool | None]:
+    return _package_state() if path is None else _checkout_state(Path(path))
+
+
+def git_commit(path: str | None = None) -> str:
+    """``git rev-parse HEAD`` of the package's checkout (or of the checkout whose top
+    folder is ``path``), or ``"unknown"``. The package's is read once per process."""
+    return _state(path)[0]
 
 
 def git_dirty(path: str | None = None) -> bool | None:
-    """Whether ``git status --porcelain`` of the source tree is non-empty (None if unknown).
-
-    Untracked files count: a new, uncommitted module can change the results too.
-    """
-    status = _git(["status", "--porcelain"], path)
-    return None if status is None else bool(status.strip())
+    """Whether ``git status --porcelain`` of that checkout is non-empty (None if unknown)."""
+    return _state(path)[1]
 
 
 def provenance(path: str | None = None) -> dict[str, object]:
     """``{"package", "version", "commit", "dirty", "model"}`` for result files.
 
-    ``path``: a directory inside the source tree (default: this package's). ``dirty`` is
-    True when the checkout has uncommitted changes (the commit alone does not reproduce
-    the result), False when clean and None outside a git checkout.
+    ``path``: the top folder of a git checkout to describe instead of the package's own
+    (read afresh on every call). ``dirty`` is True when the checkout has uncommitted
+    changes (the commit alone does not reproduce the result), False when clean and None
+    outside a git checkout.
     """
     from capsule import __version__
 
+    commit, dirty = _state(path)
     return {
         "package": "capsule",
         "version": __version__,
-        "commit": git_commit(path),
-        "dirty": git_dirty(path),
+        "commit": commit,
+        "dirty": dirty,
         "model": MODEL_NAME,
     }
 

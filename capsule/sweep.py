@@ -293,6 +293,10 @@ def finished_chunks(spec: SweepSpec, out: str | os.PathLike) -> list[int]:
 def _progress(total: int, initial: int, enabled: bool | None):
     from tqdm import tqdm
 
+    from capsule.progress import is_quiet
+
+    if is_quiet():
+        enabled = False
     return tqdm(
         total=total,
         initial=initial,

@@ -76,7 +76,10 @@ class BuildResult:
 
 
 def _stderr(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
+    from capsule.progress import is_quiet  # ``capsule --quiet`` / CAPSULE_QUIET silence it
+
+    if not is_quiet():
+        print(message, file=sys.stderr, flush=True)
 
 
 def _section_identity(builder: SectionBuilder) -> tuple[str, str]:

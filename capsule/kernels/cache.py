@@ -164,10 +164,9 @@ def call_compiled(dispatcher, description: str, *args):
     """
     if dispatcher.signatures:
         return dispatcher(*args)
-    announced = _cached_signatures(dispatcher) == 0
-    if announced:
+    if _cached_signatures(dispatcher) == 0:
         where = cache_directory()
-        note = f"once; kept in {where}" if where else "no writable cache folder"
+        note = f"once, kept in {where}" if where else "no writable cache folder"
         step(f"compiling {description} ({note}) ...")
     misses = sum(dispatcher.stats.cache_misses.values())
     start = time.perf_counter()

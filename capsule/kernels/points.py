@@ -93,7 +93,7 @@ def evaluate(
     law = exact.LAW_INTEGRATED if friction_integrated else exact.LAW_COULOMB_CLOSED_FORM
     solver_code = _SOLVER_EXACT if solver == "exact" else _SOLVER_SMOOTHED
     call_compiled(
-        _kernel, "the map kernels (exact and smoothed solvers)",
+        _kernel, "the map kernels for the exact and smoothed solvers",
         solver_code, omega, mu, beta, delta, alpha0, float(x0), float(v0), int(k), law,
         float(eta), bool(want_steady), out,
     )  # fmt: skip
