@@ -1,0 +1,128 @@
+"""Compiled kernels are kept on disk: a second process loads them instead of compiling.
+
+One cold compilation of the map kernels (the cost of the first run of an installation)
+into a temporary ``NUMBA_CACHE_DIR``; then a second process, through the command line,
+must use that cache: no compile message, the same numbers, clean ``--json`` stdout.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+COMPILING = "capsule: compiling the map kernels"
+
+_POINTS = """
+import json
+import numpy as np
+from capsule.kernels import KernelOptions, compute_points
+out = compute_points(np.array([0.4, 0.2]), np.array([0.3, 0.6]), np.array([1.7, 1.2]),
+                     KernelOptions())
+print(json.dumps([float(v) for v in out["Xp"]]))
+"""
+
+
+def _run(argv: list[str], env: dict[str, str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        argv, capture_output=True, text=True, env=env, cwd=cwd, timeout=900, check=True
+    )
+
+
+def _environment(**extra: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "CAPSULE_QUIET")}
+    env["PYTHONPATH"] = str(ROOT)
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
+    cache = tmp_path_factory.mktemp("numba-cache")
+    done = _run([sys.executable, "-c", _POINTS], _environment(NUMBA_CACHE_DIR=str(cache)), ROOT)
+    return cache, done
+
+
+def test_first_run_announces_the_compilation_and_writes_the_cache(first_run) -> None:
+    cache, done = first_run
+    lines = done.stderr.splitlines()
+    assert sum(line.startswith(COMPILING) for line in lines) == 1, done.stderr
+    assert str(cache) in done.stderr  # says where the compiled code is kept
+    assert any(line.startswith("capsule: compiled the map kernels") for line in lines)
+    indexes = {path.name.split("-")[0] for path in cache.rglob("*.nbi")}
+    assert {"points._kernel", "exact.exact_point", "smoothed.smoothed_point"} <= indexes
+    assert list(cache.rglob("*.nbc")), "no compiled code was written"
+
+
+def test_cache_stamp_holds_the_build_key(first_run) -> None:
+    """Freshness covers the package version and derivation, not only the kernel's file."""
+    from capsule.kernels.cache import build_key
+
+    cache, _ = first_run
+    (index,) = cache.rglob("points._kernel-*.nbi")
+    with index.open("rb") as handle:
+        assert pickle.load(handle) == numba.__version__
+        stamp, overloads = pickle.loads(handle.read())
+    assert stamp[1] == build_key() and overloads
+
+
+def test_nothing_is_written_into_the_source_tree(first_run) -> None:
+    for package in ("capsule", "derivation"):
+        assert not list((ROOT / package).rglob("*.nbi")), package
+
+
+def test_second_process_uses_the_cache(first_run, tmp_path: Path) -> None:
+    cache, first = first_run
+    env = _environment(NUMBA_CACHE_DIR=str(cache))
+    again = _run([sys.executable, "-c", _POINTS], env, ROOT)
+    assert "compil" not in again.stderr, again.stderr
+    assert json.loads(again.stdout) == json.loads(first.stdout)
+    argv = [sys.executable, "-m", "capsule", "sweep", "--mu", "0.4", "--beta", "0.3"]
+    argv += ["--omega", "1.2:1.7:0.1", "--json", "--out", str(tmp_path / "map.nc")]
+    sweep = _run(argv, env, tmp_path)
+    assert "compil" not in sweep.stderr, sweep.stderr
+    assert json.loads(sweep.stdout)["points"] == 6
+
+
+def test_cache_folder_rules(tmp_path: Path) -> None:
+    """XDG_CACHE_HOME when set; never creates a missing home; NUMBA_CACHE_DIR wins."""
+    probe = "from capsule.kernels.cache import cache_directory; print(cache_directory())"
+    xdg = tmp_path / "xdg"
+    env = _environment(XDG_CACHE_HOME=str(xdg))
+    done = _run([sys.executable, "-c", probe], env, tmp_path)
+    assert Path(done.stdout.strip()) == xdg / "capsule" / "numba"
+    missing_home = tmp_path / "no-such-home"
+    env = _environment(HOME=str(missing_home))
+    env.pop("XDG_CACHE_HOME", None)
+    done = _run([sys.executable, "-c", probe], env, tmp_path)
+    assert not missing_home.exists()
+    assert Path(done.stdout.strip()).name == f"capsule-numba-{os.getuid()}"
+    chosen = tmp_path / "numba-dir"
+    env = _environment(NUMBA_CACHE_DIR=str(chosen), XDG_CACHE_HOME=str(xdg))
+    done = _run([sys.executable, "-c", probe], env, tmp_path)
+    assert Path(done.stdout.strip()) == chosen
+
+
+def test_compile_message_only_when_numba_compiles(capsys, monkeypatch) -> None:
+    from capsule import progress
+    from capsule.kernels.cache import call_compiled
+
+    monkeypatch.setattr(progress, "_quiet", False)
+
+    @numba.njit(cache=False)
+    def twice(x):
+        return 2.0 * x
+
+    assert call_compiled(twice, "a probe", 1.5) == 3.0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("capsule: compiling a probe (") and err[0].endswith(") ...")
+    assert err[1].startswith("capsule: compiled a probe in ") and err[1].endswith(" s")
+    assert call_compiled(twice, "a probe", 2.5) == 5.0
+    assert capsys.readouterr().err == ""
