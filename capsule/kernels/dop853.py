@@ -2,7 +2,9 @@
 
 The Butcher tableau and error weights are scipy's (``scipy.integrate._ivp.
 dop853_coefficients``, Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.10), read at
-import and frozen into the compiled code as constants. The state is ``(X, V)`` with
+import and frozen into the compiled code as constants. That file holds only numpy arrays;
+it is read on its own, without importing ``scipy.integrate`` (whose package import costs
+a third of a second of every start-up, when the kernels themselves come from the cache). The state is ``(X, V)`` with
 ``X' = V`` and ``V' = a(tau, V)``: the right-hand side does not depend on ``X``, so the
 ``X`` stages are the ``V`` stage values.
 
@@ -14,15 +16,38 @@ at the end of the sub-step), with no interpolant error.
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import sys
+from pathlib import Path
+from types import ModuleType
 
 import numba
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _coefficients
 
 from capsule.kernels import cache  # noqa: F401  (registers the on-disk cache first)
 from capsule.kernels.model import slip_acceleration
 
+_SCIPY_COEFFICIENTS = "scipy.integrate._ivp.dop853_coefficients"
+
+
+def _scipy_coefficients() -> ModuleType:
+    """scipy's DOP853 coefficient module, loaded from its file if scipy.integrate is not
+    imported yet (the module imports nothing but numpy)."""
+    if _SCIPY_COEFFICIENTS in sys.modules:
+        return sys.modules[_SCIPY_COEFFICIENTS]
+    scipy_spec = importlib.util.find_spec("scipy")
+    if scipy_spec is not None and scipy_spec.origin:
+        path = Path(scipy_spec.origin).parent / "integrate" / "_ivp" / "dop853_coefficients.py"
+        spec = importlib.util.spec_from_file_location("_capsule_dop853_coefficients", path)
+        if path.is_file() and spec is not None and spec.loader is not None:
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            return module
+    return importlib.import_module(_SCIPY_COEFFICIENTS)
+
+
+_coefficients = _scipy_coefficients()
 N_STAGES = _coefficients.N_STAGES  # 12
 A = np.ascontiguousarray(_coefficients.A[:N_STAGES, :N_STAGES])
 B = np.ascontiguousarray(_coefficients.B)

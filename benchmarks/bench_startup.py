@@ -1,0 +1,163 @@
+"""Benchmark: whole-process times of the command line, as ratios to ``python -c "import numpy"``.
+
+Each command runs as a new process (``python -m capsule ...``) with a fresh temporary
+``NUMBA_CACHE_DIR``: the first run of a command is cold (numba compiles and writes the
+cache), the following ``--repeat`` runs are warm (the cache is loaded); the median of the
+warm runs is compared with the median of ``python -c "import numpy"`` measured in the
+same run, and with the targets:
+
+* ``capsule --help``                        <= 3 x import numpy
+* ``capsule simulate --json``               <= 6 x import numpy
+* ``capsule sweep`` of 275 points           <= 15 x import numpy
+* ``capsule sweep`` of the Table 2 cube     <= 4 x the in-process compute time of the cube
+  (``compute_points`` on its 121,770 points, warm, best of ``--repeat``, in this process)
+* ``capsule report --quick``                <= 15 s wall time, warm
+
+    python benchmarks/bench_startup.py [--repeat 3] [--skip-cube] [--skip-report]
+
+Timings on a shared machine vary with its load; the load average is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(argv: list[str], env: dict[str, str], cwd: Path) -> tuple[float, str, str]:
+    start = time.perf_counter()
+    done = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=cwd, check=False)
+    elapsed = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(argv)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    return elapsed, done.stdout, done.stderr
+
+
+def _cold_and_warm(
+    make_argv, env: dict[str, str], work: Path, repeat: int
+) -> tuple[float, list[float], str]:
+    """Times of the first run and of ``repeat`` further runs; ``make_argv(i)`` per run."""
+    cold, _, cold_err = _run(make_argv(0), env, work)
+    warm = [_run(make_argv(i + 1), env, work)[0] for i in range(repeat)]
+    return cold, warm, cold_err
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeat", type=int, default=3, help="warm runs per command")
+    parser.add_argument("--skip-cube", action="store_true", help="no Table 2 cube sweep")
+    parser.add_argument("--skip-report", action="store_true", help="no report --quick")
+    args = parser.parse_args()
+
+    work = Path(tempfile.mkdtemp(prefix="capsule-bench-startup-"))
+    cache = work / "numba-cache"
+    env = {k: v for k, v in os.environ.items() if k != "CAPSULE_QUIET"}
+    env.update(
+        NUMBA_CACHE_DIR=str(cache),
+        MPLCONFIGDIR=str(work / "mpl"),
+        PYTHONPATH=str(ROOT) + os.pathsep + env.get("PYTHONPATH", ""),
+    )
+    os.environ["NUMBA_CACHE_DIR"] = str(cache)  # this process loads the same cache
+    python = [sys.executable]
+    capsule = [*python, "-m", "capsule"]
+    print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cpus")
+    print(f"numba cache: {cache} (fresh: the first run of each command compiles)\n")
+
+    numpy_runs = [_run([*python, "-c", "import numpy"], env, work)[0] for _ in range(5)]
+    base = statistics.median(numpy_runs)
+    print(f"python -c 'import numpy': median {base:.3f} s of 5 runs\n")
+
+    rows = []
+
+    def ratio_row(name, make_argv, target):
+        cold, warm, cold_err = _cold_and_warm(make_argv, env, work, args.repeat)
+        median = statistics.median(warm)
+        compiled = "compiled" in cold_err
+        rows.append(
+            (
+                name,
+                cold,
+                median,
+                f"{median / base:.1f} x numpy",
+                f"<= {target} x",
+                median / base <= target,
+            )
+        )
+        return compiled
+
+    ratio_row("capsule --help", lambda i: [*capsule, "--help"], 3)
+    ratio_row("capsule simulate --json", lambda i: [*capsule, "simulate", "--json"], 6)
+    sweep_275 = ["--mu", "0.2:0.6:0.04", "--beta", "0.3", "--omega", "0.5:1.7:0.05", "--json"]
+
+    def sweep_argv(i):
+        return [*capsule, "sweep", *sweep_275, "--out", str(work / f"s275-{i}.nc")]
+
+    ratio_row("capsule sweep, 275 points", sweep_argv, 15)
+    points = json.loads(_run(sweep_argv(99), env, work)[1])["points"]
+    assert points == 275, points
+
+    if not args.skip_cube:
+        import numpy as np
+
+        from capsule.kernels import KernelOptions, compute_points
+        from capsule.sweep import TABLE2_GRID, grid_from_strings
+
+        spec = grid_from_strings(**TABLE2_GRID)
+        axes = np.meshgrid(*(spec.axes[n] for n in ("mu", "beta", "omega")), indexing="ij")
+        mu, beta, omega = (a.ravel() for a in axes)
+        compute_points(mu[:8], beta[:8], omega[:8], KernelOptions())  # load the kernels
+        in_process = []
+        for _ in range(args.repeat):
+            start = time.perf_counter()
+            compute_points(mu, beta, omega, KernelOptions())
+            in_process.append(time.perf_counter() - start)
+        compute = min(in_process)
+        cold, warm, _ = _cold_and_warm(
+            lambda i: [*capsule, "sweep", "--json", "--out", str(work / f"cube-{i}.nc")],
+            env,
+            work,
+            args.repeat,
+        )
+        median = statistics.median(warm)
+        rows.append(
+            (
+                f"capsule sweep, Table 2 cube ({mu.size:,} points)",
+                cold,
+                median,
+                f"{median / compute:.1f} x compute ({compute:.2f} s)",
+                "<= 4 x",
+                median / compute <= 4,
+            )
+        )
+
+    if not args.skip_report:
+        cold, warm, _ = _cold_and_warm(
+            lambda i: [*capsule, "report", "--quick", "--out", str(work / f"r{i}" / "report.pdf")],
+            env,
+            work,
+            max(1, min(args.repeat, 2)),
+        )
+        median = statistics.median(warm)
+        rows.append(
+            ("capsule report --quick", cold, median, f"{median:.1f} s", "<= 15 s", median <= 15)
+        )
+
+    print(f"{'command':<46} {'cold s':>8} {'warm s':>8}  {'warm ratio':<30} {'target':<8} ok")
+    for name, cold, warm, ratio, target, ok in rows:
+        print(
+            f"{name:<46} {cold:8.2f} {warm:8.2f}  {ratio:<30} {target:<8} {'yes' if ok else 'NO'}"
+        )
+    print(f"\nload average at end: {os.getloadavg()[0]:.2f}; files in {work}")
+
+
+if __name__ == "__main__":
+    main()
