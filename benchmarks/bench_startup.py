@@ -1,10 +1,11 @@
 """Benchmark: whole-process times of the command line, as ratios to ``python -c "import numpy"``.
 
-Each command runs as a new process (``python -m capsule ...``) with a fresh temporary
-``NUMBA_CACHE_DIR``: the first run of a command is cold (numba compiles and writes the
-cache), the following ``--repeat`` runs are warm (the cache is loaded); the median of the
-warm runs is compared with the median of ``python -c "import numpy"`` measured in the
-same run, and with the targets:
+Each command runs as a new process (``python -m capsule ...``), all sharing one fresh
+temporary ``NUMBA_CACHE_DIR``: the first run of the first command that computes a map
+(the 275-point sweep) compiles the kernels and writes the cache ("first s" column); every
+later run loads it. After its first run each command runs ``--repeat`` more times (warm);
+the median of the warm runs is compared with the median of ``python -c "import numpy"``
+measured in the same run, and with the targets:
 
 * ``capsule --help``                        <= 3 x import numpy
 * ``capsule simulate --json``               <= 6 x import numpy
@@ -70,7 +71,7 @@ def main() -> None:
     python = [sys.executable]
     capsule = [*python, "-m", "capsule"]
     print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cpus")
-    print(f"numba cache: {cache} (fresh: the first run of each command compiles)\n")
+    print(f"numba cache: {cache} (fresh; the first map computation compiles the kernels)\n")
 
     numpy_runs = [_run([*python, "-c", "import numpy"], env, work)[0] for _ in range(5)]
     base = statistics.median(numpy_runs)
@@ -80,8 +81,10 @@ def main() -> None:
 
     def ratio_row(name, make_argv, target):
         cold, warm, cold_err = _cold_and_warm(make_argv, env, work, args.repeat)
+        for line in cold_err.splitlines():
+            if line.startswith("capsule: compil"):
+                print(f"first run of {name}: {line}")
         median = statistics.median(warm)
-        compiled = "compiled" in cold_err
         rows.append(
             (
                 name,
@@ -92,7 +95,6 @@ def main() -> None:
                 median / base <= target,
             )
         )
-        return compiled
 
     ratio_row("capsule --help", lambda i: [*capsule, "--help"], 3)
     ratio_row("capsule simulate --json", lambda i: [*capsule, "simulate", "--json"], 6)
@@ -151,7 +153,7 @@ def main() -> None:
             ("capsule report --quick", cold, median, f"{median:.1f} s", "<= 15 s", median <= 15)
         )
 
-    print(f"{'command':<46} {'cold s':>8} {'warm s':>8}  {'warm ratio':<30} {'target':<8} ok")
+    print(f"{'command':<46} {'first s':>8} {'warm s':>8}  {'warm ratio':<30} {'target':<8} ok")
     for name, cold, warm, ratio, target, ok in rows:
         print(
             f"{name:<46} {cold:8.2f} {warm:8.2f}  {ratio:<30} {target:<8} {'yes' if ok else 'NO'}"
