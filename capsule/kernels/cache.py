@@ -1,6 +1,7 @@
 """Where numba keeps the compiled kernels between processes, and when it must recompile.
 
-Every kernel is jitted with ``cache=True``. Importing this module registers a numba cache
+Every kernel is jitted with ``cache=ENABLED`` (True unless this numba lacks the cache
+internals used here, or no folder is writable). Importing this module registers a numba cache
 locator for the files of ``capsule`` and ``derivation`` (other code jitted in the same
 process keeps numba's own rules). Its folder:
 
@@ -115,36 +116,49 @@ def _is_package_file(path: str) -> bool:
     return any(resolved.is_relative_to(folder) for folder in (_CAPSULE_DIR, _DERIVATION_DIR))
 
 
-class PackageCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
-    """numba cache locator for this package's files: :func:`cache_directory`, stamped
-    with the source file's content and :func:`build_key`."""
+_LOCATOR_BASES = tuple(
+    getattr(caching, name, None) for name in ("_SourceFileBackedLocatorMixin", "_CacheLocator")
+)
+_CACHE_IMPLEMENTATION = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
 
-    def __init__(self, py_func, py_file: str) -> None:
-        self._py_file = py_file
-        self._lineno = py_func.__code__.co_firstlineno
-        subfolder = self.get_suitable_cache_subpath(py_file)
-        self._cache_path = str(cache_directory() / subfolder)
+if None not in _LOCATOR_BASES:
 
-    def get_cache_path(self) -> str:
-        return self._cache_path
+    class PackageCacheLocator(*_LOCATOR_BASES):
+        """numba cache locator for this package's files: :func:`cache_directory`, stamped
+        with the source file's content and :func:`build_key`."""
 
-    def get_source_stamp(self) -> object:
-        return (super().get_source_stamp(), build_key())
+        def __init__(self, py_func, py_file: str) -> None:
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            subfolder = self.get_suitable_cache_subpath(py_file)
+            self._cache_path = str(cache_directory() / subfolder)
 
-    @classmethod
-    def from_function(cls, py_func, py_file: str):
-        if not _is_package_file(py_file) or cache_directory() is None:
-            return None
-        return super().from_function(py_func, py_file)
+        def get_cache_path(self) -> str:
+            return self._cache_path
+
+        def get_source_stamp(self) -> object:
+            return (super().get_source_stamp(), build_key())
+
+        @classmethod
+        def from_function(cls, py_func, py_file: str):
+            if not _is_package_file(py_file) or cache_directory() is None:
+                return None
+            return super().from_function(py_func, py_file)
 
 
-def _register() -> None:
-    implementation = getattr(caching, "CacheImpl", None) or caching._CacheImpl
-    if PackageCacheLocator not in implementation._locator_classes:
-        implementation._locator_classes.insert(0, PackageCacheLocator)
+def _register() -> bool:
+    """Put the locator first in numba's list; False if this numba has no such list or
+    there is no writable folder (then the kernels are compiled in every process)."""
+    locators = getattr(_CACHE_IMPLEMENTATION, "_locator_classes", None)
+    if None in _LOCATOR_BASES or not isinstance(locators, list) or cache_directory() is None:
+        return False
+    if PackageCacheLocator not in locators:
+        locators.insert(0, PackageCacheLocator)
+    return True
 
 
-_register()
+ENABLED = _register()
+"""Whether the kernels are cached on disk (their ``numba.njit(cache=ENABLED)``)."""
 
 
 def _cached_signatures(dispatcher) -> int:

@@ -25,7 +25,7 @@ from types import ModuleType
 import numba
 import numpy as np
 
-from capsule.kernels import cache  # noqa: F401  (registers the on-disk cache first)
+from capsule.kernels import cache  # first: registers the on-disk cache
 from capsule.kernels.model import slip_acceleration
 
 _SCIPY_COEFFICIENTS = "scipy.integrate._ivp.dop853_coefficients"
@@ -62,7 +62,7 @@ MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def slip_rhs(
     tau: float,
     v: float,
@@ -77,7 +77,7 @@ def slip_rhs(
     return slip_acceleration(v, alpha0 + omega * tau, omega, 0.0, mu, beta, delta, slip)[0]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def step(
     t: float,
     x: float,
@@ -136,7 +136,7 @@ def step(
     return x_new, v_new, a_new, error_norm
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def step_factor(error_norm: float) -> float:
     if error_norm == 0.0:
         return MAX_FACTOR

@@ -29,10 +29,7 @@ import math
 import numba
 import numpy as np
 
-from capsule.kernels import (
-    cache,  # noqa: F401  (registers the on-disk cache first)
-    dop853,
-)
+from capsule.kernels import cache, dop853
 from capsule.kernels.model import (
     ALPHA_FX_MAX,
     ALPHA_FX_MIN,
@@ -67,7 +64,7 @@ STEADY_TOLERANCE = 1e-10
 """Period-boundary states equal to this (in ``V``) count as periodic: ``steady``."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def make_parameters(
     omega: float, mu: float, beta: float, delta: float, alpha0: float, law: float
 ) -> np.ndarray:
@@ -93,7 +90,7 @@ def make_parameters(
     return p
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def mode_at_rest(p: np.ndarray, t: float) -> int:
     """Motion from ``V = 0`` at time ``t``: +1 forward slip, -1 backward slip, 0 stick."""
     angle = p[P_ALPHA0] + p[P_OMEGA] * t
@@ -104,12 +101,12 @@ def mode_at_rest(p: np.ndarray, t: float) -> int:
     return 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _overlap(a: float, b: float, acc: np.ndarray) -> float:
     return max(0.0, min(b, acc[A_W1]) - max(a, acc[A_W0]))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _next_boundary(p: np.ndarray, t: float, slip: float) -> float:
     """Next time ``> t`` at which the slip acceleration may change sign (or FX peaks)."""
     omega, alpha0 = p[P_OMEGA], p[P_ALPHA0]
@@ -127,7 +124,7 @@ def _next_boundary(p: np.ndarray, t: float, slip: float) -> float:
     return np.inf
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _coulomb_zero(
     lo: float, hi: float, g_lo: float, g_hi: float, t0: float, x0: float, v0: float, s: float, p
 ) -> float:
@@ -155,7 +152,7 @@ def _coulomb_zero(
     return t
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def coulomb_slip(
     p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float
 ) -> tuple[float, float, float, bool]:
@@ -181,7 +178,7 @@ def coulomb_slip(
     return t_stop, x_end, v_end, False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _hermite_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
     """Fraction in (0, 1) where the cubic Hermite interpolant of ``g`` is least, if negative there; else -1."""
     c1 = h * d0
@@ -206,7 +203,7 @@ def _hermite_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
     return best_u
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def integrated_slip(
     p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float, acc: np.ndarray
 ) -> tuple[float, float, float, bool]:
@@ -277,7 +274,7 @@ def integrated_slip(
     return t, x, v, False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _record_exit(
     t: float, kind: int, x: float, p: np.ndarray, acc: np.ndarray, exits: np.ndarray
 ) -> None:
@@ -300,7 +297,7 @@ def _record_exit(
         acc[A_NEXITS] = n + 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def advance(
     p: np.ndarray,
     t: float,
@@ -350,7 +347,7 @@ def advance(
     return t, x, v, mode
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _initial_mode(p: np.ndarray, v0: float) -> int:
     if v0 > 0.0:
         return 1
@@ -359,7 +356,7 @@ def _initial_mode(p: np.ndarray, v0: float) -> int:
     return mode_at_rest(p, 0.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _period_map(
     p: np.ndarray, v: float, acc: np.ndarray, exits: np.ndarray
 ) -> tuple[float, float, int]:
@@ -372,7 +369,7 @@ def _period_map(
     return v1, x1, mode1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def steady_state_no_stick(p: np.ndarray, v: float, acc: np.ndarray) -> tuple[float, bool]:
     """Fixed point of the period map by Steffensen iteration: ``(Xp, converged)``."""
     exits = np.empty((EXIT_CAPACITY, 3))
@@ -395,7 +392,7 @@ def steady_state_no_stick(p: np.ndarray, v: float, acc: np.ndarray) -> tuple[flo
     return x1, abs(v1 - v) <= 1e-10 * max(1.0, abs(v))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def exact_point(
     omega: float,
     mu: float,

@@ -14,15 +14,15 @@ import math
 import numba
 import numpy as np
 
-from capsule.kernels import cache  # noqa: F401  (registers the on-disk cache first)
+from capsule.kernels import cache  # first: registers the on-disk cache
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE  # noqa: F401  (re-exported)
 from derivation.generated_numpy import numpy_functions
 
 _generated = numpy_functions()
-forces = numba.njit(cache=True)(_generated["forces"])
-coulomb_arc = numba.njit(cache=True)(_generated["coulomb_arc"])
-slip_acceleration = numba.njit(cache=True)(_generated["slip_acceleration"])
-smoothed_acceleration = numba.njit(cache=True)(_generated["smoothed_acceleration"])
+forces = numba.njit(cache=cache.ENABLED)(_generated["forces"])
+coulomb_arc = numba.njit(cache=cache.ENABLED)(_generated["coulomb_arc"])
+slip_acceleration = numba.njit(cache=cache.ENABLED)(_generated["slip_acceleration"])
+smoothed_acceleration = numba.njit(cache=cache.ENABLED)(_generated["smoothed_acceleration"])
 
 TWO_PI = 2.0 * math.pi
 # Extremes of the propelling force at constant speed (paper, Sec. 3): max at a1 = pi/4,
@@ -35,7 +35,7 @@ MARGIN_TOLERANCE = 1e-12
 not slip), as the simulator's ``ExactOptions.margin_tolerance``."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def static_margin(alpha: float, omega: float, mu: float, beta: float, side: float) -> float:
     """``FX - side mu N`` at constant speed: ``> 0`` for ``side = +1`` means forward slip
     starts, ``< 0`` for ``side = -1`` means backward slip starts (stick: ``|FX| <= mu N``)."""
@@ -43,7 +43,7 @@ def static_margin(alpha: float, omega: float, mu: float, beta: float, side: floa
     return fx - side * mu * normal
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def monotone_root(lo: float, hi: float, omega: float, mu: float, beta: float, side: float) -> float:
     """Root of ``static_margin`` on ``[lo, hi]`` where it is monotone and changes sign.
 
@@ -82,7 +82,7 @@ def monotone_root(lo: float, hi: float, omega: float, mu: float, beta: float, si
     return c
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def exit_angles(omega: float, mu: float, beta: float) -> tuple[float, float, float, float]:
     """The four zeros of ``FX -/+ mu N`` over one revolution, in radians (NaN if absent).
 
@@ -112,13 +112,13 @@ def exit_angles(omega: float, mu: float, beta: float) -> tuple[float, float, flo
     return forward_up, forward_down, backward_down, backward_up
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def minimum_normal_reaction(omega: float, beta: float) -> float:
     """``min N`` over a revolution at constant speed: ``N`` at the ``FX`` maximum ``a1 = pi/4``."""
     return forces(ALPHA_FX_MAX, omega, 0.0, beta)[1]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def exit_time(angle: float, tau: float, omega: float, alpha0: float) -> float:
     """First time ``>= tau`` at which the stick-exit ``angle`` is reached (inf if NaN).
 

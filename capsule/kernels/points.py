@@ -10,7 +10,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from capsule.kernels import OUTPUT_FIELDS, STEADY_PERIODS, exact, smoothed
+from capsule.kernels import OUTPUT_FIELDS, STEADY_PERIODS, cache, exact, smoothed
 from capsule.kernels.cache import call_compiled
 from capsule.kernels.model import LIFT_OFF_TOLERANCE, minimum_normal_reaction
 from capsule.results import REGIME_CODES, Regime
@@ -23,7 +23,7 @@ _BACKWARD = REGIME_CODES[Regime.BACKWARD]
 _LIFT_OFF = REGIME_CODES[Regime.LIFT_OFF]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _regime(had_forward: float, had_backward: float) -> int:
     if had_forward > 0.0 and had_backward > 0.0:
         return _FORWARD_BACKWARD
@@ -46,7 +46,7 @@ POINT_FIELDS = (
 _SOLVER_EXACT, _SOLVER_SMOOTHED = 0, 1
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, cache=cache.ENABLED)
 def _kernel(solver, omega, mu, beta, delta, alpha0, x0, v0, k, law, eta, want_steady, out):
     """Every point: lift-off check, then the exact or smoothed point solver, into ``out``."""
     for i in numba.prange(omega.size):

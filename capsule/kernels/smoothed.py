@@ -25,13 +25,13 @@ import math
 import numba
 import numpy as np
 
-from capsule.kernels import cache  # noqa: F401  (registers the on-disk cache first)
+from capsule.kernels import cache  # first: registers the on-disk cache
 from capsule.kernels.model import forces
 from capsule.solvers import creep
 from derivation.generated_numpy import numpy_functions
 
 _generated = numpy_functions()
-smoothed_jacobian = numba.njit(cache=True)(_generated["smoothed_jacobian"])
+smoothed_jacobian = numba.njit(cache=cache.ENABLED)(_generated["smoothed_jacobian"])
 
 SQRT6 = math.sqrt(6.0)
 C = np.array([(4.0 - SQRT6) / 10.0, (4.0 + SQRT6) / 10.0, 1.0])
@@ -61,18 +61,18 @@ ATOL = 1e-10
 NEWTON_MAXITER = 8
 MAX_FACTOR = 8.0
 MIN_FACTOR = 0.2
-motion_mode = numba.njit(cache=True)(creep.motion_mode)
+motion_mode = numba.njit(cache=cache.ENABLED)(creep.motion_mode)
 CLASSIFY_SAMPLES_PER_PERIOD = 2000
 """Mode samples per period in the measured window, as ``SmoothedOptions.samples_per_period``."""
 STEADY_TOLERANCE = 1e-7  # as the simulator's smoothed default
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _accel(t, v, omega, alpha0, mu, beta, eta, delta):
     return smoothed_jacobian(v, alpha0 + omega * t, omega, 0.0, mu, beta, eta, delta)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _solve3(m: np.ndarray, r: np.ndarray) -> bool:
     """Solve ``m x = r`` in place (``r`` becomes ``x``), Gaussian elimination with pivoting."""
     for col in range(3):
@@ -99,7 +99,7 @@ def _solve3(m: np.ndarray, r: np.ndarray) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _extrapolate(zv_prev: np.ndarray, ratio: float, z0: np.ndarray) -> None:
     """Stage guesses from the previous collocation polynomial (``ratio = h / h_prev``)."""
     vals = np.array([0.0, zv_prev[0], zv_prev[1], zv_prev[2]])
@@ -115,7 +115,7 @@ def _extrapolate(zv_prev: np.ndarray, ratio: float, z0: np.ndarray) -> None:
         z0[i] = p - zv_prev[2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def integrate(
     t: float,
     x: float,
@@ -241,7 +241,7 @@ def integrate(
     return x, v, h, False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _classify(t0, t1, v0, v1, a, b, omega, alpha0, mu, beta, eta, stats):
     """Add ``[a, b]`` of a step to the stick / forward / backward times of ``stats``.
 
@@ -265,7 +265,7 @@ def _classify(t0, t1, v0, v1, a, b, omega, alpha0, mu, beta, eta, stats):
             stats[2] += length
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def _period_map(v, h, omega, alpha0, mu, beta, eta, delta):
     stats = np.zeros(5)
     x1, v1, h1, ok = integrate(
@@ -274,7 +274,7 @@ def _period_map(v, h, omega, alpha0, mu, beta, eta, delta):
     return v1, x1, h1, ok
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=cache.ENABLED)
 def smoothed_point(
     omega: float,
     mu: float,
