@@ -27,8 +27,15 @@ class ParameterError(ValueError):
 
 
 def _require_finite(name: str, value: float) -> float:
+    # bool is an int subclass: True would silently become 1.0.
+    if isinstance(value, bool):
+        raise ParameterError(f"{name} must be a real number, got {value!r}")
     try:
         value = float(value)
+    except OverflowError:
+        digits = len(str(abs(value))) if isinstance(value, int) else None
+        what = f"an integer of {digits} digits" if digits else repr(value)
+        raise ParameterError(f"{name} must be finite, got {what}") from None
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be a real number, got {value!r}") from None
     if not math.isfinite(value):
@@ -180,10 +187,10 @@ class Parameters:
         particle = check_range("particle_mass_kg", particle_mass_kg, low=0.0, low_inclusive=False)
         r = check_range("r_m", r_m, low=0.0, low_inclusive=False)
         g = check_range("g", g, low=0.0, low_inclusive=False)
-        speed = omega_rad_s if omega_rad_s is not None else rpm * 2.0 * math.pi / 60.0
-        speed = check_range(
-            "omega_rad_s" if rpm is None else "rpm", speed, low=0.0, low_inclusive=False
-        )
+        if rpm is None:
+            speed = check_range("omega_rad_s", omega_rad_s, low=0.0, low_inclusive=False)
+        else:  # checked in the unit given, so the message shows the user's number
+            speed = check_range("rpm", rpm, low=0.0, low_inclusive=False) * 2.0 * math.pi / 60.0
         omega0 = math.sqrt(g / r)
         return cls(
             mu=mu,

@@ -224,37 +224,29 @@ def simulate(
             ),
         )
 
-    try:
-        if solver == "exact":
-            engine = ExactSolver(drive, exact_options)
-            arcs, bx, bv = engine.run(0.0, params.x0, params.v0, periods)
-            times = arc_time_in(arcs, k * period, (k + 1) * period)
-            total = sum(times.values())  # = tau_p up to rounding of the period ends
-            stick, forward, backward = (times[m] / total for m in (STICK, FORWARD, BACKWARD))
-            if record:
-                tau, x, v = sample_arcs(arcs, period, samples_per_period)
-            else:
-                tau = x = v = np.empty(0)
-            fractions_exact = True
-        else:
-            engine = SmoothedSolver(drive, smoothed_options)
-            (tau, x, v), (bx, bv) = engine.run(0.0, params.x0, params.v0, periods)
-            stick, forward, backward = engine.fractions(tau, v, k * period, (k + 1) * period)
-            arcs = []
-            if record:
-                step = max(1, engine.options.samples_per_period // samples_per_period)
-                tau, x, v = tau[::step], x[::step], v[::step]
-            else:
-                tau = x = v = np.empty(0)
-            fractions_exact = False
-    except (SolverFailure, SmoothedFailure) as failure:
+    # Overflow (huge x0, v0) is detected below from the non-finite boundary values and
+    # reported as a failure; numpy's warnings about it would only repeat that.
+    with np.errstate(over="ignore", invalid="ignore"):
+        outcome = _integrate(
+            drive, solver, params, k, period, periods, record, samples_per_period,
+            exact_options, smoothed_options,
+        )  # fmt: skip
+    if isinstance(outcome, str):
+        return SimulationResult.without_measures(
+            **common, regime=None, status=-1, message=f"{solver} solver failed: {outcome}"
+        )
+    engine, arcs, bx, bv, tau, x, v, stick, forward, backward, fractions_exact = outcome
+    if not (np.all(np.isfinite(bx)) and np.all(np.isfinite(bv))):
+        # Floating-point overflow (e.g. V(0) near 1e308): no number to report.
         return SimulationResult.without_measures(
             **common,
             regime=None,
             status=-1,
-            message=f"{solver} solver failed: {failure}",
+            message=(
+                f"{solver} solver failed: X or V is not finite by the end of the run "
+                "(floating-point overflow; reduce x0, v0 or the number of periods)"
+            ),
         )
-
     xp = float(bx[k + 1] - bx[k])
     previous = float(bx[k] - bx[k - 1]) if k >= 1 else nan
     regime = Regime.LIFT_OFF if lifts_off else _regime(forward, backward, exact=fractions_exact)
@@ -306,6 +298,39 @@ def simulate(
         arcs=tuple(arcs),
         **extra,
     )
+
+
+def _integrate(
+    drive, solver, params, k, period, periods, record, samples_per_period,
+    exact_options, smoothed_options,
+):  # fmt: skip
+    """Run the chosen solver; the boundary values and fractions, or the failure message."""
+    try:
+        if solver == "exact":
+            engine = ExactSolver(drive, exact_options)
+            arcs, bx, bv = engine.run(0.0, params.x0, params.v0, periods)
+            times = arc_time_in(arcs, k * period, (k + 1) * period)
+            total = sum(times.values())  # = tau_p up to rounding of the period ends
+            stick, forward, backward = (times[m] / total for m in (STICK, FORWARD, BACKWARD))
+            if record:
+                tau, x, v = sample_arcs(arcs, period, samples_per_period)
+            else:
+                tau = x = v = np.empty(0)
+            fractions_exact = True
+        else:
+            engine = SmoothedSolver(drive, smoothed_options)
+            (tau, x, v), (bx, bv) = engine.run(0.0, params.x0, params.v0, periods)
+            stick, forward, backward = engine.fractions(tau, v, k * period, (k + 1) * period)
+            arcs = []
+            if record:
+                step = max(1, engine.options.samples_per_period // samples_per_period)
+                tau, x, v = tau[::step], x[::step], v[::step]
+            else:
+                tau = x = v = np.empty(0)
+            fractions_exact = False
+    except (SolverFailure, SmoothedFailure) as failure:
+        return str(failure)
+    return engine, arcs, bx, bv, tau, x, v, stick, forward, backward, fractions_exact
 
 
 def _regime(forward: float, backward: float, *, exact: bool) -> Regime:
