@@ -174,13 +174,20 @@ def _batch(args: argparse.Namespace) -> int:
                 failed += 1
         except (ValueError, TypeError, KeyError) as error:
             failed += 1
-            data = {"error": f"line {number}: {error}", "status": -1, "Xp": None, "Vp": None}
+            data = _error_record(number, str(error))
+        except Exception as error:  # any other fault in one line must not stop the others
+            failed += 1
+            data = _error_record(number, f"{type(error).__name__}: {error}")
         print(to_json({"line": number, **data}), flush=True)
         print(
             f"capsule simulate: {number}/{total} done" + (f" ({failed} failed)" if failed else ""),
             file=sys.stderr,
         )
     return 1 if failed else 0
+
+
+def _error_record(number: int, message: str) -> dict[str, Any]:
+    return {"error": f"line {number}: {message}", "status": -1, "Xp": None, "Vp": None}
 
 
 def _parse_line(line: str, number: int, defaults: dict[str, Any]) -> dict[str, Any]:
