@@ -5,7 +5,10 @@ A sweep evaluates the compiled kernels (``capsule.kernels``) on the Cartesian gr
 consecutive grid points (C order over the dimensions). Each finished chunk is written
 at once to ``OUT.parts/chunk-NNNNNN.npz`` (atomically: written aside, then renamed),
 next to a ``manifest.json`` describing the sweep; an interrupted sweep resumes from the
-chunks on disk, recomputing none and losing none. The finished sweep is assembled into
+chunks on disk, recomputing none and losing none. Each chunk records the code that
+computed it (package version, derivation hash, git commit); on resume a chunk of any
+other code version is named on stderr, discarded and recomputed, so one file never mixes
+results of two versions. The finished sweep is assembled into
 an ``xarray.Dataset`` with dimensions ``(mu, beta, omega[, delta][, alpha0])`` and saved
 as NetCDF (h5netcdf engine) with its provenance; the parts folder is then removed.
 
@@ -266,25 +269,92 @@ def _open_parts(spec: SweepSpec, folder: Path) -> None:
     _write_atomic(manifest, lambda h: h.write(text))
 
 
-def _load_chunk(folder: Path, index: int) -> dict[str, np.ndarray] | None:
+def code_stamp() -> dict[str, str]:
+    """What computed a chunk: package version, derivation hash and git commit.
+
+    Evaluated where the chunk is computed (a Dask worker may run other code than the
+    client), and compared on resume: chunks of another code version are recomputed.
+    """
+    from capsule import __version__
+    from capsule.provenance import derivation_hash, git_commit
+
+    return {
+        "version": str(__version__),
+        "derivation_hash": derivation_hash(),
+        "commit": git_commit(),
+    }
+
+
+def _describe_stamp(stamp: dict[str, str]) -> str:
+    return (
+        f"capsule {stamp.get('version', '?')}, derivation {stamp.get('derivation_hash', '?')}, "
+        f"commit {stamp.get('commit', '?')[:12]}"
+    )
+
+
+_STAMP_PREFIX = "code_"
+
+
+def _read_chunk(
+    folder: Path, index: int, current: dict[str, str]
+) -> tuple[dict[str, np.ndarray] | None, str | None]:
+    """``(data, None)`` for a chunk that can be used, ``(None, why)`` for a bad one,
+    ``(None, None)`` when it is not on disk. ``data`` holds the output fields only;
+    ``current`` is this process's ``code_stamp()``."""
     path = _chunk_path(folder, index)
     if not path.exists():
-        return None
+        return None, None
     try:
-        with np.load(path, allow_pickle=False) as data:
-            return {name: data[name] for name in data.files}
-    except (OSError, ValueError, KeyError):
-        return None  # a damaged chunk is recomputed
+        with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as archive:
+            contents = {name: archive[name] for name in archive.files}
+    except Exception as error:  # zip, zlib, EOF, format errors: a truncated or foreign file
+        return None, f"unreadable ({type(error).__name__}: {error})"
+    stamp = {
+        key[len(_STAMP_PREFIX) :]: str(contents.pop(key))
+        for key in list(contents)
+        if key.startswith(_STAMP_PREFIX)
+    }
+    if stamp != current:
+        made_by = _describe_stamp(stamp) if stamp else "a version that did not record it"
+        return None, f"computed by {made_by}, not by {_describe_stamp(current)}"
+    return contents, None
 
 
-def _save_chunk(folder: Path, index: int, result: dict[str, np.ndarray]) -> None:
-    _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **result))
+def _save_chunk(
+    folder: Path, index: int, result: dict[str, np.ndarray], stamp: dict[str, str]
+) -> None:
+    record = dict(result)
+    record.update({_STAMP_PREFIX + key: np.array(value) for key, value in stamp.items()})
+    _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **record))
+
+
+def _usable_chunks(spec: SweepSpec, folder: Path, *, discard: bool) -> list[int]:
+    """Indices of the chunks on disk that belong to this sweep and this code.
+
+    With ``discard``, every other chunk file is named on stderr and removed (it is then
+    recomputed).
+    """
+    usable = []
+    current = code_stamp()
+    for index in range(spec.n_chunks):
+        data, problem = _read_chunk(folder, index, current)
+        if data is not None:
+            usable.append(index)
+        elif problem is not None and discard:
+            path = _chunk_path(folder, index)
+            print(
+                f"capsule sweep: discarding {path}: {problem}; it is recomputed",
+                file=sys.stderr,
+                flush=True,
+            )
+            path.unlink(missing_ok=True)
+    return usable
 
 
 def finished_chunks(spec: SweepSpec, out: str | os.PathLike) -> list[int]:
-    """Indices of chunks already on disk for this sweep."""
+    """Indices of chunks already on disk for this sweep, computed by this code."""
     folder = parts_folder(out)
-    return [i for i in range(spec.n_chunks) if _chunk_path(folder, i).exists()]
+    return _usable_chunks(spec, folder, discard=False) if folder.exists() else []
 
 
 # --- running ------------------------------------------------------------------------
@@ -305,9 +375,14 @@ def _progress(total: int, initial: int, enabled: bool | None):
     )
 
 
-def _local_results(spec: SweepSpec, todo: Iterable[int]) -> Iterator[tuple[int, dict]]:
+def stamped_chunk(spec: SweepSpec, index: int) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """``compute_chunk`` and the ``code_stamp`` of the process that computed it."""
+    return compute_chunk(spec, index), code_stamp()
+
+
+def _local_results(spec: SweepSpec, todo: Iterable[int]) -> Iterator[tuple[int, tuple]]:
     for index in todo:
-        yield index, compute_chunk(spec, index)
+        yield index, stamped_chunk(spec, index)
 
 
 def _dask_results(
@@ -365,7 +440,8 @@ def run_sweep(
     out = check_output_path(out)
     folder = parts_folder(out)
     _open_parts(spec, folder)
-    todo = [i for i in range(spec.n_chunks) if _load_chunk(folder, i) is None]
+    done = set(_usable_chunks(spec, folder, discard=True))
+    todo = [i for i in range(spec.n_chunks) if i not in done]
     done_points = spec.n_points - sum(len(spec.chunk_points(i)["mu"]) for i in todo)
     bar = _progress(spec.n_points, done_points, progress)
     try:
@@ -375,8 +451,8 @@ def run_sweep(
             results = _dask_results(spec, todo, scheduler, workers)
         else:
             results = _local_results(spec, todo)
-        for index, result in results:
-            _save_chunk(folder, index, result)
+        for index, (result, stamp) in results:
+            _save_chunk(folder, index, result, stamp)
             bar.update(result["Xp"].size)
     finally:
         bar.close()
@@ -402,10 +478,10 @@ def sweep_dataset(spec: SweepSpec):
     return _dataset(spec, merged, xr)
 
 
-def _client_results(client, spec: SweepSpec, todo: list[int]) -> Iterator[tuple[int, dict]]:
+def _client_results(client, spec: SweepSpec, todo: list[int]) -> Iterator[tuple[int, tuple]]:
     from distributed import as_completed
 
-    futures = [client.submit(compute_chunk, spec, i, key=f"capsule-chunk-{i}") for i in todo]
+    futures = [client.submit(stamped_chunk, spec, i, key=f"capsule-chunk-{i}") for i in todo]
     index_of = {f.key: i for f, i in zip(futures, todo, strict=True)}
     for future in as_completed(futures):
         yield index_of[future.key], future.result()
@@ -458,10 +534,12 @@ def assemble(spec: SweepSpec, folder: Path):
     import xarray as xr
 
     parts: list[dict[str, np.ndarray]] = []
+    current = code_stamp()
     for index in range(spec.n_chunks):
-        chunk = _load_chunk(folder, index)
+        chunk, problem = _read_chunk(folder, index, current)
         if chunk is None:
-            raise ParameterError(f"chunk {index} of {folder} is missing; run the sweep again")
+            why = problem or "missing"
+            raise ParameterError(f"chunk {index} of {folder} is {why}; run the sweep again")
         parts.append(chunk)
     merged = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     return _dataset(spec, merged, xr)

@@ -18,7 +18,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Compute Xp, Vp, regime, steady flag, min normal reaction and stick fraction on a "
             "grid (each axis A:B:STEP inclusive, or one value). Finished chunks are kept in "
-            "OUT.parts/ so an interrupted sweep resumes where it stopped."
+            "OUT.parts/ so an interrupted sweep resumes where it stopped. Each chunk records "
+            "the package version, derivation hash and git commit that computed it; on resume, "
+            "chunks computed by any other code version are named on stderr, discarded and "
+            "recomputed (never mixed into one file)."
         ),
     )
     p.add_argument(

@@ -1,0 +1,96 @@
+"""Sweep chunks on disk: versions are never mixed, damaged or misplaced chunks are redone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import capsule
+import capsule.sweep as sweep_module
+from capsule.sweep import grid_from_strings, parts_folder, run_sweep, sweep_dataset
+
+# 4 x 1 x 4 = 16 points in 4 chunks of 4 (exact Coulomb: closed-form arcs, fast).
+GRID = {"mu": "0.2:0.5:0.1", "beta": "0.3", "omega": "1:1.6:0.2"}
+CHUNK = 4
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return grid_from_strings(**GRID, chunk_size=CHUNK)
+
+
+@pytest.fixture(scope="module")
+def reference(spec):
+    return sweep_dataset(spec)
+
+
+def _assert_same_numbers(result, reference) -> None:
+    for name in ("Xp", "Vp", "regime", "stick_fraction"):
+        np.testing.assert_array_equal(result[name].values, reference[name].values)
+
+
+def _interrupted_sweep(spec, out, keep: list[int]) -> None:
+    """Leave the parts folder as a sweep killed with only the chunks ``keep`` done."""
+    run_sweep(spec, out, progress=False, keep_parts=True)
+    out.unlink()
+    for index in range(spec.n_chunks):
+        if index not in keep:
+            (parts_folder(out) / f"chunk-{index:06d}.npz").unlink()
+
+
+def test_chunks_of_another_code_version_are_recomputed(
+    spec, reference, tmp_path, monkeypatch, capsys
+):
+    out = tmp_path / "cube.nc"
+    real_compute = sweep_module.compute_points
+
+    def older_code(*args, **kwargs):  # an older release that gave other numbers
+        result = real_compute(*args, **kwargs)
+        result["Xp"] = result["Xp"] + 1.0
+        return result
+
+    with monkeypatch.context() as patch:
+        patch.setattr(capsule, "__version__", "0.0.1-older")
+        patch.setattr(sweep_module, "compute_points", older_code)
+        _interrupted_sweep(spec, out, keep=[0, 1])
+    result = run_sweep(spec, out, progress=False)
+    _assert_same_numbers(result, reference)
+    err = capsys.readouterr().err
+    assert "chunk-000000.npz" in err and "chunk-000001.npz" in err and "0.0.1-older" in err
+
+
+def test_resume_with_the_same_code_keeps_the_chunks(spec, reference, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "cube.nc"
+    _interrupted_sweep(spec, out, keep=[0, 2])
+    kept = {i: (parts_folder(out) / f"chunk-{i:06d}.npz").read_bytes() for i in (0, 2)}
+    calls = []
+    real_compute = sweep_module.compute_chunk
+
+    def counting(spec, index):
+        calls.append(index)
+        return real_compute(spec, index)
+
+    monkeypatch.setattr(sweep_module, "compute_chunk", counting)
+    result = run_sweep(spec, out, progress=False, keep_parts=True)
+    assert sorted(calls) == [1, 3]
+    for index, data in kept.items():
+        assert (parts_folder(out) / f"chunk-{index:06d}.npz").read_bytes() == data
+    _assert_same_numbers(result, reference)
+    assert "discard" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty"])
+def test_a_damaged_chunk_is_named_and_recomputed(spec, reference, tmp_path, capsys, damage):
+    out = tmp_path / "cube.nc"
+    _interrupted_sweep(spec, out, keep=[0, 1, 2])
+    path = parts_folder(out) / "chunk-000001.npz"
+    data = path.read_bytes()
+    if damage == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    else:
+        path.write_bytes(b"")
+    result = run_sweep(spec, out, progress=False)
+    _assert_same_numbers(result, reference)
+    err = capsys.readouterr().err
+    assert "chunk-000001.npz" in err
+    assert len(err.strip().splitlines()) == 1
