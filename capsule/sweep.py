@@ -8,7 +8,9 @@ next to a ``manifest.json`` describing the sweep; an interrupted sweep resumes f
 chunks on disk, recomputing none and losing none. Each chunk records the code that
 computed it (package version, derivation hash, git commit); on resume a chunk of any
 other code version is named on stderr, discarded and recomputed, so one file never mixes
-results of two versions. The finished sweep is assembled into
+results of two versions. Each chunk also records its index, the grid's hash and a
+checksum of its numbers: a truncated, damaged or misplaced chunk is named, discarded and
+recomputed, never used. The finished sweep is assembled into
 an ``xarray.Dataset`` with dimensions ``(mu, beta, omega[, delta][, alpha0])`` and saved
 as NetCDF (h5netcdf engine) with its provenance; the parts folder is then removed.
 
@@ -20,6 +22,7 @@ identical to the local run.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -158,6 +161,16 @@ class SweepSpec:
     def n_chunks(self) -> int:
         return -(-self.n_points // self.chunk_size)
 
+    @property
+    def grid_hash(self) -> str:
+        """SHA-256 (hex, 16 digits) of ``describe()``: which sweep a chunk belongs to."""
+        text = json.dumps(self.describe(), sort_keys=True, allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def chunk_length(self, index: int) -> int:
+        """Number of grid points in chunk ``index``."""
+        return max(0, min(self.chunk_size, self.n_points - index * self.chunk_size))
+
     def chunk_points(self, index: int) -> dict[str, np.ndarray]:
         """Parameter values of the points of chunk ``index`` (flat C order over ``dims``)."""
         start = index * self.chunk_size
@@ -293,10 +306,21 @@ def _describe_stamp(stamp: dict[str, str]) -> str:
 
 
 _STAMP_PREFIX = "code_"
+_IDENTITY_PREFIX = "chunk_"
+
+
+def _checksum(result: dict[str, np.ndarray]) -> str:
+    """SHA-256 of a chunk's output arrays (names, dtypes, shapes and bytes)."""
+    digest = hashlib.sha256()
+    for name in sorted(result):
+        values = np.ascontiguousarray(result[name])
+        digest.update(f"{name}:{values.dtype.str}:{values.shape};".encode())
+        digest.update(values.tobytes())
+    return digest.hexdigest()
 
 
 def _read_chunk(
-    folder: Path, index: int, current: dict[str, str]
+    spec: SweepSpec, folder: Path, index: int, current: dict[str, str]
 ) -> tuple[dict[str, np.ndarray] | None, str | None]:
     """``(data, None)`` for a chunk that can be used, ``(None, why)`` for a bad one,
     ``(None, None)`` when it is not on disk. ``data`` holds the output fields only;
@@ -309,11 +333,27 @@ def _read_chunk(
             contents = {name: archive[name] for name in archive.files}
     except Exception as error:  # zip, zlib, EOF, format errors: a truncated or foreign file
         return None, f"unreadable ({type(error).__name__}: {error})"
+    identity = {
+        key[len(_IDENTITY_PREFIX) :]: str(contents.pop(key))
+        for key in list(contents)
+        if key.startswith(_IDENTITY_PREFIX)
+    }
     stamp = {
         key[len(_STAMP_PREFIX) :]: str(contents.pop(key))
         for key in list(contents)
         if key.startswith(_STAMP_PREFIX)
     }
+    if set(identity) != {"index", "grid_hash", "checksum"}:
+        return None, "it does not record its index, grid and checksum"
+    if identity["index"] != str(index):
+        return None, f"it holds chunk {identity['index']}, not chunk {index} (misplaced)"
+    if identity["grid_hash"] != spec.grid_hash:
+        return None, "it belongs to another grid or other sweep settings"
+    if identity["checksum"] != _checksum(contents):
+        return None, "its contents do not match its checksum (damaged)"
+    expected = spec.chunk_length(index)
+    if "Xp" not in contents or any(v.shape != (expected,) for v in contents.values()):
+        return None, f"it does not hold the {expected} points of chunk {index}"
     if stamp != current:
         made_by = _describe_stamp(stamp) if stamp else "a version that did not record it"
         return None, f"computed by {made_by}, not by {_describe_stamp(current)}"
@@ -321,9 +361,15 @@ def _read_chunk(
 
 
 def _save_chunk(
-    folder: Path, index: int, result: dict[str, np.ndarray], stamp: dict[str, str]
+    spec: SweepSpec,
+    folder: Path,
+    index: int,
+    result: dict[str, np.ndarray],
+    stamp: dict[str, str],
 ) -> None:
     record = dict(result)
+    identity = {"index": str(index), "grid_hash": spec.grid_hash, "checksum": _checksum(result)}
+    record.update({_IDENTITY_PREFIX + key: np.array(value) for key, value in identity.items()})
     record.update({_STAMP_PREFIX + key: np.array(value) for key, value in stamp.items()})
     _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **record))
 
@@ -337,7 +383,7 @@ def _usable_chunks(spec: SweepSpec, folder: Path, *, discard: bool) -> list[int]
     usable = []
     current = code_stamp()
     for index in range(spec.n_chunks):
-        data, problem = _read_chunk(folder, index, current)
+        data, problem = _read_chunk(spec, folder, index, current)
         if data is not None:
             usable.append(index)
         elif problem is not None and discard:
@@ -442,7 +488,7 @@ def run_sweep(
     _open_parts(spec, folder)
     done = set(_usable_chunks(spec, folder, discard=True))
     todo = [i for i in range(spec.n_chunks) if i not in done]
-    done_points = spec.n_points - sum(len(spec.chunk_points(i)["mu"]) for i in todo)
+    done_points = spec.n_points - sum(spec.chunk_length(i) for i in todo)
     bar = _progress(spec.n_points, done_points, progress)
     try:
         if client is not None:
@@ -452,7 +498,7 @@ def run_sweep(
         else:
             results = _local_results(spec, todo)
         for index, (result, stamp) in results:
-            _save_chunk(folder, index, result, stamp)
+            _save_chunk(spec, folder, index, result, stamp)
             bar.update(result["Xp"].size)
     finally:
         bar.close()
@@ -536,7 +582,7 @@ def assemble(spec: SweepSpec, folder: Path):
     parts: list[dict[str, np.ndarray]] = []
     current = code_stamp()
     for index in range(spec.n_chunks):
-        chunk, problem = _read_chunk(folder, index, current)
+        chunk, problem = _read_chunk(spec, folder, index, current)
         if chunk is None:
             why = problem or "missing"
             raise ParameterError(f"chunk {index} of {folder} is {why}; run the sweep again")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -79,7 +81,18 @@ def test_resume_with_the_same_code_keeps_the_chunks(spec, reference, tmp_path, c
     assert "discard" not in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("damage", ["truncated", "empty"])
+def test_a_misplaced_chunk_is_named_and_recomputed(spec, reference, tmp_path, capsys):
+    out = tmp_path / "cube.nc"
+    _interrupted_sweep(spec, out, keep=[0, 1, 2, 3])
+    parts = parts_folder(out)
+    shutil.copyfile(parts / "chunk-000000.npz", parts / "chunk-000002.npz")
+    result = run_sweep(spec, out, progress=False)
+    _assert_same_numbers(result, reference)
+    err = capsys.readouterr().err
+    assert "chunk-000002.npz" in err and "chunk-000000.npz" not in err
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty", "edited"])
 def test_a_damaged_chunk_is_named_and_recomputed(spec, reference, tmp_path, capsys, damage):
     out = tmp_path / "cube.nc"
     _interrupted_sweep(spec, out, keep=[0, 1, 2])
@@ -87,8 +100,14 @@ def test_a_damaged_chunk_is_named_and_recomputed(spec, reference, tmp_path, caps
     data = path.read_bytes()
     if damage == "truncated":
         path.write_bytes(data[: len(data) // 2])
-    else:
+    elif damage == "empty":
         path.write_bytes(b"")
+    else:  # a valid archive whose numbers were changed after it was written
+        with np.load(path, allow_pickle=False) as archive:
+            contents = {name: archive[name] for name in archive.files}
+        contents["Xp"] = contents["Xp"] * 2.0
+        with open(path, "wb") as handle:
+            np.savez(handle, **contents)
     result = run_sweep(spec, out, progress=False)
     _assert_same_numbers(result, reference)
     err = capsys.readouterr().err
