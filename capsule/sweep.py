@@ -22,6 +22,8 @@ identical to the local run.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
 import math
@@ -36,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from capsule.kernels import OUTPUT_FIELDS, KernelOptions, compute_points
+from capsule.outputs import atomic_output, check_output_path
 from capsule.parameters import FrictionLaw, ParameterError, check_range
 from capsule.results import REGIME_CODES
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
@@ -108,6 +111,11 @@ def parse_axis(name: str, spec: str | float | Sequence[float]) -> np.ndarray:
     return values
 
 
+def _hash(description: dict[str, Any]) -> str:
+    text = json.dumps(description, sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 @dataclass(frozen=True)
 class SweepSpec:
     """A grid and how to compute it.
@@ -163,9 +171,17 @@ class SweepSpec:
 
     @property
     def grid_hash(self) -> str:
+        """SHA-256 (hex, 16 digits) of the grid and settings: what a sweep file holds.
+
+        Independent of the chunk size (which does not change the file's numbers).
+        """
+        chunking = ("manifest_version", "chunk_size", "n_chunks")
+        return _hash({k: v for k, v in self.describe().items() if k not in chunking})
+
+    @property
+    def parts_hash(self) -> str:
         """SHA-256 (hex, 16 digits) of ``describe()``: which sweep a chunk belongs to."""
-        text = json.dumps(self.describe(), sort_keys=True, allow_nan=False)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return _hash(self.describe())
 
     def chunk_length(self, index: int) -> int:
         """Number of grid points in chunk ``index``."""
@@ -266,20 +282,105 @@ def _write_atomic(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-def _open_parts(spec: SweepSpec, folder: Path) -> None:
-    """Create the parts folder with its manifest, or check an existing one matches."""
+def _open_parts(spec: SweepSpec, folder: Path, *, overwrite: bool = False) -> None:
+    """Create the parts folder with its manifest, or check an existing one matches.
+
+    With ``overwrite``, the chunks and manifest of another sweep are removed first (only
+    those files: anything else in the folder is left alone).
+    """
     description = spec.describe()
     manifest = folder / MANIFEST
     if manifest.exists():
-        existing = json.loads(manifest.read_text())
+        try:
+            existing = json.loads(manifest.read_text())
+        except (OSError, UnicodeDecodeError, ValueError) as error:
+            existing = None
+            problem = f"{manifest} is not a readable sweep manifest ({error})"
+        else:
+            problem = f"{folder} holds chunks of a different sweep"
         if existing != json.loads(json.dumps(description)):
-            raise ParameterError(
-                f"{folder} holds chunks of a different sweep; remove it or choose another --out"
-            )
-        return
+            if not overwrite:
+                raise ParameterError(
+                    f"{problem}; pass --overwrite to start this sweep afresh, "
+                    "or choose another --out"
+                )
+            _clear_parts(folder)
+        else:
+            return
     folder.mkdir(parents=True, exist_ok=True)
     text = json.dumps(description, indent=1, sort_keys=True).encode()
     _write_atomic(manifest, lambda h: h.write(text))
+
+
+def _clear_parts(folder: Path) -> None:
+    for path in [folder / MANIFEST, *folder.glob("chunk-*.npz"), *folder.glob("*.tmp")]:
+        path.unlink(missing_ok=True)
+
+
+LOCK_SUFFIX = ".lock"
+
+
+@contextlib.contextmanager
+def output_lock(out: str | os.PathLike) -> Iterator[Path]:
+    """Hold ``OUT.lock`` (an exclusive ``flock``) while a sweep writes ``out``.
+
+    A second sweep on the same output raises ``ParameterError`` at once. The operating
+    system releases the lock when its process ends, even when killed, so a stale lock file
+    never blocks a later sweep.
+    """
+    path = Path(str(out) + LOCK_SUFFIX)
+    while True:
+        handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(handle, 64).decode(errors="replace").strip() or "unknown"
+            os.close(handle)
+            raise ParameterError(
+                f"--out {out}: another capsule sweep (process {holder}) is writing it "
+                f"(lock file {path}); wait for it to finish or choose another --out"
+            ) from None
+        # The previous holder may have removed the file between our open and flock.
+        try:
+            current = os.path.samestat(os.fstat(handle), os.stat(path))
+        except FileNotFoundError:
+            current = False
+        if current:
+            break
+        os.close(handle)
+    try:
+        os.ftruncate(handle, 0)
+        os.write(handle, f"{os.getpid()}\n".encode())
+        yield path
+    finally:
+        path.unlink(missing_ok=True)
+        os.close(handle)
+
+
+def _recorded_sweep(path: Path) -> tuple[bool, str | None]:
+    """Whether ``path`` is a capsule sweep file, and the ``grid_hash`` it records."""
+    try:
+        import xarray as xr
+
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            title = str(ds.attrs.get("title", ""))
+            recorded = ds.attrs.get("grid_hash")
+    except Exception:  # not NetCDF, not readable: not a sweep file
+        return False, None
+    return title.startswith(SWEEP_TITLE_PREFIX), None if recorded is None else str(recorded)
+
+
+def _check_existing_output(spec: SweepSpec, out: Path, overwrite: bool) -> None:
+    """Refuse to replace a file that is not this grid's sweep, unless ``overwrite``."""
+    if overwrite or not out.exists():
+        return
+    is_sweep, recorded = _recorded_sweep(out)
+    if recorded == spec.grid_hash:
+        return  # the same sweep: computing it again replaces it with the same grid
+    what = "holds a sweep of another grid or other settings" if is_sweep else "is not a sweep file"
+    raise ParameterError(
+        f"--out {out} exists and {what}; pass --overwrite to replace it, or choose another --out"
+    )
 
 
 def code_stamp() -> dict[str, str]:
@@ -470,6 +571,7 @@ def run_sweep(
     progress: bool | None = None,
     keep_parts: bool = False,
     client: Any = None,
+    overwrite: bool = False,
 ):
     """Compute (or resume) the sweep, write ``out`` (NetCDF) and return the Dataset.
 
@@ -482,10 +584,22 @@ def run_sweep(
         progress: progress bar on stderr (default: only when stderr is a terminal).
         keep_parts: keep the parts folder after assembling the file.
         client: an existing ``distributed.Client`` to submit to (tests, notebooks).
+        overwrite: replace an existing ``out`` (and parts folder) of another grid; without
+            it, ``ParameterError`` (the same grid is always recomputed in place).
+
+    Raises ``ParameterError`` before computing anything when another sweep holds the
+    output's lock, or ``out`` exists and is not this grid's sweep file (unless
+    ``overwrite``).
     """
     out = check_output_path(out)
+    with output_lock(out):
+        _check_existing_output(spec, out, overwrite)
+        return _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite)
+
+
+def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite):
     folder = parts_folder(out)
-    _open_parts(spec, folder)
+    _open_parts(spec, folder, overwrite=overwrite)
     done = set(_usable_chunks(spec, folder, discard=True))
     todo = [i for i in range(spec.n_chunks) if i not in done]
     done_points = spec.n_points - sum(spec.chunk_length(i) for i in todo)
@@ -634,6 +748,7 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
         "x0": o.x0,
         "v0": o.v0,
         "steady_values": int(o.steady_values),
+        "grid_hash": spec.grid_hash,
         # The keys of capsule.provenance.provenance() (NetCDF has no bool/None: "dirty" is
         # "true", "false" or "unknown"), plus the older names examples/ and tests read.
         "package": str(info["package"]),
@@ -653,12 +768,10 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
 
 def write_netcdf(dataset, out: str | os.PathLike) -> Path:
     """Save as NetCDF4 (h5netcdf engine), written aside then renamed into place."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
+    out = check_output_path(out)
     encoding = {name: {"zlib": True, "complevel": 4} for name in dataset.data_vars}
-    dataset.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
-    os.replace(tmp, out)
+    with atomic_output(out) as temporary:
+        dataset.to_netcdf(temporary, engine="h5netcdf", encoding=encoding)
     return out
 
 
@@ -686,26 +799,6 @@ def open_sweep(path: str | os.PathLike):
     return dataset
 
 
-def check_output_path(out: str | os.PathLike) -> Path:
-    """Refuse an ``--out`` that cannot be written, before any computing.
-
-    Raises ValueError if ``out`` is a directory, its parent is a file, or the
-    parent exists but is not writable.
-    """
-    out = Path(out)
-    if out.is_dir():
-        raise ValueError(f"--out {out} is a directory; give a file name such as {out / 'sweep.nc'}")
-    parent = out.parent
-    for ancestor in (parent, *parent.parents):
-        if ancestor.exists():
-            if not ancestor.is_dir():
-                raise ValueError(f"--out {out}: {ancestor} is not a directory")
-            if not os.access(ancestor, os.W_OK):
-                raise ValueError(f"--out {out}: {ancestor} is not writable")
-            break
-    return out
-
-
 __all__ = [
     "DEFAULT_CHUNK_SIZE",
     "GRID_DIMS",
@@ -717,6 +810,7 @@ __all__ = [
     "finished_chunks",
     "grid_from_strings",
     "open_sweep",
+    "output_lock",
     "parse_axis",
     "parts_folder",
     "run_sweep",

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import capsule
 import capsule.sweep as sweep_module
-from capsule.sweep import grid_from_strings, parts_folder, run_sweep, sweep_dataset
+from capsule.sweep import grid_from_strings, open_sweep, parts_folder, run_sweep, sweep_dataset
 
 # 4 x 1 x 4 = 16 points in 4 chunks of 4 (exact Coulomb: closed-form arcs, fast).
 GRID = {"mu": "0.2:0.5:0.1", "beta": "0.3", "omega": "1:1.6:0.2"}
@@ -113,3 +114,56 @@ def test_a_damaged_chunk_is_named_and_recomputed(spec, reference, tmp_path, caps
     err = capsys.readouterr().err
     assert "chunk-000001.npz" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def _cli(out, *extra: str) -> list[str]:
+    axes = [text for name, value in GRID.items() for text in ("--" + name, value)]
+    return ["sweep", *axes, "--chunk-size", str(CHUNK), "--no-progress", "--out", str(out), *extra]
+
+
+def test_an_existing_file_of_another_grid_is_kept_unless_overwrite(tmp_path, capsys) -> None:
+    from capsule.cli import main
+
+    out = tmp_path / "cube.nc"
+    other = ["sweep", "--mu", "0.4", "--beta", "0.3", "--omega", "1.7", "--out", str(out)]
+    assert main([*other, "--no-progress"]) == 0
+    before = out.read_bytes()
+    capsys.readouterr()
+    assert main(_cli(out)) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--overwrite" in err and str(out) in err and "\n" not in err
+    assert out.read_bytes() == before
+    assert main(_cli(out, "--overwrite")) == 0
+    assert open_sweep(out)["Xp"].shape == (4, 1, 4)
+
+
+def test_an_existing_file_of_the_same_grid_is_rewritten_without_overwrite(tmp_path) -> None:
+    from capsule.cli import main
+
+    out = tmp_path / "cube.nc"
+    assert main(_cli(out)) == 0
+    assert main(_cli(out)) == 0
+    assert open_sweep(out)["Xp"].shape == (4, 1, 4)
+
+
+def test_a_file_that_is_not_a_sweep_is_kept_unless_overwrite(tmp_path, capsys) -> None:
+    from capsule.cli import main
+
+    out = tmp_path / "notes.nc"
+    out.write_text("my notes\n")
+    assert main(_cli(out)) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert out.read_text() == "my notes\n"
+
+
+def test_a_second_sweep_on_the_same_output_exits_2(tmp_path, capsys) -> None:
+    from capsule.cli import main
+
+    out = tmp_path / "cube.nc"
+    with sweep_module.output_lock(out):  # as a running sweep holds it
+        assert main(_cli(out)) == 2
+        err = capsys.readouterr().err.strip()
+        assert "another capsule sweep" in err and "\n" not in err
+        assert not out.exists()
+    assert main(_cli(out)) == 0  # released: the next sweep runs
+    assert not Path(str(out) + ".lock").exists()

@@ -56,7 +56,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--v0", type=float, default=0.0, help="initial velocity V(0), default 0")
     p.add_argument("--steady", action="store_true", help="also compute the steady periodic Xp, Vp")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="points per chunk")
-    p.add_argument("--out", required=True, help="output NetCDF file (FILE.nc)")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="output NetCDF file (FILE.nc); an existing file of the same grid is recomputed "
+        "and replaced, any other file is kept unless --overwrite. OUT.lock marks a running "
+        "sweep: a second sweep on the same OUT exits with status 2",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing OUT (and OUT.parts/) that holds another grid or another file",
+    )
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers", type=int, help="run on a local Dask cluster of N worker processes (127.0.0.1)"
@@ -79,8 +90,9 @@ def _sweep(args: argparse.Namespace) -> int:
     import numpy as np
 
     from capsule.kernels import KernelOptions
+    from capsule.outputs import check_output_path
     from capsule.results import Regime
-    from capsule.sweep import check_output_path, finished_chunks, grid_from_strings, run_sweep
+    from capsule.sweep import finished_chunks, grid_from_strings, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers must be >= 1")
@@ -114,6 +126,7 @@ def _sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=args.progress,
         keep_parts=args.keep_parts,
+        overwrite=args.overwrite,
     )
     elapsed = time.perf_counter() - start
     codes = dataset["regime"].values.ravel()
