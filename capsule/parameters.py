@@ -13,6 +13,26 @@ from typing import Any
 
 STANDARD_GRAVITY = 9.81  # m/s^2
 STRIBECK_DEFAULT_DELTA = 2.0  # the paper's Stribeck decay for its maps and runs (Sec. 4)
+PERIOD_LIMIT = 10_000
+"""Rotor periods one simulation (or one sweep point) integrates unless the caller raises
+it (``max_periods=``, ``--max-periods``): the paper measures period k = 5, and the steady
+state of the basic dataset settles within tens of periods."""
+
+
+def count_text(value: int) -> str:
+    """An integer for a message: its digits, or how many digits it has when very long."""
+    text = str(value)
+    return text if len(text) <= 20 else f"an integer of {len(text.lstrip('-'))} digits"
+
+
+def check_periods(k: int, periods: int, max_periods: int) -> None:
+    """Refuse ``periods`` (integrated for measured period ``k``) above ``max_periods``."""
+    if periods > max_periods:
+        raise ParameterError(
+            f"k = {count_text(k)} needs {count_text(periods)} periods, more than the limit "
+            f"max_periods = {max_periods} (--max-periods {max_periods}); raise it explicitly "
+            "to integrate longer"
+        )
 
 
 class FrictionLaw(StrEnum):

@@ -25,7 +25,14 @@ from typing import Any
 
 import numpy as np
 
-from capsule.parameters import ParameterError, Parameters, check_range
+from capsule.parameters import (
+    PERIOD_LIMIT,
+    ParameterError,
+    Parameters,
+    check_periods,
+    check_range,
+    count_text,
+)
 from capsule.results import Regime
 from capsule.rotor import ConstantSpeed, RotorProfile
 from capsule.solvers.drive import BACKWARD, FORWARD, LIFT_OFF_TOLERANCE, STICK, Drive
@@ -159,6 +166,7 @@ def simulate(
     max_steady_periods: int = 5000,
     ignore_lift_off: bool = False,
     mirror: bool = False,
+    max_periods: int = PERIOD_LIMIT,
 ) -> SimulationResult:
     """Simulate ``periods`` rotor periods from ``(params.x0, params.v0)`` at ``tau = 0``.
 
@@ -179,6 +187,8 @@ def simulate(
             message says the numbers are outside the model's validity.
         mirror: simulate the mirror-image robot (propelling force reversed, normal
             reaction unchanged); its motion is the original's with ``X -> -X``.
+        max_periods: refuse (``ParameterError``) more than this many periods, so a huge
+            ``k`` fails at once instead of running for hours (``PERIOD_LIMIT`` by default).
     """
     if solver not in SOLVERS:
         raise ParameterError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -187,8 +197,12 @@ def simulate(
     k = int(k)
     periods = k + 1 if periods is None else periods
     if isinstance(periods, bool) or not isinstance(periods, int | np.integer) or periods < k + 1:
-        raise ParameterError(f"periods must be an integer >= k + 1 = {k + 1}, got {periods!r}")
+        shown = count_text(periods) if isinstance(periods, int) else repr(periods)
+        raise ParameterError(
+            f"periods must be an integer >= k + 1 = {count_text(k + 1)}, got {shown}"
+        )
     periods = int(periods)
+    check_periods(k, periods, max_periods)
     check_range("liftoff_tolerance", liftoff_tolerance, low=0.0)
     if rotor is None:
         rotor = ConstantSpeed(params.omega, params.alpha0)

@@ -39,7 +39,13 @@ import numpy as np
 
 from capsule.kernels import OUTPUT_FIELDS, KernelOptions, compute_points
 from capsule.outputs import atomic_output, check_output_path
-from capsule.parameters import FrictionLaw, ParameterError, check_range
+from capsule.parameters import (
+    PERIOD_LIMIT,
+    FrictionLaw,
+    ParameterError,
+    check_periods,
+    check_range,
+)
 from capsule.results import REGIME_CODES
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
@@ -58,17 +64,32 @@ _AXIS_LIMITS = {
 }
 _DECIMALS = 12  # grid values are rounded so that 0.1 + 2 * 0.05 prints as 0.2
 DEFAULT_CHUNK_SIZE = 4096
+POINT_LIMIT = 2_000_000
+"""Grid points a sweep computes unless raised (``max_points=``, ``--max-points``): about
+16 times the paper's Table 2 cube, a few hundred MiB of results while assembling."""
+BYTES_PER_POINT = 160  # results, their chunk copies and the assembled Dataset, per point
 PARTS_SUFFIX = ".parts"
 MANIFEST = "manifest.json"
 MANIFEST_VERSION = 1
 
 
-def parse_axis(name: str, spec: str | float | Sequence[float]) -> np.ndarray:
+def _too_many_points(what: str, count: float, max_points: int) -> ParameterError:
+    memory = count * BYTES_PER_POINT / 2**30
+    return ParameterError(
+        f"{what} has {count:.4g} grid points (about {memory:.3g} GiB), more than the limit "
+        f"--max-points {max_points}; raise --max-points explicitly, or use coarser steps"
+    )
+
+
+def parse_axis(
+    name: str, spec: str | float | Sequence[float], max_points: int = POINT_LIMIT
+) -> np.ndarray:
     """Values of one grid axis from ``"A:B:STEP"`` (inclusive), ``"A"``, a number or a list.
 
     Raises ``ParameterError`` naming the axis when the range is malformed (not three
-    numbers, ``STEP <= 0``, ``B < A``, ``(B - A) / STEP`` not a whole number) or leaves
-    the axis's allowed range.
+    numbers, ``STEP <= 0``, ``B < A``, ``(B - A) / STEP`` not a whole number), leaves
+    the axis's allowed range or has more than ``max_points`` values (checked before the
+    values are made).
     """
     if name not in _AXIS_LIMITS:
         raise ParameterError(f"unknown sweep axis {name!r}; axes are {', '.join(GRID_DIMS)}")
@@ -96,6 +117,8 @@ def parse_axis(name: str, spec: str | float | Sequence[float]) -> np.ndarray:
                 raise ParameterError(
                     f"{name}: (B - A) / STEP must be a whole number in {spec!r}, got {count:.6g}"
                 )
+            if count + 1 > max_points:
+                raise _too_many_points(f"{name}: {spec!r}", count + 1, max_points)
             values = start + step * np.arange(round(count) + 1)
         else:
             raise ParameterError(f"{name}: expected A:B:STEP or a single number, got {spec!r}")
@@ -127,6 +150,8 @@ class SweepSpec:
         delta: Stribeck decay when not swept (0 for Coulomb).
         alpha0: initial rotor angle when not swept.
         chunk_size: grid points per chunk (the unit of resume and distribution).
+        max_points: refuse grids of more points (``POINT_LIMIT`` by default).
+        max_periods: refuse ``options.k + 1`` above it (``PERIOD_LIMIT`` by default).
     """
 
     axes: dict[str, np.ndarray]
@@ -134,12 +159,20 @@ class SweepSpec:
     delta: float = 0.0
     alpha0: float = 0.0
     chunk_size: int = DEFAULT_CHUNK_SIZE
+    max_points: int = POINT_LIMIT
+    max_periods: int = PERIOD_LIMIT
 
     def __post_init__(self) -> None:
         missing = [n for n in ("mu", "beta", "omega") if n not in self.axes]
         if missing:
             raise ParameterError(f"sweep needs the axes {', '.join(missing)}")
-        axes = {n: parse_axis(n, self.axes[n]) for n in GRID_DIMS if n in self.axes}
+        axes = {
+            n: parse_axis(n, self.axes[n], self.max_points) for n in GRID_DIMS if n in self.axes
+        }
+        count = math.prod(values.size for values in axes.values())
+        if count > self.max_points:
+            raise _too_many_points("the grid", count, self.max_points)
+        check_periods(self.options.k, self.options.k + 1, self.max_periods)
         extra = set(self.axes) - set(GRID_DIMS)
         if extra:
             raise ParameterError(f"unknown sweep axis {sorted(extra)[0]!r}")
@@ -163,7 +196,7 @@ class SweepSpec:
 
     @property
     def n_points(self) -> int:
-        return int(np.prod(self.shape))
+        return math.prod(self.shape)
 
     @property
     def n_chunks(self) -> int:
@@ -226,6 +259,8 @@ def grid_from_strings(
     alpha0: str | float | None = None,
     options: KernelOptions | None = None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
+    max_points: int = POINT_LIMIT,
+    max_periods: int = PERIOD_LIMIT,
 ) -> SweepSpec:
     """A ``SweepSpec`` from command-line style ranges; ``delta``/``alpha0`` are swept when
     they give more than one value, otherwise they are attributes."""
@@ -235,7 +270,7 @@ def grid_from_strings(
     for name, spec in (("delta", delta), ("alpha0", alpha0)):
         if spec is None:
             continue
-        values = parse_axis(name, spec)
+        values = parse_axis(name, spec, max_points)
         if values.size > 1:
             axes[name] = values
         else:
@@ -246,6 +281,8 @@ def grid_from_strings(
         delta=scalars["delta"],
         alpha0=scalars["alpha0"],
         chunk_size=chunk_size,
+        max_points=max_points,
+        max_periods=max_periods,
     )
 
 
@@ -600,6 +637,13 @@ def run_sweep(
 def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite):
     folder = parts_folder(out)
     _open_parts(spec, folder, overwrite=overwrite)
+    if progress is not False:
+        from capsule.progress import step
+
+        step(
+            f"sweep: {spec.n_points} points in {spec.n_chunks} chunks, {spec.options.k + 1} "
+            f"periods each, about {spec.n_points * BYTES_PER_POINT / 2**20:.3g} MiB of results"
+        )
     done = set(_usable_chunks(spec, folder, discard=True))
     todo = [i for i in range(spec.n_chunks) if i not in done]
     done_points = spec.n_points - sum(spec.chunk_length(i) for i in todo)
@@ -802,6 +846,7 @@ def open_sweep(path: str | os.PathLike):
 __all__ = [
     "DEFAULT_CHUNK_SIZE",
     "GRID_DIMS",
+    "POINT_LIMIT",
     "TABLE2_GRID",
     "SweepSpec",
     "assemble",

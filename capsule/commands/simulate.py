@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from capsule.parameters import STRIBECK_DEFAULT_DELTA
+from capsule.parameters import PERIOD_LIMIT, STRIBECK_DEFAULT_DELTA
 
 BATCH_KEYS = (
     "mu",
@@ -64,6 +64,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--eta", type=float, default=1e4, help="smoothing steepness (default 1e4)")
     p.add_argument("--k", type=int, default=5, help="measured period index (Eq. 16, default 5)")
     p.add_argument("--periods", type=int, default=None, help="periods integrated (default k+1)")
+    p.add_argument(
+        "--max-periods",
+        type=int,
+        default=PERIOD_LIMIT,
+        help=f"refuse to integrate more periods (default {PERIOD_LIMIT}); raise it explicitly "
+        "for longer runs",
+    )
     p.add_argument("--alpha0", type=float, default=0.0, help="initial rotor angle [rad]")
     p.add_argument("--v0", type=float, default=0.0, help="initial velocity V(0)")
     p.add_argument("--x0", type=float, default=0.0, help="initial position X(0)")
@@ -112,6 +119,7 @@ def _case_from(values: dict[str, Any]):
         "k": values["k"],
         "periods": values.get("periods"),
         "steady_state": steady,
+        "max_periods": values.get("max_periods", PERIOD_LIMIT),
     }
     return params, kwargs
 
@@ -128,7 +136,9 @@ def _run_case(values: dict[str, Any], record: bool = False) -> tuple[dict[str, A
 
 
 def _flag_values(args: argparse.Namespace) -> dict[str, Any]:
-    return {key: getattr(args, key) for key in BATCH_KEYS}
+    values = {key: getattr(args, key) for key in BATCH_KEYS}
+    values["max_periods"] = args.max_periods  # a command-line limit, not a batch key
+    return values
 
 
 def _simulate(args: argparse.Namespace) -> int:

@@ -10,7 +10,8 @@ from capsule.cli import CommandError, to_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from capsule.sweep import DEFAULT_CHUNK_SIZE, TABLE2_GRID
+    from capsule.parameters import PERIOD_LIMIT
+    from capsule.sweep import BYTES_PER_POINT, DEFAULT_CHUNK_SIZE, POINT_LIMIT, TABLE2_GRID
 
     p = sub.add_parser(
         "sweep",
@@ -56,6 +57,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--v0", type=float, default=0.0, help="initial velocity V(0), default 0")
     p.add_argument("--steady", action="store_true", help="also compute the steady periodic Xp, Vp")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="points per chunk")
+    p.add_argument(
+        "--max-points",
+        type=int,
+        default=POINT_LIMIT,
+        help=f"refuse grids of more points (default {POINT_LIMIT}, about "
+        f"{POINT_LIMIT * BYTES_PER_POINT / 2**20:.0f} MiB); raise it to allow a larger grid",
+    )
+    p.add_argument(
+        "--max-periods",
+        type=int,
+        default=PERIOD_LIMIT,
+        help=f"refuse k + 1 above it (default {PERIOD_LIMIT}); raise it to allow a larger --k",
+    )
     p.add_argument(
         "--out",
         required=True,
@@ -116,7 +130,10 @@ def _sweep(args: argparse.Namespace) -> int:
         alpha0=args.alpha0,
         options=options,
         chunk_size=args.chunk_size,
+        max_points=args.max_points,
+        max_periods=args.max_periods,
     )
+
     resumed = len(finished_chunks(spec, args.out))
     start = time.perf_counter()
     dataset = run_sweep(
