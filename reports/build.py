@@ -3,7 +3,11 @@
 ``build_report("report.pdf")`` writes
 
 * ``report.pdf`` — the report (deterministic: identical inputs give identical bytes);
-* ``report_files/`` — the figures (vector PDF), the maps' NetCDF, the Typst source;
+* ``report_files/`` — the figures (vector PDF), the maps' NetCDF, the Typst source, and
+  the marker file ``.capsule-report``: the folder is built aside (``.report_files.*``)
+  and moved into place at the end, replacing only a folder that holds the marker, so an
+  interrupted build leaves the previous report as it was and a folder of the user's is
+  never deleted;
 * ``report.json`` — every table number by section, the figure list, the paper-item
   index, and the machine-dependent facts kept out of the PDF (run times per section).
 
@@ -15,9 +19,11 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import re
 import shutil
 import sys
+import tempfile
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -28,6 +34,7 @@ from typing import Any
 
 import typst
 
+from capsule.outputs import atomic_output, check_output_path
 from reports import markup
 from reports.sections import BuildContext, Section, SectionBuilder, Unavailable, default_sections
 from reports.sections import provenance as provenance_section
@@ -272,26 +279,72 @@ def build_report(
     out = Path(out).resolve()
     if out.suffix.lower() != ".pdf":
         raise ValueError(f"the report is a PDF: --out must end in .pdf, got {out.name}")
-    out.parent.mkdir(parents=True, exist_ok=True)
+    check_output_path(out, "--out")
     files_dir = out.with_name(out.stem + "_files")
-    # Stale figures from an earlier build must not linger beside a new one.
-    shutil.rmtree(files_dir / "figures", ignore_errors=True)
-    files_dir.mkdir(parents=True, exist_ok=True)
-    builders = list(default_sections() if sections is None else sections)
-    ctx = BuildContext(files_dir=files_dir, quick=quick, log=log)
-    ctx.shared["provenance"] = provenance or provenance_section.collect()
-    mode = "quick build (coarse grids)" if quick else "full build"
-    log(f"[report] {mode}: {len(builders)} sections -> {out}")
-
-    run_times: dict[str, float] = {}
-    status: dict[str, str] = {}
-    built: list[Section] = []
+    _check_files_dir(files_dir)
+    # Everything is built in a fresh folder beside the target and moved into place at the
+    # end: an interrupted or failed build leaves the previous report as it was.
+    staging = Path(
+        tempfile.mkdtemp(prefix=f".{files_dir.name}.", suffix=".building", dir=out.parent)
+    )
+    umask = os.umask(0)
+    os.umask(umask)
+    staging.chmod(0o777 & ~umask)  # mkdtemp makes it private; the report folder is not
     try:
-        _prefetch(builders, ctx)
-        built = _build_sections(builders, ctx, run_times, status)
+        (staging / FILES_MARKER).write_text(_marker_text(out), encoding="utf-8")
+        builders = list(default_sections() if sections is None else sections)
+        ctx = BuildContext(files_dir=staging, quick=quick, log=log)
+        ctx.shared["provenance"] = provenance or provenance_section.collect()
+        mode = "quick build (coarse grids)" if quick else "full build"
+        log(f"[report] {mode}: {len(builders)} sections -> {out}")
+
+        run_times: dict[str, float] = {}
+        status: dict[str, str] = {}
+        built: list[Section] = []
+        try:
+            _prefetch(builders, ctx)
+            built = _build_sections(builders, ctx, run_times, status)
+        finally:
+            ctx.shutdown()
+        return _write_outputs(out, files_dir, staging, ctx, built, run_times, status, mode, start)
     finally:
-        ctx.shutdown()
-    return _write_outputs(out, files_dir, ctx, built, run_times, status, mode, start)
+        shutil.rmtree(staging, ignore_errors=True)  # gone already after a successful move
+
+
+FILES_MARKER = ".capsule-report"
+"""File in ``<stem>_files/`` saying the report made the folder (so a rebuild may replace it)."""
+
+
+def _marker_text(out: Path) -> str:
+    return (
+        f"This folder was written by `capsule report --out {out.name}`; the next build of "
+        "that report replaces it as a whole.\n"
+    )
+
+
+def _check_files_dir(files_dir: Path) -> None:
+    """Refuse to replace a ``<stem>_files`` that an earlier report build did not make."""
+    if not files_dir.exists() and not files_dir.is_symlink():
+        return
+    if files_dir.is_symlink() or not files_dir.is_dir() or not (files_dir / FILES_MARKER).is_file():
+        raise ValueError(
+            f"--out: {files_dir} exists and was not made by capsule report (no {FILES_MARKER} "
+            "in it); the report replaces that folder, so move it away or choose another --out"
+        )
+
+
+def _move_into_place(staging: Path, files_dir: Path) -> None:
+    """Put the built folder at ``files_dir``, replacing an earlier build's folder."""
+    _check_files_dir(files_dir)  # again: the folder may have changed during the build
+    if not files_dir.exists():
+        os.rename(staging, files_dir)
+        return
+    previous = Path(
+        tempfile.mkdtemp(prefix=f".{files_dir.name}.", suffix=".old", dir=files_dir.parent)
+    )
+    os.rename(files_dir, previous)  # onto the empty temporary folder
+    os.rename(staging, files_dir)
+    shutil.rmtree(previous, ignore_errors=True)
 
 
 def _prefetch(builders: Sequence[SectionBuilder], ctx: BuildContext) -> None:
@@ -353,6 +406,7 @@ def _build_order(builder: SectionBuilder) -> int:
 def _write_outputs(
     out: Path,
     files_dir: Path,
+    staging: Path,
     ctx: BuildContext,
     built: list[Section],
     run_times: dict[str, float],
@@ -382,18 +436,17 @@ def _write_outputs(
     body.append(_index_markup(built))
     source = "\n".join(body)
 
-    (files_dir / "report.typ").write_text(source, encoding="utf-8")
+    (staging / "report.typ").write_text(source, encoding="utf-8")
     template = resources.files("reports").joinpath("template.typ").read_text(encoding="utf-8")
-    (files_dir / "template.typ").write_text(template, encoding="utf-8")
+    (staging / "template.typ").write_text(template, encoding="utf-8")
     log("[report] compiling Typst ...")
     compile_start = time.perf_counter()
     pdf, warnings = typst.compile_with_warnings(
-        str(files_dir / "report.typ"), root=str(files_dir), ignore_system_fonts=True
+        str(staging / "report.typ"), root=str(staging), ignore_system_fonts=True
     )
     for warning in warnings:
         log(f"[report]     typst warning: {warning}")
     run_times["typst_compile"] = round(time.perf_counter() - compile_start, 3)
-    out.write_bytes(pdf)
     pages = _count_pages(pdf)
     run_times["total"] = round(time.perf_counter() - start, 3)
 
@@ -427,7 +480,11 @@ def _write_outputs(
         "run_times_s": run_times,
         "machine": provenance_section.machine(),
     }
-    json_path.write_text(json.dumps(_json_ready(record), indent=2, allow_nan=False) + "\n")
+    text = json.dumps(_json_ready(record), indent=2, allow_nan=False) + "\n"
+    with atomic_output(out) as pdf_file, atomic_output(json_path) as json_file:
+        pdf_file.write_bytes(pdf)
+        json_file.write_text(text, encoding="utf-8")
+        _move_into_place(staging, files_dir)
     log(
         f"[report] wrote {out} ({pages} pages), {json_path.name}, {files_dir.name}/ "
         f"in {run_times['total']:.1f} s"
