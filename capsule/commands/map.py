@@ -3,8 +3,41 @@
 from __future__ import annotations
 
 import argparse
+import os
+from pathlib import Path
 
 from capsule.cli import CommandError, to_json
+
+FIGURE_SUFFIXES = (".pdf", ".svg", ".png")
+
+
+def check_figure_path(path: str, option: str) -> Path:
+    """A figure path checked before any computing: writable, parents made, known format."""
+    from capsule.outputs import OutputPathError, check_output_path
+
+    # A directory gets check_output_path's message; a wrong format fails before any
+    # parent folder is made.
+    if not Path(path).is_dir() and Path(path).suffix.lower() not in FIGURE_SUFFIXES:
+        raise OutputPathError(
+            f"{option} {path!r}: the figure format must be {', '.join(FIGURE_SUFFIXES)}"
+        )
+    return check_output_path(path, option)
+
+
+def write_figure(fig, path: Path) -> Path:
+    """``save_figure`` to a temporary file beside ``path``, then rename it into place."""
+    from capsule.figures import save_figure
+    from capsule.outputs import atomic_output
+
+    with atomic_output(path) as temporary:
+        # save_figure picks the format from the suffix, which the temporary name lacks.
+        staged = temporary.with_name(temporary.name + path.suffix)
+        try:
+            save_figure(fig, staged)
+            os.replace(staged, temporary)
+        finally:
+            staged.unlink(missing_ok=True)
+    return path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -51,9 +84,9 @@ def _parse_at(text: str) -> dict[str, float]:
 
 def _map(args: argparse.Namespace) -> int:
     from capsule import maps
-    from capsule.figures import save_figure
     from capsule.sweep import open_sweep
 
+    out = check_figure_path(args.out, "--out")
     ds = open_sweep(args.file)
     at = _parse_at(args.at)
     unknown = set(at) - set(maps.BASIC_POINT)
@@ -72,7 +105,7 @@ def _map(args: argparse.Namespace) -> int:
             fig = maps.plane_map(
                 ds, plane, args.variable, at=at, use_steady=args.steady, mark_unsteady=hatch
             )
-    path = save_figure(fig, args.out)
+    path = write_figure(fig, out)
     if args.json:
         print(to_json({"out": str(path), "caption": fig.caption}))
     else:

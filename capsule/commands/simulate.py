@@ -148,11 +148,16 @@ def _simulate(args: argparse.Namespace) -> int:
         if args.plot:
             raise CommandError("--plot cannot be combined with --batch")
         return _batch(args)
+    if args.plot:
+        from capsule.commands.map import check_figure_path
+
+        plot = check_figure_path(args.plot, "--plot")  # before the run, not after it
     data, result = _run_case(_flag_values(args), record=bool(args.plot))
     if args.plot:
-        from capsule.figures import save_figure, time_history_figure
+        from capsule.commands.map import write_figure
+        from capsule.figures import time_history_figure
 
-        save_figure(time_history_figure([result]), args.plot)
+        write_figure(time_history_figure([result]), plot)
         print(f"capsule simulate: wrote {args.plot}", file=sys.stderr)
     if args.json:
         print(to_json(data))
