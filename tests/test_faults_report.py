@@ -8,10 +8,7 @@ import matplotlib.pyplot as plt
 import pytest
 
 from capsule.cli import main
-import reports.build as build_module
-from reports.build import build_report
-
-FILES_MARKER = getattr(build_module, "FILES_MARKER", ".capsule-report")
+from reports.build import FILES_MARKER, build_report
 from reports.sections import BuildContext, Section
 
 CALLS: list[str] = []
