@@ -23,6 +23,7 @@ stating the parameters; save with ``capsule.figures.save_figure`` (deterministic
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -94,7 +95,23 @@ def limit_values(mu: Any, beta: Any, omega: Any) -> dict[str, np.ndarray]:
 
 
 def select_plane(ds, plane: tuple[str, str], at: dict[str, float] | None = None):
-    """The 2-D slice of ``ds`` on ``plane`` (nearest grid values of the others to ``at``)."""
+    """The 2-D slice of ``ds`` on ``plane`` (nearest grid values of the others to ``at``).
+
+    A value given in ``at`` must be finite and inside the sweep's range of that axis
+    (``ValueError`` otherwise): the nearest grid value is taken between grid points, never
+    an edge standing in for a value beyond it.
+    """
+    for dim, value in (at or {}).items():
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"--at {dim}={value}: the value must be finite")
+        if dim in ds.dims:
+            low, high = float(ds[dim].min()), float(ds[dim].max())
+            if not low <= value <= high:
+                raise ValueError(
+                    f"--at {dim}={value:g} is outside the sweep's {dim} range "
+                    f"{low:g} <= {dim} <= {high:g}"
+                )
     at = {**BASIC_POINT, **(at or {})}
     selection = {}
     for dim in ds["Xp"].dims:
@@ -176,9 +193,19 @@ def plane_map(
     x = sliced[plane[0]].values
     y = sliced[plane[1]].values
     z = np.asarray(sliced[name].values, dtype=float)
+    fixed_text = ", ".join(f"{AXIS_LABELS.get(d, d)} = {v:g}" for d, v in fixed.items())
     if np.any(np.isfinite(z)):
         filled = ax.contourf(x, y, np.ma.masked_invalid(z), levels=levels, cmap="viridis")
         fig.colorbar(filled, ax=ax, label=VARIABLE_LABELS.get(name, name))
+    else:
+        # Lift-off or solver failure at every point: say so on the panel and to the caller
+        # (``fig.empty_panels``), so an empty panel is never mistaken for a drawn one.
+        ax.text(0.5, 0.5, "no finite values\n(lift-off or failure everywhere)",
+                transform=ax.transAxes, ha="center", va="center", fontsize=8)  # fmt: skip
+        where = ", ".join(f"{d} = {v:g}" for d, v in fixed.items())
+        empty = getattr(fig, "empty_panels", [])
+        empty.append(f"{name} on the ({plane[0]}, {plane[1]}) plane at {where}")
+        fig.empty_panels = empty  # type: ignore[attr-defined]
     if mark_unsteady and "steady" in sliced:
         unsteady = (~sliced["steady"].values.astype(bool)) & np.isfinite(sliced[variable].values)
         if use_steady:
@@ -198,7 +225,6 @@ def plane_map(
     ax.set_ylabel(AXIS_LABELS[plane[1]])
     ax.set_xlim(x.min(), x.max())
     ax.set_ylim(y.min(), y.max())
-    fixed_text = ", ".join(f"{AXIS_LABELS.get(d, d)} = {v:g}" for d, v in fixed.items())
     ax.set_title(f"{VARIABLE_LABELS.get(name, name)}; {fixed_text}", fontsize=9)
     caption = (
         f"{VARIABLE_LABELS.get(name, name)} on the ({plane[0]}, {plane[1]}) plane at "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 from capsule.cli import CommandError, to_json
@@ -105,6 +106,12 @@ def _map(args: argparse.Namespace) -> int:
             fig = maps.plane_map(
                 ds, plane, args.variable, at=at, use_steady=args.steady, mark_unsteady=hatch
             )
+    for panel in getattr(fig, "empty_panels", []):
+        print(
+            f"capsule map: warning: {panel} has no finite value (lift-off or solver failure "
+            "at every point); the panel is empty",
+            file=sys.stderr,
+        )
     path = write_figure(fig, out)
     if args.json:
         print(to_json({"out": str(path), "caption": fig.caption}))

@@ -82,6 +82,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
     p.add_argument("--plot", metavar="FILE", help="save the time history X(tau), V(tau)")
     p.add_argument("--batch", metavar="FILE", help="JSON lines of parameter sets ('-' = stdin)")
+    from capsule.commands.sweep import accept_negative_values
+
+    accept_negative_values(p)
     p.set_defaults(handler=_simulate)
 
 
@@ -172,12 +175,28 @@ def _batch(args: argparse.Namespace) -> int:
     from capsule.cli import CommandError, to_json
 
     if args.batch == "-":
-        lines = sys.stdin.read().splitlines()
+        data = sys.stdin.buffer.read()
+        where = "--batch - (standard input)"
     else:
         path = Path(args.batch)
-        if not path.is_file():
-            raise CommandError(f"batch file not found: {args.batch}")
-        lines = path.read_text().splitlines()
+        where = f"--batch {args.batch}"
+        if path.is_dir():
+            raise CommandError(f"{where} is a directory; expected a file of JSON lines")
+        if not path.exists():
+            raise CommandError(f"{where}: no such file")
+        data = path.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise CommandError(
+            f"{where} is not UTF-8 text (byte {error.start} is {data[error.start]:#04x}); "
+            "expected one JSON object per line"
+        ) from None
+    if "\x00" in text:
+        raise CommandError(f"{where} is not a text file (it holds NUL bytes)")
+    lines = text.splitlines()
+    if not lines:
+        raise CommandError(f"{where} is empty; expected one JSON object per line")
     defaults = _flag_values(args)
     failed = 0
     total = len(lines)
