@@ -13,6 +13,26 @@ from typing import Any
 
 STANDARD_GRAVITY = 9.81  # m/s^2
 STRIBECK_DEFAULT_DELTA = 2.0  # the paper's Stribeck decay for its maps and runs (Sec. 4)
+PERIOD_LIMIT = 10_000
+"""Rotor periods one simulation (or one sweep point) integrates unless the caller raises
+it (``max_periods=``, ``--max-periods``): the paper measures period k = 5, and the steady
+state of the basic dataset settles within tens of periods."""
+
+
+def count_text(value: int) -> str:
+    """An integer for a message: its digits, or how many digits it has when very long."""
+    text = str(value)
+    return text if len(text) <= 20 else f"an integer of {len(text.lstrip('-'))} digits"
+
+
+def check_periods(k: int, periods: int, max_periods: int) -> None:
+    """Refuse ``periods`` (integrated for measured period ``k``) above ``max_periods``."""
+    if periods > max_periods:
+        raise ParameterError(
+            f"k = {count_text(k)} needs {count_text(periods)} periods, more than the limit "
+            f"max_periods = {max_periods} (--max-periods {max_periods}); raise it explicitly "
+            "to integrate longer"
+        )
 
 
 class FrictionLaw(StrEnum):
@@ -27,8 +47,15 @@ class ParameterError(ValueError):
 
 
 def _require_finite(name: str, value: float) -> float:
+    # bool is an int subclass: True would silently become 1.0.
+    if isinstance(value, bool):
+        raise ParameterError(f"{name} must be a real number, got {value!r}")
     try:
         value = float(value)
+    except OverflowError:
+        digits = len(str(abs(value))) if isinstance(value, int) else None
+        what = f"an integer of {digits} digits" if digits else repr(value)
+        raise ParameterError(f"{name} must be finite, got {what}") from None
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be a real number, got {value!r}") from None
     if not math.isfinite(value):
@@ -180,10 +207,10 @@ class Parameters:
         particle = check_range("particle_mass_kg", particle_mass_kg, low=0.0, low_inclusive=False)
         r = check_range("r_m", r_m, low=0.0, low_inclusive=False)
         g = check_range("g", g, low=0.0, low_inclusive=False)
-        speed = omega_rad_s if omega_rad_s is not None else rpm * 2.0 * math.pi / 60.0
-        speed = check_range(
-            "omega_rad_s" if rpm is None else "rpm", speed, low=0.0, low_inclusive=False
-        )
+        if rpm is None:
+            speed = check_range("omega_rad_s", omega_rad_s, low=0.0, low_inclusive=False)
+        else:  # checked in the unit given, so the message shows the user's number
+            speed = check_range("rpm", rpm, low=0.0, low_inclusive=False) * 2.0 * math.pi / 60.0
         omega0 = math.sqrt(g / r)
         return cls(
             mu=mu,

@@ -5,7 +5,12 @@ A sweep evaluates the compiled kernels (``capsule.kernels``) on the Cartesian gr
 consecutive grid points (C order over the dimensions). Each finished chunk is written
 at once to ``OUT.parts/chunk-NNNNNN.npz`` (atomically: written aside, then renamed),
 next to a ``manifest.json`` describing the sweep; an interrupted sweep resumes from the
-chunks on disk, recomputing none and losing none. The finished sweep is assembled into
+chunks on disk, recomputing none and losing none. Each chunk records the code that
+computed it (package version, derivation hash, git commit); on resume a chunk of any
+other code version is named on stderr, discarded and recomputed, so one file never mixes
+results of two versions. Each chunk also records its index, the grid's hash and a
+checksum of its numbers: a truncated, damaged or misplaced chunk is named, discarded and
+recomputed, never used. The finished sweep is assembled into
 an ``xarray.Dataset`` with dimensions ``(mu, beta, omega[, delta][, alpha0])`` and saved
 as NetCDF (h5netcdf engine) with its provenance; the parts folder is then removed.
 
@@ -17,6 +22,9 @@ identical to the local run.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import json
 import math
 import os
@@ -30,7 +38,14 @@ from typing import Any
 import numpy as np
 
 from capsule.kernels import OUTPUT_FIELDS, KernelOptions, compute_points
-from capsule.parameters import FrictionLaw, ParameterError, check_range
+from capsule.outputs import atomic_output, check_output_path
+from capsule.parameters import (
+    PERIOD_LIMIT,
+    FrictionLaw,
+    ParameterError,
+    check_periods,
+    check_range,
+)
 from capsule.results import REGIME_CODES
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
@@ -49,17 +64,32 @@ _AXIS_LIMITS = {
 }
 _DECIMALS = 12  # grid values are rounded so that 0.1 + 2 * 0.05 prints as 0.2
 DEFAULT_CHUNK_SIZE = 4096
+POINT_LIMIT = 2_000_000
+"""Grid points a sweep computes unless raised (``max_points=``, ``--max-points``): about
+16 times the paper's Table 2 cube, a few hundred MiB of results while assembling."""
+BYTES_PER_POINT = 160  # results, their chunk copies and the assembled Dataset, per point
 PARTS_SUFFIX = ".parts"
 MANIFEST = "manifest.json"
 MANIFEST_VERSION = 1
 
 
-def parse_axis(name: str, spec: str | float | Sequence[float]) -> np.ndarray:
+def _too_many_points(what: str, count: float, max_points: int) -> ParameterError:
+    memory = count * BYTES_PER_POINT / 2**30
+    return ParameterError(
+        f"{what} has {count:.4g} grid points (about {memory:.3g} GiB), more than the limit "
+        f"--max-points {max_points}; raise --max-points explicitly, or use coarser steps"
+    )
+
+
+def parse_axis(
+    name: str, spec: str | float | Sequence[float], max_points: int = POINT_LIMIT
+) -> np.ndarray:
     """Values of one grid axis from ``"A:B:STEP"`` (inclusive), ``"A"``, a number or a list.
 
     Raises ``ParameterError`` naming the axis when the range is malformed (not three
-    numbers, ``STEP <= 0``, ``B < A``, ``(B - A) / STEP`` not a whole number) or leaves
-    the axis's allowed range.
+    numbers, ``STEP <= 0``, ``B < A``, ``(B - A) / STEP`` not a whole number), leaves
+    the axis's allowed range or has more than ``max_points`` values (checked before the
+    values are made).
     """
     if name not in _AXIS_LIMITS:
         raise ParameterError(f"unknown sweep axis {name!r}; axes are {', '.join(GRID_DIMS)}")
@@ -87,6 +117,8 @@ def parse_axis(name: str, spec: str | float | Sequence[float]) -> np.ndarray:
                 raise ParameterError(
                     f"{name}: (B - A) / STEP must be a whole number in {spec!r}, got {count:.6g}"
                 )
+            if count + 1 > max_points:
+                raise _too_many_points(f"{name}: {spec!r}", count + 1, max_points)
             values = start + step * np.arange(round(count) + 1)
         else:
             raise ParameterError(f"{name}: expected A:B:STEP or a single number, got {spec!r}")
@@ -102,6 +134,11 @@ def parse_axis(name: str, spec: str | float | Sequence[float]) -> np.ndarray:
     return values
 
 
+def _hash(description: dict[str, Any]) -> str:
+    text = json.dumps(description, sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 @dataclass(frozen=True)
 class SweepSpec:
     """A grid and how to compute it.
@@ -113,6 +150,8 @@ class SweepSpec:
         delta: Stribeck decay when not swept (0 for Coulomb).
         alpha0: initial rotor angle when not swept.
         chunk_size: grid points per chunk (the unit of resume and distribution).
+        max_points: refuse grids of more points (``POINT_LIMIT`` by default).
+        max_periods: refuse ``options.k + 1`` above it (``PERIOD_LIMIT`` by default).
     """
 
     axes: dict[str, np.ndarray]
@@ -120,12 +159,20 @@ class SweepSpec:
     delta: float = 0.0
     alpha0: float = 0.0
     chunk_size: int = DEFAULT_CHUNK_SIZE
+    max_points: int = POINT_LIMIT
+    max_periods: int = PERIOD_LIMIT
 
     def __post_init__(self) -> None:
         missing = [n for n in ("mu", "beta", "omega") if n not in self.axes]
         if missing:
             raise ParameterError(f"sweep needs the axes {', '.join(missing)}")
-        axes = {n: parse_axis(n, self.axes[n]) for n in GRID_DIMS if n in self.axes}
+        axes = {
+            n: parse_axis(n, self.axes[n], self.max_points) for n in GRID_DIMS if n in self.axes
+        }
+        count = math.prod(values.size for values in axes.values())
+        if count > self.max_points:
+            raise _too_many_points("the grid", count, self.max_points)
+        check_periods(self.options.k, self.options.k + 1, self.max_periods)
         extra = set(self.axes) - set(GRID_DIMS)
         if extra:
             raise ParameterError(f"unknown sweep axis {sorted(extra)[0]!r}")
@@ -149,11 +196,29 @@ class SweepSpec:
 
     @property
     def n_points(self) -> int:
-        return int(np.prod(self.shape))
+        return math.prod(self.shape)
 
     @property
     def n_chunks(self) -> int:
         return -(-self.n_points // self.chunk_size)
+
+    @property
+    def grid_hash(self) -> str:
+        """SHA-256 (hex, 16 digits) of the grid and settings: what a sweep file holds.
+
+        Independent of the chunk size (which does not change the file's numbers).
+        """
+        chunking = ("manifest_version", "chunk_size", "n_chunks")
+        return _hash({k: v for k, v in self.describe().items() if k not in chunking})
+
+    @property
+    def parts_hash(self) -> str:
+        """SHA-256 (hex, 16 digits) of ``describe()``: which sweep a chunk belongs to."""
+        return _hash(self.describe())
+
+    def chunk_length(self, index: int) -> int:
+        """Number of grid points in chunk ``index``."""
+        return max(0, min(self.chunk_size, self.n_points - index * self.chunk_size))
 
     def chunk_points(self, index: int) -> dict[str, np.ndarray]:
         """Parameter values of the points of chunk ``index`` (flat C order over ``dims``)."""
@@ -194,6 +259,8 @@ def grid_from_strings(
     alpha0: str | float | None = None,
     options: KernelOptions | None = None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
+    max_points: int = POINT_LIMIT,
+    max_periods: int = PERIOD_LIMIT,
 ) -> SweepSpec:
     """A ``SweepSpec`` from command-line style ranges; ``delta``/``alpha0`` are swept when
     they give more than one value, otherwise they are attributes."""
@@ -203,7 +270,7 @@ def grid_from_strings(
     for name, spec in (("delta", delta), ("alpha0", alpha0)):
         if spec is None:
             continue
-        values = parse_axis(name, spec)
+        values = parse_axis(name, spec, max_points)
         if values.size > 1:
             axes[name] = values
         else:
@@ -214,6 +281,8 @@ def grid_from_strings(
         delta=scalars["delta"],
         alpha0=scalars["alpha0"],
         chunk_size=chunk_size,
+        max_points=max_points,
+        max_periods=max_periods,
     )
 
 
@@ -250,41 +319,226 @@ def _write_atomic(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-def _open_parts(spec: SweepSpec, folder: Path) -> None:
-    """Create the parts folder with its manifest, or check an existing one matches."""
+def _open_parts(spec: SweepSpec, folder: Path, *, overwrite: bool = False) -> None:
+    """Create the parts folder with its manifest, or check an existing one matches.
+
+    With ``overwrite``, the chunks and manifest of another sweep are removed first (only
+    those files: anything else in the folder is left alone).
+    """
     description = spec.describe()
     manifest = folder / MANIFEST
     if manifest.exists():
-        existing = json.loads(manifest.read_text())
+        try:
+            existing = json.loads(manifest.read_text())
+        except (OSError, UnicodeDecodeError, ValueError) as error:
+            existing = None
+            problem = f"{manifest} is not a readable sweep manifest ({error})"
+        else:
+            problem = f"{folder} holds chunks of a different sweep"
         if existing != json.loads(json.dumps(description)):
-            raise ParameterError(
-                f"{folder} holds chunks of a different sweep; remove it or choose another --out"
-            )
-        return
+            if not overwrite:
+                raise ParameterError(
+                    f"{problem}; pass --overwrite to start this sweep afresh, "
+                    "or choose another --out"
+                )
+            _clear_parts(folder)
+        else:
+            return
     folder.mkdir(parents=True, exist_ok=True)
     text = json.dumps(description, indent=1, sort_keys=True).encode()
     _write_atomic(manifest, lambda h: h.write(text))
 
 
-def _load_chunk(folder: Path, index: int) -> dict[str, np.ndarray] | None:
+def _clear_parts(folder: Path) -> None:
+    for path in [folder / MANIFEST, *folder.glob("chunk-*.npz"), *folder.glob("*.tmp")]:
+        path.unlink(missing_ok=True)
+
+
+LOCK_SUFFIX = ".lock"
+
+
+@contextlib.contextmanager
+def output_lock(out: str | os.PathLike) -> Iterator[Path]:
+    """Hold ``OUT.lock`` (an exclusive ``flock``) while a sweep writes ``out``.
+
+    A second sweep on the same output raises ``ParameterError`` at once. The operating
+    system releases the lock when its process ends, even when killed, so a stale lock file
+    never blocks a later sweep.
+    """
+    path = Path(str(out) + LOCK_SUFFIX)
+    while True:
+        handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(handle, 64).decode(errors="replace").strip() or "unknown"
+            os.close(handle)
+            raise ParameterError(
+                f"--out {out}: another capsule sweep (process {holder}) is writing it "
+                f"(lock file {path}); wait for it to finish or choose another --out"
+            ) from None
+        # The previous holder may have removed the file between our open and flock.
+        try:
+            current = os.path.samestat(os.fstat(handle), os.stat(path))
+        except FileNotFoundError:
+            current = False
+        if current:
+            break
+        os.close(handle)
+    try:
+        os.ftruncate(handle, 0)
+        os.write(handle, f"{os.getpid()}\n".encode())
+        yield path
+    finally:
+        path.unlink(missing_ok=True)
+        os.close(handle)
+
+
+def _recorded_sweep(path: Path) -> tuple[bool, str | None]:
+    """Whether ``path`` is a capsule sweep file, and the ``grid_hash`` it records."""
+    try:
+        import xarray as xr
+
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            title = str(ds.attrs.get("title", ""))
+            recorded = ds.attrs.get("grid_hash")
+    except Exception:  # not NetCDF, not readable: not a sweep file
+        return False, None
+    return title.startswith(SWEEP_TITLE_PREFIX), None if recorded is None else str(recorded)
+
+
+def _check_existing_output(spec: SweepSpec, out: Path, overwrite: bool) -> None:
+    """Refuse to replace a file that is not this grid's sweep, unless ``overwrite``."""
+    if overwrite or not out.exists():
+        return
+    is_sweep, recorded = _recorded_sweep(out)
+    if recorded == spec.grid_hash:
+        return  # the same sweep: computing it again replaces it with the same grid
+    what = "holds a sweep of another grid or other settings" if is_sweep else "is not a sweep file"
+    raise ParameterError(
+        f"--out {out} exists and {what}; pass --overwrite to replace it, or choose another --out"
+    )
+
+
+def code_stamp() -> dict[str, str]:
+    """What computed a chunk: package version, derivation hash and git commit.
+
+    Evaluated where the chunk is computed (a Dask worker may run other code than the
+    client), and compared on resume: chunks of another code version are recomputed.
+    """
+    from capsule import __version__
+    from capsule.provenance import derivation_hash, git_commit
+
+    return {
+        "version": str(__version__),
+        "derivation_hash": derivation_hash(),
+        "commit": git_commit(),
+    }
+
+
+def _describe_stamp(stamp: dict[str, str]) -> str:
+    return (
+        f"capsule {stamp.get('version', '?')}, derivation {stamp.get('derivation_hash', '?')}, "
+        f"commit {stamp.get('commit', '?')[:12]}"
+    )
+
+
+_STAMP_PREFIX = "code_"
+_IDENTITY_PREFIX = "chunk_"
+
+
+def _checksum(result: dict[str, np.ndarray]) -> str:
+    """SHA-256 of a chunk's output arrays (names, dtypes, shapes and bytes)."""
+    digest = hashlib.sha256()
+    for name in sorted(result):
+        values = np.ascontiguousarray(result[name])
+        digest.update(f"{name}:{values.dtype.str}:{values.shape};".encode())
+        digest.update(values.tobytes())
+    return digest.hexdigest()
+
+
+def _read_chunk(
+    spec: SweepSpec, folder: Path, index: int, current: dict[str, str]
+) -> tuple[dict[str, np.ndarray] | None, str | None]:
+    """``(data, None)`` for a chunk that can be used, ``(None, why)`` for a bad one,
+    ``(None, None)`` when it is not on disk. ``data`` holds the output fields only;
+    ``current`` is this process's ``code_stamp()``."""
     path = _chunk_path(folder, index)
     if not path.exists():
-        return None
+        return None, None
     try:
-        with np.load(path, allow_pickle=False) as data:
-            return {name: data[name] for name in data.files}
-    except (OSError, ValueError, KeyError):
-        return None  # a damaged chunk is recomputed
+        with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as archive:
+            contents = {name: archive[name] for name in archive.files}
+    except Exception as error:  # zip, zlib, EOF, format errors: a truncated or foreign file
+        return None, f"unreadable ({type(error).__name__}: {error})"
+    identity = {
+        key[len(_IDENTITY_PREFIX) :]: str(contents.pop(key))
+        for key in list(contents)
+        if key.startswith(_IDENTITY_PREFIX)
+    }
+    stamp = {
+        key[len(_STAMP_PREFIX) :]: str(contents.pop(key))
+        for key in list(contents)
+        if key.startswith(_STAMP_PREFIX)
+    }
+    if set(identity) != {"index", "grid_hash", "checksum"}:
+        return None, "it does not record its index, grid and checksum"
+    if identity["index"] != str(index):
+        return None, f"it holds chunk {identity['index']}, not chunk {index} (misplaced)"
+    if identity["grid_hash"] != spec.grid_hash:
+        return None, "it belongs to another grid or other sweep settings"
+    if identity["checksum"] != _checksum(contents):
+        return None, "its contents do not match its checksum (damaged)"
+    expected = spec.chunk_length(index)
+    if "Xp" not in contents or any(v.shape != (expected,) for v in contents.values()):
+        return None, f"it does not hold the {expected} points of chunk {index}"
+    if stamp != current:
+        made_by = _describe_stamp(stamp) if stamp else "a version that did not record it"
+        return None, f"computed by {made_by}, not by {_describe_stamp(current)}"
+    return contents, None
 
 
-def _save_chunk(folder: Path, index: int, result: dict[str, np.ndarray]) -> None:
-    _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **result))
+def _save_chunk(
+    spec: SweepSpec,
+    folder: Path,
+    index: int,
+    result: dict[str, np.ndarray],
+    stamp: dict[str, str],
+) -> None:
+    record = dict(result)
+    identity = {"index": str(index), "grid_hash": spec.grid_hash, "checksum": _checksum(result)}
+    record.update({_IDENTITY_PREFIX + key: np.array(value) for key, value in identity.items()})
+    record.update({_STAMP_PREFIX + key: np.array(value) for key, value in stamp.items()})
+    _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **record))
+
+
+def _usable_chunks(spec: SweepSpec, folder: Path, *, discard: bool) -> list[int]:
+    """Indices of the chunks on disk that belong to this sweep and this code.
+
+    With ``discard``, every other chunk file is named on stderr and removed (it is then
+    recomputed).
+    """
+    usable = []
+    current = code_stamp()
+    for index in range(spec.n_chunks):
+        data, problem = _read_chunk(spec, folder, index, current)
+        if data is not None:
+            usable.append(index)
+        elif problem is not None and discard:
+            path = _chunk_path(folder, index)
+            print(
+                f"capsule sweep: discarding {path}: {problem}; it is recomputed",
+                file=sys.stderr,
+                flush=True,
+            )
+            path.unlink(missing_ok=True)
+    return usable
 
 
 def finished_chunks(spec: SweepSpec, out: str | os.PathLike) -> list[int]:
-    """Indices of chunks already on disk for this sweep."""
+    """Indices of chunks already on disk for this sweep, computed by this code."""
     folder = parts_folder(out)
-    return [i for i in range(spec.n_chunks) if _chunk_path(folder, i).exists()]
+    return _usable_chunks(spec, folder, discard=False) if folder.exists() else []
 
 
 # --- running ------------------------------------------------------------------------
@@ -309,9 +563,14 @@ def _progress(total: int, initial: int, enabled: bool | None):
     )
 
 
-def _local_results(spec: SweepSpec, todo: Iterable[int]) -> Iterator[tuple[int, dict]]:
+def stamped_chunk(spec: SweepSpec, index: int) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """``compute_chunk`` and the ``code_stamp`` of the process that computed it."""
+    return compute_chunk(spec, index), code_stamp()
+
+
+def _local_results(spec: SweepSpec, todo: Iterable[int]) -> Iterator[tuple[int, tuple]]:
     for index in todo:
-        yield index, compute_chunk(spec, index)
+        yield index, stamped_chunk(spec, index)
 
 
 def _dask_results(
@@ -353,6 +612,7 @@ def run_sweep(
     progress: bool | None = None,
     keep_parts: bool = False,
     client: Any = None,
+    overwrite: bool = False,
 ):
     """Compute (or resume) the sweep, write ``out`` (NetCDF) and return the Dataset.
 
@@ -365,12 +625,32 @@ def run_sweep(
         progress: progress bar on stderr (default: only when stderr is a terminal).
         keep_parts: keep the parts folder after assembling the file.
         client: an existing ``distributed.Client`` to submit to (tests, notebooks).
+        overwrite: replace an existing ``out`` (and parts folder) of another grid; without
+            it, ``ParameterError`` (the same grid is always recomputed in place).
+
+    Raises ``ParameterError`` before computing anything when another sweep holds the
+    output's lock, or ``out`` exists and is not this grid's sweep file (unless
+    ``overwrite``).
     """
     out = check_output_path(out)
+    with output_lock(out):
+        _check_existing_output(spec, out, overwrite)
+        return _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite)
+
+
+def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite):
     folder = parts_folder(out)
-    _open_parts(spec, folder)
-    todo = [i for i in range(spec.n_chunks) if _load_chunk(folder, i) is None]
-    done_points = spec.n_points - sum(len(spec.chunk_points(i)["mu"]) for i in todo)
+    _open_parts(spec, folder, overwrite=overwrite)
+    if progress is not False:
+        from capsule.progress import step
+
+        step(
+            f"sweep: {spec.n_points} points in {spec.n_chunks} chunks, {spec.options.k + 1} "
+            f"periods each, about {spec.n_points * BYTES_PER_POINT / 2**20:.3g} MiB of results"
+        )
+    done = set(_usable_chunks(spec, folder, discard=True))
+    todo = [i for i in range(spec.n_chunks) if i not in done]
+    done_points = spec.n_points - sum(spec.chunk_length(i) for i in todo)
     bar = _progress(spec.n_points, done_points, progress)
     try:
         if client is not None:
@@ -379,8 +659,8 @@ def run_sweep(
             results = _dask_results(spec, todo, scheduler, workers)
         else:
             results = _local_results(spec, todo)
-        for index, result in results:
-            _save_chunk(folder, index, result)
+        for index, (result, stamp) in results:
+            _save_chunk(spec, folder, index, result, stamp)
             bar.update(result["Xp"].size)
     finally:
         bar.close()
@@ -406,10 +686,10 @@ def sweep_dataset(spec: SweepSpec):
     return _dataset(spec, merged, xr)
 
 
-def _client_results(client, spec: SweepSpec, todo: list[int]) -> Iterator[tuple[int, dict]]:
+def _client_results(client, spec: SweepSpec, todo: list[int]) -> Iterator[tuple[int, tuple]]:
     from distributed import as_completed
 
-    futures = [client.submit(compute_chunk, spec, i, key=f"capsule-chunk-{i}") for i in todo]
+    futures = [client.submit(stamped_chunk, spec, i, key=f"capsule-chunk-{i}") for i in todo]
     index_of = {f.key: i for f, i in zip(futures, todo, strict=True)}
     for future in as_completed(futures):
         yield index_of[future.key], future.result()
@@ -462,10 +742,12 @@ def assemble(spec: SweepSpec, folder: Path):
     import xarray as xr
 
     parts: list[dict[str, np.ndarray]] = []
+    current = code_stamp()
     for index in range(spec.n_chunks):
-        chunk = _load_chunk(folder, index)
+        chunk, problem = _read_chunk(spec, folder, index, current)
         if chunk is None:
-            raise ParameterError(f"chunk {index} of {folder} is missing; run the sweep again")
+            why = problem or "missing"
+            raise ParameterError(f"chunk {index} of {folder} is {why}; run the sweep again")
         parts.append(chunk)
     merged = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     return _dataset(spec, merged, xr)
@@ -514,6 +796,7 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
         "x0": o.x0,
         "v0": o.v0,
         "steady_values": int(o.steady_values),
+        "grid_hash": spec.grid_hash,
         # The keys of capsule.provenance.provenance() (NetCDF has no bool/None: "dirty" is
         # "true", "false" or "unknown"), plus the older names examples/ and tests read.
         "package": str(info["package"]),
@@ -533,12 +816,10 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
 
 def write_netcdf(dataset, out: str | os.PathLike) -> Path:
     """Save as NetCDF4 (h5netcdf engine), written aside then renamed into place."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
+    out = check_output_path(out)
     encoding = {name: {"zlib": True, "complevel": 4} for name in dataset.data_vars}
-    dataset.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
-    os.replace(tmp, out)
+    with atomic_output(out) as temporary:
+        dataset.to_netcdf(temporary, engine="h5netcdf", encoding=encoding)
     return out
 
 
@@ -566,29 +847,10 @@ def open_sweep(path: str | os.PathLike):
     return dataset
 
 
-def check_output_path(out: str | os.PathLike) -> Path:
-    """Refuse an ``--out`` that cannot be written, before any computing.
-
-    Raises ValueError if ``out`` is a directory, its parent is a file, or the
-    parent exists but is not writable.
-    """
-    out = Path(out)
-    if out.is_dir():
-        raise ValueError(f"--out {out} is a directory; give a file name such as {out / 'sweep.nc'}")
-    parent = out.parent
-    for ancestor in (parent, *parent.parents):
-        if ancestor.exists():
-            if not ancestor.is_dir():
-                raise ValueError(f"--out {out}: {ancestor} is not a directory")
-            if not os.access(ancestor, os.W_OK):
-                raise ValueError(f"--out {out}: {ancestor} is not writable")
-            break
-    return out
-
-
 __all__ = [
     "DEFAULT_CHUNK_SIZE",
     "GRID_DIMS",
+    "POINT_LIMIT",
     "TABLE2_GRID",
     "SweepSpec",
     "assemble",
@@ -597,6 +859,7 @@ __all__ = [
     "finished_chunks",
     "grid_from_strings",
     "open_sweep",
+    "output_lock",
     "parse_axis",
     "parts_folder",
     "run_sweep",

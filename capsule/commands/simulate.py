@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from capsule.parameters import STRIBECK_DEFAULT_DELTA
+from capsule.parameters import PERIOD_LIMIT, STRIBECK_DEFAULT_DELTA
 
 BATCH_KEYS = (
     "mu",
@@ -64,6 +64,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--eta", type=float, default=1e4, help="smoothing steepness (default 1e4)")
     p.add_argument("--k", type=int, default=5, help="measured period index (Eq. 16, default 5)")
     p.add_argument("--periods", type=int, default=None, help="periods integrated (default k+1)")
+    p.add_argument(
+        "--max-periods",
+        type=int,
+        default=PERIOD_LIMIT,
+        help=f"refuse to integrate more periods (default {PERIOD_LIMIT}); raise it explicitly "
+        "for longer runs",
+    )
     p.add_argument("--alpha0", type=float, default=0.0, help="initial rotor angle [rad]")
     p.add_argument("--v0", type=float, default=0.0, help="initial velocity V(0)")
     p.add_argument("--x0", type=float, default=0.0, help="initial position X(0)")
@@ -75,6 +82,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
     p.add_argument("--plot", metavar="FILE", help="save the time history X(tau), V(tau)")
     p.add_argument("--batch", metavar="FILE", help="JSON lines of parameter sets ('-' = stdin)")
+    from capsule.commands.sweep import accept_negative_values
+
+    accept_negative_values(p)
     p.set_defaults(handler=_simulate)
 
 
@@ -112,6 +122,7 @@ def _case_from(values: dict[str, Any]):
         "k": values["k"],
         "periods": values.get("periods"),
         "steady_state": steady,
+        "max_periods": values.get("max_periods", PERIOD_LIMIT),
     }
     return params, kwargs
 
@@ -128,7 +139,9 @@ def _run_case(values: dict[str, Any], record: bool = False) -> tuple[dict[str, A
 
 
 def _flag_values(args: argparse.Namespace) -> dict[str, Any]:
-    return {key: getattr(args, key) for key in BATCH_KEYS}
+    values = {key: getattr(args, key) for key in BATCH_KEYS}
+    values["max_periods"] = args.max_periods  # a command-line limit, not a batch key
+    return values
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -138,11 +151,16 @@ def _simulate(args: argparse.Namespace) -> int:
         if args.plot:
             raise CommandError("--plot cannot be combined with --batch")
         return _batch(args)
+    if args.plot:
+        from capsule.commands.map import check_figure_path
+
+        plot = check_figure_path(args.plot, "--plot")  # before the run, not after it
     data, result = _run_case(_flag_values(args), record=bool(args.plot))
     if args.plot:
-        from capsule.figures import save_figure, time_history_figure
+        from capsule.commands.map import write_figure
+        from capsule.figures import time_history_figure
 
-        save_figure(time_history_figure([result]), args.plot)
+        write_figure(time_history_figure([result]), plot)
         print(f"capsule simulate: wrote {args.plot}", file=sys.stderr)
     if args.json:
         print(to_json(data))
@@ -157,12 +175,28 @@ def _batch(args: argparse.Namespace) -> int:
     from capsule.cli import CommandError, to_json
 
     if args.batch == "-":
-        lines = sys.stdin.read().splitlines()
+        data = sys.stdin.buffer.read()
+        where = "--batch - (standard input)"
     else:
         path = Path(args.batch)
-        if not path.is_file():
-            raise CommandError(f"batch file not found: {args.batch}")
-        lines = path.read_text().splitlines()
+        where = f"--batch {args.batch}"
+        if path.is_dir():
+            raise CommandError(f"{where} is a directory; expected a file of JSON lines")
+        if not path.exists():
+            raise CommandError(f"{where}: no such file")
+        data = path.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise CommandError(
+            f"{where} is not UTF-8 text (byte {error.start} is {data[error.start]:#04x}); "
+            "expected one JSON object per line"
+        ) from None
+    if "\x00" in text:
+        raise CommandError(f"{where} is not a text file (it holds NUL bytes)")
+    lines = text.splitlines()
+    if not lines:
+        raise CommandError(f"{where} is empty; expected one JSON object per line")
     defaults = _flag_values(args)
     failed = 0
     total = len(lines)
@@ -174,13 +208,20 @@ def _batch(args: argparse.Namespace) -> int:
                 failed += 1
         except (ValueError, TypeError, KeyError) as error:
             failed += 1
-            data = {"error": f"line {number}: {error}", "status": -1, "Xp": None, "Vp": None}
+            data = _error_record(number, str(error))
+        except Exception as error:  # any other fault in one line must not stop the others
+            failed += 1
+            data = _error_record(number, f"{type(error).__name__}: {error}")
         print(to_json({"line": number, **data}), flush=True)
         print(
             f"capsule simulate: {number}/{total} done" + (f" ({failed} failed)" if failed else ""),
             file=sys.stderr,
         )
     return 1 if failed else 0
+
+
+def _error_record(number: int, message: str) -> dict[str, Any]:
+    return {"error": f"line {number}: {message}", "status": -1, "Xp": None, "Vp": None}
 
 
 def _parse_line(line: str, number: int, defaults: dict[str, Any]) -> dict[str, Any]:

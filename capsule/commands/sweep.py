@@ -3,14 +3,26 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 
 from capsule.cli import CommandError, to_json
 
+# argparse reads "-0.2:0.5:0.1", "-inf" or "-1e-3" after an option as another option
+# ("expected one argument"): values like these are values, checked by the range checks.
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def accept_negative_values(parser: argparse.ArgumentParser) -> None:
+    """Let option values of ``parser`` start with '-' (numbers, ranges, -inf)."""
+    # No public argparse hook: its own negative-number test is this attribute (3.11-3.13).
+    parser._negative_number_matcher = _NEGATIVE_VALUE
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from capsule.sweep import DEFAULT_CHUNK_SIZE, TABLE2_GRID
+    from capsule.parameters import PERIOD_LIMIT
+    from capsule.sweep import BYTES_PER_POINT, DEFAULT_CHUNK_SIZE, POINT_LIMIT, TABLE2_GRID
 
     p = sub.add_parser(
         "sweep",
@@ -18,7 +30,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Compute Xp, Vp, regime, steady flag, min normal reaction and stick fraction on a "
             "grid (each axis A:B:STEP inclusive, or one value). Finished chunks are kept in "
-            "OUT.parts/ so an interrupted sweep resumes where it stopped."
+            "OUT.parts/ so an interrupted sweep resumes where it stopped. Each chunk records "
+            "the package version, derivation hash and git commit that computed it; on resume, "
+            "chunks computed by any other code version are named on stderr, discarded and "
+            "recomputed (never mixed into one file)."
         ),
     )
     p.add_argument(
@@ -53,7 +68,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--v0", type=float, default=0.0, help="initial velocity V(0), default 0")
     p.add_argument("--steady", action="store_true", help="also compute the steady periodic Xp, Vp")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="points per chunk")
-    p.add_argument("--out", required=True, help="output NetCDF file (FILE.nc)")
+    p.add_argument(
+        "--max-points",
+        type=int,
+        default=POINT_LIMIT,
+        help=f"refuse grids of more points (default {POINT_LIMIT}, about "
+        f"{POINT_LIMIT * BYTES_PER_POINT / 2**20:.0f} MiB); raise it to allow a larger grid",
+    )
+    p.add_argument(
+        "--max-periods",
+        type=int,
+        default=PERIOD_LIMIT,
+        help=f"refuse k + 1 above it (default {PERIOD_LIMIT}); raise it to allow a larger --k",
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        help="output NetCDF file (FILE.nc); an existing file of the same grid is recomputed "
+        "and replaced, any other file is kept unless --overwrite. OUT.lock marks a running "
+        "sweep: a second sweep on the same OUT exits with status 2",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing OUT (and OUT.parts/) that holds another grid or another file",
+    )
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers", type=int, help="run on a local Dask cluster of N worker processes (127.0.0.1)"
@@ -69,6 +108,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--keep-parts", action="store_true", help="keep OUT.parts/ after writing OUT")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
+    accept_negative_values(p)
     p.set_defaults(handler=_sweep)
 
 
@@ -76,8 +116,9 @@ def _sweep(args: argparse.Namespace) -> int:
     import numpy as np
 
     from capsule.kernels import KernelOptions
+    from capsule.outputs import check_output_path
     from capsule.results import Regime
-    from capsule.sweep import check_output_path, finished_chunks, grid_from_strings, run_sweep
+    from capsule.sweep import finished_chunks, grid_from_strings, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers must be >= 1")
@@ -101,7 +142,10 @@ def _sweep(args: argparse.Namespace) -> int:
         alpha0=args.alpha0,
         options=options,
         chunk_size=args.chunk_size,
+        max_points=args.max_points,
+        max_periods=args.max_periods,
     )
+
     resumed = len(finished_chunks(spec, args.out))
     start = time.perf_counter()
     dataset = run_sweep(
@@ -111,6 +155,7 @@ def _sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=args.progress,
         keep_parts=args.keep_parts,
+        overwrite=args.overwrite,
     )
     elapsed = time.perf_counter() - start
     codes = dataset["regime"].values.ravel()
