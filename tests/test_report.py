@@ -244,3 +244,12 @@ def test_coulomb_and_stribeck_maps_share_one_colour_scale_per_panel(builds: tupl
         assert low <= values.min() and values.max() <= high, key
         # Round steps, no wider than needed: the top is within one step of the largest value.
         assert high - values.max() <= (high - low) / 6, key
+
+
+def test_fig12_caption_lists_the_fig10_cases_once(builds: tuple) -> None:
+    from capsule.paper_cases import FIGURE10_CASES
+
+    source = (builds[0].files_dir / "report.typ").read_text()
+    (caption,) = [line for line in source.splitlines() if "<fig-paper-fig12>" in line]
+    for case in FIGURE10_CASES:
+        assert caption.count(case.label) == 1, case.label

@@ -41,8 +41,6 @@ def _caption(number: str, fig: Any, solver: str = "smoothed") -> str:
         described = (
             markup.text(sentence) if sentence else "(no caption recorded by capsule.figures)"
         )
-        if number == "12":  # panel (b) reruns the Fig. 10 cases, not all at beta = 0.3
-            described += f" In (b) each case runs at its own values ({_fig10_runs()})."
     return f"*Paper Fig. {number}* regenerated. {described}"
 
 
