@@ -353,21 +353,78 @@ METHODS = "".join(
 
 
 def conclusions_markup(results: Mapping[str, Section]) -> str:
-    """Conclusions: the findings restated, then what the model leaves out."""
-    items = findings(results)
-    out = markup.paragraph(
-        "The model of Starosta and Fritzkowski is reproduced from first principles: the",
-        "derived equations agree with the paper's, and the paper's printed numbers follow",
-        "from its smoothed friction law once the characteristic speeds are used unrounded.",
-    )
-    if items:
-        out += "".join(f"- {item}\n" for item in items) + "\n"
+    """Conclusions: what the numbers of the sections mean, then the limits of the model."""
+    n = markup.number
+    points: list[str] = []
+    derivation = results.get("derivation")
+    table1 = results.get("table1")
+    if derivation and "checks" in derivation.numbers and table1 and "table1" in table1.numbers:
+        checks = derivation.numbers["checks"]
+        passed = sum(checks.values())
+        agree = "agree with" if passed == len(checks) else "differ in places from"
+        digits = table1.numbers.get("table1_digits_reproduced")
+        points.append(
+            f"*Reproduction.* The derived equations {agree} the paper's ({passed} of "
+            f"{_plural(len(checks), 'check')} pass). "
+            + (
+                "The paper's printed displacements and velocities follow from its smoothed "
+                "friction law, provided the rows labelled 1.59 and 1.94 are read as "
+                '$Omega_2$ and $Omega_"max"$ unrounded: the labels are rounded values of the '
+                "speeds actually run."
+                if digits
+                else "The paper's printed Table 1 is not reproduced to every digit "
+                "(#xref(<tab-table1>))."
+            )
+        )
+    beyond = results.get("beyond")
+    convergence = beyond.numbers.get("eta_convergence", {}).get("1.30", {}) if beyond else {}
+    gap = convergence.get("gap", {}).get("1e+04")
+    slope = convergence.get("loglog_slope")
+    exact_xp = convergence.get("exact_Xp")
+    if _finite(gap) and _finite(slope) and _finite(exact_xp) and slope < 0 and exact_xp > 0:
+        needed = 1e4 * (1e-4 / gap) ** (1 / slope)
+        points.append(
+            "*Smoothing matters where the box sticks.* At $Omega = 1.3$, where the box is at "
+            "rest for much of the period, the smoothed law with $eta = 10^4$ is off in "
+            f"$X_p$ by {n(100 * gap / exact_xp, 1)}~%, because the smoothed box creeps "
+            f"instead of sticking. The error falls only as $eta^({n(slope, 2)})$: an error "
+            f"of $10^(-4)$ would need $eta approx$ {markup.scientific(needed, 0)}, "
+            "where the smoothed equations are very stiff. The exact stick-slip solver has no "
+            "such parameter and is also the faster one."
+        )
+    maps = results.get("maps")
+    gain = maps.numbers.get("stribeck_gain", {}).get("Xp, no backward", {}) if maps else {}
+    if gain.get("points") and _finite(gain.get("median_ratio")) and _finite(gain.get("max_ratio")):
+        points.append(
+            "*Stribeck friction helps, more than its peak suggests.* With $delta = 2$ the "
+            "largest $X_p$ of the working region rises by "
+            f'{n(100 * (gain["max_ratio"] - 1), 0)}~%, the paper\'s "about 25%", but point '
+            f"by point the gain is larger: a median of {n(100 * (gain['median_ratio'] - 1), 0)}~% "
+            "over the points where the box moves forward only. The peaks, which a reader of "
+            "the paper's maps compares, rise least."
+        )
+    ocp = results.get("optimal_control")
+    summary = ocp.numbers.get("coulomb", {}).get("summary", {}) if ocp else {}
+    ratio = summary.get("gain_over_constant_speed")
+    if _finite(ratio) and summary.get("problem"):
+        problem = summary["problem"]
+        points.append(
+            "*A varying rotor speed walks much farther.* At the same mean speed "
+            f"({problem['mean_speed']:g}) and within $w <= {problem['w_max']:g}$, "
+            f"$|u| <= {problem['u_max']:g}$, the optimal rotor program moves the box "
+            f"{n(ratio, 2)} times as far per period as constant speed, without lift-off "
+            "(#xref(<sec-optimal_control>)). The rotor is a control input worth shaping, not "
+            "just a speed to choose."
+        )
+    out = "".join(f"+ {point}\n" for point in points) + "\n"
     out += markup.paragraph(
-        "Limits of validity. The box is rigid and moves along one axis without rotation;",
+        "*Limits of validity.* The box is rigid and moves along one axis without rotation;",
         "the floor is flat and friction is the same in both directions; the results hold",
         "only while the normal reaction is non-negative, and a lift-off is reported as such,",
         "not continued. The rotor programs assume a drive able to follow any acceleration",
-        "within its bound; a motor's torque, voltage and current limits are not modelled.",
+        "within its bound; a motor's torque, voltage and current limits, and the energy a",
+        "program costs, are not modelled here, nor is the stability of the periodic motions",
+        "beyond checking that the box settles into them from rest.",
     )
     return out
 

@@ -253,3 +253,8 @@ def test_fig12_caption_lists_the_fig10_cases_once(builds: tuple) -> None:
     (caption,) = [line for line in source.splitlines() if "<fig-paper-fig12>" in line]
     for case in FIGURE10_CASES:
         assert caption.count(case.label) == 1, case.label
+        # Panel (b) reruns the cases at their own beta, not all at the basic 0.3.
+        assert (
+            f"{case.label}: Ω \\= {case.parameters.omega:g}, β \\= {case.parameters.beta:g}"
+            in caption
+        )

@@ -271,5 +271,3 @@ def test_fig10_caption_gives_each_case_its_own_beta() -> None:
     assert {case.parameters.beta for case in FIGURE10_CASES} - {0.3}  # the point of it
     assert "smoothed with $eta = 10000$" in caption
     assert "exact stick-slip" in _caption("10", None, "exact")
-    fig12 = _caption("12", None)  # panel (b) reruns the same cases
-    assert all(f"$beta = {case.parameters.beta:g}$" in fig12 for case in FIGURE10_CASES)
