@@ -250,7 +250,11 @@ def test_fig12_caption_lists_the_fig10_cases_once(builds: tuple) -> None:
     from capsule.paper_cases import FIGURE10_CASES
 
     source = (builds[0].files_dir / "report.typ").read_text()
-    (caption,) = [line for line in source.splitlines() if "<fig-paper-fig12>" in line]
+    (caption,) = [
+        line
+        for line in source.splitlines()
+        if line.startswith("#figure(") and line.endswith("<fig-paper-fig12>")
+    ]
     for case in FIGURE10_CASES:
         assert caption.count(case.label) == 1, case.label
         # Panel (b) reruns the cases at their own beta, not all at the basic 0.3.
