@@ -25,9 +25,19 @@ if "MPLCONFIGDIR" not in os.environ:
     os.environ["MPLCONFIGDIR"] = _MPLCONFIGDIR
 
 
+# The compiled kernels' cache (capsule.kernels.cache) goes under $HOME too unless
+# NUMBA_CACHE_DIR says otherwise: one temporary cache per session, shared by the
+# subprocesses the tests start (they compile once per session, not once per process).
+_NUMBA_CACHE_DIR = None
+if "NUMBA_CACHE_DIR" not in os.environ:
+    _NUMBA_CACHE_DIR = tempfile.mkdtemp(prefix="capsule-tests-numba-")
+    os.environ["NUMBA_CACHE_DIR"] = _NUMBA_CACHE_DIR
+
+
 def pytest_unconfigure(config: pytest.Config) -> None:
-    if _MPLCONFIGDIR is not None:
-        shutil.rmtree(_MPLCONFIGDIR, ignore_errors=True)
+    for folder in (_MPLCONFIGDIR, _NUMBA_CACHE_DIR):
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -99,11 +99,11 @@ def test_cache_folder_rules(tmp_path: Path) -> None:
     done = _run([sys.executable, "-c", probe], env, tmp_path)
     assert Path(done.stdout.strip()) == xdg / "capsule" / "numba"
     missing_home = tmp_path / "no-such-home"
-    env = _environment(HOME=str(missing_home))
+    env = _environment(HOME=str(missing_home), TMPDIR=str(tmp_path))
     env.pop("XDG_CACHE_HOME", None)
     done = _run([sys.executable, "-c", probe], env, tmp_path)
     assert not missing_home.exists()
-    assert Path(done.stdout.strip()).name == f"capsule-numba-{os.getuid()}"
+    assert Path(done.stdout.strip()) == tmp_path / f"capsule-numba-{os.getuid()}"
     chosen = tmp_path / "numba-dir"
     env = _environment(NUMBA_CACHE_DIR=str(chosen), XDG_CACHE_HOME=str(xdg))
     done = _run([sys.executable, "-c", probe], env, tmp_path)
