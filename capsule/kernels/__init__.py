@@ -1,4 +1,4 @@
-"""Compiled per-point kernels for parameter maps (issue 4), parallel over points with numba.
+"""Compiled per-point kernels for parameter maps, parallel over points with numba.
 
 ``compute_points`` evaluates the paper's measures (Eq. 16) at many parameter points at
 once, at constant rotor speed from the given initial conditions:

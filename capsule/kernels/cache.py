@@ -82,6 +82,8 @@ def _private(folder: Path) -> bool:
         info = folder.stat()
     except OSError:
         return False
+    if not hasattr(os, "getuid"):  # no POSIX owners (Windows): a per-user temp folder
+        return True
     return info.st_uid == os.getuid() and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
 
 
@@ -103,7 +105,8 @@ def cache_directory() -> Path | None:
     for folder in candidates:
         if _writable(folder):
             return folder
-    private = Path(tempfile.gettempdir()) / f"capsule-numba-{os.getuid()}"
+    user = os.getuid() if hasattr(os, "getuid") else "user"
+    private = Path(tempfile.gettempdir()) / f"capsule-numba-{user}"
     try:
         private.mkdir(mode=0o700, exist_ok=True)
     except OSError:
