@@ -33,9 +33,9 @@ def _git(arguments: list[str], root: Path) -> str | None:
     return out.stdout if out.returncode == 0 else None
 
 
-def _checkout_state(root: Path) -> tuple[str, bool | None]:
-    """``(commit, dirty)`` of the checkout whose top folder is ``root``, else unknown."""
-    unknown = ("unknown", None)
+def _checkout_state(root: Path) -> tuple[str, bool | None, str | None]:
+    """``(commit, dirty, commit date)`` of the checkout whose top folder is ``root``."""
+    unknown = ("unknown", None, None)
     if not (root / ".git").exists():  # a plain folder or an installed copy: no git at all
         return unknown
     lines = (_git(["rev-parse", "--show-toplevel", "HEAD"], root) or "").splitlines()
@@ -47,16 +47,18 @@ def _checkout_state(root: Path) -> tuple[str, bool | None]:
     except OSError:
         return unknown
     status = _git(["status", "--porcelain"], root)
+    # The committer's date in the committer's time zone: one commit, one date, wherever read.
+    date = (_git(["show", "-s", "--format=%cs", "HEAD"], root) or "").strip()
     # Untracked files count: a new, uncommitted module can change the results too.
-    return lines[1], (None if status is None else bool(status.strip()))
+    return lines[1], (None if status is None else bool(status.strip())), (date or None)
 
 
 @functools.cache
-def _package_state() -> tuple[str, bool | None]:
+def _package_state() -> tuple[str, bool | None, str | None]:
     return _checkout_state(PACKAGE_ROOT)
 
 
-def _state(path: str | None) -> tuple[str, bool | None]:
+def _state(path: str | None) -> tuple[str, bool | None, str | None]:
     return _package_state() if path is None else _checkout_state(Path(path))
 
 
@@ -72,7 +74,7 @@ def git_dirty(path: str | None = None) -> bool | None:
 
 
 def provenance(path: str | None = None) -> dict[str, object]:
-    """``{"package", "version", "commit", "dirty", "model"}`` for result files.
+    """``{"package", "version", "commit", "commit_date", "dirty", "model"}`` for result files.
 
     ``path``: the top folder of a git checkout to describe instead of the package's own
     (read afresh on every call). ``dirty`` is True when the checkout has uncommitted
@@ -81,11 +83,12 @@ def provenance(path: str | None = None) -> dict[str, object]:
     """
     from capsule import __version__
 
-    commit, dirty = _state(path)
+    commit, dirty, date = _state(path)
     return {
         "package": "capsule",
         "version": __version__,
         "commit": commit,
+        "commit_date": date,
         "dirty": dirty,
         "model": MODEL_NAME,
     }

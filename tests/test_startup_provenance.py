@@ -47,7 +47,7 @@ def test_package_checkout_is_read_once_per_process(monkeypatch, tmp_path, git_ca
     first = prov.provenance()
     assert first["commit"] == commit and first["dirty"] is False
     runs = len(git_calls)
-    assert runs == 2  # HEAD with the top folder, then the status
+    assert runs == 3  # HEAD with the top folder, the status, the commit date
     (tmp_path / "checkout" / "a.txt").write_text("b\n")
     assert prov.provenance() == first and prov.git_commit() == commit
     assert len(git_calls) == runs
