@@ -2,7 +2,7 @@
 
 Prints wall time and points per second of the compiled kernels (after compilation, which
 is timed separately) for exact Coulomb, exact Stribeck (delta = 2) and smoothed Coulomb
-(eta = 1e4), against the targets of issue 4 (0.5 s, 20 s, 120 s), and the ratio to scipy
+(eta = 1e4), against the targets 0.5 s, 20 s and 120 s, and the ratio to scipy
 ``solve_ivp`` (LSODA, the smoothed law, rtol 1e-10, atol 1e-12 as the simulator) on a
 random sample of the same points, in the same run.
 

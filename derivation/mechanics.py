@@ -2,7 +2,7 @@
 
 Everything numerical in the toolkit comes from the expressions built here.
 
-Model (paper, Sec. 2; ``MODEL.md``): a box of mass ``M`` slides along ``x`` on a rough
+Model (paper, Sec. 2): a box of mass ``M`` slides along ``x`` on a rough
 floor; two particles of mass ``m`` revolve on circles of radius ``r`` about axes fixed
 to the box with a common angle ``alpha(t)``. Relative to its axis particle 1 sits at
 ``r (sin a, cos a)`` and particle 2 at ``r (cos a, sin a)``. The rotor angle is a

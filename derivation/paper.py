@@ -1,4 +1,4 @@
-"""The paper's printed equations and numbers, typed from ``MODEL.md`` as references.
+"""The paper's printed equations and numbers, typed from the paper (its formulas restated cleanly) as references.
 
 These are the *references* the derivation is checked against, never used for
 computation.

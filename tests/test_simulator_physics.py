@@ -102,7 +102,7 @@ def frictionless_displacement_per_period():
     """Integrate the paper's Eq. 7 with mu = 0 symbolically: X'' = f(tau).
 
     f = c Omega^2 (sin(Omega tau + a0) + cos(Omega tau + a0)), c = beta / (1 + 2 beta)
-    (MODEL.md). Returns a numeric function of (Omega, beta, alpha0, v0).
+    (the paper's Eq. 7). Returns a numeric function of (Omega, beta, alpha0, v0).
     """
     tau, s, a0, v0 = sp.symbols("tau s alpha0 v0", real=True)
     w, b = sp.symbols("Omega beta", positive=True)

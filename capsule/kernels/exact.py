@@ -1,6 +1,6 @@
 """Exact stick-slip (Filippov) kernels at constant rotor speed, compiled with numba.
 
-Law (paper, Eqs. 7, 9, 13; ``MODEL.md``): in slip ``(1 + 2 beta) X'' = FX - s mu N / (1 + delta |V|)``
+Law (paper, Eqs. 7, 9, 13): in slip ``(1 + 2 beta) X'' = FX - s mu N / (1 + delta |V|)``
 with ``s = sgn V`` (``delta = 0`` is Coulomb); in stick ``V = 0`` while ``|FX| <= mu N``.
 
 - Coulomb slip arcs use the closed form ``coulomb_arc`` from the derivation. Within one
