@@ -569,6 +569,46 @@ def _local_results(spec: SweepSpec, todo: Iterable[int]) -> Iterator[tuple[int, 
         yield index, stamped_chunk(spec, index)
 
 
+SCHEDULER_CONNECT_TIMEOUT_S = 10
+"""How long to try to reach ``--scheduler`` before giving up (Dask's default is 30 s)."""
+
+_LOCAL_HOSTS = {"localhost", "127.0.0.1", "::1", ""}
+
+
+def remote_scheduler_warning(address: str) -> str | None:
+    """A warning for a scheduler that is not on this machine, or None for a local one.
+
+    Dask's protocol trusts the scheduler: it receives the pickled sweep and can make this
+    process run arbitrary code, so a scheduler on another host must be one the user controls.
+    """
+    from urllib.parse import urlsplit
+
+    text = address if "://" in address else f"tcp://{address}"
+    try:
+        host = urlsplit(text).hostname or ""
+    except ValueError:
+        host = ""
+    if host in _LOCAL_HOSTS or host.startswith("127."):
+        return None
+    return (
+        f"--scheduler {address} is not on this machine: Dask's protocol trusts the "
+        "scheduler (it can run code in this process and receives the sweep's data); "
+        "use only a scheduler you control"
+    )
+
+
+def _connect(client_class, address: str):
+    """A ``distributed.Client`` for ``address``; one ``ParameterError`` line if it fails."""
+    try:
+        return client_class(address, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
+    except Exception as error:  # OSError (refused, timed out), ValueError (bad address)
+        reason = " ".join(str(error).split()) or type(error).__name__
+        raise ParameterError(
+            f"--scheduler {address}: cannot connect within {SCHEDULER_CONNECT_TIMEOUT_S} s "
+            f"({reason}); is a Dask scheduler running there?"
+        ) from None
+
+
 def _dask_results(
     spec: SweepSpec, todo: list[int], scheduler: str | None, workers: int | None
 ) -> Iterator[tuple[int, dict]]:
@@ -590,7 +630,7 @@ def _dask_results(
         )
         client = Client(cluster)
     else:
-        client = Client(scheduler)
+        client = _connect(Client, scheduler)
     try:
         yield from _client_results(client, spec, todo)
     finally:

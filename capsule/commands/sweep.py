@@ -22,7 +22,13 @@ def accept_negative_values(parser: argparse.ArgumentParser) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     from capsule.parameters import PERIOD_LIMIT
-    from capsule.sweep import BYTES_PER_POINT, DEFAULT_CHUNK_SIZE, POINT_LIMIT, TABLE2_GRID
+    from capsule.sweep import (
+        BYTES_PER_POINT,
+        DEFAULT_CHUNK_SIZE,
+        POINT_LIMIT,
+        SCHEDULER_CONNECT_TIMEOUT_S,
+        TABLE2_GRID,
+    )
 
     p = sub.add_parser(
         "sweep",
@@ -98,7 +104,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--workers", type=int, help="run on a local Dask cluster of N worker processes (127.0.0.1)"
     )
     where.add_argument(
-        "--scheduler", help="address of an existing Dask scheduler, e.g. tcp://10.0.0.1:8786"
+        "--scheduler",
+        help="address of an existing Dask scheduler, e.g. tcp://10.0.0.1:8786. Dask's "
+        "protocol trusts the scheduler: it can run code in this process and receives the "
+        "sweep's data, so use only a scheduler you control (a warning is printed for one "
+        f"that is not on this machine); an unreachable address fails after "
+        f"{SCHEDULER_CONNECT_TIMEOUT_S} s",
     )
     p.add_argument(
         "--progress",
@@ -123,6 +134,12 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers must be >= 1")
     check_output_path(args.out)  # before computing: a bad --out must not waste the sweep
+    if args.scheduler is not None:
+        from capsule.sweep import remote_scheduler_warning
+
+        warning = remote_scheduler_warning(args.scheduler)
+        if warning:
+            print(f"capsule sweep: warning: {warning}", file=sys.stderr)
     delta = args.delta
     if delta is None:
         delta = "2" if args.friction == "stribeck" else "0"
