@@ -695,7 +695,14 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
             results = _dask_results(spec, todo, scheduler, workers)
         else:
             results = _local_results(spec, todo)
+        current = code_stamp()
         for index, (result, stamp) in results:
+            if stamp != current:  # a Dask worker running other code than this process
+                raise ParameterError(
+                    f"chunk {index} was computed by {_describe_stamp(stamp)}, but this "
+                    f"process runs {_describe_stamp(current)}; give the Dask workers the "
+                    "same capsule version (results of two versions are never mixed)"
+                )
             _save_chunk(spec, folder, index, result, stamp)
             bar.update(result["Xp"].size)
     finally:

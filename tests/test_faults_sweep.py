@@ -10,6 +10,7 @@ import pytest
 
 import capsule
 import capsule.sweep as sweep_module
+from capsule.parameters import ParameterError
 from capsule.sweep import grid_from_strings, open_sweep, parts_folder, run_sweep, sweep_dataset
 
 # 4 x 1 x 4 = 16 points in 4 chunks of 4 (exact Coulomb: closed-form arcs, fast).
@@ -167,3 +168,17 @@ def test_a_second_sweep_on_the_same_output_exits_2(tmp_path, capsys) -> None:
         assert not out.exists()
     assert main(_cli(out)) == 0  # released: the next sweep runs
     assert not Path(str(out) + ".lock").exists()
+
+
+def test_results_from_workers_running_other_code_are_refused(spec, tmp_path, monkeypatch):
+    def stamped_by_another_worker(spec, index):
+        result, stamp = real_stamped(spec, index)
+        return result, {**stamp, "version": "0.0.1-older"}
+
+    real_stamped = sweep_module.stamped_chunk
+    monkeypatch.setattr(sweep_module, "stamped_chunk", stamped_by_another_worker)
+    out = tmp_path / "cube.nc"
+    with pytest.raises(ParameterError, match=r"0\.0\.1-older"):
+        run_sweep(spec, out, progress=False)
+    assert not out.exists()
+    assert list(parts_folder(out).glob("chunk-*.npz")) == []
