@@ -29,6 +29,7 @@ import json
 import math
 import os
 import shutil
+import socket
 import sys
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -597,15 +598,32 @@ def remote_scheduler_warning(address: str) -> str | None:
     )
 
 
+def _probe(address: str) -> None:
+    """Open and close a TCP connection to a ``tcp://`` or ``tls://`` address.
+
+    A refused or closed port fails here at once; Dask itself retries until its timeout.
+    """
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme not in ("tcp", "tls") or parts.hostname is None or parts.port is None:
+        return
+    with socket.create_connection((parts.hostname, parts.port), SCHEDULER_CONNECT_TIMEOUT_S):
+        pass
+
+
 def _connect(client_class, address: str):
     """A ``distributed.Client`` for ``address``; one ``ParameterError`` line if it fails."""
     try:
+        _probe(address)
         return client_class(address, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
     except Exception as error:  # OSError (refused, timed out), ValueError (bad address)
-        reason = " ".join(str(error).split()) or type(error).__name__
+        if isinstance(error, TimeoutError):
+            reason = f"no answer within {SCHEDULER_CONNECT_TIMEOUT_S} s"
+        else:
+            reason = " ".join(str(error).split()) or type(error).__name__
         raise ParameterError(
-            f"--scheduler {address}: cannot connect within {SCHEDULER_CONNECT_TIMEOUT_S} s "
-            f"({reason}); is a Dask scheduler running there?"
+            f"--scheduler {address}: cannot connect ({reason}); is a Dask scheduler running there?"
         ) from None
 
 
