@@ -1,4 +1,4 @@
-"""``capsule sweep``: compute a parameter map over a grid and save it as NetCDF (issue 4)."""
+"""``capsule sweep``: compute a parameter map over a grid and save it as NetCDF."""
 
 from __future__ import annotations
 
@@ -39,7 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
             "OUT.parts/ so an interrupted sweep resumes where it stopped. Each chunk records "
             "the package version, derivation hash and git commit that computed it; on resume, "
             "chunks computed by any other code version are named on stderr, discarded and "
-            "recomputed (never mixed into one file)."
+            "recomputed (never mixed into one file). A truncated, damaged or misplaced chunk "
+            "(each records its index, grid hash and checksum) is named, discarded and "
+            "recomputed."
         ),
     )
     p.add_argument(
