@@ -612,6 +612,11 @@ def _probe(address: str) -> None:
         pass
 
 
+def check_scheduler(address: str) -> None:
+    """Raise one ``ParameterError`` line if nothing answers at ``address`` (TCP probe)."""
+    _connect(lambda address, timeout: None, address)
+
+
 def _connect(client_class, address: str):
     """A ``distributed.Client`` for ``address``; one ``ParameterError`` line if it fails."""
     try:
@@ -687,6 +692,8 @@ def run_sweep(
     ``overwrite``).
     """
     out = check_output_path(out)
+    if scheduler is not None and client is None:
+        check_scheduler(scheduler)  # before any file is made
     with output_lock(out):
         _check_existing_output(spec, out, overwrite)
         return _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite)

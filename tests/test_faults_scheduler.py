@@ -48,4 +48,4 @@ def test_a_closed_port_is_a_one_line_error(tmp_path, capsys) -> None:
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err and "\n" not in err
     assert address in err and "connect" in err
-    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no parts folder, no lock
