@@ -29,6 +29,7 @@ import json
 import math
 import os
 import shutil
+import socket
 import sys
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -573,6 +574,68 @@ def _local_results(spec: SweepSpec, todo: Iterable[int]) -> Iterator[tuple[int, 
         yield index, stamped_chunk(spec, index)
 
 
+SCHEDULER_CONNECT_TIMEOUT_S = 10
+"""How long to try to reach ``--scheduler`` before giving up (Dask's default is 30 s)."""
+
+_LOCAL_HOSTS = {"localhost", "127.0.0.1", "::1", ""}
+
+
+def remote_scheduler_warning(address: str) -> str | None:
+    """A warning for a scheduler that is not on this machine, or None for a local one.
+
+    Dask's protocol trusts the scheduler: it receives the pickled sweep and can make this
+    process run arbitrary code, so a scheduler on another host must be one the user controls.
+    """
+    from urllib.parse import urlsplit
+
+    text = address if "://" in address else f"tcp://{address}"
+    try:
+        host = urlsplit(text).hostname or ""
+    except ValueError:
+        host = ""
+    if host in _LOCAL_HOSTS or host.startswith("127."):
+        return None
+    return (
+        f"--scheduler {address} is not on this machine: Dask's protocol trusts the "
+        "scheduler (it can run code in this process and receives the sweep's data); "
+        "use only a scheduler you control"
+    )
+
+
+def _probe(address: str) -> None:
+    """Open and close a TCP connection to a ``tcp://`` or ``tls://`` address.
+
+    A refused or closed port fails here at once; Dask itself retries until its timeout.
+    """
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme not in ("tcp", "tls") or parts.hostname is None or parts.port is None:
+        return
+    with socket.create_connection((parts.hostname, parts.port), SCHEDULER_CONNECT_TIMEOUT_S):
+        pass
+
+
+def check_scheduler(address: str) -> None:
+    """Raise one ``ParameterError`` line if nothing answers at ``address`` (TCP probe)."""
+    _connect(lambda address, timeout: None, address)
+
+
+def _connect(client_class, address: str):
+    """A ``distributed.Client`` for ``address``; one ``ParameterError`` line if it fails."""
+    try:
+        _probe(address)
+        return client_class(address, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
+    except Exception as error:  # OSError (refused, timed out), ValueError (bad address)
+        if isinstance(error, TimeoutError):
+            reason = f"no answer within {SCHEDULER_CONNECT_TIMEOUT_S} s"
+        else:
+            reason = " ".join(str(error).split()) or type(error).__name__
+        raise ParameterError(
+            f"--scheduler {address}: cannot connect ({reason}); is a Dask scheduler running there?"
+        ) from None
+
+
 def _dask_results(
     spec: SweepSpec, todo: list[int], scheduler: str | None, workers: int | None
 ) -> Iterator[tuple[int, dict]]:
@@ -594,7 +657,7 @@ def _dask_results(
         )
         client = Client(cluster)
     else:
-        client = Client(scheduler)
+        client = _connect(Client, scheduler)
     try:
         yield from _client_results(client, spec, todo)
     finally:
@@ -633,6 +696,8 @@ def run_sweep(
     ``overwrite``).
     """
     out = check_output_path(out)
+    if scheduler is not None and client is None:
+        check_scheduler(scheduler)  # before any file is made
     with output_lock(out):
         _check_existing_output(spec, out, overwrite)
         return _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite)
@@ -659,7 +724,14 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
             results = _dask_results(spec, todo, scheduler, workers)
         else:
             results = _local_results(spec, todo)
+        current = code_stamp()
         for index, (result, stamp) in results:
+            if stamp != current:  # a Dask worker running other code than this process
+                raise ParameterError(
+                    f"chunk {index} was computed by {_describe_stamp(stamp)}, but this "
+                    f"process runs {_describe_stamp(current)}; give the Dask workers the "
+                    "same capsule version (results of two versions are never mixed)"
+                )
             _save_chunk(spec, folder, index, result, stamp)
             bar.update(result["Xp"].size)
     finally:
