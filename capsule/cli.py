@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from collections.abc import Sequence
 from importlib.metadata import entry_points
@@ -54,6 +55,17 @@ def _version() -> str:
     return f"capsule {__version__}"
 
 
+# argparse reads "-0.2:0.5:0.1", "-inf" or "-1e-3" after an option as another option
+# ("expected one argument"): values like these are values, checked by the range checks.
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def accept_negative_values(parser: argparse.ArgumentParser) -> None:
+    """Let option values of ``parser`` start with '-' (numbers, ranges, -inf)."""
+    # No public argparse hook: its own negative-number test is this attribute (3.11-3.13).
+    parser._negative_number_matcher = _NEGATIVE_VALUE
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="capsule",
@@ -72,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         register_entry(sub)
     for command_parser in set(sub.choices.values()):
+        accept_negative_values(command_parser)
         # SUPPRESS: a subcommand without the flag must not reset ``capsule --quiet``.
         try:
             command_parser.add_argument(

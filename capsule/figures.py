@@ -48,33 +48,41 @@ LINE_STYLES = ("-", "--", ":", "-.")
 
 
 def save_figure(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` to ``path`` (.pdf, .svg or .png) deterministically; returns the path."""
+    """Write ``fig`` to ``path`` (.pdf, .svg or .png) deterministically; returns the path.
+
+    The file is written beside ``path`` and renamed into place (``capsule.outputs``), so an
+    interrupted save never leaves a truncated figure where a previous one stood.
+    """
     import matplotlib
+
+    from capsule.outputs import FIGURE_SUFFIXES, atomic_output
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     suffix = path.suffix.lower()
-    if suffix == ".pdf":
-        metadata = {"CreationDate": None, "ModDate": None, "Producer": None, "Creator": None}
-    elif suffix == ".svg":
-        metadata = {"Date": None, "Creator": None}
-    elif suffix == ".png":
-        metadata = {"Software": None}
-    else:
-        raise ValueError(f"figure format must be .pdf, .svg or .png, got {path.name!r}")
-    with matplotlib.rc_context({"svg.hashsalt": "capsule", "pdf.compression": 6}):
+    if suffix not in FIGURE_SUFFIXES:
+        raise ValueError(f"figure format must be {', '.join(FIGURE_SUFFIXES)}, got {path.name!r}")
+    metadata = {
+        ".pdf": {"CreationDate": None, "ModDate": None, "Producer": None, "Creator": None},
+        ".svg": {"Date": None, "Creator": None},
+        ".png": {"Software": None},
+    }[suffix]
+    with (
+        matplotlib.rc_context({"svg.hashsalt": "capsule", "pdf.compression": 6}),
+        atomic_output(path) as temporary,
+    ):
         if suffix != ".svg":
-            fig.savefig(path, metadata=metadata)
+            fig.savefig(temporary, format=suffix[1:], metadata=metadata)
             return path
         buffer = io.StringIO()
         fig.savefig(buffer, format="svg", metadata=metadata)
-    # Clip-path ids hash object ids (memory addresses): renumber them in order of use.
-    text = buffer.getvalue()
-    ids: dict[str, str] = {}
-    for match in re.finditer(r"\bp[0-9a-f]{10}\b", text):
-        ids.setdefault(match.group(0), f"clip{len(ids) + 1}")
-    text = re.sub(r"\bp[0-9a-f]{10}\b", lambda m: ids[m.group(0)], text)
-    path.write_text(text, encoding="utf-8")
+        # Clip-path ids hash object ids (memory addresses): renumber them in order of use.
+        text = buffer.getvalue()
+        ids: dict[str, str] = {}
+        for match in re.finditer(r"\bp[0-9a-f]{10}\b", text):
+            ids.setdefault(match.group(0), f"clip{len(ids) + 1}")
+        text = re.sub(r"\bp[0-9a-f]{10}\b", lambda m: ids[m.group(0)], text)
+        temporary.write_text(text, encoding="utf-8")
     return path
 
 

@@ -14,21 +14,30 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+FIGURE_SUFFIXES = (".pdf", ".svg", ".png")
+"""The figure formats every command and ``capsule.figures.save_figure`` write."""
+
 
 class OutputPathError(ValueError):
     """An output path that cannot be written; the message names the option and the path."""
 
 
-def check_output_path(path: str | os.PathLike, option: str = "--out") -> Path:
+def check_output_path(
+    path: str | os.PathLike, option: str = "--out", *, suffixes: tuple[str, ...] | None = None
+) -> Path:
     """Return ``path`` as a Path after checking it can be written.
 
     Creates missing parent folders. Raises :class:`OutputPathError` (a ValueError, so the
     command line prints one line and exits 2) when the path is a directory, a parent is a
-    file, or the folder is not writable. Nothing is written at ``path`` itself.
+    file, the folder is not writable, or (with ``suffixes``, e.g. ``FIGURE_SUFFIXES``) the
+    file name does not end in one of them; a wrong format fails before any folder is made.
+    Nothing is written at ``path`` itself.
     """
     target = Path(path).expanduser()
     if target.is_dir():
         raise OutputPathError(f"{option} {str(target)!r} is a directory; give a file name")
+    if suffixes is not None and target.suffix.lower() not in suffixes:
+        raise OutputPathError(f"{option} {str(target)!r}: the format must be {', '.join(suffixes)}")
     parent = target.parent if str(target.parent) else Path(".")
     try:
         parent.mkdir(parents=True, exist_ok=True)

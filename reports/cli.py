@@ -18,11 +18,17 @@ def register(sub: argparse._SubParsersAction) -> None:
             "times). Progress goes to stderr."
         ),
     )
-    parser.add_argument("--out", default="report.pdf", help="the PDF to write (default report.pdf)")
+    parser.add_argument(
+        "--out",
+        default="report.pdf",
+        help="the PDF to write (default report.pdf), with STEM.json and STEM_files/ beside it; "
+        "the build happens in a new folder that replaces STEM_files/ at the end, and only a "
+        "STEM_files/ holding the report's marker file (.capsule-report) is ever replaced",
+    )
     parser.add_argument(
         "--quick",
         action="store_true",
-        help="the same sections on coarse grids with fewer stages (for tests; <= 30 s)",
+        help="the same sections on coarse grids with fewer stages (for tests and a first look)",
     )
     parser.add_argument(
         "--json", action="store_true", help="print a JSON summary of the build on stdout"

@@ -42,3 +42,11 @@ def test_atomic_output_replaces_on_success_with_umask_mode(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_a_wrong_format_is_refused_before_any_folder_is_made(tmp_path):
+    from capsule.outputs import FIGURE_SUFFIXES
+
+    with pytest.raises(OutputPathError, match=r"--plot .*format must be \.pdf, \.svg, \.png"):
+        check_output_path(tmp_path / "new" / "figure.jpg", "--plot", suffixes=FIGURE_SUFFIXES)
+    assert not (tmp_path / "new").exists()

@@ -17,9 +17,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--omega", type=float, help="rotor speed Omega > 0: adds beta1, beta2, beta_max"
     )
     limits.add_argument("--json", action="store_true", help="print one JSON object")
-    from capsule.commands.sweep import accept_negative_values
-
-    accept_negative_values(limits)
     limits.set_defaults(handler=_limits)
 
 

@@ -3,42 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-from pathlib import Path
 
 from capsule.cli import CommandError, to_json
-
-FIGURE_SUFFIXES = (".pdf", ".svg", ".png")
-
-
-def check_figure_path(path: str, option: str) -> Path:
-    """A figure path checked before any computing: writable, parents made, known format."""
-    from capsule.outputs import OutputPathError, check_output_path
-
-    # A directory gets check_output_path's message; a wrong format fails before any
-    # parent folder is made.
-    if not Path(path).is_dir() and Path(path).suffix.lower() not in FIGURE_SUFFIXES:
-        raise OutputPathError(
-            f"{option} {path!r}: the figure format must be {', '.join(FIGURE_SUFFIXES)}"
-        )
-    return check_output_path(path, option)
-
-
-def write_figure(fig, path: Path) -> Path:
-    """``save_figure`` to a temporary file beside ``path``, then rename it into place."""
-    from capsule.figures import save_figure
-    from capsule.outputs import atomic_output
-
-    with atomic_output(path) as temporary:
-        # save_figure picks the format from the suffix, which the temporary name lacks.
-        staged = temporary.with_name(temporary.name + path.suffix)
-        try:
-            save_figure(fig, staged)
-            os.replace(staged, temporary)
-        finally:
-            staged.unlink(missing_ok=True)
-    return path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -85,9 +52,10 @@ def _parse_at(text: str) -> dict[str, float]:
 
 def _map(args: argparse.Namespace) -> int:
     from capsule import maps
+    from capsule.outputs import FIGURE_SUFFIXES, check_output_path
     from capsule.sweep import open_sweep
 
-    out = check_figure_path(args.out, "--out")
+    out = check_output_path(args.out, "--out", suffixes=FIGURE_SUFFIXES)
     ds = open_sweep(args.file)
     at = _parse_at(args.at)
     unknown = set(at) - set(maps.BASIC_POINT)
@@ -112,7 +80,9 @@ def _map(args: argparse.Namespace) -> int:
             "at every point); the panel is empty",
             file=sys.stderr,
         )
-    path = write_figure(fig, out)
+    from capsule.figures import save_figure
+
+    path = save_figure(fig, out)
     if args.json:
         print(to_json({"out": str(path), "caption": fig.caption}))
     else:

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from capsule.parameters import PERIOD_LIMIT, STRIBECK_DEFAULT_DELTA
+from capsule.progress import step
 
 BATCH_KEYS = (
     "mu",
@@ -82,9 +83,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
     p.add_argument("--plot", metavar="FILE", help="save the time history X(tau), V(tau)")
     p.add_argument("--batch", metavar="FILE", help="JSON lines of parameter sets ('-' = stdin)")
-    from capsule.commands.sweep import accept_negative_values
-
-    accept_negative_values(p)
     p.set_defaults(handler=_simulate)
 
 
@@ -152,15 +150,14 @@ def _simulate(args: argparse.Namespace) -> int:
             raise CommandError("--plot cannot be combined with --batch")
         return _batch(args)
     if args.plot:
-        from capsule.commands.map import check_figure_path
+        from capsule.outputs import FIGURE_SUFFIXES, check_output_path
 
-        plot = check_figure_path(args.plot, "--plot")  # before the run, not after it
+        plot = check_output_path(args.plot, "--plot", suffixes=FIGURE_SUFFIXES)  # before the run
     data, result = _run_case(_flag_values(args), record=bool(args.plot))
     if args.plot:
-        from capsule.commands.map import write_figure
-        from capsule.figures import time_history_figure
+        from capsule.figures import save_figure, time_history_figure
 
-        write_figure(time_history_figure([result]), plot)
+        save_figure(time_history_figure([result]), plot)
         print(f"capsule simulate: wrote {args.plot}", file=sys.stderr)
     if args.json:
         print(to_json(data))
@@ -213,10 +210,7 @@ def _batch(args: argparse.Namespace) -> int:
             failed += 1
             data = _error_record(number, f"{type(error).__name__}: {error}")
         print(to_json({"line": number, **data}), flush=True)
-        print(
-            f"capsule simulate: {number}/{total} done" + (f" ({failed} failed)" if failed else ""),
-            file=sys.stderr,
-        )
+        step(f"simulate: {number}/{total} done" + (f" ({failed} failed)" if failed else ""))
     return 1 if failed else 0
 
 

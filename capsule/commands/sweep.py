@@ -3,21 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import time
 
 from capsule.cli import CommandError, to_json
-
-# argparse reads "-0.2:0.5:0.1", "-inf" or "-1e-3" after an option as another option
-# ("expected one argument"): values like these are values, checked by the range checks.
-_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
-
-
-def accept_negative_values(parser: argparse.ArgumentParser) -> None:
-    """Let option values of ``parser`` start with '-' (numbers, ranges, -inf)."""
-    # No public argparse hook: its own negative-number test is this attribute (3.11-3.13).
-    parser._negative_number_matcher = _NEGATIVE_VALUE
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -121,7 +110,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--keep-parts", action="store_true", help="keep OUT.parts/ after writing OUT")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
-    accept_negative_values(p)
     p.set_defaults(handler=_sweep)
 
 
