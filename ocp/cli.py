@@ -1,11 +1,12 @@
-"""``capsule ocp``: the optimal rotor-speed profile (issue 5), and the OCP result file.
+"""``capsule ocp``: the optimal rotor-speed profile, and the OCP result file.
 
 Examples::
 
     capsule ocp --json                                   # basic dataset, exact Coulomb
     capsule ocp --friction stribeck --w-max 2 --u-max 3 --json
-    capsule ocp --quick --json                           # 60 intervals: a few seconds
-    capsule ocp --out optimum.nc                         # NetCDF + optimum.png plot
+    capsule ocp --quick --json                           # coarser meshes, same search
+    capsule ocp --modes +0- --modes +-0+- --json         # search these sequences only
+    capsule ocp --out results/optimum.nc                 # NetCDF + optimum.png plot
 
 Prints ``status``, ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
 ``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more.
@@ -15,8 +16,9 @@ gives no valid number there. ``gain_over_constant_speed`` is in the objective's 
 (``gain_measure``): Xp for a fixed period, Vp = Xp / T with ``--free-period``, which
 also reports ``best_constant_speed``, ``Vp_best_constant_speed`` and
 ``gain_over_best_constant_speed`` (``--mean-speed`` only seeds the guess there). A failed or
-infeasible solve is a result (exit 0, ``status`` says so), not an error; bad options
-exit 2.
+infeasible solve is a result (exit 0, ``status`` says so, figures of merit null), not an
+error; bad options exit 2 (``--out`` is checked before the solve); Ctrl-C exits 130
+with no result. ``candidates`` lists every solve of the search with its fate.
 """
 
 from __future__ import annotations
@@ -24,9 +26,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from capsule.parameters import STRIBECK_DEFAULT_DELTA
+
+# Upper limit of --intervals without --allow-large-mesh (ocp.solve.MAX_INTERVALS; kept
+# here as a literal so that building the parser imports no solver modules).
+MAX_INTERVALS = 1000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -77,26 +81,41 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--period", type=float, default=None, help="period T (default 2 pi / mean speed)"
     )
     p.add_argument("--alpha0", type=float, default=None, help="fix alpha(0) (default free)")
-    p.add_argument("--intervals", type=int, default=None, help="collocation intervals (200)")
+    p.add_argument(
+        "--intervals",
+        type=int,
+        default=None,
+        help=f"collocation intervals of the full mesh, 8..{MAX_INTERVALS} (default 200)",
+    )
+    p.add_argument(
+        "--allow-large-mesh",
+        action="store_true",
+        help=f"accept --intervals above {MAX_INTERVALS} (memory and time grow fast)",
+    )
+    p.add_argument(
+        "--workers", type=int, default=2, help="processes for the candidate search (default 2)"
+    )
     p.add_argument("--degree", type=int, default=3, help="Radau degree (default 3)")
     p.add_argument(
         "--modes",
         action="append",
         default=None,
         metavar="SEQ",
-        help="mode sequence to search, e.g. stick,forward,stick,backward (repeatable)",
+        help=(
+            "search only this cyclic mode sequence, e.g. +0-0 (+ forward slip, 0 stick, "
+            "- backward slip) or stick,forward,stick,backward (repeatable; default: all "
+            "sequences of up to five phases)"
+        ),
     )
     p.add_argument(
-        "--extended-search",
+        "--quick",
         action="store_true",
-        help="also try forward-backward and stick-forward-stick-forward sequences (slower)",
+        help="coarser meshes (60 intervals, screening at 30), fewer refinements; same sequences",
     )
-    p.add_argument("--quick", action="store_true", help="60 intervals, short verification")
-    p.add_argument("--no-verify", action="store_true", help="skip the exact re-simulation")
     p.add_argument(
-        "--prefer-verified",
+        "--no-verify",
         action="store_true",
-        help="if the best orbit fails verification, report the best candidate that passes",
+        help="skip the exact re-simulation (no candidate is then confirmed: figures null)",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--out", metavar="FILE.nc", help="save NetCDF (and FILE.png, the plot)")
@@ -134,14 +153,16 @@ def options_from_args(args: argparse.Namespace):
         "formulation": args.formulation,
         "degree": args.degree,
         "verify": not args.no_verify,
-        "prefer_verified": args.prefer_verified,
+        "workers": args.workers,
+        "allow_large_mesh": args.allow_large_mesh,
     }
     if args.intervals is not None:
+        if args.intervals > MAX_INTERVALS and not args.allow_large_mesh:
+            raise ValueError(
+                f"--intervals must be in [8, {MAX_INTERVALS}], got {args.intervals} "
+                "(pass --allow-large-mesh to go beyond)"
+            )
         changes["intervals"] = args.intervals
-    if args.extended_search:
-        from ocp.problem import EXTENDED_MODE_SEQUENCES
-
-        changes["mode_sequences"] = EXTENDED_MODE_SEQUENCES
     if args.modes:
         changes["mode_sequences"] = tuple(parse_mode_sequence(m) for m in args.modes)
     from dataclasses import replace
@@ -150,9 +171,16 @@ def options_from_args(args: argparse.Namespace):
 
 
 def write_netcdf(result, path: str | Path) -> Path:
-    """The optimum on its solution grid (``tau`` includes both period ends), with provenance."""
+    """The optimum on its solution grid (``tau`` includes both period ends), with provenance.
+
+    Written atomically (``capsule.outputs.atomic_output``). A result that is not
+    ``converged`` is saved as its last iterate, labelled in the ``status`` and
+    ``content`` attributes, with no ``Xp`` attribute.
+    """
+    import numpy as np
     import xarray as xr
 
+    from capsule.outputs import atomic_output
     from ocp.result import provenance_attributes
 
     path = Path(path)
@@ -165,8 +193,8 @@ def write_netcdf(result, path: str | Path) -> Path:
     ds = xr.Dataset(data, coords={"tau": np.asarray(result.tau, float)})
     attrs = {
         "T": float(result.T),
-        "Xp": float(result.Xp),
         "status": result.status.value,
+        "content": "optimum" if result.converged else "last iterate (not a result)",
         "message": result.message,
         "Xp_constant_speed": float(result.Xp_constant_speed),  # NaN at lift-off
         "constant_speed_regime": result.constant_speed_regime,
@@ -174,8 +202,10 @@ def write_netcdf(result, path: str | Path) -> Path:
         "formulation": result.formulation,
         "degree": int(result.degree),
         "intervals": int(result.intervals),
-        "description": "optimal rotor-speed profile over one period (capsule ocp, issue 5)",
+        "description": "optimal rotor-speed profile over one period (capsule ocp)",
     }
+    if result.converged:
+        attrs["Xp"] = float(result.Xp)
     if result.verification is not None:
         attrs["Xp_verified"] = float(result.verification.Xp_from_ocp_state)
         attrs["verification_passed"] = int(result.verification.passed)
@@ -189,25 +219,28 @@ def write_netcdf(result, path: str | Path) -> Path:
     ds["u"].attrs["meaning"] = (
         "control of the interval each point closes (first point: first interval)"
     )
-    ds.to_netcdf(path, engine="h5netcdf")
+    with atomic_output(path) as temporary:
+        ds.to_netcdf(temporary, engine="h5netcdf")
     return path
 
 
 def _ocp(args: argparse.Namespace) -> int:
     from capsule.cli import to_json
+    from capsule.outputs import check_output_path
     from ocp.solve import solve
 
     problem = problem_from_args(args)
     options = options_from_args(args)
+    out_path = check_output_path(args.out, "--out") if args.out else None
     result = solve(problem, options)
     summary = result.summary()
-    if args.out:
-        out = write_netcdf(result, args.out) if result.tau.size else None
+    if out_path is not None:
+        out = write_netcdf(result, out_path) if result.tau.size else None
         if out is not None:
             from ocp.plots import plot_result
 
             summary["out"] = str(out)
-            summary["plot"] = str(plot_result(result, Path(args.out).with_suffix(".png")))
+            summary["plot"] = str(plot_result(result, out_path.with_suffix(".png")))
     if args.json:
         print(to_json(summary))
     else:
@@ -230,6 +263,7 @@ def _ocp(args: argparse.Namespace) -> int:
             "solve_time_s",
             "modes",
             "durations",
+            "candidate_count",
             "out",
             "plot",
         )

@@ -63,17 +63,54 @@ def plot_result(result: OcpResult, path: str | Path, constant: dict | None = Non
         ax.set_ylabel(label, fontsize=8)
         ax.grid(alpha=0.3)
     axes[1, 1].axhline(result.problem.normal_reaction_margin, color="k", lw=0.8)
+    _mark_phases(axes, result)
     for ax in axes[-1]:
         ax.set_xlabel("tau")
     axes[0, 0].legend(fontsize=8)
     p = result.problem
+    value = (
+        f"Xp={result.Xp:.4f}"
+        if result.converged
+        else f"last iterate Xp={result.Xp:.4f}, not a result"
+    )
     fig.suptitle(
         f"{p.friction.value} mu={p.mu} beta={p.beta} delta={p.friction_exponent} "
-        f"w_max={p.w_max} u_max={p.u_max}: Xp={result.Xp:.4f} "
+        f"w_max={p.w_max} u_max={p.u_max}: {value} "
         f"(constant speed {result.Xp_constant_speed:.4f}), {result.status.value}",
         fontsize=9,
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    from capsule.outputs import atomic_output
+
+    with atomic_output(path) as temporary:
+        fig.savefig(temporary, dpi=120, format="png")
     plt.close(fig)
     return path
+
+
+PHASE_COLOURS = {"stick": "0.85", "forward": "#cfe8cf", "backward": "#f3d3d3"}
+
+
+def _mark_phases(axes, result: OcpResult) -> None:
+    """Shade the phases (stick grey, forward green, backward red) and N = 0 arcs (hatched)."""
+    start = 0.0
+    for mode, duration in zip(result.modes, result.durations, strict=False):
+        if duration > 0:
+            for ax in axes.ravel():
+                ax.axvspan(start, start + duration, color=PHASE_COLOURS[mode.value], lw=0)
+        start += duration
+    flat = np.asarray(result.N) < 1e-6 + result.problem.normal_reaction_margin
+    if flat.any():
+        tau = np.asarray(result.tau)
+        axes[1, 1].fill_between(
+            tau,
+            0,
+            1,
+            where=flat,
+            transform=axes[1, 1].get_xaxis_transform(),
+            hatch="//",
+            facecolor="none",
+            edgecolor="k",
+            lw=0,
+            label="N = 0 arc",
+        )

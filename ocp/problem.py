@@ -80,14 +80,24 @@ EXTENDED_MODE_SEQUENCES: tuple[tuple[Mode, ...], ...] = (
 )
 
 
+SEQUENCE_LETTERS = {"+": Mode.FORWARD, "0": Mode.STICK, "-": Mode.BACKWARD}
+
+
 def parse_mode_sequence(text: str | tuple) -> tuple[Mode, ...]:
-    """``"stick,forward,stick,backward"`` (or a tuple of names) -> a tuple of ``Mode``."""
+    """A mode sequence -> a tuple of ``Mode``.
+
+    Accepts letters (``"+0-0"``: ``+`` forward slip, ``0`` stick, ``-`` backward slip),
+    names (``"stick,forward,stick,backward"``, also joined by ``-``) or a tuple of names.
+    """
+    if isinstance(text, str) and text.strip() and set(text.strip()) <= set(SEQUENCE_LETTERS):
+        return tuple(SEQUENCE_LETTERS[c] for c in text.strip())
     items = text.replace("-", ",").split(",") if isinstance(text, str) else list(text)
     try:
         modes = tuple(Mode(str(item).strip().lower()) for item in items if str(item).strip())
     except ValueError:
         raise ParameterError(
-            f"mode sequence must list stick, forward, backward; got {text!r}"
+            "mode sequence must be letters + 0 - (forward, stick, backward) or names "
+            f"stick, forward, backward; got {text!r}"
         ) from None
     if not modes or all(m is Mode.STICK for m in modes):
         raise ParameterError(f"mode sequence needs at least one slip phase, got {text!r}")

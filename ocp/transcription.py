@@ -38,8 +38,11 @@ Dynamics come only from ``derivation.model.casadi_functions()``. All NLP bookkee
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import casadi
@@ -49,6 +52,37 @@ from derivation.model import casadi_functions
 from ocp.problem import Formulation, Mode, RotorProblem
 
 STATE_NAMES = ("X", "V", "alpha", "w")
+
+
+@contextlib.contextmanager
+def interruptible() -> Iterator[None]:
+    """Let Ctrl-C stop an IPOPT run and raise ``KeyboardInterrupt`` after it returns.
+
+    CasADi turns the ``KeyboardInterrupt`` raised inside its callbacks into an IPOPT
+    return status (``NonIpopt_Exception_Thrown``) and returns normally, so the caller
+    would carry on with a half-solved NLP. The handler records the signal, and the
+    interrupt is raised again once the solver has returned. Only in the main thread
+    (signal handlers cannot be set elsewhere); pool workers ignore SIGINT.
+    """
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    ):
+        yield
+        return
+    caught = []
+
+    def handler(signum, frame):
+        caught.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
 
 
 @dataclass(frozen=True)
@@ -374,7 +408,8 @@ class Transcription:
             args["lam_x0"] = lam_x0
         if lam_g0 is not None:
             args["lam_g0"] = lam_g0
-        sol = self.solver(**args)
+        with interruptible():
+            sol = self.solver(**args)
         stats = self.solver.stats()
         x = np.array(sol["x"]).ravel()
         out = {

@@ -1,13 +1,21 @@
 """Verification of an optimal rotor profile by exact stick-slip re-simulation.
 
-The optimum's control is piecewise constant on the collocation intervals, so
-``capsule.rotor.PiecewiseAcceleration(knots, u, alpha0, w0)`` replays exactly the
-rotor profile the OCP used. ``capsule.simulate`` (exact event-driven stick-slip) then
-runs it for several periods from the OCP's initial state and from rest. Reported: the
-re-simulated Xp (last period), its relative mismatch with the OCP's Xp, the
-periodicity residual and the minimum normal reaction on a dense grid (20 points per
-control interval, evaluated from the generated ``forces`` function, independently of
-the collocation points). A mismatch above 1 % or a lift-off fails the verification.
+The optimum's control is piecewise constant on the collocation intervals, so the
+compiled kernel ``capsule.kernels.rotor_program.run_program`` replays exactly the rotor
+profile the OCP used (``replay`` does the same through ``capsule.simulate``, the
+event-driven simulator, slower; the tests compare the two). ``verify`` checks:
+
+* **reproduced**: one period from the OCP's initial state gives the OCP's Xp within
+  ``TOLERANCE`` (0.5 %), and the motion is periodic (``periodicity_residual``);
+* **reached**: from rest (``X = V = 0``, same rotor program) the motion settles
+  (two periods agree to ``SETTLE_TOLERANCE``) within ``MAX_PERIODS`` periods, on the
+  OCP's Xp within ``TOLERANCE``;
+* **stable**: the Floquet multiplier of the velocity return map ``V(0) -> V(T)`` is
+  below 1 in modulus (0 when the orbit has a stick phase: the velocity is reset; a
+  central difference of the period map otherwise);
+* **certificates** (``ocp.result.Certificates``): no lift-off on ``DENSE_POINTS``
+  points per period (``N >= margin - LIFT_OFF_TOLERANCE``), the period mean of FX is
+  zero, the friction impulse over the period vanishes and balances the momentum.
 """
 
 from __future__ import annotations
@@ -16,14 +24,24 @@ import math
 
 import numpy as np
 
-from capsule.results import Regime
 from capsule.solvers.exact import ExactOptions
 from derivation.model import numpy_functions
 from ocp.problem import RotorProblem
-from ocp.result import OcpResult, Verification
+from ocp.result import Certificates, OcpResult, Verification
 
-TOLERANCE = 0.01
-MAX_PERIODS = 12  # periods from rest when the first ones have not settled
+TOLERANCE = 0.005
+MAX_PERIODS = 400  # periods from rest before "not reached"
+SETTLE_TOLERANCE = 1e-10  # two consecutive periods agree in Xp and V(T) to this
+STEPS_PER_PERIOD = 4000  # Runge-Kutta steps of the kernel (never across a knot)
+DENSE_POINTS = 20_000  # N >= margin is checked at this many points per period
+FLOQUET_STEP = 1e-6  # velocity perturbation of the finite-difference return map
+CERTIFICATE_TOLERANCE = 1e-6
+# |V(T) - V(0)| and |Xp_k - Xp_(k-1)| of the last two periods from rest (the orbit
+# reported); above it the motion has not settled on a periodic orbit.
+PERIODICITY_TOLERANCE = 1e-6
+# Static friction holds within this margin (units of M g): an optimum holds FX on the
+# static limit |FX| = mu N to the NLP's tolerance (1e-9), which must count as stick.
+STATIC_TOLERANCE = 1e-7
 # DOP853 tolerances of the re-simulation: 1e-9 is far below the 1 % test and 2.5x
 # faster than the simulator's default 1e-12 (it integrates every control interval).
 VERIFY_OPTIONS = ExactOptions(rtol=1e-9, atol=1e-11, max_step_fraction=0.5)
@@ -104,7 +122,10 @@ def replay(
 def dense_min_normal_reaction(
     beta: float, knots, u, alpha0: float, w0: float, points: int = 20
 ) -> float:
-    """Minimum of ``N`` over the replayed rotor profile, ``points`` per interval (both ends)."""
+    """Minimum of ``N`` over the replayed rotor profile, ``points`` per interval (both ends).
+
+    See ``dense_checks`` for the per-period grid the verification uses.
+    """
     forces = numpy_functions()["forces"]
     knots = np.asarray(knots, float)
     u = np.asarray(u, float)
@@ -122,65 +143,196 @@ def dense_min_normal_reaction(
     return minimum
 
 
-def verify(result: OcpResult, periods: int = 3) -> Verification:
-    """Re-simulate ``result``'s rotor profile exactly; see the module docstring.
+def rotor_states(knots, u, alpha0: float, w0: float, tau: np.ndarray):
+    """Exact ``(alpha, w, u)`` of the piecewise-constant-acceleration program at ``tau``.
 
-    Two periods from the OCP's initial state (the first gives the mismatch, the pair the
-    periodicity residual) and ``periods`` from rest (its last period is ``Xp_from_rest``;
-    ``MAX_PERIODS`` when the last two differ by more than 1e-4 relative).
+    ``tau`` in ``[knots[0], knots[-1]]``; at a knot the interval starting there is used.
     """
+    knots = np.asarray(knots, float)
+    u = np.asarray(u, float)
+    widths = np.diff(knots)
+    a_start = np.empty(len(u))
+    w_start = np.empty(len(u))
+    a, w = alpha0, w0
+    for i, (h, ui) in enumerate(zip(widths, u, strict=True)):
+        a_start[i], w_start[i] = a, w
+        a, w = a + w * h + 0.5 * ui * h * h, w + ui * h
+    i = np.clip(np.searchsorted(knots, tau, "right") - 1, 0, len(u) - 1)
+    t = tau - knots[i]
+    return a_start[i] + w_start[i] * t + 0.5 * u[i] * t * t, w_start[i] + u[i] * t, u[i], (a, w)
+
+
+def dense_checks(beta: float, knots, u, alpha0: float, w0: float, points: int = DENSE_POINTS):
+    """``(min N, period mean of FX, alpha(T) - alpha(0), w(T) - w(0))`` of a rotor program.
+
+    ``N`` at ``points`` equispaced times per period and on both sides of every knot
+    (``N`` jumps with ``u``); the mean of FX by Simpson's rule on each interval.
+    """
+    forces = numpy_functions()["forces"]
+    knots = np.asarray(knots, float)
+    u = np.asarray(u, float)
+    tau = np.linspace(knots[0], knots[-1], points)
+    alpha, w, ui, (a_end, w_end) = rotor_states(knots, u, alpha0, w0, tau)
+    minimum = float(np.min(forces(alpha, w, ui, beta)[1]))
+    # both sides of each knot: the end of interval i (with u_i) and its start
+    alpha_s, w_s, _, _ = rotor_states(knots, u, alpha0, w0, knots[:-1])
+    widths = np.diff(knots)
+    alpha_e = alpha_s + w_s * widths + 0.5 * u * widths**2
+    w_e = w_s + u * widths
+    minimum = min(
+        minimum,
+        float(np.min(forces(alpha_s, w_s, u, beta)[1])),
+        float(np.min(forces(alpha_e, w_e, u, beta)[1])),
+    )
+    s = np.linspace(0.0, 1.0, 9)[None, :]
+    t = widths[:, None] * s
+    fx = forces(
+        alpha_s[:, None] + w_s[:, None] * t + 0.5 * u[:, None] * t * t,
+        w_s[:, None] + u[:, None] * t,
+        u[:, None] + 0.0 * t,
+        beta,
+    )[0]
+    simpson = np.array([1, 4, 2, 4, 2, 4, 2, 4, 1], float) / 24.0
+    fx_integral = float(np.sum(widths * (np.asarray(fx) * simpson).sum(axis=1)))
+    period = knots[-1] - knots[0]
+    return minimum, fx_integral / period, a_end - alpha0 - 2.0 * math.pi, w_end - w0
+
+
+def run_kernel(
+    problem: RotorProblem,
+    knots,
+    u,
+    alpha0: float,
+    w0: float,
+    v0: float,
+    periods: int,
+    settle: float = 0.0,
+    trace: bool = False,
+):
+    """``capsule.kernels.rotor_program.run_program``: (periods run, record, trace)."""
+    from capsule.kernels import rotor_program
+
+    knots, u = clean_knots(knots, u)
+    knots = np.ascontiguousarray(knots - knots[0])
+    u = np.ascontiguousarray(u)
+    record = np.zeros((periods, rotor_program.N_RECORD))
+    rows = rotor_program.trace_rows(knots, STEPS_PER_PERIOD) if trace else 0
+    samples = np.zeros((rows, 3))
+    ran = rotor_program.run_program(
+        knots,
+        u,
+        float(alpha0),
+        float(w0),
+        float(v0),
+        problem.mu,
+        problem.beta,
+        problem.friction_exponent,
+        int(periods),
+        STEPS_PER_PERIOD,
+        float(settle),
+        STATIC_TOLERANCE,
+        record,
+        samples,
+    )
+    return ran, record[:ran], samples
+
+
+def floquet_multiplier(problem: RotorProblem, knots, u, alpha0, w0, v_orbit, sticks) -> float:
+    """Derivative of the return map ``V(0) -> V(T)`` at the orbit (0 if it sticks)."""
+    from capsule.kernels.rotor_program import R_V_END
+
+    if sticks:
+        return 0.0
+    ends = []
+    for dv in (FLOQUET_STEP, -FLOQUET_STEP):
+        _, record, _ = run_kernel(problem, knots, u, alpha0, w0, v_orbit + dv, 1)
+        ends.append(record[0, R_V_END])
+    return float((ends[0] - ends[1]) / (2.0 * FLOQUET_STEP))
+
+
+def verify(result: OcpResult, periods: int = MAX_PERIODS) -> Verification:
+    """Re-simulate ``result``'s rotor program exactly; see the module docstring."""
+    from capsule.kernels.rotor_program import (
+        R_DV,
+        R_FRICTION_IMPULSE,
+        R_FX_IMPULSE,
+        R_STICK,
+        R_V_END,
+        R_XP,
+    )
+
     problem = result.problem
     alpha0, w0 = float(result.alpha[0]), float(result.w[0])
     knots, u = result.knots, result.u_intervals
-    min_normal = dense_min_normal_reaction(problem.beta, knots, u, alpha0, w0)
     Xp = float(result.Xp)
-    try:
-        run = replay(problem, knots, u, alpha0, w0, x0=0.0, v0=float(result.V[0]), periods=2)
-        rest = replay(problem, knots, u, alpha0, w0, x0=0.0, v0=0.0, periods=periods)
-        settled = np.diff(rest.boundary_X)[-2:] if rest.success else np.zeros(2)
-        if rest.success and abs(settled[1] - settled[0]) > 1e-4 * max(abs(Xp), 1e-12):
-            # Without stick phases (and with Stribeck's weaker damping) the approach to
-            # the periodic orbit is slow: simulate longer before comparing.
-            rest = replay(
-                problem, knots, u, alpha0, w0, x0=0.0, v0=0.0, periods=max(periods, MAX_PERIODS)
-            )
-        if not (run.success and rest.success) or run.regime is Regime.LIFT_OFF:
-            raise RuntimeError(run.message if not run.success else rest.message)
-        steps = np.diff(run.boundary_X)
-        steps_rest = np.diff(rest.boundary_X)
-        v_end = float(run.boundary_V[1])
-    except Exception as error:  # the simulator's failure is a failed verification, reported
-        return Verification(
-            False,
-            Xp,
-            math.nan,
-            math.nan,
-            math.inf,
-            math.inf,
-            math.nan,
-            min_normal,
-            periods,
-            "lift_off"
-            if min_normal < problem.normal_reaction_margin - LIFT_OFF_TOLERANCE
-            else "unknown",
-            f"simulation failed: {type(error).__name__}: {error}",
-        )
-    from_state, from_rest = float(steps[0]), float(steps_rest[-1])
     scale = max(abs(Xp), 1e-12)
+    min_normal, fx_mean, alpha_gap, w_gap = dense_checks(problem.beta, knots, u, alpha0, w0)
+    v0 = float(result.V[0])
+    _, own, _ = run_kernel(problem, knots, u, alpha0, w0, v0, 1)
+    ran, rest, _ = run_kernel(problem, knots, u, alpha0, w0, 0.0, periods, SETTLE_TOLERANCE)
+    from_state = float(own[0, R_XP])
+    from_rest = float(rest[-1, R_XP])
+    # The certificates are those of the orbit reached from rest (its last period).
+    box_periodicity = max(
+        abs(float(rest[-1, R_V_END] - rest[-2, R_V_END])),
+        abs(float(rest[-1, R_XP] - rest[-2, R_XP])),
+    )
+    settled = box_periodicity <= SETTLE_TOLERANCE
+    # The rotor returns to within the NLP's constraint tolerance.
+    periodicity = max(box_periodicity, abs(alpha_gap), abs(w_gap))
+    sticks = float(rest[-1, R_STICK]) > 1e-9
+    multiplier = floquet_multiplier(problem, knots, u, alpha0, w0, float(rest[-1, R_V_END]), sticks)
+    friction = float(rest[-1, R_FRICTION_IMPULSE])
+    balance = abs(
+        friction
+        - float(rest[-1, R_FX_IMPULSE])
+        + (1.0 + 2.0 * problem.beta) * float(rest[-1, R_DV])
+    )
+    margin = problem.normal_reaction_margin
+    failures = []
+    if periodicity > PERIODICITY_TOLERANCE:
+        failures.append(f"periodicity residual {periodicity:.2e} > {PERIODICITY_TOLERANCE:g}")
+    if ran < 2:
+        failures.append("fewer than two periods simulated")
+    if min_normal < margin - LIFT_OFF_TOLERANCE:
+        failures.append(
+            f"lift-off: min N {min_normal:.3g} < margin {margin:g} on {DENSE_POINTS} points"
+        )
+    if abs(fx_mean) > CERTIFICATE_TOLERANCE:
+        failures.append(f"period mean of FX {fx_mean:.2e} is not zero")
+    if abs(friction) / result.T > CERTIFICATE_TOLERANCE:
+        failures.append(f"mean friction force {friction / result.T:.2e} is not zero")
+    if balance / result.T > CERTIFICATE_TOLERANCE:
+        failures.append(f"friction impulse balance residual {balance:.2e}")
+    certificates = Certificates(
+        periodicity_residual=float(periodicity),
+        min_normal_reaction=float(min_normal),
+        dense_points=DENSE_POINTS,
+        fx_period_mean=float(fx_mean),
+        friction_impulse=friction,
+        impulse_balance_residual=balance,
+        failures=tuple(failures),
+    )
     mismatch_state = abs(from_state - Xp) / scale
     mismatch_rest = abs(from_rest - Xp) / scale
-    periodicity = max(abs(v_end - float(result.V[0])), abs(float(steps[1]) - from_state))
-    lift_off = min_normal < problem.normal_reaction_margin - LIFT_OFF_TOLERANCE
-    regime = run.regime.value
-    problems = []
+    reached = settled and mismatch_rest <= TOLERANCE
+    problems = list(failures)
     if mismatch_state > TOLERANCE:
-        problems.append(f"Xp mismatch from the OCP state {100 * mismatch_state:.2f}% > 1%")
-    if mismatch_rest > TOLERANCE:
-        problems.append(f"Xp mismatch from rest {100 * mismatch_rest:.2f}% > 1%")
-    if lift_off:
         problems.append(
-            f"normal reaction {min_normal:.3g} below margin {problem.normal_reaction_margin}"
+            f"Xp mismatch from the OCP state {100 * mismatch_state:.2f}% > {100 * TOLERANCE:g}%"
         )
+    if not settled:
+        problems.append(
+            f"not settled from rest after {ran} periods (residual {box_periodicity:.2e})"
+        )
+    elif mismatch_rest > TOLERANCE:
+        problems.append(
+            f"not reached from rest: settles on Xp {from_rest:.5f} "
+            f"({100 * mismatch_rest:.2f}% off) after {ran} periods"
+        )
+    if not abs(multiplier) < 1.0:
+        problems.append(f"unstable orbit: Floquet multiplier {multiplier:.4f}")
+    regime = "lift_off" if min_normal < margin - LIFT_OFF_TOLERANCE else _regime(rest[-1])
     return Verification(
         passed=not problems,
         Xp_ocp=Xp,
@@ -188,9 +340,19 @@ def verify(result: OcpResult, periods: int = 3) -> Verification:
         Xp_from_rest=from_rest,
         mismatch_from_ocp_state=mismatch_state,
         mismatch_from_rest=mismatch_rest,
-        periodicity_residual=periodicity,
-        min_normal_reaction=min_normal,
-        periods=len(rest.boundary_X) - 1,
+        periodicity_residual=float(periodicity),
+        min_normal_reaction=float(min_normal),
+        periods=int(ran),
         regime=regime,
         message="; ".join(problems) if problems else "passed",
+        tolerance=TOLERANCE,
+        floquet_multiplier=multiplier,
+        reached_from_rest=reached,
+        certificates=certificates,
     )
+
+
+def _regime(record_row) -> str:
+    from capsule.kernels.rotor_program import R_STICK
+
+    return "stick_slip" if record_row[R_STICK] > 1e-9 else "slip_only"

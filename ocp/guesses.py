@@ -1,0 +1,203 @@
+"""Initial guesses of the rotor OCP: periodic trajectories, their contact segments, and
+the phase durations a mode sequence takes from them.
+
+A guess is a periodic motion sampled over one period (``Trajectory``); a mode sequence
+gets its phase durations by matching its phases to the motion's contact segments
+(``durations_for``), with the time origin at a chosen segment (the phase offset).
+Sources: the constant-speed steady state (``ocp.baselines``), a "pumped" rotor program
+(``pumped_trajectory``: the speed oscillating about its mean, simulated to its steady
+state, a non-rest motion even where the constant speed leaves the box at rest) and a
+previous optimum (``trajectory_of``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ocp.problem import Mode, RotorProblem
+from ocp.result import OcpResult
+from ocp.transcription import Guess
+
+
+@dataclass
+class Trajectory:
+    """A periodic trajectory sampled on one period, with a piecewise-constant control."""
+
+    tau: np.ndarray
+    X: np.ndarray
+    V: np.ndarray
+    alpha: np.ndarray
+    w: np.ndarray
+    knots: np.ndarray
+    u: np.ndarray
+    T: float
+
+    def shifted(self, start: float) -> Trajectory:
+        """The same periodic motion with the time origin moved to ``start``."""
+        T = self.T
+        n = len(self.tau)
+        base = self.tau[:-1] if np.isclose(self.tau[-1] - self.tau[0], T) else self.tau
+        k = len(base)
+        tau = np.concatenate([base, base + T])
+        Xp = self.X[-1] - self.X[0] if n > 1 else 0.0
+        X = np.concatenate([self.X[:k], self.X[:k] + Xp])
+        V = np.concatenate([self.V[:k], self.V[:k]])
+        alpha = np.concatenate([self.alpha[:k], self.alpha[:k] + 2 * np.pi])
+        w = np.concatenate([self.w[:k], self.w[:k]])
+        s = start % T
+        keep = (tau >= s - 1e-12) & (tau <= s + T + 1e-12)
+        tau, X, V, alpha, w = tau[keep] - s, X[keep], V[keep], alpha[keep], w[keep]
+        X = X - np.interp(0.0, tau, X)
+        knots = np.concatenate([self.knots[:-1], self.knots[:-1] + T, [self.knots[-1] + T]])
+        u = np.concatenate([self.u, self.u])
+        kk = (knots >= s - 1e-12) & (knots <= s + T + 1e-12)
+        knots_s = np.unique(np.concatenate([[s], knots[kk], [s + T]]))
+        u_s = np.array(
+            [
+                u[min(np.searchsorted(knots, 0.5 * (a + b), "right") - 1, len(u) - 1)]
+                for a, b in itertools.pairwise(knots_s)
+            ]
+        )
+        return Trajectory(tau, X, V, alpha, w, knots_s - s, u_s, T)
+
+    def guess(self, durations: Sequence[float]) -> Guess:
+        tau = self.tau
+
+        def interp(values):
+            return lambda t: np.interp(np.asarray(t, float), tau, values)
+
+        def control(t):
+            t = np.asarray(t, float)
+            i = np.clip(np.searchsorted(self.knots, t, "right") - 1, 0, len(self.u) - 1)
+            return self.u[i]
+
+        return Guess(
+            np.asarray(durations, float),
+            interp(self.X),
+            interp(self.V),
+            interp(self.alpha),
+            interp(self.w),
+            control,
+        )
+
+
+def contact_segments(
+    tau: np.ndarray, V: np.ndarray, tol: float = 1e-9
+) -> list[tuple[Mode, float, float]]:
+    """Run-length encode a sampled velocity into (mode, start, end) segments."""
+    modes = np.where(V > tol, 1, np.where(V < -tol, -1, 0))
+    segments = []
+    start = tau[0]
+    for i in range(1, len(tau)):
+        if modes[i] != modes[i - 1]:
+            if modes[i] == 0:  # slip ends at the first sample at rest
+                boundary = tau[i]
+            elif modes[i - 1] == 0:  # slip starts at the last sample at rest
+                boundary = tau[i - 1]
+            else:  # direct reversal between two samples
+                boundary = 0.5 * (tau[i - 1] + tau[i])
+            segments.append((modes[i - 1], start, boundary))
+            start = boundary
+    segments.append((modes[-1], start, tau[-1]))
+    names = {1: Mode.FORWARD, -1: Mode.BACKWARD, 0: Mode.STICK}
+    merged: list[list] = []
+    for m, a, b in segments:
+        if merged and merged[-1][0] is names[m]:
+            merged[-1][2] = b
+        else:
+            merged.append([names[m], a, b])
+    return [(m, a, b) for m, a, b in merged if b - a > 0 or m is not Mode.STICK]
+
+
+def durations_for(
+    sequence: Sequence[Mode], segments, T: float, offset: int | None = None
+) -> tuple[np.ndarray, float]:
+    """Phase durations for ``sequence`` from a reference's segments, and a time shift.
+
+    The shift puts the time origin at the start of a reference segment: by default the
+    one whose greedy match to the sequence covers the most time; ``offset = k`` starts
+    at segment ``k`` (mod the segment count) instead, a different phase offset of the
+    same motion. Phases with no match get a small duration (they may grow or vanish).
+    """
+    ref = [(m, b - a, a) for m, a, b in segments if b - a > 1e-9]
+    if not ref:
+        return np.full(len(sequence), T / len(sequence)), 0.0
+    # cyclic merge of first and last segment of the same mode
+    if len(ref) > 1 and ref[0][0] is ref[-1][0]:
+        m, h, a = ref[-1]
+        ref = [(m, h + ref[0][1], a), *ref[1:-1]]
+    best = None
+    starts = range(len(ref)) if offset is None else [offset % len(ref)]
+    for start in starts:
+        order = ref[start:] + ref[:start]
+        durations = np.zeros(len(sequence))
+        j = 0
+        matched = 0.0
+        for i, mode in enumerate(sequence):
+            if j < len(order) and order[j][0] is mode:
+                durations[i] = order[j][1]
+                matched += order[j][1]
+                j += 1
+        score = matched
+        if best is None or score > best[0] + 1e-12:
+            best = (score, durations, order[0][2])
+    _, durations, shift = best
+    small = 0.04 * T
+    durations = np.where(durations > 0, durations, small)
+    durations *= T / durations.sum()
+    return durations, shift
+
+
+def trajectory_of(result: OcpResult) -> Trajectory:
+    return Trajectory(
+        result.tau,
+        result.X,
+        result.V,
+        result.alpha,
+        result.w,
+        result.knots,
+        result.u_intervals,
+        result.T,
+    )
+
+
+def pumped_program(
+    problem: RotorProblem, harmonic: int, phase: float, intervals: int = 96
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """A rotor program whose speed oscillates about the mean: ``(knots, u, alpha0, w0)``.
+
+    ``w = Omega_bar + A cos(harmonic (theta - phase))`` at the knots (``theta = 2 pi
+    tau / T``), linear between them (piecewise-constant ``u``); the amplitude keeps
+    ``0 <= w <= w_max`` and ``|u| <= u_max`` (80 % of the room). The trapezoid mean of
+    the knot speeds is the mean speed exactly, so one period is one revolution.
+    """
+    T = problem.T
+    mean = problem.mean_speed
+    room = min(mean, problem.w_max - mean, problem.u_max * T / (2.0 * math.pi * harmonic))
+    amplitude = 0.8 * max(room, 0.0)
+    knots = np.linspace(0.0, T, intervals + 1)
+    theta = 2.0 * math.pi * knots / T
+    w = mean + amplitude * np.cos(harmonic * (theta - phase))
+    u = np.diff(w) / np.diff(knots)
+    alpha0 = 0.0 if problem.alpha0 is None else problem.alpha0
+    return knots, u, alpha0, float(w[0])
+
+
+def pumped_trajectory(problem: RotorProblem, harmonic: int, phase: float) -> Trajectory:
+    """The steady motion of the box under ``pumped_program`` (exact kernel), one period.
+
+    A start that is not at rest even where the constant mean speed leaves the box at
+    rest (mean speed below the stick-exit speed Omega_1).
+    """
+    from ocp.verify import rotor_states, run_kernel
+
+    knots, u, alpha0, w0 = pumped_program(problem, harmonic, phase)
+    _, _, samples = run_kernel(problem, knots, u, alpha0, w0, 0.0, 200, settle=1e-9, trace=True)
+    tau, X, V = samples[:, 0], samples[:, 1], samples[:, 2]
+    alpha, w, _, _ = rotor_states(knots, u, alpha0, w0, tau)
+    return Trajectory(tau, X, V, alpha, w, knots, u, problem.T)

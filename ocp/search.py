@@ -1,0 +1,367 @@
+"""The candidate search of the rotor OCP: mode sequences x starts, screened, grown, refined.
+
+A phase of the multi-phase transcription can shrink to zero duration but never appear,
+and each NLP is solved to a local optimum: the answer depends on the mode sequence and
+on the start. The search therefore runs many small NLPs and keeps the best:
+
+1. **screen**: every cyclic mode sequence of up to ``max_phases`` phases (``+`` forward
+   slip, ``0`` stick, ``-`` backward slip; 15 sequences for five phases, rotations
+   identified) from each start (the constant-speed steady state, aligned at its
+   matching segment, and a "pumped" rotor program, the speed oscillating about its
+   mean, a non-rest motion even where the constant speed leaves the box at rest), on a
+   coarse mesh (``screen_intervals``, few ``N`` checks per interval: a fraction of the
+   cost of the full mesh);
+2. **grow**: from the best screened optima (``grow`` distinct sequences), every
+   sequence with one more phase, started from that optimum with the new phase short
+   (a phase that can appear only this way: continuation from a neighbouring solution);
+3. **refine**: the best ``refine`` distinct sequences on the full mesh
+   (``intervals``, warm-started from their coarse optimum, intervals in proportion to
+   the coarse phase durations); their verification decides the answer
+   (``ocp.policy``).
+
+Candidates run on ``workers`` processes (fork); the result never depends on the
+schedule: every candidate is an independent deterministic solve, and lists are sorted
+by (value, sequence, start) with exact ties broken by name.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import multiprocessing
+import signal
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ocp.guesses import Trajectory, contact_segments, durations_for, pumped_trajectory
+from ocp.problem import Formulation, Mode, RotorProblem
+from ocp.result import OcpResult, StageStats, Status
+from ocp.transcription import Transcription, split_intervals
+
+SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+INFEASIBLE = {"Infeasible_Problem_Detected"}
+FEASIBILITY_TOL = 1e-6
+
+LETTERS = {"+": Mode.FORWARD, "0": Mode.STICK, "-": Mode.BACKWARD}
+CODES = {mode: letter for letter, mode in LETTERS.items()}
+# Canonical rotation of a cyclic sequence: it starts with a forward slip, then the
+# smallest under - < 0 < +, so "+-0+-" and "+-0+0" read as in the literature.
+_RANK = {"-": 0, "0": 1, "+": 2}
+NEW_PHASE_FRACTION = 0.02  # duration of a phase inserted by the grow step, of T
+
+
+class TimeLimitReached(Exception):
+    """The optional wall-clock limit of the search ran out (status ``time_limit``)."""
+
+
+def code_of(modes: Sequence[Mode]) -> str:
+    return "".join(CODES[Mode(m)] for m in modes)
+
+
+def modes_of(code: str) -> tuple[Mode, ...]:
+    return tuple(LETTERS[c] for c in code)
+
+
+def rotations(code: str) -> list[str]:
+    return [code[k:] + code[:k] for k in range(len(code))]
+
+
+def canonical(code: str) -> str:
+    """The rotation starting with ``+`` that is smallest under - < 0 < +."""
+    starts = [r for r in rotations(code) if r[0] == "+"] or rotations(code)
+    return min(starts, key=lambda r: [_RANK[c] for c in r])
+
+
+def is_cyclic_sequence(code: str) -> bool:
+    """No two cyclically adjacent phases of the same mode, at least one slip phase."""
+    n = len(code)
+    return (
+        n >= 1
+        and set(code) <= set(LETTERS)
+        and any(c != "0" for c in code)
+        and (n == 1 or all(code[i] != code[(i + 1) % n] for i in range(n)))
+    )
+
+
+def cyclic_sequences(max_phases: int = 5) -> tuple[str, ...]:
+    """All cyclic sequences of 2..``max_phases`` phases with a forward slip, canonical."""
+    found = set()
+    for n in range(2, max_phases + 1):
+        for letters in itertools.product("+0-", repeat=n):
+            code = "".join(letters)
+            if "+" in code and is_cyclic_sequence(code):
+                found.add(canonical(code))
+    return tuple(sorted(found, key=lambda c: (len(c), [_RANK[x] for x in c])))
+
+
+def insertions(code: str, allowed: Sequence[str]) -> list[tuple[str, int, str]]:
+    """Sequences of ``allowed`` made by inserting one phase into ``code``.
+
+    Returns ``(new canonical code, position in code's own order, inserted letter)``,
+    first hit per new code, in a deterministic order.
+    """
+    allowed = set(allowed)
+    out, seen = [], set()
+    for position in range(len(code)):
+        for letter in "+0-":
+            new = code[: position + 1] + letter + code[position + 1 :]
+            if not is_cyclic_sequence(new):
+                continue
+            key = canonical(new)
+            if key in allowed and key not in seen and key != canonical(code):
+                seen.add(key)
+                out.append((key, position + 1, letter))
+    return out
+
+
+@dataclass(frozen=True)
+class Task:
+    """One NLP of the search (picklable: it crosses to a worker process)."""
+
+    problem: RotorProblem
+    sequence: str  # the phase order solved (a rotation of a canonical code)
+    label: str  # the canonical code, reported
+    start: str
+    trajectory: Trajectory
+    durations: tuple[float, ...] | None  # None: matched from the trajectory's segments
+    intervals: int
+    degree: int
+    checks_per_interval: int | None
+    ipopt: tuple[tuple[str, object], ...]
+    stage: str  # "screen", "grow", "refine"
+
+
+@dataclass
+class Outcome:
+    task: Task
+    result: OcpResult
+    stage: StageStats
+    ok: bool
+    status: str
+
+
+def solve_nlp(transcription: Transcription, guess, name: str):
+    """IPOPT from ``guess``: ``(solution, StageStats, converged, IPOPT status)``."""
+    x0 = transcription.initial_vector(guess)
+    start = time.perf_counter()
+    sol = transcription.solve(x0)
+    wall = time.perf_counter() - start + transcription.build_time_s
+    status = str(sol["stats"].get("return_status", "unknown"))
+    stage = StageStats(name, int(sol["stats"].get("iter_count", 0)), wall, status, sol["objective"])
+    ok = status in SUCCESS and sol["constraint_violation"] < FEASIBILITY_TOL
+    return sol, stage, ok, status
+
+
+def result_from(
+    problem: RotorProblem, transcription: Transcription, sol: dict, status: Status, message: str
+) -> OcpResult:
+    """An ``OcpResult`` from one NLP solution (profiles without vanished intervals)."""
+    from derivation.model import numpy_functions
+    from ocp.verify import clean_knots
+
+    forces = numpy_functions()["forces"]
+    # Points of vanished (zero-duration) intervals repeat a time: drop them, so that
+    # tau increases strictly from 0 to T.
+    widths = np.diff(sol["knots"])
+    alive = widths > 1e-12 * max(1.0, sol["period"])
+    keep = np.concatenate([[True], np.repeat(alive, transcription.degree)])
+    pick = {k: np.asarray(sol[k])[keep] for k in ("tau", "X", "V", "alpha", "w", "u_grid")}
+    knots, u_intervals = clean_knots(sol["knots"], sol["u"])
+    fx, normal = forces(pick["alpha"], pick["w"], pick["u_grid"], problem.beta)
+    return OcpResult(
+        problem=problem,
+        status=status,
+        message=message,
+        objective=sol["objective"],
+        Xp=sol["displacement"],
+        T=sol["period"],
+        modes=transcription.modes,
+        durations=sol["durations"],
+        tau=pick["tau"],
+        X=pick["X"],
+        V=pick["V"],
+        alpha=pick["alpha"],
+        w=pick["w"],
+        u=pick["u_grid"],
+        FX=np.asarray(fx, float) * np.ones_like(pick["tau"]),
+        N=np.asarray(normal, float) * np.ones_like(pick["tau"]),
+        knots=knots,
+        u_intervals=u_intervals,
+        formulation=transcription.formulation.value,
+        degree=transcription.degree,
+        intervals=int(sum(transcription.counts)),
+        raw={
+            "x": sol["x"],
+            "lam_x": sol["lam_x"],
+            "lam_g": sol["lam_g"],
+            "counts": transcription.counts,
+        },
+    )
+
+
+def run_task(task: Task) -> Outcome:
+    """Solve one candidate NLP (in this process)."""
+    problem = task.problem
+    modes = modes_of(task.sequence)
+    traj = task.trajectory
+    if task.durations is None:
+        durations, shift = durations_for(modes, contact_segments(traj.tau, traj.V), problem.T)
+        if problem.alpha0 is not None:
+            shift = 0.0
+        traj = traj.shifted(shift)
+    else:
+        durations = np.asarray(task.durations, float)
+    counts = split_intervals(np.maximum(durations, 1e-3 * problem.T), task.intervals)
+    transcription = Transcription(
+        problem,
+        modes,
+        counts,
+        task.degree,
+        Formulation.EXACT,
+        checks_per_interval=task.checks_per_interval,
+        ipopt_options=dict(task.ipopt),
+    )
+    name = f"{task.stage} {task.label} from {task.start} ({sum(counts)} intervals)"
+    sol, stage, ok, status = solve_nlp(transcription, traj.guess(durations), name)
+    result = result_from(
+        problem,
+        transcription,
+        sol,
+        Status.CONVERGED if ok else Status.NOT_CONVERGED,
+        f"IPOPT: {status}",
+    )
+    return Outcome(task, result, stage, ok, status)
+
+
+def _ignore_sigint() -> None:
+    # The parent handles Ctrl-C (it terminates the workers); a worker must not
+    # turn it into a failed IPOPT run.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> list[Outcome]:
+    """All tasks, in their order; on ``workers`` forked processes when more than one."""
+    tasks = list(tasks)
+    parallel = (
+        workers > 1
+        and len(tasks) > 1
+        and not multiprocessing.current_process().daemon
+        and "fork" in multiprocessing.get_all_start_methods()
+    )
+    if not parallel:
+        outcomes = []
+        for task in tasks:
+            _check_deadline(deadline)
+            outcomes.append(run_task(task))
+        _check_deadline(deadline)
+        return outcomes
+    context = multiprocessing.get_context("fork")
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(tasks)), mp_context=context, initializer=_ignore_sigint
+    )
+    try:
+        futures = [pool.submit(run_task, task) for task in tasks]
+        outcomes = []
+        for future in futures:
+            timeout = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
+            try:
+                outcomes.append(future.result(timeout=timeout))
+            except TimeoutError:
+                raise TimeLimitReached from None
+        return outcomes
+    except BaseException:
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _check_deadline(deadline: float | None) -> None:
+    if deadline is not None and time.perf_counter() > deadline:
+        raise TimeLimitReached
+
+
+def _rank(outcome: Outcome) -> tuple:
+    value = outcome.result.objective if outcome.ok else -math.inf
+    return (-value, outcome.task.label, outcome.task.start)
+
+
+def best_distinct(outcomes: Sequence[Outcome], count: int) -> list[Outcome]:
+    """The ``count`` best converged outcomes with distinct sequences (deterministic)."""
+    chosen, seen = [], set()
+    for outcome in sorted((o for o in outcomes if o.ok), key=_rank):
+        if outcome.task.label not in seen:
+            seen.add(outcome.task.label)
+            chosen.append(outcome)
+        if len(chosen) == count:
+            break
+    return chosen
+
+
+def _oriented(code: str, problem: RotorProblem, trajectory: Trajectory) -> str:
+    """With ``alpha(0)`` fixed the time origin is fixed too: start with its mode."""
+    if problem.alpha0 is None:
+        return code
+    first = contact_segments(trajectory.tau, trajectory.V)[0][0]
+    for rotation in rotations(code):
+        if LETTERS[rotation[0]] is first:
+            return rotation
+    return code
+
+
+def screen_starts(problem: RotorProblem, constant: Trajectory) -> list[tuple[str, Trajectory]]:
+    """Starts of the screening: constant speed (if the box moves there) and pumped."""
+    starts = []
+    if np.max(np.abs(constant.V)) > 1e-9:
+        starts.append(("constant speed", constant))
+    starts.append(("pumped", pumped_trajectory(problem, 1, math.pi)))
+    return starts
+
+
+def grown_tasks(outcome: Outcome, allowed: Sequence[str], make) -> list[Task]:
+    """Tasks inserting one short phase into ``outcome``'s sequence, from its optimum."""
+    from ocp.guesses import trajectory_of
+
+    result = outcome.result
+    problem = result.problem
+    own = outcome.task.sequence
+    durations = np.asarray(result.durations, float)
+    tasks = []
+    for new_code, position, letter in insertions(own, allowed):
+        new = list(durations)
+        # The new phase takes its time from the longer neighbour.
+        before = (position - 1) % len(own)
+        after = position % len(own)
+        donor = before if new[before] >= new[after] else after
+        slot = min(NEW_PHASE_FRACTION * problem.T, 0.5 * new[donor])
+        new[donor] -= slot
+        new.insert(position, slot)
+        sequence = own[:position] + letter + own[position:]
+        tasks.append(
+            make(
+                sequence,
+                new_code,
+                f"{outcome.task.label} optimum, {letter} inserted",
+                trajectory_of(result),
+                tuple(new),
+            )
+        )
+    return tasks
+
+
+def refine_task(outcome: Outcome, make) -> Task:
+    from ocp.guesses import trajectory_of
+
+    result = outcome.result
+    return make(
+        outcome.task.sequence,
+        outcome.task.label,
+        f"{outcome.task.start}, refined",
+        trajectory_of(result),
+        tuple(float(h) for h in result.durations),
+    )
