@@ -314,12 +314,19 @@ def _oriented(code: str, problem: RotorProblem, trajectory: Trajectory) -> str:
     return code
 
 
-def screen_starts(problem: RotorProblem, constant: Trajectory) -> list[tuple[str, Trajectory]]:
-    """Starts of the screening: constant speed (if the box moves there) and pumped."""
+def screen_starts(
+    problem: RotorProblem, constant: Trajectory, pumped: bool = True
+) -> list[tuple[str, Trajectory]]:
+    """Starts of the screening: constant speed (if the box moves there) and pumped.
+
+    The pumped start is always used when the box rests at constant speed (mean speed
+    below the stick-exit speed): from rest the NLP would stay at rest.
+    """
     starts = []
     if np.max(np.abs(constant.V)) > 1e-9:
         starts.append(("constant speed", constant))
-    starts.append(("pumped", pumped_trajectory(problem, 1, math.pi)))
+    if pumped or not starts:
+        starts.append(("pumped", pumped_trajectory(problem, 1, math.pi)))
     return starts
 
 

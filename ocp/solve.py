@@ -110,6 +110,8 @@ class SolverOptions:
         max_phases: longest sequence of the default search (2..6).
         screen_intervals: intervals of the coarse screening mesh (capped at ``intervals``).
         screen_max_iter: IPOPT iteration limit of a screening or grow solve.
+        pumped_start: screen every sequence from the pumped rotor program too (always
+            when the box rests at constant speed).
         grow: best screened sequences a phase is inserted into (0: no grow step).
         refine: best distinct sequences re-solved on the full mesh (at least 1); when
             none of them passes verification, the next ones are tried (up to 3 more).
@@ -133,7 +135,8 @@ class SolverOptions:
     mode_sequences: tuple | None = None
     max_phases: int = 5
     screen_intervals: int = 30
-    screen_max_iter: int = 150
+    screen_max_iter: int = 120
+    pumped_start: bool = True
     grow: int = 2
     refine: int = 2
     workers: int = 2
@@ -309,6 +312,12 @@ def _search(
     screen_n = min(options.screen_intervals, options.intervals)
 
     def make(stage, intervals, checks, max_iter):
+        ipopt = options.ipopt(max_iter)
+        if stage != "refine":
+            # Small NLPs: CasADi's SX expansion costs a little to build and makes each
+            # IPOPT iteration several times cheaper (measured in benchmarks/bench_ocp.py).
+            ipopt["expand"] = True
+
         def build(sequence, label, start, trajectory, durations):
             return Task(
                 problem,
@@ -320,7 +329,7 @@ def _search(
                 intervals,
                 options.degree,
                 checks,
-                tuple(sorted(options.ipopt(max_iter).items())),
+                tuple(sorted(ipopt.items())),
                 stage,
             )
 
@@ -334,7 +343,7 @@ def _search(
     tasks = [
         screen(_oriented(code, problem, traj), code, label, traj, None)
         for code in sequences
-        for label, traj in screen_starts(problem, constant)
+        for label, traj in screen_starts(problem, constant, options.pumped_start)
     ]
     outcomes = run_tasks(tasks, options.workers, deadline)
     if options.grow:

@@ -82,7 +82,6 @@ def test_cli_json_and_netcdf(tmp_path, capsys):
             "40",
             "--modes",
             "stick,forward,stick,backward",
-            "--no-verify",
             "--json",
             "--out",
             str(out),
@@ -103,7 +102,9 @@ def test_cli_json_and_netcdf(tmp_path, capsys):
         "solve_time_s",
     ):
         assert key in summary
-    assert summary["status"] == "converged"
+    assert summary["status"] == "converged" and summary["verification_passed"]
+    assert summary["candidate_count"] == len(summary["candidates"]) >= 2
+    assert summary["certificates"]["passed"]
     ds = xr.open_dataset(out, engine="h5netcdf")
     for name in ("alpha", "w", "u", "X", "V"):
         assert name in ds
@@ -122,7 +123,7 @@ def test_free_period_gains_are_in_mean_velocity():
     from capsule.parameters import Parameters
     from capsule.simulate import simulate
 
-    r = solve(RotorProblem(free_period=True), dataclasses.replace(OPTIONS, verify=False))
+    r = solve(RotorProblem(free_period=True), OPTIONS)
     assert r.converged, r.message
     s = r.summary()
     assert s["gain_measure"] == "Vp"

@@ -90,17 +90,17 @@ def test_infeasible_is_confirmed_on_the_problems_own_mesh():
 def test_coarse_feasibility_failure_alone_does_not_declare_infeasible(monkeypatch):
     # A spurious failure on the coarse mesh only (simulated): the retry on the OCP's own
     # mesh succeeds and the search runs.
-    import ocp.solve as solve_module
+    import ocp.baselines as baselines
 
-    real = solve_module.rotor_feasibility
+    real = baselines.rotor_feasibility
 
     def coarse_fails(problem, intervals=60, degree=3):
         feasible, status, stage = real(problem, intervals, degree)
-        if (intervals, degree) == solve_module.COARSE_FEASIBILITY_MESH:
+        if (intervals, degree) == baselines.COARSE_FEASIBILITY_MESH:
             return False, "Infeasible_Problem_Detected", stage
         return feasible, status, stage
 
-    monkeypatch.setattr(solve_module, "rotor_feasibility", coarse_fails)
+    monkeypatch.setattr(baselines, "rotor_feasibility", coarse_fails)
     options = dataclasses.replace(OPTIONS, intervals=80, mode_sequences=OPTIONS.mode_sequences[:1])
     result = solve(RotorProblem(w_max=2.0, u_max=3.0), options)
     assert result.converged, result.message

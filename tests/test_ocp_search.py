@@ -1,0 +1,100 @@
+"""The candidate search reaches the independent reference optima, and the same inputs
+give the same floats on a quiet and on a loaded machine."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ocp.problem import RotorProblem
+from ocp.result import Status
+from ocp.search import canonical, cyclic_sequences, insertions
+from ocp.solve import SolverOptions, solve
+
+# Independent reference (exact multi-phase collocation written separately, Radau
+# degree 3, ~200 intervals, six mode sequences x three starts, each optimum
+# re-simulated from rest by an event-driven Filippov integrator): mu 0.4, beta 0.3,
+# mean speed 1.7, Coulomb, w_max 3, u_max 3: Xp = 1.4735 with modes +0-.
+REFERENCE_COULOMB_W3_U3 = 1.4735
+RELATIVE_GAP = 0.003
+
+
+def test_cyclic_sequences_up_to_five_phases():
+    codes = cyclic_sequences(5)
+    assert len(codes) == 15 and len(set(codes)) == 15
+    for code in ("+0", "+0-", "+0-0", "+-0+-", "+-0+0", "+-"):
+        assert code in codes
+    for code in codes:
+        n = len(code)
+        assert code[0] == "+" and all(code[i] != code[(i + 1) % n] for i in range(n))
+    # Rotations are one sequence; the literature's spelling is the canonical one.
+    assert canonical("-0+-+") == "+-0+-" and canonical("0+0+-") == "+-0+0"
+    grown = {code for code, _, _ in insertions("+0-", codes)}
+    assert {"+0-0", "+-0-", "+-+0"} <= grown and "+0-" not in grown
+
+
+@pytest.fixture(scope="module")
+def coulomb_w3_u3():
+    return solve(RotorProblem(w_max=3.0, u_max=3.0))
+
+
+def test_search_reaches_the_reference_optimum(coulomb_w3_u3):
+    r = coulomb_w3_u3
+    assert r.status is Status.CONVERGED, r.message
+    assert r.Xp >= REFERENCE_COULOMB_W3_U3 * (1 - RELATIVE_GAP)
+    v = r.verification
+    assert v.passed and v.reached_from_rest and abs(v.floquet_multiplier) < 1.0
+    assert v.Xp_from_rest >= REFERENCE_COULOMB_W3_U3 * (1 - RELATIVE_GAP)
+    assert v.certificates.passed and v.certificates.dense_points >= 20_000
+    # Every sequence was screened, and each candidate says what became of it.
+    screened = {c.sequence for c in r.candidates if c.start.startswith("screen")}
+    assert screened == set(cyclic_sequences(5))
+    assert sum(c.status == "accepted" for c in r.candidates) == 1
+    assert all(c.reason for c in r.candidates)
+
+
+def test_mean_speed_below_the_stick_exit_speed_does_not_return_rest():
+    # At mean speed 1.0 the constant-speed box rests (below Omega_1), so a search from
+    # the constant speed alone would stay at rest; the pumped start moves it. The
+    # constant-speed reference is at rest: the optimum must be far above zero.
+    problem = RotorProblem(mean_speed=1.0)
+    options = SolverOptions(intervals=80, mode_sequences=("+0-", "+0-0"), refine=1)
+    r = solve(problem, options)
+    assert r.constant_speed_regime == "rest"
+    assert r.status is Status.CONVERGED, r.message
+    assert r.Xp > 1.0 and r.verification.passed
+    assert any("pumped" in c.start for c in r.candidates)
+
+
+def _fingerprint(result) -> tuple:
+    return (
+        result.status.value,
+        result.Xp,
+        tuple(result.durations),
+        tuple(result.u_intervals),
+        tuple((c.sequence, c.start, c.value, c.status) for c in result.candidates),
+        result.verification.Xp_from_rest,
+    )
+
+
+def test_same_floats_on_a_loaded_machine():
+    # Limits are iteration counts only: the result is bit-identical whether or not
+    # another process competes for the cores (the candidates run on two workers).
+    problem = RotorProblem(w_max=2.0, u_max=3.0)
+    options = SolverOptions(intervals=60, mode_sequences=("+0-", "+0-0", "+-0+0"), workers=2)
+    quiet = solve(problem, options)
+    burner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        loaded = solve(problem, options)
+    finally:
+        burner.kill()
+        burner.wait()
+    assert quiet.converged, quiet.message
+    assert _fingerprint(quiet) == _fingerprint(loaded)
+    # And one worker gives the same floats as two: no dependence on the schedule.
+    serial = solve(problem, SolverOptions(**{**options.__dict__, "workers": 1}))
+    assert _fingerprint(serial) == _fingerprint(quiet)
+    assert np.array_equal(serial.X, quiet.X)
