@@ -282,7 +282,7 @@ def solve(
     result = _keep_warm_start(problem, options, warm_start, result, stages)
     if options.formulation is Formulation.SMOOTHED and result.converged:
         result = _smoothed_polish(problem, result, options, stages)
-        if options.verify:
+        if options.verify and result.converged:
             from ocp.verify import verify
 
             verification = verify(result, periods=options.verify_periods)
@@ -340,11 +340,14 @@ def _search(
     refine = make("refine", options.intervals, None, options.max_iter)
     from ocp.search import _oriented
 
+    from capsule.progress import step
+
     tasks = [
         screen(_oriented(code, problem, traj), code, label, traj, None)
         for code in sequences
         for label, traj in screen_starts(problem, constant, options.pumped_start)
     ]
+    step(f"ocp: screening {len(tasks)} candidates ({len(sequences)} mode sequences)")
     outcomes = run_tasks(tasks, options.workers, deadline)
     if options.grow:
         grown = [
@@ -352,6 +355,7 @@ def _search(
             for outcome in best_distinct(outcomes, options.grow)
             for task in grown_tasks(outcome, sequences, grow)
         ]
+        step(f"ocp: {len(grown)} candidates with one phase inserted")
         outcomes += run_tasks(grown, options.workers, deadline)
     finalists = best_distinct(outcomes, options.refine)
     refine_tasks = [refine_task(o, refine) for o in finalists]
@@ -366,6 +370,7 @@ def _search(
                 tuple(float(h) for h in warm_start.durations),
             )
         )
+    step(f"ocp: refining {len(refine_tasks)} candidates on {options.intervals} intervals")
     outcomes += run_tasks(refine_tasks, options.workers, deadline)
     return outcomes
 
