@@ -303,7 +303,7 @@ def best_distinct(outcomes: Sequence[Outcome], count: int) -> list[Outcome]:
     return chosen
 
 
-def _oriented(code: str, problem: RotorProblem, trajectory: Trajectory) -> str:
+def oriented(code: str, problem: RotorProblem, trajectory: Trajectory) -> str:
     """With ``alpha(0)`` fixed the time origin is fixed too: start with its mode."""
     if problem.alpha0 is None:
         return code

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from capsule.parameters import ParameterError
+from capsule.progress import step
 from derivation.model import numpy_functions
 from ocp.baselines import (  # noqa: F401  (re-exported: the public names of ocp.solve)
     COARSE_FEASIBILITY_MESH,
@@ -59,6 +60,7 @@ from ocp.search import (
     code_of,
     cyclic_sequences,
     grown_tasks,
+    oriented,
     refine_task,
     result_from,
     run_tasks,
@@ -338,12 +340,8 @@ def _search(
     screen = make("screen", screen_n, SCREEN_CHECKS, options.screen_max_iter)
     grow = make("grow", screen_n, SCREEN_CHECKS, options.screen_max_iter)
     refine = make("refine", options.intervals, None, options.max_iter)
-    from ocp.search import _oriented
-
-    from capsule.progress import step
-
     tasks = [
-        screen(_oriented(code, problem, traj), code, label, traj, None)
+        screen(oriented(code, problem, traj), code, label, traj, None)
         for code in sequences
         for label, traj in screen_starts(problem, constant, options.pumped_start)
     ]
