@@ -60,8 +60,20 @@ def test_cli_limits_intervals_and_checks_out_before_solving(tmp_path, capsys):
     # A missing parent folder is created, and the file is written whole.
     out = tmp_path / "new" / "deeper" / "opt.nc"
     code = main(
-        ["ocp", "--w-max", "2", "--u-max", "3", "--intervals", "40", "--modes", "+0-0"]
-        + ["--json", "--out", str(out)]
+        [
+            "ocp",
+            "--w-max",
+            "2",
+            "--u-max",
+            "3",
+            "--intervals",
+            "40",
+            "--modes",
+            "+0-0",
+            "--json",
+            "--out",
+            str(out),
+        ]
     )
     assert code == 0 and out.exists() and out.with_suffix(".png").exists()
     assert not list(out.parent.glob("*.partial"))
