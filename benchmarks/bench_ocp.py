@@ -1,19 +1,22 @@
-"""Benchmark of the optimal rotor-speed OCP (issue 5): gains, solve time, black-box peer.
+"""Benchmark of the optimal rotor-speed OCP: search cost, reference table, Fourier peer.
 
-Prints, for the basic problem (mu = 0.4, beta = 0.3, mean speed 1.7, Coulomb, exact
-multi-phase formulation, 200 intervals; w_max and u_max from the command line):
+Prints, in one process:
 
-* the optimum Xp, its verified value and the solve time (target: converged <= 10 s);
-* the gain over constant speed at the same mean speed (Xp ratio);
-* the gain over the best constant speed within the same bounds (mean velocity Vp
-  ratio, since a different constant speed has a different period; speeds up to
-  min(w_max, Omega_max) scanned with the exact simulator);
-* a black-box peer: rotor speed as a few Fourier harmonics around the mean speed,
-  optimised with scipy (Nelder-Mead, constraint penalties) on the exact simulator; the
-  collocation optimum should be at least as good and much faster.
+1. the basic problem (mu 0.4, beta 0.3, mean speed 1.7, Coulomb, w_max 3, u_max 10 by
+   default): the full ``solve`` (search over every mode sequence up to five phases,
+   refinement and verification) against one single-sequence solve (``--baseline-modes``,
+   one start, the same mesh and verification), wall times and their ratio;
+2. with ``--table``: the reference rows (independent exact multi-phase collocation,
+   several sequences and starts, re-simulated from rest) against ``solve``: value, gap,
+   mode sequence, candidate count, time;
+3. a strong black-box peer: the rotor speed as a Fourier series of ``--harmonics``
+   harmonics about the mean (piecewise-linear between 96 knots), SLSQP on the compiled
+   exact simulator (Xp of the orbit reached from rest), constraints ``0 <= w <= w_max``,
+   ``|u| <= u_max``, ``N >= 0`` at 4 points per knot interval, ``--starts`` starts
+   (constant speed and seeded random ones).
 
-Run: ``python benchmarks/bench_ocp.py [--w-max 3] [--u-max 10] [--harmonics 3]
-[--peer-evaluations 150] [--friction coulomb|stribeck]``.
+Run: ``nice python benchmarks/bench_ocp.py [--w-max 3] [--u-max 10] [--table]
+[--harmonics 6 12] [--starts 4]``.
 """
 
 from __future__ import annotations
@@ -25,66 +28,96 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from capsule.parameters import Parameters
-from capsule.rotor import PiecewiseAcceleration
-from capsule.simulate import simulate
+from derivation.model import numpy_functions
 from ocp.problem import RotorProblem
-from ocp.solve import SolverOptions, best_constant_speed, solve
-from ocp.verify import VERIFY_OPTIONS, dense_min_normal_reaction
+from ocp.solve import SolverOptions, solve
+from ocp.verify import rotor_states, run_kernel
+
+# Independent references (exact multi-phase collocation, six mode sequences x three
+# starts, re-simulated from rest): (friction, delta, w_max, u_max) -> (Xp, modes).
+REFERENCES = {
+    ("coulomb", 0.0, 2.0, 1.0): (1.0672, "+0"),
+    ("coulomb", 0.0, 2.0, 3.0): (1.0959, "+-0+-"),
+    ("coulomb", 0.0, 2.0, 10.0): (1.1823, "+-0+-"),
+    ("coulomb", 0.0, 3.0, 1.0): (1.3010, "+0-0"),
+    ("coulomb", 0.0, 3.0, 3.0): (1.4735, "+0-"),
+    ("coulomb", 0.0, 3.0, 10.0): (1.4780, "+0-0"),
+    ("stribeck", 2.0, 2.0, 1.0): (1.3141, "+-0+0"),
+    ("stribeck", 2.0, 2.0, 3.0): (1.3290, "+-0+0"),
+    ("stribeck", 2.0, 2.0, 10.0): (1.4099, "+-0+-"),
+    ("stribeck", 2.0, 3.0, 1.0): (1.6925, "+-0+0"),
+}
+LETTER = {"forward": "+", "stick": "0", "backward": "-"}
+
+
+def timed_solve(problem: RotorProblem, options: SolverOptions):
+    start = time.perf_counter()
+    result = solve(problem, options)
+    return result, time.perf_counter() - start
+
+
+def code(result) -> str:
+    return "".join(LETTER[m.value] for m in result.modes)
 
 
 class FourierPeer:
-    """w(tau) = mean + sum_k a_k cos(k theta) + b_k sin(k theta), theta = 2 pi tau / T,
-    replayed as piecewise-linear speed (piecewise-constant u) on ``intervals`` intervals,
-    with the mean corrected so that one period is exactly one revolution."""
+    """w = mean + sum_k a_k cos(k theta) + b_k sin(k theta) at 96 knots, linear between."""
 
-    def __init__(self, problem: RotorProblem, harmonics: int, intervals: int = 48) -> None:
+    def __init__(self, problem: RotorProblem, harmonics: int, knots: int = 96) -> None:
         self.problem = problem
         self.harmonics = harmonics
-        self.T = problem.T
-        self.knots = np.linspace(0.0, self.T, intervals + 1)
+        self.knots = np.linspace(0.0, problem.T, knots + 1)
+        theta = 2 * np.pi * self.knots / problem.T
+        k = np.arange(1, harmonics + 1)[:, None]
+        self.basis = np.vstack([np.cos(k * theta), np.sin(k * theta)])  # 2H x (n + 1)
+        self.forces = numpy_functions()["forces"]
         self.evaluations = 0
 
-    def speeds(self, c: np.ndarray) -> np.ndarray:
-        theta = 2 * np.pi * self.knots / self.T
-        w = np.zeros_like(theta)
-        for k in range(1, self.harmonics + 1):
-            w += c[2 * k - 2] * np.cos(k * theta) + c[2 * k - 1] * np.sin(k * theta)
-        h = np.diff(self.knots)
-        turn = np.sum(0.5 * (w[1:] + w[:-1]) * h)
-        return w + (2 * np.pi - turn) / self.T  # trapezoid mean = mean speed exactly
-
-    def xp(self, c: np.ndarray) -> tuple[float, float]:
-        """(Xp, constraint violation) of the profile with coefficients ``c``."""
-        p = self.problem
-        w = self.speeds(c)
+    def program(self, c: np.ndarray):
+        w = self.problem.mean_speed + c @ self.basis
         u = np.diff(w) / np.diff(self.knots)
-        violation = max(0.0, np.max(w) - p.w_max, -np.min(w), np.max(np.abs(u)) - p.u_max)
-        min_n = dense_min_normal_reaction(p.beta, self.knots, u, 0.0, float(w[0]))
-        violation = max(violation, p.normal_reaction_margin - min_n)
-        if violation > 0:
-            return math.nan, violation
-        self.evaluations += 1
-        rotor = PiecewiseAcceleration(tuple(self.knots), tuple(u), alpha0=0.0, w0=float(w[0]))
-        params = Parameters(
-            mu=p.mu, beta=p.beta, omega=p.mean_speed, friction=p.friction, delta=p.friction_exponent
-        )
-        run = simulate(
-            params,
-            solver="exact",
-            rotor=rotor,
-            k=2,
-            periods=3,
-            record=False,
-            exact_options=VERIFY_OPTIONS,
-        )
-        return (float(run.Xp) if run.success else math.nan), 0.0
+        return w, u
 
-    def objective(self, c: np.ndarray) -> float:
-        xp, violation = self.xp(c)
-        if violation > 0 or not math.isfinite(xp):
-            return 10.0 + 100.0 * violation
-        return -xp
+    def constraints(self, c: np.ndarray) -> np.ndarray:
+        p = self.problem
+        w, u = self.program(c)
+        s = np.linspace(0.0, 1.0, 4, endpoint=False)
+        tau = (self.knots[:-1, None] + np.diff(self.knots)[:, None] * s).ravel()
+        alpha, speed, acc, _ = rotor_states(self.knots, u, 0.0, float(w[0]), tau)
+        normal = self.forces(alpha, speed, acc, p.beta)[1]
+        return np.concatenate(
+            [w, p.w_max - w, p.u_max - np.abs(u), normal - p.normal_reaction_margin]
+        )
+
+    def xp(self, c: np.ndarray) -> float:
+        """Xp of the orbit the box reaches from rest (compiled exact simulator)."""
+        self.evaluations += 1
+        w, u = self.program(c)
+        _, record, _ = run_kernel(self.problem, self.knots, u, 0.0, float(w[0]), 0.0, 60, 1e-9)
+        return float(record[-1, 0])
+
+    def optimise(self, starts: int, seed: int = 0) -> tuple[float, np.ndarray]:
+        rng = np.random.default_rng(seed)
+        n = 2 * self.harmonics
+        best = (-math.inf, np.zeros(n))
+        for i in range(starts):
+            c0 = (
+                np.zeros(n)
+                if i == 0
+                else 0.15 * rng.standard_normal(n) / np.repeat(np.arange(1, self.harmonics + 1), 2)
+            )
+            found = minimize(
+                lambda c: -self.xp(c),
+                c0,
+                method="SLSQP",
+                constraints=[{"type": "ineq", "fun": self.constraints}],
+                options={"maxiter": 60, "ftol": 1e-7, "eps": 1e-6},
+            )
+            if np.min(self.constraints(found.x)) >= -1e-6:
+                value = self.xp(found.x)
+                if value > best[0]:
+                    best = (value, found.x)
+        return best
 
 
 def main() -> None:
@@ -92,69 +125,69 @@ def main() -> None:
     parser.add_argument("--w-max", type=float, default=3.0)
     parser.add_argument("--u-max", type=float, default=10.0)
     parser.add_argument("--friction", default="coulomb", choices=("coulomb", "stribeck"))
-    parser.add_argument("--intervals", type=int, default=200)
-    parser.add_argument("--harmonics", type=int, default=3)
-    parser.add_argument("--peer-evaluations", type=int, default=150)
+    parser.add_argument("--baseline-modes", default="+0-0")
+    parser.add_argument("--table", action="store_true", help="also run the reference rows")
+    parser.add_argument("--harmonics", type=int, nargs="*", default=[6, 12])
+    parser.add_argument("--starts", type=int, default=4)
     args = parser.parse_args()
     delta = 2.0 if args.friction == "stribeck" else 0.0
     problem = RotorProblem(w_max=args.w_max, u_max=args.u_max, friction=args.friction, delta=delta)
-
-    start = time.perf_counter()
-    result = solve(problem, SolverOptions(intervals=args.intervals))
-    wall = time.perf_counter() - start
-    s = result.summary()
     print(
-        f"problem: {args.friction} mu=0.4 beta=0.3 mean speed 1.7 w_max={args.w_max} u_max={args.u_max}"
-    )
-    print(
-        f"collocation: status={s['status']} Xp={s['Xp']:.5f} Xp_verified={s['Xp_verified']:.5f} "
-        f"verification_error={s['verification_error']:.2e} modes={'-'.join(s['modes'])}"
-    )
-    print(
-        f"  solve_time_s={s['solve_time_s']:.2f} (wall incl. verification {wall:.2f} s; target <= 10 s)"
-    )
-    print(
-        f"constant speed 1.7: Xp={s['Xp_constant_speed']:.5f}; gain Xp/Xp_const = "
-        f"{s['gain_over_constant_speed']:.3f}"
+        f"problem: {args.friction} mu 0.4 beta 0.3 mean speed 1.7 "
+        f"w_max {args.w_max:g} u_max {args.u_max:g}"
     )
 
-    # Where the time goes: NLP build + IPOPT per stage (solve_time_s), verification apart.
-    for stage in result.stages:
+    # Warm-up (imports, compiled kernel cache) outside the timings.
+    solve(problem, SolverOptions(intervals=40, mode_sequences=("+0",), refine=1, grow=0))
+    single, t_single = timed_solve(
+        problem,
+        SolverOptions(mode_sequences=(args.baseline_modes,), grow=0, refine=1, pumped_start=False),
+    )
+    full, t_full = timed_solve(problem, SolverOptions())
+    for name, result, wall in (
+        ("single sequence", single, t_single),
+        ("full search", full, t_full),
+    ):
+        v = result.verification
         print(
-            f"  stage {stage.name:<55} {stage.iterations:4d} it {stage.wall_time_s:6.2f} s "
-            f"{stage.return_status}"
+            f"{name:>16}: {result.status.value} Xp {result.Xp:.5f} "
+            f"(from rest {v.Xp_from_rest if v else math.nan:.5f}) modes {code(result)} "
+            f"candidates {len(result.candidates)} wall {wall:.2f} s"
         )
-    speed, vp_best = best_constant_speed(problem)  # same definition as --free-period
-    xp_best = vp_best * 2 * math.pi / speed
+    print(f"full / single wall-time ratio: {t_full / t_single:.2f}")
+    stages = {}
+    for stage in full.stages:
+        kind = stage.name.split(" ")[0]
+        stages[kind] = stages.get(kind, 0.0) + stage.wall_time_s
     print(
-        f"best constant speed within bounds: Omega={speed:.4f} Vp={vp_best:.5f} (Xp={xp_best:.5f}); "
-        f"gain Vp/Vp_best = {s['Vp'] / vp_best:.3f}"
+        "  time by stage kind (sum over workers): "
+        + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())
     )
 
-    peer = FourierPeer(problem, args.harmonics)
-    start = time.perf_counter()
-    c0 = np.zeros(2 * args.harmonics)
-    opt = minimize(
-        peer.objective,
-        c0,
-        method="Nelder-Mead",
-        options={
-            "maxfev": args.peer_evaluations,
-            "initial_simplex": np.vstack([c0, c0 + 0.2 * np.eye(c0.size)]),
-            "xatol": 1e-4,
-            "fatol": 1e-6,
-        },
-    )
-    peer_time = time.perf_counter() - start
-    peer_xp = -opt.fun if opt.fun < 0 else math.nan
-    print(
-        f"black-box peer ({args.harmonics} harmonics, Nelder-Mead on the exact simulator, "
-        f"{opt.nfev} evaluations, {peer.evaluations} simulations): Xp={peer_xp:.5f} in {peer_time:.1f} s"
-    )
-    print(
-        f"collocation / peer: Xp ratio {s['Xp'] / peer_xp:.3f}, time ratio "
-        f"{peer_time / max(s['solve_time_s'], 1e-9):.1f}x faster"
-    )
+    if args.table:
+        print("\nfriction | w_max | u_max | ocp Xp | best known | gap | modes | candidates | s")
+        for (friction, d, w_max, u_max), (reference, ref_modes) in REFERENCES.items():
+            row = RotorProblem(w_max=w_max, u_max=u_max, friction=friction, delta=d)
+            result, wall = timed_solve(row, SolverOptions())
+            xp = result.Xp if result.converged else math.nan
+            print(
+                f"{friction} {d:g} | {w_max:g} | {u_max:g} | {xp:.4f} | {reference:.4f} "
+                f"({ref_modes}) | {100 * (xp / reference - 1):+.2f}% | {code(result)} | "
+                f"{len(result.candidates)} | {wall:.1f}",
+                flush=True,
+            )
+
+    for harmonics in args.harmonics:
+        peer = FourierPeer(problem, harmonics)
+        start = time.perf_counter()
+        value, _ = peer.optimise(args.starts)
+        wall = time.perf_counter() - start
+        print(
+            f"Fourier peer, {harmonics} harmonics, SLSQP, {args.starts} starts: Xp {value:.5f} "
+            f"({peer.evaluations} simulations, {wall:.1f} s); collocation search "
+            f"{full.Xp:.5f} in {t_full:.1f} s ({100 * (full.Xp / value - 1):+.2f}%)",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -1,11 +1,14 @@
-"""Optimal rotor-speed profile for the basic dataset (issue 5), exact stick-slip friction.
+"""Optimal rotor-speed profile for the basic dataset, exact stick-slip friction.
 
 Objective: maximise the displacement per period ``Xp = X(T) - X(0)`` of the periodic
 steady state, ``T = 2 pi / 1.7`` (one rotor revolution per period, mean speed 1.7).
 Constants: ``mu = 0.4``, ``beta = 0.3`` (paper, Eq. 8), Coulomb friction, rotor speed
 ``0 <= w <= 2``, angular acceleration ``|u| <= 3``, no lift-off (``N >= 0``).
 States: ``X, V`` (box position, velocity), ``alpha, w`` (rotor angle, speed);
-control ``u = alpha''``, piecewise constant on 80 Radau collocation intervals.
+control ``u = alpha''``, piecewise constant on 80 Radau collocation intervals. For a
+few seconds' run the search is restricted to two cyclic mode sequences (``+0-0``:
+forward slip, stick, backward slip, stick; ``+-0+0``: two thrust strokes); ``capsule ocp``
+searches all fifteen of up to five phases.
 
 Run: ``MPLBACKEND=Agg python examples/ocp_basic.py`` (a few seconds); writes
 ``ocp_basic.png`` in the current directory. With ``CAPSULE_EXAMPLES_SMALL=1`` (the
@@ -24,9 +27,7 @@ from ocp.solve import SolverOptions, solve
 def main() -> None:
     problem = RotorProblem(mu=0.4, beta=0.3, mean_speed=1.7, w_max=2.0, u_max=3.0)
     intervals = 40 if os.environ.get("CAPSULE_EXAMPLES_SMALL") else 80
-    options = SolverOptions(
-        intervals=intervals, mode_sequences=(("stick", "forward", "stick", "backward"),)
-    )
+    options = SolverOptions(intervals=intervals, mode_sequences=("+0-0", "+-0+0"))
     result = solve(problem, options)
     summary = result.summary()
     for key in (
@@ -40,6 +41,7 @@ def main() -> None:
         "solve_time_s",
         "modes",
         "durations",
+        "candidate_count",
     ):
         print(f"{key:>26}: {summary[key]}")
     print(f"{'plot':>26}: {plot_result(result, 'ocp_basic.png')}")

@@ -5,8 +5,9 @@ exact re-simulation confirms (``ocp.verify.verify``: reproduced, reached from re
 stable orbit, certificates pass), the one whose orbit reached from rest has the largest
 Xp (ties: by sequence and start). A converged orbit that is unstable or
 not reached from rest is never the answer: it stays in the candidate list with the
-reason. When no refined candidate passes, up to ``EXTRA_FINALISTS`` more screened
-sequences are refined and checked before the solve reports ``verification_failed``.
+reason. When no refined candidate passes, the next screened sequences (best first,
+``workers`` at a time, up to ``EXTRA_FINALISTS``) are refined and checked before the
+solve reports ``verification_failed``.
 
 Every candidate of the search is listed (``ocp.result.Candidate``), sorted by stage
 (screen, grow, refine) and then by (sequence, start): the list does not depend on the
@@ -20,7 +21,7 @@ from collections.abc import Sequence
 
 from ocp.result import Candidate, OcpResult, StageStats
 
-EXTRA_FINALISTS = 3
+EXTRA_FINALISTS = 8
 _STAGE_ORDER = {"screen": 0, "grow": 1, "refine": 2}
 
 
@@ -92,8 +93,13 @@ def choose(outcomes: list, options, deadline: float | None) -> tuple[OcpResult |
 
     refined = [o for o in outcomes if o.task.stage == "refine"]
     answer = judge(refined)
-    if answer is None and options.verify and any(o.ok for o in outcomes):
-        extra = more_finalists(outcomes, options, deadline, EXTRA_FINALISTS)
+    tried = 0
+    while answer is None and options.verify and tried < EXTRA_FINALISTS:
+        batch = min(options.workers, EXTRA_FINALISTS - tried)
+        extra = more_finalists(outcomes, options, deadline, batch)
+        if not extra:
+            break
+        tried += len(extra)
         outcomes.extend(extra)
         answer = judge(extra)
     if answer is not None:

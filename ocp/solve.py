@@ -116,7 +116,8 @@ class SolverOptions:
             when the box rests at constant speed).
         grow: best screened sequences a phase is inserted into (0: no grow step).
         refine: best distinct sequences re-solved on the full mesh (at least 1); when
-            none of them passes verification, the next ones are tried (up to 3 more).
+            none of them passes verification, the next ones are tried
+            (``ocp.policy.EXTRA_FINALISTS`` more at most).
         workers: processes for the candidates (1: in this process).
         max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves.
         time_limit_s: optional wall-clock limit of the whole solve; when it runs out

@@ -34,14 +34,6 @@ CASES = {
     "stribeck2": {"mu": 0.4, "beta": 0.3, "friction": "stribeck", "delta": 2.0, "mean_speed": 1.7},
 }
 MAX_ITER = 400
-QUICK_UNVERIFIED = ("stribeck2",)
-# --quick tries one mode sequence per friction law: the one the full search picks for it
-# (Coulomb: four phases, gain 1.929; Stribeck delta = 2: forward-backward, 1.984, ahead of
-# the four-phase 1.960), so the quick optimum is the two-candidate one at half the solves.
-QUICK_MODE_SEQUENCES = {
-    "coulomb": (("stick", "forward", "stick", "backward"),),
-    "stribeck": (("forward", "backward"),),
-}
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
 
 
@@ -61,12 +53,8 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
     # An iteration cap (deterministic, unlike a wall-time limit) keeps one stuck mode
     # sequence from holding the build: the search keeps the best converged candidate.
     options = SolverOptions(max_iter=MAX_ITER)
-    if quick:  # coarse mesh, the one mode sequence the law's optimum uses
-        options = dataclasses.replace(
-            QUICK,
-            mode_sequences=QUICK_MODE_SEQUENCES[str(problem_kwargs.get("friction", "coulomb"))],
-            max_iter=min(QUICK.max_iter, MAX_ITER),
-        )
+    if quick:  # coarser meshes, the same search over every mode sequence
+        options = dataclasses.replace(QUICK, max_iter=min(QUICK.max_iter, MAX_ITER))
     options = dataclasses.replace(options, verify=options.verify and verify)
     result = solve(problem, options)
     summary = result.summary()
@@ -107,8 +95,8 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
 
 
 def _verify(ctx: BuildContext, key: str) -> bool:
-    """``--quick`` skips the slow Stribeck verification (integrated arcs); the table says so."""
-    return not (ctx.quick and key in QUICK_UNVERIFIED)
+    """Every case is verified (the compiled re-simulation takes well under a second)."""
+    return True
 
 
 def solve_case_in_background(
@@ -254,8 +242,8 @@ def build(ctx: BuildContext) -> Section:
             f"{problem['mean_speed']:g}, $w <= {problem['w_max']:g}$, "
             f"$abs(u) <= {problem['u_max']:g}$. Verified $X_p$: the exact simulator replays "
             "the optimal control for several periods, from the OCP's initial state and from "
-            "rest (replay: from the OCP's state); error: the larger relative mismatch with the OCP's $X_p$ (failed above 1% "
-            "or at lift-off); period.: periodicity residual; min $N$ on a dense grid. Gain: $X_p$ over the constant-speed "
+            "rest (replay: from the OCP's state); error: the larger relative mismatch with the OCP's $X_p$ (failed above 0.5%, "
+            "for an orbit not reached from rest or unstable, or at lift-off); period.: periodicity residual; min $N$ on a dense grid. Gain: $X_p$ over the constant-speed "
             "$X_p$ at the same mean speed.",
             label="tab-ocp",
         )
@@ -268,8 +256,9 @@ def build(ctx: BuildContext) -> Section:
         details.append(
             f"- {markup.text(CASE_NAMES[key])}: status {markup.text(s['status'])}, mode "
             f"sequence {markup.text(modes)} "
-            f"(durations {markup.text(durations)}); {s['iterations']} IPOPT iterations over "
-            f"{len(s['stages'])} stages; IPOPT: {markup.text(s['message'])}.\n"
+            f"(durations {markup.text(durations)}); {s.get('candidate_count', 0)} candidates "
+            f"searched, {s['iterations']} IPOPT iterations over "
+            f"{len(s['stages'])} stages; {markup.text(s['message'])}.\n"
         )
     out.append("".join(details) + "\n")
     for key, case in data.items():
@@ -277,11 +266,11 @@ def build(ctx: BuildContext) -> Section:
         xp, replay, rest = s["Xp"], s["Xp_verified"], s["Xp_verified_from_rest"]
         if None in (xp, replay, rest) or not all(map(math.isfinite, (xp, replay, rest))):
             continue
-        if abs(replay - xp) <= 0.01 * abs(xp) < abs(rest - xp):
+        if abs(replay - xp) <= 0.005 * abs(xp) < abs(rest - xp):
             out.append(
                 markup.paragraph(
                     f"{markup.text(CASE_NAMES[key])}: replayed from the OCP's own initial state the",
-                    f"optimal control gives $X_p = {n(replay, 4)}$, within 1 % of the optimum; started",
+                    f"optimal control gives $X_p = {n(replay, 4)}$, within 0.5 % of the optimum; started",
                     f"from rest, the last of {case['options']['verify_periods']} simulated periods gives",
                     f"$X_p = {n(rest, 4)}$: within that time the box does not reach the optimal",
                     "periodic motion from rest, and the verification, which requires both, fails.",
