@@ -60,26 +60,8 @@ class Mode(StrEnum):
     BACKWARD = "backward"  # V <= 0, kinetic friction -mu N / (1 - delta V)
 
 
-# Cyclic mode sequences tried by default (each a closed period; rotations are
-# equivalent when alpha(0) is free). A phase may shrink to zero duration, so
-# "stick forward stick backward" also covers "forward stick backward", "forward
-# backward" etc.; a phase cannot appear, hence the search. EXTENDED_MODE_SEQUENCES adds
-# continuous slip (forward-backward: measured 0.3 s per IPOPT iteration, MUMPS
-# reallocating memory at every factorisation, 15 s and more per solve, and its orbits
-# often not reached from rest) and two forward pulses per period (500+ iterations, not
-# better on the basic data).
-DEFAULT_MODE_SEQUENCES: tuple[tuple[Mode, ...], ...] = (
-    (Mode.STICK, Mode.FORWARD, Mode.STICK, Mode.BACKWARD),
-    (Mode.STICK, Mode.FORWARD),
-    (Mode.STICK, Mode.FORWARD, Mode.BACKWARD),
-)
-EXTENDED_MODE_SEQUENCES: tuple[tuple[Mode, ...], ...] = (
-    *DEFAULT_MODE_SEQUENCES,
-    (Mode.FORWARD, Mode.BACKWARD),
-    (Mode.STICK, Mode.FORWARD, Mode.STICK, Mode.FORWARD),
-)
-
-
+# The sequences searched by default are every cyclic sequence of up to five phases
+# (``ocp.search.cyclic_sequences``), written with these letters.
 SEQUENCE_LETTERS = {"+": Mode.FORWARD, "0": Mode.STICK, "-": Mode.BACKWARD}
 
 

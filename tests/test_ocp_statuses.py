@@ -182,3 +182,20 @@ def test_ctrl_c_exits_130_without_figures(tmp_path):
     assert process.returncode == 130, err.decode()[-500:]
     assert b"interrupted" in err
     assert not out.strip() or json.loads(out).get("Xp") is None
+
+
+def test_registering_the_command_imports_no_solver():
+    # `capsule --help` must stay fast: the ocp command's parser needs no heavy module.
+    code = (
+        "import sys, argparse, ocp.cli\n"
+        "ocp.cli.register(argparse.ArgumentParser().add_subparsers())\n"
+        "heavy = [m for m in ('casadi', 'numba', 'scipy', 'sympy') if m in sys.modules]\n"
+        "print(','.join(heavy))\n"
+    )
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, env=env, check=True)
+    assert out.stdout.decode().strip() == ""
+    from ocp.cli import MAX_INTERVALS as CLI_LIMIT
+    from ocp.solve import MAX_INTERVALS
+
+    assert CLI_LIMIT == MAX_INTERVALS
