@@ -110,7 +110,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--quick",
         action="store_true",
-        help="coarser meshes (60 intervals, screening at 30), fewer refinements; same sequences",
+        help="coarser meshes (60 intervals, screening at 20), one refinement; same sequences",
     )
     p.add_argument(
         "--no-verify",

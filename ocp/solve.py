@@ -137,10 +137,10 @@ class SolverOptions:
     intervals: int = 200
     mode_sequences: tuple | None = None
     max_phases: int = 5
-    screen_intervals: int = 30
-    screen_max_iter: int = 120
+    screen_intervals: int = 24
+    screen_max_iter: int = 100
     pumped_start: bool = True
-    grow: int = 2
+    grow: int = 1
     refine: int = 2
     workers: int = 2
     max_iter: int = 1000
@@ -209,7 +209,7 @@ def _sequence_code(sequence) -> str:
 
 
 # A few seconds: a coarse full mesh, the whole search (all sequences) on fewer starts.
-QUICK = SolverOptions(intervals=60, screen_intervals=30, grow=1, refine=1)
+QUICK = SolverOptions(intervals=60, screen_intervals=20, grow=1, refine=1)
 
 
 def _failed(problem: RotorProblem, status: Status, message: str, stages=()) -> OcpResult:

@@ -56,10 +56,12 @@ def test_relaxing_an_active_bound_strictly_improves_by_a_solve():
     assert relaxed.summary()["origin"] == "solved"
     # And the record says so when the warm start is kept: an iteration cap of 1 lets no
     # relaxed candidate converge, so the tighter solution is reported, labelled.
-    capped = dataclasses.replace(OPTIONS, max_iter=1)
+    capped = dataclasses.replace(OPTIONS, max_iter=1, screen_max_iter=1)
     kept = solve(relaxed_problem, capped, warm_start=tight)
     assert kept.origin == "kept_warm_start"
     assert kept.Xp == tight.Xp and kept.problem == relaxed_problem
+    # A new result: the warm start itself is left as it was.
+    assert kept is not tight and tight.problem == tight_problem and tight.origin == "solved"
     assert any(s.name.startswith("kept warm start") for s in kept.stages)
 
 
