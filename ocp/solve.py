@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import numbers
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -518,10 +518,6 @@ def solve_fixed_rotor(
     if options.formulation is Formulation.SMOOTHED and result.converged:
         result = _smoothed_polish(problem, result, options, stages, fixed_control=(0.0, speed))
     return result.replace(stages=stages).with_constant_speed(const_ref)
-
-
-def option_fields() -> list[str]:
-    return [f.name for f in fields(SolverOptions)]
 
 
 _FAMILY_NAMES = {
