@@ -76,6 +76,8 @@ def choose(outcomes: list, options, deadline: float | None) -> tuple[OcpResult |
                 passed.append((outcome, verification))
             else:
                 verdicts[id(outcome)] = ("rejected", verification.message, *extra)
+                # Kept with the outcome (search-internal), so a failed solve reports it.
+                outcome.result = outcome.result.replace(verification=verification)
         if not passed:
             return None
         # The value that counts is the one the box reaches from rest.

@@ -166,7 +166,7 @@ def dense_checks(beta: float, knots, u, alpha0: float, w0: float, points: int = 
     """``(min N, period mean of FX, alpha(T) - alpha(0), w(T) - w(0))`` of a rotor program.
 
     ``N`` at ``points`` equispaced times per period and on both sides of every knot
-    (``N`` jumps with ``u``); the mean of FX by Simpson's rule on each interval.
+    (``N`` jumps with ``u``); the mean of FX by composite Simpson's rule on each interval.
     """
     forces = numpy_functions()["forces"]
     knots = np.asarray(knots, float)
@@ -184,7 +184,9 @@ def dense_checks(beta: float, knots, u, alpha0: float, w0: float, points: int = 
         float(np.min(forces(alpha_s, w_s, u, beta)[1])),
         float(np.min(forces(alpha_e, w_e, u, beta)[1])),
     )
-    s = np.linspace(0.0, 1.0, 9)[None, :]
+    # Composite Simpson on each interval, about ``points`` evaluations per period.
+    sub = max(8, 2 * math.ceil(points / (2 * len(u))))
+    s = np.linspace(0.0, 1.0, sub + 1)[None, :]
     t = widths[:, None] * s
     fx = forces(
         alpha_s[:, None] + w_s[:, None] * t + 0.5 * u[:, None] * t * t,
@@ -192,7 +194,9 @@ def dense_checks(beta: float, knots, u, alpha0: float, w0: float, points: int = 
         u[:, None] + 0.0 * t,
         beta,
     )[0]
-    simpson = np.array([1, 4, 2, 4, 2, 4, 2, 4, 1], float) / 24.0
+    simpson = np.ones(sub + 1)
+    simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
+    simpson /= 3.0 * sub
     fx_integral = float(np.sum(widths * (np.asarray(fx) * simpson).sum(axis=1)))
     period = knots[-1] - knots[0]
     return minimum, fx_integral / period, a_end - alpha0 - 2.0 * math.pi, w_end - w0
