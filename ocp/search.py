@@ -6,9 +6,10 @@ on the start. The search therefore runs many small NLPs and keeps the best:
 
 1. **screen**: every cyclic mode sequence of up to ``max_phases`` phases (``+`` forward
    slip, ``0`` stick, ``-`` backward slip; 15 sequences for five phases, rotations
-   identified) from each start (the constant-speed steady state, aligned at its
-   matching segment, and a "pumped" rotor program, the speed oscillating about its
-   mean, a non-rest motion even where the constant speed leaves the box at rest), on a
+   identified) from the constant-speed steady state (aligned at its matching segment)
+   and, for sequences of four or more phases, from a "pumped" rotor program (the speed
+   oscillating about its mean; the only start, for every sequence, where the constant
+   speed leaves the box at rest), on a
    coarse mesh (``screen_intervals``, few ``N`` checks per interval: a fraction of the
    cost of the full mesh);
 2. **grow**: from the best screened optima (``grow`` distinct sequences), every

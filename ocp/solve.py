@@ -112,8 +112,8 @@ class SolverOptions:
         max_phases: longest sequence of the default search (2..6).
         screen_intervals: intervals of the coarse screening mesh (capped at ``intervals``).
         screen_max_iter: IPOPT iteration limit of a screening or grow solve.
-        pumped_start: screen every sequence from the pumped rotor program too (always
-            when the box rests at constant speed).
+        pumped_start: screen the sequences of four or more phases from the pumped
+            rotor program too (every sequence when the box rests at constant speed).
         grow: best screened sequences a phase is inserted into (0: no grow step).
         refine: best distinct sequences re-solved on the full mesh (at least 1); when
             none of them passes verification, the next ones are tried
@@ -341,10 +341,14 @@ def _search(
     screen = make("screen", screen_n, SCREEN_CHECKS, options.screen_max_iter)
     grow = make("grow", screen_n, SCREEN_CHECKS, options.screen_max_iter)
     refine = make("refine", options.intervals, None, options.max_iter)
+    starts = screen_starts(problem, constant, options.pumped_start)
+    # Two- and three-phase sequences converge from the constant-speed start alone; the
+    # pumped start pays for the longer (two-stroke) ones.
     tasks = [
         screen(oriented(code, problem, traj), code, label, traj, None)
         for code in sequences
-        for label, traj in screen_starts(problem, constant, options.pumped_start)
+        for label, traj in starts
+        if label != "pumped" or len(code) >= 4 or len(starts) == 1
     ]
     step(f"ocp: screening {len(tasks)} candidates ({len(sequences)} mode sequences)")
     outcomes = run_tasks(tasks, options.workers, deadline)
