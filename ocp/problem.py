@@ -60,34 +60,26 @@ class Mode(StrEnum):
     BACKWARD = "backward"  # V <= 0, kinetic friction -mu N / (1 - delta V)
 
 
-# Cyclic mode sequences tried by default (each a closed period; rotations are
-# equivalent when alpha(0) is free). A phase may shrink to zero duration, so
-# "stick forward stick backward" also covers "forward stick backward", "forward
-# backward" etc.; a phase cannot appear, hence the search. EXTENDED_MODE_SEQUENCES adds
-# continuous slip (forward-backward: measured 0.3 s per IPOPT iteration, MUMPS
-# reallocating memory at every factorisation, 15 s and more per solve, and its orbits
-# often not reached from rest) and two forward pulses per period (500+ iterations, not
-# better on the basic data).
-DEFAULT_MODE_SEQUENCES: tuple[tuple[Mode, ...], ...] = (
-    (Mode.STICK, Mode.FORWARD, Mode.STICK, Mode.BACKWARD),
-    (Mode.STICK, Mode.FORWARD),
-    (Mode.STICK, Mode.FORWARD, Mode.BACKWARD),
-)
-EXTENDED_MODE_SEQUENCES: tuple[tuple[Mode, ...], ...] = (
-    *DEFAULT_MODE_SEQUENCES,
-    (Mode.FORWARD, Mode.BACKWARD),
-    (Mode.STICK, Mode.FORWARD, Mode.STICK, Mode.FORWARD),
-)
+# The sequences searched by default are every cyclic sequence of up to five phases
+# (``ocp.search.cyclic_sequences``), written with these letters.
+SEQUENCE_LETTERS = {"+": Mode.FORWARD, "0": Mode.STICK, "-": Mode.BACKWARD}
 
 
 def parse_mode_sequence(text: str | tuple) -> tuple[Mode, ...]:
-    """``"stick,forward,stick,backward"`` (or a tuple of names) -> a tuple of ``Mode``."""
+    """A mode sequence -> a tuple of ``Mode``.
+
+    Accepts letters (``"+0-0"``: ``+`` forward slip, ``0`` stick, ``-`` backward slip),
+    names (``"stick,forward,stick,backward"``, also joined by ``-``) or a tuple of names.
+    """
+    if isinstance(text, str) and text.strip() and set(text.strip()) <= set(SEQUENCE_LETTERS):
+        return tuple(SEQUENCE_LETTERS[c] for c in text.strip())
     items = text.replace("-", ",").split(",") if isinstance(text, str) else list(text)
     try:
         modes = tuple(Mode(str(item).strip().lower()) for item in items if str(item).strip())
     except ValueError:
         raise ParameterError(
-            f"mode sequence must list stick, forward, backward; got {text!r}"
+            "mode sequence must be letters + 0 - (forward, stick, backward) or names "
+            f"stick, forward, backward; got {text!r}"
         ) from None
     if not modes or all(m is Mode.STICK for m in modes):
         raise ParameterError(f"mode sequence needs at least one slip phase, got {text!r}")

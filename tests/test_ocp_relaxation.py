@@ -56,10 +56,12 @@ def test_relaxing_an_active_bound_strictly_improves_by_a_solve():
     assert relaxed.summary()["origin"] == "solved"
     # And the record says so when the warm start is kept: an iteration cap of 1 lets no
     # relaxed candidate converge, so the tighter solution is reported, labelled.
-    capped = dataclasses.replace(OPTIONS, max_iter=1)
+    capped = dataclasses.replace(OPTIONS, max_iter=1, screen_max_iter=1)
     kept = solve(relaxed_problem, capped, warm_start=tight)
     assert kept.origin == "kept_warm_start"
     assert kept.Xp == tight.Xp and kept.problem == relaxed_problem
+    # A new result: the warm start itself is left as it was.
+    assert kept is not tight and tight.problem == tight_problem and tight.origin == "solved"
     assert any(s.name.startswith("kept warm start") for s in kept.stages)
 
 
@@ -90,17 +92,17 @@ def test_infeasible_is_confirmed_on_the_problems_own_mesh():
 def test_coarse_feasibility_failure_alone_does_not_declare_infeasible(monkeypatch):
     # A spurious failure on the coarse mesh only (simulated): the retry on the OCP's own
     # mesh succeeds and the search runs.
-    import ocp.solve as solve_module
+    import ocp.baselines as baselines
 
-    real = solve_module.rotor_feasibility
+    real = baselines.rotor_feasibility
 
     def coarse_fails(problem, intervals=60, degree=3):
         feasible, status, stage = real(problem, intervals, degree)
-        if (intervals, degree) == solve_module.COARSE_FEASIBILITY_MESH:
+        if (intervals, degree) == baselines.COARSE_FEASIBILITY_MESH:
             return False, "Infeasible_Problem_Detected", stage
         return feasible, status, stage
 
-    monkeypatch.setattr(solve_module, "rotor_feasibility", coarse_fails)
+    monkeypatch.setattr(baselines, "rotor_feasibility", coarse_fails)
     options = dataclasses.replace(OPTIONS, intervals=80, mode_sequences=OPTIONS.mode_sequences[:1])
     result = solve(RotorProblem(w_max=2.0, u_max=3.0), options)
     assert result.converged, result.message
