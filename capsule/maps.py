@@ -159,12 +159,24 @@ def _overlay_limits(ax, ds, plane: tuple[str, str], fixed: dict[str, float]) -> 
             continue
         ax.plot(x, curve, LIMIT_STYLES[name], color="k", lw=1.0, label=LIMIT_LABELS[name])
         last = np.flatnonzero(np.isfinite(curve))[-1]
+        # The label sits inside the axes at the curve's end, so it never runs into the
+        # panel title (a curve leaving through the top) or the colour bar (the right edge).
+        near_top = curve[last] > y_min + 0.85 * (y_max - y_min)
         ax.annotate(
             LIMIT_LABELS[name],
             (x[last], curve[last]),
             textcoords="offset points",
-            xytext=(2, 2),
+            xytext=(-3, -3 if near_top else 3),
+            ha="right",
+            va="top" if near_top else "bottom",
             fontsize=7,
+            bbox={
+                "boxstyle": "round,pad=0.1",
+                "facecolor": "white",
+                "edgecolor": "none",
+                "alpha": 0.7,
+            },
+            annotation_clip=True,
         )
 
 

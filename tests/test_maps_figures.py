@@ -155,3 +155,25 @@ def test_map_on_a_single_valued_axis_names_the_axis(tmp_path, capsys) -> None:
     err = _one_line_error(capsys)
     assert "single beta value" in err
     assert not (tmp_path / "x.pdf").exists()
+
+
+def test_limit_labels_stay_inside_their_panel_clear_of_the_title(sweeps) -> None:
+    """Drawn: every limit-curve label lies inside its axes and below the panel title."""
+    _, coulomb, _ = sweeps
+    fig = maps.map_figure(coulomb)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)  # a Figure made without pyplot has no drawing canvas
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    checked = 0
+    for ax in [axes for axes in fig.axes if axes.get_title()]:  # panels, not colour bars
+        box = ax.get_window_extent(renderer)
+        title = ax.title.get_window_extent(renderer)
+        for label in ax.texts:
+            extent = label.get_window_extent(renderer)
+            assert box.x0 <= extent.x0 and extent.x1 <= box.x1, label.get_text()
+            assert box.y0 <= extent.y0 and extent.y1 <= box.y1, label.get_text()
+            assert not extent.overlaps(title), label.get_text()
+            checked += 1
+    assert checked >= 6
