@@ -94,6 +94,21 @@ def provenance(path: str | None = None) -> dict[str, object]:
     }
 
 
+def netcdf_attributes(path: str | None = None) -> dict[str, str]:
+    """:func:`provenance` as NetCDF attributes: the same keys, every value a string.
+
+    NetCDF has no bool or None: ``dirty`` is ``"true"``, ``"false"`` or ``"unknown"`` and
+    a missing commit date is ``"unknown"``.
+    """
+    attributes = {}
+    for key, value in provenance(path).items():
+        if key == "dirty":
+            attributes[key] = {True: "true", False: "false"}.get(value, "unknown")
+        else:
+            attributes[key] = "unknown" if value is None else str(value)
+    return attributes
+
+
 @functools.cache
 def derivation_hash() -> str:
     """SHA-256 (hex, first 16 digits) of the ``derivation`` package's source files.

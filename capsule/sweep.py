@@ -846,13 +846,12 @@ def _dataset(spec: SweepSpec, merged: dict[str, np.ndarray], xr):
 
 def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
     """Provenance and settings recorded on every sweep file."""
-    from capsule.provenance import provenance
+    from capsule.provenance import netcdf_attributes
 
     o = spec.options
-    info = provenance()
+    info = netcdf_attributes()
     attrs: dict[str, Any] = {
         "title": f"{SWEEP_TITLE_PREFIX}: displacement and velocity per period (Eq. 16)",
-        "model": str(info["model"]),
         "friction": o.friction.value,
         "solver": o.solver,
         "solver_detail": (
@@ -869,14 +868,11 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
         "v0": o.v0,
         "steady_values": int(o.steady_values),
         "grid_hash": spec.grid_hash,
-        # The keys of capsule.provenance.provenance() (NetCDF has no bool/None: "dirty" is
-        # "true", "false" or "unknown"), plus the older names examples/ and tests read.
-        "package": str(info["package"]),
-        "version": str(info["version"]),
-        "commit": str(info["commit"]),
-        "dirty": {True: "true", False: "false"}.get(info["dirty"], "unknown"),
-        "package_version": str(info["version"]),
-        "git_commit": str(info["commit"]),
+        # The keys of capsule.provenance.provenance(), plus the older names examples/ and
+        # tests read.
+        **info,
+        "package_version": info["version"],
+        "git_commit": info["commit"],
         "lift_off": f"min N < -{LIFT_OFF_TOLERANCE:g}: Xp, Vp, stick_fraction NaN, regime lift_off",
     }
     if "delta" not in spec.axes:

@@ -323,17 +323,7 @@ class OcpResult:
 
 
 def provenance_attributes() -> dict[str, str]:
-    """``capsule.provenance.provenance()`` as NetCDF attributes (same keys, strings).
+    """``capsule.provenance.provenance()`` as NetCDF attributes (same keys, strings)."""
+    from capsule.provenance import netcdf_attributes
 
-    NetCDF has no bool or None: ``dirty`` is ``"true"``, ``"false"`` or ``"unknown"``,
-    as in ``capsule.sweep``'s files.
-    """
-    from capsule.provenance import provenance
-
-    attrs = {}
-    for key, value in provenance().items():
-        if key == "dirty":
-            attrs[key] = {True: "true", False: "false"}.get(value, "unknown")
-        else:
-            attrs[str(key)] = str(value)
-    return attrs
+    return netcdf_attributes()
