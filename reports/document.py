@@ -480,6 +480,9 @@ def document_markup(
         body.append(f"= {heading} <part-{part}>\n")
         body.append("#[\n#set heading(offset: 1)\n")
         for section in members:
+            # A section's floating figures stay within it: they may move to the top or the
+            # bottom of a page, never past the next section's heading.
+            body.append("#place.flush()\n")
             body.append(f"= {section.title} <sec-{section.key}>\n")
             body.append(section.markup.rstrip() + "\n\n")
         body.append("]\n")

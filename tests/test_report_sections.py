@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pypdf
 import pytest
 import typst
@@ -271,3 +272,49 @@ def test_fig10_caption_gives_each_case_its_own_beta() -> None:
     assert {case.parameters.beta for case in FIGURE10_CASES} - {0.3}  # the point of it
     assert "smoothed with $eta = 10000$" in caption
     assert "exact stick-slip" in _caption("10", None, "exact")
+
+
+def _stroke_case() -> dict:
+    """A synthetic optimum: forward slip with N = 0 on its first half, braking, stick."""
+    tau = np.linspace(0.0, 4.0, 401)
+    forward = tau < 2.0
+    stick = tau >= 3.0
+    velocity = np.where(forward, 0.5, np.where(stick, 0.0, -0.2))
+    normal = np.where(tau < 1.0, 0.0, 2.0)
+    mu = 0.4
+    fx = np.where(stick, -mu * normal, 0.3)  # held on the static-friction limit in the stick
+    summary = {
+        "T": 4.0,
+        "modes": ["forward", "backward", "forward", "stick", "backward"],
+        "durations": [2.0, 1.0, 0.0, 1.0, 0.0],
+        "problem": {"mu": mu, "beta": 0.3},
+    }
+    profiles = {"tau": tau, "V": velocity, "N": normal, "FX": fx, "w": 1 + tau}
+    return {
+        "summary": summary,
+        "profiles": profiles,
+        "knots": [0, 2, 3, 4],
+        "u_intervals": [3, -3, 0],
+    }
+
+
+def test_phases_drop_vanished_ones_and_join_their_neighbours() -> None:
+    from reports.sections.optimal_control import _phases
+
+    summary = {
+        "T": 4.0,
+        "modes": ["backward", "forward", "stick", "backward"],
+        "durations": [1.0, 0.0, 0.0, 1.0],
+    }
+    assert _phases(summary) == [("backward", 0.0, 2.0)]
+    assert [p[0] for p in _phases(_stroke_case()["summary"])] == ["forward", "backward", "stick"]
+
+
+def test_stroke_description_reads_the_profiles() -> None:
+    from reports.sections.optimal_control import stroke_description
+
+    text = stroke_description(_stroke_case(), u_max=3.0)
+    assert "forward slip (50~%), backward slip (25~%), stick (25~%)" in text
+    assert "For 50~% of the forward slip the box is on the edge of lift-off" in text
+    assert "brakes at the bound $u = -3$ for 25~% of the period" in text
+    assert "$|F_X| = mu N$ for 100~% of the stick" in text

@@ -164,10 +164,149 @@ def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[1, 1].axhline(0.0, color="k", linewidth=0.5)
+    _mark_phases(axes, next(iter(data.values())))
     for ax in axes[-1]:
         ax.set_xlabel("τ")
     axes[0, 0].legend(fontsize=7)
     return fig
+
+
+VANISHED_PHASE = 2e-3
+"""A phase shorter than this share of the period has vanished from the optimum."""
+
+
+def _phases(summary: dict[str, Any]) -> list[tuple[str, float, float]]:
+    """``(mode, start, end)`` of the optimum's phases, from tau = 0.
+
+    Vanished phases are dropped and the neighbours they separated, if of one mode, are one
+    phase: the transcription's cyclic sequence may hold more phases than the motion.
+    """
+    phases: list[tuple[str, float, float]] = []
+    start = 0.0
+    for mode, duration in zip(summary["modes"], summary["durations"], strict=True):
+        if duration > VANISHED_PHASE * summary["T"]:
+            if phases and phases[-1][0] == mode and math.isclose(phases[-1][2], start):
+                phases[-1] = (mode, phases[-1][1], start + duration)
+            else:
+                phases.append((mode, start, start + duration))
+        start += duration
+    return phases
+
+
+def _mark_phases(axes: Any, case: dict[str, Any]) -> None:
+    """Shade one case's phases on every panel; hatch its N = 0 arcs on the N panel."""
+    from ocp.plots import PHASE_COLOURS
+
+    for mode, start, end in _phases(case["summary"]):
+        for ax in axes.ravel():
+            ax.axvspan(start, end, color=PHASE_COLOURS[mode], lw=0, zorder=0)
+    tau, normal = (np.asarray(case["profiles"][name]) for name in ("tau", "N"))
+    if tau.size:
+        axes[1, 1].fill_between(
+            tau, 0, 1, where=normal < N_ZERO, transform=axes[1, 1].get_xaxis_transform(),
+            hatch="//", facecolor="none", edgecolor="0.3", lw=0, label="N = 0",
+        )  # fmt: skip
+
+
+N_ZERO = 1e-3
+"""``N`` below this (units of M g) is an arc on the edge of lift-off."""
+
+
+def stroke_description(case: dict[str, Any], u_max: float) -> str:
+    """What the optimal stroke does, phase by phase, from the optimum's own profiles."""
+    n = markup.number
+    summary = case["summary"]
+    phases = _phases(summary)
+    if not phases or len(case["profiles"]["tau"]) == 0:
+        return ""
+    p = {name: np.asarray(values) for name, values in case["profiles"].items()}
+    period = summary["T"]
+    names = {"forward": "forward slip", "backward": "backward slip", "stick": "stick"}
+    shares = [100 * (end - start) / period for _, start, end in phases]
+    sequence = ", ".join(
+        f"{names[mode]} ({n(share, 1 if share < 10 else 0)}~%)"
+        for (mode, _, _), share in zip(phases, shares, strict=True)
+    )
+    parts = [f"Over one period the box goes through {sequence} of the period, in this order."]
+    forward = p["V"] > 1e-9
+    lifted = forward & (p["N"] < N_ZERO)
+    if forward.any() and lifted.any():
+        parts.append(
+            f"For {n(100 * lifted.sum() / forward.sum(), 0)}~% of the forward slip the box is on "
+            "the edge of lift-off, $N = 0$: friction vanishes and the box is driven by the "
+            f"inertial force alone, while the rotor speeds up to $w = {n(p['w'].max(), 2)}$."
+        )
+    knots, u = np.asarray(case["knots"]), np.asarray(case["u_intervals"])
+    if knots.size > 1 and u.size:
+        braking = float(np.sum(np.diff(knots)[u < -0.99 * u_max]))
+        if braking > 0:
+            parts.append(
+                f"The rotor then brakes at the bound $u = -{u_max:g}$ for "
+                f"{n(100 * braking / period, 0)}~% of the period, which presses the box down "
+                f"(the normal reaction reaches {n(p['N'].max(), 2)} $M g$, against "
+                f"{n(1 + 2 * summary['problem']['beta'], 2)} $M g$ at rest) so that friction is high "
+                "while the box is pulled back."
+            )
+    stuck = np.abs(p["V"]) <= 1e-9
+    if stuck.any():
+        mu = summary["problem"]["mu"]
+        held = stuck & (np.abs(np.abs(p["FX"]) - mu * p["N"]) <= 1e-3 * np.maximum(p["N"], 1e-12))
+        parts.append(
+            "While the box sticks, the propelling force is held "
+            + (
+                f"on the static-friction limit $|F_X| = mu N$ for {n(100 * held.sum() / stuck.sum(), 0)}~% of the stick"
+                if held.any()
+                else "below the static-friction limit, $|F_X| < mu N$"
+            )
+            + ": the rotor resets without letting the box slide back."
+        )
+    return " ".join(parts)
+
+
+# The certificate's checks not already in the verification table (periodicity, least N).
+CERTIFICATES = (
+    ("fx_period_mean", "mean $F_X$"),
+    ("impulse_balance_residual", "impulse balance"),
+)
+
+
+def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
+    """The gains, the reachability and the certificate of each optimum, as one table."""
+    n = markup.number
+    rows = []
+    for key, case in data.items():
+        s = case["summary"]
+        certificates = s.get("certificates") or {}
+
+        def gain(value: Any) -> str:
+            return "–" if value is None or not math.isfinite(value) else f"×{n(value, 3)}"
+
+        rows.append(
+            [
+                markup.text(CASE_NAMES[key]),
+                gain(s.get("gain_over_constant_speed")),
+                gain(s.get("gain_over_best_constant_speed")),
+                "yes" if s.get("reached_from_rest") else "*no*",
+                n(s.get("floquet_multiplier"), 3),
+                *(markup.scientific(certificates.get(name)) for name, _ in CERTIFICATES),
+                ("passed" if certificates.get("passed") else "*failed*") if certificates else "–",
+            ]
+        )
+    return markup.table(
+        ["friction", "same mean", "best", "from rest", "multiplier"]
+        + [label for _, label in CERTIFICATES]
+        + ["certificate"],
+        rows,
+        groups=[("", 1), ("gain over constant speed", 2), ("reachability", 2), ("certificate", 3)],
+        caption="Gains of the optimal programs over constant speed at the same mean speed and over "
+        "the best constant speed the bounds admit; whether the box, started from rest, settles "
+        "into the optimal periodic motion, and the Floquet multiplier of that motion's "
+        "once-per-period velocity map (0 with a stick phase; below 1: stable); the certificate's "
+        "checks on the motion re-simulated at 20 000 points per period: the period mean of "
+        "$F_X$ (zero for a periodic rotor) and the balance of the friction impulse against the "
+        "change of momentum, with the periodicity and the least $N$ of @tab-ocp.",
+        label="tab-ocp-certificates",
+    )
 
 
 def build(ctx: BuildContext) -> Section:
@@ -254,13 +393,19 @@ def build(ctx: BuildContext) -> Section:
         modes = " → ".join(s["modes"]) or "–"
         durations = ", ".join(f"{d:.3f}" for d in s["durations"])
         details.append(
-            f"- {markup.text(CASE_NAMES[key])}: status {markup.text(s['status'])}, mode "
+            f"- {markup.text(CASE_NAMES[key])}: status {markup.symbols(s['status'])}, mode "
             f"sequence {markup.text(modes)} "
             f"(durations {markup.text(durations)}); {s.get('candidate_count', 0)} candidates "
             f"searched, {s['iterations']} IPOPT iterations over "
-            f"{len(s['stages'])} stages; {markup.text(s['message'])}.\n"
+            f"{len(s['stages'])} stages; {markup.symbols(s['message'])}.\n"
         )
     out.append("".join(details) + "\n")
+    out.append("== What the optimal stroke does\n")
+    for key, case in data.items():
+        description = stroke_description(case, problem["u_max"])
+        if description:
+            out.append(markup.paragraph(f"*{markup.text(CASE_NAMES[key])}.*", description))
+    out.append(_gains_and_certificates(data))
     for key, case in data.items():
         s = case["summary"]
         xp, replay, rest = s["Xp"], s["Xp_verified"], s["Xp_verified_from_rest"]
