@@ -59,6 +59,14 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
     result = solve(problem, options)
     summary = result.summary()
     reference, xp_constant, feasible = constant_speed_reference(problem)
+    from ocp.baselines import best_constant_speed
+
+    # Could the box simply run faster at constant speed? The best admissible constant
+    # speed (any period, w <= w_max, Omega <= Omegamax) compares by mean velocity Vp.
+    # A scan of exact steady states: seconds with Stribeck friction, so full builds only.
+    best_speed, best_vp = (
+        (math.nan, math.nan) if quick else best_constant_speed(problem, samples=24)
+    )
     from derivation.model import numpy_functions
 
     fx_ref, n_ref = numpy_functions()["forces"](
@@ -66,6 +74,7 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
     )
     return {
         "summary": summary,
+        "best_constant_speed": {"speed": best_speed, "Vp": best_vp},
         "options": {
             "formulation": str(options.formulation),
             "degree": options.degree,
@@ -281,11 +290,14 @@ def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
         def gain(value: Any) -> str:
             return "–" if value is None or not math.isfinite(value) else f"×{n(value, 3)}"
 
+        best = case.get("best_constant_speed", {})
+        over_best = (s.get("Vp") or math.nan) / best["Vp"] if best.get("Vp", 0) > 0 else math.nan
         rows.append(
             [
                 markup.text(CASE_NAMES[key]),
                 gain(s.get("gain_over_constant_speed")),
-                gain(s.get("gain_over_best_constant_speed")),
+                gain(over_best)
+                + (f" ($Omega = {n(best['speed'], 3)}$)" if math.isfinite(over_best) else ""),
                 "yes" if s.get("reached_from_rest") else "*no*",
                 n(s.get("floquet_multiplier"), 3),
                 *(markup.scientific(certificates.get(name)) for name, _ in CERTIFICATES),
@@ -298,8 +310,9 @@ def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
         + ["certificate"],
         rows,
         groups=[("", 1), ("gain over constant speed", 2), ("reachability", 2), ("certificate", 3)],
-        caption="Gains of the optimal programs over constant speed at the same mean speed and over "
-        "the best constant speed the bounds admit; whether the box, started from rest, settles "
+        caption="Gains of the optimal programs over constant speed at the same mean speed (in "
+        "$X_p$) and, in the mean velocity $V_p$, over the best constant speed the bounds admit "
+        'at any period ($Omega <= min(w_max, Omega_"max")$, no lift-off; computed in full builds only); whether the box, started from rest, settles '
         "into the optimal periodic motion, and the Floquet multiplier of that motion's "
         "once-per-period velocity map (0 with a stick phase; below 1: stable); the certificate's "
         "checks on the motion re-simulated at 20 000 points per period: the period mean of "
@@ -360,6 +373,7 @@ def build(ctx: BuildContext) -> Section:
             "summary": s,
             "options": case["options"],
             "reference_Xp": case["reference"]["Xp"],
+            "best_constant_speed": case["best_constant_speed"],
         }
     out.append(
         markup.table(
