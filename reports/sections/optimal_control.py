@@ -257,7 +257,7 @@ def stroke_description(case: dict[str, Any], u_max: float) -> str:
                 "while the box is pulled back."
             )
     stuck = np.abs(p["V"]) <= 1e-9
-    if stuck.any():
+    if stuck.any() and any(mode == "stick" for mode, _, _ in phases):
         mu = summary["problem"]["mu"]
         held = stuck & (np.abs(np.abs(p["FX"]) - mu * p["N"]) <= 1e-3 * np.maximum(p["N"], 1e-12))
         parts.append(
