@@ -18,18 +18,15 @@ from ocp.verify import dense_checks, replay, rotor_states, run_kernel
 )
 def test_kernel_matches_event_driven_simulator_on_the_settled_orbit(friction, delta):
     # Independent method: capsule.simulate (scipy DOP853 per interval, event location)
-    # on the same piecewise-constant-acceleration rotor, from rest. The settled orbit
-    # (periods 3 and 4) must agree; the first periods can differ where a stick exit
-    # falls inside an interval (see the next test for the law the kernel follows).
+    # on the same piecewise-constant-acceleration rotor, from rest: every period agrees,
+    # the transient too (its stick exits fall inside control intervals).
     problem = RotorProblem(friction=friction, delta=delta, w_max=2.2, u_max=3.0)
     knots, u, alpha0, w0 = pumped_program(problem, 1, math.pi, intervals=48)
     _, record, _ = run_kernel(problem, knots, u, alpha0, w0, 0.0, 4)
     reference = replay(problem, knots, u, alpha0, w0, x0=0.0, v0=0.0, periods=4)
     assert reference.success
-    np.testing.assert_allclose(
-        record[2:, 0], np.diff(reference.boundary_X)[2:], rtol=1e-6, atol=1e-9
-    )
-    np.testing.assert_allclose(record[2:, 1], reference.boundary_V[3:], atol=1e-6)
+    np.testing.assert_allclose(record[:, 0], np.diff(reference.boundary_X), rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(record[:, 1], reference.boundary_V[1:], atol=1e-6)
     # Momentum balance of each period: friction impulse = FX impulse - (1 + 2 beta) dV.
     balance = record[:, 3] - record[:, 4] + (1 + 2 * problem.beta) * record[:, 5]
     assert np.max(np.abs(balance)) < 1e-9

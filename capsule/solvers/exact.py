@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from capsule.solvers.drive import BACKWARD, FORWARD, STICK, Drive
 
@@ -43,6 +43,15 @@ ROOT_RTOL = 4.0 * np.finfo(float).eps
 
 def _root(f: Callable[[float], float], a: float, b: float) -> float:
     return brentq(f, a, b, xtol=ROOT_XTOL, rtol=ROOT_RTOL, maxiter=200)
+
+
+def _interior_extreme(f: Callable[[float], float], a: float, b: float, *, largest: bool) -> float:
+    """Where the smooth ``f`` is largest (or least) on ``[a, b]``: bounded Brent search."""
+    sign = -1.0 if largest else 1.0
+    found = minimize_scalar(
+        lambda t: sign * f(t), bounds=(a, b), method="bounded", options={"xatol": 1e-12}
+    )
+    return float(found.x)
 
 
 @dataclass(frozen=True)
@@ -125,14 +134,28 @@ class ExactSolver:
             return start, FORWARD
         if ba < -tol:
             return start, BACKWARD
+        # At constant speed the margins are affine in FX, so monotone between the extrema
+        # of FX that end the pieces. Under a prescribed profile they are only smooth on a
+        # piece: an excursion past the limit and back between the piece's ends is found at
+        # the piece's interior extreme of each margin.
+        smooth_only = not self.drive.constant_speed
         for a, b in itertools.pairwise(ends):
             fb, bb = forward(b), backward(b)
+            f_end, b_end = b, b
+            if smooth_only and fb <= tol:
+                f_end = _interior_extreme(forward, a, b, largest=True)
+                if forward(f_end) <= tol:
+                    f_end = b
+            if smooth_only and bb >= -tol:
+                b_end = _interior_extreme(backward, a, b, largest=False)
+                if backward(b_end) >= -tol:
+                    b_end = b
             candidates = []
-            if fb > tol:
-                t = a if fa >= 0.0 else _root(forward, a, b)
+            if forward(f_end) > tol:
+                t = a if fa >= 0.0 else _root(forward, a, f_end)
                 candidates.append((max(t, start), FORWARD))
-            if bb < -tol:
-                t = a if ba <= 0.0 else _root(backward, a, b)
+            if backward(b_end) < -tol:
+                t = a if ba <= 0.0 else _root(backward, a, b_end)
                 candidates.append((max(t, start), BACKWARD))
             if candidates:
                 return min(candidates)
