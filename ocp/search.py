@@ -157,6 +157,19 @@ def solve_nlp(transcription: Transcription, guess, name: str):
     return sol, stage, ok, status
 
 
+def solve_to_result(
+    problem: RotorProblem, transcription: Transcription, guess, name: str, failed_note: str = ""
+) -> tuple[OcpResult, StageStats, bool, str]:
+    """``solve_nlp`` and its ``OcpResult``: converged or not, with IPOPT's status as message.
+
+    ``failed_note`` is appended to the message of a solve that did not converge.
+    """
+    sol, stage, ok, status = solve_nlp(transcription, guess, name)
+    message = f"IPOPT: {status}" + ("" if ok else failed_note)
+    status_value = Status.CONVERGED if ok else Status.NOT_CONVERGED
+    return result_from(problem, transcription, sol, status_value, message), stage, ok, status
+
+
 def result_from(
     problem: RotorProblem, transcription: Transcription, sol: dict, status: Status, message: str
 ) -> OcpResult:
@@ -227,14 +240,7 @@ def run_task(task: Task) -> Outcome:
         ipopt_options=dict(task.ipopt),
     )
     name = f"{task.stage} {task.label} from {task.start} ({sum(counts)} intervals)"
-    sol, stage, ok, status = solve_nlp(transcription, traj.guess(durations), name)
-    result = result_from(
-        problem,
-        transcription,
-        sol,
-        Status.CONVERGED if ok else Status.NOT_CONVERGED,
-        f"IPOPT: {status}",
-    )
+    result, stage, ok, status = solve_to_result(problem, transcription, traj.guess(durations), name)
     return Outcome(task, result, stage, ok, status)
 
 

@@ -62,10 +62,9 @@ from ocp.search import (
     grown_tasks,
     oriented,
     refine_task,
-    result_from,
     run_tasks,
     screen_starts,
-    solve_nlp,
+    solve_to_result,
 )
 from ocp.transcription import Transcription, split_intervals
 
@@ -303,6 +302,31 @@ def solve(
     return result
 
 
+def _task_builder(
+    problem: RotorProblem,
+    options: SolverOptions,
+    stage: str,
+    intervals: int,
+    checks: int | None,
+    max_iter: int,
+):
+    """``build(sequence, label, start, trajectory, durations) -> Task`` for one stage."""
+    ipopt = options.ipopt(max_iter)
+    if stage != "refine":
+        # Small NLPs: CasADi's SX expansion costs a little to build and makes each
+        # IPOPT iteration several times cheaper (measured in benchmarks/bench_ocp.py).
+        ipopt["expand"] = True
+    settings = tuple(sorted(ipopt.items()))
+
+    def build(sequence, label, start, trajectory, durations):
+        return Task(
+            problem, sequence, label, start, trajectory, durations, intervals,
+            options.degree, checks, settings, stage,
+        )  # fmt: skip
+
+    return build
+
+
 def _search(
     problem: RotorProblem,
     options: SolverOptions,
@@ -314,33 +338,11 @@ def _search(
     sequences = options.sequences
     screen_n = min(options.screen_intervals, options.intervals)
 
-    def make(stage, intervals, checks, max_iter):
-        ipopt = options.ipopt(max_iter)
-        if stage != "refine":
-            # Small NLPs: CasADi's SX expansion costs a little to build and makes each
-            # IPOPT iteration several times cheaper (measured in benchmarks/bench_ocp.py).
-            ipopt["expand"] = True
-
-        def build(sequence, label, start, trajectory, durations):
-            return Task(
-                problem,
-                sequence,
-                label,
-                start,
-                trajectory,
-                durations,
-                intervals,
-                options.degree,
-                checks,
-                tuple(sorted(ipopt.items())),
-                stage,
-            )
-
-        return build
-
-    screen = make("screen", screen_n, SCREEN_CHECKS, options.screen_max_iter)
-    grow = make("grow", screen_n, SCREEN_CHECKS, options.screen_max_iter)
-    refine = make("refine", options.intervals, None, options.max_iter)
+    screen = _task_builder(
+        problem, options, "screen", screen_n, SCREEN_CHECKS, options.screen_max_iter
+    )
+    grow = _task_builder(problem, options, "grow", screen_n, SCREEN_CHECKS, options.screen_max_iter)
+    refine = _task_builder(problem, options, "refine", options.intervals, None, options.max_iter)
     starts = screen_starts(problem, constant, options.pumped_start)
     # Two- and three-phase sequences converge from the constant-speed start alone; the
     # pumped start pays for the longer (two-stroke) ones.
@@ -388,22 +390,7 @@ def more_finalists(
     if not finalists:
         return []
     problem = finalists[0].result.problem
-
-    def build(sequence, label, start, trajectory, durations):
-        return Task(
-            problem,
-            sequence,
-            label,
-            start,
-            trajectory,
-            durations,
-            options.intervals,
-            options.degree,
-            None,
-            tuple(sorted(options.ipopt().items())),
-            "refine",
-        )
-
+    build = _task_builder(problem, options, "refine", options.intervals, None, options.max_iter)
     return run_tasks([refine_task(o, build) for o in finalists], options.workers, deadline)
 
 
@@ -461,16 +448,15 @@ def _smoothed_polish(
         return np.where(np.abs(v) < 1e-9, creep, v)
 
     guess.V = creeping_V
-    sol, stage, ok, status = solve_nlp(transcription, guess, f"smoothed eta={problem.eta:g}")
-    stage.name = f"smoothed eta={problem.eta:g} on mode-adapted mesh"
-    stages.append(stage)
-    result = result_from(
+    result, stage, _, _ = solve_to_result(
         problem,
         transcription,
-        sol,
-        Status.CONVERGED if ok else Status.NOT_CONVERGED,
-        f"IPOPT: {status}" + ("" if ok else " (smoothed solve; last iterate, not a result)"),
+        guess,
+        f"smoothed eta={problem.eta:g}",
+        failed_note=" (smoothed solve; last iterate, not a result)",
     )
+    stage.name = f"smoothed eta={problem.eta:g} on mode-adapted mesh"
+    stages.append(stage)
     return result.replace(verification=exact_result.verification)
 
 
@@ -508,15 +494,8 @@ def solve_fixed_rotor(
         ipopt_options=options.ipopt(),
     )
     guess = reference.shifted(shift).guess(durations)
-    sol, stage, ok, status = solve_nlp(
-        transcription, guess, "fixed rotor " + "-".join(m.value for m in sequence)
-    )
-    result = result_from(
-        problem,
-        transcription,
-        sol,
-        Status.CONVERGED if ok else Status.NOT_CONVERGED,
-        f"IPOPT: {status}",
+    result, stage, _, _ = solve_to_result(
+        problem, transcription, guess, "fixed rotor " + "-".join(m.value for m in sequence)
     )
     stages = [stage]
     if options.formulation is Formulation.SMOOTHED and result.converged:
