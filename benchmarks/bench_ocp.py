@@ -30,7 +30,7 @@ from scipy.optimize import minimize
 
 from derivation.model import numpy_functions
 from ocp.problem import RotorProblem
-from ocp.solve import SolverOptions, solve
+from ocp.solver import SolverOptions, solve
 from ocp.verify import rotor_states, run_kernel
 
 # Independent references (exact multi-phase collocation, six mode sequences x three

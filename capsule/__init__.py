@@ -3,8 +3,16 @@
 Starosta & Fritzkowski, "Inertial Forces and Friction in Propulsion of a Rigid Body",
 Appl. Sci. 2025, 15, 517. Equations come from ``derivation``; this package simulates
 and maps them; ``ocp`` optimises the rotor speed; ``reports`` builds the PDF report.
+
+The names a script needs import from here (``from capsule import Parameters, simulate``);
+each is loaded on first use, so importing ``capsule`` stays light::
+
+    from capsule import Parameters, simulate
+    result = simulate(Parameters(omega=1.3))  # exact stick-slip, k = 5 periods from rest
+    print(result.Xp, result.regime)
 """
 
+import importlib
 from importlib.metadata import PackageNotFoundError, version
 
 from capsule.parameters import BASIC_DATASET, FrictionLaw, ParameterError, Parameters
@@ -14,4 +22,42 @@ try:
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0+unknown"
 
-__all__ = ["BASIC_DATASET", "FrictionLaw", "ParameterError", "Parameters", "__version__"]
+# Public names loaded on first use: name -> module.
+_LAZY = {
+    "ConstantSpeed": "capsule.rotor",
+    "KernelOptions": "capsule.kernels",
+    "PiecewiseAcceleration": "capsule.rotor",
+    "SimulationResult": "capsule.simulation",
+    "SweepSpec": "capsule.sweep",
+    "characteristic_limits": "capsule.limits",
+    "grid_from_strings": "capsule.sweep",
+    "map_figure": "capsule.maps",
+    "open_sweep": "capsule.sweep",
+    "plane_map": "capsule.maps",
+    "run_sweep": "capsule.sweep",
+    "save_figure": "capsule.figures",
+    "simulate": "capsule.simulation",
+    "sweep_dataset": "capsule.sweep",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # later look-ups skip this hook
+        return value
+    raise AttributeError(f"module 'capsule' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+__all__ = [
+    "BASIC_DATASET",
+    "FrictionLaw",
+    "ParameterError",
+    "Parameters",
+    "__version__",
+    *sorted(_LAZY),
+]

@@ -28,7 +28,7 @@ from matplotlib.figure import Figure
 
 from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
-from capsule.simulate import SimulationResult, simulate
+from capsule.simulation import SimulationResult, simulate
 from derivation.model import numpy_functions
 
 

@@ -112,7 +112,7 @@ def rounds_to(value: float, published: float) -> bool:
 @cache
 def evaluate(case: PaperCase, solver: str | None = None) -> dict[str, object]:
     """Simulate one case; values and whether they reproduce the published digits."""
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
 
     r = simulate(case.parameters, solver=solver or case.solver, k=case.k, record=False)
     return {
@@ -139,7 +139,7 @@ def eta_convergence(
     omega: float = 1.3, etas: tuple[float, ...] = ETAS, k: int = 5
 ) -> list[dict[str, float]]:
     """``|Xp_smoothed(eta) - Xp_exact|`` at the basic dataset with ``omega`` (Coulomb)."""
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
 
     params = BASIC.replace(omega=omega)
     exact = simulate(params, k=k, record=False).displacement_per_period
@@ -156,7 +156,7 @@ def steady_state_check(
     mus: tuple[float, ...] = (0.02, 0.05, 0.1, 0.2, 0.4), omegas: tuple[float, ...] = (1.3, 1.7)
 ) -> list[dict[str, object]]:
     """Xp at k = 5 against the periodic steady state (exact Coulomb, basic beta)."""
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
 
     rows = []
     for mu in mus:
@@ -180,7 +180,7 @@ def steady_state_check(
 
 
 def main() -> None:  # pragma: no cover - a printing script
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
 
     print("Table 1 (Coulomb, k = 2): paper | smoothed eta=1e4 | exact")
     print(

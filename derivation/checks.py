@@ -145,10 +145,12 @@ def numeric_checks() -> list[Check]:
 
 
 def run_checks() -> list[Check]:
+    """Every check of the derivation against the paper: symbolic equations, printed values."""
     return symbolic_checks() + numeric_checks()
 
 
 def format_table(checks: list[Check]) -> str:
+    """The checks as a plain-text table: name, derived value, the paper's, pass or FAIL."""
     width = max(len(c.name) for c in checks)
     lines = [f"{'check'.ljust(width)}  {'derived':>12}  {'paper':>8}  result"]
     for c in checks:

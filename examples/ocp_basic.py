@@ -21,7 +21,7 @@ import os
 
 from ocp.plots import plot_result
 from ocp.problem import RotorProblem
-from ocp.solve import SolverOptions, solve
+from ocp.solver import SolverOptions, solve
 
 
 def main() -> None:

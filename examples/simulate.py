@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from capsule.parameters import Parameters
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 
 
 def main() -> None:

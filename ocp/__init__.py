@@ -2,7 +2,7 @@
 
 * ``ocp.problem`` -- what: ``RotorProblem`` (frozen, validated), ``Mode``, ``Formulation``.
 * ``ocp.transcription`` -- how: multi-phase Radau collocation (``Transcription``).
-* ``ocp.solve`` -- ``solve`` (a new ``OcpResult`` per call), ``solve_fixed_rotor``,
+* ``ocp.solver`` -- ``solve`` (a new ``OcpResult`` per call), ``solve_fixed_rotor``,
   ``SolverOptions``, ``QUICK``.
 * ``ocp.search`` -- the candidate search: cyclic mode sequences x starts, screened on a
   coarse mesh, grown by one phase, refined; run on worker processes.
@@ -18,10 +18,48 @@
   ``Candidate``.
 * ``ocp.plots``, ``ocp.cli`` -- figure, ``capsule ocp`` and its NetCDF file.
 
-Example::
+The names a script needs import from here, each loaded on first use (so registering the
+``capsule ocp`` command imports no solver)::
 
-    from ocp.problem import RotorProblem
-    from ocp.solve import solve
+    from ocp import RotorProblem, solve
     result = solve(RotorProblem(w_max=2.0, u_max=3.0))
     print(result.status, result.Xp, result.verification.passed, len(result.candidates))
 """
+
+import importlib
+
+# Public names loaded on first use: name -> module.
+_LAZY = {
+    "Candidate": "ocp.result",
+    "Certificates": "ocp.result",
+    "Formulation": "ocp.problem",
+    "Mode": "ocp.problem",
+    "OcpResult": "ocp.result",
+    "QUICK": "ocp.solver",
+    "RotorProblem": "ocp.problem",
+    "SolverOptions": "ocp.solver",
+    "Status": "ocp.result",
+    "Verification": "ocp.result",
+    "best_constant_speed": "ocp.baselines",
+    "constant_speed_steady_state": "ocp.baselines",
+    "plot_result": "ocp.plots",
+    "solve": "ocp.solver",
+    "solve_family": "ocp.families",
+    "solve_fixed_rotor": "ocp.solver",
+    "solve_grid": "ocp.families",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # later look-ups skip this hook
+        return value
+    raise AttributeError(f"module 'ocp' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+__all__ = sorted(_LAZY)

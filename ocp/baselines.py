@@ -99,7 +99,7 @@ def constant_speed_steady_state(
 ) -> ConstantSpeedSteadyState:
     """Steady periodic motion at constant ``speed`` (default ``mean_speed``), exact simulator."""
     from capsule.rotor import ConstantSpeed
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
     from ocp.verify import LIFT_OFF_TOLERANCE, parameters_for
 
     w = problem.mean_speed if speed is None else float(speed)

@@ -28,7 +28,7 @@ from pathlib import Path
 
 from capsule.parameters import STRIBECK_DEFAULT_DELTA
 
-# Upper limit of --intervals without --allow-large-mesh (ocp.solve.MAX_INTERVALS; kept
+# Upper limit of --intervals without --allow-large-mesh (ocp.solver.MAX_INTERVALS; kept
 # here as a literal so that building the parser imports no solver modules).
 MAX_INTERVALS = 1000
 
@@ -146,7 +146,7 @@ def problem_from_args(args: argparse.Namespace):
 
 def options_from_args(args: argparse.Namespace):
     from ocp.problem import parse_mode_sequence
-    from ocp.solve import QUICK, SolverOptions
+    from ocp.solver import QUICK, SolverOptions
 
     base = QUICK if args.quick else SolverOptions()
     changes = {
@@ -227,7 +227,7 @@ def write_netcdf(result, path: str | Path) -> Path:
 def _ocp(args: argparse.Namespace) -> int:
     from capsule.cli import to_json
     from capsule.outputs import check_output_path
-    from ocp.solve import solve
+    from ocp.solver import solve
 
     problem = problem_from_args(args)
     options = options_from_args(args)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ocp.problem import RotorProblem
 from ocp.result import OcpResult
-from ocp.solve import SolverOptions, solve
+from ocp.solver import SolverOptions, solve
 
 
 def solve_family(

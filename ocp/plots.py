@@ -12,7 +12,7 @@ from ocp.result import OcpResult
 def constant_speed_profiles(result: OcpResult) -> dict[str, np.ndarray]:
     """Steady constant-speed motion at the same mean speed, on one period (exact simulator)."""
     from derivation.model import numpy_functions
-    from ocp.solve import constant_speed_reference
+    from ocp.solver import constant_speed_reference
 
     traj, _, _ = constant_speed_reference(result.problem)
     fx, normal = numpy_functions()["forces"](

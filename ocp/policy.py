@@ -37,7 +37,7 @@ def choose(outcomes: list, options, deadline: float | None) -> tuple[OcpResult |
     """
     import time
 
-    from ocp.solve import more_finalists
+    from ocp.solver import more_finalists
     from ocp.verify import verify
 
     verdicts: dict[int, tuple[str, str, float, float]] = {}

@@ -105,7 +105,7 @@ class RotorProblem:
         free_period: maximise the mean velocity ``Vp = Xp / T`` over ``T`` in
             ``[period_min, period_max]`` (one revolution per period still). Gains are
             then reported in Vp: over the constant mean speed and over the best
-            admissible constant speed (``ocp.solve.best_constant_speed``).
+            admissible constant speed (``ocp.solver.best_constant_speed``).
         period_min, period_max: bounds on ``T`` for ``free_period``.
         w_max: upper bound on the rotor speed ``w = alpha'``, ``> 0`` (lower bound 0: the
             rotor never reverses).

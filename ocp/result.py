@@ -30,6 +30,8 @@ from ocp.problem import Mode, RotorProblem
 
 
 class Status(StrEnum):
+    """How a solve ended. Figures of merit are valid only for ``CONVERGED`` (verified)."""
+
     CONVERGED = "converged"
     NOT_CONVERGED = "not_converged"
     INFEASIBLE = "infeasible"
@@ -181,14 +183,14 @@ class OcpResult:
     constant_speed_feasible: bool = False
     constant_speed_regime: str = ""  # simulator regime at constant mean speed ("lift_off", ...)
     # Free period only: the admissible constant speed of largest Vp (see
-    # ``ocp.solve.best_constant_speed``); NaN for a fixed period.
+    # ``ocp.solver.best_constant_speed``); NaN for a fixed period.
     best_constant_speed: float = math.nan
     Vp_best_constant_speed: float = math.nan
     stages: list[StageStats] = field(default_factory=list)
     verification: Verification | None = None
     # "solved": the reported optimum is a converged NLP solve of this problem;
     # "kept_warm_start": the relaxed solve found less (or failed) and the solution of the
-    # tighter problem it relaxes, feasible here, is reported instead (see ocp.solve).
+    # tighter problem it relaxes, feasible here, is reported instead (see ocp.solver).
     origin: str = "solved"
     formulation: str = "exact"
     degree: int = 3

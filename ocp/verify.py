@@ -96,11 +96,11 @@ def replay(
 ):
     """Exact simulation of the box under the periodic piecewise-acceleration rotor.
 
-    Returns the ``capsule.simulate.SimulationResult`` (``boundary_X``, ``boundary_V`` at
+    Returns the ``capsule.simulation.SimulationResult`` (``boundary_X``, ``boundary_V`` at
     the period boundaries, ``tau, X, V`` histories, ``regime``, ``min_normal_reaction``).
     """
     from capsule.rotor import PiecewiseAcceleration
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
 
     knots, u = clean_knots(knots, u)
     rotor = PiecewiseAcceleration(

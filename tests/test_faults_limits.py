@@ -8,7 +8,7 @@ import pytest
 
 from capsule.cli import main
 from capsule.parameters import PERIOD_LIMIT, ParameterError, Parameters
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 from capsule.sweep import POINT_LIMIT, grid_from_strings
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 import capsule.maps
-import capsule.simulate
+import capsule.simulation
 from capsule.cli import main
 from capsule.sweep import grid_from_strings, run_sweep
 
@@ -35,7 +35,7 @@ def _bad_paths(tmp_path):
 @pytest.mark.parametrize("case", ["directory", "parent is a file", "format"])
 def test_simulate_plot_path_is_checked_first(tmp_path, capsys, monkeypatch, case) -> None:
     path, fragment = _bad_paths(tmp_path)[case]
-    monkeypatch.setattr(capsule.simulate, "simulate", _must_not_run)
+    monkeypatch.setattr(capsule.simulation, "simulate", _must_not_run)
     assert main(["simulate", "--plot", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert "--plot" in err and fragment in err and "\n" not in err

@@ -1,4 +1,4 @@
-"""Compiled exact (stick-slip) kernels against the simulator ``capsule.simulate.simulate``.
+"""Compiled exact (stick-slip) kernels against the simulator ``capsule.simulation.simulate``.
 
 References: the simulator's exact solver (closed-form Coulomb arcs / scipy DOP853 arcs with
 brentq event location), run point by point; tolerance 1e-10 on Xp and Vp (issue 4).
@@ -14,7 +14,7 @@ from capsule.kernels.model import exit_angles, static_margin
 from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
 from capsule.results import REGIME_CODES, Regime
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 from capsule.solvers.exact import ExactOptions
 
 RNG_SEED = 20250517

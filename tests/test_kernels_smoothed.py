@@ -1,6 +1,6 @@
 """Compiled smoothed-friction kernel (Radau IIA) against the simulator's smoothed solver.
 
-Reference: ``capsule.simulate.simulate(..., solver="smoothed")`` (scipy LSODA at rtol 1e-10,
+Reference: ``capsule.simulation.simulate(..., solver="smoothed")`` (scipy LSODA at rtol 1e-10,
 the paper's method), point by point at random points; tolerance 1e-6 on Xp (issue 4).
 """
 
@@ -13,7 +13,7 @@ import numpy as np
 from capsule.kernels import KernelOptions, compute_points
 from capsule.parameters import Parameters
 from capsule.results import REGIME_CODES, Regime
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 
 RNG_SEED = 4
 TOLERANCE = 1e-6

@@ -76,7 +76,7 @@ def test_fig_13_relative_differences_match_the_paper() -> None:
         assert rel["relative_Xp"]["1"][i] < rel["relative_Xp"]["2"][i] < rel["relative_Xp"]["3"][i]
     # Independent of the kernels: the simulator's exact solver at Omega = 1.3 (k = 5).
     from capsule.parameters import Parameters
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
 
     assert rel["omegas"][0] == pytest.approx(1.3)
     base = Parameters(omega=1.3)

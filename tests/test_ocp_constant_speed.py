@@ -7,9 +7,9 @@ from __future__ import annotations
 import pytest
 
 from capsule.parameters import Parameters
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 from ocp.problem import RotorProblem
-from ocp.solve import SolverOptions, solve_fixed_rotor
+from ocp.solver import SolverOptions, solve_fixed_rotor
 
 PAPER_TABLE1_XP = 0.756  # Table 1, Omega = 1.70, three significant digits
 

@@ -14,7 +14,7 @@ from capsule.cli import main
 from derivation.model import numpy_functions
 from ocp.problem import RotorProblem
 from ocp.result import Status
-from ocp.solve import SolverOptions, solve
+from ocp.solver import SolverOptions, solve
 
 OPTIONS = SolverOptions(intervals=80, mode_sequences=(("stick", "forward", "stick", "backward"),))
 
@@ -121,7 +121,7 @@ def test_free_period_gains_are_in_mean_velocity():
     # (1.94 < w_max = 3), so the best admissible constant speed is Omegamax itself.
     from capsule.limits import characteristic_limits
     from capsule.parameters import Parameters
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
 
     r = solve(RotorProblem(free_period=True), OPTIONS)
     assert r.converged, r.message
@@ -151,7 +151,7 @@ def test_fixed_period_gain_is_in_displacement(basic_optimum):
 
 def test_grid_dataset_records_provenance_and_separates_timing():
     from capsule.provenance import provenance
-    from ocp.solve import grid_dataset
+    from ocp.solver import grid_dataset
 
     options = dataclasses.replace(OPTIONS, intervals=60, verify=False)
     ds = grid_dataset(RotorProblem(w_max=2.0, u_max=3.0), {"mu": [0.4, 0.5]}, options)

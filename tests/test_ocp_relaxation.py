@@ -12,7 +12,7 @@ import pytest
 from capsule.cli import main
 from ocp.problem import RotorProblem
 from ocp.result import Status
-from ocp.solve import SolverOptions, constant_speed_steady_state, solve, solve_bounds_path
+from ocp.solver import SolverOptions, constant_speed_steady_state, solve, solve_bounds_path
 
 OPTIONS = SolverOptions(
     intervals=60,

@@ -12,7 +12,7 @@ import pytest
 from ocp.problem import RotorProblem
 from ocp.result import Status
 from ocp.search import canonical, cyclic_sequences, insertions
-from ocp.solve import SolverOptions, solve
+from ocp.solver import SolverOptions, solve
 
 # Independent reference (exact multi-phase collocation written separately, Radau
 # degree 3, ~200 intervals, six mode sequences x three starts, each optimum

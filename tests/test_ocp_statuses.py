@@ -18,7 +18,7 @@ from capsule.cli import main
 from capsule.parameters import ParameterError
 from ocp.problem import RotorProblem
 from ocp.result import Status, Verification
-from ocp.solve import SolverOptions, solve
+from ocp.solver import SolverOptions, solve
 
 SMALL = {"intervals": 40, "mode_sequences": ("+0-0",), "refine": 1, "grow": 0}
 FIGURES = ("Xp", "Vp", "objective", "gain_over_constant_speed")
@@ -104,7 +104,7 @@ def test_not_converged_has_no_figures_of_merit():
 def test_smoothed_solve_that_fails_reports_no_figures(monkeypatch):
     # The smoothed polish stopped after two iterations cannot converge: its last
     # iterate (once Xp = 9.3e9 with N < 0) is not reported as a result.
-    import ocp.solve as solve_module
+    import ocp.solver as solve_module
 
     real = solve_module._smoothed_polish
 
@@ -196,6 +196,6 @@ def test_registering_the_command_imports_no_solver():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, env=env, check=True)
     assert out.stdout.decode().strip() == ""
     from ocp.cli import MAX_INTERVALS as CLI_LIMIT
-    from ocp.solve import MAX_INTERVALS
+    from ocp.solver import MAX_INTERVALS
 
     assert CLI_LIMIT == MAX_INTERVALS

@@ -21,7 +21,7 @@ from capsule.paper_cases import (
     evaluate,
     rounds_to,
 )
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 
 
 @pytest.mark.parametrize("case", TABLE1_CASES, ids=lambda c: c.label)

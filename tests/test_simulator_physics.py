@@ -20,7 +20,7 @@ from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
 from capsule.results import Regime
 from capsule.rotor import ConstantSpeed, PiecewiseAcceleration
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 from capsule.solvers.drive import BACKWARD, Drive
 from capsule.solvers.exact import ExactOptions
 

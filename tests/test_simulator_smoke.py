@@ -4,7 +4,7 @@ import math
 
 from capsule.parameters import Parameters
 from capsule.results import Regime
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 
 
 def test_basic_dataset_exact_result_contract():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from capsule.parameters import Parameters
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 
 
 def test_sticking_box_is_steady_after_one_period():

@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
 from capsule.rotor import ConstantSpeed
-from capsule.simulate import simulate
+from capsule.simulation import simulate
 from capsule.solvers.drive import FORWARD, STICK, Drive
 from capsule.solvers.exact import ExactOptions, ExactSolver
 

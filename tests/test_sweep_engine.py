@@ -194,7 +194,7 @@ def test_one_lift_off_tolerance_for_simulator_kernels_and_files(tmp_path) -> Non
     import inspect
 
     from capsule import kernels
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
     from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
     default = inspect.signature(simulate).parameters["liftoff_tolerance"].default

@@ -127,7 +127,7 @@ def _case_from(values: dict[str, Any]):
 
 def _run_case(values: dict[str, Any], record: bool = False) -> tuple[dict[str, Any], Any]:
     from capsule.provenance import provenance
-    from capsule.simulate import simulate
+    from capsule.simulation import simulate
 
     params, kwargs = _case_from(values)
     result = simulate(params, record=record, **kwargs)

@@ -270,7 +270,7 @@ def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
 
 
 def build(ctx: BuildContext) -> Section:
-    sim = require("capsule.simulate", "simulate")
+    sim = require("capsule.simulation", "simulate")
     out, numbers = [], {}
     parts = (
         ("Exact against smoothed friction", "eta_convergence", _eta_convergence),

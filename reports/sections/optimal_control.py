@@ -46,7 +46,7 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
     import numba
 
     from ocp.problem import RotorProblem
-    from ocp.solve import QUICK, SolverOptions, constant_speed_reference, solve
+    from ocp.solver import QUICK, SolverOptions, constant_speed_reference, solve
 
     numba.set_num_threads(1)
     problem = RotorProblem(**problem_kwargs)
@@ -122,7 +122,7 @@ def solve_case_in_background(
 
 
 def prefetch(ctx: BuildContext) -> None:
-    require("ocp.solve", "solve", "SolverOptions", "QUICK", "constant_speed_reference")
+    require("ocp.solver", "solve", "SolverOptions", "QUICK", "constant_speed_reference")
     require("ocp.problem", "RotorProblem")
     for key, kwargs in CASES.items():
         ctx.submit(
@@ -323,7 +323,7 @@ def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
 
 
 def build(ctx: BuildContext) -> Section:
-    require("ocp.solve", "solve")
+    require("ocp.solver", "solve")
     n = markup.number
     data = {
         key: ctx.result(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key))

@@ -256,7 +256,7 @@ def _figure10_verdict(numbers: dict[str, dict[str, Any]]) -> str:
 
 
 def build(ctx: BuildContext) -> Section:
-    sim = require("capsule.simulate", "simulate")
+    sim = require("capsule.simulation", "simulate")
     smoothed_options = require("capsule.solvers.smoothed", "SmoothedOptions")
     exact_options = require("capsule.solvers.exact", "ExactOptions")
     rows = table1_rows(functools.partial(ctx.simulate, sim.simulate))

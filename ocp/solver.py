@@ -33,7 +33,7 @@ import numpy as np
 from capsule.parameters import ParameterError
 from capsule.progress import step
 from derivation.model import numpy_functions
-from ocp.baselines import (  # noqa: F401  (re-exported: the public names of ocp.solve)
+from ocp.baselines import (  # noqa: F401  (re-exported: the public names of ocp.solver)
     COARSE_FEASIBILITY_MESH,
     ConstantSpeedSteadyState,
     best_constant_speed,
