@@ -12,10 +12,10 @@ each is loaded on first use, so importing ``capsule`` stays light::
     print(result.Xp, result.regime)
 """
 
-import importlib
 from importlib.metadata import PackageNotFoundError, version
 
 from capsule.parameters import BASIC_DATASET, FrictionLaw, ParameterError, Parameters
+from derivation.lazy import lazy_exports
 
 try:
     __version__ = version("capsule")
@@ -41,16 +41,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value  # later look-ups skip this hook
-        return value
-    raise AttributeError(f"module 'capsule' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _LAZY)
 
 
 __all__ = [

@@ -11,7 +11,7 @@ from here, each loaded on first use::
     print(all(check.passed for check in run_checks()))
 """
 
-import importlib
+from derivation.lazy import lazy_exports
 
 # Public names loaded on first use: name -> module.
 _LAZY = {
@@ -28,16 +28,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value  # later look-ups skip this hook
-        return value
-    raise AttributeError(f"module 'derivation' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _LAZY)
 
 
 __all__ = sorted(_LAZY)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -91,14 +92,36 @@ def plot_result(result: OcpResult, path: str | Path, constant: dict | None = Non
 PHASE_COLOURS = {"stick": "0.85", "forward": "#cfe8cf", "backward": "#f3d3d3"}
 
 
+VANISHED_PHASE = 2e-3
+"""A phase shorter than this share of the period has vanished from the optimum."""
+
+
+def phase_intervals(
+    modes: list[str], durations: list[float], period: float
+) -> list[tuple[str, float, float]]:
+    """``(mode, start, end)`` of an optimum's phases, from tau = 0.
+
+    Vanished phases are dropped and the neighbours they separated, if of one mode, are one
+    phase: the transcription's cyclic sequence may hold more phases than the motion.
+    """
+    phases: list[tuple[str, float, float]] = []
+    start = 0.0
+    for mode, duration in zip(modes, durations, strict=True):
+        if duration > VANISHED_PHASE * period:
+            if phases and phases[-1][0] == mode and math.isclose(phases[-1][2], start):
+                phases[-1] = (mode, phases[-1][1], start + duration)
+            else:
+                phases.append((mode, start, start + duration))
+        start += duration
+    return phases
+
+
 def _mark_phases(axes, result: OcpResult) -> None:
     """Shade the phases (stick grey, forward green, backward red) and N = 0 arcs (hatched)."""
-    start = 0.0
-    for mode, duration in zip(result.modes, result.durations, strict=False):
-        if duration > 0:
-            for ax in axes.ravel():
-                ax.axvspan(start, start + duration, color=PHASE_COLOURS[mode.value], lw=0)
-        start += duration
+    modes = [mode.value for mode in result.modes]
+    for mode, start, end in phase_intervals(modes, list(result.durations), result.T):
+        for ax in axes.ravel():
+            ax.axvspan(start, end, color=PHASE_COLOURS[mode], lw=0)
     flat = np.asarray(result.N) < 1e-6 + result.problem.normal_reaction_margin
     if flat.any():
         tau = np.asarray(result.tau)

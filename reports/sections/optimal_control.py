@@ -180,26 +180,11 @@ def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
     return fig
 
 
-VANISHED_PHASE = 2e-3
-"""A phase shorter than this share of the period has vanished from the optimum."""
-
-
 def _phases(summary: dict[str, Any]) -> list[tuple[str, float, float]]:
-    """``(mode, start, end)`` of the optimum's phases, from tau = 0.
+    """``(mode, start, end)`` of the optimum's phases (``ocp.plots.phase_intervals``)."""
+    from ocp.plots import phase_intervals
 
-    Vanished phases are dropped and the neighbours they separated, if of one mode, are one
-    phase: the transcription's cyclic sequence may hold more phases than the motion.
-    """
-    phases: list[tuple[str, float, float]] = []
-    start = 0.0
-    for mode, duration in zip(summary["modes"], summary["durations"], strict=True):
-        if duration > VANISHED_PHASE * summary["T"]:
-            if phases and phases[-1][0] == mode and math.isclose(phases[-1][2], start):
-                phases[-1] = (mode, phases[-1][1], start + duration)
-            else:
-                phases.append((mode, start, start + duration))
-        start += duration
-    return phases
+    return phase_intervals(summary["modes"], summary["durations"], summary["T"])
 
 
 def _mark_phases(axes: Any, case: dict[str, Any]) -> None:
