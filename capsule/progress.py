@@ -14,9 +14,15 @@ _quiet = os.environ.get("CAPSULE_QUIET", "") not in ("", "0")
 
 
 def set_quiet(quiet: bool) -> None:
-    """Silence (True) or restore (False) progress output for this process."""
+    """Silence (True) or restore (False) progress output for this process and the worker
+    processes it starts from now on (spawned workers read ``CAPSULE_QUIET``; they do not
+    inherit this module's state)."""
     global _quiet
     _quiet = bool(quiet)
+    if _quiet:
+        os.environ["CAPSULE_QUIET"] = "1"
+    else:
+        os.environ.pop("CAPSULE_QUIET", None)
 
 
 def is_quiet() -> bool:

@@ -98,3 +98,22 @@ def test_quiet_silences_progress_before_or_after_the_subcommand(monkeypatch, cap
     assert json.loads(captured.out) == {"omega1": 1.0}
     assert seen == [True, True, True, False]
     assert progress.is_quiet() is False  # restored after each quiet call
+
+
+def test_quiet_reaches_spawned_worker_processes(monkeypatch) -> None:
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from capsule import progress
+
+    monkeypatch.delenv("CAPSULE_QUIET", raising=False)
+    monkeypatch.setattr(progress, "_quiet", False)
+    try:
+        progress.set_quiet(True)
+        spawn = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
+            assert pool.submit(progress.is_quiet).result() is True
+    finally:
+        progress.set_quiet(False)
+    assert "CAPSULE_QUIET" not in os.environ
