@@ -1,0 +1,384 @@
+"""Numerical continuation of the periodic steady state in one parameter (constant speed).
+
+A branch is the curve ``F(V, p) = P(V; p) - V = 0`` of fixed points of the period map
+(``capsule.steady_state``) in the plane of the parameter ``p`` (one of ``mu``,
+``beta``, ``omega``, ``delta``; the others fixed) and the velocity ``V*`` at phase 0.
+It is followed by pseudo-arclength continuation: a secant predictor of length ``ds``
+and a Newton corrector on ``(F, t . (z - z_pred))`` with ``F_V = P' - 1`` from the exact
+multiplier and ``F_p`` a central difference; ``ds`` grows after easy corrections and
+shrinks after hard or failed ones. Folds (Stribeck friction) are passed, marked where
+the parameter turns back, and located by Newton on ``F = 0, P' = 1``.
+
+Mode boundaries: between two branch points with different mode sequences the parameter
+where the sequence changes is found by a bracketing root finder (regula falsi with
+bisection steps) on the signed grazing margin (``steady_state.grazing_margin``: ``+``
+the margin on the side of the first sequence, ``-`` on the other side), to
+``BOUNDARY_TOLERANCE`` in the parameter. Lift-off (``min N = 0``, Eq. 12) ends a branch
+in ``omega`` or ``beta``; it is located by Brent's method on ``N(pi/4)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from capsule.parameters import ParameterError, check_range
+from capsule.solvers.drive import LIFT_OFF_TOLERANCE
+from capsule.steady_state import Orbit, PeriodMap, min_normal_reaction, steady_orbit
+
+PARAMETERS = ("mu", "beta", "omega", "delta")
+BOUNDARY_TOLERANCE = 1e-11
+"""Bracket width (in the parameter) at which a mode boundary counts as located."""
+CORRECTOR_ITERATIONS = 8
+RESIDUAL_TOLERANCE = 1e-12
+
+
+@dataclass
+class Branch:
+    """A continued branch: arrays along it, the boundaries on it, why it ended."""
+
+    param: str
+    fixed: dict[str, float]
+    friction: str
+    values: list[float] = field(default_factory=list)
+    velocity: list[float] = field(default_factory=list)
+    Xp: list[float] = field(default_factory=list)
+    Vp: list[float] = field(default_factory=list)
+    multiplier: list[float] = field(default_factory=list)
+    modes: list[str] = field(default_factory=list)
+    boundaries: list[dict] = field(default_factory=list)
+    end: str = ""
+    steps_rejected: int = 0
+
+    def add(self, value: float, orbit: Orbit) -> None:
+        self.values.append(float(value))
+        self.velocity.append(orbit.velocity)
+        self.Xp.append(orbit.Xp)
+        self.Vp.append(orbit.Vp)
+        self.multiplier.append(orbit.multiplier)
+        self.modes.append(orbit.modes)
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+    def as_dict(self) -> dict[str, object]:
+        stable = [bool(m < 1.0) for m in self.multiplier]
+        return {
+            "param": self.param,
+            "fixed": self.fixed,
+            "friction": self.friction,
+            "points": len(self),
+            "end": self.end,
+            "boundaries": self.boundaries,
+            "branch": {
+                self.param: self.values,
+                "V_star": self.velocity,
+                "Xp": self.Xp,
+                "Vp": self.Vp,
+                "floquet_multiplier": self.multiplier,
+                "stable": stable,
+                "modes": self.modes,
+            },
+        }
+
+
+class _Family:
+    """Period maps along the parameter ``param`` with the other parameters fixed."""
+
+    def __init__(self, param: str, fixed: dict[str, float], friction: str) -> None:
+        self.param, self.fixed, self.friction = param, fixed, friction
+
+    def values(self, p: float) -> dict[str, float]:
+        return {**self.fixed, self.param: float(p)}
+
+    def pmap(self, p: float) -> PeriodMap:
+        v = self.values(p)
+        return PeriodMap(v["mu"], v["beta"], v["omega"], v["delta"], self.friction)
+
+    def valid(self, p: float) -> bool:
+        v = self.values(p)
+        if not (v["beta"] > 0.0 and v["omega"] > 0.0 and v["mu"] >= 0.0 and v["delta"] >= 0.0):
+            return False
+        return min_normal_reaction(v["omega"], v["beta"]) >= -LIFT_OFF_TOLERANCE
+
+    def residual(self, v: float, p: float) -> tuple[float, float]:
+        v1, _, d = self.pmap(p)(v)
+        return v1 - v, d - 1.0
+
+    def residual_dp(self, v: float, p: float) -> float:
+        h = 1e-7 * max(1.0, abs(p))
+        return (self.residual(v, p + h)[0] - self.residual(v, p - h)[0]) / (2.0 * h)
+
+    def orbit(self, p: float, guess: float) -> Orbit | None:
+        pmap = self.pmap(p)
+        v = pmap.newton(guess)
+        if v is None:
+            v = pmap.attractor(guess)
+        return None if v is None else pmap.orbit(v)
+
+    def lift_off_value(self) -> float | None:
+        """The parameter value where ``min N = 0`` (Omegamax or betamax; Eq. 12)."""
+        if self.param not in ("omega", "beta"):
+            return None
+        from scipy.optimize import brentq
+
+        def n_min(p):
+            v = self.values(p)
+            return min_normal_reaction(v["omega"], v["beta"])
+
+        lo, hi = 1e-6, 1.0
+        while n_min(hi) > 0.0:
+            hi *= 2.0
+            if hi > 1e6:
+                return None
+        return brentq(n_min, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+
+
+def continue_steady_state(
+    param: str,
+    start: float,
+    stop: float,
+    *,
+    mu: float = 0.4,
+    beta: float = 0.3,
+    omega: float = 1.7,
+    delta: float = 0.0,
+    friction: str = "coulomb",
+    max_step: float | None = None,
+    min_step: float | None = None,
+    max_points: int = 20_000,
+) -> Branch:
+    """Follow the steady state from ``param = start`` to ``stop`` (or lift-off).
+
+    ``max_step`` (default ``|stop - start| / 100``) bounds the arclength step in the
+    ``(p, V*)`` plane; ``min_step`` (default ``1e-9 |stop - start|``) is where the
+    continuation gives up. The starting orbit is the one reached from rest.
+    """
+    if param not in PARAMETERS:
+        raise ParameterError(f"param must be one of {', '.join(PARAMETERS)}, got {param!r}")
+    start = check_range(param, start)
+    stop = check_range(param, stop)
+    if start == stop:
+        raise ParameterError(f"--from and --to must differ, both are {start}")
+    if friction == "coulomb" and (param == "delta" or delta != 0.0):
+        raise ParameterError("delta needs friction='stribeck' (Coulomb has delta = 0)")
+    fixed = {"mu": mu, "beta": beta, "omega": omega, "delta": delta}
+    family = _Family(param, fixed, friction)
+    span = abs(stop - start)
+    direction = 1.0 if stop > start else -1.0
+    max_step = span / 100.0 if max_step is None else check_range("max_step", max_step, low=0.0)
+    min_step = 1e-9 * span if min_step is None else min_step
+    branch = Branch(param, {k: v for k, v in fixed.items() if k != param}, friction)
+    v0 = family.values(start)
+    first = steady_orbit(v0["mu"], v0["beta"], v0["omega"], v0["delta"], friction)
+    if first.status == "lift_off":
+        raise ParameterError(
+            f"{param} = {start}: the box lifts off (min N < 0, Eq. 12); start the branch "
+            "inside the planar regime"
+        )
+    if not first.ok:
+        raise ParameterError(f"{param} = {start}: no steady state found to start the branch")
+    branch.add(start, first)
+    lift = family.lift_off_value()
+    p, v = float(start), first.velocity
+    f_v = first.multiplier - 1.0
+    f_p = family.residual_dp(v, p)
+    tangent = np.array([1.0, -f_p / f_v if f_v != 0.0 else 0.0]) * direction
+    tangent /= np.linalg.norm(tangent)
+    ds = max_step
+    end_value = stop
+    end_reason = f"reached {param} = {stop:g}"
+    if lift is not None and (lift - start) * direction > 0.0 and (stop - lift) * direction >= 0.0:
+        end_value, end_reason = lift, f"lift-off at {param} = {lift:.12g} (min N = 0, Eq. 12)"
+    while len(branch) < max_points:
+        z_pred = np.array([p, v]) + ds * tangent
+        if (z_pred[0] - end_value) * direction >= 0.0 and tangent[0] * direction > 0.0:
+            last = family.orbit(end_value, v + (end_value - p) * tangent[1] / tangent[0])
+            if last is not None:
+                branch.add(end_value, last)
+            branch.end = end_reason
+            break
+        corrected = _correct(family, z_pred, tangent)
+        if corrected is None or not family.valid(corrected[0][0]):
+            branch.steps_rejected += 1
+            ds *= 0.5
+            if ds < min_step:
+                branch.end = (
+                    f"continuation failed near {param} = {p:.12g} (step below {min_step:g})"
+                )
+                break
+            continue
+        z, iterations = corrected
+        orbit = family.pmap(z[0]).orbit(z[1])
+        secant = z - np.array([p, v])
+        tangent = secant / np.linalg.norm(secant)
+        p, v = float(z[0]), float(z[1])
+        branch.add(p, orbit)
+        if iterations <= 2:
+            ds = min(max_step, 1.5 * ds)
+        elif iterations >= 5:
+            ds *= 0.6
+    else:
+        branch.end = f"stopped after {max_points} points"
+    if branch.end.startswith("lift-off"):
+        branch.boundaries.append(
+            {"param": param, "value": end_value, "kind": "lift_off",
+             "modes_before": branch.modes[-1], "modes_after": "lift_off"}
+        )  # fmt: skip
+    branch.boundaries = sorted(
+        _locate_all(family, branch) + branch.boundaries, key=lambda b: b["value"] * direction
+    )
+    return branch
+
+
+def _correct(family: _Family, z_pred: np.ndarray, tangent: np.ndarray):
+    """Newton on ``(F(V, p), t . (z - z_pred)) = 0``; ``(z, iterations)`` or None."""
+    z = z_pred.copy()
+    for iteration in range(1, CORRECTOR_ITERATIONS + 1):
+        if not family.valid(z[0]):
+            return None
+        f, f_v = family.residual(z[1], z[0])
+        if not math.isfinite(f):
+            return None
+        if abs(f) <= RESIDUAL_TOLERANCE * max(1.0, abs(z[1])) and iteration > 1:
+            return z, iteration
+        f_p = family.residual_dp(z[1], z[0])
+        jac = np.array([[f_p, f_v], [tangent[0], tangent[1]]])
+        g = np.array([f, tangent @ (z - z_pred)])
+        try:
+            dz = np.linalg.solve(jac, -g)
+        except np.linalg.LinAlgError:
+            return None
+        z = z + dz
+        if np.linalg.norm(dz) <= 1e-14 * max(1.0, np.linalg.norm(z)):
+            f, _ = family.residual(z[1], z[0])
+            if abs(f) <= 1e3 * RESIDUAL_TOLERANCE * max(1.0, abs(z[1])):
+                return z, iteration
+    return None
+
+
+def boundary_kind(before: str, after: str) -> str:
+    """Name of the change of the cyclic mode sequence ``before -> after`` (parameter rising)."""
+    if after == "lift_off" or before == "lift_off":
+        return "lift_off"
+    if before == "S" and after != "S":
+        return "motion_starts"
+    if after == "S" and before != "S":
+        return "motion_stops"
+    for letter, name in (("B", "backward"), ("S", "stick"), ("F", "forward")):
+        a, b = before.count(letter), after.count(letter)
+        if b > a:
+            return f"{name}_appears"
+        if b < a:
+            return f"{name}_vanishes"
+    return "mode_change"
+
+
+def _locate_all(family: _Family, branch: Branch) -> list[dict]:
+    found: list[dict] = []
+    for i in range(len(branch) - 1):
+        p_a, p_b = branch.values[i], branch.values[i + 1]
+        # A fold: the parameter turns back between the secants of points i-1, i, i+1.
+        if 0 < i and (p_b - p_a) * (p_a - branch.values[i - 1]) < 0.0:
+            fold = _locate_fold(family, branch.velocity[i], p_a)
+            if fold is not None:
+                found.append(
+                    {"param": family.param, "value": fold[1], "kind": "fold",
+                     "modes_before": branch.modes[i], "modes_after": branch.modes[i],
+                     "V_star": fold[0]}
+                )  # fmt: skip
+        if branch.modes[i] == branch.modes[i + 1]:
+            continue
+        a = (p_a, branch.velocity[i], branch.modes[i], branch_margin(branch, i))
+        b = (p_b, branch.velocity[i + 1], branch.modes[i + 1], branch_margin(branch, i + 1))
+        for _ in range(8):  # several boundaries may lie between two points
+            located = _locate_boundary(family, a, b)
+            if located is None:
+                break
+            value, inner = located
+            before, after = (a[2], inner[2]) if p_b > p_a else (inner[2], a[2])
+            found.append(
+                {"param": family.param, "value": value, "kind": boundary_kind(before, after),
+                 "modes_before": before, "modes_after": after}
+            )  # fmt: skip
+            if inner[2] == b[2]:
+                break
+            a = inner
+    return found
+
+
+def branch_margin(branch: Branch, i: int) -> float:
+    orbit = branch_orbit(branch, i)
+    return orbit.margin
+
+
+def branch_orbit(branch: Branch, i: int) -> Orbit:
+    v = {**branch.fixed, branch.param: branch.values[i]}
+    return PeriodMap(v["mu"], v["beta"], v["omega"], v["delta"], branch.friction).orbit(
+        branch.velocity[i]
+    )
+
+
+def _locate_boundary(family: _Family, a, b):
+    """Bracketing root finder on the signed grazing margin between ``a`` and ``b``.
+
+    ``a``, ``b``: ``(p, V*, modes, margin)``. Returns ``(p*, side)`` with ``side`` the
+    ``(p, V*, modes, margin)`` of the bracket end on the far side of the first boundary
+    from ``a`` (its modes are those just past it), or None if the bracket is lost.
+    """
+    pa, va, ma, ga = a
+    pb, vb, mb, gb = b
+    ha, hb = ga, -gb
+    side = b
+    use_secant = True
+    for _ in range(200):
+        if abs(pb - pa) <= BOUNDARY_TOLERANCE * max(1.0, abs(pa)):
+            return 0.5 * (pa + pb), side
+        c = pa + 0.5 * (pb - pa)
+        if use_secant and math.isfinite(ha) and math.isfinite(hb) and ha != hb:
+            guess = pa - ha * (pb - pa) / (hb - ha)
+            width = abs(pb - pa)
+            if min(pa, pb) + 1e-3 * width < guess < max(pa, pb) - 1e-3 * width:
+                c = guess
+        use_secant = not use_secant  # every other step bisects: the bracket halves for sure
+        vc = va + (vb - va) * (c - pa) / (pb - pa)
+        orbit = family.orbit(c, vc)
+        if orbit is None:
+            return None
+        if orbit.modes == ma:
+            pa, va, ha = c, orbit.velocity, orbit.margin
+        else:
+            pb, vb, mb, hb = c, orbit.velocity, orbit.modes, -orbit.margin
+            side = (pb, vb, mb, orbit.margin)
+    return 0.5 * (pa + pb), side
+
+
+def _locate_fold(family: _Family, v: float, p: float):
+    """Newton on ``(P(V; p) - V, P'(V; p) - 1) = 0`` from ``(v, p)``: ``(V, p)`` or None."""
+    z = np.array([v, p], dtype=float)
+    for _ in range(30):
+        f, g = family.residual(z[0], z[1])
+        if not (math.isfinite(f) and math.isfinite(g)):
+            return None
+        hv = 1e-6 * max(1.0, abs(z[0]))
+        hp = 1e-6 * max(1.0, abs(z[1]))
+        fv_up, gv_up = family.residual(z[0] + hv, z[1])
+        fv_dn, gv_dn = family.residual(z[0] - hv, z[1])
+        fp_up, gp_up = family.residual(z[0], z[1] + hp)
+        fp_dn, gp_dn = family.residual(z[0], z[1] - hp)
+        jac = np.array(
+            [
+                [(fv_up - fv_dn) / (2 * hv), (fp_up - fp_dn) / (2 * hp)],
+                [(gv_up - gv_dn) / (2 * hv), (gp_up - gp_dn) / (2 * hp)],
+            ]
+        )
+        try:
+            dz = np.linalg.solve(jac, -np.array([f, g]))
+        except np.linalg.LinAlgError:
+            return None
+        z = z + dz
+        if np.linalg.norm(dz) <= 1e-12 * max(1.0, np.linalg.norm(z)):
+            return float(z[0]), float(z[1])
+    return None

@@ -1,0 +1,286 @@
+"""One rotor period of the exact stick-slip motion with its velocity derivative, compiled.
+
+The once-per-period velocity map ``P: V(tau0) -> V(tau0 + tau_p)`` (constant speed) and
+its derivative ``P'(V)``, the Floquet multiplier at a fixed point, from the exact
+solution (paper, Eqs. 7, 9, 13, 15 with ``eta -> infinity``):
+
+* along a slip arc ``V' = a_s(tau, V)``, the variation obeys ``dV' = (da_s/dV) dV``:
+  the arc multiplies ``P'`` by ``exp(int da_s/dV dtau)``. Coulomb friction does not
+  depend on ``V``, so a Coulomb arc (closed form ``coulomb_arc``) multiplies by 1; a
+  Stribeck arc (DOP853, ``capsule.kernels.dop853``) integrates the exponent with the
+  same stages as the arc itself (the augmented system ``q' = da_s/dV``), with
+  ``da_s/dV`` a central difference of the generated ``slip_acceleration`` on its branch;
+* a direct reversal (``V`` through 0 from slip ``s`` into slip ``-s`` at ``tau*``)
+  multiplies by the saltation factor ``a_{-s}(tau*, 0) / a_s(tau*, 0)``;
+* a stick phase of positive length forgets the velocity: ``P' = 0``.
+
+The arcs of the period are recorded (mode, start, end, least ``s V`` inside the arc
+at an interior minimum of ``|V|``) for the mode sequence and the grazing margins.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from capsule.kernels import cache, dop853
+from capsule.kernels.exact import (
+    LAW_COULOMB_CLOSED_FORM,
+    P_ALPHA0,
+    P_BETA,
+    P_BWD_DOWN,
+    P_DELTA,
+    P_FWD_UP,
+    P_LAW,
+    P_MU,
+    P_OMEGA,
+    P_PERIOD,
+    coulomb_slip,
+    mode_at_rest,
+)
+from capsule.kernels.model import coulomb_arc, exit_time
+
+ARC_CAPACITY = 64
+# Columns of the arc record.
+R_MODE, R_START, R_STOP, R_LEAST = 0, 1, 2, 3
+N_ARC = 4
+DV_STEP = 1e-6
+"""Velocity step of the central difference ``da_s/dV`` (its error ~1e-12 relative)."""
+
+
+@numba.njit(cache=cache.ENABLED)
+def slip_rhs_dv(t: float, v: float, s: float, p: np.ndarray) -> float:
+    """``d a_s / dV`` on the slip branch ``s`` (``s V >= 0``), by a central difference."""
+    om, a0, mu, beta, delta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA], p[P_DELTA]
+    w = max(s * v, DV_STEP)
+    up = dop853.slip_rhs(t, s * (w + DV_STEP), s, om, a0, mu, beta, delta)
+    down = dop853.slip_rhs(t, s * (w - DV_STEP), s, om, a0, mu, beta, delta)
+    return s * (up - down) / (2.0 * DV_STEP)
+
+
+@numba.njit(cache=cache.ENABLED)
+def _stage_exponent(t: float, h: float, s: float, p: np.ndarray, kx: np.ndarray) -> float:
+    """``h sum_i b_i da_s/dV(t + c_i h, V_i)``: the DOP853 step of ``q' = da_s/dV``."""
+    total = 0.0
+    for i in range(dop853.N_STAGES):
+        total += dop853.B[i] * slip_rhs_dv(t + dop853.C[i] * h, kx[i], s, p)
+    return h * total
+
+
+@numba.njit(cache=cache.ENABLED)
+def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float, work):
+    """Integrated slip arc with its variational exponent.
+
+    Returns ``(t, X, V, stopped, exponent, least)``: ``least`` is the least ``s V`` at a
+    step end where ``s V'`` turned from negative to positive (inf if none), ``work[0]``
+    carries the step size from arc to arc, ``work[1]`` is set to 1 on failure.
+    """
+    om, a0, mu, beta, delta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA], p[P_DELTA]
+    kv = np.empty(dop853.N_STAGES + 1)
+    kx = np.empty(dop853.N_STAGES + 1)
+    t, x, v = t0, x0, v0
+    a = dop853.slip_rhs(t, v, s, om, a0, mu, beta, delta)
+    h = work[0]
+    exponent = 0.0
+    least = np.inf
+    for _ in range(1_000_000):
+        if t >= t_stop:
+            break
+        h = min(h, t_stop - t)
+        last = h == t_stop - t
+        x1, v1, a1, err = dop853.step(t, x, v, a, h, s, om, a0, mu, beta, delta, kv, kx)
+        if err > 1.0:
+            h *= max(dop853.MIN_FACTOR, dop853.SAFETY * err ** (-1.0 / 8.0))
+            if h < 1e-14 * max(1.0, abs(t)):
+                work[1] = 1.0
+                return t, x, v, False, exponent, least
+            continue
+        g0, g1 = s * v, s * v1
+        u = -1.0
+        if g1 <= 0.0:
+            u = 1.0
+        elif g0 >= 0.0:
+            d0 = max(s * a, 0.0) if g0 == 0.0 else s * a
+            u = dop853_dip(g0, g1, d0, s * a1, h)
+        if u > 0.0:
+            hi = h * u
+            _, vh, _, _ = dop853.step(t, x, v, a, hi, s, om, a0, mu, beta, delta, kv, kx)
+            if s * vh <= 0.0:
+                lo = 0.0
+                sub = hi * g0 / (g0 - s * vh) if g0 - s * vh > 0.0 else 0.5 * hi
+                if sub <= 0.0:
+                    sub = 0.5 * hi
+                for _ in range(80):
+                    xs, vs, as_, _ = dop853.step(
+                        t, x, v, a, sub, s, om, a0, mu, beta, delta, kv, kx
+                    )
+                    gs = s * vs
+                    if gs > 0.0:
+                        lo = sub
+                    elif gs < 0.0:
+                        hi = sub
+                    else:
+                        break
+                    nxt = sub - gs / (s * as_) if as_ != 0.0 else 0.5 * (lo + hi)
+                    if not (lo <= nxt <= hi):
+                        nxt = 0.5 * (lo + hi)
+                    if abs(nxt - sub) <= 2e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(
+                        1.0, abs(t)
+                    ):
+                        sub = nxt
+                        break
+                    sub = nxt
+                xs, vs, as_, _ = dop853.step(t, x, v, a, sub, s, om, a0, mu, beta, delta, kv, kx)
+                exponent += _stage_exponent(t, sub, s, p, kx)
+                work[0] = max(h, 1e-6)
+                return t + sub, xs, 0.0, True, exponent, least
+        exponent += _stage_exponent(t, h, s, p, kx)
+        if s * a < 0.0 < s * a1:
+            least = min(least, min(g0, g1))
+        t, x, v, a = (t_stop if last else t + h), x1, v1, a1
+        h *= dop853.step_factor(err)
+    work[0] = h
+    return t, x, v, False, exponent, least
+
+
+@numba.njit(cache=cache.ENABLED)
+def dop853_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
+    """Fraction in (0, 1) where the cubic Hermite interpolant of ``g`` is least and negative; else -1."""
+    c1 = h * d0
+    c2 = -3.0 * g0 - 2.0 * h * d0 + 3.0 * g1 - h * d1
+    c3 = 2.0 * g0 + h * d0 - 2.0 * g1 + h * d1
+    qa, qb, qc = 3.0 * c3, 2.0 * c2, c1
+    best_u, best = -1.0, 0.0
+    if abs(qa) < 1e-300:
+        r0 = -qc / qb if qb != 0.0 else -1.0
+        r1 = -1.0
+    else:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc < 0.0:
+            return -1.0
+        sq = math.sqrt(disc)
+        r0 = (-qb - sq) / (2.0 * qa)
+        r1 = (-qb + sq) / (2.0 * qa)
+    for u in (r0, r1):
+        if 0.0 < u < 1.0:
+            val = g0 + u * (c1 + u * (c2 + u * c3))
+            if val < best:
+                best, best_u = val, u
+    return best_u
+
+
+@numba.njit(cache=cache.ENABLED)
+def _coulomb_least(p, t_start, t_stop, x0, v0, s) -> float:
+    """Least ``s V`` at the interior minima of ``|V|`` of a Coulomb arc (inf if none).
+
+    ``s V`` is least where ``s V'`` rises through 0: at the forward-start angle in
+    forward slip, at the backward-start angle in backward slip.
+    """
+    om, a0, mu, beta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA]
+    angle = p[P_FWD_UP] if s > 0 else p[P_BWD_DOWN]
+    least = np.inf
+    if math.isnan(angle):
+        return least
+    guard = 1e-9 * p[P_PERIOD]
+    tm = exit_time(angle, t_start + guard, om, a0)
+    while tm < t_stop - guard:
+        _, vm, _ = coulomb_arc(tm, t_start, x0, v0, s, om, a0, mu, beta)
+        least = min(least, s * vm)
+        tm += p[P_PERIOD]
+    return least
+
+
+@numba.njit(cache=cache.ENABLED)
+def period_orbit(p: np.ndarray, t0: float, v0: float, arcs: np.ndarray):
+    """One period from ``(tau0, V0)`` (``X = 0``): ``(V, X, P', arcs used, failed)`` at its end."""
+    om, a0, mu, beta, delta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA], p[P_DELTA]
+    t_stop = t0 + p[P_PERIOD]
+    work = np.empty(2)
+    work[0] = 0.05 * p[P_PERIOD]
+    work[1] = 0.0
+    t, x, v = t0, 0.0, v0
+    if v > 0.0:
+        mode = 1
+    elif v < 0.0:
+        mode = -1
+    else:
+        mode = mode_at_rest(p, t)
+    derivative = 1.0
+    n = 0
+    while t < t_stop:
+        if n >= arcs.shape[0]:
+            return v, x, derivative, n, True
+        if mode == 0:
+            t_exit = min(exit_time(p[P_FWD_UP], t, om, a0), exit_time(p[P_BWD_DOWN], t, om, a0))
+            t_end = min(t_exit, t_stop)
+            if t_end > t:
+                derivative = 0.0
+                arcs[n, R_MODE], arcs[n, R_START], arcs[n, R_STOP] = 0.0, t, t_end
+                arcs[n, R_LEAST] = np.inf
+                n += 1
+            if t_exit >= t_stop:
+                return 0.0, x, derivative, n, False
+            forward = t_exit == exit_time(p[P_FWD_UP], t_exit, om, a0)
+            t, v, mode = t_exit, 0.0, (1 if forward else -1)
+            continue
+        s = float(mode)
+        if p[P_LAW] == LAW_COULOMB_CLOSED_FORM:
+            t1, x1, v1, stopped = coulomb_slip(p, t, x, v, s, t_stop)
+            exponent = 0.0
+            least = _coulomb_least(p, t, t1, x, v, s)
+        else:
+            t1, x1, v1, stopped, exponent, least = stribeck_slip(p, t, x, v, s, t_stop, work)
+            if work[1] != 0.0:
+                return v, x, derivative, n, True
+        if t1 > t:
+            arcs[n, R_MODE], arcs[n, R_START], arcs[n, R_STOP] = s, t, t1
+            arcs[n, R_LEAST] = least
+            n += 1
+        derivative *= math.exp(exponent)
+        t, x, v = t1, x1, v1
+        if stopped:
+            v = 0.0
+            following = mode_at_rest(p, t)
+            if following == -mode:
+                before = dop853.slip_rhs(t, 0.0, s, om, a0, mu, beta, delta)
+                after = dop853.slip_rhs(t, 0.0, -s, om, a0, mu, beta, delta)
+                derivative *= after / before if before != 0.0 else np.inf
+            elif following == mode:
+                # V touched 0 with the force still driving it on: no stick, no reversal.
+                pass
+            mode = following
+    return v, x, derivative, n, False
+
+
+@numba.njit(cache=cache.ENABLED)
+def fixed_point(p: np.ndarray, t0: float, v: float, max_iterations: int, arcs: np.ndarray):
+    """Fixed point of the period map from the guess ``v``: ``(V*, Xp, P'(V*), arcs, ok)``.
+
+    Newton steps ``V <- V - (P(V) - V) / (P'(V) - 1)`` (exact in one step once the orbit
+    sticks, ``P' = 0``), falling back to a plain iteration when a step would leave the
+    interval in which the residual changed sign.
+    """
+    lo, hi = -np.inf, np.inf
+    for _ in range(max_iterations):
+        v1, x1, d, n, failed = period_orbit(p, t0, v, arcs)
+        if failed or not math.isfinite(v1):
+            return v, np.nan, np.nan, n, False
+        r = v1 - v
+        if abs(r) <= 1e-13 * max(1.0, abs(v)):
+            return v1, x1, d, n, True
+        if r > 0.0:
+            lo = max(lo, v)
+        else:
+            hi = min(hi, v)
+        step = -r / (d - 1.0) if d != 1.0 else r
+        nxt = v + step
+        if not (lo < nxt < hi) or not math.isfinite(nxt):
+            nxt = v1 if lo < v1 < hi else 0.5 * (lo + hi)
+            if not math.isfinite(nxt):
+                nxt = v1
+        v = nxt
+    v1, x1, d, n, failed = period_orbit(p, t0, v, arcs)
+    ok = (not failed) and abs(v1 - v) <= 1e-10 * max(1.0, abs(v))
+    return v1, x1, d, n, ok

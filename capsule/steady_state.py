@@ -1,0 +1,313 @@
+"""The periodic steady state at constant rotor speed and its stability (Floquet multiplier).
+
+The steady state is a fixed point ``V*`` of the once-per-period velocity map
+``P: V(tau0) -> V(tau0 + tau_p)`` (paper, Eq. 16 measured on it: ``Xp``, ``Vp``). Its
+Floquet multiplier is ``P'(V*)`` from the exact solution (``capsule.kernels.orbit``:
+closed-form Coulomb arcs, variational equations along Stribeck arcs, saltation factors
+at direct reversals); it is exactly 0 when the orbit has a stick phase, which forgets
+the velocity. ``P`` is nondecreasing (solutions of the scalar equation of motion never
+cross, they can only merge in a stick), so the multiplier is ``>= 0``, no orbit of
+period two or more exists, and the steady state is stable iff the multiplier is ``< 1``;
+a branch of steady states folds where it equals 1.
+
+Uniqueness for Coulomb friction without lift-off (``N > 0``, ``mu > 0``): along a slip
+arc the acceleration does not depend on ``V``, so ``P' = 1`` on an orbit that never
+reaches ``V = 0``; a stick gives ``P' = 0``; a reversal from slip ``s`` into ``-s``
+gives ``P' = (FX + s mu N) / (FX - s mu N)``, in ``(0, 1)`` because ``N > 0``. Hence
+``P(V) - V`` is nonincreasing. On an orbit that never reaches ``V = 0`` it equals
+``-/+ mu tau_p`` (the mean of ``FX`` is 0 and that of ``N`` is ``1 + 2 beta``), never 0.
+Two fixed points would make ``P(V) - V = 0`` on the interval between them, so every
+orbit started there would keep ``P' = 1``, never reach ``V = 0``, and have ``P(V) - V
+!= 0``: a contradiction. The Coulomb steady state is unique and attracts every initial
+velocity and phase. Stribeck friction falls with speed, ``da/dV > 0`` along slip, so
+``P'`` can exceed 1 and several steady states can coexist (``capsule.atlas``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from capsule.parameters import FrictionLaw, ParameterError, check_range, parse_friction
+from capsule.solvers.drive import LIFT_OFF_TOLERANCE
+
+LETTERS = {0: "S", 1: "F", -1: "B"}
+NEWTON_ITERATIONS = 60
+REST_ITERATIONS = 8
+"""Period maps iterated from rest before Newton steps take over (the paper's start)."""
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """A periodic steady state (dimensionless); ``status`` says whether it exists.
+
+    ``status``: ``"ok"``, ``"lift_off"`` (``min N < 0``: the planar model does not
+    hold, Eq. 12; no orbit) or ``"failed"`` (no fixed point found).
+    ``velocity``: ``V*`` at phase ``tau0`` of the period map; ``multiplier``: ``P'(V*)``;
+    ``modes``: the cyclic mode sequence (``S`` stick, ``F`` forward, ``B`` backward slip),
+    rotated to its least rotation; ``margin``: the least grazing margin (>= 0, 0 on a
+    mode boundary; see :func:`grazing_margin`).
+    """
+
+    mu: float
+    beta: float
+    omega: float
+    delta: float
+    friction: str
+    status: str
+    velocity: float = math.nan
+    Xp: float = math.nan
+    multiplier: float = math.nan
+    modes: str = ""
+    margin: float = math.nan
+    tau0: float = 0.0
+    arcs: np.ndarray = field(default_factory=lambda: np.empty((0, 4)), repr=False)
+
+    @property
+    def period(self) -> float:
+        return 2.0 * math.pi / self.omega
+
+    @property
+    def Vp(self) -> float:
+        return self.Xp / self.period
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def stable(self) -> bool | None:
+        return None if not self.ok else bool(self.multiplier < 1.0)
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "status": self.status,
+            "V_star": self.velocity,
+            "Xp": self.Xp,
+            "Vp": self.Vp,
+            "floquet_multiplier": self.multiplier,
+            "stable": self.stable,
+            "modes": self.modes,
+        }
+
+
+def _law(friction: str | FrictionLaw, delta: float) -> float:
+    from capsule.kernels import exact
+
+    coulomb = parse_friction(friction) is FrictionLaw.COULOMB or delta == 0.0
+    return exact.LAW_COULOMB_CLOSED_FORM if coulomb else exact.LAW_INTEGRATED
+
+
+def check_point(mu: float, beta: float, omega: float, delta: float, friction) -> None:
+    check_range("mu", mu, low=0.0)
+    check_range("beta", beta, low=0.0, low_inclusive=False)
+    check_range("omega", omega, low=0.0, low_inclusive=False)
+    check_range("delta", delta, low=0.0)
+    if parse_friction(friction) is FrictionLaw.COULOMB and delta != 0.0:
+        raise ParameterError("delta must be 0 for friction='coulomb'")
+
+
+def min_normal_reaction(omega: float, beta: float) -> float:
+    """``min N`` over a revolution at constant speed, at ``alpha = pi/4`` (Eq. 9b)."""
+    from derivation.generated_numpy import numpy_functions
+
+    return float(numpy_functions()["forces"](0.25 * math.pi, omega, 0.0, beta)[1])
+
+
+class PeriodMap:
+    """The compiled period map at one parameter point (constant speed, phase ``tau0``)."""
+
+    def __init__(self, mu, beta, omega, delta=0.0, friction="coulomb", alpha0=0.0, tau0=0.0):
+        from capsule.kernels import exact
+
+        self.values = (float(mu), float(beta), float(omega), float(delta))
+        self.friction = str(parse_friction(friction))
+        self.p = exact.make_parameters(omega, mu, beta, delta, alpha0, _law(friction, delta))
+        self.tau0 = float(tau0)
+        self.alpha0 = float(alpha0)
+        self.arcs = np.empty((64, 4))
+
+    def __call__(self, velocity: float) -> tuple[float, float, float]:
+        """``(P(V), displacement over the period, P'(V))``."""
+        from capsule.kernels import orbit
+
+        v1, x1, d, _, failed = orbit.period_orbit(self.p, self.tau0, float(velocity), self.arcs)
+        if failed:
+            return math.nan, math.nan, math.nan
+        return v1, x1, d
+
+    def orbit(self, velocity: float, status: str = "ok") -> Orbit:
+        from capsule.kernels import orbit
+
+        v1, x1, d, n, failed = orbit.period_orbit(self.p, self.tau0, float(velocity), self.arcs)
+        mu, beta, omega, delta = self.values
+        if failed:
+            return Orbit(mu, beta, omega, delta, self.friction, "failed", tau0=self.tau0)
+        arcs = self.arcs[:n].copy()
+        return Orbit(
+            mu, beta, omega, delta, self.friction, status, velocity=v1, Xp=x1, multiplier=d,
+            modes=mode_sequence(arcs), margin=grazing_margin(arcs, self.values, self.alpha0), tau0=self.tau0,
+            arcs=arcs,
+        )  # fmt: skip
+
+    def newton(self, guess: float, iterations: int = NEWTON_ITERATIONS) -> float | None:
+        """A fixed point near ``guess`` (Newton on ``P(V) - V`` with the exact ``P'``)."""
+        v = float(guess)
+        for _ in range(iterations):
+            v1, _, d = self(v)
+            if not math.isfinite(v1):
+                return None
+            r = v1 - v
+            if abs(r) <= 1e-13 * max(1.0, abs(v)):
+                return v1
+            v = v1 if d == 0.0 else v - r / (d - 1.0) if d != 1.0 else v1
+        return None
+
+    def attractor(self, guess: float = 0.0, iterations: int = 100_000) -> float | None:
+        """The attracting fixed point reached by iterating ``P`` from ``guess``.
+
+        Plain iteration (``P`` is nondecreasing, so the iterates are monotone), with a
+        Newton step tried whenever ``P' < 1`` there; a step is kept only if it stays on
+        the side of the iterates' limit.
+        """
+        v = float(guess)
+        for _ in range(iterations):
+            v1, _, d = self(v)
+            if not math.isfinite(v1):
+                return None
+            r = v1 - v
+            if abs(r) <= 1e-13 * max(1.0, abs(v)):
+                return v1
+            if d < 1.0 and d != 0.0:
+                jump = v - r / (d - 1.0)
+                v2 = self(jump)[0]
+                # Accept the jump if it does not overshoot the fixed point being approached.
+                if math.isfinite(v2) and (v2 - jump) * r >= 0.0:
+                    v = jump
+                    continue
+            v = v1
+        return None
+
+
+def steady_orbit(
+    mu: float,
+    beta: float,
+    omega: float,
+    delta: float = 0.0,
+    friction: str = "coulomb",
+    *,
+    guess: float | None = None,
+    alpha0: float = 0.0,
+) -> Orbit:
+    """The periodic steady state at constant speed (the one reached from rest by default).
+
+    With ``guess`` a Newton solve from that velocity (it may return an unstable orbit,
+    as continuation needs); without, the attractor reached from ``V = 0`` at phase 0.
+    """
+    check_point(mu, beta, omega, delta, friction)
+    if min_normal_reaction(omega, beta) < -LIFT_OFF_TOLERANCE:
+        return Orbit(mu, beta, omega, delta, str(parse_friction(friction)), "lift_off")
+    pmap = PeriodMap(mu, beta, omega, delta, friction, alpha0)
+    v = pmap.attractor(0.0) if guess is None else pmap.newton(guess)
+    if v is None:
+        return Orbit(mu, beta, omega, delta, pmap.friction, "failed")
+    return pmap.orbit(v)
+
+
+def mode_sequence(arcs: np.ndarray) -> str:
+    """Cyclic mode sequence of one period's arcs: letters, cyclic repeats merged, least rotation."""
+    letters = [LETTERS[int(m)] for m in arcs[:, 0]]
+    merged: list[str] = []
+    for letter in letters:
+        if not merged or merged[-1] != letter:
+            merged.append(letter)
+    if len(merged) > 1 and merged[0] == merged[-1]:
+        merged.pop()
+    text = "".join(merged)
+    return min(text[i:] + text[:i] for i in range(len(text))) if text else ""
+
+
+def grazing_margin(
+    arcs: np.ndarray, values: tuple[float, float, float, float], alpha0: float = 0.0
+) -> float:
+    """Least distance of the orbit from a change of its mode sequence (>= 0).
+
+    The candidates, each 0 exactly on a mode boundary: the length of each stick phase
+    (fraction of a period); inside a stick, the static margin ``FX + mu N`` at the
+    least propelling force (``alpha = 5 pi/4``: backward slip about to start; Omega2 of
+    Eq. 11) and ``mu N - FX`` at the largest (``alpha = pi/4``: Omega1); at the end of a
+    slip in direction ``s`` at ``V = 0``, ``|FX + s mu N|`` (the opposite direction's
+    static margin: a stick about to appear or vanish); the least ``|V|`` at an interior
+    minimum of a slip arc (a new stop about to appear); the length of every phase (a
+    phase about to vanish). Forces in units of ``M g``.
+    """
+    from derivation.generated_numpy import numpy_functions
+
+    mu, beta, omega, _ = values
+    forces = numpy_functions()["forces"]
+    period = 2.0 * math.pi / omega
+    if arcs.shape[0] == 0:
+        return math.nan
+    candidates: list[float] = []
+
+    def margins(tau):
+        fx, n = forces(alpha0 + omega * tau, omega, 0.0, beta)
+        return float(fx - mu * n), float(fx + mu * n)
+
+    phases = [list(row) for row in arcs]
+    if len(phases) > 1 and phases[0][0] == phases[-1][0]:
+        last = phases.pop()  # the phase across the period boundary is one phase
+        phases[0][1] = last[1] - period
+        phases[0][3] = min(phases[0][3], last[3])
+    for mode, start, stop, least in phases:
+        if len(phases) > 1:
+            candidates.append((stop - start) / period)
+        if mode == 0.0:
+            for angle, side in ((1.25 * math.pi, 1), (0.25 * math.pi, 0)):
+                turns = math.ceil((alpha0 + omega * start - angle) / (2.0 * math.pi))
+                tau = (angle + 2.0 * math.pi * turns - alpha0) / omega
+                if start < tau < stop:
+                    forward, backward = margins(tau)
+                    candidates.append(backward if side else -forward)
+            continue
+        if math.isfinite(least):
+            candidates.append(float(least))
+        if len(phases) > 1:
+            forward, backward = margins(stop)
+            candidates.append(abs(backward) if mode > 0 else abs(forward))
+    return float(min(candidates)) if candidates else math.inf
+
+
+def period_map_derivative_fd(pmap: PeriodMap, velocity: float, step: float = 1e-6) -> float:
+    """Central finite difference of the period map (an independent check of ``P'``)."""
+    return (pmap(velocity + step)[0] - pmap(velocity - step)[0]) / (2.0 * step)
+
+
+def floquet_multiplier_of(result) -> float | None:
+    """``P'(V*)`` of a ``SimulationResult`` computed with ``steady_state=True``.
+
+    Exact solver at constant speed: the compiled exact map at the result's ``V*``.
+    Smoothed solver: a central difference of its own period map (the smoothed law is
+    smooth). ``None`` where no steady state exists (lift-off, a rotor program, not found).
+    """
+    from capsule.rotor import ConstantSpeed
+
+    v_star = result.steady_velocity
+    if v_star is None or not result.success or not isinstance(result.rotor, ConstantSpeed):
+        return None
+    p = result.parameters
+    delta = p.delta if p.friction is not FrictionLaw.COULOMB else 0.0
+    if result.solver == "exact":
+        pmap = PeriodMap(p.mu, p.beta, p.omega, delta, p.friction, result.rotor.alpha0)
+        return float(pmap(v_star)[2])
+    from capsule.simulation import period_map
+    from capsule.solvers.drive import Drive
+    from capsule.solvers.smoothed import SmoothedSolver
+
+    engine = SmoothedSolver(Drive(p, result.rotor))
+    step = 1e-5 * max(1.0, abs(v_star))
+    up = period_map(engine, "smoothed", result.period, v_star + step)[0]
+    down = period_map(engine, "smoothed", result.period, v_star - step)[0]
+    return float((up - down) / (2.0 * step))
