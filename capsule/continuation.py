@@ -29,6 +29,7 @@ from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 from capsule.steady_state import Orbit, PeriodMap, min_normal_reaction, steady_orbit
 
 PARAMETERS = ("mu", "beta", "omega", "delta")
+_RANGES = {"mu": (0.0, True), "beta": (0.0, False), "omega": (0.0, False), "delta": (0.0, True)}
 BOUNDARY_TOLERANCE = 1e-11
 """Bracket width (in the parameter) at which a mode boundary counts as located."""
 CORRECTOR_ITERATIONS = 8
@@ -158,8 +159,9 @@ def continue_steady_state(
     """
     if param not in PARAMETERS:
         raise ParameterError(f"param must be one of {', '.join(PARAMETERS)}, got {param!r}")
-    start = check_range(param, start)
-    stop = check_range(param, stop)
+    low, inclusive = _RANGES[param]
+    start = check_range(param, start, low=low, low_inclusive=inclusive)
+    stop = check_range(param, stop, low=low, low_inclusive=inclusive)
     if start == stop:
         raise ParameterError(f"--from and --to must differ, both are {start}")
     if friction == "coulomb" and (param == "delta" or delta != 0.0):
@@ -382,3 +384,40 @@ def _locate_fold(family: _Family, v: float, p: float):
         if np.linalg.norm(dz) <= 1e-12 * max(1.0, np.linalg.norm(z)):
             return float(z[0]), float(z[1])
     return None
+
+
+def write_branch(branch: Branch, path) -> None:
+    """The branch as NetCDF (``point`` and ``boundary`` dimensions, provenance attributes)."""
+    import xarray as xr
+
+    from capsule.outputs import atomic_output
+    from capsule.provenance import netcdf_attributes
+
+    bounds = branch.boundaries
+    dataset = xr.Dataset(
+        {
+            "V_star": ("point", np.asarray(branch.velocity, dtype=float)),
+            "Xp": ("point", np.asarray(branch.Xp, dtype=float)),
+            "Vp": ("point", np.asarray(branch.Vp, dtype=float)),
+            "floquet_multiplier": ("point", np.asarray(branch.multiplier, dtype=float)),
+            "modes": ("point", np.asarray(branch.modes, dtype=str)),
+            "boundary_value": ("boundary", np.asarray([b["value"] for b in bounds], dtype=float)),
+            "boundary_kind": ("boundary", np.asarray([b["kind"] for b in bounds], dtype=str)),
+            "modes_before": (
+                "boundary",
+                np.asarray([b["modes_before"] for b in bounds], dtype=str),
+            ),
+            "modes_after": ("boundary", np.asarray([b["modes_after"] for b in bounds], dtype=str)),
+        },
+        coords={branch.param: ("point", np.asarray(branch.values, dtype=float))},
+        attrs={
+            **netcdf_attributes(),
+            "content": "periodic steady state continued in one parameter (exact stick-slip)",
+            "param": branch.param,
+            "friction": branch.friction,
+            "end": branch.end,
+            **{name: float(value) for name, value in branch.fixed.items()},
+        },
+    )
+    with atomic_output(path) as temporary:
+        dataset.to_netcdf(temporary, engine="h5netcdf")

@@ -132,6 +132,10 @@ def _run_case(values: dict[str, Any], record: bool = False) -> tuple[dict[str, A
     params, kwargs = _case_from(values)
     result = simulate(params, record=record, **kwargs)
     data = result.as_dict()
+    if kwargs["steady_state"]:
+        from capsule.steady_state import floquet_multiplier_of
+
+        data["floquet_multiplier"] = floquet_multiplier_of(result)
     data["provenance"] = provenance()
     return data, result
 

@@ -1,0 +1,90 @@
+"""``capsule continue``: follow the periodic steady state in one parameter.
+
+Examples::
+
+    capsule continue --param omega --from 0.5 --to 2.5 --json --out branch.nc
+    capsule continue --param delta --from 0 --to 3 --friction stribeck --mu 0.1 --omega 1.8
+
+Pseudo-arclength continuation of the fixed point of the period map (constant rotor
+speed, exact stick-slip), with ``Xp``, ``Vp``, the mode sequence and the Floquet
+multiplier at every point, and the parameter values where the mode sequence changes
+(``boundaries``: ``stick_appears``, ``stick_vanishes``, ``backward_appears``,
+``motion_starts``, ``lift_off``, ``fold``, ...), located to 1e-8 or better.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+PARAMETERS = ("mu", "beta", "omega", "delta")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "continue",
+        help="continuation of the periodic steady state in mu, beta, omega or delta: "
+        "branch, Floquet multiplier, mode boundaries",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--param", choices=PARAMETERS, required=True, help="the parameter varied")
+    p.add_argument("--from", dest="start", type=float, required=True, help="first value")
+    p.add_argument("--to", dest="stop", type=float, required=True, help="last value")
+    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
+    p.add_argument("--beta", type=float, default=0.3, help="mass ratio m/M (default 0.3)")
+    p.add_argument("--omega", type=float, default=1.7, help="rotor speed Omega (default 1.7)")
+    p.add_argument(
+        "--friction", choices=("coulomb", "stribeck"), default="coulomb", help="friction law"
+    )
+    p.add_argument(
+        "--delta", type=float, default=None, help="Stribeck decay (default 2 for stribeck)"
+    )
+    p.add_argument(
+        "--points",
+        type=int,
+        default=100,
+        help="largest step = |to - from| / points in the (param, V*) plane (default 100)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="FILE.nc", help="write the branch as NetCDF")
+    p.set_defaults(handler=_continue)
+
+
+def _continue(args: argparse.Namespace) -> int:
+    from capsule.cli import CommandError, to_json
+    from capsule.parameters import STRIBECK_DEFAULT_DELTA
+    from capsule.progress import step
+
+    if args.points < 2:
+        raise CommandError(f"--points must be an integer >= 2, got {args.points}")
+    delta = args.delta
+    if delta is None:
+        delta = STRIBECK_DEFAULT_DELTA if args.friction == "stribeck" else 0.0
+    out = None
+    if args.out:
+        from capsule.outputs import check_output_path
+
+        out = check_output_path(args.out, "--out", suffixes=(".nc",))
+    from capsule.continuation import continue_steady_state
+    from capsule.provenance import provenance
+
+    step(f"continue: {args.param} from {args.start:g} to {args.stop:g}")
+    branch = continue_steady_state(
+        args.param, args.start, args.stop, mu=args.mu, beta=args.beta, omega=args.omega,
+        delta=delta, friction=args.friction, max_step=abs(args.stop - args.start) / args.points,
+    )  # fmt: skip
+    step(f"continue: {len(branch)} points, {len(branch.boundaries)} boundaries; {branch.end}")
+    if out is not None:
+        from capsule.continuation import write_branch
+
+        write_branch(branch, out)
+        print(f"capsule continue: wrote {args.out}", file=sys.stderr)
+    data = {**branch.as_dict(), "provenance": provenance()}
+    if args.json:
+        print(to_json(data))
+    else:
+        print(f"{len(branch)} points; {branch.end}")
+        for b in branch.boundaries:
+            print(f"{b['kind']:>18} at {b['param']} = {b['value']:.12g}: "
+                  f"{b['modes_before']} -> {b['modes_after']}")  # fmt: skip
+    return 0

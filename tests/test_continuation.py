@@ -1,0 +1,119 @@
+"""Continuation of the steady state and its mode boundaries, against the paper's limits."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from capsule.cli import main
+from capsule.continuation import continue_steady_state
+from capsule.simulation import simulate
+from capsule.parameters import Parameters
+from capsule.steady_state import steady_orbit
+
+
+@pytest.fixture(scope="module")
+def omega_branch():
+    return continue_steady_state("omega", 0.5, 2.5, mu=0.4, beta=0.3)
+
+
+@pytest.fixture(scope="module")
+def derived_limits():
+    # The symbolic limits of the derivation (Eqs. 11-12), evaluated by SymPy.
+    from derivation.limits import characteristic_limits
+    from derivation.mechanics import beta, mu
+
+    limits = characteristic_limits()
+    at = {mu: 0.4, beta: 0.3}
+    return {
+        name: float(getattr(limits, name).subs(at)) for name in ("omega1", "omega2", "omega_max")
+    }
+
+
+def _by_kind(branch, kind):
+    return [b for b in branch.boundaries if b["kind"] == kind]
+
+
+def test_backward_slip_appears_at_omega2_and_the_branch_ends_at_omegamax(
+    omega_branch, derived_limits
+):
+    (backward,) = _by_kind(omega_branch, "backward_appears")
+    assert abs(backward["value"] - derived_limits["omega2"]) < 1e-8
+    assert backward["modes_before"] == "FS" and "B" in backward["modes_after"]
+    (lift,) = _by_kind(omega_branch, "lift_off")
+    assert abs(lift["value"] - derived_limits["omega_max"]) < 1e-8
+    assert abs(omega_branch.values[-1] - derived_limits["omega_max"]) < 1e-8
+    assert omega_branch.end.startswith("lift-off")
+    (start,) = _by_kind(omega_branch, "motion_starts")
+    assert abs(start["value"] - derived_limits["omega1"]) < 1e-8
+
+
+def test_each_boundary_separates_the_modes_it_names(omega_branch):
+    # Independent check: the steady state reached from rest just before and just after.
+    for b in omega_branch.boundaries:
+        if b["kind"] == "lift_off":
+            continue
+        below = steady_orbit(0.4, 0.3, b["value"] - 1e-8)
+        above = steady_orbit(0.4, 0.3, b["value"] + 1e-8)
+        assert below.modes == b["modes_before"] and above.modes == b["modes_after"], b
+
+
+def test_branch_points_match_the_simulator_steady_state(omega_branch):
+    assert len(omega_branch) > 50
+    for i in (5, len(omega_branch) // 2, len(omega_branch) - 3):
+        omega = omega_branch.values[i]
+        result = simulate(Parameters(omega=omega), steady_state=True, record=False)
+        assert omega_branch.Xp[i] == pytest.approx(result.steady_displacement_per_period, abs=1e-9)
+        assert omega_branch.multiplier[i] == 0.0  # mu = 0.4: every orbit sticks
+
+
+def test_stribeck_branch_in_delta_with_multiplier_checked_against_differences():
+    from capsule.steady_state import PeriodMap, period_map_derivative_fd
+
+    branch = continue_steady_state(
+        "delta", 0.0, 3.0, mu=0.1, beta=0.3, omega=1.8, friction="stribeck"
+    )
+    assert branch.end == "reached delta = 3"
+    for i in (0, len(branch) // 2, len(branch) - 1):
+        pmap = PeriodMap(0.1, 0.3, 1.8, branch.values[i], "stribeck")
+        v1, _, _ = pmap(branch.velocity[i])
+        assert v1 == pytest.approx(branch.velocity[i], abs=1e-11)  # on the fixed point
+        fd = period_map_derivative_fd(pmap, branch.velocity[i])
+        assert branch.multiplier[i] == pytest.approx(fd, rel=1e-6)
+
+
+def test_continue_command_json_and_netcdf(tmp_path, capsys):
+    out = tmp_path / "branch.nc"
+    code = main(
+        ["--quiet", "continue", "--param", "mu", "--from", "0.05", "--to", "0.6",
+         "--omega", "1.7", "--json", "--out", str(out)]
+    )  # fmt: skip
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["points"] == len(data["branch"]["mu"]) > 10
+    for b in data["boundaries"]:
+        assert set(b) >= {"param", "value", "kind", "modes_before", "modes_after"}
+        assert b["param"] == "mu" and 0.05 < b["value"] < 0.6
+    kinds = {b["kind"] for b in data["boundaries"]}
+    assert "stick_appears" in kinds  # small mu slips without stick, large mu sticks
+    import xarray as xr
+
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        assert ds.sizes["point"] == data["points"]
+        assert ds.attrs["param"] == "mu" and float(ds.attrs["omega"]) == 1.7
+        assert list(ds["boundary_kind"].values) == [b["kind"] for b in data["boundaries"]]
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--param", "omega", "--from", "2.2", "--to", "2.5"], "lifts off"),
+        (["--param", "beta", "--from", "-1", "--to", "1"], "beta must"),
+        (["--param", "delta", "--from", "0", "--to", "1"], "delta"),
+        (["--param", "omega", "--from", "1", "--to", "1"], "must differ"),
+    ],
+)
+def test_continue_bad_input_exits_2(argv, needle, capsys):
+    assert main(["--quiet", "continue", *argv]) == 2
+    assert needle in capsys.readouterr().err
