@@ -8,8 +8,8 @@ import pytest
 
 from capsule.cli import main
 from capsule.continuation import continue_steady_state
-from capsule.simulation import simulate
 from capsule.parameters import Parameters
+from capsule.simulation import simulate
 from capsule.steady_state import steady_orbit
 
 

@@ -9,6 +9,7 @@ import pytest
 
 from capsule.cli import main
 from capsule.parameters import Parameters
+from capsule.rotor import ConstantSpeed
 from capsule.simulation import period_map
 from capsule.solvers.drive import Drive
 from capsule.solvers.exact import ExactSolver
@@ -18,7 +19,6 @@ from capsule.steady_state import (
     period_map_derivative_fd,
     steady_orbit,
 )
-from capsule.rotor import ConstantSpeed
 
 
 def _python_map_fd(params: Parameters, v: float, step: float = 1e-6) -> float:
