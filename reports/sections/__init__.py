@@ -273,6 +273,7 @@ def default_sections() -> list[SectionBuilder]:
         optimal_control,
         paper_figures,
         provenance,
+        steady_atlas,
         table1,
     )
 
@@ -282,6 +283,7 @@ def default_sections() -> list[SectionBuilder]:
         paper_figures.build,
         maps.build,
         beyond.build,
+        steady_atlas.build,
         optimal_control.build,
         provenance.build,
     ]
