@@ -42,12 +42,6 @@ class BoundaryCurve:
     other_values: list[float] = field(default_factory=list)
     omega: list[float] = field(default_factory=list)
 
-    def sorted(self) -> BoundaryCurve:
-        order = np.argsort(self.other_values)
-        self.other_values = [self.other_values[i] for i in order]
-        self.omega = [self.omega[i] for i in order]
-        return self
-
     def as_dict(self) -> dict[str, object]:
         return {
             "kind": self.kind,
@@ -58,44 +52,89 @@ class BoundaryCurve:
         }
 
 
-def _family(other: str, value: float, fixed: dict[str, float], friction: str) -> _Family:
-    return _Family("omega", {**fixed, other: float(value)}, friction)
+class _Line:
+    """Steady states (from rest) along the line ``z + s n`` of the scaled plane."""
+
+    def __init__(self, other, fixed, friction, scale, z, n):
+        self.other, self.fixed, self.friction = other, fixed, friction
+        self.scale, self.z, self.n = scale, np.asarray(z, float), np.asarray(n, float)
+
+    def point(self, s: float) -> tuple[float, float]:
+        w, x = (self.z + s * self.n) * self.scale
+        return float(w), float(x)
+
+    def orbit(self, s: float, guess: float = 0.0):
+        w, x = self.point(s)
+        if w <= 0.0 or x <= 0.0:
+            return None
+        v = {**self.fixed, self.other: x}
+        orbit = steady_orbit(v["mu"], v["beta"], w, v["delta"], self.friction)
+        return orbit if orbit.ok else None
 
 
-def _boundary_at(family: _Family, guess: float, width: float, before: str, after: str):
-    """The boundary ``before -> after`` in ``omega`` within ``guess -/+ width``, or None."""
-    lift = family.lift_off_value()
-    for _ in range(4):
-        lo = max(1e-3, guess - width)
-        hi = guess + width if lift is None else min(guess + width, lift)
-        if not lo < hi:
-            return None
-        a = _orbit_from_rest(family, lo)
-        b = _orbit_from_rest(family, hi)
-        if a is None or b is None:
-            return None
-        if a.modes != before:
-            width *= 0.5
+def _corrector(line: _Line, before: str, after: str, reach: float):
+    """The crossing ``before -> after`` on ``line`` within ``|s| <= 4 reach``: ``s`` or None."""
+    for width in (reach, 2.0 * reach, 4.0 * reach):
+        a, b = line.orbit(-width), line.orbit(width)
+        if a is None or b is None or {a.modes, b.modes} != {before, after}:
             continue
-        if b.modes == before:
-            width *= 2.0
-            continue
+        first, second = (a, b) if a.modes == before else (b, a)
+        sign = 1.0 if a.modes == before else -1.0
         located = _locate_boundary(
-            family, (lo, a.velocity, a.modes, a.margin), (hi, b.velocity, b.modes, b.margin)
+            line,
+            (-width * sign, first.velocity, first.modes, first.margin),
+            (width * sign, second.velocity, second.modes, second.margin),
         )
-        if located is None:
-            return None
-        value, side = located
-        if side[2] == after:
-            return value
-        width *= 0.5
+        if located is not None and located[1][2] == after:
+            return located[0]
     return None
 
 
-def _orbit_from_rest(family: _Family, omega: float):
-    v = family.values(omega)
-    orbit = steady_orbit(v["mu"], v["beta"], omega, v["delta"], family.friction)
-    return orbit if orbit.ok else None
+def _trace(seed, before, after, other, fixed, friction, box, step, max_points):
+    """Continue the boundary ``before -> after`` through ``seed = (omega, other)`` both ways.
+
+    In coordinates scaled to the box: a predictor ``z + step t`` along the secant
+    tangent ``t``, a corrector on the normal line through the prediction (a root finder
+    on the signed grazing margin along it). Stops at the box's edge, at lift-off, or
+    where the corrector loses the boundary (it ends on another one).
+    """
+    scale = np.array([box[0][1] - box[0][0], box[1][1] - box[1][0]])
+    low = np.array([box[0][0], box[1][0]]) / scale
+    high = np.array([box[0][1], box[1][1]]) / scale
+    start = np.asarray(seed, float) / scale
+    halves: list[list[np.ndarray]] = []
+    first_tangent = None
+    for half in range(2):
+        if half == 0:
+            # The seed's curve may run in any direction: try a few first tangents.
+            candidates = [np.array(c) / np.linalg.norm(c) for c in
+                          ((0.0, 1.0), (1.0, 0.0), (1.0, 1.0), (1.0, -1.0))]  # fmt: skip
+        elif first_tangent is None:
+            candidates = [np.array([0.0, -1.0]), np.array([-1.0, 0.0])]
+        else:
+            candidates = [-first_tangent]
+        points: list[np.ndarray] = []
+        for t in candidates:
+            z = start
+            for _ in range(max_points):
+                pred = z + step * t
+                if np.any(pred < low - 1e-9) or np.any(pred > high + 1e-9):
+                    break
+                line = _Line(other, fixed, friction, scale, pred, np.array([-t[1], t[0]]))
+                s = _corrector(line, before, after, 0.5 * step)
+                if s is None:
+                    break
+                new = pred + s * line.n
+                t = (new - z) / np.linalg.norm(new - z)
+                if half == 0 and not points:
+                    first_tangent = t
+                z = new
+                points.append(z * scale)
+            if points:
+                break
+        halves.append(points)
+    ordered = halves[1][::-1] + [np.asarray(seed, float)] + halves[0]
+    return [float(p[0]) for p in ordered], [float(p[1]) for p in ordered]
 
 
 def boundary_curves(
@@ -112,8 +151,10 @@ def boundary_curves(
 ) -> list[BoundaryCurve]:
     """Mode-boundary curves of the steady state over ``plane`` (``omega,beta`` or ``omega,mu``).
 
-    ``samples`` points of the other parameter per curve; ``seeds`` seed branches in
-    ``omega`` at evenly spread values of the other parameter.
+    Seeds: the boundaries on ``seeds`` branches in ``omega`` and ``seeds`` branches in the
+    other parameter; each seed not already on a curve is continued both ways with steps
+    of ``1 / samples`` of the box (scaled coordinates). ``modes_before`` is the side of
+    smaller ``omega`` (of the smaller other parameter for a seed found along it).
     """
     if plane not in PLANES:
         raise ValueError(f"plane must be one of {', '.join(PLANES)}, got {plane!r}")
@@ -121,54 +162,74 @@ def boundary_curves(
     if other_range is None:
         other_range = (0.05, 1.5) if other == "beta" else (0.02, 1.0)
     fixed = {"mu": mu, "beta": beta, "delta": delta}
-    grid = np.linspace(other_range[0], other_range[1], samples)
-    seed_at = np.linspace(0, samples - 1, seeds + 2)[1:-1].round().astype(int)
-    curves: list[BoundaryCurve] = []
-    for index in seed_at:
-        value = float(grid[index])
+    box = (omega_range, other_range)
+    step = 1.0 / samples
+    scale = np.array([omega_range[1] - omega_range[0], other_range[1] - other_range[0]])
+    found_seeds = []
+    for value in np.linspace(*other_range, seeds + 2)[1:-1]:
         branch = continue_steady_state(
             "omega", omega_range[0], omega_range[1], friction=friction,
-            **{**fixed, other: value, "omega": 1.0},
+            **{**fixed, other: float(value), "omega": 1.0},
         )  # fmt: skip
-        for b in branch.boundaries:
-            if b["kind"] in ("lift_off", "fold"):
-                continue
-            if any(
-                c.modes_before == b["modes_before"] and c.modes_after == b["modes_after"]
-                for c in curves
-            ):
-                continue
-            curve = BoundaryCurve(b["kind"], b["modes_before"], b["modes_after"], other)
-            curve.other_values.append(value)
-            curve.omega.append(b["value"])
-            for step in (1, -1):
-                history = [(value, b["value"])]
-                j = index + step
-                while 0 <= j < samples:
-                    x = float(grid[j])
-                    if len(history) >= 2:
-                        (x1, w1), (x2, w2) = history[-2], history[-1]
-                        guess = w2 + (w2 - w1) * (x - x2) / (x2 - x1)
-                        width = max(4.0 * abs(w2 - w1), 0.01)
-                    else:
-                        guess, width = history[-1][1], 0.05
-                    family = _family(other, x, fixed, friction)
-                    found = _boundary_at(family, guess, width, b["modes_before"], b["modes_after"])
-                    if found is None:
-                        break
-                    history.append((x, found))
-                    curve.other_values.append(x)
-                    curve.omega.append(found)
-                    j += step
-            curves.append(curve.sorted())
+        found_seeds += [((b["value"], float(value)), b) for b in branch.boundaries]
+    for value in np.linspace(*omega_range, seeds + 2)[1:-1]:
+        first = {**fixed, "omega": float(value), other: other_range[0]}
+        if min_normal_reaction(first["omega"], first["beta"]) < 0.0:
+            continue
+        branch = continue_steady_state(
+            other, other_range[0], other_range[1], friction=friction,
+            **{**fixed, "omega": float(value)},
+        )  # fmt: skip
+        found_seeds += [((float(value), b["value"]), b) for b in branch.boundaries]
+    curves: list[BoundaryCurve] = []
+    for (w, x), b in found_seeds:
+        if b["kind"] in ("lift_off", "fold"):
+            continue
+        here = np.array([w, x]) / scale
+        if any(
+            {c.modes_before, c.modes_after} == {b["modes_before"], b["modes_after"]}
+            and np.min(np.hypot(*(np.array([c.omega, c.other_values]).T / scale - here).T))
+            <= 2.0 * step
+            for c in curves
+        ):
+            continue  # already on a curve continued from an earlier seed
+        omegas, others = _trace(
+            (w, x), b["modes_before"], b["modes_after"], other, fixed, friction, box, step,
+            4 * samples,
+        )  # fmt: skip
+        curves.append(
+            BoundaryCurve(b["kind"], b["modes_before"], b["modes_after"], other, others, omegas)
+        )
+    curves = _without_repeats(curves, scale, 2.0 * step)
     lift = BoundaryCurve("lift_off", "", "lift_off", other)
-    for x in grid:
-        w = _family(other, float(x), fixed, friction).lift_off_value()
+    for x in np.linspace(*other_range, samples):
+        w = _Family("omega", {**fixed, other: float(x)}, friction).lift_off_value()
         if w is not None and omega_range[0] <= w <= omega_range[1]:
             lift.other_values.append(float(x))
             lift.omega.append(float(w))
     curves.append(lift)
     return curves
+
+
+def _without_repeats(curves: list[BoundaryCurve], scale, distance: float) -> list[BoundaryCurve]:
+    """Drop a curve whose every point lies within ``distance`` (scaled) of a longer one."""
+    kept: list[BoundaryCurve] = []
+    for curve in sorted(curves, key=lambda c: -len(c.omega)):
+        mine = np.array([curve.omega, curve.other_values]).T / scale
+        repeat = False
+        for longer in kept:
+            if {longer.modes_before, longer.modes_after} != {curve.modes_before, curve.modes_after}:
+                continue
+            theirs = np.array([longer.omega, longer.other_values]).T / scale
+            gaps = np.min(
+                np.hypot(*(mine[:, None, :] - theirs[None, :, :]).transpose(2, 0, 1)), axis=1
+            )
+            if np.all(gaps <= distance):
+                repeat = True
+                break
+        if not repeat:
+            kept.append(curve)
+    return kept
 
 
 def paper_limits(other: str, values, *, mu: float = 0.4, beta: float = 0.3) -> dict:
