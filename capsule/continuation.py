@@ -112,6 +112,9 @@ class _Family:
         h = 1e-7 * max(1.0, abs(p))
         return (self.residual(v, p + h)[0] - self.residual(v, p - h)[0]) / (2.0 * h)
 
+    def orbit_at(self, p: float, v: float) -> Orbit:
+        return self.pmap(p).orbit(v)
+
     def orbit(self, p: float, guess: float) -> Orbit | None:
         pmap = self.pmap(p)
         v = pmap.newton(guess)
@@ -163,13 +166,12 @@ def continue_steady_state(
     start = check_range(param, start, low=low, low_inclusive=inclusive)
     stop = check_range(param, stop, low=low, low_inclusive=inclusive)
     if start == stop:
-        raise ParameterError(f"--from and --to must differ, both are {start}")
+        raise ParameterError(f"start and stop (--from, --to) must differ, both are {start}")
     if friction == "coulomb" and (param == "delta" or delta != 0.0):
         raise ParameterError("delta needs friction='stribeck' (Coulomb has delta = 0)")
     fixed = {"mu": mu, "beta": beta, "omega": omega, "delta": delta}
     family = _Family(param, fixed, friction)
     span = abs(stop - start)
-    direction = 1.0 if stop > start else -1.0
     max_step = span / 100.0 if max_step is None else check_range("max_step", max_step, low=0.0)
     min_step = 1e-9 * span if min_step is None else min_step
     branch = Branch(param, {k: v for k, v in fixed.items() if k != param}, friction)
@@ -182,6 +184,21 @@ def continue_steady_state(
         )
     if not first.ok:
         raise ParameterError(f"{param} = {start}: no steady state found to start the branch")
+    branch.add(start, first)
+    return _follow(family, branch, start, stop, first, max_step, min_step, max_points)
+
+
+def _follow(family, branch, start, stop, first, max_step, min_step, max_points) -> Branch:
+    """Pseudo-arclength from ``first`` (at ``start``) towards ``stop``, then the boundaries.
+
+    ``family`` supplies ``valid(p)``, ``residual(V, p) -> (P(V) - V, P'(V) - 1)``,
+    ``residual_dp``, ``orbit(p, guess)``, ``orbit_at(p, V)``, ``lift_off_value()`` and
+    ``param``. The branch ends where the predictor leaves ``[start, stop]`` (at ``stop``,
+    or back past ``start`` after a fold), at lift-off, or when the step falls below
+    ``min_step``.
+    """
+    param = family.param
+    direction = 1.0 if stop > start else -1.0
     branch.add(start, first)
     lift = family.lift_off_value()
     p, v = float(start), first.velocity
@@ -196,11 +213,16 @@ def continue_steady_state(
         end_value, end_reason = lift, f"lift-off at {param} = {lift:.12g} (min N = 0, Eq. 12)"
     while len(branch) < max_points:
         z_pred = np.array([p, v]) + ds * tangent
+        edge = None
         if (z_pred[0] - end_value) * direction >= 0.0 and tangent[0] * direction > 0.0:
-            last = family.orbit(end_value, v + (end_value - p) * tangent[1] / tangent[0])
+            edge = (end_value, end_reason)
+        elif (z_pred[0] - start) * direction <= 0.0 and tangent[0] * direction < 0.0:
+            edge = (start, f"turned back past {param} = {start:g} after a fold")
+        if edge is not None:
+            last = family.orbit(edge[0], v + (edge[0] - p) * tangent[1] / tangent[0])
             if last is not None:
-                branch.add(end_value, last)
-            branch.end = end_reason
+                branch.add(edge[0], last)
+            branch.end = edge[1]
             break
         corrected = _correct(family, z_pred, tangent)
         if corrected is None or not family.valid(corrected[0][0]):
@@ -213,7 +235,7 @@ def continue_steady_state(
                 break
             continue
         z, iterations = corrected
-        orbit = family.pmap(z[0]).orbit(z[1])
+        orbit = family.orbit_at(z[0], z[1])
         secant = z - np.array([p, v])
         tangent = secant / np.linalg.norm(secant)
         p, v = float(z[0]), float(z[1])
@@ -293,8 +315,9 @@ def _locate_all(family: _Family, branch: Branch) -> list[dict]:
                 )  # fmt: skip
         if branch.modes[i] == branch.modes[i + 1]:
             continue
-        a = (p_a, branch.velocity[i], branch.modes[i], branch_margin(branch, i))
-        b = (p_b, branch.velocity[i + 1], branch.modes[i + 1], branch_margin(branch, i + 1))
+        v_a, v_b = branch.velocity[i], branch.velocity[i + 1]
+        a = (p_a, v_a, branch.modes[i], family.orbit_at(p_a, v_a).margin)
+        b = (p_b, v_b, branch.modes[i + 1], family.orbit_at(p_b, v_b).margin)
         for _ in range(8):  # several boundaries may lie between two points
             located = _locate_boundary(family, a, b)
             if located is None:
@@ -309,18 +332,6 @@ def _locate_all(family: _Family, branch: Branch) -> list[dict]:
                 break
             a = inner
     return found
-
-
-def branch_margin(branch: Branch, i: int) -> float:
-    orbit = branch_orbit(branch, i)
-    return orbit.margin
-
-
-def branch_orbit(branch: Branch, i: int) -> Orbit:
-    v = {**branch.fixed, branch.param: branch.values[i]}
-    return PeriodMap(v["mu"], v["beta"], v["omega"], v["delta"], branch.friction).orbit(
-        branch.velocity[i]
-    )
 
 
 def _locate_boundary(family: _Family, a, b):

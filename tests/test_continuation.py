@@ -117,3 +117,50 @@ def test_continue_command_json_and_netcdf(tmp_path, capsys):
 def test_continue_bad_input_exits_2(argv, needle, capsys):
     assert main(["--quiet", "continue", *argv]) == 2
     assert needle in capsys.readouterr().err
+
+
+class _FoldFamily:
+    """A period map with a fold: P(V; p) = V + k (p - V^2), fixed points V = +-sqrt(p),
+    P'(V) = 1 - 2 k V (stable for V > 0, unstable for V < 0), a fold at p = 0."""
+
+    param = "p"
+    k = 0.25
+
+    def valid(self, p):
+        return True
+
+    def residual(self, v, p):
+        return self.k * (p - v * v), -2.0 * self.k * v
+
+    def residual_dp(self, v, p):
+        return self.k
+
+    def orbit_at(self, p, v):
+        from capsule.steady_state import Orbit
+
+        return Orbit(0.4, 0.3, 1.0, 0.0, "coulomb", "ok", velocity=v, Xp=v,
+                     multiplier=1.0 - 2.0 * self.k * v, modes="F", margin=1.0)  # fmt: skip
+
+    def orbit(self, p, guess):
+        v = guess
+        for _ in range(50):
+            f, d = self.residual(v, p)
+            v -= f / d
+        return self.orbit_at(p, v)
+
+    def lift_off_value(self):
+        return None
+
+
+def test_pseudo_arclength_passes_a_fold_and_locates_it():
+    from capsule.continuation import Branch, _follow
+
+    family = _FoldFamily()
+    branch = _follow(family, Branch("p", {}, "coulomb"), 1.0, -1.0, family.orbit(1.0, 1.0),
+                     0.05, 1e-9, 2000)  # fmt: skip
+    assert branch.end.startswith("turned back past p = 1")
+    assert min(branch.values) == pytest.approx(0.0, abs=1e-3)
+    assert branch.velocity[-1] == pytest.approx(-1.0, abs=1e-9)  # the other sheet
+    assert branch.multiplier[0] < 1.0 < branch.multiplier[-1]  # stable sheet to unstable sheet
+    (fold,) = [b for b in branch.boundaries if b["kind"] == "fold"]
+    assert abs(fold["value"]) < 1e-10 and abs(fold["V_star"]) < 1e-6
