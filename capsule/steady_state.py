@@ -168,10 +168,16 @@ class PeriodMap:
     def attractor(self, guess: float = 0.0, iterations: int = 100_000) -> float | None:
         """The attracting fixed point reached by iterating ``P`` from ``guess``.
 
-        Plain iteration (``P`` is nondecreasing, so the iterates are monotone), with a
-        Newton step tried whenever ``P' < 1`` there; a step is kept only if it stays on
-        the side of the iterates' limit.
+        ``P`` is nondecreasing, so the iterates move monotonically to the nearest fixed
+        point on the side ``P(V) - V`` points to. Newton steps with the exact ``P'``
+        shortcut slow contraction; a step that passes a fixed point has bracketed it,
+        and Brent's method finishes inside that bracket.
         """
+        from scipy.optimize import brentq
+
+        def gap(u: float) -> float:
+            return self(u)[0] - u
+
         v = float(guess)
         for _ in range(iterations):
             v1, _, d = self(v)
@@ -182,11 +188,19 @@ class PeriodMap:
                 return v1
             if d < 1.0 and d != 0.0:
                 jump = v - r / (d - 1.0)
-                v2 = self(jump)[0]
-                # Accept the jump if it does not overshoot the fixed point being approached.
-                if math.isfinite(v2) and (v2 - jump) * r >= 0.0:
-                    v = jump
+                r_jump = gap(jump)
+                if not math.isfinite(r_jump):
+                    v = v1
                     continue
+                if r_jump * r > 0.0:
+                    v = max(jump, v1) if r > 0.0 else min(jump, v1)
+                    continue
+                # The fixed point lies between the last iterate and the jump.
+                side = v1 if (gap(v1) * r > 0.0) else v
+                if r_jump == 0.0:
+                    return jump
+                root = brentq(gap, min(side, jump), max(side, jump), xtol=1e-15, rtol=1e-15)
+                return self(root)[0]
             v = v1
         return None
 

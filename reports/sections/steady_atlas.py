@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.patches import Patch
 
+from capsule.results import REGIME_CODES
 from reports import markup
 from reports.sections import BuildContext, Section, require
 
@@ -79,25 +82,67 @@ def _diagram(ctx, continuation, limits):
     return text + figure + table, data
 
 
-def _stability(ctx, atlas):
+def _stability(ctx, atlas, kernels):
     omegas = np.linspace(0.5, 2.5, 21 if ctx.quick else 61)
     mus = np.linspace(0.02, 1.0, 12 if ctx.quick else 50)
     result = atlas.stability_map(omegas, mus, "mu", beta=BETA)
-    fig, ax = plt.subplots(figsize=(5.2, 3.4))
+    w, m = np.meshgrid(omegas, mus)
+    k5 = kernels.compute_points(m, np.full_like(w, BETA), w, kernels.KernelOptions())
+    gap = np.abs(k5["Vp"] - result["Vp"])
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(7.2, 3.2), sharey=True)
     mesh = ax.pcolormesh(omegas, mus, result["multiplier"], shading="nearest", vmin=0, vmax=1)
     fig.colorbar(mesh, ax=ax, label="Floquet multiplier")
-    ax.set_xlabel("Ω")
+    shown = np.log10(np.maximum(gap, 1e-12))
+    mesh = bx.pcolormesh(omegas, mus, shown, shading="nearest", vmin=-12, vmax=0, cmap="magma")
+    fig.colorbar(mesh, ax=bx, label="log10 |Vp(k=5) - Vp(steady)|")
+    for axis in (ax, bx):
+        axis.set_xlabel("Ω")
     ax.set_ylabel("μ")
     fig.tight_layout()
     figure = ctx.figure(
         fig, "steady-stability-map",
-        caption="Floquet multiplier of the steady state over $(Omega, mu)$, Coulomb, "
-        "$beta = 0.3$ (blank: lift-off). Zero wherever the orbit sticks.",
-        width="70%",
+        caption="Left: Floquet multiplier of the steady state over $(Omega, mu)$, Coulomb, "
+        "$beta = 0.3$ (blank: lift-off); zero wherever the orbit sticks. Right: distance "
+        "between the mean velocity after $k = 5$ periods from rest (the paper's maps) and "
+        "the steady state's (floored at $10^(-12)$).",
+        width="95%",
     )  # fmt: skip
     finite = result["multiplier"][np.isfinite(result["multiplier"])]
-    data = {"max_multiplier": float(finite.max()), "grid": [len(omegas), len(mus)]}
-    return figure, data
+    valid = np.isfinite(gap)
+    worst = np.unravel_index(np.nanargmax(np.where(valid, gap, -1.0)), gap.shape)
+    large = valid & (gap > 1e-3)
+    data = {
+        "max_multiplier": float(finite.max()),
+        "grid": [len(omegas), len(mus)],
+        "max_gap_k5_steady": float(gap[worst]),
+        "max_gap_at": {"omega": float(omegas[worst[1]]), "mu": float(mus[worst[0]])},
+        "largest_mu_with_gap_above_1e-3": float(mus[np.any(large, axis=1)].max())
+        if np.any(large) else None,
+    }  # fmt: skip
+    omegas_c = np.linspace(0.6, 2.4, 6 if ctx.quick else 10)
+    mus_c = np.linspace(0.02, 0.8, 4 if ctx.quick else 8)
+    counts = {}
+    for name, delta in (("coulomb", 0.0), ("stribeck", 2.0)):
+        count = atlas.coexistence_map(omegas_c, mus_c, "mu", beta=BETA, delta=delta,
+                                      friction=name, velocities=5, phases=2)  # fmt: skip
+        counts[name] = {"max": int(count.max()), "points": int(np.count_nonzero(count))}
+    data["coexisting"] = counts
+    n = markup.number
+    text = markup.paragraph(
+        "The Floquet multiplier is the derivative of the once-per-period velocity map at",
+        "the steady state: 0 where the orbit sticks, positive where it only slips (small",
+        f"$mu$), at most {n(data['max_multiplier'], 3)} here; every steady state is stable.",
+        "At small $mu$ the motion after $k = 5$ periods is still a transient: the mean",
+        f"velocity differs from the steady one by up to {markup.scientific(data['max_gap_k5_steady'])}",
+        f"(at $mu = {n(data['max_gap_at']['mu'], 2)}$, $Omega = {n(data['max_gap_at']['omega'], 2)}$).",
+        "Counting the attracting steady states reached from rest and from a grid of initial",
+        "velocities and phases gives at most",
+        f"{counts['coulomb']['max']} (Coulomb, as the contraction of its period map",
+        f"guarantees) and {counts['stribeck']['max']} (Stribeck, $delta = 2$) over",
+        f"$Omega$ in 0.6..2.4, $mu$ in 0.02..0.8 ({counts['stribeck']['points']} grid points",
+        "below lift-off).",
+    )
+    return text + figure, data
 
 
 def _atlas(ctx, atlas, kernels):
@@ -112,8 +157,14 @@ def _atlas(ctx, atlas, kernels):
         args = {"mu": np.full_like(w, MU), "beta": np.full_like(w, BETA)}
         args[other] = x
         k5 = kernels.compute_points(args["mu"], args["beta"], w, kernels.KernelOptions())
-        fig, ax = plt.subplots(figsize=(5.4, 3.8))
-        ax.pcolormesh(w, x, k5["regime"], shading="nearest", cmap="Pastel1", alpha=0.8)
+        fig, ax = plt.subplots(figsize=(6.6, 3.8))
+        codes = sorted(REGIME_CODES.items(), key=lambda item: item[1])
+        palette = plt.get_cmap("Pastel1")
+        colours = ListedColormap([palette(i) for i in range(len(codes))])
+        ax.pcolormesh(w, x, k5["regime"], shading="nearest", cmap=colours,
+                      vmin=-0.5, vmax=len(codes) - 0.5)  # fmt: skip
+        patches = [Patch(color=palette(code), label=f"k=5: {regime.value}")
+                   for regime, code in codes]  # fmt: skip
         for curve in curves:
             if curve.omega:
                 ax.plot(curve.omega, curve.other_values, linewidth=1.4,
@@ -124,7 +175,9 @@ def _atlas(ctx, atlas, kernels):
         ax.set_xlim(0.5, 2.5)
         ax.set_xlabel("Ω")
         ax.set_ylabel(label)
-        ax.legend(fontsize=6, loc="upper right")
+        handles = ax.get_legend_handles_labels()[0]
+        ax.legend(handles=handles + patches, fontsize=6, loc="upper left",
+                  bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # fmt: skip
         fig.tight_layout()
         fixed = f"$mu = {MU}$" if other == "beta" else f"$beta = {BETA}$"
         figures.append(
@@ -146,11 +199,25 @@ def _atlas(ctx, atlas, kernels):
          markup.scientific(r["max_gap"])]
         for plane, d in data.items() for r in d["paper_comparison"]
     ]  # fmt: skip
+    worst = max((r["max_gap"] for d in data.values() for r in d["paper_comparison"]), default=0.0)
+    no_stick = [c for c in data["omega,mu"]["curves"] if c["modes_after"] == "BF"
+                or c["modes_before"] == "BF"]  # fmt: skip
     text = markup.paragraph(
-        "The boundaries are continued as curves, not read off a grid. Where the steady state",
-        "sticks, they fall on the paper's limits to rounding; at small $mu$ the steady state",
-        "never sticks, its backward slip begins without a stick phase, and the regime after",
-        "$k = 5$ periods from rest (background) is still a transient there.",
+        "Each boundary is continued as a curve in the plane (predictor along the curve,",
+        "corrector by root finding on the grazing margin across it), not read off a grid.",
+        "The start of motion, the start of backward slip out of a stick phase and lift-off",
+        'fall on the paper\'s $Omega_1$, $Omega_2$ and $Omega_"max"$ to at most',
+        f"{markup.scientific(worst)} in $Omega$ (table below). The steady state has two",
+        "boundaries the paper's limits do not give: the stick phase after the backward slip",
+        "vanishes (BSFS to BSF), then the last one (BSF to BF)"
+        + (
+            f", below $mu approx {markup.number(max(max(c['mu']) for c in no_stick), 2)}$;"
+            if no_stick
+            else ";"
+        ),
+        "beyond it the box never sticks, its steady state is reached only slowly (multiplier",
+        "above 0, stability map), and the regime after $k = 5$ periods from rest (background)",
+        "is still a transient.",
     )
     table = markup.table(
         ["plane", "boundary", "paper", "points", "max gap"], rows,
@@ -169,7 +236,7 @@ def build(ctx: BuildContext) -> Section:
     out, numbers = [], {}
     body, numbers["diagram"] = _diagram(ctx, continuation, limits)
     out += ["== Bifurcation diagram\n", body]
-    body, numbers["stability"] = _stability(ctx, atlas)
+    body, numbers["stability"] = _stability(ctx, atlas, kernels)
     out += ["== Stability map\n", body]
     body, numbers["atlas"] = _atlas(ctx, atlas, kernels)
     out += ["== Mode atlas\n", body]
