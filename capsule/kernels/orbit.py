@@ -252,35 +252,3 @@ def period_orbit(p: np.ndarray, t0: float, v0: float, arcs: np.ndarray):
                 pass
             mode = following
     return v, x, derivative, n, False
-
-
-@numba.njit(cache=cache.ENABLED)
-def fixed_point(p: np.ndarray, t0: float, v: float, max_iterations: int, arcs: np.ndarray):
-    """Fixed point of the period map from the guess ``v``: ``(V*, Xp, P'(V*), arcs, ok)``.
-
-    Newton steps ``V <- V - (P(V) - V) / (P'(V) - 1)`` (exact in one step once the orbit
-    sticks, ``P' = 0``), falling back to a plain iteration when a step would leave the
-    interval in which the residual changed sign.
-    """
-    lo, hi = -np.inf, np.inf
-    for _ in range(max_iterations):
-        v1, x1, d, n, failed = period_orbit(p, t0, v, arcs)
-        if failed or not math.isfinite(v1):
-            return v, np.nan, np.nan, n, False
-        r = v1 - v
-        if abs(r) <= 1e-13 * max(1.0, abs(v)):
-            return v1, x1, d, n, True
-        if r > 0.0:
-            lo = max(lo, v)
-        else:
-            hi = min(hi, v)
-        step = -r / (d - 1.0) if d != 1.0 else r
-        nxt = v + step
-        if not (lo < nxt < hi) or not math.isfinite(nxt):
-            nxt = v1 if lo < v1 < hi else 0.5 * (lo + hi)
-            if not math.isfinite(nxt):
-                nxt = v1
-        v = nxt
-    v1, x1, d, n, failed = period_orbit(p, t0, v, arcs)
-    ok = (not failed) and abs(v1 - v) <= 1e-10 * max(1.0, abs(v))
-    return v1, x1, d, n, ok

@@ -194,9 +194,11 @@ def _atlas(ctx, atlas, kernels):
             "curves": [c.as_dict() for c in curves],
             "paper_comparison": atlas.compare_with_paper(curves, mu=MU, beta=BETA),
         }
+    planes = {"omega,beta": "$(Omega, beta)$", "omega,mu": "$(Omega, mu)$"}
+    papers = {"omega1": "$Omega_1$", "omega2": "$Omega_2$", "omega_max": '$Omega_"max"$'}
     rows = [
-        [markup.text(plane), markup.text(r["modes"]), markup.text(r["paper"]), str(r["points"]),
-         markup.scientific(r["max_gap"])]
+        [planes[plane], markup.text(r["modes"].replace("->", " → ")), papers[r["paper"]],
+         str(r["points"]), markup.scientific(r["max_gap"])]
         for plane, d in data.items() for r in d["paper_comparison"]
     ]  # fmt: skip
     worst = max((r["max_gap"] for d in data.values() for r in d["paper_comparison"]), default=0.0)
