@@ -42,15 +42,21 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     continue_steady_state("omega", 0.5, 1.0)  # warm: load the compiled kernels
 
-    def branch():
-        # mu = 0.1 never sticks below lift-off: a branch with positive multipliers.
-        return continue_steady_state("omega", 0.5, 2.5, mu=0.1, beta=0.3, max_step=2.0 / 250)
+    def branch(friction="coulomb", delta=0.0):
+        # mu = 0.1 never sticks above Omega ~ 0.9: a branch with positive multipliers.
+        return continue_steady_state(
+            "omega", 0.5, 2.5, mu=0.1, beta=0.3, friction=friction, delta=delta,
+            max_step=2.0 / 300,
+        )  # fmt: skip
 
-    seconds, result = _best(branch, args.repeat)
+    for label, law in (("Coulomb", ("coulomb", 0.0)), ("Stribeck delta=2", ("stribeck", 2.0))):
+        seconds, result = _best(lambda law=law: branch(*law), args.repeat)
+        per_point = seconds / len(result)
+        print(f"branch in omega, {label} (mu 0.1, beta 0.3): {len(result)} points, "
+              f"{len(result.boundaries)} boundaries, {seconds:.3f} s; per 200 points "
+              f"{200 * per_point:.3f} s (target {TARGETS['branch of 200 points']} s)")  # fmt: skip
+    seconds, result = _best(branch, 1)
     per_point = seconds / len(result)
-    print(f"branch in omega (mu 0.1, beta 0.3): {len(result)} points, {len(result.boundaries)} "
-          f"boundaries, {seconds:.3f} s; per 200 points {200 * per_point:.3f} s "
-          f"(target {TARGETS['branch of 200 points']} s)")  # fmt: skip
     step = max(1, len(result) // args.baseline_points)
     picks = result.values[::step][: args.baseline_points]
     start = time.perf_counter()
