@@ -351,3 +351,36 @@ def coexistence_map(
                 )
             )  # fmt: skip
     return count
+
+
+def with_floquet_multiplier(dataset):
+    """A sweep dataset (``capsule sweep``) with the steady state's ``floquet_multiplier`` added.
+
+    Computed at every grid point with the compiled exact period map (constant speed,
+    the steady state reached from rest), whatever solver made the sweep; NaN at
+    lift-off. The dimensions present among ``mu``, ``beta``, ``omega``, ``delta`` are
+    used, the others are read from the attributes (``delta``) or the basic dataset.
+    """
+    import xarray as xr
+
+    friction = str(dataset.attrs.get("friction", "coulomb"))
+    dims = [d for d in dataset.sizes if d in ("mu", "beta", "omega", "delta")]
+    axes = [np.asarray(dataset[d].values, dtype=float) for d in dims]
+    fixed = {"mu": 0.4, "beta": 0.3, "omega": 1.7, "delta": float(dataset.attrs.get("delta", 0.0))}
+    values = np.full(tuple(len(a) for a in axes), np.nan)
+    for index in np.ndindex(values.shape):
+        point = {**fixed, **{d: float(a[i]) for d, a, i in zip(dims, axes, index, strict=True)}}
+        orbit = steady_orbit(point["mu"], point["beta"], point["omega"], point["delta"], friction)
+        if orbit.ok:
+            values[index] = orbit.multiplier
+    out = dataset.copy()
+    out["floquet_multiplier"] = xr.DataArray(
+        values,
+        dims=dims,
+        attrs={
+            "long_name": "Floquet multiplier of the steady state's period map",
+            "units": "1",
+            "description": "P'(V*) of V(0) -> V(tau_p); 0 when the orbit sticks, NaN at lift-off",
+        },
+    )
+    return out

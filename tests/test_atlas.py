@@ -66,3 +66,19 @@ def test_coexistence_and_stability_maps():
     assert math.isnan(multiplier[0, 3]) and math.isnan(multiplier[1, 3])
     assert np.all(multiplier[sticks == 1.0] == 0.0)
     assert 0.0 < multiplier[0, 2] < 1.0  # mu = 0.05 slips without sticking
+
+
+def test_a_sweep_dataset_carries_the_multiplier():
+    import xarray as xr
+
+    from capsule.atlas import with_floquet_multiplier
+
+    omegas, mus = np.array([1.3, 1.8, 2.2]), np.array([0.1, 0.4])
+    cube = xr.Dataset(coords={"mu": mus, "beta": [0.3], "omega": omegas},
+                      attrs={"friction": "coulomb", "delta": 0.0})  # fmt: skip
+    values = with_floquet_multiplier(cube)["floquet_multiplier"]
+    assert values.dims == ("mu", "beta", "omega")
+    for i, mu in enumerate(mus):
+        for j, omega in enumerate(omegas):
+            expected = steady_orbit(mu, 0.3, omega).multiplier if omega < 2.0 else math.nan
+            assert values.values[i, 0, j] == pytest.approx(expected, nan_ok=True, abs=1e-14)
