@@ -29,7 +29,7 @@ from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 from capsule.steady_state import Orbit, PeriodMap, min_normal_reaction, steady_orbit
 
 PARAMETERS = ("mu", "beta", "omega", "delta")
-_RANGES = {"mu": (0.0, True), "beta": (0.0, False), "omega": (0.0, False), "delta": (0.0, True)}
+_RANGES = {"mu": (0.0, False), "beta": (0.0, False), "omega": (0.0, False), "delta": (0.0, True)}
 BOUNDARY_TOLERANCE = 1e-11
 """Bracket width (in the parameter) at which a mode boundary counts as located."""
 CORRECTOR_ITERATIONS = 8
@@ -100,7 +100,7 @@ class _Family:
 
     def valid(self, p: float) -> bool:
         v = self.values(p)
-        if not (v["beta"] > 0.0 and v["omega"] > 0.0 and v["mu"] >= 0.0 and v["delta"] >= 0.0):
+        if not (v["beta"] > 0.0 and v["omega"] > 0.0 and v["mu"] > 0.0 and v["delta"] >= 0.0):
             return False
         return min_normal_reaction(v["omega"], v["beta"]) >= -LIFT_OFF_TOLERANCE
 
@@ -159,6 +159,11 @@ def continue_steady_state(
     ``max_step`` (default ``|stop - start| / 100``) bounds the arclength step in the
     ``(p, V*)`` plane; ``min_step`` (default ``1e-9 |stop - start|``) is where the
     continuation gives up. The starting orbit is the one reached from rest.
+
+    ``Branch.boundaries``: dicts with ``param``, ``value``, ``kind``, ``modes_before``
+    (the mode sequence on the side of the smaller parameter value), ``modes_after``,
+    in the order the branch meets them. ``mu = 0`` is excluded: without friction every
+    velocity is periodic and no steady state is isolated.
     """
     if param not in PARAMETERS:
         raise ParameterError(f"param must be one of {', '.join(PARAMETERS)}, got {param!r}")

@@ -97,6 +97,15 @@ def test_continue_command_json_and_netcdf(tmp_path, capsys):
         assert b["param"] == "mu" and 0.05 < b["value"] < 0.6
     kinds = {b["kind"] for b in data["boundaries"]}
     assert "stick_appears" in kinds  # small mu slips without stick, large mu sticks
+    # Backward slip ends where Omega2(mu) = 1.7: the derivation's Omega2 solved for mu.
+    import sympy as sp
+
+    from derivation.limits import characteristic_limits
+    from derivation.mechanics import beta, mu
+
+    (root,) = sp.solve(sp.Eq(characteristic_limits().omega2.subs(beta, 0.3) ** 2, 1.7**2), mu)
+    (vanishes,) = [b for b in data["boundaries"] if b["kind"] == "backward_vanishes"]
+    assert abs(vanishes["value"] - float(root)) < 1e-8
     import xarray as xr
 
     with xr.open_dataset(out, engine="h5netcdf") as ds:
