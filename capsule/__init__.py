@@ -29,7 +29,10 @@ _LAZY = {
     "PiecewiseAcceleration": "capsule.rotor",
     "SimulationResult": "capsule.simulation",
     "SweepSpec": "capsule.sweep",
+    "boundary_curves": "capsule.atlas",
     "characteristic_limits": "capsule.limits",
+    "coexisting_motions": "capsule.atlas",
+    "continue_steady_state": "capsule.continuation",
     "grid_from_strings": "capsule.sweep",
     "map_figure": "capsule.maps",
     "open_sweep": "capsule.sweep",
@@ -37,6 +40,7 @@ _LAZY = {
     "run_sweep": "capsule.sweep",
     "save_figure": "capsule.figures",
     "simulate": "capsule.simulation",
+    "steady_orbit": "capsule.steady_state",
     "sweep_dataset": "capsule.sweep",
 }
 
