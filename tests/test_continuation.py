@@ -173,3 +173,20 @@ def test_pseudo_arclength_passes_a_fold_and_locates_it():
     assert branch.multiplier[0] < 1.0 < branch.multiplier[-1]  # stable sheet to unstable sheet
     (fold,) = [b for b in branch.boundaries if b["kind"] == "fold"]
     assert abs(fold["value"]) < 1e-10 and abs(fold["V_star"]) < 1e-6
+
+
+def test_stribeck_branch_boundaries(derived_limits):
+    # Omega1 and Omega2 come from static friction (mu N at V = 0), the same for Stribeck.
+    branch = continue_steady_state(
+        "omega", 0.5, 2.5, mu=0.4, beta=0.3, friction="stribeck", delta=2.0
+    )
+    (start,) = _by_kind(branch, "motion_starts")
+    (backward,) = _by_kind(branch, "backward_appears")
+    assert abs(start["value"] - derived_limits["omega1"]) < 1e-8
+    assert abs(backward["value"] - derived_limits["omega2"]) < 1e-8
+    for b in branch.boundaries:
+        if b["kind"] == "lift_off":
+            continue
+        below = steady_orbit(0.4, 0.3, b["value"] - 1e-8, 2.0, "stribeck")
+        above = steady_orbit(0.4, 0.3, b["value"] + 1e-8, 2.0, "stribeck")
+        assert below.modes == b["modes_before"] and above.modes == b["modes_after"], b
