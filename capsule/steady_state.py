@@ -35,8 +35,6 @@ from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
 LETTERS = {0: "S", 1: "F", -1: "B"}
 NEWTON_ITERATIONS = 60
-REST_ITERATIONS = 8
-"""Period maps iterated from rest before Newton steps take over (the paper's start)."""
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ from capsule.kernels.exact import (
     P_MU,
     P_OMEGA,
     P_PERIOD,
+    _hermite_dip,
     coulomb_slip,
     mode_at_rest,
 )
@@ -103,7 +104,7 @@ def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_st
             u = 1.0
         elif g0 >= 0.0:
             d0 = max(s * a, 0.0) if g0 == 0.0 else s * a
-            u = dop853_dip(g0, g1, d0, s * a1, h)
+            u = _hermite_dip(g0, g1, d0, s * a1, h)
         if u > 0.0:
             hi = h * u
             _, vh, _, _ = dop853.step(t, x, v, a, hi, s, om, a0, mu, beta, delta, kv, kx)
@@ -143,32 +144,6 @@ def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_st
         h *= dop853.step_factor(err)
     work[0] = h
     return t, x, v, False, exponent, least
-
-
-@numba.njit(cache=cache.ENABLED)
-def dop853_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
-    """Fraction in (0, 1) where the cubic Hermite interpolant of ``g`` is least and negative; else -1."""
-    c1 = h * d0
-    c2 = -3.0 * g0 - 2.0 * h * d0 + 3.0 * g1 - h * d1
-    c3 = 2.0 * g0 + h * d0 - 2.0 * g1 + h * d1
-    qa, qb, qc = 3.0 * c3, 2.0 * c2, c1
-    best_u, best = -1.0, 0.0
-    if abs(qa) < 1e-300:
-        r0 = -qc / qb if qb != 0.0 else -1.0
-        r1 = -1.0
-    else:
-        disc = qb * qb - 4.0 * qa * qc
-        if disc < 0.0:
-            return -1.0
-        sq = math.sqrt(disc)
-        r0 = (-qb - sq) / (2.0 * qa)
-        r1 = (-qb + sq) / (2.0 * qa)
-    for u in (r0, r1):
-        if 0.0 < u < 1.0:
-            val = g0 + u * (c1 + u * (c2 + u * c3))
-            if val < best:
-                best, best_u = val, u
-    return best_u
 
 
 @numba.njit(cache=cache.ENABLED)
