@@ -37,11 +37,13 @@ _LAZY = {
     "map_figure": "capsule.maps",
     "open_sweep": "capsule.sweep",
     "plane_map": "capsule.maps",
+    "plot_sweep_line": "capsule.line_sweep",
     "run_sweep": "capsule.sweep",
     "save_figure": "capsule.figures",
     "simulate": "capsule.simulation",
     "steady_orbit": "capsule.steady_state",
     "sweep_dataset": "capsule.sweep",
+    "sweep_line": "capsule.line_sweep",
 }
 
 

@@ -1,8 +1,26 @@
-"""Shared result vocabulary: motion regimes and per-period measures (paper, Eq. 16)."""
+"""Shared result vocabulary: motion regimes, statuses and notebook display (paper, Eq. 16).
+
+Every result of the toolkit (``capsule.simulation.SimulationResult``,
+``ocp.result.OcpResult``, the one-parameter sweep Dataset) follows one status convention,
+after scipy's: ``success`` (bool), an integer ``status`` (``CodedStatus``: it also prints
+its name), ``message`` (what happened, in words) and ``merit_valid``, whether the figures
+of merit (``Xp``, ``Vp``) may be quoted (False on lift-off, where the planar model does not
+hold). Results have a short ``repr`` and an HTML table for notebooks
+(``NotebookDisplay``); their plot helpers take ``ax=``, return the Figure and save only
+when given ``path=`` (``figure_and_axes``, ``finish_figure``).
+"""
 
 from __future__ import annotations
 
-from enum import StrEnum
+import html
+import math
+import os
+from enum import Enum, StrEnum
+from typing import Any
+
+import numpy as np
+
+from capsule.parameters import ParameterError
 
 
 class Regime(StrEnum):
@@ -24,3 +42,117 @@ class Regime(StrEnum):
 
 REGIME_CODES = {regime: code for code, regime in enumerate(Regime)}
 """Integer codes of the regimes, for arrays (NetCDF maps)."""
+
+
+class CodedStatus(int, Enum):
+    """A status that is an integer (scipy's ``status``) and has a name.
+
+    Members compare and convert as integers (``status == 0``, ``int(status)``) and print
+    as their name (``str(status) == "success"``); ``status.value`` is the name, so
+    ``Status("converged")`` and ``Status(0)`` both look a member up.
+    """
+
+    def __new__(cls, code: int, name: str) -> CodedStatus:
+        member = int.__new__(cls, code)
+        member._value_ = name
+        member.code = code  # type: ignore[attr-defined]
+        return member
+
+    @classmethod
+    def _missing_(cls, value: object) -> CodedStatus | None:
+        if isinstance(value, int) and not isinstance(value, bool):
+            for member in cls:
+                if int(member) == value:
+                    return member
+        return None
+
+    def __str__(self) -> str:
+        return str(self._value_)
+
+    def __format__(self, spec: str) -> str:
+        return format(str(self), spec)
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__}.{self.name}: {int(self)}>"
+
+
+class SimulationStatus(CodedStatus):
+    """How a simulation ended (the codes of scipy's ``OdeResult.status``).
+
+    ``success`` (0): the run finished; ``lift_off`` (1): stopped because the normal
+    reaction turns negative (Eq. 12), the planar model does not hold there; ``failed``
+    (-1): the solver failed. ``success`` of a result is ``status >= 0``; whether its
+    displacement and velocity may be quoted is ``merit_valid``.
+    """
+
+    SUCCESS = (0, "success")
+    LIFT_OFF = (1, "lift_off")
+    FAILED = (-1, "failed")
+
+
+MERIT_VALID_DOC = (
+    "True when the figures of merit (Xp, Vp) are numbers of the model inside its validity: "
+    "the run succeeded and the box never lifts off."
+)
+
+
+class NotebookDisplay:
+    """Short ``repr`` and an HTML table for notebooks, from ``_summary_items()``.
+
+    A subclass gives ``_summary_items() -> list[(label, value)]`` (values already
+    formatted) and may set ``_display_name``.
+    """
+
+    _display_name: str = ""
+
+    def _summary_items(self) -> list[tuple[str, str]]:
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        name = self._display_name or type(self).__name__
+        body = ", ".join(f"{label}={value}" for label, value in self._summary_items())
+        return f"{name}({body})"
+
+    def _repr_html_(self) -> str:
+        name = html.escape(self._display_name or type(self).__name__)
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{html.escape(label)}</th>"
+            f"<td style='text-align:left'>{html.escape(value)}</td></tr>"
+            for label, value in self._summary_items()
+        )
+        return f"<table><caption><b>{name}</b></caption>{rows}</table>"
+
+
+def number(value: float | None, digits: int = 6) -> str:
+    """A figure for a summary: ``:.{digits}g``, or ``nan`` / ``None`` as such."""
+    if value is None:
+        return "None"
+    value = float(value)
+    return f"{value:.{digits}g}" if math.isfinite(value) else "nan"
+
+
+def figure_and_axes(ax: Any, count: int, *, height: float = 2.2) -> tuple[Any, list[Any]]:
+    """``(figure, axes)`` for ``count`` stacked panels: new ones, or those in ``ax``.
+
+    ``ax`` is None (a new ``matplotlib.figure.Figure``, no pyplot state), one Axes
+    (``count`` must be 1) or a sequence of ``count`` Axes.
+    """
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7.0, 0.8 + height * count), layout="constrained")
+        axes = list(np.atleast_1d(fig.subplots(count, 1, sharex=True)))
+        return fig, axes
+    axes = list(np.atleast_1d(np.asarray(ax, dtype=object)).ravel())
+    if len(axes) != count:
+        raise ParameterError(f"ax must hold {count} Axes for these panels, got {len(axes)}")
+    return axes[0].figure, axes
+
+
+def finish_figure(fig: Any, path: str | os.PathLike | None) -> Any:
+    """Save ``fig`` to ``path`` (``capsule.figures.save_figure``) only when a path is given."""
+    if path is not None:
+        from capsule.figures import save_figure
+
+        save_figure(fig, path)
+    return fig

@@ -12,9 +12,11 @@ Measures (Eq. 16): ``tau_p`` is the rotor period, ``Xp = X((k+1) tau_p) - X(k ta
 ``Vp = Xp / tau_p``. Lift-off (``min N < -liftoff_tolerance`` anywhere, Eq. 12) is a
 regime, with ``Xp = Vp = NaN`` (``null`` in JSON), never a valid-looking number.
 
-Status contract (as scipy's ``OdeResult``): ``status = 0`` success, ``1`` stopped by
-lift-off (the planar model does not hold), ``-1`` solver failure; ``success`` is
-``status >= 0``; ``message`` says what happened.
+Status contract (as scipy's ``OdeResult``; ``capsule.results.SimulationStatus``):
+``status = 0`` success, ``1`` stopped by lift-off (the planar model does not hold),
+``-1`` solver failure; ``success`` is ``status >= 0``; ``message`` says what happened;
+``merit_valid`` is False whenever ``Xp`` and ``Vp`` are not numbers of the model (lift-off,
+failure, or lift-off ignored on request).
 """
 
 from __future__ import annotations
@@ -33,7 +35,15 @@ from capsule.parameters import (
     check_range,
     count_text,
 )
-from capsule.results import Regime
+from capsule.results import (
+    MERIT_VALID_DOC,
+    NotebookDisplay,
+    Regime,
+    SimulationStatus,
+    figure_and_axes,
+    finish_figure,
+    number,
+)
 from capsule.rotor import ConstantSpeed, RotorProfile
 from capsule.solvers.drive import BACKWARD, FORWARD, LIFT_OFF_TOLERANCE, STICK, Drive
 from capsule.solvers.exact import (
@@ -49,9 +59,46 @@ SOLVERS = ("exact", "smoothed")
 MODEL_NAME = "capsule: box with two counter-rotating particles, Starosta & Fritzkowski 2025"
 
 
-@dataclass(frozen=True)
-class SimulationResult:
-    """Outcome of one simulation (dimensionless; paper, Eq. 16)."""
+TIME_SERIES_ATTRS = {
+    "tau": {"long_name": "dimensionless time tau = omega0 t (Eq. 6)", "units": "1 / omega0"},
+    "X": {"long_name": "box position X = x / r", "units": "r"},
+    "V": {"long_name": "box velocity V = dX / dtau", "units": "r omega0"},
+    "alpha": {"long_name": "rotor angle alpha", "units": "rad"},
+    "w": {
+        "long_name": "rotor speed w = dalpha / dtau (Omega at constant speed)",
+        "units": "omega0",
+    },
+    "u": {"long_name": "rotor angular acceleration u = d2alpha / dtau2", "units": "omega0^2"},
+    "FX": {"long_name": "propelling force FX / (M g) (Eq. 9a)", "units": "M g"},
+    "N": {"long_name": "normal reaction N / (M g) (Eq. 9b)", "units": "M g"},
+}
+"""Long names and units of the time histories (dimensionless scales of Eq. 6)."""
+
+HISTORY_NAMES = ("X", "V", "alpha", "w", "u", "FX", "N")
+
+
+@dataclass(frozen=True, repr=False)
+class SimulationResult(NotebookDisplay):
+    """Outcome of one simulation (dimensionless; paper, Eq. 16).
+
+    Time histories ``tau, X, V, alpha, w, u, FX, N`` share one strictly increasing grid
+    (``samples_per_period`` points per period plus the ends of the phases of motion);
+    ``alpha, w, u`` are the rotor profile and ``FX, N`` the forces of Eqs. 9a-9b on it.
+    ``to_xarray()`` gives them as a Dataset with units and provenance, ``sample(tau)`` at
+    chosen times, ``plot()`` as a figure. Status: ``success``, ``status``
+    (``SimulationStatus``), ``message``, ``merit_valid``.
+
+    Examples
+    --------
+    >>> from capsule import Parameters, simulate
+    >>> result = simulate(Parameters(omega=1.7))
+    >>> result.regime.value, round(result.Xp, 3), result.merit_valid
+    ('forward_backward', 0.778, True)
+    >>> bool(np.all(np.diff(result.tau) > 0))
+    True
+    >>> simulate(Parameters(omega=2.2)).merit_valid
+    False
+    """
 
     parameters: Parameters
     solver: str
@@ -81,6 +128,17 @@ class SimulationResult:
     V: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     arcs: tuple = field(default=(), repr=False)  # exact solver: the phases of motion
     rotor: RotorProfile | None = field(default=None, repr=False)
+    alpha: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    w: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    u: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    FX: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    N: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    mirror: bool = False
+
+    _display_name = "SimulationResult"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", SimulationStatus(int(self.status)))
 
     @classmethod
     def without_measures(
@@ -103,7 +161,43 @@ class SimulationResult:
 
     @property
     def success(self) -> bool:
+        """The run finished (``status >= 0``): lift-off is a finding, not a failure."""
         return self.status >= 0
+
+    @property
+    def merit_valid(self) -> bool:
+        return (
+            self.status == SimulationStatus.SUCCESS
+            and self.regime is not Regime.LIFT_OFF
+            and math.isfinite(self.displacement_per_period)
+        )
+
+    merit_valid.__doc__ = MERIT_VALID_DOC
+
+    def _summary_items(self) -> list[tuple[str, str]]:
+        p = self.parameters
+        items = [
+            ("status", str(self.status)),
+            ("regime", "None" if self.regime is None else self.regime.value),
+            ("Xp", number(self.displacement_per_period)),
+            ("Vp", number(self.mean_velocity)),
+            ("tau_p", number(self.period)),
+            ("merit_valid", str(self.merit_valid)),
+            ("solver", self.solver),
+            ("k", str(self.k)),
+            ("mu", number(p.mu)),
+            ("beta", number(p.beta)),
+            (
+                "omega",
+                number(p.omega) if self.rotor is None or _constant(self.rotor) else "profile",
+            ),
+            ("friction", p.friction.value),
+            ("min_N", number(self.min_normal_reaction)),
+            ("samples", str(self.tau.size)),
+        ]
+        if self.message != "success":
+            items.append(("message", self.message))
+        return items
 
     # Short aliases in the paper's notation.
     @property
@@ -143,10 +237,108 @@ class SimulationResult:
             "solver": self.solver,
             "k": self.k,
             "periods": self.periods,
-            "status": self.status,
+            "status": int(self.status),
             "message": self.message,
+            "merit_valid": self.merit_valid,
             "parameters": self.parameters.as_dict(),
         }
+
+    # -- notebooks -------------------------------------------------------------------
+    def attributes(self) -> dict[str, Any]:
+        """Settings, figures of merit, status and provenance as NetCDF attributes."""
+        from capsule.provenance import netcdf_attributes
+
+        attrs: dict[str, Any] = {
+            "title": "capsule simulation: time histories of one run (Eq. 16)",
+            **{f"parameter_{k}": v for k, v in self.parameters.as_dict().items()},
+            "solver": self.solver,
+            "rotor": _rotor_text(self.rotor),
+            "mirror": int(self.mirror),
+            "k": self.k,
+            "periods": self.periods,
+            "tau_p": self.period,
+            "Xp": self.displacement_per_period,
+            "Vp": self.mean_velocity,
+            "regime": "none" if self.regime is None else self.regime.value,
+            "status": int(self.status),
+            "status_name": str(self.status),
+            "success": int(self.success),
+            "merit_valid": int(self.merit_valid),
+            "message": self.message,
+            "min_normal_reaction": self.min_normal_reaction,
+            **netcdf_attributes(),
+        }
+        return attrs
+
+    def to_xarray(self):
+        """The time histories as an ``xarray.Dataset`` over ``tau``, with units and provenance.
+
+        Variables ``X, V, alpha, w, u, FX, N`` (long names and units in their attributes,
+        dimensionless scales of Eq. 6); the run's parameters, figures of merit, status and
+        the toolkit's version and commit are attributes. Empty ``tau`` when the run
+        recorded nothing (``record=False``, lift-off, failure).
+        """
+        values = {name: getattr(self, name) for name in HISTORY_NAMES}
+        if self.tau.size and any(values[n].size != self.tau.size for n in HISTORY_NAMES):
+            values = self._evaluate(self.tau)
+        return _history_dataset(self.tau, values, self.attributes())
+
+    def sample(self, tau):
+        """The solution at the times ``tau`` (1-D, inside ``[0, periods tau_p]``), a Dataset.
+
+        Exact solver: each phase of motion evaluated at ``tau`` (closed form or its dense
+        output), so the values are the solver's own. Smoothed solver: cubic Hermite
+        interpolation of the recorded ``X, V`` with their derivatives ``V`` and the
+        model's acceleration. ``alpha, w, u, FX, N`` are evaluated exactly (rotor profile,
+        Eqs. 9a-9b) in both cases.
+        """
+        times = np.atleast_1d(np.asarray(tau, dtype=float))
+        if times.ndim != 1:
+            raise ParameterError("tau must be a number or a 1-D sequence of times")
+        if not self.tau.size and not self.arcs:
+            raise ParameterError(
+                "this result has no solution to sample (record=False, lift-off or failure): "
+                f"{self.message}"
+            )
+        end = self.periods * self.period
+        if not np.all(np.isfinite(times)) or times.min() < 0.0 or times.max() > end * (1 + 1e-9):
+            raise ParameterError(f"tau must lie in [0, {end:.6g}] (periods * tau_p)")
+        return _history_dataset(times, self._evaluate(times), self.attributes())
+
+    def _evaluate(self, times: np.ndarray) -> dict[str, np.ndarray]:
+        rotor = self.rotor or ConstantSpeed(self.parameters.omega, self.parameters.alpha0)
+        drive = Drive(self.parameters, rotor, mirror=self.mirror)
+        if self.arcs:
+            x, v = _evaluate_arcs(self.arcs, times)
+        else:
+            x, v = _hermite(drive, self.tau, self.X, self.V, times)
+        return {"X": x, "V": v, **_rotor_and_forces(drive, times)}
+
+    def plot(self, variables=("X", "V"), *, ax=None, path=None, label=None):
+        """Time histories of ``variables`` (any of ``X V alpha w u FX N``) against tau.
+
+        ``ax``: an Axes or one per variable to draw into (default: a new Figure). Returns
+        the Figure; writes it to ``path`` (.pdf, .svg, .png) only when ``path`` is given.
+        """
+        variables = (variables,) if isinstance(variables, str) else tuple(variables)
+        unknown = [v for v in variables if v not in HISTORY_NAMES]
+        if unknown:
+            raise ParameterError(
+                f"variables must be among {', '.join(HISTORY_NAMES)}, got {unknown[0]!r}"
+            )
+        fig, axes = figure_and_axes(ax, len(variables))
+        label = label or f"{self.solver}, {self.parameters.friction.value}"
+        for axis, name in zip(axes, variables, strict=True):
+            axis.plot(self.tau, getattr(self, name), label=label)
+            axis.set_ylabel(name)
+            axis.grid(alpha=0.3)
+        axes[-1].set_xlabel("tau")
+        axes[0].set_title(
+            f"regime {self.regime.value if self.regime else 'none'}, Xp = "
+            f"{number(self.displacement_per_period, 4)}",
+            fontsize=9,
+        )
+        return finish_figure(fig, path)
 
 
 def simulate(
@@ -223,6 +415,7 @@ def simulate(
         "min_normal_reaction": min_n,
         "min_normal_reaction_tau": min_n_tau,
         "rotor": rotor,
+        "mirror": bool(mirror),
     }
     nan = math.nan
     lifts_off = min_n < -liftoff_tolerance
@@ -292,8 +485,11 @@ def simulate(
                     "steady_periods": evaluations,
                 }
                 steady = abs(xp - xp_star) <= steady_tolerance
+    tau, x, v = _strictly_increasing(tau, x, v)
+    histories = _rotor_and_forces(drive, tau) if tau.size else {}
     return SimulationResult(
         **common,
+        **histories,
         displacement_per_period=xp,
         mean_velocity=xp / period,
         regime=regime,
@@ -312,6 +508,80 @@ def simulate(
         arcs=tuple(arcs),
         **extra,
     )
+
+
+def _strictly_increasing(tau, x, v):
+    """Drop repeated times (the exact solver samples both ends of every phase)."""
+    tau = np.asarray(tau, dtype=float)
+    if tau.size < 2:
+        return tau, np.asarray(x, dtype=float), np.asarray(v, dtype=float)
+    keep = np.ones(tau.size, dtype=bool)
+    keep[1:] = np.diff(tau) > 0.0
+    # A zero-length step can hide a later step backwards; no solver produces one.
+    return tau[keep], np.asarray(x, dtype=float)[keep], np.asarray(v, dtype=float)[keep]
+
+
+def _rotor_and_forces(drive: Drive, tau: np.ndarray) -> dict[str, np.ndarray]:
+    """``alpha, w, u`` of the rotor profile and ``FX, N`` (Eqs. 9a-9b) at ``tau``."""
+    tau = np.asarray(tau, dtype=float)
+    alpha, w, u = (np.broadcast_to(q, tau.shape).astype(float) for q in drive.kinematics(tau))
+    fx, normal = drive.forces(tau)
+    return {
+        "alpha": alpha,
+        "w": w,
+        "u": u,
+        "FX": np.broadcast_to(fx, tau.shape).astype(float),
+        "N": np.broadcast_to(normal, tau.shape).astype(float),
+    }
+
+
+def _evaluate_arcs(arcs, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``X, V`` at ``times`` from the exact solver's phases of motion."""
+    kept = [arc for arc in arcs if arc.duration > 0.0]
+    starts = np.array([arc.start for arc in kept])
+    index = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(kept) - 1)
+    x = np.empty(times.size)
+    v = np.empty(times.size)
+    for i in np.unique(index):
+        where = index == i
+        xi, vi = kept[i].evaluate(times[where])
+        x[where] = np.broadcast_to(xi, times[where].shape)
+        v[where] = np.broadcast_to(vi, times[where].shape)
+    return x, v
+
+
+def _hermite(drive: Drive, tau, x, v, times) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite interpolation of ``X`` (slope ``V``) and ``V`` (slope ``X''``)."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    acceleration = np.broadcast_to(drive.smoothed_acceleration(tau, v), np.shape(tau))
+    return (
+        CubicHermiteSpline(tau, x, v)(times),
+        CubicHermiteSpline(tau, v, acceleration)(times),
+    )
+
+
+def _history_dataset(tau: np.ndarray, values: dict[str, np.ndarray], attrs: dict[str, Any]):
+    import xarray as xr
+
+    data_vars = {
+        name: ("tau", np.asarray(values[name], dtype=float), dict(TIME_SERIES_ATTRS[name]))
+        for name in HISTORY_NAMES
+    }
+    coords = {"tau": ("tau", np.asarray(tau, dtype=float), dict(TIME_SERIES_ATTRS["tau"]))}
+    return xr.Dataset(data_vars, coords=coords, attrs=attrs)
+
+
+def _constant(rotor: RotorProfile) -> bool:
+    return isinstance(rotor, ConstantSpeed)
+
+
+def _rotor_text(rotor: RotorProfile | None) -> str:
+    if rotor is None:
+        return "none"
+    if isinstance(rotor, ConstantSpeed):
+        return f"constant speed omega={rotor.omega:.17g} alpha0={rotor.alpha0:.17g}"
+    return f"{type(rotor).__name__} period={rotor.period:.17g}"
 
 
 def _integrate(

@@ -175,50 +175,13 @@ def write_netcdf(result, path: str | Path) -> Path:
 
     Written atomically (``capsule.outputs.atomic_output``). A result that is not
     ``converged`` is saved as its last iterate, labelled in the ``status`` and
-    ``content`` attributes, with no ``Xp`` attribute.
+    ``content`` attributes, with no ``Xp`` attribute. The Dataset is
+    ``OcpResult.to_xarray()``.
     """
-    import numpy as np
-    import xarray as xr
-
     from capsule.outputs import atomic_output
-    from ocp.result import provenance_attributes
 
     path = Path(path)
-    data = {
-        name: ("tau", np.asarray(getattr(result, name), float))
-        for name in ("alpha", "w", "u", "X", "V", "FX", "N")
-    }
-    data["u_interval"] = ("interval", np.asarray(result.u_intervals, float))
-    data["knot"] = ("knot", np.asarray(result.knots, float))
-    ds = xr.Dataset(data, coords={"tau": np.asarray(result.tau, float)})
-    attrs = {
-        "T": float(result.T),
-        "status": result.status.value,
-        "content": "optimum" if result.converged else "last iterate (not a result)",
-        "message": result.message,
-        "Xp_constant_speed": float(result.Xp_constant_speed),  # NaN at lift-off
-        "constant_speed_regime": result.constant_speed_regime,
-        "modes": ",".join(m.value for m in result.modes),
-        "formulation": result.formulation,
-        "degree": int(result.degree),
-        "intervals": int(result.intervals),
-        "description": "optimal rotor-speed profile over one period (capsule ocp)",
-    }
-    if result.converged:
-        attrs["Xp"] = float(result.Xp)
-    if result.verification is not None:
-        attrs["Xp_verified"] = float(result.verification.Xp_from_ocp_state)
-        attrs["verification_passed"] = int(result.verification.passed)
-        attrs["verification_message"] = result.verification.message
-    for key, value in result.problem.as_dict().items():
-        attrs[f"problem_{key}"] = (
-            "none" if value is None else (int(value) if isinstance(value, bool) else value)
-        )
-    attrs.update(provenance_attributes())
-    ds.attrs.update(attrs)
-    ds["u"].attrs["meaning"] = (
-        "control of the interval each point closes (first point: first interval)"
-    )
+    ds = result.to_xarray()
     with atomic_output(path) as temporary:
         ds.to_netcdf(temporary, engine="h5netcdf")
     return path

@@ -30,17 +30,23 @@ def constant_speed_profiles(result: OcpResult) -> dict[str, np.ndarray]:
     }
 
 
-def plot_result(result: OcpResult, path: str | Path, constant: dict | None = None) -> Path:
-    """Six panels (w, u, FX, N, V, X against tau) of the optimum and the constant speed."""
-    import matplotlib
+def result_figure(result: OcpResult, constant: bool | dict | None = True, axes=None):
+    """Six panels (w, u, FX, N, V, X against tau) of the optimum and the constant speed.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    ``constant``: True (or None) computes the constant-speed reference, a dict gives it
+    (``constant_speed_profiles``), False draws none. ``axes``: six Axes to draw into
+    (default: a new ``matplotlib.figure.Figure``, no pyplot). Returns the Figure.
+    """
+    from matplotlib.figure import Figure
 
-    path = Path(path)
-    if constant is None:
+    if constant is True or constant is None:
         constant = constant_speed_profiles(result)
-    fig, axes = plt.subplots(3, 2, figsize=(10, 8), sharex=True)
+    if axes is None:
+        fig = Figure(figsize=(10, 8))
+        grid = fig.subplots(3, 2, sharex=True)
+    else:
+        grid = np.asarray(list(axes), dtype=object).reshape(3, 2)
+        fig = grid[0, 0].figure
     panels = [
         ("w", "rotor speed w = alpha'"),
         ("u", "angular acceleration u = alpha''"),
@@ -49,7 +55,7 @@ def plot_result(result: OcpResult, path: str | Path, constant: dict | None = Non
         ("V", "velocity V"),
         ("X", "displacement X"),
     ]
-    for ax, (name, label) in zip(axes.ravel(), panels, strict=True):
+    for ax, (name, label) in zip(grid.ravel(), panels, strict=True):
         values = getattr(result, name)
         if name == "u":
             ax.step(
@@ -60,14 +66,15 @@ def plot_result(result: OcpResult, path: str | Path, constant: dict | None = Non
             )
         else:
             ax.plot(result.tau, values, label="optimal")
-        ax.plot(constant["tau"], constant[name], "--", label="constant speed")
+        if constant:
+            ax.plot(constant["tau"], constant[name], "--", label="constant speed")
         ax.set_ylabel(label, fontsize=8)
         ax.grid(alpha=0.3)
-    axes[1, 1].axhline(result.problem.normal_reaction_margin, color="k", lw=0.8)
-    _mark_phases(axes, result)
-    for ax in axes[-1]:
+    grid[1, 1].axhline(result.problem.normal_reaction_margin, color="k", lw=0.8)
+    _mark_phases(grid, result)
+    for ax in grid[-1]:
         ax.set_xlabel("tau")
-    axes[0, 0].legend(fontsize=8)
+    grid[0, 0].legend(fontsize=8)
     p = result.problem
     value = (
         f"Xp={result.Xp:.4f}"
@@ -80,12 +87,22 @@ def plot_result(result: OcpResult, path: str | Path, constant: dict | None = Non
         f"(constant speed {result.Xp_constant_speed:.4f}), {result.status.value}",
         fontsize=9,
     )
-    fig.tight_layout()
+    if axes is None:
+        fig.tight_layout()
+    return fig
+
+
+def plot_result(result: OcpResult, path: str | Path, constant: dict | None = None) -> Path:
+    """``result_figure`` written to ``path`` as PNG (120 dpi); returns the path.
+
+    Kept for scripts written before ``OcpResult.plot(path=...)``, which returns the Figure.
+    """
     from capsule.outputs import atomic_output
 
+    path = Path(path)
+    fig = result_figure(result, constant=True if constant is None else constant)
     with atomic_output(path) as temporary:
         fig.savefig(temporary, dpi=120, format="png")
-    plt.close(fig)
     return path
 
 

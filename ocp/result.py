@@ -14,6 +14,13 @@
 
 The figures of merit (``Xp``, ``Vp``, gains) in ``summary()`` are null unless the
 status is ``converged``; the last iterate of a failed solve is under ``last_iterate``.
+
+The status follows the toolkit's convention (``capsule.results``): ``status`` is an
+integer (0 converged, 1 not converged, 2 infeasible, 3 verification failed, 4 time
+limit, 5 interrupted) that prints as its name; ``success`` is ``status == 0``;
+``merit_valid`` says whether ``Xp`` and ``Vp`` may be quoted (only when converged and
+verified). ``rotor`` and ``parameters`` hand the optimal rotor program back to
+``capsule.simulate``; ``to_xarray()``, ``sample(tau)`` and ``plot()`` serve notebooks.
 """
 
 from __future__ import annotations
@@ -21,23 +28,40 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
+from capsule.parameters import ParameterError
+from capsule.results import (
+    CodedStatus,
+    NotebookDisplay,
+    figure_and_axes,
+    finish_figure,
+    number,
+)
 from ocp.problem import Mode, RotorProblem
 
 
-class Status(StrEnum):
-    """How a solve ended. Figures of merit are valid only for ``CONVERGED`` (verified)."""
+class Status(CodedStatus):
+    """How a solve ended. Figures of merit are valid only for ``CONVERGED`` (verified).
 
-    CONVERGED = "converged"
-    NOT_CONVERGED = "not_converged"
-    INFEASIBLE = "infeasible"
-    VERIFICATION_FAILED = "verification_failed"
-    TIME_LIMIT = "time_limit"
-    INTERRUPTED = "interrupted"
+    An integer code (scipy's ``status``: 0 is success) that prints as its name;
+    ``status.value`` is the name (``"converged"``), as in the JSON summary.
+
+    >>> Status.CONVERGED == 0, str(Status.INFEASIBLE), Status("time_limit") == 4
+    (True, 'infeasible', True)
+    """
+
+    CONVERGED = (0, "converged")
+    NOT_CONVERGED = (1, "not_converged")
+    INFEASIBLE = (2, "infeasible")
+    VERIFICATION_FAILED = (3, "verification_failed")
+    TIME_LIMIT = (4, "time_limit")
+    INTERRUPTED = (5, "interrupted")
+
+
+PROFILE_NAMES = ("X", "V", "alpha", "w", "u", "FX", "N")
 
 
 @dataclass(frozen=True)
@@ -151,15 +175,21 @@ class StageStats:
         return dict(self.__dict__)
 
 
-@dataclass
-class OcpResult:
+@dataclass(repr=False)
+class OcpResult(NotebookDisplay):
     """Optimal rotor-speed profile over one period, with its verification.
 
     Profiles are on the solution grid ``tau`` = ``[0]`` + every Radau point (the last is
     ``T``), so both ends of the period are included. ``u`` there is the control of the
     interval the point closes (the first point takes the first interval's). ``knots`` and
     ``u_intervals`` define the piecewise-constant control exactly.
+
+    Status: ``success``, ``status`` (``Status``, an integer), ``message``,
+    ``merit_valid``. The rotor program goes back into the simulator as
+    ``capsule.simulate(result.parameters, rotor=result.rotor)``.
     """
+
+    _display_name = "OcpResult"
 
     problem: RotorProblem
     status: Status
@@ -214,9 +244,236 @@ class OcpResult:
     def verified(self) -> bool:
         return self.verification is not None and self.verification.passed
 
+    def __post_init__(self) -> None:
+        self.status = Status(self.status)
+
     @property
     def converged(self) -> bool:
         return self.status is Status.CONVERGED
+
+    @property
+    def success(self) -> bool:
+        """The solve converged and was verified (``status == 0``)."""
+        return self.status is Status.CONVERGED
+
+    @property
+    def merit_valid(self) -> bool:
+        """True when ``Xp``, ``Vp`` and the gains may be quoted: converged and verified."""
+        return self.converged and (self.verification is None or self.verification.passed)
+
+    # -- back into the simulator ----------------------------------------------------
+    @property
+    def rotor(self):
+        """The optimal rotor program as ``capsule.rotor.PiecewiseAcceleration``.
+
+        Knots from ``tau = 0``, one acceleration per collocation interval (vanished
+        intervals dropped), ``alpha(0)`` and ``w(0)`` of the optimum; periodic with
+        period ``T``.
+        """
+        from capsule.rotor import PiecewiseAcceleration
+        from ocp.verify import clean_knots
+
+        if not self.tau.size:
+            raise ParameterError(f"this result has no rotor program: {self.message}")
+        knots, u = clean_knots(self.knots, self.u_intervals)
+        return PiecewiseAcceleration(
+            tuple(knots - knots[0]),
+            tuple(u),
+            alpha0=float(self.alpha[0]),
+            w0=float(self.w[0]),
+            speed_tolerance=1e-6,
+        )
+
+    @property
+    def parameters(self):
+        """``capsule.Parameters`` of the problem, starting on the optimum's orbit.
+
+        ``x0, v0`` are ``X(0), V(0)`` of the optimum and ``alpha0`` its ``alpha(0)``, so
+        ``simulate(result.parameters, rotor=result.rotor, k=0)`` re-simulates its period.
+        """
+        from ocp.verify import parameters_for
+
+        if not self.tau.size:
+            raise ParameterError(f"this result has no solution: {self.message}")
+        return parameters_for(
+            self.problem,
+            float(self.alpha[0]),
+            float(self.w[0]),
+            float(self.X[0]),
+            float(self.V[0]),
+        )
+
+    # -- notebooks ---------------------------------------------------------------------
+    def _summary_items(self) -> list[tuple[str, str]]:
+        p = self.problem
+        items = [
+            ("status", str(self.status)),
+            ("Xp", number(self.Xp) if self.merit_valid else f"{number(self.Xp)} (not valid)"),
+            ("Vp", number(self.Vp) if self.merit_valid else "nan"),
+            ("T", number(self.T)),
+            ("merit_valid", str(self.merit_valid)),
+            ("modes", _sequence_text(self.modes)),
+            ("Xp_constant_speed", number(self.Xp_constant_speed)),
+            ("gain", number(self.gain_over_constant_speed, 4)),
+            ("verified", str(self.verified)),
+            ("mu", number(p.mu)),
+            ("beta", number(p.beta)),
+            ("mean_speed", number(p.mean_speed)),
+            ("w_max", number(p.w_max)),
+            ("u_max", number(p.u_max)),
+            ("friction", p.friction.value),
+            ("intervals", str(self.intervals)),
+            ("candidates", str(len(self.candidates))),
+        ]
+        if not self.converged:
+            items.append(("message", self.message))
+        return items
+
+    def attributes(self) -> dict[str, Any]:
+        """Status, figures of merit, problem and provenance as NetCDF attributes."""
+        attrs: dict[str, Any] = {
+            "title": "capsule optimal rotor-speed profile over one period",
+            "description": "optimal rotor-speed profile over one period (capsule ocp)",
+            "T": float(self.T),
+            "status": self.status.value,
+            "status_code": int(self.status),
+            "success": int(self.success),
+            "merit_valid": int(self.merit_valid),
+            "content": "optimum" if self.converged else "last iterate (not a result)",
+            "message": self.message,
+            "Xp_constant_speed": float(self.Xp_constant_speed),  # NaN at lift-off
+            "constant_speed_regime": self.constant_speed_regime,
+            "modes": ",".join(m.value for m in self.modes),
+            "durations": np.asarray(self.durations, float),
+            "formulation": self.formulation,
+            "degree": int(self.degree),
+            "intervals": int(self.intervals),
+        }
+        if self.converged:
+            attrs["Xp"] = float(self.Xp)
+            attrs["Vp"] = float(self.Vp)
+        if self.verification is not None:
+            attrs["Xp_verified"] = float(self.verification.Xp_from_ocp_state)
+            attrs["verification_passed"] = int(self.verification.passed)
+            attrs["verification_message"] = self.verification.message
+        for key, value in self.problem.as_dict().items():
+            attrs[f"problem_{key}"] = (
+                "none" if value is None else (int(value) if isinstance(value, bool) else value)
+            )
+        attrs.update(provenance_attributes())
+        return attrs
+
+    def to_xarray(self):
+        """The profiles as an ``xarray.Dataset`` over ``tau`` (the solution grid).
+
+        Variables ``X, V, alpha, w, u, FX, N`` with units (dimensionless scales of Eq. 6),
+        the exact control ``u_interval`` over ``interval`` and its ``knot`` times;
+        status, figures of merit (only when converged), problem and provenance are
+        attributes.
+        """
+        import xarray as xr
+
+        from capsule.simulation import TIME_SERIES_ATTRS
+
+        data = {
+            name: ("tau", np.asarray(getattr(self, name), float), dict(TIME_SERIES_ATTRS[name]))
+            for name in PROFILE_NAMES
+        }
+        data["u"][2]["meaning"] = (
+            "control of the interval each point closes (first point: first interval)"
+        )
+        data["u_interval"] = (
+            "interval",
+            np.asarray(self.u_intervals, float),
+            {
+                "long_name": "piecewise-constant angular acceleration per interval",
+                "units": "omega0^2",
+            },
+        )
+        data["knot"] = (
+            "knot",
+            np.asarray(self.knots, float),
+            {"long_name": "interval ends of the control", "units": "1 / omega0"},
+        )
+        coords = {"tau": ("tau", np.asarray(self.tau, float), dict(TIME_SERIES_ATTRS["tau"]))}
+        return xr.Dataset(data, coords=coords, attrs=self.attributes())
+
+    def sample(self, tau):
+        """The optimum at the times ``tau`` (1-D, in ``[0, T]``), as a Dataset.
+
+        ``alpha, w, u`` exactly (the piecewise-constant control), ``FX, N`` from them
+        (Eqs. 9a-9b); ``X, V`` by cubic Hermite interpolation of the collocation states
+        within each collocation interval, with slopes ``V`` and the phase's acceleration
+        (stick: 0; slip: the friction law of the phase).
+        """
+        from capsule.simulation import _history_dataset, _rotor_and_forces
+        from capsule.solvers.drive import Drive
+
+        times = np.atleast_1d(np.asarray(tau, dtype=float))
+        if times.ndim != 1:
+            raise ParameterError("tau must be a number or a 1-D sequence of times")
+        if not self.tau.size:
+            raise ParameterError(f"this result has no solution to sample: {self.message}")
+        # The grid's last point is T to the NLP's tolerance, which may lie just past T.
+        end = max(float(self.T), float(self.tau[-1])) * (1 + 1e-9)
+        if not np.all(np.isfinite(times)) or times.min() < 0.0 or times.max() > end:
+            raise ParameterError(f"tau must lie in [0, {self.T:.6g}] (the period T)")
+        drive = Drive(self.parameters, self.rotor)
+        grid = np.asarray(self.tau, float)
+        keep = np.concatenate(([True], np.diff(grid) > 0.0))
+        grid, x, v = grid[keep], np.asarray(self.X, float)[keep], np.asarray(self.V, float)[keep]
+        slips = self._interval_slips(grid)
+        j = np.clip(np.searchsorted(grid, times, side="right") - 1, 0, grid.size - 2)
+        left, right = grid[j], grid[j + 1]
+        h = right - left
+        # The control jumps at knots: take each end's slope from inside the interval.
+        inset = 1e-10 * h
+        acc_left = self._acceleration(drive, left + inset, v[j], slips[j])
+        acc_right = self._acceleration(drive, right - inset, v[j + 1], slips[j])
+        s = (times - left) / h
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        values = {
+            "X": h00 * x[j] + h10 * h * v[j] + h01 * x[j + 1] + h11 * h * v[j + 1],
+            "V": h00 * v[j] + h10 * h * acc_left + h01 * v[j + 1] + h11 * h * acc_right,
+            **_rotor_and_forces(drive, times),
+        }
+        return _history_dataset(times, values, self.attributes())
+
+    def _interval_slips(self, grid: np.ndarray) -> np.ndarray:
+        """Slip direction (1, 0, -1) of the phase holding each grid interval."""
+        ends = np.cumsum(np.asarray(self.durations, float))
+        slip_of = {Mode.FORWARD: 1, Mode.STICK: 0, Mode.BACKWARD: -1}
+        codes = np.array([slip_of[m] for m in self.modes] or [0])
+        middles = 0.5 * (grid[1:] + grid[:-1])
+        phase = np.clip(np.searchsorted(ends, middles, side="right"), 0, codes.size - 1)
+        return codes[phase]
+
+    def _acceleration(self, drive, tau, velocity, slips) -> np.ndarray:
+        if self.formulation == "smoothed":
+            return np.asarray(drive.smoothed_acceleration(tau, velocity), float)
+        out = np.zeros(np.shape(tau))
+        for slip in (1, -1):
+            where = slips == slip
+            if np.any(where):
+                out[where] = drive.slip_acceleration(tau[where], velocity[where], slip)
+        return out
+
+    def plot(self, *, ax=None, path=None, constant: bool | dict = True):
+        """Six panels (w, u, FX, N, V, X against tau), the constant speed dashed.
+
+        ``ax``: six Axes to draw into (default: a new Figure); ``constant``: False for
+        no constant-speed reference, or its profiles (``ocp.plots.constant_speed_profiles``).
+        Returns the Figure; writes it to ``path`` (.pdf, .svg, .png) only when given.
+        """
+        from ocp.plots import result_figure
+
+        if ax is None:
+            fig = result_figure(self, constant=constant)
+        else:
+            _, axes = figure_and_axes(ax, 6)
+            fig = result_figure(self, constant=constant, axes=axes)
+        return finish_figure(fig, path)
 
     @property
     def Vp(self) -> float:
@@ -277,6 +534,9 @@ class OcpResult:
 
         return {
             "status": self.status.value,
+            "status_code": int(self.status),
+            "success": self.success,
+            "merit_valid": self.merit_valid,
             "message": self.message,
             "Xp": merit(self.Xp),
             "Vp": merit(self.Vp),
@@ -322,6 +582,12 @@ class OcpResult:
             "stages": [s.as_dict() for s in self.stages],
             "problem": self.problem.as_dict(),
         }
+
+
+def _sequence_text(modes) -> str:
+    """Modes as the cyclic sequence letters (``+0-0``); ``none`` when empty."""
+    letters = {Mode.FORWARD: "+", Mode.STICK: "0", Mode.BACKWARD: "-"}
+    return "".join(letters[Mode(m)] for m in modes) or "none"
 
 
 def provenance_attributes() -> dict[str, str]:
