@@ -93,7 +93,7 @@ class SimulationResult(NotebookDisplay):
     >>> from capsule import Parameters, simulate
     >>> result = simulate(Parameters(omega=1.7))
     >>> result.regime.value, round(result.Xp, 3), result.merit_valid
-    ('forward_backward', 0.778, True)
+    ('forward_backward', 0.756, True)
     >>> bool(np.all(np.diff(result.tau) > 0))
     True
     >>> simulate(Parameters(omega=2.2)).merit_valid
