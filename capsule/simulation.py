@@ -369,7 +369,8 @@ def simulate(
         rotor: rotor-angle profile; ``None`` is ``ConstantSpeed(params.omega, params.alpha0)``.
         periods: periods integrated, ``>= k + 1`` (default ``k + 1``).
         steady_state: also find the periodic steady state (fixed point of the period map).
-        record: keep time histories ``tau, X, V`` (``samples_per_period`` per period).
+        record: keep time histories ``tau, X, V, alpha, w, u, FX, N`` (``samples_per_period``
+            per period plus the ends of the phases of motion, strictly increasing).
         liftoff_tolerance: ``min N < -liftoff_tolerance`` is lift-off; touching zero
             (as at ``Omega = Omegamax``) is not.
         steady_tolerance: ``|Xp - Xp(previous or steady)|`` below which the measured period
