@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import doctest
 import importlib
+import os
 import re
 import runpy
 import tomllib
@@ -66,7 +67,12 @@ def test_one_docs_command_in_readme_and_ci() -> None:
 def test_docs_extra_installs_what_the_configuration_loads() -> None:
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     docs = " ".join(extras["project"]["optional-dependencies"]["docs"])
-    conf = runpy.run_path(str(ROOT / "docs" / "conf.py"))
+    saved = dict(os.environ)  # the configuration sets the tutorial kernel's environment
+    try:
+        conf = runpy.run_path(str(ROOT / "docs" / "conf.py"))
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
     needed = {"sphinx", "ipykernel", conf["html_theme"]}
     needed |= {ext.split(".")[0].replace("_", "-") for ext in conf["extensions"]}
     for package in needed:
