@@ -9,6 +9,7 @@ failed) and the status convention of every result: ``status`` (0 success, 1 lift
 -1 failed, as ``capsule.results.SimulationStatus``), ``success`` and ``merit_valid``.
 The parameters held fixed are scalar coordinates; provenance is in the attributes.
 
+``with_status(ds)`` adds the same status variables to any sweep Dataset (maps too).
 ``plot_sweep_line(ds)`` draws one variable against the swept parameter over shaded
 regime bands (rest, forward, forward-backward, backward, lift-off, failed).
 """
@@ -120,14 +121,22 @@ def sweep_line(
     for fixed in ("delta", "alpha0"):
         if fixed != name:
             ds = ds.assign_coords({fixed: getattr(params, fixed)})
-    return _with_status(ds, name)
+    return with_status(ds, name)
 
 
-def _with_status(ds, name: str):
-    """Add ``regime_name``, ``status``, ``success`` and ``merit_valid`` to a line."""
+def with_status(ds, name: str | None = None):
+    """A sweep Dataset with ``regime_name``, ``status``, ``success`` and ``merit_valid``.
+
+    Works on any sweep Dataset (``sweep_dataset``, ``open_sweep``: one or more
+    dimensions); ``status`` follows ``capsule.results.SimulationStatus`` (0 success,
+    1 lift-off, -1 failed). ``name``: the swept parameter of a line, recorded in the
+    ``swept`` attribute for ``plot_sweep_line``.
+    """
+    dims = ds["regime"].dims
     codes = ds["regime"].values.astype(int)
     names_by_code = {code: regime.value for regime, code in REGIME_CODES.items()}
-    regime_name = np.array([names_by_code.get(c, FAILED_NAME) for c in codes], dtype=object)
+    lookup = np.vectorize(lambda c: names_by_code.get(int(c), FAILED_NAME), otypes=[object])
+    regime_name = lookup(codes) if codes.size else np.empty(codes.shape, dtype=object)
     failed = ds["failed"].values.astype(bool) | (codes < 0)
     lift = codes == REGIME_CODES[Regime.LIFT_OFF]
     status = np.where(
@@ -135,9 +144,9 @@ def _with_status(ds, name: str):
     ).astype(np.int8)
     valid = (status == 0) & np.isfinite(ds["Xp"].values)
     ds = ds.assign(
-        regime_name=(name, regime_name.astype(str), {"long_name": "motion regime (name)"}),
+        regime_name=(dims, regime_name.astype(str), {"long_name": "motion regime (name)"}),
         status=(
-            name,
+            dims,
             status,
             {
                 "long_name": "status of the point (as capsule.results.SimulationStatus)",
@@ -146,15 +155,16 @@ def _with_status(ds, name: str):
                 "units": "1",
             },
         ),
-        success=(name, status >= 0, {"long_name": "the point was computed (status >= 0)"}),
+        success=(dims, status >= 0, {"long_name": "the point was computed (status >= 0)"}),
         merit_valid=(
-            name,
+            dims,
             valid,
             {"long_name": "Xp and Vp are numbers of the model inside its validity"},
         ),
     )
-    ds.attrs["title"] = f"{ds.attrs.get('title', 'capsule parameter map')} (line over {name})"
-    ds.attrs["swept"] = name
+    if name is not None:
+        ds.attrs["title"] = f"{ds.attrs.get('title', 'capsule parameter map')} (line over {name})"
+        ds.attrs["swept"] = name
     return ds
 
 

@@ -16,7 +16,7 @@ import html
 import math
 import os
 from enum import Enum, StrEnum
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -88,6 +88,33 @@ class SimulationStatus(CodedStatus):
     SUCCESS = (0, "success")
     LIFT_OFF = (1, "lift_off")
     FAILED = (-1, "failed")
+
+
+@runtime_checkable
+class Result(Protocol):
+    """What every result of the toolkit offers (simulation, optimal control, ...).
+
+    ``success``: the computation finished as intended; ``status``: an integer code
+    (a ``CodedStatus``, 0 is success); ``message``: what happened; ``merit_valid``:
+    whether the figures of merit may be quoted. For notebooks: ``to_xarray()`` (units,
+    provenance), ``sample(tau)``, ``plot(..., ax=None, path=None)`` returning the Figure,
+    and ``NotebookDisplay``'s short ``repr`` and HTML table.
+    """
+
+    status: int
+    message: str
+
+    @property
+    def success(self) -> bool: ...
+
+    @property
+    def merit_valid(self) -> bool: ...
+
+    def to_xarray(self) -> Any: ...
+
+    def sample(self, tau: Any) -> Any: ...
+
+    def plot(self, *args: Any, **kwargs: Any) -> Any: ...
 
 
 MERIT_VALID_DOC = (

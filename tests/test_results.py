@@ -13,7 +13,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from capsule import ParameterError, Parameters, simulate
-from capsule.results import CodedStatus, Regime, SimulationStatus
+from capsule.results import CodedStatus, Regime, Result, SimulationStatus
 from capsule.solvers.exact import ExactOptions
 from derivation.model import numpy_functions
 
@@ -131,6 +131,7 @@ def test_lift_off_is_a_finding_with_invalid_measures():
 
 
 def test_status_is_an_integer_with_a_name(exact):
+    assert isinstance(exact, Result)
     assert isinstance(exact.status, int) and isinstance(exact.status, CodedStatus)
     assert exact.status == 0 and exact.success and exact.merit_valid
     assert SimulationStatus(-1) is SimulationStatus("failed") is SimulationStatus.FAILED

@@ -23,6 +23,9 @@ def optimum():
 
 
 def test_status_convention(optimum):
+    from capsule.results import Result
+
+    assert isinstance(optimum, Result)
     assert optimum.status == 0 and isinstance(optimum.status, int)
     assert optimum.success and optimum.merit_valid and optimum.converged
     assert str(optimum.status) == optimum.status.value == "converged"

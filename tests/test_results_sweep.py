@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from capsule import ParameterError, Parameters, characteristic_limits, plot_sweep_line, simulate
 from capsule import sweep_line as line
-from capsule.line_sweep import regime_bands
+from capsule.line_sweep import regime_bands, with_status
 
 BASIC = Parameters(mu=0.4, beta=0.3)
 
@@ -87,3 +87,20 @@ def test_plot_shades_every_band_and_saves_only_when_asked(omega_line, tmp_path, 
         plot_sweep_line(omega_line, "speed")
     plot_sweep_line(omega_line, path=tmp_path / "line.pdf")
     assert (tmp_path / "line.pdf").stat().st_size > 1000
+
+
+def test_status_variables_on_a_map():
+    from capsule import grid_from_strings, sweep_dataset
+
+    cube = with_status(
+        sweep_dataset(grid_from_strings(mu="0.4", beta="0.1:0.5:0.2", omega="1:2.2:0.6"))
+    )
+    assert cube.status.dims == cube.regime.dims == ("mu", "beta", "omega")
+    lift = cube.regime_name.values == "lift_off"
+    assert lift.any() and (~lift).any()
+    assert np.array_equal(cube.status.values == 1, lift)
+    # Omegamax(beta) from Eq. 12 decides lift-off at every point of the map.
+    for beta in cube.beta.values:
+        omega_max = characteristic_limits(0.4, float(beta))["omega_max"]
+        row = cube.sel(mu=0.4, beta=beta)
+        assert np.array_equal(row.regime_name.values == "lift_off", row.omega.values > omega_max)
