@@ -274,7 +274,7 @@ def fig_6(
         ax.set_xlabel("V")
         ax.axhline(0, color="k", lw=0.4)
         ax.axvline(0, color="k", lw=0.4)
-        ax.legend(fontsize=7)
+        ax.legend(loc="best", fontsize=7)
     axes[0].set_ylabel("T / (μ N)")
     return _with_caption(
         fig,
@@ -308,7 +308,7 @@ def time_history_figure(
         if velocity:
             axes[1].plot(result.tau, result.V, **kw)
     axes[0].set_ylabel("X")
-    axes[0].legend(fontsize=8)
+    axes[0].legend(loc="best", fontsize=8)
     if velocity:
         axes[1].set_ylabel("V")
         axes[1].axhline(0, color="k", lw=0.4)
@@ -471,7 +471,7 @@ def fig_12(
     for ax, title in zip(axes, ["(a)", "(b)"], strict=True):
         ax.set_ylabel("X")
         ax.set_title(title, fontsize=9, loc="left")
-        ax.legend(fontsize=7)
+        ax.legend(loc="best", fontsize=7)
     axes[-1].set_xlabel("τ")
     return _with_caption(
         fig,

@@ -457,7 +457,7 @@ def fig_13(
         ax.set_xlabel(r"$\Omega$")
         ax.set_ylabel(VARIABLE_LABELS[variable])
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(loc="best", fontsize=8)
     fig.caption = (  # type: ignore[attr-defined]
         f"Fig. 13 recomputed: (a) Xp and (b) Vp against Omega for delta in "
         f"{', '.join(f'{d:g}' for d in deltas)} (delta = 0: Coulomb), mu = {mu:g}, "

@@ -45,7 +45,7 @@ def forces_section(ctx: BuildContext) -> Section:
         )
     ax.set_xlabel("rotor angle α [rad]")
     ax.set_ylabel("force / (M g)")
-    ax.legend(ncol=3, fontsize=7)
+    ax.legend(loc="best", ncol=3, fontsize=7)
     body = markup.paragraph(
         "Forces over one revolution at constant speed, from the generated model."
     )

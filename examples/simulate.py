@@ -44,7 +44,7 @@ def main() -> None:
     ax_x.set_ylabel("X")
     ax_v.set_ylabel("V")
     ax_v.set_xlabel("τ")
-    ax_x.legend()
+    ax_x.legend(loc="best")
     fig.savefig("simulate.pdf", metadata={"CreationDate": None})
     print("saved simulate.pdf")
 

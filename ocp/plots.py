@@ -74,7 +74,7 @@ def result_figure(result: OcpResult, constant: bool | dict | None = True, axes=N
     _mark_phases(grid, result)
     for ax in grid[-1]:
         ax.set_xlabel("tau")
-    grid[0, 0].legend(fontsize=8)
+    grid[0, 0].legend(loc="best", fontsize=8)
     p = result.problem
     value = (
         f"Xp={result.Xp:.4f}"

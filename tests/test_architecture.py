@@ -36,3 +36,23 @@ def test_layer_imports_only_lower_layers(layer: str) -> None:
 def test_every_layer_is_a_package() -> None:
     for layer in LAYERS:
         assert (ROOT / layer / "__init__.py").is_file()
+
+
+def test_every_legend_names_its_location() -> None:
+    """Matplotlib warns when a default-placed legend takes over a second of wall time to
+    place; with warnings as errors, a figure would then fail only on a loaded machine.
+    A legend given ``loc`` (even ``"best"``) is placed the same way and never warns."""
+    offenders = []
+    for layer in ("capsule", "ocp", "reports", "benchmarks", "examples"):
+        for path in sorted((ROOT / layer).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                called = getattr(node, "func", None)
+                if (
+                    isinstance(node, ast.Call)
+                    and isinstance(called, ast.Attribute)
+                    and called.attr == "legend"
+                    and not any(keyword.arg == "loc" for keyword in node.keywords)
+                    and len(node.args) < 3
+                ):
+                    offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert offenders == []

@@ -74,7 +74,7 @@ def _eta_convergence(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
     ax.set_xlabel("smoothing η")
     ax.set_ylabel("$|X_p^{smoothed} - X_p^{exact}|$")
     ax.grid(True, which="both", linewidth=0.3)
-    ax.legend()
+    ax.legend(loc="best")
     fig.tight_layout()
     figure = ctx.figure(
         fig,
@@ -124,7 +124,7 @@ def _creep(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     data["exact"] = {"Xp": exact.Xp, "X_end": float(exact.X[-1]), "regime": exact.regime.value}
     ax.set_xlabel("τ")
     ax.set_ylabel("X")
-    ax.legend()
+    ax.legend(loc="best")
     fig.tight_layout()
     figure = ctx.figure(
         fig,
@@ -176,7 +176,7 @@ def _steady_state(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]
     ax.axvline(5, color="grey", linestyle=":", linewidth=1)
     ax.set_xlabel("period index k")
     ax.set_ylabel("X((k+1)τp) − X(kτp)")
-    ax.legend()
+    ax.legend(loc="best")
     fig.tight_layout()
     figure = ctx.figure(
         fig,

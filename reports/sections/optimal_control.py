@@ -176,7 +176,7 @@ def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
     _mark_phases(axes, next(iter(data.values())))
     for ax in axes[-1]:
         ax.set_xlabel("τ")
-    axes[0, 0].legend(fontsize=7)
+    axes[0, 0].legend(loc="best", fontsize=7)
     return fig
 
 

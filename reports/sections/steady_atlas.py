@@ -44,7 +44,7 @@ def _diagram(ctx, continuation, limits):
     for name, style in (("omega1", "--"), ("omega2", "-."), ("omega_max", "-")):
         ax.axvline(lim[name], color="grey", linewidth=0.8, linestyle=style)
     ax.set_ylabel("$V_p$ (steady)")
-    ax.legend()
+    ax.legend(loc="best")
     bx.set_ylabel("Floquet multiplier")
     bx.set_xlabel("Ω")
     fig.tight_layout()
