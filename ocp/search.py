@@ -33,7 +33,6 @@ import multiprocessing
 import signal
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -251,7 +250,14 @@ def _ignore_sigint() -> None:
 
 
 def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> list[Outcome]:
-    """All tasks, in their order; on ``workers`` forked processes when more than one."""
+    """All tasks, in their order; on ``workers`` forked processes when more than one.
+
+    A ``multiprocessing.Pool``, not a ``ProcessPoolExecutor``: on Ctrl-C the pool must
+    stop workers that hold half-sent tasks, and only ``Pool.terminate`` drains the task
+    pipe while it does so (an executor whose workers were killed can block forever in
+    its feeder thread). SIGINT is held back while the workers are forked, so that a
+    Ctrl-C then is raised here, not lost in the fork handlers.
+    """
     tasks = list(tasks)
     parallel = (
         workers > 1
@@ -267,25 +273,27 @@ def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> li
         _check_deadline(deadline)
         return outcomes
     context = multiprocessing.get_context("fork")
-    pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(tasks)), mp_context=context, initializer=_ignore_sigint
-    )
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
-        futures = [pool.submit(run_task, task) for task in tasks]
+        pool = context.Pool(min(workers, len(tasks)), initializer=_ignore_sigint)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    try:
+        pending = [pool.apply_async(run_task, (task,)) for task in tasks]
         outcomes = []
-        for future in futures:
+        for job in pending:
             timeout = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
             try:
-                outcomes.append(future.result(timeout=timeout))
-            except TimeoutError:
+                outcomes.append(job.get(timeout=timeout))
+            except multiprocessing.TimeoutError:
                 raise TimeLimitReached from None
+        pool.close()
         return outcomes
     except BaseException:
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
+        pool.terminate()
         raise
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        pool.join()
 
 
 def _check_deadline(deadline: float | None) -> None:

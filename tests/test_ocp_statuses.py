@@ -154,8 +154,16 @@ def test_time_limit_aborts_without_a_result():
     assert "time_limit_s" in result.message and math.isnan(result.Xp)
 
 
-def test_ctrl_c_exits_130_without_figures(tmp_path):
+@pytest.mark.parametrize(
+    "stage",
+    [
+        "screening",  # the signal arrives while the worker processes are being forked
+        "refining",  # the workers hold large half-sent tasks (a killed worker must not hang us)
+    ],
+)
+def test_ctrl_c_exits_130_without_figures(tmp_path, stage):
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    env.pop("CAPSULE_QUIET", None)
     process = subprocess.Popen(
         [
             sys.executable,
@@ -170,16 +178,18 @@ def test_ctrl_c_exits_130_without_figures(tmp_path):
         cwd=tmp_path,
     )
     try:
-        first = process.stderr.readline()  # the search has started
-        assert b"screening" in first, first
-        time.sleep(1.0)
+        seen = b""
+        while stage.encode() not in seen:  # progress lines: the stage has started
+            line = process.stderr.readline()
+            assert line, seen.decode()[-500:]
+            seen += line
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
             process.kill()
             process.wait()
-    assert process.returncode == 130, err.decode()[-500:]
+    assert process.returncode == 130, (seen + err).decode()[-500:]
     assert b"interrupted" in err
     assert not out.strip() or json.loads(out).get("Xp") is None
 
