@@ -398,11 +398,11 @@ def output_lock(out: str | os.PathLike) -> Iterator[Path]:
 def _recorded_sweep(path: Path) -> tuple[bool, str | None]:
     """Whether ``path`` is a capsule sweep file, and the ``grid_hash`` it records."""
     try:
-        import xarray as xr
+        import h5netcdf
 
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            title = str(ds.attrs.get("title", ""))
-            recorded = ds.attrs.get("grid_hash")
+        with h5netcdf.File(path, "r") as file:
+            title = str(file.attrs.get("title", ""))
+            recorded = file.attrs.get("grid_hash")
     except Exception:  # not NetCDF, not readable: not a sweep file
         return False, None
     return title.startswith(SWEEP_TITLE_PREFIX), None if recorded is None else str(recorded)
@@ -519,13 +519,27 @@ def _usable_chunks(spec: SweepSpec, folder: Path, *, discard: bool) -> list[int]
     With ``discard``, every other chunk file is named on stderr and removed (it is then
     recomputed).
     """
-    usable = []
     current = code_stamp()
+    if discard:
+        return sorted(_usable_chunk_data(spec, folder, current))
+    return [
+        index
+        for index in range(spec.n_chunks)
+        if _read_chunk(spec, folder, index, current)[0] is not None
+    ]
+
+
+def _usable_chunk_data(
+    spec: SweepSpec, folder: Path, current: dict[str, str]
+) -> dict[int, dict[str, np.ndarray]]:
+    """The usable chunks on disk by index; every other chunk file is named on stderr and
+    removed (it is then recomputed)."""
+    usable = {}
     for index in range(spec.n_chunks):
         data, problem = _read_chunk(spec, folder, index, current)
         if data is not None:
-            usable.append(index)
-        elif problem is not None and discard:
+            usable[index] = data
+        elif problem is not None:
             path = _chunk_path(folder, index)
             print(
                 f"capsule sweep: discarding {path}: {problem}; it is recomputed",
@@ -695,6 +709,38 @@ def run_sweep(
     output's lock, or ``out`` exists and is not this grid's sweep file (unless
     ``overwrite``).
     """
+    import xarray as xr
+
+    merged = write_sweep(
+        spec,
+        out,
+        scheduler=scheduler,
+        workers=workers,
+        progress=progress,
+        keep_parts=keep_parts,
+        client=client,
+        overwrite=overwrite,
+    )
+    return _dataset(spec, {name: values.ravel() for name, values in merged.items()}, xr)
+
+
+def write_sweep(
+    spec: SweepSpec,
+    out: str | os.PathLike,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+    keep_parts: bool = False,
+    client: Any = None,
+    overwrite: bool = False,
+) -> dict[str, np.ndarray]:
+    """``run_sweep`` without building the Dataset: the output arrays, shaped as the grid.
+
+    Writes the same file. Neither xarray nor Dask is imported unless Dask runs the chunks
+    (``scheduler``, ``workers`` or ``client``), so a local sweep from the command line
+    starts and ends quickly.
+    """
     out = check_output_path(out)
     if scheduler is not None and client is None:
         check_scheduler(scheduler)  # before any file is made
@@ -713,8 +759,9 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
             f"sweep: {spec.n_points} points in {spec.n_chunks} chunks, {spec.options.k + 1} "
             f"periods each, about {spec.n_points * BYTES_PER_POINT / 2**20:.3g} MiB of results"
         )
-    done = set(_usable_chunks(spec, folder, discard=True))
-    todo = [i for i in range(spec.n_chunks) if i not in done]
+    current = code_stamp()
+    chunks = _usable_chunk_data(spec, folder, current)
+    todo = [i for i in range(spec.n_chunks) if i not in chunks]
     done_points = spec.n_points - sum(spec.chunk_length(i) for i in todo)
     bar = _progress(spec.n_points, done_points, progress)
     try:
@@ -724,7 +771,6 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
             results = _dask_results(spec, todo, scheduler, workers)
         else:
             results = _local_results(spec, todo)
-        current = code_stamp()
         for index, (result, stamp) in results:
             if stamp != current:  # a Dask worker running other code than this process
                 raise ParameterError(
@@ -733,14 +779,17 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
                     "same capsule version (results of two versions are never mixed)"
                 )
             _save_chunk(spec, folder, index, result, stamp)
+            chunks[index] = result
             bar.update(result["Xp"].size)
     finally:
         bar.close()
-    dataset = assemble(spec, folder)
-    write_netcdf(dataset, out)
+    merged = {
+        name: np.concatenate([chunks[i][name] for i in range(spec.n_chunks)]) for name in chunks[0]
+    }
+    _write_sweep_file(spec, merged, out)
     if not keep_parts:
         shutil.rmtree(folder)
-    return dataset
+    return {name: values.reshape(spec.shape) for name, values in merged.items()}
 
 
 def sweep_dataset(spec: SweepSpec):
@@ -825,11 +874,12 @@ def assemble(spec: SweepSpec, folder: Path):
     return _dataset(spec, merged, xr)
 
 
-def _dataset(spec: SweepSpec, merged: dict[str, np.ndarray], xr):
-    names = [n for n in OUTPUT_FIELDS if n in merged]
-    data_vars = {}
-    for name in names:
-        values = merged[name].reshape(spec.shape)
+def _variables(
+    spec: SweepSpec, merged: dict[str, np.ndarray]
+) -> list[tuple[str, tuple[str, ...], np.ndarray, dict[str, Any]]]:
+    """``(name, dims, values, attrs)`` of every variable of a sweep file, coordinates first."""
+    variables = [(n, (n,), spec.axes[n], dict(_COORDINATE_ATTRS.get(n, {}))) for n in spec.dims]
+    for name in (n for n in OUTPUT_FIELDS if n in merged):
         attrs = dict(_VARIABLE_ATTRS.get(name, {}))
         if name == "regime":
             codes = sorted(REGIME_CODES.items(), key=lambda item: item[1])
@@ -839,9 +889,50 @@ def _dataset(spec: SweepSpec, merged: dict[str, np.ndarray], xr):
                 "flag_meanings": " ".join(r.value for r, _ in codes),
                 "units": "1",
             }
-        data_vars[name] = (spec.dims, values, attrs)
-    coords = {n: (n, spec.axes[n], dict(_COORDINATE_ATTRS.get(n, {}))) for n in spec.dims}
+        variables.append((name, spec.dims, merged[name].reshape(spec.shape), attrs))
+    return variables
+
+
+def _dataset(spec: SweepSpec, merged: dict[str, np.ndarray], xr):
+    variables = _variables(spec, merged)
+    coords = {
+        name: (dims, values, attrs) for name, dims, values, attrs in variables[: len(spec.dims)]
+    }
+    data_vars = {
+        name: (dims, values, attrs) for name, dims, values, attrs in variables[len(spec.dims) :]
+    }
     return xr.Dataset(data_vars, coords=coords, attrs=dataset_attrs(spec))
+
+
+def _write_sweep_file(spec: SweepSpec, merged: dict[str, np.ndarray], out: Path) -> None:
+    """Write the sweep file as ``write_netcdf`` of its Dataset does, without xarray.
+
+    The NetCDF-4 encoding is xarray's: float variables and coordinates carry
+    ``_FillValue = NaN``, booleans are stored as ``int8`` with ``dtype = "bool"``, data
+    variables are gzip-compressed (level 4); ``open_sweep`` decodes the file to the same
+    Dataset as ``run_sweep`` returns (tested).
+    """
+    import h5netcdf
+
+    with atomic_output(out) as temporary, h5netcdf.File(temporary, "w") as file:
+        file.dimensions = dict(zip(spec.dims, spec.shape, strict=True))
+        for key, value in dataset_attrs(spec).items():
+            file.attrs[key] = value
+        for index, (name, dims, values, attrs) in enumerate(_variables(spec, merged)):
+            fill = None
+            if values.dtype == np.bool_:
+                values = values.astype(np.int8)
+                attrs = {**attrs, "dtype": "bool"}
+            elif values.dtype.kind == "f":
+                fill = np.nan
+            coordinate = index < len(spec.dims)
+            compression = {} if coordinate else {"compression": "gzip", "compression_opts": 4}
+            variable = file.create_variable(
+                name, dimensions=dims, dtype=values.dtype, fillvalue=fill, **compression
+            )
+            variable[...] = values
+            for key, value in attrs.items():
+                variable.attrs[key] = value
 
 
 def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
@@ -933,4 +1024,5 @@ __all__ = [
     "run_sweep",
     "sweep_dataset",
     "write_netcdf",
+    "write_sweep",
 ]

@@ -27,14 +27,14 @@ print(json.dumps({"status": status, "stdout": stdout.getvalue(),
 """
 
 
-def _probe(*argv: str) -> dict:
+def _probe(*argv: str, cwd: Path = ROOT) -> dict:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run(
         [sys.executable, "-c", _PROBE, *argv],
         capture_output=True,
         text=True,
         env=env,
-        cwd=ROOT,
+        cwd=cwd,
         timeout=300,
         check=True,
     )
@@ -60,6 +60,19 @@ def test_light_commands_import_no_heavy_library(argv: tuple[str, ...]) -> None:
         json.loads(probe["stdout"])  # --json: nothing but the JSON on stdout
     if argv[0] == "limits":
         assert "scipy" not in probe["modules"]
+
+
+def test_local_sweep_imports_neither_xarray_nor_dask(tmp_path) -> None:
+    """One process, no cluster: the NetCDF file is written without xarray, Dask or SciPy's
+    integrators; what the sweep loads is numba (the kernels) and h5netcdf (the file)."""
+    out = tmp_path / "map.nc"
+    grid = ("--mu", "0.2:0.4:0.2", "--beta", "0.3", "--omega", "1.0:1.5:0.5")
+    probe = _probe("--quiet", "sweep", *grid, "--json", "--out", str(out), cwd=tmp_path)
+    assert probe["status"] == 0 and json.loads(probe["stdout"])["points"] == 4
+    assert out.exists()
+    loaded = set(probe["modules"])
+    assert not {"xarray", "dask", "distributed", "pandas", "sympy", "casadi"} & loaded
+    assert {"numba", "h5netcdf"} <= loaded
 
 
 def test_version_flag_prints_the_package_version(capsys) -> None:

@@ -19,6 +19,7 @@ from capsule.sweep import (
     parse_axis,
     parts_folder,
     run_sweep,
+    write_netcdf,
 )
 
 
@@ -103,6 +104,24 @@ def test_chunking_does_not_change_the_file(tmp_path) -> None:
     assert a.read_bytes() == b.read_bytes()
 
 
+def test_sweep_file_decodes_as_the_xarray_written_dataset(tmp_path) -> None:
+    """The sweep's own NetCDF writer (no xarray) and xarray's ``to_netcdf`` of the returned
+    Dataset give files that open to identical Datasets with identical encodings."""
+    spec = _small_spec(steady_values=True)
+    returned = run_sweep(spec, tmp_path / "sweep.nc", progress=False)
+    write_netcdf(returned, tmp_path / "xarray.nc")
+    own, by_xarray = open_sweep(tmp_path / "sweep.nc"), open_sweep(tmp_path / "xarray.nc")
+    xr.testing.assert_identical(own, by_xarray)
+    xr.testing.assert_identical(own, returned)
+    assert own["steady"].dtype == bool and own["regime"].dtype == np.int8
+    for name in own.variables:
+        ours = {k: v for k, v in own[name].encoding.items() if k != "source"}
+        theirs = {k: v for k, v in by_xarray[name].encoding.items() if k != "source"}
+        assert ours.keys() == theirs.keys(), name
+        for key, value in ours.items():
+            assert str(value) == str(theirs[key]), (name, key)
+
+
 def test_swept_delta_is_a_dimension(tmp_path) -> None:
     spec = grid_from_strings(
         mu="0.4", beta="0.3", omega="1.3:1.7:0.2", delta="0:2:1",
@@ -148,6 +167,7 @@ def test_cli_out_directory_is_refused_before_computing(tmp_path, capsys, monkeyp
         raise AssertionError("the sweep ran although --out is a directory")
 
     monkeypatch.setattr(capsule.sweep, "run_sweep", must_not_run)
+    monkeypatch.setattr(capsule.sweep, "write_sweep", must_not_run)
     argv = ["sweep", "--mu", "0.4", "--beta", "0.3", "--omega", "1.7", "--out", str(tmp_path)]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()

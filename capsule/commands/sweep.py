@@ -119,7 +119,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from capsule.kernels import KernelOptions
     from capsule.outputs import check_output_path
     from capsule.results import Regime
-    from capsule.sweep import finished_chunks, grid_from_strings, run_sweep
+    from capsule.sweep import finished_chunks, grid_from_strings, write_sweep
 
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers must be >= 1")
@@ -155,7 +155,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     resumed = len(finished_chunks(spec, args.out))
     start = time.perf_counter()
-    dataset = run_sweep(
+    results = write_sweep(
         spec,
         args.out,
         scheduler=args.scheduler,
@@ -165,18 +165,18 @@ def _sweep(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
     )
     elapsed = time.perf_counter() - start
-    codes = dataset["regime"].values.ravel()
+    codes = results["regime"].ravel()
     counts = {r.value: int(np.sum(codes == i)) for i, r in enumerate(Regime)}
     counts["failed"] = int(np.sum(codes < 0))
     summary = {
         "out": str(args.out),
-        "dims": {d: int(dataset.sizes[d]) for d in dataset["Xp"].dims},
+        "dims": dict(zip(spec.dims, spec.shape, strict=True)),
         "points": spec.n_points,
         "chunks": spec.n_chunks,
         "chunks_resumed": resumed,
         "seconds": round(elapsed, 3),
         "regimes": counts,
-        "steady_points": int(dataset["steady"].values.sum()),
+        "steady_points": int(results["steady"].sum()),
     }
     if args.json:
         print(to_json(summary))
