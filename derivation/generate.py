@@ -3,11 +3,13 @@
 Run ``python -m derivation.generate`` after changing anything in ``derivation/``. Writes
 ``derivation/generated_sources.py`` (the printed sources, as data) and
 ``derivation/generated_numpy.py`` (the same sources as a numpy module, which numba
-compiles with an on-disk cache).
+compiles with an on-disk cache) and ``derivation/generated_expressions.py`` (the derived
+expressions and the checks, which the report reads instead of re-deriving).
 """
 
 from pathlib import Path
 
+from derivation.artifacts import STORED_MODULE, render_stored_module
 from derivation.codegen import render_numpy_module
 from derivation.model import GENERATED_MODULE, derive_sources, render_generated_module
 
@@ -20,6 +22,8 @@ def main() -> None:
     print(f"wrote {GENERATED_MODULE}")
     GENERATED_NUMPY_MODULE.write_text(render_numpy_module(sources))
     print(f"wrote {GENERATED_NUMPY_MODULE}")
+    STORED_MODULE.write_text(render_stored_module())
+    print(f"wrote {STORED_MODULE}")
 
 
 if __name__ == "__main__":

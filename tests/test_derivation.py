@@ -152,6 +152,29 @@ def test_friction_laws() -> None:
     assert sp.simplify(ratio - 1 / (1 + sp.Symbol("delta", nonnegative=True) * sp.Abs(V))) == 0
 
 
+def test_stored_derivation_is_fresh() -> None:
+    """``derivation/generated_expressions.py`` (what the report reads) equals a fresh
+    derivation, and rebuilds expressions equal to the derived ones (run derivation.generate)."""
+    from derivation.artifacts import (
+        STORED_MODULE,
+        equations,
+        render_stored_module,
+        stored_derivation,
+    )
+    from derivation.checks import run_checks
+    from derivation.limits import characteristic_limits, constant_speed_forces
+
+    assert STORED_MODULE.read_text() == render_stored_module()
+    stored = stored_derivation()
+    assert stored.equations == equations()
+    assert stored.limits == characteristic_limits()
+    assert stored.constant_speed_forces == constant_speed_forces()
+    assert stored.checks == run_checks()
+    # Assumptions survive: the rotor angle alpha(t) is real in the stored expressions too.
+    applied = stored.equations["dimensional_acceleration"].atoms(sp.core.function.AppliedUndef)
+    assert applied and all(f.is_real for f in applied)
+
+
 def test_generated_sources_are_fresh() -> None:
     """``derivation/generated_sources.py`` equals a fresh derivation (run derivation.generate)."""
     assert model_sources() == derive_sources()

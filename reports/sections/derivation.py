@@ -1,9 +1,11 @@
 """Section: the model, typeset from the SymPy derivation (paper, Eqs. 1-15).
 
-Every displayed equation is printed by ``derivation.typst`` from the expressions of
-``derivation.artifacts.equations()`` and ``derivation.limits.characteristic_limits()``;
-compact forms (``N = 1 + 2 beta - F_X``) are shown only after SymPy has verified that
-they equal the derived expression.
+Every displayed equation is printed by ``derivation.typst`` from the derived expressions
+(``derivation.artifacts.equations()``, ``derivation.limits.characteristic_limits()``), as
+stored by ``python -m derivation.generate`` (``derivation.artifacts.stored_derivation``:
+read in a fraction of a second, where deriving takes seconds; a test keeps the stored
+record equal to a fresh derivation). Compact forms (``N = 1 + 2 beta - F_X``) are shown
+only after SymPy has verified that they equal the derived expression.
 """
 
 from __future__ import annotations
@@ -15,9 +17,7 @@ import numpy as np
 import sympy as sp
 
 from derivation import paper
-from derivation.artifacts import equations
-from derivation.checks import run_checks
-from derivation.limits import characteristic_limits, constant_speed_forces
+from derivation.artifacts import stored_derivation
 from derivation.mechanics import (
     Omega,
     alpha_d,
@@ -53,7 +53,9 @@ def _display(lhs: str, expr: sp.Expr, tag: str | None = None) -> str:
 
 def _verified(compact: sp.Expr, derived: sp.Expr) -> sp.Expr:
     """Return ``compact`` after SymPy confirms it equals ``derived``; raise otherwise."""
-    if sp.simplify(sp.expand_trig(compact - derived)) != 0:
+    difference = sp.expand_trig(compact - derived)
+    # Expanding proves most of these identities at once; simplify decides the rest.
+    if sp.expand(difference) != 0 and sp.simplify(difference) != 0:
         raise AssertionError(f"compact form {compact} differs from the derivation {derived}")
     return compact
 
@@ -63,13 +65,14 @@ def _collected(expr: sp.Expr) -> sp.Expr:
 
 
 def _limit_form(expr: sp.Expr) -> sp.Expr:
-    """``sqrt(simplified square)``: the derived limit in the paper's shape."""
-    return sp.Pow(sp.factor(sp.simplify(expr**2)), sp.Rational(1, 2), evaluate=False)
+    """``sqrt(factored square)``: the derived limit in the paper's shape."""
+    return sp.Pow(sp.factor(expr**2), sp.Rational(1, 2), evaluate=False)
 
 
 def build(ctx: BuildContext) -> Section:
-    eqs = equations()
-    lim = characteristic_limits()
+    derived = stored_derivation()
+    eqs = derived.equations
+    lim = derived.limits
     fx_general = eqs["propelling_force"]
     normal_general = eqs["normal_reaction"]
     fx_compact = _verified(_collected(fx_general), fx_general)
@@ -79,7 +82,7 @@ def build(ctx: BuildContext) -> Section:
     # The equation of motion in terms of F_X, checked by substituting F_X back.
     acceleration_in_fx = (FX - friction_force) / (1 + 2 * beta)
     _verified(acceleration_in_fx.subs(FX, fx_general), eqs["acceleration"])
-    fx_constant, normal_constant = constant_speed_forces()
+    fx_constant, normal_constant = derived.constant_speed_forces
     fx_constant = _verified(sp.factor_terms(fx_constant), fx_constant)
     normal_constant = _verified(
         sp.Add(1 + 2 * beta, sp.factor_terms(normal_constant - 1 - 2 * beta), evaluate=False),
@@ -208,7 +211,7 @@ def build(ctx: BuildContext) -> Section:
             + f"; the displacements decide the rest ({markup.xref('sec-table1', 'the Table 1 section')}).",
         )
     )
-    checks = run_checks()
+    checks = derived.checks
     out.append(
         markup.table(
             ["check against the paper", "result"],
