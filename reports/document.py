@@ -312,9 +312,10 @@ METHODS = "".join(
         markup.paragraph(
             'The paper smooths the sign of the velocity, $op("sgn")(V) approx 2/pi',
             "arctan(eta V)$ (the paper's Eqs. 14, 15), and integrates one smooth ODE. The",
-            "smoothed equations are stiff for large $eta$; they are integrated with LSODA",
-            "and, in the maps, with a Radau IIA method of order 5 @hairer1996 with a",
-            "symbolically derived Jacobian. The exact model treats friction as set-valued",
+            "smoothed equations are stiff for large $eta$; time histories are integrated",
+            "with LSODA, and the per-period measures of the tables and maps with a compiled",
+            "Radau IIA method of order 5 @hairer1996 with a symbolically derived Jacobian",
+            "(the two agree to about $10^(-9)$ in $X_p$). The exact model treats friction as set-valued",
             "@filippov1988: while the box is at rest it stays at rest as long as the",
             "propelling force is within the static-friction limit, $|F_X| <= mu N$, and",
             "otherwise slides against kinetic friction. The exact solver integrates the slip",

@@ -318,3 +318,35 @@ def test_stroke_description_reads_the_profiles() -> None:
     assert "For 50~% of the forward slip the box is on the edge of lift-off" in text
     assert "brakes at the bound $u = -3$ for 25~% of the period" in text
     assert "$|F_X| = mu N$ for 100~% of the stick" in text
+
+
+def test_smoothed_measures_agree_with_the_simulator(tmp_path: Path) -> None:
+    """The report's tables take the smoothed method's measures from the compiled Radau IIA
+    kernel; the simulator's LSODA (an independent integrator) gives the same numbers to
+    well within the printed digits (at most 6 decimals): here within 1e-8."""
+    from capsule.limits import characteristic_limits
+    from capsule.parameters import Parameters
+    from capsule.simulation import simulate
+    from reports.sections import BuildContext
+
+    ctx = BuildContext(files_dir=tmp_path, quick=True)
+    omega2 = characteristic_limits(0.4, 0.3)["omega2"]
+    cases = [
+        (Parameters(omega=1.3), 2),
+        (Parameters(omega=omega2), 2),
+        (Parameters(omega=1.7, friction="stribeck", delta=2.0), 2),
+        (Parameters(omega=1.0, eta=1e3), 5),  # creep below Omega1
+    ]
+    for params, k in cases:
+        kernel = ctx.measure(simulate, params, solver="smoothed", k=k, record=False)
+        lsoda = simulate(params, solver="smoothed", k=k, record=False)
+        assert type(kernel).__name__ == "SmoothedMeasures"  # not the simulator's result
+        assert kernel.regime is lsoda.regime and kernel.status == lsoda.status == 0
+        assert abs(kernel.tau_p - lsoda.tau_p) < 1e-14
+        assert abs(kernel.Xp - lsoda.Xp) < 1e-8 and abs(kernel.Vp - lsoda.Vp) < 1e-8
+    # Runs that need more than the measures still go to the simulator.
+    recorded = ctx.measure(simulate, Parameters(omega=1.3), solver="smoothed", k=2)
+    assert recorded.X.size > 0
+    # A point the kernel does not integrate (lift-off) is the simulator's verdict.
+    lifted = ctx.measure(simulate, Parameters(omega=2.5), solver="smoothed", k=2, record=False)
+    assert lifted.regime.value == "lift_off" and lifted.status == 1

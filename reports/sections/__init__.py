@@ -195,6 +195,34 @@ class BuildContext:
             cache[key] = simulate(params, **kwargs)
         return cache[key]
 
+    def measure(self, simulate: Callable[..., Any], params: Any, **kwargs: Any) -> Any:
+        """``self.simulate(simulate, params, **kwargs)``, except that a smoothed run kept to
+        its measures (``solver="smoothed"``, ``record=False``, at most ``k`` besides) is
+        ``smoothed_measures``: the sections' tables ask for dozens of those."""
+        if (
+            kwargs.get("solver") == "smoothed"
+            and kwargs.get("record", True) is False
+            and set(kwargs) <= {"solver", "record", "k"}
+        ):
+            return self.smoothed_measures(params, k=int(kwargs.get("k", 5)))
+        return self.simulate(simulate, params, **kwargs)
+
+    def smoothed_measures(self, params: Any, *, k: int) -> Any:
+        """Per-period measures of the paper's smoothed method, computed once per build.
+
+        The compiled map kernel (``capsule.kernels``: Radau IIA of order 5 on Eqs. 14-15)
+        instead of the simulator's LSODA: milliseconds instead of a fifth of a second a
+        run, and the same ``Xp``, ``Vp`` to about 1e-9 on the report's cases (tested),
+        far below the printed digits. No time history: figures still call ``simulate``.
+        A point the kernel cannot measure (lift-off, failure) goes to the simulator, whose
+        result says why.
+        """
+        key = (params, k)
+        cache = self.shared.setdefault("smoothed_measures", {})
+        if key not in cache:
+            cache[key] = _smoothed_measures(self, params, k)
+        return cache[key]
+
     def begin_section(self) -> None:
         self._figures, self._missing, self._paper_items = [], [], {}
 
@@ -247,6 +275,48 @@ class BuildContext:
         section.missing = [*section.missing, *self._missing]
         section.paper_items = {**self._paper_items, **section.paper_items}
         return section
+
+
+@dataclass(frozen=True)
+class SmoothedMeasures:
+    """What ``BuildContext.smoothed_measures`` gives: the simulator result's measures."""
+
+    tau_p: float  # the period 2 pi / Omega
+    Xp: float
+    Vp: float
+    regime: Any  # capsule.results.Regime
+    status: int
+    message: str
+
+
+def _smoothed_measures(ctx: BuildContext, params: Any, k: int) -> Any:
+    import math
+
+    import numpy as np
+
+    from capsule.kernels import KernelOptions, compute_points
+    from capsule.results import Regime
+
+    options = KernelOptions(
+        friction=params.friction, solver="smoothed", eta=params.eta, k=k, x0=params.x0, v0=params.v0
+    )
+    point = compute_points(
+        params.mu, params.beta, np.array([params.omega]), options,
+        delta=params.delta, alpha0=params.alpha0,
+    )  # fmt: skip
+    code = int(point["regime"][0])  # capsule.results.REGIME_CODES: the index in Regime
+    if point["failed"][0] or code < 0 or list(Regime)[code] is Regime.LIFT_OFF:
+        from capsule.simulation import simulate
+
+        return ctx.simulate(simulate, params, solver="smoothed", k=k, record=False)
+    return SmoothedMeasures(
+        tau_p=2.0 * math.pi / params.omega,
+        Xp=float(point["Xp"][0]),
+        Vp=float(point["Vp"][0]),
+        regime=list(Regime)[code],
+        status=0,
+        message="success",
+    )
 
 
 def _worker_context() -> multiprocessing.context.BaseContext:

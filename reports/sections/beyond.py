@@ -280,7 +280,7 @@ def build(ctx: BuildContext) -> Section:
     )
     for heading, key, part in parts:
         out.append(f"== {heading}\n")
-        body, data = part(ctx, functools.partial(ctx.simulate, sim.simulate))
+        body, data = part(ctx, functools.partial(ctx.measure, sim.simulate))
         out.append(body)
         numbers[key] = data
     numbers["settings"] = {"etas": list(ETAS), "k_eta_convergence": 5, "k_stribeck": 2}

@@ -255,11 +255,23 @@ def _figure10_verdict(numbers: dict[str, dict[str, Any]]) -> str:
     return first + second
 
 
+def _kernel_settings() -> dict[str, Any]:
+    """How the tables' smoothed measures are computed (``BuildContext.smoothed_measures``);
+    the simulator's LSODA (``smoothed`` settings) draws the time histories."""
+    from capsule.kernels import smoothed
+
+    return {
+        "method": "Radau IIA, order 5 (capsule.kernels)",
+        "rtol": smoothed.RTOL,
+        "atol": smoothed.ATOL,
+    }
+
+
 def build(ctx: BuildContext) -> Section:
     sim = require("capsule.simulation", "simulate")
     smoothed_options = require("capsule.solvers.smoothed", "SmoothedOptions")
     exact_options = require("capsule.solvers.exact", "ExactOptions")
-    rows = table1_rows(functools.partial(ctx.simulate, sim.simulate))
+    rows = table1_rows(functools.partial(ctx.measure, sim.simulate))
     mismatches = [
         f"{row['label']:.2f}"
         for row in rows
@@ -312,7 +324,7 @@ def build(ctx: BuildContext) -> Section:
     ]
     ctx.paper_item("Table 1", "tab-table1")
     out.append("== The quotes with the paper's Fig. 10\n")
-    fig10, fig10_numbers = _figure10_markup(ctx, functools.partial(ctx.simulate, sim.simulate))
+    fig10, fig10_numbers = _figure10_markup(ctx, functools.partial(ctx.measure, sim.simulate))
     out.append(fig10)
     numbers = {
         "table1": {f"{row['label']:.2f}": row for row in rows},
@@ -327,6 +339,7 @@ def build(ctx: BuildContext) -> Section:
             "k": K,
             "eta": 1e4,
             "smoothed": dataclasses.asdict(smoothed_options.SmoothedOptions()),
+            "smoothed_measures": _kernel_settings(),
             "exact": dataclasses.asdict(exact_options.ExactOptions()),
         },
     }
