@@ -41,7 +41,16 @@ PLANES = {
 """Each plane (x axis, y axis) of the paper's maps and the parameter held fixed."""
 
 BASIC_POINT = {"mu": 0.4, "beta": 0.3, "omega": 1.7, "delta": 0.0, "alpha0": 0.0}
-AXIS_LABELS = {"mu": r"$\mu$", "beta": r"$\beta$", "omega": r"$\Omega$", "delta": r"$\delta$"}
+SYMBOLS = {
+    "mu": r"\mu",
+    "beta": r"\beta",
+    "omega": r"\Omega",
+    "delta": r"\delta",
+    "alpha0": r"\alpha_0",
+    "eta": r"\eta",
+}
+r"""Each parameter's symbol in mathtext (captions and labels typeset it: ``$\mu = 0.4$``)."""
+AXIS_LABELS = {name: f"${symbol}$" for name, symbol in SYMBOLS.items() if name != "eta"}
 VARIABLE_LABELS = {
     "Xp": r"$X_p$",
     "Vp": r"$V_p$",
@@ -205,7 +214,7 @@ def plane_map(
     x = sliced[plane[0]].values
     y = sliced[plane[1]].values
     z = np.asarray(sliced[name].values, dtype=float)
-    fixed_text = ", ".join(f"{AXIS_LABELS.get(d, d)} = {v:g}" for d, v in fixed.items())
+    fixed_text = ", ".join(_equals(d, v) for d, v in fixed.items())
     if np.any(np.isfinite(z)):
         filled = ax.contourf(x, y, np.ma.masked_invalid(z), levels=levels, cmap="viridis")
         fig.colorbar(filled, ax=ax, label=VARIABLE_LABELS.get(name, name))
@@ -239,10 +248,11 @@ def plane_map(
     ax.set_ylim(y.min(), y.max())
     ax.set_title(f"{VARIABLE_LABELS.get(name, name)}; {fixed_text}", fontsize=9)
     caption = (
-        f"{VARIABLE_LABELS.get(name, name)} on the ({plane[0]}, {plane[1]}) plane at "
-        f"{_describe_fixed(ds, fixed)}; {_describe_run(ds)}. Dashed/dash-dotted/dotted: "
-        "limit curves (Eqs. 11-12); blank: lift-off (min N < 0)"
-        + ("; hatched: measured period not yet steady" if mark_unsteady else "")
+        f"{VARIABLE_LABELS.get(name, name)} on the {_plane_text(plane)} plane at "
+        f"{_describe_fixed(ds, fixed)}; {_describe_run(ds)}. Dashed, dash-dotted, dotted: "
+        f"the limit curves {_limit_names(plane)} (the paper's Eqs. 11, 12); blank: lift-off "
+        r"($\min N < 0$)"
+        + ("; hatched: the measured period is not yet steady" if mark_unsteady else "")
         + "."
     )
     if own:
@@ -250,21 +260,44 @@ def plane_map(
     return fig
 
 
+def _equals(name: str, value: float) -> str:
+    return f"${SYMBOLS.get(name, name)} = {value:g}$"
+
+
+def _plane_text(plane: tuple[str, str]) -> str:
+    return f"$({SYMBOLS[plane[0]]}, {SYMBOLS[plane[1]]})$"
+
+
+def _limit_names(plane: tuple[str, str]) -> str:
+    if plane[1] == "beta":
+        return r"$\beta_1, \beta_2, \beta_{max}$"
+    return r"$\Omega_1, \Omega_2, \Omega_{max}$"
+
+
 def _describe_fixed(ds, fixed: dict[str, float]) -> str:
-    parts = [f"{d} = {v:g}" for d, v in fixed.items()]
+    parts = [_equals(d, v) for d, v in fixed.items()]
     for attr in ("delta", "alpha0"):
         if attr in ds.attrs and attr not in fixed:
-            parts.append(f"{attr} = {float(ds.attrs[attr]):g}")
+            parts.append(_equals(attr, float(ds.attrs[attr])))
     return ", ".join(parts)
 
 
 def _describe_run(ds) -> str:
+    """The run as the report states it: friction, solver, measured period, start."""
+    from capsule.figures import number_label
+
     a = ds.attrs
-    text = f"{a.get('friction', '?')} friction, {a.get('solver', '?')} solver"
+    text = f"{str(a.get('friction', '?')).capitalize()} friction"
     if a.get("solver") == "smoothed":
-        text += f" (eta = {float(a.get('eta', np.nan)):g})"
-    text += f", k = {a.get('k', '?')}, X(0) = {a.get('x0', 0):g}, V(0) = {a.get('v0', 0):g}"
-    return text
+        eta = number_label(float(a.get("eta", np.nan))).strip("$")
+        text += rf", smoothed with $\eta = {eta}$ (the paper's method)"
+    elif a.get("solver") == "exact":
+        text += ", exact stick-slip solver"
+    else:
+        text += f", {a.get('solver', '?')} solver"
+    x0, v0 = float(a.get("x0", 0.0)), float(a.get("v0", 0.0))
+    start = "$X(0) = V(0) = 0$" if x0 == v0 == 0 else f"$X(0) = {x0:g}$, $V(0) = {v0:g}$"
+    return f"{text}, $k = {a.get('k', '?')}$, {start}"
 
 
 def map_figure(
@@ -294,13 +327,15 @@ def map_figure(
             )
         fixed_all.update(select_plane(ds, parse_plane(plane), at)[1])
     figure_number = 11 if ds.attrs.get("friction") == "stribeck" else 9
+    limits = ", ".join(dict.fromkeys(_limit_names(parse_plane(p)) for p in planes))
     fig.caption = (  # type: ignore[attr-defined]
-        f"Fig. {figure_number} recomputed: Xp (left) and Vp (right) on the planes "
-        + "; ".join(f"({p[0]}, {p[1]})" for p in planes)
-        + f", others fixed at {_describe_fixed(ds, fixed_all)}; {_describe_run(ds)}"
+        f"The paper's Fig. {figure_number} regenerated: $X_p$ (left) and $V_p$ (right) on the "
+        + ("planes " if len(planes) > 1 else "plane ")
+        + ", ".join(_plane_text(parse_plane(p)) for p in planes)
+        + f", the others fixed at {_describe_fixed(ds, fixed_all)}; {_describe_run(ds)}"
         + ("; steady values" if use_steady else "")
-        + ". Dashed lines: limit curves (Eqs. 11-12); blank: lift-off"
-        + ("; hatched: not steady at k" if mark_unsteady else "")
+        + f". Dashed: the limit curves {limits} (the paper's Eqs. 11, 12); blank: lift-off"
+        + ("; hatched: the measured period is not yet steady" if mark_unsteady else "")
         + "."
     )
     return fig
@@ -458,13 +493,21 @@ def fig_13(
         ax.set_ylabel(VARIABLE_LABELS[variable])
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
+    from capsule.figures import number_label
+
+    method = (
+        rf"smoothed with $\eta = {number_label(eta).strip('$')}$ (the paper's method)"
+        if solver == "smoothed"
+        else f"{solver} stick-slip solver"
+        if solver == "exact"
+        else f"{solver} solver"
+    )
     fig.caption = (  # type: ignore[attr-defined]
-        f"Fig. 13 recomputed: (a) Xp and (b) Vp against Omega for delta in "
-        f"{', '.join(f'{d:g}' for d in deltas)} (delta = 0: Coulomb), mu = {mu:g}, "
-        f"beta = {beta:g}, {solver} solver"
-        + (f" (eta = {eta:g})" if solver == "smoothed" else "")
-        + f", k = {k}, zero initial conditions; dots at the speeds of Table 1; vertical lines "
-        "Omega1, Omega2, Omegamax."
+        r"The paper's Fig. 13 regenerated: (a) $X_p$ and (b) $V_p$ against $\Omega$ for "
+        rf"$\delta$ = {', '.join(f'{d:g}' for d in deltas)} ($\delta = 0$: Coulomb), "
+        f"{_equals('mu', mu)}, {_equals('beta', beta)}, {method}, $k = {k}$, "
+        "$X(0) = V(0) = 0$; dots at the speeds of the paper's Table 1; vertical lines "
+        r"$\Omega_1, \Omega_2, \Omega_{max}$."
     )
     return fig
 

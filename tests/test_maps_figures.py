@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -89,14 +91,22 @@ def test_fig_13_relative_differences_match_the_paper() -> None:
 def test_plane_maps_have_captions_and_limit_curves(sweeps, tmp_path) -> None:
     _, coulomb, stribeck = sweeps
     fig = maps.plane_map(coulomb, "omega,beta", "Xp")
-    assert "mu = 0.4" in fig.caption and "coulomb" in fig.caption and "k = 5" in fig.caption
+    caption = fig.caption
+    assert r"$\mu = 0.4$" in caption and "Coulomb friction" in caption and "$k = 5$" in caption
+    assert r"$X_p$ on the $(\Omega, \beta)$ plane" in caption
+    assert "the paper's Eqs. 11, 12" in caption and r"$\beta_1, \beta_2, \beta_{max}$" in caption
+    # Typeset symbols only: no bare ASCII names of symbols in the words of a caption.
+    words = re.sub(r"\$[^$]*\$", "", caption)
+    assert not re.search(r"\b(Xp|Vp|mu|beta|Omega\w*|eta|delta)\b", words), words
     labels = {line.get_label() for line in fig.axes[0].get_lines()}
     assert {r"$\beta_1$", r"$\beta_{max}$"} <= labels
     fig = maps.plane_map(coulomb, ("mu", "omega"), "Vp")
     labels = {line.get_label() for line in fig.axes[0].get_lines()}
     assert {r"$\Omega_1$", r"$\Omega_2$", r"$\Omega_{max}$"} <= labels
     full = maps.map_figure(stribeck)
-    assert full.caption.startswith("Fig. 11") and len(full.axes) == 12  # 6 panels + colorbars
+    assert full.caption.startswith("The paper's Fig. 11") and len(full.axes) == 12  # + colorbars
+    words = re.sub(r"\$[^$]*\$", "", full.caption)
+    assert not re.search(r"\b(Xp|Vp|mu|beta|Omega\w*|eta|delta)\b", words), words
     # Deterministic: the same inputs give the same bytes (a fresh figure each time, as
     # constrained layout refines itself on every draw of one figure).
     a = save_figure(full, tmp_path / "a.pdf")
