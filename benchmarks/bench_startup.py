@@ -12,11 +12,17 @@ measured in the same run, and with the targets:
 * ``capsule sweep`` of 275 points           <= 15 x import numpy
 * ``capsule sweep`` of the Table 2 cube     <= 4 x the in-process compute time of the cube
   (``compute_points`` on its 121,770 points, warm, best of ``--repeat``, in this process)
-* ``capsule report --quick``                <= 15 s wall time, warm
+* ``capsule report --quick``                <= 15 s wall time, warm (also shown as its
+  ratio to the target and to ``import numpy``)
+
+Each target is printed with its ratio and ``pass`` or ``FAIL``; the exit status is 0
+when every target measured passes, 1 otherwise. Everything the runs write (outputs, the
+kernel cache, matplotlib's cache) lives in one temporary folder, removed at the end.
 
     python benchmarks/bench_startup.py [--repeat 3] [--skip-cube] [--skip-report]
 
-Timings on a shared machine vary with its load; the load average is printed.
+Timings on a shared machine vary with its load; the load averages at start and end are
+printed (``os.getloadavg``) beside the figures.
 """
 
 from __future__ import annotations
@@ -59,7 +65,13 @@ def main() -> None:
     parser.add_argument("--skip-report", action="store_true", help="no report --quick")
     args = parser.parse_args()
 
-    work = Path(tempfile.mkdtemp(prefix="capsule-bench-startup-"))
+    with tempfile.TemporaryDirectory(prefix="capsule-bench-startup-") as folder:
+        failed = _measure(args, Path(folder))
+    raise SystemExit(1 if failed else 0)
+
+
+def _measure(args: argparse.Namespace, work: Path) -> int:
+    """Run every measurement in ``work``; print the table; return the number of failures."""
     cache = work / "numba-cache"
     env = {k: v for k, v in os.environ.items() if k != "CAPSULE_QUIET"}
     env.update(
@@ -68,9 +80,10 @@ def main() -> None:
         PYTHONPATH=str(ROOT) + os.pathsep + env.get("PYTHONPATH", ""),
     )
     os.environ["NUMBA_CACHE_DIR"] = str(cache)  # this process loads the same cache
+    os.environ["MPLCONFIGDIR"] = str(work / "mpl")
     python = [sys.executable]
     capsule = [*python, "-m", "capsule"]
-    print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cpus")
+    print(f"load average at start: {_load()} on {os.cpu_count()} cpus")
     print(f"numba cache: {cache} (fresh; the first map computation compiles the kernels)\n")
 
     numpy_runs = [_run([*python, "-c", "import numpy"], env, work)[0] for _ in range(5)]
@@ -150,15 +163,30 @@ def main() -> None:
         )
         median = statistics.median(warm)
         rows.append(
-            ("capsule report --quick", cold, median, f"{median:.1f} s", "<= 15 s", median <= 15)
+            (
+                "capsule report --quick",
+                cold,
+                median,
+                f"{median:.1f} s = {median / 15:.2f} x target, {median / base:.0f} x numpy",
+                "<= 15 s",
+                median <= 15,
+            )
         )
 
-    print(f"{'command':<46} {'first s':>8} {'warm s':>8}  {'warm ratio':<30} {'target':<8} ok")
+    print(f"{'command':<46} {'first s':>8} {'warm s':>8}  {'warm ratio':<38} {'target':<8} result")
     for name, cold, warm, ratio, target, ok in rows:
         print(
-            f"{name:<46} {cold:8.2f} {warm:8.2f}  {ratio:<30} {target:<8} {'yes' if ok else 'NO'}"
+            f"{name:<46} {cold:8.2f} {warm:8.2f}  {ratio:<38} {target:<8} "
+            f"{'pass' if ok else 'FAIL'}"
         )
-    print(f"\nload average at end: {os.getloadavg()[0]:.2f}; files in {work}")
+    failures = sum(not ok for *_, ok in rows)
+    print(f"\n{len(rows) - failures} of {len(rows)} targets pass; load average at end: {_load()}")
+    return failures
+
+
+def _load() -> str:
+    """The 1, 5 and 15 minute load averages (as ``uptime`` prints them)."""
+    return ", ".join(f"{value:.2f}" for value in os.getloadavg())
 
 
 if __name__ == "__main__":
