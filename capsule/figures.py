@@ -97,7 +97,11 @@ def _with_caption(fig: Figure, caption: str) -> Figure:
     switching the engine off makes every later save (PDF, then SVG, ...) byte-identical.
     """
     fig.caption = caption  # type: ignore[attr-defined]
-    fig.draw_without_rendering()
+    # The layout alone, not a whole draw as ``draw_without_rendering``: the same
+    # positions (with the same renderer), for half the time.
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
     fig.set_layout_engine("none")
     return fig
 
