@@ -240,17 +240,19 @@ class BuildContext:
         ``caption`` is Typst markup and should state the parameters that made the figure.
         ``paper_item`` ("Fig. 3") records that it regenerates a figure of the paper.
         """
-        if any(f.name == name for f in self._figures):
-            raise ValueError(f"figure name {name!r} used twice")
-        relative = Path("figures") / f"{name}.pdf"
-        target = self.files_dir / relative
-        target.parent.mkdir(parents=True, exist_ok=True)
-        # Quick builds embed Type 3 glyph outlines: five times faster to write than the
-        # Type 42 subsets (fontTools) of the full build, equally deterministic and vector.
-        rc = {**FIGURE_RC, "pdf.fonttype": 3} if self.quick else FIGURE_RC
-        with matplotlib.rc_context(rc):
-            fig.savefig(target, format="pdf", metadata={"CreationDate": None, "ModDate": None})
-        plt.close(fig)
+        self._check_figure_name(name)
+        save_figure(fig, self.files_dir / figure_path(name), quick=self.quick)
+        return self.saved_figure(name, caption, paper_item=paper_item, width=width)
+
+    def saved_figure(
+        self, name: str, caption: str, *, paper_item: str | None = None, width: str = "100%"
+    ) -> str:
+        """``figure`` for ``figures/<name>.pdf`` already written by ``save_figure`` (in a
+        background worker): records it and returns its markup."""
+        self._check_figure_name(name)
+        relative = figure_path(name)
+        if not (self.files_dir / relative).is_file():
+            raise FileNotFoundError(f"figure {name!r} was not written to {relative}")
         label = f"fig-{name}"
         self._figures.append(FigureFile(name, relative, caption, label, paper_item))
         if paper_item:
@@ -259,6 +261,10 @@ class BuildContext:
             f"#figure(image({markup.string(relative.as_posix())}, width: {width}),"
             f" caption: [{caption}]) <{label}>\n"
         )
+
+    def _check_figure_name(self, name: str) -> None:
+        if any(f.name == name for f in self._figures):
+            raise ValueError(f"figure name {name!r} used twice")
 
     def paper_item(self, item: str, label: str) -> None:
         """Record that the element labelled ``label`` reproduces ``item`` of the paper."""
@@ -317,6 +323,26 @@ def _smoothed_measures(ctx: BuildContext, params: Any, k: int) -> Any:
         status=0,
         message="success",
     )
+
+
+def figure_path(name: str) -> Path:
+    """Where figure ``name`` goes, relative to the files folder."""
+    return Path("figures") / f"{name}.pdf"
+
+
+def save_figure(fig: matplotlib.figure.Figure, target: Path, *, quick: bool) -> None:
+    """Write ``fig`` to ``target`` as the report's figures are written, and close it.
+
+    Deterministic vector PDF (no dates). Quick builds embed Type 3 glyph outlines: five
+    times faster to write than the Type 42 subsets (fontTools) of the full build, equally
+    deterministic and vector. Background workers call this too (same bytes as the main
+    process: the same settings).
+    """
+    target.parent.mkdir(parents=True, exist_ok=True)
+    rc = {**FIGURE_RC, "pdf.fonttype": 3} if quick else FIGURE_RC
+    with matplotlib.rc_context(rc):
+        fig.savefig(target, format="pdf", metadata={"CreationDate": None, "ModDate": None})
+    plt.close(fig)
 
 
 def _worker_context() -> multiprocessing.context.BaseContext:

@@ -109,6 +109,7 @@ def prefetch(ctx: BuildContext) -> None:
             f"maps:{name}", compute_sweep, str(ctx.files_dir), axes, name, options, lane="maps"
         )
     ctx.submit("maps:fig13", compute_fig13, "exact" if ctx.quick else "smoothed", lane="maps")
+    ctx.submit("maps:figures", draw_map_figures, str(ctx.files_dir), ctx.quick, lane="maps")
 
 
 def _sweep(ctx: BuildContext, sweep: Any, name: str) -> Any:
@@ -323,6 +324,60 @@ def _plane_gain_table(planes_gain: dict[str, dict[str, Any]], grid: str) -> str:
     )
 
 
+def draw_map_figures(files_dir: str, quick: bool) -> dict[str, Any]:
+    """Figs. 9 and 11 and the cube's two figures, written to ``<files_dir>/figures/``
+    (worker side, after the sweeps of the same lane); returns what the text needs.
+
+    The figures are drawn where their data was computed, so that the main process builds
+    the other sections meanwhile; ``reports.sections.save_figure`` writes them as the main
+    process would.
+    """
+    import capsule.maps as maps
+    from capsule.sweep import open_sweep
+    from reports.sections import figure_path, save_figure
+
+    folder = Path(files_dir)
+
+    def load(name: str) -> Any:
+        return open_sweep(folder / f"{name}.nc")
+
+    coulomb = load("cube_coulomb_exact")
+    if quick:
+        planes_c = dict.fromkeys(PLANE_GRIDS, coulomb)
+        planes_s = dict.fromkeys(PLANE_GRIDS, load("cube_stribeck2_exact"))
+    else:
+        tags = {plane: "_".join(plane) for plane in PLANE_GRIDS}
+        planes_c = {p: load(f"plane_{tag}_coulomb_smoothed") for p, tag in tags.items()}
+        planes_s = {p: load(f"plane_{tag}_stribeck2_smoothed") for p, tag in tags.items()}
+    levels = _shared_levels(maps, (planes_c, planes_s))
+    for number, planes in ((9, planes_c), (11, planes_s)):
+        fig = _paper_map_figure(maps, planes, levels)
+        save_figure(fig, folder / figure_path(f"paper-fig{number:02d}"), quick=quick)
+
+    slice_mus = [m for m in SLICE_MUS if np.any(np.isclose(coulomb["mu"].values, m))]
+    fig = Figure(figsize=(9.0, 2.6 * ((len(slice_mus) + 1) // 2)), layout="constrained")
+    axes = fig.subplots((len(slice_mus) + 1) // 2, 2, squeeze=False).ravel()
+    for ax, mu in zip(axes, slice_mus, strict=False):
+        maps.plane_map(coulomb, ("omega", "beta"), "Vp", at={"mu": mu}, ax=ax)
+    for ax in axes[len(slice_mus) :]:
+        ax.set_visible(False)
+    save_figure(fig, folder / figure_path("cube-slices"), quick=quick)
+
+    fig = Figure(figsize=(9.0, 3.4), layout="constrained")
+    axes = fig.subplots(1, 2)
+    maps.plane_map(coulomb, ("mu", "omega"), "Xp", at={"beta": 0.3}, ax=axes[0])
+    maps.plane_map(coulomb, ("mu", "omega"), "Xp", at={"beta": 0.3}, use_steady=True, ax=axes[1])
+    save_figure(fig, folder / figure_path("cube-steady"), quick=quick)
+    return {
+        "map_colour_scales": {
+            f"{','.join(plane)} {variable}": [float(level[0]), float(level[-1])]
+            for (plane, variable), level in levels.items()
+            if not isinstance(level, int)
+        },
+        "slice_mus": slice_mus,
+    }
+
+
 def build(ctx: BuildContext) -> Section:
     sweep = require("capsule.sweep", "SweepSpec", "run_sweep", "TABLE2_GRID")
     require("capsule.kernels", "KernelOptions")
@@ -360,15 +415,10 @@ def build(ctx: BuildContext) -> Section:
     )
     out.append(_table2(sweep.TABLE2_GRID, cube_axes if ctx.quick else None))
     ctx.paper_item("Table 2", "tab-table2")
-    levels = _shared_levels(maps, (planes_c, planes_s))
-    numbers["map_colour_scales"] = {
-        f"{','.join(plane)} {variable}": [float(level[0]), float(level[-1])]
-        for (plane, variable), level in levels.items()
-        if not isinstance(level, int)
-    }
+    drawn = ctx.result("maps:figures", draw_map_figures, str(ctx.files_dir), ctx.quick)
+    numbers["map_colour_scales"] = drawn["map_colour_scales"]
     other = {9: 11, 11: 9}
     for number, planes in ((9, planes_c), (11, planes_s)):
-        fig = _paper_map_figure(maps, planes, levels)
         first = next(iter(planes.values()))
         caption = (
             f"*Paper Fig. {number}* regenerated: $X_p$ (left) and $V_p$ (right) on the planes "
@@ -381,8 +431,8 @@ def build(ctx: BuildContext) -> Section:
             "so the two friction laws compare by colour."
         )
         out.append(
-            ctx.figure(
-                fig, f"paper-fig{number:02d}", caption, paper_item=f"Fig. {number}", width="92%"
+            ctx.saved_figure(
+                f"paper-fig{number:02d}", caption, paper_item=f"Fig. {number}", width="92%"
             )
         )
 
@@ -466,16 +516,9 @@ def build(ctx: BuildContext) -> Section:
                 "the paper's Figs. 9 and 11 gives.",
             )
         )
-    slice_mus = [m for m in SLICE_MUS if np.any(np.isclose(coulomb["mu"].values, m))]
-    fig = Figure(figsize=(9.0, 2.6 * ((len(slice_mus) + 1) // 2)), layout="constrained")
-    axes = fig.subplots((len(slice_mus) + 1) // 2, 2, squeeze=False).ravel()
-    for ax, mu in zip(axes, slice_mus, strict=False):
-        maps.plane_map(coulomb, ("omega", "beta"), "Vp", at={"mu": mu}, ax=ax)
-    for ax in axes[len(slice_mus) :]:
-        ax.set_visible(False)
+    slice_mus = drawn["slice_mus"]
     out.append(
-        ctx.figure(
-            fig,
+        ctx.saved_figure(
             "cube-slices",
             "Slices of the full cube: $V_p$ on the $(Omega, beta)$ plane at $mu = "
             + ", ".join(f"{m:g}" for m in slice_mus)
@@ -484,13 +527,8 @@ def build(ctx: BuildContext) -> Section:
             width="92%",
         )
     )
-    fig = Figure(figsize=(9.0, 3.4), layout="constrained")
-    axes = fig.subplots(1, 2)
-    maps.plane_map(coulomb, ("mu", "omega"), "Xp", at={"beta": 0.3}, ax=axes[0])
-    maps.plane_map(coulomb, ("mu", "omega"), "Xp", at={"beta": 0.3}, use_steady=True, ax=axes[1])
     out.append(
-        ctx.figure(
-            fig,
+        ctx.saved_figure(
             "cube-steady",
             "Transient against steady state on the $(mu, Omega)$ plane at $beta = 0.3$: $X_p$ "
             "of the sixth period ($k = 5$, left) and of the periodic steady state (right); "
