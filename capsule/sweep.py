@@ -10,9 +10,10 @@ computed it (package version, derivation hash, git commit); on resume a chunk of
 other code version is named on stderr, discarded and recomputed, so one file never mixes
 results of two versions. Each chunk also records its index, the grid's hash and a
 checksum of its numbers: a truncated, damaged or misplaced chunk is named, discarded and
-recomputed, never used. The finished sweep is assembled into
-an ``xarray.Dataset`` with dimensions ``(mu, beta, omega[, delta][, alpha0])`` and saved
-as NetCDF (h5netcdf engine) with its provenance; the parts folder is then removed.
+recomputed, never used. The finished sweep is saved as NetCDF-4 with its provenance,
+dimensions ``(mu, beta, omega[, delta][, alpha0])``, written by h5netcdf directly with
+xarray's encoding (so a local sweep imports neither xarray nor Dask; ``open_sweep`` reads
+it as an ``xarray.Dataset``); the parts folder is then removed.
 
 Chunks are independent, so they can run on Dask distributed workers (an existing
 scheduler, or a ``distributed.LocalCluster`` on loopback): each point's computation
