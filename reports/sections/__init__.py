@@ -295,6 +295,20 @@ class SmoothedMeasures:
     message: str
 
 
+MAP_KERNELS_JOB = "kernels:map"
+"""Background job that loads (or, on an installation's first run, compiles) the map
+kernels; ``smoothed_measures`` waits for it rather than compiling them a second time."""
+
+
+def load_map_kernels() -> None:
+    """Evaluate one point, so that numba loads the map kernels or compiles and caches them."""
+    import numpy as np
+
+    from capsule.kernels import KernelOptions, compute_points
+
+    compute_points(0.4, 0.3, np.array([1.7]), KernelOptions())
+
+
 def _smoothed_measures(ctx: BuildContext, params: Any, k: int) -> Any:
     import math
 
@@ -302,6 +316,9 @@ def _smoothed_measures(ctx: BuildContext, params: Any, k: int) -> Any:
 
     from capsule.kernels import KernelOptions, compute_points
     from capsule.results import Regime
+
+    if MAP_KERNELS_JOB in ctx._jobs:  # a worker is compiling them: wait, do not compile twice
+        ctx.result(MAP_KERNELS_JOB)
 
     options = KernelOptions(
         friction=params.friction, solver="smoothed", eta=params.eta, k=k, x0=params.x0, v0=params.v0

@@ -24,7 +24,13 @@ from matplotlib.ticker import MaxNLocator
 
 from capsule.results import REGIME_CODES, Regime
 from reports import markup
-from reports.sections import BuildContext, Section, require
+from reports.sections import (
+    MAP_KERNELS_JOB,
+    BuildContext,
+    Section,
+    load_map_kernels,
+    require,
+)
 
 KEY = "maps"
 TITLE = "Parameter maps"
@@ -104,6 +110,8 @@ def prefetch(ctx: BuildContext) -> None:
     """Start the sweeps and Fig. 13 in the background worker (second core)."""
     require("capsule.sweep", "SweepSpec", "run_sweep", "TABLE2_GRID", "open_sweep")
     require("capsule.maps", "plane_map", "stribeck_gain", "fig_13")
+    # First in the lane: the kernels every sweep (and the tables' smoothed measures) use.
+    ctx.submit(MAP_KERNELS_JOB, load_map_kernels, lane="maps")
     for name, (axes, options) in sweep_plan(ctx.quick).items():
         ctx.submit(
             f"maps:{name}", compute_sweep, str(ctx.files_dir), axes, name, options, lane="maps"
