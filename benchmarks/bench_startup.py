@@ -15,6 +15,10 @@ measured in the same run, and with the targets:
 * ``capsule report --quick``                <= 15 s wall time, warm (also shown as its
   ratio to the target and to ``import numpy``)
 
+The report's CPU seconds over all its processes (main and workers) are printed too: a
+loaded machine stretches wall times far more than CPU times, and on two cores the build
+needs at least half of them as wall time.
+
 Each target is printed with its ratio and ``pass`` or ``FAIL``; the exit status is 0
 when every target measured passes, 1 otherwise. Everything the runs write (outputs, the
 kernel cache, matplotlib's cache) lives in one temporary folder, removed at the end.
@@ -30,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -52,10 +57,24 @@ def _run(argv: list[str], env: dict[str, str], cwd: Path) -> tuple[float, str, s
 def _cold_and_warm(
     make_argv, env: dict[str, str], work: Path, repeat: int
 ) -> tuple[float, list[float], str]:
-    """Times of the first run and of ``repeat`` further runs; ``make_argv(i)`` per run."""
+    """Times of the first run and of ``repeat`` further runs; ``make_argv(i)`` per run.
+
+    The CPU seconds of the warm runs (user + system, the process and every process it
+    waited for, as its worker processes) are kept in ``WARM_CPU_S[make_argv]``: a load
+    on the machine stretches wall times far more than CPU times.
+    """
     cold, _, cold_err = _run(make_argv(0), env, work)
-    warm = [_run(make_argv(i + 1), env, work)[0] for i in range(repeat)]
+    warm, cpu = [], []
+    for i in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        warm.append(_run(make_argv(i + 1), env, work)[0])
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+    WARM_CPU_S[make_argv] = cpu
     return cold, warm, cold_err
+
+
+WARM_CPU_S: dict = {}
 
 
 def main() -> None:
@@ -155,13 +174,17 @@ def _measure(args: argparse.Namespace, work: Path) -> int:
         )
 
     if not args.skip_report:
-        cold, warm, _ = _cold_and_warm(
-            lambda i: [*capsule, "report", "--quick", "--out", str(work / f"r{i}" / "report.pdf")],
-            env,
-            work,
-            max(1, min(args.repeat, 2)),
-        )
+
+        def report_argv(i):
+            return [*capsule, "report", "--quick", "--out", str(work / f"r{i}" / "report.pdf")]
+
+        cold, warm, _ = _cold_and_warm(report_argv, env, work, max(1, min(args.repeat, 2)))
         median = statistics.median(warm)
+        cpu = statistics.median(WARM_CPU_S[report_argv])
+        print(
+            f"capsule report --quick, warm: {cpu:.1f} CPU s over all its processes (main and "
+            f"workers; on {os.cpu_count()} cores at least {cpu / (os.cpu_count() or 1):.1f} s of wall time)"
+        )
         rows.append(
             (
                 "capsule report --quick",
