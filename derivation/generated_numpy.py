@@ -120,6 +120,22 @@ def coulomb_arc(tau, tau0, X0, V0, slip, Omega, alpha0, mu, beta):
     return X, V, acceleration
 
 
+def drive_energy(V, alpha, alpha_d, alpha_dd, Xdd, T, beta, iota):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = np.sin(alpha)
+    _cse3 = np.cos(alpha)
+    _cse4 = beta*(_cse2 - _cse3)
+    _cse5 = _cse0*iota + _cse0 + iota
+    _cse6 = Xdd*_cse4 + _cse4 - _cse5*alpha_dd
+    _cse7 = _cse1*alpha_d
+    drive_torque = -_cse1*_cse6
+    drive_power = -_cse6*_cse7
+    friction_power = T*V*_cse1
+    mechanical_energy = (0.5)*((V)*(V)) - V*_cse4*_cse7 + (0.5)*_cse1*_cse5*((alpha_d)*(alpha_d)) + _cse1*beta*(_cse2 + _cse3)
+    return drive_torque, drive_power, friction_power, mechanical_energy
+
+
 def limits(mu, beta, Omega):
     _cse0 = (0.5)*((2.0)**(0.75))*np.sqrt(2.0*beta + 1.0)/np.sqrt(beta)
     _cse1 = _cse0*np.sqrt(mu)
@@ -142,6 +158,7 @@ ARGUMENTS = {
     'slip_acceleration': ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'delta', 'slip'),
     'friction_force': ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'eta', 'delta'),
     'coulomb_arc': ('tau', 'tau0', 'X0', 'V0', 'slip', 'Omega', 'alpha0', 'mu', 'beta'),
+    'drive_energy': ('V', 'alpha', 'alpha_d', 'alpha_dd', 'Xdd', 'T', 'beta', 'iota'),
     'limits': ('mu', 'beta', 'Omega'),
 }
 OUTPUTS = {
@@ -151,6 +168,7 @@ OUTPUTS = {
     'slip_acceleration': ('acceleration', 'propelling_force', 'normal_reaction'),
     'friction_force': ('smoothed_friction', 'kinetic_friction', 'normal_reaction'),
     'coulomb_arc': ('X', 'V', 'acceleration'),
+    'drive_energy': ('drive_torque', 'drive_power', 'friction_power', 'mechanical_energy'),
     'limits': ('omega1', 'omega2', 'omega_max', 'beta1', 'beta2', 'beta_max'),
 }
 FUNCTIONS = {
@@ -160,6 +178,7 @@ FUNCTIONS = {
     'slip_acceleration': slip_acceleration,
     'friction_force': friction_force,
     'coulomb_arc': coulomb_arc,
+    'drive_energy': drive_energy,
     'limits': limits,
 }
 

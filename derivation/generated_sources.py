@@ -136,6 +136,26 @@ def coulomb_arc(tau, tau0, X0, V0, slip, Omega, alpha0, mu, beta):
     return X, V, acceleration
 """,
     ),
+    'drive_energy': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'Xdd', 'T', 'beta', 'iota'),
+        ('drive_torque', 'drive_power', 'friction_power', 'mechanical_energy'),
+        """\
+def drive_energy(V, alpha, alpha_d, alpha_dd, Xdd, T, beta, iota):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = np.sin(alpha)
+    _cse3 = np.cos(alpha)
+    _cse4 = beta*(_cse2 - _cse3)
+    _cse5 = _cse0*iota + _cse0 + iota
+    _cse6 = Xdd*_cse4 + _cse4 - _cse5*alpha_dd
+    _cse7 = _cse1*alpha_d
+    drive_torque = -_cse1*_cse6
+    drive_power = -_cse6*_cse7
+    friction_power = T*V*_cse1
+    mechanical_energy = (0.5)*((V)*(V)) - V*_cse4*_cse7 + (0.5)*_cse1*_cse5*((alpha_d)*(alpha_d)) + _cse1*beta*(_cse2 + _cse3)
+    return drive_torque, drive_power, friction_power, mechanical_energy
+""",
+    ),
     'limits': (
         ('mu', 'beta', 'Omega'),
         ('omega1', 'omega2', 'omega_max', 'beta1', 'beta2', 'beta_max'),

@@ -21,6 +21,11 @@ Functions (all dimensionless, paper's scaling; primes are ``d/dtau``):
 ``coulomb_arc(tau, tau0, X0, V0, slip, Omega, alpha0, mu, beta)``
     -> ``X``, ``V``, ``acceleration``: the closed-form Coulomb slip arc at constant
     speed started from ``(tau0, X0, V0)``, by symbolic integration of Eq. (7).
+``drive_energy(V, alpha, alpha_d, alpha_dd, Xdd, T, beta, iota)``
+    -> ``drive_torque`` on the rotor shaft, ``drive_power``, ``friction_power`` and
+    ``mechanical_energy``, in units of ``(M + 2m) g r`` (``derivation.drive``: the rotor
+    as a generalised coordinate; ``Xdd`` the box acceleration, ``T`` friction / (M g),
+    ``iota = J / ((M + 2m) r^2)``).
 ``limits(mu, beta, Omega)``
     -> ``omega1``, ``omega2``, ``omega_max``, ``beta1``, ``beta2``, ``beta_max``
     (Eqs. 11, 12; NaN or non-positive where a condition has no solution).
@@ -37,6 +42,7 @@ import sympy as sp
 
 from derivation import friction
 from derivation.codegen import GeneratedSource, casadi_function, generate_source, numpy_function
+from derivation.drive import Xdd, dimensionless_drive, iota
 from derivation.limits import characteristic_limits
 from derivation.mechanics import (
     Omega,
@@ -80,6 +86,7 @@ def derive_sources() -> dict[str, GeneratedSource]:
     smoothed = eqs.acceleration.subs(friction_force, friction.smoothed_stribeck(V, normal))
     kinetic = eqs.acceleration.subs(friction_force, slip * mu * normal / (1 + delta * sp.Abs(V)))
     arc_x, arc_v, arc_a = coulomb_arc_expressions()
+    drive = dimensionless_drive()
     lim = characteristic_limits()
     sources = [
         generate_source(
@@ -117,6 +124,16 @@ def derive_sources() -> dict[str, GeneratedSource]:
             "coulomb_arc",
             (tau, tau0, X0, V0, slip, Omega, alpha0, mu, beta),
             {"X": arc_x, "V": arc_v, "acceleration": arc_a},
+        ),
+        generate_source(
+            "drive_energy",
+            (V, *kinematics, Xdd, friction_force, beta, iota),
+            {
+                "drive_torque": drive.drive_torque,
+                "drive_power": drive.drive_power,
+                "friction_power": drive.friction_power,
+                "mechanical_energy": drive.mechanical_energy,
+            },
         ),
         generate_source(
             "limits",

@@ -39,6 +39,9 @@ RANGES = {
     "V0": (-1.0, 1.0),
     "Omega": (0.5, 2.5),
     "alpha0": (-3.2, 3.2),
+    "Xdd": (-3.0, 3.0),
+    "T": (-1.5, 1.5),
+    "iota": (0.0, 0.5),
 }
 
 
@@ -106,6 +109,16 @@ def _reference_expressions(name: str) -> list[sp.Expr]:
     if name == "limits":
         lim = characteristic_limits().as_dict()
         return [lim[n] for n in LIMIT_NAMES]
+    if name == "drive_energy":
+        from derivation.drive import dimensionless_drive
+
+        drive = dimensionless_drive()
+        return [
+            drive.drive_torque,
+            drive.drive_power,
+            drive.friction_power,
+            drive.mechanical_energy,
+        ]
     raise KeyError(name)
 
 
