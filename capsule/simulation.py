@@ -27,6 +27,9 @@ from typing import Any
 
 import numpy as np
 
+from capsule.energy import EnergyFigures, simulation_energy, smoothed_energy
+from capsule.energy import json_keys as energy_json
+from capsule.motor import MotorGroups
 from capsule.parameters import (
     PERIOD_LIMIT,
     ParameterError,
@@ -134,6 +137,8 @@ class SimulationResult(NotebookDisplay):
     FX: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     N: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     mirror: bool = False
+    # Energy of the measured period (capsule.energy); None at lift-off or failure.
+    energy: EnergyFigures | None = field(default=None, repr=False)
 
     _display_name = "SimulationResult"
 
@@ -241,6 +246,7 @@ class SimulationResult(NotebookDisplay):
             "message": self.message,
             "merit_valid": self.merit_valid,
             "parameters": self.parameters.as_dict(),
+            **energy_json(self.energy),
         }
 
     # -- notebooks -------------------------------------------------------------------
@@ -359,6 +365,8 @@ def simulate(
     ignore_lift_off: bool = False,
     mirror: bool = False,
     max_periods: int = PERIOD_LIMIT,
+    motor: MotorGroups | None = None,
+    energy: bool = True,
 ) -> SimulationResult:
     """Simulate ``periods`` rotor periods from ``(params.x0, params.v0)`` at ``tau = 0``.
 
@@ -382,6 +390,9 @@ def simulate(
             reaction unchanged); its motion is the original's with ``X -> -X``.
         max_periods: refuse (``ParameterError``) more than this many periods, so a huge
             ``k`` fails at once instead of running for hours (``PERIOD_LIMIT`` by default).
+        motor: the drive's dimensionless groups (``capsule.motor.DCMotor.groups``) for the
+            energy figures; ``None`` is the ideal (lossless, regenerative) drive.
+        energy: compute the energy figures of the measured period (``capsule.energy``).
     """
     if solver not in SOLVERS:
         raise ParameterError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -488,9 +499,14 @@ def simulate(
                 steady = abs(xp - xp_star) <= steady_tolerance
     tau, x, v = _strictly_increasing(tau, x, v)
     histories = _rotor_and_forces(drive, tau) if tau.size else {}
+    figures = None
+    if energy:
+        with np.errstate(over="ignore", invalid="ignore"):
+            figures = _energy(engine, solver, drive, arcs, bx, bv, k, motor)
     return SimulationResult(
         **common,
         **histories,
+        energy=figures,
         displacement_per_period=xp,
         mean_velocity=xp / period,
         regime=regime,
@@ -616,6 +632,16 @@ def _integrate(
     except (SolverFailure, SmoothedFailure) as failure:
         return str(failure)
     return engine, arcs, bx, bv, tau, x, v, stick, forward, backward, fractions_exact
+
+
+def _energy(engine, solver, drive, arcs, bx, bv, k, motor) -> EnergyFigures | None:
+    """Energy figures of the measured period; None if they cannot be evaluated."""
+    try:
+        if solver == "exact":
+            return simulation_energy(drive, arcs, k, motor)
+        return smoothed_energy(drive, float(bx[k]), float(bv[k]), k, motor)
+    except (ArithmeticError, ValueError):
+        return None
 
 
 def _regime(forward: float, backward: float, *, exact: bool) -> Regime:
