@@ -120,6 +120,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--out", metavar="FILE.nc", help="save NetCDF (and FILE.png, the plot)")
     p.set_defaults(handler=_ocp)
+    from ocp.pareto_cli import register as register_pareto
+
+    register_pareto(sub)
 
 
 def problem_from_args(args: argparse.Namespace):

@@ -36,7 +36,15 @@ from dataclasses import asdict, dataclass, replace
 from enum import StrEnum
 from typing import Any
 
+from capsule.motor import MotorGroups
 from capsule.parameters import FrictionLaw, ParameterError, check_range, parse_friction
+
+OBJECTIVES = ("displacement", "energy", "weighted")
+"""``displacement``: maximise Xp (Xp / T with a free period). ``energy``: minimise the
+battery energy per distance (cost of transport) at the mean velocity
+``target_mean_velocity``. ``weighted``: maximise ``Xp - energy_weight * E`` (per period;
+``Vp - energy_weight * E / T`` with a free period), ``E`` the battery energy in units
+of ``(M + 2m) g r`` (``capsule.energy``)."""
 
 
 class Formulation(StrEnum):
@@ -114,6 +122,12 @@ class RotorProblem:
         alpha0: initial rotor angle when fixed; ``None`` (default) leaves ``alpha(0)`` free
             (Xp of a periodic steady state does not depend on it; the time origin
             then sits at the start of the first phase).
+        objective: one of ``OBJECTIVES`` (default ``displacement``, the speed optimum).
+        target_mean_velocity: ``Vp = Xp / T`` imposed by the ``energy`` objective, ``> 0``.
+        energy_weight: weight of the battery energy in the ``weighted`` objective, ``>= 0``.
+        motor: the drive (``capsule.motor.MotorGroups``): its losses price the energy, its
+            voltage and current limits constrain every collocation point (beside
+            ``u_max``); ``None`` is the ideal drive (no limits).
     """
 
     mu: float = 0.4
@@ -130,6 +144,10 @@ class RotorProblem:
     u_max: float = 10.0
     normal_reaction_margin: float = 0.0
     alpha0: float | None = None
+    objective: str = "displacement"
+    target_mean_velocity: float | None = None
+    energy_weight: float = 0.0
+    motor: MotorGroups | None = None
 
     def __post_init__(self) -> None:
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
@@ -158,6 +176,22 @@ class RotorProblem:
         if self.alpha0 is not None:
             set_("alpha0", check_range("alpha0", self.alpha0))
         set_("free_period", bool(self.free_period))
+        if self.objective not in OBJECTIVES:
+            raise ParameterError(
+                f"objective must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}"
+            )
+        if self.objective == "energy":
+            if self.target_mean_velocity is None:
+                raise ParameterError("objective 'energy' needs target_mean_velocity > 0")
+            set_(
+                "target_mean_velocity",
+                check_range(
+                    "target_mean_velocity", self.target_mean_velocity, low=0.0, low_inclusive=False
+                ),
+            )
+        set_("energy_weight", check_range("energy_weight", self.energy_weight, low=0.0))
+        if self.motor is not None and not isinstance(self.motor, MotorGroups):
+            raise ParameterError("motor must be a capsule.motor.MotorGroups (DCMotor.groups)")
 
     @property
     def T(self) -> float:
@@ -176,7 +210,16 @@ class RotorProblem:
         data = asdict(self)
         data["friction"] = self.friction.value
         data["T"] = self.T
+        motor = data.pop("motor")
+        data["motor"] = "ideal" if motor is None else "dc_motor"
+        for key, value in (motor or {}).items():
+            data[f"motor_{key}"] = value
         return data
+
+    @property
+    def uses_energy(self) -> bool:
+        """The NLP carries the drive's energy or limits (not the plain speed problem)."""
+        return self.objective != "displacement" or (self.motor is not None and self.motor.limited)
 
     def relaxes(self, other: RotorProblem) -> bool:
         """True when every feasible profile of ``other`` is feasible here (same physics)."""
@@ -194,6 +237,10 @@ class RotorProblem:
             and self.u_max >= other.u_max
             and self.normal_reaction_margin <= other.normal_reaction_margin
             and (self.alpha0 is None or self.alpha0 == other.alpha0)
+            and self.objective == other.objective
+            and self.target_mean_velocity == other.target_mean_velocity
+            and self.energy_weight == other.energy_weight
+            and self.motor == other.motor
             and (
                 not self.free_period
                 or (self.period_min <= other.period_min and self.period_max >= other.period_max)

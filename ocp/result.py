@@ -227,6 +227,9 @@ class OcpResult(NotebookDisplay):
     intervals: int = 0
     raw: dict | None = field(default=None, repr=False)  # warm-start data (x, lam_x, lam_g)
     candidates: tuple[Candidate, ...] = ()
+    # Energy of the orbit by exact re-simulation (capsule.energy.EnergyFigures); None
+    # unless converged.
+    energy: Any = None
 
     def with_constant_speed(self, reference: Any) -> OcpResult:
         """A copy recording an ``ocp.baselines.ConstantSpeedSteadyState``."""
@@ -581,7 +584,18 @@ class OcpResult(NotebookDisplay):
             "candidate_count": len(self.candidates),
             "stages": [s.as_dict() for s in self.stages],
             "problem": self.problem.as_dict(),
+            **self._energy_summary(),
         }
+
+    def _energy_summary(self) -> dict[str, Any]:
+        from capsule.energy import json_keys
+
+        data = json_keys(self.energy if self.converged else None)
+        if self.energy is not None and self.converged:
+            from ocp.energy import limit_violations
+
+            data["motor_limit_violations"] = limit_violations(self.energy, self.problem.motor)
+        return data
 
 
 def _sequence_text(modes) -> str:

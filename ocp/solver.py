@@ -299,6 +299,10 @@ def solve(
     if problem.free_period:
         speed, vp = best_constant_speed(problem)
         result = result.replace(best_constant_speed=speed, Vp_best_constant_speed=vp)
+    if result.converged:
+        from ocp.energy import optimum_energy
+
+        result = result.replace(energy=optimum_energy(result))
     return result
 
 

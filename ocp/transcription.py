@@ -187,9 +187,14 @@ class Transcription:
         mu, beta, delta = pr.mu, pr.beta, pr.friction_exponent
         d = self.degree
         tau_root = casadi.collocation_points(d, "radau")
-        C, D, _ = casadi.collocation_coeff(tau_root)
-        C, D = np.array(C), np.array(D).ravel()
+        C, D, B = casadi.collocation_coeff(tau_root)
+        C, D, B = np.array(C), np.array(D).ravel(), np.array(B).ravel()
         self.tau_root = np.array(tau_root)
+        energy_terms = None
+        if pr.uses_energy:
+            from ocp.energy import CollocationEnergy
+
+            energy_terms = CollocationEnergy(pr)
         inf = np.inf
         n_phase = len(self.modes)
         exact = self.formulation is Formulation.EXACT
@@ -271,7 +276,7 @@ class Transcription:
             step = casadi.SX.sym("step")
             zc = casadi.reshape(zcf, 4, d)
             Z = casadi.horzcat(zs, zc)
-            residuals = []
+            residuals, accelerations = [], []
             for j in range(d):
                 z = zc[:, j]
                 if not exact:
@@ -283,6 +288,7 @@ class Transcription:
                     acc = slip_acc(z[1], z[2], z[3], u, mu, beta, delta, slip)[0]
                 residual = casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
                 residuals.append(residual)
+                accelerations.append(acc)
             # N (and static friction) on an equispaced grid of the interval, from the exact
             # rotor kinematics (alpha quadratic, w linear in time): N dips between
             # collocation points where the speed is high.
@@ -296,14 +302,28 @@ class Transcription:
             path = casadi.vertcat(*normals, *stick)
             lower = np.concatenate([np.full(len(normals), margin), np.full(len(stick), -inf)])
             upper = np.concatenate([np.full(len(normals), inf), np.zeros(len(stick))])
-            fn = casadi.Function(
-                f"interval_{mode.value}", [zs, zcf, u, step], [casadi.vertcat(*residuals), path]
-            )
+            outputs = [casadi.vertcat(*residuals), path]
+            if energy_terms is not None:
+                if not exact:
+                    acc0 = smooth_acc(zs[1], zs[2], zs[3], u, mu, beta, pr.eta, delta)[0]
+                elif mode is Mode.STICK:
+                    acc0 = 0.0
+                else:
+                    direction = 1.0 if mode is Mode.FORWARD else -1.0
+                    acc0 = slip_acc(zs[1], zs[2], zs[3], u, mu, beta, delta, direction)[0]
+                energy, limits, limit_lower, limit_upper = energy_terms.interval(
+                    zs, zc, u, acc0, accelerations, step, B
+                )
+                outputs = [outputs[0], casadi.vertcat(path, limits), energy]
+                lower = np.concatenate([lower, limit_lower])
+                upper = np.concatenate([upper, limit_upper])
+            fn = casadi.Function(f"interval_{mode.value}", [zs, zcf, u, step], outputs)
             return fn, lower, upper
 
         functions = {}
         boundaries = []
         z_prev = z0
+        battery_energy = 0.0
         for p, (mode, n) in enumerate(zip(self.modes, self.counts, strict=True)):
             if mode not in functions:
                 functions[mode] = interval_function(mode)
@@ -319,7 +339,10 @@ class Transcription:
                 raise ValueError("Radau collocation expected (last point at the interval end)")
             starts = casadi.horzcat(z_prev, ends[:, : n - 1]) if n > 1 else z_prev
             steps = casadi.repmat(durations[p] / n, 1, n)
-            residual, path = fn.map(n)(starts, ZC, U, steps)
+            mapped = fn.map(n)(starts, ZC, U, steps)
+            residual, path = mapped[0], mapped[1]
+            if energy_terms is not None:
+                battery_energy = battery_energy + casadi.sum2(mapped[2])
             con(residual, 0.0, 0.0)
             con(path, np.tile(lower[:, None], (1, n)), np.tile(upper[:, None], (1, n)))
             z_prev = ends[:, n - 1]
@@ -345,6 +368,14 @@ class Transcription:
         con(z_end[3] - z0[3], 0.0, 0.0)
         displacement = z_end[0] - z0[0]
         objective = displacement / period if pr.free_period else displacement
+        self.mean_velocity_row = None
+        if energy_terms is not None:
+            self.battery_energy = battery_energy
+            if pr.objective == "energy":
+                self.mean_velocity_row = sum(int(np.size(b)) for b in lbg)
+                target = pr.target_mean_velocity
+                con(displacement / period, target, target)
+            objective = energy_terms.objective(objective, displacement, period, battery_energy)
 
         self._x = x
         self._g = casadi.vertcat(*gs)
@@ -352,6 +383,12 @@ class Transcription:
         self._lbx, self._ubx = lbx, ubx
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
         self._index = index
+
+    def set_mean_velocity(self, target: float) -> None:
+        """Change the imposed mean velocity of the ``energy`` objective (no rebuild)."""
+        if self.mean_velocity_row is None:
+            raise ValueError("set_mean_velocity needs the 'energy' objective")
+        self._lbg[self.mean_velocity_row] = self._ubg[self.mean_velocity_row] = float(target)
 
     # -- guesses and solving ----------------------------------------------------------
     @property

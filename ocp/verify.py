@@ -93,6 +93,7 @@ def replay(
     x0: float,
     v0: float,
     periods: int,
+    motor=None,
 ):
     """Exact simulation of the box under the periodic piecewise-acceleration rotor.
 
@@ -116,6 +117,7 @@ def replay(
         liftoff_tolerance=LIFT_OFF_TOLERANCE,
         record=False,
         exact_options=VERIFY_OPTIONS,
+        motor=motor,
     )
 
 

@@ -1,0 +1,126 @@
+"""``capsule pareto``: the speed-energy Pareto front of the rotor program.
+
+Examples::
+
+    capsule pareto --json --out front.nc          # default motor and robot, 24 points
+    capsule pareto --points 20 --voltage 12 --json --out front.nc
+
+The drive is a DC gear motor in SI units (``capsule.motor.DCMotor``; defaults documented
+there) on a robot of box mass ``--box-mass``, particle mass ``--particle-mass`` and arm
+radius ``--radius`` (their ratio is ``beta``). Prints the front (mean velocity ``Vp`` in
+``r omega0`` and m/s, cost of transport ``E / ((M + 2m) g d)``), which points are
+verified by exact re-simulation, and the constant-speed curve; ``--out`` writes NetCDF
+(variables ``mean_velocity``, ``cost_of_transport`` along ``point``) and the figure next
+to it (``FILE.png``). Bad options exit 2 (``--out`` is checked before the work).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``capsule pareto`` to the ``capsule`` parser."""
+    p = sub.add_parser(
+        "pareto",
+        help="speed-energy Pareto front: mean velocity vs cost of transport (DC motor drive)",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
+    p.add_argument("--box-mass", type=float, default=1.0, help="box mass M [kg] (default 1)")
+    p.add_argument(
+        "--particle-mass", type=float, default=0.3, help="particle mass m [kg] (default 0.3)"
+    )
+    p.add_argument("--radius", type=float, default=0.2, help="arm radius r [m] (default 0.2)")
+    p.add_argument(
+        "--mean-speed", type=float, default=1.7, help="mean rotor speed Omega_bar (default 1.7)"
+    )
+    p.add_argument(
+        "--free-period",
+        action="store_true",
+        help="let each point choose its period too (--mean-speed then seeds the guess)",
+    )
+    p.add_argument("--w-max", type=float, default=3.0, help="rotor speed bound (default 3)")
+    p.add_argument("--u-max", type=float, default=10.0, help="angular acceleration bound")
+    # Defaults None: capsule.motor.DCMotor's (not imported while the parser is built).
+    p.add_argument("--torque-constant", type=float, help="k_t [N m/A] (default 0.03)")
+    p.add_argument("--resistance", type=float, help="R [ohm] (default 3)")
+    p.add_argument("--gear-ratio", type=float, help="n (default 30)")
+    p.add_argument("--gear-efficiency", type=float, help="(default 0.8)")
+    p.add_argument("--voltage", type=float, help="supply voltage [V] (default 24)")
+    p.add_argument("--current", type=float, help="current limit [A] (default 3)")
+    p.add_argument("--regeneration", action="store_true", help="braking power is recovered")
+    p.add_argument("--points", type=int, default=24, help="points of the front (default 24)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--out", metavar="FILE.nc", help="save NetCDF (and FILE.png, the figure)")
+    p.set_defaults(handler=_pareto)
+
+
+def problem_from_args(args: argparse.Namespace):
+    from capsule.motor import DCMotor
+    from capsule.parameters import STANDARD_GRAVITY, check_range
+    from ocp.problem import RotorProblem
+
+    box = check_range("--box-mass", args.box_mass, low=0.0, low_inclusive=False)
+    particle = check_range("--particle-mass", args.particle_mass, low=0.0, low_inclusive=False)
+    given = {
+        "torque_constant": args.torque_constant,
+        "resistance": args.resistance,
+        "gear_ratio": args.gear_ratio,
+        "gear_efficiency": args.gear_efficiency,
+        "voltage_limit": args.voltage,
+        "current_limit": args.current,
+    }
+    motor = DCMotor(
+        **{k: v for k, v in given.items() if v is not None}, regeneration=args.regeneration
+    )
+    groups = motor.groups(total_mass_kg=box + 2 * particle, r=args.radius, g=STANDARD_GRAVITY)
+    return RotorProblem(
+        mu=args.mu,
+        beta=particle / box,
+        w_max=args.w_max,
+        u_max=args.u_max,
+        mean_speed=args.mean_speed,
+        free_period=args.free_period,
+        motor=groups,
+    ), motor
+
+
+def _pareto(args: argparse.Namespace) -> int:
+    import math
+
+    from capsule.cli import to_json
+    from capsule.outputs import check_output_path
+    from capsule.provenance import provenance
+    from ocp.pareto import front_figure, pareto_front, write_front
+
+    problem, motor = problem_from_args(args)
+    out_path = check_output_path(args.out, "--out") if args.out else None
+    front = pareto_front(problem, points=args.points)
+    summary = front.summary()
+    speed_scale = args.radius * math.sqrt(9.81 / args.radius)
+    summary["mean_velocity_m_s"] = [v * speed_scale for v in summary["mean_velocity"]]
+    summary["motor"] = motor.as_dict()
+    summary["constant_speed"] = {
+        "omega": front.constant_omega.tolist(),
+        "mean_velocity": front.constant_mean_velocity.tolist(),
+        "cost_of_transport": front.constant_cost_of_transport.tolist(),
+        "admissible": front.constant_admissible.tolist(),
+    }
+    summary["provenance"] = provenance()
+    if out_path is not None:
+        from capsule.figures import save_figure
+
+        summary["out"] = str(write_front(front, out_path))
+        figure = out_path.with_suffix(".png")
+        save_figure(front_figure(front), figure)
+        summary["plot"] = str(figure)
+    if args.json:
+        print(to_json(summary))
+    else:
+        for key in ("points", "verified_points", "monotone", "min_cost_of_transport",
+                    "speed_optimum_mean_velocity", "constant_speed_best_cost_of_transport",
+                    "out", "plot"):  # fmt: skip
+            if key in summary:
+                print(f"{key:>38}: {summary[key]}")
+    return 0
