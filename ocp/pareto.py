@@ -57,6 +57,7 @@ class ParetoPoint:
     verified: bool
     message: str
     modes: str
+    iterations: int = 0  # IPOPT iterations of this point's solve
 
 
 @dataclass
@@ -234,6 +235,7 @@ def pareto_front(
                 verified=verified,
                 message=message,
                 modes=code,
+                iterations=int(sol["stats"].get("iter_count", 0)),
             )
         )
         profiles.append(result)

@@ -382,6 +382,7 @@ def default_sections() -> list[SectionBuilder]:
     from reports.sections import (
         beyond,
         derivation,
+        energy,
         maps,
         optimal_control,
         paper_figures,
@@ -398,5 +399,6 @@ def default_sections() -> list[SectionBuilder]:
         beyond.build,
         steady_atlas.build,
         optimal_control.build,
+        energy.build,
         provenance.build,
     ]
