@@ -96,3 +96,22 @@ def test_pareto_cli_rejects_bad_motor_data(capsys, argv, words) -> None:
     assert main(["pareto", *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert words in err and len(err.splitlines()) == 1
+
+
+def test_weighted_objective_trades_speed_for_energy(front) -> None:
+    # Weighted sums: maximising Xp - w E can only lower E and Xp against the speed
+    # optimum (w = 0); both re-simulated exactly.
+    from ocp.solver import solve
+
+    fastest = front.speed_optimum
+    problem = front.problem.replace(objective="weighted", energy_weight=0.2)
+    weighted = solve(problem, OPTIONS, warm_start=fastest)
+    assert weighted.converged and fastest.converged
+    assert weighted.energy.balance_closed
+    assert weighted.Xp <= fastest.Xp + 1e-9
+    assert (
+        weighted.energy.electrical_energy_per_period < fastest.energy.electrical_energy_per_period
+    )
+    assert weighted.objective == pytest.approx(
+        weighted.Xp - 0.2 * weighted.energy.electrical_energy_per_period, rel=0.02
+    )
