@@ -25,8 +25,12 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 # Public names loaded on first use: name -> module.
 _LAZY = {
     "ConstantSpeed": "capsule.rotor",
+    "DCMotor": "capsule.motor",
+    "EnergyFigures": "capsule.energy",
     "KernelOptions": "capsule.kernels",
+    "MotorGroups": "capsule.motor",
     "PiecewiseAcceleration": "capsule.rotor",
+    "RobotDesign": "capsule.design",
     "SimulationResult": "capsule.simulation",
     "SweepSpec": "capsule.sweep",
     "boundary_curves": "capsule.atlas",

@@ -16,6 +16,10 @@
   ``grid_dataset``.
 * ``ocp.result`` -- ``OcpResult``, ``Status``, ``Verification``, ``Certificates``,
   ``Candidate``.
+* ``ocp.energy`` -- the drive's energy and motor limits in the NLP; energy figures of
+  an optimum by exact re-simulation.
+* ``ocp.pareto`` -- ``pareto_front``: the speed-energy front by continuation
+  (``capsule pareto``, ``ocp.pareto_cli``).
 * ``ocp.plots``, ``ocp.cli`` -- figure, ``capsule ocp`` and its NetCDF file.
 
 The names a script needs import from here, each loaded on first use (so registering the
@@ -35,6 +39,7 @@ _LAZY = {
     "Formulation": "ocp.problem",
     "Mode": "ocp.problem",
     "OcpResult": "ocp.result",
+    "ParetoFront": "ocp.pareto",
     "QUICK": "ocp.solver",
     "RotorProblem": "ocp.problem",
     "SolverOptions": "ocp.solver",
@@ -42,6 +47,7 @@ _LAZY = {
     "Verification": "ocp.result",
     "best_constant_speed": "ocp.baselines",
     "constant_speed_steady_state": "ocp.baselines",
+    "pareto_front": "ocp.pareto",
     "plot_result": "ocp.plots",
     "solve": "ocp.solver",
     "solve_family": "ocp.families",
