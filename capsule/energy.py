@@ -36,8 +36,8 @@ from capsule.motor import IDEAL_DRIVE, MotorGroups
 from derivation.generated_numpy import numpy_functions
 
 BALANCE_TOLERANCE = 1e-6
-PIECES_PER_PERIOD = 64
-GAUSS_POINTS = 12
+PIECES_PER_PERIOD = 32
+GAUSS_POINTS = 10
 JSON_KEYS = (
     "mechanical_work_per_period",
     "friction_dissipation_per_period",
@@ -97,8 +97,11 @@ def json_keys(figures: EnergyFigures | None) -> dict[str, Any]:
     return {key: data[key] for key in JSON_KEYS} | {"energy": data}
 
 
+_LEGENDRE = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+
+
 def _gauss(a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
-    nodes, weights = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+    nodes, weights = _LEGENDRE
     half = 0.5 * (b - a)
     return a + half * (nodes + 1.0), half * weights
 
@@ -233,18 +236,22 @@ def simulation_energy(drive, arcs, k: int, motor: MotorGroups | None = None) -> 
         if b <= a:
             continue
         cuts = drive.rotor.breakpoints(a, b)
-        for lo, hi in quadrature_pieces(cuts, a, b, period):
-            nodes, w = _gauss(lo, hi)
-            _, v = arc.evaluate(nodes)
-            v = np.broadcast_to(np.asarray(v, float), nodes.shape)
-            if arc.mode == STICK:
-                acc = np.zeros_like(nodes)
-            else:
-                acc = np.asarray(drive.slip_acceleration(nodes, v, arc.mode), float)
-            taus.append(nodes)
-            weights.append(w)
-            velocities.append(v)
-            accelerations.append(acc)
+        pieces = quadrature_pieces(cuts, a, b, period)
+        if not pieces:
+            continue
+        nodes, w = (
+            np.concatenate(z) for z in zip(*(_gauss(lo, hi) for lo, hi in pieces), strict=True)
+        )
+        _, v = arc.evaluate(nodes)
+        v = np.broadcast_to(np.asarray(v, float), nodes.shape)
+        if arc.mode == STICK:
+            acc = np.zeros_like(nodes)
+        else:
+            acc = np.asarray(drive.slip_acceleration(nodes, v, arc.mode), float)
+        taus.append(nodes)
+        weights.append(w)
+        velocities.append(v)
+        accelerations.append(acc)
     tau = np.concatenate(taus)
     velocity = sign * np.concatenate(velocities)
     acceleration = sign * np.concatenate(accelerations)
