@@ -21,6 +21,7 @@ failure, or lift-off ignored on request).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -137,8 +138,9 @@ class SimulationResult(NotebookDisplay):
     FX: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     N: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     mirror: bool = False
-    # Energy of the measured period (capsule.energy); None at lift-off or failure.
-    energy: EnergyFigures | None = field(default=None, repr=False)
+    # Computes the energy figures of the measured period on first use (``energy``).
+    energy_source: Any = field(default=None, repr=False, compare=False)
+    _energy: tuple = field(default=(), repr=False, compare=False)
 
     _display_name = "SimulationResult"
 
@@ -203,6 +205,15 @@ class SimulationResult(NotebookDisplay):
         if self.message != "success":
             items.append(("message", self.message))
         return items
+
+    @property
+    def energy(self) -> EnergyFigures | None:
+        """Energy figures of the measured period (``capsule.energy``), computed on first use;
+        None at lift-off, on failure, or when the simulation was run with ``energy=False``."""
+        if not self._energy:
+            value = None if self.energy_source is None else self.energy_source()
+            object.__setattr__(self, "_energy", (value,))
+        return self._energy[0]
 
     # Short aliases in the paper's notation.
     @property
@@ -392,7 +403,8 @@ def simulate(
             ``k`` fails at once instead of running for hours (``PERIOD_LIMIT`` by default).
         motor: the drive's dimensionless groups (``capsule.motor.DCMotor.groups``) for the
             energy figures; ``None`` is the ideal (lossless, regenerative) drive.
-        energy: compute the energy figures of the measured period (``capsule.energy``).
+        energy: give the result its energy figures of the measured period
+            (``capsule.energy``; computed when ``result.energy`` is first read).
     """
     if solver not in SOLVERS:
         raise ParameterError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -499,14 +511,15 @@ def simulate(
                 steady = abs(xp - xp_star) <= steady_tolerance
     tau, x, v = _strictly_increasing(tau, x, v)
     histories = _rotor_and_forces(drive, tau) if tau.size else {}
-    figures = None
-    if energy:
-        with np.errstate(over="ignore", invalid="ignore"):
-            figures = _energy(engine, solver, drive, arcs, bx, bv, k, motor)
+    source = (
+        functools.partial(_energy, engine, solver, drive, arcs, bx, bv, k, motor)
+        if energy
+        else None
+    )
     return SimulationResult(
         **common,
         **histories,
-        energy=figures,
+        energy_source=source,
         displacement_per_period=xp,
         mean_velocity=xp / period,
         regime=regime,
@@ -637,9 +650,10 @@ def _integrate(
 def _energy(engine, solver, drive, arcs, bx, bv, k, motor) -> EnergyFigures | None:
     """Energy figures of the measured period; None if they cannot be evaluated."""
     try:
-        if solver == "exact":
-            return simulation_energy(drive, arcs, k, motor)
-        return smoothed_energy(drive, float(bx[k]), float(bv[k]), k, motor)
+        with np.errstate(over="ignore", invalid="ignore"):
+            if solver == "exact":
+                return simulation_energy(drive, arcs, k, motor)
+            return smoothed_energy(drive, float(bx[k]), float(bv[k]), k, motor)
     except (ArithmeticError, ValueError):
         return None
 
