@@ -50,21 +50,25 @@ def test_box_equation_is_the_prescribed_angle_model() -> None:
 
 
 def test_prescribed_angle_is_the_motion_under_the_inverse_dynamics_torque() -> None:
-    # Forward dynamics: both equations solved for (x'', a'') at a given torque Q. With Q
-    # the drive torque of the inverse dynamics for a wanted a'' = u, the rotor follows u.
+    # Forward dynamics: at a given torque Q both equations are linear in (x'', a''), with
+    # a nonsingular mass matrix. With Q the inverse-dynamics torque for a wanted a'' = u,
+    # (x'' of the prescribed-angle model, u) solves them: the rotor follows u.
     eqs = rotor_coordinate_equations()
     x, a = eqs.box_x, eqs.rotor_angle
     xdd, add, u = sp.symbols("xdd add u")
     to_symbols = {x.diff(t, 2): xdd, a.diff(t, 2): add}
-    wanted = eqs.drive_torque.subs(a.diff(t, 2), u).subs(x.diff(t, 2), sp.Symbol("xdd_u"))
+    box = eqs.box_equation.subs(to_symbols)
+    rotor = eqs.rotor_equation.subs(to_symbols)
+    mass = sp.Matrix([[box.diff(xdd), box.diff(add)], [rotor.diff(xdd), rotor.diff(add)]])
+    assert sp.simplify(mass.det()) != 0
     xdd_u = _box_acceleration().subs(a.diff(t, 2), u)
-    wanted = wanted.subs(sp.Symbol("xdd_u"), xdd_u)
-    system = [eqs.box_equation.subs(to_symbols), eqs.rotor_equation.subs(to_symbols)]
-    solution = sp.solve(system, [xdd, add], dict=True)[0]
-    assert sp.simplify(solution[add].subs(drive_torque_symbol, wanted) - u) == 0
-    assert sp.simplify(solution[xdd].subs(drive_torque_symbol, wanted) - xdd_u) == 0
+    wanted = eqs.drive_torque.subs(to_symbols).subs({add: u, xdd: xdd_u})
+    at_motion = {xdd: xdd_u, add: u, drive_torque_symbol: wanted}
+    assert sp.simplify(box.subs(at_motion)) == 0
+    assert sp.simplify(rotor.subs(at_motion)) == 0
     # The rotor inertia changes the torque needed, never the box's motion.
     assert J not in _box_acceleration().free_symbols
+    assert J in eqs.drive_torque.free_symbols
 
 
 def test_energy_rate_is_drive_power_minus_friction_power() -> None:
