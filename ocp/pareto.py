@@ -398,6 +398,6 @@ def front_figure(front: ParetoFront):
     ax.set_yscale("log")
     ax.set_xlabel(r"mean velocity $V_p$ [$r\,\omega_0$]")
     ax.set_ylabel(r"cost of transport $E/((M+2m) g d)$")
-    ax.legend(fontsize=7)
+    ax.legend(loc="upper right", fontsize=7)
     ax.grid(alpha=0.3)
     return fig

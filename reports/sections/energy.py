@@ -104,7 +104,7 @@ def _profile_figure(profiles: dict[str, Any]):
         ax.plot(data["tau"] / data["T"], data["w"], label=f"{name} ($V_p$ = {data['Vp']:.3f})")
     ax.set_xlabel(r"$\tau / T$")
     ax.set_ylabel(r"rotor speed $w = \alpha'$")
-    ax.legend(fontsize=7)
+    ax.legend(loc="upper right", fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
