@@ -77,7 +77,7 @@ def main() -> None:
         iterations += int(sol["stats"].get("iter_count", 0))
         converged += str(sol["stats"].get("return_status")) in SUCCESS
     cold_s = time.perf_counter() - cold_start
-    warm_iterations = sum(int(r.stages[0].iterations) if r.stages else 0 for r in front.profiles)
+    warm_iterations = sum(p.iterations for p in front.points)
     print(
         f"baseline (cold starts from the speed optimum, NLP solves only): {cold_s:.1f} s, "
         f"{iterations} IPOPT iterations, {converged}/{args.points} converged"
