@@ -37,11 +37,11 @@ def cube() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def lsoda_point(mu: float, beta: float, omega: float, k: int = 5, eta: float = 1e4) -> float:
     """Xp by scipy LSODA on the smoothed law (generated ``smoothed_acceleration``)."""
-    accel = numpy_functions()["smoothed_acceleration"]
+    accel = numpy_functions()["coulomb__smoothed_acceleration"]
     period = 2.0 * math.pi / omega
 
     def rhs(t, y):
-        return [y[1], float(accel(y[1], omega * t, omega, 0.0, mu, beta, eta, 0.0)[0])]
+        return [y[1], float(accel(y[1], omega * t, omega, 0.0, beta, eta, mu)[0])]
 
     sol = solve_ivp(
         rhs, (0.0, (k + 1) * period), [0.0, 0.0], method="LSODA", rtol=1e-10, atol=1e-12,

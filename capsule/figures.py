@@ -236,10 +236,11 @@ def fig_4(beta: float = 0.3, mu_max: float = 1.0, omega_top: float = 4.0) -> Fig
 
 def _friction_ratio(velocity, eta, delta):
     """T / (mu N) of the smoothed law (Eq. 15; Eq. 14 at delta = 0), from the derivation."""
+    from capsule.model import Model
+
     mu, beta = 1.0, 0.3  # T / (mu N) depends on neither (nor on the rotor state)
-    smoothed, _, normal = numpy_functions()["friction_force"](
-        velocity, 0.0, 0.0, 0.0, mu, beta, eta, delta
-    )
+    model = Model.create("stribeck", beta=beta, eta=eta, mu=mu, delta=delta)
+    smoothed, _, normal = model.friction_force(velocity, 0.0, 0.0, 0.0)
     return smoothed / (mu * normal)
 
 

@@ -11,8 +11,9 @@ from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
+from capsule.model import Model, all_law_parameters, friction_law, friction_laws
+
 STANDARD_GRAVITY = 9.81  # m/s^2
-STRIBECK_DEFAULT_DELTA = 2.0  # the paper's Stribeck decay for its maps and runs (Sec. 4)
 PERIOD_LIMIT = 10_000
 """Rotor periods one simulation (or one sweep point) integrates unless the caller raises
 it (``max_periods=``, ``--max-periods``): the paper measures period k = 5, and the steady
@@ -35,15 +36,12 @@ def check_periods(k: int, periods: int, max_periods: int) -> None:
         )
 
 
-class FrictionLaw(StrEnum):
-    """Friction characteristic; each has a smoothed (paper) and an exact (stick-slip) form."""
-
-    COULOMB = "coulomb"  # Eqs. 13 and 14
-    STRIBECK = "stribeck"  # Eq. 15
-
-
 class ParameterError(ValueError):
     """A parameter is outside its allowed range; the message names it and the range."""
+
+
+FrictionLaw = StrEnum("FrictionLaw", {name.upper(): name for name in friction_laws()})
+FrictionLaw.__doc__ = """The friction laws of the registry (``derivation.friction``) by name."""
 
 
 def _require_finite(name: str, value: float) -> float:
@@ -83,11 +81,31 @@ def check_range(
 
 
 def parse_friction(value: str | FrictionLaw) -> FrictionLaw:
-    try:
-        return FrictionLaw(str(value).lower())
-    except ValueError:
-        allowed = ", ".join(law.value for law in FrictionLaw)
-        raise ParameterError(f"friction must be one of {allowed}, got {value!r}") from None
+    return FrictionLaw(friction_law(value, ParameterError).name)
+
+
+def law_values(friction: str | FrictionLaw, given: dict[str, Any]) -> tuple[float, ...]:
+    """The law's parameter values from ``given`` (name -> value or None), validated.
+
+    A parameter of another law must be absent (``None``) or at its neutral value 0:
+    ``delta = 0.5`` with Coulomb friction is an error, not a silently ignored number.
+    """
+    law = friction_law(friction, ParameterError)
+    for name, value in given.items():
+        if name in law.parameter_names or value is None:
+            continue
+        owner = next(o.name for o in friction_laws().values() if name in o.parameter_names)
+        if all_law_parameters()[name].default_from is not None:
+            raise ParameterError(
+                f"{name} is a parameter of friction={owner!r}, not of friction={law.name!r} "
+                f"(got {name} = {value})"
+            )
+        if value != 0.0:
+            raise ParameterError(
+                f"{name} must be 0 for friction={law.name!r} (got {value}); "
+                f"use friction={owner!r} for {name} > 0"
+            )
+    return law.values(given, ParameterError)
 
 
 @dataclass(frozen=True)
@@ -102,10 +120,14 @@ class Parameters:
         alpha0: initial rotor angle [rad].
         x0: initial position ``X(0) = x(0) / r``.
         v0: initial velocity ``V(0) = x'(0) / (r omega0)``.
-        friction: friction law, ``"coulomb"`` or ``"stribeck"``.
+        friction: friction law of the registry: ``"coulomb"``, ``"stribeck"``, ``"static"``.
         eta: smoothing steepness of Eqs. 14-15, ``> 0`` (used by the smoothed solver).
         delta: Stribeck decay of Eq. 15, ``>= 0``; must be 0 for Coulomb friction.
         g: gravitational acceleration [m/s^2], ``> 0``; only for SI conversion.
+        mu_static: static friction coefficient of the ``"static"`` law, ``>= mu``;
+            ``None`` is ``mu`` (``mu`` stays the kinetic coefficient).
+
+    ``model`` is the physics the engines take (``capsule.model.Model``).
     """
 
     mu: float = 0.4
@@ -119,6 +141,7 @@ class Parameters:
     eta: float = 1e4
     delta: float = 0.0
     g: float = field(default=STANDARD_GRAVITY)
+    mu_static: float | None = None
 
     def __post_init__(self) -> None:
         checked = {
@@ -134,13 +157,23 @@ class Parameters:
             "g": check_range("g", self.g, low=0.0, low_inclusive=False),
             "friction": parse_friction(self.friction),
         }
-        if checked["friction"] is FrictionLaw.COULOMB and checked["delta"] != 0.0:
-            raise ParameterError(
-                f"delta must be 0 for friction='coulomb' (got {checked['delta']}); "
-                "use friction='stribeck' for delta > 0"
-            )
+        given = {name: getattr(self, name) for name in all_law_parameters()}
+        given.update({k: v for k, v in checked.items() if k in given})
+        values = law_values(checked["friction"], given)
+        law = friction_law(checked["friction"])
+        resolved = dict(zip(law.parameter_names, values, strict=True))
         for name, value in checked.items():
             object.__setattr__(self, name, value)
+        for name in all_law_parameters():
+            if name in resolved and name not in checked:
+                object.__setattr__(self, name, resolved[name])
+        model = Model(beta=checked["beta"], law=law, friction=values, eta=checked["eta"])
+        object.__setattr__(self, "_model", model)
+
+    @property
+    def model(self) -> Model:
+        """The physics of these parameters: ``beta``, the friction law and its values, ``eta``."""
+        return self._model  # type: ignore[attr-defined]
 
     # -- derived quantities -------------------------------------------------------
     @property
@@ -158,7 +191,7 @@ class Parameters:
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
-        data = asdict(self)
+        data = {k: v for k, v in asdict(self).items() if v is not None}
         data["friction"] = self.friction.value
         return data
 

@@ -49,18 +49,14 @@ from capsule.results import (
     number,
 )
 from capsule.rotor import ConstantSpeed, RotorProfile
-from capsule.solvers.drive import BACKWARD, FORWARD, LIFT_OFF_TOLERANCE, STICK, Drive
-from capsule.solvers.exact import (
-    ExactOptions,
-    ExactSolver,
-    SolverFailure,
-    arc_time_in,
-    sample_arcs,
-)
-from capsule.solvers.smoothed import SmoothedFailure, SmoothedOptions, SmoothedSolver
+from capsule.solvers.drive import LIFT_OFF_TOLERANCE, Drive
+from capsule.solvers.exact import ExactOptions, ExactSolver
+from capsule.solvers.smoothed import SmoothedOptions, SmoothedSolver
+from capsule.solvers.trajectory import EngineFailure
 
-SOLVERS = ("exact", "smoothed")
-MODEL_NAME = "capsule: box with two counter-rotating particles, Starosta & Fritzkowski 2025"
+ENGINES = {"exact": ExactSolver, "smoothed": SmoothedSolver}
+"""Every simulation engine by solver name; each keeps ``capsule.solvers.trajectory``'s contract."""
+SOLVERS = tuple(ENGINES)
 
 
 TIME_SERIES_ATTRS = {
@@ -192,7 +188,7 @@ class SimulationResult(NotebookDisplay):
             ("merit_valid", str(self.merit_valid)),
             ("solver", self.solver),
             ("k", str(self.k)),
-            ("mu", number(p.mu)),
+            *((name, number(value)) for name, value in p.model.friction_parameters.items()),
             ("beta", number(p.beta)),
             (
                 "omega",
@@ -324,7 +320,7 @@ class SimulationResult(NotebookDisplay):
 
     def _evaluate(self, times: np.ndarray) -> dict[str, np.ndarray]:
         rotor = self.rotor or ConstantSpeed(self.parameters.omega, self.parameters.alpha0)
-        drive = Drive(self.parameters, rotor, mirror=self.mirror)
+        drive = Drive(self.parameters.model, rotor, mirror=self.mirror)
         if self.arcs:
             x, v = _evaluate_arcs(self.arcs, times)
         else:
@@ -424,9 +420,11 @@ def simulate(
         rotor = ConstantSpeed(params.omega, params.alpha0)
     elif not isinstance(rotor, RotorProfile):
         raise ParameterError("rotor must be a RotorProfile (ConstantSpeed, PiecewiseAcceleration)")
+    drive = Drive(params.model, rotor, mirror=bool(mirror))
+    options = {"exact": exact_options, "smoothed": smoothed_options}[solver]
+    engine = ENGINES[solver](drive, options)
     if steady_tolerance is None:
-        steady_tolerance = 1e-10 if solver == "exact" else 1e-7
-    drive = Drive(params, rotor, mirror=bool(mirror))
+        steady_tolerance = engine.steady_tolerance
     period = drive.period
     horizon = periods * period
     min_n, min_n_tau = drive.normal_reaction_min(0.0, horizon)
@@ -458,15 +456,16 @@ def simulate(
     # Overflow (huge x0, v0) is detected below from the non-finite boundary values and
     # reported as a failure; numpy's warnings about it would only repeat that.
     with np.errstate(over="ignore", invalid="ignore"):
-        outcome = _integrate(
-            drive, solver, params, k, period, periods, record, samples_per_period,
-            exact_options, smoothed_options,
-        )  # fmt: skip
-    if isinstance(outcome, str):
-        return SimulationResult.without_measures(
-            **common, regime=None, status=-1, message=f"{solver} solver failed: {outcome}"
-        )
-    engine, arcs, bx, bv, tau, x, v, stick, forward, backward, fractions_exact = outcome
+        try:
+            run = engine.trajectory(
+                params.x0, params.v0, periods, (k * period, (k + 1) * period), record,
+                samples_per_period,
+            )  # fmt: skip
+        except EngineFailure as failure:
+            return SimulationResult.without_measures(
+                **common, regime=None, status=-1, message=f"{solver} solver failed: {failure}"
+            )
+    bx, bv = run.boundary_X, run.boundary_V
     if not (np.all(np.isfinite(bx)) and np.all(np.isfinite(bv))):
         # Floating-point overflow (e.g. V(0) near 1e308): no number to report.
         return SimulationResult.without_measures(
@@ -480,7 +479,7 @@ def simulate(
         )
     xp = float(bx[k + 1] - bx[k])
     previous = float(bx[k] - bx[k - 1]) if k >= 1 else nan
-    regime = Regime.LIFT_OFF if lifts_off else _regime(forward, backward, exact=fractions_exact)
+    regime = Regime.LIFT_OFF if lifts_off else _regime(run.forward, run.backward)
     steady = (
         k >= 1
         and abs(xp - previous) <= steady_tolerance
@@ -497,7 +496,7 @@ def simulate(
         if not drive.forces_periodic:
             message = "no steady state: the rotor angle does not advance by a multiple of 2 pi"
         else:
-            found = _steady_state(engine, solver, period, float(bv[-1]), max_steady_periods)
+            found = _steady_state(engine, float(bv[-1]), max_steady_periods)
             if found is None:
                 message = "steady state not found within max_steady_periods"
             else:
@@ -509,10 +508,10 @@ def simulate(
                     "steady_periods": evaluations,
                 }
                 steady = abs(xp - xp_star) <= steady_tolerance
-    tau, x, v = _strictly_increasing(tau, x, v)
+    tau, x, v = _strictly_increasing(run.tau, run.X, run.V)
     histories = _rotor_and_forces(drive, tau) if tau.size else {}
     source = (
-        functools.partial(_energy, engine, solver, drive, arcs, bx, bv, k, motor)
+        functools.partial(_energy, engine, solver, drive, run.arcs, bx, bv, k, motor)
         if energy
         else None
     )
@@ -524,9 +523,9 @@ def simulate(
         mean_velocity=xp / period,
         regime=regime,
         steady=bool(steady),
-        stick_fraction=float(stick),
-        forward_fraction=float(forward),
-        backward_fraction=float(backward),
+        stick_fraction=float(run.stick),
+        forward_fraction=float(run.forward),
+        backward_fraction=float(run.backward),
         status=0,
         message=message,
         previous_displacement_per_period=previous,
@@ -535,7 +534,7 @@ def simulate(
         tau=tau,
         X=x,
         V=v,
-        arcs=tuple(arcs),
+        arcs=run.arcs,
         **extra,
     )
 
@@ -614,39 +613,6 @@ def _rotor_text(rotor: RotorProfile | None) -> str:
     return f"{type(rotor).__name__} period={rotor.period:.17g}"
 
 
-def _integrate(
-    drive, solver, params, k, period, periods, record, samples_per_period,
-    exact_options, smoothed_options,
-):  # fmt: skip
-    """Run the chosen solver; the boundary values and fractions, or the failure message."""
-    try:
-        if solver == "exact":
-            engine = ExactSolver(drive, exact_options)
-            arcs, bx, bv = engine.run(0.0, params.x0, params.v0, periods)
-            times = arc_time_in(arcs, k * period, (k + 1) * period)
-            total = sum(times.values())  # = tau_p up to rounding of the period ends
-            stick, forward, backward = (times[m] / total for m in (STICK, FORWARD, BACKWARD))
-            if record:
-                tau, x, v = sample_arcs(arcs, period, samples_per_period)
-            else:
-                tau = x = v = np.empty(0)
-            fractions_exact = True
-        else:
-            engine = SmoothedSolver(drive, smoothed_options)
-            (tau, x, v), (bx, bv) = engine.run(0.0, params.x0, params.v0, periods)
-            stick, forward, backward = engine.fractions(tau, v, k * period, (k + 1) * period)
-            arcs = []
-            if record:
-                step = max(1, engine.options.samples_per_period // samples_per_period)
-                tau, x, v = tau[::step], x[::step], v[::step]
-            else:
-                tau = x = v = np.empty(0)
-            fractions_exact = False
-    except (SolverFailure, SmoothedFailure) as failure:
-        return str(failure)
-    return engine, arcs, bx, bv, tau, x, v, stick, forward, backward, fractions_exact
-
-
 def _energy(engine, solver, drive, arcs, bx, bv, k, motor) -> EnergyFigures | None:
     """Energy figures of the measured period; None if they cannot be evaluated."""
     try:
@@ -658,7 +624,7 @@ def _energy(engine, solver, drive, arcs, bx, bv, k, motor) -> EnergyFigures | No
         return None
 
 
-def _regime(forward: float, backward: float, *, exact: bool) -> Regime:
+def _regime(forward: float, backward: float) -> Regime:
     if forward > 0.0 and backward > 0.0:
         return Regime.FORWARD_BACKWARD
     if forward > 0.0:
@@ -668,16 +634,7 @@ def _regime(forward: float, backward: float, *, exact: bool) -> Regime:
     return Regime.REST
 
 
-def period_map(engine, solver: str, period: float, velocity: float) -> tuple[float, float]:
-    """One period from ``V = velocity`` at phase 0: ``(V after, displacement)``."""
-    if solver == "exact":
-        _, bx, bv = engine.run(0.0, 0.0, velocity, 1)
-    else:
-        _, (bx, bv) = engine.run(0.0, 0.0, velocity, 1, record=False)
-    return float(bv[-1]), float(bx[-1] - bx[0])
-
-
-def _steady_state(engine, solver: str, period: float, v_start: float, max_periods: int):
+def _steady_state(engine, v_start: float, max_periods: int):
     """Fixed point ``V* = P(V*)`` of the period map; ``(V*, Xp*, evaluations)`` or None.
 
     Plain iteration first (exact whenever the box sticks: the map is then constant
@@ -686,36 +643,36 @@ def _steady_state(engine, solver: str, period: float, v_start: float, max_period
     """
     from scipy.optimize import root_scalar
 
-    tol = 1e-13 if solver == "exact" else 1e-10
+    tol = engine.fixed_point_tolerance
     count = 0
     v = v_start
-    v_next, xp = period_map(engine, solver, period, v)
+    v_next, xp = engine.period_map(v)
     count += 1
     for _ in range(6):
         if abs(v_next - v) <= tol * (1.0 + abs(v)):
             return v_next, xp, count
         v = v_next
-        v_next, xp = period_map(engine, solver, period, v)
+        v_next, xp = engine.period_map(v)
         count += 1
 
     def gap(u: float) -> float:
         nonlocal count
         count += 1
-        return period_map(engine, solver, period, u)[0] - u
+        return engine.period_map(u)[0] - u
 
     try:
         sol = root_scalar(gap, x0=v, x1=v_next, method="secant", xtol=tol, maxiter=50)
         if sol.converged:
             v_star = float(sol.root)
-            v_after, xp_star = period_map(engine, solver, period, v_star)
+            v_after, xp_star = engine.period_map(v_star)
             count += 1
             if abs(v_after - v_star) <= 100 * tol * (1.0 + abs(v_star)):
                 return v_star, xp_star, count
-    except (SolverFailure, SmoothedFailure, ArithmeticError):
+    except (EngineFailure, ArithmeticError):
         pass
     v = v_next
     while count < max_periods:
-        v_next, xp = period_map(engine, solver, period, v)
+        v_next, xp = engine.period_map(v)
         count += 1
         if abs(v_next - v) <= tol * (1.0 + abs(v)):
             return v_next, xp, count

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from capsule.kernels import OUTPUT_FIELDS, KernelOptions, compute_points
+from capsule.model import all_law_parameters, friction_law
 from capsule.outputs import atomic_output, check_output_path
 from capsule.parameters import (
     PERIOD_LIMIT,
@@ -51,17 +52,22 @@ from capsule.parameters import (
 from capsule.results import REGIME_CODES
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
-GRID_DIMS = ("mu", "beta", "omega", "delta", "alpha0")
-"""Dimension order of every sweep (``delta``, ``alpha0`` only when swept)."""
+LAW_DIMS = tuple(all_law_parameters())
+"""The friction-law parameters of the registry (``mu`` first), each a possible axis."""
+GRID_DIMS = ("mu", "beta", "omega", *LAW_DIMS[1:], "alpha0")
+"""Dimension order of every sweep (``mu``, ``beta``, ``omega``, then the other law
+parameters, ``delta`` first, and ``alpha0``, each only when swept)."""
 
 TABLE2_GRID = {"mu": "0.02:1:0.01", "beta": "0.05:1.5:0.05", "omega": "0.5:2.5:0.05"}
 """The paper's Table 2 grid: 99 x 30 x 41 = 121,770 points."""
 
 _AXIS_LIMITS = {
-    "mu": {"low": 0.0},
+    **{
+        p.name: {"low": p.low, "low_inclusive": p.low_inclusive}
+        for p in all_law_parameters().values()
+    },
     "beta": {"low": 0.0, "low_inclusive": False},
     "omega": {"low": 0.0, "low_inclusive": False},
-    "delta": {"low": 0.0},
     "alpha0": {},
 }
 _DECIMALS = 12  # grid values are rounded so that 0.1 + 2 * 0.05 prints as 0.2
@@ -151,6 +157,8 @@ class SweepSpec:
         options: the kernel options (friction, solver, eta, k, initial conditions).
         delta: Stribeck decay when not swept (0 for Coulomb).
         alpha0: initial rotor angle when not swept.
+        law_values: other parameters of the friction law when not swept (name -> value,
+            e.g. ``{"mu_static": 0.5}``); absent ones take the law's default.
         chunk_size: grid points per chunk (the unit of resume and distribution).
         max_points: refuse grids of more points (``POINT_LIMIT`` by default).
         max_periods: refuse ``options.k + 1`` above it (``PERIOD_LIMIT`` by default).
@@ -163,6 +171,7 @@ class SweepSpec:
     chunk_size: int = DEFAULT_CHUNK_SIZE
     max_points: int = POINT_LIMIT
     max_periods: int = PERIOD_LIMIT
+    law_values: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         missing = [n for n in ("mu", "beta", "omega") if n not in self.axes]
@@ -181,9 +190,19 @@ class SweepSpec:
         object.__setattr__(self, "axes", axes)
         object.__setattr__(self, "delta", check_range("delta", self.delta, low=0.0))
         object.__setattr__(self, "alpha0", check_range("alpha0", self.alpha0))
-        coulomb = self.options.friction is FrictionLaw.COULOMB
-        if coulomb and (self.delta != 0.0 or np.any(axes.get("delta", np.zeros(1)) != 0.0)):
-            raise ParameterError("delta must be 0 for friction='coulomb'")
+        law = friction_law(self.options.friction, ParameterError)
+        scalars = {"delta": self.delta, **self.law_values}
+        for name, value in scalars.items():
+            if name not in LAW_DIMS or name == "mu":
+                raise ParameterError(f"{name!r} is not a scalar friction-law parameter")
+            scalars[name] = all_law_parameters()[name].check(value, ParameterError)
+            if name in axes and name in self.law_values:
+                raise ParameterError(f"{name} is both an axis and a value")
+        for name in LAW_DIMS:
+            value = axes.get(name, scalars.get(name, 0.0))
+            if name not in law.parameter_names and np.any(np.asarray(value) != 0.0):
+                raise ParameterError(f"{name} must be 0 for friction={law.name!r}")
+        object.__setattr__(self, "law_values", {k: v for k, v in scalars.items() if k != "delta"})
         if int(self.chunk_size) != self.chunk_size or self.chunk_size < 1:
             raise ParameterError(f"chunk_size must be an integer >= 1, got {self.chunk_size}")
         object.__setattr__(self, "chunk_size", int(self.chunk_size))
@@ -229,6 +248,8 @@ class SweepSpec:
         coords = np.unravel_index(flat, self.shape)
         points = {n: self.axes[n][c] for n, c in zip(self.dims, coords, strict=True)}
         points.setdefault("delta", np.full(flat.size, self.delta))
+        for name, value in self.law_values.items():
+            points.setdefault(name, np.full(flat.size, value))
         points.setdefault("alpha0", np.full(flat.size, self.alpha0))
         return points
 
@@ -246,6 +267,7 @@ class SweepSpec:
             "v0": o.v0,
             "steady_values": o.steady_values,
             "delta": self.delta,
+            **self.law_values,
             "alpha0": self.alpha0,
             "chunk_size": self.chunk_size,
             "n_chunks": self.n_chunks,
@@ -263,13 +285,18 @@ def grid_from_strings(
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     max_points: int = POINT_LIMIT,
     max_periods: int = PERIOD_LIMIT,
+    **law_ranges: str | float | None,
 ) -> SweepSpec:
-    """A ``SweepSpec`` from command-line style ranges; ``delta``/``alpha0`` are swept when
-    they give more than one value, otherwise they are attributes."""
+    """A ``SweepSpec`` from command-line style ranges; ``delta``, ``alpha0`` and the other
+    law parameters (``law_ranges``, e.g. ``mu_static``) are swept when they give more
+    than one value, otherwise they are attributes."""
     options = options or KernelOptions()
     axes: dict[str, Any] = {"mu": mu, "beta": beta, "omega": omega}
     scalars = {"delta": 0.0, "alpha0": 0.0}
-    for name, spec in (("delta", delta), ("alpha0", alpha0)):
+    unknown = set(law_ranges) - set(LAW_DIMS[1:])
+    if unknown:
+        raise ParameterError(f"unknown sweep parameter {sorted(unknown)[0]!r}")
+    for name, spec in (("delta", delta), ("alpha0", alpha0), *law_ranges.items()):
         if spec is None:
             continue
         values = parse_axis(name, spec, max_points)
@@ -280,11 +307,12 @@ def grid_from_strings(
     return SweepSpec(
         axes=axes,
         options=options,
-        delta=scalars["delta"],
-        alpha0=scalars["alpha0"],
+        delta=scalars.pop("delta"),
+        alpha0=scalars.pop("alpha0"),
         chunk_size=chunk_size,
         max_points=max_points,
         max_periods=max_periods,
+        law_values=scalars,
     )
 
 
@@ -296,8 +324,8 @@ def compute_chunk(spec: SweepSpec, index: int) -> dict[str, np.ndarray]:
         points["beta"],
         points["omega"],
         spec.options,
-        delta=points["delta"],
         alpha0=points["alpha0"],
+        **{name: points[name] for name in LAW_DIMS[1:] if name in points},
     )
 
 
@@ -949,7 +977,8 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
         "solver_detail": (
             "exact stick-slip: closed-form Coulomb arcs"
             if o.solver == "exact" and o.friction is FrictionLaw.COULOMB
-            else "exact stick-slip: DOP853 Stribeck arcs with event location"
+            else "exact stick-slip: DOP853 slip arcs with event location (closed-form arcs "
+            "where the law has them)"
             if o.solver == "exact"
             else "smoothed friction (Eqs. 14-15): Radau IIA order 5, rtol 1e-8, atol 1e-10"
         ),
@@ -969,6 +998,7 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
     }
     if "delta" not in spec.axes:
         attrs["delta"] = spec.delta
+    attrs.update(spec.law_values)
     if "alpha0" not in spec.axes:
         attrs["alpha0"] = spec.alpha0
     return attrs

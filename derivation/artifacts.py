@@ -31,9 +31,9 @@ def equations() -> dict[str, sp.Expr]:
         "propelling_force": eqs.propelling_force,
         "normal_reaction": eqs.normal_reaction,
         "acceleration": eqs.acceleration,
-        "friction_coulomb": friction.coulomb(),
-        "friction_smoothed_coulomb": friction.smoothed_coulomb(),
-        "friction_smoothed_stribeck": friction.smoothed_stribeck(),
+        "friction_coulomb": friction.COULOMB.kinetic,
+        "friction_smoothed_coulomb": friction.COULOMB.smoothed,
+        "friction_smoothed_stribeck": friction.STRIBECK.smoothed,
         **{f"limit_{name}": expr for name, expr in lim.as_dict().items()},
     }
 

@@ -167,8 +167,8 @@ import numpy as np
 '''
 
 
-def render_numpy_module(sources: dict[str, GeneratedSource]) -> str:
-    """The text of a module defining every generated function over numpy.
+def render_numpy_module(sources: dict[str, GeneratedSource], extra: str = "") -> str:
+    """The text of a module defining every generated function over numpy, then ``extra``.
 
     Also defines ``ARGUMENTS`` and ``OUTPUTS`` (name -> argument / output names),
     ``FUNCTIONS`` (name -> function) and ``numpy_functions()`` (returns ``FUNCTIONS``).
@@ -181,6 +181,8 @@ def render_numpy_module(sources: dict[str, GeneratedSource]) -> str:
     functions = "".join(f"    {name!r}: {name},\n" for name in sources)
     parts.append(f"\n\nARGUMENTS = {{\n{arguments}}}\nOUTPUTS = {{\n{outputs}}}\n")
     parts.append(f"FUNCTIONS = {{\n{functions}}}\n")
+    if extra:
+        parts.append("\n\n" + extra)
     parts.append(
         "\n\ndef numpy_functions():\n"
         '    """The functions by name (the same objects on every call)."""\n'
@@ -205,6 +207,11 @@ def casadi_function(generated: GeneratedSource) -> casadi.Function:
     python_function = _compile(generated, _casadi_namespace())
     inputs = [casadi.SX.sym(a) for a in generated.arguments]
     outputs = [casadi.SX(o) for o in python_function(*inputs)]
+    # CasADi refuses consecutive underscores in names: law__function -> law_function.
     return casadi.Function(
-        generated.name, inputs, outputs, list(generated.arguments), list(generated.outputs)
+        generated.name.replace("__", "_"),
+        inputs,
+        outputs,
+        list(generated.arguments),
+        list(generated.outputs),
     )

@@ -10,8 +10,12 @@ expressions and the checks, which the report reads instead of re-deriving).
 from pathlib import Path
 
 from derivation.artifacts import STORED_MODULE, render_stored_module
-from derivation.codegen import render_numpy_module
-from derivation.model import GENERATED_MODULE, derive_sources, render_generated_module
+from derivation.model import (
+    GENERATED_MODULE,
+    derive_sources,
+    numpy_module_text,
+    render_generated_module,
+)
 
 GENERATED_NUMPY_MODULE = Path(__file__).with_name("generated_numpy.py")
 
@@ -20,7 +24,7 @@ def main() -> None:
     sources = derive_sources()
     GENERATED_MODULE.write_text(render_generated_module(sources))
     print(f"wrote {GENERATED_MODULE}")
-    GENERATED_NUMPY_MODULE.write_text(render_numpy_module(sources))
+    GENERATED_NUMPY_MODULE.write_text(numpy_module_text())
     print(f"wrote {GENERATED_NUMPY_MODULE}")
     STORED_MODULE.write_text(render_stored_module())
     print(f"wrote {STORED_MODULE}")

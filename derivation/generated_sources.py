@@ -20,11 +20,68 @@ def forces(alpha, alpha_d, alpha_dd, beta):
     return propelling_force, normal_reaction
 """,
     ),
-    'smoothed_acceleration': (
-        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'eta', 'delta'),
+    'limits': (
+        ('mu', 'beta', 'Omega'),
+        ('omega1', 'omega2', 'omega_max', 'beta1', 'beta2', 'beta_max'),
+        """\
+def limits(mu, beta, Omega):
+    _cse0 = (0.5)*((2.0)**(0.75))*np.sqrt(2.0*beta + 1.0)/np.sqrt(beta)
+    _cse1 = _cse0*np.sqrt(mu)
+    _cse2 = 2.0*mu
+    _cse3 = np.sqrt(2.0)*((Omega)*(Omega))
+    _cse4 = _cse3*mu
+    omega1 = _cse1/np.sqrt(mu + 1.0)
+    omega2 = _cse1*np.sqrt(-1.0/(mu - 1.0))
+    omega_max = _cse0
+    beta1 = mu/(-_cse2 + _cse3 + _cse4)
+    beta2 = -mu/(_cse2 - _cse3 + _cse4)
+    beta_max = (1.0/((_cse3 - 2.0)))
+    return omega1, omega2, omega_max, beta1, beta2, beta_max
+""",
+    ),
+    'drive_energy': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'Xdd', 'T', 'beta', 'iota'),
+        ('drive_torque', 'drive_power', 'friction_power', 'mechanical_energy'),
+        """\
+def drive_energy(V, alpha, alpha_d, alpha_dd, Xdd, T, beta, iota):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = np.sin(alpha)
+    _cse3 = np.cos(alpha)
+    _cse4 = beta*(_cse2 - _cse3)
+    _cse5 = _cse0*iota + _cse0 + iota
+    _cse6 = Xdd*_cse4 + _cse4 - _cse5*alpha_dd
+    _cse7 = _cse1*alpha_d
+    drive_torque = -_cse1*_cse6
+    drive_power = -_cse6*_cse7
+    friction_power = T*V*_cse1
+    mechanical_energy = (0.5)*((V)*(V)) - V*_cse4*_cse7 + (0.5)*_cse1*_cse5*((alpha_d)*(alpha_d)) + _cse1*beta*(_cse2 + _cse3)
+    return drive_torque, drive_power, friction_power, mechanical_energy
+""",
+    ),
+    'coulomb__static_bound': (
+        ('N', 'mu'),
+        ('static_bound',),
+        """\
+def coulomb__static_bound(N, mu):
+    static_bound = N*mu
+    return static_bound,
+""",
+    ),
+    'coulomb__kinetic_bound': (
+        ('N', 'mu'),
+        ('kinetic_bound',),
+        """\
+def coulomb__kinetic_bound(N, mu):
+    kinetic_bound = N*mu
+    return kinetic_bound,
+""",
+    ),
+    'coulomb__slip_acceleration': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'slip', 'mu'),
         ('acceleration', 'propelling_force', 'normal_reaction'),
         """\
-def smoothed_acceleration(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta):
+def coulomb__slip_acceleration(V, alpha, alpha_d, alpha_dd, beta, slip, mu):
     _cse0 = 2.0*beta
     _cse1 = np.sin(alpha)
     _cse2 = _cse1*alpha_dd
@@ -35,73 +92,71 @@ def smoothed_acceleration(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta):
     _cse7 = _cse3*alpha_dd
     _cse8 = _cse2*beta + _cse5*beta + _cse6*beta - _cse7*beta
     _cse9 = -_cse0 + _cse8 - 1.0
-    acceleration = (_cse8 + 2.0*_cse9*mu*np.arctan(V*eta)/(3.141592653589793*(delta*np.abs(V) + 1.0)))/(_cse0 + 1.0)
+    acceleration = (_cse8 + _cse9*mu*slip)/(_cse0 + 1.0)
     propelling_force = beta*(_cse2 + _cse5 + _cse6 - _cse7)
     normal_reaction = -_cse9
     return acceleration, propelling_force, normal_reaction
 """,
     ),
-    'smoothed_jacobian': (
-        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'eta', 'delta'),
+    'coulomb__smoothed_acceleration': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu'),
+        ('acceleration', 'propelling_force', 'normal_reaction'),
+        """\
+def coulomb__smoothed_acceleration(V, alpha, alpha_d, alpha_dd, beta, eta, mu):
+    _cse0 = 2.0*beta
+    _cse1 = np.sin(alpha)
+    _cse2 = _cse1*alpha_dd
+    _cse3 = np.cos(alpha)
+    _cse4 = ((alpha_d)*(alpha_d))
+    _cse5 = _cse3*_cse4
+    _cse6 = _cse1*_cse4
+    _cse7 = _cse3*alpha_dd
+    _cse8 = _cse2*beta + _cse5*beta + _cse6*beta - _cse7*beta
+    _cse9 = -_cse0 + _cse8 - 1.0
+    acceleration = (_cse8 + 2.0*_cse9*mu*np.arctan(V*eta)/3.141592653589793)/(_cse0 + 1.0)
+    propelling_force = beta*(_cse2 + _cse5 + _cse6 - _cse7)
+    normal_reaction = -_cse9
+    return acceleration, propelling_force, normal_reaction
+""",
+    ),
+    'coulomb__smoothed_jacobian': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu'),
         ('acceleration', 'd_acceleration_dV'),
         """\
-def smoothed_jacobian(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta):
+def coulomb__smoothed_jacobian(V, alpha, alpha_d, alpha_dd, beta, eta, mu):
     _cse0 = 2.0*beta
     _cse1 = (1.0/((_cse0 + 1.0)))
-    _cse2 = (1.0/((delta*np.abs(V) + 1.0)))
-    _cse3 = _cse2*np.arctan(V*eta)
-    _cse4 = beta*np.sin(alpha)
-    _cse5 = ((alpha_d)*(alpha_d))
-    _cse6 = beta*np.cos(alpha)
-    _cse7 = _cse4*_cse5 + _cse4*alpha_dd + _cse5*_cse6 - _cse6*alpha_dd
-    _cse8 = 2.0*mu*(-_cse0 + _cse7 - 1.0)/3.141592653589793
-    acceleration = _cse1*(_cse3*_cse8 + _cse7)
-    d_acceleration_dV = -_cse1*_cse2*_cse8*(_cse3*delta*np.sign(V) - eta/(((V)*(V))*((eta)*(eta)) + 1.0))
+    _cse2 = beta*np.sin(alpha)
+    _cse3 = ((alpha_d)*(alpha_d))
+    _cse4 = beta*np.cos(alpha)
+    _cse5 = _cse2*_cse3 + _cse2*alpha_dd + _cse3*_cse4 - _cse4*alpha_dd
+    _cse6 = 2.0*mu*(-_cse0 + _cse5 - 1.0)/3.141592653589793
+    acceleration = _cse1*(_cse5 + _cse6*np.arctan(V*eta))
+    d_acceleration_dV = _cse1*_cse6*eta/(((V)*(V))*((eta)*(eta)) + 1.0)
     return acceleration, d_acceleration_dV
 """,
     ),
-    'slip_acceleration': (
-        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'delta', 'slip'),
-        ('acceleration', 'propelling_force', 'normal_reaction'),
-        """\
-def slip_acceleration(V, alpha, alpha_d, alpha_dd, mu, beta, delta, slip):
-    _cse0 = 2.0*beta
-    _cse1 = np.sin(alpha)
-    _cse2 = _cse1*alpha_dd
-    _cse3 = np.cos(alpha)
-    _cse4 = ((alpha_d)*(alpha_d))
-    _cse5 = _cse3*_cse4
-    _cse6 = _cse1*_cse4
-    _cse7 = _cse3*alpha_dd
-    _cse8 = _cse2*beta + _cse5*beta + _cse6*beta - _cse7*beta
-    _cse9 = -_cse0 + _cse8 - 1.0
-    acceleration = (_cse8 + _cse9*mu*slip/(delta*np.abs(V) + 1.0))/(_cse0 + 1.0)
-    propelling_force = beta*(_cse2 + _cse5 + _cse6 - _cse7)
-    normal_reaction = -_cse9
-    return acceleration, propelling_force, normal_reaction
-""",
-    ),
-    'friction_force': (
-        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'mu', 'beta', 'eta', 'delta'),
+    'coulomb__friction_force': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu'),
         ('smoothed_friction', 'kinetic_friction', 'normal_reaction'),
         """\
-def friction_force(V, alpha, alpha_d, alpha_dd, mu, beta, eta, delta):
+def coulomb__friction_force(V, alpha, alpha_d, alpha_dd, beta, eta, mu):
     _cse0 = beta*np.sin(alpha)
     _cse1 = beta*np.cos(alpha)
     _cse2 = ((alpha_d)*(alpha_d))
     _cse3 = _cse0*_cse2 + _cse0*alpha_dd + _cse1*_cse2 - _cse1*alpha_dd - 2.0*beta - 1.0
-    _cse4 = _cse3*mu/(delta*np.abs(V) + 1.0)
+    _cse4 = _cse3*mu
     smoothed_friction = -2.0*_cse4*np.arctan(V*eta)/3.141592653589793
     kinetic_friction = -_cse4*np.sign(V)
     normal_reaction = -_cse3
     return smoothed_friction, kinetic_friction, normal_reaction
 """,
     ),
-    'coulomb_arc': (
-        ('tau', 'tau0', 'X0', 'V0', 'slip', 'Omega', 'alpha0', 'mu', 'beta'),
+    'coulomb__coulomb_arc': (
+        ('tau', 'tau0', 'X0', 'V0', 'slip', 'Omega', 'alpha0', 'beta', 'mu'),
         ('X', 'V', 'acceleration'),
         """\
-def coulomb_arc(tau, tau0, X0, V0, slip, Omega, alpha0, mu, beta):
+def coulomb__coulomb_arc(tau, tau0, X0, V0, slip, Omega, alpha0, beta, mu):
     _cse0 = 2.0*beta
     _cse1 = (1.0/((_cse0 + 1.0)))
     _cse2 = V0*tau
@@ -136,43 +191,290 @@ def coulomb_arc(tau, tau0, X0, V0, slip, Omega, alpha0, mu, beta):
     return X, V, acceleration
 """,
     ),
-    'drive_energy': (
-        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'Xdd', 'T', 'beta', 'iota'),
-        ('drive_torque', 'drive_power', 'friction_power', 'mechanical_energy'),
+    'stribeck__static_bound': (
+        ('N', 'mu', 'delta'),
+        ('static_bound',),
         """\
-def drive_energy(V, alpha, alpha_d, alpha_dd, Xdd, T, beta, iota):
-    _cse0 = 2.0*beta
-    _cse1 = (1.0/((_cse0 + 1.0)))
-    _cse2 = np.sin(alpha)
-    _cse3 = np.cos(alpha)
-    _cse4 = beta*(_cse2 - _cse3)
-    _cse5 = _cse0*iota + _cse0 + iota
-    _cse6 = Xdd*_cse4 + _cse4 - _cse5*alpha_dd
-    _cse7 = _cse1*alpha_d
-    drive_torque = -_cse1*_cse6
-    drive_power = -_cse6*_cse7
-    friction_power = T*V*_cse1
-    mechanical_energy = (0.5)*((V)*(V)) - V*_cse4*_cse7 + (0.5)*_cse1*_cse5*((alpha_d)*(alpha_d)) + _cse1*beta*(_cse2 + _cse3)
-    return drive_torque, drive_power, friction_power, mechanical_energy
+def stribeck__static_bound(N, mu, delta):
+    static_bound = N*mu
+    return static_bound,
 """,
     ),
-    'limits': (
-        ('mu', 'beta', 'Omega'),
-        ('omega1', 'omega2', 'omega_max', 'beta1', 'beta2', 'beta_max'),
+    'stribeck__kinetic_bound': (
+        ('N', 'mu', 'delta'),
+        ('kinetic_bound',),
         """\
-def limits(mu, beta, Omega):
-    _cse0 = (0.5)*((2.0)**(0.75))*np.sqrt(2.0*beta + 1.0)/np.sqrt(beta)
-    _cse1 = _cse0*np.sqrt(mu)
-    _cse2 = 2.0*mu
-    _cse3 = np.sqrt(2.0)*((Omega)*(Omega))
-    _cse4 = _cse3*mu
-    omega1 = _cse1/np.sqrt(mu + 1.0)
-    omega2 = _cse1*np.sqrt(-1.0/(mu - 1.0))
-    omega_max = _cse0
-    beta1 = mu/(-_cse2 + _cse3 + _cse4)
-    beta2 = -mu/(_cse2 - _cse3 + _cse4)
-    beta_max = (1.0/((_cse3 - 2.0)))
-    return omega1, omega2, omega_max, beta1, beta2, beta_max
+def stribeck__kinetic_bound(N, mu, delta):
+    kinetic_bound = N*mu
+    return kinetic_bound,
+""",
+    ),
+    'stribeck__slip_acceleration': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'slip', 'mu', 'delta'),
+        ('acceleration', 'propelling_force', 'normal_reaction'),
+        """\
+def stribeck__slip_acceleration(V, alpha, alpha_d, alpha_dd, beta, slip, mu, delta):
+    _cse0 = 2.0*beta
+    _cse1 = np.sin(alpha)
+    _cse2 = _cse1*alpha_dd
+    _cse3 = np.cos(alpha)
+    _cse4 = ((alpha_d)*(alpha_d))
+    _cse5 = _cse3*_cse4
+    _cse6 = _cse1*_cse4
+    _cse7 = _cse3*alpha_dd
+    _cse8 = _cse2*beta + _cse5*beta + _cse6*beta - _cse7*beta
+    _cse9 = -_cse0 + _cse8 - 1.0
+    acceleration = (_cse8 + _cse9*mu*slip/(delta*np.abs(V) + 1.0))/(_cse0 + 1.0)
+    propelling_force = beta*(_cse2 + _cse5 + _cse6 - _cse7)
+    normal_reaction = -_cse9
+    return acceleration, propelling_force, normal_reaction
+""",
+    ),
+    'stribeck__smoothed_acceleration': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu', 'delta'),
+        ('acceleration', 'propelling_force', 'normal_reaction'),
+        """\
+def stribeck__smoothed_acceleration(V, alpha, alpha_d, alpha_dd, beta, eta, mu, delta):
+    _cse0 = 2.0*beta
+    _cse1 = np.sin(alpha)
+    _cse2 = _cse1*alpha_dd
+    _cse3 = np.cos(alpha)
+    _cse4 = ((alpha_d)*(alpha_d))
+    _cse5 = _cse3*_cse4
+    _cse6 = _cse1*_cse4
+    _cse7 = _cse3*alpha_dd
+    _cse8 = _cse2*beta + _cse5*beta + _cse6*beta - _cse7*beta
+    _cse9 = -_cse0 + _cse8 - 1.0
+    acceleration = (_cse8 + 2.0*_cse9*mu*np.arctan(V*eta)/(3.141592653589793*(delta*np.abs(V) + 1.0)))/(_cse0 + 1.0)
+    propelling_force = beta*(_cse2 + _cse5 + _cse6 - _cse7)
+    normal_reaction = -_cse9
+    return acceleration, propelling_force, normal_reaction
+""",
+    ),
+    'stribeck__smoothed_jacobian': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu', 'delta'),
+        ('acceleration', 'd_acceleration_dV'),
+        """\
+def stribeck__smoothed_jacobian(V, alpha, alpha_d, alpha_dd, beta, eta, mu, delta):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = (1.0/((delta*np.abs(V) + 1.0)))
+    _cse3 = _cse2*np.arctan(V*eta)
+    _cse4 = beta*np.sin(alpha)
+    _cse5 = ((alpha_d)*(alpha_d))
+    _cse6 = beta*np.cos(alpha)
+    _cse7 = _cse4*_cse5 + _cse4*alpha_dd + _cse5*_cse6 - _cse6*alpha_dd
+    _cse8 = 2.0*mu*(-_cse0 + _cse7 - 1.0)/3.141592653589793
+    acceleration = _cse1*(_cse3*_cse8 + _cse7)
+    d_acceleration_dV = -_cse1*_cse2*_cse8*(_cse3*delta*np.sign(V) - eta/(((V)*(V))*((eta)*(eta)) + 1.0))
+    return acceleration, d_acceleration_dV
+""",
+    ),
+    'stribeck__friction_force': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu', 'delta'),
+        ('smoothed_friction', 'kinetic_friction', 'normal_reaction'),
+        """\
+def stribeck__friction_force(V, alpha, alpha_d, alpha_dd, beta, eta, mu, delta):
+    _cse0 = beta*np.sin(alpha)
+    _cse1 = beta*np.cos(alpha)
+    _cse2 = ((alpha_d)*(alpha_d))
+    _cse3 = _cse0*_cse2 + _cse0*alpha_dd + _cse1*_cse2 - _cse1*alpha_dd - 2.0*beta - 1.0
+    _cse4 = _cse3*mu/(delta*np.abs(V) + 1.0)
+    smoothed_friction = -2.0*_cse4*np.arctan(V*eta)/3.141592653589793
+    kinetic_friction = -_cse4*np.sign(V)
+    normal_reaction = -_cse3
+    return smoothed_friction, kinetic_friction, normal_reaction
+""",
+    ),
+    'stribeck__coulomb_arc': (
+        ('tau', 'tau0', 'X0', 'V0', 'slip', 'Omega', 'alpha0', 'beta', 'mu', 'delta'),
+        ('X', 'V', 'acceleration'),
+        """\
+def stribeck__coulomb_arc(tau, tau0, X0, V0, slip, Omega, alpha0, beta, mu, delta):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = V0*tau
+    _cse3 = V0*tau0
+    _cse4 = mu*slip
+    _cse5 = _cse4*tau0
+    _cse6 = _cse5*tau
+    _cse7 = ((tau)*(tau))
+    _cse8 = (0.5)*_cse4
+    _cse9 = ((tau0)*(tau0))
+    _cse10 = _cse4*beta
+    _cse11 = Omega*tau0
+    _cse12 = alpha0 + (0.25)*3.141592653589793
+    _cse13 = _cse11 + _cse12
+    _cse14 = np.sqrt(2.0)*beta
+    _cse15 = _cse14*np.sin(_cse13)
+    _cse16 = Omega*tau
+    _cse17 = _cse12 + _cse16
+    _cse18 = _cse14*np.sin(_cse17)
+    _cse19 = np.cos(_cse13)
+    _cse20 = _cse14*_cse19
+    _cse21 = _cse16*_cse20
+    _cse22 = _cse11*_cse20
+    _cse23 = _cse4*tau
+    _cse24 = Omega*_cse14
+    _cse25 = _cse19*_cse24
+    _cse26 = _cse24*np.cos(_cse17)
+    _cse27 = ((Omega)*(Omega))*_cse18
+    X = _cse1*(X0*_cse0 + X0 + _cse0*_cse2 - _cse0*_cse3 + _cse0*_cse6 - _cse10*_cse7 - _cse10*_cse9 + _cse15*_cse4 + _cse15 - _cse18*_cse4 - _cse18 + _cse2 + _cse21*_cse4 + _cse21 - _cse22*_cse4 - _cse22 - _cse3 + _cse6 - _cse7*_cse8 - _cse8*_cse9)
+    V = _cse1*(V0*_cse0 + V0 - _cse0*_cse23 + _cse0*_cse5 - _cse23 + _cse25*_cse4 + _cse25 - _cse26*_cse4 - _cse26 + _cse5)
+    acceleration = _cse1*(-_cse0*_cse4 + _cse27*_cse4 + _cse27 - _cse4)
+    return X, V, acceleration
+""",
+    ),
+    'static__static_bound': (
+        ('N', 'mu', 'mu_static', 'delta'),
+        ('static_bound',),
+        """\
+def static__static_bound(N, mu, mu_static, delta):
+    static_bound = N*mu_static
+    return static_bound,
+""",
+    ),
+    'static__kinetic_bound': (
+        ('N', 'mu', 'mu_static', 'delta'),
+        ('kinetic_bound',),
+        """\
+def static__kinetic_bound(N, mu, mu_static, delta):
+    kinetic_bound = N*mu
+    return kinetic_bound,
+""",
+    ),
+    'static__slip_acceleration': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'slip', 'mu', 'mu_static', 'delta'),
+        ('acceleration', 'propelling_force', 'normal_reaction'),
+        """\
+def static__slip_acceleration(V, alpha, alpha_d, alpha_dd, beta, slip, mu, mu_static, delta):
+    _cse0 = 2.0*beta
+    _cse1 = np.sin(alpha)
+    _cse2 = _cse1*alpha_dd
+    _cse3 = np.cos(alpha)
+    _cse4 = ((alpha_d)*(alpha_d))
+    _cse5 = _cse3*_cse4
+    _cse6 = _cse1*_cse4
+    _cse7 = _cse3*alpha_dd
+    _cse8 = _cse2*beta + _cse5*beta + _cse6*beta - _cse7*beta
+    _cse9 = -_cse0 + _cse8 - 1.0
+    acceleration = (_cse8 + _cse9*mu*slip/(delta*np.abs(V) + 1.0))/(_cse0 + 1.0)
+    propelling_force = beta*(_cse2 + _cse5 + _cse6 - _cse7)
+    normal_reaction = -_cse9
+    return acceleration, propelling_force, normal_reaction
+""",
+    ),
+    'static__smoothed_acceleration': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu', 'mu_static', 'delta'),
+        ('acceleration', 'propelling_force', 'normal_reaction'),
+        """\
+def static__smoothed_acceleration(V, alpha, alpha_d, alpha_dd, beta, eta, mu, mu_static, delta):
+    _cse0 = 2.0*beta
+    _cse1 = np.abs(V)
+    _cse2 = np.sin(alpha)
+    _cse3 = _cse2*alpha_dd
+    _cse4 = np.cos(alpha)
+    _cse5 = ((alpha_d)*(alpha_d))
+    _cse6 = _cse4*_cse5
+    _cse7 = _cse2*_cse5
+    _cse8 = _cse4*alpha_dd
+    _cse9 = _cse3*beta + _cse6*beta + _cse7*beta - _cse8*beta
+    _cse10 = -_cse0 + _cse9 - 1.0
+    acceleration = (2.0*_cse10*(mu - (mu - mu_static)/(_cse1*np.sqrt(eta) + 1.0))*np.arctan(V*eta)/(3.141592653589793*(_cse1*delta + 1.0)) + _cse9)/(_cse0 + 1.0)
+    propelling_force = beta*(_cse3 + _cse6 + _cse7 - _cse8)
+    normal_reaction = -_cse10
+    return acceleration, propelling_force, normal_reaction
+""",
+    ),
+    'static__smoothed_jacobian': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu', 'mu_static', 'delta'),
+        ('acceleration', 'd_acceleration_dV'),
+        """\
+def static__smoothed_jacobian(V, alpha, alpha_d, alpha_dd, beta, eta, mu, mu_static, delta):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = np.arctan(V*eta)
+    _cse3 = mu - mu_static
+    _cse4 = np.abs(V)
+    _cse5 = np.sqrt(eta)
+    _cse6 = _cse4*_cse5 + 1.0
+    _cse7 = -_cse3/_cse6 + mu
+    _cse8 = (1.0/((_cse4*delta + 1.0)))
+    _cse9 = _cse7*_cse8
+    _cse10 = beta*np.sin(alpha)
+    _cse11 = ((alpha_d)*(alpha_d))
+    _cse12 = beta*np.cos(alpha)
+    _cse13 = _cse10*_cse11 + _cse10*alpha_dd + _cse11*_cse12 - _cse12*alpha_dd
+    _cse14 = 2.0*(-_cse0 + _cse13 - 1.0)/3.141592653589793
+    _cse15 = _cse2*np.sign(V)
+    acceleration = _cse1*(_cse13 + _cse14*_cse2*_cse9)
+    d_acceleration_dV = _cse1*_cse14*_cse8*(_cse15*_cse3*_cse5/((_cse6)*(_cse6)) - _cse15*_cse9*delta + _cse7*eta/(((V)*(V))*((eta)*(eta)) + 1.0))
+    return acceleration, d_acceleration_dV
+""",
+    ),
+    'static__friction_force': (
+        ('V', 'alpha', 'alpha_d', 'alpha_dd', 'beta', 'eta', 'mu', 'mu_static', 'delta'),
+        ('smoothed_friction', 'kinetic_friction', 'normal_reaction'),
+        """\
+def static__friction_force(V, alpha, alpha_d, alpha_dd, beta, eta, mu, mu_static, delta):
+    _cse0 = np.abs(V)
+    _cse1 = beta*np.sin(alpha)
+    _cse2 = beta*np.cos(alpha)
+    _cse3 = ((alpha_d)*(alpha_d))
+    _cse4 = _cse1*_cse3 + _cse1*alpha_dd + _cse2*_cse3 - _cse2*alpha_dd - 2.0*beta - 1.0
+    _cse5 = _cse4/(_cse0*delta + 1.0)
+    smoothed_friction = -2.0*_cse5*(mu - (mu - mu_static)/(_cse0*np.sqrt(eta) + 1.0))*np.arctan(V*eta)/3.141592653589793
+    kinetic_friction = -_cse5*mu*np.sign(V)
+    normal_reaction = -_cse4
+    return smoothed_friction, kinetic_friction, normal_reaction
+""",
+    ),
+    'static__relations': (
+        ('mu', 'mu_static', 'delta'),
+        ('relation0',),
+        """\
+def static__relations(mu, mu_static, delta):
+    relation0 = -mu + mu_static
+    return relation0,
+""",
+    ),
+    'static__coulomb_arc': (
+        ('tau', 'tau0', 'X0', 'V0', 'slip', 'Omega', 'alpha0', 'beta', 'mu', 'mu_static', 'delta'),
+        ('X', 'V', 'acceleration'),
+        """\
+def static__coulomb_arc(tau, tau0, X0, V0, slip, Omega, alpha0, beta, mu, mu_static, delta):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = V0*tau
+    _cse3 = V0*tau0
+    _cse4 = mu*slip
+    _cse5 = _cse4*tau0
+    _cse6 = _cse5*tau
+    _cse7 = ((tau)*(tau))
+    _cse8 = (0.5)*_cse4
+    _cse9 = ((tau0)*(tau0))
+    _cse10 = _cse4*beta
+    _cse11 = Omega*tau0
+    _cse12 = alpha0 + (0.25)*3.141592653589793
+    _cse13 = _cse11 + _cse12
+    _cse14 = np.sqrt(2.0)*beta
+    _cse15 = _cse14*np.sin(_cse13)
+    _cse16 = Omega*tau
+    _cse17 = _cse12 + _cse16
+    _cse18 = _cse14*np.sin(_cse17)
+    _cse19 = np.cos(_cse13)
+    _cse20 = _cse14*_cse19
+    _cse21 = _cse16*_cse20
+    _cse22 = _cse11*_cse20
+    _cse23 = _cse4*tau
+    _cse24 = Omega*_cse14
+    _cse25 = _cse19*_cse24
+    _cse26 = _cse24*np.cos(_cse17)
+    _cse27 = ((Omega)*(Omega))*_cse18
+    X = _cse1*(X0*_cse0 + X0 + _cse0*_cse2 - _cse0*_cse3 + _cse0*_cse6 - _cse10*_cse7 - _cse10*_cse9 + _cse15*_cse4 + _cse15 - _cse18*_cse4 - _cse18 + _cse2 + _cse21*_cse4 + _cse21 - _cse22*_cse4 - _cse22 - _cse3 + _cse6 - _cse7*_cse8 - _cse8*_cse9)
+    V = _cse1*(V0*_cse0 + V0 - _cse0*_cse23 + _cse0*_cse5 - _cse23 + _cse25*_cse4 + _cse25 - _cse26*_cse4 - _cse26 + _cse5)
+    acceleration = _cse1*(-_cse0*_cse4 + _cse27*_cse4 + _cse27 - _cse4)
+    return X, V, acceleration
 """,
     ),
 }

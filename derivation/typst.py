@@ -270,8 +270,3 @@ class TypstPrinter(StrPrinter):
 def typst_math(expr: Any, **settings: Any) -> str:
     """Typst math-mode markup for a SymPy expression (without the ``$`` delimiters)."""
     return TypstPrinter(settings).doprint(sp.sympify(expr))
-
-
-def typst_equation(lhs: str, expr: Any, **settings: Any) -> str:
-    """A displayed Typst equation ``$ lhs = expr $`` (``lhs`` is Typst markup already)."""
-    return f"$ {lhs} = {typst_math(expr, **settings)} $"

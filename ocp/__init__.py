@@ -11,7 +11,7 @@
 * ``ocp.baselines`` -- rotor feasibility, the constant-speed steady state
   (``constant_speed_steady_state``, Xp NaN at lift-off), ``best_constant_speed``.
 * ``ocp.verify`` -- exact re-simulation (compiled kernel), Floquet multiplier,
-  certificates; ``parameters_for``, ``LIFT_OFF_TOLERANCE``.
+  certificates; ``parameters_for``, ``NORMAL_MARGIN_TOLERANCE``.
 * ``ocp.families`` -- ``solve_family``, ``solve_bounds_path``, ``solve_grid``,
   ``grid_dataset``.
 * ``ocp.result`` -- ``OcpResult``, ``Status``, ``Verification``, ``Certificates``,

@@ -100,7 +100,7 @@ def constant_speed_steady_state(
     """Steady periodic motion at constant ``speed`` (default ``mean_speed``), exact simulator."""
     from capsule.rotor import ConstantSpeed
     from capsule.simulation import simulate
-    from ocp.verify import LIFT_OFF_TOLERANCE, parameters_for
+    from ocp.verify import NORMAL_MARGIN_TOLERANCE, parameters_for
 
     w = problem.mean_speed if speed is None else float(speed)
     T = 2.0 * math.pi / w if speed is not None else problem.T
@@ -113,7 +113,7 @@ def constant_speed_steady_state(
         k=periods - 1,
         periods=periods,
         ignore_lift_off=True,  # a guess is still useful when constant speed lifts off
-        liftoff_tolerance=LIFT_OFF_TOLERANCE,
+        liftoff_tolerance=NORMAL_MARGIN_TOLERANCE,
     )
     if not run.success or run.tau.size < 2:
         t = np.linspace(0.0, T, 50)
@@ -135,8 +135,8 @@ def constant_speed_steady_state(
         np.array([0.0]),
         T,
     )
-    lifts_off = run.min_normal_reaction < problem.normal_reaction_margin - LIFT_OFF_TOLERANCE
-    planar_lift_off = run.min_normal_reaction < -LIFT_OFF_TOLERANCE
+    lifts_off = run.min_normal_reaction < problem.normal_reaction_margin - NORMAL_MARGIN_TOLERANCE
+    planar_lift_off = run.min_normal_reaction < -NORMAL_MARGIN_TOLERANCE
     # Past lift-off (N < 0) the planar model is invalid: no Xp. Above a positive margin
     # only, the motion is valid but not admissible: Xp is reported, feasible is False.
     Xp = math.nan if planar_lift_off else float(run.displacement_per_period)
@@ -161,7 +161,9 @@ def best_constant_speed(
 
     from capsule.limits import characteristic_limits
 
-    omega_max = characteristic_limits(problem.mu, problem.beta).get("omega_max")
+    omega_max = characteristic_limits(problem.model.holding_coefficient, problem.beta).get(
+        "omega_max"
+    )
     upper = problem.w_max if omega_max is None else min(problem.w_max, float(omega_max))
     upper = min(upper, 2.0 * math.pi / problem.period_min)
     lower = 2.0 * math.pi / problem.period_max

@@ -26,7 +26,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from capsule.parameters import STRIBECK_DEFAULT_DELTA
+from capsule.model import add_friction_arguments, friction_values
 
 # Upper limit of --intervals without --allow-large-mesh (ocp.solver.MAX_INTERVALS; kept
 # here as a literal so that building the parser imports no solver modules).
@@ -40,7 +40,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="optimal rotor-speed profile maximising Xp (exact stick-slip collocation, IPOPT)",
         description=__doc__.split("\n\n")[0],
     )
-    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
     p.add_argument("--beta", type=float, default=0.3, help="mass ratio m/M (default 0.3)")
     p.add_argument(
         "--mean-speed", type=float, default=1.7, help="mean rotor speed Omega_bar (default 1.7)"
@@ -52,13 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--margin", type=float, default=0.0, help="normal reaction margin N >= margin (default 0)"
     )
-    p.add_argument("--friction", choices=("coulomb", "stribeck"), default="coulomb")
-    p.add_argument(
-        "--delta",
-        type=float,
-        default=None,
-        help=f"Stribeck decay (default {STRIBECK_DEFAULT_DELTA} for stribeck, 0 for coulomb)",
-    )
+    add_friction_arguments(p)
     p.add_argument(
         "--eta", type=float, default=1e4, help="arctan steepness of --formulation smoothed"
     )
@@ -128,14 +121,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 def problem_from_args(args: argparse.Namespace):
     from ocp.problem import RotorProblem
 
-    delta = args.delta
-    if delta is None:
-        delta = STRIBECK_DEFAULT_DELTA if args.friction == "stribeck" else 0.0
     return RotorProblem(
-        mu=args.mu,
         beta=args.beta,
         friction=args.friction,
-        delta=delta,
+        **friction_values(args.friction, vars(args)),
         eta=args.eta,
         mean_speed=args.mean_speed,
         period=args.period,

@@ -76,13 +76,16 @@ def result_figure(result: OcpResult, constant: bool | dict | None = True, axes=N
         ax.set_xlabel("tau")
     grid[0, 0].legend(loc="best", fontsize=8)
     p = result.problem
+    law_values = dict(p.model.friction_parameters)
+    delta = law_values.pop("delta", 0.0)
+    friction_text = " ".join(f"{name}={value}" for name, value in law_values.items())
     value = (
         f"Xp={result.Xp:.4f}"
         if result.converged
         else f"last iterate Xp={result.Xp:.4f}, not a result"
     )
     fig.suptitle(
-        f"{p.friction.value} mu={p.mu} beta={p.beta} delta={p.friction_exponent} "
+        f"{p.friction.value} {friction_text} beta={p.beta} delta={delta} "
         f"w_max={p.w_max} u_max={p.u_max}: {value} "
         f"(constant speed {result.Xp_constant_speed:.4f}), {result.status.value}",
         fontsize=9,

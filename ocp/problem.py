@@ -36,8 +36,15 @@ from dataclasses import asdict, dataclass, replace
 from enum import StrEnum
 from typing import Any
 
+from capsule.model import Model, all_law_parameters, friction_law
 from capsule.motor import MotorGroups
-from capsule.parameters import FrictionLaw, ParameterError, check_range, parse_friction
+from capsule.parameters import (
+    FrictionLaw,
+    ParameterError,
+    check_range,
+    law_values,
+    parse_friction,
+)
 
 OBJECTIVES = ("displacement", "energy", "weighted")
 """``displacement``: maximise Xp (Xp / T with a free period). ``energy``: minimise the
@@ -101,8 +108,9 @@ class RotorProblem:
     Attributes:
         mu: friction coefficient, ``>= 0``.
         beta: mass ratio ``m / M``, ``> 0``.
-        friction: ``"coulomb"`` or ``"stribeck"``.
+        friction: a law of the registry: ``"coulomb"``, ``"stribeck"``, ``"static"``.
         delta: Stribeck decay (Eq. 15), ``>= 0``; must be 0 for Coulomb.
+        mu_static: static coefficient of the ``"static"`` law (``None``: ``mu``).
         eta: arctan steepness (Eqs. 14-15), used by ``Formulation.SMOOTHED`` only.
         mean_speed: mean rotor speed ``Omega_bar``; with a fixed period ``T = 2 pi / Omega_bar``.
             With ``free_period`` it only seeds the initial guess (period and
@@ -128,6 +136,8 @@ class RotorProblem:
         motor: the drive (``capsule.motor.MotorGroups``): its losses price the energy, its
             voltage and current limits constrain every collocation point (beside
             ``u_max``); ``None`` is the ideal drive (no limits).
+
+    ``model`` is the physics the transcription and the verification take.
     """
 
     mu: float = 0.4
@@ -148,6 +158,7 @@ class RotorProblem:
     target_mean_velocity: float | None = None
     energy_weight: float = 0.0
     motor: MotorGroups | None = None
+    mu_static: float | None = None
 
     def __post_init__(self) -> None:
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
@@ -155,9 +166,20 @@ class RotorProblem:
         set_("beta", check_range("beta", self.beta, low=0.0, low_inclusive=False))
         set_("friction", parse_friction(self.friction))
         set_("delta", check_range("delta", self.delta, low=0.0))
-        if self.friction is FrictionLaw.COULOMB and self.delta != 0.0:
-            raise ParameterError("delta must be 0 for friction='coulomb'")
         set_("eta", check_range("eta", self.eta, low=0.0, low_inclusive=False))
+        given = {"mu": self.mu, "delta": self.delta, "mu_static": self.mu_static}
+        values = law_values(self.friction, given)
+        set_(
+            "_model",
+            Model.create(
+                self.friction,
+                beta=self.beta,
+                eta=self.eta,
+                **dict(zip(_law_names(self.friction), values, strict=True)),
+            ),
+        )
+        if "mu_static" in self._model.friction_parameters:
+            set_("mu_static", self._model.friction_parameters["mu_static"])
         set_("mean_speed", check_range("mean_speed", self.mean_speed, low=0.0, low_inclusive=False))
         set_("w_max", check_range("w_max", self.w_max, low=0.0, low_inclusive=False))
         set_("u_max", check_range("u_max", self.u_max, low=0.0, low_inclusive=False))
@@ -199,15 +221,15 @@ class RotorProblem:
         return self.period if self.period is not None else 2.0 * math.pi / self.mean_speed
 
     @property
-    def friction_exponent(self) -> float:
-        """Stribeck ``delta`` (0 for Coulomb), as passed to the generated functions."""
-        return self.delta if self.friction is FrictionLaw.STRIBECK else 0.0
+    def model(self) -> Model:
+        """The physics: ``beta``, the friction law and its values, ``eta``."""
+        return self._model  # type: ignore[attr-defined]
 
     def replace(self, **changes: Any) -> RotorProblem:
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
-        data = asdict(self)
+        data = {k: v for k, v in asdict(self).items() if k != "mu_static" or v is not None}
         data["friction"] = self.friction.value
         data["T"] = self.T
         motor = data.pop("motor")
@@ -224,10 +246,9 @@ class RotorProblem:
     def relaxes(self, other: RotorProblem) -> bool:
         """True when every feasible profile of ``other`` is feasible here (same physics)."""
         same = (
-            self.mu == other.mu
+            self.model.law is other.model.law
+            and self.model.friction == other.model.friction
             and self.beta == other.beta
-            and self.friction == other.friction
-            and self.delta == other.delta
             and self.free_period == other.free_period
             and (self.free_period or math.isclose(self.T, other.T))
         )
@@ -246,3 +267,9 @@ class RotorProblem:
                 or (self.period_min <= other.period_min and self.period_max >= other.period_max)
             )
         )
+
+
+def _law_names(friction) -> tuple[str, ...]:
+    from capsule.model import friction_law
+
+    return friction_law(friction).parameter_names

@@ -207,7 +207,7 @@ def _sequence_code(sequence) -> str:
     return code_of(modes)
 
 
-# A few seconds: a coarse full mesh, the whole search (all sequences) on fewer starts.
+# A first look: a coarse full mesh, the whole search (all sequences) on fewer starts.
 QUICK = SolverOptions(intervals=60, screen_intervals=20, grow=1, refine=1)
 
 
@@ -442,12 +442,14 @@ def _smoothed_polish(
 
     def creeping_V(t):
         # Where the exact solution sticks, the smoothed law creeps at the velocity that
-        # balances the force, FX = (2/pi) mu N arctan(eta V): a far better start for
+        # balances the force, FX = (2/pi) bound arctan(eta V) with the law's static bound
+        # (mu N for Coulomb friction): a far better start for
         # Newton than V = 0, where arctan(eta V) is steepest.
         t = np.asarray(t, float)
         v = exact_V(t)
         fx, normal = forces(guess.alpha(t), guess.w(t), control(t), problem.beta)
-        ratio = np.clip(fx / np.maximum(problem.mu * normal, 1e-12), -0.999, 0.999)
+        hold = problem.model.static_bound(normal)
+        ratio = np.clip(fx / np.maximum(hold, 1e-12), -0.999, 0.999)
         creep = np.tan(0.5 * np.pi * ratio) / problem.eta
         return np.where(np.abs(v) < 1e-9, creep, v)
 

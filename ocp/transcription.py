@@ -13,11 +13,11 @@ interval's ``u``, since ``N`` jumps where ``u`` does):
 * all: ``N >= margin`` (no lift-off), ``0 <= w <= w_max``, ``|u| <= u_max``;
 * ``forward``/``backward`` slip: ``V' = slip_acceleration(..., slip = +-1)`` and
   ``V >= 0`` / ``V <= 0`` (variable bounds, kept strictly by IPOPT's interior point);
-* ``stick``: ``V = 0`` (bounds) and ``|FX| <= mu N`` (static friction). The V rows of
-  the stick collocation equations are redundant (they force the entering V to 0 d
-  times); replacing them by one ``V_start = 0`` was measured to make MUMPS ~50x slower
-  per iteration (the equality then pins a variable at its bound ``V >= 0``), so they stay.
-* at a slip start after another mode, ``FX >= mu N`` (forward) or ``FX <= -mu N``
+* ``stick``: ``V = 0`` (bounds) and ``|FX| <=`` the law's static bound (``mu N`` for
+  Coulomb friction). The V rows of the stick collocation equations are redundant (they
+  force the entering V to 0 d times); they stay, because one ``V_start = 0`` instead
+  pins a variable at its bound ``V >= 0``, which MUMPS factorises far more slowly.
+* at a slip start after another mode, ``FX >=`` bound (forward) or ``FX <= -`` bound
   (backward): static friction must fail where a slip starts or reverses.
 
 Switch times are the free phase boundaries, so the non-smooth friction law is never
@@ -83,20 +83,6 @@ def interruptible() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
     if caught:
         raise KeyboardInterrupt
-
-
-@dataclass(frozen=True)
-class Mesh:
-    """Collocation settings: Radau ``degree`` and total number of ``intervals``."""
-
-    degree: int = 3
-    intervals: int = 200
-
-    def __post_init__(self) -> None:
-        if not (2 <= int(self.degree) <= 9):
-            raise ValueError(f"degree must satisfy 2 <= degree <= 9, got {self.degree}")
-        if int(self.intervals) < 4:
-            raise ValueError(f"intervals must be >= 4, got {self.intervals}")
 
 
 @dataclass
@@ -178,13 +164,12 @@ class Transcription:
     # -- construction ---------------------------------------------------------------
     def _build(self) -> None:
         pr = self.problem
-        funcs = casadi_functions()
-        forces, slip_acc, smooth_acc = (
-            funcs["forces"],
-            funcs["slip_acceleration"],
-            funcs["smoothed_acceleration"],
-        )
-        mu, beta, delta = pr.mu, pr.beta, pr.friction_exponent
+        model = pr.model
+        forces = casadi_functions()["forces"]
+        slip_acc = model.casadi("slip_acceleration")
+        smooth_acc = model.casadi("smoothed_acceleration")
+        static_bound = model.casadi("static_bound")
+        law, beta = model.friction, pr.beta
         d = self.degree
         tau_root = casadi.collocation_points(d, "radau")
         C, D, B = casadi.collocation_coeff(tau_root)
@@ -280,12 +265,12 @@ class Transcription:
             for j in range(d):
                 z = zc[:, j]
                 if not exact:
-                    acc = smooth_acc(z[1], z[2], z[3], u, mu, beta, pr.eta, delta)[0]
+                    acc = smooth_acc(z[1], z[2], z[3], u, beta, pr.eta, *law)[0]
                 elif mode is Mode.STICK:
                     acc = 0.0
                 else:
                     slip = 1.0 if mode is Mode.FORWARD else -1.0
-                    acc = slip_acc(z[1], z[2], z[3], u, mu, beta, delta, slip)[0]
+                    acc = slip_acc(z[1], z[2], z[3], u, beta, slip, *law)[0]
                 residual = casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
                 residuals.append(residual)
                 accelerations.append(acc)
@@ -298,7 +283,11 @@ class Transcription:
                 fx, normal = forces(zs[2] + zs[3] * t + 0.5 * u * t * t, zs[3] + u * t, u, beta)
                 normals.append(normal)
                 if exact and mode is Mode.STICK:
-                    stick.extend([fx - mu * normal, -fx - mu * normal])
+                    # One bound node per row, as the Hessian's summation order is then
+                    # the same for every law and formulation.
+                    stick.extend(
+                        [fx - static_bound(normal, *law), -fx - static_bound(normal, *law)]
+                    )
             path = casadi.vertcat(*normals, *stick)
             lower = np.concatenate([np.full(len(normals), margin), np.full(len(stick), -inf)])
             upper = np.concatenate([np.full(len(normals), inf), np.zeros(len(stick))])
@@ -350,8 +339,8 @@ class Transcription:
         z_end = z_prev
         if exact:
             # A slip can only start, or reverse, where static friction fails: at the start
-            # of a forward (backward) phase that follows another mode, FX >= mu N
-            # (FX <= -mu N). Without this a forward -> backward sequence could reverse
+            # of a forward (backward) phase that follows another mode, FX >= bound
+            # (FX <= -bound), with the law's static bound (mu N for Coulomb). Without this a forward -> backward sequence could reverse
             # where the box must stick.
             u_first = {p: x[index[f"u{p}"]][0] for p in range(n_phase)}
             for p, z_b, _ in boundaries:
@@ -361,7 +350,7 @@ class Transcription:
                     continue
                 fx, normal = forces(z_b[2], z_b[3], u_first[q], beta)
                 sign = 1.0 if mode is Mode.FORWARD else -1.0
-                con(sign * fx - mu * normal, 0.0, inf)
+                con(sign * fx - static_bound(normal, *law), 0.0, inf)
         # Periodicity: one revolution per period; V and w periodic.
         con(z_end[1] - z0[1], 0.0, 0.0)
         con(z_end[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)

@@ -14,7 +14,7 @@ event-driven simulator, slower; the tests compare the two). ``verify`` checks:
   below 1 in modulus (0 when the orbit has a stick phase: the velocity is reset; a
   central difference of the period map otherwise);
 * **certificates** (``ocp.result.Certificates``): no lift-off on ``DENSE_POINTS``
-  points per period (``N >= margin - LIFT_OFF_TOLERANCE``), the period mean of FX is
+  points per period (``N >= margin - NORMAL_MARGIN_TOLERANCE``), the period mean of FX is
   zero, the friction impulse over the period vanishes and balances the momentum.
 """
 
@@ -45,10 +45,12 @@ STATIC_TOLERANCE = 1e-7
 # DOP853 tolerances of the re-simulation: 1e-9 is far below the 1 % test and 2.5x
 # faster than the simulator's default 1e-12 (it integrates every control interval).
 VERIFY_OPTIONS = ExactOptions(rtol=1e-9, atol=1e-11, max_step_fraction=0.5)
-# Lift-off is ``N < margin - LIFT_OFF_TOLERANCE`` (N in units of M g): touching the margin
-# (as N = 0 at Omega = Omegamax) is not lift-off. Same sign convention as the simulator's
-# ``liftoff_tolerance`` (``min N < -liftoff_tolerance`` is lift-off).
-LIFT_OFF_TOLERANCE = 1e-6
+# A verified optimum breaks its normal-reaction bound when ``N < margin -
+# NORMAL_MARGIN_TOLERANCE`` (N in units of M g): the NLP holds N on its bound only to its
+# own tolerance, so touching the margin (as N = 0 at Omega = Omegamax) is not lift-off.
+# Looser than the simulator's lift-off test (``capsule.solvers.drive.LIFT_OFF_TOLERANCE``,
+# a rounding guard for the planar model), whose sign convention it shares.
+NORMAL_MARGIN_TOLERANCE = 1e-6
 
 
 def parameters_for(problem: RotorProblem, alpha0: float, w0: float, x0: float, v0: float):
@@ -60,15 +62,13 @@ def parameters_for(problem: RotorProblem, alpha0: float, w0: float, x0: float, v
     from capsule.parameters import Parameters
 
     return Parameters(
-        mu=problem.mu,
         beta=problem.beta,
         omega=w0 if w0 > 0 else problem.mean_speed,
         alpha0=alpha0,
         x0=x0,
         v0=v0,
-        friction=problem.friction,
-        delta=problem.friction_exponent,
         eta=problem.eta,
+        **problem.model.attributes(),
     )
 
 
@@ -114,7 +114,7 @@ def replay(
         rotor=rotor,
         k=periods - 1,
         periods=periods,
-        liftoff_tolerance=LIFT_OFF_TOLERANCE,
+        liftoff_tolerance=NORMAL_MARGIN_TOLERANCE,
         record=False,
         exact_options=VERIFY_OPTIONS,
         motor=motor,
@@ -230,9 +230,9 @@ def run_kernel(
         float(alpha0),
         float(w0),
         float(v0),
-        problem.mu,
+        problem.model.law.code,
+        np.asarray(problem.model.friction, dtype=float),
         problem.beta,
-        problem.friction_exponent,
         int(periods),
         STEPS_PER_PERIOD,
         float(settle),
@@ -300,7 +300,7 @@ def verify(result: OcpResult, periods: int = MAX_PERIODS) -> Verification:
         failures.append(f"periodicity residual {periodicity:.2e} > {PERIODICITY_TOLERANCE:g}")
     if ran < 2:
         failures.append("fewer than two periods simulated")
-    if min_normal < margin - LIFT_OFF_TOLERANCE:
+    if min_normal < margin - NORMAL_MARGIN_TOLERANCE:
         failures.append(
             f"lift-off: min N {min_normal:.3g} < margin {margin:g} on {DENSE_POINTS} points"
         )
@@ -338,7 +338,7 @@ def verify(result: OcpResult, periods: int = MAX_PERIODS) -> Verification:
         )
     if not abs(multiplier) < 1.0:
         problems.append(f"unstable orbit: Floquet multiplier {multiplier:.4f}")
-    regime = "lift_off" if min_normal < margin - LIFT_OFF_TOLERANCE else _regime(rest[-1])
+    regime = "lift_off" if min_normal < margin - NORMAL_MARGIN_TOLERANCE else _regime(rest[-1])
     return Verification(
         passed=not problems,
         Xp_ocp=Xp,

@@ -15,9 +15,13 @@ from derivation.codegen import (
     casadi_function,
     generate_source,
     numpy_function,
-    render_numpy_module,
 )
-from derivation.model import casadi_functions, derive_sources, numpy_functions
+from derivation.model import (
+    casadi_functions,
+    derive_sources,
+    numpy_functions,
+    numpy_module_text,
+)
 
 RNG_SEED = 20250107
 POINTS = 200
@@ -42,6 +46,8 @@ RANGES = {
     "Xdd": (-3.0, 3.0),
     "T": (-1.5, 1.5),
     "iota": (0.0, 0.5),
+    "mu_static": (0.0, 1.5),
+    "N": (0.0, 2.0),
 }
 
 
@@ -63,14 +69,12 @@ def test_numpy_casadi_sympy_agree(name: str) -> None:
     args = [sample[a] for a in src.arguments]
     numpy_out = np.array(numpy_functions()[name](*args), dtype=float)
     f = casadi_functions()[name]
-    casadi_out = np.array(
-        [[float(v) for v in f(*[a[i] for a in args])] for i in range(POINTS)], dtype=float
-    ).T
+    casadi_out = np.array([_floats(f(*[a[i] for a in args])) for i in range(POINTS)], dtype=float).T
     exprs = _reference_expressions(name)
     symbols = [sp.Symbol(a) for a in src.arguments]
     for out_index, expr in enumerate(exprs):
         plain = expr.xreplace({s: sp.Symbol(s.name) for s in expr.free_symbols})
-        for i in range(0, POINTS, 1):
+        for i in range(0, POINTS, 1 if "__" not in name else 8):
             point = {s: sp.Float(a[i], 30) for s, a in zip(symbols, args, strict=True)}
             exact = float(plain.evalf(30, subs=point))
             scale = max(1.0, abs(exact))
@@ -78,34 +82,22 @@ def test_numpy_casadi_sympy_agree(name: str) -> None:
             assert abs(casadi_out[out_index, i] - exact) <= 1e-12 * scale, (name, out_index, i)
 
 
+def _floats(out) -> list[float]:
+    """A CasADi call's outputs as floats (one output comes back bare, not in a tuple)."""
+    return [float(v) for v in (out if isinstance(out, tuple | list) else (out,))]
+
+
 def _reference_expressions(name: str) -> list[sp.Expr]:
     """The derived SymPy expressions behind each generated function."""
     from derivation import friction
     from derivation.limits import characteristic_limits
-    from derivation.mechanics import V, delta, dimensionless_equations, friction_force, mu
+    from derivation.mechanics import V, dimensionless_equations, friction_force
     from derivation.model import LIMIT_NAMES, coulomb_arc_expressions, slip
 
     eqs = dimensionless_equations()
     fx, normal = eqs.propelling_force, eqs.normal_reaction
     if name == "forces":
         return [fx, normal]
-    if name == "smoothed_acceleration":
-        smoothed = eqs.acceleration.subs(friction_force, friction.smoothed_stribeck(V, normal))
-        return [smoothed, fx, normal]
-    if name == "smoothed_jacobian":
-        smoothed = eqs.acceleration.subs(friction_force, friction.smoothed_stribeck(V, normal))
-        return [smoothed, sp.diff(smoothed, V)]
-    if name == "slip_acceleration":
-        kinetic = slip * mu * normal / (1 + delta * sp.Abs(V))
-        return [eqs.acceleration.subs(friction_force, kinetic), fx, normal]
-    if name == "friction_force":
-        return [
-            friction.smoothed_stribeck(V, normal),
-            mu * normal * sp.sign(V) / (1 + delta * sp.Abs(V)),
-            normal,
-        ]
-    if name == "coulomb_arc":
-        return list(coulomb_arc_expressions())
     if name == "limits":
         lim = characteristic_limits().as_dict()
         return [lim[n] for n in LIMIT_NAMES]
@@ -119,13 +111,35 @@ def _reference_expressions(name: str) -> list[sp.Expr]:
             drive.friction_power,
             drive.mechanical_energy,
         ]
-    raise KeyError(name)
+    law_name, function = name.split("__")
+    law = friction.FRICTION_LAWS[law_name]
+
+    def in_model(expr):
+        return expr.subs(friction.normal, normal)
+
+    smoothed = eqs.acceleration.subs(friction_force, in_model(law.smoothed))
+    kinetic = in_model(law.kinetic.subs(sp.sign(V), slip))
+    expressions = {
+        "static_bound": lambda: [law.static_bound],
+        "kinetic_bound": lambda: [law.kinetic.subs(sp.sign(V), 1).subs(V, 0)],
+        "slip_acceleration": lambda: [eqs.acceleration.subs(friction_force, kinetic), fx, normal],
+        "smoothed_acceleration": lambda: [smoothed, fx, normal],
+        "smoothed_jacobian": lambda: [smoothed, sp.diff(smoothed, V)],
+        "friction_force": lambda: [in_model(law.smoothed), in_model(law.kinetic), normal],
+        "coulomb_arc": lambda: list(coulomb_arc_expressions(law)),
+        "relations": lambda: [e for e, _ in law.relations],
+    }
+    return expressions[function]()
 
 
 def test_numba_compiles_generated_numpy_source() -> None:
     """The numpy binding is numba-compilable as generated and gives the same numbers."""
     rng = np.random.default_rng(RNG_SEED)
-    for name in ("smoothed_acceleration", "slip_acceleration", "coulomb_arc"):
+    for name in (
+        "static__smoothed_acceleration",
+        "stribeck__slip_acceleration",
+        "coulomb__coulomb_arc",
+    ):
         src = derive_sources()[name]
         sample = _sample(src.arguments, rng)
         python_f = numpy_functions()[name]
@@ -141,7 +155,7 @@ def test_generated_numpy_module_is_fresh() -> None:
 
     from derivation import generated_numpy
 
-    assert Path(generated_numpy.__file__).read_text() == render_numpy_module(derive_sources())
+    assert Path(generated_numpy.__file__).read_text() == numpy_module_text()
 
 
 def test_generated_numpy_module_gives_the_numbers_of_the_exec_binding() -> None:

@@ -141,15 +141,27 @@ def test_characteristic_values_match_paper_digits() -> None:
 
 
 def test_friction_laws() -> None:
+    """Every registry law: its smoothed form tends to its kinetic law as eta -> oo
+    (for V != 0), vanishes at V = 0 (the drawback the paper names), and the static
+    bound is at least the kinetic force at the onset of slip."""
     normal = friction.normal
-    assert friction.coulomb() == mu * normal * sp.sign(V)
-    speed = sp.Symbol("speed", positive=True)
-    for velocity in (speed, -speed):
-        limit = sp.limit(friction.smoothed_coulomb().subs(V, velocity), eta, sp.oo)
-        assert sp.simplify(limit - friction.coulomb().subs(V, velocity)) == 0
-    assert friction.smoothed_coulomb().subs(V, 0) == 0  # the drawback the paper names
-    ratio = sp.simplify(friction.smoothed_stribeck() / friction.smoothed_coulomb())
+    assert friction.COULOMB.kinetic == mu * normal * sp.sign(V)
+    ratio = sp.simplify(friction.STRIBECK.smoothed / friction.COULOMB.smoothed)
     assert sp.simplify(ratio - 1 / (1 + sp.Symbol("delta", nonnegative=True) * sp.Abs(V))) == 0
+    speed = sp.Symbol("speed", positive=True)
+    for law in friction.FRICTION_LAWS.values():
+        for velocity in (speed, -speed):
+            limit = sp.limit(law.smoothed.subs(V, velocity), eta, sp.oo)
+            assert sp.simplify(limit - law.kinetic.subs(V, velocity)) == 0, law.name
+        assert law.smoothed.subs(V, 0) == 0
+        onset = law.kinetic.subs(sp.sign(V), 1).subs(V, 0)
+        excess = sp.simplify(law.static_bound - onset)
+        relations = {e: 0 for e, _ in law.relations}  # the least the relations allow
+        assert excess == 0 or sp.simplify(excess - sum(relations) * normal) == 0, law.name
+    # Static above kinetic with equal coefficients is the Stribeck law, smoothed form too.
+    equal = {friction.mu_static: mu}
+    assert sp.simplify((friction.STATIC.smoothed - friction.STRIBECK.smoothed).subs(equal)) == 0
+    assert sp.simplify((friction.STATIC.kinetic - friction.STRIBECK.kinetic).subs(equal)) == 0
 
 
 def test_stored_derivation_is_fresh() -> None:

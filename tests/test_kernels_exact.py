@@ -10,12 +10,14 @@ import numpy as np
 import pytest
 
 from capsule.kernels import KernelOptions, compute_points
-from capsule.kernels.model import exit_angles, static_margin
+from capsule.kernels.model import exit_angles, margin
 from capsule.limits import characteristic_limits
+from capsule.model import friction_laws
 from capsule.parameters import Parameters
 from capsule.results import REGIME_CODES, Regime
 from capsule.simulation import simulate
 from capsule.solvers.exact import ExactOptions
+from derivation.generated_numpy import forces
 
 RNG_SEED = 20250517
 TOLERANCE = 1e-10
@@ -95,11 +97,21 @@ def test_lift_off_points_are_nan_with_regime() -> None:
 
 
 def test_exit_angles_are_zeros_of_the_generated_margin() -> None:
+    """Static exits are zeros of FX -/+ mu_static N, kinetic ones of FX -/+ mu N."""
+    static = friction_laws()["static"]
     for omega, mu, beta in ((1.7, 0.4, 0.3), (2.2, 0.1, 0.2), (1.2, 0.05, 0.9)):
-        angles = exit_angles(omega, mu, beta)
-        for angle, side in zip(angles, (1.0, 1.0, -1.0, -1.0), strict=True):
-            assert np.isfinite(angle)
-            assert abs(static_margin(angle, omega, mu, beta, side)) <= 1e-14
+        q = np.array([mu, 1.2 * mu, 0.0])
+        for kinetic, coefficient in ((False, 1.2 * mu), (True, mu)):
+            angles = exit_angles(omega, static.code, q, beta, kinetic)
+            for angle, side in zip(angles, (1.0, 1.0, -1.0, -1.0), strict=True):
+                if np.isnan(angle):  # absent only where FX never crosses the bound
+                    extreme = 0.25 * np.pi if side > 0 else 1.25 * np.pi
+                    fx, normal = forces(extreme, omega, 0.0, beta)
+                    assert side * (fx - side * coefficient * normal) <= 0.0
+                    continue
+                fx, normal = forces(angle, omega, 0.0, beta)
+                assert abs(fx - side * coefficient * normal) <= 1e-14
+                assert abs(margin(angle, omega, static.code, q, beta, side, kinetic)) <= 1e-14
 
 
 def test_steady_values_for_small_mu() -> None:

@@ -52,12 +52,15 @@ def test_generated_friction_closes_the_motion_equation():
     mu, beta = rng.uniform(0.05, 1, n), rng.uniform(0.05, 1.5, n)
     eta, delta = 10 ** rng.uniform(1, 4, n), rng.uniform(0, 3, n)
     f = numpy_functions()
-    acc, fx, normal = f["smoothed_acceleration"](v, alpha, alpha_d, alpha_dd, mu, beta, eta, delta)
-    smoothed, kinetic, normal_2 = f["friction_force"](
-        v, alpha, alpha_d, alpha_dd, mu, beta, eta, delta
+    for law, values in (("stribeck", (mu, delta)), ("static", (mu, mu + 0.2, delta))):
+        args = (v, alpha, alpha_d, alpha_dd, beta, eta, *values)
+        acc, fx, normal = f[f"{law}__smoothed_acceleration"](*args)
+        smoothed, kinetic, normal_2 = f[f"{law}__friction_force"](*args)
+        np.testing.assert_allclose(normal_2, normal, rtol=0, atol=1e-14)
+        np.testing.assert_allclose((1 + 2 * beta) * acc, fx - smoothed, rtol=1e-12, atol=1e-12)
+    smoothed, kinetic, normal = f["stribeck__friction_force"](
+        v, alpha, alpha_d, alpha_dd, beta, eta, mu, delta
     )
-    np.testing.assert_allclose(normal_2, normal, rtol=0, atol=1e-14)
-    np.testing.assert_allclose((1 + 2 * beta) * acc, fx - smoothed, rtol=1e-12, atol=1e-12)
     # eta -> infinity: the smoothed law tends to the kinetic one (Eq. 13), gap ~ 2/(pi eta V)
     gap = np.abs(smoothed - kinetic) / (mu * np.abs(normal))
     assert np.all(gap <= 2 / (np.pi * eta * np.abs(v)) + 1e-12)

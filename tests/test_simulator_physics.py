@@ -89,7 +89,7 @@ def test_min_normal_reaction_is_the_analytic_minimum():
 
 def test_propelling_force_is_a_sinusoid_in_the_angle():
     # The exact solver brackets roots between extrema of FX located from FX = R sin(A + phi).
-    drive = Drive(Parameters(omega=1.7), ConstantSpeed(1.7, 0.3))
+    drive = Drive(Parameters(omega=1.7).model, ConstantSpeed(1.7, 0.3))
     tau = np.linspace(0, 10, 101)
     fx, _ = drive.forces(tau)
     angle = drive.rotor.angle(tau)
@@ -153,7 +153,7 @@ def test_frictionless_profile_matches_quadrature():
     profile = PiecewiseAcceleration(knots, (0.3, -0.3, -0.2, 0.2), alpha0=0.2, w0=1.6)
     p = Parameters(mu=0.0, beta=0.3)
     result = simulate(p, rotor=profile, k=1)
-    drive = Drive(p, profile)
+    drive = Drive(p.model, profile)
 
     def acceleration(t):
         return float(drive.forces(t)[0]) / (1 + 2 * p.beta)
@@ -288,7 +288,7 @@ def test_varying_profile_lift_off_is_found_between_samples():
     # Speeds up to 1.7 + 0.6 * 0.92: N < 0 near the fastest point although Omega0 = 1.7 is safe.
     profile = varying_profile(1.7, 0.6)
     result = simulate(Parameters(), rotor=profile)
-    drive = Drive(Parameters(), profile)
+    drive = Drive(Parameters().model, profile)
     dense = np.linspace(0, 6 * profile.period, 200001)
     assert result.regime is Regime.LIFT_OFF
     assert result.min_normal_reaction == pytest.approx(drive.forces(dense)[1].min(), abs=1e-8)

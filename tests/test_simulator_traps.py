@@ -29,7 +29,7 @@ OMEGA = 1.3  # forward-only stick-slip: one stick phase and one forward arc per 
 
 @pytest.fixture(scope="module")
 def drive():
-    return Drive(Parameters(omega=OMEGA), ConstantSpeed(OMEGA))
+    return Drive(Parameters(omega=OMEGA).model, ConstantSpeed(OMEGA))
 
 
 @pytest.fixture(scope="module")

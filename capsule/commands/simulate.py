@@ -23,15 +23,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from capsule.parameters import PERIOD_LIMIT, STRIBECK_DEFAULT_DELTA
+from capsule.model import add_friction_arguments, all_law_parameters, friction_values
+from capsule.parameters import PERIOD_LIMIT
 from capsule.progress import step
 
 BATCH_KEYS = (
-    "mu",
     "beta",
     "omega",
     "friction",
-    "delta",
+    *all_law_parameters(),
     "solver",
     "eta",
     "k",
@@ -49,18 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="simulate the capsule (exact stick-slip or the paper's smoothed law): Xp, Vp, regime",
         description=__doc__.split("\n\n")[0],
     )
-    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
     p.add_argument("--beta", type=float, default=0.3, help="mass ratio m/M (default 0.3)")
     p.add_argument("--omega", type=float, default=1.7, help="rotor speed Omega (default 1.7)")
-    p.add_argument(
-        "--friction", choices=("coulomb", "stribeck"), default="coulomb", help="friction law"
-    )
-    p.add_argument(
-        "--delta",
-        type=float,
-        default=None,
-        help=f"Stribeck decay (default {STRIBECK_DEFAULT_DELTA} for stribeck, 0 for coulomb)",
-    )
+    add_friction_arguments(p)
     p.add_argument("--solver", choices=("exact", "smoothed"), default="exact")
     p.add_argument("--eta", type=float, default=1e4, help="smoothing steepness (default 1e4)")
     p.add_argument("--k", type=int, default=5, help="measured period index (Eq. 16, default 5)")
@@ -91,15 +82,17 @@ def _case_from(values: dict[str, Any]):
     from capsule.parameters import ParameterError, Parameters
 
     friction = str(values.get("friction") or "coulomb").lower()
-    delta = values.get("delta")
-    if delta is None:
-        delta = STRIBECK_DEFAULT_DELTA if friction == "stribeck" else 0.0
+    from capsule.model import ModelError
+
+    try:
+        law_kwargs = friction_values(friction, values)
+    except ModelError as error:
+        raise ParameterError(str(error)) from None
     params = Parameters(
-        mu=values["mu"],
         beta=values["beta"],
         omega=values["omega"],
         friction=friction,
-        delta=delta,
+        **law_kwargs,
         eta=values["eta"],
         alpha0=values["alpha0"],
         v0=values["v0"],
@@ -235,7 +228,7 @@ def _parse_line(line: str, number: int, defaults: dict[str, Any]) -> dict[str, A
     if unknown:
         raise ValueError(f"unknown key(s) {', '.join(unknown)}; allowed: {', '.join(BATCH_KEYS)}")
     values = dict(defaults)
-    if "friction" in item and "delta" not in item:
-        values["delta"] = None  # the law's own default
+    if "friction" in item:  # the parameters not given take the law's own defaults
+        values.update({name: None for name in all_law_parameters() if name not in item})
     values.update(item)
     return values

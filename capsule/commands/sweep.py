@@ -7,6 +7,7 @@ import sys
 import time
 
 from capsule.cli import CommandError, to_json
+from capsule.model import add_friction_arguments, friction_values
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -46,12 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=TABLE2_GRID["omega"],
         help=f"A:B:STEP or value (default {TABLE2_GRID['omega']})",
     )
-    p.add_argument("--friction", default="coulomb", choices=("coulomb", "stribeck"))
-    p.add_argument(
-        "--delta",
-        default=None,
-        help="Stribeck decay, value or A:B:STEP (default 2 for stribeck, 0 for coulomb)",
-    )
+    add_friction_arguments(p, value_type=str, skip=("mu",))
     p.add_argument(
         "--alpha0", default=None, help="initial rotor angle [rad], value or A:B:STEP (default 0)"
     )
@@ -130,9 +126,8 @@ def _sweep(args: argparse.Namespace) -> int:
         warning = remote_scheduler_warning(args.scheduler)
         if warning:
             print(f"capsule sweep: warning: {warning}", file=sys.stderr)
-    delta = args.delta
-    if delta is None:
-        delta = "2" if args.friction == "stribeck" else "0"
+    law_ranges = friction_values(args.friction, vars(args))
+    law_ranges.pop("mu", None)
     options = KernelOptions(
         friction=args.friction,
         solver=args.solver,
@@ -145,8 +140,8 @@ def _sweep(args: argparse.Namespace) -> int:
         mu=args.mu,
         beta=args.beta,
         omega=args.omega,
-        delta=delta,
         alpha0=args.alpha0,
+        **law_ranges,
         options=options,
         chunk_size=args.chunk_size,
         max_points=args.max_points,

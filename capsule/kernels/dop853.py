@@ -69,12 +69,12 @@ def slip_rhs(
     slip: float,
     omega: float,
     alpha0: float,
-    mu: float,
+    law: int,
+    q: np.ndarray,
     beta: float,
-    delta: float,
 ) -> float:
-    """``X''`` in slip with kinetic Stribeck friction (generated ``slip_acceleration``)."""
-    return slip_acceleration(v, alpha0 + omega * tau, omega, 0.0, mu, beta, delta, slip)[0]
+    """``X''`` in slip with the law's kinetic friction (generated ``slip_acceleration``)."""
+    return slip_acceleration(law, v, alpha0 + omega * tau, omega, 0.0, beta, slip, q)[0]
 
 
 @numba.njit(cache=cache.ENABLED)
@@ -87,9 +87,9 @@ def step(
     slip: float,
     omega: float,
     alpha0: float,
-    mu: float,
+    law: int,
+    q: np.ndarray,
     beta: float,
-    delta: float,
     kv: np.ndarray,
     kx: np.ndarray,
 ) -> tuple[float, float, float, float]:
@@ -106,7 +106,7 @@ def step(
             dv += A[i, j] * kv[j]
         vi = v + h * dv
         kx[i] = vi
-        kv[i] = slip_rhs(t + C[i] * h, vi, slip, omega, alpha0, mu, beta, delta)
+        kv[i] = slip_rhs(t + C[i] * h, vi, slip, omega, alpha0, law, q, beta)
     sx = 0.0
     sv = 0.0
     for i in range(N_STAGES):
@@ -114,7 +114,7 @@ def step(
         sv += B[i] * kv[i]
     x_new = x + h * sx
     v_new = v + h * sv
-    a_new = slip_rhs(t + h, v_new, slip, omega, alpha0, mu, beta, delta)
+    a_new = slip_rhs(t + h, v_new, slip, omega, alpha0, law, q, beta)
     kv[N_STAGES] = a_new
     kx[N_STAGES] = v_new
     e5x = 0.0

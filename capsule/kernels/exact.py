@@ -1,17 +1,21 @@
 """Exact stick-slip (Filippov) kernels at constant rotor speed, compiled with numba.
 
-Law (paper, Eqs. 7, 9, 13): in slip ``(1 + 2 beta) X'' = FX - s mu N / (1 + delta |V|)``
-with ``s = sgn V`` (``delta = 0`` is Coulomb); in stick ``V = 0`` while ``|FX| <= mu N``.
+Law (paper, Eqs. 4, 7, 9, 13): in slip ``(1 + 2 beta) X'' = FX - T`` with the friction
+law's kinetic force ``T`` (``s mu N / (1 + delta |V|)``, ``s = sgn V``, for Stribeck); in
+stick ``V = 0`` while ``|FX|`` is within the law's static bound (``mu N`` for Coulomb).
+The law comes as its code and parameter values (``model``); nothing here names them.
 
-- Coulomb slip arcs use the closed form ``coulomb_arc`` from the derivation. Within one
-  arc the acceleration is ``(FX -/+ mu N) / (1 + 2 beta)``, whose zeros are the four
-  exit angles (``model.exit_angles``); between consecutive zeros (and the ``FX``
-  extremes) ``V`` is monotone, so each piece holds at most one zero of ``V``, bracketed
-  and found by safeguarded Newton. No sampling, no missed double crossings.
-- Stribeck slip arcs are integrated with the compiled DOP853 step (``dop853``); a
+- Where the law has a closed form (kinetic force independent of ``V``), slip arcs use
+  ``coulomb_arc`` from the derivation. Within one arc the acceleration is
+  ``(FX -/+ kinetic bound) / (1 + 2 beta)``, whose zeros are the four kinetic exit
+  angles (``model.exit_angles``); between consecutive zeros (and the ``FX`` extremes)
+  ``V`` is monotone, so each piece holds at most one zero of ``V``, bracketed and found
+  by safeguarded Newton. No sampling, no missed double crossings.
+- Other slip arcs are integrated with the compiled DOP853 step (``dop853``); a
   zero of ``V`` in a step is detected from the end value or from an interior minimum of
   the cubic Hermite interpolant, then located by Newton on the sub-step length.
-- Stick ends at the next stick-exit angle, a closed set of two angles: the next exit
+- Stick ends at the next stick-exit angle (a zero of ``FX -/+ static bound``), a closed
+  set of two angles: the next exit
   is found from the angle alone, so a stick entered a hair past an exit angle by
   rounding ends at once rather than one period later (``model.exit_time``).
 
@@ -34,24 +38,28 @@ from capsule.kernels.model import (
     ALPHA_FX_MAX,
     ALPHA_FX_MIN,
     MARGIN_TOLERANCE,
+    MAX_LAW_PARAMETERS,
     TWO_PI,
     coulomb_arc,
     exit_angles,
     exit_time,
+    has_closed_form,
+    margin,
     static_margin,
 )
 
 # Indices into the per-point parameter array.
-P_OMEGA, P_MU, P_BETA, P_DELTA, P_ALPHA0 = 0, 1, 2, 3, 4
-P_FWD_UP, P_FWD_DOWN, P_BWD_DOWN, P_BWD_UP = 5, 6, 7, 8
-P_PERIOD, P_LAW = 9, 10
+P_OMEGA, P_LAW_CODE, P_BETA, P_ALPHA0 = 0, 1, 2, 4
+P_FWD_UP, P_BWD_DOWN = 5, 7  # stick exits: zeros of FX -/+ static bound
+P_PERIOD, P_ARCS = 9, 10
 # Sorted boundary angles in [0, 2 pi) of forward arcs (P_FWD_B0, count P_FWD_NB) and of
 # backward arcs: the zeros of the slip acceleration and the FX extremes.
 P_FWD_NB, P_FWD_B0 = 11, 12
 P_BWD_NB, P_BWD_B0 = 16, 17
-N_PARAMS = 21
-LAW_COULOMB_CLOSED_FORM = 0.0
-LAW_INTEGRATED = 1.0
+P_Q0 = 21  # the law's parameter values, P_Q0 ... P_Q0 + MAX_LAW_PARAMETERS - 1
+N_PARAMS = P_Q0 + MAX_LAW_PARAMETERS
+ARCS_CLOSED_FORM = 0.0
+ARCS_INTEGRATED = 1.0
 
 # Indices into the accumulator array (statistics of the measured window and run state).
 A_W0, A_W1, A_STICK, A_FWD, A_BWD = 0, 1, 2, 3, 4
@@ -66,14 +74,16 @@ STEADY_TOLERANCE = 1e-10
 
 @numba.njit(cache=cache.ENABLED)
 def make_parameters(
-    omega: float, mu: float, beta: float, delta: float, alpha0: float, law: float
+    omega: float, law: int, q: np.ndarray, beta: float, alpha0: float
 ) -> np.ndarray:
-    p = np.empty(N_PARAMS)
-    p[P_OMEGA], p[P_MU], p[P_BETA], p[P_DELTA], p[P_ALPHA0] = omega, mu, beta, delta, alpha0
-    fu, fd, bd, bu = exit_angles(omega, mu, beta)
-    p[P_FWD_UP], p[P_FWD_DOWN], p[P_BWD_DOWN], p[P_BWD_UP] = fu, fd, bd, bu
+    p = np.full(N_PARAMS, np.nan)
+    p[P_OMEGA], p[P_LAW_CODE], p[P_BETA], p[P_ALPHA0] = omega, law, beta, alpha0
+    p[P_Q0 : P_Q0 + q.size] = q
+    stick_up, _, stick_down, _ = exit_angles(omega, law, q, beta, False)
+    fu, fd, bd, bu = exit_angles(omega, law, q, beta, True)
+    p[P_FWD_UP], p[P_BWD_DOWN] = stick_up, stick_down
     p[P_PERIOD] = TWO_PI / omega
-    p[P_LAW] = law
+    p[P_ARCS] = ARCS_CLOSED_FORM if has_closed_form(law, q) else ARCS_INTEGRATED
     for count_at, first_at, zeros in (
         (P_FWD_NB, P_FWD_B0, (fu, fd)),
         (P_BWD_NB, P_BWD_B0, (bd, bu)),
@@ -91,12 +101,19 @@ def make_parameters(
 
 
 @numba.njit(cache=cache.ENABLED)
+def law_of(p: np.ndarray) -> tuple[int, np.ndarray]:
+    """The law's code and parameter values stored in ``p``."""
+    return int(p[P_LAW_CODE]), p[P_Q0:]
+
+
+@numba.njit(cache=cache.ENABLED)
 def mode_at_rest(p: np.ndarray, t: float) -> int:
     """Motion from ``V = 0`` at time ``t``: +1 forward slip, -1 backward slip, 0 stick."""
     angle = p[P_ALPHA0] + p[P_OMEGA] * t
-    if static_margin(angle, p[P_OMEGA], p[P_MU], p[P_BETA], 1.0) > MARGIN_TOLERANCE:
+    law, q = law_of(p)
+    if static_margin(angle, p[P_OMEGA], law, q, p[P_BETA], 1.0) > MARGIN_TOLERANCE:
         return 1
-    if static_margin(angle, p[P_OMEGA], p[P_MU], p[P_BETA], -1.0) < -MARGIN_TOLERANCE:
+    if static_margin(angle, p[P_OMEGA], law, q, p[P_BETA], -1.0) < -MARGIN_TOLERANCE:
         return -1
     return 0
 
@@ -129,12 +146,13 @@ def _coulomb_zero(
     lo: float, hi: float, g_lo: float, g_hi: float, t0: float, x0: float, v0: float, s: float, p
 ) -> float:
     """Zero of ``s V`` on ``[lo, hi]`` (decreasing there) by Newton safeguarded by bisection."""
-    omega, alpha0, mu, beta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA]
+    omega, alpha0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
+    law, q = law_of(p)
     t = lo + (hi - lo) * g_lo / (g_lo - g_hi)
     if not (lo < t < hi):
         t = 0.5 * (lo + hi)
     for _ in range(100):
-        _, v, a = coulomb_arc(t, t0, x0, v0, s, omega, alpha0, mu, beta)
+        _, v, a = coulomb_arc(law, t, t0, x0, v0, s, omega, alpha0, beta, q)
         g = s * v
         if g > 0.0:
             lo = t
@@ -156,25 +174,26 @@ def _coulomb_zero(
 def coulomb_slip(
     p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float
 ) -> tuple[float, float, float, bool]:
-    """Follow a Coulomb slip arc from ``t0`` to ``V = 0`` or ``t_stop``: ``(t, X, V, stopped)``."""
-    omega, alpha0, mu, beta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA]
+    """Follow a closed-form slip arc from ``t0`` to ``V = 0`` or ``t_stop``: ``(t, X, V, stopped)``."""
+    omega, alpha0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
+    law, q = law_of(p)
     ta = t0
     g_a = s * v0
     while ta < t_stop:
         tb = min(_next_boundary(p, ta, s), t_stop)
-        # Sign of the slip acceleration on the piece: that of the margin FX - s mu N.
-        a_mid = static_margin(alpha0 + omega * 0.5 * (ta + tb), omega, mu, beta, s)
-        _, v_b, _ = coulomb_arc(tb, t0, x0, v0, s, omega, alpha0, mu, beta)
+        # Sign of the slip acceleration on the piece: that of FX - s (kinetic bound).
+        a_mid = margin(alpha0 + omega * 0.5 * (ta + tb), omega, law, q, beta, s, True)
+        _, v_b, _ = coulomb_arc(law, tb, t0, x0, v0, s, omega, alpha0, beta, q)
         g_b = s * v_b
         # An arc that starts at rest starts where the slip direction's margin is >= 0: its
         # first piece rises (a piece that seems to fall is rounding at an exit angle).
         first_from_rest = ta == t0 and g_a == 0.0
         if s * a_mid < 0.0 and g_b <= 0.0 and not first_from_rest:  # |V| falls to 0 here
             t_zero = tb if g_b == 0.0 else _coulomb_zero(ta, tb, g_a, g_b, t0, x0, v0, s, p)
-            x_zero, _, _ = coulomb_arc(t_zero, t0, x0, v0, s, omega, alpha0, mu, beta)
+            x_zero, _, _ = coulomb_arc(law, t_zero, t0, x0, v0, s, omega, alpha0, beta, q)
             return t_zero, x_zero, 0.0, True
         ta, g_a = tb, g_b
-    x_end, v_end, _ = coulomb_arc(t_stop, t0, x0, v0, s, omega, alpha0, mu, beta)
+    x_end, v_end, _ = coulomb_arc(law, t_stop, t0, x0, v0, s, omega, alpha0, beta, q)
     return t_stop, x_end, v_end, False
 
 
@@ -207,19 +226,20 @@ def _hermite_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
 def integrated_slip(
     p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float, acc: np.ndarray
 ) -> tuple[float, float, float, bool]:
-    """Integrate a Stribeck slip arc from ``t0`` to ``V = 0`` or ``t_stop``: ``(t, X, V, stopped)``."""
-    omega, alpha0, mu, beta, delta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA], p[P_DELTA]
+    """Integrate a slip arc from ``t0`` to ``V = 0`` or ``t_stop``: ``(t, X, V, stopped)``."""
+    omega, alpha0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
+    law, q = law_of(p)
     kv = np.empty(dop853.N_STAGES + 1)
     kx = np.empty(dop853.N_STAGES + 1)
     t, x, v = t0, x0, v0
-    a = dop853.slip_rhs(t, v, s, omega, alpha0, mu, beta, delta)
+    a = dop853.slip_rhs(t, v, s, omega, alpha0, law, q, beta)
     h = acc[A_STEP]
     for _ in range(1_000_000):
         if t >= t_stop:
             break
         h = min(h, t_stop - t)
         last = h == t_stop - t
-        x1, v1, a1, err = dop853.step(t, x, v, a, h, s, omega, alpha0, mu, beta, delta, kv, kx)
+        x1, v1, a1, err = dop853.step(t, x, v, a, h, s, omega, alpha0, law, q, beta, kv, kx)
         if err > 1.0:
             h *= max(dop853.MIN_FACTOR, dop853.SAFETY * err ** (-1.0 / 8.0))
             if h < 1e-14 * max(1.0, abs(t)):
@@ -237,7 +257,7 @@ def integrated_slip(
             u = _hermite_dip(g0, g1, d0, s * a1, h)
         if u > 0.0:
             hi = h * u
-            _, vh, _, _ = dop853.step(t, x, v, a, hi, s, omega, alpha0, mu, beta, delta, kv, kx)
+            _, vh, _, _ = dop853.step(t, x, v, a, hi, s, omega, alpha0, law, q, beta, kv, kx)
             if s * vh <= 0.0:
                 # Zero of V in (t, t + hi]: Newton on the sub-step length.
                 lo, sub = 0.0, hi * g0 / (g0 - s * vh) if g0 - s * vh > 0.0 else 0.5 * hi
@@ -245,7 +265,7 @@ def integrated_slip(
                     sub = 0.5 * hi
                 for _ in range(60):
                     xs, vs, as_, _ = dop853.step(
-                        t, x, v, a, sub, s, omega, alpha0, mu, beta, delta, kv, kx
+                        t, x, v, a, sub, s, omega, alpha0, law, q, beta, kv, kx
                     )
                     gs = s * vs
                     if gs > 0.0:
@@ -262,7 +282,7 @@ def integrated_slip(
                     ):
                         sub = nxt
                         xs, vs, as_, _ = dop853.step(
-                            t, x, v, a, sub, s, omega, alpha0, mu, beta, delta, kv, kx
+                            t, x, v, a, sub, s, omega, alpha0, law, q, beta, kv, kx
                         )
                         break
                     sub = nxt
@@ -332,7 +352,7 @@ def advance(
             v = 0.0
         else:
             s = float(mode)
-            if p[P_LAW] == LAW_COULOMB_CLOSED_FORM:
+            if p[P_ARCS] == ARCS_CLOSED_FORM:
                 t1, x1, v1, stopped = coulomb_slip(p, t, x, v, s, t_stop)
             else:
                 t1, x1, v1, stopped = integrated_slip(p, t, x, v, s, t_stop, acc)
@@ -395,14 +415,13 @@ def steady_state_no_stick(p: np.ndarray, v: float, acc: np.ndarray) -> tuple[flo
 @numba.njit(cache=cache.ENABLED)
 def exact_point(
     omega: float,
-    mu: float,
+    law: int,
+    q: np.ndarray,
     beta: float,
-    delta: float,
     alpha0: float,
     x0: float,
     v0: float,
     k: int,
-    law: float,
     want_steady: bool,
     max_steady_periods: int,
     out: np.ndarray,
@@ -411,7 +430,7 @@ def exact_point(
 
     ``Xp = X((k + 1) tau_p) - X(k tau_p)`` (Eq. 16). Lift-off is decided by the caller.
     """
-    p = make_parameters(omega, mu, beta, delta, alpha0, law)
+    p = make_parameters(omega, law, q, beta, alpha0)
     period = p[P_PERIOD]
     acc = np.zeros(N_ACC)
     acc[A_STEP] = 0.05 * period

@@ -47,7 +47,7 @@ _SOLVER_EXACT, _SOLVER_SMOOTHED = 0, 1
 
 
 @numba.njit(parallel=True, cache=cache.ENABLED)
-def _kernel(solver, omega, mu, beta, delta, alpha0, x0, v0, k, law, eta, want_steady, out):
+def _kernel(solver, omega, law, q, beta, alpha0, x0, v0, k, eta, want_steady, out):
     """Every point: lift-off check, then the exact or smoothed point solver, into ``out``."""
     for i in numba.prange(omega.size):
         row = out[i]
@@ -62,12 +62,12 @@ def _kernel(solver, omega, mu, beta, delta, alpha0, x0, v0, k, law, eta, want_st
         res = np.empty(len(POINT_FIELDS))
         if solver == _SOLVER_EXACT:
             exact.exact_point(
-                omega[i], mu[i], beta[i], delta[i], alpha0[i], x0, v0, k, law, want_steady,
+                omega[i], law, q[i], beta[i], alpha0[i], x0, v0, k, want_steady,
                 STEADY_PERIODS, res,
             )  # fmt: skip
         else:
             smoothed.smoothed_point(
-                omega[i], mu[i], beta[i], delta[i], alpha0[i], x0, v0, k, eta, want_steady,
+                omega[i], law, q[i], beta[i], alpha0[i], x0, v0, k, eta, want_steady,
                 STEADY_PERIODS, res,
             )  # fmt: skip
         period = 2.0 * np.pi / omega[i]
@@ -82,18 +82,15 @@ def _kernel(solver, omega, mu, beta, delta, alpha0, x0, v0, k, law, eta, want_st
         row[_VP_STEADY] = res[_P_XP_STEADY] / period
 
 
-def evaluate(
-    solver, omega, mu, beta, delta, alpha0, x0, v0, k, friction_integrated, eta, want_steady, out
-):
+def evaluate(solver, omega, law, q, beta, alpha0, x0, v0, k, eta, want_steady, out):
     """Fill ``out`` (``(n, len(OUTPUT_FIELDS))``) for the 1-D float64 point arrays.
 
-    ``solver``: ``"exact"`` or ``"smoothed"``; ``friction_integrated``: the exact solver
-    integrates slip arcs (Stribeck) instead of the closed-form Coulomb arcs.
+    ``solver``: ``"exact"`` or ``"smoothed"``; ``law``: the friction law's code;
+    ``q``: its parameter values, one row per point (``(n, parameters)``).
     """
-    law = exact.LAW_INTEGRATED if friction_integrated else exact.LAW_COULOMB_CLOSED_FORM
     solver_code = _SOLVER_EXACT if solver == "exact" else _SOLVER_SMOOTHED
     call_compiled(
         _kernel, "the map kernels for the exact and smoothed solvers",
-        solver_code, omega, mu, beta, delta, alpha0, float(x0), float(v0), int(k), law,
+        solver_code, omega, int(law), q, beta, alpha0, float(x0), float(v0), int(k),
         float(eta), bool(want_steady), out,
     )  # fmt: skip

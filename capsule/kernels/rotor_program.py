@@ -4,9 +4,9 @@ The rotor program is ``u_i`` on ``[knot_i, knot_{i+1})`` of one period ``T = kno
 repeated: on each interval ``alpha(t) = a_i + w_i t + u_i t^2 / 2`` and
 ``w(t) = w_i + u_i t`` exactly, so ``FX`` and ``N`` (generated ``forces``, Eq. 9 with
 the ``alpha''`` terms) are known functions of time. The box follows the Filippov law
-(Eqs. 4, 7, 13): in slip ``(1 + 2 beta) V' = FX - s mu N / (1 + delta |V|)`` with
-``s = sgn V`` (generated ``slip_acceleration``), in stick ``V = 0`` while
-``|FX| <= mu N``.
+(Eqs. 4, 7, 13): in slip ``(1 + 2 beta) V' = FX - T`` with the law's kinetic friction
+``T`` (generated ``slip_acceleration``), in stick ``V = 0`` while ``|FX|`` is within the
+law's static bound (``mu N`` for Coulomb); the law comes as its code and values ``q``.
 
 Numerics: classical Runge-Kutta steps inside each control interval (the steps never
 straddle a knot, where ``u`` and hence ``FX``, ``N`` jump); a zero of ``V`` in a step
@@ -21,7 +21,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from capsule.kernels.model import forces, slip_acceleration
+from capsule.kernels.model import forces, slip_acceleration, static_bound
 
 # Columns of the per-period record.
 R_XP, R_V_END, R_STICK, R_FRICTION_IMPULSE, R_FX_IMPULSE, R_DV = 0, 1, 2, 3, 4, 5
@@ -31,17 +31,18 @@ MAX_EVENTS_PER_STEP = 16
 
 
 @numba.njit(cache=True)
-def _acc(v, a, w, u, t, mu, beta, delta, slip):
+def _acc(v, a, w, u, t, law, q, beta, slip):
     tt = t
-    return slip_acceleration(
-        v, a + w * tt + 0.5 * u * tt * tt, w + u * tt, u, mu, beta, delta, slip
-    )[0]
+    return slip_acceleration(law, v, a + w * tt + 0.5 * u * tt * tt, w + u * tt, u, beta, slip, q)[
+        0
+    ]
 
 
 @numba.njit(cache=True)
-def _margins(a, w, u, t, mu, beta):
+def _margins(a, w, u, t, law, q, beta):
     fx, normal = forces(a + w * t + 0.5 * u * t * t, w + u * t, u, beta)
-    return fx - mu * normal, fx + mu * normal
+    bound = static_bound(law, normal, q)[0]
+    return fx - bound, fx + bound
 
 
 @numba.njit(cache=True)
@@ -50,17 +51,17 @@ def _fx(a, w, u, t, beta):
 
 
 @numba.njit(cache=True)
-def _rk4(x, v, a, w, u, t, h, mu, beta, delta, slip):
+def _rk4(x, v, a, w, u, t, h, law, q, beta, slip):
     """One RK4 step of ``X' = V, V' = acc``; also the step's friction impulse.
 
     The friction force is ``FX - (1 + 2 beta) V'`` at each stage, integrated with the
     step's own weights.
     """
     weight = 1.0 + 2.0 * beta
-    k1 = _acc(v, a, w, u, t, mu, beta, delta, slip)
-    k2 = _acc(v + 0.5 * h * k1, a, w, u, t + 0.5 * h, mu, beta, delta, slip)
-    k3 = _acc(v + 0.5 * h * k2, a, w, u, t + 0.5 * h, mu, beta, delta, slip)
-    k4 = _acc(v + h * k3, a, w, u, t + h, mu, beta, delta, slip)
+    k1 = _acc(v, a, w, u, t, law, q, beta, slip)
+    k2 = _acc(v + 0.5 * h * k1, a, w, u, t + 0.5 * h, law, q, beta, slip)
+    k3 = _acc(v + 0.5 * h * k2, a, w, u, t + 0.5 * h, law, q, beta, slip)
+    k4 = _acc(v + h * k3, a, w, u, t + h, law, q, beta, slip)
     x_new = x + h * (v + h * (k1 + k2 + k3) / 6.0)
     v_new = v + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
     f0 = _fx(a, w, u, t, beta)
@@ -71,9 +72,9 @@ def _rk4(x, v, a, w, u, t, h, mu, beta, delta, slip):
 
 
 @numba.njit(cache=True)
-def _mode_at_rest(a, w, u, t, mu, beta, tol):
+def _mode_at_rest(a, w, u, t, law, q, beta, tol):
     """Contact mode with ``V = 0`` at time ``t`` of an interval: 0 stick, +1 / -1 slip."""
-    fwd, bwd = _margins(a, w, u, t, mu, beta)
+    fwd, bwd = _margins(a, w, u, t, law, q, beta)
     if fwd > tol:
         return 1
     if bwd < -tol:
@@ -99,9 +100,9 @@ def run_program(
     alpha0: float,
     w0: float,
     v0: float,
-    mu: float,
+    law: int,
+    q: np.ndarray,
     beta: float,
-    delta: float,
     max_periods: int,
     steps_per_period: int,
     settle_tolerance: float,
@@ -115,8 +116,8 @@ def run_program(
     time, friction impulse, FX impulse, V(end) - V(start)) and returns the number of periods run: it stops
     early once two consecutive periods agree in Xp and end velocity to
     ``settle_tolerance`` (absolute; 0 disables the early stop). Static friction
-    holds while ``FX - mu N <= static_tolerance`` and ``FX + mu N >= -static_tolerance``
-    (units of ``M g``): an optimum that holds FX on the static limit ``|FX| = mu N``
+    holds while ``FX - bound <= static_tolerance`` and ``FX + bound >= -static_tolerance``
+    (units of ``M g``, static bound of the law): an optimum that holds FX on the static limit
     (to the NLP's tolerance) sticks there, as it does in the exact law. ``trace`` (rows
     ``tau, X, V``; zero rows for none) receives the last period run, sampled at every
     step end and at its start (``tau`` from 0, ``X`` from 0): ``steps + 1`` rows, see
@@ -134,7 +135,7 @@ def run_program(
     elif v < 0.0:
         mode = -1
     else:
-        mode = _mode_at_rest(alpha0, w0, u[0], 0.0, mu, beta, static_tolerance)
+        mode = _mode_at_rest(alpha0, w0, u[0], 0.0, law, q, beta, static_tolerance)
     for k in range(max_periods):
         a = alpha0
         w = w0
@@ -155,7 +156,7 @@ def run_program(
             if h_i <= 0.0:
                 continue
             if mode == 0:  # u jumps at a knot: the static test changes with it
-                mode = _mode_at_rest(a, w, ui, 0.0, mu, beta, static_tolerance)
+                mode = _mode_at_rest(a, w, ui, 0.0, law, q, beta, static_tolerance)
             m = int(np.ceil(h_i / dt))
             s = h_i / m
             for j in range(m):
@@ -177,7 +178,7 @@ def run_program(
                         t = t1
                         break
                     if mode == 0:
-                        fwd, bwd = _margins(a, w, ui, t1, mu, beta)
+                        fwd, bwd = _margins(a, w, ui, t1, law, q, beta)
                         if fwd <= static_tolerance and bwd >= -static_tolerance:
                             stick_time += t1 - t
                             friction += _fx_integral(a, w, ui, t, t1, beta)
@@ -187,7 +188,7 @@ def run_program(
                         hi = t1
                         for _ in range(BISECTIONS):
                             mid = 0.5 * (lo + hi)
-                            f_m, b_m = _margins(a, w, ui, mid, mu, beta)
+                            f_m, b_m = _margins(a, w, ui, mid, law, q, beta)
                             if f_m <= static_tolerance and b_m >= -static_tolerance:
                                 lo = mid
                             else:
@@ -199,7 +200,7 @@ def run_program(
                         continue
                     slip = float(mode)
                     h = t1 - t
-                    x1, v1, f1 = _rk4(x, v, a, w, ui, t, h, mu, beta, delta, slip)
+                    x1, v1, f1 = _rk4(x, v, a, w, ui, t, h, law, q, beta, slip)
                     if slip * v1 > 0.0:
                         x, v, t = x1, v1, t1
                         friction += f1
@@ -208,16 +209,16 @@ def run_program(
                     hi = h
                     for _ in range(BISECTIONS):
                         mid = 0.5 * (lo + hi)
-                        _, v_m, _ = _rk4(x, v, a, w, ui, t, mid, mu, beta, delta, slip)
+                        _, v_m, _ = _rk4(x, v, a, w, ui, t, mid, law, q, beta, slip)
                         if slip * v_m > 0.0:
                             lo = mid
                         else:
                             hi = mid
-                    x, _, f1 = _rk4(x, v, a, w, ui, t, hi, mu, beta, delta, slip)
+                    x, _, f1 = _rk4(x, v, a, w, ui, t, hi, law, q, beta, slip)
                     friction += f1
                     v = 0.0
                     t = t + hi
-                    mode = _mode_at_rest(a, w, ui, t, mu, beta, static_tolerance)
+                    mode = _mode_at_rest(a, w, ui, t, law, q, beta, static_tolerance)
                     if mode == int(slip):  # grazing: V returned to 0 against the force
                         mode = 0
                 if tracing and row < trace.shape[0]:

@@ -14,7 +14,8 @@ rejected step re-filters its estimate once; Newton starts from the previous step
 collocation polynomial. Steps land exactly on period boundaries.
 
 Stick, forward and backward fractions use the simulator's rule, the same function
-``capsule.solvers.creep.motion_mode`` jitted: stick (creep) when ``|FX| <= mu N`` and ``|V|``
+``capsule.solvers.creep.motion_mode`` jitted: stick (creep) when ``|FX|`` is within the law's
+static bound (``mu N`` for Coulomb) and ``|V|``
 is within a multiple of the quasi-static creep speed ``tan(pi |FX| / (2 mu N)) / eta``.
 """
 
@@ -26,12 +27,8 @@ import numba
 import numpy as np
 
 from capsule.kernels import cache  # first: registers the on-disk cache
-from capsule.kernels.model import forces
+from capsule.kernels.model import forces, smoothed_jacobian, static_bound
 from capsule.solvers import creep
-from derivation.generated_numpy import numpy_functions
-
-_generated = numpy_functions()
-smoothed_jacobian = numba.njit(cache=cache.ENABLED)(_generated["smoothed_jacobian"])
 
 SQRT6 = math.sqrt(6.0)
 C = np.array([(4.0 - SQRT6) / 10.0, (4.0 + SQRT6) / 10.0, 1.0])
@@ -68,8 +65,8 @@ STEADY_TOLERANCE = 1e-7  # as the simulator's smoothed default
 
 
 @numba.njit(cache=cache.ENABLED)
-def _accel(t, v, omega, alpha0, mu, beta, eta, delta):
-    return smoothed_jacobian(v, alpha0 + omega * t, omega, 0.0, mu, beta, eta, delta)
+def _accel(t, v, omega, alpha0, law, q, beta, eta):
+    return smoothed_jacobian(law, v, alpha0 + omega * t, omega, 0.0, beta, eta, q)
 
 
 @numba.njit(cache=cache.ENABLED)
@@ -124,10 +121,10 @@ def integrate(
     h: float,
     omega: float,
     alpha0: float,
-    mu: float,
+    law: int,
+    q: np.ndarray,
     beta: float,
     eta: float,
-    delta: float,
     stats: np.ndarray,
 ) -> tuple[float, float, float, bool]:
     """Integrate from ``t`` to ``t_end``: ``(X, V, next step, ok)``.
@@ -145,7 +142,7 @@ def integrate(
     have_prev = False
     h_prev = h
     max_step = (2.0 * math.pi / omega) / 8.0
-    f_n, j_n = _accel(t, v, omega, alpha0, mu, beta, eta, delta)
+    f_n, j_n = _accel(t, v, omega, alpha0, law, q, beta, eta)
     rejected = False
     for _ in range(10_000_000):
         if t >= t_end:
@@ -165,7 +162,7 @@ def integrate(
             n_iter = it + 1
             for i in range(3):
                 vs[i] = v + zv[i]
-                fs[i], js[i] = _accel(t + C[i] * h, vs[i], omega, alpha0, mu, beta, eta, delta)
+                fs[i], js[i] = _accel(t + C[i] * h, vs[i], omega, alpha0, law, q, beta, eta)
             for i in range(3):
                 acc = zv[i]
                 for jj in range(3):
@@ -209,7 +206,7 @@ def integrate(
         sv = ATOL + RTOL * max(abs(v), abs(v_new))
         err = math.sqrt(0.5 * ((ex / sx) ** 2 + (ev / sv) ** 2))
         if rejected and err > 1.0:
-            f_e, _ = _accel(t, v + ev, omega, alpha0, mu, beta, eta, delta)
+            f_e, _ = _accel(t, v + ev, omega, alpha0, law, q, beta, eta)
             rv2 = f_e + (E[0] * zv[0] + E[1] * zv[1] + E[2] * zv[2]) / h
             rx2 = (v + ev) + (E[0] * zx0 + E[1] * zx1 + E[2] * zx2) / h
             ev = rv2 / (gamma - j_n)
@@ -226,7 +223,7 @@ def integrate(
         w0, w1 = stats[0], stats[1]
         a, b = max(t, w0), min(t_new, w1)
         if b > a:
-            _classify(t, t_new, v, v_new, a, b, omega, alpha0, mu, beta, eta, stats)
+            _classify(t, t_new, v, v_new, a, b, omega, alpha0, law, q, beta, eta, stats)
         t, x, v = t_new, x_new, v_new
         f_n, j_n = fs[2], js[2]
         zv_prev[:] = zv
@@ -242,7 +239,7 @@ def integrate(
 
 
 @numba.njit(cache=cache.ENABLED)
-def _classify(t0, t1, v0, v1, a, b, omega, alpha0, mu, beta, eta, stats):
+def _classify(t0, t1, v0, v1, a, b, omega, alpha0, law, q, beta, eta, stats):
     """Add ``[a, b]`` of a step to the stick / forward / backward times of ``stats``.
 
     The piece is cut into sub-intervals of at most ``tau_p / CLASSIFY_SAMPLES_PER_PERIOD``,
@@ -256,7 +253,7 @@ def _classify(t0, t1, v0, v1, a, b, omega, alpha0, mu, beta, eta, stats):
         mid = a + (i + 0.5) * length
         vm = v0 + (mid - t0) / (t1 - t0) * dv
         fx, normal = forces(alpha0 + omega * mid, omega, 0.0, beta)
-        mode = motion_mode(vm, fx, normal, mu, eta)
+        mode = motion_mode(vm, fx, static_bound(law, normal, q)[0], eta)
         if mode == creep.FORWARD:
             stats[3] += length
         elif mode == creep.BACKWARD:
@@ -266,10 +263,10 @@ def _classify(t0, t1, v0, v1, a, b, omega, alpha0, mu, beta, eta, stats):
 
 
 @numba.njit(cache=cache.ENABLED)
-def _period_map(v, h, omega, alpha0, mu, beta, eta, delta):
+def _period_map(v, h, omega, alpha0, law, q, beta, eta):
     stats = np.zeros(5)
     x1, v1, h1, ok = integrate(
-        0.0, 0.0, v, 2.0 * math.pi / omega, h, omega, alpha0, mu, beta, eta, delta, stats
+        0.0, 0.0, v, 2.0 * math.pi / omega, h, omega, alpha0, law, q, beta, eta, stats
     )
     return v1, x1, h1, ok
 
@@ -277,9 +274,9 @@ def _period_map(v, h, omega, alpha0, mu, beta, eta, delta):
 @numba.njit(cache=cache.ENABLED)
 def smoothed_point(
     omega: float,
-    mu: float,
+    law: int,
+    q: np.ndarray,
     beta: float,
-    delta: float,
     alpha0: float,
     x0: float,
     v0: float,
@@ -301,7 +298,7 @@ def smoothed_point(
     ok = True
     for j in range(k + 1):
         x, v, h, ok = integrate(
-            j * period, x, v, (j + 1) * period, h, omega, alpha0, mu, beta, eta, delta, stats
+            j * period, x, v, (j + 1) * period, h, omega, alpha0, law, q, beta, eta, stats
         )
         if not ok:
             break
@@ -322,13 +319,13 @@ def smoothed_point(
         # Fixed point of the period map: plain iteration, accelerated by Steffensen.
         vv = v
         for _ in range(max_steady_periods):
-            v1, x1, h, ok1 = _period_map(vv, h, omega, alpha0, mu, beta, eta, delta)
+            v1, x1, h, ok1 = _period_map(vv, h, omega, alpha0, law, q, beta, eta)
             if not ok1:
                 break
             if abs(v1 - vv) <= 1e-10 * (1.0 + abs(vv)):
                 xp_steady = x1
                 break
-            v2, _, h, ok2 = _period_map(v1, h, omega, alpha0, mu, beta, eta, delta)
+            v2, _, h, ok2 = _period_map(v1, h, omega, alpha0, law, q, beta, eta)
             if not ok2:
                 break
             denom = v2 - 2.0 * v1 + vv

@@ -13,7 +13,8 @@ creep speeds ``delta |V| << 1`` and the Coulomb ``V_c`` is within a few per cent
 calls creep near the stick-exit angles slip (e.g. backward "slip" of ``V = -0.002`` at
 Omega = 1.55 < Omega2, where the exact solver sticks).
 
-Rule: a sample is stick/creep when static friction could hold it, ``|FX| <= mu N``, and
+Rule: a sample is stick/creep when static friction could hold it, ``|FX| <= mu N`` (the
+law's static bound), and
 ``|V| <= CREEP_FACTOR (V_c + 1/eta)``; otherwise it slips in the direction of ``V``.
 The ``1/eta`` floor covers ``FX ~ 0`` (``V_c = 0``) and the transient relaxation to
 ``V_c``; ``CREEP_FACTOR = 10`` makes the floor the former ``10/eta`` band. A real slip
@@ -35,14 +36,14 @@ FORWARD = 1
 BACKWARD = -1
 
 
-def motion_mode(velocity: float, fx: float, normal: float, mu: float, eta: float) -> int:
+def motion_mode(velocity: float, fx: float, hold: float, eta: float) -> int:
     """``STICK`` (0), ``FORWARD`` (+1) or ``BACKWARD`` (-1) for one smoothed sample.
 
-    ``velocity`` is ``V`` [r omega0], ``fx`` the propelling force and ``normal`` the normal
-    reaction (Eqs. 9a, 9b, in ``M g``), ``mu`` the friction coefficient and ``eta`` the
-    smoothing steepness. Self-contained (no calls) so that numba compiles it as it is.
+    ``velocity`` is ``V`` [r omega0], ``fx`` the propelling force (Eq. 9a, in ``M g``),
+    ``hold`` the static bound at the sample's normal reaction (``mu N`` for Coulomb
+    friction) and ``eta`` the smoothing steepness. Self-contained (no calls) so that
+    numba compiles it as it is.
     """
-    hold = mu * normal
     if hold > 0.0 and abs(fx) <= hold:  # static friction could hold the box
         ratio = abs(fx) / hold
         creep_speed = math.tan(0.5 * math.pi * ratio) / eta if ratio < 1.0 else math.inf

@@ -1,13 +1,13 @@
-"""The forced system seen by the solvers: rotor profile + model functions + parameters.
+"""The forced system seen by the solvers: rotor profile + the model's functions.
 
-``Drive`` evaluates the propelling force ``FX``, normal reaction ``N`` and the slip
-accelerations along the rotor profile through ``derivation.generated_numpy.numpy_functions()``
-(the one source of equations), and supplies the *segments* on which the solvers
-bracket their roots:
+``Drive`` evaluates the propelling force ``FX``, normal reaction ``N``, the static
+bound and the slip accelerations along the rotor profile, through the ``Model`` and its
+friction law (generated from the derivation, the one source of equations), and
+supplies the *segments* on which the solvers bracket their roots:
 
 * constant speed: ``FX(A)`` is a sinusoid in the angle (Eq. 9a), so between two
   consecutive extrema of ``FX`` every quantity that is affine in ``FX`` -- the
-  Coulomb slip accelerations, ``FX -+ mu N`` -- is monotone. Segment ends are
+  velocity-independent slip accelerations, ``FX -+ bound(N)`` -- is monotone. Segment ends are
   those extrema, found from ``FX`` at two angles (a test checks the sinusoid form).
   Root brackets built on them can never miss two sign changes.
 * a prescribed profile: its breakpoints (where ``A''`` jumps) plus a uniform grid
@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from capsule.parameters import FrictionLaw, Parameters
+from capsule.model import Model
 from capsule.rotor import ConstantSpeed, RotorProfile
 from derivation.generated_numpy import numpy_functions
 
@@ -29,14 +29,13 @@ STICK, FORWARD, BACKWARD = 0, 1, -1
 LIFT_OFF_TOLERANCE = 1e-9
 """``min N < -LIFT_OFF_TOLERANCE`` is lift-off (Eq. 12); ``N`` only touching zero, as at
 Omega = Omegamax, is not. Shared by the simulator, the sweep kernels and the sweep files."""
-MODE_NAMES = {STICK: "stick", FORWARD: "forward", BACKWARD: "backward"}
 
 
 @dataclass(frozen=True)
 class Drive:
-    """Parameters and rotor profile, with the model's functions bound to them."""
+    """A model and a rotor profile, with the model's functions bound to them."""
 
-    params: Parameters
+    model: Model
     rotor: RotorProfile
     grid_per_period: int = 32
     mirror: bool = False  # the mirror-image robot: FX -> -FX with N unchanged (x -> -x)
@@ -50,8 +49,8 @@ class Drive:
         if self.constant_speed:
             # FX(A) = R sin(A + phi) at constant speed: R sin(phi) = FX(0), R cos(phi) = FX(pi/2).
             w = self.rotor.omega
-            fx0 = float(f["forces"](0.0, w, 0.0, self.params.beta)[0])
-            fx90 = float(f["forces"](0.5 * math.pi, w, 0.0, self.params.beta)[0])
+            fx0 = float(f["forces"](0.0, w, 0.0, self.model.beta)[0])
+            fx90 = float(f["forces"](0.5 * math.pi, w, 0.0, self.model.beta)[0])
             object.__setattr__(self, "_phase", math.atan2(fx0, fx90))
             object.__setattr__(self, "_amplitude", math.hypot(fx0, fx90))
         else:
@@ -72,8 +71,9 @@ class Drive:
         return float(self.rotor.period)
 
     @property
-    def coulomb(self) -> bool:
-        return self.params.friction is FrictionLaw.COULOMB or self.params.delta == 0.0
+    def closed_form(self) -> bool:
+        """Slip arcs at constant speed have the law's closed form (``coulomb_arc``)."""
+        return self.constant_speed and self.model.closed_form
 
     @property
     def forces_periodic(self) -> bool:
@@ -97,14 +97,15 @@ class Drive:
     def forces(self, tau):
         """``(FX, N)`` at ``tau`` (Eqs. 9a, 9b with ``A''``)."""
         a, w, u = self.kinematics(tau)
-        fx, n = self._f["forces"](a, w, u, self.params.beta)
+        fx, n = self._f["forces"](a, w, u, self.model.beta)
         return (-fx if self.mirror else fx), n
 
     def static_margins(self, tau):
-        """``(FX - mu N, FX + mu N)``: stick holds while the first <= 0 <= the second."""
+        """``(FX - bound, FX + bound)`` with the law's static bound (``mu N`` for Coulomb):
+        stick holds while the first <= 0 <= the second (Eq. 4)."""
         fx, n = self.forces(tau)
-        mu = self.params.mu
-        return fx - mu * n, fx + mu * n
+        bound = self.model.static_bound(n)
+        return fx - bound, fx + bound
 
     def forward_margin(self, tau) -> float:
         return float(self.static_margins(tau)[0])
@@ -113,44 +114,31 @@ class Drive:
         return float(self.static_margins(tau)[1])
 
     def slip_acceleration(self, tau, velocity, slip: int):
-        """``X''`` in kinetic slip with direction ``slip`` (Coulomb or Stribeck, delta).
+        """``X''`` in kinetic slip with direction ``slip`` (the law's kinetic friction).
 
         Mirror image: ``x -> -x`` maps the mirrored robot onto the original, so its
         acceleration is ``-a(-V, -slip)`` of the original (friction is odd in ``V``).
         """
         a, w, u = self.kinematics(tau)
-        p = self.params
         s = self.sign
-        return (
-            s
-            * self._f["slip_acceleration"](s * velocity, a, w, u, p.mu, p.beta, p.delta, s * slip)[
-                0
-            ]
-        )
+        return s * self.model.slip_acceleration(s * velocity, a, w, u, s * slip)[0]
 
     def smoothed_acceleration(self, tau, velocity):
         """``X''`` with the smoothed law (Eqs. 14-15); mirrored as ``slip_acceleration``."""
         a, w, u = self.kinematics(tau)
-        p = self.params
         s = self.sign
-        return (
-            s
-            * self._f["smoothed_acceleration"](s * velocity, a, w, u, p.mu, p.beta, p.eta, p.delta)[
-                0
-            ]
-        )
+        return s * self.model.smoothed_acceleration(s * velocity, a, w, u)[0]
 
     def coulomb_arc(self, tau, tau0: float, x0: float, v0: float, slip: int):
-        """Closed-form Coulomb arc from ``(tau0, x0, v0)``; ``(X, V, X'')`` at ``tau``.
+        """Closed-form slip arc (``closed_form`` laws) from ``(tau0, x0, v0)``; ``(X, V, X'')`` at ``tau``.
 
         Evaluated in local time ``tau - tau0`` with the phase reduced mod 2 pi, so the
         polynomial terms of the closed form stay small however long the run.
         """
-        p = self.params
         w = self.rotor.omega
         phase = math.fmod(self.rotor.alpha0 + w * tau0, 2.0 * math.pi)
         local = np.asarray(tau, dtype=float) - tau0
-        return self._f["coulomb_arc"](local, 0.0, x0, v0, slip, w, phase, p.mu, p.beta)
+        return self.model.coulomb_arc(local, 0.0, x0, v0, slip, w, phase)
 
     # -- segments ---------------------------------------------------------------------
     def segment_ends(self, start: float, stop: float) -> np.ndarray:

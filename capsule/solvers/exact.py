@@ -1,18 +1,19 @@
 """Exact (Filippov) stick-slip: the limit eta -> infinity of the smoothed laws.
 
-Modes: ``stick`` (``V = 0``, held by static friction while ``|FX| <= mu N``),
-``forward`` and ``backward`` slip (kinetic friction ``mu N / (1 + delta |V|)``
-opposing the motion; paper Eqs. 7, 13, 15 with ``eta -> infinity``).
+Modes: ``stick`` (``V = 0``, held by static friction while ``|FX|`` is within the law's
+static bound, ``mu N`` for Coulomb friction), ``forward`` and ``backward`` slip (the
+law's kinetic friction, e.g. ``mu N / (1 + delta |V|)``, opposing the motion; paper
+Eqs. 7, 13, 15 with ``eta -> infinity``). The friction law comes with the ``Model``.
 
-* Slip arcs at constant speed with Coulomb friction: the closed form
-  ``coulomb_arc`` of the derivation. The end of the arc (``V = 0``) is bracketed on
+* Slip arcs at constant speed where the law has a closed form (kinetic friction
+  independent of ``V``, e.g. Coulomb): the closed form ``coulomb_arc`` of the derivation. The end of the arc (``V = 0``) is bracketed on
   pieces where ``V`` is monotone -- between the extrema of ``FX`` and the zeros of
   the slip acceleration, which is affine in ``FX`` -- and located with ``brentq``.
 * Other slip arcs (Stribeck, prescribed rotor profiles, or on request): DOP853 with
   dense output over each segment; ``V = 0`` is located on the dense output; every local
   minimum of ``slip * V`` (a zero of the acceleration, tracked as its own event) is
   checked too, so a dip of ``V`` through zero and back inside one step is not missed.
-* Stick: ends at the first time ``FX - mu N`` rises above 0 (forward) or ``FX + mu N``
+* Stick: ends at the first time ``FX - bound`` rises above 0 (forward) or ``FX + bound``
   falls below 0 (backward), bracketed on the same segments.
 
 Traps handled (each has a test):
@@ -36,6 +37,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
 from capsule.solvers.drive import BACKWARD, FORWARD, STICK, Drive
+from capsule.solvers.trajectory import EngineFailure, Trajectory
 
 ROOT_XTOL = 1e-15
 ROOT_RTOL = 4.0 * np.finfo(float).eps
@@ -58,8 +60,8 @@ def _interior_extreme(f: Callable[[float], float], a: float, b: float, *, larges
 class ExactOptions:
     """Tolerances of the exact solver (dimensionless).
 
-    margin_tolerance: static friction fails only when ``FX - mu N > tol`` (or
-        ``FX + mu N < -tol``); touching within ``tol`` is not a slip (tangency).
+    margin_tolerance: static friction fails only when ``FX - bound > tol`` (or
+        ``FX + bound < -tol``); touching within ``tol`` is not a slip (tangency).
     start_guard: time after a slip starts from rest during which ``V = 0`` is not an
         arc end (the acceleration is ~0 there, ``V ~ 1e-20``).
     rtol, atol: DOP853 tolerances of integrated arcs.
@@ -102,20 +104,47 @@ class Arc:
         return self.stop - self.start
 
 
-class SolverFailure(RuntimeError):
+class SolverFailure(EngineFailure):
     """The exact solver could not continue (reported as a result status, not raised out)."""
 
 
 class ExactSolver:
-    """Event-driven stick-slip integration of one ``Drive``."""
+    """Event-driven stick-slip integration of one ``Drive`` (``capsule.solvers.trajectory``)."""
+
+    steady_tolerance = 1e-10
+    fixed_point_tolerance = 1e-13
+
+    def trajectory(
+        self,
+        x0: float,
+        v0: float,
+        periods: int,
+        window: tuple[float, float],
+        record: bool = True,
+        samples_per_period: int = 400,
+    ) -> Trajectory:
+        """``periods`` periods from ``(x0, v0)`` at 0; mode fractions over ``window``."""
+        arcs, bx, bv = self.run(0.0, x0, v0, periods)
+        times = arc_time_in(arcs, *window)
+        total = sum(times.values())  # = the window up to rounding of the period ends
+        stick, forward, backward = (times[m] / total for m in (STICK, FORWARD, BACKWARD))
+        samples = sample_arcs(arcs, self.drive.period, samples_per_period) if record else ()
+        return Trajectory(bx, bv, stick, forward, backward, *samples, arcs=tuple(arcs))
+
+    def period_map(self, velocity: float) -> tuple[float, float]:
+        """One period from ``V = velocity`` at phase 0: ``(V after, displacement)``."""
+        _, bx, bv = self.run(0.0, 0.0, velocity, 1)
+        return float(bv[-1]), float(bx[-1] - bx[0])
 
     def __init__(self, drive: Drive, options: ExactOptions | None = None) -> None:
         self.drive = drive
         self.options = options or ExactOptions()
         method = self.options.arc_method
-        can_close = drive.constant_speed and drive.coulomb and not drive.mirror
+        can_close = drive.closed_form and not drive.mirror
         if method == "closed_form" and not can_close:
-            raise ValueError("closed-form arcs need constant speed and Coulomb friction")
+            raise ValueError(
+                "closed-form arcs need constant speed and a law with a closed form (Coulomb)"
+            )
         self.closed_form = can_close if method == "auto" else method == "closed_form"
 
     # -- stick ------------------------------------------------------------------------

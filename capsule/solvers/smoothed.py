@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp
 
 from capsule.solvers.creep import BACKWARD, FORWARD, STICK, motion_mode
 from capsule.solvers.drive import Drive
+from capsule.solvers.trajectory import EngineFailure, Trajectory
 
 
 @dataclass(frozen=True)
@@ -48,14 +49,41 @@ class SmoothedOptions:
             raise ValueError("rtol and atol must be > 0")
 
 
-class SmoothedFailure(RuntimeError):
-    pass
+class SmoothedFailure(EngineFailure):
+    """The smoothed integration failed (reported as a result status, not raised out)."""
 
 
 class SmoothedSolver:
+    """The smoothed law integrated as one ODE (``capsule.solvers.trajectory``)."""
+
+    steady_tolerance = 1e-7
+    fixed_point_tolerance = 1e-10
+
     def __init__(self, drive: Drive, options: SmoothedOptions | None = None) -> None:
         self.drive = drive
         self.options = options or SmoothedOptions()
+
+    def trajectory(
+        self,
+        x0: float,
+        v0: float,
+        periods: int,
+        window: tuple[float, float],
+        record: bool = True,
+        samples_per_period: int = 400,
+    ) -> Trajectory:
+        """``periods`` periods from ``(x0, v0)`` at 0; mode fractions over ``window``."""
+        (tau, x, v), (bx, bv) = self.run(0.0, x0, v0, periods)
+        stick, forward, backward = self.fractions(tau, v, *window)
+        if not record:
+            return Trajectory(bx, bv, stick, forward, backward)
+        step = max(1, self.options.samples_per_period // samples_per_period)
+        return Trajectory(bx, bv, stick, forward, backward, tau[::step], x[::step], v[::step])
+
+    def period_map(self, velocity: float) -> tuple[float, float]:
+        """One period from ``V = velocity`` at phase 0: ``(V after, displacement)``."""
+        _, (bx, bv) = self.run(0.0, 0.0, velocity, 1, record=False)
+        return float(bv[-1]), float(bx[-1] - bx[0])
 
     def modes(self, tau: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """Stick (0) / forward (+1) / backward (-1) of each sample (``motion_mode``)."""
@@ -65,11 +93,12 @@ class SmoothedSolver:
         fx, normal = self.drive.forces(np.asarray(tau, dtype=float))
         fx = np.broadcast_to(fx, np.shape(tau))
         normal = np.broadcast_to(normal, np.shape(tau))
-        mu, eta = self.drive.params.mu, self.drive.params.eta
+        model = self.drive.model
+        hold = np.broadcast_to(model.static_bound(normal), np.shape(tau))
         return np.array(
             [
-                motion_mode(float(v), float(f), float(n), mu, eta)
-                for v, f, n in zip(velocity, fx, normal, strict=True)
+                motion_mode(float(v), float(f), float(h), model.eta)
+                for v, f, h in zip(velocity, fx, hold, strict=True)
             ],
             dtype=int,
         )

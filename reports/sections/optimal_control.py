@@ -63,7 +63,7 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
 
     # Could the box simply run faster at constant speed? The best admissible constant
     # speed (any period, w <= w_max, Omega <= Omegamax) compares by mean velocity Vp.
-    # A scan of exact steady states: seconds with Stribeck friction, so full builds only.
+    # A scan of exact steady states, costly with Stribeck friction: full builds only.
     best_speed, best_vp = (
         (math.nan, math.nan) if quick else best_constant_speed(problem, samples=24)
     )
