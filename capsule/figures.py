@@ -27,6 +27,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from capsule.limits import characteristic_limits
+from capsule.outputs import attach_caption
 from capsule.parameters import Parameters
 from capsule.simulation import SimulationResult, simulate
 from derivation.model import numpy_functions
@@ -47,11 +48,13 @@ BASIC_COLOR = "0.55"  # the basic solution is solid grey in the paper
 LINE_STYLES = ("-", "--", ":", "-.")
 
 
-def save_figure(fig: Figure, path: str | Path) -> Path:
+def save_figure(fig: Figure, path: str | Path, *, rc: dict | None = None) -> Path:
     """Write ``fig`` to ``path`` (.pdf, .svg or .png) deterministically; returns the path.
 
     The file is written beside ``path`` and renamed into place (``capsule.outputs``), so an
-    interrupted save never leaves a truncated figure where a previous one stood.
+    interrupted save never leaves a truncated figure where a previous one stood. ``rc``:
+    matplotlib settings for the save (the report's fonts). The toolkit's one way to save
+    a figure: the command line and the report both use it.
     """
     import matplotlib
 
@@ -68,7 +71,7 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
         ".png": {"Software": None},
     }[suffix]
     with (
-        matplotlib.rc_context({"svg.hashsalt": "capsule", "pdf.compression": 6}),
+        matplotlib.rc_context({"svg.hashsalt": "capsule", "pdf.compression": 6, **(rc or {})}),
         atomic_output(path) as temporary,
     ):
         if suffix != ".svg":
@@ -96,7 +99,7 @@ def _with_caption(fig: Figure, caption: str) -> Figure:
     Constrained layout moves things by ~1e-6 pt on every redraw; computing it once and
     switching the engine off makes every later save (PDF, then SVG, ...) byte-identical.
     """
-    fig.caption = caption  # type: ignore[attr-defined]
+    attach_caption(fig, caption)
     # The layout alone, not a whole draw as ``draw_without_rendering``: the same
     # positions (with the same renderer), for half the time.
     engine = fig.get_layout_engine()

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from capsule.outputs import attach_caption
 from capsule.results import REGIME_CODES, Regime
 from derivation.model import LIMIT_NAMES, numpy_functions
 
@@ -256,7 +257,7 @@ def plane_map(
         + "."
     )
     if own:
-        fig.caption = caption  # type: ignore[attr-defined]
+        attach_caption(fig, caption)
     return fig
 
 
@@ -328,7 +329,7 @@ def map_figure(
         fixed_all.update(select_plane(ds, parse_plane(plane), at)[1])
     figure_number = 11 if ds.attrs.get("friction") == "stribeck" else 9
     limits = ", ".join(dict.fromkeys(_limit_names(parse_plane(p)) for p in planes))
-    fig.caption = (  # type: ignore[attr-defined]
+    caption = (
         f"The paper's Fig. {figure_number} regenerated: $X_p$ (left) and $V_p$ (right) on the "
         + ("planes " if len(planes) > 1 else "plane ")
         + ", ".join(_plane_text(parse_plane(p)) for p in planes)
@@ -338,6 +339,7 @@ def map_figure(
         + ("; hatched: the measured period is not yet steady" if mark_unsteady else "")
         + "."
     )
+    attach_caption(fig, caption)
     return fig
 
 
@@ -502,13 +504,14 @@ def fig_13(
         if solver == "exact"
         else f"{solver} solver"
     )
-    fig.caption = (  # type: ignore[attr-defined]
+    caption = (
         r"The paper's Fig. 13 regenerated: (a) $X_p$ and (b) $V_p$ against $\Omega$ for "
         rf"$\delta$ = {', '.join(f'{d:g}' for d in deltas)} ($\delta = 0$: Coulomb), "
         f"{_equals('mu', mu)}, {_equals('beta', beta)}, {method}, $k = {k}$, "
         "$X(0) = V(0) = 0$; dots at the speeds of the paper's Table 1; vertical lines "
         r"$\Omega_1, \Omega_2, \Omega_{max}$."
     )
+    attach_caption(fig, caption)
     return fig
 
 

@@ -13,6 +13,7 @@ import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 FIGURE_SUFFIXES = (".pdf", ".svg", ".png")
 """The figure formats every command and ``capsule.figures.save_figure`` write."""
@@ -79,3 +80,21 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
         os.replace(temporary, target)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def attach_caption(fig: Any, caption: str) -> Any:
+    """Give a figure its caption (plain text stating what made it); returns the figure.
+
+    The one caption mechanism of the toolkit: ``capsule.figures``, ``capsule.maps`` and
+    the report read it back with ``caption_of``.
+    """
+    fig.caption = caption
+    return fig
+
+
+def caption_of(fig: Any) -> str:
+    """The caption ``attach_caption`` gave ``fig``; a figure without one is an error."""
+    try:
+        return fig.caption
+    except AttributeError:
+        raise ValueError("the figure has no caption (capsule.outputs.attach_caption)") from None

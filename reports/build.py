@@ -36,7 +36,7 @@ import typst
 
 from capsule.outputs import atomic_output, check_output_path
 from reports import document, markup
-from reports.sections import BuildContext, Section, SectionBuilder, Unavailable, default_sections
+from reports.sections import BuildContext, Section, SectionBuilder, default_sections
 from reports.sections import provenance as provenance_section
 
 TITLE = "Inertial forces and friction in propulsion of a rigid body"
@@ -75,7 +75,7 @@ class BuildResult:
     json_path: Path
     pages: int
     sections: dict[str, Section]
-    status: dict[str, str]  # section key -> ok | partial | unavailable | failed
+    status: dict[str, str]  # section key -> ok | failed
     run_times_s: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -105,9 +105,6 @@ def _run_section(builder: SectionBuilder, ctx: BuildContext) -> tuple[Section, s
     ctx.begin_section()
     try:
         section = builder(ctx)
-    except Unavailable as gap:
-        section = Section(key, title, ctx.unavailable(gap.what, gap.reason))
-        return ctx.collect(section), "unavailable"
     except Exception as error:  # a bug: show it in the PDF and fail the build's status
         traceback.print_exc(file=sys.stderr)
         message = f"{type(error).__name__}: {error}"
@@ -276,9 +273,7 @@ def _prefetch(builders: Sequence[SectionBuilder], ctx: BuildContext) -> None:
         if callable(hook):
             try:
                 hook(ctx)
-            except Unavailable:
-                pass  # the section reports the gap when it is built
-            except Exception:
+            except Exception:  # the section fails again, and is marked, when it is built
                 traceback.print_exc(file=sys.stderr)
 
 

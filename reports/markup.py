@@ -106,11 +106,6 @@ def _bold(cell: str) -> str:
     return f"*{cell}*" if cell.strip() else ""
 
 
-def unavailable(what: str, reason: str) -> str:
-    """The clearly labelled paragraph that stands where a capability is missing."""
-    return f"#unavailable[{text(what)}][{text(reason)}]\n"
-
-
 def note(body: str) -> str:
     """A boxed remark (markup)."""
     return f"#remark[{body}]\n"

@@ -1,14 +1,6 @@
 // Page layout and helpers of the capsule report. Deterministic: no date, fonts
 // embedded in the typst package only (the build passes ignore_system_fonts).
 
-#let unavailable(what, reason) = block(
-  width: 100%,
-  inset: 8pt,
-  radius: 2pt,
-  stroke: 0.8pt + rgb("#b03a2e"),
-  fill: rgb("#fbeeee"),
-)[*Not available in this build:* #what. #text(size: 0.9em)[#reason]]
-
 #let failed(what, reason) = block(
   width: 100%,
   inset: 8pt,

@@ -1,5 +1,6 @@
-"""The section API: custom sections, labelled gaps for missing capabilities, failed
-sections marked in the PDF, background jobs, deterministic figures and markup helpers."""
+"""The section API: custom sections, failed sections (a missing function included)
+marked in the PDF and in the build's status, background jobs, deterministic figures and
+markup helpers."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import typst
 
 from reports import markup
 from reports.build import build_report
-from reports.sections import BuildContext, Section, Unavailable, require
+from reports.sections import BuildContext, Section, default_sections
 
 
 def _square(x: float) -> float:
@@ -31,14 +32,10 @@ def tiny_section(ctx: BuildContext) -> Section:
     return Section("tiny", "A tiny section", body, numbers={"answer": 9.0})
 
 
-def missing_capability(ctx: BuildContext) -> Section:
-    require("capsule.no_such_module")
+def missing_function(ctx: BuildContext) -> Section:
+    from capsule import no_such_function  # noqa: F401
+
     raise AssertionError("not reached")
-
-
-def partly_missing(ctx: BuildContext) -> Section:
-    body = ctx.unavailable("the frobnicator plot", "capsule.frobnicate is not in this build")
-    return Section("partial", "A partial section", body)
 
 
 def broken(ctx: BuildContext) -> Section:
@@ -48,26 +45,20 @@ def broken(ctx: BuildContext) -> Section:
 @pytest.fixture(scope="module")
 def build(tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("api") / "api.pdf"
-    return build_report(out, sections=[tiny_section, missing_capability, partly_missing, broken])
+    return build_report(out, sections=[tiny_section, missing_function, broken])
 
 
 def test_status_of_each_section(build) -> None:
-    assert build.status == {
-        "tiny": "ok",
-        "missing_capability": "unavailable",
-        "partial": "partial",
-        "broken": "failed",
-    }
-    assert build.failed == ["broken"]
+    assert build.status == {"tiny": "ok", "missing_function": "failed", "broken": "failed"}
+    assert build.failed == ["missing_function", "broken"]
 
 
 def test_gaps_are_labelled_in_the_pdf(build) -> None:
     text = " ".join(
         " ".join(page.extract_text() for page in pypdf.PdfReader(build.pdf).pages).split()
     )
-    assert text.count("Not available in this build") == 2
-    assert text.count("Failed in this build") == 1
-    assert "capsule.no_such_module" in text
+    assert text.count("Failed in this build") == 2
+    assert "no_such_function" in text
     assert "deliberately broken" in text
     assert "A tiny section" in text
 
@@ -78,8 +69,8 @@ def test_json_records_numbers_figures_and_gaps(build) -> None:
     assert tiny["numbers"] == {"answer": 9.0}
     assert tiny["figures"][0]["file"] == "figures/tiny.pdf"
     assert record["paper_index"]["Fig. 3"] == "fig-tiny"
-    assert record["sections"]["partial"]["missing"] == [
-        "the frobnicator plot: capsule.frobnicate is not in this build"
+    assert record["sections"]["broken"]["missing"] == [
+        "section failed: ZeroDivisionError: deliberately broken"
     ]
 
 
@@ -112,10 +103,13 @@ def test_figures_are_deterministic(tmp_path: Path) -> None:
     assert b"CreationDate" not in paths[0].read_bytes()
 
 
-def test_require_names_the_missing_function() -> None:
-    with pytest.raises(Unavailable, match="math has no no_such_function"):
-        require("math", "sqrt", "no_such_function")
-    assert require("math", "sqrt").sqrt(4.0) == 2.0
+def test_every_section_imports_what_it_uses() -> None:
+    """The report's sections and what they call exist (an import error, not a gap)."""
+    from capsule.figures import FIGURES
+    from reports.sections import paper_figures
+
+    assert len(default_sections()) == 7
+    assert set(paper_figures.PAPER_CAPTIONS) <= set(FIGURES)
 
 
 @pytest.mark.parametrize(

@@ -1,11 +1,11 @@
 """The report's section API: a section is a function ``build(ctx) -> Section``.
 
 A section computes what it shows, saves its figures through ``ctx.figure(...)`` (vector
-PDF files beside the report, deterministic), and returns Typst markup plus the numbers
-of its tables (written to the JSON beside the PDF). A section that needs a capability
-this build lacks calls ``ctx.unavailable(what, reason)`` (or lets ``Unavailable``
-propagate): the PDF then shows a clearly labelled "not available in this build"
-paragraph in its place, never a made-up number.
+PDF files beside the report, deterministic, by ``capsule.figures.save_figure``), and
+returns Typst markup plus the numbers of its tables (written to the JSON beside the PDF).
+A section imports what it uses: a missing function is an ``ImportError``, and a section
+that raises is marked failed in the PDF and fails the build's status, never a made-up
+number.
 
 A custom section (see ``examples/custom_report_section.py``)::
 
@@ -22,13 +22,11 @@ A custom section (see ``examples/custom_report_section.py``)::
 
 from __future__ import annotations
 
-import importlib
 import multiprocessing
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import matplotlib
@@ -59,29 +57,6 @@ FIGURE_RC = {
 matplotlib.rcParams.update(FIGURE_RC)
 
 
-class Unavailable(Exception):
-    """A capability this build does not have (a module or function not yet present)."""
-
-    def __init__(self, what: str, reason: str) -> None:
-        super().__init__(f"{what}: {reason}")
-        self.what = what
-        self.reason = reason
-
-
-def require(module: str, *names: str) -> ModuleType:
-    """Import ``module`` and check it has ``names``; raise ``Unavailable`` if not."""
-    try:
-        loaded = importlib.import_module(module)
-    except ImportError as error:
-        raise Unavailable(module, f"module {module} is not in this build ({error})") from None
-    missing = [name for name in names if not hasattr(loaded, name)]
-    if missing:
-        raise Unavailable(
-            f"{module}.{missing[0]}", f"{module} has no {', '.join(missing)} in this build"
-        )
-    return loaded
-
-
 @dataclass(frozen=True)
 class FigureFile:
     """A figure written beside the report."""
@@ -103,7 +78,7 @@ class Section:
         markup: Typst markup of the body (the heading is added by the build).
         numbers: JSON-able numbers of the section's tables (table values, settings).
         figures: files written by ``ctx.figure`` (filled in by the build if empty).
-        missing: what this build lacks, one line each (filled in from ``ctx.unavailable``).
+        missing: why the section failed, one line each (filled in by the build).
         paper_items: ``{"Table 1": "tab-table1", ...}`` paper items shown, by label.
     """
 
@@ -136,7 +111,6 @@ class BuildContext:
     _executors: dict[str, Executor] = field(default_factory=dict)
     _jobs: dict[str, Future] = field(default_factory=dict)
     _figures: list[FigureFile] = field(default_factory=list)
-    _missing: list[str] = field(default_factory=list)
     _paper_items: dict[str, str] = field(default_factory=dict)
 
     def submit(
@@ -224,22 +198,27 @@ class BuildContext:
         return cache[key]
 
     def begin_section(self) -> None:
-        self._figures, self._missing, self._paper_items = [], [], {}
+        self._figures, self._paper_items = [], {}
 
     def figure(
         self,
         fig: matplotlib.figure.Figure,
         name: str,
-        caption: str,
+        caption: str | None = None,
         *,
         paper_item: str | None = None,
         width: str = "100%",
     ) -> str:
         """Save ``fig`` as ``figures/<name>.pdf`` (deterministic), close it, return markup.
 
-        ``caption`` is Typst markup and should state the parameters that made the figure.
+        ``caption`` is Typst markup and should state the parameters that made the figure;
+        ``None`` takes the caption the figure carries (``capsule.figures.caption_of``).
         ``paper_item`` ("Fig. 3") records that it regenerates a figure of the paper.
         """
+        if caption is None:
+            from capsule.outputs import caption_of
+
+            caption = markup.text(caption_of(fig))
         self._check_figure_name(name)
         save_figure(fig, self.files_dir / figure_path(name), quick=self.quick)
         return self.saved_figure(name, caption, paper_item=paper_item, width=width)
@@ -270,15 +249,9 @@ class BuildContext:
         """Record that the element labelled ``label`` reproduces ``item`` of the paper."""
         self._paper_items[item] = label
 
-    def unavailable(self, what: str, reason: str) -> str:
-        """Record a missing capability; return the labelled paragraph for the PDF."""
-        self._missing.append(f"{what}: {reason}")
-        return markup.unavailable(what, reason)
-
     def collect(self, section: Section) -> Section:
-        """Attach the figures, gaps and paper items recorded while building ``section``."""
+        """Attach the figures and paper items recorded while building ``section``."""
         section.figures = section.figures or list(self._figures)
-        section.missing = [*section.missing, *self._missing]
         section.paper_items = {**self._paper_items, **section.paper_items}
         return section
 
@@ -355,10 +328,10 @@ def save_figure(fig: matplotlib.figure.Figure, target: Path, *, quick: bool) -> 
     deterministic and vector. Background workers call this too (same bytes as the main
     process: the same settings).
     """
-    target.parent.mkdir(parents=True, exist_ok=True)
+    from capsule.figures import save_figure as save_deterministic
+
     rc = {**FIGURE_RC, "pdf.fonttype": 3} if quick else FIGURE_RC
-    with matplotlib.rc_context(rc):
-        fig.savefig(target, format="pdf", metadata={"CreationDate": None, "ModDate": None})
+    save_deterministic(fig, target, rc=rc)  # the toolkit's one way to save a figure
     plt.close(fig)
 
 

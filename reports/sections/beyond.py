@@ -24,7 +24,7 @@ from capsule.figures import number_label
 from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
 from reports import markup
-from reports.sections import BuildContext, Section, require
+from reports.sections import BuildContext, Section
 
 KEY = "beyond"
 TITLE = "Beyond the paper: exact stick-slip, steady states, Stribeck"
@@ -270,7 +270,8 @@ def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
 
 
 def build(ctx: BuildContext) -> Section:
-    sim = require("capsule.simulation", "simulate")
+    from capsule.simulation import simulate
+
     out, numbers = [], {}
     parts = (
         ("Exact against smoothed friction", "eta_convergence", _eta_convergence),
@@ -280,7 +281,7 @@ def build(ctx: BuildContext) -> Section:
     )
     for heading, key, part in parts:
         out.append(f"== {heading}\n")
-        body, data = part(ctx, functools.partial(ctx.measure, sim.simulate))
+        body, data = part(ctx, functools.partial(ctx.measure, simulate))
         out.append(body)
         numbers[key] = data
     numbers["settings"] = {"etas": list(ETAS), "k_eta_convergence": 5, "k_stribeck": 2}

@@ -24,13 +24,7 @@ from matplotlib.ticker import MaxNLocator
 
 from capsule.results import REGIME_CODES, Regime
 from reports import markup
-from reports.sections import (
-    MAP_KERNELS_JOB,
-    BuildContext,
-    Section,
-    load_map_kernels,
-    require,
-)
+from reports.sections import MAP_KERNELS_JOB, BuildContext, Section, load_map_kernels
 
 KEY = "maps"
 TITLE = "Parameter maps"
@@ -108,8 +102,6 @@ def sweep_plan(quick: bool) -> dict[str, tuple[dict[str, str], dict[str, Any]]]:
 
 def prefetch(ctx: BuildContext) -> None:
     """Start the sweeps and Fig. 13 in the background worker (second core)."""
-    require("capsule.sweep", "SweepSpec", "run_sweep", "TABLE2_GRID", "open_sweep")
-    require("capsule.maps", "plane_map", "stribeck_gain", "fig_13")
     # First in the lane: the kernels every sweep (and the tables' smoothed measures) use.
     ctx.submit(MAP_KERNELS_JOB, load_map_kernels, lane="maps")
     for name, (axes, options) in sweep_plan(ctx.quick).items():
@@ -387,9 +379,9 @@ def draw_map_figures(files_dir: str, quick: bool) -> dict[str, Any]:
 
 
 def build(ctx: BuildContext) -> Section:
-    sweep = require("capsule.sweep", "SweepSpec", "run_sweep", "TABLE2_GRID")
-    require("capsule.kernels", "KernelOptions")
-    maps = require("capsule.maps", "plane_map", "stribeck_gain", "fig_13")
+    import capsule.maps as maps
+    import capsule.sweep as sweep
+
     out: list[str] = []
     numbers: dict[str, Any] = {}
     cube_axes = QUICK_GRID if ctx.quick else dict(sweep.TABLE2_GRID)
@@ -489,18 +481,11 @@ def build(ctx: BuildContext) -> Section:
     gain_table, gains = _gain_table(maps, coulomb, stribeck, grid)
     numbers["stribeck_gain"] = gains
     out.append(gain_table)
-    by_plane = getattr(maps, "stribeck_gain_by_plane", None)
-    if callable(by_plane):
-        planes_gain = {v: by_plane(coulomb, stribeck, variable=v) for v in ("Xp", "Vp")}
-        numbers["stribeck_gain_by_plane"] = planes_gain
-        out.append(_plane_gain_table(planes_gain, grid))
-    else:
-        out.append(
-            ctx.unavailable(
-                "Stribeck gain per map plane",
-                "capsule.maps has no stribeck_gain_by_plane in this build",
-            )
-        )
+    planes_gain = {
+        v: maps.stribeck_gain_by_plane(coulomb, stribeck, variable=v) for v in ("Xp", "Vp")
+    }
+    numbers["stribeck_gain_by_plane"] = planes_gain
+    out.append(_plane_gain_table(planes_gain, grid))
     main_gain = gains.get("Xp, no backward", {})
     if main_gain.get("points"):
         plane_tops = [

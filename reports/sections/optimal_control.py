@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from reports import markup
-from reports.sections import BuildContext, Section, require
+from reports.sections import BuildContext, Section
 
 KEY = "optimal_control"
 TITLE = "Optimal rotor-speed profiles"
@@ -122,8 +122,6 @@ def solve_case_in_background(
 
 
 def prefetch(ctx: BuildContext) -> None:
-    require("ocp.solver", "solve", "SolverOptions", "QUICK", "constant_speed_reference")
-    require("ocp.problem", "RotorProblem")
     for key, kwargs in CASES.items():
         ctx.submit(
             f"ocp:{key}",
@@ -308,7 +306,6 @@ def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
 
 
 def build(ctx: BuildContext) -> Section:
-    require("ocp.solver", "solve")
     n = markup.number
     data = {
         key: ctx.result(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key))

@@ -10,11 +10,10 @@ labelled "not available" paragraph.
 from __future__ import annotations
 
 import inspect
-import traceback
 from typing import Any
 
 from reports import markup
-from reports.sections import BuildContext, Section, Unavailable, require
+from reports.sections import BuildContext, Section
 
 KEY = "paper_figures"
 TITLE = "The paper's figures regenerated"
@@ -30,17 +29,12 @@ PAPER_CAPTIONS = {
     "10": "time histories for modified Omega or beta, Coulomb friction",
     "12": "time histories with Stribeck friction",
 }
-MAP_FIGURES = ("9", "11", "13")
 
 
 def _caption(number: str, fig: Any, solver: str = "smoothed") -> str:
-    if number == "10":
-        described = _fig10_caption(solver)
-    else:
-        sentence = getattr(fig, "caption", None)
-        described = (
-            markup.text(sentence) if sentence else "(no caption recorded by capsule.figures)"
-        )
+    from capsule.outputs import caption_of
+
+    described = _fig10_caption(solver) if number == "10" else markup.text(caption_of(fig))
     return f"*Paper Fig. {number}* regenerated. {described}"
 
 
@@ -80,7 +74,9 @@ def _quick_arguments(function: Any) -> dict[str, Any]:
 
 
 def build(ctx: BuildContext) -> Section:
-    figures = require("capsule.figures", "FIGURES")
+    from capsule.figures import FIGURES
+    from capsule.outputs import caption_of
+
     out = [
         markup.paragraph(
             "Each figure below is recomputed by `capsule.figures` from the derivation and the",
@@ -92,38 +88,10 @@ def build(ctx: BuildContext) -> Section:
         )
     ]
     numbers: dict[str, Any] = {"figures": {}}
-    available = dict(figures.FIGURES)
-    for number in sorted(set(available) | set(PAPER_CAPTIONS), key=int):
-        if number in MAP_FIGURES:
-            continue
-        heading = PAPER_CAPTIONS.get(number, "")
-        function = available.get(number)
-        if function is None:
-            out.append(
-                ctx.unavailable(
-                    f"paper Fig. {number} ({heading})",
-                    f"capsule.figures has no fig_{number} in this build",
-                )
-            )
-            continue
+    for number in sorted(PAPER_CAPTIONS, key=int):
+        function = FIGURES[number]  # every paper figure has its function (tested)
         kwargs = _quick_arguments(function) if ctx.quick else {}
-        try:
-            fig = function(**kwargs)
-        except Unavailable as gap:
-            out.append(ctx.unavailable(f"paper Fig. {number}", gap.reason))
-            continue
-        except ImportError as error:
-            out.append(ctx.unavailable(f"paper Fig. {number} ({heading})", str(error)))
-            continue
-        except Exception as error:  # one broken figure must not hide the others
-            traceback.print_exc()
-            out.append(
-                ctx.unavailable(
-                    f"paper Fig. {number} ({heading}): it failed",
-                    f"{type(error).__name__}: {error}",
-                )
-            )
-            continue
+        fig = function(**kwargs)
         out.append(
             ctx.figure(
                 fig,
@@ -132,5 +100,5 @@ def build(ctx: BuildContext) -> Section:
                 paper_item=f"Fig. {number}",
             )
         )
-        numbers["figures"][number] = {"caption": getattr(fig, "caption", None)}
+        numbers["figures"][number] = {"caption": caption_of(fig)}
     return Section(KEY, TITLE, "".join(out), numbers=numbers)

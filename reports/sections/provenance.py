@@ -14,7 +14,7 @@ from typing import Any
 import capsule
 from capsule.parameters import BASIC_DATASET
 from reports import markup
-from reports.sections import BuildContext, Section, Unavailable, require
+from reports.sections import BuildContext, Section
 
 KEY = "provenance"
 TITLE = "Provenance"
@@ -35,39 +35,18 @@ def _library_versions() -> dict[str, str]:
 
 def collect() -> dict[str, Any]:
     """Version, commit and libraries (deterministic); also used for the title page."""
-    info: dict[str, Any] = {"version": capsule.__version__, "libraries": _library_versions()}
-    try:
-        prov = require("capsule.provenance")
-    except Unavailable as gap:
-        info["commit"] = None
-        info["commit_reason"] = gap.reason
-        return info
-    info.update(_from_provenance_module(prov))
-    return info
+    from capsule.provenance import provenance
 
-
-def _from_provenance_module(prov: Any) -> dict[str, Any]:
-    """Read what ``capsule.provenance`` offers (its API is the simulator helper's)."""
-    for name in ("provenance", "provenance_record", "record"):
-        fn = getattr(prov, name, None)
-        if callable(fn):
-            record = dict(fn())
-            commit = record.get("git_commit") or record.get("commit")
-            dirty = record.get("git_dirty", record.get("dirty"))
-            if dirty is None and callable(getattr(prov, "git_dirty", None)):
-                dirty = prov.git_dirty()
-            return {
-                "commit": commit,
-                "commit_short": commit[:12] if isinstance(commit, str) else "unknown",
-                "commit_date": record.get("commit_date"),
-                "dirty": dirty,
-            }
-    for name in ("git_commit", "commit"):
-        fn = getattr(prov, name, None)
-        if callable(fn):
-            commit = fn()
-            return {"commit": commit, "commit_short": str(commit)[:12]}
-    return {"commit": None, "commit_reason": "capsule.provenance offers no commit function"}
+    record = provenance()
+    commit = record["commit"]
+    return {
+        "version": capsule.__version__,
+        "libraries": _library_versions(),
+        "commit": commit,
+        "commit_short": commit[:12] if isinstance(commit, str) else "unknown",
+        "commit_date": record["commit_date"],
+        "dirty": record["dirty"],
+    }
 
 
 # The parameters of the basic dataset as the report typesets them, with their meaning.
@@ -171,8 +150,8 @@ def build(ctx: BuildContext) -> Section:
     if missing:
         out.append(
             markup.paragraph(
-                f"*Gaps of this build* ({len(missing)}): each stands in the report as a",
-                "labelled paragraph where the result would be.",
+                f"*Failed in this build* ({len(missing)}): each stands in the report as a",
+                "labelled paragraph where its section would be; the build's status is failed.",
             )
         )
         out.append("".join(f"- {markup.text(k)}: {markup.text(g)}\n" for k, g in missing))

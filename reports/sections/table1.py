@@ -20,7 +20,7 @@ from capsule.limits import characteristic_limits
 from capsule.parameters import Parameters
 from derivation import paper
 from reports import markup
-from reports.sections import BuildContext, Section, Unavailable, require
+from reports.sections import BuildContext, Section
 
 KEY = "table1"
 TITLE = "The paper's Table 1 and the quotes with its Fig. 10"
@@ -135,13 +135,11 @@ def _table1_markup(rows: list[dict[str, Any]]) -> str:
 
 def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     """The Figure 10 quotes, with the parameters ``capsule.paper_cases`` found they need."""
-    try:
-        cases = require("capsule.paper_cases", "FIGURE10_CASES")
-    except Unavailable as gap:
-        return ctx.unavailable("the Figure 10 quotes (capsule.paper_cases)", gap.reason), {}
+    from capsule.paper_cases import FIGURE10_CASES
+
     n = markup.number
     rows, numbers, notes = [], {}, []
-    for case in cases.FIGURE10_CASES:
+    for case in FIGURE10_CASES:
         params = case.parameters
         smoothed = _run(simulate, params, "smoothed", case.k)
         exact = _run(simulate, params, "exact", case.k)
@@ -196,7 +194,7 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
         groups=[("", 2), ("$X_p$", 3), ("$V_p$", 3), ("at label", 1)],
         caption="The values quoted with the paper's Fig. 10 (its Sec. 4) and the parameters that "
         "reproduce them (found by the simulator, `capsule.paper_cases`): Coulomb, "
-        f"$mu = 0.4$, smoothed with $eta = 10^4$, $k = {cases.FIGURE10_CASES[0].k}$. The last "
+        f"$mu = 0.4$, smoothed with $eta = 10^4$, $k = {FIGURE10_CASES[0].k}$. The last "
         "column runs the value the label names (for $beta_2 approx 0.24$ that is the value run).",
         label="tab-figure10",
     )
@@ -268,10 +266,11 @@ def _kernel_settings() -> dict[str, Any]:
 
 
 def build(ctx: BuildContext) -> Section:
-    sim = require("capsule.simulation", "simulate")
-    smoothed_options = require("capsule.solvers.smoothed", "SmoothedOptions")
-    exact_options = require("capsule.solvers.exact", "ExactOptions")
-    rows = table1_rows(functools.partial(ctx.measure, sim.simulate))
+    from capsule.simulation import simulate
+    from capsule.solvers.exact import ExactOptions
+    from capsule.solvers.smoothed import SmoothedOptions
+
+    rows = table1_rows(functools.partial(ctx.measure, simulate))
     mismatches = [
         f"{row['label']:.2f}"
         for row in rows
@@ -324,7 +323,7 @@ def build(ctx: BuildContext) -> Section:
     ]
     ctx.paper_item("Table 1", "tab-table1")
     out.append("== The quotes with the paper's Fig. 10\n")
-    fig10, fig10_numbers = _figure10_markup(ctx, functools.partial(ctx.measure, sim.simulate))
+    fig10, fig10_numbers = _figure10_markup(ctx, functools.partial(ctx.measure, simulate))
     out.append(fig10)
     numbers = {
         "table1": {f"{row['label']:.2f}": row for row in rows},
@@ -338,9 +337,9 @@ def build(ctx: BuildContext) -> Section:
         "settings": {
             "k": K,
             "eta": 1e4,
-            "smoothed": dataclasses.asdict(smoothed_options.SmoothedOptions()),
+            "smoothed": dataclasses.asdict(SmoothedOptions()),
             "smoothed_measures": _kernel_settings(),
-            "exact": dataclasses.asdict(exact_options.ExactOptions()),
+            "exact": dataclasses.asdict(ExactOptions()),
         },
     }
     return Section(KEY, TITLE, "".join(out), numbers=numbers)
