@@ -23,8 +23,12 @@ from typing import Any
 from derivation import generated_numpy as _generated
 
 
-class ModelError(ValueError):
-    """A model parameter is outside its allowed range (a ``ParameterError``)."""
+class ParameterError(ValueError):
+    """A parameter is outside its allowed range; the message names it and the range.
+
+    Defined here, where the registry's parameters are checked, and exported by
+    ``capsule.parameters`` (its usual home for callers).
+    """
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,10 @@ class Law:
     def __repr__(self) -> str:
         return f"Law({self.name!r})"
 
+    def __reduce__(self):
+        # A law unpickled (worker processes) is the registry's own object.
+        return friction_law, (self.name,)
+
     @property
     def parameter_names(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.parameters)
@@ -87,7 +95,7 @@ class Law:
         return _generated.FUNCTIONS[f"{self.name}__{name}"]
 
     def values(
-        self, given: Mapping[str, Any], error: type[ValueError] = ModelError
+        self, given: Mapping[str, Any], error: type[ValueError] = ParameterError
     ) -> tuple[float, ...]:
         """The law's parameter values from ``given`` (``None`` or absent: the default)."""
         resolved: dict[str, float] = {}
@@ -138,7 +146,7 @@ def all_law_parameters() -> dict[str, LawParameter]:
     return found
 
 
-def friction_law(name: Any, error: type[ValueError] = ModelError) -> Law:
+def friction_law(name: Any, error: type[ValueError] = ParameterError) -> Law:
     """The registry's law called ``name`` (case-insensitive), or ``error`` listing them."""
     laws = friction_laws()
     key = str(getattr(name, "value", name)).lower()
@@ -175,7 +183,7 @@ class Model:
         *,
         beta: float = 0.3,
         eta: float = 1e4,
-        error: type[ValueError] = ModelError,
+        error: type[ValueError] = ParameterError,
         **law_values: Any,
     ) -> Model:
         """A validated model; law parameters by name, absent ones at their defaults."""

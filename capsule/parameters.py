@@ -11,7 +11,13 @@ from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
-from capsule.model import Model, all_law_parameters, friction_law, friction_laws
+from capsule.model import (
+    Model,
+    ParameterError,
+    all_law_parameters,
+    friction_law,
+    friction_laws,
+)
 
 STANDARD_GRAVITY = 9.81  # m/s^2
 PERIOD_LIMIT = 10_000
@@ -36,11 +42,9 @@ def check_periods(k: int, periods: int, max_periods: int) -> None:
         )
 
 
-class ParameterError(ValueError):
-    """A parameter is outside its allowed range; the message names it and the range."""
-
-
-FrictionLaw = StrEnum("FrictionLaw", {name.upper(): name for name in friction_laws()})
+FrictionLaw = StrEnum(
+    "FrictionLaw", {name.upper(): name for name in friction_laws()}, module=__name__
+)
 FrictionLaw.__doc__ = """The friction laws of the registry (``derivation.friction``) by name."""
 
 

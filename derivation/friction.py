@@ -127,8 +127,9 @@ STATIC = Law(
     parameters=(MU, MU_STATIC, DELTA_OFF),
     kinetic=mu * normal * sp.sign(V) / _decay,
     # The static excess decays over |V| ~ 1/sqrt(eta), much wider than the arctan's
-    # 1/eta, so the peak of the smoothed force tends to mu_static N as eta -> oo; at
-    # mu_static = mu this is Eq. 15 exactly.
+    # 1/eta, so the peak of the smoothed force tends to mu_static N as eta -> oo (and the
+    # smoothed motion to the exact one, slowly: the band where they differ shrinks only
+    # as 1/sqrt(eta)); at mu_static = mu this is Eq. 15 exactly.
     smoothed=(mu + (mu_static - mu) / (1 + sp.sqrt(eta) * sp.Abs(V))) * normal * _arctan / _decay,
     static_bound=mu_static * normal,
     closed_form_when={delta: 0},

@@ -246,7 +246,7 @@ class RotorProblem:
     def relaxes(self, other: RotorProblem) -> bool:
         """True when every feasible profile of ``other`` is feasible here (same physics)."""
         same = (
-            self.model.law is other.model.law
+            self.model.law.name == other.model.law.name
             and self.model.friction == other.model.friction
             and self.beta == other.beta
             and self.free_period == other.free_period

@@ -1,7 +1,7 @@
 """Compiled exact (stick-slip) kernels against the simulator ``capsule.simulation.simulate``.
 
 References: the simulator's exact solver (closed-form Coulomb arcs / scipy DOP853 arcs with
-brentq event location), run point by point; tolerance 1e-10 on Xp and Vp (issue 4).
+brentq event location), run point by point; tolerance 1e-10 on Xp and Vp.
 """
 
 from __future__ import annotations

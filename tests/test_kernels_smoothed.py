@@ -1,7 +1,7 @@
 """Compiled smoothed-friction kernel (Radau IIA) against the simulator's smoothed solver.
 
 Reference: ``capsule.simulation.simulate(..., solver="smoothed")`` (scipy LSODA at rtol 1e-10,
-the paper's method), point by point at random points; tolerance 1e-6 on Xp (issue 4).
+the paper's method), point by point at random points; tolerance 1e-6 on Xp.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def test_smoothed_kernel_matches_simulator_at_random_points() -> None:
 
 def test_smoothed_tends_to_exact_as_eta_grows() -> None:
     """The exact solver is the eta -> infinity limit: the gap at Omega = 1.3 shrinks
-    steadily from eta = 1e2 to 1e5 (issue 3's convergence claim, through the kernels)."""
+    steadily from eta = 1e2 to 1e5 (the simulator's convergence, through the kernels)."""
     omegas = np.array([1.3])
     exact = compute_points(0.4, 0.3, omegas, KernelOptions())["Xp"][0]
     gaps = [

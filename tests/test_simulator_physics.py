@@ -1,4 +1,4 @@
-"""Physics checks of the simulator (issue 3), each against an independent reference.
+"""Physics checks of the simulator, each against an independent reference.
 
 References: the paper's conditions for motion (Eqs. 11-12), a closed form derived here
 for mu = 0, the mirror image of the robot, a generic event-driven integration of the

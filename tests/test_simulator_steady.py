@@ -1,4 +1,4 @@
-"""Steady state: is the measured period (k = 5) the periodic steady state? (issue 3)."""
+"""Steady state: is the measured period (k = 5) the periodic steady state?"""
 
 from __future__ import annotations
 

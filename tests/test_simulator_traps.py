@@ -1,4 +1,4 @@
-"""The three traps of event-driven stick-slip named in issue 3, one test (or more) each.
+"""The three traps of event-driven stick-slip, one test (or more) each.
 
 1. A slip starting tangentially after a stick: at the stick exit V = 0 *and* the slip
    acceleration is 0, so a naive root search finds the start itself (a zero-length arc,

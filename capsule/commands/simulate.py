@@ -82,12 +82,7 @@ def _case_from(values: dict[str, Any]):
     from capsule.parameters import ParameterError, Parameters
 
     friction = str(values.get("friction") or "coulomb").lower()
-    from capsule.model import ModelError
-
-    try:
-        law_kwargs = friction_values(friction, values)
-    except ModelError as error:
-        raise ParameterError(str(error)) from None
+    law_kwargs = friction_values(friction, values)
     params = Parameters(
         beta=values["beta"],
         omega=values["omega"],
