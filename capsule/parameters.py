@@ -165,12 +165,10 @@ class Parameters:
         given.update({k: v for k, v in checked.items() if k in given})
         values = law_values(checked["friction"], given)
         law = friction_law(checked["friction"])
-        resolved = dict(zip(law.parameter_names, values, strict=True))
         for name, value in checked.items():
             object.__setattr__(self, name, value)
-        for name in all_law_parameters():
-            if name in resolved and name not in checked:
-                object.__setattr__(self, name, resolved[name])
+        # A parameter left to its default (mu_static = None: mu) stays so in the field,
+        # so that replace(mu=...) moves it along; the model holds the resolved values.
         model = Model(beta=checked["beta"], law=law, friction=values, eta=checked["eta"])
         object.__setattr__(self, "_model", model)
 
@@ -195,8 +193,10 @@ class Parameters:
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
+        """The fields, with the friction law's parameters as the model resolved them."""
         data = {k: v for k, v in asdict(self).items() if v is not None}
         data["friction"] = self.friction.value
+        data.update(self.model.friction_parameters)
         return data
 
     # -- SI conversion -------------------------------------------------------------

@@ -167,19 +167,11 @@ class RotorProblem:
         set_("friction", parse_friction(self.friction))
         set_("delta", check_range("delta", self.delta, low=0.0))
         set_("eta", check_range("eta", self.eta, low=0.0, low_inclusive=False))
-        given = {"mu": self.mu, "delta": self.delta, "mu_static": self.mu_static}
+        given = {name: getattr(self, name) for name in all_law_parameters()}
         values = law_values(self.friction, given)
-        set_(
-            "_model",
-            Model.create(
-                self.friction,
-                beta=self.beta,
-                eta=self.eta,
-                **dict(zip(_law_names(self.friction), values, strict=True)),
-            ),
-        )
-        if "mu_static" in self._model.friction_parameters:
-            set_("mu_static", self._model.friction_parameters["mu_static"])
+        law = friction_law(self.friction)
+        set_("_model", Model(beta=self.beta, law=law, friction=values, eta=self.eta))
+
         set_("mean_speed", check_range("mean_speed", self.mean_speed, low=0.0, low_inclusive=False))
         set_("w_max", check_range("w_max", self.w_max, low=0.0, low_inclusive=False))
         set_("u_max", check_range("u_max", self.u_max, low=0.0, low_inclusive=False))
@@ -231,6 +223,7 @@ class RotorProblem:
     def as_dict(self) -> dict[str, Any]:
         data = {k: v for k, v in asdict(self).items() if k != "mu_static" or v is not None}
         data["friction"] = self.friction.value
+        data.update(self.model.friction_parameters)
         data["T"] = self.T
         motor = data.pop("motor")
         data["motor"] = "ideal" if motor is None else "dc_motor"
@@ -267,9 +260,3 @@ class RotorProblem:
                 or (self.period_min <= other.period_min and self.period_max >= other.period_max)
             )
         )
-
-
-def _law_names(friction) -> tuple[str, ...]:
-    from capsule.model import friction_law
-
-    return friction_law(friction).parameter_names

@@ -186,3 +186,20 @@ def test_command_line_mu_static(capsys) -> None:
     for argv in (["--friction", "static", "--mu-static", "0.3"], ["--mu-static", "0.5"]):
         assert main(["simulate", *argv]) == 2
         assert "mu_static" in capsys.readouterr().err
+
+
+def test_registry_gives_every_command_its_friction_options(capsys) -> None:
+    """simulate, sweep and ocp offer --friction with every registry law and one option per
+    law parameter; a default left to --mu follows a later change of mu."""
+    from capsule.cli import build_parser
+    from capsule.model import all_law_parameters, friction_laws
+
+    parser = build_parser()
+    for command in ("simulate", "sweep", "ocp"):
+        with pytest.raises(SystemExit):
+            parser.parse_args([command, "--help"])
+        text = capsys.readouterr().out
+        assert all(p.flag in text for p in all_law_parameters().values()), command
+        assert all(name in text for name in friction_laws()), command
+    moved = Parameters(friction="static", mu=0.5).replace(mu=0.6)
+    assert moved.model.friction_parameters["mu_static"] == 0.6
