@@ -149,6 +149,8 @@ def all_law_parameters() -> dict[str, LawParameter]:
 def friction_law(name: Any, error: type[ValueError] = ParameterError) -> Law:
     """The registry's law called ``name`` (case-insensitive), or ``error`` listing them."""
     laws = friction_laws()
+    if isinstance(name, Law):
+        return name
     key = str(getattr(name, "value", name)).lower()
     if key not in laws:
         raise error(f"friction must be one of {', '.join(laws)}, got {name!r}")

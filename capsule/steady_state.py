@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from capsule.model import Model, friction_law
 from capsule.parameters import FrictionLaw, ParameterError, check_range, parse_friction
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
@@ -91,11 +92,16 @@ class Orbit:
         }
 
 
-def _law(friction: str | FrictionLaw, delta: float) -> float:
-    from capsule.kernels import exact
+def _model(mu: float, beta: float, delta: float, friction) -> Model:
+    """The model of a point given by ``mu, delta`` and a law (another law's delta is 0).
 
-    coulomb = parse_friction(friction) is FrictionLaw.COULOMB or delta == 0.0
-    return exact.LAW_COULOMB_CLOSED_FORM if coulomb else exact.LAW_INTEGRATED
+    Not validated: continuation evaluates the map a hair outside the physical ranges
+    (``delta`` just below 0 at a branch start); ``check_point`` validates user input.
+    """
+    law = friction_law(friction, ParameterError)
+    given = {"mu": mu, "delta": delta}
+    values = tuple(given.get(p.name, given.get(p.default_from, 0.0)) for p in law.parameters)
+    return Model(beta=beta, law=law, friction=values)
 
 
 def check_point(mu: float, beta: float, omega: float, delta: float, friction) -> None:
@@ -117,12 +123,17 @@ def min_normal_reaction(omega: float, beta: float) -> float:
 class PeriodMap:
     """The compiled period map at one parameter point (constant speed, phase ``tau0``)."""
 
-    def __init__(self, mu, beta, omega, delta=0.0, friction="coulomb", alpha0=0.0, tau0=0.0):
+    def __init__(
+        self, mu, beta, omega, delta=0.0, friction="coulomb", alpha0=0.0, tau0=0.0, *, model=None
+    ):
         from capsule.kernels import exact
 
         self.values = (float(mu), float(beta), float(omega), float(delta))
         self.friction = str(parse_friction(friction))
-        self.p = exact.make_parameters(omega, mu, beta, delta, alpha0, _law(friction, delta))
+        # ``model`` (any law of the registry) takes precedence over mu, delta, friction.
+        self.model = _model(mu, beta, delta, friction) if model is None else model
+        q = np.asarray(self.model.friction, dtype=float)
+        self.p = exact.make_parameters(omega, self.model.law.code, q, beta, alpha0)
         self.tau0 = float(tau0)
         self.alpha0 = float(alpha0)
         self.arcs = np.empty((64, 4))
@@ -146,7 +157,8 @@ class PeriodMap:
         arcs = self.arcs[:n].copy()
         return Orbit(
             mu, beta, omega, delta, self.friction, status, velocity=v1, Xp=x1, multiplier=d,
-            modes=mode_sequence(arcs), margin=grazing_margin(arcs, self.values, self.alpha0), tau0=self.tau0,
+            modes=mode_sequence(arcs),
+            margin=grazing_margin(arcs, self.values, self.alpha0, self.model), tau0=self.tau0,
             arcs=arcs,
         )  # fmt: skip
 
@@ -242,7 +254,10 @@ def mode_sequence(arcs: np.ndarray) -> str:
 
 
 def grazing_margin(
-    arcs: np.ndarray, values: tuple[float, float, float, float], alpha0: float = 0.0
+    arcs: np.ndarray,
+    values: tuple[float, float, float, float],
+    alpha0: float = 0.0,
+    model: Model | None = None,
 ) -> float:
     """Least distance of the orbit from a change of its mode sequence (>= 0).
 
@@ -253,11 +268,13 @@ def grazing_margin(
     slip in direction ``s`` at ``V = 0``, ``|FX + s mu N|`` (the opposite direction's
     static margin: a stick about to appear or vanish); the least ``|V|`` at an interior
     minimum of a slip arc (a new stop about to appear); the length of every phase (a
-    phase about to vanish). Forces in units of ``M g``.
+    phase about to vanish). Forces in units of ``M g``; ``mu N`` is the static bound of
+    ``model``'s law when given.
     """
     from derivation.generated_numpy import numpy_functions
 
-    mu, beta, omega, _ = values
+    mu, beta, omega, delta = values
+    model = _model(mu, beta, delta, "stribeck" if delta else "coulomb") if model is None else model
     forces = numpy_functions()["forces"]
     period = 2.0 * math.pi / omega
     if arcs.shape[0] == 0:
@@ -266,7 +283,8 @@ def grazing_margin(
 
     def margins(tau):
         fx, n = forces(alpha0 + omega * tau, omega, 0.0, beta)
-        return float(fx - mu * n), float(fx + mu * n)
+        bound = model.static_bound(n)
+        return float(fx - bound), float(fx + bound)
 
     phases = [list(row) for row in arcs]
     if len(phases) > 1 and phases[0][0] == phases[-1][0]:
@@ -310,16 +328,16 @@ def floquet_multiplier_of(result) -> float | None:
     if v_star is None or not result.success or not isinstance(result.rotor, ConstantSpeed):
         return None
     p = result.parameters
-    delta = p.delta if p.friction is not FrictionLaw.COULOMB else 0.0
     if result.solver == "exact":
-        pmap = PeriodMap(p.mu, p.beta, p.omega, delta, p.friction, result.rotor.alpha0)
+        pmap = PeriodMap(
+            p.mu, p.beta, p.omega, p.delta, p.friction, result.rotor.alpha0, model=p.model
+        )
         return float(pmap(v_star)[2])
-    from capsule.simulation import period_map
     from capsule.solvers.drive import Drive
     from capsule.solvers.smoothed import SmoothedSolver
 
-    engine = SmoothedSolver(Drive(p, result.rotor))
+    engine = SmoothedSolver(Drive(p.model, result.rotor))
     step = 1e-5 * max(1.0, abs(v_star))
-    up = period_map(engine, "smoothed", result.period, v_star + step)[0]
-    down = period_map(engine, "smoothed", result.period, v_star - step)[0]
+    up = engine.period_map(v_star + step)[0]
+    down = engine.period_map(v_star - step)[0]
     return float((up - down) / (2.0 * step))

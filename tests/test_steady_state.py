@@ -10,7 +10,6 @@ import pytest
 from capsule.cli import main
 from capsule.parameters import Parameters
 from capsule.rotor import ConstantSpeed
-from capsule.simulation import period_map
 from capsule.solvers.drive import Drive
 from capsule.solvers.exact import ExactSolver
 from capsule.steady_state import (
@@ -23,10 +22,9 @@ from capsule.steady_state import (
 
 def _python_map_fd(params: Parameters, v: float, step: float = 1e-6) -> float:
     """Central difference of the SciPy-based exact solver's period map (a second solver)."""
-    engine = ExactSolver(Drive(params, ConstantSpeed(params.omega, 0.0)))
-    period = 2.0 * np.pi / params.omega
-    up = period_map(engine, "exact", period, v + step)[0]
-    down = period_map(engine, "exact", period, v - step)[0]
+    engine = ExactSolver(Drive(params.model, ConstantSpeed(params.omega, 0.0)))
+    up = engine.period_map(v + step)[0]
+    down = engine.period_map(v - step)[0]
     return (up - down) / (2.0 * step)
 
 

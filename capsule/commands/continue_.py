@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from capsule.model import friction_law
+
 PARAMETERS = ("mu", "beta", "omega", "delta")
 
 
@@ -37,7 +39,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--friction", choices=("coulomb", "stribeck"), default="coulomb", help="friction law"
     )
     p.add_argument(
-        "--delta", type=float, default=None, help="Stribeck decay (default 2 for stribeck)"
+        "--delta",
+        type=float,
+        default=None,
+        help=f"Stribeck decay (default {friction_law('stribeck').parameters[1].default:g} "
+        "for stribeck)",
     )
     p.add_argument(
         "--points",
@@ -52,14 +58,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _continue(args: argparse.Namespace) -> int:
     from capsule.cli import CommandError, to_json
-    from capsule.parameters import STRIBECK_DEFAULT_DELTA
+    from capsule.model import friction_values
     from capsule.progress import step
 
     if args.points < 2:
         raise CommandError(f"--points must be an integer >= 2, got {args.points}")
-    delta = args.delta
-    if delta is None:
-        delta = STRIBECK_DEFAULT_DELTA if args.friction == "stribeck" else 0.0
+    delta = friction_values(args.friction, vars(args)).get("delta", 0.0)
     out = None
     if args.out:
         from capsule.outputs import check_output_path

@@ -51,6 +51,9 @@ from capsule.kernels.model import (
 # Indices into the per-point parameter array.
 P_OMEGA, P_LAW_CODE, P_BETA, P_ALPHA0 = 0, 1, 2, 4
 P_FWD_UP, P_BWD_DOWN = 5, 7  # stick exits: zeros of FX -/+ static bound
+# Where a slip's acceleration turns from braking to driving: zeros of FX -/+ kinetic bound
+# (the stick exits for Coulomb friction, earlier ones where static friction is higher).
+P_KINETIC_FWD_UP, P_KINETIC_BWD_DOWN = 6, 8
 P_PERIOD, P_ARCS = 9, 10
 # Sorted boundary angles in [0, 2 pi) of forward arcs (P_FWD_B0, count P_FWD_NB) and of
 # backward arcs: the zeros of the slip acceleration and the FX extremes.
@@ -82,6 +85,7 @@ def make_parameters(
     stick_up, _, stick_down, _ = exit_angles(omega, law, q, beta, False)
     fu, fd, bd, bu = exit_angles(omega, law, q, beta, True)
     p[P_FWD_UP], p[P_BWD_DOWN] = stick_up, stick_down
+    p[P_KINETIC_FWD_UP], p[P_KINETIC_BWD_DOWN] = fu, bd
     p[P_PERIOD] = TWO_PI / omega
     p[P_ARCS] = ARCS_CLOSED_FORM if has_closed_form(law, q) else ARCS_INTEGRATED
     for count_at, first_at, zeros in (

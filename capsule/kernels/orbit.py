@@ -5,9 +5,9 @@ its derivative ``P'(V)``, the Floquet multiplier at a fixed point, from the exac
 solution (paper, Eqs. 7, 9, 13, 15 with ``eta -> infinity``):
 
 * along a slip arc ``V' = a_s(tau, V)``, the variation obeys ``dV' = (da_s/dV) dV``:
-  the arc multiplies ``P'`` by ``exp(int da_s/dV dtau)``. Coulomb friction does not
-  depend on ``V``, so a Coulomb arc (closed form ``coulomb_arc``) multiplies by 1; a
-  Stribeck arc (DOP853, ``capsule.kernels.dop853``) integrates the exponent with the
+  the arc multiplies ``P'`` by ``exp(int da_s/dV dtau)``. Where the law's kinetic
+  friction does not depend on ``V`` (Coulomb), an arc (closed form ``coulomb_arc``)
+  multiplies by 1; another arc (Stribeck; DOP853, ``capsule.kernels.dop853``) integrates the exponent with the
   same stages as the arc itself (the augmented system ``q' = da_s/dV``), with
   ``da_s/dV`` a central difference of the generated ``slip_acceleration`` on its branch;
 * a direct reversal (``V`` through 0 from slip ``s`` into slip ``-s`` at ``tau*``)
@@ -27,18 +27,19 @@ import numpy as np
 
 from capsule.kernels import cache, dop853
 from capsule.kernels.exact import (
-    LAW_COULOMB_CLOSED_FORM,
+    ARCS_CLOSED_FORM,
     P_ALPHA0,
+    P_ARCS,
     P_BETA,
     P_BWD_DOWN,
-    P_DELTA,
     P_FWD_UP,
-    P_LAW,
-    P_MU,
+    P_KINETIC_BWD_DOWN,
+    P_KINETIC_FWD_UP,
     P_OMEGA,
     P_PERIOD,
     _hermite_dip,
     coulomb_slip,
+    law_of,
     mode_at_rest,
 )
 from capsule.kernels.model import coulomb_arc, exit_time
@@ -54,10 +55,11 @@ DV_STEP = 1e-6
 @numba.njit(cache=cache.ENABLED)
 def slip_rhs_dv(t: float, v: float, s: float, p: np.ndarray) -> float:
     """``d a_s / dV`` on the slip branch ``s`` (``s V >= 0``), by a central difference."""
-    om, a0, mu, beta, delta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA], p[P_DELTA]
+    om, a0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
+    law, q = law_of(p)
     w = max(s * v, DV_STEP)
-    up = dop853.slip_rhs(t, s * (w + DV_STEP), s, om, a0, mu, beta, delta)
-    down = dop853.slip_rhs(t, s * (w - DV_STEP), s, om, a0, mu, beta, delta)
+    up = dop853.slip_rhs(t, s * (w + DV_STEP), s, om, a0, law, q, beta)
+    down = dop853.slip_rhs(t, s * (w - DV_STEP), s, om, a0, law, q, beta)
     return s * (up - down) / (2.0 * DV_STEP)
 
 
@@ -78,11 +80,12 @@ def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_st
     step end where ``s V'`` turned from negative to positive (inf if none), ``work[0]``
     carries the step size from arc to arc, ``work[1]`` is set to 1 on failure.
     """
-    om, a0, mu, beta, delta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA], p[P_DELTA]
+    om, a0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
+    law, q = law_of(p)
     kv = np.empty(dop853.N_STAGES + 1)
     kx = np.empty(dop853.N_STAGES + 1)
     t, x, v = t0, x0, v0
-    a = dop853.slip_rhs(t, v, s, om, a0, mu, beta, delta)
+    a = dop853.slip_rhs(t, v, s, om, a0, law, q, beta)
     h = work[0]
     exponent = 0.0
     least = np.inf
@@ -91,7 +94,7 @@ def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_st
             break
         h = min(h, t_stop - t)
         last = h == t_stop - t
-        x1, v1, a1, err = dop853.step(t, x, v, a, h, s, om, a0, mu, beta, delta, kv, kx)
+        x1, v1, a1, err = dop853.step(t, x, v, a, h, s, om, a0, law, q, beta, kv, kx)
         if err > 1.0:
             h *= max(dop853.MIN_FACTOR, dop853.SAFETY * err ** (-1.0 / 8.0))
             if h < 1e-14 * max(1.0, abs(t)):
@@ -107,16 +110,14 @@ def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_st
             u = _hermite_dip(g0, g1, d0, s * a1, h)
         if u > 0.0:
             hi = h * u
-            _, vh, _, _ = dop853.step(t, x, v, a, hi, s, om, a0, mu, beta, delta, kv, kx)
+            _, vh, _, _ = dop853.step(t, x, v, a, hi, s, om, a0, law, q, beta, kv, kx)
             if s * vh <= 0.0:
                 lo = 0.0
                 sub = hi * g0 / (g0 - s * vh) if g0 - s * vh > 0.0 else 0.5 * hi
                 if sub <= 0.0:
                     sub = 0.5 * hi
                 for _ in range(80):
-                    xs, vs, as_, _ = dop853.step(
-                        t, x, v, a, sub, s, om, a0, mu, beta, delta, kv, kx
-                    )
+                    xs, vs, as_, _ = dop853.step(t, x, v, a, sub, s, om, a0, law, q, beta, kv, kx)
                     gs = s * vs
                     if gs > 0.0:
                         lo = sub
@@ -133,7 +134,7 @@ def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_st
                         sub = nxt
                         break
                     sub = nxt
-                xs, vs, as_, _ = dop853.step(t, x, v, a, sub, s, om, a0, mu, beta, delta, kv, kx)
+                xs, vs, as_, _ = dop853.step(t, x, v, a, sub, s, om, a0, law, q, beta, kv, kx)
                 exponent += _stage_exponent(t, sub, s, p, kx)
                 work[0] = max(h, 1e-6)
                 return t + sub, xs, 0.0, True, exponent, least
@@ -150,18 +151,20 @@ def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_st
 def _coulomb_least(p, t_start, t_stop, x0, v0, s) -> float:
     """Least ``s V`` at the interior minima of ``|V|`` of a Coulomb arc (inf if none).
 
-    ``s V`` is least where ``s V'`` rises through 0: at the forward-start angle in
-    forward slip, at the backward-start angle in backward slip.
+    ``s V`` is least where ``s V'`` rises through 0: where ``FX - kinetic bound`` rises
+    through 0 in forward slip, where ``FX + kinetic bound`` falls through 0 in backward
+    slip (the stick-exit angles for Coulomb friction).
     """
-    om, a0, mu, beta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA]
-    angle = p[P_FWD_UP] if s > 0 else p[P_BWD_DOWN]
+    om, a0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
+    law, q = law_of(p)
+    angle = p[P_KINETIC_FWD_UP] if s > 0 else p[P_KINETIC_BWD_DOWN]
     least = np.inf
     if math.isnan(angle):
         return least
     guard = 1e-9 * p[P_PERIOD]
     tm = exit_time(angle, t_start + guard, om, a0)
     while tm < t_stop - guard:
-        _, vm, _ = coulomb_arc(tm, t_start, x0, v0, s, om, a0, mu, beta)
+        _, vm, _ = coulomb_arc(law, tm, t_start, x0, v0, s, om, a0, beta, q)
         least = min(least, s * vm)
         tm += p[P_PERIOD]
     return least
@@ -170,7 +173,8 @@ def _coulomb_least(p, t_start, t_stop, x0, v0, s) -> float:
 @numba.njit(cache=cache.ENABLED)
 def period_orbit(p: np.ndarray, t0: float, v0: float, arcs: np.ndarray):
     """One period from ``(tau0, V0)`` (``X = 0``): ``(V, X, P', arcs used, failed)`` at its end."""
-    om, a0, mu, beta, delta = p[P_OMEGA], p[P_ALPHA0], p[P_MU], p[P_BETA], p[P_DELTA]
+    om, a0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
+    law, q = law_of(p)
     t_stop = t0 + p[P_PERIOD]
     work = np.empty(2)
     work[0] = 0.05 * p[P_PERIOD]
@@ -201,7 +205,7 @@ def period_orbit(p: np.ndarray, t0: float, v0: float, arcs: np.ndarray):
             t, v, mode = t_exit, 0.0, (1 if forward else -1)
             continue
         s = float(mode)
-        if p[P_LAW] == LAW_COULOMB_CLOSED_FORM:
+        if p[P_ARCS] == ARCS_CLOSED_FORM:
             t1, x1, v1, stopped = coulomb_slip(p, t, x, v, s, t_stop)
             exponent = 0.0
             least = _coulomb_least(p, t, t1, x, v, s)
@@ -219,8 +223,8 @@ def period_orbit(p: np.ndarray, t0: float, v0: float, arcs: np.ndarray):
             v = 0.0
             following = mode_at_rest(p, t)
             if following == -mode:
-                before = dop853.slip_rhs(t, 0.0, s, om, a0, mu, beta, delta)
-                after = dop853.slip_rhs(t, 0.0, -s, om, a0, mu, beta, delta)
+                before = dop853.slip_rhs(t, 0.0, s, om, a0, law, q, beta)
+                after = dop853.slip_rhs(t, 0.0, -s, om, a0, law, q, beta)
                 derivative *= after / before if before != 0.0 else np.inf
             elif following == mode:
                 # V touched 0 with the force still driving it on: no stick, no reversal.

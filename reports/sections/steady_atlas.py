@@ -19,7 +19,7 @@ from matplotlib.patches import Patch
 
 from capsule.results import REGIME_CODES
 from reports import markup
-from reports.sections import BuildContext, Section, require
+from reports.sections import BuildContext, Section
 
 KEY = "steady_atlas"
 TITLE = "The steady state: stability, mode boundaries, atlas"
@@ -231,10 +231,11 @@ def _atlas(ctx, atlas, kernels):
 
 
 def build(ctx: BuildContext) -> Section:
-    continuation = require("capsule.continuation", "continue_steady_state")
-    atlas = require("capsule.atlas", "boundary_curves", "stability_map", "paper_limits")
-    kernels = require("capsule.kernels", "compute_points", "KernelOptions")
-    limits = require("capsule.limits", "characteristic_limits").characteristic_limits
+    import capsule.atlas as atlas
+    import capsule.continuation as continuation
+    import capsule.kernels as kernels
+    from capsule.limits import characteristic_limits as limits
+
     out, numbers = [], {}
     body, numbers["diagram"] = _diagram(ctx, continuation, limits)
     out += ["== Bifurcation diagram\n", body]
