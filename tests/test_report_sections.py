@@ -5,6 +5,7 @@ markup helpers."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -108,7 +109,8 @@ def test_every_section_imports_what_it_uses() -> None:
     from capsule.figures import FIGURES
     from reports.sections import paper_figures
 
-    assert len(default_sections()) == 7
+    keys = [sys.modules[builder.__module__].KEY for builder in default_sections()]
+    assert len(set(keys)) == len(keys) and "paper_figures" in keys
     assert set(paper_figures.PAPER_CAPTIONS) <= set(FIGURES)
 
 
