@@ -113,7 +113,15 @@ def sweep_line(
     )
     axes: dict[str, Any] = {"mu": [params.mu], "beta": [params.beta], "omega": [params.omega]}
     axes[name] = values
-    spec = SweepSpec(axes=axes, options=options, delta=params.delta, alpha0=params.alpha0)
+    # The law's other parameters as set (one left to its default follows it, mu_static mu).
+    law_values = {
+        n: getattr(params, n)
+        for n in params.model.law.parameter_names
+        if n not in ("mu", "delta") and getattr(params, n) is not None
+    }
+    spec = SweepSpec(
+        axes=axes, options=options, delta=params.delta, alpha0=params.alpha0, law_values=law_values
+    )
     full = sweep_dataset(spec)
     ds = full.isel({dim: 0 for dim in spec.dims if dim != name})
     if name in ("delta", "alpha0"):

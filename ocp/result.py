@@ -319,7 +319,7 @@ class OcpResult(NotebookDisplay):
             ("Xp_constant_speed", number(self.Xp_constant_speed)),
             ("gain", number(self.gain_over_constant_speed, 4)),
             ("verified", str(self.verified)),
-            ("mu", number(p.mu)),
+            *((name, number(value)) for name, value in p.model.friction_parameters.items()),
             ("beta", number(p.beta)),
             ("mean_speed", number(p.mean_speed)),
             ("w_max", number(p.w_max)),
@@ -421,7 +421,7 @@ class OcpResult(NotebookDisplay):
         end = max(float(self.T), float(self.tau[-1])) * (1 + 1e-9)
         if not np.all(np.isfinite(times)) or times.min() < 0.0 or times.max() > end:
             raise ParameterError(f"tau must lie in [0, {self.T:.6g}] (the period T)")
-        drive = Drive(self.parameters, self.rotor)
+        drive = Drive(self.parameters.model, self.rotor)
         grid = np.asarray(self.tau, float)
         keep = np.concatenate(([True], np.diff(grid) > 0.0))
         grid, x, v = grid[keep], np.asarray(self.X, float)[keep], np.asarray(self.V, float)[keep]

@@ -52,7 +52,7 @@ def test_exact_grid_keeps_every_distinct_time(exact):
     from capsule.solvers.drive import Drive
     from capsule.solvers.exact import ExactSolver, sample_arcs
 
-    engine = ExactSolver(Drive(BASIC, exact.rotor))
+    engine = ExactSolver(Drive(BASIC.model, exact.rotor))
     arcs, _, _ = engine.run(0.0, 0.0, 0.0, exact.periods)
     raw, _, _ = sample_arcs(arcs, exact.period, 400)
     assert raw.size > np.unique(raw).size  # the raw samples repeat the phase ends
