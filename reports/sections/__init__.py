@@ -296,9 +296,10 @@ def _smoothed_measures(ctx: BuildContext, params: Any, k: int) -> Any:
     options = KernelOptions(
         friction=params.friction, solver="smoothed", eta=params.eta, k=k, x0=params.x0, v0=params.v0
     )
+    law = dict(params.model.friction_parameters)
     point = compute_points(
-        params.mu, params.beta, np.array([params.omega]), options,
-        delta=params.delta, alpha0=params.alpha0,
+        law.pop("mu"), params.beta, np.array([params.omega]), options,
+        alpha0=params.alpha0, **law,
     )  # fmt: skip
     code = int(point["regime"][0])  # capsule.results.REGIME_CODES: the index in Regime
     if point["failed"][0] or code < 0 or list(Regime)[code] is Regime.LIFT_OFF:
