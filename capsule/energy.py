@@ -222,7 +222,7 @@ def simulation_energy(drive, arcs, k: int, motor: MotorGroups | None = None) -> 
     motor = IDEAL_DRIVE if motor is None else motor
     period = drive.period
     start, stop = k * period, (k + 1) * period
-    beta = drive.params.beta
+    beta = drive.model.beta
     sign = drive.sign
     taus, weights, velocities, accelerations = [], [], [], []
     x_start = x_stop = None
@@ -299,7 +299,7 @@ def smoothed_energy(
     motor = IDEAL_DRIVE if motor is None else motor
     period = drive.period
     start, stop = k * period, (k + 1) * period
-    beta = drive.params.beta
+    beta = drive.model.beta
     sign = drive.sign
 
     def rhs(t, y):

@@ -61,8 +61,8 @@ from derivation.codegen import (
     numpy_function,
     render_numpy_module,
 )
-from derivation.friction import COULOMB, FRICTION_LAWS, Law
 from derivation.drive import Xdd, dimensionless_drive, iota
+from derivation.friction import COULOMB, FRICTION_LAWS, Law
 from derivation.limits import characteristic_limits
 from derivation.mechanics import (
     Omega,

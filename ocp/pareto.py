@@ -269,7 +269,7 @@ def constant_speed_curve(problem: RotorProblem, count: int = CONSTANT_SPEED_POIN
     from capsule.simulation import simulate
     from ocp.energy import limit_violations
 
-    limits = characteristic_limits(problem.mu, problem.beta)
+    limits = characteristic_limits(problem.model.holding_coefficient, problem.beta)
     omega1 = limits.get("omega1") or 0.0
     low = max(omega1 * 1.01, 0.3)
     high = min(problem.w_max, limits.get("omega_max") or problem.w_max)
@@ -278,13 +278,7 @@ def constant_speed_curve(problem: RotorProblem, count: int = CONSTANT_SPEED_POIN
     cot = np.full(count, math.nan)
     admissible = np.zeros(count, bool)
     for i, speed in enumerate(omega):
-        params = Parameters(
-            mu=problem.mu,
-            beta=problem.beta,
-            omega=float(speed),
-            friction=problem.friction,
-            delta=problem.friction_exponent,
-        )
+        params = Parameters(beta=problem.beta, omega=float(speed), **problem.model.attributes())
         run = simulate(params, k=STEADY_PERIODS, record=False, motor=problem.motor)
         if run.energy is None or not run.success:
             continue

@@ -294,12 +294,12 @@ class Transcription:
             outputs = [casadi.vertcat(*residuals), path]
             if energy_terms is not None:
                 if not exact:
-                    acc0 = smooth_acc(zs[1], zs[2], zs[3], u, mu, beta, pr.eta, delta)[0]
+                    acc0 = smooth_acc(zs[1], zs[2], zs[3], u, beta, pr.eta, *law)[0]
                 elif mode is Mode.STICK:
                     acc0 = 0.0
                 else:
                     direction = 1.0 if mode is Mode.FORWARD else -1.0
-                    acc0 = slip_acc(zs[1], zs[2], zs[3], u, mu, beta, delta, direction)[0]
+                    acc0 = slip_acc(zs[1], zs[2], zs[3], u, beta, direction, *law)[0]
                 energy, limits, limit_lower, limit_upper = energy_terms.interval(
                     zs, zc, u, acc0, accelerations, step, B
                 )

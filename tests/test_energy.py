@@ -43,7 +43,7 @@ def test_balance_check_fails_on_a_motion_that_violates_the_equations() -> None:
     # no longer satisfies the box's equation, and the residual says so.
     params = Parameters(omega=1.7)
     arcs = simulate(params, k=3).arcs
-    wrong = Drive(params.replace(mu=0.3), simulate(params, k=0).rotor)
+    wrong = Drive(params.replace(mu=0.3).model, simulate(params, k=0).rotor)
     assert simulation_energy(wrong, arcs, 3).energy_balance_residual > 1e-3
 
 

@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from reports import markup
-from reports.sections import BuildContext, Section, require
+from reports.sections import BuildContext, Section
 
 KEY = "energy"
 TITLE = "Energy-optimal gaits: the speed-energy Pareto front"
@@ -111,7 +111,6 @@ def _profile_figure(profiles: dict[str, Any]):
 
 
 def build(ctx: BuildContext) -> Section:
-    require("ocp.pareto", "pareto_front")
     data = ctx.result(KEY, compute, ctx.quick)
     n = markup.number
     summary = data["summary"]
