@@ -12,6 +12,8 @@
   (``constant_speed_steady_state``, Xp NaN at lift-off), ``best_constant_speed``.
 * ``ocp.verify`` -- exact re-simulation (compiled kernel), Floquet multiplier,
   certificates; ``parameters_for``, ``NORMAL_MARGIN_TOLERANCE``.
+* ``ocp.bound`` -- ``upper_bound``: a closed-form relaxation bounding Xp (or Vp) from
+  above for every mode sequence; each result reports its gap to it.
 * ``ocp.families`` -- ``solve_family``, ``solve_bounds_path``, ``solve_grid``,
   ``grid_dataset``.
 * ``ocp.result`` -- ``OcpResult``, ``Status``, ``Verification``, ``Certificates``,

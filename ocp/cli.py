@@ -215,6 +215,8 @@ def _ocp(args: argparse.Namespace) -> int:
             "verification_error",
             "verification_passed",
             "min_normal_reaction",
+            "upper_bound",
+            "optimality_gap",
             "solve_time_s",
             "modes",
             "durations",

@@ -230,6 +230,9 @@ class OcpResult(NotebookDisplay):
     # Energy of the orbit by exact re-simulation (capsule.energy.EnergyFigures); None
     # unless converged.
     energy: Any = None
+    # ``ocp.bound.UpperBound`` of the problem (a relaxation: valid for every admissible
+    # rotor program and mode sequence), None when not computed.
+    upper_bound: Any = None
 
     def with_constant_speed(self, reference: Any) -> OcpResult:
         """A copy recording an ``ocp.baselines.ConstantSpeedSteadyState``."""
@@ -355,6 +358,10 @@ class OcpResult(NotebookDisplay):
         if self.converged:
             attrs["Xp"] = float(self.Xp)
             attrs["Vp"] = float(self.Vp)
+            attrs["optimality_gap"] = float(self.optimality_gap)
+        if self.upper_bound is not None:
+            attrs["upper_bound"] = float(self.upper_bound.value)
+            attrs["upper_bound_measure"] = self.upper_bound.measure
         if self.verification is not None:
             attrs["Xp_verified"] = float(self.verification.Xp_from_ocp_state)
             attrs["verification_passed"] = int(self.verification.passed)
@@ -517,6 +524,13 @@ class OcpResult(NotebookDisplay):
         return self.Xp / self.Xp_constant_speed
 
     @property
+    def optimality_gap(self) -> float:
+        """``(bound - objective) / bound`` for the upper bound; NaN without one."""
+        if self.upper_bound is None:
+            return math.nan
+        return self.upper_bound.gap(self.objective)
+
+    @property
     def gain_over_best_constant_speed(self) -> float:
         """Free period: ``Vp / Vp_best_constant_speed`` (NaN for a fixed period or none > 0)."""
         if not self.Vp_best_constant_speed > 0:
@@ -580,6 +594,10 @@ class OcpResult(NotebookDisplay):
             "floquet_multiplier": ver.floquet_multiplier if ver else math.nan,
             "reached_from_rest": ver.reached_from_rest if ver else False,
             "certificates": ver.certificates.as_dict() if ver and ver.certificates else None,
+            "upper_bound": self.upper_bound.value if self.upper_bound else math.nan,
+            "upper_bound_measure": self.upper_bound.measure if self.upper_bound else None,
+            "optimality_gap": merit(self.optimality_gap),
+            "upper_bound_detail": self.upper_bound.as_dict() if self.upper_bound else None,
             "candidates": [c.as_dict() for c in self.candidates],
             "candidate_count": len(self.candidates),
             "stages": [s.as_dict() for s in self.stages],

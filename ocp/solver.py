@@ -10,7 +10,8 @@
    few refined on the full mesh;
 3. the **verification policy** (``ocp.policy``): the answer is the best refined
    candidate that the exact re-simulation confirms (reproduced, reached from rest,
-   stable, certificates pass); every other candidate is listed with its reason.
+   stable, certificates pass); every other candidate is listed with its reason;
+4. the **upper bound** (``ocp.bound``, closed form) and the gap of the answer to it.
 
 Determinism: IPOPT stops on iteration counts and tolerances only (no wall-clock
 stopping rule); the optional ``time_limit_s`` aborts the whole solve with status
@@ -224,8 +225,18 @@ def solve(
     """Maximise Xp (or Xp / T) over periodic rotor profiles; a new result every call.
 
     Never raises for solver failures (they are statuses); raises ``KeyboardInterrupt``
-    on Ctrl-C.
+    on Ctrl-C. Every result carries the closed-form upper bound of ``ocp.bound`` (a
+    relaxation, valid whatever the mode sequence) and, when converged, the gap to it.
     """
+    from ocp.bound import upper_bound
+
+    result = _solve(problem, options, warm_start)
+    return result.replace(upper_bound=upper_bound(problem))
+
+
+def _solve(
+    problem: RotorProblem, options: SolverOptions | None, warm_start: OcpResult | None
+) -> OcpResult:
     from ocp.policy import choose
 
     options = options or SolverOptions()
