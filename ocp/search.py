@@ -8,8 +8,9 @@ on the start. The search therefore runs many small NLPs and keeps the best:
    slip, ``0`` stick, ``-`` backward slip; 15 sequences for five phases, rotations
    identified) from the constant-speed steady state (aligned at its matching segment)
    and, for sequences of four or more phases, from a "pumped" rotor program (the speed
-   oscillating about its mean; the only start, for every sequence, where the constant
-   speed leaves the box at rest), on a
+   oscillating about its mean once per revolution for one forward phase, twice for
+   two; the only start, for every sequence, where the constant speed leaves the box at
+   rest), on a
    coarse mesh (``screen_intervals``, few ``N`` checks per interval: a fraction of the
    cost of the full mesh);
 2. **grow**: from the best screened optima (``grow`` distinct sequences), every
@@ -331,18 +332,35 @@ def oriented(code: str, problem: RotorProblem, trajectory: Trajectory) -> str:
 
 def screen_starts(
     problem: RotorProblem, constant: Trajectory, pumped: bool = True
-) -> list[tuple[str, Trajectory]]:
-    """Starts of the screening: constant speed (if the box moves there) and pumped.
+) -> list[tuple[str, Trajectory, int]]:
+    """Starts of the screening: ``(label, trajectory, strokes)``.
 
-    The pumped start is always used when the box rests at constant speed (mean speed
-    below the stick-exit speed): from rest the NLP would stay at rest.
+    Constant speed (``strokes`` 0: every sequence) if the box moves there, and the
+    pumped programs with one and two speed oscillations per revolution (``strokes``
+    1 and 2: the sequences with that many forward phases, capped at 2). The pumped
+    starts are always made when the box rests at constant speed (mean speed below the
+    stick-exit speed): from rest the NLP would stay at rest.
     """
     starts = []
     if np.max(np.abs(constant.V)) > 1e-9:
-        starts.append(("constant speed", constant))
+        starts.append(("constant speed", constant, 0))
     if pumped or not starts:
-        starts.append(("pumped", pumped_trajectory(problem, 1, math.pi)))
+        starts.append(("pumped", pumped_trajectory(problem, 1, math.pi), 1))
+        starts.append(("pumped twice", pumped_trajectory(problem, 2, 0.5 * math.pi), 2))
     return starts
+
+
+def start_fits(code: str, strokes: int, at_rest: bool) -> bool:
+    """Whether a screening start of ``strokes`` pumped oscillations serves ``code``.
+
+    Constant speed serves every sequence. A pumped start serves the sequences with as
+    many forward phases (two or more: the two-stroke start), of four or more phases
+    (two and three phases converge from constant speed), or every one when the box
+    rests at constant speed.
+    """
+    if strokes == 0:
+        return True
+    return min(code.count("+"), 2) == strokes and (len(code) >= 4 or at_rest)
 
 
 def grown_tasks(outcome: Outcome, allowed: Sequence[str], make) -> list[Task]:

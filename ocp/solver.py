@@ -66,6 +66,7 @@ from ocp.search import (
     run_tasks,
     screen_starts,
     solve_to_result,
+    start_fits,
 )
 from ocp.transcription import Transcription, split_intervals
 
@@ -113,7 +114,8 @@ class SolverOptions:
         screen_intervals: intervals of the coarse screening mesh (capped at ``intervals``).
         screen_max_iter: IPOPT iteration limit of a screening or grow solve.
         pumped_start: screen the sequences of four or more phases from the pumped
-            rotor program too (every sequence when the box rests at constant speed).
+            rotor program with as many oscillations as forward phases too (every
+            sequence when the box rests at constant speed; ``ocp.search.start_fits``).
         grow: best screened sequences a phase is inserted into (0: no grow step).
         refine: best distinct sequences re-solved on the full mesh (at least 1); when
             none of them passes verification, the next ones are tried
@@ -359,13 +361,12 @@ def _search(
     grow = _task_builder(problem, options, "grow", screen_n, SCREEN_CHECKS, options.screen_max_iter)
     refine = _task_builder(problem, options, "refine", options.intervals, None, options.max_iter)
     starts = screen_starts(problem, constant, options.pumped_start)
-    # Two- and three-phase sequences converge from the constant-speed start alone; the
-    # pumped start pays for the longer (two-stroke) ones.
+    at_rest = all(strokes for _, _, strokes in starts)
     tasks = [
         screen(oriented(code, problem, traj), code, label, traj, None)
         for code in sequences
-        for label, traj in starts
-        if label != "pumped" or len(code) >= 4 or len(starts) == 1
+        for label, traj, strokes in starts
+        if start_fits(code, strokes, at_rest)
     ]
     step(f"ocp: screening {len(tasks)} candidates ({len(sequences)} mode sequences)")
     outcomes = run_tasks(tasks, options.workers, deadline)
