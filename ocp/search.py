@@ -28,6 +28,7 @@ by (value, sequence, start) with exact ties broken by name.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import multiprocessing
@@ -133,7 +134,9 @@ class Task:
     degree: int
     checks_per_interval: int | None
     ipopt: tuple[tuple[str, object], ...]
-    stage: str  # "screen", "grow", "refine"
+    stage: str  # "screen", "grow", "refine", "align"
+    # Per phase (lower, upper) duration bounds: the "align" stage's trust region.
+    duration_bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = None
 
 
 @dataclass
@@ -213,6 +216,8 @@ def result_from(
             "lam_x": sol["lam_x"],
             "lam_g": sol["lam_g"],
             "counts": transcription.counts,
+            "knots": np.asarray(sol["knots"], float),  # with vanished intervals
+            "u": np.asarray(sol["u"], float),
         },
     )
 
@@ -238,10 +243,79 @@ def run_task(task: Task) -> Outcome:
         Formulation.EXACT,
         checks_per_interval=task.checks_per_interval,
         ipopt_options=dict(task.ipopt),
+        duration_bounds=task.duration_bounds,
     )
     name = f"{task.stage} {task.label} from {task.start} ({sum(counts)} intervals)"
     result, stage, ok, status = solve_to_result(problem, transcription, traj.guess(durations), name)
-    return Outcome(task, result, stage, ok, status)
+    return Outcome(task, merged_phases(result), stage, ok, status)
+
+
+def merged_phases(result: OcpResult) -> OcpResult:
+    """Consecutive phases of one mode (split by the "align" stage) as one phase."""
+    modes, durations, counts = [], [], []
+    raw_counts = result.raw["counts"] if result.raw else (0,) * len(result.modes)
+    for mode, h, n in zip(result.modes, result.durations, raw_counts, strict=True):
+        if modes and modes[-1] is mode:
+            durations[-1] += float(h)
+            counts[-1] += int(n)
+        else:
+            modes.append(mode)
+            durations.append(float(h))
+            counts.append(int(n))
+    if len(modes) == len(result.modes):
+        return result
+    raw = dict(result.raw or {}, counts=tuple(counts), uniform_phases=False)
+    return result.replace(modes=tuple(modes), durations=np.array(durations), raw=raw)
+
+
+# A control jump larger than this share of the control range 2 u_max, between two
+# intervals of one phase, marks a switch (bang-bang, or the entry of a boundary arc).
+SWITCH_JUMP = 0.2
+MAX_ALIGNED_SWITCHES = 4
+ALIGN_TRUST = 0.5  # each split phase's duration may change by this share (+ 1 % of T)
+
+
+def align_task(result: OcpResult, code: str, make) -> Task | None:
+    """Re-solve ``result`` with its largest control switches on free phase boundaries.
+
+    Inside a phase the intervals are equal, so a switch of ``u`` falls on the nearest
+    knot and the optimum loses O(h) (an O(1/n) mesh error). Splitting the phase at the
+    ``MAX_ALIGNED_SWITCHES`` largest jumps into phases of the same mode with free
+    durations (a trust region of ``ALIGN_TRUST``) lets every switch time move freely.
+    ``None`` when there is no jump to align.
+    """
+    from ocp.guesses import trajectory_of
+
+    raw = result.raw or {}
+    counts, u, knots = raw.get("counts"), raw.get("u"), raw.get("knots")
+    if counts is None or u is None or raw.get("uniform_phases") is False:
+        return None
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    jumps = []
+    for p in range(len(counts)):
+        du = np.abs(np.diff(u[bounds[p] : bounds[p + 1]]))
+        jumps.extend((float(d), int(bounds[p] + i + 1)) for i, d in enumerate(du))
+    threshold = SWITCH_JUMP * 2.0 * result.problem.u_max
+    cuts = sorted(k for d, k in sorted(jumps, reverse=True)[:MAX_ALIGNED_SWITCHES] if d > threshold)
+    if not cuts:
+        return None
+    points = sorted(set(bounds.tolist()) | set(cuts))
+    letters, durations = [], []
+    for a, b in itertools.pairwise(points):
+        phase = int(np.searchsorted(bounds, a, side="right") - 1)
+        letters.append(code[phase])
+        durations.append(float(knots[b] - knots[a]))
+    slack = [ALIGN_TRUST * h + 0.01 * result.T for h in durations]
+    task = make(
+        "".join(letters),
+        canonical(code),
+        f"{len(cuts)} switch times aligned",
+        trajectory_of(result),
+        tuple(durations),
+    )
+    lower = tuple(max(0.0, h - s) for h, s in zip(durations, slack, strict=True))
+    upper = tuple(h + s for h, s in zip(durations, slack, strict=True))
+    return dataclasses.replace(task, duration_bounds=(lower, upper))
 
 
 def _ignore_sigint() -> None:

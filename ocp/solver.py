@@ -56,6 +56,7 @@ from ocp.search import (
     Outcome,
     Task,
     TimeLimitReached,
+    align_task,
     best_distinct,
     canonical,
     code_of,
@@ -73,6 +74,12 @@ from ocp.transcription import Transcription, split_intervals
 MAX_INTERVALS = 1000  # above: allow_large_mesh (memory and time grow fast with the mesh)
 SCREEN_CHECKS = 3  # N checks per interval on the coarse mesh (the full mesh has more)
 WALL_CLOCK_IPOPT_OPTIONS = ("max_wall_time", "max_cpu_time")
+EXPANDED_STAGES = {"screen", "grow", "align"}  # small NLPs, or many iterations
+ALIGN_WARM_START = {
+    "ipopt.mu_init": 1e-5,
+    "ipopt.bound_push": 1e-8,
+    "ipopt.bound_frac": 1e-8,
+}
 
 
 def _integer(name: str, value, low: int, high: int | None = None) -> int:
@@ -121,6 +128,9 @@ class SolverOptions:
             none of them passes verification, the next ones are tried
             (``ocp.policy.EXTRA_FINALISTS`` more at most).
         workers: processes for the candidates (1: in this process).
+        align_switches: re-solve the verified answer with its largest control jumps
+            on free phase boundaries (``ocp.search.align_task``); the aligned optimum is
+            reported when it verifies and reaches more from rest.
         max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves.
         time_limit_s: optional wall-clock limit of the whole solve; when it runs out
             the solve stops with status ``time_limit`` and no result (it never picks
@@ -145,6 +155,7 @@ class SolverOptions:
     grow: int = 1
     refine: int = 2
     workers: int = 2
+    align_switches: bool = True
     max_iter: int = 1000
     tol: float = 1e-9
     time_limit_s: float | None = None
@@ -269,6 +280,8 @@ def _solve(
         outcomes = _search(problem, options, const_ref.trajectory, warm_start, deadline)
         answer, candidates = choose(outcomes, options, deadline)
         refined = [o for o in outcomes if o.task.stage == "refine"]
+        if answer is not None and options.align_switches and answer.verified:
+            answer, candidates = _align(problem, options, answer, candidates, deadline)
     except TimeLimitReached:
         return _failed(
             problem,
@@ -329,7 +342,11 @@ def _task_builder(
 ):
     """``build(sequence, label, start, trajectory, durations) -> Task`` for one stage."""
     ipopt = options.ipopt(max_iter)
-    if stage != "refine":
+    if stage == "align":
+        # Started at a converged optimum (same profile, phases split): a small barrier
+        # parameter keeps IPOPT near it instead of re-centring the iterate.
+        ipopt.update(ALIGN_WARM_START)
+    if stage in EXPANDED_STAGES:
         # Small NLPs: CasADi's SX expansion costs a little to build and makes each
         # IPOPT iteration several times cheaper (measured in benchmarks/bench_ocp.py).
         ipopt["expand"] = True
@@ -394,6 +411,69 @@ def _search(
     step(f"ocp: refining {len(refine_tasks)} candidates on {options.intervals} intervals")
     outcomes += run_tasks(refine_tasks, options.workers, deadline)
     return outcomes
+
+
+def _align(problem, options, answer, candidates, deadline):
+    """The answer re-solved with its control switches on free phase boundaries.
+
+    Reported instead of the answer when it converges, passes the same verification and
+    reaches a larger Xp from rest; listed as a candidate either way.
+    """
+    import dataclasses
+
+    from ocp.verify import verify
+
+    build = _task_builder(problem, options, "align", options.intervals, None, options.max_iter)
+    task = align_task(answer, code_of(answer.modes), build)
+    if task is None:
+        return answer, candidates
+    step(f"ocp: {task.start} ({options.intervals} intervals)")
+    (outcome,) = run_tasks([task], 1, deadline)
+    started = time.perf_counter()
+    verification = verify(outcome.result, periods=options.verify_periods) if outcome.ok else None
+    passed = verification is not None and verification.passed
+    better = passed and verification.Xp_from_rest > answer.verification.Xp_from_rest
+    extra = [outcome.stage]
+    if verification is not None:
+        extra.append(
+            StageStats(
+                f"verify {task.label} from {task.start}",
+                0,
+                time.perf_counter() - started,
+                "passed" if passed else "failed",
+                outcome.result.objective,
+            )
+        )
+    if not outcome.ok:
+        status, reason = "not_converged", f"IPOPT: {outcome.status}"
+    elif not passed:
+        status, reason = "rejected", verification.message
+    elif better:
+        status, reason = "accepted", "verified"
+    else:
+        status, reason = "verified", "passed; the unaligned optimum reached as much"
+    listed = []
+    for c in candidates:
+        if better and isinstance(c, Candidate) and c.status == "accepted":
+            c = dataclasses.replace(c, status="verified", reason="passed; switch times aligned")
+        listed.append(c)
+    listed.append(
+        Candidate(
+            sequence=task.label,
+            start=f"align: {task.start}",
+            intervals=outcome.result.intervals,
+            value=float(outcome.result.objective),
+            status=status,
+            reason=reason,
+            iterations=outcome.stage.iterations,
+            Xp_from_rest=verification.Xp_from_rest if verification else math.nan,
+            floquet_multiplier=verification.floquet_multiplier if verification else math.nan,
+        )
+    )
+    listed.extend(extra)
+    if better:
+        answer = outcome.result.replace(verification=verification)
+    return answer, listed
 
 
 def more_finalists(

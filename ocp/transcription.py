@@ -116,6 +116,8 @@ class Transcription:
     ``fixed_durations`` (smoothed formulation) fixes the phase durations;
     ``fixed_control`` (``(u, w0)``) fixes the rotor, turning the OCP into a periodic
     boundary-value problem (used to reproduce the constant-speed steady state).
+    ``duration_bounds`` (lower, upper per phase) narrows the phase durations (a trust
+    region around a previous solution whose phases keep their share of the mesh).
     """
 
     def __init__(
@@ -127,6 +129,7 @@ class Transcription:
         formulation: Formulation = Formulation.EXACT,
         fixed_durations: Sequence[float] | None = None,
         fixed_control: tuple[float, float] | None = None,
+        duration_bounds: tuple[Sequence[float], Sequence[float]] | None = None,
         ipopt_options: dict | None = None,
         checks_per_interval: int | None = None,
         normal_reaction_backoff: float = 1e-4,
@@ -145,6 +148,7 @@ class Transcription:
         self.formulation = Formulation(formulation)
         self._fixed_durations = fixed_durations
         self._fixed_control = fixed_control
+        self._duration_bounds = duration_bounds
         started = time.perf_counter()
         self._build()
         options = {
@@ -234,6 +238,9 @@ class Transcription:
         if self._fixed_durations is None:
             h = x[index["h"]]
             lbx[index["h"]], ubx[index["h"]] = 0.0, (pr.period_max if pr.free_period else pr.T)
+            if self._duration_bounds is not None:
+                lbx[index["h"]] = np.maximum(lbx[index["h"]], self._duration_bounds[0])
+                ubx[index["h"]] = np.minimum(ubx[index["h"]], self._duration_bounds[1])
             con(casadi.sum1(h) - period, 0.0, 0.0)
             durations = [h[p] for p in range(n_phase)]
         else:
