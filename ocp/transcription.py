@@ -32,6 +32,16 @@ reference (the exact solution): the switch times stay mesh points, which is what
 makes eta = 1e4 tractable (the stiff layer sits at a mesh node, not inside an
 interval).
 
+Regularisation: none on the control (no penalty on ``u`` or its variation; the
+objective is Xp alone), so the optimal ``u`` is piecewise smooth by the problem's own
+structure: bang arcs at ``|u| = u_max``, boundary arcs on ``N = margin`` (where ``u``
+follows the boundary smoothly) and interior arcs, joined by a few switches (the
+``align`` stage of the search puts them on free phase boundaries). The one
+regularisation is ``normal_reaction_backoff`` (``1e-4``): the NLP asks for
+``N >= margin + 1e-4`` so that the dense re-simulation's ``N >= margin`` holds between
+check points; it lowers Xp by less than 0.05 % (tested:
+``tests/test_ocp_optimum.py``, re-solving with a backoff 100 times smaller).
+
 Dynamics come only from ``derivation.model.casadi_functions()``. All NLP bookkeeping
 (variable vector, bounds, constraint vector) stays inside ``Transcription``.
 """

@@ -166,3 +166,55 @@ def test_grid_dataset_records_provenance_and_separates_timing():
     assert (ds["constant_speed_lifts_off"] == 0).all()
     # A larger mu sticks longer at constant speed: the two points differ.
     assert float(ds["Xp_constant_speed"].sel(mu=0.5)) < float(ds["Xp_constant_speed"].sel(mu=0.4))
+
+
+def test_backoff_changes_xp_by_less_than_half_a_permille():
+    # The one regularisation of the NLP: N >= margin + 1e-4. Re-solving the optimum's
+    # own NLP (same sequence and mesh; no align stage, so the mesh is the recorded
+    # one) with a backoff 100 times smaller, from the optimum, moves Xp by less than
+    # 0.05 %; and it can only raise it (a relaxation).
+    from ocp.guesses import trajectory_of
+    from ocp.problem import Formulation
+    from ocp.search import solve_nlp
+    from ocp.transcription import Transcription
+
+    r = solve(
+        RotorProblem(w_max=2.0, u_max=3.0), dataclasses.replace(OPTIONS, align_switches=False)
+    )
+    assert r.converged, r.message
+    values = {}
+    for backoff in (1e-4, 1e-6):
+        transcription = Transcription(
+            r.problem,
+            r.modes,
+            r.raw["counts"],
+            r.degree,
+            Formulation.EXACT,
+            normal_reaction_backoff=backoff,
+        )
+        sol, _, ok, status = solve_nlp(
+            transcription, trajectory_of(r).guess(r.durations), f"backoff {backoff:g}"
+        )
+        assert ok, status
+        values[backoff] = sol["objective"]
+    assert values[1e-6] >= values[1e-4] - 1e-9
+    assert (values[1e-6] - values[1e-4]) / values[1e-4] < 5e-4
+    assert values[1e-4] == pytest.approx(r.objective, rel=1e-6)
+
+
+def test_optimal_control_is_piecewise_smooth(basic_optimum):
+    # No chattering: apart from a few switches (jumps above 20 % of the control range
+    # 2 u_max), the control's total variation is a few ranges (a chattering control
+    # varies by about one range per interval: 80 here), and it does not oscillate
+    # interval by interval. Measured: 1 switch, variation 1.2 ranges, 2 sign flips.
+    r = basic_optimum
+    u = np.asarray(r.u_intervals)
+    span = 2.0 * r.problem.u_max
+    du = np.diff(u)
+    jumps = np.abs(du) > 0.2 * span
+    assert jumps.sum() <= 6
+    assert np.sum(np.abs(du[~jumps])) < 3.0 * span
+    # chattering would flip the sign of du on most interval pairs
+    smooth = du[~jumps]
+    flips = np.sum(smooth[1:] * smooth[:-1] < -((0.01 * span) ** 2))
+    assert flips <= 0.1 * smooth.size
