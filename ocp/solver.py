@@ -74,6 +74,10 @@ from ocp.transcription import Transcription, split_intervals
 MAX_INTERVALS = 1000  # above: allow_large_mesh (memory and time grow fast with the mesh)
 SCREEN_CHECKS = 3  # N checks per interval on the coarse mesh (the full mesh has more)
 WALL_CLOCK_IPOPT_OPTIONS = ("max_wall_time", "max_cpu_time")
+# The coarse stages only rank sequences and seed the refinement: a looser tolerance
+# (the refined solve converges to ``tol``) saves the endgame iterations.
+SCREEN_TOL = 1e-6
+SCREEN_ACCEPTABLE_TOL = 1e-4
 EXPANDED_STAGES = {"screen", "grow", "align"}  # small NLPs, or many iterations
 ALIGN_WARM_START = {
     "ipopt.mu_init": 1e-5,
@@ -346,6 +350,9 @@ def _task_builder(
         # Started at a converged optimum (same profile, phases split): a small barrier
         # parameter keeps IPOPT near it instead of re-centring the iterate.
         ipopt.update(ALIGN_WARM_START)
+    if stage in ("screen", "grow"):
+        ipopt["ipopt.tol"] = max(float(options.tol), SCREEN_TOL)
+        ipopt["ipopt.acceptable_tol"] = max(float(options.tol), SCREEN_ACCEPTABLE_TOL)
     if stage in EXPANDED_STAGES:
         # Small NLPs: CasADi's SX expansion costs a little to build and makes each
         # IPOPT iteration several times cheaper (measured in benchmarks/bench_ocp.py).
