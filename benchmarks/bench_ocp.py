@@ -4,8 +4,9 @@ Prints, in one process:
 
 1. the basic problem (mu 0.4, beta 0.3, mean speed 1.7, Coulomb, w_max 3, u_max 10 by
    default): the full ``solve`` (search over every mode sequence up to five phases,
-   refinement and verification) against one single-sequence solve (``--baseline-modes``,
-   one start, the same mesh and verification), wall times and their ratio;
+   refinement, switch alignment and verification) against one single-sequence solve
+   (``--baseline-modes``, one start, the same mesh, alignment and verification), wall
+   times and their ratio, the CPU time by stage of both, and the load average;
 2. with ``--table``: the reference rows (independent exact multi-phase collocation,
    several sequences and starts, re-simulated from rest) against ``solve``: value, gap,
    mode sequence, candidate count, time;
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 
 import numpy as np
@@ -155,14 +157,16 @@ def main() -> None:
             f"candidates {len(result.candidates)} wall {wall:.2f} s"
         )
     print(f"full / single wall-time ratio: {t_full / t_single:.2f}")
-    stages = {}
-    for stage in full.stages:
-        kind = stage.name.split(" ")[0]
-        stages[kind] = stages.get(kind, 0.0) + stage.wall_time_s
-    print(
-        "  time by stage kind (sum over workers): "
-        + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())
-    )
+    for name, result in (("single", single), ("full", full)):
+        stages = {}
+        for stage in result.stages:
+            kind = stage.name.split(" ")[0]
+            stages[kind] = stages.get(kind, 0.0) + stage.wall_time_s
+        print(
+            f"  {name}: time by stage kind (sum over workers): "
+            + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())
+        )
+    print("  load average (1, 5, 15 min): " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
 
     if args.table:
         print("\nfriction | w_max | u_max | ocp Xp | best known | gap | modes | candidates | s")

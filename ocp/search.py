@@ -137,6 +137,7 @@ class Task:
     stage: str  # "screen", "grow", "refine", "align"
     # Per phase (lower, upper) duration bounds: the "align" stage's trust region.
     duration_bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    mesh_weights: tuple[float, ...] | None = None  # interval density per phase (align)
 
 
 @dataclass
@@ -234,7 +235,8 @@ def run_task(task: Task) -> Outcome:
         traj = traj.shifted(shift)
     else:
         durations = np.asarray(task.durations, float)
-    counts = split_intervals(np.maximum(durations, 1e-3 * problem.T), task.intervals)
+    density = np.ones(len(durations)) if task.mesh_weights is None else task.mesh_weights
+    counts = split_intervals(np.maximum(durations, 1e-3 * problem.T) * density, task.intervals)
     transcription = Transcription(
         problem,
         modes,
@@ -273,6 +275,14 @@ def merged_phases(result: OcpResult) -> OcpResult:
 SWITCH_JUMP = 0.2
 MAX_ALIGNED_SWITCHES = 4
 ALIGN_TRUST = 0.5  # each split phase's duration may change by this share (+ 1 % of T)
+# On a boundary arc (N at the margin) a piecewise-constant u cannot follow the arc's
+# control, so N stays above the margin by O(h): the loss there is first order in h.
+# Such arcs (at least BOUNDARY_ARC_INTERVALS intervals in a row where N touches the
+# margin, within BOUNDARY_ARC_SLACK) become phases of their own with BOUNDARY_ARC_DENSITY times the
+# interval density, the total mesh unchanged.
+BOUNDARY_ARC_SLACK = 2e-3
+BOUNDARY_ARC_INTERVALS = 3
+BOUNDARY_ARC_DENSITY = 3.0
 
 
 def align_task(result: OcpResult, code: str, make) -> Task | None:
@@ -299,12 +309,21 @@ def align_task(result: OcpResult, code: str, make) -> Task | None:
     cuts = sorted(k for d, k in sorted(jumps, reverse=True)[:MAX_ALIGNED_SWITCHES] if d > threshold)
     if not cuts:
         return None
-    points = sorted(set(bounds.tolist()) | set(cuts))
-    letters, durations = [], []
+    arc = _on_boundary_arc(result, knots)
+    arc_cuts = []
+    for p in range(len(counts)):
+        inside = arc[bounds[p] : bounds[p + 1]].astype(int)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], inside, [0]])))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+            if stop - start >= BOUNDARY_ARC_INTERVALS:
+                arc_cuts.extend([int(bounds[p] + start), int(bounds[p] + stop)])
+    points = sorted(set(bounds.tolist()) | set(cuts) | set(arc_cuts))
+    letters, durations, weights = [], [], []
     for a, b in itertools.pairwise(points):
         phase = int(np.searchsorted(bounds, a, side="right") - 1)
         letters.append(code[phase])
         durations.append(float(knots[b] - knots[a]))
+        weights.append(BOUNDARY_ARC_DENSITY if b - a >= 1 and arc[a:b].all() else 1.0)
     slack = [ALIGN_TRUST * h + 0.01 * result.T for h in durations]
     task = make(
         "".join(letters),
@@ -315,7 +334,20 @@ def align_task(result: OcpResult, code: str, make) -> Task | None:
     )
     lower = tuple(max(0.0, h - s) for h, s in zip(durations, slack, strict=True))
     upper = tuple(h + s for h, s in zip(durations, slack, strict=True))
-    return dataclasses.replace(task, duration_bounds=(lower, upper))
+    return dataclasses.replace(task, duration_bounds=(lower, upper), mesh_weights=tuple(weights))
+
+
+def _on_boundary_arc(result: OcpResult, knots: np.ndarray) -> np.ndarray:
+    """Per interval: ``N`` touches the margin (within ``BOUNDARY_ARC_SLACK``) in it."""
+    tau, normal = np.asarray(result.tau, float), np.asarray(result.N, float)
+    level = result.problem.normal_reaction_margin + BOUNDARY_ARC_SLACK
+    arc = np.zeros(len(knots) - 1, bool)
+    for k in range(len(knots) - 1):
+        if knots[k + 1] - knots[k] <= 0.0:
+            continue
+        lo, hi = np.searchsorted(tau, [knots[k], knots[k + 1]])
+        arc[k] = hi > lo and bool(np.min(normal[lo : hi + 1]) <= level)
+    return arc
 
 
 def _ignore_sigint() -> None:
