@@ -62,7 +62,6 @@ from derivation.model import casadi_functions
 from ocp.problem import Formulation, Mode, RotorProblem
 
 STATE_NAMES = ("X", "V", "alpha", "w")
-FIX_STICK_ENTRY = True
 
 
 @contextlib.contextmanager
@@ -145,7 +144,6 @@ class Transcription:
         normal_reaction_backoff: float = 1e-4,
     ) -> None:
         self.problem = problem
-        self.fix_stick_entry = FIX_STICK_ENTRY
         self.normal_reaction_backoff = float(normal_reaction_backoff)
         self.modes = tuple(Mode(m) for m in modes)
         self.counts = tuple(int(c) for c in counts)
@@ -291,10 +289,6 @@ class Transcription:
                     slip = 1.0 if mode is Mode.FORWARD else -1.0
                     acc = slip_acc(z[1], z[2], z[3], u, beta, slip, *law)[0]
                 residual = casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
-                if exact and mode is Mode.STICK and self.fix_stick_entry:
-                    # V is fixed to 0 by bounds at every point of the phase and at its
-                    # entry (below): the V rows would be constant (zero Jacobian rows).
-                    residual = residual[[0, 2, 3]]
                 residuals.append(residual)
                 accelerations.append(acc)
             # N (and static friction) on an equispaced grid of the interval, from the exact
@@ -360,14 +354,6 @@ class Transcription:
             z_prev = ends[:, n - 1]
             boundaries.append((p, z_prev, U[0, n - 1]))
         z_end = z_prev
-        if exact and self.fix_stick_entry:
-            # A stick phase is entered at V = 0: fix the V of the point that ends the
-            # phase before it (a bound, so IPOPT removes the variable; no constraint row).
-            for p in range(n_phase):
-                q = (p + 1) % n_phase
-                if self.modes[q] is Mode.STICK and self.modes[p] is not Mode.STICK:
-                    last = index[f"zc{p}"].stop - 4 + 1  # V of the last collocation point
-                    lbx[last] = ubx[last] = 0.0
         if exact:
             # A slip can only start, or reverse, where static friction fails: at the start
             # of a forward (backward) phase that follows another mode, FX >= bound
@@ -383,8 +369,7 @@ class Transcription:
                 sign = 1.0 if mode is Mode.FORWARD else -1.0
                 con(sign * fx - static_bound(normal, *law), 0.0, inf)
         # Periodicity: one revolution per period; V and w periodic.
-        if not (exact and self.fix_stick_entry and self.modes[0] is Mode.STICK):
-            con(z_end[1] - z0[1], 0.0, 0.0)  # (both ends fixed to 0 otherwise)
+        con(z_end[1] - z0[1], 0.0, 0.0)
         con(z_end[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
         con(z_end[3] - z0[3], 0.0, 0.0)
         displacement = z_end[0] - z0[0]
