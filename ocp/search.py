@@ -19,7 +19,12 @@ on the start. The search therefore runs many small NLPs and keeps the best:
 3. **refine**: the best ``refine`` distinct sequences on the full mesh
    (``intervals``, warm-started from their coarse optimum, intervals in proportion to
    the coarse phase durations); their verification decides the answer
-   (``ocp.policy``).
+   (``ocp.policy``);
+4. **align** (``align_task``, run by ``ocp.solver`` on the verified answer): the
+   answer's largest control switches and its boundary arcs (``N`` at the margin) become
+   phase boundaries of their own (same mode, free durations within a trust region,
+   denser mesh on the arcs), removing the first-order mesh loss of a switch between
+   knots; the aligned optimum is reported when it verifies and reaches more from rest.
 
 Candidates run on ``workers`` processes (fork); the result never depends on the
 schedule: every candidate is an independent deterministic solve, and lists are sorted
