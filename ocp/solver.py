@@ -156,8 +156,8 @@ class SolverOptions:
     screen_intervals: int = 24
     screen_max_iter: int = 100
     pumped_start: bool = True
-    grow: int = 1
-    refine: int = 2
+    grow: int = 2
+    refine: int = 3
     workers: int = 2
     align_switches: bool = True
     max_iter: int = 1000
