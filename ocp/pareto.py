@@ -23,6 +23,7 @@ Cost of transport: battery energy per distance over the total weight,
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -169,7 +170,9 @@ def pareto_front(
     options = options or QUICK
     speed_problem = problem.replace(objective="displacement", target_mean_velocity=None)
     step("pareto: the speed optimum")
-    fastest = solve(speed_problem, options)
+    # Unaligned: the front is traced on the speed optimum's own mesh, whose phases keep
+    # their intervals (the align stage's split phases would need its trust region).
+    fastest = solve(speed_problem, dataclasses.replace(options, align_switches=False))
     if not fastest.converged:
         raise ParameterError(f"no speed optimum to start the front from: {fastest.message}")
     vp_max = fastest.Vp

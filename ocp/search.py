@@ -258,20 +258,27 @@ def run_task(task: Task) -> Outcome:
 
 
 def merged_phases(result: OcpResult) -> OcpResult:
-    """Consecutive phases of one mode (split by the "align" stage) as one phase."""
-    modes, durations, counts = [], [], []
-    raw_counts = result.raw["counts"] if result.raw else (0,) * len(result.modes)
-    for mode, h, n in zip(result.modes, result.durations, raw_counts, strict=True):
+    """Consecutive phases of one mode (split by the "align" stage) as one phase.
+
+    ``raw`` keeps the solved structure (``modes``, ``counts``, ``durations`` of the
+    split phases), so that ``raw["x"]`` still warm-starts a transcription built from
+    ``raw["modes"]`` and ``raw["counts"]``.
+    """
+    modes, durations = [], []
+    for mode, h in zip(result.modes, result.durations, strict=True):
         if modes and modes[-1] is mode:
             durations[-1] += float(h)
-            counts[-1] += int(n)
         else:
             modes.append(mode)
             durations.append(float(h))
-            counts.append(int(n))
     if len(modes) == len(result.modes):
         return result
-    raw = dict(result.raw or {}, counts=tuple(counts), uniform_phases=False)
+    raw = dict(
+        result.raw or {},
+        modes=tuple(result.modes),
+        durations=np.asarray(result.durations, float),
+        uniform_phases=False,
+    )
     return result.replace(modes=tuple(modes), durations=np.array(durations), raw=raw)
 
 

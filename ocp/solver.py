@@ -523,19 +523,22 @@ def _smoothed_polish(
     fixed_control: tuple[float, float] | None = None,
 ) -> OcpResult:
     """The smoothed (arctan, eta) optimum on the exact optimum's mode-adapted mesh."""
-    counts = exact_result.raw["counts"]
+    raw = exact_result.raw
+    counts = raw["counts"]
+    # The solved phase structure (split phases of the align stage included).
+    solved_durations = raw.get("durations", exact_result.durations)
     transcription = Transcription(
         problem,
-        exact_result.modes,
+        raw.get("modes", exact_result.modes),
         counts,
         options.degree,
         Formulation.SMOOTHED,
-        fixed_durations=exact_result.durations,
+        fixed_durations=solved_durations,
         fixed_control=fixed_control,
         ipopt_options=options.ipopt(),
     )
     traj = trajectory_of(exact_result)
-    guess = traj.guess(exact_result.durations)
+    guess = traj.guess(solved_durations)
     forces = numpy_functions()["forces"]
     exact_V, control = guess.V, guess.u
 
