@@ -139,6 +139,19 @@ def _best_mean(limit: float, integral, slope: float) -> float:
 def upper_bound(problem: RotorProblem) -> UpperBound:
     """The closed-form upper bound (module docstring) on ``problem``'s objective."""
     p = problem
+    measure = "Vp" if p.free_period else "Xp"
+    period = p.period_max if p.free_period else p.T
+    law = getattr(p.friction, "value", str(p.friction))
+    static = getattr(p, "mu_static", None)
+    if (
+        law not in ("coulomb", "stribeck")
+        or (static is not None and static != p.mu)
+        or getattr(p, "objective", "displacement") != "displacement"
+    ):
+        # The facts above are proved for Coulomb and Stribeck with static = kinetic mu
+        # and for the displacement objective only: no finite bound is claimed otherwise.
+        return UpperBound(math.inf, measure, period, math.inf, "none for this law or objective")
+    delta = p.delta if law == "stribeck" else 0.0
     if p.mu <= 0.0:
         # Without friction the box keeps any drift velocity: the OCP is unbounded.
         measure = "Vp" if p.free_period else "Xp"
@@ -149,7 +162,7 @@ def upper_bound(problem: RotorProblem) -> UpperBound:
     v_lo = -(m - margin) / k
     v_hi = math.sqrt(p.u_max**2 + p.w_max**4)
     v_bar = 2.0 * k * p.w_max / m
-    mu_lo = p.mu / (1.0 + p.friction_exponent * v_bar)
+    mu_lo = p.mu / (1.0 + delta * v_bar)
     c = (1.0 + mu_lo) * k / m
     a = 1.0 - (1.0 + mu_lo) * margin / m
     b = p.mu + (1.0 + p.mu) * k * v_hi / m
