@@ -225,8 +225,10 @@ def _sequence_code(sequence) -> str:
     return code_of(modes)
 
 
-# A first look: a coarse full mesh, the whole search (all sequences) on fewer starts.
-QUICK = SolverOptions(intervals=60, screen_intervals=20, grow=1, refine=1)
+# A first look: a coarse full mesh, the whole search (all sequences) on fewer starts, and
+# no align stage (it triples the time of a first look; on the basic problem the answer is
+# then about 1% below the aligned one).
+QUICK = SolverOptions(intervals=60, screen_intervals=20, grow=1, refine=1, align_switches=False)
 
 
 def _failed(problem: RotorProblem, status: Status, message: str, stages=()) -> OcpResult:
