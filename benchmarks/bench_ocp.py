@@ -76,7 +76,7 @@ class FourierPeer:
         self.evaluations = 0
 
     def program(self, c: np.ndarray):
-        w = self.problem.mean_speed + c @ self.basis
+        w = self.problem.omega + c @ self.basis
         u = np.diff(w) / np.diff(self.knots)
         return w, u
 

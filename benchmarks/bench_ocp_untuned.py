@@ -40,7 +40,7 @@ def sample_problems(count: int, seed: int) -> list[RotorProblem]:
     for index in range(count):
         mu = float(np.round(rng.uniform(0.2, 0.8), 3))
         beta = float(np.round(rng.uniform(0.15, 0.45), 3))
-        mean_speed = float(np.round(rng.uniform(1.0, 1.9), 3))
+        omega = float(np.round(rng.uniform(1.0, 1.9), 3))
         w_max = float(np.round(rng.uniform(2.0, 4.0), 2))
         u_max = float(np.round(10 ** rng.uniform(0.0, 1.0), 2))
         stribeck = index % 2 == 1  # alternate the laws: both are covered in any sample
@@ -49,7 +49,7 @@ def sample_problems(count: int, seed: int) -> list[RotorProblem]:
             RotorProblem(
                 mu=mu,
                 beta=beta,
-                mean_speed=mean_speed,
+                omega=omega,
                 w_max=w_max,
                 u_max=u_max,
                 friction="stribeck" if stribeck else "coulomb",
@@ -73,7 +73,7 @@ def code(result) -> str:
 def describe(p: RotorProblem) -> str:
     law = "coulomb" if p.friction_exponent == 0 else f"stribeck {p.delta:g}"
     return (
-        f"mu {p.mu:.3f} beta {p.beta:.3f} mean {p.mean_speed:.3f} w_max {p.w_max:.2f} "
+        f"mu {p.mu:.3f} beta {p.beta:.3f} mean {p.omega:.3f} w_max {p.w_max:.2f} "
         f"u_max {p.u_max:.2f} {law}"
     )
 

@@ -25,7 +25,7 @@ from ocp.solver import SolverOptions, solve
 
 
 def main() -> None:
-    problem = RotorProblem(mu=0.4, beta=0.3, mean_speed=1.7, w_max=2.0, u_max=3.0)
+    problem = RotorProblem(mu=0.4, beta=0.3, omega=1.7, w_max=2.0, u_max=3.0)
     intervals = 40 if os.environ.get("CAPSULE_EXAMPLES_SMALL") else 80
     options = SolverOptions(intervals=intervals, mode_sequences=("+0-0", "+-0+0"))
     result = solve(problem, options)

@@ -74,7 +74,7 @@ def decide_rotor_feasibility(
 
 @dataclass(frozen=True)
 class ConstantSpeedSteadyState:
-    """Steady periodic motion at constant speed ``mean_speed`` (exact simulator).
+    """Steady periodic motion at constant speed ``omega`` (exact simulator).
 
     Attributes:
         trajectory: the last simulated period (used as an initial guess even when the
@@ -95,15 +95,15 @@ class ConstantSpeedSteadyState:
 
 
 def constant_speed_steady_state(
-    problem: RotorProblem, periods: int = 8, speed: float | None = None
+    problem: RotorProblem, periods: int = 8, omega: float | None = None
 ) -> ConstantSpeedSteadyState:
-    """Steady periodic motion at constant ``speed`` (default ``mean_speed``), exact simulator."""
+    """Steady periodic motion at constant speed ``omega`` (default ``problem.omega``), exact simulator."""
     from capsule.rotor import ConstantSpeed
     from capsule.simulation import simulate
     from ocp.verify import NORMAL_MARGIN_TOLERANCE, parameters_for
 
-    w = problem.mean_speed if speed is None else float(speed)
-    T = 2.0 * math.pi / w if speed is not None else problem.T
+    w = problem.omega if omega is None else float(omega)
+    T = 2.0 * math.pi / w if omega is not None else problem.T
     alpha0 = 0.0 if problem.alpha0 is None else problem.alpha0
     params = parameters_for(problem, alpha0, w, 0.0, 0.0)
     run = simulate(
@@ -170,11 +170,11 @@ def best_constant_speed(
     if not upper > lower:
         return math.nan, math.nan
 
-    def vp(speed: float) -> float:
-        ref = constant_speed_steady_state(problem, periods, speed=speed)
+    def vp(omega: float) -> float:
+        ref = constant_speed_steady_state(problem, periods, omega=omega)
         if not ref.feasible or not math.isfinite(ref.Xp):
             return -math.inf
-        return ref.Xp * speed / (2.0 * math.pi)
+        return ref.Xp * omega / (2.0 * math.pi)
 
     speeds = np.linspace(lower, upper, samples)
     values = np.array([vp(float(w)) for w in speeds])

@@ -11,11 +11,11 @@ Examples::
 Prints ``status``, ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
 ``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more.
 ``Xp_constant_speed`` is null when the constant mean speed lifts off
-(``constant_speed_regime: "lift_off"``, mean speed above Omegamax): the planar model
+(``constant_speed_regime: "lift_off"``, ``--omega`` above Omegamax): the planar model
 gives no valid number there. ``gain_over_constant_speed`` is in the objective's measure
 (``gain_measure``): Xp for a fixed period, Vp = Xp / T with ``--free-period``, which
 also reports ``best_constant_speed``, ``Vp_best_constant_speed`` and
-``gain_over_best_constant_speed`` (``--mean-speed`` only seeds the guess there). A failed or
+``gain_over_best_constant_speed`` (``--omega`` only seeds the guess there). A failed or
 infeasible solve is a result (exit 0, ``status`` says so, figures of merit null), not an
 error; bad options exit 2 (``--out`` is checked before the solve); Ctrl-C exits 130
 with no result. ``candidates`` lists every solve of the search with its fate.
@@ -42,7 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--beta", type=float, default=0.3, help="mass ratio m/M (default 0.3)")
     p.add_argument(
-        "--mean-speed", type=float, default=1.7, help="mean rotor speed Omega_bar (default 1.7)"
+        "--omega",
+        type=float,
+        default=1.7,
+        help="rotor speed Omega, the period mean of w (default 1.7)",
     )
     p.add_argument("--w-max", type=float, default=3.0, help="rotor speed bound (default 3)")
     p.add_argument(
@@ -65,14 +68,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--free-period",
         action="store_true",
         help=(
-            "maximise Vp = Xp / T over the period T too (--mean-speed then only seeds the "
+            "maximise Vp = Xp / T over the period T too (--omega then only seeds the "
             "guess); gains are in Vp, over the constant mean speed and over the best "
             "admissible constant speed (Omega <= min(w_max, Omegamax))"
         ),
     )
-    p.add_argument(
-        "--period", type=float, default=None, help="period T (default 2 pi / mean speed)"
-    )
+    p.add_argument("--period", type=float, default=None, help="period T (default 2 pi / Omega)")
     p.add_argument("--alpha0", type=float, default=None, help="fix alpha(0) (default free)")
     p.add_argument(
         "--intervals",
@@ -126,7 +127,7 @@ def problem_from_args(args: argparse.Namespace):
         friction=args.friction,
         **friction_values(args.friction, vars(args)),
         eta=args.eta,
-        mean_speed=args.mean_speed,
+        omega=args.omega,
         period=args.period,
         free_period=args.free_period,
         w_max=args.w_max,

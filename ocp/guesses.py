@@ -171,13 +171,13 @@ def pumped_program(
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """A rotor program whose speed oscillates about the mean: ``(knots, u, alpha0, w0)``.
 
-    ``w = Omega_bar + A cos(harmonic (theta - phase))`` at the knots (``theta = 2 pi
+    ``w = Omega + A cos(harmonic (theta - phase))`` at the knots (``theta = 2 pi
     tau / T``), linear between them (piecewise-constant ``u``); the amplitude keeps
     ``0 <= w <= w_max`` and ``|u| <= u_max`` (80 % of the room). The trapezoid mean of
     the knot speeds is the mean speed exactly, so one period is one revolution.
     """
     T = problem.T
-    mean = problem.mean_speed
+    mean = problem.omega
     room = min(mean, problem.w_max - mean, problem.u_max * T / (2.0 * math.pi * harmonic))
     amplitude = 0.8 * max(room, 0.0)
     knots = np.linspace(0.0, T, intervals + 1)

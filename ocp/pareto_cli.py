@@ -33,12 +33,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--radius", type=float, default=0.2, help="arm radius r [m] (default 0.2)")
     p.add_argument(
-        "--mean-speed", type=float, default=1.7, help="mean rotor speed Omega_bar (default 1.7)"
+        "--omega",
+        type=float,
+        default=1.7,
+        help="rotor speed Omega, the period mean of w (default 1.7)",
     )
     p.add_argument(
         "--free-period",
         action="store_true",
-        help="let each point choose its period too (--mean-speed then seeds the guess)",
+        help="let each point choose its period too (--omega then seeds the guess)",
     )
     p.add_argument("--w-max", type=float, default=3.0, help="rotor speed bound (default 3)")
     p.add_argument("--u-max", type=float, default=10.0, help="angular acceleration bound")
@@ -80,7 +83,7 @@ def problem_from_args(args: argparse.Namespace):
         beta=particle / box,
         w_max=args.w_max,
         u_max=args.u_max,
-        mean_speed=args.mean_speed,
+        omega=args.omega,
         free_period=args.free_period,
         motor=groups,
     ), motor

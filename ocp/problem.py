@@ -21,8 +21,8 @@ smaller when FX pushes forward). Large Xp needs large |FX|, i.e. large ``w^2`` a
 constraint ``N >= margin``, i.e. ``FX <= 1 + 2 beta - margin``. The constraints, not
 the objective, limit the optimum; without them Xp is unbounded.
 
-Defaults: the paper's basic dataset (Eq. 8) ``mu = 0.4``, ``beta = 0.3``, mean speed
-``Omega_bar = 1.7`` so ``T = 2 pi / 1.7``; ``w_max = 3`` (about 1.8 times the mean
+Defaults: the paper's basic dataset (Eq. 8) ``mu = 0.4``, ``beta = 0.3``, rotor speed
+``omega = Omega = 1.7`` so ``T = 2 pi / 1.7``; ``w_max = 3`` (about 1.8 times the mean
 speed, a motor speed limit), ``u_max = 10`` (the motor's angular-acceleration limit,
 i.e. torque / rotor inertia in the dimensionless time; 10 lets the speed change by
 its mean value in 0.17 time units), ``normal_reaction_margin = 0`` (touch-down
@@ -112,11 +112,12 @@ class RotorProblem:
         delta: Stribeck decay (Eq. 15), ``>= 0``; must be 0 for Coulomb.
         mu_static: static coefficient of the ``"static"`` law (``None``: ``mu``).
         eta: arctan steepness (Eqs. 14-15), used by ``Formulation.SMOOTHED`` only.
-        mean_speed: mean rotor speed ``Omega_bar``; with a fixed period ``T = 2 pi / Omega_bar``.
+        omega: rotor speed ``Omega``, the period mean of ``w = alpha'`` (the paper's
+            constant speed for ``u = 0``); with a fixed period ``T = 2 pi / Omega``.
             With ``free_period`` it only seeds the initial guess (period and
             constant-speed start) and the ``Vp_constant_speed`` reference; the optimum's
             mean speed is ``2 pi / T`` at its optimal ``T``.
-        period: the period ``T`` (dimensionless); ``None`` means ``2 pi / mean_speed``.
+        period: the period ``T`` (dimensionless); ``None`` means ``2 pi / omega``.
             With ``free_period`` it is the initial guess.
         free_period: maximise the mean velocity ``Vp = Xp / T`` over ``T`` in
             ``[period_min, period_max]`` (one revolution per period still). Gains are
@@ -145,7 +146,7 @@ class RotorProblem:
     friction: FrictionLaw = FrictionLaw.COULOMB
     delta: float = 0.0
     eta: float = 1e4
-    mean_speed: float = 1.7
+    omega: float = 1.7
     period: float | None = None
     free_period: bool = False
     period_min: float = 1.0
@@ -172,7 +173,7 @@ class RotorProblem:
         law = friction_law(self.friction)
         set_("_model", Model(beta=self.beta, law=law, friction=values, eta=self.eta))
 
-        set_("mean_speed", check_range("mean_speed", self.mean_speed, low=0.0, low_inclusive=False))
+        set_("omega", check_range("omega", self.omega, low=0.0, low_inclusive=False))
         set_("w_max", check_range("w_max", self.w_max, low=0.0, low_inclusive=False))
         set_("u_max", check_range("u_max", self.u_max, low=0.0, low_inclusive=False))
         set_(
@@ -209,8 +210,8 @@ class RotorProblem:
 
     @property
     def T(self) -> float:
-        """The (initial) period: ``period`` or ``2 pi / mean_speed``."""
-        return self.period if self.period is not None else 2.0 * math.pi / self.mean_speed
+        """The (initial) period: ``period`` or ``2 pi / omega``."""
+        return self.period if self.period is not None else 2.0 * math.pi / self.omega
 
     @property
     def model(self) -> Model:

@@ -324,7 +324,7 @@ class OcpResult(NotebookDisplay):
             ("verified", str(self.verified)),
             *((name, number(value)) for name, value in p.model.friction_parameters.items()),
             ("beta", number(p.beta)),
-            ("mean_speed", number(p.mean_speed)),
+            ("omega", number(p.omega)),
             ("w_max", number(p.w_max)),
             ("u_max", number(p.u_max)),
             ("friction", p.friction.value),
@@ -500,8 +500,8 @@ class OcpResult(NotebookDisplay):
 
     @property
     def Vp_constant_speed(self) -> float:
-        """Mean velocity at the constant mean speed: ``Xp_constant_speed * mean_speed / 2 pi``."""
-        return self.Xp_constant_speed * self.problem.mean_speed / (2.0 * math.pi)
+        """Mean velocity at the constant mean speed: ``Xp_constant_speed * omega / 2 pi``."""
+        return self.Xp_constant_speed * self.problem.omega / (2.0 * math.pi)
 
     @property
     def gain_measure(self) -> str:
@@ -514,7 +514,7 @@ class OcpResult(NotebookDisplay):
 
         Fixed period: ``Xp / Xp_constant_speed`` (same period, so equal to the Vp ratio).
         Free period: ``Vp / Vp_constant_speed`` (the optimum's period differs from
-        ``2 pi / mean_speed``, so an Xp ratio would compare different periods). NaN
+        ``2 pi / omega``, so an Xp ratio would compare different periods). NaN
         when the constant speed is inadmissible or at rest.
         """
         if not self.constant_speed_feasible or not self.Xp_constant_speed > 0:

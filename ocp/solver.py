@@ -262,11 +262,11 @@ def _solve(
     started = time.perf_counter()
     deadline = None if options.time_limit_s is None else started + options.time_limit_s
     stages: list[StageStats] = []
-    if not problem.free_period and problem.mean_speed > problem.w_max:
+    if not problem.free_period and problem.omega > problem.w_max:
         return _failed(
             problem,
             Status.INFEASIBLE,
-            f"mean speed {problem.mean_speed} above w_max {problem.w_max}: w <= w_max bounds the mean",
+            f"omega = {problem.omega} above w_max {problem.w_max}: w <= w_max bounds the mean",
         )
     feasible, message, feasibility_stages = decide_rotor_feasibility(
         problem, options.intervals, options.degree
@@ -572,18 +572,18 @@ def _smoothed_polish(
 
 def solve_fixed_rotor(
     problem: RotorProblem,
-    speed: float | None = None,
+    omega: float | None = None,
     options: SolverOptions | None = None,
 ) -> OcpResult:
-    """The OCP with the control fixed, ``u = 0`` and ``w = speed`` (default the mean speed).
+    """The OCP with the control fixed, ``u = 0`` and ``w = omega`` (default ``problem.omega``).
 
     A periodic boundary-value problem for the box (switch times free): its Xp must be
-    the constant-speed steady state of the simulator. ``problem.mean_speed`` is set to
-    ``speed`` so that one revolution takes the period.
+    the constant-speed steady state of the simulator. ``problem.omega`` is set to
+    ``omega`` so that one revolution takes the period.
     """
     options = options or SolverOptions()
-    speed = problem.mean_speed if speed is None else float(speed)
-    problem = problem.replace(mean_speed=speed, period=None, free_period=False)
+    omega = problem.omega if omega is None else float(omega)
+    problem = problem.replace(omega=omega, period=None, free_period=False)
     const_ref = constant_speed_steady_state(problem)
     reference = const_ref.trajectory
     segments = contact_segments(reference.tau, reference.V)
@@ -600,7 +600,7 @@ def solve_fixed_rotor(
         counts,
         options.degree,
         Formulation.EXACT,
-        fixed_control=(0.0, speed),
+        fixed_control=(0.0, omega),
         ipopt_options=options.ipopt(),
     )
     guess = reference.shifted(shift).guess(durations)
@@ -609,7 +609,7 @@ def solve_fixed_rotor(
     )
     stages = [stage]
     if options.formulation is Formulation.SMOOTHED and result.converged:
-        result = _smoothed_polish(problem, result, options, stages, fixed_control=(0.0, speed))
+        result = _smoothed_polish(problem, result, options, stages, fixed_control=(0.0, omega))
     return result.replace(stages=stages).with_constant_speed(const_ref)
 
 

@@ -541,7 +541,7 @@ def rotor_feasibility_nlp(problem: RotorProblem, intervals: int = 60, degree: in
         T = var(1, problem.period_min, problem.period_max, T_guess)[0]
     else:
         T = T_guess
-    w_init = min(problem.mean_speed, 0.5 * problem.w_max)
+    w_init = min(problem.omega, 0.5 * problem.w_max)
     a_fixed = problem.alpha0
     z0 = var(
         2,

@@ -63,7 +63,7 @@ def parameters_for(problem: RotorProblem, alpha0: float, w0: float, x0: float, v
 
     return Parameters(
         beta=problem.beta,
-        omega=w0 if w0 > 0 else problem.mean_speed,
+        omega=w0 if w0 > 0 else problem.omega,
         alpha0=alpha0,
         x0=x0,
         v0=v0,

@@ -223,7 +223,7 @@ def findings(results: Mapping[str, Section]) -> list[str]:
             verified = "verified" if summary.get("verification_passed") else "*not verified*"
             items.append(
                 "A time-varying rotor speed with the same mean "
-                f"({problem['mean_speed']:g}) moves the box {n(gain, 2)} times as far per "
+                f"({problem['omega']:g}) moves the box {n(gain, 2)} times as far per "
                 "period as constant speed (Coulomb friction, "
                 f"$w <= {problem['w_max']:g}$, $|u| <= {problem['u_max']:g}$; "
                 f"{verified} by exact re-simulation from rest, @tab-ocp)."
@@ -411,7 +411,7 @@ def conclusions_markup(results: Mapping[str, Section]) -> str:
         problem = summary["problem"]
         points.append(
             "*A varying rotor speed walks much farther.* At the same mean speed "
-            f"({problem['mean_speed']:g}) and within $w <= {problem['w_max']:g}$, "
+            f"({problem['omega']:g}) and within $w <= {problem['w_max']:g}$, "
             f"$|u| <= {problem['u_max']:g}$, the optimal rotor program moves the box "
             f"{n(ratio, 2)} times as far per period as constant speed, without lift-off "
             "(#xref(<sec-optimal_control>)). The rotor is a control input worth shaping, not "

@@ -136,7 +136,7 @@ def test_fixed_rotor_ocp_reproduces_the_static_friction_steady_state() -> None:
     from ocp.problem import RotorProblem
     from ocp.solver import SolverOptions, solve_fixed_rotor
 
-    problem = RotorProblem(friction="static", mu_static=MU_STATIC, mean_speed=1.3)
+    problem = RotorProblem(friction="static", mu_static=MU_STATIC, omega=1.3)
     result = solve_fixed_rotor(problem, options=SolverOptions(intervals=100))
     assert result.converged, result.message
     steady = simulate(

@@ -64,7 +64,7 @@ def verified_optima():
     problems = [
         RotorProblem(w_max=2.0, u_max=3.0),
         RotorProblem(friction="stribeck", delta=1.0, w_max=2.5, u_max=2.0, mu=0.3),
-        RotorProblem(mu=0.6, beta=0.2, mean_speed=1.8, w_max=2.5, u_max=5.0),
+        RotorProblem(mu=0.6, beta=0.2, omega=1.8, w_max=2.5, u_max=5.0),
     ]
     return [solve(p, options) for p in problems]
 

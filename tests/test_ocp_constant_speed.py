@@ -1,4 +1,4 @@
-"""With the rotor fixed (u = 0, w = Omega_bar) the OCP is a periodic BVP: it must reproduce
+"""With the rotor fixed (u = 0, w = Omega) the OCP is a periodic BVP: it must reproduce
 the simulator's constant-speed steady state (paper, Table 1: Xp = 0.756 at the basic
 dataset, Omega = 1.7, eta = 1e4, k = 2)."""
 
@@ -45,7 +45,7 @@ def test_fixed_rotor_stribeck_matches_simulator():
 
 
 def test_fixed_rotor_smoothed_reproduces_smoothed_simulator():
-    # With u = 0 and w = Omega_bar the smoothed (arctan, eta = 1e4) OCP must give
+    # With u = 0 and w = Omega the smoothed (arctan, eta = 1e4) OCP must give
     # the smoothed simulator's steady Xp (0.755943; a stiff Radau integration of the same
     # ODE, scipy rtol 1e-11, gives 0.7559434102, so the reference is the ODE's). The OCP
     # is solved on the exact solution's mode-adapted mesh (switch times at mesh nodes);

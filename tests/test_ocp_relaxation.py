@@ -65,10 +65,10 @@ def test_relaxing_an_active_bound_strictly_improves_by_a_solve():
     assert any(s.name.startswith("kept warm start") for s in kept.stages)
 
 
-def test_mean_speed_above_omega_max_with_tight_u_max_is_infeasible():
+def test_omega_above_omega_max_with_tight_u_max_is_infeasible():
     # Omega_max = 1.94 at beta = 0.3: at alpha = pi/4 the speed must be below it, which a
     # mean of 2.3 cannot allow with |u| <= 0.2.
-    result = solve(RotorProblem(mean_speed=2.3, w_max=3.0, u_max=0.2), OPTIONS)
+    result = solve(RotorProblem(omega=2.3, w_max=3.0, u_max=0.2), OPTIONS)
     assert result.status is Status.INFEASIBLE
     assert result.message.startswith("locally infeasible (IPOPT: ")
     assert math.isnan(result.Xp)
@@ -79,7 +79,7 @@ def test_infeasible_is_confirmed_on_the_problems_own_mesh():
     # The 60-interval feasibility NLP's verdict is local and mesh dependent: it is
     # retried on the OCP's mesh (here 80 intervals, degree 3) before "infeasible".
     options = dataclasses.replace(OPTIONS, intervals=80)
-    result = solve(RotorProblem(mean_speed=2.3, w_max=3.0, u_max=0.2), options)
+    result = solve(RotorProblem(omega=2.3, w_max=3.0, u_max=0.2), options)
     assert result.status is Status.INFEASIBLE
     names = [s.name for s in result.stages]
     assert names == [
@@ -110,14 +110,14 @@ def test_coarse_feasibility_failure_alone_does_not_declare_infeasible(monkeypatc
     assert result.stages[1].return_status == "Solve_Succeeded"
 
 
-def test_mean_speed_above_w_max_is_infeasible():
-    result = solve(RotorProblem(mean_speed=2.5, w_max=2.0), OPTIONS)
+def test_omega_above_w_max_is_infeasible():
+    result = solve(RotorProblem(omega=2.5, w_max=2.0), OPTIONS)
     assert result.status is Status.INFEASIBLE
     assert "w_max" in result.message
 
 
 def test_cli_reports_infeasible_status(capsys):
-    code = main(["ocp", "--mean-speed", "2.3", "--u-max", "0.2", "--quick", "--json"])
+    code = main(["ocp", "--omega", "2.3", "--u-max", "0.2", "--quick", "--json"])
     assert code == 0
     assert '"status": "infeasible"' in capsys.readouterr().out
 
@@ -133,13 +133,13 @@ def test_constant_speed_above_omega_max_reports_no_xp(capsys):
     from capsule.limits import characteristic_limits
 
     assert 2.5 > characteristic_limits(0.4, 0.3)["omega_max"]
-    code = main(["ocp", "--mean-speed", "2.5", "--u-max", "0.1", "--quick", "--json"])
+    code = main(["ocp", "--omega", "2.5", "--u-max", "0.1", "--quick", "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["Xp_constant_speed"] is None
     assert out["constant_speed_regime"] == "lift_off"
     assert out["constant_speed_feasible"] is False
     # Below Omega_max the number is reported, with the simulator's regime.
-    ref = constant_speed_steady_state(RotorProblem(mean_speed=1.7))
+    ref = constant_speed_steady_state(RotorProblem(omega=1.7))
     assert ref.regime == "forward_backward" and ref.feasible
     assert ref.Xp == pytest.approx(0.756, abs=5e-4)

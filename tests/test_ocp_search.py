@@ -56,11 +56,11 @@ def test_search_reaches_the_reference_optimum(coulomb_w3_u3):
     assert all(c.reason for c in r.candidates)
 
 
-def test_mean_speed_below_the_stick_exit_speed_does_not_return_rest():
+def test_omega_below_the_stick_exit_speed_does_not_return_rest():
     # At mean speed 1.0 the constant-speed box rests (below Omega_1), so a search from
     # the constant speed alone would stay at rest; the pumped start moves it. The
     # constant-speed reference is at rest: the optimum must be far above zero.
-    problem = RotorProblem(mean_speed=1.0)
+    problem = RotorProblem(omega=1.0)
     options = SolverOptions(intervals=80, mode_sequences=("+0-", "+0-0"), refine=1)
     r = solve(problem, options)
     assert r.constant_speed_regime == "rest"

@@ -158,8 +158,8 @@ def test_schematic_arrow_is_the_generated_propelling_force() -> None:
         plt.close(fig)
 
 
-def _ocp_section(mean_speed: float) -> Section:
-    problem = {"mean_speed": mean_speed, "w_max": 3.0, "u_max": 5.0}
+def _ocp_section(omega: float) -> Section:
+    problem = {"omega": omega, "w_max": 3.0, "u_max": 5.0}
     summary = {"gain_over_constant_speed": 1.5, "verification_passed": True, "problem": problem}
     return Section("optimal_control", "OCP", "", numbers={"coulomb": {"summary": summary}})
 
@@ -172,7 +172,7 @@ def _table1_section(flags: list[tuple[bool, bool]]) -> Section:
     return Section("table1", "T1", "", numbers={"table1": {}, "figure10": figure10})
 
 
-def test_summary_quotes_the_ocp_problem_mean_speed() -> None:
+def test_summary_quotes_the_ocp_problem_omega() -> None:
     from reports.document import findings
 
     text = "\n".join(findings({"optimal_control": _ocp_section(1.25)}))

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from capsule import ParameterError, PiecewiseAcceleration, simulate
 from ocp import RotorProblem, SolverOptions, Status, solve
 
-PROBLEM = RotorProblem(mu=0.4, beta=0.3, mean_speed=1.7, w_max=2.0, u_max=3.0)
+PROBLEM = RotorProblem(mu=0.4, beta=0.3, omega=1.7, w_max=2.0, u_max=3.0)
 
 
 @pytest.fixture(scope="module")

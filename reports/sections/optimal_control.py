@@ -1,7 +1,7 @@
 """Section: the optimal rotor-speed profile (beyond the paper), from ``ocp``.
 
 The rotor speed ``w = alpha'`` may vary over the period; its mean stays the basic
-dataset's ``Omega_bar = 1.7`` (period ``T = 2 pi / 1.7``, one revolution per period).
+dataset's ``Omega = 1.7`` (period ``T = 2 pi / 1.7``, one revolution per period).
 ``ocp.solve`` maximises Xp under ``N >= 0``, ``0 <= w <= w_max``, ``|u| <= u_max``
 (``u = w'``) and re-simulates the optimum with the exact stick-slip simulator
 (verification). Shown for Coulomb and Stribeck (delta = 2) friction: the optimum, its
@@ -30,8 +30,8 @@ TITLE = "Optimal rotor-speed profiles"
 BUILD_ORDER = 1  # built after the others: it waits on the OCP worker
 
 CASES = {
-    "coulomb": {"mu": 0.4, "beta": 0.3, "friction": "coulomb", "mean_speed": 1.7},
-    "stribeck2": {"mu": 0.4, "beta": 0.3, "friction": "stribeck", "delta": 2.0, "mean_speed": 1.7},
+    "coulomb": {"mu": 0.4, "beta": 0.3, "friction": "coulomb", "omega": 1.7},
+    "stribeck2": {"mu": 0.4, "beta": 0.3, "friction": "stribeck", "delta": 2.0, "omega": 1.7},
 }
 MAX_ITER = 400
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
@@ -318,7 +318,7 @@ def build(ctx: BuildContext) -> Section:
         markup.paragraph(
             "The paper turns the rotors at constant speed. Here the speed may vary within",
             "the period: maximise $X_p$ over periodic rotor profiles with one revolution per",
-            f"period $T = 2 pi \\/ {problem['mean_speed']:g} = {n(problem['T'], 4)}$ (the basic",
+            f"period $T = 2 pi \\/ {problem['omega']:g} = {n(problem['T'], 4)}$ (the basic",
             "dataset's mean speed), subject to $N >= 0$ everywhere (no lift-off, with the",
             "$alpha''$ terms of the derived $N$), $0 <= w = alpha' <=",
             f"{problem['w_max']:g}$ and $abs(u) = abs(alpha'') <= {problem['u_max']:g}$.",
@@ -374,7 +374,7 @@ def build(ctx: BuildContext) -> Section:
             rows,
             groups=[("", 1), ("$X_p$", 3), ("verification", 3), ("", 3)],
             caption="Optimal rotor-speed profiles: $mu = 0.4$, $beta = 0.3$, mean speed "
-            f"{problem['mean_speed']:g}, $w <= {problem['w_max']:g}$, "
+            f"{problem['omega']:g}, $w <= {problem['w_max']:g}$, "
             f"$abs(u) <= {problem['u_max']:g}$. Verified $X_p$: the exact simulator replays "
             "the optimal control for several periods, from the OCP's initial state and from "
             "rest (replay: from the OCP's state); error: the larger relative mismatch with the OCP's $X_p$ (failed above 0.5%, "
@@ -422,7 +422,7 @@ def build(ctx: BuildContext) -> Section:
             _profile_figure(data),
             "ocp-profiles",
             "The optimal profiles over one period (solid) against constant speed "
-            f"$Omega = {problem['mean_speed']:g}$ (dotted), Coulomb and Stribeck ($delta = 2$) "
+            f"$Omega = {problem['omega']:g}$ (dotted), Coulomb and Stribeck ($delta = 2$) "
             "friction, $mu = 0.4$, $beta = 0.3$: rotor speed and acceleration, propelling "
             "force and normal reaction (scaled by $M g$), velocity and displacement of the box.",
             width="95%",
