@@ -3,13 +3,13 @@
 ``sweep_line(params, "omega", values)`` computes the paper's measures (Eq. 16) with
 the map kernels (``capsule.sweep``) at every value of one parameter, the others taken
 from ``params``, and returns an ``xarray.Dataset`` whose only dimension is the swept
-parameter. Besides the map variables (``Xp``, ``Vp``, ``regime`` codes, ...) it holds
-``regime_name`` (the ``capsule.results.Regime`` names, ``failed`` where the solver
-failed) and the status convention of every result: ``status`` (0 success, 1 lift-off,
--1 failed, as ``capsule.results.SimulationStatus``), ``success`` and ``merit_valid``.
-The parameters held fixed are scalar coordinates; provenance is in the attributes.
+parameter. Besides the map variables (``Xp``, ``Vp``, ``regime`` codes, the status
+convention of every sweep: per-point ``status`` and ``merit_valid``, attributes
+``success``, ``status``, ``message``) it holds ``regime_name`` (the
+``capsule.results.Regime`` names, ``failed`` where the solver failed). The parameters
+held fixed are scalar coordinates; provenance is in the attributes.
 
-``with_status(ds)`` adds the same status variables to any sweep Dataset (maps too).
+``with_status(ds)`` adds ``regime_name`` to any sweep Dataset (maps too).
 ``plot_sweep_line(ds)`` draws one variable against the swept parameter over shaded
 regime bands (rest, forward, forward-backward, backward, lift-off, failed).
 """
@@ -18,12 +18,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from capsule.parameters import ParameterError, Parameters
-from capsule.results import REGIME_CODES, Regime, SimulationStatus, figure_and_axes, finish_figure
+from capsule.results import REGIME_CODES, Regime, figure_and_axes, finish_figure
 
 SWEPT = ("mu", "beta", "omega", "delta", "alpha0")
 FAILED_NAME = "failed"
@@ -73,9 +72,10 @@ def sweep_line(
     -------
     xarray.Dataset
         One dimension, ``name``; variables ``Xp`` [r], ``Vp`` [r omega0], ``regime``
-        (integer codes), ``regime_name``, ``status``, ``success``, ``merit_valid``,
+        (integer codes), ``regime_name``, ``status``, ``merit_valid``,
         ``stick_fraction``, ``steady``, ``min_normal_reaction`` [M g] and, when asked,
         the steady values. ``Xp`` and ``Vp`` are NaN where ``merit_valid`` is False.
+        Attributes ``success`` (1: no point failed), ``status``, ``message``.
 
     Examples
     --------
@@ -87,7 +87,6 @@ def sweep_line(
     >>> [int(s) for s in ds.status.values], [bool(v) for v in ds.merit_valid.values]
     ([0, 0, 0, 1], [True, True, True, False])
     """
-    from capsule.kernels import KernelOptions
     from capsule.sweep import SweepSpec, sweep_dataset
 
     params = Parameters() if params is None else params
@@ -102,25 +101,8 @@ def sweep_line(
     values = np.atleast_1d(np.asarray(values, dtype=float))
     if values.ndim != 1 or values.size == 0:
         raise ParameterError(f"values of {name} must be a non-empty 1-D sequence")
-    options = KernelOptions(
-        friction=params.friction,
-        solver=solver,
-        eta=params.eta,
-        k=k,
-        x0=params.x0,
-        v0=params.v0,
-        steady_values=steady_values,
-    )
-    axes: dict[str, Any] = {"mu": [params.mu], "beta": [params.beta], "omega": [params.omega]}
-    axes[name] = values
-    # The law's other parameters as set (one left to its default follows it, mu_static mu).
-    law_values = {
-        n: getattr(params, n)
-        for n in params.model.law.parameter_names
-        if n not in ("mu", "delta") and getattr(params, n) is not None
-    }
-    spec = SweepSpec(
-        axes=axes, options=options, delta=params.delta, alpha0=params.alpha0, law_values=law_values
+    spec = SweepSpec.from_parameters(
+        params, solver=solver, k=k, steady_values=steady_values, **{name: values}
     )
     full = sweep_dataset(spec)
     ds = full.isel({dim: 0 for dim in spec.dims if dim != name})
@@ -133,42 +115,34 @@ def sweep_line(
 
 
 def with_status(ds, name: str | None = None):
-    """A sweep Dataset with ``regime_name``, ``status``, ``success`` and ``merit_valid``.
+    """A sweep Dataset with ``regime_name`` beside ``regime``, and the status convention.
 
     Works on any sweep Dataset (``sweep_dataset``, ``open_sweep``: one or more
-    dimensions); ``status`` follows ``capsule.results.SimulationStatus`` (0 success,
-    1 lift-off, -1 failed). ``name``: the swept parameter of a line, recorded in the
-    ``swept`` attribute for ``plot_sweep_line``.
+    dimensions). ``regime_name`` is the ``capsule.results.Regime`` name of each point,
+    ``failed`` where ``status`` is -1. Every sweep Dataset already holds ``status``
+    (``capsule.results.SimulationStatus``: 0 success, 1 lift-off, -1 failed),
+    ``merit_valid`` and the attributes ``success``, ``status``, ``message``; a file of
+    an older version without them gets them here. ``name``: the swept parameter of a
+    line, recorded in the ``swept`` attribute for ``plot_sweep_line``.
     """
+    from capsule.sweep import STATUS_ATTRS, merit_valid, point_status, status_summary
+
     dims = ds["regime"].dims
     codes = ds["regime"].values.astype(int)
+    if "status" not in ds.data_vars:
+        failed = ds["failed"].values if "failed" in ds else None
+        status = point_status(codes, failed)
+        ds = ds.drop_vars("failed", errors="ignore").assign(
+            status=(dims, status, STATUS_ATTRS["status"]),
+            merit_valid=(dims, merit_valid(status, ds["Xp"].values), STATUS_ATTRS["merit_valid"]),
+        )
+        ds.attrs.update(status_summary(codes, failed))
     names_by_code = {code: regime.value for regime, code in REGIME_CODES.items()}
     lookup = np.vectorize(lambda c: names_by_code.get(int(c), FAILED_NAME), otypes=[object])
     regime_name = lookup(codes) if codes.size else np.empty(codes.shape, dtype=object)
-    failed = ds["failed"].values.astype(bool) | (codes < 0)
-    lift = codes == REGIME_CODES[Regime.LIFT_OFF]
-    status = np.where(
-        failed, int(SimulationStatus.FAILED), np.where(lift, int(SimulationStatus.LIFT_OFF), 0)
-    ).astype(np.int8)
-    valid = (status == 0) & np.isfinite(ds["Xp"].values)
+    regime_name = np.where(ds["status"].values < 0, FAILED_NAME, regime_name)
     ds = ds.assign(
-        regime_name=(dims, regime_name.astype(str), {"long_name": "motion regime (name)"}),
-        status=(
-            dims,
-            status,
-            {
-                "long_name": "status of the point (as capsule.results.SimulationStatus)",
-                "flag_values": np.array([0, 1, -1], dtype=np.int8),
-                "flag_meanings": "success lift_off failed",
-                "units": "1",
-            },
-        ),
-        success=(dims, status >= 0, {"long_name": "the point was computed (status >= 0)"}),
-        merit_valid=(
-            dims,
-            valid,
-            {"long_name": "Xp and Vp are numbers of the model inside its validity"},
-        ),
+        regime_name=(dims, regime_name.astype(str), {"long_name": "motion regime (name)"})
     )
     if name is not None:
         ds.attrs["title"] = f"{ds.attrs.get('title', 'capsule parameter map')} (line over {name})"

@@ -249,6 +249,7 @@ class SimulationResult(NotebookDisplay):
             "solver": self.solver,
             "k": self.k,
             "periods": self.periods,
+            "success": self.success,
             "status": int(self.status),
             "message": self.message,
             "merit_valid": self.merit_valid,

@@ -46,10 +46,11 @@ from capsule.parameters import (
     PERIOD_LIMIT,
     FrictionLaw,
     ParameterError,
+    Parameters,
     check_periods,
     check_range,
 )
-from capsule.results import REGIME_CODES
+from capsule.results import REGIME_CODES, Regime, SimulationStatus
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
 LAW_DIMS = tuple(all_law_parameters())
@@ -206,6 +207,72 @@ class SweepSpec:
         if int(self.chunk_size) != self.chunk_size or self.chunk_size < 1:
             raise ParameterError(f"chunk_size must be an integer >= 1, got {self.chunk_size}")
         object.__setattr__(self, "chunk_size", int(self.chunk_size))
+
+    @classmethod
+    def from_parameters(
+        cls,
+        params: Parameters,
+        *,
+        solver: str = "exact",
+        k: int = 5,
+        steady_values: bool = False,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        max_points: int = POINT_LIMIT,
+        max_periods: int = PERIOD_LIMIT,
+        **axes: str | float | Sequence[float],
+    ) -> SweepSpec:
+        """A sweep over ``axes`` with every other value from ``params``.
+
+        The physics comes from ``params`` (``capsule.Parameters``): ``mu``, ``beta``,
+        ``omega`` are one-value axes unless given in ``axes``; ``friction``, ``eta``,
+        ``x0``, ``v0`` go to the kernel options; ``delta``, ``alpha0`` and the law's
+        other parameters (``mu_static``) are fixed values unless given in ``axes``
+        (``r``, ``g`` only convert to SI and play no part). ``axes``: parameter name ->
+        values (a sequence, a number or an ``"A:B:STEP"`` range); each given one is a
+        dimension of the sweep. ``solver``, ``k``, ``steady_values``, ``chunk_size``,
+        ``max_points``, ``max_periods`` are how the points are computed.
+
+        >>> from capsule import Parameters
+        >>> spec = SweepSpec.from_parameters(Parameters(mu=0.3), omega=[1.0, 1.5], beta="0.1:0.3:0.1")
+        >>> spec.dims, spec.shape, float(spec.axes["mu"][0])
+        (('mu', 'beta', 'omega'), (1, 3, 2), 0.3)
+        """
+        if not isinstance(params, Parameters):
+            raise ParameterError(
+                f"params must be a capsule.Parameters, got {type(params).__name__}"
+            )
+        unknown = sorted(set(axes) - set(GRID_DIMS))
+        if unknown:
+            raise ParameterError(
+                f"unknown sweep axis {unknown[0]!r}; axes are {', '.join(GRID_DIMS)}"
+            )
+        options = KernelOptions(
+            friction=params.friction,
+            solver=solver,
+            eta=params.eta,
+            k=k,
+            x0=params.x0,
+            v0=params.v0,
+            steady_values=steady_values,
+        )
+        grid: dict[str, Any] = {n: [getattr(params, n)] for n in ("mu", "beta", "omega")}
+        grid.update({n: parse_axis(n, values, max_points) for n, values in axes.items()})
+        # The law's other parameters as set (one left to its default follows it: mu_static mu).
+        law_values = {
+            n: getattr(params, n)
+            for n in params.model.law.parameter_names
+            if n not in ("mu", "delta") and n not in axes and getattr(params, n) is not None
+        }
+        return cls(
+            axes=grid,
+            options=options,
+            delta=params.delta if "delta" not in axes else 0.0,
+            alpha0=params.alpha0 if "alpha0" not in axes else 0.0,
+            chunk_size=chunk_size,
+            max_points=max_points,
+            max_periods=max_periods,
+            law_values=law_values,
+        )
 
     @property
     def dims(self) -> tuple[str, ...]:
@@ -821,9 +888,26 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
     return {name: values.reshape(spec.shape) for name, values in merged.items()}
 
 
-def sweep_dataset(spec: SweepSpec):
-    """Compute the sweep in memory (no files) and return the Dataset ``run_sweep`` would save."""
+def sweep_dataset(spec: SweepSpec | Parameters, **axes: Any):
+    """Compute the sweep in memory (no files) and return the Dataset ``run_sweep`` would save.
+
+    ``spec``: a ``SweepSpec``, or a ``capsule.Parameters`` holding the fixed values, with
+    the swept ones in ``axes`` and the computing options (``solver``, ``k``, ...) beside
+    them (``SweepSpec.from_parameters``).
+
+    >>> from capsule import Parameters, sweep_dataset
+    >>> ds = sweep_dataset(Parameters(mu=0.4), beta=[0.1, 0.3], omega=[1.3, 2.2])
+    >>> ds.status.values.tolist(), bool(ds.attrs["success"]), ds.attrs["message"]
+    ([[[0, 0], [0, 1]]], True, '4 points: 1 rest, 2 forward, 1 lift_off')
+    """
     import xarray as xr
+
+    if isinstance(spec, Parameters):
+        spec = SweepSpec.from_parameters(spec, **axes)
+    elif axes:
+        raise ParameterError(
+            f"{sorted(axes)[0]}: give axes and options with a Parameters, not with a SweepSpec"
+        )
 
     names = None
     columns: dict[str, list[np.ndarray]] = {}
@@ -859,7 +943,6 @@ _VARIABLE_ATTRS = {
     "Vp": {"long_name": "average velocity per period Xp / tau_p (Eq. 16)", "units": "r omega0"},
     "stick_fraction": {"long_name": "fraction of the measured period in stick", "units": "1"},
     "steady": {"long_name": "the measured period is the periodic steady state", "units": "1"},
-    "failed": {"long_name": "the solver failed at this point (measures are NaN)", "units": "1"},
     "min_normal_reaction": {
         "long_name": "minimum normal reaction N / (M g) (Eq. 9b)",
         "units": "1",
@@ -910,16 +993,83 @@ def _variables(
     variables = [(n, (n,), spec.axes[n], dict(_COORDINATE_ATTRS.get(n, {}))) for n in spec.dims]
     for name in (n for n in OUTPUT_FIELDS if n in merged):
         attrs = dict(_VARIABLE_ATTRS.get(name, {}))
+        if name == "failed":  # the status says it, in the convention of every result
+            status = point_status(merged["regime"], merged["failed"])
+            valid = merit_valid(status, merged["Xp"])
+            for extra, values in (("status", status), ("merit_valid", valid)):
+                variables.append(
+                    (extra, spec.dims, values.reshape(spec.shape), STATUS_ATTRS[extra])
+                )
+            continue
         if name == "regime":
             codes = sorted(REGIME_CODES.items(), key=lambda item: item[1])
             attrs = {
-                "long_name": "motion regime over the measured period (-1: solver failed)",
+                "long_name": "motion regime over the measured period (-1 where status is failed)",
                 "flag_values": np.array([c for _, c in codes], dtype=np.int8),
                 "flag_meanings": " ".join(r.value for r, _ in codes),
                 "units": "1",
             }
         variables.append((name, spec.dims, merged[name].reshape(spec.shape), attrs))
     return variables
+
+
+STATUS_ATTRS = {
+    "status": {
+        "long_name": "status of the point (capsule.results.SimulationStatus)",
+        "flag_values": np.array([int(s) for s in SimulationStatus], dtype=np.int8),
+        "flag_meanings": " ".join(s.value for s in SimulationStatus),
+        "units": "1",
+    },
+    "merit_valid": {
+        "long_name": "Xp and Vp are numbers of the model inside its validity (status success)",
+        "units": "1",
+    },
+}
+"""Attributes of the per-point ``status`` (CF flags) and ``merit_valid`` of a sweep."""
+
+
+def point_status(regime: np.ndarray, failed: np.ndarray | None = None) -> np.ndarray:
+    """Per-point ``SimulationStatus`` codes (int8) from the regime codes.
+
+    ``failed`` (-1) where the solver failed (regime -1 or ``failed``), ``lift_off`` (1)
+    where the regime is lift-off (the planar model does not hold, Eq. 12), else
+    ``success`` (0): the regime is ``rest``, ``forward``, ``forward_backward`` or
+    ``backward``.
+    """
+    codes = np.asarray(regime).astype(int)
+    bad = codes < 0 if failed is None else (codes < 0) | np.asarray(failed).astype(bool)
+    lift = codes == REGIME_CODES[Regime.LIFT_OFF]
+    status = np.where(lift, int(SimulationStatus.LIFT_OFF), int(SimulationStatus.SUCCESS))
+    return np.where(bad, int(SimulationStatus.FAILED), status).astype(np.int8)
+
+
+def merit_valid(status: np.ndarray, Xp: np.ndarray) -> np.ndarray:
+    """Per point: ``Xp`` and ``Vp`` may be quoted (status success and a finite ``Xp``)."""
+    return (np.asarray(status) == int(SimulationStatus.SUCCESS)) & np.isfinite(Xp)
+
+
+def status_summary(regime: np.ndarray, failed: np.ndarray | None = None) -> dict[str, Any]:
+    """``success``, ``status``, ``message`` of a whole sweep (Dataset attributes, ``--json``).
+
+    ``success`` (1 or 0, as NetCDF has no booleans): no point failed; ``status``: -1
+    (``failed``) when some point failed, else 0; ``message``: the number of points of
+    each regime (lift-off points have no Xp, Vp), and of failed points.
+    """
+    codes = np.asarray(regime).astype(int).ravel()
+    status = point_status(codes, None if failed is None else np.asarray(failed).ravel())
+    failures = int(np.sum(status == int(SimulationStatus.FAILED)))
+    counts = [
+        f"{int(np.sum((codes == code) & (status >= 0)))} {r.value}"
+        for r, code in sorted(REGIME_CODES.items(), key=lambda item: item[1])
+        if np.any((codes == code) & (status >= 0))
+    ]
+    if failures:
+        counts.append(f"{failures} failed")
+    return {
+        "success": int(failures == 0),
+        "status": int(SimulationStatus.FAILED) if failures else int(SimulationStatus.SUCCESS),
+        "message": f"{codes.size} points: " + ", ".join(counts),
+    }
 
 
 def _dataset(spec: SweepSpec, merged: dict[str, np.ndarray], xr):
@@ -930,7 +1080,8 @@ def _dataset(spec: SweepSpec, merged: dict[str, np.ndarray], xr):
     data_vars = {
         name: (dims, values, attrs) for name, dims, values, attrs in variables[len(spec.dims) :]
     }
-    return xr.Dataset(data_vars, coords=coords, attrs=dataset_attrs(spec))
+    attrs = {**dataset_attrs(spec), **status_summary(merged["regime"], merged.get("failed"))}
+    return xr.Dataset(data_vars, coords=coords, attrs=attrs)
 
 
 def _write_sweep_file(spec: SweepSpec, merged: dict[str, np.ndarray], out: Path) -> None:
@@ -945,7 +1096,8 @@ def _write_sweep_file(spec: SweepSpec, merged: dict[str, np.ndarray], out: Path)
 
     with atomic_output(out) as temporary, h5netcdf.File(temporary, "w") as file:
         file.dimensions = dict(zip(spec.dims, spec.shape, strict=True))
-        for key, value in dataset_attrs(spec).items():
+        summary = status_summary(merged["regime"], merged.get("failed"))
+        for key, value in {**dataset_attrs(spec), **summary}.items():
             file.attrs[key] = value
         for index, (name, dims, values, attrs) in enumerate(_variables(spec, merged)):
             fill = None

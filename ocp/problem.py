@@ -32,7 +32,7 @@ allowed, lift-off not).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from enum import StrEnum
 from typing import Any
 
@@ -41,6 +41,7 @@ from capsule.motor import MotorGroups
 from capsule.parameters import (
     FrictionLaw,
     ParameterError,
+    Parameters,
     check_range,
     law_values,
     parse_friction,
@@ -208,6 +209,52 @@ class RotorProblem:
         if self.motor is not None and not isinstance(self.motor, MotorGroups):
             raise ParameterError("motor must be a capsule.motor.MotorGroups (DCMotor.groups)")
 
+    @classmethod
+    def from_parameters(cls, physics: Parameters | Model, **problem: Any) -> RotorProblem:
+        """The problem for the physics of a ``capsule.Parameters`` or a ``Model``.
+
+        Taken from ``Parameters``: ``mu``, ``beta``, ``omega`` (the period mean of the
+        rotor speed), ``friction`` and its law's parameters (``delta``, ``mu_static``),
+        ``eta``. Not taken: ``alpha0``, ``x0``, ``v0`` (initial conditions of a run from
+        rest; a periodic optimum has none, ``alpha(0)`` stays free unless ``alpha0=`` is
+        given) and ``r``, ``g`` (SI conversion only). A ``Model`` gives ``beta``, the
+        law, its values and ``eta``; it holds no rotor speed, so ``omega`` is the
+        default 1.7 unless given.
+
+        ``problem``: the other fields (``w_max``, ``u_max``, ``period``,
+        ``free_period``, ``normal_reaction_margin``, ``objective``, ``motor``, ...),
+        which may also override a value taken from ``physics``. Solver settings are
+        not here but in ``ocp.SolverOptions``.
+
+        >>> from capsule import Parameters
+        >>> p = RotorProblem.from_parameters(Parameters(mu=0.3, omega=1.5), w_max=2.5)
+        >>> p.mu, p.omega, p.w_max, p.friction.value
+        (0.3, 1.5, 2.5, 'coulomb')
+        """
+        if isinstance(physics, Parameters):
+            taken: dict[str, Any] = {
+                "beta": physics.beta,
+                "omega": physics.omega,
+                "eta": physics.eta,
+                "friction": physics.friction,
+            }
+            for name in physics.model.law.parameter_names:
+                taken[name] = getattr(physics, name)
+        elif isinstance(physics, Model):
+            taken = {
+                "beta": physics.beta,
+                "eta": physics.eta,
+                "friction": physics.law.name,
+                **physics.friction_parameters,
+            }
+        else:
+            raise ParameterError(
+                "physics must be a capsule.Parameters or a capsule.model.Model, "
+                f"got {type(physics).__name__}"
+            )
+        _check_fields(problem)
+        return cls(**{**taken, **problem})
+
     @property
     def T(self) -> float:
         """The (initial) period: ``period`` or ``2 pi / omega``."""
@@ -260,4 +307,24 @@ class RotorProblem:
                 not self.free_period
                 or (self.period_min <= other.period_min and self.period_max >= other.period_max)
             )
+        )
+
+
+def as_problem(problem: RotorProblem | Parameters | Model, **changes: Any) -> RotorProblem:
+    """A ``RotorProblem`` from a problem, a ``capsule.Parameters`` or a ``Model``.
+
+    ``changes``: fields of the problem set on top (``RotorProblem.from_parameters``).
+    """
+    if isinstance(problem, RotorProblem):
+        _check_fields(changes)
+        return problem.replace(**changes) if changes else problem
+    return RotorProblem.from_parameters(problem, **changes)
+
+
+def _check_fields(changes: dict[str, Any]) -> None:
+    known = {f.name for f in fields(RotorProblem)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise ParameterError(
+            f"{unknown[0]} is not a field of RotorProblem (fields: {', '.join(sorted(known))})"
         )

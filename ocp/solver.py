@@ -28,6 +28,7 @@ import math
 import numbers
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -49,7 +50,7 @@ from ocp.guesses import (
     durations_for,
     trajectory_of,
 )
-from ocp.problem import Formulation, Mode, RotorProblem
+from ocp.problem import Formulation, Mode, RotorProblem, as_problem
 from ocp.result import Candidate, OcpResult, StageStats, Status
 from ocp.search import (
     INFEASIBLE,
@@ -70,6 +71,10 @@ from ocp.search import (
     start_fits,
 )
 from ocp.transcription import Transcription, split_intervals
+
+if TYPE_CHECKING:
+    from capsule.model import Model
+    from capsule.parameters import Parameters
 
 MAX_INTERVALS = 1000  # above: allow_large_mesh (memory and time grow fast with the mesh)
 SCREEN_CHECKS = 3  # N checks per interval on the coarse mesh (the full mesh has more)
@@ -236,18 +241,25 @@ def _failed(problem: RotorProblem, status: Status, message: str, stages=()) -> O
 
 
 def solve(
-    problem: RotorProblem,
+    problem: RotorProblem | Parameters | Model,
     options: SolverOptions | None = None,
     *,
     warm_start: OcpResult | None = None,
+    **changes: Any,
 ) -> OcpResult:
     """Maximise Xp (or Xp / T) over periodic rotor profiles; a new result every call.
+
+    ``problem``: a ``RotorProblem``, or a ``capsule.Parameters`` or ``Model`` for its
+    physics (``RotorProblem.from_parameters``); ``changes`` sets problem fields on top,
+    e.g. ``solve(Parameters(mu=0.3), QUICK, w_max=2.0, u_max=3.0)``.
 
     Never raises for solver failures (they are statuses); raises ``KeyboardInterrupt``
     on Ctrl-C. Every result carries the closed-form upper bound of ``ocp.bound`` (a
     relaxation, valid whatever the mode sequence) and, when converged, the gap to it.
     """
     from ocp.bound import upper_bound
+
+    problem = as_problem(problem, **changes)
 
     result = _solve(problem, options, warm_start)
     return result.replace(upper_bound=upper_bound(problem))

@@ -30,7 +30,7 @@ def test_one_dimension_with_regime_names_and_status(omega_line):
     assert names == {"rest", "forward", "forward_backward", "lift_off"}
     lift = ds.regime_name.values == "lift_off"
     assert np.all(ds.status.values[lift] == 1) and np.all(ds.status.values[~lift] == 0)
-    assert np.all(ds.success.values)
+    assert ds.attrs["success"] == 1 and ds.attrs["status"] == 0
     assert np.array_equal(ds.merit_valid.values, ~lift)
     assert np.all(np.isnan(ds.Xp.values[lift])) and np.all(np.isfinite(ds.Xp.values[~lift]))
 

@@ -207,7 +207,16 @@ def _batch(args: argparse.Namespace) -> int:
 
 
 def _error_record(number: int, message: str) -> dict[str, Any]:
-    return {"error": f"line {number}: {message}", "status": -1, "Xp": None, "Vp": None}
+    text = f"line {number}: {message}"
+    return {
+        "error": text,
+        "success": False,
+        "status": -1,
+        "message": text,
+        "merit_valid": False,
+        "Xp": None,
+        "Vp": None,
+    }
 
 
 def _parse_line(line: str, number: int, defaults: dict[str, Any]) -> dict[str, Any]:

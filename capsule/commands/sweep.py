@@ -115,7 +115,14 @@ def _sweep(args: argparse.Namespace) -> int:
     from capsule.kernels import KernelOptions
     from capsule.outputs import check_output_path
     from capsule.results import Regime
-    from capsule.sweep import finished_chunks, grid_from_strings, write_sweep
+    from capsule.sweep import (
+        finished_chunks,
+        grid_from_strings,
+        merit_valid,
+        point_status,
+        status_summary,
+        write_sweep,
+    )
 
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers must be >= 1")
@@ -163,7 +170,15 @@ def _sweep(args: argparse.Namespace) -> int:
     codes = results["regime"].ravel()
     counts = {r.value: int(np.sum(codes == i)) for i, r in enumerate(Regime)}
     counts["failed"] = int(np.sum(codes < 0))
+    sweep_status = status_summary(results["regime"], results["failed"])
+    valid = merit_valid(point_status(results["regime"], results["failed"]), results["Xp"])
     summary = {
+        "success": bool(sweep_status["success"]),
+        "status": sweep_status["status"],
+        "message": sweep_status["message"],
+        # Every point's Xp and Vp may be quoted (no lift-off, no failure); per point in the file.
+        "merit_valid": bool(valid.all()),
+        "merit_valid_points": int(valid.sum()),
         "out": str(args.out),
         "dims": dict(zip(spec.dims, spec.shape, strict=True)),
         "points": spec.n_points,
