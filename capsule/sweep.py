@@ -15,6 +15,12 @@ dimensions ``(mu, beta, omega[, delta][, alpha0])``, written by h5netcdf directl
 xarray's encoding (so a local sweep imports neither xarray nor Dask; ``open_sweep`` reads
 it as an ``xarray.Dataset``); the parts folder is then removed.
 
+Every point has ``status`` (``capsule.results.SimulationStatus``: 0 success, 1 lift-off,
+-1 failed, CF flags) and ``merit_valid`` beside its ``regime`` code; the attributes
+``success``, ``status`` and ``message`` summarise the sweep (``status_summary``). A
+``capsule.Parameters`` gives the fixed values (``SweepSpec.from_parameters``,
+``sweep_dataset(params, omega=..., ...)``).
+
 Chunks are independent, so they can run on Dask distributed workers (an existing
 scheduler, or a ``distributed.LocalCluster`` on loopback): each point's computation
 does not depend on where or with which other points it runs, so results are

@@ -16,17 +16,22 @@ import os
 
 import numpy as np
 
+from capsule import Parameters
 from capsule.figures import save_figure
-from capsule.kernels import KernelOptions
 from capsule.maps import plane_map
 from capsule.sweep import SweepSpec, run_sweep
 
 
 def main() -> None:
     step = "0.1" if os.environ.get("CAPSULE_EXAMPLES_SMALL") == "1" else "0.05"
-    spec = SweepSpec(
-        axes={"mu": "0.4", "beta": f"0.1:1.5:{step}", "omega": f"0.5:2.5:{step}"},
-        options=KernelOptions(friction="coulomb", solver="exact", k=5),
+    # The fixed values (mu, Coulomb friction, zero initial conditions) from Parameters;
+    # the swept ones by name; how the points are computed (solver, k) beside them.
+    spec = SweepSpec.from_parameters(
+        Parameters(mu=0.4, friction="coulomb"),
+        beta=f"0.1:1.5:{step}",
+        omega=f"0.5:2.5:{step}",
+        solver="exact",
+        k=5,
     )
     print(f"{spec.n_points} points, dims {spec.dims}")
     ds = run_sweep(spec, "sweep.nc", progress=False)
@@ -34,9 +39,10 @@ def main() -> None:
         f"wrote sweep.nc: {dict(ds.sizes)}, attrs solver={ds.attrs['solver']}, "
         f"commit={ds.attrs['git_commit'][:12]}"
     )
+    print(f"success={bool(ds.attrs['success'])}: {ds.attrs['message']}")
 
     plane = ds.sel(mu=0.4)
-    vp = plane["Vp"].values  # (beta, omega); NaN at lift-off
+    vp = plane["Vp"].where(plane["merit_valid"]).values  # (beta, omega); lift-off is NaN
     best = np.unravel_index(np.nanargmax(vp), vp.shape)
     print(
         f"largest Vp = {vp[best]:.4f} at beta = {plane['beta'].values[best[0]]:g}, "
