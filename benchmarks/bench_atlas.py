@@ -40,17 +40,16 @@ def main() -> None:
     parser.add_argument("--baseline-points", type=int, default=20)
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    continue_steady_state("omega", 0.5, 1.0)  # warm: load the compiled kernels
+    continue_steady_state(Parameters(), "omega", 0.5, 1.0)  # warm: load the compiled kernels
+    # mu = 0.1 never sticks above Omega ~ 0.9: a branch with positive multipliers.
+    coulomb = Parameters(mu=0.1)
+    stribeck = coulomb.replace(friction="stribeck", delta=2.0)
 
-    def branch(friction="coulomb", delta=0.0):
-        # mu = 0.1 never sticks above Omega ~ 0.9: a branch with positive multipliers.
-        return continue_steady_state(
-            "omega", 0.5, 2.5, mu=0.1, beta=0.3, friction=friction, delta=delta,
-            max_step=2.0 / 300,
-        )  # fmt: skip
+    def branch(physics=coulomb):
+        return continue_steady_state(physics, "omega", 0.5, 2.5, max_step=2.0 / 300)
 
-    for label, law in (("Coulomb", ("coulomb", 0.0)), ("Stribeck delta=2", ("stribeck", 2.0))):
-        seconds, result = _best(lambda law=law: branch(*law), args.repeat)
+    for label, physics in (("Coulomb", coulomb), ("Stribeck delta=2", stribeck)):
+        seconds, result = _best(lambda physics=physics: branch(physics), args.repeat)
         per_point = seconds / len(result)
         print(f"branch in omega, {label} (mu 0.1, beta 0.3): {len(result)} points, "
               f"{len(result.boundaries)} boundaries, {seconds:.3f} s; per 200 points "
@@ -61,12 +60,14 @@ def main() -> None:
     picks = result.values[::step][: args.baseline_points]
     start = time.perf_counter()
     for omega in picks:
-        simulate(Parameters(mu=0.1, omega=omega), steady_state=True, record=False)
+        simulate(coulomb.replace(omega=omega), steady_state=True, record=False)
     baseline = (time.perf_counter() - start) / len(picks)
     print(f"baseline: simulator steady state, {baseline * 1e3:.1f} ms per point; "
           f"continuation {per_point * 1e3:.3f} ms per point; ratio {baseline / per_point:.0f}x")  # fmt: skip
     for plane in ("omega,beta", "omega,mu"):
-        seconds, curves = _best(lambda plane=plane: boundary_curves(plane), args.repeat)
+        seconds, curves = _best(
+            lambda plane=plane: boundary_curves(Parameters(), plane), args.repeat
+        )
         points = sum(len(c.omega) for c in curves)
         print(f"atlas ({plane}): {len(curves)} curves, {points} boundary points, "
               f"{seconds:.2f} s (target {TARGETS[f'atlas ({plane})']} s)")  # fmt: skip

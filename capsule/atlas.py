@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from capsule.continuation import _Family, _locate_boundary, continue_steady_state
+from capsule.model import Model, as_model, check_model, model_at
 from capsule.steady_state import PeriodMap, min_normal_reaction, steady_orbit
 
 PLANES = {"omega,beta": "beta", "omega,mu": "mu"}
@@ -55,8 +56,8 @@ class BoundaryCurve:
 class _Line:
     """Steady states (from rest) along the line ``z + s n`` of the scaled plane."""
 
-    def __init__(self, other, fixed, friction, scale, z, n):
-        self.other, self.fixed, self.friction = other, fixed, friction
+    def __init__(self, other: str, model: Model, scale, z, n):
+        self.other, self.model = other, model
         self.scale, self.z, self.n = scale, np.asarray(z, float), np.asarray(n, float)
 
     def point(self, s: float) -> tuple[float, float]:
@@ -67,8 +68,7 @@ class _Line:
         w, x = self.point(s)
         if w <= 0.0 or x <= 0.0:
             return None
-        v = {**self.fixed, self.other: x}
-        orbit = steady_orbit(v["mu"], v["beta"], w, v["delta"], self.friction)
+        orbit = steady_orbit(model_at(self.model, self.other, x), w)
         return orbit if orbit.ok else None
 
 
@@ -90,7 +90,7 @@ def _corrector(line: _Line, before: str, after: str, reach: float):
     return None
 
 
-def _trace(seed, before, after, other, fixed, friction, box, step, max_points):
+def _trace(seed, before, after, other, model, box, step, max_points):
     """Continue the boundary ``before -> after`` through ``seed = (omega, other)`` both ways.
 
     In coordinates scaled to the box: a predictor ``z + step t`` along the secant
@@ -120,7 +120,7 @@ def _trace(seed, before, after, other, fixed, friction, box, step, max_points):
                 pred = z + step * t
                 if np.any(pred < low - 1e-9) or np.any(pred > high + 1e-9):
                     break
-                line = _Line(other, fixed, friction, scale, pred, np.array([-t[1], t[0]]))
+                line = _Line(other, model, scale, pred, np.array([-t[1], t[0]]))
                 s = _corrector(line, before, after, 0.5 * step)
                 if s is None:
                     break
@@ -138,18 +138,18 @@ def _trace(seed, before, after, other, fixed, friction, box, step, max_points):
 
 
 def boundary_curves(
+    physics,
     plane: str = "omega,beta",
     *,
     omega_range: tuple[float, float] = (0.5, 2.5),
     other_range: tuple[float, float] | None = None,
     samples: int = 60,
     seeds: int = 4,
-    mu: float = 0.4,
-    beta: float = 0.3,
-    delta: float = 0.0,
-    friction: str = "coulomb",
 ) -> list[BoundaryCurve]:
     """Mode-boundary curves of the steady state over ``plane`` (``omega,beta`` or ``omega,mu``).
+
+    ``physics``: a Model or Parameters (its model); the plane's second parameter varies,
+    the model gives the others.
 
     Seeds: the boundaries on ``seeds`` branches in ``omega`` and ``seeds`` branches in the
     other parameter; each seed not already on a curve is continued both ways with steps
@@ -159,27 +159,27 @@ def boundary_curves(
     if plane not in PLANES:
         raise ValueError(f"plane must be one of {', '.join(PLANES)}, got {plane!r}")
     other = PLANES[plane]
+    model = check_model(as_model(physics))
+    if other not in ("beta", *model.law.parameter_names):
+        raise ValueError(f"plane {plane!r} needs {other}, not a parameter of {model.law.name}")
     if other_range is None:
         other_range = (0.05, 1.5) if other == "beta" else (0.02, 1.0)
-    fixed = {"mu": mu, "beta": beta, "delta": delta}
     box = (omega_range, other_range)
     step = 1.0 / samples
     scale = np.array([omega_range[1] - omega_range[0], other_range[1] - other_range[0]])
     found_seeds = []
     for value in np.linspace(*other_range, seeds + 2)[1:-1]:
         branch = continue_steady_state(
-            "omega", omega_range[0], omega_range[1], friction=friction,
-            **{**fixed, other: float(value), "omega": 1.0},
-        )  # fmt: skip
+            model_at(model, other, float(value)), "omega", omega_range[0], omega_range[1]
+        )
         found_seeds += [((b["value"], float(value)), b) for b in branch.boundaries]
     for value in np.linspace(*omega_range, seeds + 2)[1:-1]:
-        first = {**fixed, "omega": float(value), other: other_range[0]}
-        if min_normal_reaction(first["omega"], first["beta"]) < 0.0:
+        first = model_at(model, other, other_range[0])
+        if min_normal_reaction(float(value), first.beta) < 0.0:
             continue
         branch = continue_steady_state(
-            other, other_range[0], other_range[1], friction=friction,
-            **{**fixed, "omega": float(value)},
-        )  # fmt: skip
+            model, other, other_range[0], other_range[1], omega=float(value)
+        )
         found_seeds += [((float(value), b["value"]), b) for b in branch.boundaries]
     curves: list[BoundaryCurve] = []
     for (w, x), b in found_seeds:
@@ -194,16 +194,15 @@ def boundary_curves(
         ):
             continue  # already on a curve continued from an earlier seed
         omegas, others = _trace(
-            (w, x), b["modes_before"], b["modes_after"], other, fixed, friction, box, step,
-            4 * samples,
-        )  # fmt: skip
+            (w, x), b["modes_before"], b["modes_after"], other, model, box, step, 4 * samples
+        )
         curves.append(
             BoundaryCurve(b["kind"], b["modes_before"], b["modes_after"], other, others, omegas)
         )
     curves = _without_repeats(curves, scale, 2.0 * step)
     lift = BoundaryCurve("lift_off", "", "lift_off", other)
     for x in np.linspace(*other_range, samples):
-        w = _Family("omega", {**fixed, other: float(x)}, friction).lift_off_value()
+        w = _Family(model_at(model, other, float(x)), "omega").lift_off_value()
         if w is not None and omega_range[0] <= w <= omega_range[1]:
             lift.other_values.append(float(x))
             lift.omega.append(float(w))
@@ -232,21 +231,27 @@ def _without_repeats(curves: list[BoundaryCurve], scale, distance: float) -> lis
     return kept
 
 
-def paper_limits(other: str, values, *, mu: float = 0.4, beta: float = 0.3) -> dict:
-    """The paper's ``Omega1``, ``Omega2``, ``Omegamax`` along the other parameter (Eqs. 11-12)."""
+def paper_limits(physics, other: str, values) -> dict:
+    """The paper's ``Omega1``, ``Omega2``, ``Omegamax`` along ``other`` (Eqs. 11-12).
+
+    Closed forms in the coefficient that holds the box in stick (``mu`` for Coulomb and
+    Stribeck friction; ``Model.holding_coefficient``) and ``beta``, with ``other``
+    (``beta`` or a law parameter) set to each of ``values``.
+    """
     from capsule.limits import characteristic_limits
 
+    model = as_model(physics)
     out = {"omega1": [], "omega2": [], "omega_max": []}
     for x in values:
-        args = {"mu": mu, "beta": beta, other: float(x)}
-        limits = characteristic_limits(args["mu"], args["beta"])
+        here = model_at(model, other, float(x))
+        limits = characteristic_limits(here.holding_coefficient, here.beta)
         for name in out:
             value = limits.get(name)
             out[name].append(math.nan if value is None else float(value))
     return {name: np.asarray(v) for name, v in out.items()}
 
 
-def compare_with_paper(curves: list[BoundaryCurve], *, mu=0.4, beta=0.3) -> list[dict]:
+def compare_with_paper(curves: list[BoundaryCurve], physics) -> list[dict]:
     """Largest ``|omega_curve - Omega_paper|`` for the curves that the paper's limits describe."""
     rows = []
     match = {"motion_starts": "omega1", "lift_off": "omega_max"}
@@ -256,7 +261,7 @@ def compare_with_paper(curves: list[BoundaryCurve], *, mu=0.4, beta=0.3) -> list
             name = "omega2"
         if name is None or not curve.omega:
             continue
-        paper = paper_limits(curve.other, curve.other_values, mu=mu, beta=beta)[name]
+        paper = paper_limits(physics, curve.other, curve.other_values)[name]
         gap = np.abs(np.asarray(curve.omega) - paper)
         rows.append(
             {"kind": curve.kind, "modes": f"{curve.modes_before}->{curve.modes_after}",
@@ -266,20 +271,22 @@ def compare_with_paper(curves: list[BoundaryCurve], *, mu=0.4, beta=0.3) -> list
 
 
 def stability_map(
-    omega: np.ndarray, other: np.ndarray, other_name: str = "mu", *, mu=0.4, beta=0.3,
-    delta=0.0, friction="coulomb",
-) -> dict[str, np.ndarray]:  # fmt: skip
+    physics, omega: np.ndarray, other: np.ndarray, other_name: str = "mu"
+) -> dict[str, np.ndarray]:
     """Floquet multiplier and mode count of the steady state (from rest) on a grid.
 
-    Returns arrays of shape ``(len(other), len(omega))``: ``multiplier`` (NaN at
-    lift-off), ``Vp``, ``sticks`` (1 if the orbit has a stick phase).
+    ``physics``: a Model or Parameters; ``other_name`` (``beta`` or a law parameter)
+    takes the values ``other``. Returns arrays of shape ``(len(other), len(omega))``:
+    ``multiplier`` (NaN at lift-off), ``Vp``, ``sticks`` (1 if the orbit has a stick
+    phase).
     """
+    model = as_model(physics)
     shape = (len(other), len(omega))
     mult, vp, sticks = np.full(shape, np.nan), np.full(shape, np.nan), np.zeros(shape)
     for i, x in enumerate(other):
+        here = model_at(model, other_name, float(x))
         for j, w in enumerate(omega):
-            args = {"mu": mu, "beta": beta, "delta": delta, other_name: float(x)}
-            orbit = steady_orbit(args["mu"], args["beta"], float(w), args["delta"], friction)
+            orbit = steady_orbit(here, float(w))
             if orbit.ok:
                 mult[i, j], vp[i, j] = orbit.multiplier, orbit.Vp
                 sticks[i, j] = 1.0 if "S" in orbit.modes else 0.0
@@ -299,17 +306,18 @@ class Motion:
 
 
 def coexisting_motions(
-    mu: float, beta: float, omega: float, delta: float = 0.0, friction: str = "coulomb", *,
-    velocities: int = 9, phases: int = 4, velocity_span: float = 1.0, tolerance: float = 1e-8,
+    physics, omega: float, *, velocities: int = 9, phases: int = 4,
+    velocity_span: float = 1.0, tolerance: float = 1e-8,
 ) -> list[Motion]:  # fmt: skip
-    """Attracting steady states from ``velocities x phases`` starts and from rest.
+    """Attracting steady states of ``physics`` (a Model or Parameters) at speed ``omega``.
 
-    Starts: ``V0`` evenly in ``[-velocity_span, velocity_span]`` at phases
-    ``2 pi k / phases``; each start iterates its own period map to the attractor; two
-    attractors are the same motion when their ``Xp`` agree to ``tolerance``. Empty at
-    lift-off.
+    Starts: rest, and ``V0`` evenly in ``[-velocity_span, velocity_span]`` at phases
+    ``2 pi k / phases`` (``velocities x phases`` of them); each start iterates its own
+    period map to the attractor; two attractors are the same motion when their ``Xp``
+    agree to ``tolerance``. Empty at lift-off.
     """
-    if min_normal_reaction(omega, beta) < 0.0:
+    model = check_model(as_model(physics))
+    if min_normal_reaction(omega, model.beta) < 0.0:
         return []
     period = 2.0 * math.pi / omega
     found: list[list] = []  # [Xp, multiplier, modes, count, from_rest]
@@ -319,7 +327,7 @@ def coexisting_motions(
         for v in np.linspace(-velocity_span, velocity_span, velocities)
     ]
     for tau0, v0, rest in starts:
-        pmap = PeriodMap(mu, beta, omega, delta, friction, tau0=tau0)
+        pmap = PeriodMap(model, omega, tau0=tau0)
         v = pmap.attractor(v0)
         if v is None:
             continue
@@ -336,20 +344,18 @@ def coexisting_motions(
 
 
 def coexistence_map(
-    omega: np.ndarray, other: np.ndarray, other_name: str = "mu", *, mu=0.4, beta=0.3,
-    delta=0.0, friction="coulomb", velocities: int = 5, phases: int = 2,
+    physics, omega: np.ndarray, other: np.ndarray, other_name: str = "mu", *,
+    velocities: int = 5, phases: int = 2,
 ) -> np.ndarray:  # fmt: skip
     """Number of coexisting attracting steady states on a grid ``(len(other), len(omega))``."""
+    model = as_model(physics)
     count = np.zeros((len(other), len(omega)), dtype=int)
     for i, x in enumerate(other):
+        here = model_at(model, other_name, float(x))
         for j, w in enumerate(omega):
-            args = {"mu": mu, "beta": beta, "delta": delta, other_name: float(x)}
             count[i, j] = len(
-                coexisting_motions(
-                    args["mu"], args["beta"], float(w), args["delta"], friction,
-                    velocities=velocities, phases=phases,
-                )
-            )  # fmt: skip
+                coexisting_motions(here, float(w), velocities=velocities, phases=phases)
+            )
     return count
 
 
@@ -358,19 +364,30 @@ def with_floquet_multiplier(dataset):
 
     Computed at every grid point with the compiled exact period map (constant speed,
     the steady state reached from rest), whatever solver made the sweep; NaN at
-    lift-off. The dimensions present among ``mu``, ``beta``, ``omega``, ``delta`` are
-    used, the others are read from the attributes (``delta``) or the basic dataset.
+    lift-off. The dataset's friction law and the dimensions present among ``omega``,
+    ``beta`` and the law's parameters are used; the other law parameters are read from
+    the attributes, the rest from the basic dataset (Eq. 8).
     """
     import xarray as xr
 
-    friction = str(dataset.attrs.get("friction", "coulomb"))
-    dims = [d for d in dataset.sizes if d in ("mu", "beta", "omega", "delta")]
+    from capsule.model import friction_law
+    from capsule.parameters import BASIC_DATASET
+
+    law = friction_law(str(dataset.attrs.get("friction", "coulomb")))
+    names = ("omega", "beta", *law.parameter_names)
+    dims = [d for d in dataset.sizes if d in names]
     axes = [np.asarray(dataset[d].values, dtype=float) for d in dims]
-    fixed = {"mu": 0.4, "beta": 0.3, "omega": 1.7, "delta": float(dataset.attrs.get("delta", 0.0))}
+    given = {n: float(dataset.attrs[n]) for n in law.parameter_names if n in dataset.attrs}
+    base = Model.create(law, beta=BASIC_DATASET.beta, **given)
     values = np.full(tuple(len(a) for a in axes), np.nan)
     for index in np.ndindex(values.shape):
-        point = {**fixed, **{d: float(a[i]) for d, a, i in zip(dims, axes, index, strict=True)}}
-        orbit = steady_orbit(point["mu"], point["beta"], point["omega"], point["delta"], friction)
+        model, omega = base, BASIC_DATASET.omega
+        for d, a, i in zip(dims, axes, index, strict=True):
+            if d == "omega":
+                omega = float(a[i])
+            else:
+                model = model_at(model, d, float(a[i]))
+        orbit = steady_orbit(model, omega)
         if orbit.ok:
             values[index] = orbit.multiplier
     out = dataset.copy()

@@ -1,8 +1,8 @@
 """Numerical continuation of the periodic steady state in one parameter (constant speed).
 
 A branch is the curve ``F(V, p) = P(V; p) - V = 0`` of fixed points of the period map
-(``capsule.steady_state``) in the plane of the parameter ``p`` (one of ``mu``,
-``beta``, ``omega``, ``delta``; the others fixed) and the velocity ``V*`` at phase 0.
+(``capsule.steady_state``) in the plane of the parameter ``p`` (``omega``, ``beta`` or
+a parameter of the friction law, such as ``mu`` or ``delta``; the others fixed) and the velocity ``V*`` at phase 0.
 It is followed by pseudo-arclength continuation: a secant predictor of length ``ds``
 and a Newton corrector on ``(F, t . (z - z_pred))`` with ``F_V = P' - 1`` from the exact
 multiplier and ``F_p`` a central difference; ``ds`` grows after easy corrections and
@@ -24,12 +24,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from capsule.model import Model, as_model, check_model, model_at
 from capsule.parameters import ParameterError, check_range
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 from capsule.steady_state import Orbit, PeriodMap, min_normal_reaction, steady_orbit
 
-PARAMETERS = ("mu", "beta", "omega", "delta")
-_RANGES = {"mu": (0.0, False), "beta": (0.0, False), "omega": (0.0, False), "delta": (0.0, True)}
 BOUNDARY_TOLERANCE = 1e-11
 """Bracket width (in the parameter) at which a mode boundary counts as located."""
 CORRECTOR_ITERATIONS = 8
@@ -86,23 +85,32 @@ class Branch:
 
 
 class _Family:
-    """Period maps along the parameter ``param`` with the other parameters fixed."""
+    """Period maps of ``model`` along ``param`` (``omega``, ``beta`` or a law parameter).
 
-    def __init__(self, param: str, fixed: dict[str, float], friction: str) -> None:
-        self.param, self.fixed, self.friction = param, fixed, friction
+    ``omega`` is the fixed rotor speed when ``param`` is not ``"omega"``.
+    """
 
-    def values(self, p: float) -> dict[str, float]:
-        return {**self.fixed, self.param: float(p)}
+    def __init__(self, model: Model, param: str, omega: float | None = None) -> None:
+        self.model, self.param, self.omega = model, param, omega
+
+    def point(self, p: float) -> tuple[Model, float]:
+        """``(model, omega)`` at parameter value ``p`` (not validated)."""
+        if self.param == "omega":
+            return self.model, float(p)
+        return model_at(self.model, self.param, p), self.omega
 
     def pmap(self, p: float) -> PeriodMap:
-        v = self.values(p)
-        return PeriodMap(v["mu"], v["beta"], v["omega"], v["delta"], self.friction)
+        return PeriodMap(*self.point(p))
 
     def valid(self, p: float) -> bool:
-        v = self.values(p)
-        if not (v["beta"] > 0.0 and v["omega"] > 0.0 and v["mu"] > 0.0 and v["delta"] >= 0.0):
+        model, omega = self.point(p)
+        if not omega > 0.0 or not model.kinetic_bound(1.0) > 0.0:
             return False
-        return min_normal_reaction(v["omega"], v["beta"]) >= -LIFT_OFF_TOLERANCE
+        try:
+            check_model(model)
+        except ParameterError:
+            return False
+        return min_normal_reaction(omega, model.beta) >= -LIFT_OFF_TOLERANCE
 
     def residual(self, v: float, p: float) -> tuple[float, float]:
         v1, _, d = self.pmap(p)(v)
@@ -129,8 +137,8 @@ class _Family:
         from scipy.optimize import brentq
 
         def n_min(p):
-            v = self.values(p)
-            return min_normal_reaction(v["omega"], v["beta"])
+            model, omega = self.point(p)
+            return min_normal_reaction(omega, model.beta)
 
         lo, hi = 1e-6, 1.0
         while n_min(hi) > 0.0:
@@ -140,21 +148,28 @@ class _Family:
         return brentq(n_min, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
 
 
+def continuation_parameters(model: Model) -> tuple[str, ...]:
+    """What a branch of ``model`` can be continued in: ``omega``, ``beta``, its law's parameters."""
+    return ("omega", "beta", *model.law.parameter_names)
+
+
 def continue_steady_state(
+    physics,
     param: str,
     start: float,
     stop: float,
     *,
-    mu: float = 0.4,
-    beta: float = 0.3,
-    omega: float = 1.7,
-    delta: float = 0.0,
-    friction: str = "coulomb",
+    omega: float | None = None,
     max_step: float | None = None,
     min_step: float | None = None,
     max_points: int = 20_000,
 ) -> Branch:
-    """Follow the steady state from ``param = start`` to ``stop`` (or lift-off).
+    """Follow the steady state of ``physics`` from ``param = start`` to ``stop`` (or lift-off).
+
+    ``physics``: a Model or Parameters (its model); ``param``: ``"omega"``, ``"beta"``
+    or a parameter of the model's friction law (``mu``, ``delta``, ...), the others
+    staying at the model's values; ``omega``: the fixed rotor speed, required unless
+    ``param`` is ``"omega"``.
 
     ``max_step`` (default ``|stop - start| / 100``) bounds the arclength step in the
     ``(p, V*)`` plane; ``min_step`` (default ``1e-9 |stop - start|``) is where the
@@ -162,26 +177,34 @@ def continue_steady_state(
 
     ``Branch.boundaries``: dicts with ``param``, ``value``, ``kind``, ``modes_before``
     (the mode sequence on the side of the smaller parameter value), ``modes_after``,
-    in the order the branch meets them. ``mu = 0`` is excluded: without friction every
-    velocity is periodic and no steady state is isolated.
+    in the order the branch meets them. A frictionless model (``mu = 0``) is excluded:
+    without friction every velocity is periodic and no steady state is isolated.
     """
-    if param not in PARAMETERS:
-        raise ParameterError(f"param must be one of {', '.join(PARAMETERS)}, got {param!r}")
-    low, inclusive = _RANGES[param]
-    start = check_range(param, start, low=low, low_inclusive=inclusive)
-    stop = check_range(param, stop, low=low, low_inclusive=inclusive)
+    model = check_model(as_model(physics))
+    allowed = continuation_parameters(model)
+    if param not in allowed:
+        raise ParameterError(
+            f"param must be one of {', '.join(allowed)} for friction={model.law.name!r}, "
+            f"got {param!r}"
+        )
+    if param == "omega":
+        if omega is not None:
+            raise ParameterError("omega is the continued parameter: give --from/--to only")
+    elif omega is None:
+        raise ParameterError(f"omega (the fixed rotor speed) is needed to continue in {param}")
+    else:
+        omega = check_range("omega", omega, low=0.0, low_inclusive=False)
+    family = _Family(model, param, omega)
+    start = _check_end(family, param, start)
+    stop = _check_end(family, param, stop)
     if start == stop:
         raise ParameterError(f"start and stop (--from, --to) must differ, both are {start}")
-    if friction == "coulomb" and (param == "delta" or delta != 0.0):
-        raise ParameterError("delta needs friction='stribeck' (Coulomb has delta = 0)")
-    fixed = {"mu": mu, "beta": beta, "omega": omega, "delta": delta}
-    family = _Family(param, fixed, friction)
     span = abs(stop - start)
     max_step = span / 100.0 if max_step is None else check_range("max_step", max_step, low=0.0)
     min_step = 1e-9 * span if min_step is None else min_step
-    branch = Branch(param, {k: v for k, v in fixed.items() if k != param}, friction)
-    v0 = family.values(start)
-    first = steady_orbit(v0["mu"], v0["beta"], v0["omega"], v0["delta"], friction)
+    fixed = {"beta": model.beta, "omega": omega, **model.friction_parameters}
+    branch = Branch(param, {k: v for k, v in fixed.items() if k != param}, model.law.name)
+    first = steady_orbit(*family.point(start))
     if first.status == "lift_off":
         raise ParameterError(
             f"{param} = {start}: the box lifts off (min N < 0, Eq. 12); start the branch "
@@ -191,6 +214,20 @@ def continue_steady_state(
         raise ParameterError(f"{param} = {start}: no steady state found to start the branch")
     branch.add(start, first)
     return _follow(family, branch, start, stop, first, max_step, min_step, max_points)
+
+
+def _check_end(family: _Family, param: str, value: float) -> float:
+    """An end of the branch, validated as the model there (``ParameterError`` naming it)."""
+    value = check_range(param, value)
+    if param == "omega":
+        return check_range("omega", value, low=0.0, low_inclusive=False)
+    check_model(family.point(value)[0])
+    if not family.point(value)[0].kinetic_bound(1.0) > 0.0:
+        raise ParameterError(
+            f"{param} = {value:g} leaves no friction: a steady state needs friction "
+            "(without it every velocity is periodic)"
+        )
+    return value
 
 
 def _follow(family, branch, start, stop, first, max_step, min_step, max_points) -> Branch:

@@ -14,6 +14,7 @@ functions), so importing this module loads neither SymPy nor numba.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -272,6 +273,42 @@ class Model:
         law = changes.pop("friction", self.law)
         values.update(changes)
         return Model.create(law, beta=beta, eta=eta, **values)
+
+
+def as_model(physics: Any) -> Model:
+    """The ``Model`` of ``physics``: a ``Model`` itself, or the ``model`` of a ``Parameters``.
+
+    The one way the steady-state, continuation and atlas functions accept either.
+    """
+    if isinstance(physics, Model):
+        return physics
+    model = getattr(physics, "model", None)
+    if isinstance(model, Model):
+        return model
+    raise TypeError(f"expected a Model or Parameters, got {type(physics).__name__}")
+
+
+def model_at(model: Model, name: str, value: float) -> Model:
+    """``model`` with ``beta`` or one of its law's parameters set to ``value``, not validated.
+
+    For maps and continuation, which evaluate a hair outside the physical ranges (a
+    central difference at ``delta = 0``); their entry points validate what the user gave.
+    """
+    if name == "beta":
+        return dataclasses.replace(model, beta=float(value))
+    if name not in model.law.parameter_names:
+        raise ParameterError(f"{name} is not a parameter of friction={model.law.name!r}")
+    index = model.law.parameter_names.index(name)
+    friction = (*model.friction[:index], float(value), *model.friction[index + 1 :])
+    return dataclasses.replace(model, friction=friction)
+
+
+def check_model(model: Model, error: type[ValueError] = ParameterError) -> Model:
+    """``model`` if ``beta`` and its law's values are in range, else ``error`` naming one."""
+    if not (math.isfinite(model.beta) and model.beta > 0.0):
+        raise error(f"beta must satisfy 0 < beta, got {model.beta}")
+    model.law.values(model.friction_parameters, error)
+    return model
 
 
 # -- command line -----------------------------------------------------------------------

@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from capsule.model import Model, friction_law
-from capsule.parameters import FrictionLaw, ParameterError, check_range, parse_friction
+from capsule.model import Model, as_model, check_model
+from capsule.parameters import check_range
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
 LETTERS = {0: "S", 1: "F", -1: "B"}
@@ -42,6 +42,7 @@ NEWTON_ITERATIONS = 60
 class Orbit:
     """A periodic steady state (dimensionless); ``status`` says whether it exists.
 
+    ``model``: the physics (``capsule.model.Model``); ``omega``: the constant rotor speed.
     ``status``: ``"ok"``, ``"lift_off"`` (``min N < 0``: the planar model does not
     hold, Eq. 12; no orbit) or ``"failed"`` (no fixed point found).
     ``velocity``: ``V*`` at phase ``tau0`` of the period map; ``multiplier``: ``P'(V*)``;
@@ -50,11 +51,8 @@ class Orbit:
     mode boundary; see :func:`grazing_margin`).
     """
 
-    mu: float
-    beta: float
+    model: Model
     omega: float
-    delta: float
-    friction: str
     status: str
     velocity: float = math.nan
     Xp: float = math.nan
@@ -92,25 +90,10 @@ class Orbit:
         }
 
 
-def _model(mu: float, beta: float, delta: float, friction) -> Model:
-    """The model of a point given by ``mu, delta`` and a law (another law's delta is 0).
-
-    Not validated: continuation evaluates the map a hair outside the physical ranges
-    (``delta`` just below 0 at a branch start); ``check_point`` validates user input.
-    """
-    law = friction_law(friction, ParameterError)
-    given = {"mu": mu, "delta": delta}
-    values = tuple(given.get(p.name, given.get(p.default_from, 0.0)) for p in law.parameters)
-    return Model(beta=beta, law=law, friction=values)
-
-
-def check_point(mu: float, beta: float, omega: float, delta: float, friction) -> None:
-    check_range("mu", mu, low=0.0)
-    check_range("beta", beta, low=0.0, low_inclusive=False)
+def check_point(model: Model, omega: float) -> None:
+    """Refuse a model or rotor speed out of range (``ParameterError`` naming it)."""
+    check_model(model)
     check_range("omega", omega, low=0.0, low_inclusive=False)
-    check_range("delta", delta, low=0.0)
-    if parse_friction(friction) is FrictionLaw.COULOMB and delta != 0.0:
-        raise ParameterError("delta must be 0 for friction='coulomb'")
 
 
 def min_normal_reaction(omega: float, beta: float) -> float:
@@ -121,19 +104,20 @@ def min_normal_reaction(omega: float, beta: float) -> float:
 
 
 class PeriodMap:
-    """The compiled period map at one parameter point (constant speed, phase ``tau0``)."""
+    """The compiled period map of ``physics`` (a Model or Parameters) at rotor speed ``omega``.
 
-    def __init__(
-        self, mu, beta, omega, delta=0.0, friction="coulomb", alpha0=0.0, tau0=0.0, *, model=None
-    ):
+    Constant speed, initial rotor angle ``alpha0``, phase ``tau0``. The model is not
+    validated here: continuation evaluates the map a hair outside the physical ranges;
+    ``steady_orbit`` and the continuation's entry point validate user input.
+    """
+
+    def __init__(self, physics, omega: float, *, alpha0: float = 0.0, tau0: float = 0.0):
         from capsule.kernels import exact
 
-        self.values = (float(mu), float(beta), float(omega), float(delta))
-        self.friction = str(parse_friction(friction))
-        # ``model`` (any law of the registry) takes precedence over mu, delta, friction.
-        self.model = _model(mu, beta, delta, friction) if model is None else model
+        self.model = as_model(physics)
+        self.omega = float(omega)
         q = np.asarray(self.model.friction, dtype=float)
-        self.p = exact.make_parameters(omega, self.model.law.code, q, beta, alpha0)
+        self.p = exact.make_parameters(self.omega, self.model.law.code, q, self.model.beta, alpha0)
         self.tau0 = float(tau0)
         self.alpha0 = float(alpha0)
         self.arcs = np.empty((64, 4))
@@ -151,14 +135,13 @@ class PeriodMap:
         from capsule.kernels import orbit
 
         v1, x1, d, n, failed = orbit.period_orbit(self.p, self.tau0, float(velocity), self.arcs)
-        mu, beta, omega, delta = self.values
         if failed:
-            return Orbit(mu, beta, omega, delta, self.friction, "failed", tau0=self.tau0)
+            return Orbit(self.model, self.omega, "failed", tau0=self.tau0)
         arcs = self.arcs[:n].copy()
         return Orbit(
-            mu, beta, omega, delta, self.friction, status, velocity=v1, Xp=x1, multiplier=d,
+            self.model, self.omega, status, velocity=v1, Xp=x1, multiplier=d,
             modes=mode_sequence(arcs),
-            margin=grazing_margin(arcs, self.values, self.alpha0, self.model), tau0=self.tau0,
+            margin=grazing_margin(arcs, self.model, self.omega, self.alpha0), tau0=self.tau0,
             arcs=arcs,
         )  # fmt: skip
 
@@ -216,27 +199,22 @@ class PeriodMap:
 
 
 def steady_orbit(
-    mu: float,
-    beta: float,
-    omega: float,
-    delta: float = 0.0,
-    friction: str = "coulomb",
-    *,
-    guess: float | None = None,
-    alpha0: float = 0.0,
+    physics, omega: float, *, guess: float | None = None, alpha0: float = 0.0
 ) -> Orbit:
-    """The periodic steady state at constant speed (the one reached from rest by default).
+    """The periodic steady state of ``physics`` (a Model or Parameters) at rotor speed ``omega``.
 
-    With ``guess`` a Newton solve from that velocity (it may return an unstable orbit,
-    as continuation needs); without, the attractor reached from ``V = 0`` at phase 0.
+    The one reached from rest by default; with ``guess`` a Newton solve from that
+    velocity (it may return an unstable orbit, as continuation needs); without, the
+    attractor reached from ``V = 0`` at phase 0.
     """
-    check_point(mu, beta, omega, delta, friction)
-    if min_normal_reaction(omega, beta) < -LIFT_OFF_TOLERANCE:
-        return Orbit(mu, beta, omega, delta, str(parse_friction(friction)), "lift_off")
-    pmap = PeriodMap(mu, beta, omega, delta, friction, alpha0)
+    model = as_model(physics)
+    check_point(model, omega)
+    if min_normal_reaction(omega, model.beta) < -LIFT_OFF_TOLERANCE:
+        return Orbit(model, float(omega), "lift_off")
+    pmap = PeriodMap(model, omega, alpha0=alpha0)
     v = pmap.attractor(0.0) if guess is None else pmap.newton(guess)
     if v is None:
-        return Orbit(mu, beta, omega, delta, pmap.friction, "failed")
+        return Orbit(model, pmap.omega, "failed")
     return pmap.orbit(v)
 
 
@@ -253,12 +231,7 @@ def mode_sequence(arcs: np.ndarray) -> str:
     return min(text[i:] + text[:i] for i in range(len(text))) if text else ""
 
 
-def grazing_margin(
-    arcs: np.ndarray,
-    values: tuple[float, float, float, float],
-    alpha0: float = 0.0,
-    model: Model | None = None,
-) -> float:
+def grazing_margin(arcs: np.ndarray, model: Model, omega: float, alpha0: float = 0.0) -> float:
     """Least distance of the orbit from a change of its mode sequence (>= 0).
 
     The candidates, each 0 exactly on a mode boundary: the length of each stick phase
@@ -268,13 +241,12 @@ def grazing_margin(
     slip in direction ``s`` at ``V = 0``, ``|FX + s mu N|`` (the opposite direction's
     static margin: a stick about to appear or vanish); the least ``|V|`` at an interior
     minimum of a slip arc (a new stop about to appear); the length of every phase (a
-    phase about to vanish). Forces in units of ``M g``; ``mu N`` is the static bound of
-    ``model``'s law when given.
+    phase about to vanish). Forces in units of ``M g``; ``mu N`` stands for the static
+    bound of ``model``'s law; ``omega`` is the constant rotor speed.
     """
     from derivation.generated_numpy import numpy_functions
 
-    mu, beta, omega, delta = values
-    model = _model(mu, beta, delta, "stribeck" if delta else "coulomb") if model is None else model
+    beta = model.beta
     forces = numpy_functions()["forces"]
     period = 2.0 * math.pi / omega
     if arcs.shape[0] == 0:
@@ -329,9 +301,7 @@ def floquet_multiplier_of(result) -> float | None:
         return None
     p = result.parameters
     if result.solver == "exact":
-        pmap = PeriodMap(
-            p.mu, p.beta, p.omega, p.delta, p.friction, result.rotor.alpha0, model=p.model
-        )
+        pmap = PeriodMap(p.model, p.omega, alpha0=result.rotor.alpha0)
         return float(pmap(v_star)[2])
     from capsule.solvers.drive import Drive
     from capsule.solvers.smoothed import SmoothedSolver

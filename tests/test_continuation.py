@@ -8,6 +8,7 @@ import pytest
 
 from capsule.cli import main
 from capsule.continuation import continue_steady_state
+from capsule.model import Model
 from capsule.parameters import Parameters
 from capsule.simulation import simulate
 from capsule.steady_state import steady_orbit
@@ -15,7 +16,7 @@ from capsule.steady_state import steady_orbit
 
 @pytest.fixture(scope="module")
 def omega_branch():
-    return continue_steady_state("omega", 0.5, 2.5, mu=0.4, beta=0.3)
+    return continue_steady_state(Parameters(), "omega", 0.5, 2.5)
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +55,8 @@ def test_each_boundary_separates_the_modes_it_names(omega_branch):
     for b in omega_branch.boundaries:
         if b["kind"] == "lift_off":
             continue
-        below = steady_orbit(0.4, 0.3, b["value"] - 1e-8)
-        above = steady_orbit(0.4, 0.3, b["value"] + 1e-8)
+        below = steady_orbit(Parameters(), b["value"] - 1e-8)
+        above = steady_orbit(Parameters(), b["value"] + 1e-8)
         assert below.modes == b["modes_before"] and above.modes == b["modes_after"], b
 
 
@@ -71,12 +72,11 @@ def test_branch_points_match_the_simulator_steady_state(omega_branch):
 def test_stribeck_branch_in_delta_with_multiplier_checked_against_differences():
     from capsule.steady_state import PeriodMap, period_map_derivative_fd
 
-    branch = continue_steady_state(
-        "delta", 0.0, 3.0, mu=0.1, beta=0.3, omega=1.8, friction="stribeck"
-    )
+    model = Model.create("stribeck", mu=0.1, beta=0.3, delta=0.0)
+    branch = continue_steady_state(model, "delta", 0.0, 3.0, omega=1.8)
     assert branch.end == "reached delta = 3"
     for i in (0, len(branch) // 2, len(branch) - 1):
-        pmap = PeriodMap(0.1, 0.3, 1.8, branch.values[i], "stribeck")
+        pmap = PeriodMap(model.replace(delta=branch.values[i]), 1.8)
         v1, _, _ = pmap(branch.velocity[i])
         assert v1 == pytest.approx(branch.velocity[i], abs=1e-11)  # on the fixed point
         fd = period_map_derivative_fd(pmap, branch.velocity[i])
@@ -147,7 +147,7 @@ class _FoldFamily:
     def orbit_at(self, p, v):
         from capsule.steady_state import Orbit
 
-        return Orbit(0.4, 0.3, 1.0, 0.0, "coulomb", "ok", velocity=v, Xp=v,
+        return Orbit(Model.create(), 1.0, "ok", velocity=v, Xp=v,
                      multiplier=1.0 - 2.0 * self.k * v, modes="F", margin=1.0)  # fmt: skip
 
     def orbit(self, p, guess):
@@ -177,9 +177,8 @@ def test_pseudo_arclength_passes_a_fold_and_locates_it():
 
 def test_stribeck_branch_boundaries(derived_limits):
     # Omega1 and Omega2 come from static friction (mu N at V = 0), the same for Stribeck.
-    branch = continue_steady_state(
-        "omega", 0.5, 2.5, mu=0.4, beta=0.3, friction="stribeck", delta=2.0
-    )
+    stribeck = Parameters(friction="stribeck", delta=2.0)
+    branch = continue_steady_state(stribeck, "omega", 0.5, 2.5)
     (start,) = _by_kind(branch, "motion_starts")
     (backward,) = _by_kind(branch, "backward_appears")
     assert abs(start["value"] - derived_limits["omega1"]) < 1e-8
@@ -187,6 +186,6 @@ def test_stribeck_branch_boundaries(derived_limits):
     for b in branch.boundaries:
         if b["kind"] == "lift_off":
             continue
-        below = steady_orbit(0.4, 0.3, b["value"] - 1e-8, 2.0, "stribeck")
-        above = steady_orbit(0.4, 0.3, b["value"] + 1e-8, 2.0, "stribeck")
+        below = steady_orbit(stribeck, b["value"] - 1e-8)
+        above = steady_orbit(stribeck, b["value"] + 1e-8)
         assert below.modes == b["modes_before"] and above.modes == b["modes_after"], b

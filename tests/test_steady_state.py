@@ -33,13 +33,13 @@ def _python_map_fd(params: Parameters, v: float, step: float = 1e-6) -> float:
     [(0.1, 1.8, "coulomb", 0.0), (0.05, 1.3, "coulomb", 0.0), (0.1, 1.8, "stribeck", 2.0)],
 )
 def test_multiplier_of_a_slipping_orbit_matches_finite_differences(mu, omega, friction, delta):
-    orbit = steady_orbit(mu, 0.3, omega, delta, friction)
+    params = Parameters(mu=mu, beta=0.3, omega=omega, friction=friction, delta=delta)
+    orbit = steady_orbit(params, omega)
     assert orbit.ok and "S" not in orbit.modes  # reversals only: 0 < multiplier < 1
     assert 0.0 < orbit.multiplier < 1.0
-    params = Parameters(mu=mu, beta=0.3, omega=omega, friction=friction, delta=delta)
     reference = _python_map_fd(params, orbit.velocity)
     assert orbit.multiplier == pytest.approx(reference, rel=1e-5)
-    own = period_map_derivative_fd(PeriodMap(mu, 0.3, omega, delta, friction), orbit.velocity)
+    own = period_map_derivative_fd(PeriodMap(params.model, omega), orbit.velocity)
     assert orbit.multiplier == pytest.approx(own, rel=1e-7)
 
 
@@ -49,7 +49,7 @@ def test_coulomb_multiplier_is_the_product_of_saltation_factors():
     from derivation.generated_numpy import numpy_functions
 
     mu, beta, omega = 0.1, 0.3, 1.8
-    orbit = steady_orbit(mu, beta, omega)
+    orbit = steady_orbit(Parameters(mu=mu, beta=beta), omega)
     forces = numpy_functions()["forces"]
     product = 1.0
     for mode, _start, stop, _ in orbit.arcs[:-1]:
@@ -63,10 +63,10 @@ def test_coulomb_multiplier_is_the_product_of_saltation_factors():
     [(1.7, "coulomb", 0.0), (1.3, "coulomb", 0.0), (1.7, "stribeck", 2.0)],
 )
 def test_orbit_with_a_stick_phase_has_multiplier_exactly_zero(omega, friction, delta):
-    orbit = steady_orbit(0.4, 0.3, omega, delta, friction)
+    params = Parameters(mu=0.4, beta=0.3, omega=omega, friction=friction, delta=delta)
+    orbit = steady_orbit(params, omega)
     assert "S" in orbit.modes
     assert orbit.multiplier == 0.0
-    params = Parameters(mu=0.4, beta=0.3, omega=omega, friction=friction, delta=delta)
     assert abs(_python_map_fd(params, orbit.velocity)) < 1e-8
 
 
@@ -74,8 +74,9 @@ def test_steady_orbit_agrees_with_the_simulator_fixed_point():
     from capsule.simulation import simulate
 
     for mu, omega in ((0.4, 1.7), (0.05, 1.3)):
-        result = simulate(Parameters(mu=mu, omega=omega), steady_state=True, record=False)
-        orbit = steady_orbit(mu, 0.3, omega)
+        params = Parameters(mu=mu, omega=omega)
+        result = simulate(params, steady_state=True, record=False)
+        orbit = steady_orbit(params, omega)
         assert orbit.Xp == pytest.approx(result.steady_displacement_per_period, abs=1e-10)
         assert orbit.velocity == pytest.approx(result.steady_velocity, abs=1e-10)
         assert floquet_multiplier_of(result) == pytest.approx(orbit.multiplier, abs=1e-12)
@@ -84,7 +85,7 @@ def test_steady_orbit_agrees_with_the_simulator_fixed_point():
 def test_coulomb_period_map_is_a_contraction_with_one_fixed_point():
     # P(V) - V nonincreasing (P' <= 1), one sign change: the steady state is unique.
     for mu, omega in ((0.05, 1.3), (0.4, 1.7), (0.2, 1.9)):
-        pmap = PeriodMap(mu, 0.3, omega)
+        pmap = PeriodMap(Parameters(mu=mu), omega)
         velocities = np.linspace(-2.0, 2.0, 801) + 1e-3
         gap = np.array([pmap(v)[0] - v for v in velocities])
         assert np.all(np.diff(gap) <= 1e-12)
@@ -94,7 +95,7 @@ def test_coulomb_period_map_is_a_contraction_with_one_fixed_point():
 
 
 def test_lift_off_has_no_orbit():
-    orbit = steady_orbit(0.4, 0.3, 2.2)
+    orbit = steady_orbit(Parameters(), 2.2)
     assert orbit.status == "lift_off" and not orbit.ok and orbit.stable is None
 
 
@@ -106,7 +107,7 @@ def test_simulate_steady_state_json_reports_the_multiplier(capsys):
     data = json.loads(capsys.readouterr().out)
     params = Parameters(mu=0.1, omega=1.8)
     assert data["floquet_multiplier"] == pytest.approx(
-        _python_map_fd(params, steady_orbit(0.1, 0.3, 1.8).velocity), rel=1e-5
+        _python_map_fd(params, steady_orbit(params, 1.8).velocity), rel=1e-5
     )
     assert main(["--quiet", "simulate", "--steady-state", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["floquet_multiplier"] == 0.0

@@ -17,34 +17,31 @@ from __future__ import annotations
 import argparse
 import sys
 
-from capsule.model import friction_law
+from capsule.model import add_friction_arguments, all_law_parameters
 
-PARAMETERS = ("mu", "beta", "omega", "delta")
+PARAMETERS = ("omega", "beta", *all_law_parameters())
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "continue",
-        help="continuation of the periodic steady state in mu, beta, omega or delta: "
-        "branch, Floquet multiplier, mode boundaries",
+        help="continuation of the periodic steady state in omega, beta or a friction "
+        "parameter: branch, Floquet multiplier, mode boundaries",
         description=__doc__.split("\n\n")[0],
     )
-    p.add_argument("--param", choices=PARAMETERS, required=True, help="the parameter varied")
+    p.add_argument(
+        "--param",
+        choices=PARAMETERS,
+        required=True,
+        help="the parameter varied (a friction parameter must be one of the chosen law's)",
+    )
     p.add_argument("--from", dest="start", type=float, required=True, help="first value")
     p.add_argument("--to", dest="stop", type=float, required=True, help="last value")
-    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
     p.add_argument("--beta", type=float, default=0.3, help="mass ratio m/M (default 0.3)")
-    p.add_argument("--omega", type=float, default=1.7, help="rotor speed Omega (default 1.7)")
     p.add_argument(
-        "--friction", choices=("coulomb", "stribeck"), default="coulomb", help="friction law"
+        "--omega", type=float, default=1.7, help="rotor speed Omega when not varied (default 1.7)"
     )
-    p.add_argument(
-        "--delta",
-        type=float,
-        default=None,
-        help=f"Stribeck decay (default {friction_law('stribeck').parameters[1].default:g} "
-        "for stribeck)",
-    )
+    add_friction_arguments(p)
     p.add_argument(
         "--points",
         type=int,
@@ -59,11 +56,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _continue(args: argparse.Namespace) -> int:
     from capsule.cli import CommandError, to_json
     from capsule.model import friction_values
+    from capsule.parameters import Parameters
     from capsule.progress import step
 
     if args.points < 2:
         raise CommandError(f"--points must be an integer >= 2, got {args.points}")
-    delta = friction_values(args.friction, vars(args)).get("delta", 0.0)
+    values = {**vars(args), args.param: args.start}  # the model at the branch's start
+    physics = Parameters(
+        beta=values["beta"],
+        omega=values["omega"],
+        friction=args.friction,
+        **friction_values(args.friction, values),
+    )
     out = None
     if args.out:
         from capsule.outputs import check_output_path
@@ -74,8 +78,9 @@ def _continue(args: argparse.Namespace) -> int:
 
     step(f"continue: {args.param} from {args.start:g} to {args.stop:g}")
     branch = continue_steady_state(
-        args.param, args.start, args.stop, mu=args.mu, beta=args.beta, omega=args.omega,
-        delta=delta, friction=args.friction, max_step=abs(args.stop - args.start) / args.points,
+        physics.model, args.param, args.start, args.stop,
+        omega=None if args.param == "omega" else physics.omega,
+        max_step=abs(args.stop - args.start) / args.points,
     )  # fmt: skip
     step(f"continue: {len(branch)} points, {len(branch.boundaries)} boundaries; {branch.end}")
     if out is not None:

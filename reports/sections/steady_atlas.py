@@ -17,21 +17,25 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Patch
 
+from capsule.parameters import Parameters
 from capsule.results import REGIME_CODES
 from reports import markup
 from reports.sections import BuildContext, Section
 
 KEY = "steady_atlas"
 TITLE = "The steady state: stability, mode boundaries, atlas"
-MU, BETA = 0.4, 0.3
+BASIC = Parameters()  # the paper's basic dataset (Eq. 8), Coulomb friction
+SMALL_MU = BASIC.replace(mu=0.1)  # slips without sticking: positive multipliers
+STRIBECK = BASIC.replace(friction="stribeck", delta=2.0)
 
 
 def _diagram(ctx, continuation, limits):
     n = markup.number
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(5.6, 4.6), sharex=True)
     data, rows = {}, []
-    for mu, colour in ((MU, "C0"), (0.1, "C1")):
-        branch = continuation.continue_steady_state("omega", 0.5, 2.5, mu=mu, beta=BETA)
+    for case, colour in ((BASIC, "C0"), (SMALL_MU, "C1")):
+        mu = case.mu
+        branch = continuation.continue_steady_state(case, "omega", 0.5, 2.5)
         ax.plot(branch.values, branch.Vp, color=colour, label=f"μ = {mu:g}")
         bx.plot(branch.values, branch.multiplier, color=colour)
         for b in branch.boundaries:
@@ -40,7 +44,7 @@ def _diagram(ctx, continuation, limits):
                          markup.text(f"{b['modes_before']} → {b['modes_after']}")])  # fmt: skip
         data[f"mu={mu:g}"] = {"points": len(branch), "end": branch.end,
                               "boundaries": branch.boundaries}  # fmt: skip
-    lim = limits(MU, BETA)
+    lim = limits(BASIC.mu, BASIC.beta)
     for name, style in (("omega1", "--"), ("omega2", "-."), ("omega_max", "-")):
         ax.axvline(lim[name], color="grey", linewidth=0.8, linestyle=style)
     ax.set_ylabel("$V_p$ (steady)")
@@ -55,7 +59,7 @@ def _diagram(ctx, continuation, limits):
         "the paper's $Omega_1$ (dashed), $Omega_2$ (dash-dot), $Omega_\"max\"$ for $mu = 0.4$.",
         width="80%",
     )  # fmt: skip
-    basic = data[f"mu={MU:g}"]["boundaries"]
+    basic = data[f"mu={BASIC.mu:g}"]["boundaries"]
     gaps = {}
     for kind, name in (("motion_starts", "omega1"), ("backward_appears", "omega2"),
                        ("lift_off", "omega_max")):  # fmt: skip
@@ -85,9 +89,9 @@ def _diagram(ctx, continuation, limits):
 def _stability(ctx, atlas, kernels):
     omegas = np.linspace(0.5, 2.5, 21 if ctx.quick else 61)
     mus = np.linspace(0.02, 1.0, 12 if ctx.quick else 50)
-    result = atlas.stability_map(omegas, mus, "mu", beta=BETA)
+    result = atlas.stability_map(BASIC, omegas, mus, "mu")
     w, m = np.meshgrid(omegas, mus)
-    k5 = kernels.compute_points(m, np.full_like(w, BETA), w, kernels.KernelOptions())
+    k5 = kernels.compute_points(m, np.full_like(w, BASIC.beta), w, kernels.KernelOptions())
     gap = np.abs(k5["Vp"] - result["Vp"])
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(7.2, 3.2), sharey=True)
     mesh = ax.pcolormesh(omegas, mus, result["multiplier"], shading="nearest", vmin=0, vmax=1)
@@ -122,9 +126,8 @@ def _stability(ctx, atlas, kernels):
     omegas_c = np.linspace(0.6, 2.4, 6 if ctx.quick else 10)
     mus_c = np.linspace(0.02, 0.8, 4 if ctx.quick else 8)
     counts = {}
-    for name, delta in (("coulomb", 0.0), ("stribeck", 2.0)):
-        count = atlas.coexistence_map(omegas_c, mus_c, "mu", beta=BETA, delta=delta,
-                                      friction=name, velocities=5, phases=2)  # fmt: skip
+    for name, case in (("coulomb", BASIC), ("stribeck", STRIBECK)):
+        count = atlas.coexistence_map(case, omegas_c, mus_c, "mu", velocities=5, phases=2)
         counts[name] = {"max": int(count.max()), "points": int(np.count_nonzero(count))}
     data["coexisting"] = counts
     n = markup.number
@@ -149,12 +152,12 @@ def _atlas(ctx, atlas, kernels):
     samples = 16 if ctx.quick else 60
     data, figures = {}, []
     for plane, other, label in (("omega,beta", "beta", "β"), ("omega,mu", "mu", "μ")):
-        curves = atlas.boundary_curves(plane, samples=samples, seeds=4 if ctx.quick else 8,
-                                       mu=MU, beta=BETA)  # fmt: skip
+        curves = atlas.boundary_curves(BASIC, plane, samples=samples,
+                                       seeds=4 if ctx.quick else 8)  # fmt: skip
         others = np.linspace(*((0.05, 1.5) if other == "beta" else (0.02, 1.0)), 40)
         omegas = np.linspace(0.5, 2.5, 41)
         w, x = np.meshgrid(omegas, others)
-        args = {"mu": np.full_like(w, MU), "beta": np.full_like(w, BETA)}
+        args = {"mu": np.full_like(w, BASIC.mu), "beta": np.full_like(w, BASIC.beta)}
         args[other] = x
         k5 = kernels.compute_points(args["mu"], args["beta"], w, kernels.KernelOptions())
         fig, ax = plt.subplots(figsize=(6.6, 3.8))
@@ -169,7 +172,7 @@ def _atlas(ctx, atlas, kernels):
             if curve.omega:
                 ax.plot(curve.omega, curve.other_values, linewidth=1.4,
                         label=f"{curve.modes_before or '·'}→{curve.modes_after}")  # fmt: skip
-        paper = atlas.paper_limits(other, others, mu=MU, beta=BETA)
+        paper = atlas.paper_limits(BASIC, other, others)
         for name, style in (("omega1", "--"), ("omega2", "-."), ("omega_max", ":")):
             ax.plot(paper[name], others, color="black", linewidth=0.8, linestyle=style)
         ax.set_xlim(0.5, 2.5)
@@ -179,7 +182,7 @@ def _atlas(ctx, atlas, kernels):
         ax.legend(handles=handles + patches, fontsize=6, loc="upper left",
                   bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # fmt: skip
         fig.tight_layout()
-        fixed = f"$mu = {MU}$" if other == "beta" else f"$beta = {BETA}$"
+        fixed = f"$mu = {BASIC.mu}$" if other == "beta" else f"$beta = {BASIC.beta}$"
         figures.append(
             ctx.figure(
                 fig, f"steady-atlas-{other}",
@@ -192,7 +195,7 @@ def _atlas(ctx, atlas, kernels):
         )  # fmt: skip
         data[plane] = {
             "curves": [c.as_dict() for c in curves],
-            "paper_comparison": atlas.compare_with_paper(curves, mu=MU, beta=BETA),
+            "paper_comparison": atlas.compare_with_paper(curves, BASIC),
         }
     planes = {"omega,beta": "$(Omega, beta)$", "omega,mu": "$(Omega, mu)$"}
     papers = {"omega1": "$Omega_1$", "omega2": "$Omega_2$", "omega_max": '$Omega_"max"$'}
