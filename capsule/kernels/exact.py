@@ -226,6 +226,59 @@ def _hermite_dip(g0: float, g1: float, d0: float, d1: float, h: float) -> float:
     return best_u
 
 
+ZERO_SEARCH_ITERATIONS = 80
+"""Bound on the safeguarded Newton steps locating a zero of ``V`` inside one DOP853 step."""
+
+
+@numba.njit(cache=cache.ENABLED)
+def step_to_velocity_zero(
+    t: float,
+    x: float,
+    v: float,
+    a: float,
+    hi: float,
+    g0: float,
+    vh: float,
+    s: float,
+    omega: float,
+    alpha0: float,
+    law: int,
+    q: np.ndarray,
+    beta: float,
+    kv: np.ndarray,
+    kx: np.ndarray,
+) -> tuple[float, float]:
+    """The sub-step from ``(t, X, V, X'')`` at which slip ``s`` reaches ``V = 0``: ``(sub, X)``.
+
+    ``s V = g0 > 0`` at the start and ``s vh <= 0`` after the sub-step ``hi``: Newton on
+    the sub-step length (slope ``s X''``), kept inside the shrinking bracket by bisection.
+    ``kv``, ``kx`` hold the stages of the returned step, so a caller integrating along
+    the arc (the variational exponent of ``capsule.kernels.orbit``) reuses them.
+    """
+    lo = 0.0
+    sub = hi * g0 / (g0 - s * vh) if g0 - s * vh > 0.0 else 0.5 * hi
+    if sub <= 0.0:
+        sub = 0.5 * hi
+    for _ in range(ZERO_SEARCH_ITERATIONS):
+        _, vs, as_, _ = dop853.step(t, x, v, a, sub, s, omega, alpha0, law, q, beta, kv, kx)
+        gs = s * vs
+        if gs > 0.0:
+            lo = sub
+        elif gs < 0.0:
+            hi = sub
+        else:
+            break
+        nxt = sub - gs / (s * as_) if as_ != 0.0 else 0.5 * (lo + hi)
+        if not (lo <= nxt <= hi):
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - sub) <= 2e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(1.0, abs(t)):
+            sub = nxt
+            break
+        sub = nxt
+    xs, _, _, _ = dop853.step(t, x, v, a, sub, s, omega, alpha0, law, q, beta, kv, kx)
+    return sub, xs
+
+
 @numba.njit(cache=cache.ENABLED)
 def integrated_slip(
     p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float, acc: np.ndarray
@@ -263,33 +316,9 @@ def integrated_slip(
             hi = h * u
             _, vh, _, _ = dop853.step(t, x, v, a, hi, s, omega, alpha0, law, q, beta, kv, kx)
             if s * vh <= 0.0:
-                # Zero of V in (t, t + hi]: Newton on the sub-step length.
-                lo, sub = 0.0, hi * g0 / (g0 - s * vh) if g0 - s * vh > 0.0 else 0.5 * hi
-                if sub <= 0.0:
-                    sub = 0.5 * hi
-                for _ in range(60):
-                    xs, vs, as_, _ = dop853.step(
-                        t, x, v, a, sub, s, omega, alpha0, law, q, beta, kv, kx
-                    )
-                    gs = s * vs
-                    if gs > 0.0:
-                        lo = sub
-                    elif gs < 0.0:
-                        hi = sub
-                    else:
-                        break
-                    nxt = sub - gs / (s * as_) if as_ != 0.0 else 0.5 * (lo + hi)
-                    if not (lo <= nxt <= hi):
-                        nxt = 0.5 * (lo + hi)
-                    if abs(nxt - sub) <= 2e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(
-                        1.0, abs(t)
-                    ):
-                        sub = nxt
-                        xs, vs, as_, _ = dop853.step(
-                            t, x, v, a, sub, s, omega, alpha0, law, q, beta, kv, kx
-                        )
-                        break
-                    sub = nxt
+                sub, xs = step_to_velocity_zero(
+                    t, x, v, a, hi, g0, vh, s, omega, alpha0, law, q, beta, kv, kx
+                )
                 acc[A_STEP] = max(h, 1e-6)
                 return t + sub, xs, 0.0, True
         t, x, v, a = (t_stop if last else t + h), x1, v1, a1

@@ -41,6 +41,7 @@ from capsule.kernels.exact import (
     coulomb_slip,
     law_of,
     mode_at_rest,
+    step_to_velocity_zero,
 )
 from capsule.kernels.model import coulomb_arc, exit_time
 
@@ -112,29 +113,9 @@ def stribeck_slip(p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_st
             hi = h * u
             _, vh, _, _ = dop853.step(t, x, v, a, hi, s, om, a0, law, q, beta, kv, kx)
             if s * vh <= 0.0:
-                lo = 0.0
-                sub = hi * g0 / (g0 - s * vh) if g0 - s * vh > 0.0 else 0.5 * hi
-                if sub <= 0.0:
-                    sub = 0.5 * hi
-                for _ in range(80):
-                    xs, vs, as_, _ = dop853.step(t, x, v, a, sub, s, om, a0, law, q, beta, kv, kx)
-                    gs = s * vs
-                    if gs > 0.0:
-                        lo = sub
-                    elif gs < 0.0:
-                        hi = sub
-                    else:
-                        break
-                    nxt = sub - gs / (s * as_) if as_ != 0.0 else 0.5 * (lo + hi)
-                    if not (lo <= nxt <= hi):
-                        nxt = 0.5 * (lo + hi)
-                    if abs(nxt - sub) <= 2e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(
-                        1.0, abs(t)
-                    ):
-                        sub = nxt
-                        break
-                    sub = nxt
-                xs, vs, as_, _ = dop853.step(t, x, v, a, sub, s, om, a0, law, q, beta, kv, kx)
+                sub, xs = step_to_velocity_zero(
+                    t, x, v, a, hi, g0, vh, s, om, a0, law, q, beta, kv, kx
+                )
                 exponent += _stage_exponent(t, sub, s, p, kx)
                 work[0] = max(h, 1e-6)
                 return t + sub, xs, 0.0, True, exponent, least
