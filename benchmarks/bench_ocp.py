@@ -14,7 +14,11 @@ Prints, in one process:
    harmonics about the mean (piecewise-linear between 96 knots), SLSQP on the compiled
    exact simulator (Xp of the orbit reached from rest), constraints ``0 <= w <= w_max``,
    ``|u| <= u_max``, ``N >= 0`` at 4 points per knot interval, ``--starts`` starts
-   (constant speed and seeded random ones).
+   (constant speed and seeded random ones);
+4. two settings the solver's code relies on, each against its alternative on the
+   single-sequence optimum: CasADi's SX expansion (time per IPOPT iteration, with and
+   without) and the re-simulation tolerance of ``ocp.verify.replay`` (``VERIFY_OPTIONS``
+   against the simulator's default ``ExactOptions()``: wall time and the change of Xp).
 
 Run: ``nice python benchmarks/bench_ocp.py [--w-max 3] [--u-max 10] [--table]
 [--harmonics 6 12] [--starts 4]``.
@@ -122,6 +126,69 @@ class FourierPeer:
         return best
 
 
+def _best_of(function, repeat: int = 3):
+    best, value = math.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        value = function()
+        best = min(best, time.perf_counter() - start)
+    return best, value
+
+
+def settings_against_alternatives(problem: RotorProblem, result) -> None:
+    """SX expansion per IPOPT iteration by stage; the replay's DOP853 tolerance."""
+    import ocp.solver as solver_module
+    import ocp.verify as verify_module
+    from capsule.solvers.exact import ExactOptions
+
+    # The single-sequence search, in this process, with the expanded stages as set and
+    # with none: time (build included) per IPOPT iteration by stage kind.
+    options = SolverOptions(
+        mode_sequences=(code(result),), grow=1, refine=1, pumped_start=False, workers=1
+    )
+    expanded = solver_module.EXPANDED_STAGES
+    per_iteration: dict[bool, dict[str, float]] = {}
+    try:
+        for expand in (True, False):
+            solver_module.EXPANDED_STAGES = expanded if expand else set()
+            stages: dict[str, list[float]] = {}
+            for stage in solve(problem, options).stages:
+                kind = stage.name.split(" ")[0]
+                total = stages.setdefault(kind, [0.0, 0])
+                total[0] += stage.wall_time_s
+                total[1] += stage.iterations
+            per_iteration[expand] = {k: w / max(n, 1) for k, (w, n) in stages.items()}
+    finally:
+        solver_module.EXPANDED_STAGES = expanded
+    print(f"SX expansion (stages expanded in the solver: {', '.join(sorted(expanded))}):")
+    for kind, on in per_iteration[True].items():
+        off = per_iteration[False].get(kind, math.nan)
+        print(
+            f"  {kind}: {1e3 * on:.1f} ms per IPOPT iteration with the solver's setting "
+            f"({'expanded' if kind in expanded else 'not expanded'}), {1e3 * off:.1f} ms "
+            f"unexpanded (unexpanded / setting {off / on:.2f})"
+        )
+    knots, u = result.knots, result.u_intervals
+    alpha0, w0 = float(result.alpha[0]), float(result.w[0])
+    saved, walls, xps = verify_module.VERIFY_OPTIONS, {}, {}
+    try:
+        for label, exact_options in (("replay", saved), ("default", ExactOptions())):
+            verify_module.VERIFY_OPTIONS = exact_options
+            walls[label], run = _best_of(
+                lambda: verify_module.replay(problem, knots, u, alpha0, w0, x0=0.0, v0=0.0,
+                                             periods=5)
+            )  # fmt: skip
+            xps[label] = float(run.displacement_per_period)
+    finally:
+        verify_module.VERIFY_OPTIONS = saved
+    print(
+        f"replay of 5 periods from rest: rtol {saved.rtol:g} {walls['replay']:.3f} s, the "
+        f"simulator's default rtol {ExactOptions().rtol:g} {walls['default']:.3f} s "
+        f"(default / replay {walls['default'] / walls['replay']:.2f}); |Xp difference| "
+        f"{abs(xps['replay'] - xps['default']):.1e}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--w-max", type=float, default=3.0)
@@ -167,6 +234,7 @@ def main() -> None:
             + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())
         )
     print("  load average (1, 5, 15 min): " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
+    settings_against_alternatives(problem, single)
 
     if args.table:
         print("\nfriction | w_max | u_max | ocp Xp | best known | gap | modes | candidates | s")

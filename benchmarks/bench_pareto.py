@@ -8,7 +8,9 @@ Prints, in one process:
    point, constant-speed curve) against the 120 s target, and how many points verified;
 2. the baseline, in the same process: the same energy NLPs each started cold from the
    speed optimum instead of from the neighbouring point (no continuation): iterations,
-   wall time, converged count, and the ratio to the continuation.
+   wall time, converged count, and the ratio to the continuation;
+3. the same cold starts without CasADi's SX expansion (the front expands its NLP):
+   time per IPOPT iteration with and without, and the transcription's build time.
 
 Run: ``nice python benchmarks/bench_pareto.py [--points 20]``.
 """
@@ -28,6 +30,32 @@ from ocp.solver import QUICK
 from ocp.transcription import Transcription
 
 TARGET_S = 120.0
+
+
+def cold_starts(problem, fastest, targets, *, expand: bool) -> tuple[float, int, int, float]:
+    """The front's energy NLPs each started from the speed optimum.
+
+    Returns the solves' wall time [s], their IPOPT iterations, how many converged, and
+    the transcription's build time [s].
+    """
+    start = time.perf_counter()
+    transcription = Transcription(
+        problem.replace(objective="energy", target_mean_velocity=float(targets[0])),
+        fastest.modes,
+        fastest.raw["counts"],
+        QUICK.degree,
+        Formulation.EXACT,
+        ipopt_options=QUICK.ipopt() | {"expand": expand},
+    )
+    built = time.perf_counter() - start
+    iterations = converged = 0
+    start = time.perf_counter()
+    for target in targets:
+        transcription.set_mean_velocity(float(target))
+        sol = transcription.solve(fastest.raw["x"], fastest.raw["lam_x"])
+        iterations += int(sol["stats"].get("iter_count", 0))
+        converged += str(sol["stats"].get("return_status")) in SUCCESS
+    return time.perf_counter() - start, iterations, converged, built
 
 
 def main() -> None:
@@ -61,22 +89,7 @@ def main() -> None:
 
     fastest = front.speed_optimum
     targets = np.linspace(TOP_FRACTION * fastest.Vp, LOW_FRACTION * fastest.Vp, args.points)
-    transcription = Transcription(
-        problem.replace(objective="energy", target_mean_velocity=float(targets[0])),
-        fastest.modes,
-        fastest.raw["counts"],
-        QUICK.degree,
-        Formulation.EXACT,
-        ipopt_options=QUICK.ipopt() | {"expand": True},
-    )
-    iterations = converged = 0
-    cold_start = time.perf_counter()
-    for target in targets:
-        transcription.set_mean_velocity(float(target))
-        sol = transcription.solve(fastest.raw["x"], fastest.raw["lam_x"])
-        iterations += int(sol["stats"].get("iter_count", 0))
-        converged += str(sol["stats"].get("return_status")) in SUCCESS
-    cold_s = time.perf_counter() - cold_start
+    cold_s, iterations, converged, built = cold_starts(problem, fastest, targets, expand=True)
     warm_iterations = sum(p.iterations for p in front.points)
     print(
         f"baseline (cold starts from the speed optimum, NLP solves only): {cold_s:.1f} s, "
@@ -86,6 +99,15 @@ def main() -> None:
         f"continuation: {warm_iterations} IPOPT iterations; iterations cold / warm: "
         f"{iterations / max(warm_iterations, 1):.2f}; whole front / baseline NLP time: "
         f"{front_s / cold_s:.2f}"
+    )
+    plain_s, plain_iterations, _, plain_built = cold_starts(problem, fastest, targets, expand=False)
+    expanded_ms = 1e3 * cold_s / max(iterations, 1)
+    plain_ms = 1e3 * plain_s / max(plain_iterations, 1)
+    print(
+        f"SX expansion (as the front solves): {expanded_ms:.1f} ms per IPOPT iteration "
+        f"expanded, {plain_ms:.1f} ms unexpanded (unexpanded / expanded "
+        f"{plain_ms / expanded_ms:.2f}); transcription build {built:.2f} s expanded, "
+        f"{plain_built:.2f} s unexpanded"
     )
 
 

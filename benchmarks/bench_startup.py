@@ -19,11 +19,17 @@ The report's CPU seconds over all its processes (main and workers) are printed t
 loaded machine stretches wall times far more than CPU times, and on two cores the build
 needs at least half of them as wall time.
 
+Two in-process figure settings are timed against their alternatives on a report-like
+figure (best of ``--repeat``): freezing the constrained layout by running the layout
+engine once (``capsule.figures``) against a whole ``draw_without_rendering``, and the
+quick build's Type 3 glyphs against the full build's Type 42 font subsets
+(``reports.sections.save_figure``).
+
 Each target is printed with its ratio and ``pass`` or ``FAIL``; the exit status is 0
 when every target measured passes, 1 otherwise. Everything the runs write (outputs, the
 kernel cache, matplotlib's cache) lives in one temporary folder, removed at the end.
 
-    python benchmarks/bench_startup.py [--repeat 3] [--skip-cube] [--skip-report]
+    python benchmarks/bench_startup.py [--repeat 3] [--skip-cube] [--skip-report] [--skip-figures]
 
 Timings on a shared machine vary with its load; the load averages at start and end are
 printed (``os.getloadavg``) beside the figures.
@@ -82,6 +88,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="warm runs per command")
     parser.add_argument("--skip-cube", action="store_true", help="no Table 2 cube sweep")
     parser.add_argument("--skip-report", action="store_true", help="no report --quick")
+    parser.add_argument("--skip-figures", action="store_true", help="no figure-saving timings")
     args = parser.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="capsule-bench-startup-") as folder:
@@ -196,6 +203,9 @@ def _measure(args: argparse.Namespace, work: Path) -> int:
             )
         )
 
+    if not args.skip_figures:
+        _figure_settings(work, args.repeat)
+
     print(f"{'command':<46} {'first s':>8} {'warm s':>8}  {'warm ratio':<38} {'target':<8} result")
     for name, cold, warm, ratio, target, ok in rows:
         print(
@@ -205,6 +215,60 @@ def _measure(args: argparse.Namespace, work: Path) -> int:
     failures = sum(not ok for *_, ok in rows)
     print(f"\n{len(rows) - failures} of {len(rows)} targets pass; load average at end: {_load()}")
     return failures
+
+
+def _report_like_figure():
+    """Two panels of a few curves with labels and a legend, constrained layout."""
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.6, 3.8), layout="constrained")
+    x = np.linspace(0.0, 2.0 * np.pi, 721)
+    for ax in fig.subplots(1, 2):
+        for k in range(1, 5):
+            ax.plot(x, np.sin(k * x) / k, label=f"k = {k}")
+        ax.set_xlabel("α [rad]")
+        ax.set_ylabel("F_X / (M g)")
+        ax.legend(fontsize=6)
+    return fig
+
+
+def _figure_settings(work: Path, repeat: int) -> None:
+    """Layout once against a whole draw; Type 3 against Type 42 fonts (printed, no target)."""
+    from reports.sections import save_figure
+
+    def best(function) -> float:
+        times = []
+        for _ in range(max(1, repeat)):
+            fig = _report_like_figure()
+            start = time.perf_counter()
+            function(fig)
+            times.append(time.perf_counter() - start)
+        return min(times)
+
+    layout = best(lambda fig: fig.get_layout_engine().execute(fig))
+    draw = best(lambda fig: fig.draw_without_rendering())
+    print(
+        f"figure layout: engine once {1e3 * layout:.1f} ms, draw_without_rendering "
+        f"{1e3 * draw:.1f} ms (draw / layout {draw / layout:.2f})"
+    )
+
+    def frozen_save(fig, quick):
+        # As the report saves: the layout frozen first, so the save times the writing.
+        fig.get_layout_engine().execute(fig)
+        fig.set_layout_engine("none")
+        start = time.perf_counter()
+        save_figure(fig, work / f"figure-{quick}.pdf", quick=quick)
+        return time.perf_counter() - start
+
+    saves = {
+        quick: min(frozen_save(_report_like_figure(), quick) for _ in range(max(1, repeat)))
+        for quick in (True, False)
+    }
+    print(
+        f"figure PDF: Type 3 glyphs (quick build) {1e3 * saves[True]:.1f} ms, Type 42 subsets "
+        f"(full build) {1e3 * saves[False]:.1f} ms (Type 42 / Type 3 {saves[False] / saves[True]:.2f})\n"
+    )
 
 
 def _load() -> str:

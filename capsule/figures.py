@@ -101,7 +101,7 @@ def _with_caption(fig: Figure, caption: str) -> Figure:
     """
     attach_caption(fig, caption)
     # The layout alone, not a whole draw as ``draw_without_rendering``: the same
-    # positions (with the same renderer), for half the time.
+    # positions (with the same renderer), in less time (benchmarks/bench_startup.py).
     engine = fig.get_layout_engine()
     if engine is not None:
         engine.execute(fig)

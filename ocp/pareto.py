@@ -184,7 +184,7 @@ def pareto_front(
         fastest.raw["counts"],
         options.degree,
         Formulation.EXACT,
-        # SX expansion: several times cheaper per IPOPT iteration on this mesh.
+        # SX expansion: cheaper IPOPT iterations on this mesh (benchmarks/bench_pareto.py).
         ipopt_options=options.ipopt() | {"expand": True},
     )
     x, lam_x, lam_g = fastest.raw["x"], fastest.raw["lam_x"], None

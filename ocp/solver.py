@@ -369,7 +369,7 @@ def _task_builder(
         ipopt["ipopt.acceptable_tol"] = max(float(options.tol), SCREEN_ACCEPTABLE_TOL)
     if stage in EXPANDED_STAGES:
         # Small NLPs: CasADi's SX expansion costs a little to build and makes each
-        # IPOPT iteration several times cheaper (measured in benchmarks/bench_ocp.py).
+        # IPOPT iteration cheaper (benchmarks/bench_ocp.py prints both, by stage).
         ipopt["expand"] = True
     settings = tuple(sorted(ipopt.items()))
 

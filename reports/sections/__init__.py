@@ -185,9 +185,10 @@ class BuildContext:
         """Per-period measures of the paper's smoothed method, computed once per build.
 
         The compiled map kernel (``capsule.kernels``: Radau IIA of order 5 on Eqs. 14-15)
-        instead of the simulator's LSODA: milliseconds instead of a fifth of a second a
-        run, and the same ``Xp``, ``Vp`` to about 1e-9 on the report's cases (tested),
-        far below the printed digits. No time history: figures still call ``simulate``.
+        instead of the simulator's LSODA: much faster per run (both timed per point by
+        ``benchmarks/bench_sweep.py``), and the same ``Xp``, ``Vp`` to about 1e-9 on the
+        report's cases (tested), far below the printed digits. No time history: figures
+        still call ``simulate``.
         A point the kernel cannot measure (lift-off, failure) goes to the simulator, whose
         result says why.
         """
@@ -324,10 +325,10 @@ def figure_path(name: str) -> Path:
 def save_figure(fig: matplotlib.figure.Figure, target: Path, *, quick: bool) -> None:
     """Write ``fig`` to ``target`` as the report's figures are written, and close it.
 
-    Deterministic vector PDF (no dates). Quick builds embed Type 3 glyph outlines: five
-    times faster to write than the Type 42 subsets (fontTools) of the full build, equally
-    deterministic and vector. Background workers call this too (same bytes as the main
-    process: the same settings).
+    Deterministic vector PDF (no dates). Quick builds embed Type 3 glyph outlines: faster
+    to write than the Type 42 subsets (fontTools) of the full build (both timed by
+    ``benchmarks/bench_startup.py``), equally deterministic and vector. Background
+    workers call this too (same bytes as the main process: the same settings).
     """
     from capsule.figures import save_figure as save_deterministic
 
