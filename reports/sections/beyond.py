@@ -30,12 +30,17 @@ KEY = "beyond"
 TITLE = "Beyond the paper: exact stick-slip, steady states, Stribeck"
 
 ETAS = (1e2, 1e3, 1e4, 1e5, 1e6)
-MU, BETA = 0.4, 0.3
+BASIC = Parameters()  # the paper's basic dataset (Eq. 8): Coulomb, mu 0.4, beta 0.3
+STRIBECK_CASES = {
+    delta: BASIC.replace(friction="stribeck", delta=float(delta)) if delta else BASIC
+    for delta in (0, 1, 2, 3)
+}
+"""Coulomb (delta = 0) and the Stribeck decays of the paper's Fig. 13."""
 
 
 def _eta_convergence(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     n = markup.number
-    limits = characteristic_limits(MU, BETA)
+    limits = characteristic_limits(BASIC.mu, BASIC.beta)
     speeds = (1.3,) if ctx.quick else (1.0, 1.3, 1.7)
     etas = ETAS[:3] if ctx.quick else ETAS
     k = 5
@@ -43,11 +48,11 @@ def _eta_convergence(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
     rows = []
     fig, ax = plt.subplots(figsize=(5.2, 3.2))
     for omega in speeds:
-        exact = simulate(Parameters(omega=omega), solver="exact", k=k, record=False)
+        exact = simulate(BASIC.replace(omega=omega), solver="exact", k=k, record=False)
         gaps, values = [], []
         for eta in etas:
             smoothed = simulate(
-                Parameters(omega=omega, eta=eta), solver="smoothed", k=k, record=False
+                BASIC.replace(omega=omega, eta=eta), solver="smoothed", k=k, record=False
             )
             values.append(smoothed.Xp)
             gaps.append(abs(smoothed.Xp - exact.Xp))
@@ -112,14 +117,16 @@ def _creep(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     data = {}
     for eta in (1e2, 1e3, 1e4):
         result = simulate(
-            Parameters(omega=omega, eta=eta),
+            BASIC.replace(omega=omega, eta=eta),
             solver="smoothed",
             k=periods - 1,
             samples_per_period=200,
         )
         ax.plot(result.tau, result.X, label=f"smoothed, η = {number_label(eta)}")
         data[f"{eta:.0e}"] = {"Xp": result.Xp, "X_end": float(result.X[-1])}
-    exact = simulate(Parameters(omega=omega), solver="exact", k=periods - 1, samples_per_period=200)
+    exact = simulate(
+        BASIC.replace(omega=omega), solver="exact", k=periods - 1, samples_per_period=200
+    )
     ax.plot(exact.tau, exact.X, color="black", linewidth=1.5, label="exact (sticks)")
     data["exact"] = {"Xp": exact.Xp, "X_end": float(exact.X[-1]), "regime": exact.regime.value}
     ax.set_xlabel("τ")
@@ -144,7 +151,9 @@ def _steady_state(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]
     mus = (0.02, 0.05, 0.4) if ctx.quick else (0.02, 0.03, 0.05, 0.1, 0.2, 0.4)
     rows, data = [], {}
     for mu in mus:
-        result = simulate(Parameters(mu=mu), solver="exact", k=5, steady_state=True, record=False)
+        result = simulate(
+            BASIC.replace(mu=mu), solver="exact", k=5, steady_state=True, record=False
+        )
         steady_xp = result.steady_displacement_per_period
         data[f"{mu:g}"] = {
             "Xp_k5": result.Xp,
@@ -169,7 +178,7 @@ def _steady_state(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]
     fig, ax = plt.subplots(figsize=(5.2, 3.0))
     for mu in (0.02, 0.05, 0.1):
         result = simulate(
-            Parameters(mu=mu), solver="exact", k=29 if ctx.quick else 59, record=False
+            BASIC.replace(mu=mu), solver="exact", k=29 if ctx.quick else 59, record=False
         )
         per_period = np.diff(result.boundary_X)
         ax.plot(np.arange(per_period.size), per_period, marker=".", label=f"μ = {mu:g}")
@@ -211,7 +220,7 @@ def _steady_state(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]
 
 def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     n = markup.number
-    limits = characteristic_limits(MU, BETA)
+    limits = characteristic_limits(BASIC.mu, BASIC.beta)
     speeds = (
         (1.3, limits["omega_max"])
         if ctx.quick
@@ -221,10 +230,8 @@ def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     rows, data = [], {}
     for omega in speeds:
         reference: dict[str, float] = {}
-        for delta in (0, 1, 2, 3):
-            params = Parameters(
-                omega=omega, friction="stribeck" if delta else "coulomb", delta=float(delta)
-            )
+        for delta, case in STRIBECK_CASES.items():
+            params = case.replace(omega=omega)
             smoothed = simulate(params, solver="smoothed", k=k, record=False)
             exact = simulate(params, solver="exact", k=k, record=False)
             if delta == 0:

@@ -25,7 +25,8 @@ from reports.sections import BuildContext, Section
 KEY = "table1"
 TITLE = "The paper's Table 1 and the quotes with its Fig. 10"
 
-MU, BETA, K = 0.4, 0.3, 2
+BASIC = Parameters()  # the paper's basic dataset (Eq. 8): Coulomb, mu 0.4, beta 0.3
+K = 2
 
 
 def _run(simulate: Any, params: Parameters, solver: str, k: int = K) -> dict[str, Any]:
@@ -48,12 +49,12 @@ def _diff(a: float | None, b: float | None) -> float | None:
 
 def table1_rows(simulate: Any) -> list[dict[str, Any]]:
     """Each paper row: the speed it was labelled with and the speed it was run at."""
-    limits = characteristic_limits(MU, BETA)
+    limits = characteristic_limits(BASIC.mu, BASIC.beta)
     actual = {1.30: 1.3, 1.59: limits["omega2"], 1.70: 1.7, 1.94: limits["omega_max"]}
     rows = []
     for label, (tau_p, xp, vp) in sorted(paper.TABLE1.items()):
         omega = float(actual[label])
-        params = Parameters(mu=MU, beta=BETA, omega=omega)
+        params = BASIC.replace(omega=omega)
         row: dict[str, Any] = {
             "label": label,
             "omega": omega,
@@ -63,7 +64,7 @@ def table1_rows(simulate: Any) -> list[dict[str, Any]]:
             "exact": _run(simulate, params, "exact"),
         }
         if not math.isclose(omega, label):
-            labelled = Parameters(mu=MU, beta=BETA, omega=label)
+            labelled = BASIC.replace(omega=label)
             row["smoothed_at_label"] = _run(simulate, labelled, "smoothed")
         rows.append(row)
     return rows
