@@ -17,21 +17,14 @@ import argparse
 import os
 import time
 
+from timing import best_of
+
 from capsule.atlas import boundary_curves
 from capsule.continuation import continue_steady_state
 from capsule.parameters import Parameters
 from capsule.simulation import simulate
 
 TARGETS = {"branch of 200 points": 5.0, "atlas (omega,beta)": 60.0, "atlas (omega,mu)": 60.0}
-
-
-def _best(function, repeat):
-    best, value = float("inf"), None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        value = function()
-        best = min(best, time.perf_counter() - start)
-    return best, value
 
 
 def main() -> None:
@@ -49,12 +42,12 @@ def main() -> None:
         return continue_steady_state(physics, "omega", 0.5, 2.5, max_step=2.0 / 300)
 
     for label, physics in (("Coulomb", coulomb), ("Stribeck delta=2", stribeck)):
-        seconds, result = _best(lambda physics=physics: branch(physics), args.repeat)
+        seconds, result = best_of(lambda physics=physics: branch(physics), args.repeat)
         per_point = seconds / len(result)
         print(f"branch in omega, {label} (mu 0.1, beta 0.3): {len(result)} points, "
               f"{len(result.boundaries)} boundaries, {seconds:.3f} s; per 200 points "
               f"{200 * per_point:.3f} s (target {TARGETS['branch of 200 points']} s)")  # fmt: skip
-    seconds, result = _best(branch, 1)
+    seconds, result = best_of(branch, 1)
     per_point = seconds / len(result)
     step = max(1, len(result) // args.baseline_points)
     picks = result.values[::step][: args.baseline_points]
@@ -65,7 +58,7 @@ def main() -> None:
     print(f"baseline: simulator steady state, {baseline * 1e3:.1f} ms per point; "
           f"continuation {per_point * 1e3:.3f} ms per point; ratio {baseline / per_point:.0f}x")  # fmt: skip
     for plane in ("omega,beta", "omega,mu"):
-        seconds, curves = _best(
+        seconds, curves = best_of(
             lambda plane=plane: boundary_curves(Parameters(), plane), args.repeat
         )
         points = sum(len(c.omega) for c in curves)

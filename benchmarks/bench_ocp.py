@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 from scipy.optimize import minimize
+from timing import best_of
 
 from derivation.model import numpy_functions
 from ocp.problem import RotorProblem
@@ -126,15 +127,6 @@ class FourierPeer:
         return best
 
 
-def _best_of(function, repeat: int = 3):
-    best, value = math.inf, None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        value = function()
-        best = min(best, time.perf_counter() - start)
-    return best, value
-
-
 def settings_against_alternatives(problem: RotorProblem, result) -> None:
     """SX expansion per IPOPT iteration by stage; the replay's DOP853 tolerance."""
     import ocp.solver as solver_module
@@ -174,7 +166,7 @@ def settings_against_alternatives(problem: RotorProblem, result) -> None:
     try:
         for label, exact_options in (("replay", saved), ("default", ExactOptions())):
             verify_module.VERIFY_OPTIONS = exact_options
-            walls[label], run = _best_of(
+            walls[label], run = best_of(
                 lambda: verify_module.replay(problem, knots, u, alpha0, w0, x0=0.0, v0=0.0,
                                              periods=5)
             )  # fmt: skip

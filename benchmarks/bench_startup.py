@@ -229,7 +229,7 @@ def _report_like_figure():
             ax.plot(x, np.sin(k * x) / k, label=f"k = {k}")
         ax.set_xlabel("α [rad]")
         ax.set_ylabel("F_X / (M g)")
-        ax.legend(fontsize=6)
+        ax.legend(fontsize=6, loc="upper right")
     return fig
 
 

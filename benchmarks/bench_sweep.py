@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from timing import best_of
 
 from capsule.kernels import KernelOptions, compute_points
 from capsule.sweep import TABLE2_GRID, grid_from_strings
@@ -50,15 +51,6 @@ def lsoda_point(mu: float, beta: float, omega: float, k: int = 5, eta: float = 1
     return float(sol.y[0, -1] - sol.y[0, 0])
 
 
-def timed(fn, repeat: int):
-    best, result = math.inf, None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, result
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sample", type=int, default=24, help="points for the LSODA baseline")
@@ -86,7 +78,7 @@ def main() -> None:
         start = time.perf_counter()
         compute_points(0.4, 0.3, np.array([1.7]), options, delta=delta)
         compile_s = time.perf_counter() - start
-        wall, out = timed(
+        wall, out = best_of(
             lambda o=options, d=delta: compute_points(mu, beta, omega, o, delta=d), repeat
         )
         results[name], walls[name] = out, wall
@@ -110,7 +102,7 @@ def main() -> None:
           f"({candidates.size} non-lift-off points)")  # fmt: skip
     if "smoothed eta=1e4" in results:
         kernel_options = KernelOptions(solver="smoothed")
-        wall_sample, sample_out = timed(
+        wall_sample, sample_out = best_of(
             lambda: compute_points(mu[pick], beta[pick], omega[pick], kernel_options), 3
         )
         diff = np.max(np.abs(sample_out["Xp"] - lsoda))
