@@ -108,7 +108,7 @@ def coulomb__smoothed_jacobian(V, alpha, alpha_d, alpha_dd, beta, eta, mu):
     _cse5 = _cse2*_cse3 + _cse2*alpha_dd + _cse3*_cse4 - _cse4*alpha_dd
     _cse6 = 2.0*mu*(-_cse0 + _cse5 - 1.0)/3.141592653589793
     acceleration = _cse1*(_cse5 + _cse6*np.arctan(V*eta))
-    d_acceleration_dV = _cse1*_cse6*eta/(((V)*(V))*((eta)*(eta)) + 1.0)
+    d_acceleration_dV = _cse1*_cse6*(eta/(((V)*(V))*((eta)*(eta)) + 1.0))
     return acceleration, d_acceleration_dV
 
 
@@ -214,7 +214,7 @@ def stribeck__smoothed_jacobian(V, alpha, alpha_d, alpha_dd, beta, eta, mu, delt
     _cse7 = _cse4*_cse5 + _cse4*alpha_dd + _cse5*_cse6 - _cse6*alpha_dd
     _cse8 = 2.0*mu*(-_cse0 + _cse7 - 1.0)/3.141592653589793
     acceleration = _cse1*(_cse3*_cse8 + _cse7)
-    d_acceleration_dV = -_cse1*_cse2*_cse8*(_cse3*delta*np.sign(V) - eta/(((V)*(V))*((eta)*(eta)) + 1.0))
+    d_acceleration_dV = _cse1*_cse2*_cse8*(-_cse3*delta*np.sign(V) + eta/(((V)*(V))*((eta)*(eta)) + 1.0))
     return acceleration, d_acceleration_dV
 
 
@@ -314,13 +314,13 @@ def static__smoothed_jacobian(V, alpha, alpha_d, alpha_dd, beta, eta, mu, mu_sta
     _cse0 = 2.0*beta
     _cse1 = (1.0/((_cse0 + 1.0)))
     _cse2 = np.arctan(V*eta)
-    _cse3 = mu - mu_static
-    _cse4 = np.abs(V)
-    _cse5 = np.sqrt(eta)
-    _cse6 = _cse4*_cse5 + 1.0
-    _cse7 = -_cse3/_cse6 + mu
-    _cse8 = (1.0/((_cse4*delta + 1.0)))
-    _cse9 = _cse7*_cse8
+    _cse3 = np.abs(V)
+    _cse4 = (1.0/((_cse3*delta + 1.0)))
+    _cse5 = mu - mu_static
+    _cse6 = np.sqrt(eta)
+    _cse7 = _cse3*_cse6 + 1.0
+    _cse8 = -_cse5/_cse7 + mu
+    _cse9 = _cse4*_cse8
     _cse10 = beta*np.sin(alpha)
     _cse11 = ((alpha_d)*(alpha_d))
     _cse12 = beta*np.cos(alpha)
@@ -328,7 +328,7 @@ def static__smoothed_jacobian(V, alpha, alpha_d, alpha_dd, beta, eta, mu, mu_sta
     _cse14 = 2.0*(-_cse0 + _cse13 - 1.0)/3.141592653589793
     _cse15 = _cse2*np.sign(V)
     acceleration = _cse1*(_cse13 + _cse14*_cse2*_cse9)
-    d_acceleration_dV = _cse1*_cse14*_cse8*(_cse15*_cse3*_cse5/((_cse6)*(_cse6)) - _cse15*_cse9*delta + _cse7*eta/(((V)*(V))*((eta)*(eta)) + 1.0))
+    d_acceleration_dV = _cse1*_cse14*_cse4*(_cse15*_cse5*_cse6/((_cse7)*(_cse7)) - _cse15*_cse9*delta + _cse8*(eta/(((V)*(V))*((eta)*(eta)) + 1.0)))
     return acceleration, d_acceleration_dV
 
 

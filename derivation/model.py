@@ -119,6 +119,10 @@ def law_sources(law: Law) -> list[GeneratedSource]:
         return expr.subs(friction.normal, normal)
 
     smoothed = eqs.acceleration.subs(friction_force, in_model(law.smoothed))
+    # The arctan's slope eta / (1 + eta^2 V^2) printed as one factor, for every law: the
+    # Coulomb derivative then rounds as the Stribeck one at delta = 0 does (bit for bit).
+    slope = eta / (eta**2 * V**2 + 1)
+    smoothed_dv = sp.diff(smoothed, V).subs(slope, sp.UnevaluatedExpr(slope))
     kinetic = eqs.acceleration.subs(friction_force, in_model(law.kinetic.subs(sp.sign(V), slip)))
     onset = law.kinetic.subs(sp.sign(V), 1).subs(V, 0)
 
@@ -141,7 +145,7 @@ def law_sources(law: Law) -> list[GeneratedSource]:
         source(
             "smoothed_jacobian",
             (V, *kinematics, beta, eta, *parameters),
-            {"acceleration": smoothed, "d_acceleration_dV": sp.diff(smoothed, V)},
+            {"acceleration": smoothed, "d_acceleration_dV": smoothed_dv},
         ),
         source(
             "friction_force",
