@@ -19,7 +19,10 @@ The report's CPU seconds over all its processes (main and workers) are printed t
 loaded machine stretches wall times far more than CPU times, and on two cores the build
 needs at least half of them as wall time.
 
-Two in-process figure settings are timed against their alternatives on a report-like
+The stored derivation the report reads (``derivation.artifacts.stored_derivation``) is
+timed against deriving the same results afresh with SymPy (each in a new process, median
+of ``--repeat``; ``--skip-figures`` skips it with the figure timings). Two in-process
+figure settings are timed against their alternatives on a report-like
 figure (best of ``--repeat``): freezing the constrained layout by running the layout
 engine once (``capsule.figures``) against a whole ``draw_without_rendering``, and the
 quick build's Type 3 glyphs against the full build's Type 42 font subsets
@@ -204,6 +207,7 @@ def _measure(args: argparse.Namespace, work: Path) -> int:
         )
 
     if not args.skip_figures:
+        _stored_derivation(python, env, work, args.repeat)
         _figure_settings(work, args.repeat)
 
     print(f"{'command':<46} {'first s':>8} {'warm s':>8}  {'warm ratio':<38} {'target':<8} result")
@@ -215,6 +219,32 @@ def _measure(args: argparse.Namespace, work: Path) -> int:
     failures = sum(not ok for *_, ok in rows)
     print(f"\n{len(rows) - failures} of {len(rows)} targets pass; load average at end: {_load()}")
     return failures
+
+
+# Each prints the seconds of its work after ``import sympy`` (which both need).
+TIMED = "import time, sympy; start = time.perf_counter(); {}; print(time.perf_counter() - start)"
+STORED = "from derivation.artifacts import stored_derivation; stored_derivation()"
+FRESH = (
+    "from derivation.artifacts import equations; from derivation.checks import run_checks; "
+    "from derivation.limits import characteristic_limits, constant_speed_forces; "
+    "equations(); characteristic_limits(); constant_speed_forces(); run_checks()"
+)
+
+
+def _stored_derivation(python: list[str], env: dict[str, str], work: Path, repeat: int) -> None:
+    """The stored derivation against a fresh one, each in a new process (printed, no target)."""
+    times = {}
+    for label, code in (("stored", STORED), ("fresh", FRESH)):
+        runs = [
+            float(_run([*python, "-c", TIMED.format(code)], env, work)[1])
+            for _ in range(max(1, repeat))
+        ]
+        times[label] = statistics.median(runs)
+    print(
+        f"derivation for documents (after import sympy, median of new processes): stored "
+        f"{times['stored']:.2f} s, derived afresh {times['fresh']:.2f} s "
+        f"(fresh / stored {times['fresh'] / times['stored']:.1f})"
+    )
 
 
 def _report_like_figure():

@@ -167,8 +167,9 @@ class StoredDerivation:
 
 
 def stored_derivation() -> StoredDerivation:
-    """The derivation's results read from ``generated_expressions.py``: a fraction of a
-    second, where deriving them takes seconds. Equal to a fresh derivation (tested)."""
+    """The derivation's results read from ``generated_expressions.py``, many times faster
+    than deriving them (``benchmarks/bench_startup.py`` times both). Equal to a fresh
+    derivation (tested)."""
     from derivation import generated_expressions as stored
 
     forces = stored.CONSTANT_SPEED_FORCES

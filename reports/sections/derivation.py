@@ -3,8 +3,8 @@
 Every displayed equation is printed by ``derivation.typst`` from the derived expressions
 (``derivation.artifacts.equations()``, ``derivation.limits.characteristic_limits()``), as
 stored by ``python -m derivation.generate`` (``derivation.artifacts.stored_derivation``:
-read in a fraction of a second, where deriving takes seconds; a test keeps the stored
-record equal to a fresh derivation). Compact forms (``N = 1 + 2 beta - F_X``) are shown
+read many times faster than derived, as ``benchmarks/bench_startup.py`` measures; a test
+keeps the stored record equal to a fresh derivation). Compact forms (``N = 1 + 2 beta - F_X``) are shown
 only after SymPy has verified that they equal the derived expression.
 """
 
