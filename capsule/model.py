@@ -285,7 +285,10 @@ def as_model(physics: Any) -> Model:
     model = getattr(physics, "model", None)
     if isinstance(model, Model):
         return model
-    raise TypeError(f"expected a Model or Parameters, got {type(physics).__name__}")
+    raise ParameterError(
+        f"physics must be a capsule.Parameters or a capsule.model.Model, "
+        f"got {type(physics).__name__}"
+    )
 
 
 def model_at(model: Model, name: str, value: float) -> Model:

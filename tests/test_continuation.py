@@ -189,3 +189,33 @@ def test_stribeck_branch_boundaries(derived_limits):
         below = steady_orbit(stribeck, b["value"] - 1e-8)
         above = steady_orbit(stribeck, b["value"] + 1e-8)
         assert below.modes == b["modes_before"] and above.modes == b["modes_after"], b
+
+
+def test_branch_in_a_law_parameter_of_the_registry():
+    # Static friction above kinetic, continued in mu_static at a fixed speed: the box
+    # stops moving where the static limit's Omega1 (Eq. 11 with mu_static) reaches 1.3.
+    from scipy.optimize import brentq
+
+    from capsule.limits import characteristic_limits
+
+    static = Model.create("static", mu=0.4, mu_static=0.4)
+    branch = continue_steady_state(static, "mu_static", 0.4, 0.9, omega=1.3)
+    assert branch.end == "reached mu_static = 0.9"
+    coulomb = steady_orbit(Parameters(), 1.3)  # mu_static = mu: the Coulomb law
+    assert branch.Xp[0] == pytest.approx(coulomb.Xp, abs=1e-12)
+    (stops,) = _by_kind(branch, "motion_stops")
+    root = brentq(lambda m: characteristic_limits(m, 0.3)["omega1"] - 1.3, 0.4, 1.0, xtol=1e-15)
+    assert abs(stops["value"] - root) < 1e-9
+
+
+def test_a_model_and_its_parameters_give_the_same_branch():
+    from capsule.parameters import ParameterError
+
+    params = Parameters(mu=0.1, friction="stribeck", delta=1.0)
+    by_params = continue_steady_state(params, "omega", 1.0, 1.5)
+    by_model = continue_steady_state(params.model, "omega", 1.0, 1.5)
+    assert by_params.Xp == by_model.Xp and by_params.values == by_model.values
+    with pytest.raises(ParameterError, match="physics must be"):
+        continue_steady_state({"mu": 0.1}, "omega", 1.0, 1.5)
+    with pytest.raises(ParameterError, match="omega"):
+        continue_steady_state(params, "mu", 0.1, 0.2)  # the fixed speed is missing
