@@ -293,13 +293,16 @@ def _build_sections(
         builder, number = builders[index], index + 1
         key, _ = _section_identity(builder)
         log(f"[report] {number}/{len(builders)} {key} ...")
-        section_start = time.perf_counter()
+        section_start, cpu_start = time.perf_counter(), time.process_time()
         section, state = _run_section(builder, ctx)
         if section.key in ctx.results:
             raise ValueError(f"two sections have the key {section.key!r}")
         ctx.results[section.key] = section
         built[index] = section
         run_times[section.key] = round(time.perf_counter() - section_start, 3)
+        ctx.shared.setdefault("cpu_times", {})[section.key] = round(
+            time.process_time() - cpu_start, 3
+        )
         status[section.key] = state
         gaps = f", {len(section.missing)} missing" if section.missing else ""
         log(
@@ -356,6 +359,7 @@ def _write_outputs(
     run_times["typst_compile"] = round(time.perf_counter() - compile_start, 3)
     pages = _count_pages(pdf)
     run_times["total"] = round(time.perf_counter() - start, 3)
+    ctx.shared.setdefault("cpu_times", {})["main_process"] = round(time.process_time(), 3)
 
     json_path = out.with_suffix(".json")
     record = {
@@ -385,6 +389,8 @@ def _write_outputs(
         },
         "typst_warnings": [str(w) for w in warnings],
         "run_times_s": run_times,
+        "cpu_times_s": ctx.shared.get("cpu_times", {}),
+        "background_jobs_s": ctx.job_times,
         "machine": provenance_section.machine(),
     }
     text = json.dumps(_json_ready(record), indent=2, allow_nan=False) + "\n"

@@ -110,6 +110,8 @@ class BuildContext:
     log: Callable[[str], None] = print
     _executors: dict[str, Executor] = field(default_factory=dict)
     _jobs: dict[str, Future] = field(default_factory=dict)
+    _lanes: dict[str, str] = field(default_factory=dict)
+    job_times: dict[str, dict[str, Any]] = field(default_factory=dict)
     _figures: list[FigureFile] = field(default_factory=list)
     _paper_items: dict[str, str] = field(default_factory=dict)
 
@@ -134,7 +136,8 @@ class BuildContext:
             raise ValueError(f"background job {key!r} submitted twice")
         if lane not in self._executors:
             self._executors[lane] = ProcessPoolExecutor(max_workers=1, mp_context=_worker_context())
-        self._jobs[key] = self._executors[lane].submit(function, *args, **kwargs)
+        self._jobs[key] = self._executors[lane].submit(_timed, function, *args, **kwargs)
+        self._lanes[key] = lane
 
     def result(
         self, key: str, function: Callable[..., Any] | None = None, *args: Any, **kwargs: Any
@@ -145,7 +148,9 @@ class BuildContext:
             if function is None:
                 raise KeyError(f"no background job {key!r}")
             return function(*args, **kwargs)
-        return job.result()
+        result, times = job.result()
+        self.job_times[key] = {"lane": self._lanes.get(key), **times}
+        return result
 
     def shutdown(self) -> None:
         """Stop the background worker (cancelling jobs nobody collected)."""
@@ -335,6 +340,21 @@ def save_figure(fig: matplotlib.figure.Figure, target: Path, *, quick: bool) -> 
     rc = {**FIGURE_RC, "pdf.fonttype": 3} if quick else FIGURE_RC
     save_deterministic(fig, target, rc=rc)  # the toolkit's one way to save a figure
     plt.close(fig)
+
+
+def _timed(function: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, dict[str, float]]:
+    """``function(*args, **kwargs)`` with its wall and CPU seconds in the worker, and the
+    worker's CPU seconds since it started (for the build's JSON record: machine-dependent,
+    never in the PDF)."""
+    import time
+
+    wall, cpu = time.perf_counter(), time.process_time()
+    result = function(*args, **kwargs)
+    return result, {
+        "wall_s": round(time.perf_counter() - wall, 3),
+        "cpu_s": round(time.process_time() - cpu, 3),
+        "worker_cpu_s": round(time.process_time(), 3),
+    }
 
 
 def _worker_context() -> multiprocessing.context.BaseContext:
