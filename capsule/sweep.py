@@ -78,7 +78,10 @@ _AXIS_LIMITS = {
     "alpha0": {},
 }
 _DECIMALS = 12  # grid values are rounded so that 0.1 + 2 * 0.05 prints as 0.2
-DEFAULT_CHUNK_SIZE = 4096
+DEFAULT_CHUNK_SIZE = 16384
+"""Points per chunk: the unit of resuming and of a Dask task. Each chunk is one parallel
+run of the compiled kernel, so larger chunks spend less time starting and joining the
+threads and writing parts (the Table 2 cube is 8 chunks of about 0.1 s of computing)."""
 POINT_LIMIT = 2_000_000
 """Grid points a sweep computes unless raised (``max_points=``, ``--max-points``): about
 16 times the paper's Table 2 cube, a few hundred MiB of results while assembling."""
@@ -413,12 +416,16 @@ def _chunk_path(folder: Path, index: int) -> Path:
     return folder / f"chunk-{index:06d}.npz"
 
 
-def _write_atomic(path: Path, write) -> None:
+def _write_atomic(path: Path, write, *, sync: bool = True) -> None:
+    """Write ``path`` through a temporary file and a rename. ``sync=False`` skips the
+    fsync, for files whose damage is detected when they are read (the chunks carry their
+    checksum: a chunk lost in a crash is recomputed)."""
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as handle:
         write(handle)
-        handle.flush()
-        os.fsync(handle.fileno())
+        if sync:
+            handle.flush()
+            os.fsync(handle.fileno())
     os.replace(tmp, path)
 
 
@@ -612,7 +619,7 @@ def _save_chunk(
     identity = {"index": str(index), "grid_hash": spec.grid_hash, "checksum": _checksum(result)}
     record.update({_IDENTITY_PREFIX + key: np.array(value) for key, value in identity.items()})
     record.update({_STAMP_PREFIX + key: np.array(value) for key, value in stamp.items()})
-    _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **record))
+    _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **record), sync=False)
 
 
 def _usable_chunks(spec: SweepSpec, folder: Path, *, discard: bool) -> list[int]:
