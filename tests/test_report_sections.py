@@ -336,7 +336,7 @@ def test_smoothed_measures_agree_with_the_simulator(tmp_path: Path) -> None:
     for params, k in cases:
         kernel = ctx.measure(simulate, params, solver="smoothed", k=k, record=False)
         lsoda = simulate(params, solver="smoothed", k=k, record=False)
-        assert type(kernel).__name__ == "SmoothedMeasures"  # not the simulator's result
+        assert type(kernel).__name__ == "KernelMeasures"  # not the simulator's result
         assert kernel.regime is lsoda.regime and kernel.status == lsoda.status == 0
         assert abs(kernel.tau_p - lsoda.tau_p) < 1e-14
         assert abs(kernel.Xp - lsoda.Xp) < 1e-8 and abs(kernel.Vp - lsoda.Vp) < 1e-8
@@ -346,3 +346,34 @@ def test_smoothed_measures_agree_with_the_simulator(tmp_path: Path) -> None:
     # A point the kernel does not integrate (lift-off) is the simulator's verdict.
     lifted = ctx.measure(simulate, Parameters(omega=2.5), solver="smoothed", k=2, record=False)
     assert lifted.regime.value == "lift_off" and lifted.status == 1
+
+
+def test_exact_measures_agree_with_the_simulator(tmp_path: Path) -> None:
+    """The tables' exact measures come from the compiled exact kernel (closed-form Coulomb
+    arcs, compiled DOP853 Stribeck arcs); the simulator (SciPy-integrated slip arcs)
+    gives the same numbers: here within 1e-9 relative, and the same regime."""
+    from capsule.limits import characteristic_limits
+    from capsule.parameters import Parameters
+    from capsule.simulation import simulate
+    from reports.sections import BuildContext
+
+    ctx = BuildContext(files_dir=tmp_path, quick=True)
+    omega_max = characteristic_limits(0.4, 0.3)["omega_max"]
+    cases = [
+        (Parameters(omega=1.3), 2),
+        (Parameters(omega=1.7), 5),
+        (Parameters(omega=1.0), 5),  # rest below Omega1
+        (Parameters(omega=1.3, friction="stribeck", delta=2.0), 2),
+        (Parameters(omega=omega_max, friction="stribeck", delta=3.0), 2),
+    ]
+    for params, k in cases:
+        kernel = ctx.measure(simulate, params, solver="exact", k=k, record=False)
+        reference = simulate(params, solver="exact", k=k, record=False)
+        assert type(kernel).__name__ == "KernelMeasures"
+        assert kernel.regime is reference.regime and reference.status == 0
+        assert abs(kernel.Xp - reference.Xp) <= 1e-9 * max(abs(reference.Xp), 1e-3)
+        assert abs(kernel.Vp - reference.Vp) <= 1e-9 * max(abs(reference.Vp), 1e-3)
+    # What the measures do not hold is the simulator's (run on first access).
+    measures = ctx.measure(simulate, Parameters(mu=0.05), solver="exact", k=29, record=False)
+    boundaries = simulate(Parameters(mu=0.05), solver="exact", k=29, record=False).boundary_X
+    assert np.array_equal(measures.boundary_X, boundaries) and boundaries.size == 31

@@ -175,32 +175,38 @@ class BuildContext:
         return cache[key]
 
     def measure(self, simulate: Callable[..., Any], params: Any, **kwargs: Any) -> Any:
-        """``self.simulate(simulate, params, **kwargs)``, except that a smoothed run kept to
-        its measures (``solver="smoothed"``, ``record=False``, at most ``k`` besides) is
-        ``smoothed_measures``: the sections' tables ask for dozens of those."""
+        """``self.simulate(simulate, params, **kwargs)``, except that a run kept to its
+        measures (``solver="smoothed"`` or ``"exact"``, ``record=False``, at most ``k``
+        besides) is ``kernel_measures``: the sections' tables ask for dozens of those."""
         if (
-            kwargs.get("solver") == "smoothed"
+            kwargs.get("solver") in ("smoothed", "exact")
             and kwargs.get("record", True) is False
             and set(kwargs) <= {"solver", "record", "k"}
         ):
-            return self.smoothed_measures(params, k=int(kwargs.get("k", 5)))
+            return self.kernel_measures(
+                simulate, params, solver=kwargs["solver"], k=int(kwargs.get("k", 5))
+            )
         return self.simulate(simulate, params, **kwargs)
 
-    def smoothed_measures(self, params: Any, *, k: int) -> Any:
-        """Per-period measures of the paper's smoothed method, computed once per build.
+    def kernel_measures(
+        self, simulate: Callable[..., Any], params: Any, *, solver: str, k: int
+    ) -> Any:
+        """Per-period measures of the smoothed or the exact method, computed once per build.
 
-        The compiled map kernel (``capsule.kernels``: Radau IIA of order 5 on Eqs. 14-15)
-        instead of the simulator's LSODA: much faster per run (both timed per point by
-        ``benchmarks/bench_sweep.py``), and the same ``Xp``, ``Vp`` to about 1e-9 on the
-        report's cases (tested), far below the printed digits. No time history: figures
-        still call ``simulate``.
-        A point the kernel cannot measure (lift-off, failure) goes to the simulator, whose
+        The compiled map kernel (``capsule.kernels``: Radau IIA of order 5 on Eqs. 14-15;
+        exact stick-slip with closed-form Coulomb arcs and compiled DOP853 arcs otherwise)
+        instead of the simulator (LSODA; SciPy-integrated slip arcs): much faster per run
+        (both timed per point by ``benchmarks/bench_sweep.py``), and the same ``Xp``,
+        ``Vp`` on the report's cases to about 1e-9 (smoothed) and 1e-11 (exact; tested),
+        far below the printed digits. Anything else read from the result (a time history,
+        the period boundaries) comes from ``simulate`` itself, run on first access. A
+        point the kernel cannot measure (lift-off, failure) goes to the simulator, whose
         result says why.
         """
-        key = (params, k)
-        cache = self.shared.setdefault("smoothed_measures", {})
+        key = (params, solver, k)
+        cache = self.shared.setdefault("kernel_measures", {})
         if key not in cache:
-            cache[key] = _smoothed_measures(self, params, k)
+            cache[key] = _kernel_measures(self, simulate, params, solver, k)
         return cache[key]
 
     def begin_section(self) -> None:
@@ -263,8 +269,9 @@ class BuildContext:
 
 
 @dataclass(frozen=True)
-class SmoothedMeasures:
-    """What ``BuildContext.smoothed_measures`` gives: the simulator result's measures."""
+class KernelMeasures:
+    """What ``BuildContext.kernel_measures`` gives: the simulator result's measures; any
+    other attribute is read from the simulator's result (``full``, run on first use)."""
 
     tau_p: float  # the period 2 pi / Omega
     Xp: float
@@ -272,11 +279,18 @@ class SmoothedMeasures:
     regime: Any  # capsule.results.Regime
     status: int
     message: str
+    full: Callable[[], Any] = field(repr=False, compare=False)
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name == "full":
+            raise AttributeError(name)
+        return getattr(self.full(), name)
 
 
 MAP_KERNELS_JOB = "kernels:map"
 """Background job that loads (or, on an installation's first run, compiles) the map
-kernels; ``smoothed_measures`` waits for it rather than compiling them a second time."""
+kernels; ``kernel_measures`` waits for it (when the kernels are not cached yet) rather than
+compiling them a second time."""
 
 
 def load_map_kernels() -> None:
@@ -288,7 +302,18 @@ def load_map_kernels() -> None:
     compute_points(0.4, 0.3, np.array([1.7]), KernelOptions())
 
 
-def _smoothed_measures(ctx: BuildContext, params: Any, k: int) -> Any:
+def _kernels_cached() -> bool:
+    """Whether numba has the map kernels on disk (then loading them here is quick)."""
+    from capsule.kernels import points
+    from capsule.kernels.cache import _cached_signatures
+
+    return _cached_signatures(points._kernel) > 0
+
+
+def _kernel_measures(
+    ctx: BuildContext, simulate: Callable[..., Any], params: Any, solver: str, k: int
+) -> Any:
+    import functools
     import math
 
     import numpy as np
@@ -296,11 +321,12 @@ def _smoothed_measures(ctx: BuildContext, params: Any, k: int) -> Any:
     from capsule.kernels import KernelOptions, compute_points
     from capsule.results import Regime
 
-    if MAP_KERNELS_JOB in ctx._jobs:  # a worker is compiling them: wait, do not compile twice
-        ctx.result(MAP_KERNELS_JOB)
+    if MAP_KERNELS_JOB in ctx._jobs and not _kernels_cached():
+        ctx.result(MAP_KERNELS_JOB)  # a worker is compiling them: wait, do not compile twice
 
+    full = functools.partial(ctx.simulate, simulate, params, solver=solver, k=k, record=False)
     options = KernelOptions(
-        friction=params.friction, solver="smoothed", eta=params.eta, k=k, x0=params.x0, v0=params.v0
+        friction=params.friction, solver=solver, eta=params.eta, k=k, x0=params.x0, v0=params.v0
     )
     law = dict(params.model.friction_parameters)
     point = compute_points(
@@ -309,16 +335,15 @@ def _smoothed_measures(ctx: BuildContext, params: Any, k: int) -> Any:
     )  # fmt: skip
     code = int(point["regime"][0])  # capsule.results.REGIME_CODES: the index in Regime
     if point["failed"][0] or code < 0 or list(Regime)[code] is Regime.LIFT_OFF:
-        from capsule.simulation import simulate
-
-        return ctx.simulate(simulate, params, solver="smoothed", k=k, record=False)
-    return SmoothedMeasures(
+        return full()
+    return KernelMeasures(
         tau_p=2.0 * math.pi / params.omega,
         Xp=float(point["Xp"][0]),
         Vp=float(point["Vp"][0]),
         regime=list(Regime)[code],
         status=0,
         message="success",
+        full=full,
     )
 
 
@@ -343,17 +368,22 @@ def save_figure(fig: matplotlib.figure.Figure, target: Path, *, quick: bool) -> 
 
 
 def _timed(function: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, dict[str, float]]:
-    """``function(*args, **kwargs)`` with its wall and CPU seconds in the worker, and the
-    worker's CPU seconds since it started (for the build's JSON record: machine-dependent,
-    never in the PDF)."""
+    """``function(*args, **kwargs)`` with its wall and CPU seconds in the worker (with the
+    processes it forked), and the worker's CPU seconds since it started (for the build's
+    JSON record: machine-dependent, never in the PDF)."""
+    import resource
     import time
 
-    wall, cpu = time.perf_counter(), time.process_time()
+    def children() -> float:  # processes the job forked and waited for (a solver's pool)
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
+
+    wall, cpu, forked = time.perf_counter(), time.process_time(), children()
     result = function(*args, **kwargs)
     return result, {
         "wall_s": round(time.perf_counter() - wall, 3),
-        "cpu_s": round(time.process_time() - cpu, 3),
-        "worker_cpu_s": round(time.process_time(), 3),
+        "cpu_s": round(time.process_time() - cpu + children() - forked, 3),
+        "worker_cpu_s": round(time.process_time() + children(), 3),
     }
 
 

@@ -23,7 +23,9 @@ KEY = "energy"
 TITLE = "Energy-optimal gaits: the speed-energy Pareto front"
 
 FULL = {"points": 20, "constant_points": 40}
-QUICK_SETTINGS = {"points": 4, "constant_points": 8}
+QUICK_SETTINGS = {"points": 3, "constant_points": 8}
+QUICK_SEQUENCE = "+0-+0"
+"""The one mode sequence of the quick build's solves (the full build searches them all)."""
 
 
 def compute(quick: bool) -> dict[str, Any]:
@@ -40,7 +42,7 @@ def compute(quick: bool) -> dict[str, Any]:
         SolverOptions(
             intervals=40,
             screen_intervals=20,
-            mode_sequences=("+0-+0",),
+            mode_sequences=(QUICK_SEQUENCE,),
             grow=0,
             refine=1,
             workers=1,
@@ -181,6 +183,14 @@ def build(ctx: BuildContext) -> Section:
         f"costs {n(summary['min_cost_of_transport'], 3)}, and the best admissible constant",
         f"speed {n(summary['constant_speed_best_cost_of_transport'], 3)}.",
     )
+    if ctx.quick:
+        text += markup.paragraph(
+            "This quick build traces the front at",
+            f"{QUICK_SETTINGS['points']} mean velocities on a coarse mesh and solves the",
+            f"speed optimum for the one mode sequence {markup.text(QUICK_SEQUENCE)} (forward",
+            "slip, stick, backward slip, forward slip, stick); the full build searches every",
+            "mode sequence.",
+        )
     if speed and cheapest and cheapest["cost_of_transport"] > 0:
         ratio = speed["cost_of_transport"] / cheapest["cost_of_transport"]
 

@@ -13,10 +13,8 @@ machine-dependent and go to the JSON only (IPOPT iteration counts are in the PDF
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
-import os
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -34,6 +32,11 @@ CASES = {
     "stribeck2": {"mu": 0.4, "beta": 0.3, "friction": "stribeck", "delta": 2.0, "omega": 1.7},
 }
 MAX_ITER = 400
+QUICK_SEARCH = {"pumped_start": False}
+"""The quick build's reduction of the search: every mode sequence is still screened, each
+from the constant-speed start only (the full build also starts the sequences of four or
+more phases from the pumped rotor program). On both cases the optimum is the same mode
+sequence and X_p as with the pumped starts, for 16-18 instead of 26 candidates."""
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
 
 
@@ -53,8 +56,8 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
     # An iteration cap (deterministic, unlike a wall-time limit) keeps one stuck mode
     # sequence from holding the build: the search keeps the best converged candidate.
     options = SolverOptions(max_iter=MAX_ITER)
-    if quick:  # coarser meshes, the same search over every mode sequence
-        options = dataclasses.replace(QUICK, max_iter=min(QUICK.max_iter, MAX_ITER))
+    if quick:  # coarser meshes; every mode sequence, from one start each (see QUICK_SEARCH)
+        options = dataclasses.replace(QUICK, max_iter=min(QUICK.max_iter, MAX_ITER), **QUICK_SEARCH)
     options = dataclasses.replace(options, verify=options.verify and verify)
     result = solve(problem, options)
     summary = result.summary()
@@ -83,6 +86,9 @@ def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True)
             "tol": options.tol,
             "verify_periods": options.verify_periods,
             "verify": options.verify,
+            "max_phases": options.max_phases,
+            "sequences": len(options.sequences),
+            "pumped_start": options.pumped_start,
         },
         "profiles": {
             name: _array(getattr(result, name))
@@ -108,29 +114,11 @@ def _verify(ctx: BuildContext, key: str) -> bool:
     return True
 
 
-def solve_case_in_background(
-    problem_kwargs: dict[str, Any], quick: bool, verify: bool = True
-) -> dict[str, Any]:
-    """``solve_case`` in the OCP worker at a lower CPU priority (nice +10).
-
-    The OCP results are needed last, while the maps worker's numba compilation is the
-    longest job of the build: on two cores it should not share its core with the OCP.
-    """
-    with contextlib.suppress(OSError):
-        os.nice(10)
-    return solve_case(problem_kwargs, quick, verify)
-
-
 def prefetch(ctx: BuildContext) -> None:
+    # At normal priority: with the kernels cached the two solves are the longest chain of
+    # the build, so holding them back only leaves a core idle at its end.
     for key, kwargs in CASES.items():
-        ctx.submit(
-            f"ocp:{key}",
-            solve_case_in_background,
-            kwargs,
-            ctx.quick,
-            _verify(ctx, key),
-            lane="ocp",
-        )
+        ctx.submit(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key), lane="ocp")
 
 
 def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
@@ -305,6 +293,20 @@ def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
     )
 
 
+def _searched(options: dict[str, Any]) -> str:
+    """What the mode-sequence search covered, in words."""
+    text = (
+        f"every mode sequence of up to {options['max_phases']} phases, "
+        f"{options['sequences']} sequences"
+    )
+    if not options["pumped_start"]:
+        text += (
+            ", each from constant speed only: this quick build skips the pumped-rotor starts "
+            "of the full build"
+        )
+    return text
+
+
 def build(ctx: BuildContext) -> Section:
     n = markup.number
     data = {
@@ -392,7 +394,7 @@ def build(ctx: BuildContext) -> Section:
             f"- {markup.text(CASE_NAMES[key])}: status {markup.symbols(s['status'])}, mode "
             f"sequence {markup.text(modes)} "
             f"(durations {markup.text(durations)}); {s.get('candidate_count', 0)} candidates "
-            f"searched, {s['iterations']} IPOPT iterations over "
+            f"searched ({_searched(case['options'])}), {s['iterations']} IPOPT iterations over "
             f"{len(s['stages'])} stages; {markup.symbols(s['message'])}.\n"
         )
     out.append("".join(details) + "\n")

@@ -255,7 +255,7 @@ def _figure10_verdict(numbers: dict[str, dict[str, Any]]) -> str:
 
 
 def _kernel_settings() -> dict[str, Any]:
-    """How the tables' smoothed measures are computed (``BuildContext.smoothed_measures``);
+    """How the tables' smoothed measures are computed (``BuildContext.kernel_measures``);
     the simulator's LSODA (``smoothed`` settings) draws the time histories."""
     from capsule.kernels import smoothed
 
