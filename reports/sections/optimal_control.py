@@ -115,10 +115,13 @@ def _verify(ctx: BuildContext, key: str) -> bool:
 
 
 def prefetch(ctx: BuildContext) -> None:
-    # At normal priority: with the kernels cached the two solves are the longest chain of
-    # the build, so holding them back only leaves a core idle at its end.
+    # At normal priority: with the kernels cached the solves are the longest chain of the
+    # build, so holding them back only leaves a core idle at its end. A full build gives
+    # each case its own worker (its solves are the longest jobs of the build: one after
+    # the other they would finish last, alone on one core); a quick build's share one.
     for key, kwargs in CASES.items():
-        ctx.submit(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key), lane="ocp")
+        lane = "ocp" if ctx.quick else f"ocp:{key}"
+        ctx.submit(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key), lane=lane)
 
 
 def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
