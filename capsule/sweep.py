@@ -81,7 +81,8 @@ _DECIMALS = 12  # grid values are rounded so that 0.1 + 2 * 0.05 prints as 0.2
 DEFAULT_CHUNK_SIZE = 16384
 """Points per chunk: the unit of resuming and of a Dask task. Each chunk is one parallel
 run of the compiled kernel, so larger chunks spend less time starting and joining the
-threads and writing parts (the Table 2 cube is 8 chunks of about 0.1 s of computing)."""
+threads and writing parts (the Table 2 cube is 8 chunks; the cost is timed by
+``benchmarks/bench_startup.py``)."""
 POINT_LIMIT = 2_000_000
 """Grid points a sweep computes unless raised (``max_points=``, ``--max-points``): about
 16 times the paper's Table 2 cube, a few hundred MiB of results while assembling."""
