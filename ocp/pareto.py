@@ -108,9 +108,36 @@ class ParetoFront:
         branch = [(p.mean_velocity, p.cost_of_transport) for p in ok]
         return is_monotone([b for b in branch if b[0] >= cheapest.mean_velocity])
 
+    @property
+    def status(self) -> int:
+        """0 when every point is verified, 1 when only some are, -1 when none is."""
+        verified = len(self.verified_points)
+        if self.points and verified == len(self.points):
+            return 0
+        return 1 if verified else -1
+
+    @property
+    def success(self) -> bool:
+        """The front has at least one verified point (``status >= 0``)."""
+        return self.status >= 0
+
+    @property
+    def merit_valid(self) -> bool:
+        """Every point's figures may be quoted (all verified); per point see ``verified``."""
+        return self.status == 0
+
+    @property
+    def message(self) -> str:
+        verified = len(self.verified_points)
+        return f"{verified} of {len(self.points)} points verified by exact re-simulation"
+
     def summary(self) -> dict:
         ok = self.verified_points
         return {
+            "success": self.success,
+            "status": self.status,
+            "message": self.message,
+            "merit_valid": self.merit_valid,
             "points": len(self.points),
             "verified_points": len(ok),
             "mean_velocity": [p.mean_velocity for p in self.points],

@@ -51,6 +51,14 @@ def test_front_points_are_verified_and_monotone(front) -> None:
     assert front.speed_optimum_cost_of_transport > costs[0]
 
 
+def test_front_summary_has_the_status_convention(front) -> None:
+    summary = front.summary()
+    verified = sum(p.verified for p in front.points)
+    assert summary["success"] is (verified > 0) and summary["merit_valid"] is (verified == 3)
+    assert summary["status"] == (0 if verified == 3 else 1 if verified else -1)
+    assert summary["message"] == f"{verified} of 3 points verified by exact re-simulation"
+
+
 def test_front_dominates_constant_speed_at_the_same_period(front) -> None:
     # Some point of the front is at least as fast as constant-speed operation at the same
     # period and cheaper: the constant speed is not on the front.
