@@ -791,7 +791,7 @@ def _dask_results(
 
 
 def run_sweep(
-    spec: SweepSpec,
+    spec: SweepSpec | Parameters,
     out: str | os.PathLike,
     *,
     scheduler: str | None = None,
@@ -800,11 +800,14 @@ def run_sweep(
     keep_parts: bool = False,
     client: Any = None,
     overwrite: bool = False,
+    **axes: Any,
 ):
     """Compute (or resume) the sweep, write ``out`` (NetCDF) and return the Dataset.
 
     Args:
-        spec: the grid and kernel options.
+        spec: the grid and kernel options; or a ``capsule.Parameters`` with the fixed
+            values, the swept ones and the computing options in ``axes``
+            (``SweepSpec.from_parameters``).
         out: the NetCDF file to write; chunks go to ``out + ".parts/"`` meanwhile.
         scheduler: address of an existing Dask scheduler (``tcp://HOST:PORT``).
         workers: run on a local ``distributed.LocalCluster`` of this many worker
@@ -821,6 +824,7 @@ def run_sweep(
     """
     import xarray as xr
 
+    spec = as_spec(spec, axes)
     merged = write_sweep(
         spec,
         out,
@@ -902,6 +906,21 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
     return {name: values.reshape(spec.shape) for name, values in merged.items()}
 
 
+def as_spec(spec: SweepSpec | Parameters, axes: dict[str, Any]) -> SweepSpec:
+    """``spec``, or the sweep of ``SweepSpec.from_parameters(spec, **axes)``."""
+    if isinstance(spec, Parameters):
+        return SweepSpec.from_parameters(spec, **axes)
+    if not isinstance(spec, SweepSpec):
+        raise ParameterError(
+            f"spec must be a SweepSpec or a capsule.Parameters, got {type(spec).__name__}"
+        )
+    if axes:
+        raise ParameterError(
+            f"{sorted(axes)[0]}: give axes and options with a Parameters, not with a SweepSpec"
+        )
+    return spec
+
+
 def sweep_dataset(spec: SweepSpec | Parameters, **axes: Any):
     """Compute the sweep in memory (no files) and return the Dataset ``run_sweep`` would save.
 
@@ -916,12 +935,7 @@ def sweep_dataset(spec: SweepSpec | Parameters, **axes: Any):
     """
     import xarray as xr
 
-    if isinstance(spec, Parameters):
-        spec = SweepSpec.from_parameters(spec, **axes)
-    elif axes:
-        raise ParameterError(
-            f"{sorted(axes)[0]}: give axes and options with a Parameters, not with a SweepSpec"
-        )
+    spec = as_spec(spec, axes)
 
     names = None
     columns: dict[str, list[np.ndarray]] = {}

@@ -125,6 +125,18 @@ def test_sweep_from_parameters_is_the_same_sweep():
         SweepSpec.from_parameters(params, speed=[1.0])
     with pytest.raises(ParameterError, match="not with a SweepSpec"):
         sweep_dataset(spec, omega=[1.0])
+    with pytest.raises(ParameterError, match="spec must be a SweepSpec or a capsule"):
+        sweep_dataset({"mu": 0.4})
+
+
+def test_run_sweep_accepts_parameters(tmp_path):
+    from capsule import open_sweep, run_sweep
+
+    ds = run_sweep(Parameters(mu=0.4), tmp_path / "map.nc", omega=[1.3, 2.2], progress=False)
+    assert ds.status.values.ravel().tolist() == [0, 1]
+    import xarray as xr
+
+    xr.testing.assert_identical(open_sweep(tmp_path / "map.nc"), ds)
 
 
 def test_sweep_status_follows_the_regimes():
