@@ -221,3 +221,21 @@ def test_continue_json_has_the_four_keys(capsys):
     assert data["status"] == 1 and data["success"] is True
     assert data["message"].startswith("lift-off") and data["message"] == data["end"]
     assert data["merit_valid"] is all(math.isfinite(x) for x in data["branch"]["Xp"])
+
+
+def test_result_files_use_one_name_per_quantity():
+    # The keys a result file or a JSON output records for the physics.
+    from capsule import simulate
+
+    keys = set(RotorProblem().as_dict()) | set(Parameters().as_dict())
+    keys |= set(simulate(Parameters(), record=False).attributes())
+    ds = sweep_dataset(Parameters(), omega=[1.7])
+    keys |= set(ds.attrs) | set(ds.variables)
+    assert {"omega", "delta"} <= keys
+    bad = sorted(
+        k
+        for k in keys
+        if any(f in k.lower() for f in ("mean_speed", "omega_bar", "decay"))
+        or "speed" in k.lower().split("_")
+    )
+    assert not bad, f"synonyms in result files: {bad}"
