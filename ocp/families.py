@@ -5,12 +5,17 @@ and independent solves on a grid (optionally on a ``dask.distributed`` client).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ocp.problem import RotorProblem
 from ocp.result import OcpResult
 from ocp.solver import SolverOptions, solve
+
+if TYPE_CHECKING:
+    from capsule.model import Model
+    from capsule.parameters import Parameters
 
 
 def solve_family(
@@ -81,18 +86,22 @@ def _solve_summary(problem: RotorProblem, options: SolverOptions | None = None) 
 
 
 def grid_dataset(
-    base: RotorProblem,
+    base: RotorProblem | Parameters | Model,
     axes: dict[str, Sequence[float]],
     options: SolverOptions | None = None,
     client=None,
 ):
     """A Cartesian grid of OCPs (e.g. ``{"mu": [...], "beta": [...]}``) as an ``xarray.Dataset``.
 
+    ``base``: the problem at the other values, or a ``capsule.Parameters`` (``Model``) for
+    its physics (``RotorProblem.from_parameters``).
+
     Points are independent solves (``solve_grid``; on ``client`` with Dask). Variables:
     ``Xp``, ``Xp_verified``, ``Xp_constant_speed`` (NaN where the constant speed lifts
     off: ``constant_speed_lifts_off`` = 1), ``gain`` (``gain_over_constant_speed``, in
     Xp, or in Vp with a free period: attribute ``gain_measure``),
-    ``gain_over_best_constant_speed`` (free period only), ``converged`` and
+    ``gain_over_best_constant_speed`` (free period only), ``status`` (``ocp.Status``
+    codes, CF flags), ``merit_valid``, ``converged`` and
     ``verification_passed`` (1/0), ``iterations`` (IPOPT, all stages): all
     deterministic for the same inputs and commit. ``wall_time_s`` is the one
     machine-dependent variable (wall time of the solve stages, excluding verification):
@@ -105,8 +114,10 @@ def grid_dataset(
 
     import xarray as xr
 
-    from ocp.result import provenance_attributes
+    from ocp.problem import as_problem
+    from ocp.result import Status, provenance_attributes
 
+    base = as_problem(base)
     options = options or SolverOptions()
     names = list(axes)
     values = [np.asarray(axes[n], float) for n in names]
@@ -133,6 +144,21 @@ def grid_dataset(
             "gain": field("gain_over_constant_speed"),
             "gain_over_best_constant_speed": field("gain_over_best_constant_speed"),
             "converged": flag(lambda s: s["status"] == "converged"),
+            "status": (
+                names,
+                np.array([s["status_code"] for s in summaries], np.int8).reshape(shape),
+                {
+                    "long_name": "status of the solve (ocp.Status)",
+                    "flag_values": np.array([int(c) for c in Status], np.int8),
+                    "flag_meanings": " ".join(c.value for c in Status),
+                    "units": "1",
+                },
+            ),
+            "merit_valid": (
+                names,
+                np.array([bool(s["merit_valid"]) for s in summaries]).reshape(shape),
+                {"long_name": "Xp and the gains may be quoted (converged and verified)"},
+            ),
             "verification_passed": field("verification_passed", lambda v: float(bool(v))),
             "iterations": field("iterations"),
             "wall_time_s": field("solve_time_s"),
@@ -157,5 +183,10 @@ def grid_dataset(
         }
     )
     ds.attrs["gain_measure"] = "Vp" if base.free_period else "Xp"
+    counts = {c.value: sum(s["status_code"] == int(c) for s in summaries) for c in Status}
+    ds.attrs["success"] = int(all(s["success"] for s in summaries))
+    ds.attrs["message"] = f"{len(summaries)} points: " + ", ".join(
+        f"{n} {name}" for name, n in counts.items() if n
+    )
     ds.attrs.update(provenance_attributes())
     return ds

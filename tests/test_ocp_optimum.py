@@ -11,6 +11,7 @@ import pytest
 import xarray as xr
 
 from capsule.cli import main
+from capsule.parameters import Parameters
 from derivation.model import numpy_functions
 from ocp.problem import RotorProblem
 from ocp.result import Status
@@ -154,7 +155,9 @@ def test_grid_dataset_records_provenance_and_separates_timing():
     from ocp.solver import grid_dataset
 
     options = dataclasses.replace(OPTIONS, intervals=60, verify=False)
-    ds = grid_dataset(RotorProblem(w_max=2.0, u_max=3.0), {"mu": [0.4, 0.5]}, options)
+    # The physics from Parameters (mu 0.4, beta 0.3, omega 1.7), the bounds beside it.
+    base = RotorProblem.from_parameters(Parameters(), w_max=2.0, u_max=3.0)
+    ds = grid_dataset(base, {"mu": [0.4, 0.5]}, options)
     info = provenance()
     for key in ("package", "version", "commit", "model"):
         assert ds.attrs[key] == str(info[key])
@@ -163,6 +166,9 @@ def test_grid_dataset_records_provenance_and_separates_timing():
     assert "solve_time_s" not in ds
     assert ds["wall_time_s"].attrs["deterministic"].startswith("no")
     assert (ds["converged"] == 1).all()
+    assert (ds["status"] == 0).all() and ds["merit_valid"].all()
+    assert ds["status"].attrs["flag_meanings"].split()[0] == "converged"
+    assert ds.attrs["success"] == 1 and ds.attrs["message"] == "2 points: 2 converged"
     assert (ds["constant_speed_lifts_off"] == 0).all()
     # A larger mu sticks longer at constant speed: the two points differ.
     assert float(ds["Xp_constant_speed"].sel(mu=0.5)) < float(ds["Xp_constant_speed"].sel(mu=0.4))
