@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 
 def solve_family(
-    problem: RotorProblem,
+    problem: RotorProblem | Parameters | Model,
     name: str,
     values: Iterable[float],
     options: SolverOptions | None = None,
@@ -27,9 +27,13 @@ def solve_family(
 ) -> list[OcpResult]:
     """The optimum along one parameter (``mu``, ``beta``, ``w_max``, ...), by continuation.
 
-    Each solve is warm-started from the previous solution (its mode sequence first, its
-    profile as the guess); the constant-speed guesses are still tried.
+    ``problem``: the problem at the other values, or a ``capsule.Parameters`` (``Model``)
+    for its physics. Each solve is warm-started from the previous solution (its mode
+    sequence first, its profile as the guess); the constant-speed guesses are still tried.
     """
+    from ocp.problem import as_problem
+
+    problem = as_problem(problem)
     results = []
     previous = None
     for value in values:

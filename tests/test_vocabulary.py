@@ -109,6 +109,15 @@ def test_solve_accepts_parameters():
     assert result.problem.w_max == 2.0
 
 
+def test_family_accepts_parameters():
+    from ocp import solve_family
+
+    results = solve_family(Parameters(mu=0.3, omega=2.5), "w_max", [2.0, 2.2])
+    assert [r.problem.w_max for r in results] == [2.0, 2.2]
+    assert all(r.problem.omega == 2.5 and r.problem.mu == 0.3 for r in results)
+    assert all(str(r.status) == "infeasible" for r in results)  # omega above w_max
+
+
 def test_sweep_from_parameters_is_the_same_sweep():
     params = Parameters(mu=0.4, friction="stribeck", delta=1.5, alpha0=0.3)
     by_parameters = sweep_dataset(params, beta=[0.1, 0.3], omega="1:2.2:0.4")
