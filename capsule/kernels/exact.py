@@ -279,18 +279,61 @@ def step_to_velocity_zero(
     return sub, xs
 
 
+DV_STEP = 1e-6
+"""Velocity step of the central difference ``da_s/dV`` (its error ~1e-12 relative)."""
+
+
+@numba.njit(cache=cache.ENABLED)
+def slip_rhs_dv(t: float, v: float, s: float, p: np.ndarray) -> float:
+    """``d a_s / dV`` on the slip branch ``s`` (``s V >= 0``), by a central difference."""
+    om, a0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
+    law, q = law_of(p)
+    w = max(s * v, DV_STEP)
+    up = dop853.slip_rhs(t, s * (w + DV_STEP), s, om, a0, law, q, beta)
+    down = dop853.slip_rhs(t, s * (w - DV_STEP), s, om, a0, law, q, beta)
+    return s * (up - down) / (2.0 * DV_STEP)
+
+
+@numba.njit(cache=cache.ENABLED)
+def _stage_exponent(t: float, h: float, s: float, p: np.ndarray, kx: np.ndarray) -> float:
+    """``h sum_i b_i da_s/dV(t + c_i h, V_i)``: the DOP853 step of ``q' = da_s/dV``."""
+    total = 0.0
+    for i in range(dop853.N_STAGES):
+        total += dop853.B[i] * slip_rhs_dv(t + dop853.C[i] * h, kx[i], s, p)
+    return h * total
+
+
 @numba.njit(cache=cache.ENABLED)
 def integrated_slip(
-    p: np.ndarray, t0: float, x0: float, v0: float, s: float, t_stop: float, acc: np.ndarray
-) -> tuple[float, float, float, bool]:
-    """Integrate a slip arc from ``t0`` to ``V = 0`` or ``t_stop``: ``(t, X, V, stopped)``."""
+    p: np.ndarray,
+    t0: float,
+    x0: float,
+    v0: float,
+    s: float,
+    t_stop: float,
+    store: np.ndarray,
+    i_step: int,
+    i_failed: int,
+    variational: bool,
+) -> tuple[float, float, float, bool, float, float]:
+    """Integrate a slip arc from ``t0`` to ``V = 0`` or ``t_stop`` (compiled DOP853).
+
+    Returns ``(t, X, V, stopped, exponent, least)``. ``store[i_step]`` carries the step
+    size from arc to arc; ``store[i_failed]`` is set to 1 on failure. With
+    ``variational`` (the period map's ``P'``, ``capsule.kernels.orbit``) ``exponent`` is
+    ``int da_s/dV dtau`` along the arc, integrated with the arc's own stages, and
+    ``least`` the least ``s V`` at a step end where ``s V'`` turned from negative to
+    positive (inf if none); without, both are left at 0 and inf.
+    """
     omega, alpha0, beta = p[P_OMEGA], p[P_ALPHA0], p[P_BETA]
     law, q = law_of(p)
     kv = np.empty(dop853.N_STAGES + 1)
     kx = np.empty(dop853.N_STAGES + 1)
     t, x, v = t0, x0, v0
     a = dop853.slip_rhs(t, v, s, omega, alpha0, law, q, beta)
-    h = acc[A_STEP]
+    h = store[i_step]
+    exponent = 0.0
+    least = np.inf
     for _ in range(1_000_000):
         if t >= t_stop:
             break
@@ -300,8 +343,8 @@ def integrated_slip(
         if err > 1.0:
             h *= max(dop853.MIN_FACTOR, dop853.SAFETY * err ** (-1.0 / 8.0))
             if h < 1e-14 * max(1.0, abs(t)):
-                acc[A_FAILED] = 1.0
-                return t, x, v, False
+                store[i_failed] = 1.0
+                return t, x, v, False, exponent, least
             continue
         g0, g1 = s * v, s * v1
         u = -1.0
@@ -319,12 +362,18 @@ def integrated_slip(
                 sub, xs = step_to_velocity_zero(
                     t, x, v, a, hi, g0, vh, s, omega, alpha0, law, q, beta, kv, kx
                 )
-                acc[A_STEP] = max(h, 1e-6)
-                return t + sub, xs, 0.0, True
+                if variational:
+                    exponent += _stage_exponent(t, sub, s, p, kx)
+                store[i_step] = max(h, 1e-6)
+                return t + sub, xs, 0.0, True, exponent, least
+        if variational:
+            exponent += _stage_exponent(t, h, s, p, kx)
+            if s * a < 0.0 < s * a1:
+                least = min(least, min(g0, g1))
         t, x, v, a = (t_stop if last else t + h), x1, v1, a1
         h *= dop853.step_factor(err)
-    acc[A_STEP] = h
-    return t, x, v, False
+    store[i_step] = h
+    return t, x, v, False, exponent, least
 
 
 @numba.njit(cache=cache.ENABLED)
@@ -388,7 +437,9 @@ def advance(
             if p[P_ARCS] == ARCS_CLOSED_FORM:
                 t1, x1, v1, stopped = coulomb_slip(p, t, x, v, s, t_stop)
             else:
-                t1, x1, v1, stopped = integrated_slip(p, t, x, v, s, t_stop, acc)
+                t1, x1, v1, stopped, _, _ = integrated_slip(
+                    p, t, x, v, s, t_stop, acc, A_STEP, A_FAILED, False
+                )
             acc[A_FWD if mode > 0 else A_BWD] += _overlap(t, t1, acc)
             t, x, v = t1, x1, v1
             if stopped:
