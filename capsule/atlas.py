@@ -271,7 +271,7 @@ def compare_with_paper(curves: list[BoundaryCurve], physics) -> list[dict]:
 
 
 def stability_map(
-    physics, omega: np.ndarray, other: np.ndarray, other_name: str = "mu"
+    physics, omega: np.ndarray, other: np.ndarray, other_name: str
 ) -> dict[str, np.ndarray]:
     """Floquet multiplier and mode count of the steady state (from rest) on a grid.
 
@@ -344,7 +344,7 @@ def coexisting_motions(
 
 
 def coexistence_map(
-    physics, omega: np.ndarray, other: np.ndarray, other_name: str = "mu", *,
+    physics, omega: np.ndarray, other: np.ndarray, other_name: str, *,
     velocities: int = 5, phases: int = 2,
 ) -> np.ndarray:  # fmt: skip
     """Number of coexisting attracting steady states on a grid ``(len(other), len(omega))``."""
