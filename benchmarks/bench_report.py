@@ -13,7 +13,12 @@ compiles again). Prints, from the build's JSON record:
   with its ratio to the target, and the wall time as a ratio to ``python -c "import
   numpy"`` measured in the same run (the baseline: a loaded machine stretches both).
 
-    python benchmarks/bench_report.py [--full] [--repeat 1]
+    python benchmarks/bench_report.py [--full] [--repeat 1] [--against DIR]
+
+``--against DIR`` builds the same report from another source tree too (for instance
+``git archive main | tar -x -C DIR``), alternating with this tree's builds in the same
+run, and prints this tree's wall and CPU seconds as ratios to that baseline's (its
+kernel cache is its own: a first build there compiles and is repeated).
 
 The load averages at start and end are printed (``os.getloadavg``): on a shared machine
 wall times vary with its load far more than CPU seconds. Exit status 0 when every target
@@ -58,8 +63,8 @@ def _import_numpy(env: dict[str, str], cwd: Path, repeat: int = 5) -> float:
     )
 
 
-def _build(mode: str, env: dict[str, str], work: Path, run: int) -> dict:
-    out = work / f"{mode}-{run}" / "report.pdf"
+def _build(mode: str, env: dict[str, str], work: Path, run: int, tag: str = "") -> dict:
+    out = work / f"{tag}{mode}-{run}" / "report.pdf"
     out.parent.mkdir()
     argv = [sys.executable, "-m", "capsule", "report", "--out", str(out)]
     if mode == "quick":
@@ -117,8 +122,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--full", action="store_true", help="also time the full build")
     parser.add_argument("--repeat", type=int, default=1, help="builds per mode (median)")
+    parser.add_argument("--against", type=Path, help="source tree of a baseline to compare")
     args = parser.parse_args()
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    trees = {"": env}
+    if args.against is not None:
+        trees["baseline-"] = {**env, "PYTHONPATH": str(args.against.resolve())}
     load_start = os.getloadavg()
     print(f"load average at start: {' '.join(f'{v:.2f}' for v in load_start)}")
     passed = True
@@ -127,15 +136,31 @@ def main() -> None:
         baseline = _import_numpy(env, work)
         print(f"baseline python -c 'import numpy': {baseline:.3f} s (median of 5)")
         for mode in ("quick", "full") if args.full else ("quick",):
-            builds = []
+            builds: dict[str, list[dict]] = {tag: [] for tag in trees}
             for run in range(args.repeat):
-                build = _build(mode, env, work, run)
-                if build["compiled"] and not builds:  # warm the cache, then measure
-                    print(f"  ({mode}: the kernel cache was cold; building again)")
-                    build = _build(mode, env, work, run + 1000)
-                builds.append(build)
-            builds.sort(key=lambda b: b["wall"])
-            passed &= _print_build(mode, builds[len(builds) // 2], baseline)
+                for tag, tree_env in trees.items():  # alternating: the same load for both
+                    build = _build(mode, tree_env, work, run, tag)
+                    if build["compiled"] and not builds[tag]:  # warm the cache, then measure
+                        print(f"  ({tag}{mode}: the kernel cache was cold; building again)")
+                        build = _build(mode, tree_env, work, run + 1000, tag)
+                    builds[tag].append(build)
+            medians = {}
+            for tag, runs in builds.items():
+                runs.sort(key=lambda b: b["wall"])
+                medians[tag] = runs[len(runs) // 2]
+            if args.against is not None:
+                print(f"\n#### baseline {args.against}")
+                _print_build(mode, medians["baseline-"], baseline)
+                print("\n#### this tree")
+            passed &= _print_build(mode, medians[""], baseline)
+            if args.against is not None:
+                cpu = [statistics.median(b["cpu"] for b in builds[t]) for t in ("", "baseline-")]
+                wall = [statistics.median(b["wall"] for b in builds[t]) for t in ("", "baseline-")]
+                print(
+                    f"  against the baseline ({args.repeat} alternating builds each, medians): "
+                    f"wall {wall[0]:.1f} / {wall[1]:.1f} s = {wall[0] / wall[1]:.2f}, "
+                    f"CPU {cpu[0]:.1f} / {cpu[1]:.1f} s = {cpu[0] / cpu[1]:.2f}"
+                )
         baseline_end = _import_numpy(env, work)
         print(f"\nbaseline at the end: {baseline_end:.3f} s")
     load_end = os.getloadavg()
