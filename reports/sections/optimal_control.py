@@ -34,9 +34,10 @@ CASES = {
 MAX_ITER = 400
 QUICK_SEARCH = {"pumped_start": False}
 """The quick build's reduction of the search: every mode sequence is still screened, each
-from the constant-speed start only (the full build also starts the sequences of four or
-more phases from the pumped rotor program). On both cases the optimum is the same mode
-sequence and X_p as with the pumped starts, for 16-18 instead of 26 candidates."""
+from the constant-speed steady state only (the full build also starts the sequences of
+four or more phases from pumped rotor programs; ``ocp.search.screen_starts``). On both
+cases the optimum is the same mode sequence and X_p as with the pumped starts, from 16
+and 18 candidates instead of 26."""
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
 
 
@@ -304,8 +305,8 @@ def _searched(options: dict[str, Any]) -> str:
     )
     if not options["pumped_start"]:
         text += (
-            ", each from constant speed only: this quick build skips the pumped-rotor starts "
-            "of the full build"
+            ", each started from the constant-speed steady state only: this quick build "
+            "skips the full build's pumped-rotor starts of the sequences of four or more phases"
         )
     return text
 
