@@ -168,7 +168,10 @@ def test_ctrl_c_exits_130_without_figures(tmp_path, stage):
         [
             sys.executable,
             "-c",
-            "import sys; from capsule.cli import main; sys.exit(main(sys.argv[1:]))",
+            # A suite started as a background job inherits SIGINT ignored, and Python
+            # then installs no KeyboardInterrupt handler: restore the interactive one.
+            "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler);"
+            " from capsule.cli import main; sys.exit(main(sys.argv[1:]))",
             "ocp",
             "--json",
         ],
