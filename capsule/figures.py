@@ -325,16 +325,25 @@ def time_history_figure(
     return _with_caption(
         fig,
         f"Time histories from X(0) = V(0) = 0, {first.solver} solver, "
-        f"{first.parameters.friction.value} friction.",
+        f"{first.parameters.friction.value.capitalize()} friction.",
     )
 
 
+def _power_of_ten_text(value: float) -> str:
+    """``10⁴`` for a power of ten (plain text, for captions), else ``:g``."""
+    if value > 0:
+        exponent = round(math.log10(value))
+        if abs(exponent) >= 2 and math.isclose(value, 10.0**exponent):
+            return "10" + str(exponent).translate(str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"))
+    return f"{value:g}"
+
+
 def _describe(params: Parameters, solver: str) -> str:
-    text = f"μ = {params.mu}, β = {params.beta}, {params.friction.value} friction"
+    text = f"μ = {params.mu}, β = {params.beta}, {params.friction.value.capitalize()} friction"
     if params.friction.value == "stribeck":
         text += f" with δ = {params.delta:g}"
     if solver == "smoothed":
-        text += f", smoothed with η = {params.eta:g}"
+        text += f", smoothed with η = {_power_of_ten_text(params.eta)}"
     else:
         text += ", exact stick-slip"
     return text

@@ -129,7 +129,7 @@ def _index_markup(sections: Sequence[Section]) -> str:
             page = "–"
         else:
             where = f"@{label}"
-            page = f"#context locate(<{label}>).page()"
+            page = f"#page-of(<{label}>)"
         rows.append([item, description, where, page])
     extra = sorted(set(located) - {item for item, _ in PAPER_ITEMS})
     for item in extra:
@@ -139,7 +139,7 @@ def _index_markup(sections: Sequence[Section]) -> str:
                 markup.text(item),
                 "",
                 f"@{label}",
-                f"#context locate(<{label}>).page()",
+                f"#page-of(<{label}>)",
             ]
         )
     return markup.table(

@@ -26,7 +26,7 @@ from reports.sections import Section
 PARTS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("model", "Model and derivation", ("derivation",)),
     ("reproduction", "Reproduction of the paper", ("table1", "paper_figures", "maps")),
-    ("new", "New results", ("beyond", "optimal_control")),
+    ("new", "New results", ("beyond", "steady_atlas", "optimal_control", "energy")),
 )
 APPENDIX_KEYS = ("provenance",)
 
@@ -137,6 +137,42 @@ BIBLIOGRAPHY = r"""@article{starosta2025,
   year = {2025},
   url = {https://typst.app},
 }
+@incollection{keller1977,
+  author = {Keller, Herbert B.},
+  title = {Numerical solution of bifurcation and nonlinear eigenvalue problems},
+  booktitle = {Applications of Bifurcation Theory},
+  editor = {Rabinowitz, Paul H.},
+  publisher = {Academic Press},
+  address = {New York},
+  pages = {359--384},
+  year = {1977},
+}
+@book{dibernardo2008,
+  author = {di Bernardo, Mario and Budd, Chris J. and Champneys, Alan R. and Kowalczyk, Piotr},
+  title = {Piecewise-smooth Dynamical Systems: Theory and Applications},
+  publisher = {Springer},
+  address = {London},
+  year = {2008},
+  doi = {10.1007/978-1-84628-708-4},
+}
+@article{haimes1971,
+  author = {Haimes, Yacov Y. and Lasdon, Leon S. and Wismer, David A.},
+  title = {On a bicriterion formulation of the problems of integrated system identification and system optimization},
+  journal = {IEEE Transactions on Systems, Man, and Cybernetics},
+  volume = {SMC-1},
+  number = {3},
+  pages = {296--297},
+  year = {1971},
+  doi = {10.1109/TSMC.1971.4308298},
+}
+@article{gabrielli1950,
+  author = {Gabrielli, Giuseppe and von K{\'a}rm{\'a}n, Theodore},
+  title = {What price speed? Specific power required for propulsion of vehicles},
+  journal = {Mechanical Engineering},
+  volume = {72},
+  pages = {775--781},
+  year = {1950},
+}
 @article{virtanen2020,
   author = {Virtanen, Pauli and Gommers, Ralf and Oliphant, Travis E. and others},
   title = {{SciPy} 1.0: fundamental algorithms for scientific computing in {Python}},
@@ -214,6 +250,35 @@ def findings(results: Mapping[str, Section]) -> list[str]:
                 f"largest value by {n(100 * (gain['max_ratio'] - 1), 0)}~% (the paper: "
                 '"about 25%"; @tab-stribeck-gain).'
             )
+    static = _static_friction_numbers(results)
+    if static:
+        items.append(
+            f"Static friction above kinetic ($mu_s = {static['mu_static']:g}$, "
+            f"$mu = {static['mu']:g}$) delays the start of motion to "
+            f"$Omega_1(mu_s) = {n(static['omega1'], 3)}$"
+            + (
+                ", as the paper's Eq. (11) with $mu_s$ predicts"
+                if static["agrees"]
+                else " by the paper's Eq. (11) with $mu_s$, which the exact solver does *not* confirm"
+            )
+            + f", and changes $X_p$ by {n(static['change_1.30'], 1, signed=True)}~% at "
+            f"$Omega = 1.3$ and {n(static['change_1.70'], 1, signed=True)}~% at $Omega = 1.7$ "
+            "(@tab-static-friction)."
+        )
+    atlas = _atlas_numbers(results)
+    if atlas:
+        items.append(
+            "The steady state's mode boundaries, continued across the $(Omega, beta)$ and "
+            "$(Omega, mu)$ planes, fall on the paper's $Omega_1$, $Omega_2$ and "
+            f'$Omega_"max"$ to within {markup.scientific(atlas["worst_gap"])}'
+            + (
+                f"; below $mu approx {n(atlas['no_stick_mu'], 2)}$ the steady motion never "
+                "sticks, where the paper's $k = 5$ maps still show a transient"
+                if _finite(atlas.get("no_stick_mu"))
+                else ""
+            )
+            + " (@sec-steady_atlas)."
+        )
     ocp = results.get("optimal_control")
     if ocp and "coulomb" in ocp.numbers:
         summary = ocp.numbers["coulomb"].get("summary", {})
@@ -228,7 +293,81 @@ def findings(results: Mapping[str, Section]) -> list[str]:
                 f"$w <= {problem['w_max']:g}$, $|u| <= {problem['u_max']:g}$; "
                 f"{verified} by exact re-simulation from rest, @tab-ocp)."
             )
+    energy = _energy_numbers(results)
+    if energy:
+        items.append(
+            "With a DC gear motor as the drive, the cheapest verified gait has a cost of "
+            f"transport of {n(energy['cheapest_cot'], 3)} at $V_p = {n(energy['cheapest_vp'], 3)}$, "
+            f"against {n(energy['constant_cot'], 3)} for the cheapest constant speed and "
+            f"{n(energy['speed_cot'], 3)} for the speed optimum at "
+            f"$V_p = {n(energy['speed_vp'], 3)}$ (@sec-energy)."
+        )
     return items
+
+
+def _static_friction_numbers(results: Mapping[str, Section]) -> dict[str, Any]:
+    """The largest static coefficient of the static-friction study, with its figures."""
+    beyond = results.get("beyond")
+    study = beyond.numbers.get("static_friction", {}) if beyond else {}
+    by_mu = study.get("by_mu_static") or {}
+    if len(by_mu) < 2:
+        return {}
+    key = max(by_mu, key=float)
+    top = by_mu[key]
+    change = study.get("Xp_change_percent_at_top", {})
+    values = {
+        "mu": study.get("mu"),
+        "mu_static": float(key),
+        "omega1": top.get("omega1"),
+        "change_1.30": change.get("1.30"),
+        "change_1.70": change.get("1.70"),
+    }
+    if not all(_finite(v) for v in values.values()):
+        return {}
+    base = by_mu[min(by_mu, key=float)].get("regime", {}).get("1.70", "")
+    stops = "backward" in base and "backward" not in top.get("regime", {}).get("1.70", "")
+    return {
+        **values,
+        "agrees": bool(study.get("onset_agrees_with_omega1")),
+        "stops_backward": stops,
+    }
+
+
+def _atlas_numbers(results: Mapping[str, Section]) -> dict[str, Any]:
+    """The atlas's largest gap to the paper's limits and the no-stick region's top mu."""
+    section = results.get("steady_atlas")
+    atlas = section.numbers.get("atlas", {}) if section else {}
+    gaps = [
+        row["max_gap"]
+        for plane in atlas.values()
+        for row in plane.get("paper_comparison", [])
+        if _finite(row.get("max_gap"))
+    ]
+    if not gaps:
+        return {}
+    no_stick = [
+        max(curve["mu"])
+        for curve in atlas.get("omega,mu", {}).get("curves", [])
+        if "BF" in (curve.get("modes_before"), curve.get("modes_after")) and curve.get("mu")
+    ]
+    return {"worst_gap": max(gaps), "no_stick_mu": max(no_stick) if no_stick else math.nan}
+
+
+def _energy_numbers(results: Mapping[str, Section]) -> dict[str, Any]:
+    """Cost of transport of the cheapest gait, the best constant speed, the speed optimum."""
+    section = results.get("energy")
+    if not section:
+        return {}
+    summary = section.numbers.get("summary", {})
+    cheapest = section.numbers.get("profiles", {}).get("cheapest", {})
+    values = {
+        "cheapest_cot": summary.get("min_cost_of_transport"),
+        "cheapest_vp": cheapest.get("Vp"),
+        "constant_cot": summary.get("constant_speed_best_cost_of_transport"),
+        "speed_cot": summary.get("speed_optimum_cost_of_transport"),
+        "speed_vp": summary.get("speed_optimum_mean_velocity"),
+    }
+    return values if all(_finite(v) for v in values.values()) else {}
 
 
 def _figure10_finding(figure10: Mapping[str, Mapping[str, Any]]) -> str:
@@ -261,8 +400,11 @@ def abstract_markup(results: Mapping[str, Section], gaps: int) -> str:
         "forward. We re-derive the model of Starosta and Fritzkowski @starosta2025 with",
         "SymPy, simulate its stick-slip motion both with the paper's smoothed friction and",
         "exactly (true stick phases), map the displacement and mean velocity per period over",
-        "the paper's parameter planes, and compute time-varying rotor-speed programs that",
-        "maximise the displacement per period without lift-off by direct collocation.",
+        "the paper's parameter planes, add a static friction coefficient above the kinetic",
+        "one, follow the periodic steady state and its mode boundaries through the",
+        "parameters, and compute by direct collocation time-varying rotor-speed programs",
+        "that maximise the displacement per period without lift-off, or, with a DC motor as",
+        "the drive, spend the least battery energy per distance at a given speed.",
     )
     items = findings(results)
     if gaps:
@@ -290,13 +432,18 @@ INTRODUCTION = markup.paragraph(
     "This report is produced by the toolkit `capsule` and does three things. It reproduces",
     "the paper: the equations are derived symbolically and checked against the paper's,",
     "and the paper's tables and figures are regenerated from the derived equations",
-    "(#xref(<part-reproduction>)). It replaces the smoothed friction by exact stick-slip in the",
-    "sense of Filippov @filippov1988, which shows where the smoothing matters, and adds the",
-    "periodic steady state to the paper's transient after five periods. And it lets the",
-    "rotor speed vary in time: an optimal-control problem, solved by direct collocation",
-    "with CasADi @andersson2019 and IPOPT @waechter2006, finds the rotor program that",
-    "moves the box farthest per period for a given mean speed and given limits on the",
-    "speed and the acceleration of the rotor (#xref(<part-new>)).",
+    "(#xref(<part-reproduction>)). It extends the model: exact stick-slip in the sense of",
+    "Filippov @filippov1988 replaces the smoothed friction and shows where the smoothing",
+    "matters; a static friction coefficient above the kinetic one changes when the box",
+    "leaves a stick; and the periodic steady state, followed through the parameters by",
+    "numerical continuation @keller1977, gives its stability and the boundaries between",
+    "its modes of motion @dibernardo2008, to set beside the paper's transient after five",
+    "periods and its closed-form limits. And it lets the rotor speed vary in time: an",
+    "optimal-control problem, solved by direct collocation with CasADi @andersson2019 and",
+    "IPOPT @waechter2006, finds the rotor program that moves the box farthest per period",
+    "for a given mean speed and given limits on the speed and the acceleration of the",
+    "rotor, and, with a DC gear motor as the drive, the programs that spend the least",
+    "energy per distance at each speed (#xref(<part-new>)).",
 )
 
 METHODS = "".join(
@@ -341,6 +488,30 @@ METHODS = "".join(
             "collocation points as well. Several phase sequences and starting points are",
             "solved, and each candidate's rotor program is re-simulated from rest with the",
             "exact solver: only a periodic motion the box actually settles into counts.",
+        ),
+        "== Steady states, continuation and mode boundaries\n",
+        markup.paragraph(
+            "A periodic steady state is a fixed point of the period map, which takes the",
+            "velocity at the start of a revolution to the velocity one revolution later; it",
+            "is computed on the exact stick-slip solutions, and the derivative of that map at",
+            "the fixed point is the orbit's Floquet multiplier @dibernardo2008 (0 when the",
+            "orbit sticks, since a stick phase forgets the velocity). The steady state is",
+            "followed in a parameter by pseudo-arclength continuation @keller1977. Where its",
+            "mode sequence changes (a stick, forward or backward slip phase appears or",
+            "vanishes: a grazing bifurcation of the piecewise-smooth system) the boundary is",
+            "located by a bracketing root finder on the grazing margin, and it is then",
+            "continued as a curve in a second parameter, not read off a grid.",
+        ),
+        "== Energy-optimal gaits\n",
+        markup.paragraph(
+            "For the energy study the rotor is driven by a DC gear motor: armature",
+            "resistance and back-EMF, a gear with its efficiency, and no regeneration, so",
+            "that braking costs energy too. The cost of transport, the battery energy per",
+            "distance over the total weight @gabrielli1950, is minimised by the same",
+            "collocation with the mean velocity imposed as a constraint, lowered step by",
+            "step from the speed optimum (the $epsilon$-constraint method @haimes1971); every",
+            "point of the front is re-simulated by the exact solver and its energy balance",
+            "checked.",
         ),
         "== Typesetting\n",
         markup.paragraph(
@@ -404,6 +575,35 @@ def conclusions_markup(results: Mapping[str, Section]) -> str:
             "over the points where the box moves forward only. The peaks, which a reader of "
             "the paper's maps compares, rise least."
         )
+    static = _static_friction_numbers(results)
+    if static:
+        points.append(
+            "*Static friction moves the start of motion.* "
+            f"A static coefficient $mu_s = {static['mu_static']:g}$ above the kinetic "
+            f"$mu = {static['mu']:g}$ moves it to "
+            f"$Omega_1(mu_s) = {n(static['omega1'], 3)}$, the paper's Eq. (11) with $mu_s$, "
+            f"and changes $X_p$ by {n(static['change_1.30'], 1, signed=True)}~% at "
+            f"$Omega = 1.3$ and {n(static['change_1.70'], 1, signed=True)}~% at "
+            "$Omega = 1.7$"
+            + (", where it stops the backward slip" if static["stops_backward"] else "")
+            + f" ({markup.xref('tab-static-friction', 'static friction')})."
+        )
+    atlas = _atlas_numbers(results)
+    if atlas:
+        points.append(
+            "*The paper's limits are exact boundaries of the steady state.* Continued as "
+            "curves, the start of motion, of backward slip and lift-off lie on $Omega_1$, "
+            f'$Omega_2$ and $Omega_"max"$ to {markup.scientific(atlas["worst_gap"])} in $Omega$. '
+            "The steady state has boundaries the closed-form limits miss"
+            + (
+                f": below $mu approx {n(atlas['no_stick_mu'], 2)}$ it never sticks, "
+                "converges slowly from rest, and the paper's maps after five periods show a "
+                "transient there"
+                if _finite(atlas.get("no_stick_mu"))
+                else ""
+            )
+            + f" ({markup.xref('sec-steady_atlas', 'the steady-state section')})."
+        )
     ocp = results.get("optimal_control")
     summary = ocp.numbers.get("coulomb", {}).get("summary", {}) if ocp else {}
     ratio = summary.get("gain_over_constant_speed")
@@ -417,15 +617,27 @@ def conclusions_markup(results: Mapping[str, Section]) -> str:
             "(#xref(<sec-optimal_control>)). The rotor is a control input worth shaping, not "
             "just a speed to choose."
         )
+    energy = _energy_numbers(results)
+    if energy and energy["speed_cot"] > 0 and energy["speed_vp"] > 0:
+        points.append(
+            "*Speed costs energy.* With a DC gear motor, the fastest program costs "
+            f"{n(energy['speed_cot'] / energy['cheapest_cot'], 1)} times the energy per "
+            "distance of the cheapest verified gait, which gives up "
+            f"{n(100 * (1 - energy['cheapest_vp'] / energy['speed_vp']), 0)}~% of the speed; "
+            f"the cheapest gait costs {n(energy['cheapest_cot'], 3)} against "
+            f"{n(energy['constant_cot'], 3)} at the cheapest admissible constant speed "
+            f"({markup.xref('sec-energy', 'the energy section')})."
+        )
     out = "".join(f"+ {point}\n" for point in points) + "\n"
     out += markup.paragraph(
         "*Limits of validity.* The box is rigid and moves along one axis without rotation;",
         "the floor is flat and friction is the same in both directions; the results hold",
         "only while the normal reaction is non-negative, and a lift-off is reported as such,",
-        "not continued. The rotor programs assume a drive able to follow any acceleration",
-        "within its bound; a motor's torque, voltage and current limits, and the energy a",
-        "program costs, are not modelled here, nor is the stability of the periodic motions",
-        "beyond checking that the box settles into them from rest.",
+        "not continued. The speed-optimal rotor programs assume a drive able to follow any",
+        "acceleration within its bound; the energy-optimal gaits are those of one DC gear",
+        "motor with a quasi-static armature, without regeneration. Stability is that of the",
+        "periodic motions at constant speed and of the optimal programs (their Floquet",
+        "multipliers); the friction coefficients are constants, not fitted to a surface.",
     )
     return out
 
@@ -478,17 +690,21 @@ def document_markup(
             body.append("= Methods <sec-methods>\n")
             body.append(METHODS)
             continue
+        # The previous part's floating figures are placed before this part begins.
+        body.append("#place.flush()\n")
         body.append(f"= {heading} <part-{part}>\n")
         body.append("#[\n#set heading(offset: 1)\n")
-        for section in members:
+        for index, section in enumerate(members):
             # A section's floating figures stay within it: they may move to the top or the
             # bottom of a page, never past the next section's heading.
-            body.append("#place.flush()\n")
+            if index:
+                body.append("#place.flush()\n")
             body.append(f"= {section.title} <sec-{section.key}>\n")
             body.append(section.markup.rstrip() + "\n\n")
         body.append("]\n")
     if "model" not in by_part:
         body += ["= Methods <sec-methods>\n", METHODS]
+    body.append("#place.flush()\n")  # the last section's figures before the conclusions
     body.append("= Conclusions <sec-conclusions>\n")
     body.append(conclusions_markup(results))
     body.append(

@@ -15,6 +15,14 @@
   if query(target).len() > 0 { ref(target) } else { fallback }
 }
 
+// The page of a labelled element. A floating figure's own location is where it was
+// called in the flow, not where it landed; its body carries a marker <LABEL-page> that
+// is laid out with it, and that marker's page is the figure's.
+#let page-of(target) = context {
+  let marker = query(label(str(target) + "-page"))
+  if marker.len() > 0 { marker.first().location().page() } else { locate(target).page() }
+}
+
 #let remark(body) = block(
   width: 100%,
   inset: 8pt,

@@ -148,16 +148,59 @@ def test_the_report_has_the_parts_of_a_paper(builds: tuple, pdf_text: str) -> No
     body = flat[flat.rfind("Introduction Vibration-driven") :]
     order = [body.find(part) for part in parts[3:]]
     assert order == sorted(order) and order[0] >= 0, dict(zip(parts[3:], order, strict=True))
+    # Every section sits in its part, in the order of the sections' list.
+    from reports.document import PARTS
+
+    for part, heading, keys in PARTS[1:]:  # the model part is its one section
+        start = body.find(heading)
+        later = [body.find(h, start + 1) for _, h, _ in PARTS] + [body.find("Conclusions")]
+        end = min(p for p in later if p > start)
+        titles = [" ".join(builds[0].sections[key].title.split()) for key in keys]
+        found = [body.find(title, start) for title in titles]
+        assert all(start < p < end for p in found) and found == sorted(found), (part, found)
     # The source paper and the methods it relies on are cited.
+    references = body[body.find("References") :]
     for reference in ("Starosta", "Andersson", "Wächter", "Meurer", "Lam", "Typst", "Filippov"):
-        assert reference in body[body.find("References") :], reference
+        assert reference in references, reference
+    # The methods of the steady-state and energy sections: continuation, piecewise-smooth
+    # dynamics, the cost of transport and the epsilon-constraint method.
+    for reference in ("Keller", "Bernardo", "Gabrielli", "Haimes"):
+        assert reference in references, reference
+
+
+def test_abstract_and_conclusions_give_the_new_results_in_numbers(builds: tuple) -> None:
+    """The steady-state atlas, the energy-optimal gaits and static friction are in the
+    abstract and the conclusions, with the numbers their sections computed."""
+    from reports import markup
+
+    source = (builds[0].files_dir / "report.typ").read_text()
+    abstract = source[source.index("*Abstract*") : source.index("#outline(")]
+    conclusions = source[source.index("= Conclusions") : source.index("#bibliography(")]
+    sections = builds[0].sections
+    atlas = sections["steady_atlas"].numbers["atlas"]
+    worst = max(row["max_gap"] for plane in atlas.values() for row in plane["paper_comparison"])
+    energy = sections["energy"].numbers["summary"]
+    static = sections["beyond"].numbers["static_friction"]["by_mu_static"]
+    expected = {
+        "atlas": markup.scientific(worst),
+        "cost of transport": markup.number(energy["min_cost_of_transport"], 3),
+        "constant speed": markup.number(energy["constant_speed_best_cost_of_transport"], 3),
+        "static friction": markup.number(static[max(static, key=float)]["omega1"], 3),
+    }
+    for part, text in (("abstract", abstract), ("conclusions", conclusions)):
+        for what, number in expected.items():
+            assert number in text, (part, what, number)
+    assert "cost of transport" in abstract and "Static friction" in abstract
+    assert "@sec-steady_atlas" in abstract and "@sec-energy" in abstract
 
 
 def test_no_page_is_more_than_half_empty(builds: tuple) -> None:
-    """Rendered pages: at most two (the last aside) end above half of the text area."""
+    """Rendered pages: at most two (the last aside) have a blank band over half of the text
+    area, whether below the last line or between floats and text."""
     import io
 
     import matplotlib.image
+    import numpy as np
     import typst
 
     files_dir = builds[0].files_dir
@@ -174,8 +217,9 @@ def test_no_page_is_more_than_half_empty(builds: tuple) -> None:
         grey = matplotlib.image.imread(io.BytesIO(png))[..., :3].mean(axis=2)
         height = grey.shape[0]
         margin = int(height * 2.4 / 29.7) + 2  # the template's A4 top and bottom margins
-        ink = (grey[margin : height - margin] < 0.9).any(axis=1).nonzero()[0]
-        fills.append(0.0 if ink.size == 0 else (ink[-1] + 1) / (height - 2 * margin))
+        inked = (grey[margin : height - margin] < 0.9).any(axis=1)
+        ink = np.concatenate(([-1], inked.nonzero()[0], [inked.size]))
+        fills.append(1.0 - (np.diff(ink) - 1).max() / inked.size)  # 1 - the largest gap
     half_empty = [number for number, fill in enumerate(fills[:-1], 1) if fill < 0.5]
     assert len(half_empty) <= 2, (half_empty, [round(f, 2) for f in fills])
 
@@ -187,7 +231,7 @@ def _prose(source: str) -> str:
     source = re.sub(r"\$[^$]*\$", " ", source)  # math is typeset, whatever its names
     source = re.sub(r"`[^`]*`", " ", source)  # raw text: code names, commit hashes
     source = re.sub(r'"[^"\n]*"', " ", source)  # strings: file names, options
-    source = re.sub(r"<[a-z0-9-]+>|@[a-z0-9-]+", " ", source)  # labels and references
+    source = re.sub(r"<[a-z0-9_-]+>|@[a-z0-9_-]+", " ", source)  # labels and references
     source = re.sub(r"#[a-z.]+", " ", source)  # function names
     return source
 
@@ -205,10 +249,34 @@ def test_no_raw_values_or_ascii_symbol_names_in_the_text(builds: tuple) -> None:
         "repr float": r"\d[eE][+-]?\d",
         "Python bool": r"\b(True|False)\b",
         "ASCII symbol": r"\b(Omega\w*|omega|beta\w*|mu|eta|delta|Xp|Vp|alpha0?|tau)\b",
+        # Code names typeset as words ("lift_off", "motion_starts", a solver's status):
+        # the text names them, or sets them as code.
+        "identifier": r"\b[A-Za-z]+(?:\\?_[A-Za-z0-9]+)+\b",
+        "lower-case bool": r"[:=]\s*(true|false)\b",
     }
     for what, pattern in patterns.items():
         hits = [prose[max(0, m.start() - 40) : m.end() + 20] for m in re.finditer(pattern, prose)]
         assert hits == [], (what, hits[:5])
+
+
+def test_figures_name_things_in_words(builds: tuple) -> None:
+    """The figures' own text (axis labels, legends, titles) has no code names or repr()
+    values either: every figure file beside the report is read back."""
+    import re
+
+    patterns = {
+        "identifier": r"\b[a-z]+(?:_[a-z0-9]+)+\b",
+        "Python None": r"\bNone\b",
+        "nan": r"\b[Nn]a[Nn]\b",
+        "repr float": r"\d[eE][+-]?\d",
+    }
+    figures = sorted((builds[0].files_dir / "figures").glob("*.pdf"))
+    assert len(figures) >= 20
+    for path in figures:
+        text = " ".join(page.extract_text() for page in pypdf.PdfReader(path).pages)
+        for what, pattern in patterns.items():
+            hits = [text[max(0, m.start() - 30) : m.end() + 10] for m in re.finditer(pattern, text)]
+            assert hits == [], (path.name, what, hits[:5])
 
 
 def test_the_fig10_verdict_counts_the_list_it_introduces(builds: tuple) -> None:
@@ -262,3 +330,19 @@ def test_fig12_caption_lists_the_fig10_cases_once(builds: tuple) -> None:
             f"{case.label}: Ω \\= {case.parameters.omega:g}, β \\= {case.parameters.beta:g}"
             in caption
         )
+
+
+def test_the_index_gives_the_page_each_figure_is_on(builds: tuple) -> None:
+    """The paper-to-report index: a floating figure is listed with the page its caption is
+    printed on (not the page where it was placed in the flow)."""
+    import re
+
+    reader = pypdf.PdfReader(builds[0].pdf)
+    pages = [page.extract_text().replace("\xa0", " ") for page in reader.pages]
+    start = max(i for i, text in enumerate(pages) if "B Where the paper" in text)
+    index = "\n".join(pages[start:])
+    rows = re.findall(r"^(Fig\. \d+) .*?Figure (\d+) (\d+)$", index, flags=re.MULTILINE)
+    assert len(rows) >= 13, rows
+    for item, figure, page in rows:
+        printed = [n for n, text in enumerate(pages, 1) if f"Figure {figure}: " in text]
+        assert printed == [int(page)], (item, figure, page, printed)

@@ -266,7 +266,7 @@ def test_fig10_caption_gives_each_case_its_own_beta() -> None:
         values = f"$Omega = {case.parameters.omega:g}$, $beta = {case.parameters.beta:g}$"
         assert f"{markup.text(case.label)}: {values}" in caption
     assert {case.parameters.beta for case in FIGURE10_CASES} - {0.3}  # the point of it
-    assert "smoothed with $eta = 10000$" in caption
+    assert "smoothed with $eta = 10^(4)$" in caption
     assert "exact stick-slip" in _caption("10", None, "exact")
 
 
@@ -377,3 +377,111 @@ def test_exact_measures_agree_with_the_simulator(tmp_path: Path) -> None:
     measures = ctx.measure(simulate, Parameters(mu=0.05), solver="exact", k=29, record=False)
     boundaries = simulate(Parameters(mu=0.05), solver="exact", k=29, record=False).boundary_X
     assert np.array_equal(measures.boundary_X, boundaries) and boundaries.size == 31
+
+
+def _static_section(regime_top: str) -> Section:
+    study = {
+        "mu": 0.4,
+        "by_mu_static": {
+            "0.4": {"omega1": 1.038, "regime": {"1.70": "forward_backward"}},
+            "0.6": {"omega1": 1.189, "regime": {"1.70": regime_top}},
+        },
+        "Xp_change_percent_at_top": {"1.30": -12.34, "1.70": 0.25},
+        "onset_agrees_with_omega1": True,
+    }
+    return Section("beyond", "B", "", numbers={"static_friction": study})
+
+
+@pytest.mark.parametrize(("regime_top", "stops"), [("forward", True), ("forward_backward", False)])
+def test_static_friction_finding_follows_the_data(regime_top, stops) -> None:
+    from reports.document import conclusions_markup, findings
+
+    results = {"beyond": _static_section(regime_top)}
+    (line,) = [item for item in findings(results) if "Static friction" in item]
+    assert "$mu_s = 0.6$" in line and "1.189" in line and "−12.3~%" in line and "+0.2~%" in line
+    assert "as the paper's Eq. (11) with $mu_s$ predicts" in line
+    conclusion = conclusions_markup(results)
+    assert ("stops the backward slip" in conclusion) is stops
+
+
+def test_energy_and_atlas_findings_need_their_numbers() -> None:
+    """A sentence whose numbers a build lacks is left out, never filled in."""
+    from reports.document import findings
+
+    summary = {
+        "min_cost_of_transport": 0.5386,
+        "constant_speed_best_cost_of_transport": 1.1467,
+        "speed_optimum_cost_of_transport": 3.1643,
+        "speed_optimum_mean_velocity": 0.3622,
+    }
+    energy = Section("energy", "E", "", numbers={"summary": summary, "profiles": {}})
+    assert not [item for item in findings({"energy": energy}) if "cost of transport" in item]
+    energy.numbers["profiles"] = {"cheapest": {"Vp": 0.174}}
+    (line,) = [item for item in findings({"energy": energy}) if "cost of transport" in item]
+    assert "0.539" in line and "1.147" in line and "3.164" in line and "0.362" in line
+    comparison = [{"max_gap": 7.9e-11}, {"max_gap": 2.2e-16}]
+    curves = [{"modes_before": "BSF", "modes_after": "BF", "mu": [0.1, 0.36], "omega": [1, 2]}]
+    atlas = {"omega,mu": {"paper_comparison": comparison, "curves": curves}}
+    section = Section("steady_atlas", "S", "", numbers={"atlas": atlas})
+    (line,) = [item for item in findings({"steady_atlas": section}) if "mode boundaries" in item]
+    assert "$7.9 times 10^(-11)$" in line and "0.36" in line
+    atlas["omega,mu"]["curves"] = []
+    (line,) = [item for item in findings({"steady_atlas": section}) if "mode boundaries" in item]
+    assert "never sticks" not in line
+
+
+def test_figure_row_sets_related_figures_side_by_side(tmp_path: Path) -> None:
+    ctx = BuildContext(files_dir=tmp_path)
+    figures = []
+    for name in ("left", "right"):
+        fig, ax = plt.subplots(figsize=(3, 2))
+        ax.plot([0, 1], [0, 1])
+        figures.append((fig, name))
+    body = ctx.figure_row(figures, caption="(a) one line, (b) another.")
+    assert body.count("#image(") == 2 and body.count("<fig-left>") == 1
+    assert "grid(columns: 2" in body
+    assert [f.name for f in ctx._figures] == ["left", "right"]
+    assert all((tmp_path / f.path).read_bytes().startswith(b"%PDF") for f in ctx._figures)
+    (tmp_path / "doc.typ").write_text(f"#set document(date: none)\n{body}See @fig-left.\n")
+    pdf = typst.compile(str(tmp_path / "doc.typ"), root=str(tmp_path), ignore_system_fonts=True)
+    text = pypdf.PdfReader(__import__("io").BytesIO(pdf)).pages[0].extract_text()
+    text = text.replace("\xa0", " ")
+    assert "Figure 1: (a) one line" in text and "See Figure 1" in text
+
+
+@pytest.mark.parametrize(
+    ("kind", "words"),
+    [
+        ("motion_starts", "motion starts"),
+        ("stick_vanishes", "a stick phase vanishes"),
+        ("backward_appears", "a backward-slip phase appears"),
+        ("lift_off", "lift-off"),
+    ],
+)
+def test_boundary_kinds_read_as_words(kind, words) -> None:
+    from reports.sections.steady_atlas import boundary_name
+
+    assert boundary_name(kind) == words
+
+
+def test_solver_message_sets_the_status_as_code_and_counts_rejections() -> None:
+    from reports.sections.optimal_control import solver_message
+
+    summary = {
+        "message": "IPOPT: Solved_To_Acceptable_Level; better orbits rejected: +-0+- 1.91 (...)",
+        "Xp": 1.8977,
+        "candidates": [
+            {"status": "rejected", "value": 1.9144, "Xp_from_rest": 1.1032},
+            {"status": "rejected", "value": 1.9201, "Xp_from_rest": 1.1086},
+            {"status": "rejected", "value": 1.2, "Xp_from_rest": 1.0},  # below the optimum
+            {"status": "accepted", "value": 1.8977},
+        ],
+    }
+    text = solver_message(summary)
+    assert "IPOPT returned `Solved_To_Acceptable_Level`" in text
+    assert "2 candidate orbits with a larger $X_p$ (up to 1.9201) were rejected" in text
+    assert "$X_p = 1.103$ to 1.109" in text
+    summary["candidates"] = summary["candidates"][1:]
+    assert "1 candidate orbit with a larger $X_p$ (up to 1.9201) was rejected" in solver_message(
+        summary
+    )

@@ -23,7 +23,7 @@ A custom section (see ``examples/custom_report_section.py``)::
 from __future__ import annotations
 
 import multiprocessing
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -249,9 +249,43 @@ class BuildContext:
         if paper_item:
             self._paper_items[paper_item] = label
         return (
-            f"#figure(image({markup.string(relative.as_posix())}, width: {width}),"
-            f" caption: [{caption}]) <{label}>\n"
+            f"#figure([#image({markup.string(relative.as_posix())}, width: {width})"
+            f"{page_marker(label)}], caption: [{caption}]) <{label}>\n"
         )
+
+    def figure_row(
+        self,
+        figures: Sequence[tuple[matplotlib.figure.Figure, str]],
+        caption: str,
+        *,
+        width: str = "100%",
+    ) -> str:
+        """Related figures side by side in one numbered figure, panels (a), (b), ...
+
+        Each ``(fig, name)`` is saved as ``figures/<name>.pdf`` like ``figure``; the
+        caption (Typst markup) describes the panels by their letters. The figure's label
+        is the first name's, ``fig-<name>``; every file is listed under it.
+        """
+        if not figures:
+            raise ValueError("figure_row needs at least one figure")
+        label = f"fig-{figures[0][1]}"
+        cells = []
+        for index, (fig, name) in enumerate(figures):
+            self._check_figure_name(name)
+            relative = figure_path(name)
+            save_figure(fig, self.files_dir / relative, quick=self.quick)
+            self._figures.append(FigureFile(name, relative, caption, label))
+            letter = "abcdefghijklmnopqrstuvwxyz"[index]
+            cells.append(
+                f"[#image({markup.string(relative.as_posix())}, width: 100%)"
+                f"{page_marker(label) if index == 0 else ''}"
+                f" #v(-0.3em) #text(size: 0.9em)[({letter})]]"
+            )
+        grid = (
+            f"block(width: {width}, grid(columns: {len(cells)}, column-gutter: 1em,"
+            f" align: center + top, {', '.join(cells)}))"
+        )
+        return f"#figure({grid}, caption: [{caption}]) <{label}>\n"
 
     def _check_figure_name(self, name: str) -> None:
         if any(f.name == name for f in self._figures):
@@ -345,6 +379,13 @@ def _kernel_measures(
         message="success",
         full=full,
     )
+
+
+def page_marker(label: str) -> str:
+    """An invisible marker laid out with a floating figure's body, so that the figure's
+    page can be found (``page-of`` in the template: a float's own location is where it
+    was called, not the page it landed on)."""
+    return f"#metadata(none) <{label}-page>"
 
 
 def figure_path(name: str) -> Path:

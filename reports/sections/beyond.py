@@ -8,7 +8,9 @@ k = 5 transient, and the Stribeck comparison, all from ``capsule.simulate``.
 * steady state: at small mu the box never sticks and k = 5 is still a transient; the
   periodic steady state (fixed point of the period map) is compared with it;
 * Stribeck against Coulomb (paper, Sec. 4 and Fig. 13: "from about 50% for Omega = 1.3
-  to about 20% for Omega ~ 1.94" for delta = 2).
+  to about 20% for Omega ~ 1.94" for delta = 2);
+* static friction above kinetic (law ``static``, mu_static >= mu): the start of motion
+  moves to Omega1 of Eq. (11) with mu_static, checked on the exact solver's Xp over Omega.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from reports import markup
 from reports.sections import BuildContext, Section
 
 KEY = "beyond"
-TITLE = "Beyond the paper: exact stick-slip, steady states, Stribeck"
+TITLE = "Beyond the paper: exact stick-slip, steady states, Stribeck, static friction"
 
 ETAS = (1e2, 1e3, 1e4, 1e5, 1e6)
 BASIC = Parameters()  # the paper's basic dataset (Eq. 8): Coulomb, mu 0.4, beta 0.3
@@ -107,7 +109,7 @@ def _eta_convergence(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
         "$mu = 0.4$, $beta = 0.3$, $k = 5$).",
         label="tab-eta-convergence",
     )
-    return text + figure + table, data
+    return text + table + figure, data
 
 
 def _creep(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
@@ -143,7 +145,18 @@ def _creep(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
         "per period.",
         width="75%",
     )
-    return figure, data
+    n = markup.number
+    drifts = ", ".join(n(data[f"{eta:.0e}"]["Xp"], 5) for eta in (1e2, 1e3, 1e4))
+    text = markup.paragraph(
+        f"At $Omega = {omega:g}$, below $Omega_1 = {n(characteristic_limits(BASIC.mu, BASIC.beta)['omega1'], 4)}$,",
+        "the propelling force never exceeds the static-friction limit $mu N$, so the exact box",
+        f"started from rest stays at rest: $X_p = {n(exact.Xp, 1)}$ (regime",
+        f"{markup.text(exact.regime.value.replace('_', ' '))}). The smoothed laws give no friction at $V = 0$",
+        f"and the smoothed box creeps: $X_p =$ {drifts} for $eta = 10^2, 10^3, 10^4$, smaller",
+        "as $eta$ grows but never zero (@fig-creep-below-omega1). On the paper's maps this",
+        "creep is a small positive $X_p$ where the box does not move at all.",
+    )
+    return text + figure, data
 
 
 def _steady_state(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
@@ -276,6 +289,116 @@ def _stribeck(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
     return text + table, data
 
 
+REGIME_WORDS = {"forward_backward": "forward and backward slip", "forward": "forward slip only"}
+MU_STATIC = (0.4, 0.5, 0.6)
+"""Static coefficients against the kinetic mu = 0.4 (the first: static = kinetic, Coulomb)."""
+
+
+def _static_friction(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, Any]]:
+    """Static friction above kinetic (law ``static``): the exact solver over Omega."""
+    n = markup.number
+    omega_max = characteristic_limits(BASIC.mu, BASIC.beta)["omega_max"]
+    step = 0.05 if ctx.quick else 0.01
+    omegas = np.round(np.arange(0.9, omega_max, step), 6)
+    samples = (1.3, 1.7)
+    fig, ax = plt.subplots(figsize=(5.2, 3.0))
+    data: dict[str, Any] = {"mu": BASIC.mu, "beta": BASIC.beta, "k": 5, "by_mu_static": {}}
+    rows = []
+    for index, mu_static in enumerate(MU_STATIC):
+        law = {"friction": "static", "mu_static": mu_static}
+
+        def run(omega: float, law: dict[str, Any] = law) -> Any:
+            return simulate(
+                BASIC.replace(omega=float(omega), **law), solver="exact", k=5, record=False
+            )
+
+        results = [run(omega) for omega in omegas]
+        xp = np.array([r.Xp for r in results])
+        limits = characteristic_limits(mu_static, BASIC.beta)
+        moving = omegas[xp > 0]
+        at = {f"{omega:.2f}": run(omega) for omega in samples}
+        entry = {
+            "omega1": limits["omega1"],
+            "omega2": limits["omega2"],
+            "first_moving_omega": float(moving[0]) if moving.size else None,
+            "omega_step": step,
+            "Xp": {key: r.Xp for key, r in at.items()},
+            "regime": {key: r.regime.value for key, r in at.items()},
+        }
+        data["by_mu_static"][f"{mu_static:g}"] = entry
+        colour = f"C{index}"
+        label = rf"$\mu_s$ = {mu_static:g}" + (" (= μ, Coulomb)" if mu_static == BASIC.mu else "")
+        ax.plot(omegas, xp, color=colour, label=label)
+        ax.axvline(limits["omega1"], color=colour, linestyle=":", linewidth=0.8)
+        omega2 = limits["omega2"]
+        backward = omega2 is not None and omega2 < omega_max
+        rows.append(
+            [
+                n(mu_static, 2),
+                n(limits["omega1"], 4),
+                n(omega2, 4) if backward else 'none below $Omega_"max"$',
+                *(n(at[f"{omega:.2f}"].Xp, 4) for omega in samples),
+                markup.text(REGIME_WORDS.get(at["1.70"].regime.value, at["1.70"].regime.value)),
+            ]
+        )
+    ax.set_xlabel("Ω")
+    ax.set_ylabel("$X_p$ (exact, $k = 5$)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    figure = ctx.figure(
+        fig,
+        "static-friction",
+        caption="Static friction above kinetic: $X_p$ against $Omega$ by the exact solver, "
+        f"kinetic $mu = {BASIC.mu:g}$, static $mu_s = {', '.join(f'{m:g}' for m in MU_STATIC)}$, "
+        f"$beta = {BASIC.beta:g}$, $k = 5$, from rest; dotted: $Omega_1$ of the paper's Eq. (11) "
+        "with $mu_s$ in place of $mu$.",
+        width="75%",
+    )
+    table = markup.table(
+        ["$mu_s$", "$Omega_1(mu_s)$", "$Omega_2(mu_s)$", "$X_p$ at $Omega = 1.3$",
+         "$X_p$ at $Omega = 1.7$", "regime at $Omega = 1.7$"],
+        rows,
+        caption=f"Static friction $mu_s >= mu = {BASIC.mu:g}$ (exact solver, $beta = {BASIC.beta:g}$, $k = 5$): "
+        "the speeds at which the box starts to move and to slip backward out of a stick, "
+        "from the paper's Eq. (11) with $mu_s$, and the displacement per period.",
+        label="tab-static-friction",
+    )  # fmt: skip
+    base, top = (data["by_mu_static"][f"{m:g}"] for m in (MU_STATIC[0], MU_STATIC[-1]))
+    agree = all(
+        e["first_moving_omega"] is not None
+        and 0 <= e["first_moving_omega"] - e["omega1"] <= e["omega_step"] + 1e-9
+        for e in data["by_mu_static"].values()
+    )
+    data["onset_agrees_with_omega1"] = agree
+    change = {key: 100 * (top["Xp"][key] / base["Xp"][key] - 1) for key in base["Xp"]}
+    data["Xp_change_percent_at_top"] = change
+
+    def regime(entry: dict[str, Any]) -> str:
+        value = entry["regime"]["1.70"]
+        return markup.text(REGIME_WORDS.get(value, value.replace("_", " ")))
+
+    text = markup.paragraph(
+        "The law `static` keeps the kinetic coefficient $mu$ for sliding and lets the box",
+        "stick while $|F_X| <= mu_s N$ with a static coefficient $mu_s >= mu$. Leaving a",
+        "stick is then decided by $mu_s$: motion starts at $Omega_1$ and backward slip out",
+        "of a stick at $Omega_2$ of the paper's Eq. (11) with $mu_s$ in place of $mu$. The",
+        "exact solver's first moving speed on the grid "
+        + ("agrees with $Omega_1(mu_s)$ for every $mu_s$" if agree else "does *not* agree with $Omega_1(mu_s)$")
+        + f" (to the grid step {n(step, 2)}; @tab-static-friction).",
+        f"At $Omega = 1.3$ the box leaves the stick later in the revolution: $mu_s = {MU_STATIC[-1]:g}$",
+        f"changes $X_p$ by {n(change['1.30'], 1, signed=True)}~%. At $Omega = 1.7$",
+        (
+            "the higher limit holds the box where it slipped back with $mu_s = mu$ "
+            f"({regime(base)} becomes {regime(top)})"
+            if base["regime"]["1.70"] != top["regime"]["1.70"]
+            else f"the regime stays {regime(top)}"
+        ),
+        f"and $X_p$ changes by {n(change['1.70'], 1, signed=True)}~%.",
+    )  # fmt: skip
+    return text + table + figure, data
+
+
 def build(ctx: BuildContext) -> Section:
     from capsule.simulation import simulate
 
@@ -285,6 +408,7 @@ def build(ctx: BuildContext) -> Section:
         ("Creep below $Omega_1$", "creep", _creep),
         ("Steady state against the $k = 5$ transient", "steady_state", _steady_state),
         ("Stribeck against Coulomb friction", "stribeck", _stribeck),
+        ("Static friction above kinetic", "static_friction", _static_friction),
     )
     for heading, key, part in parts:
         out.append(f"== {heading}\n")

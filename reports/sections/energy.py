@@ -101,14 +101,14 @@ def prefetch(ctx: BuildContext) -> None:
 
 
 def _profile_figure(profiles: dict[str, Any]):
-    fig, ax = plt.subplots(figsize=(5.2, 3.0))
+    fig, ax = plt.subplots(figsize=(3.6, 3.2), layout="constrained")
     for name, data in profiles.items():
         ax.plot(data["tau"] / data["T"], data["w"], label=f"{name} ($V_p$ = {data['Vp']:.3f})")
     ax.set_xlabel(r"$\tau / T$")
     ax.set_ylabel(r"rotor speed $w = \alpha'$")
-    ax.legend(loc="upper right", fontsize=7)
+    # Below the axes: inside, the legend would cover the curves.
+    fig.legend(loc="outside lower center", ncol=2, fontsize=6.5, frameon=False)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     return fig
 
 
@@ -119,15 +119,17 @@ def build(ctx: BuildContext) -> Section:
     profiles = data["profiles"]
     scales = data["scales"]
     out = []
-    front_markup = ctx.figure(
-        data["figure"],
-        "energy-front",
+    front = data["figure"]
+    front.set_size_inches(3.6, 3.2)  # half the text width, beside the profiles
+    figures_markup = ctx.figure_row(
+        [(front, "energy-front"), (_profile_figure(profiles), "energy-profiles")],
         caption=(
-            "Cost of transport $E slash ((M + 2m) g d)$ (battery energy per distance over the "
-            "total weight) against the mean velocity $V_p$ (units of $r omega_0$): "
+            "(a) Cost of transport $E slash ((M + 2m) g d)$ (battery energy per distance over "
+            "the total weight) against the mean velocity $V_p$ (units of $r omega_0$): "
             "energy-optimal rotor programs at the mean rotor speed 1.7 (each re-simulated "
             "exactly), constant-speed operation at every admissible speed, and the "
-            "speed optimum. Default DC gear motor on the basic dataset "
+            "speed optimum. (b) Rotor speed over one period: the speed optimum and three "
+            "points of the front. Default DC gear motor on the basic dataset "
             "($mu = 0.4$, $beta = 0.3$; 1 kg box, $r = 0.2$ m)."
         ),
     )
@@ -174,11 +176,18 @@ def build(ctx: BuildContext) -> Section:
     )
     speed = profiles.get("speed optimum", {}).get("energy")
     cheapest = profiles.get("cheapest", {}).get("energy")
+    verified = summary["verified_points"]
     text = markup.paragraph(
-        f"The front has {summary['verified_points']} verified points of {summary['points']}",
-        f"({summary['pareto_points']} Pareto-optimal); along its upper branch the cost of",
-        f"transport rises with speed (monotone: {str(summary['monotone']).lower()}). The speed",
-        f"optimum reaches $V_p = {n(summary['speed_optimum_mean_velocity'], 4)}$ at a cost of",
+        f"Of the {summary['points']} points traced on the front",
+        f"{'all are' if verified == summary['points'] else f'{verified} are'} verified by exact",
+        f"re-simulation and {summary['pareto_points']} Pareto-optimal; along its upper branch",
+        "the cost of transport"
+        + (
+            " rises monotonically with speed."
+            if summary["monotone"]
+            else " does *not* rise monotonically with speed."
+        ),
+        f"The speed optimum reaches $V_p = {n(summary['speed_optimum_mean_velocity'], 4)}$ at a cost of",
         f"transport {n(summary['speed_optimum_cost_of_transport'], 3)}; the cheapest gait",
         f"costs {n(summary['min_cost_of_transport'], 3)}, and the best admissible constant",
         f"speed {n(summary['constant_speed_best_cost_of_transport'], 3)}.",
@@ -213,16 +222,8 @@ def build(ctx: BuildContext) -> Section:
             "friction work that moves the box.",
         )
     out.append(text)
-    out.append(front_markup)
     out.append(table)
-    out.append(
-        ctx.figure(
-            _profile_figure(profiles),
-            "energy-profiles",
-            caption="Rotor speed over one period: the speed optimum and three points of the "
-            "front (same drive as the front figure).",
-        )
-    )
+    out.append(figures_markup)
     numbers = {
         "summary": {k: v for k, v in summary.items() if k != "problem"},
         "points": data["points"],

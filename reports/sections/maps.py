@@ -162,11 +162,14 @@ def _shared_levels(
 
 def _caption_run(ds: Any) -> str:
     a = ds.attrs
-    text = f"{a.get('friction')} friction"
+    text = f"{str(a.get('friction')).capitalize()} friction"
     if a.get("friction") == "stribeck":
         text += f" with $delta = {float(a.get('delta', 0)):g}$"
     if a.get("solver") == "smoothed":
-        text += f", smoothed with $eta = {float(a.get('eta')):g}$ (the paper's method)"
+        eta = float(a.get("eta"))
+        exponent = round(np.log10(eta))
+        shown = f"10^({exponent})" if np.isclose(eta, 10.0**exponent) else f"{eta:g}"
+        text += f", smoothed with $eta = {shown}$ (the paper's method)"
     else:
         text += ", exact stick-slip solver"
     return text + f", $k = {a.get('k')}$, $X(0) = V(0) = 0$"
@@ -235,7 +238,7 @@ def _summary_table(summaries: dict[str, dict[str, Any]]) -> str:
     header = [
         "cube",
         "points",
-        *[markup.text(n.replace("_", " ")) for n in names],
+        *[markup.text({"lift_off": "lift-off"}.get(n, n.replace("_", " "))) for n in names],
         "not steady at $k = 5$",
         "largest $V_p$ ($mu$, $beta$, $Omega$)",
     ]

@@ -166,8 +166,24 @@ def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
     _mark_phases(axes, next(iter(data.values())))
     for ax in axes[-1]:
         ax.set_xlabel("τ")
-    axes[0, 0].legend(loc="best", fontsize=7)
+    axes[0, 0].legend(loc="lower left", fontsize=7)
+    _phase_legend(axes[2, 1], next(iter(data.values())))
     return fig
+
+
+def _phase_legend(ax: Any, case: dict[str, Any]) -> None:
+    """Name the shaded phases (and the hatched N = 0 arcs) of the marked case."""
+    from matplotlib.patches import Patch
+
+    from ocp.plots import PHASE_COLOURS
+
+    names = {"forward": "forward slip", "stick": "stick", "backward": "backward slip"}
+    shown = dict.fromkeys(mode for mode, _, _ in _phases(case["summary"]))
+    handles = [Patch(color=PHASE_COLOURS[mode], label=names[mode]) for mode in shown]
+    if (np.asarray(case["profiles"]["N"]) < N_ZERO).any():
+        handles.append(Patch(facecolor="none", edgecolor="0.3", hatch="//", label="N̂ = 0"))
+    ax.legend(handles=handles, loc="lower right", fontsize=7, title="Coulomb optimum",
+              title_fontsize=7)  # fmt: skip
 
 
 def _phases(summary: dict[str, Any]) -> list[tuple[str, float, float]]:
@@ -311,6 +327,67 @@ def _searched(options: dict[str, Any]) -> str:
     return text
 
 
+def solver_message(summary: dict[str, Any]) -> str:
+    """The solver's closing message as prose: IPOPT's return status as code, the
+    candidates that the exact re-simulation rejected counted, not listed."""
+    message = str(summary.get("message", ""))
+    status, _, _ = message.partition(";")
+    solver, _, code = status.partition(": ")
+    text = f"{markup.text(solver)} returned {markup.raw(code)}" if code else markup.raw(status)
+    rejected = [
+        c
+        for c in summary.get("candidates") or []
+        if c.get("status") == "rejected"
+        and (c.get("value") or -math.inf) > (summary.get("Xp") or 0)
+    ]
+    if rejected:
+        settled = [c["Xp_from_rest"] for c in rejected if isinstance(c.get("Xp_from_rest"), float)]
+        text += (
+            f"; {len(rejected)} candidate {'orbit' if len(rejected) == 1 else 'orbits'} with "
+            f"a larger $X_p$ (up to {markup.number(max(c['value'] for c in rejected), 4)}) "
+            f"{'was' if len(rejected) == 1 else 'were'} rejected: started from rest, the box "
+            "does not reach "
+            + ("it" if len(rejected) == 1 else "them")
+            + (
+                f" and settles on $X_p = {markup.number(min(settled), 3)}$"
+                + (
+                    f" to {markup.number(max(settled), 3)}"
+                    if max(settled) - min(settled) >= 5e-4
+                    else ""
+                )
+                if settled
+                else ""
+            )
+        )
+    return text
+
+
+def bound_sentence(data: dict[str, dict[str, Any]]) -> str:
+    """The closed-form upper bound on X_p and how much of it each optimum reaches."""
+    n = markup.number
+    parts = []
+    for key, case in data.items():
+        s = case["summary"]
+        bound, gap = s.get("upper_bound"), s.get("optimality_gap")
+        if (
+            isinstance(bound, float)
+            and math.isfinite(bound)
+            and isinstance(gap, float)
+            and math.isfinite(gap)
+        ):
+            parts.append(
+                f"{markup.text(CASE_NAMES[key])}: $X_p <= {n(bound, 3)}$, of which the optimum "
+                f"reaches {n(100 * (1 - gap), 0)}~%"
+            )
+    if not parts:
+        return ""
+    return markup.paragraph(
+        "A relaxation of the problem that keeps $N >= 0$, the speed bound and static",
+        "friction in a stick but frees the rotor's motion has a closed-form optimum: an",
+        "upper bound on what any admissible program reaches. " + "; ".join(parts) + ".",
+    )
+
+
 def build(ctx: BuildContext) -> Section:
     n = markup.number
     data = {
@@ -399,7 +476,7 @@ def build(ctx: BuildContext) -> Section:
             f"sequence {markup.text(modes)} "
             f"(durations {markup.text(durations)}); {s.get('candidate_count', 0)} candidates "
             f"searched ({_searched(case['options'])}), {s['iterations']} IPOPT iterations over "
-            f"{len(s['stages'])} stages; {markup.symbols(s['message'])}.\n"
+            f"{len(s['stages'])} stages; {solver_message(s)}.\n"
         )
     out.append("".join(details) + "\n")
     out.append("== What the optimal stroke does\n")
@@ -407,6 +484,7 @@ def build(ctx: BuildContext) -> Section:
         description = stroke_description(case, problem["u_max"])
         if description:
             out.append(markup.paragraph(f"*{markup.text(CASE_NAMES[key])}.*", description))
+    out.append(bound_sentence(data))
     out.append(_gains_and_certificates(data))
     for key, case in data.items():
         s = case["summary"]
@@ -430,7 +508,9 @@ def build(ctx: BuildContext) -> Section:
             "The optimal profiles over one period (solid) against constant speed "
             f"$Omega = {problem['omega']:g}$ (dotted), Coulomb and Stribeck ($delta = 2$) "
             "friction, $mu = 0.4$, $beta = 0.3$: rotor speed and acceleration, propelling "
-            "force and normal reaction (scaled by $M g$), velocity and displacement of the box.",
+            "force and normal reaction (scaled by $M g$), velocity and displacement of the box. "
+            "Shaded: the phases of the Coulomb optimum (green forward slip, grey stick, red "
+            "backward slip); hatched: its arcs on the edge of lift-off, $N = 0$.",
             width="95%",
         )
     )

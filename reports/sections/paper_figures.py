@@ -10,6 +10,7 @@ labelled "not available" paragraph.
 from __future__ import annotations
 
 import inspect
+import math
 from typing import Any
 
 from reports import markup
@@ -17,6 +18,10 @@ from reports.sections import BuildContext, Section
 
 KEY = "paper_figures"
 TITLE = "The paper's figures regenerated"
+
+# Widths in the text column: narrower where a figure would otherwise fill a little more
+# than half a page and leave the rest of it empty (two fit on a page instead of one).
+WIDTHS = {"4": "70%", "7": "80%", "8": "85%", "10": "80%", "12": "80%"}
 
 # What each figure shows in the paper (its caption, shortened), for the heading.
 PAPER_CAPTIONS = {
@@ -58,7 +63,9 @@ def _fig10_caption(solver: str) -> str:
 
     base = Parameters()
     runs = _fig10_runs()
-    method = f"smoothed with $eta = {base.eta:g}$" if solver == "smoothed" else "exact stick-slip"
+    exponent = round(math.log10(base.eta))
+    eta = f"10^({exponent})" if math.isclose(base.eta, 10.0**exponent) else f"{base.eta:g}"
+    method = f"smoothed with $eta = {eta}$" if solver == "smoothed" else "exact stick-slip"
     return (
         f"$X$ and $V$ against $tau$, Coulomb friction, $mu = {base.mu:g}$, {method}, from "
         f"rest: the basic dataset ($Omega = {base.omega:g}$, $beta = {base.beta:g}$; solid "
@@ -98,6 +105,7 @@ def build(ctx: BuildContext) -> Section:
                 f"paper-fig{int(number):02d}",
                 _caption(number, fig, kwargs.get("solver", "smoothed")),
                 paper_item=f"Fig. {number}",
+                width=WIDTHS.get(number, "100%"),
             )
         )
         numbers["figures"][number] = {"caption": caption_of(fig)}

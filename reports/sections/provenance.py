@@ -136,7 +136,7 @@ def build(ctx: BuildContext) -> Section:
     settings_rows = []
     for key, section in ctx.results.items():
         for name, value in sorted(section.numbers.get("settings", {}).items()):
-            settings_rows.append([markup.text(key), markup.raw(name), setting_value(value)])
+            settings_rows.append([markup.raw(key), markup.raw(name), setting_value(value)])
     if settings_rows:
         out.append(
             markup.table(

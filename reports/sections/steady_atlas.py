@@ -12,6 +12,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
@@ -28,6 +30,39 @@ BASIC = Parameters()  # the paper's basic dataset (Eq. 8), Coulomb friction
 SMALL_MU = BASIC.replace(mu=0.1)  # slips without sticking: positive multipliers
 STRIBECK = BASIC.replace(friction="stribeck", delta=2.0)
 
+# How a located boundary (``capsule.continuation.boundary_kind``) reads in the text.
+BOUNDARY_NAMES = {
+    "lift_off": "lift-off",
+    "motion_starts": "motion starts",
+    "motion_stops": "motion stops",
+    "fold": "fold",
+    "mode_change": "mode change",
+}
+PHASE_NAMES = {"backward": "backward-slip", "forward": "forward-slip", "stick": "stick"}
+# The regimes after k = 5 periods from rest, as the atlases' legend names them.
+REGIME_NAMES = {
+    "rest": "rest",
+    "forward": "forward slip",
+    "forward_backward": "forward and backward slip",
+    "backward": "backward slip",
+    "lift_off": "lift-off",
+}
+
+
+def boundary_name(kind: str) -> str:
+    """``stick_vanishes`` -> "a stick phase vanishes": a located boundary in words."""
+    if kind in BOUNDARY_NAMES:
+        return BOUNDARY_NAMES[kind]
+    phase, _, change = kind.rpartition("_")
+    if phase in PHASE_NAMES and change in ("appears", "vanishes"):
+        return f"a {PHASE_NAMES[phase]} phase {change}"
+    return kind.replace("_", " ")
+
+
+def modes_name(modes: str) -> str:
+    """A cyclic mode sequence (``BSFS``) or ``lift_off`` as the text names it."""
+    return "lift-off" if modes == "lift_off" else (modes or "·")
+
 
 def _diagram(ctx, continuation, limits):
     n = markup.number
@@ -40,8 +75,9 @@ def _diagram(ctx, continuation, limits):
         bx.plot(branch.values, branch.multiplier, color=colour)
         for b in branch.boundaries:
             ax.axvline(b["value"], color=colour, linewidth=0.4, linestyle=":")
-            rows.append([n(mu, 2), markup.text(b["kind"]), n(b["value"], 10),
-                         markup.text(f"{b['modes_before']} → {b['modes_after']}")])  # fmt: skip
+            rows.append([n(mu, 2), markup.text(boundary_name(b["kind"])), n(b["value"], 10),
+                         markup.text(f"{modes_name(b['modes_before'])} → "
+                                     f"{modes_name(b['modes_after'])}")])  # fmt: skip
         data[f"mu={mu:g}"] = {"points": len(branch), "end": branch.end,
                               "boundaries": branch.boundaries}  # fmt: skip
     lim = limits(BASIC.mu, BASIC.beta)
@@ -56,7 +92,7 @@ def _diagram(ctx, continuation, limits):
         fig, "steady-bifurcation",
         caption="Steady state continued in $Omega$ (Coulomb, $beta = 0.3$): mean velocity "
         "and Floquet multiplier of the period map; dotted: located mode boundaries; grey: "
-        "the paper's $Omega_1$ (dashed), $Omega_2$ (dash-dot), $Omega_\"max\"$ for $mu = 0.4$.",
+        "the paper's $Omega_1$ (dashed), $Omega_2$ (dash-dot), $Omega_\"max\"$ (solid) for $mu = 0.4$.",
         width="80%",
     )  # fmt: skip
     basic = data[f"mu={BASIC.mu:g}"]["boundaries"]
@@ -79,7 +115,7 @@ def _diagram(ctx, continuation, limits):
         "without lift-off guarantees).",
     )
     table = markup.table(
-        ["$mu$", "kind", "$Omega$", "modes"], rows,
+        ["$mu$", "boundary", "$Omega$", "modes"], rows,
         caption="Mode boundaries of the steady state along $Omega$ ($beta = 0.3$, Coulomb).",
         label="tab-steady-boundaries",
     )  # fmt: skip
@@ -98,7 +134,7 @@ def _stability(ctx, atlas, kernels):
     fig.colorbar(mesh, ax=ax, label="Floquet multiplier")
     shown = np.log10(np.maximum(gap, 1e-12))
     mesh = bx.pcolormesh(omegas, mus, shown, shading="nearest", vmin=-12, vmax=0, cmap="magma")
-    fig.colorbar(mesh, ax=bx, label="log10 |Vp(k=5) - Vp(steady)|")
+    fig.colorbar(mesh, ax=bx, label=r"$\log_{10}|V_p^{(k=5)} - V_p^{\mathrm{steady}}|$")
     for axis in (ax, bx):
         axis.set_xlabel("Ω")
     ax.set_ylabel("μ")
@@ -131,18 +167,20 @@ def _stability(ctx, atlas, kernels):
         counts[name] = {"max": int(count.max()), "points": int(np.count_nonzero(count))}
     data["coexisting"] = counts
     n = markup.number
+    gap_max = data["max_gap_k5_steady"]
     text = markup.paragraph(
         "The Floquet multiplier is the derivative of the once-per-period velocity map at",
         "the steady state: 0 where the orbit sticks, positive where it only slips (small",
         f"$mu$), at most {n(data['max_multiplier'], 3)} here; every steady state is stable.",
         "At small $mu$ the motion after $k = 5$ periods is still a transient: the mean",
-        f"velocity differs from the steady one by up to {markup.scientific(data['max_gap_k5_steady'])}",
+        "velocity differs from the steady one by up to",
+        n(gap_max, 2) if gap_max >= 0.01 else markup.scientific(gap_max),
         f"(at $mu = {n(data['max_gap_at']['mu'], 2)}$, $Omega = {n(data['max_gap_at']['omega'], 2)}$).",
         "Counting the attracting steady states reached from rest and from a grid of initial",
         "velocities and phases gives at most",
         f"{counts['coulomb']['max']} (Coulomb, as the contraction of its period map",
         f"guarantees) and {counts['stribeck']['max']} (Stribeck, $delta = 2$) over",
-        f"$Omega$ in 0.6..2.4, $mu$ in 0.02..0.8 ({counts['stribeck']['points']} grid points",
+        f"$Omega$ from 0.6 to 2.4 and $mu$ from 0.02 to 0.8 ({counts['stribeck']['points']} grid points",
         "below lift-off).",
     )
     return text + figure, data
@@ -150,8 +188,18 @@ def _stability(ctx, atlas, kernels):
 
 def _atlas(ctx, atlas, kernels):
     samples = 16 if ctx.quick else 60
-    data, figures = {}, []
-    for plane, other, label in (("omega,beta", "beta", "β"), ("omega,mu", "mu", "μ")):
+    data = {}
+    # The two planes side by side, one legend: a boundary has one colour in both panels,
+    # and the regime colours are one categorical scale.
+    fig, axes = plt.subplots(1, 2, figsize=(7.4, 3.5), layout="constrained")
+    codes = sorted(REGIME_CODES.items(), key=lambda item: item[1])
+    palette = plt.get_cmap("Pastel1")
+    colours = ListedColormap([palette(i) for i in range(len(codes))])
+    patches = [Patch(color=palette(code), label=f"k = 5: {REGIME_NAMES.get(r.value, r.value)}")
+               for r, code in codes]  # fmt: skip
+    lines: dict[str, Any] = {}
+    planes = (("omega,beta", "beta", "β"), ("omega,mu", "mu", "μ"))
+    for ax, (plane, other, label) in zip(axes, planes, strict=True):
         curves = atlas.boundary_curves(BASIC, plane, samples=samples,
                                        seeds=4 if ctx.quick else 8)  # fmt: skip
         others = np.linspace(*((0.05, 1.5) if other == "beta" else (0.02, 1.0)), 40)
@@ -160,47 +208,47 @@ def _atlas(ctx, atlas, kernels):
         args = {"mu": np.full_like(w, BASIC.mu), "beta": np.full_like(w, BASIC.beta)}
         args[other] = x
         k5 = kernels.compute_points(args["mu"], args["beta"], w, kernels.KernelOptions())
-        fig, ax = plt.subplots(figsize=(6.6, 3.8))
-        codes = sorted(REGIME_CODES.items(), key=lambda item: item[1])
-        palette = plt.get_cmap("Pastel1")
-        colours = ListedColormap([palette(i) for i in range(len(codes))])
         ax.pcolormesh(w, x, k5["regime"], shading="nearest", cmap=colours,
                       vmin=-0.5, vmax=len(codes) - 0.5)  # fmt: skip
-        patches = [Patch(color=palette(code), label=f"k=5: {regime.value}")
-                   for regime, code in codes]  # fmt: skip
         for curve in curves:
             if curve.omega:
-                ax.plot(curve.omega, curve.other_values, linewidth=1.4,
-                        label=f"{curve.modes_before or '·'}→{curve.modes_after}")  # fmt: skip
+                name = f"{modes_name(curve.modes_before)} → {modes_name(curve.modes_after)}"
+                colour = f"C{list(lines).index(name) if name in lines else len(lines)}"
+                (line,) = ax.plot(curve.omega, curve.other_values, linewidth=1.4, color=colour)
+                lines.setdefault(name, line)
         paper = atlas.paper_limits(BASIC, other, others)
         for name, style in (("omega1", "--"), ("omega2", "-."), ("omega_max", ":")):
             ax.plot(paper[name], others, color="black", linewidth=0.8, linestyle=style)
         ax.set_xlim(0.5, 2.5)
         ax.set_xlabel("Ω")
         ax.set_ylabel(label)
-        handles = ax.get_legend_handles_labels()[0]
-        ax.legend(handles=handles + patches, fontsize=6, loc="upper left",
-                  bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # fmt: skip
-        fig.tight_layout()
-        fixed = f"$mu = {BASIC.mu}$" if other == "beta" else f"$beta = {BASIC.beta}$"
-        figures.append(
-            ctx.figure(
-                fig, f"steady-atlas-{other}",
-                caption=f"Mode atlas over $(Omega, {other})$, Coulomb, {fixed}: coloured lines, "
-                "the steady state's mode boundaries continued in the second parameter; black, "
-                "the paper's $Omega_1$ (dashed), $Omega_2$ (dash-dot), $Omega_\"max\"$ (dotted); "
-                "background, the regime after $k = 5$ periods from rest.",
-                width="75%",
-            )
-        )  # fmt: skip
+        ax.set_title(
+            f"({'ab'[len(data)]}) "
+            + (f"μ = {BASIC.mu:g}" if other == "beta" else f"β = {BASIC.beta:g}")
+        )
         data[plane] = {
             "curves": [c.as_dict() for c in curves],
             "paper_comparison": atlas.compare_with_paper(curves, BASIC),
         }
+    fig.legend(list(lines.values()) + patches, list(lines) + [p.get_label() for p in patches],
+               loc="outside lower center", ncol=4, fontsize=7, frameon=False)  # fmt: skip
+    figures = [
+        ctx.figure(
+            fig, "steady-atlas",
+            caption="Mode atlases, Coulomb friction: (a) over $(Omega, beta)$ at "
+            f"$mu = {BASIC.mu:g}$, (b) over $(Omega, mu)$ at $beta = {BASIC.beta:g}$. Coloured lines: the "
+            "steady state's mode boundaries continued in the second parameter, named by the "
+            "mode sequences on either side as $Omega$ rises (S stick, F forward, B backward "
+            "slip); black: the paper's $Omega_1$ (dashed), $Omega_2$ (dash-dot), "
+            '$Omega_"max"$ (dotted); background: the regime after $k = 5$ periods from rest.',
+        )
+    ]  # fmt: skip
     planes = {"omega,beta": "$(Omega, beta)$", "omega,mu": "$(Omega, mu)$"}
     papers = {"omega1": "$Omega_1$", "omega2": "$Omega_2$", "omega_max": '$Omega_"max"$'}
     rows = [
-        [planes[plane], markup.text(r["modes"].replace("->", " → ")), papers[r["paper"]],
+        [planes[plane],
+         markup.text(" → ".join(modes_name(m) for m in r["modes"].split("->"))),
+         papers[r["paper"]],
          str(r["points"]), markup.scientific(r["max_gap"])]
         for plane, d in data.items() for r in d["paper_comparison"]
     ]  # fmt: skip
@@ -212,7 +260,8 @@ def _atlas(ctx, atlas, kernels):
         "corrector by root finding on the grazing margin across it), not read off a grid.",
         "The start of motion, the start of backward slip out of a stick phase and lift-off",
         'fall on the paper\'s $Omega_1$, $Omega_2$ and $Omega_"max"$ to at most',
-        f"{markup.scientific(worst)} in $Omega$ (table below). The steady state has two",
+        f"{markup.scientific(worst)} in $Omega$ ({markup.xref('tab-steady-atlas', 'table below')}).",
+        "The steady state has two",
         "boundaries the paper's limits do not give: the stick phase after the backward slip",
         "vanishes (BSFS to BSF), then the last one (BSF to BF)"
         + (
@@ -221,16 +270,16 @@ def _atlas(ctx, atlas, kernels):
             else ";"
         ),
         "beyond it the box never sticks, its steady state is reached only slowly (multiplier",
-        "above 0, stability map), and the regime after $k = 5$ periods from rest (background)",
-        "is still a transient.",
+        f"above 0, {markup.xref('fig-steady-stability-map', 'stability map')}), and the regime",
+        "after $k = 5$ periods from rest (background) is still a transient.",
     )
     table = markup.table(
         ["plane", "boundary", "paper", "points", "max gap"], rows,
         caption="Largest distance in $Omega$ between the continued boundary curves and the "
-        "paper's closed-form limits (Eqs. 11-12).",
+        "paper's closed-form limits (the paper's Eqs. 11-12).",
         label="tab-steady-atlas",
     )  # fmt: skip
-    return text + "".join(figures) + table, data
+    return text + table + "".join(figures), data
 
 
 def build(ctx: BuildContext) -> Section:
