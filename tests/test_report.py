@@ -168,6 +168,18 @@ def test_the_report_has_the_parts_of_a_paper(builds: tuple, pdf_text: str) -> No
         assert reference in references, reference
 
 
+def test_every_figure_is_printed_before_the_conclusions(builds: tuple, pdf_text: str) -> None:
+    """No float of the last section drifts below the conclusions' heading."""
+    import re
+
+    flat = " ".join(pdf_text.split()).replace("\xa0", " ")
+    conclusions = flat.index("Conclusions 1. ")
+    captions = [m.start() for m in re.finditer(r"Figure \d+: ", flat)]
+    assert captions and max(captions) < conclusions, [
+        flat[p : p + 40] for p in captions if p > conclusions
+    ]
+
+
 def test_abstract_and_conclusions_give_the_new_results_in_numbers(builds: tuple) -> None:
     """The steady-state atlas, the energy-optimal gaits and static friction are in the
     abstract and the conclusions, with the numbers their sections computed."""

@@ -222,8 +222,10 @@ def build(ctx: BuildContext) -> Section:
             "friction work that moves the box.",
         )
     out.append(text)
-    out.append(table)
+    # The figure before the table: called after it, the float lands below the next
+    # heading (the conclusions) on the table's page.
     out.append(figures_markup)
+    out.append(table)
     numbers = {
         "summary": {k: v for k, v in summary.items() if k != "problem"},
         "points": data["points"],
