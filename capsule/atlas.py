@@ -69,7 +69,7 @@ class _Line:
         if w <= 0.0 or x <= 0.0:
             return None
         orbit = steady_orbit(model_at(self.model, self.other, x), w)
-        return orbit if orbit.ok else None
+        return orbit if orbit.merit_valid else None
 
 
 def _corrector(line: _Line, before: str, after: str, reach: float):
@@ -287,7 +287,7 @@ def stability_map(
         here = model_at(model, other_name, float(x))
         for j, w in enumerate(omega):
             orbit = steady_orbit(here, float(w))
-            if orbit.ok:
+            if orbit.merit_valid:
                 mult[i, j], vp[i, j] = orbit.multiplier, orbit.Vp
                 sticks[i, j] = 1.0 if "S" in orbit.modes else 0.0
     return {"multiplier": mult, "Vp": vp, "sticks": sticks}
@@ -388,7 +388,7 @@ def with_floquet_multiplier(dataset):
             else:
                 model = model_at(model, d, float(a[i]))
         orbit = steady_orbit(model, omega)
-        if orbit.ok:
+        if orbit.merit_valid:
             values[index] = orbit.multiplier
     out = dataset.copy()
     out["floquet_multiplier"] = xr.DataArray(

@@ -26,6 +26,7 @@ import numpy as np
 
 from capsule.model import Model, as_model, check_model, model_at
 from capsule.parameters import ParameterError, check_range
+from capsule.results import SimulationStatus
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 from capsule.steady_state import Orbit, PeriodMap, min_normal_reaction, steady_orbit
 
@@ -37,7 +38,15 @@ RESIDUAL_TOLERANCE = 1e-12
 
 @dataclass
 class Branch:
-    """A continued branch: arrays along it, the boundaries on it, why it ended."""
+    """A continued branch: arrays along it, the boundaries on it, why it ended.
+
+    Status as a simulation's (``capsule.results.SimulationStatus``): ``status`` is -1
+    when the continuation failed (the step fell below its minimum), 1 when the branch
+    ends at lift-off (the planar model ends there, Eq. 12), else 0 (the branch was
+    traced to its end or to ``max_points``); ``success`` is ``status >= 0``;
+    ``message`` says why the branch ended (``end``); ``merit_valid``: the branch was
+    traced and every point has a finite ``Xp``.
+    """
 
     param: str
     fixed: dict[str, float]
@@ -51,6 +60,23 @@ class Branch:
     boundaries: list[dict] = field(default_factory=list)
     end: str = ""
     steps_rejected: int = 0
+    status: SimulationStatus = SimulationStatus.SUCCESS
+
+    def __post_init__(self) -> None:
+        self.status = SimulationStatus(self.status)
+
+    @property
+    def success(self) -> bool:
+        return self.status >= 0
+
+    @property
+    def message(self) -> str:
+        return self.end
+
+    @property
+    def merit_valid(self) -> bool:
+        finite = len(self.Xp) > 0 and all(math.isfinite(x) for x in self.Xp)
+        return self.success and finite
 
     def add(self, value: float, orbit: Orbit) -> None:
         self.values.append(float(value))
@@ -66,6 +92,11 @@ class Branch:
     def as_dict(self) -> dict[str, object]:
         stable = [bool(m < 1.0) for m in self.multiplier]
         return {
+            "success": self.success,
+            "status": int(self.status),
+            "status_name": str(self.status),
+            "message": self.message,
+            "merit_valid": self.merit_valid,
             "param": self.param,
             "fixed": self.fixed,
             "friction": self.friction,
@@ -205,14 +236,13 @@ def continue_steady_state(
     fixed = {"beta": model.beta, "omega": omega, **model.friction_parameters}
     branch = Branch(param, {k: v for k, v in fixed.items() if k != param}, model.law.name)
     first = steady_orbit(*family.point(start))
-    if first.status == "lift_off":
+    if first.status == SimulationStatus.LIFT_OFF:
         raise ParameterError(
             f"{param} = {start}: the box lifts off (min N < 0, Eq. 12); start the branch "
             "inside the planar regime"
         )
-    if not first.ok:
+    if not first.merit_valid:
         raise ParameterError(f"{param} = {start}: no steady state found to start the branch")
-    branch.add(start, first)
     return _follow(family, branch, start, stop, first, max_step, min_step, max_points)
 
 
@@ -274,6 +304,7 @@ def _follow(family, branch, start, stop, first, max_step, min_step, max_points) 
                 branch.end = (
                     f"continuation failed near {param} = {p:.12g} (step below {min_step:g})"
                 )
+                branch.status = SimulationStatus.FAILED
                 break
             continue
         z, iterations = corrected
@@ -289,6 +320,7 @@ def _follow(family, branch, start, stop, first, max_step, min_step, max_points) 
     else:
         branch.end = f"stopped after {max_points} points"
     if branch.end.startswith("lift-off"):
+        branch.status = SimulationStatus.LIFT_OFF
         branch.boundaries.append(
             {"param": param, "value": end_value, "kind": "lift_off",
              "modes_before": branch.modes[-1], "modes_after": "lift_off"}
@@ -469,6 +501,11 @@ def write_branch(branch: Branch, path) -> None:
             "param": branch.param,
             "friction": branch.friction,
             "end": branch.end,
+            "success": int(branch.success),
+            "status": int(branch.status),
+            "status_name": str(branch.status),
+            "message": branch.message,
+            "merit_valid": int(branch.merit_valid),
             **{name: float(value) for name, value in branch.fixed.items()},
         },
     )

@@ -32,19 +32,33 @@ import numpy as np
 
 from capsule.model import Model, as_model, check_model
 from capsule.parameters import check_range
+from capsule.results import SimulationStatus
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
 LETTERS = {0: "S", 1: "F", -1: "B"}
 NEWTON_ITERATIONS = 60
 
 
+ORBIT_MESSAGES = {
+    SimulationStatus.SUCCESS: "success",
+    SimulationStatus.LIFT_OFF: (
+        "lift-off: min N < 0 over a revolution, the planar model does not hold (Eq. 12); no orbit"
+    ),
+    SimulationStatus.FAILED: "no fixed point of the period map found",
+}
+"""The default ``message`` of an orbit by its status."""
+
+
 @dataclass(frozen=True)
 class Orbit:
-    """A periodic steady state (dimensionless); ``status`` says whether it exists.
+    """A periodic steady state (dimensionless), with the status convention of simulations.
 
     ``model``: the physics (``capsule.model.Model``); ``omega``: the constant rotor speed.
-    ``status``: ``"ok"``, ``"lift_off"`` (``min N < 0``: the planar model does not
-    hold, Eq. 12; no orbit) or ``"failed"`` (no fixed point found).
+    ``status``: a ``capsule.results.SimulationStatus`` (an integer; a name or code is
+    accepted): ``0`` success, ``1`` lift-off (``min N < 0``: the planar model does not
+    hold, Eq. 12; no orbit), ``-1`` failed (no fixed point found). ``success`` is
+    ``status >= 0`` (lift-off is a finding, not a failure); ``message`` says what
+    happened; ``merit_valid``: ``Xp``, ``Vp`` and the multiplier are numbers of the model.
     ``velocity``: ``V*`` at phase ``tau0`` of the period map; ``multiplier``: ``P'(V*)``;
     ``modes``: the cyclic mode sequence (``S`` stick, ``F`` forward, ``B`` backward slip),
     rotated to its least rotation; ``margin``: the least grazing margin (>= 0, 0 on a
@@ -53,7 +67,7 @@ class Orbit:
 
     model: Model
     omega: float
-    status: str
+    status: SimulationStatus
     velocity: float = math.nan
     Xp: float = math.nan
     multiplier: float = math.nan
@@ -61,6 +75,12 @@ class Orbit:
     margin: float = math.nan
     tau0: float = 0.0
     arcs: np.ndarray = field(default_factory=lambda: np.empty((0, 4)), repr=False)
+    message: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", SimulationStatus(self.status))
+        if not self.message:
+            object.__setattr__(self, "message", ORBIT_MESSAGES[self.status])
 
     @property
     def period(self) -> float:
@@ -71,16 +91,26 @@ class Orbit:
         return self.Xp / self.period
 
     @property
-    def ok(self) -> bool:
-        return self.status == "ok"
+    def success(self) -> bool:
+        """The search finished (``status >= 0``): lift-off is a finding, not a failure."""
+        return self.status >= 0
+
+    @property
+    def merit_valid(self) -> bool:
+        """An orbit exists and its ``Xp``, ``Vp`` and multiplier may be quoted."""
+        return self.status == SimulationStatus.SUCCESS and math.isfinite(self.Xp)
 
     @property
     def stable(self) -> bool | None:
-        return None if not self.ok else bool(self.multiplier < 1.0)
+        return None if not self.merit_valid else bool(self.multiplier < 1.0)
 
     def as_dict(self) -> dict[str, object]:
         return {
-            "status": self.status,
+            "success": self.success,
+            "status": int(self.status),
+            "status_name": str(self.status),
+            "message": self.message,
+            "merit_valid": self.merit_valid,
             "V_star": self.velocity,
             "Xp": self.Xp,
             "Vp": self.Vp,
@@ -131,15 +161,15 @@ class PeriodMap:
             return math.nan, math.nan, math.nan
         return v1, x1, d
 
-    def orbit(self, velocity: float, status: str = "ok") -> Orbit:
+    def orbit(self, velocity: float) -> Orbit:
         from capsule.kernels import orbit
 
         v1, x1, d, n, failed = orbit.period_orbit(self.p, self.tau0, float(velocity), self.arcs)
         if failed:
-            return Orbit(self.model, self.omega, "failed", tau0=self.tau0)
+            return Orbit(self.model, self.omega, SimulationStatus.FAILED, tau0=self.tau0)
         arcs = self.arcs[:n].copy()
         return Orbit(
-            self.model, self.omega, status, velocity=v1, Xp=x1, multiplier=d,
+            self.model, self.omega, SimulationStatus.SUCCESS, velocity=v1, Xp=x1, multiplier=d,
             modes=mode_sequence(arcs),
             margin=grazing_margin(arcs, self.model, self.omega, self.alpha0), tau0=self.tau0,
             arcs=arcs,
@@ -210,11 +240,11 @@ def steady_orbit(
     model = as_model(physics)
     check_point(model, omega)
     if min_normal_reaction(omega, model.beta) < -LIFT_OFF_TOLERANCE:
-        return Orbit(model, float(omega), "lift_off")
+        return Orbit(model, float(omega), SimulationStatus.LIFT_OFF)
     pmap = PeriodMap(model, omega, alpha0=alpha0)
     v = pmap.attractor(0.0) if guess is None else pmap.newton(guess)
     if v is None:
-        return Orbit(model, pmap.omega, "failed")
+        return Orbit(model, pmap.omega, SimulationStatus.FAILED)
     return pmap.orbit(v)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from capsule.cli import main
@@ -58,6 +59,27 @@ def test_each_boundary_separates_the_modes_it_names(omega_branch):
         below = steady_orbit(Parameters(), b["value"] - 1e-8)
         above = steady_orbit(Parameters(), b["value"] + 1e-8)
         assert below.modes == b["modes_before"] and above.modes == b["modes_after"], b
+
+
+def test_no_branch_point_is_repeated(omega_branch):
+    # The parameter rises monotonically along this branch (no fold in Coulomb friction).
+    assert omega_branch.values[0] == 0.5
+    assert all(np.diff(omega_branch.values) > 0.0)
+    pairs = list(zip(omega_branch.values, omega_branch.velocity, strict=True))
+    assert len(set(pairs)) == len(pairs) == len(omega_branch)
+
+
+def test_branch_status_says_why_it_ended(omega_branch):
+    # Ends at Omegamax (Eq. 12): lift-off, a finding (status 1), not a failure.
+    assert omega_branch.status == 1 and str(omega_branch.status) == "lift_off"
+    assert omega_branch.success and omega_branch.merit_valid
+    assert omega_branch.message == omega_branch.end and omega_branch.message.startswith("lift-off")
+    data = omega_branch.as_dict()
+    assert data["status"] == 1 and data["status_name"] == "lift_off" and data["success"] is True
+    inside = continue_steady_state(Parameters(), "omega", 1.0, 1.2)
+    assert inside.status == 0 and inside.success and inside.message == "reached omega = 1.2"
+    capped = continue_steady_state(Parameters(), "omega", 1.0, 1.2, max_points=5)
+    assert len(capped) == 5 and capped.status == 0 and capped.message == "stopped after 5 points"
 
 
 def test_branch_points_match_the_simulator_steady_state(omega_branch):
@@ -147,7 +169,7 @@ class _FoldFamily:
     def orbit_at(self, p, v):
         from capsule.steady_state import Orbit
 
-        return Orbit(Model.create(), 1.0, "ok", velocity=v, Xp=v,
+        return Orbit(Model.create(), 1.0, 0, velocity=v, Xp=v,
                      multiplier=1.0 - 2.0 * self.k * v, modes="F", margin=1.0)  # fmt: skip
 
     def orbit(self, p, guess):
@@ -173,6 +195,24 @@ def test_pseudo_arclength_passes_a_fold_and_locates_it():
     assert branch.multiplier[0] < 1.0 < branch.multiplier[-1]  # stable sheet to unstable sheet
     (fold,) = [b for b in branch.boundaries if b["kind"] == "fold"]
     assert abs(fold["value"]) < 1e-10 and abs(fold["V_star"]) < 1e-6
+
+
+class _WallFamily(_FoldFamily):
+    """The fold family with no valid point below p = 0.5: the corrector cannot pass it."""
+
+    def valid(self, p):
+        return p >= 0.5
+
+
+def test_a_failed_continuation_has_status_minus_one():
+    from capsule.continuation import Branch, _follow
+
+    family = _WallFamily()
+    branch = _follow(family, Branch("p", {}, "coulomb"), 1.0, -1.0, family.orbit(1.0, 1.0),
+                     0.05, 1e-6, 2000)  # fmt: skip
+    assert branch.end.startswith("continuation failed near p = 0.5")
+    assert branch.status == -1 and not branch.success and not branch.merit_valid
+    assert branch.as_dict()["status"] == -1 and branch.as_dict()["success"] is False
 
 
 def test_stribeck_branch_boundaries(derived_limits):

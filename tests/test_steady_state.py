@@ -9,10 +9,12 @@ import pytest
 
 from capsule.cli import main
 from capsule.parameters import Parameters
+from capsule.results import SimulationStatus
 from capsule.rotor import ConstantSpeed
 from capsule.solvers.drive import Drive
 from capsule.solvers.exact import ExactSolver
 from capsule.steady_state import (
+    Orbit,
     PeriodMap,
     floquet_multiplier_of,
     period_map_derivative_fd,
@@ -35,7 +37,7 @@ def _python_map_fd(params: Parameters, v: float, step: float = 1e-6) -> float:
 def test_multiplier_of_a_slipping_orbit_matches_finite_differences(mu, omega, friction, delta):
     params = Parameters(mu=mu, beta=0.3, omega=omega, friction=friction, delta=delta)
     orbit = steady_orbit(params, omega)
-    assert orbit.ok and "S" not in orbit.modes  # reversals only: 0 < multiplier < 1
+    assert orbit.merit_valid and "S" not in orbit.modes  # reversals only: 0 < multiplier < 1
     assert 0.0 < orbit.multiplier < 1.0
     reference = _python_map_fd(params, orbit.velocity)
     assert orbit.multiplier == pytest.approx(reference, rel=1e-5)
@@ -95,8 +97,25 @@ def test_coulomb_period_map_is_a_contraction_with_one_fixed_point():
 
 
 def test_lift_off_has_no_orbit():
+    # Omegamax = 1.94 at mu 0.4, beta 0.3 (Eq. 12): 2.2 lifts off.
     orbit = steady_orbit(Parameters(), 2.2)
-    assert orbit.status == "lift_off" and not orbit.ok and orbit.stable is None
+    assert orbit.status == SimulationStatus.LIFT_OFF == 1 and str(orbit.status) == "lift_off"
+    assert orbit.success and not orbit.merit_valid and orbit.stable is None
+    assert orbit.message.startswith("lift-off")
+    data = orbit.as_dict()
+    assert data["status"] == 1 and data["status_name"] == "lift_off"
+    assert data["success"] is True and data["merit_valid"] is False
+
+
+def test_orbit_status_follows_the_simulator_convention():
+    orbit = steady_orbit(Parameters(), 1.7)
+    assert orbit.status == SimulationStatus.SUCCESS == 0 and orbit.success and orbit.merit_valid
+    assert orbit.message == "success" and orbit.as_dict()["status"] == 0
+    failed = Orbit(orbit.model, 1.7, "failed")  # a name or a code is accepted
+    assert failed.status == Orbit(orbit.model, 1.7, -1).status == -1
+    assert not failed.success and not failed.merit_valid and "no fixed point" in failed.message
+    with pytest.raises(ValueError):
+        Orbit(orbit.model, 1.7, "ok")
 
 
 def test_simulate_steady_state_json_reports_the_multiplier(capsys):

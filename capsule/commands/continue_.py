@@ -88,7 +88,7 @@ def _continue(args: argparse.Namespace) -> int:
 
         write_branch(branch, out)
         print(f"capsule continue: wrote {args.out}", file=sys.stderr)
-    data = {**branch_status(branch), **branch.as_dict(), "provenance": provenance()}
+    data = {**branch.as_dict(), "provenance": provenance()}
     if args.json:
         print(to_json(data))
     else:
@@ -97,30 +97,3 @@ def _continue(args: argparse.Namespace) -> int:
             print(f"{b['kind']:>18} at {b['param']} = {b['value']:.12g}: "
                   f"{b['modes_before']} -> {b['modes_after']}")  # fmt: skip
     return 0
-
-
-def branch_status(branch) -> dict[str, object]:
-    """``success``, ``status``, ``message``, ``merit_valid`` of a continued branch.
-
-    ``status`` as ``capsule.results.SimulationStatus``: -1 when the continuation failed
-    (the step fell below its minimum), 1 when the branch ends at lift-off (the planar
-    model ends there, Eq. 12), else 0; ``message`` is why the branch ended;
-    ``merit_valid``: every point of the branch has a finite ``Xp``.
-    """
-    import math
-
-    from capsule.results import SimulationStatus
-
-    if branch.end.startswith("continuation failed"):
-        status = SimulationStatus.FAILED
-    elif branch.end.startswith("lift-off"):
-        status = SimulationStatus.LIFT_OFF
-    else:
-        status = SimulationStatus.SUCCESS
-    finite = len(branch.Xp) > 0 and all(math.isfinite(x) for x in branch.Xp)
-    return {
-        "success": int(status) >= 0,
-        "status": int(status),
-        "message": branch.end,
-        "merit_valid": int(status) >= 0 and finite,
-    }
