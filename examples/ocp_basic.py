@@ -36,6 +36,7 @@ def main() -> None:
     for key in (
         "success",
         "status",
+        "status_name",
         "merit_valid",
         "Xp",
         "Xp_constant_speed",

@@ -8,7 +8,7 @@ Examples::
     capsule ocp --modes +0- --modes +-0+- --json         # search these sequences only
     capsule ocp --out results/optimum.nc                 # NetCDF + optimum.png plot
 
-Prints ``status``, ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
+Prints ``status`` (the integer code of ``ocp.Status``; ``status_name`` is its name), ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
 ``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more.
 ``Xp_constant_speed`` is null when the constant mean speed lifts off
 (``constant_speed_regime: "lift_off"``, ``--omega`` above Omegamax): the planar model
@@ -202,6 +202,7 @@ def _ocp(args: argparse.Namespace) -> int:
     else:
         keys = (
             "status",
+            "status_name",
             "message",
             "Xp",
             "Vp",

@@ -147,10 +147,10 @@ def grid_dataset(
             ),
             "gain": field("gain_over_constant_speed"),
             "gain_over_best_constant_speed": field("gain_over_best_constant_speed"),
-            "converged": flag(lambda s: s["status"] == "converged"),
+            "converged": flag(lambda s: s["status"] == Status.CONVERGED),
             "status": (
                 names,
-                np.array([s["status_code"] for s in summaries], np.int8).reshape(shape),
+                np.array([s["status"] for s in summaries], np.int8).reshape(shape),
                 {
                     "long_name": "status of the solve (ocp.Status)",
                     "flag_values": np.array([int(c) for c in Status], np.int8),
@@ -187,7 +187,7 @@ def grid_dataset(
         }
     )
     ds.attrs["gain_measure"] = "Vp" if base.free_period else "Xp"
-    counts = {c.value: sum(s["status_code"] == int(c) for s in summaries) for c in Status}
+    counts = {c.value: sum(s["status"] == int(c) for s in summaries) for c in Status}
     ds.attrs["success"] = int(all(s["success"] for s in summaries))
     ds.attrs["message"] = f"{len(summaries)} points: " + ", ".join(
         f"{n} {name}" for name, n in counts.items() if n

@@ -47,7 +47,8 @@ class Status(CodedStatus):
     """How a solve ended. Figures of merit are valid only for ``CONVERGED`` (verified).
 
     An integer code (scipy's ``status``: 0 is success) that prints as its name;
-    ``status.value`` is the name (``"converged"``), as in the JSON summary.
+    ``status.value`` is the name (``"converged"``), ``status_name`` in the JSON summary
+    and the NetCDF attributes (where ``status`` is the integer).
 
     >>> Status.CONVERGED == 0, str(Status.INFEASIBLE), Status("time_limit") == 4
     (True, 'infeasible', True)
@@ -341,8 +342,8 @@ class OcpResult(NotebookDisplay):
             "title": "capsule optimal rotor-speed profile over one period",
             "description": "optimal rotor-speed profile over one period (capsule ocp)",
             "T": float(self.T),
-            "status": self.status.value,
-            "status_code": int(self.status),
+            "status": int(self.status),
+            "status_name": self.status.value,
             "success": int(self.success),
             "merit_valid": int(self.merit_valid),
             "content": "optimum" if self.converged else "last iterate (not a result)",
@@ -550,8 +551,8 @@ class OcpResult(NotebookDisplay):
             return value if good else None
 
         return {
-            "status": self.status.value,
-            "status_code": int(self.status),
+            "status": int(self.status),
+            "status_name": self.status.value,
             "success": self.success,
             "merit_valid": self.merit_valid,
             "message": self.message,

@@ -101,6 +101,6 @@ def test_cli_json_reports_bound_and_gap(capsys):
     code = main(["ocp", "--quick", "--w-max", "2", "--u-max", "3", "--modes", "+0-0", "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["status"] == "converged"
+    assert out["status"] == 0 and out["status_name"] == "converged"
     assert out["upper_bound"] >= out["Xp"] and out["optimality_gap"] > 0.0
     assert out["upper_bound_detail"]["method"].startswith("closed-form relaxation")

@@ -103,7 +103,8 @@ def test_cli_json_and_netcdf(tmp_path, capsys):
         "solve_time_s",
     ):
         assert key in summary
-    assert summary["status"] == "converged" and summary["verification_passed"]
+    assert summary["status"] == 0 and summary["status_name"] == "converged"
+    assert summary["verification_passed"]
     assert summary["candidate_count"] == len(summary["candidates"]) >= 2
     assert summary["certificates"]["passed"]
     ds = xr.open_dataset(out, engine="h5netcdf")

@@ -119,7 +119,8 @@ def test_omega_above_w_max_is_infeasible():
 def test_cli_reports_infeasible_status(capsys):
     code = main(["ocp", "--omega", "2.3", "--u-max", "0.2", "--quick", "--json"])
     assert code == 0
-    assert '"status": "infeasible"' in capsys.readouterr().out
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == Status.INFEASIBLE == 2 and data["status_name"] == "infeasible"
 
 
 def test_bad_option_is_an_error(capsys):

@@ -30,7 +30,8 @@ def test_status_convention(optimum):
     assert optimum.success and optimum.merit_valid and optimum.converged
     assert str(optimum.status) == optimum.status.value == "converged"
     summary = optimum.summary()
-    assert summary["status"] == "converged" and summary["status_code"] == 0
+    assert summary["status"] == 0 and type(summary["status"]) is int
+    assert summary["status_name"] == "converged" and "status_code" not in summary
     assert summary["success"] is True and summary["merit_valid"] is True
     failed = optimum.replace(status=Status.NOT_CONVERGED, message="no candidate converged")
     assert failed.status == 1 and not failed.success and not failed.merit_valid
@@ -74,7 +75,8 @@ def test_to_xarray_units_status_and_provenance(optimum, tmp_path):
     ds = optimum.to_xarray()
     assert {"X", "V", "alpha", "w", "u", "FX", "N", "u_interval", "knot"} <= set(ds.variables)
     assert ds.w.attrs["units"] == "omega0" and ds.N.attrs["units"] == "M g"
-    assert ds.attrs["status"] == "converged" and ds.attrs["status_code"] == 0
+    assert ds.attrs["status"] == 0 and ds.attrs["status_name"] == "converged"
+    assert "status_code" not in ds.attrs
     assert ds.attrs["Xp"] == optimum.Xp and ds.attrs["merit_valid"] == 1
     assert ds.attrs["problem_u_max"] == 3.0 and "commit" in ds.attrs and "version" in ds.attrs
     path = tmp_path / "optimum.nc"

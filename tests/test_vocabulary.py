@@ -218,7 +218,8 @@ def test_ocp_json_has_the_four_keys(capsys):
     data = json.loads(capsys.readouterr().out)
     assert FOUR_KEYS <= set(data)
     assert data["success"] is False and data["merit_valid"] is False
-    assert data["status"] == "infeasible" and data["status_code"] == 2
+    assert data["status"] == 2 and type(data["status"]) is int  # ocp.Status.INFEASIBLE
+    assert data["status_name"] == "infeasible" and "status_code" not in data
 
 
 def test_continue_json_has_the_four_keys(capsys):

@@ -472,7 +472,7 @@ def build(ctx: BuildContext) -> Section:
         modes = " → ".join(s["modes"]) or "–"
         durations = ", ".join(f"{d:.3f}" for d in s["durations"])
         details.append(
-            f"- {markup.text(CASE_NAMES[key])}: status {markup.symbols(s['status'])}, mode "
+            f"- {markup.text(CASE_NAMES[key])}: status {markup.symbols(s['status_name'])}, mode "
             f"sequence {markup.text(modes)} "
             f"(durations {markup.text(durations)}); {s.get('candidate_count', 0)} candidates "
             f"searched ({_searched(case['options'])}), {s['iterations']} IPOPT iterations over "
