@@ -42,17 +42,7 @@ def run(args: argparse.Namespace) -> int:
 
     result = build_report(args.out, quick=args.quick)
     if args.json:
-        record = json.loads(result.json_path.read_text())
-        summary = {
-            "pdf": str(result.pdf),
-            "json": str(result.json_path),
-            "files_dir": str(result.files_dir),
-            "pages": result.pages,
-            "status": result.status,
-            "missing": {k: v["missing"] for k, v in record["sections"].items() if v["missing"]},
-            "run_times_s": result.run_times_s,
-        }
-        print(to_json(summary))
+        print(to_json(json_summary(result)))
     if result.failed:
         print(
             f"capsule report: {len(result.failed)} section(s) failed: {', '.join(result.failed)}"
@@ -61,3 +51,29 @@ def run(args: argparse.Namespace) -> int:
         )
         return 1
     return 0
+
+
+def json_summary(result) -> dict[str, object]:
+    """The ``--json`` summary of a build (a ``reports.build.BuildResult``).
+
+    The toolkit's status convention: ``status`` 0 when every section was built, -1 when
+    some failed (``section_status`` gives ``ok`` or ``failed`` by section); ``success``
+    is ``status == 0``; ``message`` names the failed sections; ``merit_valid``: every
+    number of the report comes from a section that was built.
+    """
+    record = json.loads(result.json_path.read_text())
+    failed = result.failed
+    status = -1 if failed else 0
+    return {
+        "success": status == 0,
+        "status": status,
+        "message": f"sections failed: {', '.join(failed)}" if failed else "success",
+        "merit_valid": status == 0,
+        "pdf": str(result.pdf),
+        "json": str(result.json_path),
+        "files_dir": str(result.files_dir),
+        "pages": result.pages,
+        "section_status": result.status,
+        "missing": {k: v["missing"] for k, v in record["sections"].items() if v["missing"]},
+        "run_times_s": result.run_times_s,
+    }

@@ -133,6 +133,10 @@ def test_continue_command_json_and_netcdf(tmp_path, capsys):
     with xr.open_dataset(out, engine="h5netcdf") as ds:
         assert ds.sizes["point"] == data["points"]
         assert ds.attrs["param"] == "mu" and float(ds.attrs["omega"]) == 1.7
+        # The branch reaches mu = 0.6 inside the planar regime: traced, status 0.
+        assert ds.attrs["status"] == data["status"] == 0 and ds.attrs["status_name"] == "success"
+        assert ds.attrs["message"] == data["message"] == data["end"] == "reached mu = 0.6"
+        assert ds.attrs["success"] == 1 and data["success"] is True
         assert list(ds["boundary_kind"].values) == [b["kind"] for b in data["boundaries"]]
 
 

@@ -54,6 +54,16 @@ def test_status_of_each_section(build) -> None:
     assert build.failed == ["missing_function", "broken"]
 
 
+def test_report_json_summary_has_an_integer_status(build) -> None:
+    from reports.cli import json_summary
+
+    summary = json_summary(build)
+    assert summary["status"] == -1 and summary["success"] is False
+    assert summary["merit_valid"] is False
+    assert summary["message"] == "sections failed: missing_function, broken"
+    assert summary["section_status"] == build.status
+
+
 def test_gaps_are_labelled_in_the_pdf(build) -> None:
     text = " ".join(
         " ".join(page.extract_text() for page in pypdf.PdfReader(build.pdf).pages).split()
