@@ -364,6 +364,10 @@ def write_front(front: ParetoFront, path: str | Path) -> Path:
         "speed_optimum_mean_velocity": float(front.speed_optimum_mean_velocity),
         "speed_optimum_cost_of_transport": float(front.speed_optimum_cost_of_transport),
         "verified_points": len(front.verified_points),
+        "success": int(front.success),
+        "status": int(front.status),
+        "message": front.message,
+        "merit_valid": int(front.merit_valid),
     }
     for key, value in front.problem.as_dict().items():
         attrs[f"problem_{key}"] = (

@@ -82,6 +82,9 @@ def test_front_file(front, tmp_path) -> None:
         assert ds.sizes["point"] == 3
         assert {"version", "commit", "model"} <= set(ds.attrs)
         assert ds.attrs["problem_motor"] == "dc_motor"
+        assert ds.attrs["status"] == front.status and ds.attrs["message"] == front.message
+        assert ds.attrs["success"] == int(front.success)
+        assert ds.attrs["merit_valid"] == int(front.merit_valid)
         assert math.isclose(float(ds["cost_of_transport"][0]), front.points[0].cost_of_transport)
 
 
