@@ -60,8 +60,9 @@ def boundary_name(kind: str) -> str:
 
 
 def modes_name(modes: str) -> str:
-    """A cyclic mode sequence (``BSFS``) or ``lift_off`` as the text names it."""
-    return "lift-off" if modes == "lift_off" else (modes or "·")
+    """A cyclic mode sequence (``BSFS``) or ``lift_off`` as the text names it; "any" where
+    the boundary does not depend on the modes before it (lift-off, Eq. 12)."""
+    return "lift-off" if modes == "lift_off" else (modes or "any")
 
 
 def _diagram(ctx, continuation, limits):
