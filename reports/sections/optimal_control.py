@@ -20,6 +20,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
+from capsule.parameters import BASIC_DATASET, Parameters
 from reports import markup
 from reports.sections import BuildContext, Section
 
@@ -28,9 +29,10 @@ TITLE = "Optimal rotor-speed profiles"
 BUILD_ORDER = 1  # built after the others: it waits on the OCP worker
 
 CASES = {
-    "coulomb": {"mu": 0.4, "beta": 0.3, "friction": "coulomb", "omega": 1.7},
-    "stribeck2": {"mu": 0.4, "beta": 0.3, "friction": "stribeck", "delta": 2.0, "omega": 1.7},
+    "coulomb": BASIC_DATASET,
+    "stribeck2": BASIC_DATASET.replace(friction="stribeck", delta=2.0),
 }
+"""The physics of each case (the basic dataset); the bounds are ``RotorProblem``'s defaults."""
 MAX_ITER = 400
 QUICK_SEARCH = {"pumped_start": False}
 """The quick build's reduction of the search: every mode sequence is still screened, each
@@ -45,15 +47,15 @@ def _array(values: Any) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=float).ravel()]
 
 
-def solve_case(problem_kwargs: dict[str, Any], quick: bool, verify: bool = True) -> dict[str, Any]:
-    """Solve one problem and return plain data (picklable; worker side)."""
+def solve_case(physics: Parameters, quick: bool, verify: bool = True) -> dict[str, Any]:
+    """Solve one case's problem and return plain data (picklable; worker side)."""
     import numba
 
     from ocp.problem import RotorProblem
     from ocp.solver import QUICK, SolverOptions, constant_speed_reference, solve
 
     numba.set_num_threads(1)
-    problem = RotorProblem(**problem_kwargs)
+    problem = RotorProblem.from_parameters(physics)
     # An iteration cap (deterministic, unlike a wall-time limit) keeps one stuck mode
     # sequence from holding the build: the search keeps the best converged candidate.
     options = SolverOptions(max_iter=MAX_ITER)
@@ -120,9 +122,9 @@ def prefetch(ctx: BuildContext) -> None:
     # build, so holding them back only leaves a core idle at its end. A full build gives
     # each case its own worker (its solves are the longest jobs of the build: one after
     # the other they would finish last, alone on one core); a quick build's share one.
-    for key, kwargs in CASES.items():
+    for key, physics in CASES.items():
         lane = "ocp" if ctx.quick else f"ocp:{key}"
-        ctx.submit(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key), lane=lane)
+        ctx.submit(f"ocp:{key}", solve_case, physics, ctx.quick, _verify(ctx, key), lane=lane)
 
 
 def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
@@ -391,8 +393,8 @@ def bound_sentence(data: dict[str, dict[str, Any]]) -> str:
 def build(ctx: BuildContext) -> Section:
     n = markup.number
     data = {
-        key: ctx.result(f"ocp:{key}", solve_case, kwargs, ctx.quick, _verify(ctx, key))
-        for key, kwargs in CASES.items()
+        key: ctx.result(f"ocp:{key}", solve_case, physics, ctx.quick, _verify(ctx, key))
+        for key, physics in CASES.items()
     }
     first = next(iter(data.values()))
     problem = first["summary"]["problem"]
