@@ -166,10 +166,11 @@ class SweepSpec:
         axes: axis name -> values, for ``mu``, ``beta``, ``omega`` (required) and
             optionally ``delta``, ``alpha0``; values are validated by ``parse_axis``.
         options: the kernel options (friction, solver, eta, k, initial conditions).
-        delta: Stribeck decay when not swept (0 for Coulomb).
         alpha0: initial rotor angle when not swept.
-        law_values: other parameters of the friction law when not swept (name -> value,
-            e.g. ``{"mu_static": 0.5}``); absent ones take the law's default.
+        law_values: the friction law's parameters other than ``mu`` when not swept
+            (name -> value, e.g. ``{"delta": 2.0}`` for Stribeck decay, Eq. 15, or
+            ``{"mu_static": 0.5}``); an absent ``delta`` is 0 (no decay), an absent
+            ``mu_static`` follows ``mu``.
         chunk_size: grid points per chunk (the unit of resume and distribution).
         max_points: refuse grids of more points (``POINT_LIMIT`` by default).
         max_periods: refuse ``options.k + 1`` above it (``PERIOD_LIMIT`` by default).
@@ -177,7 +178,6 @@ class SweepSpec:
 
     axes: dict[str, np.ndarray]
     options: KernelOptions = field(default_factory=KernelOptions)
-    delta: float = 0.0
     alpha0: float = 0.0
     chunk_size: int = DEFAULT_CHUNK_SIZE
     max_points: int = POINT_LIMIT
@@ -199,10 +199,9 @@ class SweepSpec:
         if extra:
             raise ParameterError(f"unknown sweep axis {sorted(extra)[0]!r}")
         object.__setattr__(self, "axes", axes)
-        object.__setattr__(self, "delta", check_range("delta", self.delta, low=0.0))
         object.__setattr__(self, "alpha0", check_range("alpha0", self.alpha0))
         law = friction_law(self.options.friction, ParameterError)
-        scalars = {"delta": self.delta, **self.law_values}
+        scalars = dict(self.law_values)
         for name, value in scalars.items():
             if name not in LAW_DIMS or name == "mu":
                 raise ParameterError(f"{name!r} is not a scalar friction-law parameter")
@@ -213,7 +212,7 @@ class SweepSpec:
             value = axes.get(name, scalars.get(name, 0.0))
             if name not in law.parameter_names and np.any(np.asarray(value) != 0.0):
                 raise ParameterError(f"{name} must be 0 for friction={law.name!r}")
-        object.__setattr__(self, "law_values", {k: v for k, v in scalars.items() if k != "delta"})
+        object.__setattr__(self, "law_values", scalars)
         if int(self.chunk_size) != self.chunk_size or self.chunk_size < 1:
             raise ParameterError(f"chunk_size must be an integer >= 1, got {self.chunk_size}")
         object.__setattr__(self, "chunk_size", int(self.chunk_size))
@@ -271,12 +270,11 @@ class SweepSpec:
         law_values = {
             n: getattr(params, n)
             for n in params.model.law.parameter_names
-            if n not in ("mu", "delta") and n not in axes and getattr(params, n) is not None
+            if n != "mu" and n not in axes and getattr(params, n) is not None
         }
         return cls(
             axes=grid,
             options=options,
-            delta=params.delta if "delta" not in axes else 0.0,
             alpha0=params.alpha0 if "alpha0" not in axes else 0.0,
             chunk_size=chunk_size,
             max_points=max_points,
@@ -324,11 +322,14 @@ class SweepSpec:
         flat = np.arange(start, min(start + self.chunk_size, self.n_points))
         coords = np.unravel_index(flat, self.shape)
         points = {n: self.axes[n][c] for n, c in zip(self.dims, coords, strict=True)}
-        points.setdefault("delta", np.full(flat.size, self.delta))
-        for name, value in self.law_values.items():
+        for name, value in self._fixed_law_values().items():
             points.setdefault(name, np.full(flat.size, value))
         points.setdefault("alpha0", np.full(flat.size, self.alpha0))
         return points
+
+    def _fixed_law_values(self) -> dict[str, float]:
+        # delta is 0 (no decay) unless given: every law's kernel reads it.
+        return {"delta": 0.0, **self.law_values}
 
     def describe(self) -> dict[str, Any]:
         """JSON description (manifest): what a set of chunks belongs to."""
@@ -343,8 +344,7 @@ class SweepSpec:
             "x0": o.x0,
             "v0": o.v0,
             "steady_values": o.steady_values,
-            "delta": self.delta,
-            **self.law_values,
+            **self._fixed_law_values(),
             "alpha0": self.alpha0,
             "chunk_size": self.chunk_size,
             "n_chunks": self.n_chunks,
@@ -369,7 +369,7 @@ def grid_from_strings(
     than one value, otherwise they are attributes."""
     options = options or KernelOptions()
     axes: dict[str, Any] = {"mu": mu, "beta": beta, "omega": omega}
-    scalars = {"delta": 0.0, "alpha0": 0.0}
+    scalars = {"alpha0": 0.0}
     unknown = set(law_ranges) - set(LAW_DIMS[1:])
     if unknown:
         raise ParameterError(f"unknown sweep parameter {sorted(unknown)[0]!r}")
@@ -384,7 +384,6 @@ def grid_from_strings(
     return SweepSpec(
         axes=axes,
         options=options,
-        delta=scalars.pop("delta"),
         alpha0=scalars.pop("alpha0"),
         chunk_size=chunk_size,
         max_points=max_points,
@@ -1176,9 +1175,10 @@ def dataset_attrs(spec: SweepSpec) -> dict[str, Any]:
         "git_commit": info["commit"],
         "lift_off": f"min N < -{LIFT_OFF_TOLERANCE:g}: Xp, Vp, stick_fraction NaN, regime lift_off",
     }
-    if "delta" not in spec.axes:
-        attrs["delta"] = spec.delta
-    attrs.update(spec.law_values)
+    law_values = spec._fixed_law_values()
+    if "delta" in spec.axes:
+        del law_values["delta"]
+    attrs.update(law_values)
     if "alpha0" not in spec.axes:
         attrs["alpha0"] = spec.alpha0
     return attrs

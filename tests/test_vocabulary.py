@@ -124,7 +124,7 @@ def test_sweep_from_parameters_is_the_same_sweep():
     spec = SweepSpec(
         axes={"mu": [0.4], "beta": [0.1, 0.3], "omega": [1.0, 1.4, 1.8, 2.2]},
         options=KernelOptions(friction="stribeck"),
-        delta=1.5,
+        law_values={"delta": 1.5},
         alpha0=0.3,
     )
     import xarray as xr

@@ -53,8 +53,8 @@ def compute_sweep(files_dir: str, axes: dict[str, str], name: str, options: dict
 
     _one_thread()
     options = dict(options)
-    delta = options.pop("delta", 0.0)
-    spec = SweepSpec(axes=dict(axes), options=KernelOptions(**options), delta=delta)
+    law_values = {"delta": options.pop("delta")} if "delta" in options else {}
+    spec = SweepSpec(axes=dict(axes), options=KernelOptions(**options), law_values=law_values)
     out = Path(files_dir) / f"{name}.nc"
     run_sweep(spec, out, progress=False)
     return str(out)
