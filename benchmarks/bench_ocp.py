@@ -4,9 +4,11 @@ Prints, in one process:
 
 1. the basic problem (mu 0.4, beta 0.3, mean speed 1.7, Coulomb, w_max 3, u_max 10 by
    default): the full ``solve`` (search over every mode sequence up to five phases,
-   refinement, switch alignment and verification) against one single-sequence solve
-   (``--baseline-modes``, one start, the same mesh, alignment and verification), wall
-   times and their ratio, the CPU time by stage of both, and the load average;
+   refinement, switch alignment and verification) against one single-sequence exact
+   multi-phase solve (the answer's sequence, or ``--baseline-modes``; from the constant
+   speed, the same mesh and verification, no align stage), wall and CPU times (this
+   process and its workers) and their ratios, the time by stage of both, and the load
+   average;
 2. with ``--table``: the reference rows (independent exact multi-phase collocation,
    several sequences and starts, re-simulated from rest) against ``solve``: value, gap,
    mode sequence, candidate count, time;
@@ -29,6 +31,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import resource
 import time
 
 import numpy as np
@@ -57,10 +60,17 @@ REFERENCES = {
 LETTER = {"forward": "+", "stick": "0", "backward": "-"}
 
 
+def cpu_seconds() -> float:
+    """CPU time of this process and of its finished children (the search's workers)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def timed_solve(problem: RotorProblem, options: SolverOptions):
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), cpu_seconds()
     result = solve(problem, options)
-    return result, time.perf_counter() - start
+    return result, time.perf_counter() - start, cpu_seconds() - cpu
 
 
 def code(result) -> str:
@@ -186,7 +196,9 @@ def main() -> None:
     parser.add_argument("--w-max", type=float, default=3.0)
     parser.add_argument("--u-max", type=float, default=10.0)
     parser.add_argument("--friction", default="coulomb", choices=("coulomb", "stribeck"))
-    parser.add_argument("--baseline-modes", default="+0-0")
+    parser.add_argument(
+        "--baseline-modes", default=None, help="baseline sequence (default: the answer's)"
+    )
     parser.add_argument("--table", action="store_true", help="also run the reference rows")
     parser.add_argument("--harmonics", type=int, nargs="*", default=[6, 12])
     parser.add_argument("--starts", type=int, default=4)
@@ -200,22 +212,30 @@ def main() -> None:
 
     # Warm-up (imports, compiled kernel cache) outside the timings.
     solve(problem, SolverOptions(intervals=40, mode_sequences=("+0",), refine=1, grow=0))
-    single, t_single = timed_solve(
+    full, t_full, cpu_full = timed_solve(problem, SolverOptions())
+    # The baseline: the answer's own sequence alone, from the constant speed, on the same
+    # mesh, verified the same way, without the align stage (one exact multi-phase solve).
+    baseline = args.baseline_modes or code(full)
+    single, t_single, cpu_single = timed_solve(
         problem,
-        SolverOptions(mode_sequences=(args.baseline_modes,), grow=0, refine=1, pumped_start=False),
+        SolverOptions(
+            mode_sequences=(baseline,), grow=0, refine=1, pumped_start=False, align_switches=False
+        ),
     )
-    full, t_full = timed_solve(problem, SolverOptions())
-    for name, result, wall in (
-        ("single sequence", single, t_single),
-        ("full search", full, t_full),
+    for name, result, wall, cpu in (
+        ("single sequence", single, t_single, cpu_single),
+        ("full search", full, t_full, cpu_full),
     ):
         v = result.verification
         print(
             f"{name:>16}: {result.status.value} Xp {result.Xp:.5f} "
             f"(from rest {v.Xp_from_rest if v else math.nan:.5f}) modes {code(result)} "
-            f"candidates {len(result.candidates)} wall {wall:.2f} s"
+            f"candidates {len(result.candidates)} wall {wall:.2f} s, CPU {cpu:.2f} s"
         )
-    print(f"full / single wall-time ratio: {t_full / t_single:.2f}")
+    print(
+        f"full / single: wall-time ratio {t_full / t_single:.2f}, "
+        f"CPU-time ratio {cpu_full / cpu_single:.2f} (target: wall within 3)"
+    )
     for name, result in (("single", single), ("full", full)):
         stages = {}
         for stage in result.stages:
@@ -232,7 +252,7 @@ def main() -> None:
         print("\nfriction | w_max | u_max | ocp Xp | best known | gap | modes | candidates | s")
         for (friction, d, w_max, u_max), (reference, ref_modes) in REFERENCES.items():
             row = RotorProblem(w_max=w_max, u_max=u_max, friction=friction, delta=d)
-            result, wall = timed_solve(row, SolverOptions())
+            result, wall, _ = timed_solve(row, SolverOptions())
             xp = result.Xp if result.converged else math.nan
             print(
                 f"{friction} {d:g} | {w_max:g} | {u_max:g} | {xp:.4f} | {reference:.4f} "

@@ -126,11 +126,10 @@ def choose(outcomes: list, options, deadline: float | None) -> tuple[OcpResult |
         if id(outcome) in verdicts:
             status, reason, from_rest, multiplier = verdicts[id(outcome)]
         elif not outcome.ok:
-            status, reason, from_rest, multiplier = (
-                "not_converged",
-                f"IPOPT: {outcome.status}",
-                *_nan2,
-            )
+            reason = f"IPOPT: {outcome.status}"
+            if outcome.seeds:
+                reason += " at a feasible point, ranked as a start"
+            status, reason, from_rest, multiplier = ("not_converged", reason, *_nan2)
         elif outcome.task.stage == "refine":
             status, reason, from_rest, multiplier = (
                 "converged",

@@ -12,7 +12,8 @@ on the start. The search therefore runs many small NLPs and keeps the best:
    two; the only start, for every sequence, where the constant speed leaves the box at
    rest), on a
    coarse mesh (``screen_intervals``, few ``N`` checks per interval: a fraction of the
-   cost of the full mesh);
+   cost of the full mesh; a solve stopped by its iteration limit at a feasible point
+   still ranks its sequence, ``Outcome.seeds``);
 2. **grow**: from the best screened optima (``grow`` distinct sequences), every
    sequence with one more phase, started from that optimum with the new phase short
    (a phase that can appear only this way: continuation from a neighbouring solution);
@@ -20,11 +21,13 @@ on the start. The search therefore runs many small NLPs and keeps the best:
    (``intervals``, warm-started from their coarse optimum, intervals in proportion to
    the coarse phase durations); their verification decides the answer
    (``ocp.policy``);
-4. **align** (``align_task``, run by ``ocp.solver`` on the verified answer): the
-   answer's largest control switches and its boundary arcs (``N`` at the margin) become
-   phase boundaries of their own (same mode, free durations within a trust region,
-   denser mesh on the arcs), removing the first-order mesh loss of a switch between
-   knots; the aligned optimum is reported when it verifies and reaches more from rest.
+4. **align** (``align_task``, run by ``ocp.solver`` on the best verified candidates,
+   side by side): a candidate's largest control switches and its boundary arcs (``N``
+   at the margin) become phase boundaries of their own (same mode, free durations
+   within a trust region, the arcs' intervals halved), removing the first-order mesh
+   loss of a switch between knots; started from the candidate itself (same intervals
+   and control). The aligned optimum is reported when it verifies and reaches more
+   from rest.
 
 Candidates run on ``workers`` processes (fork); the result never depends on the
 schedule: every candidate is an independent deterministic solve, and lists are sorted
@@ -52,6 +55,13 @@ from ocp.transcription import Transcription, split_intervals
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 INFEASIBLE = {"Infeasible_Problem_Detected"}
 FEASIBILITY_TOL = 1e-6
+# A coarse (screen or grow) solve stopped by its iteration limit at a point this close
+# to feasible still ranks its sequence and seeds the refinement, which converges on its
+# own (the coarse candidate stays "not converged"): the limit can then be low without
+# losing the sequences that converge slowly on the coarse mesh.
+SEED_FEASIBILITY_TOL = 1e-4
+ITERATION_LIMIT = "Maximum_Iterations_Exceeded"
+COARSE_STAGES = ("screen", "grow")
 
 LETTERS = {"+": Mode.FORWARD, "0": Mode.STICK, "-": Mode.BACKWARD}
 CODES = {mode: letter for letter, mode in LETTERS.items()}
@@ -142,7 +152,9 @@ class Task:
     stage: str  # "screen", "grow", "refine", "align"
     # Per phase (lower, upper) duration bounds: the "align" stage's trust region.
     duration_bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = None
-    mesh_weights: tuple[float, ...] | None = None  # interval density per phase (align)
+    # Intervals per phase, when given (align: those of the previous mesh); otherwise
+    # ``intervals`` split in proportion to the durations.
+    counts: tuple[int, ...] | None = None
 
 
 @dataclass
@@ -152,6 +164,16 @@ class Outcome:
     stage: StageStats
     ok: bool
     status: str
+    violation: float = math.inf  # max constraint violation of the returned point
+
+    @property
+    def seeds(self) -> bool:
+        """Whether it ranks its sequence and may seed a refinement (``best_distinct``)."""
+        return self.ok or (
+            self.task.stage in COARSE_STAGES
+            and self.status == ITERATION_LIMIT
+            and self.violation <= SEED_FEASIBILITY_TOL
+        )
 
 
 def solve_nlp(transcription: Transcription, guess, name: str):
@@ -173,10 +195,18 @@ def solve_to_result(
 
     ``failed_note`` is appended to the message of a solve that did not converge.
     """
+    result, stage, ok, status, _ = _solve_to_result(
+        problem, transcription, guess, name, failed_note
+    )
+    return result, stage, ok, status
+
+
+def _solve_to_result(problem, transcription, guess, name, failed_note=""):
     sol, stage, ok, status = solve_nlp(transcription, guess, name)
     message = f"IPOPT: {status}" + ("" if ok else failed_note)
     status_value = Status.CONVERGED if ok else Status.NOT_CONVERGED
-    return result_from(problem, transcription, sol, status_value, message), stage, ok, status
+    result = result_from(problem, transcription, sol, status_value, message)
+    return result, stage, ok, status, float(sol["constraint_violation"])
 
 
 def result_from(
@@ -240,8 +270,10 @@ def run_task(task: Task) -> Outcome:
         traj = traj.shifted(shift)
     else:
         durations = np.asarray(task.durations, float)
-    density = np.ones(len(durations)) if task.mesh_weights is None else task.mesh_weights
-    counts = split_intervals(np.maximum(durations, 1e-3 * problem.T) * density, task.intervals)
+    if task.counts is not None:
+        counts = list(task.counts)
+    else:
+        counts = split_intervals(np.maximum(durations, 1e-3 * problem.T), task.intervals)
     transcription = Transcription(
         problem,
         modes,
@@ -253,8 +285,10 @@ def run_task(task: Task) -> Outcome:
         duration_bounds=task.duration_bounds,
     )
     name = f"{task.stage} {task.label} from {task.start} ({sum(counts)} intervals)"
-    result, stage, ok, status = solve_to_result(problem, transcription, traj.guess(durations), name)
-    return Outcome(task, merged_phases(result), stage, ok, status)
+    result, stage, ok, status, violation = _solve_to_result(
+        problem, transcription, traj.guess(durations), name
+    )
+    return Outcome(task, merged_phases(result), stage, ok, status, violation)
 
 
 def merged_phases(result: OcpResult) -> OcpResult:
@@ -290,11 +324,11 @@ ALIGN_TRUST = 0.5  # each split phase's duration may change by this share (+ 1 %
 # On a boundary arc (N at the margin) a piecewise-constant u cannot follow the arc's
 # control, so N stays above the margin by O(h): the loss there is first order in h.
 # Such arcs (at least BOUNDARY_ARC_INTERVALS intervals in a row where N touches the
-# margin, within BOUNDARY_ARC_SLACK) become phases of their own with BOUNDARY_ARC_DENSITY times the
-# interval density, the total mesh unchanged.
+# margin, within BOUNDARY_ARC_SLACK) become phases of their own, each of their
+# intervals split in BOUNDARY_ARC_SPLIT equal ones.
 BOUNDARY_ARC_SLACK = 2e-3
 BOUNDARY_ARC_INTERVALS = 3
-BOUNDARY_ARC_DENSITY = 3.0
+BOUNDARY_ARC_SPLIT = 2
 
 
 def align_task(result: OcpResult, code: str, make) -> Task | None:
@@ -304,7 +338,10 @@ def align_task(result: OcpResult, code: str, make) -> Task | None:
     knot and the optimum loses O(h) (an O(1/n) mesh error). Splitting the phase at the
     ``MAX_ALIGNED_SWITCHES`` largest jumps into phases of the same mode with free
     durations (a trust region of ``ALIGN_TRUST``) lets every switch time move freely.
-    ``None`` when there is no jump to align.
+    The split phases keep the intervals of ``result`` (boundary arcs: each one split
+    in ``BOUNDARY_ARC_SPLIT``), so that ``result`` itself is the start: feasible, with
+    the same control, and IPOPT only moves the switch times (no re-centring on an
+    interpolated guess). ``None`` when there is no jump to align.
     """
     from ocp.guesses import trajectory_of
 
@@ -330,12 +367,12 @@ def align_task(result: OcpResult, code: str, make) -> Task | None:
             if stop - start >= BOUNDARY_ARC_INTERVALS:
                 arc_cuts.extend([int(bounds[p] + start), int(bounds[p] + stop)])
     points = sorted(set(bounds.tolist()) | set(cuts) | set(arc_cuts))
-    letters, durations, weights = [], [], []
+    letters, durations, split_counts = [], [], []
     for a, b in itertools.pairwise(points):
         phase = int(np.searchsorted(bounds, a, side="right") - 1)
         letters.append(code[phase])
         durations.append(float(knots[b] - knots[a]))
-        weights.append(BOUNDARY_ARC_DENSITY if b - a >= 1 and arc[a:b].all() else 1.0)
+        split_counts.append((BOUNDARY_ARC_SPLIT if arc[a:b].all() else 1) * (b - a))
     slack = [ALIGN_TRUST * h + 0.01 * result.T for h in durations]
     task = make(
         "".join(letters),
@@ -344,9 +381,15 @@ def align_task(result: OcpResult, code: str, make) -> Task | None:
         trajectory_of(result),
         tuple(durations),
     )
+    # No interval may grow longer than the previous mesh's longest one by more than the
+    # trust share: a long interval is less accurate (and N is checked at fewer points
+    # per unit time), which the optimiser would exploit.
+    longest = (1.0 + ALIGN_TRUST) * float(np.max(np.diff(knots)))
     lower = tuple(max(0.0, h - s) for h, s in zip(durations, slack, strict=True))
-    upper = tuple(h + s for h, s in zip(durations, slack, strict=True))
-    return dataclasses.replace(task, duration_bounds=(lower, upper), mesh_weights=tuple(weights))
+    upper = tuple(
+        min(h + s, n * longest) for h, s, n in zip(durations, slack, split_counts, strict=True)
+    )
+    return dataclasses.replace(task, duration_bounds=(lower, upper), counts=tuple(split_counts))
 
 
 def _on_boundary_arc(result: OcpResult, knots: np.ndarray) -> np.ndarray:
@@ -421,14 +464,18 @@ def _check_deadline(deadline: float | None) -> None:
 
 
 def _rank(outcome: Outcome) -> tuple:
-    value = outcome.result.objective if outcome.ok else -math.inf
+    value = outcome.result.objective if outcome.seeds else -math.inf
     return (-value, outcome.task.label, outcome.task.start)
 
 
 def best_distinct(outcomes: Sequence[Outcome], count: int) -> list[Outcome]:
-    """The ``count`` best converged outcomes with distinct sequences (deterministic)."""
+    """The ``count`` best outcomes with distinct sequences (deterministic).
+
+    Converged ones, and coarse ones stopped at the iteration limit at a feasible point
+    (``Outcome.seeds``).
+    """
     chosen, seen = [], set()
-    for outcome in sorted((o for o in outcomes if o.ok), key=_rank):
+    for outcome in sorted((o for o in outcomes if o.seeds), key=_rank):
         if outcome.task.label not in seen:
             seen.add(outcome.task.label)
             chosen.append(outcome)

@@ -7,7 +7,8 @@
    meets them; otherwise ``infeasible`` with the reason;
 2. the **candidate search** (``ocp.search``): every cyclic mode sequence up to five
    phases from several starts on a coarse mesh, phases grown from the best, the best
-   few refined on the full mesh;
+   few refined on the full mesh, the best verified ones with their switch times
+   aligned;
 3. the **verification policy** (``ocp.policy``): the answer is the best refined
    candidate that the exact re-simulation confirms (reproduced, reached from rest,
    stable, certificates pass); every other candidate is listed with its reason;
@@ -83,9 +84,17 @@ WALL_CLOCK_IPOPT_OPTIONS = ("max_wall_time", "max_cpu_time")
 # (the refined solve converges to ``tol``) saves the endgame iterations.
 SCREEN_TOL = 1e-6
 SCREEN_ACCEPTABLE_TOL = 1e-4
-EXPANDED_STAGES = {"screen", "grow", "align"}  # small NLPs, or many iterations
+EXPANDED_STAGES = {"screen", "grow"}  # small NLPs: expansion pays for itself
+# The align stage starts at a converged optimum (same mesh and control, phases split):
+# a small, monotone barrier parameter keeps IPOPT there instead of re-centring the
+# iterate (the adaptive rule raised it to ~1 and spent hundreds of iterations).
+ALIGNED_CANDIDATES = 2  # verified candidates aligned side by side (one per worker)
+# The align stage moves the switch times from a converged optimum: when it needs more
+# iterations than this, it is wandering (a structure change), and its answer is not used.
+ALIGN_MAX_ITER = 300
 ALIGN_WARM_START = {
-    "ipopt.mu_init": 1e-5,
+    "ipopt.mu_strategy": "monotone",
+    "ipopt.mu_init": 1e-6,
     "ipopt.bound_push": 1e-8,
     "ipopt.bound_frac": 1e-8,
 }
@@ -128,7 +137,8 @@ class SolverOptions:
             modes); ``None``: every cyclic sequence of up to ``max_phases`` phases.
         max_phases: longest sequence of the default search (2..6).
         screen_intervals: intervals of the coarse screening mesh (capped at ``intervals``).
-        screen_max_iter: IPOPT iteration limit of a screening or grow solve.
+        screen_max_iter: IPOPT iteration limit of a screening or grow solve (one
+            stopped there at a feasible point still ranks its sequence).
         pumped_start: screen the sequences of four or more phases from the pumped
             rotor program with as many oscillations as forward phases too (every
             sequence when the box rests at constant speed; ``ocp.search.start_fits``).
@@ -137,9 +147,10 @@ class SolverOptions:
             none of them passes verification, the next ones are tried
             (``ocp.policy.EXTRA_FINALISTS`` more at most).
         workers: processes for the candidates (1: in this process).
-        align_switches: re-solve the verified answer with its largest control jumps
-            on free phase boundaries (``ocp.search.align_task``); the aligned optimum is
-            reported when it verifies and reaches more from rest.
+        align_switches: re-solve the best verified candidates (``ALIGNED_CANDIDATES``,
+            side by side) with their largest control jumps on free phase boundaries
+            (``ocp.search.align_task``); an aligned optimum is reported when it
+            verifies and reaches more from rest.
         max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves.
         time_limit_s: optional wall-clock limit of the whole solve; when it runs out
             the solve stops with status ``time_limit`` and no result (it never picks
@@ -159,7 +170,7 @@ class SolverOptions:
     mode_sequences: tuple | None = None
     max_phases: int = 5
     screen_intervals: int = 24
-    screen_max_iter: int = 100
+    screen_max_iter: int = 60
     pumped_start: bool = True
     grow: int = 2
     refine: int = 3
@@ -299,7 +310,7 @@ def _solve(
         answer, candidates = choose(outcomes, options, deadline)
         refined = [o for o in outcomes if o.task.stage == "refine"]
         if answer is not None and options.align_switches and answer.verified:
-            answer, candidates = _align(problem, options, answer, candidates, deadline)
+            answer, candidates = _align(problem, options, answer, refined, candidates, deadline)
     except TimeLimitReached:
         return _failed(
             problem,
@@ -361,8 +372,6 @@ def _task_builder(
     """``build(sequence, label, start, trajectory, durations) -> Task`` for one stage."""
     ipopt = options.ipopt(max_iter)
     if stage == "align":
-        # Started at a converged optimum (same profile, phases split): a small barrier
-        # parameter keeps IPOPT near it instead of re-centring the iterate.
         ipopt.update(ALIGN_WARM_START)
     if stage in ("screen", "grow"):
         ipopt["ipopt.tol"] = max(float(options.tol), SCREEN_TOL)
@@ -434,67 +443,93 @@ def _search(
     return outcomes
 
 
-def _align(problem, options, answer, candidates, deadline):
-    """The answer re-solved with its control switches on free phase boundaries.
+def _align(problem, options, answer, refined, candidates, deadline):
+    """The best verified candidates re-solved with their switches on free phase boundaries.
 
-    Reported instead of the answer when it converges, passes the same verification and
-    reaches a larger Xp from rest; listed as a candidate either way.
+    The ``ALIGNED_CANDIDATES`` verified refined candidates that reach the most from rest
+    are aligned (``ocp.search.align_task``) side by side, one per worker. An aligned
+    optimum is reported instead of the answer when it converges, passes the same
+    verification and reaches a larger Xp from rest than the answer and the other
+    aligned ones; each is listed as a candidate either way.
     """
     import dataclasses
 
     from ocp.verify import verify
 
-    build = _task_builder(problem, options, "align", options.intervals, None, options.max_iter)
-    task = align_task(answer, code_of(answer.modes), build)
-    if task is None:
+    verified = {
+        (c.sequence, c.start): c
+        for c in candidates
+        if isinstance(c, Candidate) and c.status in ("accepted", "verified")
+    }
+    chosen = sorted(
+        (
+            (verified[key], o)
+            for o in refined
+            if (key := (o.task.label, f"refine: {o.task.start}")) in verified
+        ),
+        key=lambda pair: (-pair[0].Xp_from_rest, pair[1].task.label, pair[1].task.start),
+    )[:ALIGNED_CANDIDATES]
+    build = _task_builder(problem, options, "align", options.intervals, None, ALIGN_MAX_ITER)
+    tasks = []
+    for _, outcome in chosen:
+        task = align_task(outcome.result, outcome.task.sequence, build)
+        if task is not None:
+            tasks.append(task)
+    if not tasks:
         return answer, candidates
-    step(f"ocp: {task.start} ({options.intervals} intervals)")
-    (outcome,) = run_tasks([task], 1, deadline)
-    started = time.perf_counter()
-    verification = verify(outcome.result, periods=options.verify_periods) if outcome.ok else None
-    passed = verification is not None and verification.passed
-    better = passed and verification.Xp_from_rest > answer.verification.Xp_from_rest
-    extra = [outcome.stage]
-    if verification is not None:
-        extra.append(
-            StageStats(
-                f"verify {task.label} from {task.start}",
-                0,
-                time.perf_counter() - started,
-                "passed" if passed else "failed",
-                outcome.result.objective,
+    step(f"ocp: aligning the switch times of {len(tasks)} verified candidates")
+    outcomes = run_tasks(tasks, options.workers, deadline)
+    best_rest = answer.verification.Xp_from_rest
+    best, listed, extra = None, [], []
+    for task, outcome in zip(tasks, outcomes, strict=True):
+        started = time.perf_counter()
+        verification = (
+            verify(outcome.result, periods=options.verify_periods) if outcome.ok else None
+        )
+        passed = verification is not None and verification.passed
+        extra.append(outcome.stage)
+        if verification is not None:
+            extra.append(
+                StageStats(
+                    f"verify {task.label} from {task.start}",
+                    0,
+                    time.perf_counter() - started,
+                    "passed" if passed else "failed",
+                    outcome.result.objective,
+                )
+            )
+        if not outcome.ok:
+            status, reason = "not_converged", f"IPOPT: {outcome.status}"
+        elif not passed:
+            status, reason = "rejected", verification.message
+        else:
+            status, reason = "verified", "passed; the answer reached as much"
+            if verification.Xp_from_rest > best_rest:
+                best_rest, best = verification.Xp_from_rest, (len(listed), outcome, verification)
+        listed.append(
+            Candidate(
+                sequence=task.label,
+                start=f"align: {task.start}",
+                intervals=outcome.result.intervals,
+                value=float(outcome.result.objective),
+                status=status,
+                reason=reason,
+                iterations=outcome.stage.iterations,
+                Xp_from_rest=verification.Xp_from_rest if verification else math.nan,
+                floquet_multiplier=verification.floquet_multiplier if verification else math.nan,
             )
         )
-    if not outcome.ok:
-        status, reason = "not_converged", f"IPOPT: {outcome.status}"
-    elif not passed:
-        status, reason = "rejected", verification.message
-    elif better:
-        status, reason = "accepted", "verified"
-    else:
-        status, reason = "verified", "passed; the unaligned optimum reached as much"
-    listed = []
-    for c in candidates:
-        if better and isinstance(c, Candidate) and c.status == "accepted":
-            c = dataclasses.replace(c, status="verified", reason="passed; switch times aligned")
-        listed.append(c)
-    listed.append(
-        Candidate(
-            sequence=task.label,
-            start=f"align: {task.start}",
-            intervals=outcome.result.intervals,
-            value=float(outcome.result.objective),
-            status=status,
-            reason=reason,
-            iterations=outcome.stage.iterations,
-            Xp_from_rest=verification.Xp_from_rest if verification else math.nan,
-            floquet_multiplier=verification.floquet_multiplier if verification else math.nan,
-        )
-    )
-    listed.extend(extra)
-    if better:
-        answer = outcome.result.replace(verification=verification)
-    return answer, listed
+    if best is None:
+        return answer, [*candidates, *listed, *extra]
+    index, outcome, verification = best
+    listed[index] = dataclasses.replace(listed[index], status="accepted", reason="verified")
+    kept = [
+        dataclasses.replace(c, status="verified", reason="passed; switch times aligned")
+        if isinstance(c, Candidate) and c.status == "accepted"
+        else c
+        for c in candidates
+    ]
+    return outcome.result.replace(verification=verification), [*kept, *listed, *extra]
 
 
 def more_finalists(
