@@ -14,9 +14,12 @@ interval's ``u``, since ``N`` jumps where ``u`` does):
 * ``forward``/``backward`` slip: ``V' = slip_acceleration(..., slip = +-1)`` and
   ``V >= 0`` / ``V <= 0`` (variable bounds, kept strictly by IPOPT's interior point);
 * ``stick``: ``V = 0`` (bounds) and ``|FX| <=`` the law's static bound (``mu N`` for
-  Coulomb friction). The V rows of the stick collocation equations are redundant (they
-  force the entering V to 0 d times); they stay, because one ``V_start = 0`` instead
-  pins a variable at its bound ``V >= 0``, which MUMPS factorises far more slowly.
+  Coulomb friction). The V rows of the first stick interval's collocation equations are
+  redundant (they force the entering V to 0 d times); they stay, because one
+  ``V_start = 0`` instead pins a variable at its bound ``V >= 0``, which MUMPS
+  factorises far more slowly. Those of the later stick intervals (all their V fixed)
+  are dropped (except with energy terms): the NLP never has more equalities, fixed
+  variables included, than variables.
 * at a slip start after another mode, ``FX >=`` bound (forward) or ``FX <= -`` bound
   (backward): static friction must fail where a slip starts or reverses.
 
@@ -349,7 +352,23 @@ class Transcription:
             residual, path = mapped[0], mapped[1]
             if energy_terms is not None:
                 battery_energy = battery_energy + casadi.sum2(mapped[2])
-            con(residual, 0.0, 0.0)
+            if exact and mode is Mode.STICK and energy_terms is None:
+                # V is fixed at 0 at every collocation point of a stick phase, so the V
+                # rows of an interval whose entering V is fixed as well (all but the
+                # first; the first too when the period starts in this phase) read 0 = 0.
+                # Left in, they count as equalities beside the fixed V, and a long stick
+                # phase makes the NLP look overconstrained; only the entering rows stay.
+                # (The energy formulation keeps them: its speed-energy continuation was
+                # set up with them, and without them its slowest front point converges
+                # to a profile whose re-simulated motor current exceeds the limit.)
+                entering = 1 if p > 0 else 0
+                if entering:
+                    con(residual[:, 0], 0.0, 0.0)
+                if n > entering:
+                    kept = [i for i in range(4 * d) if i % 4 != 1]
+                    con(residual[kept, entering:], 0.0, 0.0)
+            else:
+                con(residual, 0.0, 0.0)
             con(path, np.tile(lower[:, None], (1, n)), np.tile(upper[:, None], (1, n)))
             z_prev = ends[:, n - 1]
             boundaries.append((p, z_prev, U[0, n - 1]))
@@ -400,6 +419,11 @@ class Transcription:
     @property
     def n_variables(self) -> int:
         return int(self._x.numel())
+
+    @property
+    def n_equalities(self) -> int:
+        """Equality rows plus fixed variables: the count CasADi compares with the variables."""
+        return int(np.sum(self._lbg == self._ubg) + np.sum(self._lbx == self._ubx))
 
     def grid(self, durations: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """Interval knots (``n + 1``) and collocation times (``n x d``) for given durations."""

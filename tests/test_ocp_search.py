@@ -9,10 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from ocp.problem import RotorProblem
+from ocp.problem import Formulation, RotorProblem
 from ocp.result import Status
-from ocp.search import canonical, cyclic_sequences, insertions
+from ocp.search import canonical, cyclic_sequences, insertions, modes_of
 from ocp.solver import SolverOptions, solve
+from ocp.transcription import Guess, Transcription
 
 # Independent reference (exact multi-phase collocation written separately, Radau
 # degree 3, ~200 intervals, six mode sequences x three starts, each optimum
@@ -98,3 +99,34 @@ def test_same_floats_on_a_loaded_machine():
     serial = solve(problem, SolverOptions(**{**options.__dict__, "workers": 1}))
     assert _fingerprint(serial) == _fingerprint(quiet)
     assert np.array_equal(serial.X, quiet.X)
+
+
+@pytest.mark.parametrize("alpha0", [None, 0.3])
+def test_no_search_nlp_has_more_equalities_than_variables(alpha0):
+    # A stick phase fixes V at every collocation point; its collocation rows for V would
+    # then count as equalities too, and a sequence whose stick phases hold most of the
+    # mesh would be "overconstrained" (CasADi warns, whatever the solve does).
+    problem = RotorProblem(alpha0=alpha0)
+    for code in cyclic_sequences(5):
+        counts = [40 if letter == "0" else 1 for letter in code]
+        nlp = Transcription(problem, modes_of(code), counts, 3, Formulation.EXACT)
+        assert nlp.n_equalities <= nlp.n_variables, (code, nlp.n_equalities, nlp.n_variables)
+
+
+def test_a_stick_heavy_candidate_prints_no_casadi_warning(capfd):
+    nlp = Transcription(
+        RotorProblem(), modes_of("+0"), [2, 30], 3, Formulation.EXACT,
+        ipopt_options={"ipopt.max_iter": 1},
+    )  # fmt: skip
+    durations = [1.0, RotorProblem().T - 1.0]
+    speed = RotorProblem().mean_speed
+    guess = Guess(
+        np.array(durations),
+        lambda t: 0.0 * np.asarray(t),
+        lambda t: 0.0 * np.asarray(t),
+        lambda t: speed * np.asarray(t),
+        lambda t: speed + 0.0 * np.asarray(t),
+        lambda t: 0.0 * np.asarray(t),
+    )
+    nlp.solve(nlp.initial_vector(guess))
+    assert "overconstrained" not in capfd.readouterr().err
