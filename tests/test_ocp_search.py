@@ -119,7 +119,7 @@ def test_a_stick_heavy_candidate_prints_no_casadi_warning(capfd):
         ipopt_options={"ipopt.max_iter": 1},
     )  # fmt: skip
     durations = [1.0, RotorProblem().T - 1.0]
-    speed = RotorProblem().mean_speed
+    speed = RotorProblem().omega
     guess = Guess(
         np.array(durations),
         lambda t: 0.0 * np.asarray(t),
