@@ -130,3 +130,20 @@ def test_a_stick_heavy_candidate_prints_no_casadi_warning(capfd):
     )
     nlp.solve(nlp.initial_vector(guess))
     assert "overconstrained" not in capfd.readouterr().err
+
+
+def test_a_coarse_solve_stopped_at_a_feasible_point_still_ranks_its_sequence():
+    from types import SimpleNamespace
+
+    from ocp.search import ITERATION_LIMIT, SEED_FEASIBILITY_TOL, Outcome
+
+    def outcome(stage, status, violation, ok=False):
+        return Outcome(SimpleNamespace(stage=stage), None, None, ok, status, violation)
+
+    assert outcome("screen", ITERATION_LIMIT, 0.1 * SEED_FEASIBILITY_TOL).seeds
+    assert outcome("grow", ITERATION_LIMIT, 0.1 * SEED_FEASIBILITY_TOL).seeds
+    assert not outcome("screen", ITERATION_LIMIT, 10 * SEED_FEASIBILITY_TOL).seeds
+    assert not outcome("screen", "Restoration_Failed", 0.0).seeds
+    # A full-mesh solve must converge to count.
+    assert not outcome("refine", ITERATION_LIMIT, 0.0).seeds
+    assert outcome("refine", "Solve_Succeeded", 0.0, ok=True).seeds
