@@ -85,13 +85,13 @@ WALL_CLOCK_IPOPT_OPTIONS = ("max_wall_time", "max_cpu_time")
 SCREEN_TOL = 1e-6
 SCREEN_ACCEPTABLE_TOL = 1e-4
 EXPANDED_STAGES = {"screen", "grow"}  # small NLPs: expansion pays for itself
-# The align stage starts at a converged optimum (same mesh and control, phases split):
-# a small, monotone barrier parameter keeps IPOPT there instead of re-centring the
-# iterate (the adaptive rule raised it to ~1 and spent hundreds of iterations).
 ALIGNED_CANDIDATES = 2  # verified candidates aligned side by side (one per worker)
 # The align stage moves the switch times from a converged optimum: when it needs more
 # iterations than this, it is wandering (a structure change), and its answer is not used.
 ALIGN_MAX_ITER = 300
+# The align stage starts at a converged optimum (same mesh and control, phases split):
+# a small, monotone barrier parameter keeps IPOPT there instead of re-centring the
+# iterate (the adaptive rule raised it to ~1 and spent hundreds of iterations).
 ALIGN_WARM_START = {
     "ipopt.mu_strategy": "monotone",
     "ipopt.mu_init": 1e-6,
@@ -469,7 +469,8 @@ def _align(problem, options, answer, refined, candidates, deadline):
         ),
         key=lambda pair: (-pair[0].Xp_from_rest, pair[1].task.label, pair[1].task.start),
     )[:ALIGNED_CANDIDATES]
-    build = _task_builder(problem, options, "align", options.intervals, None, ALIGN_MAX_ITER)
+    limit = min(options.max_iter, ALIGN_MAX_ITER)
+    build = _task_builder(problem, options, "align", options.intervals, None, limit)
     tasks = []
     for _, outcome in chosen:
         task = align_task(outcome.result, outcome.task.sequence, build)
