@@ -14,7 +14,8 @@ Coulomb and Stribeck (delta in [1, 3]) alternately. For each problem it prints:
 * the gap of the default to the best known (negative: below it), and both values
   against the closed-form upper bound (``ocp.bound``).
 
-Run: ``nice python benchmarks/bench_ocp_untuned.py [--count 8] [--seed 0] [--peer]``.
+Run: ``nice python benchmarks/bench_ocp_untuned.py [--count 8] [--seed 0] [--peer]
+[--only 1 3]`` (``--only``: those indices of the sample).
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ def code(result) -> str:
 
 
 def describe(p: RotorProblem) -> str:
-    law = "coulomb" if p.friction_exponent == 0 else f"stribeck {p.delta:g}"
+    law = "coulomb" if p.friction.value == "coulomb" else f"{p.friction.value} {p.delta:g}"
     return (
         f"mu {p.mu:.3f} beta {p.beta:.3f} mean {p.omega:.3f} w_max {p.w_max:.2f} "
         f"u_max {p.u_max:.2f} {law}"
@@ -83,10 +84,15 @@ def main() -> None:
     parser.add_argument("--count", type=int, default=8)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--peer", action="store_true", help="also run the Fourier peer")
+    parser.add_argument(
+        "--only", type=int, nargs="*", default=None, help="indices of the sample to run"
+    )
     args = parser.parse_args()
     gaps, bound_gaps = [], []
     print("# | problem | default Xp (modes, candidates, s) | heavy Xp (modes, s) | gap | bound")
     for index, problem in enumerate(sample_problems(args.count, args.seed)):
+        if args.only is not None and index not in args.only:
+            continue
         start = time.perf_counter()
         default = solve(problem)
         t_default = time.perf_counter() - start
