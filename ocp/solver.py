@@ -71,7 +71,7 @@ from ocp.search import (
     solve_to_result,
     start_fits,
 )
-from ocp.transcription import Transcription, split_intervals
+from ocp.transcription import Transcription, default_checks, split_intervals
 
 if TYPE_CHECKING:
     from capsule.model import Model
@@ -98,6 +98,10 @@ ALIGN_WARM_START = {
     "ipopt.bound_push": 1e-8,
     "ipopt.bound_frac": 1e-8,
 }
+# A failed align solve is retried once, further inside the bounds, with N checked at
+# more points per interval (its intervals may be up to 1.5x longer than refined ones).
+ALIGN_RETRY = {"ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6}
+ALIGN_RETRY_EXTRA_CHECKS = 2
 
 
 def _integer(name: str, value, low: int, high: int | None = None) -> int:
@@ -480,6 +484,10 @@ def _align(problem, options, answer, refined, candidates, deadline):
         return answer, candidates
     step(f"ocp: aligning the switch times of {len(tasks)} verified candidates")
     outcomes = run_tasks(tasks, options.workers, deadline)
+    retries = [_align_retry(t) for t, o in zip(tasks, outcomes, strict=True) if not o.ok]
+    if retries:
+        step(f"ocp: {len(retries)} align solves failed; retried from a more interior start")
+        tasks, outcomes = tasks + retries, outcomes + run_tasks(retries, options.workers, deadline)
     best_rest = answer.verification.Xp_from_rest
     best, listed, extra = None, [], []
     for task, outcome in zip(tasks, outcomes, strict=True):
@@ -531,6 +539,26 @@ def _align(problem, options, answer, refined, candidates, deadline):
         for c in candidates
     ]
     return outcome.result.replace(verification=verification), [*kept, *listed, *extra]
+
+
+def _align_retry(task: Task) -> Task:
+    """``task`` again from a more interior start, with ``N`` checked more densely.
+
+    IPOPT can fail at once from the tight start of ``ALIGN_WARM_START`` (an error in the
+    step computation); the retry only runs for such a failure, so an align stage that
+    converged is never changed by it.
+    """
+    import dataclasses
+
+    ipopt = dict(task.ipopt)
+    ipopt.update(ALIGN_RETRY)
+    checks = default_checks(sum(task.counts or ())) + ALIGN_RETRY_EXTRA_CHECKS
+    return dataclasses.replace(
+        task,
+        ipopt=tuple(sorted(ipopt.items())),
+        checks_per_interval=checks,
+        start=f"{task.start}, retried",
+    )
 
 
 def more_finalists(

@@ -110,6 +110,11 @@ class Guess:
     u: object
 
 
+def default_checks(intervals: int) -> int:
+    """N checks per interval of a mesh of ``intervals``: about T / 1000 apart."""
+    return max(5, round(1000 / max(1, int(intervals))) + 1)
+
+
 def split_intervals(durations: Sequence[float], total: int, minimum: int = 4) -> list[int]:
     """Intervals per phase, proportional to the guessed durations, at least ``minimum``."""
     durations = np.maximum(np.asarray(durations, float), 0.0)
@@ -153,7 +158,7 @@ class Transcription:
         # N dips between check points by ~ (step / checks)^2: keep that spacing fixed
         # (about T / 1000) whatever the interval count.
         if checks_per_interval is None:
-            checks_per_interval = max(5, round(1000 / max(1, sum(self.counts))) + 1)
+            checks_per_interval = default_checks(sum(self.counts))
         self.checks_per_interval = max(2, int(checks_per_interval))
         self.degree = int(degree)
         self.formulation = Formulation(formulation)
