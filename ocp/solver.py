@@ -98,9 +98,14 @@ ALIGN_WARM_START = {
     "ipopt.bound_push": 1e-8,
     "ipopt.bound_frac": 1e-8,
 }
-# A failed align solve is retried once, further inside the bounds, with N checked at
-# more points per interval (its intervals may be up to 1.5x longer than refined ones).
-ALIGN_RETRY = {"ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6}
+# A failed align solve is retried further inside the bounds, with N checked at more
+# points per interval (its intervals may be up to 1.5x longer than refined ones): with
+# the monotone barrier, then (if it fails again) with IPOPT's adaptive one. Each rescues
+# cases the other does not.
+ALIGN_RETRIES = (
+    {"ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6},
+    {"ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6, "ipopt.mu_strategy": "adaptive"},
+)
 ALIGN_RETRY_EXTRA_CHECKS = 2
 
 
@@ -484,10 +489,15 @@ def _align(problem, options, answer, refined, candidates, deadline):
         return answer, candidates
     step(f"ocp: aligning the switch times of {len(tasks)} verified candidates")
     outcomes = run_tasks(tasks, options.workers, deadline)
-    retries = [_align_retry(t) for t, o in zip(tasks, outcomes, strict=True) if not o.ok]
-    if retries:
+    failed = [t for t, o in zip(tasks, outcomes, strict=True) if not o.ok]
+    for attempt, settings in enumerate(ALIGN_RETRIES, start=1):
+        if not failed:
+            break
+        retries = [_align_retry(t, settings, attempt) for t in failed]
         step(f"ocp: {len(retries)} align solves failed; retried from a more interior start")
-        tasks, outcomes = tasks + retries, outcomes + run_tasks(retries, options.workers, deadline)
+        again = run_tasks(retries, options.workers, deadline)
+        tasks, outcomes = tasks + retries, outcomes + again
+        failed = [t for t, o in zip(failed, again, strict=True) if not o.ok]
     best_rest = answer.verification.Xp_from_rest
     best, listed, extra = None, [], []
     for task, outcome in zip(tasks, outcomes, strict=True):
@@ -541,23 +551,23 @@ def _align(problem, options, answer, refined, candidates, deadline):
     return outcome.result.replace(verification=verification), [*kept, *listed, *extra]
 
 
-def _align_retry(task: Task) -> Task:
-    """``task`` again from a more interior start, with ``N`` checked more densely.
+def _align_retry(task: Task, settings: dict, attempt: int) -> Task:
+    """``task`` again with the IPOPT ``settings`` of a retry, ``N`` checked more densely.
 
-    IPOPT can fail at once from the tight start of ``ALIGN_WARM_START`` (an error in the
-    step computation); the retry only runs for such a failure, so an align stage that
+    IPOPT can fail from the tight start of ``ALIGN_WARM_START`` (an error in the step
+    computation); a retry only runs after such a failure, so an align stage that
     converged is never changed by it.
     """
     import dataclasses
 
     ipopt = dict(task.ipopt)
-    ipopt.update(ALIGN_RETRY)
+    ipopt.update(settings)
     checks = default_checks(sum(task.counts or ())) + ALIGN_RETRY_EXTRA_CHECKS
     return dataclasses.replace(
         task,
         ipopt=tuple(sorted(ipopt.items())),
         checks_per_interval=checks,
-        start=f"{task.start}, retried",
+        start=f"{task.start}, retry {attempt}",
     )
 
 
