@@ -85,7 +85,7 @@ WALL_CLOCK_IPOPT_OPTIONS = ("max_wall_time", "max_cpu_time")
 SCREEN_TOL = 1e-6
 SCREEN_ACCEPTABLE_TOL = 1e-4
 EXPANDED_STAGES = {"screen", "grow"}  # small NLPs: expansion pays for itself
-ALIGNED_CANDIDATES = 2  # verified candidates aligned side by side (one per worker)
+ALIGNED_CANDIDATES = 1  # verified candidates aligned (side by side, one per worker)
 # The align stage moves the switch times from a converged optimum: when it needs more
 # iterations than this, it is wandering (a structure change), and its answer is not used.
 ALIGN_MAX_ITER = 300
