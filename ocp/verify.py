@@ -45,7 +45,7 @@ STATIC_TOLERANCE = 1e-7
 # DOP853 tolerances of the re-simulation: 1e-9 is far below the 1 % test and faster
 # than the simulator's default 1e-12, since it integrates every control interval
 # (benchmarks/bench_ocp.py prints both times and the change of Xp).
-VERIFY_OPTIONS = ExactOptions(rtol=1e-9, atol=1e-11, max_step_fraction=0.5)
+VERIFY_OPTIONS = ExactOptions(rtol=1e-9, atol=1e-11, max_step_fraction=0.5, compiled_rhs=True)
 # A verified optimum breaks its normal-reaction bound when ``N < margin -
 # NORMAL_MARGIN_TOLERANCE`` (N in units of M g): the NLP holds N on its bound only to its
 # own tolerance, so touching the margin (as N = 0 at Omega = Omegamax) is not lift-off.

@@ -68,6 +68,10 @@ class ExactOptions:
     max_step_fraction: integrated arcs take steps of at most this fraction of a period.
     arc_method: ``auto`` (closed form where it exists), ``closed_form`` or ``integrate``.
     max_arcs_per_period: a guard against Zeno-like chattering; exceeding it is a failure.
+    compiled_rhs: integrated arcs evaluate the slip acceleration with the compiled
+        ``capsule.kernels.slip_rhs`` (the same generated expressions in one compiled call,
+        several times faster; imports numba) rather than through ``Drive`` in Python.
+        Rotor profiles other than constant speed and piecewise acceleration use ``Drive``.
     """
 
     margin_tolerance: float = 1e-12
@@ -77,6 +81,7 @@ class ExactOptions:
     max_step_fraction: float = 1.0 / 32.0
     arc_method: str = "auto"
     max_arcs_per_period: int = 1000
+    compiled_rhs: bool = False
 
     def __post_init__(self) -> None:
         if self.arc_method not in ("auto", "closed_form", "integrate"):
@@ -102,6 +107,30 @@ class Arc:
     @property
     def duration(self) -> float:
         return self.stop - self.start
+
+
+def _compiled_slip_acceleration(drive: Drive, slip: int):
+    """``(tau, V) -> X''`` in slip ``slip`` by ``capsule.kernels.slip_rhs``, or None for a
+    rotor profile it does not cover."""
+    from capsule.kernels import slip_rhs
+    from capsule.rotor import ConstantSpeed, PiecewiseAcceleration
+
+    model, rotor = drive.model, drive.rotor
+    law, beta, sign = model.law.code, model.beta, drive.sign
+    q = np.asarray(model.friction, dtype=float)
+    if type(rotor) is ConstantSpeed:
+        omega, alpha0 = float(rotor.omega), float(rotor.alpha0)
+        return lambda t, v: slip_rhs.constant_speed(t, v, slip, omega, alpha0, law, q, beta, sign)
+    if type(rotor) is PiecewiseAcceleration:
+        knots = np.asarray(rotor.tau_knots, dtype=float)
+        u = np.asarray(rotor.u, dtype=float)
+        angles = np.asarray(rotor._angles, dtype=float)
+        speeds = np.asarray(rotor._speeds, dtype=float)
+        turn = float(rotor.angle_per_period)
+        return lambda t, v: slip_rhs.program(
+            t, v, slip, knots, u, angles, speeds, turn, law, q, beta, sign
+        )
+    return None
 
 
 class SolverFailure(EngineFailure):
@@ -249,9 +278,16 @@ class ExactSolver:
 
     def _integrated_arc(self, slip: int, start: float, x0: float, v0: float, stop: float) -> Arc:
         drive, opt = self.drive, self.options
+        acceleration = _compiled_slip_acceleration(drive, slip) if opt.compiled_rhs else None
+        if acceleration is None:
 
-        def rhs(t, y):
-            return np.array([y[1], float(drive.slip_acceleration(t, y[1], slip))])
+            def rhs(t, y):
+                return np.array([y[1], float(drive.slip_acceleration(t, y[1], slip))])
+
+        else:
+
+            def rhs(t, y):
+                return np.array([y[1], acceleration(float(t), float(y[1]))])
 
         guard = start + opt.start_guard if v0 == 0.0 else start
         ends = [start, *drive.segment_ends(start, stop).tolist(), stop]
