@@ -18,7 +18,8 @@ compiles again). Prints, from the build's JSON record:
 ``--against DIR`` builds the same report from another source tree too (for instance
 ``git archive main | tar -x -C DIR``), alternating with this tree's builds in the same
 run, and prints this tree's wall and CPU seconds as ratios to that baseline's (its
-kernel cache is its own: a first build there compiles and is repeated).
+kernel cache is its own, a temporary ``NUMBA_CACHE_DIR``: a first build there compiles
+and is repeated).
 
 The load averages at start and end are printed (``os.getloadavg``): on a shared machine
 wall times vary with its load far more than CPU seconds. Exit status 0 when every target
@@ -31,6 +32,7 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -127,7 +129,14 @@ def main() -> None:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
     trees = {"": env}
     if args.against is not None:
-        trees["baseline-"] = {**env, "PYTHONPATH": str(args.against.resolve())}
+        # A kernel cache of its own: the two trees' kernels differ in their freshness stamps
+        # and would overwrite each other's entries in one folder, compiling in every build.
+        baseline_cache = Path(tempfile.mkdtemp(prefix="bench-report-baseline-cache-"))
+        trees["baseline-"] = {
+            **env,
+            "PYTHONPATH": str(args.against.resolve()),
+            "NUMBA_CACHE_DIR": str(baseline_cache),
+        }
     load_start = os.getloadavg()
     print(f"load average at start: {' '.join(f'{v:.2f}' for v in load_start)}")
     passed = True
@@ -163,6 +172,8 @@ def main() -> None:
                 )
         baseline_end = _import_numpy(env, work)
         print(f"\nbaseline at the end: {baseline_end:.3f} s")
+    if args.against is not None:
+        shutil.rmtree(baseline_cache, ignore_errors=True)
     load_end = os.getloadavg()
     print(f"load average at end: {' '.join(f'{v:.2f}' for v in load_end)}")
     sys.exit(0 if passed else 1)

@@ -220,8 +220,14 @@ def build_report(
         status: dict[str, str] = {}
         built: list[Section] = []
         try:
+            from capsule.solvers import exact as exact_solver
+            from capsule.solvers.exact import ExactOptions
+
             _prefetch(builders, ctx)
-            built = _build_sections(builders, ctx, run_times, status)
+            # Many Stribeck and rotor-program slip arcs, with numba loaded anyway: their
+            # right-hand side compiled (the same expressions; capsule.kernels.slip_rhs).
+            with exact_solver.default_options(ExactOptions(compiled_rhs=True)):
+                built = _build_sections(builders, ctx, run_times, status)
         finally:
             ctx.shutdown()
         return _write_outputs(out, files_dir, staging, ctx, built, run_times, status, mode, start)

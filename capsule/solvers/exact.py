@@ -27,9 +27,10 @@ Traps handled (each has a test):
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,10 +110,27 @@ class Arc:
         return self.stop - self.start
 
 
+_default_options = ExactOptions()
+
+
+@contextlib.contextmanager
+def default_options(options: ExactOptions) -> Iterator[None]:
+    """Within the block, exact solvers given no options use ``options`` (for instance
+    ``compiled_rhs=True`` for a program that runs many Stribeck or rotor-program arcs,
+    where numba is loaded anyway); calls with explicit options are unchanged."""
+    global _default_options
+    saved, _default_options = _default_options, options
+    try:
+        yield
+    finally:
+        _default_options = saved
+
+
 def _compiled_slip_acceleration(drive: Drive, slip: int):
     """``(tau, V) -> X''`` in slip ``slip`` by ``capsule.kernels.slip_rhs``, or None for a
     rotor profile it does not cover."""
     from capsule.kernels import slip_rhs
+    from capsule.kernels.cache import call_compiled
     from capsule.rotor import ConstantSpeed, PiecewiseAcceleration
 
     model, rotor = drive.model, drive.rotor
@@ -120,6 +138,8 @@ def _compiled_slip_acceleration(drive: Drive, slip: int):
     q = np.asarray(model.friction, dtype=float)
     if type(rotor) is ConstantSpeed:
         omega, alpha0 = float(rotor.omega), float(rotor.alpha0)
+        arguments = (slip, omega, alpha0, law, q, beta, sign)
+        call_compiled(slip_rhs.constant_speed, "the slip acceleration", 0.0, 0.0, *arguments)
         return lambda t, v: slip_rhs.constant_speed(t, v, slip, omega, alpha0, law, q, beta, sign)
     if type(rotor) is PiecewiseAcceleration:
         knots = np.asarray(rotor.tau_knots, dtype=float)
@@ -127,6 +147,10 @@ def _compiled_slip_acceleration(drive: Drive, slip: int):
         angles = np.asarray(rotor._angles, dtype=float)
         speeds = np.asarray(rotor._speeds, dtype=float)
         turn = float(rotor.angle_per_period)
+        arguments = (slip, knots, u, angles, speeds, turn, law, q, beta, sign)
+        call_compiled(
+            slip_rhs.program, "the slip acceleration of rotor programs", 0.0, 0.0, *arguments
+        )
         return lambda t, v: slip_rhs.program(
             t, v, slip, knots, u, angles, speeds, turn, law, q, beta, sign
         )
@@ -167,7 +191,7 @@ class ExactSolver:
 
     def __init__(self, drive: Drive, options: ExactOptions | None = None) -> None:
         self.drive = drive
-        self.options = options or ExactOptions()
+        self.options = options or _default_options
         method = self.options.arc_method
         can_close = drive.closed_form and not drive.mirror
         if method == "closed_form" and not can_close:
