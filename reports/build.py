@@ -36,7 +36,13 @@ import typst
 
 from capsule.outputs import atomic_output, check_output_path
 from reports import document, markup
-from reports.sections import BuildContext, Section, SectionBuilder, default_sections
+from reports.sections import (
+    BuildContext,
+    Section,
+    SectionBuilder,
+    default_sections,
+    exact_simulation_defaults,
+)
 from reports.sections import provenance as provenance_section
 
 TITLE = "Inertial forces and friction in propulsion of a rigid body"
@@ -220,13 +226,8 @@ def build_report(
         status: dict[str, str] = {}
         built: list[Section] = []
         try:
-            from capsule.solvers import exact as exact_solver
-            from capsule.solvers.exact import ExactOptions
-
             _prefetch(builders, ctx)
-            # Many Stribeck and rotor-program slip arcs, with numba loaded anyway: their
-            # right-hand side compiled (the same expressions; capsule.kernels.slip_rhs).
-            with exact_solver.default_options(ExactOptions(compiled_rhs=True)):
+            with exact_simulation_defaults():  # as in the background jobs
                 built = _build_sections(builders, ctx, run_times, status)
         finally:
             ctx.shutdown()

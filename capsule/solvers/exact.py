@@ -126,6 +126,11 @@ def default_options(options: ExactOptions) -> Iterator[None]:
         _default_options = saved
 
 
+def current_default_options() -> ExactOptions:
+    """The options exact solvers given none use here (``default_options``)."""
+    return _default_options
+
+
 def _compiled_slip_acceleration(drive: Drive, slip: int):
     """``(tau, V) -> X''`` in slip ``slip`` by ``capsule.kernels.slip_rhs``, or None for a
     rotor profile it does not cover."""

@@ -22,6 +22,7 @@ A custom section (see ``examples/custom_report_section.py``)::
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
@@ -408,6 +409,19 @@ def save_figure(fig: matplotlib.figure.Figure, target: Path, *, quick: bool) -> 
     plt.close(fig)
 
 
+def exact_simulation_defaults() -> contextlib.AbstractContextManager[None]:
+    """The report's default exact-solver options, for the main process and every job.
+
+    The report runs many Stribeck and rotor-program slip arcs with numba loaded anyway:
+    their right-hand side is evaluated compiled (``capsule.kernels.slip_rhs``, the same
+    expressions; the numbers are those of the Python evaluation). The same in every
+    process, so a result does not depend on where it was computed.
+    """
+    from capsule.solvers import exact
+
+    return exact.default_options(exact.ExactOptions(compiled_rhs=True))
+
+
 def _timed(function: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, dict[str, float]]:
     """``function(*args, **kwargs)`` with its wall and CPU seconds in the worker (with the
     processes it forked), and the worker's CPU seconds since it started (for the build's
@@ -420,7 +434,8 @@ def _timed(function: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any
         return usage.ru_utime + usage.ru_stime
 
     wall, cpu, forked = time.perf_counter(), time.process_time(), children()
-    result = function(*args, **kwargs)
+    with exact_simulation_defaults():
+        result = function(*args, **kwargs)
     return result, {
         "wall_s": round(time.perf_counter() - wall, 3),
         "cpu_s": round(time.process_time() - cpu + children() - forked, 3),

@@ -268,7 +268,7 @@ def _kernel_settings() -> dict[str, Any]:
 
 def build(ctx: BuildContext) -> Section:
     from capsule.simulation import simulate
-    from capsule.solvers.exact import ExactOptions
+    from capsule.solvers.exact import current_default_options
     from capsule.solvers.smoothed import SmoothedOptions
 
     rows = table1_rows(functools.partial(ctx.measure, simulate))
@@ -340,7 +340,7 @@ def build(ctx: BuildContext) -> Section:
             "eta": 1e4,
             "smoothed": dataclasses.asdict(SmoothedOptions()),
             "smoothed_measures": _kernel_settings(),
-            "exact": dataclasses.asdict(ExactOptions()),
+            "exact": dataclasses.asdict(current_default_options()),
         },
     }
     return Section(KEY, TITLE, "".join(out), numbers=numbers)
