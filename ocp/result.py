@@ -234,6 +234,8 @@ class OcpResult(NotebookDisplay):
     # ``ocp.bound.UpperBound`` of the problem (a relaxation: valid for every admissible
     # rotor program and mode sequence), None when not computed.
     upper_bound: Any = None
+    # ``ocp.polish.PolishReport`` of the final control-variation polish, None when not run.
+    polish: Any = None
 
     def with_constant_speed(self, reference: Any) -> OcpResult:
         """A copy recording an ``ocp.baselines.ConstantSpeedSteadyState``."""
@@ -320,6 +322,7 @@ class OcpResult(NotebookDisplay):
             ("T", number(self.T)),
             ("merit_valid", str(self.merit_valid)),
             ("modes", _sequence_text(self.modes)),
+            ("effective_modes", _sequence_text([m for m, _ in self.effective_phases])),
             ("Xp_constant_speed", number(self.Xp_constant_speed)),
             ("gain", number(self.gain_over_constant_speed, 4)),
             ("verified", str(self.verified)),
@@ -352,6 +355,8 @@ class OcpResult(NotebookDisplay):
             "constant_speed_regime": self.constant_speed_regime,
             "modes": ",".join(m.value for m in self.modes),
             "durations": np.asarray(self.durations, float),
+            "effective_modes": ",".join(m.value for m, _ in self.effective_phases),
+            **self.control_measures,
             "formulation": self.formulation,
             "degree": int(self.degree),
             "intervals": int(self.intervals),
@@ -487,6 +492,37 @@ class OcpResult(NotebookDisplay):
         return finish_figure(fig, path)
 
     @property
+    def effective_phases(self) -> list[tuple[Mode, float]]:
+        """``(mode, duration)`` of the phases that last, in order from ``tau = 0``.
+
+        Vanished phases (duration below ``1e-6 T``) are dropped and neighbours of one
+        mode merged, the last with the first when the period ends in the mode it starts
+        with (that phase then wraps around ``tau = T``).
+        """
+        floor = 1e-6 * max(float(self.T), 1e-12)
+        phases: list[tuple[Mode, float]] = []
+        for mode, h in zip(self.modes, np.asarray(self.durations, float), strict=False):
+            if h <= floor:
+                continue
+            if phases and phases[-1][0] is Mode(mode):
+                phases[-1] = (phases[-1][0], phases[-1][1] + float(h))
+            else:
+                phases.append((Mode(mode), float(h)))
+        if len(phases) > 1 and phases[0][0] is phases[-1][0]:
+            last = phases.pop()
+            phases[0] = (phases[0][0], phases[0][1] + last[1])
+        return phases
+
+    @property
+    def control_measures(self) -> dict[str, float | int]:
+        """``control_total_variation`` and ``control_switches`` (``ocp.polish``)."""
+        from ocp.polish import control_measures
+
+        if not self.u_intervals.size:
+            return {"control_total_variation": math.nan, "control_switches": 0}
+        return control_measures(self.knots, self.u_intervals, self.problem.u_max)
+
+    @property
     def Vp(self) -> float:
         """Mean velocity ``Xp / T``."""
         return self.Xp / self.T if self.T else math.nan
@@ -589,6 +625,10 @@ class OcpResult(NotebookDisplay):
             "iterations": self.iterations,
             "modes": [m.value for m in self.modes],
             "durations": [float(h) for h in self.durations],
+            "effective_modes": [m.value for m, _ in self.effective_phases],
+            "effective_durations": [h for _, h in self.effective_phases],
+            **self.control_measures,
+            "polish": self.polish.as_dict() if self.polish is not None else None,
             "formulation": self.formulation,
             "degree": self.degree,
             "intervals": self.intervals,

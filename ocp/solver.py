@@ -160,6 +160,9 @@ class SolverOptions:
             side by side) with their largest control jumps on free phase boundaries
             (``ocp.search.align_task``); an aligned optimum is reported when it
             verifies and reaches more from rest.
+        polish_control: re-solve the verified answer with a small penalty on the
+            control's variation (``ocp.polish``): it replaces the answer when it
+            converges, verifies and keeps Xp within ``ocp.polish.MAX_RELATIVE_LOSS``.
         max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves.
         time_limit_s: optional wall-clock limit of the whole solve; when it runs out
             the solve stops with status ``time_limit`` and no result (it never picks
@@ -185,6 +188,7 @@ class SolverOptions:
     refine: int = 3
     workers: int = 2
     align_switches: bool = True
+    polish_control: bool = True
     max_iter: int = 1000
     tol: float = 1e-9
     time_limit_s: float | None = None
@@ -320,6 +324,10 @@ def _solve(
         refined = [o for o in outcomes if o.task.stage == "refine"]
         if answer is not None and options.align_switches and answer.verified:
             answer, candidates = _align(problem, options, answer, refined, candidates, deadline)
+        if answer is not None and options.polish_control and answer.verified:
+            from ocp.polish import polish_answer
+
+            answer, candidates = polish_answer(answer, options, candidates)
     except TimeLimitReached:
         return _failed(
             problem,

@@ -35,12 +35,17 @@ reference (the exact solution): the switch times stay mesh points, which is what
 makes eta = 1e4 tractable (the stiff layer sits at a mesh node, not inside an
 interval).
 
-Regularisation: none on the control (no penalty on ``u`` or its variation; the
-objective is Xp alone), so the optimal ``u`` is piecewise smooth by the problem's own
-structure: bang arcs at ``|u| = u_max``, boundary arcs on ``N = margin`` (where ``u``
-follows the boundary smoothly) and interior arcs, joined by a few switches (the
-``align`` stage of the search puts them on free phase boundaries). The one
-regularisation is ``normal_reaction_backoff`` (``1e-4``): the NLP asks for
+Regularisation. The NLP's objective is Xp alone unless ``control_variation_weight``
+is set. Its optimum is not piecewise smooth by structure: on singular arcs Xp is nearly
+flat in ``u``, and on boundary arcs (``N`` at the margin) ``u`` is pinned only at the
+``N`` check points of each interval, so IPOPT may return a control that jumps between
+``+-u_max`` from interval to interval (chattering) at no measurable gain. The search
+therefore ends with a polish (``ocp.polish``): the verified answer re-solved with the
+penalty ``weight * sum_k ((u_(k+1) - u_k) / (2 u_max))^2``, the weight chosen so that
+the penalty of the unpolished control is 0.02 % of its Xp, accepted only if it verifies
+and loses less than 0.05 % of Xp (tested: ``tests/test_ocp_polish.py``, which also
+bounds the chattering measures ``control_total_variation`` and ``control_switches``).
+The other regularisation is ``normal_reaction_backoff`` (``1e-4``): the NLP asks for
 ``N >= margin + 1e-4`` so that the dense re-simulation's ``N >= margin`` holds between
 check points; it lowers Xp by less than 0.05 % (tested:
 ``tests/test_ocp_optimum.py``, re-solving with a backoff 100 times smaller).
@@ -135,6 +140,10 @@ class Transcription:
     boundary-value problem (used to reproduce the constant-speed steady state).
     ``duration_bounds`` (lower, upper per phase) narrows the phase durations (a trust
     region around a previous solution whose phases keep their share of the mesh).
+    ``control_variation_weight`` (default 0: none) subtracts
+    ``weight * control_variation`` from the objective, ``control_variation`` being
+    ``sum_k ((u_(k+1) - u_k) / (2 u_max))^2`` over consecutive intervals (cyclic, across
+    phase boundaries too); ``solve`` reports the objective without it.
     """
 
     def __init__(
@@ -150,8 +159,10 @@ class Transcription:
         ipopt_options: dict | None = None,
         checks_per_interval: int | None = None,
         normal_reaction_backoff: float = 1e-4,
+        control_variation_weight: float = 0.0,
     ) -> None:
         self.problem = problem
+        self.control_variation_weight = float(control_variation_weight)
         self.normal_reaction_backoff = float(normal_reaction_backoff)
         self.modes = tuple(Mode(m) for m in modes)
         self.counts = tuple(int(c) for c in counts)
@@ -407,6 +418,13 @@ class Transcription:
                 con(displacement / period, target, target)
             objective = energy_terms.objective(objective, displacement, period, battery_energy)
 
+        controls = casadi.vertcat(*(x[index[f"u{p}"]] for p in range(n_phase)))
+        steps_u = (casadi.vertcat(controls[1:], controls[0]) - controls) / (2.0 * pr.u_max)
+        variation = casadi.sumsqr(steps_u)
+        self.control_variation = casadi.Function("control_variation", [x], [variation])
+        if self.control_variation_weight > 0.0:
+            objective = objective - self.control_variation_weight * variation
+
         self._x = x
         self._g = casadi.vertcat(*gs)
         self._f = -objective
@@ -488,12 +506,16 @@ class Transcription:
             "x": x,
             "lam_x": np.array(sol["lam_x"]).ravel(),
             "lam_g": np.array(sol["lam_g"]).ravel(),
-            "objective": -float(sol["f"]),
+            "objective": -float(sol["f"]) + self.control_variation_weight * self.variation_of(x),
             "stats": stats,
             "constraint_violation": self.constraint_violation(x, np.array(sol["g"]).ravel()),
         }
         out.update(self.profiles(x))
         return out
+
+    def variation_of(self, x: np.ndarray) -> float:
+        """``control_variation`` (see the class docstring) of a variable vector."""
+        return float(self.control_variation(x))
 
     def constraint_violation(self, x: np.ndarray, g: np.ndarray) -> float:
         viol = [

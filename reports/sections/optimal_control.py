@@ -210,6 +210,22 @@ def _mark_phases(axes: Any, case: dict[str, Any]) -> None:
         )  # fmt: skip
 
 
+def sequence_text(summary: dict[str, Any]) -> str:
+    """The effective mode sequence (vanished phases dropped, neighbours of one mode merged)
+    with its durations, then the sequence as solved when it differs."""
+    effective = summary.get("effective_modes", summary["modes"])
+    lengths = summary.get("effective_durations", summary["durations"])
+    text = (
+        f"mode sequence {' → '.join(effective) or '–'} "
+        f"(durations {', '.join(f'{d:.3f}' for d in lengths)})"
+    )
+    if list(effective) != list(summary["modes"]):
+        solved = " → ".join(summary["modes"])
+        durations = ", ".join(f"{d:.3f}" for d in summary["durations"])
+        text += f", solved as {solved} (durations {durations})"
+    return text
+
+
 N_ZERO = 1e-3
 """``N`` below this (units of M g) is an arc on the edge of lift-off."""
 
@@ -329,6 +345,28 @@ def _searched(options: dict[str, Any]) -> str:
     return text
 
 
+def polish_text(summary: dict[str, Any]) -> str:
+    """The control polish (``ocp.polish``) in words: its effect on X_p and on chattering."""
+    report = summary.get("polish")
+    if not report or report.get("status") == "skipped":
+        return ""
+    n = markup.number
+    before, after = report.get("before") or {}, report.get("after") or {}
+    measures = (
+        f"direction reversals of $u$ {before.get('control_switches')} → "
+        f"{after.get('control_switches')}, total variation "
+        f"{n(before.get('control_total_variation'), 3)} → "
+        f"{n(after.get('control_total_variation'), 3)} full swings"
+    )
+    if report.get("status") == "applied":
+        change = 100 * report["relative_change"]
+        return (
+            f"; the control was polished (variation penalty, {report['iterations']} IPOPT "
+            f"iterations): $X_p$ changed by {n(change, 3, signed=True)}~%, {measures}"
+        )
+    return f"; the control polish was not applied ({markup.text(report.get('reason', ''))})"
+
+
 def solver_message(summary: dict[str, Any]) -> str:
     """The solver's closing message as prose: IPOPT's return status as code, the
     candidates that the exact re-simulation rejected counted, not listed."""
@@ -340,6 +378,7 @@ def solver_message(summary: dict[str, Any]) -> str:
         c
         for c in summary.get("candidates") or []
         if c.get("status") == "rejected"
+        and not str(c.get("start", "")).startswith("polish:")
         and (c.get("value") or -math.inf) > (summary.get("Xp") or 0)
     ]
     if rejected:
@@ -471,14 +510,11 @@ def build(ctx: BuildContext) -> Section:
     details = []
     for key, case in data.items():
         s = case["summary"]
-        modes = " → ".join(s["modes"]) or "–"
-        durations = ", ".join(f"{d:.3f}" for d in s["durations"])
         details.append(
-            f"- {markup.text(CASE_NAMES[key])}: status {markup.symbols(s['status_name'])}, mode "
-            f"sequence {markup.text(modes)} "
-            f"(durations {markup.text(durations)}); {s.get('candidate_count', 0)} candidates "
+            f"- {markup.text(CASE_NAMES[key])}: status {markup.symbols(s['status_name'])}, "
+            f"{markup.text(sequence_text(s))}; {s.get('candidate_count', 0)} candidates "
             f"searched ({_searched(case['options'])}), {s['iterations']} IPOPT iterations over "
-            f"{len(s['stages'])} stages; {solver_message(s)}.\n"
+            f"{len(s['stages'])} stages; {solver_message(s)}{polish_text(s)}.\n"
         )
     out.append("".join(details) + "\n")
     out.append("== What the optimal stroke does\n")

@@ -1,0 +1,263 @@
+"""A final polish of the optimal control: the answer re-solved with a small penalty on
+the control's variation, and the chattering measures of a piecewise-constant control.
+
+Why: on arcs where the objective is (nearly) flat in ``u`` (singular arcs) and on
+boundary arcs (``N`` at the margin, where ``u`` is fixed by the state constraint only at
+the ``N`` check points of each interval), the NLP's optimum is not unique in ``u`` to the
+solver's tolerance, and IPOPT returns a control that jumps between ``+-u_max`` from one
+interval to the next (chattering) at no measurable gain in Xp.
+
+The polish is Tikhonov regularisation of the control increments: warm-started from the
+verified answer, on its own mesh and mode sequence (phase durations free, as in the
+solve), it maximises
+
+    Xp - weight * C(u),    C(u) = sum_k ((u_(k+1) - u_k) / (2 u_max))^2
+
+(consecutive intervals, cyclic; ``ocp.transcription.Transcription``'s
+``control_variation_weight``). The weight is set from the answer itself,
+``weight = LOSS_BUDGET * |Xp_0| / C(u_0)``, so that the penalty of the unpolished
+control is ``LOSS_BUDGET`` of its Xp: a polished optimum that is at least as good as
+the start for the penalised objective then loses at most ``LOSS_BUDGET`` of Xp
+(``Xp_0 - Xp_1 <= weight (C(u_0) - C(u_1)) <= LOSS_BUDGET |Xp_0|``). The polish is
+iteration-limited (``POLISH_MAX_ITER``); the polished optimum replaces the answer only
+when IPOPT converges, it passes the same exact re-simulation (``ocp.verify``) and its
+Xp is within ``MAX_RELATIVE_LOSS`` of the answer's; otherwise the answer is kept and the
+reason recorded.
+
+Chattering measures (``control_measures``), on the control's live intervals (zero-width
+intervals of vanished phases dropped), cyclic over the period:
+
+* ``control_total_variation``: ``sum |u_(k+1) - u_k| / (2 u_max)``, in full swings
+  ``-u_max -> u_max``; a bang-bang profile with one ``+u_max`` and one ``-u_max`` arc
+  has 1;
+* ``control_switches``: the number of reversals of the direction of ``u`` (its local
+  extrema, cyclic) whose swing exceeds ``REVERSAL_THRESHOLD`` of ``2 u_max``. Every arc
+  of a piecewise smooth profile (bang, singular, boundary) adds at most a few; a
+  chattering control adds two per jump back and forth.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ocp.problem import Formulation
+from ocp.result import OcpResult, StageStats, Status
+
+LOSS_BUDGET = 2e-4  # penalty of the unpolished control, as a share of its Xp
+MAX_RELATIVE_LOSS = 5e-4  # a polish losing more Xp than this share is not reported
+POLISH_MAX_ITER = 300
+REVERSAL_THRESHOLD = 0.05  # of 2 u_max: smaller wiggles are not direction reversals
+# Started at a converged optimum: a small barrier parameter keeps IPOPT near it.
+POLISH_IPOPT = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-6,
+    "ipopt.bound_push": 1e-8,
+    "ipopt.bound_frac": 1e-8,
+    "ipopt.warm_start_bound_push": 1e-8,
+    "ipopt.warm_start_mult_bound_push": 1e-8,
+}
+
+
+def live_controls(knots, u) -> np.ndarray:
+    """The controls of the intervals of positive width, in time order."""
+    knots, u = np.asarray(knots, float), np.asarray(u, float)
+    if u.size == 0:
+        return u
+    widths = np.diff(knots)
+    return u[widths > 1e-12 * max(1.0, float(knots[-1] - knots[0]))]
+
+
+def total_variation(u, u_max: float) -> float:
+    """``sum |u_(k+1) - u_k| / (2 u_max)``, cyclic (the period's last back to its first)."""
+    u = np.asarray(u, float)
+    if u.size < 2:
+        return 0.0
+    return float(np.sum(np.abs(np.diff(np.append(u, u[0])))) / (2.0 * u_max))
+
+
+def reversals(u, u_max: float, threshold: float = REVERSAL_THRESHOLD) -> int:
+    """Local extrema of the cyclic sequence ``u`` with a swing above ``threshold * 2 u_max``.
+
+    A zigzag filter: starting at the global maximum, a reversal is counted when ``u``
+    moves back from its running extreme by more than the threshold.
+    """
+    u = np.asarray(u, float)
+    if u.size < 2:
+        return 0
+    level = threshold * 2.0 * u_max
+    start = int(np.argmax(u))
+    cycle = np.append(np.roll(u, -start), u[start])
+    falling, extreme, found = True, cycle[0], 0
+    for value in cycle[1:]:
+        if falling:
+            if value < extreme:
+                extreme = value
+            elif value - extreme > level:
+                found, falling, extreme = found + 1, False, value
+        elif value > extreme:
+            extreme = value
+        elif extreme - value > level:
+            found, falling, extreme = found + 1, True, value
+    # The walk ends back at the global maximum: the extrema found, plus that maximum.
+    return found + 1 if found else 0
+
+
+def control_measures(knots, u, u_max: float) -> dict[str, float | int]:
+    """``control_total_variation`` and ``control_switches`` of a piecewise-constant control."""
+    live = live_controls(knots, u)
+    return {
+        "control_total_variation": total_variation(live, u_max),
+        "control_switches": reversals(live, u_max),
+    }
+
+
+@dataclass(frozen=True)
+class PolishReport:
+    """What the polish did: its weight, cost, effect on Xp and on the chattering measures.
+
+    ``status``: ``applied`` (the polished optimum is the answer), ``kept`` (it was
+    rejected: ``reason``) or ``skipped``. ``relative_change``: ``(Xp_1 - Xp_0) / |Xp_0|``
+    of the polished solve, whether applied or not.
+    """
+
+    status: str
+    reason: str
+    weight: float
+    Xp_before: float
+    Xp_after: float
+    iterations: int
+    wall_time_s: float
+    before: dict
+    after: dict
+
+    @property
+    def relative_change(self) -> float:
+        if not (math.isfinite(self.Xp_after) and self.Xp_before):
+            return math.nan
+        return (self.Xp_after - self.Xp_before) / abs(self.Xp_before)
+
+    def as_dict(self) -> dict[str, Any]:
+        data = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        data["relative_change"] = self.relative_change
+        return data
+
+
+def polish(answer: OcpResult, options, verify_periods: int | None = None):
+    """The verified ``answer`` re-solved with the control-variation penalty.
+
+    Returns ``(result, report, stages)``: the polished optimum (verified) when it is
+    accepted, else ``answer`` unchanged; a ``PolishReport``; and the ``StageStats`` of
+    the polish solve and its verification.
+    """
+    from ocp.search import FEASIBILITY_TOL, SUCCESS, merged_phases, result_from
+    from ocp.transcription import Transcription
+    from ocp.verify import verify
+
+    problem = answer.problem
+    before = control_measures(answer.knots, answer.u_intervals, problem.u_max)
+    raw = answer.raw or {}
+
+    def report(status, reason, weight=math.nan, xp=math.nan, iterations=0, wall=0.0, after=None):
+        return PolishReport(
+            status, reason, weight, float(answer.Xp), xp, iterations, wall, before, after or {}
+        )
+
+    if "x" not in raw or answer.formulation != Formulation.EXACT.value:
+        return answer, report("skipped", "no exact NLP solution to start from"), []
+    modes = raw.get("modes", answer.modes)
+    transcription_args = (problem, modes, raw["counts"], answer.degree, Formulation.EXACT)
+    started = time.perf_counter()
+    plain = Transcription(*transcription_args, ipopt_options={"ipopt.max_iter": 0})
+    variation = plain.variation_of(raw["x"])
+    if variation <= 0.0 or not answer.objective:
+        return answer, report("skipped", "the control does not vary"), []
+    weight = LOSS_BUDGET * abs(float(answer.objective)) / variation
+    ipopt = options.ipopt(POLISH_MAX_ITER)
+    ipopt.update(POLISH_IPOPT)
+    transcription = Transcription(
+        *transcription_args, ipopt_options=ipopt, control_variation_weight=weight
+    )
+    sol = transcription.solve(raw["x"], raw.get("lam_x"), raw.get("lam_g"))
+    wall = time.perf_counter() - started
+    status = str(sol["stats"].get("return_status", "unknown"))
+    iterations = int(sol["stats"].get("iter_count", 0))
+    stage = StageStats(
+        f"polish (control variation weight {weight:.3g})", iterations, wall, status,
+        sol["objective"],
+    )  # fmt: skip
+    stages = [stage]
+    polished = merged_phases(result_from(problem, transcription, sol, Status.CONVERGED, ""))
+    polished = polished.replace(message=answer.message, origin=answer.origin)
+    after = control_measures(polished.knots, polished.u_intervals, problem.u_max)
+
+    def rejected(reason):
+        return answer, report("kept", reason, weight, polished.Xp, iterations, wall, after), stages
+
+    if status not in SUCCESS or sol["constraint_violation"] >= FEASIBILITY_TOL:
+        return rejected(f"polish did not converge (IPOPT: {status})")
+    loss = (answer.objective - polished.objective) / abs(answer.objective)
+    if loss > MAX_RELATIVE_LOSS:
+        return rejected(f"polish lowered the objective by {100 * loss:.3g} %")
+    started = time.perf_counter()
+    periods = verify_periods if verify_periods is not None else options.verify_periods
+    verification = verify(polished, periods=periods)
+    stages.append(
+        StageStats(
+            "verify polished optimum", 0, time.perf_counter() - started,
+            "passed" if verification.passed else "failed", polished.objective,
+        )
+    )  # fmt: skip
+    if not verification.passed:
+        return rejected(f"polished optimum failed verification: {verification.message}")
+    return (
+        polished.replace(verification=verification),
+        report("applied", "verified", weight, polished.Xp, iterations, wall, after),
+        stages,
+    )
+
+
+def polish_answer(answer: OcpResult, options, candidates: list) -> tuple[OcpResult, list]:
+    """``polish`` the search's answer; the answer (polished or not) records the report.
+
+    The polish is listed among the candidates and its stages after them, like the
+    other stages of the search.
+    """
+    import dataclasses
+
+    from ocp.result import Candidate
+
+    result, report, stages = polish(answer, options)
+    applied = report.status == "applied"
+    listed = []
+    for c in candidates:
+        if applied and isinstance(c, Candidate) and c.status == "accepted":
+            c = dataclasses.replace(c, status="verified", reason="passed; control polished")
+        listed.append(c)
+    if report.status != "skipped":
+        verification = result.verification if applied else None
+        listed.append(
+            Candidate(
+                sequence=listed_sequence(answer),
+                start="polish: the answer, control variation penalised",
+                intervals=answer.intervals,
+                value=float(report.Xp_after),
+                status="accepted" if applied else "rejected",
+                reason=report.reason,
+                iterations=report.iterations,
+                Xp_from_rest=verification.Xp_from_rest if verification else math.nan,
+                floquet_multiplier=verification.floquet_multiplier if verification else math.nan,
+            )
+        )
+    listed.extend(stages)
+    return result.replace(polish=report), listed
+
+
+def listed_sequence(result: OcpResult) -> str:
+    from ocp.search import canonical, code_of
+
+    return canonical(code_of(result.modes)) if result.modes else ""
