@@ -28,8 +28,8 @@ Chattering measures (``control_measures``), on the control's live intervals (zer
 intervals of vanished phases dropped), cyclic over the period:
 
 * ``control_total_variation``: ``sum |u_(k+1) - u_k| / (2 u_max)``, in full swings
-  ``-u_max -> u_max``; a bang-bang profile with one ``+u_max`` and one ``-u_max`` arc
-  has 1;
+  between ``-u_max`` and ``u_max``; a bang-bang profile with one ``+u_max`` and one
+  ``-u_max`` arc has 2 (one swing down, one back up);
 * ``control_switches``: the number of reversals of the direction of ``u`` (its local
   extrema, cyclic) whose swing exceeds ``REVERSAL_THRESHOLD`` of ``2 u_max``. Every arc
   of a piecewise smooth profile (bang, singular, boundary) adds at most a few; a
