@@ -8,8 +8,9 @@ solver's tolerance, and IPOPT returns a control that jumps between ``+-u_max`` f
 interval to the next (chattering) at no measurable gain in Xp.
 
 The polish is Tikhonov regularisation of the control increments: warm-started from the
-verified answer, on its own mesh and mode sequence (phase durations free, as in the
-solve), it maximises
+verified answer (primal and dual), on its own mesh, mode sequence and phase durations
+(fixed: with free durations the NLP of a Stribeck optimum on 200 intervals needs more
+than ``POLISH_MAX_ITER`` iterations, with fixed ones a few dozen), it maximises
 
     Xp - weight * C(u),    C(u) = sum_k ((u_(k+1) - u_k) / (2 u_max))^2
 
@@ -51,6 +52,7 @@ from ocp.result import OcpResult, StageStats, Status
 LOSS_BUDGET = 2e-4  # penalty of the unpolished control, as a share of its Xp
 MAX_RELATIVE_LOSS = 5e-4  # a polish losing more Xp than this share is not reported
 POLISH_MAX_ITER = 300
+FIXED_DURATIONS = True  # the phase durations of the answer (see above)
 REVERSAL_THRESHOLD = 0.05  # of 2 u_max: smaller wiggles are not direction reversals
 # Started at a converged optimum: a small barrier parameter keeps IPOPT near it.
 POLISH_IPOPT = {
@@ -179,10 +181,24 @@ def polish(answer: OcpResult, options, verify_periods: int | None = None):
     weight = LOSS_BUDGET * abs(float(answer.objective)) / variation
     ipopt = options.ipopt(POLISH_MAX_ITER)
     ipopt.update(POLISH_IPOPT)
+    x0, lam_x, lam_g = raw["x"], raw.get("lam_x"), raw.get("lam_g")
+    fixed = None
+    if FIXED_DURATIONS and "h" in plain._index:
+        # Without the durations: their entries of x and lam_x, and the first constraint
+        # row (sum h = T) of lam_g.
+        fixed = np.asarray(raw.get("durations", answer.durations), float)
+        keep = np.ones(x0.size, bool)
+        keep[plain._index["h"]] = False
+        x0 = x0[keep]
+        lam_x = None if lam_x is None else np.asarray(lam_x)[keep]
+        lam_g = None if lam_g is None else np.asarray(lam_g)[1:]
     transcription = Transcription(
-        *transcription_args, ipopt_options=ipopt, control_variation_weight=weight
+        *transcription_args,
+        fixed_durations=fixed,
+        ipopt_options=ipopt,
+        control_variation_weight=weight,
     )
-    sol = transcription.solve(raw["x"], raw.get("lam_x"), raw.get("lam_g"))
+    sol = transcription.solve(x0, lam_x, lam_g)
     wall = time.perf_counter() - started
     status = str(sol["stats"].get("return_status", "unknown"))
     iterations = int(sol["stats"].get("iter_count", 0))
