@@ -207,6 +207,16 @@ def polish(answer: OcpResult, options, verify_periods: int | None = None):
         sol["objective"],
     )  # fmt: skip
     stages = [stage]
+    if fixed is not None:
+        # ``raw`` warm-starts the free-duration transcription (``ocp.pareto``, the
+        # search's warm start): the durations back in x, zero multipliers for them.
+        keep = np.flatnonzero(keep)
+        full_x = np.array(raw["x"], float)
+        full_x[keep] = sol["x"]
+        full_x[plain._index["h"]] = fixed
+        full_lam_x = np.zeros_like(full_x)
+        full_lam_x[keep] = sol["lam_x"]
+        sol = dict(sol, x=full_x, lam_x=full_lam_x, lam_g=np.r_[0.0, sol["lam_g"]])
     polished = merged_phases(result_from(problem, transcription, sol, Status.CONVERGED, ""))
     polished = polished.replace(message=answer.message, origin=answer.origin)
     after = control_measures(polished.knots, polished.u_intervals, problem.u_max)

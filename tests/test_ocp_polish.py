@@ -106,6 +106,16 @@ QUICK_ONE_START = dataclasses.replace(QUICK, pumped_start=False, max_iter=400)
 def test_polish_basic_problem_quick():
     plain, polished = _pair(RotorProblem(), QUICK_ONE_START, through_solve=True)
     _check(plain, polished, must_chatter=True)
+    # Its raw solution still warm-starts the free-duration transcription of its mesh.
+    from ocp.transcription import Transcription
+
+    raw = polished.raw
+    free = Transcription(
+        polished.problem, raw.get("modes", polished.modes), raw["counts"], polished.degree
+    )
+    assert raw["x"].size == free.n_variables == raw["lam_x"].size
+    assert free.profiles(raw["x"])["displacement"] == pytest.approx(polished.Xp, rel=1e-12)
+    assert np.sum(free.profiles(raw["x"])["durations"]) == pytest.approx(polished.T)
 
 
 def test_polish_stribeck_quick():
