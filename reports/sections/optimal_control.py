@@ -347,6 +347,8 @@ def _searched(options: dict[str, Any]) -> str:
 
 def polish_text(summary: dict[str, Any]) -> str:
     """The control polish (``ocp.polish``) in words: its effect on X_p and on chattering."""
+    from ocp.polish import MAX_RELATIVE_LOSS
+
     report = summary.get("polish")
     if not report or report.get("status") == "skipped":
         return ""
@@ -359,10 +361,11 @@ def polish_text(summary: dict[str, Any]) -> str:
         f"{n(after.get('control_total_variation'), 3)} full swings"
     )
     if report.get("status") == "applied":
-        change = 100 * report["relative_change"]
         return (
             f"; the control was polished (variation penalty, {report['iterations']} IPOPT "
-            f"iterations): $X_p$ changed by {n(change, 3, signed=True)}~%, {measures}"
+            f"iterations): $X_p$ changed by a relative "
+            f"{markup.scientific(report['relative_change'])} (accepted below "
+            f"{markup.scientific(MAX_RELATIVE_LOSS)}), {measures}"
         )
     return f"; the control polish was not applied ({markup.text(report.get('reason', ''))})"
 
