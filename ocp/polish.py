@@ -183,7 +183,8 @@ def polish(answer: OcpResult, options, verify_periods: int | None = None):
     ipopt.update(POLISH_IPOPT)
     x0, lam_x, lam_g = raw["x"], raw.get("lam_x"), raw.get("lam_g")
     fixed = None
-    if FIXED_DURATIONS and "h" in plain._index:
+    # A free period stays free with its phase durations (their sum is the period).
+    if FIXED_DURATIONS and "h" in plain._index and not problem.free_period:
         # Without the durations: their entries of x and lam_x, and the first constraint
         # row (sum h = T) of lam_g.
         fixed = np.asarray(raw.get("durations", answer.durations), float)

@@ -179,14 +179,16 @@ def test_backoff_changes_xp_by_less_than_half_a_permille():
     # The one regularisation of the NLP: N >= margin + 1e-4. Re-solving the optimum's
     # own NLP (same sequence and mesh; no align stage, so the mesh is the recorded
     # one) with a backoff 100 times smaller, from the optimum, moves Xp by less than
-    # 0.05 %; and it can only raise it (a relaxation).
+    # 0.05 %; and it can only raise it (a relaxation). Unpolished: the optimum is then
+    # that NLP's own (the control polish is tested in test_ocp_polish.py).
     from ocp.guesses import trajectory_of
     from ocp.problem import Formulation
     from ocp.search import solve_nlp
     from ocp.transcription import Transcription
 
     r = solve(
-        RotorProblem(w_max=2.0, u_max=3.0), dataclasses.replace(OPTIONS, align_switches=False)
+        RotorProblem(w_max=2.0, u_max=3.0),
+        dataclasses.replace(OPTIONS, align_switches=False, polish_control=False),
     )
     assert r.converged, r.message
     values = {}
