@@ -199,6 +199,10 @@ def polish(answer: OcpResult, options, verify_periods: int | None = None):
         ipopt_options=ipopt,
         control_variation_weight=weight,
     )
+    if lam_g is not None and np.size(lam_g) != transcription._lbg.size:
+        # Solved with more N checks per interval (a retried align stage): no row
+        # multipliers to start from.
+        lam_g = None
     sol = transcription.solve(x0, lam_x, lam_g)
     wall = time.perf_counter() - started
     status = str(sol["stats"].get("return_status", "unknown"))
