@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import argparse
 
+from capsule.commands.design import add_motor_arguments, add_robot_arguments, motor_from_args
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``capsule pareto`` to the ``capsule`` parser."""
@@ -26,12 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="speed-energy Pareto front: mean velocity vs cost of transport (DC motor drive)",
         description=__doc__.split("\n\n")[0],
     )
-    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
-    p.add_argument("--box-mass", type=float, default=1.0, help="box mass M [kg] (default 1)")
-    p.add_argument(
-        "--particle-mass", type=float, default=0.3, help="particle mass m [kg] (default 0.3)"
-    )
-    p.add_argument("--radius", type=float, default=0.2, help="arm radius r [m] (default 0.2)")
+    add_robot_arguments(p)
     p.add_argument(
         "--omega",
         type=float,
@@ -45,14 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--w-max", type=float, default=3.0, help="rotor speed bound (default 3)")
     p.add_argument("--u-max", type=float, default=10.0, help="angular acceleration bound")
-    # Defaults None: capsule.motor.DCMotor's (not imported while the parser is built).
-    p.add_argument("--torque-constant", type=float, help="k_t [N m/A] (default 0.03)")
-    p.add_argument("--resistance", type=float, help="R [ohm] (default 3)")
-    p.add_argument("--gear-ratio", type=float, help="n (default 30)")
-    p.add_argument("--gear-efficiency", type=float, help="(default 0.8)")
-    p.add_argument("--voltage", type=float, help="supply voltage [V] (default 24)")
-    p.add_argument("--current", type=float, help="current limit [A] (default 3)")
-    p.add_argument("--regeneration", action="store_true", help="braking power is recovered")
+    add_motor_arguments(p)
     p.add_argument("--points", type=int, default=24, help="points of the front (default 24)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--out", metavar="FILE.nc", help="save NetCDF (and FILE.png, the figure)")
@@ -60,23 +50,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def problem_from_args(args: argparse.Namespace):
-    from capsule.motor import DCMotor
     from capsule.parameters import STANDARD_GRAVITY, check_range
     from ocp.problem import RotorProblem
 
     box = check_range("--box-mass", args.box_mass, low=0.0, low_inclusive=False)
     particle = check_range("--particle-mass", args.particle_mass, low=0.0, low_inclusive=False)
-    given = {
-        "torque_constant": args.torque_constant,
-        "resistance": args.resistance,
-        "gear_ratio": args.gear_ratio,
-        "gear_efficiency": args.gear_efficiency,
-        "voltage_limit": args.voltage,
-        "current_limit": args.current,
-    }
-    motor = DCMotor(
-        **{k: v for k, v in given.items() if v is not None}, regeneration=args.regeneration
-    )
+    motor = motor_from_args(args)
     groups = motor.groups(total_mass_kg=box + 2 * particle, r=args.radius, g=STANDARD_GRAVITY)
     return RotorProblem(
         mu=args.mu,

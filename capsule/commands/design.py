@@ -23,13 +23,27 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="SI design mode: robot and DC motor in SI units; speed [m/s], power [W], J/m",
         description=__doc__.split("\n\n")[0],
     )
-    p.add_argument("--box-mass", type=float, default=1.0, help="box mass M [kg] (default 1)")
-    p.add_argument("--particle-mass", type=float, default=0.3, help="particle mass m [kg]")
-    p.add_argument("--radius", type=float, default=0.2, help="arm radius r [m] (default 0.2)")
-    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
+    add_robot_arguments(p)
     p.add_argument("--rpm", type=float, default=114.0, help="rotor speed [rev/min]")
     p.add_argument("--k", type=int, default=20, help="measured period (default 20)")
-    # Defaults None: capsule.motor.DCMotor's.
+    add_motor_arguments(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=_design)
+
+
+def add_robot_arguments(p: argparse.ArgumentParser) -> None:
+    """The robot in SI units: ``--box-mass``, ``--particle-mass``, ``--radius``, ``--mu``."""
+    p.add_argument("--box-mass", type=float, default=1.0, help="box mass M [kg] (default 1)")
+    p.add_argument(
+        "--particle-mass", type=float, default=0.3, help="particle mass m [kg] (default 0.3)"
+    )
+    p.add_argument("--radius", type=float, default=0.2, help="arm radius r [m] (default 0.2)")
+    p.add_argument("--mu", type=float, default=0.4, help="friction coefficient (default 0.4)")
+
+
+def add_motor_arguments(p: argparse.ArgumentParser) -> None:
+    """The DC gear motor's data (``capsule.motor.DCMotor``); read by :func:`motor_from_args`."""
+    # Defaults None: capsule.motor.DCMotor's (not imported while the parser is built).
     p.add_argument("--torque-constant", type=float, help="k_t [N m/A] (default 0.03)")
     p.add_argument("--resistance", type=float, help="R [ohm] (default 3)")
     p.add_argument("--inductance", type=float, help="L [H] (default 3e-4)")
@@ -38,16 +52,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--voltage", type=float, help="supply voltage [V] (default 24)")
     p.add_argument("--current", type=float, help="current limit [A] (default 3)")
     p.add_argument("--regeneration", action="store_true", help="braking power is recovered")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(handler=_design)
 
 
-def _design(args: argparse.Namespace) -> int:
-    from capsule.cli import to_json
-    from capsule.design import RobotDesign
+def motor_from_args(args: argparse.Namespace):
+    """The ``capsule.motor.DCMotor`` of :func:`add_motor_arguments`' options."""
     from capsule.motor import DCMotor
-    from capsule.provenance import provenance
-    from capsule.simulation import simulate
 
     given = {
         "torque_constant": args.torque_constant,
@@ -58,9 +67,18 @@ def _design(args: argparse.Namespace) -> int:
         "voltage_limit": args.voltage,
         "current_limit": args.current,
     }
-    motor = DCMotor(
+    return DCMotor(
         **{k: v for k, v in given.items() if v is not None}, regeneration=args.regeneration
     )
+
+
+def _design(args: argparse.Namespace) -> int:
+    from capsule.cli import to_json
+    from capsule.design import RobotDesign
+    from capsule.provenance import provenance
+    from capsule.simulation import simulate
+
+    motor = motor_from_args(args)
     design = RobotDesign(
         box_mass_kg=args.box_mass,
         particle_mass_kg=args.particle_mass,
