@@ -151,7 +151,8 @@ class SolverOptions:
         pumped_start: screen the sequences of four or more phases from the pumped
             rotor program with as many oscillations as forward phases too (every
             sequence when the box rests at constant speed; ``ocp.search.start_fits``).
-        grow: best screened sequences a phase is inserted into (0: no grow step).
+        grow: best screened sequences a phase is inserted into, between two phases
+            or inside one (``ocp.search.grown_tasks``; 0: no grow step).
         refine: best distinct sequences re-solved on the full mesh (at least 1); when
             none of them passes verification, the next ones are tried
             (``ocp.policy.EXTRA_FINALISTS`` more at most).
@@ -440,7 +441,7 @@ def _search(
             for outcome in best_distinct(outcomes, options.grow)
             for task in grown_tasks(outcome, sequences, grow)
         ]
-        step(f"ocp: {len(grown)} candidates with one phase inserted")
+        step(f"ocp: {len(grown)} candidates with a phase inserted")
         outcomes += run_tasks(grown, options.workers, deadline)
     finalists = best_distinct(outcomes, options.refine)
     refine_tasks = [refine_task(o, refine) for o in finalists]

@@ -3,6 +3,7 @@ give the same floats on a quiet and on a loaded machine."""
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 
@@ -11,8 +12,8 @@ import pytest
 
 from ocp.problem import Formulation, RotorProblem
 from ocp.result import Status
-from ocp.search import canonical, cyclic_sequences, insertions, modes_of
-from ocp.solver import SolverOptions, solve
+from ocp.search import canonical, code_of, cyclic_sequences, insertions, modes_of, splits
+from ocp.solver import QUICK, SolverOptions, solve
 from ocp.transcription import Guess, Transcription
 
 # Independent reference (exact multi-phase collocation written separately, Radau
@@ -35,6 +36,36 @@ def test_cyclic_sequences_up_to_five_phases():
     assert canonical("-0+-+") == "+-0+-" and canonical("0+0+-") == "+-0+0"
     grown = {code for code, _, _ in insertions("+0-", codes)}
     assert {"+0-0", "+-0-", "+-+0"} <= grown and "+0-" not in grown
+    # A phase inside a phase: two more phases; both ways of making +0+0 are kept.
+    inside = splits("+0", codes)
+    assert ("+0+0", 1, "+") in inside and ("+0+0", 0, "0") in inside
+    assert {code for code, _, _ in inside} == {"+0+0", "+-+0", "+0-0"}
+    assert all(len(code) == 5 for code, _, _ in splits("+0-", codes))
+    assert splits("+0-0", codes) == []  # six phases: above max_phases
+
+
+# A problem no default was tuned for (mu 0.666, beta 0.334, mean speed 1.826, w_max
+# 2.08, u_max 3.38, Coulomb): a second forward slip inside the stick phase. On the
+# coarse screening mesh it collapses from every screening start, and a short phase
+# inserted into the one-slip optimum collapses too. Best known from a much heavier
+# search without phases grown inside phases (1.5x mesh, 2x screening mesh, 4x
+# iterations, more sequences grown and refined): Xp = 1.1358, its +0+0 gait.
+TWO_SLIP_PROBLEM = dict(mu=0.666, beta=0.334, omega=1.826, w_max=2.08, u_max=3.38)
+TWO_SLIP_BEST_KNOWN = 1.1358
+
+
+def test_a_slip_grown_inside_the_stick_phase_reaches_the_two_slip_gait():
+    problem = RotorProblem(**TWO_SLIP_PROBLEM)
+    options = dataclasses.replace(QUICK, mode_sequences=("+0", "+0+0"))
+    grown = solve(problem, options)
+    assert grown.status is Status.CONVERGED, grown.message
+    assert canonical(code_of(grown.modes)) == "+0+0"
+    assert grown.verification.Xp_from_rest >= TWO_SLIP_BEST_KNOWN * (1 - RELATIVE_GAP)
+    assert any("+ inside 0" in c.start for c in grown.candidates)
+    # Without the grow step the search stays on the one-slip gait, more than 1 % lower.
+    plain = solve(problem, dataclasses.replace(options, grow=0))
+    assert plain.converged and len(plain.modes) == 2
+    assert plain.verification.Xp_from_rest < 0.99 * grown.verification.Xp_from_rest
 
 
 @pytest.fixture(scope="module")
