@@ -17,10 +17,10 @@ on the start. The search therefore runs many small NLPs and keeps the best:
 2. **grow**: from the best screened optima (``grow`` distinct sequences), every
    sequence with one more phase, started from that optimum with the new phase short
    (a phase that can appear only this way: continuation from a neighbouring solution),
-   and every sequence with a phase of another mode inside one of its phases (two more
-   phases: the phase cut in three equal parts, the middle one of the new mode; a
-   second slip inside a stick phase that collapses on the coarse mesh from every
-   screening start and from a short inserted phase);
+   and every sequence with a slip inside one of its stick phases (two more phases: the
+   stick phase cut in three equal parts, the middle one a slip; a second stroke that
+   collapses on the coarse mesh from every screening start and from a short inserted
+   phase);
 3. **refine**: the best ``refine`` distinct sequences on the full mesh
    (``intervals``, warm-started from their coarse optimum, intervals in proportion to
    the coarse phase durations); their verification decides the answer
@@ -533,20 +533,19 @@ def start_fits(code: str, strokes: int, at_rest: bool) -> bool:
 
 
 def splits(code: str, allowed: Sequence[str]) -> list[tuple[str, int, str]]:
-    """Sequences of ``allowed`` made by a phase of another mode inside one phase of ``code``.
+    """Sequences of ``allowed`` made by a slip phase inside a stick phase of ``code``.
 
-    The phase at ``position`` is cut in two around the new one (two more phases).
-    Returns ``(new canonical code, position, inserted letter)`` for every position and
-    letter, in a deterministic order: two splits may make one sequence (a stick inside
-    a forward slip, or a forward slip inside the stick, both make ``+0+0`` of ``+0``),
-    and they are different starts.
+    The stick phase at ``position`` is cut in two around the new slip (two more
+    phases). A stick phase is where static friction holds the box while the rotor
+    program is free: a second stroke of the box starts there. Returns ``(new canonical
+    code, position, inserted letter)``, in a deterministic order.
     """
     allowed = set(allowed)
     out = []
     for position, own in enumerate(code):
-        for letter in "+0-":
+        for letter in "+-" if own == "0" else "":
             new = code[: position + 1] + letter + code[position:]
-            if letter != own and is_cyclic_sequence(new) and canonical(new) in allowed:
+            if is_cyclic_sequence(new) and canonical(new) in allowed:
                 out.append((canonical(new), position, letter))
     return out
 
@@ -554,12 +553,12 @@ def splits(code: str, allowed: Sequence[str]) -> list[tuple[str, int, str]]:
 def grown_tasks(outcome: Outcome, allowed: Sequence[str], make) -> list[Task]:
     """Tasks with one more phase in ``outcome``'s sequence, or one inside a phase, from its optimum.
 
-    A phase inserted between two phases starts short (``NEW_PHASE_FRACTION``); a phase
-    inside a phase (``splits``) takes the middle third of it. Such a phase needs the
-    rotor program to change far from the optimum (a second slip inside a stick phase
-    where the friction force is well below its bound): started short it collapses back
-    on the coarse mesh, the whole phase (cut in three equal parts) is the start that
-    reaches its basin.
+    A phase inserted between two phases starts short (``NEW_PHASE_FRACTION``); a slip
+    inside a stick phase (``splits``) takes the middle third of it. Such a slip needs
+    the rotor program to change far from the optimum (the friction force is well below
+    its static bound in the stick phase): started short it collapses back on the
+    coarse mesh, the stick phase cut in three equal parts is a start that reaches its
+    basin.
     """
     from ocp.guesses import trajectory_of
 
@@ -595,7 +594,7 @@ def grown_tasks(outcome: Outcome, allowed: Sequence[str], make) -> list[Task]:
             make(
                 sequence,
                 new_code,
-                f"{outcome.task.label} optimum, {letter} inside {own[position]}",
+                f"{outcome.task.label} optimum, {letter} inside 0",
                 trajectory_of(result),
                 tuple(new),
             )

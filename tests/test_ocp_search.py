@@ -36,11 +36,10 @@ def test_cyclic_sequences_up_to_five_phases():
     assert canonical("-0+-+") == "+-0+-" and canonical("0+0+-") == "+-0+0"
     grown = {code for code, _, _ in insertions("+0-", codes)}
     assert {"+0-0", "+-0-", "+-+0"} <= grown and "+0-" not in grown
-    # A phase inside a phase: two more phases; both ways of making +0+0 are kept.
-    inside = splits("+0", codes)
-    assert ("+0+0", 1, "+") in inside and ("+0+0", 0, "0") in inside
-    assert {code for code, _, _ in inside} == {"+0+0", "+-+0", "+0-0"}
-    assert all(len(code) == 5 for code, _, _ in splits("+0-", codes))
+    # A slip inside a stick phase: two more phases.
+    assert splits("+0", codes) == [("+0+0", 1, "+"), ("+0-0", 1, "-")]
+    assert {code for code, _, _ in splits("+0-", codes)} == {"+0-+0", "+0-0-"}
+    assert splits("+-", codes) == []  # no stick phase
     assert splits("+0-0", codes) == []  # six phases: above max_phases
 
 
