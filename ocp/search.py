@@ -40,13 +40,14 @@ by (value, sequence, start) with exact ties broken by name.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import itertools
 import math
 import multiprocessing
 import signal
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -415,6 +416,64 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+class SharedWorkers:
+    """One pool of forked workers for every stage of a solve (``shared_workers``).
+
+    Forking a process that holds CasADi and the compiled kernels, and joining it, costs
+    about 0.1 s a pool: a solve runs four or more stages, so the pool is forked on the
+    first stage with more than one task and kept until the solve ends (the workers keep
+    their per-process caches, such as the model functions, across stages too).
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.pool = None
+
+    def get(self):
+        if self.pool is None:
+            self.pool = _fork_pool(self.workers)
+        return self.pool
+
+    def terminate(self) -> None:
+        if self.pool is not None:
+            self.pool.terminate()
+            self.pool.join()
+            self.pool = None
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.close()
+            self.pool.join()
+            self.pool = None
+
+
+_SHARED: list[SharedWorkers] = []  # the pools of the solves in progress, innermost last
+
+
+@contextlib.contextmanager
+def shared_workers(workers: int) -> Iterator[SharedWorkers]:
+    """``run_tasks`` inside this block uses one pool of ``workers`` processes."""
+    shared = SharedWorkers(workers)
+    _SHARED.append(shared)
+    try:
+        yield shared
+    except BaseException:
+        shared.terminate()
+        raise
+    finally:
+        _SHARED.remove(shared)
+        shared.close()
+
+
+def _fork_pool(workers: int):
+    context = multiprocessing.get_context("fork")
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        return context.Pool(workers, initializer=_ignore_sigint)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> list[Outcome]:
     """All tasks, in their order; on ``workers`` forked processes when more than one.
 
@@ -422,7 +481,9 @@ def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> li
     stop workers that hold half-sent tasks, and only ``Pool.terminate`` drains the task
     pipe while it does so (an executor whose workers were killed can block forever in
     its feeder thread). SIGINT is held back while the workers are forked, so that a
-    Ctrl-C then is raised here, not lost in the fork handlers.
+    Ctrl-C then is raised here, not lost in the fork handlers. Inside
+    ``shared_workers`` (of as many workers) the pool is that block's; otherwise one is
+    forked for these tasks.
     """
     tasks = list(tasks)
     parallel = (
@@ -438,12 +499,8 @@ def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> li
             outcomes.append(run_task(task))
         _check_deadline(deadline)
         return outcomes
-    context = multiprocessing.get_context("fork")
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        pool = context.Pool(min(workers, len(tasks)), initializer=_ignore_sigint)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    shared = _SHARED[-1] if _SHARED and _SHARED[-1].workers == workers else None
+    pool = shared.get() if shared is not None else _fork_pool(min(workers, len(tasks)))
     try:
         pending = [pool.apply_async(run_task, (task,)) for task in tasks]
         outcomes = []
@@ -453,13 +510,18 @@ def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> li
                 outcomes.append(job.get(timeout=timeout))
             except multiprocessing.TimeoutError:
                 raise TimeLimitReached from None
-        pool.close()
+        if shared is None:
+            pool.close()
         return outcomes
     except BaseException:
-        pool.terminate()
+        if shared is None:
+            pool.terminate()
+        else:
+            shared.terminate()
         raise
     finally:
-        pool.join()
+        if shared is None:
+            pool.join()
 
 
 def _check_deadline(deadline: float | None) -> None:

@@ -68,6 +68,7 @@ from ocp.search import (
     refine_task,
     run_tasks,
     screen_starts,
+    shared_workers,
     solve_to_result,
     start_fits,
 )
@@ -293,8 +294,6 @@ def solve(
 def _solve(
     problem: RotorProblem, options: SolverOptions | None, warm_start: OcpResult | None
 ) -> OcpResult:
-    from ocp.policy import choose
-
     options = options or SolverOptions()
     started = time.perf_counter()
     deadline = None if options.time_limit_s is None else started + options.time_limit_s
@@ -320,15 +319,10 @@ def _solve(
             stages,
         ).with_constant_speed(const_ref)
     try:
-        outcomes = _search(problem, options, const_ref.trajectory, warm_start, deadline)
-        answer, candidates = choose(outcomes, options, deadline)
-        refined = [o for o in outcomes if o.task.stage == "refine"]
-        if answer is not None and options.align_switches and answer.verified:
-            answer, candidates = _align(problem, options, answer, refined, candidates, deadline)
-        if answer is not None and options.polish_control and answer.verified:
-            from ocp.polish import polish_answer
-
-            answer, candidates = polish_answer(answer, options, candidates)
+        with shared_workers(options.workers):
+            outcomes, answer, candidates, refined = _search_and_choose(
+                problem, options, const_ref, warm_start, deadline
+            )
     except TimeLimitReached:
         return _failed(
             problem,
@@ -336,6 +330,10 @@ def _solve(
             f"wall-clock limit time_limit_s = {options.time_limit_s:g} s reached: no result",
             stages,
         ).with_constant_speed(const_ref)
+    if answer is not None and options.polish_control and answer.verified:
+        from ocp.polish import polish_answer
+
+        answer, candidates = polish_answer(answer, options, candidates)
     stages.extend(o.stage for o in outcomes)
     stages.extend(c for c in candidates if isinstance(c, StageStats))
     candidate_list = tuple(c for c in candidates if isinstance(c, Candidate))
@@ -377,6 +375,18 @@ def _solve(
 
         result = result.replace(energy=optimum_energy(result))
     return result
+
+
+def _search_and_choose(problem, options, const_ref, warm_start, deadline):
+    """The search, the verification policy and the align stage (on shared workers)."""
+    from ocp.policy import choose
+
+    outcomes = _search(problem, options, const_ref.trajectory, warm_start, deadline)
+    answer, candidates = choose(outcomes, options, deadline)
+    refined = [o for o in outcomes if o.task.stage == "refine"]
+    if answer is not None and options.align_switches and answer.verified:
+        answer, candidates = _align(problem, options, answer, refined, candidates, deadline)
+    return outcomes, answer, candidates, refined
 
 
 def _task_builder(
