@@ -49,11 +49,41 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def _adopt_orphans() -> bool:
+    """Become the Linux "child subreaper" of the builds' processes.
+
+    The report's workers are forked by a server process that the build does not wait for
+    (it exits after the build), so their CPU seconds would escape the build's own
+    ``RUSAGE_CHILDREN``; adopted here and reaped by ``_reap_orphans``, they count.
+    """
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(36, 1, 0, 0, 0) == 0  # PR_SET_CHILD_SUBREAPER
+    except (OSError, AttributeError):
+        return False
+
+
+def _reap_orphans(timeout_s: float = 30.0) -> None:
+    """Wait for the adopted processes of a finished build (the worker server exits when
+    the build's process has gone)."""
+    deadline = time.perf_counter() + timeout_s
+    while time.perf_counter() < deadline:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return  # none left
+        if pid == 0:
+            time.sleep(0.02)
+
+
 def _run(argv: list[str], env: dict[str, str], cwd: Path) -> tuple[float, float, str]:
     cpu = _children_cpu()
     start = time.perf_counter()
     done = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=cwd, check=False)
     wall = time.perf_counter() - start
+    _reap_orphans()
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(argv)} failed ({done.returncode}):\n{done.stderr[-3000:]}")
     return wall, _children_cpu() - cpu, done.stderr
@@ -137,6 +167,8 @@ def main() -> None:
             "PYTHONPATH": str(args.against.resolve()),
             "NUMBA_CACHE_DIR": str(baseline_cache),
         }
+    if not _adopt_orphans():
+        print("(not a Linux subreaper: the worker server's CPU seconds are not counted)")
     load_start = os.getloadavg()
     print(f"load average at start: {' '.join(f'{v:.2f}' for v in load_start)}")
     passed = True

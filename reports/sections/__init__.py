@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -112,6 +113,7 @@ class BuildContext:
     _executors: dict[str, Executor] = field(default_factory=dict)
     _jobs: dict[str, Future] = field(default_factory=dict)
     _lanes: dict[str, str] = field(default_factory=dict)
+    _starter: Any = None
     job_times: dict[str, dict[str, Any]] = field(default_factory=dict)
     _figures: list[FigureFile] = field(default_factory=list)
     _paper_items: dict[str, str] = field(default_factory=dict)
@@ -131,14 +133,52 @@ class BuildContext:
         run on the other core while the sections build. Each ``lane`` is one worker
         process running its jobs in order (jobs sharing compiled kernels share a lane).
         ``function`` must be a module-level function and its result picklable (a
-        matplotlib Figure is).
+        matplotlib Figure is). Returns at once: the workers are started by a thread of
+        this process (the first waits for the worker server to load ``reports.workers``),
+        in the order the jobs were submitted.
         """
         if key in self._jobs:
             raise ValueError(f"background job {key!r} submitted twice")
-        if lane not in self._executors:
-            self._executors[lane] = ProcessPoolExecutor(max_workers=1, mp_context=_worker_context())
-        self._jobs[key] = self._executors[lane].submit(_timed, function, *args, **kwargs)
+        job: Future = Future()
+        self._jobs[key] = job
         self._lanes[key] = lane
+        if self._starter is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            _start_worker_server()
+            self._starter = ThreadPoolExecutor(1, thread_name_prefix="report-jobs")
+        self._starter.submit(self._start, job, lane, function, args, kwargs)
+
+    def _start(
+        self,
+        job: Future,
+        lane: str,
+        function: Callable[..., Any],
+        args: tuple[Any, ...],
+        kwargs: dict[str, Any],
+    ) -> None:
+        """Hand ``job`` to its lane's worker (on the starter thread); ``job`` takes its result."""
+        if not job.set_running_or_notify_cancel():
+            return  # cancelled by shutdown before it was started
+        try:
+            if lane not in self._executors:
+                self._executors[lane] = ProcessPoolExecutor(
+                    max_workers=1, mp_context=_worker_context()
+                )
+            running = self._executors[lane].submit(_timed, function, *args, **kwargs)
+        except BaseException as error:
+            job.set_exception(error)
+            return
+
+        def forward(done: Future) -> None:
+            if done.cancelled():
+                job.set_exception(RuntimeError("background job cancelled at shutdown"))
+            elif done.exception() is not None:
+                job.set_exception(done.exception())
+            else:
+                job.set_result(done.result())
+
+        running.add_done_callback(forward)
 
     def result(
         self, key: str, function: Callable[..., Any] | None = None, *args: Any, **kwargs: Any
@@ -154,10 +194,13 @@ class BuildContext:
         return result
 
     def shutdown(self) -> None:
-        """Stop the background worker (cancelling jobs nobody collected)."""
+        """Stop the background workers (cancelling jobs nobody collected)."""
         for job in self._jobs.values():
             job.cancel()
         self._jobs.clear()
+        if self._starter is not None:
+            self._starter.shutdown(wait=True)  # every lane it was starting now exists
+            self._starter = None
         for executor in self._executors.values():
             executor.shutdown(wait=True, cancel_futures=True)
         self._executors.clear()
@@ -443,13 +486,56 @@ def _timed(function: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any
     }
 
 
+WORKER_PRELOAD = "reports.workers"
+"""Module the worker server imports before forking the workers (``reports.workers``)."""
+
+
 def _worker_context() -> multiprocessing.context.BaseContext:
-    """Always ``spawn``: forking a process that already runs an OpenMP thread pool (numba's
-    parallel kernels, or a library linked against GNU OpenMP) kills the child with
-    "fork() called from a process already using GNU OpenMP". Whether such a pool exists
-    cannot be told reliably from here (it happened in the full test session although
-    numba reported no OpenMP layer), so the worker never inherits the parent's state."""
-    return multiprocessing.get_context("spawn")
+    """``forkserver`` where there is one, else ``spawn``; never ``fork`` from this process.
+
+    Forking a process that already runs an OpenMP thread pool (numba's parallel kernels,
+    or a library linked against GNU OpenMP) kills the child with "fork() called from a
+    process already using GNU OpenMP"; whether such a pool exists cannot be told reliably
+    from here (it happened in the full test session although numba reported no OpenMP
+    layer). The fork server is a fresh process that loads ``WORKER_PRELOAD`` (the jobs'
+    libraries and serial kernels, no thread pool) and forks each worker from itself, so a
+    worker neither inherits this process's state nor imports and loads it all again.
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([WORKER_PRELOAD])
+    return context
+
+
+def _start_worker_server() -> None:
+    """Start the fork server (if it is not running) with this process's module path.
+
+    The server imports ``WORKER_PRELOAD`` before this process hands it anything, and
+    ``multiprocessing`` does not pass it ``sys.path`` (spawned workers get it): it gets
+    the path as ``PYTHONPATH`` instead, so that it and its workers import the same code
+    as this process (a source tree on ``sys.path`` rather than the installed package).
+    """
+    import os
+    import sys
+    from multiprocessing import forkserver
+
+    context = _worker_context()
+    if context.get_start_method() != "forkserver":
+        return
+    with _SERVER_LOCK:
+        saved = os.environ.get("PYTHONPATH")
+        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        try:
+            forkserver.ensure_running()
+        finally:
+            if saved is None:
+                del os.environ["PYTHONPATH"]
+            else:
+                os.environ["PYTHONPATH"] = saved
+
+
+_SERVER_LOCK = threading.Lock()
 
 
 SectionBuilder = Callable[[BuildContext], Section]
