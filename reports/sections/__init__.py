@@ -163,7 +163,7 @@ class BuildContext:
         try:
             if lane not in self._executors:
                 self._executors[lane] = ProcessPoolExecutor(
-                    max_workers=1, mp_context=_worker_context()
+                    max_workers=1, mp_context=_worker_context(), initializer=_lower_priority
                 )
             running = self._executors[lane].submit(_timed, function, *args, **kwargs)
         except BaseException as error:
@@ -484,6 +484,21 @@ def _timed(function: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any
         "cpu_s": round(time.process_time() - cpu + children() - forked, 3),
         "worker_cpu_s": round(time.process_time() + children(), 3),
     }
+
+
+WORKER_NICENESS = 5
+"""How much lower the workers' scheduling priority is than the build's process: the main
+process builds most sections itself and waits on the workers only at the end, so on two
+cores it should not get a fifth of them while four workers run."""
+
+
+def _lower_priority() -> None:
+    import os
+
+    try:
+        os.nice(WORKER_NICENESS)
+    except (AttributeError, OSError):  # not on this platform: the same results, later
+        pass
 
 
 WORKER_PRELOAD = "reports.workers"

@@ -34,12 +34,12 @@ CASES = {
 }
 """The physics of each case (the basic dataset); the bounds are ``RotorProblem``'s defaults."""
 MAX_ITER = 400
-QUICK_SEARCH = {"pumped_start": False}
-"""The quick build's reduction of the search: every mode sequence is still screened, each
-from the constant-speed steady state only (the full build also starts the sequences of
-four or more phases from pumped rotor programs; ``ocp.search.screen_starts``). On both
-cases the optimum is the same mode sequence and X_p as with the pumped starts, from 16
-and 18 candidates instead of 26."""
+QUICK_SEQUENCES = {"coulomb": "+-0-0", "stribeck2": "+0-0-"}
+"""The one mode sequence the quick build solves per case (the full build searches every
+sequence of up to five phases, also from pumped rotor programs). These are the optima of
+that search on the quick build's meshes (``ocp.solver.QUICK``, with or without the
+pumped starts): solved alone, each gives the same optimum, X_p and verification to the
+last digit as the search, which costs several times as much."""
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
 
 
@@ -47,8 +47,14 @@ def _array(values: Any) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=float).ravel()]
 
 
-def solve_case(physics: Parameters, quick: bool, verify: bool = True) -> dict[str, Any]:
-    """Solve one case's problem and return plain data (picklable; worker side)."""
+def solve_case(
+    physics: Parameters, quick: bool, verify: bool = True, sequence: str | None = None
+) -> dict[str, Any]:
+    """Solve one case's problem and return plain data (picklable; worker side).
+
+    ``sequence``: solve that mode sequence only (the quick build; ``QUICK_SEQUENCES``)
+    instead of searching every one.
+    """
     import numba
 
     from ocp.problem import RotorProblem
@@ -59,8 +65,12 @@ def solve_case(physics: Parameters, quick: bool, verify: bool = True) -> dict[st
     # An iteration cap (deterministic, unlike a wall-time limit) keeps one stuck mode
     # sequence from holding the build: the search keeps the best converged candidate.
     options = SolverOptions(max_iter=MAX_ITER)
-    if quick:  # coarser meshes; every mode sequence, from one start each (see QUICK_SEARCH)
-        options = dataclasses.replace(QUICK, max_iter=min(QUICK.max_iter, MAX_ITER), **QUICK_SEARCH)
+    if quick:  # coarser meshes (``ocp.solver.QUICK``), started from constant speed only
+        options = dataclasses.replace(
+            QUICK, max_iter=min(QUICK.max_iter, MAX_ITER), pumped_start=False
+        )
+    if sequence is not None:
+        options = dataclasses.replace(options, mode_sequences=(sequence,))
     options = dataclasses.replace(options, verify=options.verify and verify)
     result = solve(problem, options)
     summary = result.summary()
@@ -92,6 +102,8 @@ def solve_case(physics: Parameters, quick: bool, verify: bool = True) -> dict[st
             "max_phases": options.max_phases,
             "sequences": len(options.sequences),
             "pumped_start": options.pumped_start,
+            "mode_sequences": list(options.mode_sequences or ()),
+            "searched_sequences": len(dataclasses.replace(options, mode_sequences=None).sequences),
         },
         "profiles": {
             name: _array(getattr(result, name))
@@ -117,14 +129,24 @@ def _verify(ctx: BuildContext, key: str) -> bool:
     return True
 
 
+def _sequence(ctx: BuildContext, key: str) -> str | None:
+    return QUICK_SEQUENCES[key] if ctx.quick else None
+
+
 def prefetch(ctx: BuildContext) -> None:
-    # At normal priority: with the kernels cached the solves are the longest chain of the
-    # build, so holding them back only leaves a core idle at its end. A full build gives
-    # each case its own worker (its solves are the longest jobs of the build: one after
-    # the other they would finish last, alone on one core); a quick build's share one.
+    # At normal priority: with the kernels cached the solves are among the longest chains
+    # of the build, so holding them back only leaves a core idle at its end. Each case has
+    # its own worker (one after the other they would finish last, alone on one core).
     for key, physics in CASES.items():
-        lane = "ocp" if ctx.quick else f"ocp:{key}"
-        ctx.submit(f"ocp:{key}", solve_case, physics, ctx.quick, _verify(ctx, key), lane=lane)
+        ctx.submit(
+            f"ocp:{key}",
+            solve_case,
+            physics,
+            ctx.quick,
+            _verify(ctx, key),
+            _sequence(ctx, key),
+            lane=f"ocp:{key}",
+        )
 
 
 def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
@@ -333,15 +355,20 @@ def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
 
 def _searched(options: dict[str, Any]) -> str:
     """What the mode-sequence search covered, in words."""
-    text = (
+    every = (
         f"every mode sequence of up to {options['max_phases']} phases, "
-        f"{options['sequences']} sequences"
+        f"{options['searched_sequences']} sequences"
     )
-    if not options["pumped_start"]:
-        text += (
-            ", each started from the constant-speed steady state only: this quick build "
-            "skips the full build's pumped-rotor starts of the sequences of four or more phases"
+    if options.get("mode_sequences"):
+        codes = ", ".join(markup.text(code) for code in options["mode_sequences"])
+        return (
+            f"the mode sequence {codes} only, started from the constant-speed steady state: "
+            f"the best of a search over {every} on this quick build's meshes; the full "
+            "build searches them all, also from pumped rotor programs"
         )
+    text = every
+    if not options["pumped_start"]:
+        text += ", each started from the constant-speed steady state only"
     return text
 
 
@@ -435,7 +462,9 @@ def bound_sentence(data: dict[str, dict[str, Any]]) -> str:
 def build(ctx: BuildContext) -> Section:
     n = markup.number
     data = {
-        key: ctx.result(f"ocp:{key}", solve_case, physics, ctx.quick, _verify(ctx, key))
+        key: ctx.result(
+            f"ocp:{key}", solve_case, physics, ctx.quick, _verify(ctx, key), _sequence(ctx, key)
+        )
         for key, physics in CASES.items()
     }
     first = next(iter(data.values()))
