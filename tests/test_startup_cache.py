@@ -21,12 +21,13 @@ ROOT = Path(__file__).resolve().parents[1]
 COMPILING = "capsule: compiling the map kernels"
 
 _POINTS = """
-import json
+import json, sys
 import numpy as np
 from capsule.kernels import KernelOptions, compute_points
 out = compute_points(np.array([0.4, 0.2]), np.array([0.3, 0.6]), np.array([1.7, 1.2]),
                      KernelOptions())
 print(json.dumps([float(v) for v in out["Xp"]]))
+print("scipy.linalg" in sys.modules)
 """
 
 
@@ -83,12 +84,61 @@ def test_second_process_uses_the_cache(first_run, tmp_path: Path) -> None:
     env = _environment(NUMBA_CACHE_DIR=str(cache))
     again = _run([sys.executable, "-c", _POINTS], env, ROOT)
     assert "compil" not in again.stderr, again.stderr
-    assert json.loads(again.stdout) == json.loads(first.stdout)
+    first_xp, first_linalg = first.stdout.splitlines()
+    again_xp, again_linalg = again.stdout.splitlines()
+    assert json.loads(again_xp) == json.loads(first_xp)
+    # Compiling refreshes numba's registries (numba.np.linalg imports scipy.linalg);
+    # loading the cached kernel does not (capsule.kernels.cache._load_overload).
+    assert (first_linalg, again_linalg) == ("True", "False")
     argv = [sys.executable, "-m", "capsule", "sweep", "--mu", "0.4", "--beta", "0.3"]
     argv += ["--omega", "1.2:1.7:0.1", "--json", "--out", str(tmp_path / "map.nc")]
     sweep = _run(argv, env, tmp_path)
     assert "compil" not in sweep.stderr, sweep.stderr
     assert json.loads(sweep.stdout)["points"] == 6
+
+
+_REFRESH_SYMBOLS = """
+import json
+import llvmlite.binding as ll
+
+registered = []
+add_symbol, load_library = ll.add_symbol, ll.load_library_permanently
+
+
+def logged_add(name, address):
+    registered.append(name)
+    add_symbol(name, address)
+
+
+def logged_load(name):
+    registered.append("library " + name)
+    load_library(name)
+
+
+ll.add_symbol, ll.load_library_permanently = logged_add, logged_load
+from numba.core.registry import cpu_target
+from capsule.kernels import cache
+
+context = cpu_target.target_context
+before = len(registered)
+cache.prepare_runtime(context)
+light = set(registered)
+context.refresh()
+print(json.dumps([len(light) - before, sorted(set(registered) - light)]))
+"""
+
+
+def test_cached_load_registers_every_symbol_the_refresh_would() -> None:
+    """The cached kernels load without numba's registry refresh: sound only while that
+    refresh registers no run-time symbol (``llvmlite.binding.add_symbol``) or library the
+    light load does not; a kernel linking to a missing symbol would abort the process."""
+    from capsule.kernels.cache import LIGHT_LOAD
+
+    assert LIGHT_LOAD
+    done = _run([sys.executable, "-c", _REFRESH_SYMBOLS], _environment(), ROOT)
+    light_count, only_by_refresh = json.loads(done.stdout)
+    assert only_by_refresh == []
+    assert light_count > 0  # the NRT's symbols and the hash secrets: the logging works
 
 
 def test_cache_folder_rules(tmp_path: Path) -> None:

@@ -19,6 +19,10 @@ content of the kernel sources and of the modules whose constants they freeze, an
 SciPy version (the DOP853 coefficients). When any of these changes the cache is stale and
 numba recompiles, overwriting the stale entries (the folder does not grow per version).
 
+Loading a cached kernel skips numba's refresh of its compiler registries, which a load
+does not need and which costs about as much as computing the Table 2 map
+(:func:`_load_overload`; a compilation still refreshes them).
+
 ``NUMBA_CACHE_LOCATOR_CLASSES`` (numba's override of the locator list) disables all this.
 """
 
@@ -162,6 +166,55 @@ def _register() -> bool:
 
 ENABLED = _register()
 """Whether the kernels are cached on disk (their ``numba.njit(cache=ENABLED)``)."""
+
+
+_NUMBA_LOAD_OVERLOAD = getattr(caching.FunctionCache, "load_overload", None)
+
+
+def prepare_runtime(target_context) -> None:
+    """Register the run-time symbols a cached kernel links against (see ``_load_overload``)."""
+    from numba.core.runtime import nrt
+
+    nrt.rtsys.initialize(target_context)
+    import numba.cpython.hashing  # noqa: F401  (registers the hash-secret symbols)
+
+
+def _load_overload(cache, sig, target_context):
+    """``FunctionCache.load_overload`` for this package's kernels, without the registry refresh.
+
+    numba refreshes the CPU target before every cache load: it imports and installs every
+    typing and lowering registry it has (``numba.np.linalg`` with it, which imports
+    ``scipy.linalg``), about as long as running the whole Table 2 map. A cached kernel is
+    machine code: loading it needs the run-time symbols it links against, not the
+    compiler's registries. Those symbols are numba's C helpers (registered when the CPU
+    context is made), the NRT's and the string-hash secrets (``prepare_runtime``) and the
+    thread pool of a parallel kernel (the cached result's own ``reload_init``); that the
+    refresh registers no other symbol is tested (``tests/test_startup_cache.py``). A
+    compilation still refreshes everything (numba's compiler does so itself), so a cache
+    miss compiles as before.
+    """
+    prepare_runtime(target_context)
+    with cache._guard_against_spurious_io_errors():
+        return cache._load_overload(sig, target_context)
+
+
+def _load_overload_dispatch(self, sig, target_context):
+    if isinstance(getattr(self._impl, "locator", None), PackageCacheLocator):
+        return _load_overload(self, sig, target_context)
+    return _NUMBA_LOAD_OVERLOAD(self, sig, target_context)
+
+
+LIGHT_LOAD = (
+    ENABLED
+    and _NUMBA_LOAD_OVERLOAD is not None
+    and all(
+        hasattr(caching.FunctionCache, name)
+        for name in ("_load_overload", "_guard_against_spurious_io_errors")
+    )
+)
+"""Whether this package's cached kernels load without numba's registry refresh."""
+if LIGHT_LOAD:
+    caching.FunctionCache.load_overload = _load_overload_dispatch
 
 
 def _cached_signatures(dispatcher) -> int:
