@@ -34,6 +34,15 @@ if "NUMBA_CACHE_DIR" not in os.environ:
     os.environ["NUMBA_CACHE_DIR"] = _NUMBA_CACHE_DIR
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The kernel-cache tests first: their cold compilation of the map kernels then goes
+    into the session's still empty cache (``tests/test_startup_cache.py``), and every later
+    test loads those kernels instead of compiling them a second time."""
+    first = [item for item in items if item.path.name == "test_startup_cache.py"]
+    if first:
+        items[:] = first + [item for item in items if item.path.name != "test_startup_cache.py"]
+
+
 def pytest_unconfigure(config: pytest.Config) -> None:
     for folder in (_MPLCONFIGDIR, _NUMBA_CACHE_DIR):
         if folder is not None:

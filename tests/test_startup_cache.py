@@ -1,8 +1,10 @@
 """Compiled kernels are kept on disk: a second process loads them instead of compiling.
 
 One cold compilation of the map kernels (the cost of the first run of an installation)
-into a temporary ``NUMBA_CACHE_DIR``; then a second process, through the command line,
-must use that cache: no compile message, the same numbers, clean ``--json`` stdout.
+into an empty temporary ``NUMBA_CACHE_DIR``: the session's own while nothing is cached in
+it (conftest.py runs this file first), so the rest of the suite loads these kernels; then
+a second process, through the command line, must use that cache: no compile message, the
+same numbers, clean ``--json`` stdout.
 """
 
 from __future__ import annotations
@@ -44,9 +46,19 @@ def _environment(**extra: str) -> dict[str, str]:
     return env
 
 
+def _empty_session_cache() -> Path | None:
+    """This session's kernel cache (``NUMBA_CACHE_DIR``, see conftest.py) if nothing is
+    cached in it yet: the cold compilation then fills it for the rest of the session."""
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    if not folder or not Path(folder).is_dir() or any(Path(folder).rglob("*.nbi")):
+        return None
+    return Path(folder)
+
+
 @pytest.fixture(scope="module")
 def first_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
-    cache = tmp_path_factory.mktemp("numba-cache")
+    """The first process of an installation: nothing cached, so it compiles the kernels."""
+    cache = _empty_session_cache() or tmp_path_factory.mktemp("numba-cache")
     done = _run([sys.executable, "-c", _POINTS], _environment(NUMBA_CACHE_DIR=str(cache)), ROOT)
     return cache, done
 
