@@ -26,6 +26,7 @@ import numpy as np
 
 from capsule.model import Model, as_model, check_model, model_at
 from capsule.parameters import ParameterError, check_range
+from capsule.progress import advance
 from capsule.results import SimulationStatus
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 from capsule.steady_state import Orbit, PeriodMap, min_normal_reaction, steady_orbit
@@ -284,6 +285,7 @@ def _follow(family, branch, start, stop, first, max_step, min_step, max_points) 
     if lift is not None and (lift - start) * direction > 0.0 and (stop - lift) * direction >= 0.0:
         end_value, end_reason = lift, f"lift-off at {param} = {lift:.12g} (min N = 0, Eq. 12)"
     while len(branch) < max_points:
+        advance("{} points, {} = {:.6g}", len(branch), param, p)
         z_pred = np.array([p, v]) + ds * tangent
         edge = None
         if (z_pred[0] - end_value) * direction >= 0.0 and tangent[0] * direction > 0.0:

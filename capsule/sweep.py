@@ -56,6 +56,7 @@ from capsule.parameters import (
     check_periods,
     check_range,
 )
+from capsule.progress import advance, running, step
 from capsule.results import REGIME_CODES, Regime, SimulationStatus
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
@@ -866,8 +867,6 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
     folder = parts_folder(out)
     _open_parts(spec, folder, overwrite=overwrite)
     if progress is not False:
-        from capsule.progress import step
-
         step(
             f"sweep: {spec.n_points} points in {spec.n_chunks} chunks, {spec.options.k + 1} "
             f"periods each, about {spec.n_points * BYTES_PER_POINT / 2**20:.3g} MiB of results"
@@ -877,23 +876,28 @@ def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, ove
     todo = [i for i in range(spec.n_chunks) if i not in chunks]
     done_points = spec.n_points - sum(spec.chunk_length(i) for i in todo)
     bar = _progress(spec.n_points, done_points, progress)
+    # No bar (stderr is not a terminal): a line every few seconds, unless --no-progress.
+    lines = running("sweep") if bar.disable and progress is not False else contextlib.nullcontext()
     try:
-        if client is not None:
-            results = _client_results(client, spec, todo)
-        elif scheduler is not None or workers is not None:
-            results = _dask_results(spec, todo, scheduler, workers)
-        else:
-            results = _local_results(spec, todo)
-        for index, (result, stamp) in results:
-            if stamp != current:  # a Dask worker running other code than this process
-                raise ParameterError(
-                    f"chunk {index} was computed by {_describe_stamp(stamp)}, but this "
-                    f"process runs {_describe_stamp(current)}; give the Dask workers the "
-                    "same capsule version (results of two versions are never mixed)"
-                )
-            _save_chunk(spec, folder, index, result, stamp)
-            chunks[index] = result
-            bar.update(result["Xp"].size)
+        with lines:
+            if client is not None:
+                results = _client_results(client, spec, todo)
+            elif scheduler is not None or workers is not None:
+                results = _dask_results(spec, todo, scheduler, workers)
+            else:
+                results = _local_results(spec, todo)
+            for index, (result, stamp) in results:
+                if stamp != current:  # a Dask worker running other code than this process
+                    raise ParameterError(
+                        f"chunk {index} was computed by {_describe_stamp(stamp)}, but this "
+                        f"process runs {_describe_stamp(current)}; give the Dask workers the "
+                        "same capsule version (results of two versions are never mixed)"
+                    )
+                _save_chunk(spec, folder, index, result, stamp)
+                chunks[index] = result
+                bar.update(result["Xp"].size)
+                done_points += result["Xp"].size
+                advance("{}/{} points", done_points, spec.n_points)
     finally:
         bar.close()
     merged = {

@@ -120,11 +120,25 @@ def test_steady_values_map_needs_them(sweeps) -> None:
         maps.plane_map(coulomb, "mu,omega", use_steady=True)
 
 
-def test_map_cli(sweeps, tmp_path, capsys) -> None:
+def test_map_cli(sweeps, tmp_path, capsys, monkeypatch) -> None:
+    import json
+
+    from capsule import progress
+
     folder, _, _ = sweeps
     out = tmp_path / "map.pdf"
-    assert main(["map", str(folder / "c.nc"), "--plane", "omega,beta", "--out", str(out)]) == 0
+    monkeypatch.setattr(progress, "_quiet", False)
+    argv = ["map", str(folder / "c.nc"), "--plane", "omega,beta", "--out", str(out), "--json"]
+    assert main(argv) == 0
     assert out.exists() and out.read_bytes().startswith(b"%PDF")
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["out"] == str(out)  # stdout: the JSON only
+    assert captured.err.splitlines() == [
+        f"capsule: map: drawing omega,beta of {folder / 'c.nc'}",
+        f"capsule: map: writing {out}",
+    ]
+    assert main(["--quiet", *argv]) == 0
+    assert capsys.readouterr().err == ""
     assert main(["map", str(folder / "c.nc"), "--plane", "beta,mu", "--out", str(out)]) == 2
     assert "plane must be one of" in capsys.readouterr().err
 

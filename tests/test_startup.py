@@ -130,3 +130,76 @@ def test_quiet_reaches_spawned_worker_processes(monkeypatch) -> None:
     finally:
         progress.set_quiet(False)
     assert "CAPSULE_QUIET" not in os.environ
+
+
+@pytest.mark.parametrize(
+    ("argv", "lines"),
+    [
+        (["simulate", "--k", "2"], [f"simulate: {j}/3 periods" for j in (1, 2, 3)]),
+        (
+            ["simulate", "--k", "1", "--solver", "smoothed"],
+            ["simulate: 1/2 periods", "simulate: 2/2 periods"],
+        ),
+        (["design", "--k", "1"], ["design: 1/2 periods", "design: 2/2 periods"]),
+    ],
+    ids=["exact", "smoothed", "design"],
+)
+def test_long_runs_report_progress_that_quiet_silences(monkeypatch, capsys, argv, lines) -> None:
+    """A simulation prints how many periods are done every LINE_INTERVAL_S seconds (here
+    0: after every period) on stderr; stdout keeps nothing but the JSON; --quiet and a
+    library call print nothing."""
+    from capsule import Parameters, progress, simulate
+    from capsule.cli import main
+
+    monkeypatch.setattr(progress, "LINE_INTERVAL_S", 0.0)
+    monkeypatch.setattr(progress, "_quiet", False)
+    assert main([*argv, "--json"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [f"capsule: {line}" for line in lines]
+    loud = json.loads(captured.out)
+    assert main(["--quiet", *argv, "--json"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and json.loads(captured.out)["Xp"] == loud["Xp"]
+    simulate(Parameters(), k=2)
+    assert capsys.readouterr().err == ""
+
+
+def test_continuation_reports_its_points(monkeypatch, capsys) -> None:
+    from capsule import progress
+    from capsule.cli import main
+
+    monkeypatch.setattr(progress, "LINE_INTERVAL_S", 0.0)
+    monkeypatch.setattr(progress, "_quiet", False)
+    argv = ["continue", "--param", "omega", "--from", "1.0", "--to", "1.1", "--points", "2"]
+    assert main([*argv, "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["success"] is True
+    err = captured.err.splitlines()
+    assert err[0] == "capsule: continue: omega from 1 to 1.1"
+    assert err[1:3] == [
+        "capsule: continue: 1 points, omega = 1",
+        "capsule: continue: 2 points, omega = 1.05",
+    ]
+    assert err[-1].startswith("capsule: continue: 3 points")
+    assert main(["-q", *argv, "--json"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_sweep_without_a_terminal_reports_points_done(monkeypatch, capsys, tmp_path) -> None:
+    """stderr is not a terminal here, so no bar: lines of the points done instead."""
+    from capsule import progress
+    from capsule.cli import main
+
+    monkeypatch.setattr(progress, "LINE_INTERVAL_S", 0.0)
+    monkeypatch.setattr(progress, "_quiet", False)
+    grid = ["--mu", "0.2:0.4:0.2", "--beta", "0.3", "--omega", "1.0:1.5:0.5", "--chunk-size", "2"]
+    argv = ["sweep", *grid, "--json", "--out", str(tmp_path / "map.nc")]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["points"] == 4
+    err = [line for line in captured.err.splitlines() if "compil" not in line]
+    assert err[0].startswith("capsule: sweep: 4 points in 2 chunks")
+    assert err[1:] == ["capsule: sweep: 2/4 points", "capsule: sweep: 4/4 points"]
+    for silent in (["--quiet", *argv], [*argv, "--no-progress"]):
+        assert main(silent) == 0
+        assert capsys.readouterr().err == ""

@@ -57,7 +57,7 @@ def _continue(args: argparse.Namespace) -> int:
     from capsule.cli import CommandError, to_json
     from capsule.model import friction_values
     from capsule.parameters import Parameters
-    from capsule.progress import step
+    from capsule.progress import running, step
 
     if args.points < 2:
         raise CommandError(f"--points must be an integer >= 2, got {args.points}")
@@ -77,11 +77,12 @@ def _continue(args: argparse.Namespace) -> int:
     from capsule.provenance import provenance
 
     step(f"continue: {args.param} from {args.start:g} to {args.stop:g}")
-    branch = continue_steady_state(
-        physics.model, args.param, args.start, args.stop,
-        omega=None if args.param == "omega" else physics.omega,
-        max_step=abs(args.stop - args.start) / args.points,
-    )  # fmt: skip
+    with running("continue"):
+        branch = continue_steady_state(
+            physics.model, args.param, args.start, args.stop,
+            omega=None if args.param == "omega" else physics.omega,
+            max_step=abs(args.stop - args.start) / args.points,
+        )  # fmt: skip
     step(f"continue: {len(branch)} points, {len(branch.boundaries)} boundaries; {branch.end}")
     if out is not None:
         from capsule.continuation import write_branch

@@ -75,6 +75,7 @@ def motor_from_args(args: argparse.Namespace):
 def _design(args: argparse.Namespace) -> int:
     from capsule.cli import to_json
     from capsule.design import RobotDesign
+    from capsule.progress import running
     from capsule.provenance import provenance
     from capsule.simulation import simulate
 
@@ -88,7 +89,8 @@ def _design(args: argparse.Namespace) -> int:
     )
     params = design.parameters(args.rpm)
     groups = design.motor_groups()
-    result = simulate(params, k=args.k, record=False, motor=groups)
+    with running("design"):
+        result = simulate(params, k=args.k, record=False, motor=groups)
     data = result.as_dict()
     data["si"] = design.si_figures(result.energy, result.Vp, result.tau_p)
     data["si"]["rotor_rpm"] = args.rpm

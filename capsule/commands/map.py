@@ -51,29 +51,29 @@ def _parse_at(text: str) -> dict[str, float]:
 
 
 def _map(args: argparse.Namespace) -> int:
-    from capsule import maps
     from capsule.outputs import FIGURE_SUFFIXES, check_output_path
+    from capsule.progress import step
     from capsule.sweep import open_sweep
 
     out = check_output_path(args.out, "--out", suffixes=FIGURE_SUFFIXES)
     ds = open_sweep(args.file)
     at = _parse_at(args.at)
+    from capsule import maps
+
     unknown = set(at) - set(maps.BASIC_POINT)
     if unknown:
         raise CommandError(f"--at: unknown parameter {sorted(unknown)[0]!r}")
     hatch = not args.no_hatch
-    if args.plane == "all":
-        fig = maps.map_figure(ds, at=at, use_steady=args.steady, mark_unsteady=hatch)
+    planes = tuple(maps.PLANES) if args.plane == "all" else (maps.parse_plane(args.plane),)
+    for plane in planes:  # bad --at values or axes: one error line, before any progress line
+        maps.select_plane(ds, plane, at)
+    step(f"map: drawing {'every plane' if args.plane == 'all' else args.plane} of {args.file}")
+    if args.plane == "all" or args.variable == "both":
+        fig = maps.map_figure(ds, at=at, use_steady=args.steady, mark_unsteady=hatch, planes=planes)
     else:
-        plane = maps.parse_plane(args.plane)
-        if args.variable == "both":
-            fig = maps.map_figure(
-                ds, at=at, use_steady=args.steady, mark_unsteady=hatch, planes=(plane,)
-            )
-        else:
-            fig = maps.plane_map(
-                ds, plane, args.variable, at=at, use_steady=args.steady, mark_unsteady=hatch
-            )
+        fig = maps.plane_map(
+            ds, planes[0], args.variable, at=at, use_steady=args.steady, mark_unsteady=hatch
+        )
     for panel in getattr(fig, "empty_panels", []):
         print(
             f"capsule map: warning: {panel} has no finite value (lift-off or solver failure "
@@ -82,6 +82,7 @@ def _map(args: argparse.Namespace) -> int:
         )
     from capsule.figures import save_figure
 
+    step(f"map: writing {out}")
     path = save_figure(fig, out)
     if args.json:
         print(to_json({"out": str(path), "caption": fig.caption}))

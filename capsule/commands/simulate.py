@@ -25,7 +25,7 @@ from typing import Any
 
 from capsule.model import add_friction_arguments, all_law_parameters, friction_values
 from capsule.parameters import PERIOD_LIMIT
-from capsule.progress import step
+from capsule.progress import running, step
 
 BATCH_KEYS = (
     "beta",
@@ -118,7 +118,8 @@ def _run_case(values: dict[str, Any], record: bool = False) -> tuple[dict[str, A
     from capsule.simulation import simulate
 
     params, kwargs = _case_from(values)
-    result = simulate(params, record=record, **kwargs)
+    with running("simulate"):
+        result = simulate(params, record=record, **kwargs)
     data = result.as_dict()
     if kwargs["steady_state"]:
         from capsule.steady_state import floquet_multiplier_of

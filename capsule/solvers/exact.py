@@ -37,6 +37,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
+from capsule.progress import advance
 from capsule.solvers.drive import BACKWARD, FORWARD, STICK, Drive
 from capsule.solvers.trajectory import EngineFailure, Trajectory
 
@@ -430,6 +431,7 @@ class ExactSolver:
             t = t_end  # exactly the boundary
             boundary_x.append(x)
             boundary_v.append(v)
+            advance("{}/{} periods", j + 1, periods)
         return arcs, np.array(boundary_x), np.array(boundary_v)
 
 

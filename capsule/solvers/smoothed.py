@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from capsule.progress import advance
 from capsule.solvers.creep import BACKWARD, FORWARD, STICK, motion_mode
 from capsule.solvers.drive import Drive
 from capsule.solvers.trajectory import EngineFailure, Trajectory
@@ -138,6 +139,7 @@ class SmoothedSolver:
             y = sol.y[:, -1].copy()
             bx.append(float(y[0]))
             bv.append(float(y[1]))
+            advance("{}/{} periods", j + 1, periods)
             keep = slice(None) if j == 0 else slice(1, None)
             taus.append(sol.t[keep])
             xs.append(sol.y[0, keep])
