@@ -20,8 +20,7 @@ SciPy version (the DOP853 coefficients). When any of these changes the cache is 
 numba recompiles, overwriting the stale entries (the folder does not grow per version).
 
 Loading a cached kernel skips numba's refresh of its compiler registries, which a load
-does not need and which costs about as much as computing the Table 2 map
-(:func:`_load_overload`; a compilation still refreshes them).
+does not need (:func:`_load_overload`; a compilation still refreshes them).
 
 ``NUMBA_CACHE_LOCATOR_CLASSES`` (numba's override of the locator list) disables all this.
 """
@@ -168,7 +167,8 @@ ENABLED = _register()
 """Whether the kernels are cached on disk (their ``numba.njit(cache=ENABLED)``)."""
 
 
-_NUMBA_LOAD_OVERLOAD = getattr(caching.FunctionCache, "load_overload", None)
+# numba's own, from the base class (the subclass is what gets the replacement below).
+_NUMBA_LOAD_OVERLOAD = getattr(getattr(caching, "Cache", None), "load_overload", None)
 
 
 def prepare_runtime(target_context) -> None:
@@ -184,8 +184,8 @@ def _load_overload(cache, sig, target_context):
 
     numba refreshes the CPU target before every cache load: it imports and installs every
     typing and lowering registry it has (``numba.np.linalg`` with it, which imports
-    ``scipy.linalg``), about as long as running the whole Table 2 map. A cached kernel is
-    machine code: loading it needs the run-time symbols it links against, not the
+    ``scipy.linalg``), the largest fixed cost of a process that runs cached kernels
+    (``benchmarks/bench_startup.py``). A cached kernel is machine code: loading it needs the run-time symbols it links against, not the
     compiler's registries. Those symbols are numba's C helpers (registered when the CPU
     context is made), the NRT's and the string-hash secrets (``prepare_runtime``) and the
     thread pool of a parallel kernel (the cached result's own ``reload_init``); that the
@@ -204,17 +204,20 @@ def _load_overload_dispatch(self, sig, target_context):
     return _NUMBA_LOAD_OVERLOAD(self, sig, target_context)
 
 
+_FUNCTION_CACHE = getattr(caching, "FunctionCache", None)
 LIGHT_LOAD = (
     ENABLED
     and _NUMBA_LOAD_OVERLOAD is not None
+    and _FUNCTION_CACHE is not None
     and all(
-        hasattr(caching.FunctionCache, name)
+        hasattr(_FUNCTION_CACHE, name)
         for name in ("_load_overload", "_guard_against_spurious_io_errors")
     )
 )
-"""Whether this package's cached kernels load without numba's registry refresh."""
+"""Whether this package's cached kernels load without numba's registry refresh (False
+with a numba lacking the internals used; its kernels then load as numba loads them)."""
 if LIGHT_LOAD:
-    caching.FunctionCache.load_overload = _load_overload_dispatch
+    _FUNCTION_CACHE.load_overload = _load_overload_dispatch
 
 
 def _cached_signatures(dispatcher) -> int:
