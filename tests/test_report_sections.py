@@ -495,3 +495,28 @@ def test_solver_message_sets_the_status_as_code_and_counts_rejections() -> None:
     assert "1 candidate orbit with a larger $X_p$ (up to 1.9201) was rejected" in solver_message(
         summary
     )
+
+
+@pytest.mark.parametrize("case", ["coulomb", "stribeck2"])
+def test_quick_build_sequence_is_the_quick_searchs_optimum(case: str) -> None:
+    # The quick build solves one mode sequence per case instead of searching; its text
+    # says that sequence is the search's verified optimum on the quick meshes. Here the
+    # search runs (every sequence, constant-speed starts, verified, as the quick build
+    # would search) and must pick that sequence, with the same X_p as the
+    # single-sequence solve to 1e-9.
+    import dataclasses
+
+    from ocp.problem import RotorProblem
+    from ocp.search import code_of
+    from ocp.solver import QUICK, solve
+    from reports.sections.optimal_control import CASES, MAX_ITER, QUICK_SEQUENCES
+
+    problem = RotorProblem.from_parameters(CASES[case])
+    searched = dataclasses.replace(
+        QUICK, max_iter=min(QUICK.max_iter, MAX_ITER), pumped_start=False
+    )
+    best = solve(problem, searched)
+    single = solve(problem, dataclasses.replace(searched, mode_sequences=(QUICK_SEQUENCES[case],)))
+    assert best.success and single.success, (best.message, single.message)
+    assert code_of(best.modes) == QUICK_SEQUENCES[case]
+    assert single.Xp == pytest.approx(best.Xp, rel=1e-9)
