@@ -47,7 +47,7 @@ import math
 import multiprocessing
 import signal
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -423,11 +423,14 @@ class SharedWorkers:
     about 0.1 s a pool: a solve runs four or more stages, so the pool is forked on the
     first stage with more than one task and kept until the solve ends (the workers keep
     their per-process caches, such as the model functions, across stages too).
+    A task can also be started ahead of its stage (``start_task``), on a worker that
+    would otherwise wait for the stage's last task.
     """
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
         self.pool = None
+        self.started = []  # the jobs of ``start_task``
 
     def get(self):
         if self.pool is None:
@@ -441,6 +444,8 @@ class SharedWorkers:
             self.pool = None
 
     def close(self) -> None:
+        if self.pool is not None and any(not job.ready() for job in self.started):
+            self.terminate()  # a task started ahead that the solve did not need
         if self.pool is not None:
             self.pool.close()
             self.pool.join()
@@ -474,8 +479,47 @@ def _fork_pool(workers: int):
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
-def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> list[Outcome]:
+class StartedTask:
+    """A task running ahead on the shared pool (``start_task``); ``get`` its outcome."""
+
+    def __init__(self, task: Task, job) -> None:
+        self.task = task
+        self._job = job
+
+    def get(self, deadline: float | None) -> Outcome:
+        timeout = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
+        try:
+            return self._job.get(timeout=timeout)
+        except multiprocessing.TimeoutError:
+            raise TimeLimitReached from None
+
+
+def start_task(task: Task, workers: int) -> StartedTask | None:
+    """``task`` queued on the pool of the enclosing ``shared_workers`` block (of
+    ``workers`` processes), behind the tasks already queued; ``None`` where there is no
+    such pool (one worker, or a daemon process), the caller then runs it in its turn.
+
+    The outcome does not depend on when or where the task runs (a task is a pure
+    function of its fields), so starting one early only changes when it is known.
+    """
+    shared = _SHARED[-1] if _SHARED and _SHARED[-1].workers == workers else None
+    if shared is None or workers < 2 or multiprocessing.current_process().daemon:
+        return None
+    job = shared.get().apply_async(run_task, (task,))
+    shared.started.append(job)
+    return StartedTask(task, job)
+
+
+def run_tasks(
+    tasks: Sequence[Task],
+    workers: int,
+    deadline: float | None,
+    on_outcome: Callable[[int, Outcome], None] | None = None,
+) -> list[Outcome]:
     """All tasks, in their order; on ``workers`` forked processes when more than one.
+
+    ``on_outcome(index, outcome)`` is called with each outcome in task order, as soon as
+    it and those before it are known (while later tasks still run).
 
     A ``multiprocessing.Pool``, not a ``ProcessPoolExecutor``: on Ctrl-C the pool must
     stop workers that hold half-sent tasks, and only ``Pool.terminate`` drains the task
@@ -494,9 +538,11 @@ def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> li
     )
     if not parallel:
         outcomes = []
-        for task in tasks:
+        for index, task in enumerate(tasks):
             _check_deadline(deadline)
             outcomes.append(run_task(task))
+            if on_outcome is not None:
+                on_outcome(index, outcomes[-1])
         _check_deadline(deadline)
         return outcomes
     shared = _SHARED[-1] if _SHARED and _SHARED[-1].workers == workers else None
@@ -504,12 +550,14 @@ def run_tasks(tasks: Sequence[Task], workers: int, deadline: float | None) -> li
     try:
         pending = [pool.apply_async(run_task, (task,)) for task in tasks]
         outcomes = []
-        for job in pending:
+        for index, job in enumerate(pending):
             timeout = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
             try:
                 outcomes.append(job.get(timeout=timeout))
             except multiprocessing.TimeoutError:
                 raise TimeLimitReached from None
+            if on_outcome is not None:
+                on_outcome(index, outcomes[-1])
         if shared is None:
             pool.close()
         return outcomes

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import numbers
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -56,6 +57,7 @@ from ocp.result import Candidate, OcpResult, StageStats, Status
 from ocp.search import (
     INFEASIBLE,
     Outcome,
+    StartedTask,
     Task,
     TimeLimitReached,
     align_task,
@@ -71,6 +73,7 @@ from ocp.search import (
     shared_workers,
     solve_to_result,
     start_fits,
+    start_task,
 )
 from ocp.transcription import Transcription, default_checks, split_intervals
 
@@ -381,12 +384,35 @@ def _search_and_choose(problem, options, const_ref, warm_start, deadline):
     """The search, the verification policy and the align stage (on shared workers)."""
     from ocp.policy import choose
 
-    outcomes = _search(problem, options, const_ref.trajectory, warm_start, deadline)
+    started: dict[tuple[str, str], StartedTask] = {}
+
+    def align_ahead(index: int, outcome: Outcome) -> None:
+        # The best screened sequence's refined optimum is most often the answer: its
+        # align solve starts on the worker that the last refinements leave idle, and is
+        # used if the policy chooses it (otherwise it is dropped and nothing changes).
+        if index != 0 or not (options.align_switches and options.verify and outcome.ok):
+            return
+        from ocp.verify import verify
+
+        if not verify(outcome.result, periods=options.verify_periods).passed:
+            return
+        task = align_task(outcome.result, outcome.task.sequence, _align_builder(problem, options))
+        if task is not None and (job := start_task(task, options.workers)) is not None:
+            started[(outcome.task.label, outcome.task.start)] = job
+
+    outcomes = _search(problem, options, const_ref.trajectory, warm_start, deadline, align_ahead)
     answer, candidates = choose(outcomes, options, deadline)
     refined = [o for o in outcomes if o.task.stage == "refine"]
     if answer is not None and options.align_switches and answer.verified:
-        answer, candidates = _align(problem, options, answer, refined, candidates, deadline)
+        answer, candidates = _align(
+            problem, options, answer, refined, candidates, deadline, started
+        )
     return outcomes, answer, candidates, refined
+
+
+def _align_builder(problem: RotorProblem, options: SolverOptions):
+    limit = min(options.max_iter, ALIGN_MAX_ITER)
+    return _task_builder(problem, options, "align", options.intervals, None, limit)
 
 
 def _task_builder(
@@ -425,8 +451,13 @@ def _search(
     constant: Trajectory,
     warm_start: OcpResult | None,
     deadline: float | None,
+    on_refined: Callable[[int, Outcome], None] | None = None,
 ) -> list[Outcome]:
-    """Screen, grow and refine (``ocp.search``); all outcomes, in a deterministic order."""
+    """Screen, grow and refine (``ocp.search``); all outcomes, in a deterministic order.
+
+    ``on_refined(index, outcome)``: called with each refined outcome, best screened first,
+    while the later refinements still run.
+    """
     sequences = options.sequences
     screen_n = min(options.screen_intervals, options.intervals)
 
@@ -467,15 +498,17 @@ def _search(
             )
         )
     step(f"ocp: refining {len(refine_tasks)} candidates on {options.intervals} intervals")
-    outcomes += run_tasks(refine_tasks, options.workers, deadline)
+    outcomes += run_tasks(refine_tasks, options.workers, deadline, on_refined)
     return outcomes
 
 
-def _align(problem, options, answer, refined, candidates, deadline):
+def _align(problem, options, answer, refined, candidates, deadline, started=None):
     """The best verified candidates re-solved with their switches on free phase boundaries.
 
     The ``ALIGNED_CANDIDATES`` verified refined candidates that reach the most from rest
-    are aligned (``ocp.search.align_task``) side by side, one per worker. An aligned
+    are aligned (``ocp.search.align_task``) side by side, one per worker; one whose
+    align solve was started ahead (``started``, by (sequence, start) of the refined
+    candidate: ``ocp.search.start_task``) is not solved again. An aligned
     optimum is reported instead of the answer when it converges, passes the same
     verification and reaches a larger Xp from rest than the answer and the other
     aligned ones; each is listed as a candidate either way.
@@ -497,17 +530,22 @@ def _align(problem, options, answer, refined, candidates, deadline):
         ),
         key=lambda pair: (-pair[0].Xp_from_rest, pair[1].task.label, pair[1].task.start),
     )[:ALIGNED_CANDIDATES]
-    limit = min(options.max_iter, ALIGN_MAX_ITER)
-    build = _task_builder(problem, options, "align", options.intervals, None, limit)
-    tasks = []
+    started = started or {}
+    build = _align_builder(problem, options)
+    tasks, ahead = [], {}
     for _, outcome in chosen:
-        task = align_task(outcome.result, outcome.task.sequence, build)
-        if task is not None:
+        key = (outcome.task.label, outcome.task.start)
+        if key in started:
+            ahead[len(tasks)] = started[key]
+            tasks.append(started[key].task)
+        elif (task := align_task(outcome.result, outcome.task.sequence, build)) is not None:
             tasks.append(task)
     if not tasks:
         return answer, candidates
     step(f"ocp: aligning the switch times of {len(tasks)} verified candidates")
-    outcomes = run_tasks(tasks, options.workers, deadline)
+    to_run = [t for i, t in enumerate(tasks) if i not in ahead]
+    solved = iter(run_tasks(to_run, options.workers, deadline))
+    outcomes = [ahead[i].get(deadline) if i in ahead else next(solved) for i in range(len(tasks))]
     failed = [t for t, o in zip(tasks, outcomes, strict=True) if not o.ok]
     for attempt, settings in enumerate(ALIGN_RETRIES, start=1):
         if not failed:

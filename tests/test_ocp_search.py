@@ -111,12 +111,26 @@ def _fingerprint(result) -> tuple:
     )
 
 
-def test_same_floats_on_a_loaded_machine():
+def test_same_floats_on_a_loaded_machine(monkeypatch):
     # Limits are iteration counts only: the result is bit-identical whether or not
-    # another process competes for the cores (the candidates run on two workers).
+    # another process competes for the cores (the candidates run on two workers), and
+    # whether or not the align solve was started ahead, beside the last refinements.
+    import ocp.solver
+
+    ahead = []
+    start_task = ocp.solver.start_task
+
+    def counted(task, workers):
+        job = start_task(task, workers)
+        ahead.append(job is not None)
+        return job
+
+    monkeypatch.setattr(ocp.solver, "start_task", counted)
     problem = RotorProblem(w_max=2.0, u_max=3.0)
     options = SolverOptions(intervals=60, mode_sequences=("+0-", "+0-0", "+-0+0"), workers=2)
     quiet = solve(problem, options)
+    assert ahead == [True]
+    assert any(c.start.startswith("align") for c in quiet.candidates)
     burner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
         loaded = solve(problem, options)
@@ -127,6 +141,7 @@ def test_same_floats_on_a_loaded_machine():
     assert _fingerprint(quiet) == _fingerprint(loaded)
     # And one worker gives the same floats as two: no dependence on the schedule.
     serial = solve(problem, SolverOptions(**{**options.__dict__, "workers": 1}))
+    assert ahead == [True, True, False]  # one worker: nothing runs ahead
     assert _fingerprint(serial) == _fingerprint(quiet)
     assert np.array_equal(serial.X, quiet.X)
 
