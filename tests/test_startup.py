@@ -23,7 +23,8 @@ try:
 except SystemExit as stop:
     status = stop.code
 print(json.dumps({"status": status, "stdout": stdout.getvalue(),
-                  "modules": sorted(m.split(".")[0] for m in sys.modules)}))
+                  "modules": sorted({m.split(".")[0] for m in sys.modules}),
+                  "submodules": sorted(sys.modules)}))
 """
 
 
@@ -60,6 +61,8 @@ def test_light_commands_import_no_heavy_library(argv: tuple[str, ...]) -> None:
         json.loads(probe["stdout"])  # --json: nothing but the JSON on stdout
     if argv[0] == "limits":
         assert "scipy" not in probe["modules"]
+    if argv[0] == "simulate":  # Coulomb at constant speed: closed-form arcs, no integrator
+        assert "scipy.integrate" not in probe["submodules"]
 
 
 def test_local_sweep_imports_neither_xarray_nor_dask(tmp_path) -> None:

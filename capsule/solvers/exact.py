@@ -34,7 +34,6 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
 from capsule.progress import advance
@@ -307,6 +306,10 @@ class ExactSolver:
         )
 
     def _integrated_arc(self, slip: int, start: float, x0: float, v0: float, stop: float) -> Arc:
+        # Imported here: SciPy's integrate package costs a process more to import than a
+        # Coulomb simulation at constant speed (closed-form arcs only) takes to run.
+        from scipy.integrate import solve_ivp
+
         drive, opt = self.drive, self.options
         acceleration = _compiled_slip_acceleration(drive, slip) if opt.compiled_rhs else None
         if acceleration is None:

@@ -18,7 +18,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from capsule.progress import advance
 from capsule.solvers.creep import BACKWARD, FORWARD, STICK, motion_mode
@@ -114,6 +113,10 @@ class SmoothedSolver:
 
     def run(self, start: float, x0: float, v0: float, periods: int, record: bool = True):
         """Integrate ``periods`` periods; samples ``(tau, X, V)`` and boundary states."""
+        # Imported on use, so that importing the simulators (every ``capsule simulate``)
+        # does not import SciPy's integrate package.
+        from scipy.integrate import solve_ivp
+
         opt, drive = self.options, self.drive
         rhs = self._rhs()
         period = drive.period
