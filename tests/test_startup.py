@@ -63,6 +63,7 @@ def test_light_commands_import_no_heavy_library(argv: tuple[str, ...]) -> None:
         assert "scipy" not in probe["modules"]
     if argv[0] == "simulate":  # Coulomb at constant speed: closed-form arcs, no integrator
         assert "scipy.integrate" not in probe["submodules"]
+        assert "scipy.optimize" not in probe["submodules"]  # roots: capsule.solvers.roots
 
 
 def test_local_sweep_imports_neither_xarray_nor_dask(tmp_path) -> None:

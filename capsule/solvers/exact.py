@@ -6,9 +6,11 @@ law's kinetic friction, e.g. ``mu N / (1 + delta |V|)``, opposing the motion; pa
 Eqs. 7, 13, 15 with ``eta -> infinity``). The friction law comes with the ``Model``.
 
 * Slip arcs at constant speed where the law has a closed form (kinetic friction
-  independent of ``V``, e.g. Coulomb): the closed form ``coulomb_arc`` of the derivation. The end of the arc (``V = 0``) is bracketed on
-  pieces where ``V`` is monotone -- between the extrema of ``FX`` and the zeros of
-  the slip acceleration, which is affine in ``FX`` -- and located with ``brentq``.
+  independent of ``V``, e.g. Coulomb): the closed form ``coulomb_arc`` of the
+  derivation. The end of the arc (``V = 0``) is bracketed on pieces where ``V`` is
+  monotone -- between the extrema of ``FX`` and the zeros of the slip acceleration,
+  which is affine in ``FX`` -- and located with Brent's method
+  (``capsule.solvers.roots.brentq``, which does not import SciPy).
 * Other slip arcs (Stribeck, prescribed rotor profiles, or on request): DOP853 with
   dense output over each segment; ``V = 0`` is located on the dense output; every local
   minimum of ``slip * V`` (a zero of the acceleration, tracked as its own event) is
@@ -34,10 +36,10 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from capsule.progress import advance
 from capsule.solvers.drive import BACKWARD, FORWARD, STICK, Drive
+from capsule.solvers.roots import brentq
 from capsule.solvers.trajectory import EngineFailure, Trajectory
 
 ROOT_XTOL = 1e-15
@@ -49,7 +51,12 @@ def _root(f: Callable[[float], float], a: float, b: float) -> float:
 
 
 def _interior_extreme(f: Callable[[float], float], a: float, b: float, *, largest: bool) -> float:
-    """Where the smooth ``f`` is largest (or least) on ``[a, b]``: bounded Brent search."""
+    """Where the smooth ``f`` is largest (or least) on ``[a, b]``: bounded Brent search.
+
+    Only stick ends under a prescribed rotor profile need it; SciPy is imported here.
+    """
+    from scipy.optimize import minimize_scalar
+
     sign = -1.0 if largest else 1.0
     found = minimize_scalar(
         lambda t: sign * f(t), bounds=(a, b), method="bounded", options={"xatol": 1e-12}
