@@ -23,7 +23,9 @@ on the start. The search therefore runs many small NLPs and keeps the best:
    phase);
 3. **refine**: the best ``refine`` distinct sequences on the full mesh
    (``intervals``, warm-started from their coarse optimum, intervals in proportion to
-   the coarse phase durations); their verification decides the answer
+   the coarse phase durations), and the first of them whose coarse solve stopped at
+   its iteration limit from its next start too (``second_start``: such an iterate
+   does not rank its sequence's starts); their verification decides the answer
    (``ocp.policy``);
 4. **align** (``align_task``, run by ``ocp.solver`` on the best verified candidates,
    side by side): a candidate's largest control switches and its boundary arcs (``N``
@@ -66,6 +68,10 @@ FEASIBILITY_TOL = 1e-6
 # losing the sequences that converge slowly on the coarse mesh.
 SEED_FEASIBILITY_TOL = 1e-4
 ITERATION_LIMIT = "Maximum_Iterations_Exceeded"
+# The second start of a finalist stopped at the iteration limit (``second_start``) may
+# be further from feasible than a seed (``Outcome.seeds``): it is only refined, so its
+# value never ranks its sequence against the others.
+SECOND_START_FEASIBILITY_TOL = 1e-3
 COARSE_STAGES = ("screen", "grow")
 
 LETTERS = {"+": Mode.FORWARD, "0": Mode.STICK, "-": Mode.BACKWARD}
@@ -596,6 +602,34 @@ def best_distinct(outcomes: Sequence[Outcome], count: int) -> list[Outcome]:
         if len(chosen) == count:
             break
     return chosen
+
+
+def second_start(outcomes: Sequence[Outcome], finalists: Sequence[Outcome]) -> Outcome | None:
+    """Another start of the best finalist whose coarse solve stopped at its iteration limit.
+
+    A coarse value reached at the iteration limit is an iterate, not the optimum its
+    start leads to on that mesh: it does not rank that sequence's starts against each
+    other, and a lower iterate can refine to the better optimum (on the full mesh the
+    starts of one sequence often reach different local optima). The first such
+    finalist (in the order of ``finalists``) is therefore refined from its next start
+    too: the best other coarse outcome of its sequence within
+    ``SECOND_START_FEASIBILITY_TOL`` (the refinement restores feasibility on its own).
+    ``None`` when every finalist converged on the coarse mesh or has no other start.
+    """
+    capped = [o for o in finalists if o.task.stage in COARSE_STAGES and o.status == ITERATION_LIMIT]
+    if not capped:
+        return None
+    first = capped[0]
+    others = [
+        o
+        for o in outcomes
+        if o.task.stage in COARSE_STAGES
+        and o.task.label == first.task.label
+        and o.task.start != first.task.start
+        and o.violation <= SECOND_START_FEASIBILITY_TOL
+        and math.isfinite(o.result.objective)
+    ]
+    return min(others, key=lambda o: (-o.result.objective, o.task.start), default=None)
 
 
 def oriented(code: str, problem: RotorProblem, trajectory: Trajectory) -> str:

@@ -70,6 +70,7 @@ from ocp.search import (
     refine_task,
     run_tasks,
     screen_starts,
+    second_start,
     shared_workers,
     solve_to_result,
     start_fits,
@@ -157,9 +158,11 @@ class SolverOptions:
             sequence when the box rests at constant speed; ``ocp.search.start_fits``).
         grow: best screened sequences a phase is inserted into, between two phases
             or inside one (``ocp.search.grown_tasks``; 0: no grow step).
-        refine: best distinct sequences re-solved on the full mesh (at least 1); when
-            none of them passes verification, the next ones are tried
-            (``ocp.policy.EXTRA_FINALISTS`` more at most).
+        refine: best distinct sequences re-solved on the full mesh (at least 1), the
+            first one stopped at ``screen_max_iter`` on the coarse mesh from its next
+            start too (``ocp.search.second_start``); when none of them passes
+            verification, the next ones are tried (``ocp.policy.EXTRA_FINALISTS`` more
+            at most).
         workers: processes for the candidates (1: in this process).
         align_switches: re-solve the best verified candidates (``ALIGNED_CANDIDATES``,
             side by side) with their largest control jumps on free phase boundaries
@@ -456,7 +459,8 @@ def _search(
     """Screen, grow and refine (``ocp.search``); all outcomes, in a deterministic order.
 
     ``on_refined(index, outcome)``: called with each refined outcome, best screened first,
-    while the later refinements still run.
+    while the later refinements still run (not with the refined second start,
+    ``ocp.search.second_start``, which comes last).
     """
     sequences = options.sequences
     screen_n = min(options.screen_intervals, options.intervals)
@@ -486,6 +490,8 @@ def _search(
         outcomes += run_tasks(grown, options.workers, deadline)
     finalists = best_distinct(outcomes, options.refine)
     refine_tasks = [refine_task(o, refine) for o in finalists]
+    second = second_start(outcomes, finalists)
+    second_task = refine_task(second, refine) if second is not None else None
     if warm_start is not None and warm_start.converged and warm_start.tau.size:
         code = code_of(warm_start.modes)
         refine_tasks.append(
@@ -497,8 +503,27 @@ def _search(
                 tuple(float(h) for h in warm_start.durations),
             )
         )
-    step(f"ocp: refining {len(refine_tasks)} candidates on {options.intervals} intervals")
-    outcomes += run_tasks(refine_tasks, options.workers, deadline, on_refined)
+    refinements = len(refine_tasks) + (second_task is not None)
+    step(f"ocp: refining {refinements} candidates on {options.intervals} intervals")
+    second_job: list[StartedTask | None] = []
+
+    def refined(index: int, outcome: Outcome) -> None:
+        if on_refined is not None:
+            on_refined(index, outcome)
+        # The second start is queued behind what the first refinement starts ahead (the
+        # answer's align solve, most often), so that it runs on the worker the other
+        # refinements leave idle instead of delaying that solve.
+        if index == 0 and second_task is not None:
+            second_job.append(start_task(second_task, options.workers))
+
+    outcomes += run_tasks(refine_tasks, options.workers, deadline, refined)
+    if second_task is not None:
+        job = second_job[0] if second_job else None
+        outcomes += (
+            [job.get(deadline)]
+            if job is not None
+            else run_tasks([second_task], options.workers, deadline)
+        )
     return outcomes
 
 

@@ -114,7 +114,8 @@ def _fingerprint(result) -> tuple:
 def test_same_floats_on_a_loaded_machine(monkeypatch):
     # Limits are iteration counts only: the result is bit-identical whether or not
     # another process competes for the cores (the candidates run on two workers), and
-    # whether or not the align solve was started ahead, beside the last refinements.
+    # whether or not the align solve and the refined second start of a finalist stopped
+    # at the coarse iteration limit were started ahead, beside the last refinements.
     import ocp.solver
 
     ahead = []
@@ -129,7 +130,8 @@ def test_same_floats_on_a_loaded_machine(monkeypatch):
     problem = RotorProblem(w_max=2.0, u_max=3.0)
     options = SolverOptions(intervals=60, mode_sequences=("+0-", "+0-0", "+-0+0"), workers=2)
     quiet = solve(problem, options)
-    assert ahead == [True]
+    assert ahead == [True, True]  # the align solve, then the second start
+    assert sum(c.start.startswith("refine") for c in quiet.candidates) == 4
     assert any(c.start.startswith("align") for c in quiet.candidates)
     burner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
@@ -141,7 +143,7 @@ def test_same_floats_on_a_loaded_machine(monkeypatch):
     assert _fingerprint(quiet) == _fingerprint(loaded)
     # And one worker gives the same floats as two: no dependence on the schedule.
     serial = solve(problem, SolverOptions(**{**options.__dict__, "workers": 1}))
-    assert ahead == [True, True, False]  # one worker: nothing runs ahead
+    assert ahead == [True, True] * 2 + [False, False]  # one worker: nothing runs ahead
     assert _fingerprint(serial) == _fingerprint(quiet)
     assert np.array_equal(serial.X, quiet.X)
 
@@ -192,3 +194,31 @@ def test_a_coarse_solve_stopped_at_a_feasible_point_still_ranks_its_sequence():
     # A full-mesh solve must converge to count.
     assert not outcome("refine", ITERATION_LIMIT, 0.0).seeds
     assert outcome("refine", "Solve_Succeeded", 0.0, ok=True).seeds
+
+
+def test_a_finalist_stopped_at_the_iteration_limit_is_refined_from_its_next_start_too():
+    # The iterate at the limit does not rank the starts of its sequence: the next start
+    # (here an infeasible-looking iterate that is not a seed) refines to the better
+    # optimum on some problems, so it is refined too; only for the first such finalist.
+    from types import SimpleNamespace
+
+    from ocp.search import ITERATION_LIMIT, SECOND_START_FEASIBILITY_TOL, Outcome, second_start
+
+    def outcome(label, start, value, status=ITERATION_LIMIT, violation=1e-8, stage="screen"):
+        task = SimpleNamespace(stage=stage, label=label, start=start)
+        result = SimpleNamespace(objective=value)
+        return Outcome(task, result, None, status != ITERATION_LIMIT, status, violation)
+
+    converged = outcome("+0", "constant speed", 1.6, status="Solve_Succeeded")
+    capped = outcome("+0+0", "+0 optimum, + inside 0", 1.5, stage="grow")
+    near = outcome("+0+0", "constant speed", 1.45, violation=0.5 * SECOND_START_FEASIBILITY_TOL)
+    lower = outcome("+0+0", "pumped twice", 1.44)
+    far = outcome("+0+0", "pumped", 1.49, violation=2 * SECOND_START_FEASIBILITY_TOL)
+    later = outcome("+-0-", "pumped", 1.4)
+    other = outcome("+-0-", "constant speed", 1.39)
+    outcomes = [converged, capped, near, lower, far, later, other]
+    assert not near.seeds  # refined only as a second start, never ranked
+    assert second_start(outcomes, [converged, capped, later]) is near
+    assert second_start(outcomes, [converged, later, capped]) is other
+    assert second_start(outcomes, [converged]) is None
+    assert second_start([converged, capped], [converged, capped]) is None
