@@ -493,11 +493,21 @@ class StartedTask:
         self._job = job
 
     def get(self, deadline: float | None) -> Outcome:
-        timeout = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
-        try:
-            return self._job.get(timeout=timeout)
-        except multiprocessing.TimeoutError:
-            raise TimeLimitReached from None
+        return _outcome(self._job, deadline)
+
+
+def _outcome(job, deadline: float | None) -> Outcome:
+    """The outcome of a pool ``job``, waiting at most until ``deadline``."""
+    timeout = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
+    try:
+        return job.get(timeout=timeout)
+    except multiprocessing.TimeoutError:
+        raise TimeLimitReached from None
+
+
+def _shared(workers: int) -> SharedWorkers | None:
+    """The pool of the innermost ``shared_workers`` block, if it has ``workers`` processes."""
+    return _SHARED[-1] if _SHARED and _SHARED[-1].workers == workers else None
 
 
 def start_task(task: Task, workers: int) -> StartedTask | None:
@@ -508,7 +518,7 @@ def start_task(task: Task, workers: int) -> StartedTask | None:
     The outcome does not depend on when or where the task runs (a task is a pure
     function of its fields), so starting one early only changes when it is known.
     """
-    shared = _SHARED[-1] if _SHARED and _SHARED[-1].workers == workers else None
+    shared = _shared(workers)
     if shared is None or workers < 2 or multiprocessing.current_process().daemon:
         return None
     job = shared.get().apply_async(run_task, (task,))
@@ -551,17 +561,13 @@ def run_tasks(
                 on_outcome(index, outcomes[-1])
         _check_deadline(deadline)
         return outcomes
-    shared = _SHARED[-1] if _SHARED and _SHARED[-1].workers == workers else None
+    shared = _shared(workers)
     pool = shared.get() if shared is not None else _fork_pool(min(workers, len(tasks)))
     try:
         pending = [pool.apply_async(run_task, (task,)) for task in tasks]
         outcomes = []
         for index, job in enumerate(pending):
-            timeout = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
-            try:
-                outcomes.append(job.get(timeout=timeout))
-            except multiprocessing.TimeoutError:
-                raise TimeLimitReached from None
+            outcomes.append(_outcome(job, deadline))
             if on_outcome is not None:
                 on_outcome(index, outcomes[-1])
         if shared is None:

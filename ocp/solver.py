@@ -505,23 +505,23 @@ def _search(
         )
     refinements = len(refine_tasks) + (second_task is not None)
     step(f"ocp: refining {refinements} candidates on {options.intervals} intervals")
-    second_job: list[StartedTask | None] = []
+    second_job: StartedTask | None = None
 
     def refined(index: int, outcome: Outcome) -> None:
+        nonlocal second_job
         if on_refined is not None:
             on_refined(index, outcome)
         # The second start is queued behind what the first refinement starts ahead (the
         # answer's align solve, most often), so that it runs on the worker the other
         # refinements leave idle instead of delaying that solve.
         if index == 0 and second_task is not None:
-            second_job.append(start_task(second_task, options.workers))
+            second_job = start_task(second_task, options.workers)
 
     outcomes += run_tasks(refine_tasks, options.workers, deadline, refined)
     if second_task is not None:
-        job = second_job[0] if second_job else None
         outcomes += (
-            [job.get(deadline)]
-            if job is not None
+            [second_job.get(deadline)]
+            if second_job is not None
             else run_tasks([second_task], options.workers, deadline)
         )
     return outcomes
