@@ -7,8 +7,8 @@ Prints, in one process:
    refinement, switch alignment and verification) against one single-sequence exact
    multi-phase solve (the answer's sequence, or ``--baseline-modes``; from the constant
    speed, the same mesh and verification, no align stage), wall and CPU times (this
-   process and its workers) and their ratios, the time by stage of both, and the load
-   average;
+   process and its workers; the medians of ``--repeat`` alternate runs of both) and
+   their ratios, the time by stage of both, and the load average;
 2. with ``--table``: the reference rows (independent exact multi-phase collocation,
    several sequences and starts, re-simulated from rest) against ``solve``: value, gap,
    mode sequence, candidate count, time;
@@ -23,7 +23,7 @@ Prints, in one process:
    against the simulator's default ``ExactOptions()``: wall time and the change of Xp).
 
 Run: ``nice python benchmarks/bench_ocp.py [--w-max 3] [--u-max 10] [--table]
-[--harmonics 6 12] [--starts 4]``.
+[--harmonics 6 12] [--starts 4] [--repeat 3]`` (``--harmonics`` alone: no peer).
 """
 
 from __future__ import annotations
@@ -202,6 +202,9 @@ def main() -> None:
     parser.add_argument("--table", action="store_true", help="also run the reference rows")
     parser.add_argument("--harmonics", type=int, nargs="*", default=[6, 12])
     parser.add_argument("--starts", type=int, default=4)
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="runs of the full search and of the baseline"
+    )
     args = parser.parse_args()
     delta = 2.0 if args.friction == "stribeck" else 0.0
     problem = RotorProblem(w_max=args.w_max, u_max=args.u_max, friction=args.friction, delta=delta)
@@ -212,29 +215,47 @@ def main() -> None:
 
     # Warm-up (imports, compiled kernel cache) outside the timings.
     solve(problem, SolverOptions(intervals=40, mode_sequences=("+0",), refine=1, grow=0))
-    full, t_full, cpu_full = timed_solve(problem, SolverOptions())
     # The baseline: the answer's own sequence alone, from the constant speed, on the same
     # mesh, verified the same way, without the align stage (one exact multi-phase solve).
-    baseline = args.baseline_modes or code(full)
-    single, t_single, cpu_single = timed_solve(
-        problem,
-        SolverOptions(
-            mode_sequences=(baseline,), grow=0, refine=1, pumped_start=False, align_switches=False
-        ),
-    )
-    for name, result, wall, cpu in (
-        ("single sequence", single, t_single, cpu_single),
-        ("full search", full, t_full, cpu_full),
-    ):
+    # Both are run ``--repeat`` times, alternately, so that a slow spell of the machine
+    # falls on both: the ratio is that of the median times.
+    full_options = SolverOptions()
+    single_options = None
+    runs: dict[str, list[tuple[float, float]]] = {"full": [], "single": []}
+    values: dict[str, set[float]] = {"full": set(), "single": set()}
+    for _ in range(max(1, args.repeat)):
+        full, wall, cpu = timed_solve(problem, full_options)
+        runs["full"].append((wall, cpu))
+        values["full"].add(full.Xp)
+        if single_options is None:
+            single_options = SolverOptions(
+                mode_sequences=(args.baseline_modes or code(full),),
+                grow=0,
+                refine=1,
+                pumped_start=False,
+                align_switches=False,
+            )
+        single, wall, cpu = timed_solve(problem, single_options)
+        runs["single"].append((wall, cpu))
+        values["single"].add(single.Xp)
+    median = {k: np.median(np.array(v), axis=0) for k, v in runs.items()}
+    (t_full, cpu_full), (t_single, cpu_single) = median["full"], median["single"]
+    for name, result, key in (("single sequence", single, "single"), ("full search", full, "full")):
         v = result.verification
+        walls = ", ".join(f"{w:.2f}" for w, _ in runs[key])
         print(
             f"{name:>16}: {result.status.value} Xp {result.Xp:.5f} "
             f"(from rest {v.Xp_from_rest if v else math.nan:.5f}) modes {code(result)} "
-            f"candidates {len(result.candidates)} wall {wall:.2f} s, CPU {cpu:.2f} s"
+            f"candidates {len(result.candidates)}; median wall {median[key][0]:.2f} s "
+            f"(runs {walls}), CPU {median[key][1]:.2f} s; "
+            f"{'the same Xp in every run' if len(values[key]) == 1 else 'Xp DIFFERS between runs'}"
         )
+    ratios = ", ".join(
+        f"{f[0] / s[0]:.2f}" for f, s in zip(runs["full"], runs["single"], strict=True)
+    )
     print(
-        f"full / single: wall-time ratio {t_full / t_single:.2f}, "
-        f"CPU-time ratio {cpu_full / cpu_single:.2f} (target: wall within 3)"
+        f"full / single: wall-time ratio {t_full / t_single:.2f} (of the medians; run by run "
+        f"{ratios}), CPU-time ratio {cpu_full / cpu_single:.2f} (target: wall within 3)"
     )
     for name, result in (("single", single), ("full", full)):
         stages = {}

@@ -86,9 +86,16 @@ MAX_INTERVALS = 1000  # above: allow_large_mesh (memory and time grow fast with 
 SCREEN_CHECKS = 3  # N checks per interval on the coarse mesh (the full mesh has more)
 WALL_CLOCK_IPOPT_OPTIONS = ("max_wall_time", "max_cpu_time")
 # The coarse stages only rank sequences and seed the refinement: a looser tolerance
-# (the refined solve converges to ``tol``) saves the endgame iterations.
+# (the refined solve converges to ``CANDIDATE_TOL``) saves the endgame iterations.
 SCREEN_TOL = 1e-6
 SCREEN_ACCEPTABLE_TOL = 1e-4
+# The refined and aligned candidates are ranked against each other and re-simulated
+# (verification to 0.5 %); the answer's last solve, the polish (``ocp.polish``), converges
+# to ``tol``. At this optimality tolerance their Xp moves by about 1e-6 of itself and the
+# endgame iterations (a fifth of those solves) are saved; the constraints are still met
+# to CANDIDATE_CONSTRAINT_TOL, 10 times inside the certificate's periodicity bound.
+CANDIDATE_TOL = 1e-6
+CANDIDATE_CONSTRAINT_TOL = 1e-7
 EXPANDED_STAGES = {"screen", "grow"}  # small NLPs: expansion pays for itself
 ALIGNED_CANDIDATES = 1  # verified candidates aligned (side by side, one per worker)
 # The align stage moves the switch times from a converged optimum: when it needs more
@@ -171,7 +178,9 @@ class SolverOptions:
         polish_control: re-solve the verified answer with a small penalty on the
             control's variation (``ocp.polish``): it replaces the answer when it
             converges, verifies and keeps Xp within ``ocp.polish.MAX_RELATIVE_LOSS``.
-        max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves.
+        max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves (the
+            refine and align solves stop at ``CANDIDATE_TOL`` if ``tol`` is smaller;
+            the polish of the answer and the fixed-rotor solves use ``tol``).
         time_limit_s: optional wall-clock limit of the whole solve; when it runs out
             the solve stops with status ``time_limit`` and no result (it never picks
             which iterate is reported). ``None``: no limit.
@@ -430,6 +439,9 @@ def _task_builder(
     ipopt = options.ipopt(max_iter)
     if stage == "align":
         ipopt.update(ALIGN_WARM_START)
+    if stage in ("refine", "align"):
+        ipopt["ipopt.tol"] = max(float(options.tol), CANDIDATE_TOL)
+        ipopt.setdefault("ipopt.constr_viol_tol", CANDIDATE_CONSTRAINT_TOL)
     if stage in ("screen", "grow"):
         ipopt["ipopt.tol"] = max(float(options.tol), SCREEN_TOL)
         ipopt["ipopt.acceptable_tol"] = max(float(options.tol), SCREEN_ACCEPTABLE_TOL)

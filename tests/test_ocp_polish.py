@@ -103,7 +103,13 @@ def _check(plain: OcpResult, polished: OcpResult, must_chatter: bool) -> None:
 QUICK_ONE_START = dataclasses.replace(QUICK, pumped_start=False, max_iter=400)
 
 
-def test_polish_basic_problem_quick():
+def test_polish_basic_problem_quick(monkeypatch):
+    # Refined to the full tolerance the control chatters: the endgame iterations move u
+    # on the singular and boundary arcs at no gain in Xp (the search's candidates stop
+    # earlier, at CANDIDATE_TOL, and chatter less).
+    import ocp.solver
+
+    monkeypatch.setattr(ocp.solver, "CANDIDATE_TOL", QUICK_ONE_START.tol)
     plain, polished = _pair(RotorProblem(), QUICK_ONE_START, through_solve=True)
     _check(plain, polished, must_chatter=True)
     # Its raw solution still warm-starts the free-duration transcription of its mesh.

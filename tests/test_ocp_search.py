@@ -222,3 +222,28 @@ def test_a_finalist_stopped_at_the_iteration_limit_is_refined_from_its_next_star
     assert second_start(outcomes, [converged, later, capped]) is other
     assert second_start(outcomes, [converged]) is None
     assert second_start([converged, capped], [converged, capped]) is None
+
+
+def test_candidate_solves_stop_at_the_candidate_tolerance_with_the_constraints_met():
+    import ocp.solver as solver
+
+    problem = RotorProblem()
+
+    def ipopt(stage, options):
+        builder = solver._task_builder(problem, options, stage, 40, None, 100)
+        task = builder("+0-", "+0-", "constant speed", None, (1.0, 1.0, 1.0))
+        return dict(task.ipopt)
+
+    for stage in ("refine", "align"):
+        settings = ipopt(stage, SolverOptions())
+        assert settings["ipopt.tol"] == solver.CANDIDATE_TOL == 1e-6
+        # Ten times inside the certificate's periodicity bound.
+        assert settings["ipopt.constr_viol_tol"] == solver.CANDIDATE_CONSTRAINT_TOL == 1e-7
+        # A looser user tolerance applies; a user's constraint tolerance is kept.
+        loose = SolverOptions(tol=1e-4, ipopt_options={"ipopt.constr_viol_tol": 1e-9})
+        assert ipopt(stage, loose)["ipopt.tol"] == 1e-4
+        assert ipopt(stage, loose)["ipopt.constr_viol_tol"] == 1e-9
+    # The screening keeps its own tolerance; the polish of the answer solves to ``tol``.
+    assert ipopt("screen", SolverOptions())["ipopt.tol"] == solver.SCREEN_TOL
+    assert "ipopt.constr_viol_tol" not in ipopt("screen", SolverOptions())
+    assert SolverOptions().ipopt()["ipopt.tol"] == SolverOptions().tol == 1e-9
