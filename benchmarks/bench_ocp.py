@@ -17,10 +17,11 @@ Prints, in one process:
    exact simulator (Xp of the orbit reached from rest), constraints ``0 <= w <= w_max``,
    ``|u| <= u_max``, ``N >= 0`` at 4 points per knot interval, ``--starts`` starts
    (constant speed and seeded random ones);
-4. two settings the solver's code relies on, each against its alternative on the
-   single-sequence optimum: CasADi's SX expansion (time per IPOPT iteration, with and
-   without) and the re-simulation tolerance of ``ocp.verify.replay`` (``VERIFY_OPTIONS``
-   against the simulator's default ``ExactOptions()``: wall time and the change of Xp).
+4. two settings the solver's code relies on, each against its alternative: CasADi's
+   SX expansion (time per IPOPT iteration by stage, build included, of the whole search
+   run in this process, with and without) and the re-simulation tolerance of
+   ``ocp.verify.replay`` (``VERIFY_OPTIONS`` against the simulator's default
+   ``ExactOptions()``, on the single-sequence optimum: wall time and the change of Xp).
 
 Run: ``nice python benchmarks/bench_ocp.py [--w-max 3] [--u-max 10] [--table]
 [--harmonics 6 12] [--starts 4] [--repeat 3]`` (``--harmonics`` alone: no peer).
@@ -143,11 +144,10 @@ def settings_against_alternatives(problem: RotorProblem, result) -> None:
     import ocp.verify as verify_module
     from capsule.solvers.exact import ExactOptions
 
-    # The single-sequence search, in this process, with the expanded stages as set and
-    # with none: time (build included) per IPOPT iteration by stage kind.
-    options = SolverOptions(
-        mode_sequences=(code(result),), grow=1, refine=1, pumped_start=False, workers=1
-    )
+    # The whole default search, in this process (its mix of coarse NLPs: every sequence
+    # and start), with the expanded stages as set and with none: time (build included)
+    # per IPOPT iteration by stage kind.
+    options = SolverOptions(workers=1)
     expanded = solver_module.EXPANDED_STAGES
     per_iteration: dict[bool, dict[str, float]] = {}
     try:
