@@ -157,7 +157,7 @@ def polish(answer: OcpResult, options, verify_periods: int | None = None):
     the polish solve and its verification.
     """
     from ocp.search import FEASIBILITY_TOL, SUCCESS, merged_phases, result_from
-    from ocp.transcription import Transcription
+    from ocp.transcription import Transcription, control_variation, variable_layout
     from ocp.verify import verify
 
     problem = answer.problem
@@ -174,8 +174,9 @@ def polish(answer: OcpResult, options, verify_periods: int | None = None):
     modes = raw.get("modes", answer.modes)
     transcription_args = (problem, modes, raw["counts"], answer.degree, Formulation.EXACT)
     started = time.perf_counter()
-    plain = Transcription(*transcription_args, ipopt_options={"ipopt.max_iter": 0})
-    variation = plain.variation_of(raw["x"])
+    # The layout of the answer's own (free-duration) NLP, which ``raw`` holds.
+    layout = variable_layout(raw["counts"], answer.degree, problem.free_period, True)
+    variation = control_variation(raw["x"], layout, problem.u_max)
     if variation <= 0.0 or not answer.objective:
         return answer, report("skipped", "the control does not vary"), []
     weight = LOSS_BUDGET * abs(float(answer.objective)) / variation
@@ -184,12 +185,12 @@ def polish(answer: OcpResult, options, verify_periods: int | None = None):
     x0, lam_x, lam_g = raw["x"], raw.get("lam_x"), raw.get("lam_g")
     fixed = None
     # A free period stays free with its phase durations (their sum is the period).
-    if FIXED_DURATIONS and "h" in plain._index and not problem.free_period:
+    if FIXED_DURATIONS and not problem.free_period:
         # Without the durations: their entries of x and lam_x, and the first constraint
         # row (sum h = T) of lam_g.
         fixed = np.asarray(raw.get("durations", answer.durations), float)
         keep = np.ones(x0.size, bool)
-        keep[plain._index["h"]] = False
+        keep[layout["h"]] = False
         x0 = x0[keep]
         lam_x = None if lam_x is None else np.asarray(lam_x)[keep]
         lam_g = None if lam_g is None else np.asarray(lam_g)[1:]
@@ -218,7 +219,7 @@ def polish(answer: OcpResult, options, verify_periods: int | None = None):
         keep = np.flatnonzero(keep)
         full_x = np.array(raw["x"], float)
         full_x[keep] = sol["x"]
-        full_x[plain._index["h"]] = fixed
+        full_x[layout["h"]] = fixed
         full_lam_x = np.zeros_like(full_x)
         full_lam_x[keep] = sol["lam_x"]
         sol = dict(sol, x=full_x, lam_x=full_lam_x, lam_g=np.r_[0.0, sol["lam_g"]])

@@ -132,6 +132,48 @@ def split_intervals(durations: Sequence[float], total: int, minimum: int = 4) ->
     return [int(c) for c in counts]
 
 
+def variable_layout(
+    counts: Sequence[int], degree: int, free_period: bool, free_durations: bool
+) -> dict[str, slice]:
+    """Slices of the NLP variable vector by name; ``"end"`` is the empty slice at its end.
+
+    The order: the period ``T`` (free period only), the phase durations ``h`` (free
+    durations only), the initial state ``z0``, then per phase ``p`` its controls ``u{p}``
+    (one per interval) and collocation states ``zc{p}`` (``4 degree`` per interval, one
+    column per interval, column-major).
+    """
+    sizes = []
+    if free_period:
+        sizes.append(("T", 1))
+    if free_durations:
+        sizes.append(("h", len(counts)))
+    sizes.append(("z0", 4))
+    for p, n in enumerate(counts):
+        sizes.extend([(f"u{p}", int(n)), (f"zc{p}", 4 * degree * int(n))])
+    index, offset = {}, 0
+    for name, n in sizes:
+        index[name] = slice(offset, offset + n)
+        offset += n
+    index["end"] = slice(offset, offset)
+    return index
+
+
+def control_variation(x: np.ndarray, index: dict[str, slice], u_max: float) -> float:
+    """``sum_k ((u_(k+1) - u_k) / (2 u_max))^2`` over consecutive intervals, cyclic.
+
+    The controls are ``x``'s ``u{p}`` entries (``variable_layout``) in phase order; the
+    same quantity as ``Transcription.control_variation`` (the CasADi expression the
+    objective's penalty uses), without building an NLP.
+    """
+    x = np.asarray(x, float)
+    phases = 0
+    while f"u{phases}" in index:
+        phases += 1
+    controls = np.concatenate([x[index[f"u{p}"]] for p in range(phases)])
+    steps = (np.roll(controls, -1) - controls) / (2.0 * u_max)
+    return float(np.sum(steps * steps))
+
+
 class Transcription:
     """The NLP of one problem, mode sequence and mesh; solve it repeatedly with guesses.
 
@@ -217,20 +259,8 @@ class Transcription:
         n_phase = len(self.modes)
         exact = self.formulation is Formulation.EXACT
 
-        # Layout of the variable vector: [T] [h] z0 then per phase u_p, zc_p (4 d x n_p,
-        # one column per interval, column-major).
-        sizes = []
-        if pr.free_period:
-            sizes.append(("T", 1))
-        if self._fixed_durations is None:
-            sizes.append(("h", n_phase))
-        sizes.append(("z0", 4))
-        for p, n in enumerate(self.counts):
-            sizes.extend([(f"u{p}", n), (f"zc{p}", 4 * d * n)])
-        index, offset = {}, 0
-        for name, n in sizes:
-            index[name] = slice(offset, offset + n)
-            offset += n
+        index = variable_layout(self.counts, d, pr.free_period, self._fixed_durations is None)
+        offset = index["end"].start
         x = casadi.MX.sym("x", offset)
         lbx, ubx = np.full(offset, -inf), np.full(offset, inf)
         gs, lbg, ubg = [], [], []

@@ -135,3 +135,21 @@ def test_polish_basic_problem_default_options():
     options = SolverOptions(mode_sequences=("+0-",), grow=0, refine=1, workers=1)
     plain, polished = _pair(RotorProblem(), options, through_solve=False)
     _check(plain, polished, must_chatter=False)
+
+
+@pytest.mark.parametrize("free_period", [False, True])
+def test_the_variation_without_an_nlp_is_the_transcriptions(free_period):
+    # ``control_variation`` (numpy, on ``variable_layout``) against the CasADi expression
+    # the polish's penalty uses, on a random variable vector of a three-phase NLP.
+    from ocp.transcription import Transcription, control_variation, variable_layout
+
+    problem = RotorProblem(free_period=free_period)
+    counts = (7, 4, 5)
+    nlp = Transcription(problem, (Mode.FORWARD, Mode.STICK, Mode.BACKWARD), counts, 3)
+    layout = variable_layout(counts, 3, problem.free_period, True)
+    assert layout == nlp._index
+    assert layout["end"].start == nlp.n_variables
+    x = np.random.default_rng(3).uniform(-10.0, 10.0, nlp.n_variables)
+    assert control_variation(x, layout, problem.u_max) == pytest.approx(
+        nlp.variation_of(x), rel=1e-13
+    )
