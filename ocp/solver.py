@@ -91,9 +91,10 @@ SCREEN_TOL = 1e-6
 SCREEN_ACCEPTABLE_TOL = 1e-4
 # The refined and aligned candidates are ranked against each other and re-simulated
 # (verification to 0.5 %); the answer's last solve, the polish (``ocp.polish``), converges
-# to ``tol``. At this optimality tolerance their Xp moves by about 1e-6 of itself and the
-# endgame iterations (a fifth of those solves) are saved; the constraints are still met
-# to CANDIDATE_CONSTRAINT_TOL, 10 times inside the certificate's periodicity bound.
+# to ``tol``. At this optimality tolerance their Xp moves by a few 1e-6 of itself and the
+# endgame iterations (a quarter of those solves' on the basic problem) are saved; the
+# constraints are still met to CANDIDATE_CONSTRAINT_TOL, 10 times inside the
+# certificate's periodicity bound (a tighter one changes IPOPT's path, not only its end).
 CANDIDATE_TOL = 1e-6
 CANDIDATE_CONSTRAINT_TOL = 1e-7
 EXPANDED_STAGES = {"screen", "grow"}  # small NLPs: expansion pays for itself
