@@ -97,7 +97,7 @@ SCREEN_ACCEPTABLE_TOL = 1e-4
 # certificate's periodicity bound (a tighter one changes IPOPT's path, not only its end).
 CANDIDATE_TOL = 1e-6
 CANDIDATE_CONSTRAINT_TOL = 1e-7
-EXPANDED_STAGES = {"screen", "grow"}  # small NLPs: expansion pays for itself
+EXPANDED_STAGES = {"screen", "grow"}  # small NLPs, solved with CasADi's SX expansion
 ALIGNED_CANDIDATES = 1  # verified candidates aligned (side by side, one per worker)
 # The align stage moves the switch times from a converged optimum: when it needs more
 # iterations than this, it is wandering (a structure change), and its answer is not used.
@@ -447,8 +447,9 @@ def _task_builder(
         ipopt["ipopt.tol"] = max(float(options.tol), SCREEN_TOL)
         ipopt["ipopt.acceptable_tol"] = max(float(options.tol), SCREEN_ACCEPTABLE_TOL)
     if stage in EXPANDED_STAGES:
-        # Small NLPs: CasADi's SX expansion costs a little to build and makes each
-        # IPOPT iteration cheaper (benchmarks/bench_ocp.py prints both, by stage).
+        # Small NLPs: CasADi's SX expansion doubles the build and makes each IPOPT
+        # iteration cheaper; over the basic search's coarse NLPs the two about cancel
+        # (benchmarks/bench_ocp.py prints the time per iteration, build included, both ways).
         ipopt["expand"] = True
     settings = tuple(sorted(ipopt.items()))
 
