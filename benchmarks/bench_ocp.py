@@ -215,40 +215,38 @@ def main() -> None:
 
     # Warm-up (imports, compiled kernel cache) outside the timings.
     solve(problem, SolverOptions(intervals=40, mode_sequences=("+0",), refine=1, grow=0))
+
     # The baseline: the answer's own sequence alone, from the constant speed, on the same
     # mesh, verified the same way, without the align stage (one exact multi-phase solve).
     # Both are run ``--repeat`` times, alternately, so that a slow spell of the machine
     # falls on both: the ratio is that of the median times.
-    full_options = SolverOptions()
-    single_options = None
-    runs: dict[str, list[tuple[float, float]]] = {"full": [], "single": []}
-    values: dict[str, set[float]] = {"full": set(), "single": set()}
-    for _ in range(max(1, args.repeat)):
-        full, wall, cpu = timed_solve(problem, full_options)
-        runs["full"].append((wall, cpu))
-        values["full"].add(full.Xp)
-        if single_options is None:
-            single_options = SolverOptions(
-                mode_sequences=(args.baseline_modes or code(full),),
-                grow=0,
-                refine=1,
-                pumped_start=False,
-                align_switches=False,
-            )
-        single, wall, cpu = timed_solve(problem, single_options)
-        runs["single"].append((wall, cpu))
-        values["single"].add(single.Xp)
-    median = {k: np.median(np.array(v), axis=0) for k, v in runs.items()}
+    def baseline_options(full) -> SolverOptions:
+        return SolverOptions(
+            mode_sequences=(args.baseline_modes or code(full),),
+            grow=0,
+            refine=1,
+            pumped_start=False,
+            align_switches=False,
+        )
+
+    runs: dict[str, list[tuple[float, float, float]]] = {"full": [], "single": []}
+    for _ in range(max(1, args.repeat)):  # (wall s, CPU s, Xp) of each run
+        full, wall, cpu = timed_solve(problem, SolverOptions())
+        runs["full"].append((wall, cpu, full.Xp))
+        single, wall, cpu = timed_solve(problem, baseline_options(full))
+        runs["single"].append((wall, cpu, single.Xp))
+    median = {k: np.median(np.array(v)[:, :2], axis=0) for k, v in runs.items()}
     (t_full, cpu_full), (t_single, cpu_single) = median["full"], median["single"]
     for name, result, key in (("single sequence", single, "single"), ("full search", full, "full")):
         v = result.verification
-        walls = ", ".join(f"{w:.2f}" for w, _ in runs[key])
+        walls = ", ".join(f"{run[0]:.2f}" for run in runs[key])
+        same = len({run[2] for run in runs[key]}) == 1
         print(
             f"{name:>16}: {result.status.value} Xp {result.Xp:.5f} "
             f"(from rest {v.Xp_from_rest if v else math.nan:.5f}) modes {code(result)} "
             f"candidates {len(result.candidates)}; median wall {median[key][0]:.2f} s "
             f"(runs {walls}), CPU {median[key][1]:.2f} s; "
-            f"{'the same Xp in every run' if len(values[key]) == 1 else 'Xp DIFFERS between runs'}"
+            f"{'the same Xp in every run' if same else 'Xp DIFFERS between runs'}"
         )
     ratios = ", ".join(
         f"{f[0] / s[0]:.2f}" for f, s in zip(runs["full"], runs["single"], strict=True)

@@ -55,6 +55,7 @@ from ocp.guesses import (
 from ocp.problem import Formulation, Mode, RotorProblem, as_problem
 from ocp.result import Candidate, OcpResult, StageStats, Status
 from ocp.search import (
+    COARSE_STAGES,
     INFEASIBLE,
     Outcome,
     StartedTask,
@@ -97,7 +98,7 @@ SCREEN_ACCEPTABLE_TOL = 1e-4
 # certificate's periodicity bound (a tighter one changes IPOPT's path, not only its end).
 CANDIDATE_TOL = 1e-6
 CANDIDATE_CONSTRAINT_TOL = 1e-7
-EXPANDED_STAGES = {"screen", "grow"}  # small NLPs, solved with CasADi's SX expansion
+EXPANDED_STAGES = set(COARSE_STAGES)  # small NLPs, solved with CasADi's SX expansion
 ALIGNED_CANDIDATES = 1  # verified candidates aligned (side by side, one per worker)
 # The align stage moves the switch times from a converged optimum: when it needs more
 # iterations than this, it is wandering (a structure change), and its answer is not used.
@@ -443,7 +444,7 @@ def _task_builder(
     if stage in ("refine", "align"):
         ipopt["ipopt.tol"] = max(float(options.tol), CANDIDATE_TOL)
         ipopt.setdefault("ipopt.constr_viol_tol", CANDIDATE_CONSTRAINT_TOL)
-    if stage in ("screen", "grow"):
+    if stage in COARSE_STAGES:
         ipopt["ipopt.tol"] = max(float(options.tol), SCREEN_TOL)
         ipopt["ipopt.acceptable_tol"] = max(float(options.tol), SCREEN_ACCEPTABLE_TOL)
     if stage in EXPANDED_STAGES:
