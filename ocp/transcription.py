@@ -57,6 +57,7 @@ Dynamics come only from ``derivation.model.casadi_functions()``. All NLP bookkee
 from __future__ import annotations
 
 import contextlib
+import functools
 import signal
 import threading
 import time
@@ -174,6 +175,96 @@ def control_variation(x: np.ndarray, index: dict[str, slice], u_max: float) -> f
     return float(np.sum(steps * steps))
 
 
+@functools.lru_cache(maxsize=64)
+def interval_function(
+    problem: RotorProblem,
+    mode: Mode,
+    degree: int,
+    formulation: Formulation,
+    checks_per_interval: int,
+    margin: float,
+) -> tuple[casadi.Function, np.ndarray, np.ndarray]:
+    """Collocation residuals and path constraints of one interval of ``mode``.
+
+    Inputs ``(z_start, collocation states (4 degree), u, step)``. Outputs the collocation
+    residuals (``4 degree``) and the path rows: ``N`` at ``checks_per_interval``
+    equispaced points (``>= margin``), then, in a stick phase of the exact formulation,
+    ``+-FX - static bound <= 0`` at the same points; for an energy problem, the motor's
+    limits too and a third output, the interval's battery energy. Returns the function
+    and the path rows' lower and upper bounds. Cached: the NLPs of one problem share
+    these functions, so CasADi derives each one's Jacobian and Hessian once.
+    """
+    pr = problem
+    model = pr.model
+    forces = casadi_functions()["forces"]
+    slip_acc = model.casadi("slip_acceleration")
+    smooth_acc = model.casadi("smoothed_acceleration")
+    static_bound = model.casadi("static_bound")
+    law, beta = model.friction, pr.beta
+    d = int(degree)
+    exact = formulation is Formulation.EXACT
+    C, _, B = casadi.collocation_coeff(casadi.collocation_points(d, "radau"))
+    C, B = np.array(C), np.array(B).ravel()
+    checks = np.linspace(0.0, 1.0, checks_per_interval)
+    energy_terms = None
+    if pr.uses_energy:
+        from ocp.energy import CollocationEnergy
+
+        energy_terms = CollocationEnergy(pr)
+    inf = np.inf
+    zs = casadi.SX.sym("zs", 4)
+    zcf = casadi.SX.sym("zc", 4 * d)
+    u = casadi.SX.sym("u")
+    step = casadi.SX.sym("step")
+    zc = casadi.reshape(zcf, 4, d)
+    Z = casadi.horzcat(zs, zc)
+    residuals, accelerations = [], []
+    for j in range(d):
+        z = zc[:, j]
+        if not exact:
+            acc = smooth_acc(z[1], z[2], z[3], u, beta, pr.eta, *law)[0]
+        elif mode is Mode.STICK:
+            acc = 0.0
+        else:
+            slip = 1.0 if mode is Mode.FORWARD else -1.0
+            acc = slip_acc(z[1], z[2], z[3], u, beta, slip, *law)[0]
+        residual = casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
+        residuals.append(residual)
+        accelerations.append(acc)
+    # N (and static friction) on an equispaced grid of the interval, from the exact
+    # rotor kinematics (alpha quadratic, w linear in time): N dips between
+    # collocation points where the speed is high.
+    normals, stick = [], []
+    for s in checks:
+        t = s * step
+        fx, normal = forces(zs[2] + zs[3] * t + 0.5 * u * t * t, zs[3] + u * t, u, beta)
+        normals.append(normal)
+        if exact and mode is Mode.STICK:
+            # One bound node per row, as the Hessian's summation order is then
+            # the same for every law and formulation.
+            stick.extend([fx - static_bound(normal, *law), -fx - static_bound(normal, *law)])
+    path = casadi.vertcat(*normals, *stick)
+    lower = np.concatenate([np.full(len(normals), margin), np.full(len(stick), -inf)])
+    upper = np.concatenate([np.full(len(normals), inf), np.zeros(len(stick))])
+    outputs = [casadi.vertcat(*residuals), path]
+    if energy_terms is not None:
+        if not exact:
+            acc0 = smooth_acc(zs[1], zs[2], zs[3], u, beta, pr.eta, *law)[0]
+        elif mode is Mode.STICK:
+            acc0 = 0.0
+        else:
+            direction = 1.0 if mode is Mode.FORWARD else -1.0
+            acc0 = slip_acc(zs[1], zs[2], zs[3], u, beta, direction, *law)[0]
+        energy, limits, limit_lower, limit_upper = energy_terms.interval(
+            zs, zc, u, acc0, accelerations, step, B
+        )
+        outputs = [outputs[0], casadi.vertcat(path, limits), energy]
+        lower = np.concatenate([lower, limit_lower])
+        upper = np.concatenate([upper, limit_upper])
+    fn = casadi.Function(f"interval_{mode.value}", [zs, zcf, u, step], outputs)
+    return fn, lower, upper
+
+
 class Transcription:
     """The NLP of one problem, mode sequence and mesh; solve it repeatedly with guesses.
 
@@ -241,14 +332,12 @@ class Transcription:
         pr = self.problem
         model = pr.model
         forces = casadi_functions()["forces"]
-        slip_acc = model.casadi("slip_acceleration")
-        smooth_acc = model.casadi("smoothed_acceleration")
         static_bound = model.casadi("static_bound")
         law, beta = model.friction, pr.beta
         d = self.degree
         tau_root = casadi.collocation_points(d, "radau")
-        C, D, B = casadi.collocation_coeff(tau_root)
-        C, D, B = np.array(C), np.array(D).ravel(), np.array(B).ravel()
+        _, D, _ = casadi.collocation_coeff(tau_root)
+        D = np.array(D).ravel()
         self.tau_root = np.array(tau_root)
         energy_terms = None
         if pr.uses_energy:
@@ -316,73 +405,15 @@ class Transcription:
         else:
             u_lb, u_ub = -pr.u_max, pr.u_max
 
-        checks = np.linspace(0.0, 1.0, self.checks_per_interval)
         margin = pr.normal_reaction_margin + self.normal_reaction_backoff
 
-        def interval_function(mode: Mode) -> tuple[casadi.Function, np.ndarray, np.ndarray]:
-            """Collocation residuals and path constraints of one interval of ``mode``."""
-            zs = casadi.SX.sym("zs", 4)
-            zcf = casadi.SX.sym("zc", 4 * d)
-            u = casadi.SX.sym("u")
-            step = casadi.SX.sym("step")
-            zc = casadi.reshape(zcf, 4, d)
-            Z = casadi.horzcat(zs, zc)
-            residuals, accelerations = [], []
-            for j in range(d):
-                z = zc[:, j]
-                if not exact:
-                    acc = smooth_acc(z[1], z[2], z[3], u, beta, pr.eta, *law)[0]
-                elif mode is Mode.STICK:
-                    acc = 0.0
-                else:
-                    slip = 1.0 if mode is Mode.FORWARD else -1.0
-                    acc = slip_acc(z[1], z[2], z[3], u, beta, slip, *law)[0]
-                residual = casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
-                residuals.append(residual)
-                accelerations.append(acc)
-            # N (and static friction) on an equispaced grid of the interval, from the exact
-            # rotor kinematics (alpha quadratic, w linear in time): N dips between
-            # collocation points where the speed is high.
-            normals, stick = [], []
-            for s in checks:
-                t = s * step
-                fx, normal = forces(zs[2] + zs[3] * t + 0.5 * u * t * t, zs[3] + u * t, u, beta)
-                normals.append(normal)
-                if exact and mode is Mode.STICK:
-                    # One bound node per row, as the Hessian's summation order is then
-                    # the same for every law and formulation.
-                    stick.extend(
-                        [fx - static_bound(normal, *law), -fx - static_bound(normal, *law)]
-                    )
-            path = casadi.vertcat(*normals, *stick)
-            lower = np.concatenate([np.full(len(normals), margin), np.full(len(stick), -inf)])
-            upper = np.concatenate([np.full(len(normals), inf), np.zeros(len(stick))])
-            outputs = [casadi.vertcat(*residuals), path]
-            if energy_terms is not None:
-                if not exact:
-                    acc0 = smooth_acc(zs[1], zs[2], zs[3], u, beta, pr.eta, *law)[0]
-                elif mode is Mode.STICK:
-                    acc0 = 0.0
-                else:
-                    direction = 1.0 if mode is Mode.FORWARD else -1.0
-                    acc0 = slip_acc(zs[1], zs[2], zs[3], u, beta, direction, *law)[0]
-                energy, limits, limit_lower, limit_upper = energy_terms.interval(
-                    zs, zc, u, acc0, accelerations, step, B
-                )
-                outputs = [outputs[0], casadi.vertcat(path, limits), energy]
-                lower = np.concatenate([lower, limit_lower])
-                upper = np.concatenate([upper, limit_upper])
-            fn = casadi.Function(f"interval_{mode.value}", [zs, zcf, u, step], outputs)
-            return fn, lower, upper
-
-        functions = {}
         boundaries = []
         z_prev = z0
         battery_energy = 0.0
         for p, (mode, n) in enumerate(zip(self.modes, self.counts, strict=True)):
-            if mode not in functions:
-                functions[mode] = interval_function(mode)
-            fn, lower, upper = functions[mode]
+            fn, lower, upper = interval_function(
+                pr, mode, d, self.formulation, self.checks_per_interval, margin
+            )
             lb, ub = state_bounds(mode)
             lbx[index[f"u{p}"]], ubx[index[f"u{p}"]] = u_lb, u_ub
             lbx[index[f"zc{p}"]] = np.tile(lb, d * n)
