@@ -179,6 +179,38 @@ def test_a_stick_heavy_candidate_prints_no_casadi_warning(capfd):
     assert "overconstrained" not in capfd.readouterr().err
 
 
+def test_nlps_of_one_problem_share_their_interval_functions_and_solve_the_same():
+    # The interval functions are cached per problem, mode and mesh; a transcription built
+    # on cached ones must be the same NLP as one built on fresh ones, to the last bit.
+    from ocp.transcription import interval_function
+
+    problem = RotorProblem()
+    speed = problem.omega
+    guess = Guess(
+        np.array([2.0, 0.5, problem.T - 2.5]),
+        lambda t: 0.1 * np.asarray(t),
+        lambda t: 0.1 + 0.0 * np.asarray(t),
+        lambda t: speed * np.asarray(t),
+        lambda t: speed + 0.0 * np.asarray(t),
+        lambda t: 0.0 * np.asarray(t),
+    )
+
+    def solved():
+        nlp = Transcription(
+            problem, modes_of("+0-"), [8, 4, 6], 3, Formulation.EXACT,
+            ipopt_options={"ipopt.max_iter": 15},
+        )  # fmt: skip
+        return nlp.solve(nlp.initial_vector(guess))["x"]
+
+    interval_function.cache_clear()
+    fresh = solved()
+    built = interval_function.cache_info()
+    assert (built.hits, built.misses) == (0, 3)  # one function per mode
+    cached = solved()
+    assert interval_function.cache_info().hits == 3
+    assert np.array_equal(cached, fresh)
+
+
 def test_a_coarse_solve_stopped_at_a_feasible_point_still_ranks_its_sequence():
     from types import SimpleNamespace
 
