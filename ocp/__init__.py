@@ -6,6 +6,8 @@
   ``SolverOptions``, ``QUICK``.
 * ``ocp.search`` -- the candidate search: cyclic mode sequences x starts, screened on a
   coarse mesh, grown by one phase, refined; run on worker processes.
+* ``ocp.align`` -- the align stage: a verified candidate's switch times and boundary arcs
+  on free phase boundaries.
 * ``ocp.policy`` -- which candidate is the answer (verified, reached from rest, stable).
 * ``ocp.guesses`` -- initial guesses (constant speed, pumped rotor, a previous optimum).
 * ``ocp.baselines`` -- rotor feasibility, the constant-speed steady state

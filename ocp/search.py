@@ -27,7 +27,7 @@ on the start. The search therefore runs many small NLPs and keeps the best:
    its iteration limit from its next start too (``second_start``: such an iterate
    does not rank its sequence's starts); their verification decides the answer
    (``ocp.policy``);
-4. **align** (``align_task``, run by ``ocp.solver`` on the best verified candidates,
+4. **align** (``ocp.align``, run by ``ocp.solver`` on the best verified candidates,
    side by side): a candidate's largest control switches and its boundary arcs (``N``
    at the margin) become phase boundaries of their own (same mode, free durations
    within a trust region, the arcs' intervals halved), removing the first-order mesh
@@ -43,7 +43,6 @@ by (value, sequence, start) with exact ties broken by name.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import itertools
 import math
 import multiprocessing
@@ -325,95 +324,6 @@ def merged_phases(result: OcpResult) -> OcpResult:
         uniform_phases=False,
     )
     return result.replace(modes=tuple(modes), durations=np.array(durations), raw=raw)
-
-
-# A control jump larger than this share of the control range 2 u_max, between two
-# intervals of one phase, marks a switch (bang-bang, or the entry of a boundary arc).
-SWITCH_JUMP = 0.2
-MAX_ALIGNED_SWITCHES = 4
-ALIGN_TRUST = 0.5  # each split phase's duration may change by this share (+ 1 % of T)
-# On a boundary arc (N at the margin) a piecewise-constant u cannot follow the arc's
-# control, so N stays above the margin by O(h): the loss there is first order in h.
-# Such arcs (at least BOUNDARY_ARC_INTERVALS intervals in a row where N touches the
-# margin, within BOUNDARY_ARC_SLACK) become phases of their own, each of their
-# intervals split in BOUNDARY_ARC_SPLIT equal ones.
-BOUNDARY_ARC_SLACK = 2e-3
-BOUNDARY_ARC_INTERVALS = 3
-BOUNDARY_ARC_SPLIT = 2
-
-
-def align_task(result: OcpResult, code: str, make) -> Task | None:
-    """Re-solve ``result`` with its largest control switches on free phase boundaries.
-
-    Inside a phase the intervals are equal, so a switch of ``u`` falls on the nearest
-    knot and the optimum loses O(h) (an O(1/n) mesh error). Splitting the phase at the
-    ``MAX_ALIGNED_SWITCHES`` largest jumps into phases of the same mode with free
-    durations (a trust region of ``ALIGN_TRUST``) lets every switch time move freely.
-    The split phases keep the intervals of ``result`` (boundary arcs: each one split
-    in ``BOUNDARY_ARC_SPLIT``), so that ``result`` itself is the start: feasible, with
-    the same control, and IPOPT only moves the switch times (no re-centring on an
-    interpolated guess). ``None`` when there is no jump to align.
-    """
-    from ocp.guesses import trajectory_of
-
-    raw = result.raw or {}
-    counts, u, knots = raw.get("counts"), raw.get("u"), raw.get("knots")
-    if counts is None or u is None or raw.get("uniform_phases") is False:
-        return None
-    bounds = np.concatenate([[0], np.cumsum(counts)])
-    jumps = []
-    for p in range(len(counts)):
-        du = np.abs(np.diff(u[bounds[p] : bounds[p + 1]]))
-        jumps.extend((float(d), int(bounds[p] + i + 1)) for i, d in enumerate(du))
-    threshold = SWITCH_JUMP * 2.0 * result.problem.u_max
-    cuts = sorted(k for d, k in sorted(jumps, reverse=True)[:MAX_ALIGNED_SWITCHES] if d > threshold)
-    if not cuts:
-        return None
-    arc = _on_boundary_arc(result, knots)
-    arc_cuts = []
-    for p in range(len(counts)):
-        inside = arc[bounds[p] : bounds[p + 1]].astype(int)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], inside, [0]])))
-        for start, stop in zip(edges[::2], edges[1::2], strict=True):
-            if stop - start >= BOUNDARY_ARC_INTERVALS:
-                arc_cuts.extend([int(bounds[p] + start), int(bounds[p] + stop)])
-    points = sorted(set(bounds.tolist()) | set(cuts) | set(arc_cuts))
-    letters, durations, split_counts = [], [], []
-    for a, b in itertools.pairwise(points):
-        phase = int(np.searchsorted(bounds, a, side="right") - 1)
-        letters.append(code[phase])
-        durations.append(float(knots[b] - knots[a]))
-        split_counts.append((BOUNDARY_ARC_SPLIT if arc[a:b].all() else 1) * (b - a))
-    slack = [ALIGN_TRUST * h + 0.01 * result.T for h in durations]
-    task = make(
-        "".join(letters),
-        canonical(code),
-        f"{len(cuts)} switch times aligned",
-        trajectory_of(result),
-        tuple(durations),
-    )
-    # No interval may grow longer than the previous mesh's longest one by more than the
-    # trust share: a long interval is less accurate (and N is checked at fewer points
-    # per unit time), which the optimiser would exploit.
-    longest = (1.0 + ALIGN_TRUST) * float(np.max(np.diff(knots)))
-    lower = tuple(max(0.0, h - s) for h, s in zip(durations, slack, strict=True))
-    upper = tuple(
-        min(h + s, n * longest) for h, s, n in zip(durations, slack, split_counts, strict=True)
-    )
-    return dataclasses.replace(task, duration_bounds=(lower, upper), counts=tuple(split_counts))
-
-
-def _on_boundary_arc(result: OcpResult, knots: np.ndarray) -> np.ndarray:
-    """Per interval: ``N`` touches the margin (within ``BOUNDARY_ARC_SLACK``) in it."""
-    tau, normal = np.asarray(result.tau, float), np.asarray(result.N, float)
-    level = result.problem.normal_reaction_margin + BOUNDARY_ARC_SLACK
-    arc = np.zeros(len(knots) - 1, bool)
-    for k in range(len(knots) - 1):
-        if knots[k + 1] - knots[k] <= 0.0:
-            continue
-        lo, hi = np.searchsorted(tau, [knots[k], knots[k + 1]])
-        arc[k] = hi > lo and bool(np.min(normal[lo : hi + 1]) <= level)
-    return arc
 
 
 def _ignore_sigint() -> None:

@@ -37,6 +37,7 @@ import numpy as np
 from capsule.parameters import ParameterError
 from capsule.progress import step
 from derivation.model import numpy_functions
+from ocp.align import ALIGN_MAX_ITER, ALIGN_WARM_START, align_candidates, align_task
 from ocp.baselines import (  # noqa: F401  (re-exported: the public names of ocp.solver)
     COARSE_FEASIBILITY_MESH,
     ConstantSpeedSteadyState,
@@ -61,7 +62,6 @@ from ocp.search import (
     StartedTask,
     Task,
     TimeLimitReached,
-    align_task,
     best_distinct,
     canonical,
     code_of,
@@ -77,7 +77,7 @@ from ocp.search import (
     start_fits,
     start_task,
 )
-from ocp.transcription import Transcription, default_checks, split_intervals
+from ocp.transcription import Transcription, split_intervals
 
 if TYPE_CHECKING:
     from capsule.model import Model
@@ -99,28 +99,6 @@ SCREEN_ACCEPTABLE_TOL = 1e-4
 CANDIDATE_TOL = 1e-6
 CANDIDATE_CONSTRAINT_TOL = 1e-7
 EXPANDED_STAGES = set(COARSE_STAGES)  # small NLPs, solved with CasADi's SX expansion
-ALIGNED_CANDIDATES = 1  # verified candidates aligned (side by side, one per worker)
-# The align stage moves the switch times from a converged optimum: when it needs more
-# iterations than this, it is wandering (a structure change), and its answer is not used.
-ALIGN_MAX_ITER = 300
-# The align stage starts at a converged optimum (same mesh and control, phases split):
-# a small, monotone barrier parameter keeps IPOPT there instead of re-centring the
-# iterate (the adaptive rule raised it to ~1 and spent hundreds of iterations).
-ALIGN_WARM_START = {
-    "ipopt.mu_strategy": "monotone",
-    "ipopt.mu_init": 1e-6,
-    "ipopt.bound_push": 1e-8,
-    "ipopt.bound_frac": 1e-8,
-}
-# A failed align solve is retried further inside the bounds, with N checked at more
-# points per interval (its intervals may be up to 1.5x longer than refined ones): with
-# the monotone barrier, then (if it fails again) with IPOPT's adaptive one. Each rescues
-# cases the other does not.
-ALIGN_RETRIES = (
-    {"ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6},
-    {"ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6, "ipopt.mu_strategy": "adaptive"},
-)
-ALIGN_RETRY_EXTRA_CHECKS = 2
 
 
 def _integer(name: str, value, low: int, high: int | None = None) -> int:
@@ -418,8 +396,9 @@ def _search_and_choose(problem, options, const_ref, warm_start, deadline):
     answer, candidates = choose(outcomes, options, deadline)
     refined = [o for o in outcomes if o.task.stage == "refine"]
     if answer is not None and options.align_switches and answer.verified:
-        answer, candidates = _align(
-            problem, options, answer, refined, candidates, deadline, started
+        build = _align_builder(problem, options)
+        answer, candidates = align_candidates(
+            problem, options, answer, refined, candidates, deadline, build, started
         )
     return outcomes, answer, candidates, refined
 
@@ -540,132 +519,6 @@ def _search(
             else run_tasks([second_task], options.workers, deadline)
         )
     return outcomes
-
-
-def _align(problem, options, answer, refined, candidates, deadline, started=None):
-    """The best verified candidates re-solved with their switches on free phase boundaries.
-
-    The ``ALIGNED_CANDIDATES`` verified refined candidates that reach the most from rest
-    are aligned (``ocp.search.align_task``) side by side, one per worker; one whose
-    align solve was started ahead (``started``, by (sequence, start) of the refined
-    candidate: ``ocp.search.start_task``) is not solved again. An aligned
-    optimum is reported instead of the answer when it converges, passes the same
-    verification and reaches a larger Xp from rest than the answer and the other
-    aligned ones; each is listed as a candidate either way.
-    """
-    import dataclasses
-
-    from ocp.verify import verify
-
-    verified = {
-        (c.sequence, c.start): c
-        for c in candidates
-        if isinstance(c, Candidate) and c.status in ("accepted", "verified")
-    }
-    chosen = sorted(
-        (
-            (verified[key], o)
-            for o in refined
-            if (key := (o.task.label, f"refine: {o.task.start}")) in verified
-        ),
-        key=lambda pair: (-pair[0].Xp_from_rest, pair[1].task.label, pair[1].task.start),
-    )[:ALIGNED_CANDIDATES]
-    started = started or {}
-    build = _align_builder(problem, options)
-    tasks, ahead = [], {}
-    for _, outcome in chosen:
-        key = (outcome.task.label, outcome.task.start)
-        if key in started:
-            ahead[len(tasks)] = started[key]
-            tasks.append(started[key].task)
-        elif (task := align_task(outcome.result, outcome.task.sequence, build)) is not None:
-            tasks.append(task)
-    if not tasks:
-        return answer, candidates
-    step(f"ocp: aligning the switch times of {len(tasks)} verified candidates")
-    to_run = [t for i, t in enumerate(tasks) if i not in ahead]
-    solved = iter(run_tasks(to_run, options.workers, deadline))
-    outcomes = [ahead[i].get(deadline) if i in ahead else next(solved) for i in range(len(tasks))]
-    failed = [t for t, o in zip(tasks, outcomes, strict=True) if not o.ok]
-    for attempt, settings in enumerate(ALIGN_RETRIES, start=1):
-        if not failed:
-            break
-        retries = [_align_retry(t, settings, attempt) for t in failed]
-        step(f"ocp: {len(retries)} align solves failed; retried from a more interior start")
-        again = run_tasks(retries, options.workers, deadline)
-        tasks, outcomes = tasks + retries, outcomes + again
-        failed = [t for t, o in zip(failed, again, strict=True) if not o.ok]
-    best_rest = answer.verification.Xp_from_rest
-    best, listed, extra = None, [], []
-    for task, outcome in zip(tasks, outcomes, strict=True):
-        started = time.perf_counter()
-        verification = (
-            verify(outcome.result, periods=options.verify_periods) if outcome.ok else None
-        )
-        passed = verification is not None and verification.passed
-        extra.append(outcome.stage)
-        if verification is not None:
-            extra.append(
-                StageStats(
-                    f"verify {task.label} from {task.start}",
-                    0,
-                    time.perf_counter() - started,
-                    "passed" if passed else "failed",
-                    outcome.result.objective,
-                )
-            )
-        if not outcome.ok:
-            status, reason = "not_converged", f"IPOPT: {outcome.status}"
-        elif not passed:
-            status, reason = "rejected", verification.message
-        else:
-            status, reason = "verified", "passed; the answer reached as much"
-            if verification.Xp_from_rest > best_rest:
-                best_rest, best = verification.Xp_from_rest, (len(listed), outcome, verification)
-        listed.append(
-            Candidate(
-                sequence=task.label,
-                start=f"align: {task.start}",
-                intervals=outcome.result.intervals,
-                value=float(outcome.result.objective),
-                status=status,
-                reason=reason,
-                iterations=outcome.stage.iterations,
-                Xp_from_rest=verification.Xp_from_rest if verification else math.nan,
-                floquet_multiplier=verification.floquet_multiplier if verification else math.nan,
-            )
-        )
-    if best is None:
-        return answer, [*candidates, *listed, *extra]
-    index, outcome, verification = best
-    listed[index] = dataclasses.replace(listed[index], status="accepted", reason="verified")
-    kept = [
-        dataclasses.replace(c, status="verified", reason="passed; switch times aligned")
-        if isinstance(c, Candidate) and c.status == "accepted"
-        else c
-        for c in candidates
-    ]
-    return outcome.result.replace(verification=verification), [*kept, *listed, *extra]
-
-
-def _align_retry(task: Task, settings: dict, attempt: int) -> Task:
-    """``task`` again with the IPOPT ``settings`` of a retry, ``N`` checked more densely.
-
-    IPOPT can fail from the tight start of ``ALIGN_WARM_START`` (an error in the step
-    computation); a retry only runs after such a failure, so an align stage that
-    converged is never changed by it.
-    """
-    import dataclasses
-
-    ipopt = dict(task.ipopt)
-    ipopt.update(settings)
-    checks = default_checks(sum(task.counts or ())) + ALIGN_RETRY_EXTRA_CHECKS
-    return dataclasses.replace(
-        task,
-        ipopt=tuple(sorted(ipopt.items())),
-        checks_per_interval=checks,
-        start=f"{task.start}, retry {attempt}",
-    )
 
 
 def more_finalists(

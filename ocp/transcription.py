@@ -218,16 +218,20 @@ def interval_function(
     step = casadi.SX.sym("step")
     zc = casadi.reshape(zcf, 4, d)
     Z = casadi.horzcat(zs, zc)
+
+    def acceleration(z):
+        """The box's ``V'`` in this mode at the state ``z = (X, V, alpha, w)``."""
+        if not exact:
+            return smooth_acc(z[1], z[2], z[3], u, beta, pr.eta, *law)[0]
+        if mode is Mode.STICK:
+            return 0.0
+        slip = 1.0 if mode is Mode.FORWARD else -1.0
+        return slip_acc(z[1], z[2], z[3], u, beta, slip, *law)[0]
+
     residuals, accelerations = [], []
     for j in range(d):
         z = zc[:, j]
-        if not exact:
-            acc = smooth_acc(z[1], z[2], z[3], u, beta, pr.eta, *law)[0]
-        elif mode is Mode.STICK:
-            acc = 0.0
-        else:
-            slip = 1.0 if mode is Mode.FORWARD else -1.0
-            acc = slip_acc(z[1], z[2], z[3], u, beta, slip, *law)[0]
+        acc = acceleration(z)
         residual = casadi.mtimes(Z, C[:, j]) - step * casadi.vertcat(z[1], acc, z[3], u)
         residuals.append(residual)
         accelerations.append(acc)
@@ -248,15 +252,8 @@ def interval_function(
     upper = np.concatenate([np.full(len(normals), inf), np.zeros(len(stick))])
     outputs = [casadi.vertcat(*residuals), path]
     if energy_terms is not None:
-        if not exact:
-            acc0 = smooth_acc(zs[1], zs[2], zs[3], u, beta, pr.eta, *law)[0]
-        elif mode is Mode.STICK:
-            acc0 = 0.0
-        else:
-            direction = 1.0 if mode is Mode.FORWARD else -1.0
-            acc0 = slip_acc(zs[1], zs[2], zs[3], u, beta, direction, *law)[0]
         energy, limits, limit_lower, limit_upper = energy_terms.interval(
-            zs, zc, u, acc0, accelerations, step, B
+            zs, zc, u, acceleration(zs), accelerations, step, B
         )
         outputs = [outputs[0], casadi.vertcat(path, limits), energy]
         lower = np.concatenate([lower, limit_lower])

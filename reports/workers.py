@@ -35,6 +35,7 @@ MODULES = (
     "capsule.design",
     "ocp.solver",
     "ocp.search",
+    "ocp.align",
     "ocp.policy",
     "ocp.polish",
     "ocp.verify",
