@@ -215,16 +215,11 @@ def align_candidates(problem, options, answer, refined, candidates, deadline, bu
             if verification.Xp_from_rest > best_rest:
                 best_rest, best = verification.Xp_from_rest, (len(listed), outcome, verification)
         listed.append(
-            Candidate(
-                sequence=task.label,
-                start=f"align: {task.start}",
-                intervals=outcome.result.intervals,
-                value=float(outcome.result.objective),
-                status=status,
-                reason=reason,
-                iterations=outcome.stage.iterations,
-                Xp_from_rest=verification.Xp_from_rest if verification else math.nan,
-                floquet_multiplier=verification.floquet_multiplier if verification else math.nan,
+            outcome.candidate(
+                status,
+                reason,
+                verification.Xp_from_rest if verification else math.nan,
+                verification.floquet_multiplier if verification else math.nan,
             )
         )
     if best is None:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from ocp.result import Candidate, OcpResult, StageStats
+from ocp.result import OcpResult, StageStats
 
 EXTRA_FINALISTS = 8
 _STAGE_ORDER = {"screen": 0, "grow": 1, "refine": 2}
@@ -145,19 +145,7 @@ def choose(outcomes: list, options, deadline: float | None) -> tuple[OcpResult |
             else:
                 why = "coarse mesh; not among the best distinct sequences"
             status, reason, from_rest, multiplier = ("screened", why, *_nan2)
-        candidates.append(
-            Candidate(
-                sequence=outcome.task.label,
-                start=f"{outcome.task.stage}: {outcome.task.start}",
-                intervals=outcome.result.intervals,
-                value=float(outcome.result.objective),
-                status=status,
-                reason=reason,
-                iterations=outcome.stage.iterations,
-                Xp_from_rest=float(from_rest),
-                floquet_multiplier=float(multiplier),
-            )
-        )
+        candidates.append(outcome.candidate(status, reason, from_rest, multiplier))
     return answer, [*candidates, *stages]
 
 

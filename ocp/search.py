@@ -55,7 +55,7 @@ import numpy as np
 
 from ocp.guesses import Trajectory, contact_segments, durations_for, pumped_trajectory
 from ocp.problem import Formulation, Mode, RotorProblem
-from ocp.result import OcpResult, StageStats, Status
+from ocp.result import Candidate, OcpResult, StageStats, Status
 from ocp.transcription import Transcription, split_intervals
 
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
@@ -175,6 +175,23 @@ class Outcome:
     ok: bool
     status: str
     violation: float = math.inf  # max constraint violation of the returned point
+
+    def candidate(
+        self, status: str, reason: str, Xp_from_rest: float = math.nan,
+        floquet_multiplier: float = math.nan,
+    ) -> Candidate:  # fmt: skip
+        """This outcome as a listed ``Candidate`` (start ``"<stage>: <start>"``)."""
+        return Candidate(
+            sequence=self.task.label,
+            start=f"{self.task.stage}: {self.task.start}",
+            intervals=self.result.intervals,
+            value=float(self.result.objective),
+            status=status,
+            reason=reason,
+            iterations=self.stage.iterations,
+            Xp_from_rest=float(Xp_from_rest),
+            floquet_multiplier=float(floquet_multiplier),
+        )
 
     @property
     def seeds(self) -> bool:
