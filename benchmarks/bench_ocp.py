@@ -8,7 +8,9 @@ Prints, in one process:
    multi-phase solve (the answer's sequence, or ``--baseline-modes``; from the constant
    speed, the same mesh and verification, no align stage), wall and CPU times (this
    process and its workers; the medians of ``--repeat`` alternate runs of both) and
-   their ratios, the time by stage of both, and the load average;
+   their ratios, the time by stage of both, the floor of the full search (its candidate
+   NLPs shared perfectly over the workers, plus the baseline's work outside its own
+   candidate NLPs, which the full search does too) and the load average;
 2. with ``--table``: the reference rows (independent exact multi-phase collocation,
    several sequences and starts, re-simulated from rest) against ``solve``: value, gap,
    mode sequence, candidate count, time;
@@ -255,8 +257,9 @@ def main() -> None:
         f"full / single: wall-time ratio {t_full / t_single:.2f} (of the medians; run by run "
         f"{ratios}), CPU-time ratio {cpu_full / cpu_single:.2f} (target: wall within 3)"
     )
+    by_kind = {}
     for name, result in (("single", single), ("full", full)):
-        stages = {}
+        stages = by_kind[name] = {}
         for stage in result.stages:
             kind = stage.name.split(" ")[0]
             stages[kind] = stages.get(kind, 0.0) + stage.wall_time_s
@@ -264,6 +267,21 @@ def main() -> None:
             f"  {name}: time by stage kind (sum over workers): "
             + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())
         )
+    # What the full search cannot beat with its workers always busy: its candidate NLPs
+    # shared over the workers, plus the work it shares with the baseline outside the
+    # baseline's own candidate NLPs (rotor feasibility, verification, polish, energy
+    # figures), done once the answer is known.
+    searched = ("screen", "grow", "refine", "align")
+    workers = SolverOptions().workers
+    search_work = sum(by_kind["full"].get(k, 0.0) for k in searched)
+    last_single = runs["single"][-1][0]
+    common = last_single - sum(by_kind["single"].get(k, 0.0) for k in searched)
+    floor = search_work / workers + common
+    print(
+        f"  floor of the full search (last runs): its candidate NLPs {search_work:.2f} s / "
+        f"{workers} workers + the baseline's work outside its candidate NLPs {common:.2f} s "
+        f"= {floor:.2f} s, {floor / last_single:.2f} x the single-sequence solve"
+    )
     print("  load average (1, 5, 15 min): " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     settings_against_alternatives(problem, single)
 
