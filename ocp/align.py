@@ -137,7 +137,7 @@ def _on_boundary_arc(result: OcpResult, knots: np.ndarray) -> np.ndarray:
     return arc
 
 
-def align_candidates(problem, options, answer, refined, candidates, deadline, build, started=None):
+def align_candidates(options, answer, refined, candidates, deadline, build, started=None):
     """The best verified candidates re-solved with their switches on free phase boundaries.
 
     The ``ALIGNED_CANDIDATES`` verified refined candidates that reach the most from rest

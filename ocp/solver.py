@@ -377,6 +377,7 @@ def _search_and_choose(problem, options, const_ref, warm_start, deadline):
     from ocp.policy import choose
 
     started: dict[tuple[str, str], StartedTask] = {}
+    build_align = _align_builder(problem, options)
 
     def align_ahead(index: int, outcome: Outcome) -> None:
         # The best screened sequence's refined optimum is most often the answer: its
@@ -388,7 +389,7 @@ def _search_and_choose(problem, options, const_ref, warm_start, deadline):
 
         if not verify(outcome.result, periods=options.verify_periods).passed:
             return
-        task = align_task(outcome.result, outcome.task.sequence, _align_builder(problem, options))
+        task = align_task(outcome.result, outcome.task.sequence, build_align)
         if task is not None and (job := start_task(task, options.workers)) is not None:
             started[(outcome.task.label, outcome.task.start)] = job
 
@@ -396,9 +397,8 @@ def _search_and_choose(problem, options, const_ref, warm_start, deadline):
     answer, candidates = choose(outcomes, options, deadline)
     refined = [o for o in outcomes if o.task.stage == "refine"]
     if answer is not None and options.align_switches and answer.verified:
-        build = _align_builder(problem, options)
         answer, candidates = align_candidates(
-            problem, options, answer, refined, candidates, deadline, build, started
+            options, answer, refined, candidates, deadline, build_align, started
         )
     return outcomes, answer, candidates, refined
 

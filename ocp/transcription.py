@@ -564,12 +564,18 @@ class Transcription:
             "x": x,
             "lam_x": np.array(sol["lam_x"]).ravel(),
             "lam_g": np.array(sol["lam_g"]).ravel(),
-            "objective": -float(sol["f"]) + self.control_variation_weight * self.variation_of(x),
+            "objective": self._speed_objective(x, float(sol["f"])),
             "stats": stats,
             "constraint_violation": self.constraint_violation(x, np.array(sol["g"]).ravel()),
         }
         out.update(self.profiles(x))
         return out
+
+    def _speed_objective(self, x: np.ndarray, f: float) -> float:
+        """The maximised objective without the control-variation penalty, at ``x``."""
+        if not self.control_variation_weight:
+            return -f
+        return -f + self.control_variation_weight * self.variation_of(x)
 
     def variation_of(self, x: np.ndarray) -> float:
         """``control_variation`` (see the class docstring) of a variable vector."""
