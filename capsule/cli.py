@@ -22,6 +22,7 @@ from importlib.metadata import entry_points
 from typing import Any
 
 from capsule.commands import register_all
+from capsule.lifecycle import Terminated, exit_status, terminate_as_interrupt
 from capsule.parameters import ParameterError
 from capsule.progress import is_quiet, set_quiet
 
@@ -102,12 +103,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.quiet:
         set_quiet(True)
     try:
-        return int(args.handler(args) or 0)
+        with terminate_as_interrupt():
+            return int(args.handler(args) or 0)
     except (ParameterError, CommandError, ValueError, FileNotFoundError) as error:
         print(f"capsule {args.command}: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"capsule {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as interrupt:
+        what = "terminated" if isinstance(interrupt, Terminated) else "interrupted"
+        print(f"capsule {args.command}: {what}", file=sys.stderr)
+        return exit_status(interrupt)
     finally:
         set_quiet(was_quiet)
