@@ -341,7 +341,7 @@ def _power_of_ten_text(value: float) -> str:
 def _describe(params: Parameters, solver: str) -> str:
     text = f"μ = {params.mu}, β = {params.beta}, {params.friction.value.capitalize()} friction"
     if params.friction.value == "stribeck":
-        text += f" with δ = {params.delta:g}"
+        text += f" with δ = {params.model.friction_parameters['delta']:g}"
     if solver == "smoothed":
         text += f", smoothed with η = {_power_of_ten_text(params.eta)}"
     else:

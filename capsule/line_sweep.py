@@ -110,7 +110,10 @@ def sweep_line(
         ds.attrs.pop(name, None)
     for fixed in ("delta", "alpha0"):
         if fixed != name:
-            ds = ds.assign_coords({fixed: getattr(params, fixed)})
+            value = getattr(params, fixed)  # delta None: the law's value, 0 without one
+            if value is None:
+                value = params.model.friction_parameters.get(fixed, 0.0)
+            ds = ds.assign_coords({fixed: value})
     return with_status(ds, name)
 
 

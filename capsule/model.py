@@ -266,11 +266,23 @@ class Model:
         return {"friction": self.law.name, **self.friction_parameters}
 
     def replace(self, **changes: Any) -> Model:
-        """A copy with ``beta``, ``eta`` or law parameters changed (validated again)."""
-        values = {**self.friction_parameters}
+        """A copy with ``beta``, ``eta``, ``friction`` or law parameters changed (validated).
+
+        The new law takes the values of its parameters this model has; a parameter at
+        the value of the one it defaults to (``mu_static = mu``) follows that one, so
+        ``replace(mu=0.6)`` of a static law at its default moves ``mu_static`` along.
+        """
         beta = changes.pop("beta", self.beta)
         eta = changes.pop("eta", self.eta)
-        law = changes.pop("friction", self.law)
+        law = friction_law(changes.pop("friction", self.law))
+        old = self.friction_parameters
+        values: dict[str, Any] = {}
+        for p in law.parameters:
+            if p.name not in old:
+                continue
+            follows = p.default_from is not None and old[p.name] == old.get(p.default_from)
+            if not follows:
+                values[p.name] = old[p.name]
         values.update(changes)
         return Model.create(law, beta=beta, eta=eta, **values)
 

@@ -112,12 +112,31 @@ def law_values(friction: str | FrictionLaw, given: dict[str, Any]) -> tuple[floa
     return law.values(given, ParameterError)
 
 
+_LAW_PARAMETERS = all_law_parameters()
+
+
+def _with_law_parameters(cls: type) -> type:
+    """Add one field per parameter of the registry's laws (``derivation.friction``).
+
+    Each defaults to ``None``: the chosen law's default from the registry, so the API,
+    the command line and the files share one default, and a new law's new parameter
+    needs no edit here. ``mu``, the coefficient every law has, is declared in the class.
+    """
+    for name in _LAW_PARAMETERS:
+        if name not in cls.__annotations__:
+            cls.__annotations__[name] = "float | None"
+            setattr(cls, name, None)
+    return cls
+
+
 @dataclass(frozen=True)
+@_with_law_parameters
 class Parameters:
     """Dimensionless parameters of the capsule model (paper, Eqs. 6-9 and 13-16).
 
     Attributes:
-        mu: friction coefficient, ``mu >= 0`` (``mu = 0`` is frictionless).
+        mu: kinetic friction coefficient, ``mu >= 0`` (``mu = 0`` is frictionless); the
+            registry's default.
         beta: mass ratio ``m / M`` of one particle to the box, ``> 0``.
         omega: rotor speed ``Omega = omega / omega0``, ``omega0 = sqrt(g / r)``, ``> 0``.
         r: rotor radius [m], ``> 0``; only for SI conversion.
@@ -126,15 +145,20 @@ class Parameters:
         v0: initial velocity ``V(0) = x'(0) / (r omega0)``.
         friction: friction law of the registry: ``"coulomb"``, ``"stribeck"``, ``"static"``.
         eta: smoothing steepness of Eqs. 14-15, ``> 0`` (used by the smoothed solver).
-        delta: Stribeck decay of Eq. 15, ``>= 0``; must be 0 for Coulomb friction.
         g: gravitational acceleration [m/s^2], ``> 0``; only for SI conversion.
-        mu_static: static friction coefficient of the ``"static"`` law, ``>= mu``;
-            ``None`` is ``mu`` (``mu`` stays the kinetic coefficient).
+
+    And one field per parameter the registry's laws declare beside ``mu`` (today
+    ``delta``, the Stribeck decay of Eq. 15, and ``mu_static``, the static coefficient
+    of the ``"static"`` law), each ``None`` by default: the chosen law's default from
+    the registry (``delta = 2`` for Stribeck, ``0`` for static friction; ``mu_static``
+    follows ``mu``). A field keeps what was given, so ``replace(friction=...)`` or
+    ``replace(mu=...)`` moves a default along; the values the engines use are
+    ``model.friction_parameters``. A parameter of another law must be absent or 0.
 
     ``model`` is the physics the engines take (``capsule.model.Model``).
     """
 
-    mu: float = 0.4
+    mu: float = _LAW_PARAMETERS["mu"].default
     beta: float = 0.3
     omega: float = 1.7
     r: float = 0.2
@@ -143,9 +167,7 @@ class Parameters:
     v0: float = 0.0
     friction: FrictionLaw = FrictionLaw.COULOMB
     eta: float = 1e4
-    delta: float = 0.0
     g: float = field(default=STANDARD_GRAVITY)
-    mu_static: float | None = None
 
     def __post_init__(self) -> None:
         checked = {
@@ -157,18 +179,20 @@ class Parameters:
             "x0": _require_finite("x0", self.x0),
             "v0": _require_finite("v0", self.v0),
             "eta": check_range("eta", self.eta, low=0.0, low_inclusive=False),
-            "delta": check_range("delta", self.delta, low=0.0),
             "g": check_range("g", self.g, low=0.0, low_inclusive=False),
             "friction": parse_friction(self.friction),
         }
-        given = {name: getattr(self, name) for name in all_law_parameters()}
-        given.update({k: v for k, v in checked.items() if k in given})
+        given = {name: getattr(self, name) for name in _LAW_PARAMETERS}
+        given["mu"] = checked["mu"]
         values = law_values(checked["friction"], given)
         law = friction_law(checked["friction"])
+        resolved = dict(zip(law.parameter_names, values, strict=True))
+        for name, value in given.items():
+            # What was given, as the float the law checked (None: the law's default).
+            if value is not None:
+                checked[name] = resolved.get(name, float(value))
         for name, value in checked.items():
             object.__setattr__(self, name, value)
-        # A parameter left to its default (mu_static = None: mu) stays so in the field,
-        # so that replace(mu=...) moves it along; the model holds the resolved values.
         model = Model(beta=checked["beta"], law=law, friction=values, eta=checked["eta"])
         object.__setattr__(self, "_model", model)
 

@@ -268,10 +268,14 @@ class SweepSpec:
         grid: dict[str, Any] = {n: [getattr(params, n)] for n in ("mu", "beta", "omega")}
         grid.update({n: parse_axis(n, values, max_points) for n, values in axes.items()})
         # The law's other parameters as set (one left to its default follows it: mu_static mu).
+        # A parameter left to None with its own default (delta) takes the law's value.
+        resolved = params.model.friction_parameters
         law_values = {
-            n: getattr(params, n)
+            n: resolved[n] if getattr(params, n) is None else getattr(params, n)
             for n in params.model.law.parameter_names
-            if n != "mu" and n not in axes and getattr(params, n) is not None
+            if n != "mu"
+            and n not in axes
+            and (getattr(params, n) is not None or all_law_parameters()[n].default_from is None)
         }
         return cls(
             axes=grid,

@@ -32,7 +32,7 @@ allowed, lift-off not).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 from enum import StrEnum
 from typing import Any
 
@@ -102,17 +102,28 @@ def parse_mode_sequence(text: str | tuple) -> tuple[Mode, ...]:
     return modes
 
 
-@dataclass(frozen=True)
+PHYSICS_NAMES = ("beta", "friction", "eta", *all_law_parameters())
+"""What ``RotorProblem`` takes as physics keywords and passes to its ``model``."""
+
+BASIC_MODEL = Parameters().model
+"""The paper's basic dataset (Eq. 8): Coulomb friction, ``mu = 0.4``, ``beta = 0.3``."""
+
+
+@dataclass(frozen=True, init=False)
 class RotorProblem:
     """The optimal rotor-speed problem (validated at construction).
 
+    ``RotorProblem(model=None, **fields)``: the physics is one ``capsule.model.Model``
+    (``model``; ``None`` is the basic dataset ``BASIC_MODEL``), changed by the physics
+    keywords ``beta``, ``friction`` (a law of the registry: ``"coulomb"``,
+    ``"stribeck"``, ``"static"``), ``eta`` and the law's parameters (``mu``,
+    ``delta``, ``mu_static``, ...; absent ones take the registry's defaults, as in
+    ``capsule.Parameters``). These are read-only properties delegating to ``model``;
+    the problem has no friction fields of its own.
+
     Attributes:
-        mu: friction coefficient, ``>= 0``.
-        beta: mass ratio ``m / M``, ``> 0``.
-        friction: a law of the registry: ``"coulomb"``, ``"stribeck"``, ``"static"``.
-        delta: Stribeck decay (Eq. 15), ``>= 0``; must be 0 for Coulomb.
-        mu_static: static coefficient of the ``"static"`` law (``None``: ``mu``).
-        eta: arctan steepness (Eqs. 14-15), used by ``Formulation.SMOOTHED`` only.
+        model: the physics: ``beta`` (Eq. 6), the friction law and its values, ``eta``
+            (the arctan steepness of Eqs. 14-15, used by ``Formulation.SMOOTHED`` only).
         omega: rotor speed ``Omega``, the period mean of ``w = alpha'`` (the paper's
             constant speed for ``u = 0``); with a fixed period ``T = 2 pi / Omega``.
             With ``free_period`` it only seeds the initial guess (period and
@@ -138,15 +149,9 @@ class RotorProblem:
         motor: the drive (``capsule.motor.MotorGroups``): its losses price the energy, its
             voltage and current limits constrain every collocation point (beside
             ``u_max``); ``None`` is the ideal drive (no limits).
-
-    ``model`` is the physics the transcription and the verification take.
     """
 
-    mu: float = 0.4
-    beta: float = 0.3
-    friction: FrictionLaw = FrictionLaw.COULOMB
-    delta: float = 0.0
-    eta: float = 1e4
+    model: Model = BASIC_MODEL
     omega: float = 1.7
     period: float | None = None
     free_period: bool = False
@@ -160,20 +165,24 @@ class RotorProblem:
     target_mean_velocity: float | None = None
     energy_weight: float = 0.0
     motor: MotorGroups | None = None
-    mu_static: float | None = None
+
+    def __init__(self, model: Model | None = None, **values: Any) -> None:
+        physics = {k: values.pop(k) for k in list(values) if k in PHYSICS_NAMES}
+        _check_fields(values)
+        if model is None:
+            model = BASIC_MODEL
+        if not isinstance(model, Model):
+            raise ParameterError(f"model must be a capsule.model.Model, got {type(model).__name__}")
+        if physics:
+            model = _changed_model(model, physics)
+        object.__setattr__(self, "model", model)
+        for f in fields(self):
+            if f.name != "model":
+                object.__setattr__(self, f.name, values.get(f.name, f.default))
+        self.__post_init__()
 
     def __post_init__(self) -> None:
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
-        set_("mu", check_range("mu", self.mu, low=0.0))
-        set_("beta", check_range("beta", self.beta, low=0.0, low_inclusive=False))
-        set_("friction", parse_friction(self.friction))
-        set_("delta", check_range("delta", self.delta, low=0.0))
-        set_("eta", check_range("eta", self.eta, low=0.0, low_inclusive=False))
-        given = {name: getattr(self, name) for name in all_law_parameters()}
-        values = law_values(self.friction, given)
-        law = friction_law(self.friction)
-        set_("_model", Model(beta=self.beta, law=law, friction=values, eta=self.eta))
-
         set_("omega", check_range("omega", self.omega, low=0.0, low_inclusive=False))
         set_("w_max", check_range("w_max", self.w_max, low=0.0, low_inclusive=False))
         set_("u_max", check_range("u_max", self.u_max, low=0.0, low_inclusive=False))
@@ -209,6 +218,22 @@ class RotorProblem:
         if self.motor is not None and not isinstance(self.motor, MotorGroups):
             raise ParameterError("motor must be a capsule.motor.MotorGroups (DCMotor.groups)")
 
+    # -- the physics, read from the model ------------------------------------------------
+    @property
+    def beta(self) -> float:
+        """Mass ratio ``m / M`` (Eq. 6), ``> 0``."""
+        return self.model.beta
+
+    @property
+    def eta(self) -> float:
+        """Arctan steepness of the smoothed law (Eqs. 14-15)."""
+        return self.model.eta
+
+    @property
+    def friction(self) -> FrictionLaw:
+        """The friction law's name."""
+        return FrictionLaw(self.model.law.name)
+
     @classmethod
     def from_parameters(cls, physics: Parameters | Model, **problem: Any) -> RotorProblem:
         """The problem for the physics of a ``capsule.Parameters`` or a ``Model``.
@@ -232,48 +257,36 @@ class RotorProblem:
         (0.3, 1.5, 2.5, 'coulomb')
         """
         if isinstance(physics, Parameters):
-            taken: dict[str, Any] = {
-                "beta": physics.beta,
-                "omega": physics.omega,
-                "eta": physics.eta,
-                "friction": physics.friction,
-            }
-            for name in physics.model.law.parameter_names:
-                taken[name] = getattr(physics, name)
+            model, taken = physics.model, {"omega": physics.omega}
         elif isinstance(physics, Model):
-            taken = {
-                "beta": physics.beta,
-                "eta": physics.eta,
-                "friction": physics.law.name,
-                **physics.friction_parameters,
-            }
+            model, taken = physics, {}
         else:
             raise ParameterError(
                 "physics must be a capsule.Parameters or a capsule.model.Model, "
                 f"got {type(physics).__name__}"
             )
         _check_fields(problem)
-        return cls(**{**taken, **problem})
+        return cls(model, **{**taken, **problem})
 
     @property
     def T(self) -> float:
         """The (initial) period: ``period`` or ``2 pi / omega``."""
         return self.period if self.period is not None else 2.0 * math.pi / self.omega
 
-    @property
-    def model(self) -> Model:
-        """The physics: ``beta``, the friction law and its values, ``eta``."""
-        return self._model  # type: ignore[attr-defined]
-
     def replace(self, **changes: Any) -> RotorProblem:
-        return replace(self, **changes)
+        """A copy with fields or physics keywords changed (validated again)."""
+        current = {f.name: getattr(self, f.name) for f in fields(self)}
+        return RotorProblem(**{**current, **changes})
 
     def as_dict(self) -> dict[str, Any]:
-        data = {k: v for k, v in asdict(self).items() if k != "mu_static" or v is not None}
-        data["friction"] = self.friction.value
+        """The fields and the physics (``beta``, ``friction``, the law's values, ``eta``)."""
+        data: dict[str, Any] = {"beta": self.beta, "friction": self.friction.value}
         data.update(self.model.friction_parameters)
+        data["eta"] = self.eta
+        data.update({f.name: getattr(self, f.name) for f in fields(self) if f.name != "model"})
         data["T"] = self.T
         motor = data.pop("motor")
+        motor = None if motor is None else asdict(motor)
         data["motor"] = "ideal" if motor is None else "dc_motor"
         for key, value in (motor or {}).items():
             data[f"motor_{key}"] = value
@@ -321,8 +334,36 @@ def as_problem(problem: RotorProblem | Parameters | Model, **changes: Any) -> Ro
     return RotorProblem.from_parameters(problem, **changes)
 
 
+def _changed_model(model: Model, physics: dict[str, Any]) -> Model:
+    """``model`` with the physics keywords set (``Model.replace``), validated.
+
+    A parameter of another law must be absent (``None``) or 0, as in ``Parameters``.
+    """
+    given = {k: v for k, v in physics.items() if k not in ("beta", "friction", "eta")}
+    law = friction_law(parse_friction(physics.get("friction", model.law.name)))
+    law_values(law.name, {k: v for k, v in given.items() if k not in law.parameter_names})
+    changes = {k: v for k, v in given.items() if k in law.parameter_names and v is not None}
+    if "beta" in physics:
+        changes["beta"] = check_range("beta", physics["beta"], low=0.0, low_inclusive=False)
+    if "eta" in physics:
+        changes["eta"] = check_range("eta", physics["eta"], low=0.0, low_inclusive=False)
+    return model.replace(friction=law, **changes)
+
+
+def _install_law_properties() -> None:
+    # One read-only property per parameter of the registry's laws (mu, delta, mu_static):
+    # the model's value, None for a parameter its law does not have.
+    for name in all_law_parameters():
+        getter = lambda self, name=name: self.model.friction_parameters.get(name)  # noqa: E731
+        getter.__doc__ = f"``{name}`` of the friction law (``model``), None if it has none."
+        setattr(RotorProblem, name, property(getter))
+
+
+_install_law_properties()
+
+
 def _check_fields(changes: dict[str, Any]) -> None:
-    known = {f.name for f in fields(RotorProblem)}
+    known = {f.name for f in fields(RotorProblem)} | set(PHYSICS_NAMES)
     unknown = sorted(set(changes) - known)
     if unknown:
         raise ParameterError(
