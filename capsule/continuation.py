@@ -35,6 +35,11 @@ BOUNDARY_TOLERANCE = 1e-11
 """Bracket width (in the parameter) at which a mode boundary counts as located."""
 CORRECTOR_ITERATIONS = 8
 RESIDUAL_TOLERANCE = 1e-12
+MAX_POINTS = 20_000
+"""Default cap on the points of one branch (``max_points=``, ``capsule continue
+--max-points``): a branch cut there has not reached its end and is reported as failed."""
+MAX_POINTS_LIMIT = 1_000_000
+"""Largest ``max_points`` accepted (a branch point costs a few period maps)."""
 
 
 @dataclass
@@ -42,9 +47,10 @@ class Branch:
     """A continued branch: arrays along it, the boundaries on it, why it ended.
 
     Status as a simulation's (``capsule.results.SimulationStatus``): ``status`` is -1
-    when the continuation failed (the step fell below its minimum), 1 when the branch
-    ends at lift-off (the planar model ends there, Eq. 12), else 0 (the branch was
-    traced to its end or to ``max_points``); ``success`` is ``status >= 0``;
+    when the continuation failed (the step fell below its minimum, or the branch was cut
+    at ``max_points`` before its end), 1 when the branch ends at lift-off (the planar
+    model ends there, Eq. 12), else 0 (the branch was traced to ``stop``, or back past
+    ``start`` after a fold); ``success`` is ``status >= 0``;
     ``message`` says why the branch ended (``end``); ``merit_valid``: the branch was
     traced and every point has a finite ``Xp``.
     """
@@ -194,7 +200,7 @@ def continue_steady_state(
     omega: float | None = None,
     max_step: float | None = None,
     min_step: float | None = None,
-    max_points: int = 20_000,
+    max_points: int = MAX_POINTS,
 ) -> Branch:
     """Follow the steady state of ``physics`` from ``param = start`` to ``stop`` (or lift-off).
 
@@ -205,7 +211,9 @@ def continue_steady_state(
 
     ``max_step`` (default ``|stop - start| / 100``) bounds the arclength step in the
     ``(p, V*)`` plane; ``min_step`` (default ``1e-9 |stop - start|``) is where the
-    continuation gives up. The starting orbit is the one reached from rest.
+    continuation gives up; ``max_points`` (2 to ``MAX_POINTS_LIMIT``) caps the points of
+    the branch: a branch cut there is a failure (status -1) whose message names the cap.
+    The starting orbit is the one reached from rest.
 
     ``Branch.boundaries``: dicts with ``param``, ``value``, ``kind``, ``modes_before``
     (the mode sequence on the side of the smaller parameter value), ``modes_after``,
@@ -226,6 +234,15 @@ def continue_steady_state(
         raise ParameterError(f"omega (the fixed rotor speed) is needed to continue in {param}")
     else:
         omega = check_range("omega", omega, low=0.0, low_inclusive=False)
+    if (
+        isinstance(max_points, bool)
+        or not isinstance(max_points, int | np.integer)
+        or not 2 <= max_points <= MAX_POINTS_LIMIT
+    ):
+        raise ParameterError(
+            f"max_points must be an integer from 2 to {MAX_POINTS_LIMIT}, got {max_points!r}"
+        )
+    max_points = int(max_points)
     family = _Family(model, param, omega)
     start = _check_end(family, param, start)
     stop = _check_end(family, param, stop)
@@ -320,7 +337,12 @@ def _follow(family, branch, start, stop, first, max_step, min_step, max_points) 
         elif iterations >= 5:
             ds *= 0.6
     else:
-        branch.end = f"stopped after {max_points} points"
+        branch.end = (
+            f"stopped after {max_points} points at {param} = {p:.6g}, before reaching "
+            f"{param} = {stop:g}: the limit max_points = {max_points} (raise it, or take "
+            "larger steps)"
+        )
+        branch.status = SimulationStatus.FAILED
     if branch.end.startswith("lift-off"):
         branch.status = SimulationStatus.LIFT_OFF
         branch.boundaries.append(

@@ -109,6 +109,30 @@ def netcdf_attributes(path: str | None = None) -> dict[str, str]:
     return attributes
 
 
+def _digest_of_sources(folder: Path, pattern: str) -> str:
+    """SHA-256 (hex, first 16 digits) of the files of ``folder`` matching ``pattern``:
+    their paths relative to ``folder`` and their bytes, in sorted order."""
+    digest = hashlib.sha256()
+    for source in sorted(folder.glob(pattern)):
+        if "__pycache__" in source.parts:
+            continue
+        digest.update(source.relative_to(folder).as_posix().encode() + b"\0")
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+@functools.cache
+def source_hash() -> str:
+    """SHA-256 (hex, first 16 digits) of the ``capsule`` package's own source files.
+
+    Identifies the code of this process in every install: a clean or edited checkout, a
+    wheel or a source tarball (where the git commit is unknown or does not describe the
+    files). Computed once per process; with :func:`derivation_hash` it stamps the results
+    that may be reused by a later process (sweep chunks).
+    """
+    return _digest_of_sources(Path(__file__).resolve().parent, "**/*.py")
+
+
 @functools.cache
 def derivation_hash() -> str:
     """SHA-256 (hex, first 16 digits) of the ``derivation`` package's source files.

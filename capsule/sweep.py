@@ -6,9 +6,9 @@ consecutive grid points (C order over the dimensions). Each finished chunk is wr
 at once to ``OUT.parts/chunk-NNNNNN.npz`` (atomically: written aside, then renamed),
 next to a ``manifest.json`` describing the sweep; an interrupted sweep resumes from the
 chunks on disk, recomputing none and losing none. Each chunk records the code that
-computed it (package version, derivation hash, git commit); on resume a chunk of any
-other code version is named on stderr, discarded and recomputed, so one file never mixes
-results of two versions. Each chunk also records its index, the grid's hash and a
+computed it (package version, derivation hash, hash of the package's source files, library
+versions); on resume a chunk of any other code is named on stderr, discarded and
+recomputed, so one file never mixes results of two versions of the code. Each chunk also records its index, the grid's hash and a
 checksum of its numbers: a truncated, damaged or misplaced chunk is named, discarded and
 recomputed, never used. The finished sweep is saved as NetCDF-4 with its provenance,
 dimensions ``(mu, beta, omega[, delta][, alpha0])``, written by h5netcdf directly with
@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import json
 import math
@@ -536,25 +537,46 @@ def _check_existing_output(spec: SweepSpec, out: Path, overwrite: bool) -> None:
 
 
 def code_stamp() -> dict[str, str]:
-    """What computed a chunk: package version, derivation hash and git commit.
+    """What computed a chunk: package version, derivation hash and the hash of the
+    package's source files (``capsule.provenance.source_hash``), with the versions of the
+    numerical libraries that compute the points.
 
-    Evaluated where the chunk is computed (a Dask worker may run other code than the
-    client), and compared on resume: chunks of another code version are recomputed.
+    The source hash tells an edited checkout from its commit and two installs without
+    git (a wheel, a tarball) from each other; the git commit is not part of the stamp (it
+    neither sees uncommitted edits nor exists in an install). Evaluated where the chunk is
+    computed (a Dask worker may run other code than the client), and compared on resume:
+    chunks of other code are recomputed.
     """
     from capsule import __version__
-    from capsule.provenance import derivation_hash, git_commit
+    from capsule.provenance import derivation_hash, source_hash
 
     return {
         "version": str(__version__),
         "derivation_hash": derivation_hash(),
-        "commit": git_commit(),
+        "source_hash": source_hash(),
+        "libraries": _library_versions(),
     }
+
+
+@functools.cache
+def _library_versions() -> str:
+    # From the installed metadata: a resumed sweep whose chunks are all on disk need not
+    # import numba or scipy just to compare stamps.
+    from importlib.metadata import PackageNotFoundError, version
+
+    def known(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "unknown"
+
+    return ", ".join(f"{name} {known(name)}" for name in ("numpy", "scipy", "numba"))
 
 
 def _describe_stamp(stamp: dict[str, str]) -> str:
     return (
         f"capsule {stamp.get('version', '?')}, derivation {stamp.get('derivation_hash', '?')}, "
-        f"commit {stamp.get('commit', '?')[:12]}"
+        f"sources {stamp.get('source_hash', '?')}, {stamp.get('libraries', 'libraries ?')}"
     )
 
 

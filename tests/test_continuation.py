@@ -79,7 +79,11 @@ def test_branch_status_says_why_it_ended(omega_branch):
     inside = continue_steady_state(Parameters(), "omega", 1.0, 1.2)
     assert inside.status == 0 and inside.success and inside.message == "reached omega = 1.2"
     capped = continue_steady_state(Parameters(), "omega", 1.0, 1.2, max_points=5)
-    assert len(capped) == 5 and capped.status == 0 and capped.message == "stopped after 5 points"
+    # Cut before --to: not a success, and the message names the limit.
+    assert len(capped) == 5 and capped.status == -1 and not capped.success
+    assert (
+        capped.message.startswith("stopped after 5 points") and "max_points = 5" in capped.message
+    )
 
 
 def test_branch_points_match_the_simulator_steady_state(omega_branch):

@@ -10,6 +10,10 @@ speed, exact stick-slip), with ``Xp``, ``Vp``, the mode sequence and the Floquet
 multiplier at every point, and the parameter values where the mode sequence changes
 (``boundaries``: ``stick_appears``, ``stick_vanishes``, ``backward_appears``,
 ``motion_starts``, ``lift_off``, ``fold``, ...), located to 1e-8 or better.
+
+The branch is a success when it reaches ``--to``, lift-off or turns back past ``--from``
+after a fold; one cut at ``--max-points`` or whose step fell below its minimum is a
+failure (``success: false``, the message says where and why; exit status 1).
 """
 
 from __future__ import annotations
@@ -20,6 +24,11 @@ import sys
 from capsule.model import add_friction_arguments, all_law_parameters
 
 PARAMETERS = ("omega", "beta", *all_law_parameters())
+# Kept here as numbers (not imported from capsule.continuation): registering the command
+# must not import the numerical modules. tests check they agree.
+MAX_POINTS = 20_000
+MAX_POINTS_LIMIT = 1_000_000
+POINTS_LIMIT = 100_000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -46,7 +55,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--points",
         type=int,
         default=100,
-        help="largest step = |to - from| / points in the (param, V*) plane (default 100)",
+        help="largest step = |to - from| / points in the (param, V*) plane "
+        f"(default 100; 2 to {POINTS_LIMIT}, below --max-points)",
+    )
+    p.add_argument(
+        "--max-points",
+        type=int,
+        default=MAX_POINTS,
+        help=f"the branch stops, as a failure, after this many points (default {MAX_POINTS}; "
+        f"at most {MAX_POINTS_LIMIT})",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="FILE.nc", help="write the branch as NetCDF")
@@ -59,8 +76,19 @@ def _continue(args: argparse.Namespace) -> int:
     from capsule.parameters import Parameters
     from capsule.progress import running, step
 
-    if args.points < 2:
-        raise CommandError(f"--points must be an integer >= 2, got {args.points}")
+    if not 2 <= args.max_points <= MAX_POINTS_LIMIT:
+        raise CommandError(
+            f"--max-points must be an integer from 2 to {MAX_POINTS_LIMIT}, got {args.max_points}"
+        )
+    if not 2 <= args.points <= POINTS_LIMIT:
+        raise CommandError(
+            f"--points must be an integer from 2 to {POINTS_LIMIT}, got {args.points}"
+        )
+    if args.points >= args.max_points:
+        raise CommandError(
+            f"--points must be below --max-points {args.max_points} (steps of |to - from| / "
+            f"points make more branch points than that), got {args.points}"
+        )
     values = {**vars(args), args.param: args.start}  # the model at the branch's start
     physics = Parameters(
         beta=values["beta"],
@@ -81,7 +109,7 @@ def _continue(args: argparse.Namespace) -> int:
         branch = continue_steady_state(
             physics.model, args.param, args.start, args.stop,
             omega=None if args.param == "omega" else physics.omega,
-            max_step=abs(args.stop - args.start) / args.points,
+            max_step=abs(args.stop - args.start) / args.points, max_points=args.max_points,
         )  # fmt: skip
     step(f"continue: {len(branch)} points, {len(branch.boundaries)} boundaries; {branch.end}")
     if out is not None:
@@ -97,4 +125,4 @@ def _continue(args: argparse.Namespace) -> int:
         for b in branch.boundaries:
             print(f"{b['kind']:>18} at {b['param']} = {b['value']:.12g}: "
                   f"{b['modes_before']} -> {b['modes_after']}")  # fmt: skip
-    return 0
+    return 0 if branch.success else 1

@@ -268,11 +268,7 @@ class ExactSolver:
         return self._integrated_arc(slip, start, x0, v0, stop)
 
     def _zero_length(self, slip: int, start: float, x0: float) -> Arc:
-        def evaluate(tau):
-            tau = np.asarray(tau, dtype=float)
-            return np.full_like(tau, x0), np.zeros_like(tau)
-
-        return Arc(slip, start, start, x0, 0.0, x0, 0.0, evaluate, blocked=True)
+        return Arc(slip, start, start, x0, 0.0, x0, 0.0, _AtRest(x0), blocked=True)
 
     def _closed_form_arc(self, slip: int, start: float, x0: float, v0: float, stop: float) -> Arc:
         drive = self.drive
@@ -301,13 +297,8 @@ class ExactSolver:
     def _closed_arc(
         self, slip: int, start: float, x0: float, v0: float, end: float, stopped: bool
     ) -> Arc:
-        drive = self.drive
-
-        def evaluate(tau):
-            x, v, _ = drive.coulomb_arc(tau, start, x0, v0, slip)
-            return np.asarray(x, dtype=float), np.asarray(v, dtype=float)
-
-        x_end, v_end, _ = drive.coulomb_arc(end, start, x0, v0, slip)
+        evaluate = _CoulombArc(self.drive, slip, start, x0, v0)
+        x_end, v_end, _ = self.drive.coulomb_arc(end, start, x0, v0, slip)
         return Arc(
             slip, start, end, x0, v0, float(x_end), 0.0 if stopped else float(v_end), evaluate
         )
@@ -352,10 +343,10 @@ class ExactSolver:
             if end is not None:
                 pieces.append((a, end, dense))
                 x_end = float(dense(end)[0])
-                return Arc(slip, start, end, x0, v0, x_end, 0.0, _piecewise_evaluate(pieces))
+                return Arc(slip, start, end, x0, v0, x_end, 0.0, _Piecewise(pieces))
             pieces.append((a, b, dense))
             y = sol.y[:, -1].copy()
-        return Arc(slip, start, stop, x0, v0, float(y[0]), float(y[1]), _piecewise_evaluate(pieces))
+        return Arc(slip, start, stop, x0, v0, float(y[0]), float(y[1]), _Piecewise(pieces))
 
     @staticmethod
     def _first_stop(slip, dense, steps, guard, rhs) -> float | None:
@@ -445,12 +436,56 @@ class ExactSolver:
         return arcs, np.array(boundary_x), np.array(boundary_v)
 
 
-def _stick_arc(start: float, stop: float, x: float) -> Arc:
-    def evaluate(tau):
-        tau = np.asarray(tau, dtype=float)
-        return np.full_like(tau, x), np.zeros_like(tau)
+# The arcs' evaluators are module-level classes, not closures, so that an Arc (and the
+# SimulationResult holding it) pickles: results cross process boundaries (executors, Dask).
+@dataclass(frozen=True, eq=False)
+class _AtRest:
+    """``(X, V) = (x, 0)`` at every time: a stick phase, or a slip that cannot start."""
 
-    return Arc(STICK, start, stop, x, 0.0, x, 0.0, evaluate)
+    x: float
+
+    def __call__(self, tau):
+        tau = np.asarray(tau, dtype=float)
+        return np.full_like(tau, self.x), np.zeros_like(tau)
+
+
+@dataclass(frozen=True, eq=False)
+class _CoulombArc:
+    """The closed-form Coulomb slip from ``(start, x0, v0)`` in direction ``slip``."""
+
+    drive: Drive
+    slip: int
+    start: float
+    x0: float
+    v0: float
+
+    def __call__(self, tau):
+        x, v, _ = self.drive.coulomb_arc(tau, self.start, self.x0, self.v0, self.slip)
+        return np.asarray(x, dtype=float), np.asarray(v, dtype=float)
+
+
+class _Piecewise:
+    """Dense outputs of consecutive integrated pieces ``(start, stop, dense)`` as one arc."""
+
+    def __init__(self, pieces: list[tuple[float, float, object]]) -> None:
+        self.pieces = pieces
+        self.starts = np.array([p[0] for p in pieces])
+
+    def __call__(self, tau):
+        pieces = self.pieces
+        tau = np.atleast_1d(np.asarray(tau, dtype=float))
+        index = np.clip(np.searchsorted(self.starts, tau, side="right") - 1, 0, len(pieces) - 1)
+        x = np.empty_like(tau)
+        v = np.empty_like(tau)
+        for i in np.unique(index):
+            mask = index == i
+            y = pieces[i][2](np.clip(tau[mask], pieces[i][0], pieces[i][1]))
+            x[mask], v[mask] = y[0], y[1]
+        return x, v
+
+
+def _stick_arc(start: float, stop: float, x: float) -> Arc:
+    return Arc(STICK, start, stop, x, 0.0, x, 0.0, _AtRest(x))
 
 
 def _pieces(drive: Drive, start: float, stop: float, acceleration: Callable[[float], float]):
@@ -470,23 +505,6 @@ def _pieces(drive: Drive, start: float, stop: float, acceleration: Callable[[flo
                 yield z, b
                 continue
         yield a, b
-
-
-def _piecewise_evaluate(pieces: list[tuple[float, float, object]]):
-    starts = np.array([p[0] for p in pieces])
-
-    def evaluate(tau):
-        tau = np.atleast_1d(np.asarray(tau, dtype=float))
-        index = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(pieces) - 1)
-        x = np.empty_like(tau)
-        v = np.empty_like(tau)
-        for i in np.unique(index):
-            mask = index == i
-            y = pieces[i][2](np.clip(tau[mask], pieces[i][0], pieces[i][1]))
-            x[mask], v[mask] = y[0], y[1]
-        return x, v
-
-    return evaluate
 
 
 def arc_time_in(arcs: list[Arc], start: float, stop: float) -> dict[int, float]:
