@@ -16,6 +16,7 @@ Progress goes to stderr, one line per section.
 
 from __future__ import annotations
 
+import glob
 import io
 import json
 import math
@@ -206,10 +207,17 @@ def build_report(
     check_output_path(out, "--out")
     files_dir = out.with_name(out.stem + "_files")
     _check_files_dir(files_dir)
+    # Read before anything of this build exists: the checkout's state is the code's, not
+    # that of the folders this build writes into it (a report built in a clean clone's
+    # top folder is from a clean checkout).
+    provenance = provenance or provenance_section.collect(own_paths=_own_paths(out, files_dir))
+    _remove_stale_staging(files_dir, log)
     # Everything is built in a fresh folder beside the target and moved into place at the
     # end: an interrupted or failed build leaves the previous report as it was.
     staging = Path(
-        tempfile.mkdtemp(prefix=f".{files_dir.name}.", suffix=".building", dir=out.parent)
+        tempfile.mkdtemp(
+            prefix=_staging_prefix(files_dir, os.getpid()), suffix=".building", dir=out.parent
+        )
     )
     umask = os.umask(0)
     os.umask(umask)
@@ -218,19 +226,24 @@ def build_report(
         (staging / FILES_MARKER).write_text(_marker_text(out), encoding="utf-8")
         builders = list(default_sections() if sections is None else sections)
         ctx = BuildContext(files_dir=staging, quick=quick, log=log)
-        ctx.shared["provenance"] = provenance or provenance_section.collect()
+        ctx.shared["provenance"] = provenance
         mode = "quick build (coarse grids)" if quick else "full build"
         log(f"[report] {mode}: {len(builders)} sections -> {out}")
 
         run_times: dict[str, float] = {}
         status: dict[str, str] = {}
         built: list[Section] = []
+        finished = False
         try:
             _prefetch(builders, ctx)
             with exact_simulation_defaults():  # as in the background jobs
                 built = _build_sections(builders, ctx, run_times, status)
+            finished = True
+        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (capsule.lifecycle.Terminated)
+            log("[report] stopping: ending the background jobs and removing the staging folder")
+            raise
         finally:
-            ctx.shutdown()
+            ctx.shutdown(stop=not finished)
         return _write_outputs(out, files_dir, staging, ctx, built, run_times, status, mode, start)
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # gone already after a successful move
@@ -258,6 +271,65 @@ def _check_files_dir(files_dir: Path) -> None:
         )
 
 
+def _own_paths(out: Path, files_dir: Path) -> tuple[Path, ...]:
+    """What a build of ``out`` writes: the PDF, the JSON, the files folder and the hidden
+    folders and files it makes beside them while it runs."""
+    return (
+        out,
+        out.with_suffix(".json"),
+        files_dir,
+        out.parent / f".{files_dir.name}.*",
+        out.parent / f".{out.name}.*",
+        out.parent / f".{out.with_suffix('.json').name}.*",
+    )
+
+
+def _staging_prefix(files_dir: Path, pid: int) -> str:
+    """Name prefix of the hidden folders a build makes beside ``files_dir``: the building
+    process's id in it, so that a later build can tell a dead build's folder."""
+    return f".{files_dir.name}.{pid}."
+
+
+def _process_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # it exists (another user's process)
+        return True
+    return True
+
+
+def _remove_stale_staging(files_dir: Path, log: Callable[[str], None]) -> None:
+    """Remove the staging (``.building``) and replaced (``.old``) folders of ``files_dir``
+    left by a build whose process is gone (SIGKILL, a power cut).
+
+    Only folders named by ``_staging_prefix`` whose process no longer exists, and that are
+    empty or hold the report's marker file, are removed: those of a running build stay.
+    """
+    prefix = f".{files_dir.name}."
+    try:
+        candidates = list(files_dir.parent.glob(f"{glob.escape(prefix)}*"))
+    except OSError:
+        return
+    for folder in candidates:
+        rest = folder.name[len(prefix) :]
+        pid, _, tail = rest.partition(".")
+        if not (pid.isdigit() and tail.endswith((".building", ".old"))):
+            continue
+        if _process_alive(int(pid)) or folder.is_symlink() or not folder.is_dir():
+            continue
+        try:
+            owned = (folder / FILES_MARKER).is_file() or not any(folder.iterdir())
+        except OSError:
+            continue
+        if owned:
+            shutil.rmtree(folder, ignore_errors=True)
+            log(f"[report] removed {folder.name}, left by a build that was killed")
+
+
 def _move_into_place(staging: Path, files_dir: Path) -> None:
     """Put the built folder at ``files_dir``, replacing an earlier build's folder."""
     _check_files_dir(files_dir)  # again: the folder may have changed during the build
@@ -265,7 +337,9 @@ def _move_into_place(staging: Path, files_dir: Path) -> None:
         os.rename(staging, files_dir)
         return
     previous = Path(
-        tempfile.mkdtemp(prefix=f".{files_dir.name}.", suffix=".old", dir=files_dir.parent)
+        tempfile.mkdtemp(
+            prefix=_staging_prefix(files_dir, os.getpid()), suffix=".old", dir=files_dir.parent
+        )
     )
     os.rename(files_dir, previous)  # onto the empty temporary folder
     os.rename(staging, files_dir)

@@ -8,12 +8,15 @@ a parallel one. Each worker then starts with them in its memory instead of impor
 loading them again; the jobs compute exactly what they computed in a fresh process.
 
 No parallel kernel is run here (``capsule.kernels.points`` is only imported): a thread
-pool in the server would be inherited, half-dead, by every forked worker.
+pool in the server would be inherited, half-dead, by every forked worker. (The one thread
+the server starts, watching the build's process, is not inherited: it only reads the
+parent's id.)
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 
 MODULES = (
     "numpy",
@@ -92,4 +95,21 @@ def preload() -> None:
         pass
 
 
+def watch_the_build() -> None:
+    """In the worker server: die with the process that started it (even after its SIGKILL).
+
+    The server's workers watch the server in turn (their initializer), so none of them
+    lives on with parent 1 holding the caller's pipes. The variable is set only while the
+    build starts the server, and removed here so that the workers do not inherit it.
+    """
+    from reports.sections import WATCH_PARENT_ENV
+
+    parent = os.environ.pop(WATCH_PARENT_ENV, "")
+    if parent.isdigit():
+        from capsule.lifecycle import watch_parent
+
+        watch_parent(int(parent))
+
+
+watch_the_build()
 preload()

@@ -98,3 +98,57 @@ def test_light_commands_never_read_provenance(monkeypatch, git_calls) -> None:
     with pytest.raises(SystemExit):
         main(["--help"])
     assert git_calls == []
+
+
+# Three builds in a fresh clone, each of the provenance section alone (the cheapest build
+# that records the checkout's state), then one with an untracked source file beside them.
+# The checkout's state is read afresh for each build, as by a new process.
+_CLONE_BUILDS = """
+import json, pathlib, sys
+from capsule import provenance as checkout
+from reports.build import build_report
+from reports.sections import provenance
+
+def record(out):
+    checkout._package_state.cache_clear()
+    build_report(out, sections=[provenance.build])
+    return json.loads(pathlib.Path(out).with_suffix(".json").read_text())["provenance"]
+
+records = [record("report.pdf"), record("paper.pdf"), record("paper.pdf")]
+pathlib.Path("new_module.py").write_text("x = 1\\n")
+records.append(record("paper.pdf"))
+print(json.dumps(records))
+"""
+
+
+@pytest.mark.slow
+def test_a_report_built_in_a_clean_clone_records_a_clean_checkout(tmp_path) -> None:
+    """The README's build, in the top folder of a fresh clone: ``dirty`` is false while
+    the build's own staging folder and, on a rebuild, its earlier outputs are there; an
+    untracked source file does make it dirty."""
+    import json
+    import os
+    import sys
+
+    root = Path(prov.PACKAGE_ROOT)
+    if not (root / ".git").exists():
+        pytest.skip("the package is not a git checkout here")
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(root), str(clone)], check=True)
+    head = subprocess.run(
+        ["git", "rev-parse", "HEAD"], cwd=clone, capture_output=True, text=True, check=True
+    ).stdout.strip()
+    env = {**os.environ, "PYTHONPATH": str(clone), "CAPSULE_QUIET": "1"}
+    run = subprocess.run(
+        [sys.executable, "-c", _CLONE_BUILDS],
+        cwd=clone,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    records = json.loads(run.stdout.strip().splitlines()[-1])
+    assert [r["commit"] for r in records] == [head] * 4  # the clone's code, not this tree's
+    assert [r["dirty"] for r in records] == [False, False, False, True]

@@ -25,7 +25,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -114,6 +114,8 @@ class BuildContext:
     _jobs: dict[str, Future] = field(default_factory=dict)
     _lanes: dict[str, str] = field(default_factory=dict)
     _starter: Any = None
+    _closing: bool = False
+    _executors_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
     job_times: dict[str, dict[str, Any]] = field(default_factory=dict)
     _figures: list[FigureFile] = field(default_factory=list)
     _paper_items: dict[str, str] = field(default_factory=dict)
@@ -161,11 +163,14 @@ class BuildContext:
         if not job.set_running_or_notify_cancel():
             return  # cancelled by shutdown before it was started
         try:
-            if lane not in self._executors:
-                self._executors[lane] = ProcessPoolExecutor(
-                    max_workers=1, mp_context=_worker_context(), initializer=_lower_priority
-                )
-            running = self._executors[lane].submit(_timed, function, *args, **kwargs)
+            with self._executors_lock:
+                if self._closing:  # the build stopped before this job's worker was started
+                    raise RuntimeError("background job not started: the build stopped")
+                if lane not in self._executors:
+                    self._executors[lane] = ProcessPoolExecutor(
+                        max_workers=1, mp_context=_worker_context(), initializer=_worker_start
+                    )
+                running = self._executors[lane].submit(_timed, function, *args, **kwargs)
         except BaseException as error:
             job.set_exception(error)
             return
@@ -193,14 +198,27 @@ class BuildContext:
         self.job_times[key] = {"lane": self._lanes.get(key), **times}
         return result
 
-    def shutdown(self) -> None:
-        """Stop the background workers (cancelling jobs nobody collected)."""
+    def shutdown(self, *, stop: bool = False) -> None:
+        """Stop the background workers (cancelling jobs nobody collected).
+
+        ``stop=False`` (a finished build): a job still running is waited for. ``stop=True``
+        (an interrupted or failed build: Ctrl-C, SIGTERM, an error): no job is started any
+        more and the running ones are ended; each worker gets SIGTERM (a
+        ``capsule.lifecycle.Terminated`` in the job, so that a solver's own worker pool is
+        stopped too) and ``WORKER_STOP_GRACE_S`` seconds, then SIGKILL.
+        """
+        with self._executors_lock:
+            self._closing = stop or self._closing
         for job in self._jobs.values():
             job.cancel()
         self._jobs.clear()
         if self._starter is not None:
-            self._starter.shutdown(wait=True)  # every lane it was starting now exists
+            # Jobs not handed to a worker yet are dropped; the one being handed over (it
+            # may wait for the worker server to load) finishes, so every lane is known.
+            self._starter.shutdown(wait=True, cancel_futures=stop)
             self._starter = None
+        if stop:
+            _stop_workers(self._executors.values())
         for executor in self._executors.values():
             executor.shutdown(wait=True, cancel_futures=True)
         self._executors.clear()
@@ -492,13 +510,56 @@ process builds most sections itself and waits on the workers only at the end, so
 cores it should not get a fifth of them while four workers run."""
 
 
-def _lower_priority() -> None:
-    import os
+WORKER_STOP_GRACE_S = 5.0
+"""Seconds a worker of a stopped build has between SIGTERM and SIGKILL."""
 
+
+def _worker_start() -> None:
+    """Initializer of every background worker: it dies with the worker server (its
+    parent, itself watching the build's process), a SIGTERM ends its job like Ctrl-C,
+    and it runs at a lower priority."""
+    import os
+    import signal
+
+    from capsule.lifecycle import watch_parent
+
+    watch_parent()
+    signal.signal(signal.SIGTERM, _terminate_job)
     try:
         os.nice(WORKER_NICENESS)
     except (AttributeError, OSError):  # not on this platform: the same results, later
         pass
+
+
+def _terminate_job(signum: int, frame: object) -> None:
+    from capsule.lifecycle import Terminated
+
+    raise Terminated(f"terminated by signal {signum}")
+
+
+def _stop_workers(executors: Iterable[Executor]) -> None:
+    """SIGTERM to every worker process of ``executors``, SIGKILL to those still alive
+    after ``WORKER_STOP_GRACE_S`` seconds."""
+    import time
+
+    executors = list(executors)
+    processes = [
+        process
+        for executor in executors
+        for process in list((getattr(executor, "_processes", None) or {}).values())
+    ]
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            process.terminate()
+    for executor in executors:  # a worker whose job has ended is sent home, not waited for
+        executor.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + WORKER_STOP_GRACE_S
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError, AttributeError, AssertionError):
+            process.join(max(0.0, deadline - time.monotonic()))
+            if process.is_alive():
+                process.kill()
+                process.join(1.0)
 
 
 WORKER_PRELOAD = "reports.workers"
@@ -539,18 +600,25 @@ def _start_worker_server() -> None:
     if context.get_start_method() != "forkserver":
         return
     with _SERVER_LOCK:
-        saved = os.environ.get("PYTHONPATH")
+        saved = {name: os.environ.get(name) for name in ("PYTHONPATH", WATCH_PARENT_ENV)}
         os.environ["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        os.environ[WATCH_PARENT_ENV] = str(os.getpid())
         try:
             forkserver.ensure_running()
         finally:
-            if saved is None:
-                del os.environ["PYTHONPATH"]
-            else:
-                os.environ["PYTHONPATH"] = saved
+            for name, value in saved.items():
+                if value is None:
+                    os.environ.pop(name, None)
+                else:
+                    os.environ[name] = value
 
 
 _SERVER_LOCK = threading.Lock()
+
+WATCH_PARENT_ENV = "CAPSULE_REPORT_SERVER_PARENT"
+"""Environment variable giving the worker server the id of the process it serves:
+``reports.workers`` (loaded first in the server) then watches that process and the server
+dies with it, even after a SIGKILL (``capsule.lifecycle.watch_parent``)."""
 
 
 SectionBuilder = Callable[[BuildContext], Section]

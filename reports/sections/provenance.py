@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import math
 import platform
+from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 from typing import Any
 
 import capsule
@@ -33,20 +35,65 @@ def _library_versions() -> dict[str, str]:
     return versions
 
 
-def collect() -> dict[str, Any]:
-    """Version, commit and libraries (deterministic); also used for the title page."""
+def collect(own_paths: Sequence[Path] = ()) -> dict[str, Any]:
+    """Version, commit and libraries (deterministic); also used for the title page.
+
+    ``own_paths``: what the report build writes (files, folders, ``*`` patterns). An
+    untracked or changed path among them does not make the checkout dirty: a report
+    rebuilt in the checkout's top folder describes the code, not its own earlier output.
+    """
     from capsule.provenance import provenance
 
     record = provenance()
     commit = record["commit"]
+    dirty = record["dirty"]
+    if dirty and own_paths:
+        dirty = _dirty_apart_from(own_paths)
     return {
         "version": capsule.__version__,
         "libraries": _library_versions(),
         "commit": commit,
         "commit_short": commit[:12] if isinstance(commit, str) else "unknown",
         "commit_date": record["commit_date"],
-        "dirty": record["dirty"],
+        "dirty": dirty,
     }
+
+
+def _dirty_apart_from(own_paths: Sequence[Path]) -> bool | None:
+    """Whether the package's checkout has changes other than ``own_paths`` (None: unknown)."""
+    import fnmatch
+    import subprocess
+
+    from capsule.provenance import PACKAGE_ROOT
+
+    try:
+        listed = subprocess.run(
+            ["git", "status", "--porcelain", "-z"],
+            cwd=PACKAGE_ROOT,
+            capture_output=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if listed.returncode != 0:
+        return None
+    root = PACKAGE_ROOT.resolve()
+    patterns = [Path(p).resolve().as_posix() for p in own_paths]
+    entries = listed.stdout.decode("utf-8", "surrogateescape").split("\0")
+    skip_next = False
+    for entry in entries:
+        if skip_next or len(entry) < 4:  # the source path of a rename, or the last ""
+            skip_next = False
+            continue
+        skip_next = entry[0] in "RC"
+        path = (root / entry[3:].rstrip("/")).as_posix()
+        if not any(
+            fnmatch.fnmatchcase(path, pattern) or path.startswith(pattern + "/")
+            for pattern in patterns
+        ):
+            return True
+    return False
 
 
 # The parameters of the basic dataset as the report typesets them, with their meaning.
