@@ -4,6 +4,8 @@
 * ``ocp.transcription`` -- how: multi-phase Radau collocation (``Transcription``).
 * ``ocp.solver`` -- ``solve`` (a new ``OcpResult`` per call), ``solve_fixed_rotor``,
   ``SolverOptions``, ``QUICK``.
+* ``ocp.sequence`` -- ``solve_sequence``: one NLP per call (one mode sequence, one
+  mesh, one start or warm start), a verified ``OcpResult``.
 * ``ocp.search`` -- the candidate search: cyclic mode sequences x starts, screened on a
   coarse mesh, grown by one phase, refined; run on worker processes.
 * ``ocp.align`` -- the align stage: a verified candidate's switch times and boundary arcs
@@ -57,6 +59,7 @@ _LAZY = {
     "solve_family": "ocp.families",
     "solve_fixed_rotor": "ocp.solver",
     "solve_grid": "ocp.families",
+    "solve_sequence": "ocp.sequence",
 }
 
 

@@ -88,19 +88,31 @@ def parse_mode_sequence(text: str | tuple) -> tuple[Mode, ...]:
     names (``"stick,forward,stick,backward"``, also joined by ``-``) or a tuple of names.
     """
     if isinstance(text, str) and text.strip() and set(text.strip()) <= set(SEQUENCE_LETTERS):
-        return tuple(SEQUENCE_LETTERS[c] for c in text.strip())
-    items = text.replace("-", ",").split(",") if isinstance(text, str) else list(text)
-    try:
-        modes = tuple(Mode(str(item).strip().lower()) for item in items if str(item).strip())
-    except ValueError:
-        raise ParameterError(
-            "mode sequence must be letters + 0 - (forward, stick, backward) or names "
-            f"stick, forward, backward; got {text!r}"
-        ) from None
+        modes = tuple(SEQUENCE_LETTERS[c] for c in text.strip())
+    else:
+        items = text.replace("-", ",").split(",") if isinstance(text, str) else list(text)
+        try:
+            modes = tuple(Mode(str(item).strip().lower()) for item in items if str(item).strip())
+        except ValueError:
+            raise ParameterError(
+                "mode sequence must be letters + 0 - (forward, stick, backward) or names "
+                f"stick, forward, backward; got {text!r}"
+            ) from None
     if not modes or all(m is Mode.STICK for m in modes):
         raise ParameterError(f"mode sequence needs at least one slip phase, got {text!r}")
     return modes
 
+
+SPEED_RANGE = (1e-3, 1e3)
+"""Allowed ``omega`` and ``w_max`` (dimensionless rotor speeds; periods ``2 pi / omega``
+from 0.006 to 6283). The paper's speeds are of order 1 (lift-off near 2.3 for the basic
+dataset), so this is far beyond any admissible motion, and keeps ``T`` and ``w^2`` normal
+floats."""
+
+U_MAX_LIMIT = 1e6
+"""Upper limit of ``u_max``: the rotor then reaches ``w_max`` within ``1e-3 / 1e6``
+time units, an instantaneous change for the box, and ``u / u_max`` stays a normal
+float in the control-variation terms."""
 
 PHYSICS_NAMES = ("beta", "friction", "eta", *all_law_parameters())
 """What ``RotorProblem`` takes as physics keywords and passes to its ``model``."""
@@ -183,9 +195,13 @@ class RotorProblem:
 
     def __post_init__(self) -> None:
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
-        set_("omega", check_range("omega", self.omega, low=0.0, low_inclusive=False))
-        set_("w_max", check_range("w_max", self.w_max, low=0.0, low_inclusive=False))
-        set_("u_max", check_range("u_max", self.u_max, low=0.0, low_inclusive=False))
+        # Ranges (module constants SPEED_RANGE, U_MAX_LIMIT) keep every derived number
+        # (T = 2 pi / omega, u / u_max, w_max^2 in the bound) a normal float: a
+        # subnormal omega or an overflowing bound is refused here, before any work.
+        low, high = SPEED_RANGE
+        set_("omega", check_range("omega", self.omega, low=low, high=high))
+        set_("w_max", check_range("w_max", self.w_max, low=low, high=high))
+        set_("u_max", check_range("u_max", self.u_max, low=low, high=U_MAX_LIMIT))
         set_(
             "normal_reaction_margin",
             check_range("normal_reaction_margin", self.normal_reaction_margin, low=0.0),
@@ -194,10 +210,22 @@ class RotorProblem:
             raise ParameterError(
                 f"normal_reaction_margin must be below the weight 1 + 2 beta = {1 + 2 * self.beta}"
             )
+        periods = (2.0 * math.pi / high, 2.0 * math.pi / low)  # one revolution per period
+        set_("period_min", check_range("period_min", self.period_min, low=periods[0]))
+        set_(
+            "period_max",
+            check_range("period_max", self.period_max, low=self.period_min, high=periods[1]),
+        )
         if self.period is not None:
-            set_("period", check_range("period", self.period, low=0.0, low_inclusive=False))
-        set_("period_min", check_range("period_min", self.period_min, low=0.0, low_inclusive=False))
-        set_("period_max", check_range("period_max", self.period_max, low=self.period_min))
+            period = check_range("period", self.period)
+            if self.free_period and not self.period_min <= period <= self.period_max:
+                # A free period's seed is its first iterate: inside the bounds or nothing.
+                raise ParameterError(
+                    f"period (--period, the seed of --free-period) must satisfy period_min = "
+                    f"{self.period_min:g} <= period <= period_max = {self.period_max:g}, "
+                    f"got {period:g}"
+                )
+            set_("period", check_range("period", period, low=periods[0], high=periods[1]))
         if self.alpha0 is not None:
             set_("alpha0", check_range("alpha0", self.alpha0))
         set_("free_period", bool(self.free_period))

@@ -1,0 +1,64 @@
+"""``ocp.solve_sequence``: one NLP per call (one mode sequence, one mesh, one start)."""
+
+from __future__ import annotations
+
+import pytest
+
+from capsule.parameters import ParameterError
+from ocp import RotorProblem, solve, solve_sequence
+from ocp.problem import Mode
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"modes": "+x-"}, "mode sequence"),
+        ({"modes": "00"}, "mode sequence"),
+        ({"modes": "+0-", "start": "rest"}, "start"),
+        ({"modes": "+0-", "mesh": 8}, "mesh"),
+        ({"modes": "+0-", "mesh": (40, 40)}, "mesh"),
+    ],
+)
+def test_bad_input_names_the_parameter(kwargs: dict, name: str) -> None:
+    with pytest.raises(ParameterError, match=name):
+        solve_sequence(RotorProblem(), **kwargs)
+
+
+@pytest.mark.slow
+def test_reproduces_the_search_optimum_of_its_sequence() -> None:
+    """Given the full search's winning sequence, two calls (24 intervals from constant
+    speed, then the full mesh from that optimum) reach the search's refined optimum of
+    that sequence to 1e-4 of Xp, verified; the search's answer adds the align stage and
+    the control polish on top, which on the basic problem gain less than 0.5 %."""
+    answer = solve(RotorProblem())
+    assert answer.verified
+    code = "".join(
+        {Mode.FORWARD: "+", Mode.STICK: "0", Mode.BACKWARD: "-"}[m] for m in answer.modes
+    )
+    refined = [c for c in answer.candidates if c.sequence == code and c.start.startswith("refine")]
+    assert refined
+    coarse = solve_sequence(RotorProblem(), code, mesh=24)
+    fine = solve_sequence(RotorProblem(), code, mesh=200, start=coarse)
+    assert fine.verified and fine.verification.passed
+    assert tuple(fine.modes) == tuple(answer.modes)
+    best_refined = max(c.value for c in refined)
+    assert fine.Xp == pytest.approx(best_refined, rel=1e-4)
+    assert 0.0 <= answer.Xp - fine.Xp <= 5e-3 * answer.Xp
+    assert len(fine.stages) == 1 and fine.upper_bound is not None
+
+
+@pytest.mark.slow
+def test_warm_start_at_a_neighbouring_mu_needs_fewer_iterations() -> None:
+    """The optimum at mu = 0.4 warm-starts mu = 0.42 (same sequence, same 100 intervals):
+    IPOPT converges in fewer iterations than from the constant-speed start, to a
+    verified optimum at least as good (within IPOPT's tolerance)."""
+    basic = RotorProblem()
+    coarse = solve_sequence(basic, "+0-", mesh=24)
+    first = solve_sequence(basic, "+0-", mesh=100, start=coarse)
+    rougher = basic.replace(mu=0.42)
+    warm = solve_sequence(rougher, "+0-", mesh=100, start=first)
+    cold = solve_sequence(rougher, "+0-", mesh=100)
+    assert first.verified and warm.verified and cold.verified
+    assert warm.problem.mu == 0.42 and first.problem.mu == 0.4
+    assert warm.iterations < cold.iterations
+    assert warm.Xp >= cold.Xp - 2e-3 * cold.Xp
