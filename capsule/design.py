@@ -19,6 +19,41 @@ from typing import Any
 
 from capsule.motor import DCMotor, MotorGroups
 from capsule.parameters import STANDARD_GRAVITY, ParameterError, Parameters, check_range
+from capsule.results import CodedStatus
+
+RADIUS_RANGE_M = (1e-6, 1e3)
+"""Allowed arm radius ``r`` [m] of a ``RobotDesign``."""
+
+
+class DesignStatus(CodedStatus):
+    """How a design run ended: the simulation's statuses (``SimulationStatus``) and
+    ``infeasible`` (-2): the motion was computed but the motor cannot drive it (its peak
+    voltage or current exceeds the supply's limits). ``success`` is ``status >= 0``."""
+
+    SUCCESS = (0, "success")
+    LIFT_OFF = (1, "lift_off")
+    FAILED = (-1, "failed")
+    INFEASIBLE = (-2, "infeasible")
+
+
+def drive_limits_exceeded(si: dict[str, Any], motor: DCMotor) -> list[str]:
+    """What the gait asks of the motor beyond its limits, in words (empty: within them).
+
+    ``si``: :meth:`RobotDesign.si_figures` of the run (``peak_voltage_v``,
+    ``peak_current_a``), against ``motor.voltage_limit`` [V] and ``motor.current_limit`` [A].
+    """
+    exceeded = []
+    for key, limit, unit, what, option in (
+        ("peak_voltage_v", motor.voltage_limit, "V", "supply voltage", "--voltage"),
+        ("peak_current_a", motor.current_limit, "A", "current limit", "--current"),
+    ):
+        peak = si.get(key)
+        if peak is not None and math.isfinite(peak) and peak > limit:
+            exceeded.append(
+                f"the gait needs {peak:.3g} {unit} peak, above the {what} {limit:g} {unit} "
+                f"({option})"
+            )
+    return exceeded
 
 
 @dataclass(frozen=True)
@@ -28,7 +63,7 @@ class RobotDesign:
     Attributes:
         box_mass_kg: box mass ``M`` [kg], ``> 0``.
         particle_mass_kg: mass ``m`` of each particle [kg], ``> 0``.
-        radius_m: arm radius ``r`` [m], ``> 0``.
+        radius_m: arm radius ``r`` [m], in ``RADIUS_RANGE_M`` (1 micrometre to 1 km).
         mu: friction coefficient, ``>= 0``.
         rotor_inertia_kg_m2: rotor inertia besides the particles and the armature, ``>= 0``.
         g: gravitational acceleration [m/s^2], ``> 0``.
@@ -44,8 +79,11 @@ class RobotDesign:
     motor: DCMotor = field(default_factory=DCMotor)
 
     def __post_init__(self) -> None:
-        for name in ("box_mass_kg", "particle_mass_kg", "radius_m", "g"):
+        for name in ("box_mass_kg", "particle_mass_kg", "g"):
             check_range(name, getattr(self, name), low=0.0, low_inclusive=False)
+        # A robot, not a molecule or a building: the SI scales (omega0 = sqrt(g / r), the
+        # torque scale (M + 2m) g r) stay far from overflow and underflow in this range.
+        check_range("radius_m", self.radius_m, low=RADIUS_RANGE_M[0], high=RADIUS_RANGE_M[1])
         check_range("mu", self.mu, low=0.0)
         check_range("rotor_inertia_kg_m2", self.rotor_inertia_kg_m2, low=0.0)
         if not isinstance(self.motor, DCMotor):

@@ -389,8 +389,13 @@ def simulate(
             per period plus the ends of the phases of motion, strictly increasing).
         liftoff_tolerance: ``min N < -liftoff_tolerance`` is lift-off; touching zero
             (as at ``Omega = Omegamax``) is not.
-        steady_tolerance: ``|Xp - Xp(previous or steady)|`` below which the measured period
-            counts as steady; default 1e-10 (exact) or 1e-7 (smoothed).
+        samples_per_period: recorded samples per period, an integer from 2 to
+            ``SAMPLES_LIMIT``.
+        steady_tolerance: ``|Xp - Xp(previous or steady)|`` (units of ``r``) below which the
+            measured period counts as steady, ``> 0``; default 1e-10 (exact) or 1e-7
+            (smoothed).
+        max_steady_periods: period maps allowed when looking for the steady state, an
+            integer from 1 to ``STEADY_PERIOD_LIMIT``.
         ignore_lift_off: integrate the planar model even where ``N < 0`` (for reproducing
             published numbers computed that way). The regime stays ``lift_off`` and the
             message says the numbers are outside the model's validity.
@@ -403,8 +408,14 @@ def simulate(
         energy: give the result its energy figures of the measured period
             (``capsule.energy``; computed when ``result.energy`` is first read).
     """
+    if not isinstance(params, Parameters):
+        raise ParameterError(f"params must be a capsule.Parameters, got {params!r}")
     if solver not in SOLVERS:
         raise ParameterError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    samples_per_period = _count("samples_per_period", samples_per_period, 2, SAMPLES_LIMIT)
+    max_steady_periods = _count("max_steady_periods", max_steady_periods, 1, STEADY_PERIOD_LIMIT)
+    if steady_tolerance is not None:
+        check_range("steady_tolerance", steady_tolerance, low=0.0, low_inclusive=False)
     if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
         raise ParameterError(f"k must be an integer >= 0, got {k!r}")
     k = int(k)
@@ -538,6 +549,23 @@ def simulate(
         arcs=run.arcs,
         **extra,
     )
+
+
+SAMPLES_LIMIT = 100_000
+"""Largest ``samples_per_period`` of ``simulate``."""
+STEADY_PERIOD_LIMIT = 1_000_000
+"""Largest ``max_steady_periods`` of ``simulate``."""
+
+
+def _count(name: str, value: Any, low: int, high: int) -> int:
+    """An integer option in ``[low, high]``, or ``ParameterError`` naming it and the range."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer)
+        or not low <= value <= high
+    ):
+        raise ParameterError(f"{name} must be an integer from {low} to {high}, got {value!r}")
+    return int(value)
 
 
 def _strictly_increasing(tau, x, v):

@@ -443,6 +443,19 @@ def _open_parts(spec: SweepSpec, folder: Path, *, overwrite: bool = False) -> No
     """
     description = spec.describe()
     manifest = folder / MANIFEST
+    if folder.exists() and not folder.is_dir():
+        raise ParameterError(
+            f"{folder} is a file, not the parts folder of a sweep; remove it or choose "
+            "another --out"
+        )
+    if manifest.is_dir():
+        raise ParameterError(
+            f"{manifest} is a folder, not a sweep manifest; remove it or choose another --out"
+        )
+    if manifest.exists() and not any(folder.glob("chunk-*.npz")):
+        # A manifest without chunks holds no work: a sweep refused or stopped before its
+        # first chunk (e.g. for an invalid law value) must not block the corrected one.
+        manifest.unlink()
     if manifest.exists():
         try:
             existing = json.loads(manifest.read_text())
@@ -460,9 +473,24 @@ def _open_parts(spec: SweepSpec, folder: Path, *, overwrite: bool = False) -> No
             _clear_parts(folder)
         else:
             return
-    folder.mkdir(parents=True, exist_ok=True)
     text = json.dumps(description, indent=1, sort_keys=True).encode()
-    _write_atomic(manifest, lambda h: h.write(text))
+    with _writing(folder):
+        folder.mkdir(parents=True, exist_ok=True)
+        _write_atomic(manifest, lambda h: h.write(text))
+
+
+@contextlib.contextmanager
+def _writing(folder: Path) -> Iterator[None]:
+    """Turn a failure to write into the parts folder into one ``ParameterError`` line."""
+    try:
+        yield
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        where = error.filename or folder
+        raise ParameterError(
+            f"cannot write the sweep's parts folder {folder} ({where}: {reason}); make it "
+            "writable, or choose another --out"
+        ) from None
 
 
 def _clear_parts(folder: Path) -> None:
@@ -483,7 +511,13 @@ def output_lock(out: str | os.PathLike) -> Iterator[Path]:
     """
     path = Path(str(out) + LOCK_SUFFIX)
     while True:
-        handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as error:
+            what = "is a folder" if path.is_dir() else f"cannot be opened ({error.strerror})"
+            raise ParameterError(
+                f"--out {out}: its lock file {path} {what}; remove it or choose another --out"
+            ) from None
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -603,6 +637,10 @@ def _read_chunk(
     path = _chunk_path(folder, index)
     if not path.exists():
         return None, None
+    if path.is_dir():
+        raise ParameterError(
+            f"{path} is a folder, not a chunk of the sweep; remove it or choose another --out"
+        )
     try:
         with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as archive:
             contents = {name: archive[name] for name in archive.files}
@@ -646,7 +684,8 @@ def _save_chunk(
     identity = {"index": str(index), "grid_hash": spec.grid_hash, "checksum": _checksum(result)}
     record.update({_IDENTITY_PREFIX + key: np.array(value) for key, value in identity.items()})
     record.update({_STAMP_PREFIX + key: np.array(value) for key, value in stamp.items()})
-    _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **record), sync=False)
+    with _writing(folder):
+        _write_atomic(_chunk_path(folder, index), lambda h: np.savez(h, **record), sync=False)
 
 
 def _usable_chunks(spec: SweepSpec, folder: Path, *, discard: bool) -> list[int]:
@@ -682,7 +721,8 @@ def _usable_chunk_data(
                 file=sys.stderr,
                 flush=True,
             )
-            path.unlink(missing_ok=True)
+            with _writing(folder):
+                path.unlink(missing_ok=True)
     return usable
 
 
@@ -881,12 +921,46 @@ def write_sweep(
     (``scheduler``, ``workers`` or ``client``), so a local sweep from the command line
     starts and ends quickly.
     """
+    if not isinstance(spec, SweepSpec):
+        raise ParameterError(f"spec must be a SweepSpec, got {type(spec).__name__}")
+    if not isinstance(out, str | os.PathLike):
+        raise ParameterError(f"out must be a file path (str or os.PathLike), got {out!r}")
     out = check_output_path(out)
     if scheduler is not None and client is None:
         check_scheduler(scheduler)  # before any file is made
     with output_lock(out):
         _check_existing_output(spec, out, overwrite)
-        return _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite)
+        _remove_stale_partials(out)
+        folder = parts_folder(out)
+        made = not folder.exists()
+        try:
+            return _run_locked(
+                spec, out, scheduler, workers, progress, keep_parts, client, overwrite
+            )
+        except ParameterError:
+            # Refused before any chunk was done (an invalid law value at some grid point):
+            # leave nothing that a corrected sweep would have to clear.
+            if made and folder.is_dir() and not any(folder.glob("chunk-*.npz")):
+                _clear_parts(folder)
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+            raise
+
+
+def _remove_stale_partials(out: Path) -> None:
+    """Remove the hidden ``.OUT.*.partial`` files (``capsule.outputs.atomic_output``) of a
+    sweep of ``out`` killed while writing it. Called under ``out``'s lock, so no sweep is
+    writing them now."""
+    import glob
+
+    for path in out.parent.glob(f".{glob.escape(out.name)}.*.partial"):
+        if path.is_file() and not path.is_symlink():
+            print(
+                f"capsule sweep: removing {path}, left by an interrupted write of {out}",
+                file=sys.stderr,
+                flush=True,
+            )
+            path.unlink(missing_ok=True)
 
 
 def _run_locked(spec, out, scheduler, workers, progress, keep_parts, client, overwrite):

@@ -73,6 +73,7 @@ def test_bad_input_exits_nonzero_with_one_line() -> None:
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow
 def test_derive_is_deterministic_and_passes(tmp_path: Path) -> None:
     first, second = tmp_path / "a", tmp_path / "b"
     result = run_cli("derive", "--out", str(first))

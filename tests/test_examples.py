@@ -23,6 +23,7 @@ def test_there_are_examples() -> None:
     assert {"derive.py", "custom_report_section.py"} <= names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.name for s in SCRIPTS])
 def test_example_runs(script: Path, tmp_path: Path) -> None:
     # A HOME of its own: the scripts must write only where they are run (and into the

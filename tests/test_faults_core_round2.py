@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import re
 import shutil
 import subprocess
 import sys
@@ -225,3 +226,162 @@ def test_steady_orbit_branch_atlas_and_line_results_pickle() -> None:
     assert _round_trip(curve).modes_after == "FBS"
     line = sweep_line(params, "omega", [1.0, 1.5])
     assert _round_trip(line).identical(line)
+
+
+# --- sweep folders, stale files and API values -------------------------------------------
+
+
+def _cli_sweep(out: Path, *extra: str) -> int:
+    from capsule.cli import main
+
+    axes = [text for name, value in GRID.items() for text in ("--" + name, value)]
+    return main(
+        ["sweep", *axes, "--chunk-size", str(CHUNK), "--no-progress", "--out", str(out), *extra]
+    )
+
+
+def _one_error_line(capsys, *words: str) -> None:
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    for word in words:
+        assert word in err, err
+
+
+def test_a_folder_in_place_of_a_chunk_is_one_error_line(spec, tmp_path, capsys) -> None:
+    out = tmp_path / "cube.nc"
+    run_sweep(spec, out, progress=False, keep_parts=True)
+    out.unlink()
+    chunk = parts_folder(out) / "chunk-000001.npz"
+    chunk.unlink()
+    chunk.mkdir()
+    capsys.readouterr()
+    assert _cli_sweep(out) == 2
+    _one_error_line(capsys, "chunk-000001.npz is a folder")
+    assert chunk.is_dir()  # not ours to remove
+
+
+def test_a_lock_path_that_is_a_folder_is_one_error_line(tmp_path, capsys) -> None:
+    out = tmp_path / "cube.nc"
+    Path(str(out) + ".lock").mkdir()
+    assert _cli_sweep(out) == 2
+    _one_error_line(capsys, "cube.nc.lock is a folder")
+
+
+def test_a_parts_path_that_is_a_file_is_one_error_line(tmp_path, capsys) -> None:
+    out = tmp_path / "cube.nc"
+    parts_folder(out).write_text("mine")
+    assert _cli_sweep(out) == 2
+    _one_error_line(capsys, "cube.nc.parts is a file")
+    assert parts_folder(out).read_text() == "mine"
+
+
+def test_a_parts_folder_that_cannot_be_written_is_one_error_line(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    import capsule.sweep as sweep_module
+
+    def immutable(path, write, *, sync=True):  # what chattr +i or a read-only mount gives
+        raise PermissionError(1, "Operation not permitted", str(path) + ".tmp")
+
+    monkeypatch.setattr(sweep_module, "_write_atomic", immutable)
+    out = tmp_path / "cube.nc"
+    assert _cli_sweep(out) == 2
+    _one_error_line(capsys, "cannot write the sweep's parts folder", "Operation not permitted")
+
+
+def test_a_refused_static_friction_sweep_does_not_block_the_corrected_one(tmp_path, capsys) -> None:
+    from capsule.cli import main
+
+    out = tmp_path / "static.nc"
+    common = ["sweep", "--mu", "0.3", "--beta", "0.3", "--omega", "1:1.6:0.2"]
+    common += ["--friction", "static", "--no-progress", "--out", str(out)]
+    assert main([*common, "--mu-static", "0.2"]) == 2
+    _one_error_line(capsys, "mu_static")
+    assert not parts_folder(out).exists()
+    assert main([*common, "--mu-static", "0.4"]) == 0
+    assert out.exists()
+
+
+def test_a_manifest_without_chunks_does_not_block_another_sweep(spec, tmp_path) -> None:
+    out = tmp_path / "cube.nc"
+    parts_folder(out).mkdir()
+    (parts_folder(out) / "manifest.json").write_text('{"another": "sweep"}')
+    run_sweep(spec, out, progress=False)
+    assert out.exists() and not parts_folder(out).exists()
+
+
+def test_a_stale_partial_of_the_output_is_removed(spec, tmp_path, capsys) -> None:
+    out = tmp_path / "cube.nc"
+    stale = tmp_path / ".cube.nc.k2j4x9ab.partial"  # left by a SIGKILL during the write
+    stale.write_bytes(b"\x89HDF half a file")
+    other = tmp_path / ".other.nc.k2j4x9ab.partial"  # another output's: not ours
+    other.write_bytes(b"")
+    run_sweep(spec, out, progress=False)
+    assert not stale.exists() and other.exists() and out.exists()
+    assert ".cube.nc.k2j4x9ab.partial" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"samples_per_period": 0}, "samples_per_period must be an integer from 2 to"),
+        ({"samples_per_period": 2.5}, "samples_per_period must be an integer from 2 to"),
+        ({"steady_tolerance": -1.0}, "steady_tolerance must satisfy 0.0 < steady_tolerance"),
+        ({"max_steady_periods": 0}, "max_steady_periods must be an integer from 1 to"),
+    ],
+)
+def test_simulate_checks_its_options(options, message) -> None:
+    with pytest.raises(ParameterError, match="^" + re.escape(message)):
+        simulate(Parameters(), steady_state=True, **options)
+
+
+@pytest.mark.parametrize("params", ["x", None, 5, {"omega": 1.7}])
+def test_simulate_needs_parameters(params) -> None:
+    with pytest.raises(ParameterError, match=r"^params must be a capsule\.Parameters"):
+        simulate(params)
+
+
+@pytest.mark.parametrize("out", [5, None, 2.5])
+def test_run_sweep_needs_a_path(out, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ParameterError, match=r"^out must be a file path"):
+        run_sweep(Parameters(), out, omega=[1.0])
+    assert list(tmp_path.iterdir()) == []
+
+
+# --- design: a gait the motor cannot drive; the radius range ------------------------------
+
+
+def test_a_gait_above_the_supply_voltage_is_infeasible(capsys) -> None:
+    import json
+
+    from capsule.cli import main
+
+    assert main(["design", "--voltage", "0.1", "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["success"] is False and data["status"] == -2
+    assert data["status_name"] == "infeasible" and data["drive_feasible"] is False
+    assert data["si"]["peak_voltage_v"] > 0.1
+    assert "supply voltage 0.1 V" in data["message"] and "--voltage" in data["message"]
+    assert main(["design", "--json"]) == 0  # the default motor drives the default gait
+    data = json.loads(capsys.readouterr().out)
+    assert data["success"] is True and data["drive_feasible"] is True
+    assert data["si"]["peak_voltage_v"] < data["si"]["voltage_limit_v"]
+
+
+def test_a_gait_above_the_current_limit_is_infeasible(capsys) -> None:
+    import json
+
+    from capsule.cli import main
+
+    assert main(["design", "--current", "0.01", "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["status_name"] == "infeasible" and "current limit 0.01 A" in data["message"]
+
+
+@pytest.mark.parametrize("radius", ["1e-300", "1e-7", "2000", "0"])
+def test_design_radius_is_range_checked(radius, capsys) -> None:
+    from capsule.cli import main
+
+    assert main(["design", "--radius", radius]) == 2
+    _one_error_line(capsys, "radius_m must satisfy 1e-06 <= radius_m <= 1000.0")

@@ -69,6 +69,7 @@ def verified_optima():
     return [solve(p, options) for p in problems]
 
 
+@pytest.mark.slow
 def test_every_verified_optimum_is_below_its_bound_with_the_gap_reported(verified_optima):
     for r in verified_optima:
         assert r.converged and r.verified, r.message
@@ -81,6 +82,7 @@ def test_every_verified_optimum_is_below_its_bound_with_the_gap_reported(verifie
         assert 0.0 <= s["optimality_gap"] < LOOSEST_GAP
 
 
+@pytest.mark.slow
 def test_the_relaxations_facts_hold_on_an_optimum(verified_optima):
     # Two facts the bound rests on, checked on an optimum's own profile: the negative
     # part of y = w cos(alpha + pi/4) integrates to 2 over a period (a half turn of

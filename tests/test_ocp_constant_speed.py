@@ -44,6 +44,7 @@ def test_fixed_rotor_stribeck_matches_simulator():
     assert result.Xp == pytest.approx(steady.steady_displacement_per_period, rel=5e-4)
 
 
+@pytest.mark.slow
 def test_fixed_rotor_smoothed_reproduces_smoothed_simulator():
     # With u = 0 and w = Omega the smoothed (arctan, eta = 1e4) OCP must give
     # the smoothed simulator's steady Xp (0.755943; a stiff Radau integration of the same

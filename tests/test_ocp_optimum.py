@@ -115,6 +115,7 @@ def test_cli_json_and_netcdf(tmp_path, capsys):
     assert (tmp_path / "opt.png").exists()
 
 
+@pytest.mark.slow
 def test_free_period_gains_are_in_mean_velocity():
     # Free period: the objective is Vp = Xp / T, so the gains are Vp ratios. A constant
     # speed Omega <= min(w_max, Omegamax) with 2 pi / Omega in [period_min, period_max] is
@@ -151,6 +152,7 @@ def test_fixed_period_gain_is_in_displacement(basic_optimum):
     assert math.isnan(s["Vp_best_constant_speed"])
 
 
+@pytest.mark.slow
 def test_grid_dataset_records_provenance_and_separates_timing():
     from capsule.provenance import provenance
     from ocp.solver import grid_dataset

@@ -103,6 +103,7 @@ def _check(plain: OcpResult, polished: OcpResult, must_chatter: bool) -> None:
 QUICK_ONE_START = dataclasses.replace(QUICK, pumped_start=False, max_iter=400)
 
 
+@pytest.mark.slow
 def test_polish_basic_problem_quick(monkeypatch):
     # Refined to the full tolerance the control chatters: the endgame iterations move u
     # on the singular and boundary arcs at no gain in Xp (the search's candidates stop
@@ -124,12 +125,14 @@ def test_polish_basic_problem_quick(monkeypatch):
     assert np.sum(free.profiles(raw["x"])["durations"]) == pytest.approx(polished.T)
 
 
+@pytest.mark.slow
 def test_polish_stribeck_quick():
     problem = RotorProblem(friction="stribeck", delta=2.0)
     plain, polished = _pair(problem, QUICK_ONE_START, through_solve=False)
     _check(plain, polished, must_chatter=False)
 
 
+@pytest.mark.slow
 def test_polish_basic_problem_default_options():
     # The default options (200 intervals, align stage) on the optimum's mode sequence.
     options = SolverOptions(mode_sequences=("+0-",), grow=0, refine=1, workers=1)

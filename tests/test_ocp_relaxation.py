@@ -21,6 +21,7 @@ OPTIONS = SolverOptions(
 )
 
 
+@pytest.mark.slow
 def test_relaxing_bounds_never_lowers_the_optimum():
     problems = [
         RotorProblem(w_max=2.0, u_max=1.0),
@@ -38,6 +39,7 @@ def test_relaxing_bounds_never_lowers_the_optimum():
     assert results[1].Xp >= cold.Xp - 1e-9
 
 
+@pytest.mark.slow
 def test_relaxing_an_active_bound_strictly_improves_by_a_solve():
     # The monotonicity above holds by construction (a worse relaxed solve keeps the warm
     # start). This one can fail: where |u| <= u_max is active in the tighter optimum, its

@@ -53,6 +53,7 @@ TWO_SLIP_PROBLEM = dict(mu=0.666, beta=0.334, omega=1.826, w_max=2.08, u_max=3.3
 TWO_SLIP_BEST_KNOWN = 1.1358
 
 
+@pytest.mark.slow
 def test_a_slip_grown_inside_the_stick_phase_reaches_the_two_slip_gait():
     problem = RotorProblem(**TWO_SLIP_PROBLEM)
     options = dataclasses.replace(QUICK, mode_sequences=("+0", "+0+0"))
@@ -72,6 +73,7 @@ def coulomb_w3_u3():
     return solve(RotorProblem(w_max=3.0, u_max=3.0))
 
 
+@pytest.mark.slow
 def test_search_reaches_the_reference_optimum(coulomb_w3_u3):
     r = coulomb_w3_u3
     assert r.status is Status.CONVERGED, r.message
@@ -87,6 +89,7 @@ def test_search_reaches_the_reference_optimum(coulomb_w3_u3):
     assert all(c.reason for c in r.candidates)
 
 
+@pytest.mark.slow
 def test_omega_below_the_stick_exit_speed_does_not_return_rest():
     # At mean speed 1.0 the constant-speed box rests (below Omega_1), so a search from
     # the constant speed alone would stay at rest; the pumped start moves it. The
@@ -111,6 +114,7 @@ def _fingerprint(result) -> tuple:
     )
 
 
+@pytest.mark.slow
 def test_same_floats_on_a_loaded_machine(monkeypatch):
     # Limits are iteration counts only: the result is bit-identical whether or not
     # another process competes for the cores (the candidates run on two workers), and
@@ -148,6 +152,7 @@ def test_same_floats_on_a_loaded_machine(monkeypatch):
     assert np.array_equal(serial.X, quiet.X)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("alpha0", [None, 0.3])
 def test_no_search_nlp_has_more_equalities_than_variables(alpha0):
     # A stick phase fixes V at every collocation point; its collocation rows for V would

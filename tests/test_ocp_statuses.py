@@ -79,6 +79,7 @@ def test_cli_limits_intervals_and_checks_out_before_solving(tmp_path, capsys):
     assert not list(out.parent.glob("*.partial"))
 
 
+@pytest.mark.slow
 def test_eight_intervals_is_an_honest_result():
     result = solve(RotorProblem(w_max=2.0, u_max=3.0), SolverOptions(intervals=8))
     summary = result.summary()
@@ -154,6 +155,7 @@ def test_time_limit_aborts_without_a_result():
     assert "time_limit_s" in result.message and math.isnan(result.Xp)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "stage",
     [

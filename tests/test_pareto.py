@@ -39,6 +39,7 @@ def front():
     return pareto_front(problem, points=3, options=OPTIONS, low_fraction=0.6, constant_points=4)
 
 
+@pytest.mark.slow
 def test_front_points_are_verified_and_monotone(front) -> None:
     assert len(front.verified_points) == 3
     assert front.monotone
@@ -51,6 +52,7 @@ def test_front_points_are_verified_and_monotone(front) -> None:
     assert front.speed_optimum_cost_of_transport > costs[0]
 
 
+@pytest.mark.slow
 def test_front_summary_has_the_status_convention(front) -> None:
     summary = front.summary()
     verified = sum(p.verified for p in front.points)
@@ -59,6 +61,7 @@ def test_front_summary_has_the_status_convention(front) -> None:
     assert summary["message"] == f"{verified} of 3 points verified by exact re-simulation"
 
 
+@pytest.mark.slow
 def test_front_dominates_constant_speed_at_the_same_period(front) -> None:
     # Some point of the front is at least as fast as constant-speed operation at the same
     # period and cheaper: the constant speed is not on the front.
@@ -72,6 +75,7 @@ def test_front_dominates_constant_speed_at_the_same_period(front) -> None:
     assert dominating
 
 
+@pytest.mark.slow
 def test_front_file(front, tmp_path) -> None:
     import xarray as xr
 
@@ -109,6 +113,7 @@ def test_pareto_cli_rejects_bad_motor_data(capsys, argv, words) -> None:
     assert words in err and len(err.splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_weighted_objective_trades_speed_for_energy(front) -> None:
     # Weighted sums: maximising Xp - w E can only lower E and Xp against the speed
     # optimum (w = 0); both re-simulated exactly.

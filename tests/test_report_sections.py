@@ -85,6 +85,7 @@ def test_json_records_numbers_figures_and_gaps(build) -> None:
     ]
 
 
+@pytest.mark.slow
 def test_background_jobs_run_in_a_worker(tmp_path: Path) -> None:
     ctx = BuildContext(files_dir=tmp_path)
     try:
@@ -247,6 +248,7 @@ finally:
 """
 
 
+@pytest.mark.slow
 def test_background_jobs_survive_an_openmp_parent(tmp_path: Path) -> None:
     """A build in a process that already ran a parallel kernel (as in a full test session)
     still gets its worker results: forking under GNU OpenMP would kill the worker."""
@@ -326,6 +328,7 @@ def test_stroke_description_reads_the_profiles() -> None:
     assert "$|F_X| = mu N$ for 100~% of the stick" in text
 
 
+@pytest.mark.slow
 def test_smoothed_measures_agree_with_the_simulator(tmp_path: Path) -> None:
     """The report's tables take the smoothed method's measures from the compiled Radau IIA
     kernel; the simulator's LSODA (an independent integrator) gives the same numbers to
@@ -497,6 +500,7 @@ def test_solver_message_sets_the_status_as_code_and_counts_rejections() -> None:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["coulomb", "stribeck2"])
 def test_quick_build_sequence_is_the_quick_searchs_optimum(case: str) -> None:
     # The quick build solves one mode sequence per case instead of searching; its text

@@ -7,6 +7,7 @@ import pytest
 from capsule import figures
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("number", ["3", "4", "5", "6"])
 def test_static_figures(number, tmp_path):
     fig = figures.FIGURES[number]()
@@ -19,6 +20,7 @@ def test_static_figures(number, tmp_path):
     assert svg1 == svg2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("number", ["7", "8", "10", "12"])
 def test_simulated_figures(number, tmp_path):
     fig = figures.FIGURES[number]()

@@ -32,6 +32,7 @@ def test_table1_smoothed_reproduces_the_printed_digits(case):
     assert rounds_to(row["Vp"], case.Vp), row
 
 
+@pytest.mark.slow
 def test_table1_labels_are_the_unrounded_characteristic_speeds():
     assert rounds_to(2 * math.pi / OMEGA2, 3.96) and not rounds_to(2 * math.pi / 1.59, 3.96)
     assert rounds_to(2 * math.pi / OMEGA_MAX, 3.24)

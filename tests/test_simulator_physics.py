@@ -244,6 +244,7 @@ def test_stribeck_exact_is_the_smoothed_limit():
     assert exact.displacement_per_period > simulate(Parameters(omega=1.7)).Xp
 
 
+@pytest.mark.slow
 def test_smoothed_tolerance_keeps_the_sixth_digit():
     p = Parameters(omega=1.7)
     from capsule.solvers.smoothed import SmoothedOptions
@@ -265,6 +266,7 @@ def varying_profile(w0=1.7, a=0.4):
     return PiecewiseAcceleration(tuple(np.linspace(0, period, 5)), (a, -a, -a, a), w0=w0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("w0", "a"), [(1.3, 0.3), (1.7, 0.4)])
 def test_varying_profile_exact_is_the_smoothed_limit(w0, a):
     profile = varying_profile(w0, a)

@@ -66,6 +66,7 @@ def test_light_commands_import_no_heavy_library(argv: tuple[str, ...]) -> None:
         assert "scipy.optimize" not in probe["submodules"]  # roots: capsule.solvers.roots
 
 
+@pytest.mark.slow
 def test_local_sweep_imports_neither_xarray_nor_dask(tmp_path) -> None:
     """One process, no cluster: the NetCDF file is written without xarray, Dask or SciPy's
     integrators; what the sweep loads is numba (the kernels) and h5netcdf (the file)."""
@@ -168,6 +169,7 @@ def test_long_runs_report_progress_that_quiet_silences(monkeypatch, capsys, argv
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.slow
 def test_continuation_reports_its_points(monkeypatch, capsys) -> None:
     from capsule import progress
     from capsule.cli import main

@@ -63,6 +63,7 @@ def first_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproces
     return cache, done
 
 
+@pytest.mark.slow
 def test_first_run_announces_the_compilation_and_writes_the_cache(first_run) -> None:
     cache, done = first_run
     lines = done.stderr.splitlines()
@@ -74,6 +75,7 @@ def test_first_run_announces_the_compilation_and_writes_the_cache(first_run) -> 
     assert list(cache.rglob("*.nbc")), "no compiled code was written"
 
 
+@pytest.mark.slow
 def test_cache_stamp_holds_the_build_key(first_run) -> None:
     """Freshness covers the package version and derivation, not only the kernel's file."""
     from capsule.kernels.cache import build_key
@@ -86,11 +88,13 @@ def test_cache_stamp_holds_the_build_key(first_run) -> None:
     assert stamp[1] == build_key() and overloads
 
 
+@pytest.mark.slow
 def test_nothing_is_written_into_the_source_tree(first_run) -> None:
     for package in ("capsule", "derivation"):
         assert not list((ROOT / package).rglob("*.nbi")), package
 
 
+@pytest.mark.slow
 def test_second_process_uses_the_cache(first_run, tmp_path: Path) -> None:
     cache, first = first_run
     env = _environment(NUMBA_CACHE_DIR=str(cache))

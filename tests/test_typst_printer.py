@@ -39,6 +39,7 @@ def test_exact_strings(expr: sp.Expr, expected: str) -> None:
     assert typst_math(expr) == expected
 
 
+@pytest.mark.slow
 def test_friction_laws_read_as_in_the_paper() -> None:
     eqs = equations()
     assert typst_math(eqs["friction_coulomb"]) == 'N mu op("sgn")(V)'

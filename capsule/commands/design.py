@@ -9,7 +9,9 @@ Inputs in SI (masses in kg, radius in m, rotor speed in rpm, motor data as in
 ``capsule.motor.DCMotor``); prints the steady-state motion at constant speed (exact
 stick-slip, ``--k`` periods from rest) in m/s, W, J and J/m, the motor's peak current and
 voltage against its limits, the energy balance, and the dimensionless groups the run
-used (``mu``, ``beta``, ``Omega``, ``c``, ``iota``, ``rho``, ...).
+used (``mu``, ``beta``, ``Omega``, ``c``, ``iota``, ``rho``, ...). A gait whose peak
+voltage or current exceeds ``--voltage`` or ``--current`` is infeasible: ``success``
+false, ``status`` -2 (``infeasible``), the message says which limit; exit status 1.
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ def motor_from_args(args: argparse.Namespace):
 
 def _design(args: argparse.Namespace) -> int:
     from capsule.cli import to_json
-    from capsule.design import RobotDesign
+    from capsule.design import DesignStatus, RobotDesign, drive_limits_exceeded
     from capsule.progress import running
     from capsule.provenance import provenance
     from capsule.simulation import simulate
@@ -99,11 +101,23 @@ def _design(args: argparse.Namespace) -> int:
     data["groups"] = design.groups(params.omega)
     data["motor"] = motor.as_dict()
     data["provenance"] = provenance()
+    status = DesignStatus(int(result.status))
+    exceeded = drive_limits_exceeded(data["si"], motor) if result.success else []
+    if exceeded:
+        # The motion is computed at a prescribed speed the motor cannot hold: not a design.
+        status = DesignStatus.INFEASIBLE
+        data["message"] = "infeasible: " + "; ".join(exceeded)
+    data["success"] = status >= 0
+    data["status"] = int(status)
+    data["status_name"] = str(status)
+    data["drive_feasible"] = not exceeded
     if args.json:
         print(to_json(data))
     else:
+        if exceeded:
+            print(f"{'status':>36}: {data['message']}")
         for key, value in data["si"].items():
             print(f"{key:>36}: {value}")
         for key, value in data["groups"].items():
             print(f"{key:>36}: {value}")
-    return 0 if result.success else 1
+    return 0 if data["success"] else 1
