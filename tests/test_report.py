@@ -28,6 +28,7 @@ def pdf_text(builds: tuple) -> str:
     return "\n".join(page.extract_text() for page in reader.pages)
 
 
+@pytest.mark.slow
 def test_two_quick_builds_are_byte_identical(builds: tuple) -> None:
     first, second = builds
     assert first.pdf.read_bytes() == second.pdf.read_bytes()
@@ -40,16 +41,19 @@ def test_two_quick_builds_are_byte_identical(builds: tuple) -> None:
         ).read_bytes(), name
 
 
+@pytest.mark.slow
 def test_pdf_opens_and_counts_its_pages(builds: tuple) -> None:
     reader = pypdf.PdfReader(builds[0].pdf)
     assert len(reader.pages) == builds[0].pages
     assert builds[0].pages >= 5
 
 
+@pytest.mark.slow
 def test_no_section_failed(builds: tuple) -> None:
     assert builds[0].failed == [], builds[0].status
 
 
+@pytest.mark.slow
 def test_section_titles_are_in_the_text(builds: tuple, pdf_text: str) -> None:
     flat = " ".join(pdf_text.split()).replace("’", "'")
     for section in builds[0].sections.values():
@@ -57,6 +61,7 @@ def test_section_titles_are_in_the_text(builds: tuple, pdf_text: str) -> None:
     assert "Where the paper's figures and tables appear" in flat
 
 
+@pytest.mark.slow
 def test_table1_paper_values_and_reproduction_are_in_the_text(builds: tuple, pdf_text: str) -> None:
     for tau_p, xp, vp in paper.TABLE1.values():
         for value in (f"{tau_p:.2f}", f"{xp:.3f}", f"{vp:.3f}"):
@@ -74,6 +79,7 @@ def test_table1_paper_values_and_reproduction_are_in_the_text(builds: tuple, pdf
         assert f"{row['exact']['Xp']:.4f}" in pdf_text
 
 
+@pytest.mark.slow
 def test_figures_are_embedded_as_vector_objects(builds: tuple) -> None:
     record = json.loads(builds[0].json_path.read_text())
     figures = [f for s in record["sections"].values() for f in s["figures"]]
@@ -90,6 +96,7 @@ def test_figures_are_embedded_as_vector_objects(builds: tuple) -> None:
         assert path.read_bytes().startswith(b"%PDF"), path
 
 
+@pytest.mark.slow
 def test_json_beside_the_pdf_has_numbers_and_run_times(builds: tuple) -> None:
     record = json.loads(builds[0].json_path.read_text())
     assert record["pages"] == builds[0].pages
@@ -99,6 +106,7 @@ def test_json_beside_the_pdf_has_numbers_and_run_times(builds: tuple) -> None:
     assert record["paper_index"]["Table 1"] == "tab-table1"
 
 
+@pytest.mark.slow
 def test_every_paper_figure_and_table_has_a_place(builds: tuple) -> None:
     """Figs. 1-13 and Tables 1-2 of the paper each appear somewhere in the report."""
     record = json.loads(builds[0].json_path.read_text())
@@ -107,11 +115,13 @@ def test_every_paper_figure_and_table_has_a_place(builds: tuple) -> None:
     assert record["paper_index"]["Fig. 9"] == "fig-paper-fig09"
 
 
+@pytest.mark.slow
 def test_typst_compiles_without_warnings(builds: tuple) -> None:
     record = json.loads(builds[0].json_path.read_text())
     assert record["typst_warnings"] == []
 
 
+@pytest.mark.slow
 def test_run_times_are_not_in_the_pdf(builds: tuple, pdf_text: str) -> None:
     """Machine-dependent numbers stay out of the PDF (they live in the JSON)."""
     assert "run_times_s" in pdf_text.replace("\n", "")
@@ -124,6 +134,7 @@ def test_default_sections_have_distinct_keys() -> None:
     assert len(keys) == len(set(keys))
 
 
+@pytest.mark.slow
 def test_the_report_has_the_parts_of_a_paper(builds: tuple, pdf_text: str) -> None:
     flat = " ".join(pdf_text.split()).replace("’", "'")
     parts = [
@@ -168,6 +179,7 @@ def test_the_report_has_the_parts_of_a_paper(builds: tuple, pdf_text: str) -> No
         assert reference in references, reference
 
 
+@pytest.mark.slow
 def test_every_figure_is_printed_before_the_conclusions(builds: tuple, pdf_text: str) -> None:
     """No float of the last section drifts below the conclusions' heading."""
     import re
@@ -180,6 +192,7 @@ def test_every_figure_is_printed_before_the_conclusions(builds: tuple, pdf_text:
     ]
 
 
+@pytest.mark.slow
 def test_abstract_and_conclusions_give_the_new_results_in_numbers(builds: tuple) -> None:
     """The steady-state atlas, the energy-optimal gaits and static friction are in the
     abstract and the conclusions, with the numbers their sections computed."""
@@ -206,6 +219,7 @@ def test_abstract_and_conclusions_give_the_new_results_in_numbers(builds: tuple)
     assert "@sec-steady_atlas" in abstract and "@sec-energy" in abstract
 
 
+@pytest.mark.slow
 def test_no_page_is_more_than_half_empty(builds: tuple) -> None:
     """Rendered pages: at most two (the last aside) have a blank band over half of the text
     area, whether below the last line or between floats and text."""
@@ -248,6 +262,7 @@ def _prose(source: str) -> str:
     return source
 
 
+@pytest.mark.slow
 def test_no_raw_values_or_ascii_symbol_names_in_the_text(builds: tuple) -> None:
     """Symbols are typeset as math and numbers are formatted: no repr() slips through."""
     import re
@@ -271,6 +286,7 @@ def test_no_raw_values_or_ascii_symbol_names_in_the_text(builds: tuple) -> None:
         assert hits == [], (what, hits[:5])
 
 
+@pytest.mark.slow
 def test_figures_name_things_in_words(builds: tuple) -> None:
     """The figures' own text (axis labels, legends, titles) has no code names or repr()
     values either: every figure file beside the report is read back."""
@@ -291,6 +307,7 @@ def test_figures_name_things_in_words(builds: tuple) -> None:
             assert hits == [], (path.name, what, hits[:5])
 
 
+@pytest.mark.slow
 def test_the_fig10_verdict_counts_the_list_it_introduces(builds: tuple) -> None:
     """'for N of them the run uses a value other than ...:' is followed by N items."""
     import re
@@ -304,6 +321,7 @@ def test_the_fig10_verdict_counts_the_list_it_introduces(builds: tuple) -> None:
     assert len(items) == flagged, items
 
 
+@pytest.mark.slow
 def test_coulomb_and_stribeck_maps_share_one_colour_scale_per_panel(builds: tuple) -> None:
     """Each panel's scale covers both friction laws' values on that plane (the NetCDF data)."""
     import numpy as np
@@ -326,6 +344,7 @@ def test_coulomb_and_stribeck_maps_share_one_colour_scale_per_panel(builds: tupl
         assert high - values.max() <= (high - low) / 6, key
 
 
+@pytest.mark.slow
 def test_fig12_caption_lists_the_fig10_cases_once(builds: tuple) -> None:
     from capsule.paper_cases import FIGURE10_CASES
 
@@ -344,6 +363,7 @@ def test_fig12_caption_lists_the_fig10_cases_once(builds: tuple) -> None:
         )
 
 
+@pytest.mark.slow
 def test_the_index_gives_the_page_each_figure_is_on(builds: tuple) -> None:
     """The paper-to-report index: a floating figure is listed with the page its caption is
     printed on (not the page where it was placed in the flow)."""
