@@ -257,7 +257,7 @@ def compare_with_paper(curves: list[BoundaryCurve], physics) -> list[dict]:
     match = {"motion_starts": "omega1", "lift_off": "omega_max"}
     for curve in curves:
         name = match.get(curve.kind)
-        if curve.kind == "backward_appears" and "S" in curve.modes_before:
+        if curve.kind == "backward_appears" and "0" in curve.modes_before:
             name = "omega2"
         if name is None or not curve.omega:
             continue
@@ -289,7 +289,7 @@ def stability_map(
             orbit = steady_orbit(here, float(w))
             if orbit.merit_valid:
                 mult[i, j], vp[i, j] = orbit.multiplier, orbit.Vp
-                sticks[i, j] = 1.0 if "S" in orbit.modes else 0.0
+                sticks[i, j] = 1.0 if "0" in orbit.modes else 0.0
     return {"multiplier": mult, "Vp": vp, "sticks": sticks}
 
 

@@ -385,11 +385,11 @@ def boundary_kind(before: str, after: str) -> str:
     """Name of the change of the cyclic mode sequence ``before -> after`` (parameter rising)."""
     if after == "lift_off" or before == "lift_off":
         return "lift_off"
-    if before == "S" and after != "S":
+    if before == "0" and after != "0":
         return "motion_starts"
-    if after == "S" and before != "S":
+    if after == "0" and before != "0":
         return "motion_stops"
-    for letter, name in (("B", "backward"), ("S", "stick"), ("F", "forward")):
+    for letter, name in (("-", "backward"), ("0", "stick"), ("+", "forward")):
         a, b = before.count(letter), after.count(letter)
         if b > a:
             return f"{name}_appears"

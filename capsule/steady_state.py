@@ -31,11 +31,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from capsule.model import Model, as_model, check_model
+from capsule.modes import cyclic_code
 from capsule.parameters import check_range
 from capsule.results import SimulationStatus
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
-LETTERS = {0: "S", 1: "F", -1: "B"}
 NEWTON_ITERATIONS = 60
 
 
@@ -249,16 +249,9 @@ def steady_orbit(
 
 
 def mode_sequence(arcs: np.ndarray) -> str:
-    """Cyclic mode sequence of one period's arcs: letters, cyclic repeats merged, least rotation."""
-    letters = [LETTERS[int(m)] for m in arcs[:, 0]]
-    merged: list[str] = []
-    for letter in letters:
-        if not merged or merged[-1] != letter:
-            merged.append(letter)
-    if len(merged) > 1 and merged[0] == merged[-1]:
-        merged.pop()
-    text = "".join(merged)
-    return min(text[i:] + text[:i] for i in range(len(text))) if text else ""
+    """Cyclic mode sequence of one period's arcs in the one alphabet (``capsule.modes``:
+    ``+`` forward, ``0`` stick, ``-`` backward), cyclic repeats merged, canonical rotation."""
+    return cyclic_code(arcs[:, 0])
 
 
 def grazing_margin(arcs: np.ndarray, model: Model, omega: float, alpha0: float = 0.0) -> float:

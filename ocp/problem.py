@@ -37,6 +37,7 @@ from enum import StrEnum
 from typing import Any
 
 from capsule.model import Model, all_law_parameters, friction_law
+from capsule.modes import LETTERS as MODE_LETTERS
 from capsule.motor import MotorGroups
 from capsule.parameters import (
     FrictionLaw,
@@ -78,7 +79,11 @@ class Mode(StrEnum):
 
 # The sequences searched by default are every cyclic sequence of up to five phases
 # (``ocp.search.cyclic_sequences``), written with these letters.
-SEQUENCE_LETTERS = {"+": Mode.FORWARD, "0": Mode.STICK, "-": Mode.BACKWARD}
+SEQUENCE_LETTERS = {
+    MODE_LETTERS[1]: Mode.FORWARD,
+    MODE_LETTERS[0]: Mode.STICK,
+    MODE_LETTERS[-1]: Mode.BACKWARD,
+}
 
 
 def parse_mode_sequence(text: str | tuple) -> tuple[Mode, ...]:

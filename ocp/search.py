@@ -53,8 +53,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from capsule.modes import canonical, rotations
 from ocp.guesses import Trajectory, contact_segments, durations_for, pumped_trajectory
-from ocp.problem import Formulation, Mode, RotorProblem
+from ocp.problem import SEQUENCE_LETTERS, Formulation, Mode, RotorProblem
 from ocp.result import Candidate, OcpResult, StageStats, Status
 from ocp.transcription import Transcription, split_intervals
 
@@ -73,11 +74,9 @@ ITERATION_LIMIT = "Maximum_Iterations_Exceeded"
 SECOND_START_FEASIBILITY_TOL = 1e-3
 COARSE_STAGES = ("screen", "grow")
 
-LETTERS = {"+": Mode.FORWARD, "0": Mode.STICK, "-": Mode.BACKWARD}
+LETTERS = SEQUENCE_LETTERS  # the one alphabet (capsule.modes): + forward, 0 stick, - backward
 CODES = {mode: letter for letter, mode in LETTERS.items()}
-# Canonical rotation of a cyclic sequence: it starts with a forward slip, then the
-# smallest under - < 0 < +, so "+-0+-" and "+-0+0" read as in the literature.
-_RANK = {"-": 0, "0": 1, "+": 2}
+_RANK = {"-": 0, "0": 1, "+": 2}  # the canonical order of capsule.modes, for sorting
 NEW_PHASE_FRACTION = 0.02  # duration of a phase inserted by the grow step, of T
 
 
@@ -91,16 +90,6 @@ def code_of(modes: Sequence[Mode]) -> str:
 
 def modes_of(code: str) -> tuple[Mode, ...]:
     return tuple(LETTERS[c] for c in code)
-
-
-def rotations(code: str) -> list[str]:
-    return [code[k:] + code[:k] for k in range(len(code))]
-
-
-def canonical(code: str) -> str:
-    """The rotation starting with ``+`` that is smallest under - < 0 < +."""
-    starts = [r for r in rotations(code) if r[0] == "+"] or rotations(code)
-    return min(starts, key=lambda r: [_RANK[c] for c in r])
 
 
 def is_cyclic_sequence(code: str) -> bool:

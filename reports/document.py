@@ -348,7 +348,7 @@ def _atlas_numbers(results: Mapping[str, Section]) -> dict[str, Any]:
     no_stick = [
         max(curve["mu"])
         for curve in atlas.get("omega,mu", {}).get("curves", [])
-        if "BF" in (curve.get("modes_before"), curve.get("modes_after")) and curve.get("mu")
+        if "+-" in (curve.get("modes_before"), curve.get("modes_after")) and curve.get("mu")
     ]
     return {"worst_gap": max(gaps), "no_stick_mu": max(no_stick) if no_stick else math.nan}
 

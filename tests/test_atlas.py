@@ -26,7 +26,7 @@ def beta_curves():
 
 def test_boundary_curves_follow_omega1_omega2_omegamax(beta_curves):
     by_modes = {(c.modes_before, c.modes_after): c for c in beta_curves}
-    for modes, name in ((("S", "FS"), "omega1"), (("FS", "BSFS"), "omega2")):
+    for modes, name in ((("0", "+0"), "omega1"), (("+0", "+0-0"), "omega2")):
         curve = by_modes[modes]
         assert len(curve.omega) >= 8  # continued along the curve, not only the seeds
         assert max(curve.other_values) - min(curve.other_values) > 0.5

@@ -42,7 +42,7 @@ def test_backward_slip_appears_at_omega2_and_the_branch_ends_at_omegamax(
 ):
     (backward,) = _by_kind(omega_branch, "backward_appears")
     assert abs(backward["value"] - derived_limits["omega2"]) < 1e-8
-    assert backward["modes_before"] == "FS" and "B" in backward["modes_after"]
+    assert backward["modes_before"] == "+0" and "-" in backward["modes_after"]
     (lift,) = _by_kind(omega_branch, "lift_off")
     assert abs(lift["value"] - derived_limits["omega_max"]) < 1e-8
     assert abs(omega_branch.values[-1] - derived_limits["omega_max"]) < 1e-8
@@ -178,7 +178,7 @@ class _FoldFamily:
         from capsule.steady_state import Orbit
 
         return Orbit(Model.create(), 1.0, 0, velocity=v, Xp=v,
-                     multiplier=1.0 - 2.0 * self.k * v, modes="F", margin=1.0)  # fmt: skip
+                     multiplier=1.0 - 2.0 * self.k * v, modes="+", margin=1.0)  # fmt: skip
 
     def orbit(self, p, guess):
         v = guess

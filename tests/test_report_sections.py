@@ -433,7 +433,7 @@ def test_energy_and_atlas_findings_need_their_numbers() -> None:
     (line,) = [item for item in findings({"energy": energy}) if "cost of transport" in item]
     assert "0.539" in line and "1.147" in line and "3.164" in line and "0.362" in line
     comparison = [{"max_gap": 7.9e-11}, {"max_gap": 2.2e-16}]
-    curves = [{"modes_before": "BSF", "modes_after": "BF", "mu": [0.1, 0.36], "omega": [1, 2]}]
+    curves = [{"modes_before": "+-0", "modes_after": "+-", "mu": [0.1, 0.36], "omega": [1, 2]}]
     atlas = {"omega,mu": {"paper_comparison": comparison, "curves": curves}}
     section = Section("steady_atlas", "S", "", numbers={"atlas": atlas})
     (line,) = [item for item in findings({"steady_atlas": section}) if "mode boundaries" in item]

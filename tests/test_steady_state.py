@@ -37,7 +37,7 @@ def _python_map_fd(params: Parameters, v: float, step: float = 1e-6) -> float:
 def test_multiplier_of_a_slipping_orbit_matches_finite_differences(mu, omega, friction, delta):
     params = Parameters(mu=mu, beta=0.3, omega=omega, friction=friction, delta=delta)
     orbit = steady_orbit(params, omega)
-    assert orbit.merit_valid and "S" not in orbit.modes  # reversals only: 0 < multiplier < 1
+    assert orbit.merit_valid and "0" not in orbit.modes  # reversals only: 0 < multiplier < 1
     assert 0.0 < orbit.multiplier < 1.0
     reference = _python_map_fd(params, orbit.velocity)
     assert orbit.multiplier == pytest.approx(reference, rel=1e-5)
@@ -67,7 +67,7 @@ def test_coulomb_multiplier_is_the_product_of_saltation_factors():
 def test_orbit_with_a_stick_phase_has_multiplier_exactly_zero(omega, friction, delta):
     params = Parameters(mu=0.4, beta=0.3, omega=omega, friction=friction, delta=delta)
     orbit = steady_orbit(params, omega)
-    assert "S" in orbit.modes
+    assert "0" in orbit.modes
     assert orbit.multiplier == 0.0
     assert abs(_python_map_fd(params, orbit.velocity)) < 1e-8
 

@@ -60,7 +60,7 @@ def boundary_name(kind: str) -> str:
 
 
 def modes_name(modes: str) -> str:
-    """A cyclic mode sequence (``BSFS``) or ``lift_off`` as the text names it; "any" where
+    """A cyclic mode sequence (``+0-0``) or ``lift_off`` as the text names it; "any" where
     the boundary does not depend on the modes before it (lift-off, Eq. 12)."""
     return "lift-off" if modes == "lift_off" else (modes or "any")
 
@@ -254,8 +254,8 @@ def _atlas(ctx, atlas, kernels):
         for plane, d in data.items() for r in d["paper_comparison"]
     ]  # fmt: skip
     worst = max((r["max_gap"] for d in data.values() for r in d["paper_comparison"]), default=0.0)
-    no_stick = [c for c in data["omega,mu"]["curves"] if c["modes_after"] == "BF"
-                or c["modes_before"] == "BF"]  # fmt: skip
+    no_stick = [c for c in data["omega,mu"]["curves"] if c["modes_after"] == "+-"
+                or c["modes_before"] == "+-"]  # fmt: skip
     text = markup.paragraph(
         "Each boundary is continued as a curve in the plane (predictor along the curve,",
         "corrector by root finding on the grazing margin across it), not read off a grid.",
@@ -264,7 +264,7 @@ def _atlas(ctx, atlas, kernels):
         f"{markup.scientific(worst)} in $Omega$ ({markup.xref('tab-steady-atlas', 'table below')}).",
         "The steady state has two",
         "boundaries the paper's limits do not give: the stick phase after the backward slip",
-        "vanishes (BSFS to BSF), then the last one (BSF to BF)"
+        "vanishes (+0-0 to +-0), then the last one (+-0 to +-)"
         + (
             f", below $mu approx {markup.number(max(max(c['mu']) for c in no_stick), 2)}$;"
             if no_stick
