@@ -86,24 +86,46 @@ class ConstantSpeedSteadyState:
         feasible: admissible in the OCP (``w <= w_max`` and ``N >= margin``).
         regime: the simulator's regime (``rest``, ``forward``, ..., ``lift_off``), or
             ``"unknown"`` when the simulation failed.
+        omega: the constant rotor speed simulated (its period is ``2 pi / omega``).
     """
 
     trajectory: Trajectory
     Xp: float
     feasible: bool
     regime: str
+    omega: float = math.nan
+
+
+def constant_mean_speed(problem: RotorProblem) -> float:
+    """The constant rotor speed the OCP's gains are over.
+
+    Fixed period: ``2 pi / T``, the one constant speed that makes one revolution per
+    period (``problem.omega`` unless ``period`` is given). Free period:
+    ``problem.omega`` (the period is then chosen by the optimum).
+    """
+    if problem.free_period:
+        return problem.omega
+    return 2.0 * math.pi / problem.T
 
 
 def constant_speed_steady_state(
     problem: RotorProblem, periods: int = 8, omega: float | None = None
 ) -> ConstantSpeedSteadyState:
-    """Steady periodic motion at constant speed ``omega`` (default ``problem.omega``), exact simulator."""
+    """Steady periodic motion at a constant rotor speed, exact simulator.
+
+    The speed is ``omega`` when given (its period ``2 pi / omega``). Otherwise it is the
+    problem's constant mean speed: for a fixed period ``T`` the rotor must make one
+    revolution in ``T``, so the only constant speed is ``2 pi / T`` (``problem.omega``
+    when ``period`` is not given); with a free period it is ``problem.omega``, the
+    speed the ``Vp_constant_speed`` reference is documented at. The last of
+    ``periods`` periods simulated from rest is the steady state.
+    """
     from capsule.rotor import ConstantSpeed
     from capsule.simulation import simulate
     from ocp.verify import NORMAL_MARGIN_TOLERANCE, parameters_for
 
-    w = problem.omega if omega is None else float(omega)
-    T = 2.0 * math.pi / w if omega is not None else problem.T
+    w = constant_mean_speed(problem) if omega is None else float(omega)
+    T = 2.0 * math.pi / w
     alpha0 = 0.0 if problem.alpha0 is None else problem.alpha0
     params = parameters_for(problem, alpha0, w, 0.0, 0.0)
     run = simulate(
@@ -115,14 +137,16 @@ def constant_speed_steady_state(
         ignore_lift_off=True,  # a guess is still useful when constant speed lifts off
         liftoff_tolerance=NORMAL_MARGIN_TOLERANCE,
     )
-    if not run.success or run.tau.size < 2:
+    tau = np.asarray(run.tau, float) if run.success else np.zeros(0)
+    # The simulated horizon is periods * T; rounding may leave the last period with a
+    # single sample, which is no trajectory.
+    last = tau >= (periods - 1) * T * (1.0 - 1e-12) - 1e-9
+    if np.count_nonzero(last) < 2:
         t = np.linspace(0.0, T, 50)
         traj = Trajectory(
             t, 0 * t, 0 * t, alpha0 + w * t, np.full_like(t, w), np.array([0.0, T]), np.zeros(1), T
         )
-        return ConstantSpeedSteadyState(traj, math.nan, False, "unknown")
-    tau = np.asarray(run.tau, float)
-    last = tau >= (periods - 1) * T - 1e-9
+        return ConstantSpeedSteadyState(traj, math.nan, False, "unknown", w)
     t = tau[last] - (periods - 1) * T
     X = np.asarray(run.X, float)[last]
     traj = Trajectory(
@@ -142,7 +166,7 @@ def constant_speed_steady_state(
     Xp = math.nan if planar_lift_off else float(run.displacement_per_period)
     regime = "lift_off" if planar_lift_off else run.regime.value
     feasible = w <= problem.w_max and not lifts_off
-    return ConstantSpeedSteadyState(traj, Xp, feasible, regime)
+    return ConstantSpeedSteadyState(traj, Xp, feasible, regime, w)
 
 
 def best_constant_speed(

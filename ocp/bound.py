@@ -100,6 +100,16 @@ def _forward_integral(length: float, a: float, b: float, c_k: float, mu: float, 
     Every piece is linear in ``s``: the minimum is linear between the pairwise
     intersections, so the trapezoid rule between sorted breakpoints is exact.
     """
+    if math.isfinite(b):
+        # A b so large that b (L - s) cuts the integrand only on a sliver narrower than one
+        # ulp of L: its breakpoints round to L and the trapezoid would lose the area up to
+        # the sliver (the "bound" would fall below the integral). Dropping the cut there
+        # only enlarges the integral, so the result stays an upper bound.
+        end = min(a * length, max(min(c_k, rise * length) - mu * length, 0.0))
+        if end > 0.0 and end / b <= math.ulp(length):
+            b = math.inf
+    # An infinite b (u_max or w_max beyond float range, or the cut above) or c_k drops its
+    # line; inf * 0 would otherwise turn the minimum into NaN at s = L.
     lines = [(a, 0.0), (-b, b * length), (rise - mu, 0.0), (-mu, c_k), (0.0, math.inf)]
     points = {0.0, length}
     finite = [(p, q) for p, q in lines if math.isfinite(q)]
@@ -115,7 +125,8 @@ def _forward_integral(length: float, a: float, b: float, c_k: float, mu: float, 
                 points.add(s)
 
     def height(s: float) -> float:
-        h = min(a * s, b * (length - s), max(min(c_k, rise * s) - mu * s, 0.0))
+        fall = b * (length - s) if math.isfinite(b) else math.inf
+        h = min(a * s, fall, max(min(c_k, rise * s) - mu * s, 0.0))
         return max(h, 0.0)
 
     grid = sorted(points)
@@ -160,9 +171,12 @@ def upper_bound(problem: RotorProblem) -> UpperBound:
     margin = p.normal_reaction_margin
     k = SQRT2 * p.beta
     v_lo = -(m - margin) / k
-    v_hi = math.sqrt(p.u_max**2 + p.w_max**4)
+    # sqrt(u_max^2 + w_max^4) without squaring: u_max^2 overflows (OverflowError) for
+    # u_max above 1e154, and an infinite v_hi only drops the b-bound (_forward_integral).
+    v_hi = math.hypot(p.u_max, p.w_max * p.w_max)
     v_bar = 2.0 * k * p.w_max / m
-    mu_lo = p.mu / (1.0 + delta * v_bar)
+    # Coulomb (delta = 0): mu_lo = mu even when v_bar is infinite (0 * inf is NaN).
+    mu_lo = p.mu / (1.0 + delta * v_bar) if delta > 0.0 else p.mu
     c = (1.0 + mu_lo) * k / m
     a = 1.0 - (1.0 + mu_lo) * margin / m
     b = p.mu + (1.0 + p.mu) * k * v_hi / m

@@ -211,6 +211,9 @@ class OcpResult(NotebookDisplay):
     knots: np.ndarray = field(default_factory=lambda: np.zeros(0))
     u_intervals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     Xp_constant_speed: float = math.nan  # NaN when the constant speed lifts off
+    # The constant rotor speed of that reference (``ocp.baselines.constant_mean_speed``:
+    # 2 pi / T for a fixed period); NaN until recorded.
+    constant_speed_omega: float = math.nan
     constant_speed_feasible: bool = False
     constant_speed_regime: str = ""  # simulator regime at constant mean speed ("lift_off", ...)
     # Free period only: the admissible constant speed of largest Vp (see
@@ -242,6 +245,7 @@ class OcpResult(NotebookDisplay):
         return dataclasses.replace(
             self,
             Xp_constant_speed=reference.Xp,
+            constant_speed_omega=float(getattr(reference, "omega", math.nan)),
             constant_speed_feasible=reference.feasible,
             constant_speed_regime=reference.regime,
         )
@@ -252,6 +256,19 @@ class OcpResult(NotebookDisplay):
     @property
     def verified(self) -> bool:
         return self.verification is not None and self.verification.passed
+
+    @property
+    def reported_verification(self) -> Verification | None:
+        """The verification the result may quote: that of a converged NLP solve.
+
+        ``converged`` (passed) and ``verification_failed`` (the figures say why) carry
+        it; any other status (not converged, infeasible, time limit, interrupted) has no
+        optimum to verify, so a re-simulation of its last iterate, even one that
+        matched, is reported only under ``last_iterate``, never as the result's.
+        """
+        if self.status in (Status.CONVERGED, Status.VERIFICATION_FAILED):
+            return self.verification
+        return None
 
     def __post_init__(self) -> None:
         self.status = Status(self.status)
@@ -325,7 +342,7 @@ class OcpResult(NotebookDisplay):
             ("effective_modes", _sequence_text([m for m, _ in self.effective_phases])),
             ("Xp_constant_speed", number(self.Xp_constant_speed)),
             ("gain", number(self.gain_over_constant_speed, 4)),
-            ("verified", str(self.verified)),
+            ("verified", str(self.converged and self.verified)),
             *((name, number(value)) for name, value in p.model.friction_parameters.items()),
             ("beta", number(p.beta)),
             ("omega", number(p.omega)),
@@ -368,10 +385,17 @@ class OcpResult(NotebookDisplay):
         if self.upper_bound is not None:
             attrs["upper_bound"] = float(self.upper_bound.value)
             attrs["upper_bound_measure"] = self.upper_bound.measure
-        if self.verification is not None:
-            attrs["Xp_verified"] = float(self.verification.Xp_from_ocp_state)
-            attrs["verification_passed"] = int(self.verification.passed)
-            attrs["verification_message"] = self.verification.message
+        reported = self.reported_verification
+        if reported is not None:
+            attrs["Xp_verified"] = float(reported.Xp_from_ocp_state)
+            attrs["verification_passed"] = int(self.converged and reported.passed)
+            attrs["verification_message"] = reported.message
+        else:
+            attrs["verification_passed"] = 0
+            if self.verification is not None:
+                attrs["verification_message"] = (
+                    "last iterate, not a result: " + self.verification.message
+                )
         for key, value in self.problem.as_dict().items():
             attrs[f"problem_{key}"] = (
                 "none" if value is None else (int(value) if isinstance(value, bool) else value)
@@ -537,8 +561,16 @@ class OcpResult(NotebookDisplay):
 
     @property
     def Vp_constant_speed(self) -> float:
-        """Mean velocity at the constant mean speed: ``Xp_constant_speed * omega / 2 pi``."""
-        return self.Xp_constant_speed * self.problem.omega / (2.0 * math.pi)
+        """Mean velocity at the constant speed: ``Xp_constant_speed * Omega_c / 2 pi``.
+
+        ``Omega_c`` is ``constant_speed_omega`` (``2 pi / T`` for a fixed period); before
+        a reference is recorded, the same rule from the problem.
+        """
+        speed = self.constant_speed_omega
+        if not math.isfinite(speed):
+            p = self.problem
+            speed = p.omega if p.free_period else 2.0 * math.pi / p.T
+        return self.Xp_constant_speed * speed / (2.0 * math.pi)
 
     @property
     def gain_measure(self) -> str:
@@ -578,9 +610,13 @@ class OcpResult(NotebookDisplay):
         """The flat figures the CLI prints (``--json``).
 
         Figures of merit (``Xp``, ``Vp``, ``objective``, gains) are None unless the status
-        is ``converged``; a failed solve's last iterate is under ``last_iterate``.
+        is ``converged``; a failed solve's last iterate is under ``last_iterate``. The
+        verification keys (``verification_passed``, ``Xp_verified``, ...) are those of
+        ``reported_verification``: ``verification_passed`` is true only when converged,
+        and a result that did not converge reports NaN there and the re-simulation of
+        its last iterate, if any, as ``last_iterate["verification"]``.
         """
-        ver = self.verification
+        ver = self.reported_verification
         good = self.converged
 
         def merit(value: float) -> float | None:
@@ -602,8 +638,13 @@ class OcpResult(NotebookDisplay):
                 "label": "last iterate of the best candidate: not a result",
                 "Xp": self.Xp,
                 "modes": [m.value for m in self.modes],
+                # Its re-simulation, if one ran: it verifies an iterate, not an optimum.
+                "verification": self.verification.as_dict()
+                if self.verification is not None and ver is None
+                else None,
             },
             "Xp_constant_speed": self.Xp_constant_speed,
+            "constant_speed_omega": self.constant_speed_omega,
             "constant_speed_feasible": self.constant_speed_feasible,
             "constant_speed_regime": self.constant_speed_regime,
             "Vp_constant_speed": self.Vp_constant_speed,
@@ -615,7 +656,7 @@ class OcpResult(NotebookDisplay):
             "Xp_verified": ver.Xp_from_ocp_state if ver else math.nan,
             "Xp_verified_from_rest": ver.Xp_from_rest if ver else math.nan,
             "verification_error": ver.error if ver else math.nan,
-            "verification_passed": ver.passed if ver else False,
+            "verification_passed": bool(good and ver is not None and ver.passed),
             "periodicity_residual": ver.periodicity_residual if ver else math.nan,
             "min_normal_reaction": ver.min_normal_reaction
             if ver

@@ -436,7 +436,12 @@ class Transcription:
                 # set up with them, and without them its slowest front point converges
                 # to a profile whose re-simulated motor current exceeds the limit.)
                 entering = 1 if p > 0 else 0
-                if entering:
+                if entering and self._fixed_control is not None:
+                    # With the rotor fixed there is no search to speed up: the d V rows
+                    # of the entering interval all read V_start = 0, and one is kept.
+                    first = [i for i in range(4 * d) if i % 4 != 1 or i == 1]
+                    con(residual[first, 0], 0.0, 0.0)
+                elif entering:
                     con(residual[:, 0], 0.0, 0.0)
                 if n > entering:
                     kept = [i for i in range(4 * d) if i % 4 != 1]
@@ -461,10 +466,20 @@ class Transcription:
                 fx, normal = forces(z_b[2], z_b[3], u_first[q], beta)
                 sign = 1.0 if mode is Mode.FORWARD else -1.0
                 con(sign * fx - static_bound(normal, *law), 0.0, inf)
-        # Periodicity: one revolution per period; V and w periodic.
+        # Periodicity: one revolution per period; V and w periodic. A fixed rotor at rest
+        # in acceleration (u = 0, w = w0) returns w by construction, and makes one
+        # revolution exactly when w0 T = 2 pi (the phase durations sum to T): those two
+        # rows would be redundant equalities, which CasADi reports as "overconstrained".
         con(z_end[1] - z0[1], 0.0, 0.0)
-        con(z_end[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
-        con(z_end[3] - z0[3], 0.0, 0.0)
+        rotor_fixed_periodic = (
+            self._fixed_control is not None
+            and self._fixed_control[0] == 0.0
+            and not pr.free_period
+            and abs(self._fixed_control[1] * pr.T - 2.0 * np.pi) <= 1e-12 * 2.0 * np.pi
+        )
+        if not rotor_fixed_periodic:
+            con(z_end[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
+            con(z_end[3] - z0[3], 0.0, 0.0)
         displacement = z_end[0] - z0[0]
         objective = displacement / period if pr.free_period else displacement
         self.mean_velocity_row = None
