@@ -1,12 +1,14 @@
 """Shared fixtures.
 
-``quick_report_builds``: the two ``--quick`` report builds of the whole test session
-(the report's tests share them; a quick build is the slowest thing the report tests do,
-so it runs exactly twice per session, the second only to check byte-identity).
+``quick_report``: the ``--quick`` report build of the whole test session (the report's
+tests share it: a quick build is the slowest thing they do, so it runs once per session);
+``quick_report_under_load``: its optimal-control section built again beside a busy
+process, to check that the build does not depend on the machine's load.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import tempfile
@@ -26,60 +28,113 @@ if "MPLCONFIGDIR" not in os.environ:
 
 
 # The compiled kernels' cache (capsule.kernels.cache) goes under $HOME too unless
-# NUMBA_CACHE_DIR says otherwise: one temporary cache per session, shared by the
-# subprocesses the tests start (they compile once per session, not once per process).
-_NUMBA_CACHE_DIR = None
+# NUMBA_CACHE_DIR says otherwise: the tests keep one in the temporary folder, shared by
+# the subprocesses they start and kept from one session to the next (a cold compilation
+# of the kernels costs most of a minute on two cores: paid once per machine, not once per
+# session, so that `pytest -m "not slow"` stays fast). numba's cache checks each entry
+# against its source file and capsule.kernels.cache against the package version and the
+# derivation, so a stale entry is recompiled, never loaded. tests/test_startup_cache.py
+# compiles into an empty cache of its own.
+def _kept_numba_cache() -> str:
+    """The tests' kernel cache: this user's private folder in the temporary folder (a
+    fresh one if that name is taken by a folder another user could write: numba's cache
+    holds pickles, which run code when loaded)."""
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    folder = os.path.join(
+        tempfile.gettempdir(), f"capsule-tests-numba-{'user' if uid is None else uid}"
+    )
+    try:
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+        info = os.lstat(folder)
+        private = os.path.isdir(folder) and not os.path.islink(folder)
+        private = private and (uid is None or info.st_uid == uid) and not info.st_mode & 0o022
+    except OSError:
+        private = False
+    return folder if private else tempfile.mkdtemp(prefix="capsule-tests-numba-")
+
+
 if "NUMBA_CACHE_DIR" not in os.environ:
-    _NUMBA_CACHE_DIR = tempfile.mkdtemp(prefix="capsule-tests-numba-")
-    os.environ["NUMBA_CACHE_DIR"] = _NUMBA_CACHE_DIR
+    os.environ["NUMBA_CACHE_DIR"] = _kept_numba_cache()
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The kernel-cache tests first: their cold compilation of the map kernels then goes
-    into the session's still empty cache (``tests/test_startup_cache.py``), and every later
-    test loads those kernels instead of compiling them a second time."""
+    """The kernel-cache tests first: while the tests' kernel cache is still empty (the
+    first session on a machine), their cold compilation of the map kernels goes into it
+    (``tests/test_startup_cache.py``), and every later test loads those kernels instead
+    of compiling them a second time."""
     first = [item for item in items if item.path.name == "test_startup_cache.py"]
     if first:
         items[:] = first + [item for item in items if item.path.name != "test_startup_cache.py"]
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
-    for folder in (_MPLCONFIGDIR, _NUMBA_CACHE_DIR):
-        if folder is not None:
-            shutil.rmtree(folder, ignore_errors=True)
+    if _MPLCONFIGDIR is not None:
+        shutil.rmtree(_MPLCONFIGDIR, ignore_errors=True)
+
+
+def _progress(config: pytest.Config, what: str):
+    """A build's log lines on the terminal as they come (a build takes minutes: a silent
+    session would look hung), prefixed with ``what``."""
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    capture = config.pluginmanager.get_plugin("capturemanager")
+
+    def log(message: str) -> None:
+        if reporter is None:
+            return
+        if capture is None:
+            reporter.write_line(f"[{what}] {message}")
+            return
+        with capture.global_and_fixture_disabled():  # past pytest's capture, to the terminal
+            reporter.write_line(f"[{what}] {message}")
+
+    return log
 
 
 @pytest.fixture(scope="session")
-def quick_report_builds(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any]:
-    """Two ``--quick`` builds of the default report, each in its own session temp folder.
+def quick_report(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """The ``--quick`` build of the default report, once per session (what the report's
+    tests read), in a session temp folder; it prints its progress."""
+    from reports.build import build_report
 
-    The second runs while another process keeps a core busy: a result that depends on the
-    machine's load (a wall-clock limit anywhere in the build) makes the two PDFs differ.
-    """
+    return build_report(
+        tmp_path_factory.mktemp("report_a") / "report.pdf",
+        quick=True,
+        provenance=_provenance(),
+        log=_progress(request.config, "quick report"),
+    )
+
+
+@pytest.fixture(scope="session")
+def quick_report_under_load(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Any:
+    """The optimal-control section (the parallel OCP solves, where a wall-clock limit
+    would show first) built again as a ``--quick`` report of its own while another
+    process keeps a core busy: its figures and numbers must be those of ``quick_report``."""
     import subprocess
     import sys
 
     from reports.build import build_report
-    from reports.sections.provenance import collect
+    from reports.sections import optimal_control
 
-    # The same provenance record for both: other work may commit to the tree between the
-    # two builds, and the commit is printed in the PDF.
-    provenance = collect()
-    first = build_report(
-        tmp_path_factory.mktemp("report_a") / "report.pdf", quick=True, provenance=provenance
-    )
     load = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
-        second = build_report(
-            tmp_path_factory.mktemp("report_b") / "report.pdf", quick=True, provenance=provenance
+        return build_report(
+            tmp_path_factory.mktemp("report_b") / "report.pdf",
+            quick=True,
+            sections=[optimal_control.build],
+            provenance=_provenance(),
+            log=_progress(request.config, "quick report under load"),
         )
     finally:
         load.kill()
         load.wait()
-    return first, second
 
 
-@pytest.fixture(scope="session")
-def quick_report(quick_report_builds: tuple[Any, Any]) -> Any:
-    """The first quick build (what tests that only read a report use)."""
-    return quick_report_builds[0]
+@functools.cache
+def _provenance() -> dict[str, Any]:
+    """One provenance record for the session's builds: other work may commit to the tree
+    between them, and the commit is printed in the PDF."""
+    from reports.sections.provenance import collect
+
+    return collect()

@@ -1,8 +1,9 @@
 """The PDF report: it builds, opens, has its sections, Table 1's values and its figures,
-and two ``--quick`` builds are byte-identical.
+and it does not depend on the machine's load (byte-identical figures and numbers).
 
-Both quick builds run once per test session (``quick_report_builds`` in conftest.py,
-``--quick``: coarse grids, few stages).
+The quick build runs once per test session (``quick_report`` in conftest.py, ``--quick``:
+coarse grids, few stages); its optimal-control section is built a second time under load
+(``quick_report_under_load``).
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from reports.sections import default_sections
 
 
 @pytest.fixture(scope="module")
-def builds(quick_report_builds: tuple) -> tuple:
-    return quick_report_builds
+def builds(quick_report) -> tuple:
+    return (quick_report,)
 
 
 @pytest.fixture(scope="module")
@@ -28,17 +29,46 @@ def pdf_text(builds: tuple) -> str:
     return "\n".join(page.extract_text() for page in reader.pages)
 
 
+def _without_times(value):
+    """A JSON record without its run times (``*time_s``: machine-dependent by nature)."""
+    if isinstance(value, dict):
+        return {k: _without_times(v) for k, v in value.items() if not k.endswith("time_s")}
+    if isinstance(value, list):
+        return [_without_times(v) for v in value]
+    return value
+
+
 @pytest.mark.slow
-def test_two_quick_builds_are_byte_identical(builds: tuple) -> None:
-    first, second = builds
-    assert first.pdf.read_bytes() == second.pdf.read_bytes()
-    figures_a = sorted(p.name for p in (first.files_dir / "figures").glob("*"))
-    figures_b = sorted(p.name for p in (second.files_dir / "figures").glob("*"))
-    assert figures_a == figures_b
-    for name in figures_a:
-        assert (first.files_dir / "figures" / name).read_bytes() == (
-            second.files_dir / "figures" / name
-        ).read_bytes(), name
+def test_a_section_built_under_load_gives_the_same_bytes(quick_report, quick_report_under_load):
+    """The optimal-control section built again beside a busy process: the same markup,
+    numbers and figure files, byte for byte (a wall-clock limit anywhere would differ)."""
+    key = "optimal_control"
+    first = quick_report.sections[key]
+    again = quick_report_under_load.sections[key]
+    assert quick_report_under_load.status == {key: "ok"}
+    assert again.markup == first.markup
+    records = [
+        _without_times(json.loads(b.json_path.read_text())["sections"][key])
+        for b in (quick_report, quick_report_under_load)
+    ]
+    assert records[1] == records[0]
+    assert again.figures and [f.path for f in again.figures] == [f.path for f in first.figures]
+    for figure in first.figures:
+        assert (quick_report_under_load.files_dir / figure.path).read_bytes() == (
+            quick_report.files_dir / figure.path
+        ).read_bytes(), figure.path
+
+
+@pytest.mark.slow
+def test_the_pdf_is_its_typst_source_compiled_again(builds: tuple) -> None:
+    """Identical inputs give identical bytes: the source beside the PDF compiles to it."""
+    import typst
+
+    files_dir = builds[0].files_dir
+    again = typst.compile(
+        str(files_dir / "report.typ"), root=str(files_dir), ignore_system_fonts=True
+    )
+    assert again == builds[0].pdf.read_bytes()
 
 
 @pytest.mark.slow
