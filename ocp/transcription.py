@@ -18,8 +18,11 @@ interval's ``u``, since ``N`` jumps where ``u`` does):
   redundant (they force the entering V to 0 d times); they stay, because one
   ``V_start = 0`` instead pins a variable at its bound ``V >= 0``, which MUMPS
   factorises far more slowly. Those of the later stick intervals (all their V fixed)
-  are dropped (except with energy terms): the NLP never has more equalities, fixed
-  variables included, than variables.
+  are dropped (with energy terms only where they would outnumber the variables): the
+  NLP never has more equalities, fixed variables included, than variables, and one
+  that would is not handed to IPOPT. With the rotor fixed (``fixed_control``) the
+  entering interval keeps one V row, and the rotor's periodicity rows (implied by
+  ``u = 0`` and ``w0 T = 2 pi``) are dropped.
 * at a slip start after another mode, ``FX >=`` bound (forward) or ``FX <= -`` bound
   (backward): static friction must fail where a slip starts or reverses.
 
@@ -62,13 +65,13 @@ import signal
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
 
 import casadi
 import numpy as np
 
-from derivation.model import casadi_functions
+from derivation.numeric import casadi_functions
 from ocp.problem import Formulation, Mode, RotorProblem
+from ocp.trajectory import Guess
 
 STATE_NAMES = ("X", "V", "alpha", "w")
 
@@ -102,18 +105,6 @@ def interruptible() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
     if caught:
         raise KeyboardInterrupt
-
-
-@dataclass
-class Guess:
-    """An initial guess: phase durations and the trajectory as a function of tau."""
-
-    durations: np.ndarray  # one per phase
-    X: object  # callables tau -> value (numpy-vectorised)
-    V: object
-    alpha: object
-    w: object
-    u: object
 
 
 def default_checks(intervals: int) -> int:
@@ -307,7 +298,17 @@ class Transcription:
         self._fixed_control = fixed_control
         self._duration_bounds = duration_bounds
         started = time.perf_counter()
+        self._drop_stick_rows = False
         self._build()
+        if self.problem.uses_energy and self.n_equalities > self.n_variables:
+            # The energy formulation keeps the repeated V rows of its stick phases (see
+            # _build), except where they make the equalities outnumber the variables (a
+            # short mesh with long stick phases): there they are dropped.
+            self._drop_stick_rows = True
+            self._build()
+        # Past that an NLP has fewer variables than independent equalities: it cannot be
+        # solved, and is not handed to IPOPT (``solve`` reports it unsolved at once).
+        self.buildable = self.n_equalities <= self.n_variables
         options = {
             "ipopt.print_level": 0,
             "print_time": False,
@@ -319,8 +320,10 @@ class Transcription:
             "ipopt.linear_solver": "mumps",
         }
         options.update(ipopt_options or {})
-        self.solver = casadi.nlpsol(
-            "rotor_ocp", "ipopt", {"x": self._x, "f": self._f, "g": self._g}, options
+        self.solver = (
+            casadi.nlpsol("rotor_ocp", "ipopt", {"x": self._x, "f": self._f, "g": self._g}, options)
+            if self.buildable
+            else None
         )
         self.build_time_s = time.perf_counter() - started
 
@@ -426,7 +429,7 @@ class Transcription:
             residual, path = mapped[0], mapped[1]
             if energy_terms is not None:
                 battery_energy = battery_energy + casadi.sum2(mapped[2])
-            if exact and mode is Mode.STICK and energy_terms is None:
+            if exact and mode is Mode.STICK and (energy_terms is None or self._drop_stick_rows):
                 # V is fixed at 0 at every collocation point of a stick phase, so the V
                 # rows of an interval whose entering V is fixed as well (all but the
                 # first; the first too when the period starts in this phase) read 0 = 0.
@@ -571,6 +574,8 @@ class Transcription:
             args["lam_x0"] = lam_x0
         if lam_g0 is not None:
             args["lam_g0"] = lam_g0
+        if self.solver is None:
+            return self._not_solved(np.asarray(x0, float))
         with interruptible():
             sol = self.solver(**args)
         stats = self.solver.stats()
@@ -582,6 +587,27 @@ class Transcription:
             "objective": self._speed_objective(x, float(sol["f"])),
             "stats": stats,
             "constraint_violation": self.constraint_violation(x, np.array(sol["g"]).ravel()),
+        }
+        out.update(self.profiles(x))
+        return out
+
+    def _not_solved(self, x: np.ndarray) -> dict:
+        """``solve``'s answer for an NLP that is not buildable: its start, unsolved."""
+        evaluate = casadi.Function("start", [self._x], [self._f, self._g])
+        f, g = (np.array(v).ravel() for v in evaluate(x))
+        equalities, variables = self.n_equalities, self.n_variables
+        out = {
+            "x": x,
+            "lam_x": np.zeros(x.size),
+            "lam_g": np.zeros(g.size),
+            "objective": self._speed_objective(x, float(f[0])),
+            "stats": {
+                "return_status": "Not_Enough_Degrees_Of_Freedom",
+                "iter_count": 0,
+                "success": False,
+                "message": f"not solved: {equalities} equalities for {variables} variables",
+            },
+            "constraint_violation": self.constraint_violation(x, g),
         }
         out.update(self.profiles(x))
         return out

@@ -261,3 +261,81 @@ def test_the_documented_quick_ocp_prints_no_casadi_warning():
     assert "CasADi" not in run.stderr and "WARNING" not in run.stderr, run.stderr
     summary = json.loads(run.stdout)
     assert summary["status_name"] == "converged" and summary["verification_passed"] is True
+
+
+def _constant_speed_guess(durations, speed):
+    from ocp.transcription import Guess
+
+    return Guess(
+        np.asarray(durations, float),
+        lambda t: 0.0 * np.asarray(t),
+        lambda t: 0.0 * np.asarray(t),
+        lambda t: speed * np.asarray(t),
+        lambda t: speed + 0.0 * np.asarray(t),
+        lambda t: 0.0 * np.asarray(t),
+    )
+
+
+def _motor_problem() -> RotorProblem:
+    from capsule.design import RobotDesign
+
+    design = RobotDesign()
+    return RotorProblem(mu=design.mu, beta=design.beta, motor=design.motor_groups())
+
+
+def test_no_energy_nlp_has_more_equalities_than_variables():
+    # The drive's limits keep the stick phases' repeated V rows; on a coarse mesh with
+    # long stick phases (the full report's Pareto screening: +0-0 and +0+0 on 8, 4, 4, 4
+    # intervals) they outnumbered the variables and CasADi warned four times.
+    from ocp.problem import Formulation
+    from ocp.search import cyclic_sequences, modes_of
+    from ocp.transcription import Transcription
+
+    speed = _motor_problem()
+    energy = speed.replace(objective="energy", target_mean_velocity=0.1)
+    for problem in (speed, energy):
+        assert problem.uses_energy
+        for code in cyclic_sequences(5):
+            counts = [40 if letter == "0" else 1 for letter in code]
+            nlp = Transcription(problem, modes_of(code), counts, 3, Formulation.EXACT)
+            assert nlp.buildable and nlp.n_equalities <= nlp.n_variables, code
+
+
+def test_a_stick_heavy_energy_candidate_solves_without_a_casadi_warning(capfd):
+    from ocp.problem import Formulation
+    from ocp.search import modes_of
+    from ocp.transcription import Transcription
+
+    problem = _motor_problem()
+    nlp = Transcription(problem, modes_of("+0+0"), [8, 4, 4, 4], 3, Formulation.EXACT)
+    T = problem.T
+    sol = nlp.solve(nlp.initial_vector(_constant_speed_guess([0.4 * T, 0.1 * T] * 2, 1.7)))
+    err = capfd.readouterr().err
+    assert "overconstrained" not in err and "CasADi" not in err, err
+    assert sol["stats"]["return_status"] in {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+    assert sol["constraint_violation"] < 1e-6
+    # A feasible periodic motion of the drive-limited problem, below the relaxation bound
+    # of the same physics without the drive (the drive only removes profiles).
+    assert (
+        0.0
+        < sol["displacement"]
+        <= upper_bound(RotorProblem(mu=problem.mu, beta=problem.beta)).value
+    )
+
+
+def test_an_nlp_with_too_few_variables_is_not_handed_to_ipopt(capfd):
+    # A fixed rotor whose speed does not make one revolution in T (1.0 T != 2 pi) keeps
+    # its rotor periodicity rows, which a single stick phase cannot meet: more
+    # equalities than variables. It is reported unsolved at once, without CasADi.
+    from ocp.problem import Formulation, Mode
+    from ocp.transcription import Transcription
+
+    problem = RotorProblem()
+    nlp = Transcription(problem, [Mode.STICK], [10], 3, Formulation.EXACT, fixed_control=(0.0, 1.0))
+    assert not nlp.buildable and nlp.n_equalities > nlp.n_variables
+    sol = nlp.solve(nlp.initial_vector(_constant_speed_guess([problem.T], 1.0)))
+    assert "CasADi" not in capfd.readouterr().err
+    assert sol["stats"]["return_status"] == "Not_Enough_Degrees_Of_Freedom"
+    assert sol["stats"]["iter_count"] == 0
+    # The revolution row is violated by the start: 2 pi - 1.0 T.
+    assert sol["constraint_violation"] == pytest.approx(abs(2 * math.pi - problem.T), rel=1e-9)
