@@ -110,9 +110,9 @@ def parse_mode_sequence(text: str | tuple) -> tuple[Mode, ...]:
 
 SPEED_RANGE = (1e-3, 1e3)
 """Allowed ``omega`` and ``w_max`` (dimensionless rotor speeds; periods ``2 pi / omega``
-from 0.006 to 6283). The paper's speeds are of order 1 (lift-off near 2.3 for the basic
-dataset), so this is far beyond any admissible motion, and keeps ``T`` and ``w^2`` normal
-floats."""
+from 0.006 to 6283). The paper's speeds are of order 1 (lift-off above Omegamax = 1.94
+for the basic dataset, Eq. 12), so this is far beyond any admissible motion, and keeps
+``T`` and ``w^2`` normal floats."""
 
 U_MAX_LIMIT = 1e6
 """Upper limit of ``u_max``: the rotor then reaches ``w_max`` within ``1e-3 / 1e6``
