@@ -256,7 +256,7 @@ class Model:
 
     def casadi(self, name: str):
         """The law's CasADi function ``name`` (``derivation.model.casadi_functions``)."""
-        from derivation.model import casadi_functions
+        from derivation.numeric import casadi_functions
 
         return casadi_functions()[f"{self.law.name}__{name}"]
 

@@ -12,14 +12,18 @@ Common subexpressions are extracted once with ``sympy.cse``.
 
 from __future__ import annotations
 
-import types
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 
-import casadi
-import numpy
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
+
+from derivation.numeric import (  # noqa: F401  (re-exported: binding is SymPy-free)
+    GeneratedSource,
+    _casadi_namespace,
+    _compile,
+    casadi_function,
+    numpy_function,
+)
 
 _FUNCTIONS = {
     "sin": "sin",
@@ -95,36 +99,6 @@ class BackendPrinter(PythonCodePrinter):
         return "np.logical_or(" + ", ".join(self._print(a) for a in expr.args) + ")"
 
 
-def _casadi_namespace() -> types.SimpleNamespace:
-    return types.SimpleNamespace(
-        sin=casadi.sin,
-        cos=casadi.cos,
-        tan=casadi.tan,
-        arctan=casadi.atan,
-        arctan2=casadi.atan2,
-        exp=casadi.exp,
-        log=casadi.log,
-        sqrt=casadi.sqrt,
-        abs=casadi.fabs,
-        sign=casadi.sign,
-        tanh=casadi.tanh,
-        where=casadi.if_else,
-        logical_and=casadi.logic_and,
-        logical_or=casadi.logic_or,
-        nan=float("nan"),
-    )
-
-
-@dataclass(frozen=True)
-class GeneratedSource:
-    """Python source of one function of ``arguments`` returning ``len(outputs)`` values."""
-
-    name: str
-    arguments: tuple[str, ...]
-    outputs: tuple[str, ...]
-    source: str
-
-
 def generate_source(
     name: str,
     arguments: Sequence[sp.Symbol],
@@ -189,29 +163,3 @@ def render_numpy_module(sources: dict[str, GeneratedSource], extra: str = "") ->
         "    return FUNCTIONS\n"
     )
     return "".join(parts)
-
-
-def _compile(generated: GeneratedSource, namespace: object) -> Callable:
-    scope: dict[str, object] = {"np": namespace}
-    exec(compile(generated.source, f"<generated {generated.name}>", "exec"), scope)
-    return scope[generated.name]  # type: ignore[return-value]
-
-
-def numpy_function(generated: GeneratedSource) -> Callable:
-    """The generated source bound to numpy; numba can ``njit`` the result as it is."""
-    return _compile(generated, numpy)
-
-
-def casadi_function(generated: GeneratedSource) -> casadi.Function:
-    """The generated source bound to CasADi, as a named-input ``casadi.Function`` (SX)."""
-    python_function = _compile(generated, _casadi_namespace())
-    inputs = [casadi.SX.sym(a) for a in generated.arguments]
-    outputs = [casadi.SX(o) for o in python_function(*inputs)]
-    # CasADi refuses consecutive underscores in names: law__function -> law_function.
-    return casadi.Function(
-        generated.name.replace("__", "_"),
-        inputs,
-        outputs,
-        list(generated.arguments),
-        list(generated.outputs),
-    )

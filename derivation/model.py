@@ -46,21 +46,13 @@ array ``q``, and ``has_closed_form(law_code, q)``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
-import casadi
 import sympy as sp
 
 from derivation import friction
-from derivation.codegen import (
-    GeneratedSource,
-    casadi_function,
-    generate_source,
-    numpy_function,
-    render_numpy_module,
-)
+from derivation.codegen import GeneratedSource, generate_source, render_numpy_module
 from derivation.drive import Xdd, dimensionless_drive, iota
 from derivation.friction import COULOMB, FRICTION_LAWS, Law
 from derivation.limits import characteristic_limits
@@ -78,6 +70,13 @@ from derivation.mechanics import (
     friction_force,
     mu,
     tau,
+)
+from derivation.numeric import (  # noqa: F401  (re-exported: bound without SymPy)
+    casadi_function,
+    casadi_functions,
+    model_sources,
+    numpy_function,
+    numpy_functions,
 )
 
 slip = sp.Symbol("slip", real=True)  # slip direction, +1 forward, -1 backward
@@ -317,26 +316,3 @@ def render_generated_module(sources: dict[str, GeneratedSource]) -> str:
         lines.append("    ),")
     lines.append("}")
     return "\n".join(lines) + "\n"
-
-
-@cache
-def model_sources() -> dict[str, GeneratedSource]:
-    """Every function of the model, as printed from the derivation (loaded from the cache)."""
-    from derivation.generated_sources import SOURCES
-
-    return {
-        name: GeneratedSource(name, tuple(arguments), tuple(outputs), source)
-        for name, (arguments, outputs, source) in SOURCES.items()
-    }
-
-
-@cache
-def numpy_functions() -> dict[str, Callable]:
-    """The model's functions over numpy (scalars or arrays); numba-compilable."""
-    return {name: numpy_function(src) for name, src in model_sources().items()}
-
-
-@cache
-def casadi_functions() -> dict[str, casadi.Function]:
-    """The model's functions as named-input ``casadi.Function`` objects."""
-    return {name: casadi_function(src) for name, src in model_sources().items()}

@@ -25,8 +25,9 @@ import casadi
 import numpy as np
 
 from capsule.motor import IDEAL_DRIVE
-from derivation.model import casadi_functions
+from derivation.numeric import casadi_functions
 from ocp.problem import RotorProblem
+from ocp.profiles import limit_violations  # noqa: F401  (re-exported)
 
 SMOOTHING = 1e-2  # torque / power width of the smoothed switches (units of (M + 2m) g r)
 LIMIT_BACKOFF = 0.05
@@ -121,15 +122,3 @@ def optimum_energy(result):
         motor=problem.motor,
     )
     return run.energy
-
-
-def limit_violations(figures, motor, tolerance: float = 1e-6) -> list[str]:
-    """The motor limits the re-simulated orbit exceeds (relative ``tolerance``)."""
-    if figures is None or motor is None:
-        return []
-    problems = []
-    if figures.peak_voltage > motor.voltage_limit * (1.0 + tolerance):
-        problems.append(f"voltage {figures.peak_voltage:.4g} > limit {motor.voltage_limit:.4g}")
-    if figures.peak_current > motor.current_limit * (1.0 + tolerance):
-        problems.append(f"current {figures.peak_current:.4g} > limit {motor.current_limit:.4g}")
-    return problems

@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ocp.result import OcpResult
+if TYPE_CHECKING:
+    from ocp.result import OcpResult
 
 
 def constant_speed_profiles(result: OcpResult) -> dict[str, np.ndarray]:
     """Steady constant-speed motion at the same mean speed, on one period (exact simulator)."""
-    from derivation.model import numpy_functions
-    from ocp.solver import constant_speed_reference
+    from derivation.numeric import numpy_functions
+    from ocp.reference import constant_speed_reference
 
     traj, _, _ = constant_speed_reference(result.problem)
     fx, normal = numpy_functions()["forces"](

@@ -30,14 +30,16 @@ def _sort_key(outcome) -> tuple:
     return (-value, outcome.task.label, outcome.task.start)
 
 
-def choose(outcomes: list, options, deadline: float | None) -> tuple[OcpResult | None, list]:
+def choose(
+    outcomes: list, options, deadline: float | None, more_finalists
+) -> tuple[OcpResult | None, list]:
     """``(answer or None, candidates and verification stages)``; see the module docstring.
 
-    ``outcomes`` (``ocp.search.Outcome``) may grow: extra finalists are appended.
+    ``outcomes`` (``ocp.search.Outcome``) may grow: extra finalists are appended, refined
+    by ``more_finalists(outcomes, options, deadline, count)`` (``ocp.solver``).
     """
     import time
 
-    from ocp.solver import more_finalists
     from ocp.verify import verify
 
     verdicts: dict[int, tuple[str, str, float, float]] = {}

@@ -47,13 +47,19 @@ from typing import Any
 import numpy as np
 
 from ocp.problem import Formulation
+from ocp.profiles import (  # noqa: F401  (re-exported: the chattering measures)
+    REVERSAL_THRESHOLD,
+    control_measures,
+    live_controls,
+    reversals,
+    total_variation,
+)
 from ocp.result import OcpResult, StageStats, Status
 
 LOSS_BUDGET = 2e-4  # penalty of the unpolished control, as a share of its Xp
 MAX_RELATIVE_LOSS = 5e-4  # a polish losing more Xp than this share is not reported
 POLISH_MAX_ITER = 300
 FIXED_DURATIONS = True  # the phase durations of the answer (see above)
-REVERSAL_THRESHOLD = 0.05  # of 2 u_max: smaller wiggles are not direction reversals
 # Started at a converged optimum: a small barrier parameter keeps IPOPT near it.
 POLISH_IPOPT = {
     "ipopt.warm_start_init_point": "yes",
@@ -63,59 +69,6 @@ POLISH_IPOPT = {
     "ipopt.warm_start_bound_push": 1e-8,
     "ipopt.warm_start_mult_bound_push": 1e-8,
 }
-
-
-def live_controls(knots, u) -> np.ndarray:
-    """The controls of the intervals of positive width, in time order."""
-    knots, u = np.asarray(knots, float), np.asarray(u, float)
-    if u.size == 0:
-        return u
-    widths = np.diff(knots)
-    return u[widths > 1e-12 * max(1.0, float(knots[-1] - knots[0]))]
-
-
-def total_variation(u, u_max: float) -> float:
-    """``sum |u_(k+1) - u_k| / (2 u_max)``, cyclic (the period's last back to its first)."""
-    u = np.asarray(u, float)
-    if u.size < 2:
-        return 0.0
-    return float(np.sum(np.abs(np.diff(np.append(u, u[0])))) / (2.0 * u_max))
-
-
-def reversals(u, u_max: float, threshold: float = REVERSAL_THRESHOLD) -> int:
-    """Local extrema of the cyclic sequence ``u`` with a swing above ``threshold * 2 u_max``.
-
-    A zigzag filter: starting at the global maximum, a reversal is counted when ``u``
-    moves back from its running extreme by more than the threshold.
-    """
-    u = np.asarray(u, float)
-    if u.size < 2:
-        return 0
-    level = threshold * 2.0 * u_max
-    start = int(np.argmax(u))
-    cycle = np.append(np.roll(u, -start), u[start])
-    falling, extreme, found = True, cycle[0], 0
-    for value in cycle[1:]:
-        if falling:
-            if value < extreme:
-                extreme = value
-            elif value - extreme > level:
-                found, falling, extreme = found + 1, False, value
-        elif value > extreme:
-            extreme = value
-        elif extreme - value > level:
-            found, falling, extreme = found + 1, True, value
-    # The walk ends back at the global maximum: the extrema found, plus that maximum.
-    return found + 1 if found else 0
-
-
-def control_measures(knots, u, u_max: float) -> dict[str, float | int]:
-    """``control_total_variation`` and ``control_switches`` of a piecewise-constant control."""
-    live = live_controls(knots, u)
-    return {
-        "control_total_variation": total_variation(live, u_max),
-        "control_switches": reversals(live, u_max),
-    }
 
 
 @dataclass(frozen=True)

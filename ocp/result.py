@@ -297,7 +297,7 @@ class OcpResult(NotebookDisplay):
         period ``T``.
         """
         from capsule.rotor import PiecewiseAcceleration
-        from ocp.verify import clean_knots
+        from ocp.profiles import clean_knots
 
         if not self.tau.size:
             raise ParameterError(f"this result has no rotor program: {self.message}")
@@ -317,7 +317,7 @@ class OcpResult(NotebookDisplay):
         ``x0, v0`` are ``X(0), V(0)`` of the optimum and ``alpha0`` its ``alpha(0)``, so
         ``simulate(result.parameters, rotor=result.rotor, k=0)`` re-simulates its period.
         """
-        from ocp.verify import parameters_for
+        from ocp.profiles import parameters_for
 
         if not self.tau.size:
             raise ParameterError(f"this result has no solution: {self.message}")
@@ -540,7 +540,7 @@ class OcpResult(NotebookDisplay):
     @property
     def control_measures(self) -> dict[str, float | int]:
         """``control_total_variation`` and ``control_switches`` (``ocp.polish``)."""
-        from ocp.polish import control_measures
+        from ocp.profiles import control_measures
 
         if not self.u_intervals.size:
             return {"control_total_variation": math.nan, "control_switches": 0}
@@ -692,7 +692,7 @@ class OcpResult(NotebookDisplay):
 
         data = json_keys(self.energy if self.converged else None)
         if self.energy is not None and self.converged:
-            from ocp.energy import limit_violations
+            from ocp.profiles import limit_violations
 
             data["motor_limit_violations"] = limit_violations(self.energy, self.problem.motor)
         return data

@@ -229,7 +229,7 @@ def result_from(
     problem: RotorProblem, transcription: Transcription, sol: dict, status: Status, message: str
 ) -> OcpResult:
     """An ``OcpResult`` from one NLP solution (profiles without vanished intervals)."""
-    from derivation.model import numpy_functions
+    from derivation.numeric import numpy_functions
     from ocp.verify import clean_knots
 
     forces = numpy_functions()["forces"]

@@ -36,7 +36,7 @@ import numpy as np
 
 from capsule.parameters import ParameterError
 from capsule.progress import step
-from derivation.model import numpy_functions
+from derivation.numeric import numpy_functions
 from ocp.align import ALIGN_MAX_ITER, ALIGN_WARM_START, align_candidates, align_task
 from ocp.baselines import (  # noqa: F401  (re-exported: the public names of ocp.solver)
     COARSE_FEASIBILITY_MESH,
@@ -394,7 +394,7 @@ def _search_and_choose(problem, options, const_ref, warm_start, deadline):
             started[(outcome.task.label, outcome.task.start)] = job
 
     outcomes = _search(problem, options, const_ref.trajectory, warm_start, deadline, align_ahead)
-    answer, candidates = choose(outcomes, options, deadline)
+    answer, candidates = choose(outcomes, options, deadline, more_finalists)
     refined = [o for o in outcomes if o.task.stage == "refine"]
     if answer is not None and options.align_switches and answer.verified:
         answer, candidates = align_candidates(
@@ -647,24 +647,6 @@ def solve_fixed_rotor(
     if options.formulation is Formulation.SMOOTHED and result.converged:
         result = _smoothed_polish(problem, result, options, stages, fixed_control=(0.0, omega))
     return result.replace(stages=stages).with_constant_speed(const_ref)
-
-
-_FAMILY_NAMES = {
-    "solve_family",
-    "solve_bounds_path",
-    "solve_family_list",
-    "solve_grid",
-    "grid_dataset",
-}
-
-
-def __getattr__(name: str):
-    # Families live in ocp.families (which imports this module): re-exported lazily.
-    if name in _FAMILY_NAMES:
-        import ocp.families
-
-        return getattr(ocp.families, name)
-    raise AttributeError(name)
 
 
 __all__ = [

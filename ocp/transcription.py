@@ -65,13 +65,13 @@ import signal
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
 
 import casadi
 import numpy as np
 
-from derivation.model import casadi_functions
+from derivation.numeric import casadi_functions
 from ocp.problem import Formulation, Mode, RotorProblem
+from ocp.trajectory import Guess
 
 STATE_NAMES = ("X", "V", "alpha", "w")
 
@@ -105,18 +105,6 @@ def interruptible() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
     if caught:
         raise KeyboardInterrupt
-
-
-@dataclass
-class Guess:
-    """An initial guess: phase durations and the trajectory as a function of tau."""
-
-    durations: np.ndarray  # one per phase
-    X: object  # callables tau -> value (numpy-vectorised)
-    V: object
-    alpha: object
-    w: object
-    u: object
 
 
 def default_checks(intervals: int) -> int:

@@ -25,8 +25,13 @@ import math
 import numpy as np
 
 from capsule.solvers.exact import ExactOptions
-from derivation.model import numpy_functions
+from derivation.numeric import numpy_functions
 from ocp.problem import RotorProblem
+from ocp.profiles import (
+    NORMAL_MARGIN_TOLERANCE,
+    clean_knots,
+    parameters_for,
+)
 from ocp.result import Certificates, OcpResult, Verification
 
 TOLERANCE = 0.005
@@ -46,42 +51,6 @@ STATIC_TOLERANCE = 1e-7
 # than the simulator's default 1e-12, since it integrates every control interval
 # (benchmarks/bench_ocp.py prints both times and the change of Xp).
 VERIFY_OPTIONS = ExactOptions(rtol=1e-9, atol=1e-11, max_step_fraction=0.5, compiled_rhs=True)
-# A verified optimum breaks its normal-reaction bound when ``N < margin -
-# NORMAL_MARGIN_TOLERANCE`` (N in units of M g): the NLP holds N on its bound only to its
-# own tolerance, so touching the margin (as N = 0 at Omega = Omegamax) is not lift-off.
-# Looser than the simulator's lift-off test (``capsule.solvers.drive.LIFT_OFF_TOLERANCE``,
-# a rounding guard for the planar model), whose sign convention it shares.
-NORMAL_MARGIN_TOLERANCE = 1e-6
-
-
-def parameters_for(problem: RotorProblem, alpha0: float, w0: float, x0: float, v0: float):
-    """``capsule.parameters.Parameters`` of ``problem`` for the simulator.
-
-    ``w0`` becomes ``omega`` (the mean speed when ``w0 <= 0``); ``alpha0, x0, v0`` the
-    initial rotor angle, position and velocity.
-    """
-    from capsule.parameters import Parameters
-
-    return Parameters(
-        beta=problem.beta,
-        omega=w0 if w0 > 0 else problem.omega,
-        alpha0=alpha0,
-        x0=x0,
-        v0=v0,
-        eta=problem.eta,
-        **problem.model.attributes(),
-    )
-
-
-def clean_knots(knots, u) -> tuple[np.ndarray, np.ndarray]:
-    """Drop zero-width intervals (vanished phases) so the knots increase strictly."""
-    knots = np.asarray(knots, float)
-    u = np.asarray(u, float)
-    widths = np.diff(knots)
-    keep = widths > 1e-12 * max(1.0, abs(knots[-1]))
-    new_knots = np.concatenate([[knots[0]], knots[1:][keep]])
-    new_knots[-1] = knots[-1]
-    return new_knots, u[keep]
 
 
 def replay(

@@ -56,3 +56,150 @@ def test_every_legend_names_its_location() -> None:
                 ):
                     offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
     assert offenders == []
+
+
+# -- no import cycles among the modules, function-level imports included ------------------
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _module_imports(path: Path, modules: set[str]) -> set[str]:
+    """The project modules ``path`` imports anywhere in its body (any depth, lazily too).
+
+    ``from a.b import c`` imports ``a.b.c`` when that is a module, else ``a.b`` (a name
+    defined there); ``import a.b.c`` imports ``a.b.c``. A package's ``__init__`` that
+    Python runs on the way to a submodule is not counted, nor are imports under ``if
+    TYPE_CHECKING:`` (annotations only) or strings naming modules (lazy export tables,
+    imports only once loaded, by the module they name).
+    """
+    own = _module_name(path)
+    package = own if path.name == "__init__.py" else own.rpartition(".")[0]
+    found: set[str] = set()
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    # Imports for annotations only (``if TYPE_CHECKING:``) never run.
+    typing_only = {
+        id(inner)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+        for statement in node.body
+        for inner in ast.walk(statement)
+    }
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                module = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                module = node.module or ""
+            submodules = {f"{module}.{alias.name}" for alias in node.names}
+            found.update(submodules)
+            if not submodules <= modules:  # names of the module itself, not only submodules
+                found.add(module)
+    return {name for name in found if name in modules and name != own}
+
+
+def import_graph() -> dict[str, set[str]]:
+    paths = [p for layer in LAYERS for p in sorted((ROOT / layer).rglob("*.py"))]
+    modules = {_module_name(p) for p in paths}
+    return {_module_name(p): _module_imports(p, modules) for p in paths}
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    components: list[list[str]] = []
+
+    def visit(node: str) -> None:
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        for other in sorted(graph.get(node, ())):
+            if other not in index:
+                visit(other)
+                low[node] = min(low[node], low[other])
+            elif other in on_stack:
+                low[node] = min(low[node], index[other])
+        if low[node] == index[node]:
+            component = []
+            while True:
+                top = stack.pop()
+                on_stack.discard(top)
+                component.append(top)
+                if top == node:
+                    break
+            if len(component) > 1:
+                components.append(sorted(component))
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    return sorted(components)
+
+
+def test_the_cycle_finder_finds_a_cycle() -> None:
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert import_cycles(graph) == [["a", "b", "c"]]
+    assert import_cycles({"a": {"b"}, "b": set()}) == []
+
+
+# Cycles outside the optimal-control engine, each left to its module's owner. The strict
+# test below fails until none is left; the ratchet fails on any cycle not listed and on a
+# listed one that is gone (so the list only shrinks).
+KNOWN_CYCLES = [
+    ["capsule.figures", "capsule.paper_cases", "capsule.results", "capsule.simulation"],
+    ["capsule.kernels", "capsule.kernels.points"],
+    ["ocp.cli", "ocp.pareto_cli"],
+    ["reports.sections", *(f"reports.sections.{name}" for name in (
+        "beyond", "derivation", "energy", "maps", "optimal_control", "paper_figures",
+        "provenance", "steady_atlas", "table1",
+    ))],
+]  # fmt: skip
+
+
+@pytest.mark.xfail(strict=True, reason=f"known import cycles remain: {KNOWN_CYCLES}")
+def test_no_import_cycles_function_level_imports_included() -> None:
+    cycles = import_cycles(import_graph())
+    assert not cycles, "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
+
+
+def test_no_import_cycle_but_the_known_ones() -> None:
+    """The OCP engine (``ocp`` but its command-line modules) is free of cycles, function-level
+    imports included, and no new cycle appears anywhere."""
+    cycles = import_cycles(import_graph())
+    assert [c for c in cycles if c not in KNOWN_CYCLES] == []
+    assert [c for c in KNOWN_CYCLES if c not in cycles] == []
+
+
+def test_capsule_ocp_quick_does_not_import_sympy(tmp_path: Path) -> None:
+    """``capsule ocp --quick`` runs on the generated numpy and CasADi code: SymPy (the
+    derivation's symbolic engine) is never imported, not even lazily."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "from capsule.cli import main\n"
+        "code = main(['ocp', '--quick', '--workers', '1', '--json', '--quiet'])\n"
+        "assert code == 0, code\n"
+        "print('SYMPY', any(n == 'sympy' or n.startswith('sympy.') for n in sys.modules))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=600,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "SYMPY False"

@@ -155,7 +155,7 @@ def test_fixed_period_gain_is_in_displacement(basic_optimum):
 @pytest.mark.slow
 def test_grid_dataset_records_provenance_and_separates_timing():
     from capsule.provenance import provenance
-    from ocp.solver import grid_dataset
+    from ocp.families import grid_dataset
 
     options = dataclasses.replace(OPTIONS, intervals=60, verify=False)
     # The physics from Parameters (mu 0.4, beta 0.3, omega 1.7), the bounds beside it.

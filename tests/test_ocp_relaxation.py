@@ -10,9 +10,10 @@ import math
 import pytest
 
 from capsule.cli import main
+from ocp.families import solve_bounds_path
 from ocp.problem import RotorProblem
 from ocp.result import Status
-from ocp.solver import SolverOptions, constant_speed_steady_state, solve, solve_bounds_path
+from ocp.solver import SolverOptions, constant_speed_steady_state, solve
 
 OPTIONS = SolverOptions(
     intervals=60,
