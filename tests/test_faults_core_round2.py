@@ -385,3 +385,56 @@ def test_design_radius_is_range_checked(radius, capsys) -> None:
 
     assert main(["design", "--radius", radius]) == 2
     _one_error_line(capsys, "radius_m must satisfy 1e-06 <= radius_m <= 1000.0")
+
+
+# --- a damaged kernel cache is discarded and recompiled -----------------------------------
+
+_LEAF_KERNEL = """
+import numpy as np
+from capsule.kernels import exact
+print(exact.make_parameters(1.7, 0, np.array([0.4]), 0.3, 0.0).tolist())
+"""
+_DAMAGED = "capsule: discarded the damaged kernel cache entry exact.make_parameters"
+
+
+def _leaf_run(cache: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "CAPSULE_QUIET"}
+    env.update(NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
+    return subprocess.run(
+        [sys.executable, "-c", _LEAF_KERNEL], env=env, cwd=ROOT, capture_output=True,
+        text=True, timeout=600, check=False,
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def filled_cache(tmp_path_factory) -> tuple[Path, str]:
+    """A kernel cache holding ``exact.make_parameters`` (a small kernel) and its output."""
+    cache = tmp_path_factory.mktemp("kernel-cache")
+    done = _leaf_run(cache)
+    assert done.returncode == 0, done.stderr
+    return cache, done.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("part", ["nbi", "nbc"])
+@pytest.mark.parametrize("damage", ["garbage", "empty", "truncated"])
+def test_a_damaged_cache_entry_is_discarded_and_compiled_again(
+    filled_cache, tmp_path, part, damage
+) -> None:
+    template, expected = filled_cache
+    cache = tmp_path / "cache"
+    shutil.copytree(template, cache)
+    (entry,) = cache.rglob(f"exact.make_parameters-*.{part}")
+    data = entry.read_bytes()
+    entry.write_bytes(
+        {"garbage": b"\x80\x04garbage" * 9, "empty": b"", "truncated": data[: len(data) // 2]}[
+            damage
+        ]
+    )
+    first = _leaf_run(cache)
+    assert first.returncode == 0 and first.stdout == expected, first.stderr
+    assert "Traceback" not in first.stderr
+    lines = [line for line in first.stderr.splitlines() if line.startswith(_DAMAGED)]
+    assert len(lines) == 1 and str(entry.parent) in lines[0], first.stderr
+    again = _leaf_run(cache)  # repaired: loaded, nothing said
+    assert again.returncode == 0 and again.stdout == expected and again.stderr == ""

@@ -56,11 +56,49 @@ def _empty_session_cache() -> Path | None:
 
 
 @pytest.fixture(scope="module")
-def first_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
-    """The first process of an installation: nothing cached, so it compiles the kernels."""
+def first_runs(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> tuple[Path, list[subprocess.CompletedProcess]]:
+    """The first two processes of an installation, started together: nothing is cached,
+    so one compiles the kernels while the other waits for it (the compile lock) and then
+    loads them."""
     cache = _empty_session_cache() or tmp_path_factory.mktemp("numba-cache")
-    done = _run([sys.executable, "-c", _POINTS], _environment(NUMBA_CACHE_DIR=str(cache)), ROOT)
-    return cache, done
+    env = _environment(NUMBA_CACHE_DIR=str(cache))
+    started = [
+        subprocess.Popen(
+            [sys.executable, "-c", _POINTS],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+            cwd=ROOT,
+        )
+        for _ in range(2)
+    ]
+    runs = []
+    for process in started:
+        out, err = process.communicate(timeout=900)
+        assert process.returncode == 0, err
+        runs.append(subprocess.CompletedProcess(process.args, 0, out, err))
+    return cache, runs
+
+
+@pytest.fixture(scope="module")
+def first_run(first_runs) -> tuple[Path, subprocess.CompletedProcess]:
+    """The one of the first two processes that compiled the kernels."""
+    cache, runs = first_runs
+    compiled = [run for run in runs if COMPILING in run.stderr]
+    return cache, (compiled or runs)[0]
+
+
+@pytest.mark.slow
+def test_processes_started_together_compile_once(first_runs) -> None:
+    _, runs = first_runs
+    compiling = [run for run in runs if COMPILING in run.stderr]
+    assert len(compiling) == 1, [run.stderr for run in runs]
+    (waiting,) = [run for run in runs if run is not compiling[0]]
+    assert "compil" not in waiting.stderr.replace("waiting for another process compiling", "")
+    assert runs[0].stdout.splitlines()[0] == runs[1].stdout.splitlines()[0]  # the same Xp
 
 
 @pytest.mark.slow

@@ -22,17 +22,29 @@ numba recompiles, overwriting the stale entries (the folder does not grow per ve
 Loading a cached kernel skips numba's refresh of its compiler registries, which a load
 does not need (:func:`_load_overload`; a compilation still refreshes them).
 
+A cache entry that cannot be loaded (garbage, empty or truncated index or data files) is
+discarded, with one stderr line naming it and its folder, and the kernel is compiled again
+(:func:`_discard`). Processes started together on an empty cache compile each kernel once:
+a kernel is compiled under a file lock beside its entry (:func:`compile_lock`, ``flock``);
+the others wait, then load what the first saved.
+
 ``NUMBA_CACHE_LOCATOR_CLASSES`` (numba's override of the locator list) disables all this.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import functools
+import glob
 import hashlib
 import os
 import stat
+import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from importlib import import_module
 from pathlib import Path
 
 from numba.core import caching, config
@@ -199,9 +211,39 @@ def _load_overload(cache, sig, target_context):
 
 
 def _load_overload_dispatch(self, sig, target_context):
-    if isinstance(getattr(self._impl, "locator", None), PackageCacheLocator):
-        return _load_overload(self, sig, target_context)
-    return _NUMBA_LOAD_OVERLOAD(self, sig, target_context)
+    if not _is_ours(self):
+        return _NUMBA_LOAD_OVERLOAD(self, sig, target_context)
+    try:
+        if LIGHT_LOAD:
+            return _load_overload(self, sig, target_context)
+        return _NUMBA_LOAD_OVERLOAD(self, sig, target_context)
+    except Exception as error:  # garbage, empty, truncated: pickle, EOF, rebuild errors
+        _discard(self, error)
+        return None  # a cache miss: numba compiles the kernel and saves a sound entry
+
+
+def _is_ours(cache) -> bool:
+    impl = getattr(cache, "_impl", None)
+    return ENABLED and isinstance(getattr(impl, "locator", None), PackageCacheLocator)
+
+
+def _discard(cache, error: Exception) -> None:
+    """Remove a cache entry that cannot be loaded (its index and data files), with one
+    stderr line naming it and its folder; the kernel is then compiled afresh."""
+    cache_file = cache._cache_file
+    folder = Path(cache_file._cache_path)
+    index = Path(cache_file._index_path)
+    base = index.name[: -len(".nbi")]
+    for path in [index, *folder.glob(glob.escape(base) + ".*.nbc")]:
+        with contextlib.suppress(OSError):
+            path.unlink()
+    reason = " ".join(str(error).split())[:80] or "no detail"
+    print(
+        f"capsule: discarded the damaged kernel cache entry {base} in {folder} "
+        f"({type(error).__name__}: {reason}); compiling it again",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 _FUNCTION_CACHE = getattr(caching, "FunctionCache", None)
@@ -216,8 +258,89 @@ LIGHT_LOAD = (
 )
 """Whether this package's cached kernels load without numba's registry refresh (False
 with a numba lacking the internals used; its kernels then load as numba loads them)."""
-if LIGHT_LOAD:
+if ENABLED and _NUMBA_LOAD_OVERLOAD is not None and _FUNCTION_CACHE is not None:
     _FUNCTION_CACHE.load_overload = _load_overload_dispatch
+
+
+# --- one compilation per kernel across processes -------------------------------------
+#
+# Processes started together on an empty cache (the report's workers, parallel test
+# runs) would each compile the same kernels. Each kernel of this package is compiled
+# under an exclusive flock on ``NAME.lock`` beside its cache entry: the others wait,
+# then find the entry on disk and load it. Locks are taken inside numba's own (in-process)
+# compiler lock, so the threads of one process never wait on each other's file lock; a
+# kernel's compilation takes the locks of the kernels it calls while holding its own,
+# always from caller to callee, and the call graph has no cycles: no deadlock. The
+# operating system releases a lock when its process dies, so a killed compilation blocks
+# nobody.
+
+_HELD: dict[str, tuple[int, int]] = {}
+"""The compile locks this process holds: lock path -> (file descriptor, depth)."""
+
+
+def _lock_path(dispatcher) -> Path | None:
+    cache = getattr(dispatcher, "_cache", None)
+    if cache is None or not _is_ours(cache):
+        return None
+    index = Path(cache._cache_file._index_path)
+    return index.with_name(index.name[: -len(".nbi")] + ".lock")
+
+
+@contextlib.contextmanager
+def compile_lock(dispatcher, description: str | None = None) -> Iterator[None]:
+    """Hold the compile lock of ``dispatcher`` (re-entrant in this process; nothing for a
+    kernel not cached by this package). Call with numba's global compiler lock held."""
+    path = _lock_path(dispatcher)
+    key = str(path)
+    if path is None:
+        yield
+        return
+    if key in _HELD:
+        handle, depth = _HELD[key]
+        _HELD[key] = (handle, depth + 1)
+        try:
+            yield
+        finally:
+            handle, depth = _HELD[key]
+            _HELD[key] = (handle, depth - 1)
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+    except OSError:  # no lock possible here (read-only cache): compile as numba would
+        yield
+        return
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            what = description or f"the kernel {dispatcher.py_func.__qualname__}"
+            step(f"waiting for another process compiling {what} into {path.parent} ...")
+            fcntl.flock(handle, fcntl.LOCK_EX)
+        _HELD[key] = (handle, 1)
+        try:
+            yield
+        finally:
+            del _HELD[key]
+    finally:
+        os.close(handle)  # releases the flock
+
+
+def _compile_locked(self, sig):
+    """``Dispatcher.compile`` under the kernel's compile lock (this package's kernels)."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock, compile_lock(self):
+        return _NUMBA_COMPILE(self, sig)
+
+
+_DISPATCHER = getattr(import_module("numba.core.dispatcher"), "Dispatcher", None)
+_NUMBA_COMPILE = getattr(_DISPATCHER, "compile", None)
+COMPILE_LOCK = ENABLED and _NUMBA_COMPILE is not None
+"""Whether concurrent processes wait for one compilation of each kernel (False with a
+numba lacking ``Dispatcher.compile``: each process then compiles what it misses)."""
+if COMPILE_LOCK:
+    _DISPATCHER.compile = _compile_locked
 
 
 def _cached_signatures(dispatcher) -> int:
@@ -237,13 +360,19 @@ def call_compiled(dispatcher, description: str, *args):
     """
     if dispatcher.signatures:
         return dispatcher(*args)
-    if _cached_signatures(dispatcher) == 0:
-        where = cache_directory()
-        note = f"once, kept in {where}" if where else "no writable cache folder"
-        step(f"compiling {description} ({note}) ...")
-    misses = sum(dispatcher.stats.cache_misses.values())
-    start = time.perf_counter()
-    result = dispatcher(*args)
-    if sum(dispatcher.stats.cache_misses.values()) > misses:
-        step(f"compiled {description} in {time.perf_counter() - start:.1f} s")
-    return result
+    from numba.core.compiler_lock import global_compiler_lock
+
+    # Compiled (or loaded) under the kernel's lock, then run outside it: another process
+    # waits for the compilation only, never for this run.
+    with global_compiler_lock, compile_lock(dispatcher, description):
+        if not dispatcher.signatures:
+            if _cached_signatures(dispatcher) == 0:
+                where = cache_directory()
+                note = f"once, kept in {where}" if where else "no writable cache folder"
+                step(f"compiling {description} ({note}) ...")
+            misses = sum(dispatcher.stats.cache_misses.values())
+            start = time.perf_counter()
+            dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
+            if sum(dispatcher.stats.cache_misses.values()) > misses:
+                step(f"compiled {description} in {time.perf_counter() - start:.1f} s")
+    return dispatcher(*args)
