@@ -283,6 +283,7 @@ def _motor_problem() -> RotorProblem:
     return RotorProblem(mu=design.mu, beta=design.beta, motor=design.motor_groups())
 
 
+@pytest.mark.slow
 def test_no_energy_nlp_has_more_equalities_than_variables():
     # The drive's limits keep the stick phases' repeated V rows; on a coarse mesh with
     # long stick phases (the full report's Pareto screening: +0-0 and +0+0 on 8, 4, 4, 4
@@ -295,7 +296,9 @@ def test_no_energy_nlp_has_more_equalities_than_variables():
     energy = speed.replace(objective="energy", target_mean_velocity=0.1)
     for problem in (speed, energy):
         assert problem.uses_energy
-        for code in cyclic_sequences(5):
+        # Up to four phases: every stick-phase pattern of the search (one or two stick
+        # phases, after a slip or first).
+        for code in cyclic_sequences(4):
             counts = [40 if letter == "0" else 1 for letter in code]
             nlp = Transcription(problem, modes_of(code), counts, 3, Formulation.EXACT)
             assert nlp.buildable and nlp.n_equalities <= nlp.n_variables, code
