@@ -332,10 +332,22 @@ def merged_phases(result: OcpResult) -> OcpResult:
     return result.replace(modes=tuple(modes), durations=np.array(durations), raw=raw)
 
 
-def _ignore_sigint() -> None:
-    # The parent handles Ctrl-C (it terminates the workers); a worker must not
-    # turn it into a failed IPOPT run.
+def _worker_started() -> None:
+    """Initializer of a pool worker: the parent alone handles Ctrl-C and SIGTERM.
+
+    The parent terminates the workers (``Pool.terminate`` sends SIGTERM): a worker must
+    not turn Ctrl-C into a failed IPOPT run, nor SIGTERM into ``Terminated`` (the
+    parent's handler, inherited by the fork), which would print a traceback and break
+    the pool's pipes; it ends at once (the default action). It also dies with its parent
+    (``capsule.lifecycle.watch_parent``), even one killed by SIGKILL.
+    """
+    from capsule.lifecycle import watch_parent
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    # Forked while the parent held both back (``_fork_pool``): let them through now.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    watch_parent()
 
 
 class SharedWorkers:
@@ -394,9 +406,12 @@ def shared_workers(workers: int) -> Iterator[SharedWorkers]:
 
 def _fork_pool(workers: int):
     context = multiprocessing.get_context("fork")
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    # Held back while the workers are forked (raised here, once they exist, so that the
+    # clean-up terminates them); the workers start with them blocked, then unblocked
+    # after their initializer has set their own handlers.
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
-        return context.Pool(workers, initializer=_ignore_sigint)
+        return context.Pool(workers, initializer=_worker_started)
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
