@@ -14,6 +14,9 @@
 
 The figures of merit (``Xp``, ``Vp``, gains) in ``summary()`` are null unless the
 status is ``converged``; the last iterate of a failed solve is under ``last_iterate``.
+So is its verification: ``verification_passed`` is true only for a converged result, and
+a result that did not converge carries NaN verification figures, its last iterate's
+re-simulation (if one ran) under ``last_iterate["verification"]``.
 
 The status follows the toolkit's convention (``capsule.results``): ``status`` is an
 integer (0 converged, 1 not converged, 2 infeasible, 3 verification failed, 4 time
