@@ -116,7 +116,8 @@ def pumped_program(
     the knot speeds is the mean speed exactly, so one period is one revolution.
     """
     T = problem.T
-    mean = problem.omega
+    # One revolution in the guess's period T: 2 pi / T when a period is given.
+    mean = problem.omega if problem.period is None else 2.0 * math.pi / T
     room = min(mean, problem.w_max - mean, problem.u_max * T / (2.0 * math.pi * harmonic))
     amplitude = 0.8 * max(room, 0.0)
     knots = np.linspace(0.0, T, intervals + 1)

@@ -52,6 +52,21 @@ def test_the_constant_speed_reference_of_a_fixed_period_makes_one_revolution_in_
     assert ref.Xp == pytest.approx(_exact_steady_xp(speed), rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.parametrize("period", [None, 3.0, 7.0])
+def test_the_pumped_start_makes_one_revolution_in_the_period(period):
+    # The pumped start oscillated about omega whatever the period: with T = 7 its rotor
+    # turned 1.9 times per period, a start the periodicity rows then had to undo.
+    from ocp.guesses import pumped_program
+
+    problem = RotorProblem(period=period)
+    knots, u, _, w0 = pumped_program(problem, 2, 0.3)
+    w = w0 + np.concatenate([[0.0], np.cumsum(u * np.diff(knots))])
+    turned = np.sum(0.5 * (w[1:] + w[:-1]) * np.diff(knots))  # exact: w is linear
+    assert knots[-1] == pytest.approx(problem.T)
+    assert turned == pytest.approx(2.0 * math.pi, rel=1e-12)
+    assert w.min() >= 0.0 and w.max() <= problem.w_max
+
+
 def test_a_fixed_period_whose_constant_speed_lifts_off_says_so():
     # 2 pi / 2 = 3.14 is above Omegamax (1.94 for beta = 0.3, Eq. 12): no planar Xp.
     ref = constant_speed_steady_state(RotorProblem(period=2.0, w_max=4.0))
