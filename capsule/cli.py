@@ -33,6 +33,46 @@ class CommandError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
 
 
+MAGNITUDE_LIMIT = 1e12
+"""Largest magnitude of a number option. Every value of the toolkit is dimensionless
+(or in SI units for the motor) of order one; powers and products of a number beyond
+this overflow double precision inside the models (``1e300`` squared is infinite), so
+it is refused when read, not found as an overflow after the work."""
+
+
+def check_number(option: str, value: float) -> float:
+    """Refuse a finite ``value`` that is subnormal or above :data:`MAGNITUDE_LIMIT`.
+
+    Subnormal numbers (``0 < |x| < 2.2e-308``) pass ``x > 0`` but their reciprocals and
+    squares overflow or vanish. Non-finite values are left to each option's own range
+    check, which names its allowed range.
+    """
+    if not math.isfinite(value) or value == 0.0:
+        return value
+    if abs(value) < sys.float_info.min:
+        raise ParameterError(
+            f"{option} must be 0 or at least {sys.float_info.min:.4g} in magnitude "
+            f"(a subnormal number), got {value!r}"
+        )
+    if abs(value) > MAGNITUDE_LIMIT:
+        raise ParameterError(
+            f"{option} must be at most {MAGNITUDE_LIMIT:g} in magnitude, got {value!r}"
+        )
+    return value
+
+
+def check_number_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """:func:`check_number` on every number option of the parsed subcommand."""
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for action in commands.choices[args.command]._actions:
+        value = getattr(args, action.dest, None)
+        values = value if isinstance(value, list) else [value]
+        for item in values:
+            if isinstance(item, float):
+                name = action.option_strings[0] if action.option_strings else action.dest
+                check_number(name, item)
+
+
 def to_json(data: Any) -> str:
     """JSON with NaN and infinities as ``null`` (strict JSON for scripts)."""
 
@@ -48,6 +88,15 @@ def to_json(data: Any) -> str:
         return value
 
     return json.dumps(clean(data), allow_nan=False)
+
+
+def _one_line(error: BaseException) -> str:
+    """The message of ``error`` on one line (an OSError with its file name)."""
+    if isinstance(error, OSError) and not isinstance(error, ValueError) and error.strerror:
+        text = error.strerror if error.filename is None else f"{error.filename}: {error.strerror}"
+    else:
+        text = str(error)
+    return " ".join(text.split()) or type(error).__name__
 
 
 def _version() -> str:
@@ -103,10 +152,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.quiet:
         set_quiet(True)
     try:
+        check_number_options(parser, args)
         with terminate_as_interrupt():
             return int(args.handler(args) or 0)
-    except (ParameterError, CommandError, ValueError, FileNotFoundError) as error:
-        print(f"capsule {args.command}: error: {error}", file=sys.stderr)
+    except (ParameterError, CommandError, ValueError, OSError) as error:
+        # OSError: a file that cannot be read or written (full disk, permissions, ...).
+        print(f"capsule {args.command}: error: {_one_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as interrupt:
         what = "terminated" if isinstance(interrupt, Terminated) else "interrupted"

@@ -24,6 +24,7 @@ stating the parameters; save with ``capsule.figures.save_figure`` (deterministic
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -140,6 +141,129 @@ def select_plane(ds, plane: tuple[str, str], at: dict[str, float] | None = None)
     return sliced.transpose(plane[1], plane[0], ...), {
         d: float(sliced[d].values) for d in selection
     }
+
+
+SWEEP_NUMBER_VARIABLES = (
+    "Xp", "Vp", "Xp_steady", "Vp_steady", "stick_fraction", "min_normal_reaction",
+)  # fmt: skip
+"""The sweep variables the maps draw or read as numbers (those present are checked)."""
+SWEEP_NUMBER_ATTRIBUTES = ("eta", "x0", "v0", "delta", "alpha0")
+SWEEP_TEXT_ATTRIBUTES = ("friction", "solver")
+
+
+def read_sweep(path):
+    """The sweep file at ``path`` (``capsule.sweep.open_sweep``), checked for the maps.
+
+    Every fault of the file is a ``ValueError`` naming it, on one line: a damaged file
+    (HDF5 checksum or structure errors surface as KeyError, RuntimeError or OSError), an
+    axis that is not numbers, finite and distinct, a drawn variable that is not numbers, a
+    regime code outside ``capsule.results.Regime``, or an attribute of the wrong type.
+    """
+    from capsule.sweep import open_sweep
+
+    _check_hdf5_metadata(path)
+    try:
+        ds = open_sweep(path)
+    except (FileNotFoundError, ValueError):
+        raise  # already one line naming the file
+    except Exception as error:  # h5py / netCDF decoding of a damaged file
+        reason = " ".join(str(error).split())[:160] or type(error).__name__
+        _close_abandoned_files()
+        raise ValueError(f"{path} is damaged or not a sweep file ({reason})") from None
+    problem = _sweep_problem(ds)
+    if problem:
+        raise ValueError(f"{path} is not a valid capsule sweep file: {problem}")
+    return ds
+
+
+def _check_hdf5_metadata(path) -> None:
+    """Read every attribute and variable header of the HDF5 file at ``path`` with h5py,
+    which closes the file on an error: damaged metadata (HDF5 checksums) is found here,
+    not halfway through xarray's open, which leaves its half-opened file behind."""
+    from pathlib import Path
+
+    if not Path(path).is_file():
+        return  # open_sweep names a missing file or a folder
+    import h5py
+
+    def visit(name: str, item: Any) -> None:
+        dict(item.attrs)
+        if isinstance(item, h5py.Dataset):
+            _ = item.dtype, item.shape
+
+    try:
+        with open(path, "rb") as handle:
+            if handle.read(8) != b"\x89HDF\r\n\x1a\n":
+                return  # not HDF5: open_sweep says "not a NetCDF sweep file"
+        with h5py.File(path, "r") as file:
+            dict(file.attrs)
+            file.visititems(visit)
+    except Exception as error:
+        reason = " ".join(str(error).split())[:160] or type(error).__name__
+        raise ValueError(f"{path} is damaged or not a sweep file ({reason})") from None
+
+
+def _close_abandoned_files() -> None:
+    """Close the file objects a failed open left unreferenced now, silently: their
+    finalizers warn (ResourceWarning) or raise (a half-built h5netcdf File) otherwise."""
+    import gc
+    import warnings
+
+    hook = sys.unraisablehook
+    sys.unraisablehook = lambda unraisable: None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ResourceWarning)
+            gc.collect()
+    finally:
+        sys.unraisablehook = hook
+
+
+def _is_real(values: np.ndarray) -> bool:
+    return values.dtype.kind in "fiu"  # float, signed or unsigned integer
+
+
+def _sweep_problem(ds) -> str | None:
+    """What makes ``ds`` unusable for a map, or None."""
+    for dim in ds["Xp"].dims:
+        if dim not in ds.coords:
+            return f"the axis {dim!r} has no values"
+        axis = np.asarray(ds[dim].values)
+        if not _is_real(axis):
+            return f"the axis {dim!r} holds {axis.dtype} values, not numbers"
+        if not np.all(np.isfinite(axis)) or np.unique(axis).size != axis.size:
+            return f"the axis {dim!r} values are not finite and distinct"
+    for name in SWEEP_NUMBER_VARIABLES:
+        if name in ds.data_vars:
+            values = np.asarray(ds[name].values)
+            if not _is_real(values):
+                return f"{name} holds {values.dtype} values, not numbers"
+            if ds[name].dims != ds["Xp"].dims:
+                return f"{name} is not on the axes of Xp {ds['Xp'].dims}"
+    regime = np.asarray(ds["regime"].values)
+    if regime.dtype.kind not in "iu":
+        return f"regime holds {regime.dtype} values, not integer codes"
+    if regime.size and (regime.min() < -1 or regime.max() >= len(Regime)):
+        return f"regime codes must be -1 (failed) to {len(Regime) - 1}"
+    if "steady" in ds.data_vars and np.asarray(ds["steady"].values).dtype.kind not in "biu":
+        return "steady holds values that are not true/false"
+    for name in SWEEP_NUMBER_ATTRIBUTES:
+        if name in ds.attrs:
+            try:
+                number = float(ds.attrs[name])
+            except (TypeError, ValueError):
+                return f"the attribute {name} = {_plain(ds.attrs[name])!r} is not a number"
+            if not math.isfinite(number):
+                return f"the attribute {name} = {number} is not finite"
+    for name in SWEEP_TEXT_ATTRIBUTES:
+        if name in ds.attrs and not isinstance(ds.attrs[name], str):
+            return f"the attribute {name} = {_plain(ds.attrs[name])!r} is not text"
+    return None
+
+
+def _plain(value: Any) -> Any:
+    """A numpy scalar as the Python number it holds (for messages)."""
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def _fixed_value(ds, dim: str, fixed: dict[str, float]) -> float:
@@ -547,6 +671,7 @@ __all__ = [
     "map_figure",
     "parse_plane",
     "plane_map",
+    "read_sweep",
     "select_plane",
     "stribeck_gain",
     "stribeck_gain_by_plane",

@@ -19,26 +19,93 @@ FIGURE_SUFFIXES = (".pdf", ".svg", ".png")
 """The figure formats every command and ``capsule.figures.save_figure`` write."""
 
 
+RESULT_SUFFIX = ".nc"
+"""The suffix of every result file (NetCDF): ``sweep``, ``continue``, ``ocp``, ``pareto``."""
+
+NAME_MAX = 255
+"""Longest file name (bytes) when the file system does not say (POSIX ``NAME_MAX``)."""
+
+
 class OutputPathError(ValueError):
     """An output path that cannot be written; the message names the option and the path."""
 
 
+def expand_path(path: str | os.PathLike, option: str = "--out") -> Path:
+    """``path`` with ``~`` / ``~user`` expanded; an unknown user is an OutputPathError."""
+    try:
+        return Path(path).expanduser()
+    except RuntimeError:  # pathlib: "Could not determine home directory"
+        user = str(path).split(os.sep, 1)[0]
+        raise OutputPathError(
+            f"{option} {str(path)!r}: cannot expand {user!r} (no such user or no home folder)"
+        ) from None
+
+
+def _name_limit(folder: Path) -> int:
+    """The longest file name (bytes) of the first existing folder from ``folder`` up."""
+    for candidate in (folder, *folder.parents):
+        try:
+            if candidate.is_dir():
+                return os.pathconf(candidate, "PC_NAME_MAX")
+        except (OSError, ValueError):  # a name too long for the file system, among others
+            continue
+    return NAME_MAX
+
+
+def _check_name_lengths(target: Path, option: str) -> None:
+    limit = _name_limit(target.parent if str(target.parent) else Path("."))
+    for part in target.parts:
+        if len(os.fsencode(part)) > limit:
+            raise OutputPathError(
+                f"{option} {str(target)[:60]!r}...: the name {part[:20]!r}... is "
+                f"{len(os.fsencode(part))} bytes long; the file system allows at most {limit}"
+            )
+
+
+def _probe_folder(folder: Path, option: str, target: Path) -> None:
+    """Create and remove a file in ``folder``: the one test that sees read-only mounts,
+    immutable folders and a root user's permissions as the write will."""
+    try:
+        handle, name = tempfile.mkstemp(prefix=".capsule-probe.", dir=folder)
+    except OSError as error:
+        raise OutputPathError(
+            f"{option} {str(target)!r}: cannot write in folder {str(folder)!r} "
+            f"({error.strerror or type(error).__name__})"
+        ) from None
+    os.close(handle)
+    os.unlink(name)
+
+
 def check_output_path(
-    path: str | os.PathLike, option: str = "--out", *, suffixes: tuple[str, ...] | None = None
+    path: str | os.PathLike,
+    option: str = "--out",
+    *,
+    suffixes: tuple[str, ...] | None = None,
+    overwrite: bool = True,
+    inputs: tuple[str | os.PathLike, ...] = (),
 ) -> Path:
     """Return ``path`` as a Path after checking it can be written.
 
     Creates missing parent folders. Raises :class:`OutputPathError` (a ValueError, so the
-    command line prints one line and exits 2) when the path is a directory, a parent is a
-    file, the folder is not writable, or (with ``suffixes``, e.g. ``FIGURE_SUFFIXES``) the
-    file name does not end in one of them; a wrong format fails before any folder is made.
-    Nothing is written at ``path`` itself.
+    command line prints one line and exits 2) when ``~user`` names no user, a name is
+    longer than the file system allows, the path is a directory, a parent is a file, the
+    folder cannot be written (tested by creating a file there), (with ``suffixes``, e.g.
+    ``FIGURE_SUFFIXES``) the file name does not end in one of them, the path is one of
+    ``inputs`` (files the command reads), or (``overwrite=False``) a file exists there.
+    A wrong format fails before any folder is made. Nothing is written at ``path`` itself.
     """
-    target = Path(path).expanduser()
+    target = expand_path(path, option)
+    _check_name_lengths(target, option)
     if target.is_dir():
         raise OutputPathError(f"{option} {str(target)!r} is a directory; give a file name")
     if suffixes is not None and target.suffix.lower() not in suffixes:
         raise OutputPathError(f"{option} {str(target)!r}: the format must be {', '.join(suffixes)}")
+    for source in inputs:
+        if _same_file(target, expand_path(source, option)):
+            raise OutputPathError(
+                f"{option} {str(target)!r} is the input file {str(source)!r}; "
+                "give another name (the input would be replaced)"
+            )
     parent = target.parent if str(target.parent) else Path(".")
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -50,11 +117,95 @@ def check_output_path(
         raise OutputPathError(
             f"{option} {str(target)!r}: no permission to create folder {str(parent)!r}"
         ) from None
+    except OSError as error:  # a read-only or full file system, an immutable folder
+        raise OutputPathError(
+            f"{option} {str(target)!r}: cannot create folder {str(parent)!r} "
+            f"({error.strerror or type(error).__name__})"
+        ) from None
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputPathError(f"{option} {str(target)!r}: folder {str(parent)!r} is not writable")
-    if target.exists() and not os.access(target, os.W_OK):
-        raise OutputPathError(f"{option} {str(target)!r}: the file exists and is not writable")
+    _probe_folder(parent, option, target)
+    if target.exists() or target.is_symlink():
+        if not overwrite:
+            raise OutputPathError(
+                f"{option} {str(target)!r} exists; pass --overwrite to replace it"
+            )
+        if not os.access(target, os.W_OK):
+            raise OutputPathError(f"{option} {str(target)!r}: the file exists and is not writable")
     return target
+
+
+def check_result_path(
+    path: str | os.PathLike, option: str = "--out", *, overwrite: bool = False
+) -> Path:
+    """:func:`check_output_path` for a result file: it must end in ``.nc`` (NetCDF), and
+    an existing file is refused unless ``overwrite`` (as ``capsule sweep --overwrite``)."""
+    return check_output_path(path, option, suffixes=(RESULT_SUFFIX,), overwrite=overwrite)
+
+
+def check_output_folder(path: str | os.PathLike, option: str = "--out") -> Path:
+    """Return the folder ``path`` after checking files can be written in it.
+
+    Creates it (and missing parents). Raises :class:`OutputPathError` when ``~user``
+    names no user, a name is too long, the path or a parent is a file, or the folder
+    cannot be written (tested by creating a file there, so immutable folders count).
+    """
+    folder = expand_path(path, option)
+    _check_name_lengths(folder / "x", option)
+    if folder.exists() and not folder.is_dir():
+        raise OutputPathError(f"{option} {str(folder)!r} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise OutputPathError(
+            f"{option} {str(folder)!r}: a parent of the path is a file, not a folder"
+        ) from None
+    except OSError as error:
+        raise OutputPathError(
+            f"{option} {str(folder)!r}: cannot create the folder "
+            f"({error.strerror or type(error).__name__})"
+        ) from None
+    _probe_folder(folder, option, folder)
+    return folder
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """``a`` and ``b`` name one file (the same path, or links to one file)."""
+    if a.absolute() == b.absolute():
+        return True
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def derived_path(
+    result: Path, suffix: str, option: str = "--out", *, overwrite: bool = True
+) -> Path:
+    """The file written beside ``result`` with ``suffix`` (a command's figure), checked
+    like ``result`` before the work: never ``result`` itself, not a directory, and
+    (``overwrite=False``) not an existing file."""
+    derived = result.with_suffix(suffix)
+    if _same_file(derived, result):
+        raise OutputPathError(
+            f"{option} {str(result)!r}: the derived file {str(derived)!r} would replace it"
+        )
+    if derived.is_dir():
+        raise OutputPathError(
+            f"{option} {str(result)!r}: {str(derived)!r}, the file written beside it, "
+            "is a directory"
+        )
+    if derived.exists() and not overwrite:
+        raise OutputPathError(
+            f"{option} {str(result)!r}: {str(derived)!r}, the file written beside it, "
+            "exists; pass --overwrite to replace it"
+        )
+    if derived.exists() and not os.access(derived, os.W_OK):
+        raise OutputPathError(
+            f"{option} {str(result)!r}: {str(derived)!r}, the file written beside it, "
+            "is not writable"
+        )
+    return derived
 
 
 @contextlib.contextmanager

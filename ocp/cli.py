@@ -112,7 +112,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="skip the exact re-simulation (no candidate is then confirmed: figures null)",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument("--out", metavar="FILE.nc", help="save NetCDF (and FILE.png, the plot)")
+    p.add_argument(
+        "--out",
+        metavar="FILE.nc",
+        help="save NetCDF (FILE.nc) and FILE.png, the plot; an existing file is kept "
+        "unless --overwrite",
+    )
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an existing --out file and its FILE.png"
+    )
     p.set_defaults(handler=_ocp)
     from ocp.pareto_cli import register as register_pareto
 
@@ -180,23 +188,62 @@ def write_netcdf(result, path: str | Path) -> Path:
     return path
 
 
+def output_paths(args: argparse.Namespace) -> tuple[Path, Path] | tuple[None, None]:
+    """``(FILE.nc, FILE.png)`` of ``--out``, both checked before the work.
+
+    The result must end in ``.nc``, so its figure beside it is another file; an existing
+    result or figure is refused unless ``--overwrite`` (as ``capsule sweep``).
+    """
+    if not args.out:
+        return None, None
+    from capsule.outputs import check_result_path, derived_path
+
+    out = check_result_path(args.out, "--out", overwrite=args.overwrite)
+    return out, derived_path(out, ".png", "--out", overwrite=args.overwrite)
+
+
+def write_files(summary: dict, writers) -> str | None:
+    """Run ``writers`` (``(key, function returning the path written)``) in order, adding
+    each path to ``summary`` under its key; stop at the first OSError (a full disk, a
+    folder removed meanwhile) and return its one-line message, else None.
+
+    The command prints its result after this whatever happens: a computed result is never
+    lost because a file could not be written, and the printed result names only the
+    files that were written (``write_error`` says what was not).
+    """
+    for key, write in writers:
+        try:
+            summary[key] = str(write())
+        except OSError as error:
+            reason = error.strerror or str(error) or type(error).__name__
+            message = f"could not write the {key} file: {reason}"
+            summary["write_error"] = message
+            return message
+    return None
+
+
 def _ocp(args: argparse.Namespace) -> int:
+    import sys
+
     from capsule.cli import to_json
-    from capsule.outputs import check_output_path
     from ocp.solver import solve
 
     problem = problem_from_args(args)
     options = options_from_args(args)
-    out_path = check_output_path(args.out, "--out") if args.out else None
+    out_path, plot_path = output_paths(args)
     result = solve(problem, options)
     summary = result.summary()
-    if out_path is not None:
-        out = write_netcdf(result, out_path) if result.tau.size else None
-        if out is not None:
-            from ocp.plots import plot_result
+    write_error = None
+    if out_path is not None and result.tau.size:
+        from ocp.plots import plot_result
 
-            summary["out"] = str(out)
-            summary["plot"] = str(plot_result(result, out_path.with_suffix(".png")))
+        write_error = write_files(
+            summary,
+            [
+                ("out", lambda: write_netcdf(result, out_path)),
+                ("plot", lambda: plot_result(result, plot_path)),
+            ],
+        )
     if args.json:
         print(to_json(summary))
     else:
@@ -233,4 +280,7 @@ def _ocp(args: argparse.Namespace) -> int:
         for key in keys:
             if key in summary:
                 print(f"{key:>26}: {summary[key]}")
+    if write_error is not None:
+        print(f"capsule ocp: error: --out {args.out}: {write_error}", file=sys.stderr)
+        return 1
     return 0

@@ -45,7 +45,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_motor_arguments(p)
     p.add_argument("--points", type=int, default=24, help="points of the front (default 24)")
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument("--out", metavar="FILE.nc", help="save NetCDF (and FILE.png, the figure)")
+    p.add_argument(
+        "--out",
+        metavar="FILE.nc",
+        help="save NetCDF (FILE.nc) and FILE.png, the figure; an existing file is kept "
+        "unless --overwrite",
+    )
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an existing --out file and its FILE.png"
+    )
     p.set_defaults(handler=_pareto)
 
 
@@ -70,14 +78,15 @@ def problem_from_args(args: argparse.Namespace):
 
 def _pareto(args: argparse.Namespace) -> int:
     import math
+    import sys
 
     from capsule.cli import to_json
-    from capsule.outputs import check_output_path
     from capsule.provenance import provenance
+    from ocp.cli import output_paths, write_files
     from ocp.pareto import front_figure, pareto_front, write_front
 
     problem, motor = problem_from_args(args)
-    out_path = check_output_path(args.out, "--out") if args.out else None
+    out_path, figure_path = output_paths(args)
     front = pareto_front(problem, points=args.points)
     summary = front.summary()
     speed_scale = args.radius * math.sqrt(9.81 / args.radius)
@@ -90,13 +99,17 @@ def _pareto(args: argparse.Namespace) -> int:
         "admissible": front.constant_admissible.tolist(),
     }
     summary["provenance"] = provenance()
+    write_error = None
     if out_path is not None:
         from capsule.figures import save_figure
 
-        summary["out"] = str(write_front(front, out_path))
-        figure = out_path.with_suffix(".png")
-        save_figure(front_figure(front), figure)
-        summary["plot"] = str(figure)
+        write_error = write_files(
+            summary,
+            [
+                ("out", lambda: write_front(front, out_path)),
+                ("plot", lambda: save_figure(front_figure(front), figure_path)),
+            ],
+        )
     if args.json:
         print(to_json(summary))
     else:
@@ -105,4 +118,7 @@ def _pareto(args: argparse.Namespace) -> int:
                     "out", "plot"):  # fmt: skip
             if key in summary:
                 print(f"{key:>38}: {summary[key]}")
+    if write_error is not None:
+        print(f"capsule pareto: error: --out {args.out}: {write_error}", file=sys.stderr)
+        return 1
     return 0

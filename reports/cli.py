@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="report.pdf",
         help="the PDF to write (default report.pdf), with STEM.json and STEM_files/ beside it; "
         "the build happens in a new folder that replaces STEM_files/ at the end, and only a "
-        "STEM_files/ holding the report's marker file (.capsule-report) is ever replaced",
+        "STEM_files/ holding the report's marker file (.capsule-report) and a STEM.json "
+        "written by a report are ever replaced",
     )
     parser.add_argument(
         "--quick",
@@ -36,10 +37,39 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=run)
 
 
+REPORT_JSON_KEYS = ("report", "files_dir", "sections", "paper_index")
+"""Keys every ``STEM.json`` of ``reports.build`` holds: how a build knows its own JSON."""
+
+
+def check_report_paths(out: str) -> None:
+    """Refuse, before the build, an ``--out`` whose derived files cannot be written.
+
+    ``STEM.json`` beside the PDF must not be a directory, and an existing one must be a
+    report's own JSON (all of ``REPORT_JSON_KEYS``): a user's file of that name is never
+    replaced. ``STEM_files/`` is checked by ``reports.build`` before it computes.
+    """
+    from capsule.outputs import OutputPathError, check_output_path, derived_path
+
+    pdf = check_output_path(out, "--out", suffixes=(".pdf",)).resolve()
+    json_path = derived_path(pdf, ".json", "--out")
+    if not (json_path.exists() or json_path.is_symlink()):
+        return
+    try:
+        record = json.loads(json_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        record = None
+    if not (isinstance(record, dict) and all(key in record for key in REPORT_JSON_KEYS)):
+        raise OutputPathError(
+            f"--out {out}: {json_path} exists and was not written by capsule report "
+            "(not a report JSON); move it or choose another --out"
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     from capsule.cli import to_json
     from reports.build import build_report
 
+    check_report_paths(args.out)  # before paper_files/ is touched or anything computed
     result = build_report(args.out, quick=args.quick)
     if args.json:
         print(to_json(json_summary(result)))

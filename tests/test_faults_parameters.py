@@ -31,13 +31,14 @@ def test_from_si_rpm_error_shows_the_rpm_given() -> None:
     assert "0.52" not in str(error.value)  # not the value converted to rad/s
 
 
-def test_an_overflowing_run_is_a_failure_not_a_success(capsys) -> None:
-    code = main(["simulate", "--v0", "1e308", "--k", "1", "--json"])
-    data = json.loads(capsys.readouterr().out)
-    assert data["Xp"] is None
-    assert data["status"] == -1 and data["message"] != "success"
-    assert "finite" in data["message"]
-    assert code == 1
+def test_an_overflowing_run_is_a_failure_not_a_success() -> None:
+    # Through the API: the command line refuses --v0 1e308 when it reads it.
+    from capsule.simulation import simulate
+
+    result = simulate(Parameters(v0=1e308), k=1)
+    assert math.isnan(result.Xp) and not result.success
+    assert int(result.status) == -1 and result.message != "success"
+    assert "finite" in result.message
 
 
 def test_a_large_but_finite_run_still_succeeds(capsys) -> None:

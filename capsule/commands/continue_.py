@@ -66,7 +66,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         f"at most {MAX_POINTS_LIMIT})",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--out", metavar="FILE.nc", help="write the branch as NetCDF")
+    p.add_argument(
+        "--out",
+        metavar="FILE.nc",
+        help="write the branch as NetCDF; an existing file is kept unless --overwrite",
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(handler=_continue)
 
 
@@ -98,9 +103,9 @@ def _continue(args: argparse.Namespace) -> int:
     )
     out = None
     if args.out:
-        from capsule.outputs import check_output_path
+        from capsule.outputs import check_result_path
 
-        out = check_output_path(args.out, "--out", suffixes=(".nc",))
+        out = check_result_path(args.out, "--out", overwrite=args.overwrite)
     from capsule.continuation import continue_steady_state
     from capsule.provenance import provenance
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from capsule.cli import to_json
 
@@ -15,15 +14,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     derive.set_defaults(handler=_derive)
 
 
+ARTIFACTS = ("equations.tex", "derivation.json")
+"""The files ``derivation.artifacts.write_artifacts`` writes in the folder."""
+
+
 def _derive(args: argparse.Namespace) -> int:
+    from capsule.outputs import check_output_folder, check_output_path
     from capsule.provenance import provenance
     from derivation.artifacts import write_artifacts
     from derivation.checks import format_table
 
-    checks = write_artifacts(Path(args.out), provenance())
+    # Before the derivation: a file in place of the folder, an immutable or read-only
+    # folder, or a folder in place of one of the files is one line, not a traceback.
+    folder = check_output_folder(args.out, "--out")
+    for name in ARTIFACTS:
+        check_output_path(folder / name, "--out")
+    checks = write_artifacts(folder, provenance())
     if args.json:
-        print(to_json({"out": str(args.out), "checks": [c.__dict__ for c in checks]}))
+        print(to_json({"out": str(folder), "checks": [c.__dict__ for c in checks]}))
     else:
         print(format_table(checks))
-        print(f"wrote {Path(args.out) / 'equations.tex'} and {Path(args.out) / 'derivation.json'}")
+        print(f"wrote {folder / 'equations.tex'} and {folder / 'derivation.json'}")
     return 0 if all(c.passed for c in checks) else 1

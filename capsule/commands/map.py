@@ -53,12 +53,13 @@ def _parse_at(text: str) -> dict[str, float]:
 def _map(args: argparse.Namespace) -> int:
     from capsule.outputs import FIGURE_SUFFIXES, check_output_path
     from capsule.progress import step
-    from capsule.sweep import open_sweep
 
-    out = check_output_path(args.out, "--out", suffixes=FIGURE_SUFFIXES)
-    ds = open_sweep(args.file)
+    # Never onto the sweep file it reads (a sweep file named like a figure, s.png).
+    out = check_output_path(args.out, "--out", suffixes=FIGURE_SUFFIXES, inputs=(args.file,))
     at = _parse_at(args.at)
     from capsule import maps
+
+    ds = maps.read_sweep(args.file)
 
     unknown = set(at) - set(maps.BASIC_POINT)
     if unknown:

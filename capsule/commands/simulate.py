@@ -18,8 +18,10 @@ The exit status is 1 if any line failed. Progress goes to stderr.
 from __future__ import annotations
 
 import argparse
+import codecs
 import json
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -165,8 +167,10 @@ def _batch(args: argparse.Namespace) -> int:
     from capsule.cli import CommandError, to_json
 
     if args.batch == "-":
-        data = sys.stdin.buffer.read()
         where = "--batch - (standard input)"
+        # Line by line as it arrives: a producer writing one case at a time gets each
+        # result before it sends the next (a pipe, not a file read to its end first).
+        lines = _numbered_lines(sys.stdin.buffer)
     else:
         path = Path(args.batch)
         where = f"--batch {args.batch}"
@@ -175,24 +179,19 @@ def _batch(args: argparse.Namespace) -> int:
         if not path.exists():
             raise CommandError(f"{where}: no such file")
         data = path.read_bytes()
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as error:
-        raise CommandError(
-            f"{where} is not UTF-8 text (byte {error.start} is {data[error.start]:#04x}); "
-            "expected one JSON object per line"
-        ) from None
-    if "\x00" in text:
-        raise CommandError(f"{where} is not a text file (it holds NUL bytes)")
-    lines = text.splitlines()
-    if not lines:
-        raise CommandError(f"{where} is empty; expected one JSON object per line")
+        if b"\x00" in data:  # a binary file, not JSON lines with one damaged byte
+            raise CommandError(
+                f"{where} is not UTF-8 text (a binary file: it holds NUL bytes); "
+                "expected one JSON object per line"
+            )
+        lines = _numbered_lines(_split_on_newline(data))
     defaults = _flag_values(args)
     failed = 0
-    total = len(lines)
-    for number, line in enumerate(lines, start=1):
+    count = 0
+    for number, raw in lines:
+        count = number
         try:
-            values = _parse_line(line, number, defaults)
+            values = _parse_line(_decode_line(raw), number, defaults)
             data, result = _run_case(values)
             if not result.success:
                 failed += 1
@@ -203,8 +202,48 @@ def _batch(args: argparse.Namespace) -> int:
             failed += 1
             data = _error_record(number, f"{type(error).__name__}: {error}")
         print(to_json({"line": number, **data}), flush=True)
-        step(f"simulate: {number}/{total} done" + (f" ({failed} failed)" if failed else ""))
+        step(f"simulate: {number} line(s) done" + (f" ({failed} failed)" if failed else ""))
+    if count == 0:
+        raise CommandError(f"{where} is empty; expected one JSON object per line")
     return 1 if failed else 0
+
+
+def _split_on_newline(data: bytes) -> list[bytes]:
+    """``data`` cut after each ``\\n`` only (``bytes.splitlines`` also cuts at ``\\r``)."""
+    pieces = data.split(b"\n")
+    lines = [piece + b"\n" for piece in pieces[:-1]]
+    return [*lines, pieces[-1]] if pieces[-1] else lines
+
+
+def _numbered_lines(source) -> Iterator[tuple[int, bytes]]:
+    """``(number, line)`` of the lines of ``source`` (an iterable of bytes lines cut at
+    ``\\n``), 1-based, with the line end and a UTF-8 byte order mark on line 1 removed.
+
+    Lines are cut at ``\\n`` only: a form feed, a lone ``\\r`` or U+2028 inside a line
+    is part of that line, so it never shifts the later line numbers.
+    A file ending without ``\\n`` still has its last line.
+    """
+    for number, raw in enumerate(source, start=1):
+        if number == 1 and raw.startswith(codecs.BOM_UTF8):
+            raw = raw[len(codecs.BOM_UTF8) :]
+        if raw.endswith(b"\n"):
+            raw = raw[:-1]
+        if raw.endswith(b"\r"):  # CRLF line ends
+            raw = raw[:-1]
+        yield number, raw
+
+
+def _decode_line(raw: bytes) -> str:
+    """One line as text; a byte that is not UTF-8 fails this line only."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ValueError(
+            f"not UTF-8 text (byte {error.start + 1} of the line is {raw[error.start]:#04x})"
+        ) from None
+    if "\x00" in text:
+        raise ValueError("holds a NUL byte; expected a JSON object")
+    return text
 
 
 def _error_record(number: int, message: str) -> dict[str, Any]:
@@ -232,6 +271,11 @@ def _parse_line(line: str, number: int, defaults: dict[str, Any]) -> dict[str, A
     unknown = sorted(set(item) - set(BATCH_KEYS))
     if unknown:
         raise ValueError(f"unknown key(s) {', '.join(unknown)}; allowed: {', '.join(BATCH_KEYS)}")
+    from capsule.cli import check_number
+
+    for key, value in item.items():
+        if isinstance(value, float):
+            check_number(key, value)  # as the flags: no subnormal, nothing that overflows
     values = dict(defaults)
     if "friction" in item:  # the parameters not given take the law's own defaults
         values.update({name: None for name in all_law_parameters() if name not in item})

@@ -113,7 +113,7 @@ def _sweep(args: argparse.Namespace) -> int:
     import numpy as np
 
     from capsule.kernels import KernelOptions
-    from capsule.outputs import check_output_path
+    from capsule.outputs import RESULT_SUFFIX, check_output_path
     from capsule.results import Regime
     from capsule.sweep import (
         finished_chunks,
@@ -126,7 +126,9 @@ def _sweep(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers must be >= 1")
-    check_output_path(args.out)  # before computing: a bad --out must not waste the sweep
+    # Before computing: a bad --out must not waste the sweep. Whether an existing file may
+    # be replaced is write_sweep's decision (a file of the same grid, or --overwrite).
+    check_output_path(args.out, "--out", suffixes=(RESULT_SUFFIX,))
     if args.scheduler is not None:
         from capsule.sweep import remote_scheduler_warning
 
