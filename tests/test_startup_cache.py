@@ -1,6 +1,6 @@
 """Compiled kernels are kept on disk: a second process loads them instead of compiling.
 
-One cold compilation of the map kernels (the cost of the first run of an installation)
+One cold compilation of the exact solver's map kernel (the cost of the first run of an installation)
 into an empty temporary ``NUMBA_CACHE_DIR``: the session's own while nothing is cached in
 it (conftest.py runs this file first), so the rest of the suite loads these kernels; then
 a second process, through the command line, must use that cache: no compile message, the
@@ -20,7 +20,7 @@ import numba
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-COMPILING = "capsule: compiling the map kernels"
+COMPILING = "capsule: compiling the map kernel of the exact solver"
 
 _POINTS = """
 import json, sys
@@ -107,9 +107,11 @@ def test_first_run_announces_the_compilation_and_writes_the_cache(first_run) -> 
     lines = done.stderr.splitlines()
     assert sum(line.startswith(COMPILING) for line in lines) == 1, done.stderr
     assert str(cache) in done.stderr  # says where the compiled code is kept
-    assert any(line.startswith("capsule: compiled the map kernels") for line in lines)
+    assert any(line.startswith("capsule: compiled the map kernel of the exact") for line in lines)
     indexes = {path.name.split("-")[0] for path in cache.rglob("*.nbi")}
-    assert {"points._kernel", "exact.exact_point", "smoothed.smoothed_point"} <= indexes
+    assert {"points._exact_kernel", "exact.exact_point"} <= indexes
+    # Exact points only: the smoothed solver's kernels are not compiled.
+    assert not {name for name in indexes if "smoothed" in name}, indexes
     assert list(cache.rglob("*.nbc")), "no compiled code was written"
 
 
@@ -119,7 +121,7 @@ def test_cache_stamp_holds_the_build_key(first_run) -> None:
     from capsule.kernels.cache import build_key
 
     cache, _ = first_run
-    (index,) = cache.rglob("points._kernel-*.nbi")
+    (index,) = cache.rglob("points._exact_kernel-*.nbi")
     with index.open("rb") as handle:
         assert pickle.load(handle) == numba.__version__
         stamp, overloads = pickle.loads(handle.read())

@@ -43,43 +43,71 @@ POINT_FIELDS = (
 (_P_XP, _P_VP, _P_STICK, _P_STEADY, _P_FAILED, _P_XP_STEADY, _P_FWD, _P_BWD) = range(
     len(POINT_FIELDS)
 )
-_SOLVER_EXACT, _SOLVER_SMOOTHED = 0, 1
+
+
+@numba.njit(cache=cache.ENABLED)
+def _lifts_off(row, omega: float, beta: float) -> bool:
+    """Fill ``row`` for a lift-off point and return True, or return False (integrate it)."""
+    min_normal = minimum_normal_reaction(omega, beta)
+    row[_MIN_N] = min_normal
+    if min_normal >= -LIFT_OFF_TOLERANCE:
+        return False
+    row[:] = np.nan
+    row[_STEADY] = 0.0
+    row[_FAILED] = 0.0
+    row[_REGIME] = _LIFT_OFF
+    row[_MIN_N] = min_normal
+    return True
+
+
+@numba.njit(cache=cache.ENABLED)
+def _fill_row(row, res, omega: float) -> None:
+    """``row`` (OUTPUT_FIELDS order, ``_MIN_N`` already set) from a point's ``res``."""
+    period = 2.0 * np.pi / omega
+    row[_XP] = res[_P_XP]
+    row[_VP] = res[_P_VP]
+    row[_STICK] = res[_P_STICK]
+    row[_STEADY] = res[_P_STEADY]
+    row[_FAILED] = res[_P_FAILED]
+    row[_XP_STEADY] = res[_P_XP_STEADY]
+    row[_REGIME] = _regime(res[_P_FWD], res[_P_BWD]) if res[_P_FAILED] == 0.0 else -1
+    row[_VP_STEADY] = res[_P_XP_STEADY] / period
+
+
+# One kernel per solver: a command compiles (on an installation's first run) only the
+# solver it uses.
+@numba.njit(parallel=True, cache=cache.ENABLED)
+def _exact_kernel(omega, law, q, beta, alpha0, x0, v0, k, want_steady, out):
+    """Every point by the exact stick-slip solver (``exact.exact_point``), into ``out``."""
+    for i in numba.prange(omega.size):
+        row = out[i]
+        if _lifts_off(row, omega[i], beta[i]):
+            continue
+        res = np.empty(len(POINT_FIELDS))
+        exact.exact_point(
+            omega[i], law, q[i], beta[i], alpha0[i], x0, v0, k, want_steady, STEADY_PERIODS, res
+        )
+        _fill_row(row, res, omega[i])
 
 
 @numba.njit(parallel=True, cache=cache.ENABLED)
-def _kernel(solver, omega, law, q, beta, alpha0, x0, v0, k, eta, want_steady, out):
-    """Every point: lift-off check, then the exact or smoothed point solver, into ``out``."""
+def _smoothed_kernel(omega, law, q, beta, alpha0, x0, v0, k, eta, want_steady, out):
+    """Every point by the smoothed solver (``smoothed.smoothed_point``), into ``out``."""
     for i in numba.prange(omega.size):
         row = out[i]
-        min_normal = minimum_normal_reaction(omega[i], beta[i])
-        if min_normal < -LIFT_OFF_TOLERANCE:
-            row[:] = np.nan
-            row[_STEADY] = 0.0
-            row[_FAILED] = 0.0
-            row[_REGIME] = _LIFT_OFF
-            row[_MIN_N] = min_normal
+        if _lifts_off(row, omega[i], beta[i]):
             continue
         res = np.empty(len(POINT_FIELDS))
-        if solver == _SOLVER_EXACT:
-            exact.exact_point(
-                omega[i], law, q[i], beta[i], alpha0[i], x0, v0, k, want_steady,
-                STEADY_PERIODS, res,
-            )  # fmt: skip
-        else:
-            smoothed.smoothed_point(
-                omega[i], law, q[i], beta[i], alpha0[i], x0, v0, k, eta, want_steady,
-                STEADY_PERIODS, res,
-            )  # fmt: skip
-        period = 2.0 * np.pi / omega[i]
-        row[_XP] = res[_P_XP]
-        row[_VP] = res[_P_VP]
-        row[_STICK] = res[_P_STICK]
-        row[_STEADY] = res[_P_STEADY]
-        row[_FAILED] = res[_P_FAILED]
-        row[_XP_STEADY] = res[_P_XP_STEADY]
-        row[_REGIME] = _regime(res[_P_FWD], res[_P_BWD]) if res[_P_FAILED] == 0.0 else -1
-        row[_MIN_N] = min_normal
-        row[_VP_STEADY] = res[_P_XP_STEADY] / period
+        smoothed.smoothed_point(
+            omega[i], law, q[i], beta[i], alpha0[i], x0, v0, k, eta, want_steady,
+            STEADY_PERIODS, res,
+        )  # fmt: skip
+        _fill_row(row, res, omega[i])
+
+
+_kernel = _exact_kernel
+"""The kernel of the default options (``KernelOptions()``: exact): what a caller that
+warms "the map kernels" with one default point compiles or loads."""
 
 
 def evaluate(solver, omega, law, q, beta, alpha0, x0, v0, k, eta, want_steady, out):
@@ -88,9 +116,13 @@ def evaluate(solver, omega, law, q, beta, alpha0, x0, v0, k, eta, want_steady, o
     ``solver``: ``"exact"`` or ``"smoothed"``; ``law``: the friction law's code;
     ``q``: its parameter values, one row per point (``(n, parameters)``).
     """
-    solver_code = _SOLVER_EXACT if solver == "exact" else _SOLVER_SMOOTHED
-    call_compiled(
-        _kernel, "the map kernels for the exact and smoothed solvers",
-        solver_code, omega, int(law), q, beta, alpha0, float(x0), float(v0), int(k),
-        float(eta), bool(want_steady), out,
-    )  # fmt: skip
+    common = (omega, int(law), q, beta, alpha0, float(x0), float(v0), int(k))
+    if solver == "exact":
+        call_compiled(
+            _exact_kernel, "the map kernel of the exact solver", *common, bool(want_steady), out
+        )
+    else:
+        call_compiled(
+            _smoothed_kernel, "the map kernel of the smoothed solver",
+            *common, float(eta), bool(want_steady), out,
+        )  # fmt: skip
