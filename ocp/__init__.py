@@ -6,11 +6,16 @@
   ``SolverOptions``, ``QUICK``.
 * ``ocp.sequence`` -- ``solve_sequence``: one NLP per call (one mode sequence, one
   mesh, one start or warm start), a verified ``OcpResult``.
+* ``ocp.pipeline`` -- ``solve``'s stages as one list (``PIPELINE``) of named functions
+  of one state, run in order by ``run``; ``ocp.settings`` -- every constant of the
+  stages, per stage, with its reason, and the IPOPT defaults (``IPOPT_DEFAULTS``).
 * ``ocp.search`` -- the candidate search: cyclic mode sequences x starts, screened on a
   coarse mesh, grown by one phase, refined; run on worker processes.
 * ``ocp.align`` -- the align stage: a verified candidate's switch times and boundary arcs
   on free phase boundaries.
 * ``ocp.policy`` -- which candidate is the answer (verified, reached from rest, stable).
+* ``ocp.profiles``, ``ocp.trajectory``, ``ocp.reference`` -- below the result: its own
+  measures, the trajectory and guess types, the constant-speed steady state.
 * ``ocp.guesses`` -- initial guesses (constant speed, pumped rotor, a previous optimum).
 * ``ocp.baselines`` -- rotor feasibility, the constant-speed steady state
   (``constant_speed_steady_state``, Xp NaN at lift-off), ``best_constant_speed``.

@@ -24,43 +24,22 @@ import numpy as np
 from capsule.progress import step
 from ocp.result import Candidate, OcpResult, StageStats
 from ocp.search import Task, canonical, run_tasks
+from ocp.settings import SETTINGS
 from ocp.transcription import default_checks
 
-ALIGNED_CANDIDATES = 1  # verified candidates aligned (side by side, one per worker)
-# The align stage moves the switch times from a converged optimum: when it needs more
-# iterations than this, it is wandering (a structure change), and its answer is not used.
-ALIGN_MAX_ITER = 300
-# The align stage starts at a converged optimum (same mesh and control, phases split):
-# a small, monotone barrier parameter keeps IPOPT there instead of re-centring the
-# iterate (the adaptive rule raised it to ~1 and spent hundreds of iterations).
-ALIGN_WARM_START = {
-    "ipopt.mu_strategy": "monotone",
-    "ipopt.mu_init": 1e-6,
-    "ipopt.bound_push": 1e-8,
-    "ipopt.bound_frac": 1e-8,
-}
-# A failed align solve is retried further inside the bounds, with N checked at more
-# points per interval (its intervals may be up to 1.5x longer than refined ones): with
-# the monotone barrier, then (if it fails again) with IPOPT's adaptive one. Each rescues
-# cases the other does not.
-ALIGN_RETRIES = (
-    {"ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6},
-    {"ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6, "ipopt.mu_strategy": "adaptive"},
-)
-ALIGN_RETRY_EXTRA_CHECKS = 2
-# A control jump larger than this share of the control range 2 u_max, between two
-# intervals of one phase, marks a switch (bang-bang, or the entry of a boundary arc).
-SWITCH_JUMP = 0.2
-MAX_ALIGNED_SWITCHES = 4
-ALIGN_TRUST = 0.5  # each split phase's duration may change by this share (+ 1 % of T)
-# On a boundary arc (N at the margin) a piecewise-constant u cannot follow the arc's
-# control, so N stays above the margin by O(h): the loss there is first order in h.
-# Such arcs (at least BOUNDARY_ARC_INTERVALS intervals in a row where N touches the
-# margin, within BOUNDARY_ARC_SLACK) become phases of their own, each of their
-# intervals split in BOUNDARY_ARC_SPLIT equal ones.
-BOUNDARY_ARC_SLACK = 2e-3
-BOUNDARY_ARC_INTERVALS = 3
-BOUNDARY_ARC_SPLIT = 2
+# The align stage's settings, each with its reason: ocp.settings.AlignSettings.
+_ALIGN = SETTINGS.align
+ALIGNED_CANDIDATES = _ALIGN.candidates
+ALIGN_MAX_ITER = _ALIGN.max_iter
+ALIGN_WARM_START = dict(_ALIGN.warm_start_ipopt)
+ALIGN_RETRIES = tuple(dict(retry) for retry in _ALIGN.retries)
+ALIGN_RETRY_EXTRA_CHECKS = _ALIGN.retry_extra_checks
+SWITCH_JUMP = _ALIGN.switch_jump
+MAX_ALIGNED_SWITCHES = _ALIGN.max_switches
+ALIGN_TRUST = _ALIGN.trust
+BOUNDARY_ARC_SLACK = _ALIGN.boundary_arc_slack
+BOUNDARY_ARC_INTERVALS = _ALIGN.boundary_arc_intervals
+BOUNDARY_ARC_SPLIT = _ALIGN.boundary_arc_split
 
 
 def align_task(result: OcpResult, code: str, make) -> Task | None:

@@ -20,8 +20,9 @@ import math
 from collections.abc import Sequence
 
 from ocp.result import OcpResult, StageStats
+from ocp.settings import SETTINGS
 
-EXTRA_FINALISTS = 8
+EXTRA_FINALISTS = SETTINGS.policy.extra_finalists
 _STAGE_ORDER = {"screen": 0, "grow": 1, "refine": 2}
 
 
@@ -30,97 +31,96 @@ def _sort_key(outcome) -> tuple:
     return (-value, outcome.task.label, outcome.task.start)
 
 
-def choose(
-    outcomes: list, options, deadline: float | None, more_finalists
-) -> tuple[OcpResult | None, list]:
-    """``(answer or None, candidates and verification stages)``; see the module docstring.
-
-    ``outcomes`` (``ocp.search.Outcome``) may grow: extra finalists are appended, refined
-    by ``more_finalists(outcomes, options, deadline, count)`` (``ocp.solver``).
-    """
+def verify_outcomes(outcomes: Sequence, options, verifications: dict, stages: list) -> None:
+    """Re-simulate the converged ``outcomes`` (best first; ``options.verify``), into
+    ``verifications`` by ``id(outcome)``, each verification's ``StageStats`` onto
+    ``stages``. A rejected outcome keeps its verification (a failed solve reports it)."""
     import time
 
     from ocp.verify import verify
 
+    if not options.verify:
+        return
+    for outcome in sorted(outcomes, key=_sort_key):
+        if not outcome.ok:
+            continue
+        start = time.perf_counter()
+        verification = verify(outcome.result, periods=options.verify_periods)
+        stages.append(
+            StageStats(
+                f"verify {outcome.task.label} from {outcome.task.start}",
+                0,
+                time.perf_counter() - start,
+                "passed" if verification.passed else "failed",
+                outcome.result.objective,
+            )
+        )
+        verifications[id(outcome)] = verification
+        if not verification.passed:
+            outcome.result = outcome.result.replace(verification=verification)
+
+
+def choose_answer(
+    refined: Sequence, verifications: dict, verified: bool = True
+) -> tuple[OcpResult | None, dict]:
+    """``(answer or None, verdicts)``: a pure function of the refined candidates and
+    their verifications (``verify_outcomes``); see the module docstring.
+
+    ``verdicts``: ``id(outcome) -> (status, reason, Xp_from_rest, Floquet multiplier)``.
+    Without verification (``verified`` False) the best converged candidate is the answer,
+    its figures of merit withheld.
+    """
     verdicts: dict[int, tuple[str, str, float, float]] = {}
-    stages: list[StageStats] = []
-    answer = None
-
-    def judge(refined: Sequence) -> OcpResult | None:
-        passed = []
-        for outcome in sorted(refined, key=_sort_key):
-            if not outcome.ok:
-                verdicts[id(outcome)] = ("not_converged", f"IPOPT: {outcome.status}", *_nan2)
-                continue
-            if not options.verify:
-                verdicts[id(outcome)] = ("accepted", "not verified (verify off)", *_nan2)
-                return outcome.result.replace(
-                    message=f"{outcome.result.message}; not verified: figures of merit withheld"
-                )
-            start = time.perf_counter()
-            verification = verify(outcome.result, periods=options.verify_periods)
-            stages.append(
-                StageStats(
-                    f"verify {outcome.task.label} from {outcome.task.start}",
-                    0,
-                    time.perf_counter() - start,
-                    "passed" if verification.passed else "failed",
-                    outcome.result.objective,
-                )
+    passed = []
+    for outcome in sorted(refined, key=_sort_key):
+        if not outcome.ok:
+            verdicts[id(outcome)] = ("not_converged", f"IPOPT: {outcome.status}", *_nan2)
+            continue
+        if not verified:
+            verdicts[id(outcome)] = ("accepted", "not verified (verify off)", *_nan2)
+            answer = outcome.result.replace(
+                message=f"{outcome.result.message}; not verified: figures of merit withheld"
             )
-            extra = (verification.Xp_from_rest, verification.floquet_multiplier)
-            if verification.passed:
-                verdicts[id(outcome)] = (
-                    "verified",
-                    "passed; a larger reached Xp was chosen",
-                    *extra,
-                )
-                passed.append((outcome, verification))
-            else:
-                verdicts[id(outcome)] = ("rejected", verification.message, *extra)
-                # Kept with the outcome (search-internal), so a failed solve reports it.
-                outcome.result = outcome.result.replace(verification=verification)
-        if not passed:
-            return None
-        # The value that counts is the one the box reaches from rest.
-        outcome, verification = min(
-            passed,
-            key=lambda p: (-p[1].Xp_from_rest, p[0].task.label, p[0].task.start),
+            return answer, verdicts
+        verification = verifications[id(outcome)]
+        extra = (verification.Xp_from_rest, verification.floquet_multiplier)
+        if verification.passed:
+            verdicts[id(outcome)] = ("verified", "passed; a larger reached Xp was chosen", *extra)
+            passed.append((outcome, verification))
+        else:
+            verdicts[id(outcome)] = ("rejected", verification.message, *extra)
+    if not passed:
+        return None, verdicts
+    # The value that counts is the one the box reaches from rest.
+    outcome, verification = min(
+        passed, key=lambda p: (-p[1].Xp_from_rest, p[0].task.label, p[0].task.start)
+    )
+    verdicts[id(outcome)] = (
+        "accepted",
+        "verified",
+        verification.Xp_from_rest,
+        verification.floquet_multiplier,
+    )
+    answer = outcome.result.replace(verification=verification)
+    rejected = [
+        f"{o.task.label} {o.result.objective:.5f} ({verdicts[id(o)][1]})"
+        for o in refined
+        if verdicts.get(id(o), ("",))[0] == "rejected" and o.result.objective > answer.objective
+    ]
+    if rejected:
+        answer = answer.replace(
+            message=f"{answer.message}; better orbits rejected: " + "; ".join(rejected)
         )
-        verdicts[id(outcome)] = (
-            "accepted",
-            "verified",
-            verification.Xp_from_rest,
-            verification.floquet_multiplier,
-        )
-        return outcome.result.replace(verification=verification)
+    return answer, verdicts
 
-    refined = [o for o in outcomes if o.task.stage == "refine"]
-    answer = judge(refined)
-    tried = 0
-    while answer is None and options.verify and tried < EXTRA_FINALISTS:
-        batch = min(options.workers, EXTRA_FINALISTS - tried)
-        extra = more_finalists(outcomes, options, deadline, batch)
-        if not extra:
-            break
-        tried += len(extra)
-        outcomes.extend(extra)
-        answer = judge(extra)
-    if answer is not None:
-        rejected = [
-            f"{o.task.label} {o.result.objective:.5f} ({verdicts[id(o)][1]})"
-            for o in outcomes
-            if verdicts.get(id(o), ("",))[0] == "rejected" and o.result.objective > answer.objective
-        ]
-        if rejected:
-            answer = answer.replace(
-                message=f"{answer.message}; better orbits rejected: " + "; ".join(rejected)
-            )
 
+def candidate_list(outcomes: Sequence, verdicts: dict) -> list:
+    """Every outcome as a ``Candidate``, by stage then (sequence, start), with its verdict."""
     best_refined = max(
         (o.result.objective for o in outcomes if o.ok and o.task.stage == "refine"),
         default=-math.inf,
     )
+    refined_labels = {o.task.label for o in outcomes if o.task.stage == "refine"}
     candidates = []
     for outcome in sorted(
         outcomes, key=lambda o: (_STAGE_ORDER[o.task.stage], o.task.label, o.task.start)
@@ -139,7 +139,6 @@ def choose(
                 *_nan2,
             )
         else:
-            refined_labels = {o.task.label for o in outcomes if o.task.stage == "refine"}
             if outcome.task.label in refined_labels:
                 why = "coarse mesh; this sequence was refined"
             elif outcome.result.objective <= best_refined:
@@ -148,7 +147,7 @@ def choose(
                 why = "coarse mesh; not among the best distinct sequences"
             status, reason, from_rest, multiplier = ("screened", why, *_nan2)
         candidates.append(outcome.candidate(status, reason, from_rest, multiplier))
-    return answer, [*candidates, *stages]
+    return candidates
 
 
 _nan2 = (math.nan, math.nan)

@@ -55,20 +55,14 @@ from ocp.profiles import (  # noqa: F401  (re-exported: the chattering measures)
     total_variation,
 )
 from ocp.result import OcpResult, StageStats, Status
+from ocp.settings import SETTINGS
 
-LOSS_BUDGET = 2e-4  # penalty of the unpolished control, as a share of its Xp
-MAX_RELATIVE_LOSS = 5e-4  # a polish losing more Xp than this share is not reported
-POLISH_MAX_ITER = 300
-FIXED_DURATIONS = True  # the phase durations of the answer (see above)
-# Started at a converged optimum: a small barrier parameter keeps IPOPT near it.
-POLISH_IPOPT = {
-    "ipopt.warm_start_init_point": "yes",
-    "ipopt.mu_init": 1e-6,
-    "ipopt.bound_push": 1e-8,
-    "ipopt.bound_frac": 1e-8,
-    "ipopt.warm_start_bound_push": 1e-8,
-    "ipopt.warm_start_mult_bound_push": 1e-8,
-}
+# The polish's settings, each with its reason: ocp.settings.PolishSettings.
+LOSS_BUDGET = SETTINGS.polish.loss_budget
+MAX_RELATIVE_LOSS = SETTINGS.polish.max_relative_loss
+POLISH_MAX_ITER = SETTINGS.polish.max_iter
+FIXED_DURATIONS = SETTINGS.polish.fixed_durations
+POLISH_IPOPT = dict(SETTINGS.polish.ipopt)
 
 
 @dataclass(frozen=True)

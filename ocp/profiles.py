@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ocp.problem import RotorProblem
+from ocp.settings import SETTINGS
 
 # A verified optimum breaks its normal-reaction bound when ``N < margin -
 # NORMAL_MARGIN_TOLERANCE`` (N in units of M g): the NLP holds N on its bound only to its
@@ -51,7 +52,7 @@ def clean_knots(knots, u) -> tuple[np.ndarray, np.ndarray]:
     return new_knots, u[keep]
 
 
-REVERSAL_THRESHOLD = 0.05  # of 2 u_max: smaller wiggles are not direction reversals
+REVERSAL_THRESHOLD = SETTINGS.polish.reversal_threshold  # ocp.settings.PolishSettings
 
 
 def live_controls(knots, u) -> np.ndarray:

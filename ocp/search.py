@@ -57,27 +57,21 @@ from capsule.modes import canonical, rotations
 from ocp.guesses import Trajectory, contact_segments, durations_for, pumped_trajectory
 from ocp.problem import SEQUENCE_LETTERS, Formulation, Mode, RotorProblem
 from ocp.result import Candidate, OcpResult, StageStats, Status
+from ocp.settings import SETTINGS
 from ocp.transcription import Transcription, split_intervals
 
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 INFEASIBLE = {"Infeasible_Problem_Detected"}
 FEASIBILITY_TOL = 1e-6
-# A coarse (screen or grow) solve stopped by its iteration limit at a point this close
-# to feasible still ranks its sequence and seeds the refinement, which converges on its
-# own (the coarse candidate stays "not converged"): the limit can then be low without
-# losing the sequences that converge slowly on the coarse mesh.
-SEED_FEASIBILITY_TOL = 1e-4
+SEED_FEASIBILITY_TOL = SETTINGS.screen.seed_feasibility_tol
 ITERATION_LIMIT = "Maximum_Iterations_Exceeded"
-# The second start of a finalist stopped at the iteration limit (``second_start``) may
-# be further from feasible than a seed (``Outcome.seeds``): it is only refined, so its
-# value never ranks its sequence against the others.
-SECOND_START_FEASIBILITY_TOL = 1e-3
+SECOND_START_FEASIBILITY_TOL = SETTINGS.candidate.second_start_feasibility_tol
 COARSE_STAGES = ("screen", "grow")
 
 LETTERS = SEQUENCE_LETTERS  # the one alphabet (capsule.modes): + forward, 0 stick, - backward
 CODES = {mode: letter for letter, mode in LETTERS.items()}
 _RANK = {"-": 0, "0": 1, "+": 2}  # the canonical order of capsule.modes, for sorting
-NEW_PHASE_FRACTION = 0.02  # duration of a phase inserted by the grow step, of T
+NEW_PHASE_FRACTION = SETTINGS.screen.new_phase_fraction
 
 
 class TimeLimitReached(Exception):

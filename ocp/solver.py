@@ -1,6 +1,7 @@
 """Solving the optimal rotor-speed problem: options, the search, and the answer.
 
-``solve(problem, options)`` returns a new ``OcpResult`` (never edits one):
+``solve(problem, options)`` returns a new ``OcpResult`` (never edits one); it runs the
+stages of ``ocp.pipeline.PIPELINE`` in order. In outline:
 
 1. bounds and **rotor feasibility** first (``ocp.baselines``): ``N``, ``w`` and ``u``
    depend on the rotor alone, so the OCP is feasible iff a periodic rotor profile
@@ -28,16 +29,10 @@ from __future__ import annotations
 import math
 import numbers
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from capsule.parameters import ParameterError
-from capsule.progress import step
-from derivation.numeric import numpy_functions
-from ocp.align import ALIGN_MAX_ITER, ALIGN_WARM_START, align_candidates, align_task
 from ocp.baselines import (  # noqa: F401  (re-exported: the public names of ocp.solver)
     COARSE_FEASIBILITY_MESH,
     ConstantSpeedSteadyState,
@@ -47,36 +42,12 @@ from ocp.baselines import (  # noqa: F401  (re-exported: the public names of ocp
     decide_rotor_feasibility,
     rotor_feasibility,
 )
-from ocp.guesses import (
-    Trajectory,
-    contact_segments,
-    durations_for,
-    trajectory_of,
-)
+from ocp.guesses import contact_segments, durations_for
+from ocp.pipeline import SearchState, run, smoothed_polish
 from ocp.problem import Formulation, Mode, RotorProblem, as_problem
-from ocp.result import Candidate, OcpResult, StageStats, Status
-from ocp.search import (
-    COARSE_STAGES,
-    INFEASIBLE,
-    Outcome,
-    StartedTask,
-    Task,
-    TimeLimitReached,
-    best_distinct,
-    canonical,
-    code_of,
-    cyclic_sequences,
-    grown_tasks,
-    oriented,
-    refine_task,
-    run_tasks,
-    screen_starts,
-    second_start,
-    shared_workers,
-    solve_to_result,
-    start_fits,
-    start_task,
-)
+from ocp.result import OcpResult
+from ocp.search import canonical, code_of, cyclic_sequences, solve_to_result
+from ocp.settings import IPOPT_DEFAULTS, SETTINGS, StageSettings
 from ocp.transcription import Transcription, split_intervals
 
 if TYPE_CHECKING:
@@ -84,21 +55,8 @@ if TYPE_CHECKING:
     from capsule.parameters import Parameters
 
 MAX_INTERVALS = 1000  # above: allow_large_mesh (memory and time grow fast with the mesh)
-SCREEN_CHECKS = 3  # N checks per interval on the coarse mesh (the full mesh has more)
 WALL_CLOCK_IPOPT_OPTIONS = ("max_wall_time", "max_cpu_time")
-# The coarse stages only rank sequences and seed the refinement: a looser tolerance
-# (the refined solve converges to ``CANDIDATE_TOL``) saves the endgame iterations.
-SCREEN_TOL = 1e-6
-SCREEN_ACCEPTABLE_TOL = 1e-4
-# The refined and aligned candidates are ranked against each other and re-simulated
-# (verification to 0.5 %); the answer's last solve, the polish (``ocp.polish``), converges
-# to ``tol``. At this optimality tolerance their Xp moves by a few 1e-6 of itself and the
-# endgame iterations (a quarter of those solves' on the basic problem) are saved; the
-# constraints are still met to CANDIDATE_CONSTRAINT_TOL, 10 times inside the
-# certificate's periodicity bound (a tighter one changes IPOPT's path, not only its end).
-CANDIDATE_TOL = 1e-6
-CANDIDATE_CONSTRAINT_TOL = 1e-7
-EXPANDED_STAGES = set(COARSE_STAGES)  # small NLPs, solved with CasADi's SX expansion
+_IPOPT = dict(IPOPT_DEFAULTS)
 
 
 def _integer(name: str, value, low: int, high: int | None = None) -> int:
@@ -171,6 +129,8 @@ class SolverOptions:
         allow_large_mesh: accept ``intervals`` above ``MAX_INTERVALS``.
         ipopt_options: extra IPOPT options (no wall-clock limits: those would make the
             result depend on the machine's load).
+        settings: the engine's constants, per stage of the search, each with its reason
+            (``ocp.settings.StageSettings``; default ``ocp.settings.SETTINGS``).
     """
 
     formulation: Formulation = Formulation.EXACT
@@ -186,14 +146,15 @@ class SolverOptions:
     workers: int = 2
     align_switches: bool = True
     polish_control: bool = True
-    max_iter: int = 1000
-    tol: float = 1e-9
+    max_iter: int = _IPOPT["ipopt.max_iter"]
+    tol: float = _IPOPT["ipopt.tol"]
     time_limit_s: float | None = None
     verify: bool = True
     verify_periods: int = 400
     keep_best_of_warm_start: bool = True
     allow_large_mesh: bool = False
     ipopt_options: dict = field(default_factory=dict)
+    settings: StageSettings = SETTINGS
 
     def __post_init__(self) -> None:
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
@@ -223,6 +184,8 @@ class SolverOptions:
                     f"ipopt_options may not set {key!r}: a wall-clock stopping rule makes "
                     "the result depend on the machine's load (use time_limit_s)"
                 )
+        if not isinstance(self.settings, StageSettings):
+            raise ParameterError("settings must be an ocp.settings.StageSettings")
         if self.mode_sequences is not None:
             set_("mode_sequences", tuple(_sequence_code(s) for s in self.mode_sequences))
             if not self.mode_sequences:
@@ -257,10 +220,6 @@ def _sequence_code(sequence) -> str:
 QUICK = SolverOptions(intervals=60, screen_intervals=20, grow=1, refine=1, align_switches=False)
 
 
-def _failed(problem: RotorProblem, status: Status, message: str, stages=()) -> OcpResult:
-    return OcpResult(problem, status, message, math.nan, math.nan, problem.T, stages=list(stages))
-
-
 def solve(
     problem: RotorProblem | Parameters | Model,
     options: SolverOptions | None = None,
@@ -290,320 +249,8 @@ def _solve(
     problem: RotorProblem, options: SolverOptions | None, warm_start: OcpResult | None
 ) -> OcpResult:
     options = options or SolverOptions()
-    started = time.perf_counter()
-    deadline = None if options.time_limit_s is None else started + options.time_limit_s
-    stages: list[StageStats] = []
-    if not problem.free_period and problem.omega > problem.w_max:
-        return _failed(
-            problem,
-            Status.INFEASIBLE,
-            f"omega = {problem.omega} above w_max {problem.w_max}: w <= w_max bounds the mean",
-        )
-    feasible, message, feasibility_stages = decide_rotor_feasibility(
-        problem, options.intervals, options.degree
-    )
-    stages.extend(feasibility_stages)
-    const_ref = constant_speed_steady_state(problem)
-    if not feasible:
-        return _failed(
-            problem,
-            Status.INFEASIBLE,
-            f"locally infeasible (IPOPT: {message}): no periodic rotor profile found "
-            f"meeting N >= {problem.normal_reaction_margin}, w <= {problem.w_max}, "
-            f"|u| <= {problem.u_max}",
-            stages,
-        ).with_constant_speed(const_ref)
-    try:
-        with shared_workers(options.workers):
-            outcomes, answer, candidates, refined = _search_and_choose(
-                problem, options, const_ref, warm_start, deadline
-            )
-    except TimeLimitReached:
-        return _failed(
-            problem,
-            Status.TIME_LIMIT,
-            f"wall-clock limit time_limit_s = {options.time_limit_s:g} s reached: no result",
-            stages,
-        ).with_constant_speed(const_ref)
-    if answer is not None and options.polish_control and answer.verified:
-        from ocp.polish import polish_answer
-
-        answer, candidates = polish_answer(answer, options, candidates)
-    stages.extend(o.stage for o in outcomes)
-    stages.extend(c for c in candidates if isinstance(c, StageStats))
-    candidate_list = tuple(c for c in candidates if isinstance(c, Candidate))
-    if answer is None:
-        best = min(refined or outcomes, key=lambda o: (-o.result.objective, o.task.label))
-        converged = [o for o in outcomes if o.ok]
-        if not converged and all(o.status in INFEASIBLE for o in outcomes):
-            status, why = Status.INFEASIBLE, "every candidate: IPOPT infeasible"
-        elif any(o.ok for o in refined):
-            status = Status.VERIFICATION_FAILED
-            why = "no converged candidate passed the exact re-simulation: " + "; ".join(
-                f"{c.sequence} {c.reason}" for c in candidate_list if c.status == "rejected"
-            )
-        else:
-            status, why = Status.NOT_CONVERGED, f"no candidate converged ({best.status})"
-        result = best.result.replace(status=status, message=why)
-    else:
-        result = answer
-    result = _keep_warm_start(problem, options, warm_start, result, stages)
-    if options.formulation is Formulation.SMOOTHED and result.converged:
-        result = _smoothed_polish(problem, result, options, stages)
-        if options.verify and result.converged:
-            from ocp.verify import verify
-
-            verification = verify(result, periods=options.verify_periods)
-            result = result.replace(verification=verification)
-            if not verification.passed:
-                result = result.replace(
-                    status=Status.VERIFICATION_FAILED,
-                    message=f"smoothed optimum: {verification.message}",
-                )
-    result = result.replace(stages=list(stages), candidates=candidate_list)
-    result = result.with_constant_speed(const_ref)
-    if problem.free_period:
-        speed, vp = best_constant_speed(problem)
-        result = result.replace(best_constant_speed=speed, Vp_best_constant_speed=vp)
-    if result.converged:
-        from ocp.energy import optimum_energy
-
-        result = result.replace(energy=optimum_energy(result))
-    return result
-
-
-def _search_and_choose(problem, options, const_ref, warm_start, deadline):
-    """The search, the verification policy and the align stage (on shared workers)."""
-    from ocp.policy import choose
-
-    started: dict[tuple[str, str], StartedTask] = {}
-    build_align = _align_builder(problem, options)
-
-    def align_ahead(index: int, outcome: Outcome) -> None:
-        # The best screened sequence's refined optimum is most often the answer: its
-        # align solve starts on the worker that the last refinements leave idle, and is
-        # used if the policy chooses it (otherwise it is dropped and nothing changes).
-        if index != 0 or not (options.align_switches and options.verify and outcome.ok):
-            return
-        from ocp.verify import verify
-
-        if not verify(outcome.result, periods=options.verify_periods).passed:
-            return
-        task = align_task(outcome.result, outcome.task.sequence, build_align)
-        if task is not None and (job := start_task(task, options.workers)) is not None:
-            started[(outcome.task.label, outcome.task.start)] = job
-
-    outcomes = _search(problem, options, const_ref.trajectory, warm_start, deadline, align_ahead)
-    answer, candidates = choose(outcomes, options, deadline, more_finalists)
-    refined = [o for o in outcomes if o.task.stage == "refine"]
-    if answer is not None and options.align_switches and answer.verified:
-        answer, candidates = align_candidates(
-            options, answer, refined, candidates, deadline, build_align, started
-        )
-    return outcomes, answer, candidates, refined
-
-
-def _align_builder(problem: RotorProblem, options: SolverOptions):
-    limit = min(options.max_iter, ALIGN_MAX_ITER)
-    return _task_builder(problem, options, "align", options.intervals, None, limit)
-
-
-def _task_builder(
-    problem: RotorProblem,
-    options: SolverOptions,
-    stage: str,
-    intervals: int,
-    checks: int | None,
-    max_iter: int,
-):
-    """``build(sequence, label, start, trajectory, durations) -> Task`` for one stage."""
-    ipopt = options.ipopt(max_iter)
-    if stage == "align":
-        ipopt.update(ALIGN_WARM_START)
-    if stage in ("refine", "align"):
-        ipopt["ipopt.tol"] = max(float(options.tol), CANDIDATE_TOL)
-        ipopt.setdefault("ipopt.constr_viol_tol", CANDIDATE_CONSTRAINT_TOL)
-    if stage in COARSE_STAGES:
-        ipopt["ipopt.tol"] = max(float(options.tol), SCREEN_TOL)
-        ipopt["ipopt.acceptable_tol"] = max(float(options.tol), SCREEN_ACCEPTABLE_TOL)
-    if stage in EXPANDED_STAGES:
-        # Small NLPs: CasADi's SX expansion doubles the build and makes each IPOPT
-        # iteration cheaper; over the basic search's coarse NLPs the two about cancel
-        # (benchmarks/bench_ocp.py prints the time per iteration, build included, both ways).
-        ipopt["expand"] = True
-    settings = tuple(sorted(ipopt.items()))
-
-    def build(sequence, label, start, trajectory, durations):
-        return Task(
-            problem, sequence, label, start, trajectory, durations, intervals,
-            options.degree, checks, settings, stage,
-        )  # fmt: skip
-
-    return build
-
-
-def _search(
-    problem: RotorProblem,
-    options: SolverOptions,
-    constant: Trajectory,
-    warm_start: OcpResult | None,
-    deadline: float | None,
-    on_refined: Callable[[int, Outcome], None] | None = None,
-) -> list[Outcome]:
-    """Screen, grow and refine (``ocp.search``); all outcomes, in a deterministic order.
-
-    ``on_refined(index, outcome)``: called with each refined outcome, best screened first,
-    while the later refinements still run (not with the refined second start,
-    ``ocp.search.second_start``, which comes last).
-    """
-    sequences = options.sequences
-    screen_n = min(options.screen_intervals, options.intervals)
-
-    screen = _task_builder(
-        problem, options, "screen", screen_n, SCREEN_CHECKS, options.screen_max_iter
-    )
-    grow = _task_builder(problem, options, "grow", screen_n, SCREEN_CHECKS, options.screen_max_iter)
-    refine = _task_builder(problem, options, "refine", options.intervals, None, options.max_iter)
-    starts = screen_starts(problem, constant, options.pumped_start)
-    at_rest = all(strokes for _, _, strokes in starts)
-    tasks = [
-        screen(oriented(code, problem, traj), code, label, traj, None)
-        for code in sequences
-        for label, traj, strokes in starts
-        if start_fits(code, strokes, at_rest)
-    ]
-    step(f"ocp: screening {len(tasks)} candidates ({len(sequences)} mode sequences)")
-    outcomes = run_tasks(tasks, options.workers, deadline)
-    if options.grow:
-        grown = [
-            task
-            for outcome in best_distinct(outcomes, options.grow)
-            for task in grown_tasks(outcome, sequences, grow)
-        ]
-        step(f"ocp: {len(grown)} candidates with a phase inserted")
-        outcomes += run_tasks(grown, options.workers, deadline)
-    finalists = best_distinct(outcomes, options.refine)
-    refine_tasks = [refine_task(o, refine) for o in finalists]
-    second = second_start(outcomes, finalists)
-    second_task = refine_task(second, refine) if second is not None else None
-    if warm_start is not None and warm_start.converged and warm_start.tau.size:
-        code = code_of(warm_start.modes)
-        refine_tasks.append(
-            refine(
-                code,
-                canonical(code),
-                "warm start",
-                trajectory_of(warm_start),
-                tuple(float(h) for h in warm_start.durations),
-            )
-        )
-    refinements = len(refine_tasks) + (second_task is not None)
-    step(f"ocp: refining {refinements} candidates on {options.intervals} intervals")
-    second_job: StartedTask | None = None
-
-    def refined(index: int, outcome: Outcome) -> None:
-        nonlocal second_job
-        if on_refined is not None:
-            on_refined(index, outcome)
-        # The second start is queued behind what the first refinement starts ahead (the
-        # answer's align solve, most often), so that it runs on the worker the other
-        # refinements leave idle instead of delaying that solve.
-        if index == 0 and second_task is not None:
-            second_job = start_task(second_task, options.workers)
-
-    outcomes += run_tasks(refine_tasks, options.workers, deadline, refined)
-    if second_task is not None:
-        outcomes += (
-            [second_job.get(deadline)]
-            if second_job is not None
-            else run_tasks([second_task], options.workers, deadline)
-        )
-    return outcomes
-
-
-def more_finalists(
-    outcomes: list[Outcome], options: SolverOptions, deadline: float | None, count: int
-) -> list[Outcome]:
-    """Refine the next ``count`` screened sequences not refined yet (for the policy)."""
-    refined = {o.task.label for o in outcomes if o.task.stage == "refine"}
-    pool = [o for o in outcomes if o.task.stage != "refine" and o.task.label not in refined]
-    finalists = best_distinct(pool, count)
-    if not finalists:
-        return []
-    problem = finalists[0].result.problem
-    build = _task_builder(problem, options, "refine", options.intervals, None, options.max_iter)
-    return run_tasks([refine_task(o, build) for o in finalists], options.workers, deadline)
-
-
-def _keep_warm_start(problem, options, warm_start, result, stages) -> OcpResult:
-    """A warm start this problem relaxes is feasible here: never report less than it."""
-    if (
-        options.keep_best_of_warm_start
-        and warm_start is not None
-        and warm_start.converged
-        and problem.relaxes(warm_start.problem)
-        and (not result.converged or warm_start.objective > result.objective + 1e-9)
-    ):
-        stages.append(
-            StageStats(
-                "kept warm start (relaxed solve found less)", 0, 0.0, "kept", warm_start.objective
-            )
-        )
-        return warm_start.replace(problem=problem, origin="kept_warm_start")
-    return result
-
-
-def _smoothed_polish(
-    problem: RotorProblem,
-    exact_result: OcpResult,
-    options: SolverOptions,
-    stages: list[StageStats],
-    fixed_control: tuple[float, float] | None = None,
-) -> OcpResult:
-    """The smoothed (arctan, eta) optimum on the exact optimum's mode-adapted mesh."""
-    raw = exact_result.raw
-    counts = raw["counts"]
-    # The solved phase structure (split phases of the align stage included).
-    solved_durations = raw.get("durations", exact_result.durations)
-    transcription = Transcription(
-        problem,
-        raw.get("modes", exact_result.modes),
-        counts,
-        options.degree,
-        Formulation.SMOOTHED,
-        fixed_durations=solved_durations,
-        fixed_control=fixed_control,
-        ipopt_options=options.ipopt(),
-    )
-    traj = trajectory_of(exact_result)
-    guess = traj.guess(solved_durations)
-    forces = numpy_functions()["forces"]
-    exact_V, control = guess.V, guess.u
-
-    def creeping_V(t):
-        # Where the exact solution sticks, the smoothed law creeps at the velocity that
-        # balances the force, FX = (2/pi) bound arctan(eta V) with the law's static bound
-        # (mu N for Coulomb friction): a far better start for
-        # Newton than V = 0, where arctan(eta V) is steepest.
-        t = np.asarray(t, float)
-        v = exact_V(t)
-        fx, normal = forces(guess.alpha(t), guess.w(t), control(t), problem.beta)
-        hold = problem.model.static_bound(normal)
-        ratio = np.clip(fx / np.maximum(hold, 1e-12), -0.999, 0.999)
-        creep = np.tan(0.5 * np.pi * ratio) / problem.eta
-        return np.where(np.abs(v) < 1e-9, creep, v)
-
-    guess.V = creeping_V
-    result, stage, _, _ = solve_to_result(
-        problem,
-        transcription,
-        guess,
-        f"smoothed eta={problem.eta:g}",
-        failed_note=" (smoothed solve; last iterate, not a result)",
-    )
-    stage.name = f"smoothed eta={problem.eta:g} on mode-adapted mesh"
-    stages.append(stage)
-    return result.replace(verification=exact_result.verification)
+    deadline = None if options.time_limit_s is None else time.perf_counter() + options.time_limit_s
+    return run(SearchState(problem, options, warm_start, deadline))
 
 
 def solve_fixed_rotor(
@@ -645,7 +292,7 @@ def solve_fixed_rotor(
     )
     stages = [stage]
     if options.formulation is Formulation.SMOOTHED and result.converged:
-        result = _smoothed_polish(problem, result, options, stages, fixed_control=(0.0, omega))
+        result = smoothed_polish(problem, result, options, stages, fixed_control=(0.0, omega))
     return result.replace(stages=stages).with_constant_speed(const_ref)
 
 

@@ -71,6 +71,7 @@ import numpy as np
 
 from derivation.numeric import casadi_functions
 from ocp.problem import Formulation, Mode, RotorProblem
+from ocp.settings import ipopt_options as ipopt_defaults
 from ocp.trajectory import Guess
 
 STATE_NAMES = ("X", "V", "alpha", "w")
@@ -309,17 +310,7 @@ class Transcription:
         # Past that an NLP has fewer variables than independent equalities: it cannot be
         # solved, and is not handed to IPOPT (``solve`` reports it unsolved at once).
         self.buildable = self.n_equalities <= self.n_variables
-        options = {
-            "ipopt.print_level": 0,
-            "print_time": False,
-            "ipopt.sb": "yes",
-            "ipopt.max_iter": 3000,
-            "ipopt.tol": 1e-9,
-            "ipopt.acceptable_tol": 1e-6,
-            "ipopt.mu_strategy": "adaptive",
-            "ipopt.linear_solver": "mumps",
-        }
-        options.update(ipopt_options or {})
+        options = ipopt_defaults(ipopt_options or {})  # ocp.settings.IPOPT_DEFAULTS
         self.solver = (
             casadi.nlpsol("rotor_ocp", "ipopt", {"x": self._x, "f": self._f, "g": self._g}, options)
             if self.buildable
@@ -738,7 +729,8 @@ def rotor_feasibility_nlp(problem: RotorProblem, intervals: int = 60, degree: in
         "rotor_feasibility",
         "ipopt",
         nlp,
-        {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 500},
+        # IPOPT's own tolerance and barrier rule: a feasibility question, not an optimum.
+        ipopt_defaults({"ipopt.max_iter": 500, "ipopt.tol": 1e-8, "ipopt.mu_strategy": "monotone"}),
     )
     bounds = {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
     return solver, bounds, np.array(x0)

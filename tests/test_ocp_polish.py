@@ -104,14 +104,17 @@ QUICK_ONE_START = dataclasses.replace(QUICK, pumped_start=False, max_iter=400)
 
 
 @pytest.mark.slow
-def test_polish_basic_problem_quick(monkeypatch):
+def test_polish_basic_problem_quick():
     # Refined to the full tolerance the control chatters: the endgame iterations move u
     # on the singular and boundary arcs at no gain in Xp (the search's candidates stop
     # earlier, at CANDIDATE_TOL, and chatter less).
-    import ocp.solver
+    from ocp.settings import SETTINGS
 
-    monkeypatch.setattr(ocp.solver, "CANDIDATE_TOL", QUICK_ONE_START.tol)
-    plain, polished = _pair(RotorProblem(), QUICK_ONE_START, through_solve=True)
+    candidate = dataclasses.replace(SETTINGS.candidate, tol=QUICK_ONE_START.tol)
+    full_tolerance = dataclasses.replace(
+        QUICK_ONE_START, settings=dataclasses.replace(SETTINGS, candidate=candidate)
+    )
+    plain, polished = _pair(RotorProblem(), full_tolerance, through_solve=True)
     _check(plain, polished, must_chatter=True)
     # Its raw solution still warm-starts the free-duration transcription of its mesh.
     from ocp.transcription import Transcription

@@ -120,17 +120,17 @@ def test_same_floats_on_a_loaded_machine(monkeypatch):
     # another process competes for the cores (the candidates run on two workers), and
     # whether or not the align solve and the refined second start of a finalist stopped
     # at the coarse iteration limit were started ahead, beside the last refinements.
-    import ocp.solver
+    import ocp.pipeline
 
     ahead = []
-    start_task = ocp.solver.start_task
+    start_task = ocp.pipeline.start_task
 
     def counted(task, workers):
         job = start_task(task, workers)
         ahead.append(job is not None)
         return job
 
-    monkeypatch.setattr(ocp.solver, "start_task", counted)
+    monkeypatch.setattr(ocp.pipeline, "start_task", counted)
     problem = RotorProblem(w_max=2.0, u_max=3.0)
     options = SolverOptions(intervals=60, mode_sequences=("+0-", "+0-0", "+-0+0"), workers=2)
     quiet = solve(problem, options)
@@ -262,25 +262,26 @@ def test_a_finalist_stopped_at_the_iteration_limit_is_refined_from_its_next_star
 
 
 def test_candidate_solves_stop_at_the_candidate_tolerance_with_the_constraints_met():
-    import ocp.solver as solver
+    from ocp.pipeline import stage_task_builder
+    from ocp.settings import SETTINGS
 
     problem = RotorProblem()
 
     def ipopt(stage, options):
-        builder = solver._task_builder(problem, options, stage, 40, None, 100)
+        builder = stage_task_builder(problem, options, stage)
         task = builder("+0-", "+0-", "constant speed", None, (1.0, 1.0, 1.0))
         return dict(task.ipopt)
 
     for stage in ("refine", "align"):
         settings = ipopt(stage, SolverOptions())
-        assert settings["ipopt.tol"] == solver.CANDIDATE_TOL == 1e-6
+        assert settings["ipopt.tol"] == SETTINGS.candidate.tol == 1e-6
         # Ten times inside the certificate's periodicity bound.
-        assert settings["ipopt.constr_viol_tol"] == solver.CANDIDATE_CONSTRAINT_TOL == 1e-7
+        assert settings["ipopt.constr_viol_tol"] == SETTINGS.candidate.constraint_tol == 1e-7
         # A looser user tolerance applies; a user's constraint tolerance is kept.
         loose = SolverOptions(tol=1e-4, ipopt_options={"ipopt.constr_viol_tol": 1e-9})
         assert ipopt(stage, loose)["ipopt.tol"] == 1e-4
         assert ipopt(stage, loose)["ipopt.constr_viol_tol"] == 1e-9
     # The screening keeps its own tolerance; the polish of the answer solves to ``tol``.
-    assert ipopt("screen", SolverOptions())["ipopt.tol"] == solver.SCREEN_TOL
+    assert ipopt("screen", SolverOptions())["ipopt.tol"] == SETTINGS.screen.tol
     assert "ipopt.constr_viol_tol" not in ipopt("screen", SolverOptions())
     assert SolverOptions().ipopt()["ipopt.tol"] == SolverOptions().tol == 1e-9

@@ -105,15 +105,15 @@ def test_not_converged_has_no_figures_of_merit():
 def test_smoothed_solve_that_fails_reports_no_figures(monkeypatch):
     # The smoothed polish stopped after two iterations cannot converge: its last
     # iterate (once Xp = 9.3e9 with N < 0) is not reported as a result.
-    import ocp.solver as solve_module
+    import ocp.pipeline as solve_module
 
-    real = solve_module._smoothed_polish
+    real = solve_module.smoothed_polish
 
     def capped_polish(problem, exact_result, options, stages, fixed_control=None):
         capped = SolverOptions(**{**options.__dict__, "max_iter": 2})
         return real(problem, exact_result, capped, stages, fixed_control)
 
-    monkeypatch.setattr(solve_module, "_smoothed_polish", capped_polish)
+    monkeypatch.setattr(solve_module, "smoothed_polish", capped_polish)
     options = SolverOptions(**SMALL, formulation="smoothed")
     result = solve(RotorProblem(w_max=2.0, u_max=3.0), options)
     assert result.status is Status.NOT_CONVERGED

@@ -1,0 +1,511 @@
+"""The solve of the rotor OCP as one list of stages, each a named function of one state.
+
+``PIPELINE`` lists the stages once, in the order ``run`` executes them:
+
+==========================  ====================================================
+``bounds``                  the mean speed within ``w_max`` (else ``infeasible``)
+``rotor feasibility``       a periodic rotor profile meets N, w, u
+                            (``ocp.baselines``; else ``infeasible``), and the
+                            constant-speed reference
+``screen``                  every mode sequence x start on the coarse mesh
+``grow``                    one more phase in the best screened sequences
+``refine``                  the best distinct sequences on the full mesh
+``verify``                  the refined candidates re-simulated exactly; more
+                            finalists while none passes (``ocp.policy``)
+``choose``                  the answer: a pure function of the candidates and
+                            their verifications (``ocp.policy.choose_answer``)
+``align``                   the answer's switch times on free phase boundaries
+``polish``                  the control variation penalised (``ocp.polish``)
+``report``                  the status when no candidate is the answer, the warm
+                            start kept if better, the smoothed formulation, the
+                            constant-speed figures and the energy
+==========================  ====================================================
+
+A stage reads and writes ``SearchState`` and may end the solve (``state.result``
+set). Which stages run on the shared worker pool is declared with them
+(``Stage.uses_workers``); ``run`` opens the pool before the first such stage and
+closes it after the last, so the parallel work (and the align solve started ahead, on
+the worker the last refinements leave idle) lives in the pool, not in the stages. Every
+solve is deterministic and its outcome independent of the schedule: the same floats
+with one worker or several.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from capsule.progress import step
+from derivation.numeric import numpy_functions
+from ocp.align import align_candidates, align_task
+from ocp.baselines import (
+    best_constant_speed,
+    constant_speed_steady_state,
+    decide_rotor_feasibility,
+)
+from ocp.guesses import trajectory_of
+from ocp.problem import Formulation, RotorProblem
+from ocp.result import Candidate, OcpResult, StageStats, Status
+from ocp.search import (
+    INFEASIBLE,
+    Outcome,
+    StartedTask,
+    Task,
+    TimeLimitReached,
+    best_distinct,
+    canonical,
+    code_of,
+    grown_tasks,
+    oriented,
+    refine_task,
+    run_tasks,
+    screen_starts,
+    second_start,
+    shared_workers,
+    solve_to_result,
+    start_fits,
+    start_task,
+)
+from ocp.settings import StageSettings
+from ocp.transcription import Transcription
+
+
+@dataclass
+class SearchState:
+    """What the stages share: the problem, its options, and what each stage found."""
+
+    problem: RotorProblem
+    options: Any  # ocp.solver.SolverOptions
+    warm_start: OcpResult | None
+    deadline: float | None
+    stages: list[StageStats] = field(default_factory=list)  # feasibility, smoothed
+    reference: Any = None  # ocp.baselines.ConstantSpeedSteadyState
+    outcomes: list[Outcome] = field(default_factory=list)
+    verifications: dict = field(default_factory=dict)  # id(outcome) -> Verification
+    extra: list = field(default_factory=list)  # candidates and stages after the search
+    answer: OcpResult | None = None
+    started: dict = field(default_factory=dict)  # align solves started ahead
+    result: OcpResult | None = None  # set: the solve ends with it
+
+    @property
+    def settings(self) -> StageSettings:
+        """The engine's settings of this solve (``SolverOptions.settings``)."""
+        return self.options.settings
+
+    @property
+    def refined(self) -> list[Outcome]:
+        return [o for o in self.outcomes if o.task.stage == "refine"]
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One named step of the solve; ``uses_workers``: it runs tasks on the shared pool."""
+
+    name: str
+    run: Callable[[SearchState], None]
+    uses_workers: bool = False
+
+
+def _failed(problem: RotorProblem, status: Status, message: str, stages=()) -> OcpResult:
+    return OcpResult(problem, status, message, math.nan, math.nan, problem.T, stages=list(stages))
+
+
+# -- the stages ---------------------------------------------------------------------------
+def check_bounds(state: SearchState) -> None:
+    problem = state.problem
+    if not problem.free_period and problem.omega > problem.w_max:
+        state.result = _failed(
+            problem,
+            Status.INFEASIBLE,
+            f"omega = {problem.omega} above w_max {problem.w_max}: w <= w_max bounds the mean",
+        )
+
+
+def check_rotor_feasibility(state: SearchState) -> None:
+    problem, options = state.problem, state.options
+    feasible, message, stages = decide_rotor_feasibility(problem, options.intervals, options.degree)
+    state.stages.extend(stages)
+    state.reference = constant_speed_steady_state(problem)
+    if not feasible:
+        state.result = _failed(
+            problem,
+            Status.INFEASIBLE,
+            f"locally infeasible (IPOPT: {message}): no periodic rotor profile found "
+            f"meeting N >= {problem.normal_reaction_margin}, w <= {problem.w_max}, "
+            f"|u| <= {problem.u_max}",
+            state.stages,
+        ).with_constant_speed(state.reference)
+
+
+def screen(state: SearchState) -> None:
+    problem, options = state.problem, state.options
+    sequences = options.sequences
+    build = task_builder(state, "screen")
+    starts = screen_starts(problem, state.reference.trajectory, options.pumped_start)
+    at_rest = all(strokes for _, _, strokes in starts)
+    tasks = [
+        build(oriented(code, problem, traj), code, label, traj, None)
+        for code in sequences
+        for label, traj, strokes in starts
+        if start_fits(code, strokes, at_rest)
+    ]
+    step(f"ocp: screening {len(tasks)} candidates ({len(sequences)} mode sequences)")
+    state.outcomes += run_tasks(tasks, options.workers, state.deadline)
+
+
+def grow(state: SearchState) -> None:
+    options = state.options
+    if not options.grow:
+        return
+    build = task_builder(state, "grow")
+    sequences = options.sequences
+    grown = [
+        task
+        for outcome in best_distinct(state.outcomes, options.grow)
+        for task in grown_tasks(outcome, sequences, build)
+    ]
+    step(f"ocp: {len(grown)} candidates with a phase inserted")
+    state.outcomes += run_tasks(grown, options.workers, state.deadline)
+
+
+def refine(state: SearchState) -> None:
+    """The best distinct sequences on the full mesh, the first capped one's second start
+    (``ocp.search.second_start``) and the warm start; the best screened sequence's align
+    solve is started as soon as its refined optimum verifies (used if it is the answer)."""
+    options, warm_start = state.options, state.warm_start
+    build = task_builder(state, "refine")
+    finalists = best_distinct(state.outcomes, options.refine)
+    tasks = [refine_task(o, build) for o in finalists]
+    second = second_start(state.outcomes, finalists)
+    second_task = refine_task(second, build) if second is not None else None
+    if warm_start is not None and warm_start.converged and warm_start.tau.size:
+        code = code_of(warm_start.modes)
+        tasks.append(
+            build(
+                code,
+                canonical(code),
+                "warm start",
+                trajectory_of(warm_start),
+                tuple(float(h) for h in warm_start.durations),
+            )
+        )
+    step(
+        f"ocp: refining {len(tasks) + (second_task is not None)} candidates on "
+        f"{options.intervals} intervals"
+    )
+    second_job: StartedTask | None = None
+    build_align = task_builder(state, "align")
+
+    def refined(index: int, outcome: Outcome) -> None:
+        nonlocal second_job
+        if index != 0:
+            return
+        _align_ahead(state, outcome, build_align)
+        # Queued behind the align solve started ahead, so that it runs on the worker the
+        # other refinements leave idle instead of delaying that solve.
+        if second_task is not None:
+            second_job = start_task(second_task, options.workers)
+
+    state.outcomes += run_tasks(tasks, options.workers, state.deadline, refined)
+    if second_task is not None:
+        state.outcomes += (
+            [second_job.get(state.deadline)]
+            if second_job is not None
+            else run_tasks([second_task], options.workers, state.deadline)
+        )
+
+
+def _align_ahead(state: SearchState, outcome: Outcome, build_align) -> None:
+    # The best screened sequence's refined optimum is most often the answer: its align
+    # solve starts on the worker that the last refinements leave idle, and is used if
+    # the policy chooses that candidate (otherwise it is dropped and nothing changes).
+    options = state.options
+    if not (options.align_switches and options.verify and outcome.ok):
+        return
+    from ocp.verify import verify
+
+    if not verify(outcome.result, periods=options.verify_periods).passed:
+        return
+    task = align_task(outcome.result, outcome.task.sequence, build_align)
+    if task is not None and (job := start_task(task, options.workers)) is not None:
+        state.started[(outcome.task.label, outcome.task.start)] = job
+
+
+def verify_candidates(state: SearchState) -> None:
+    """The refined candidates re-simulated; while none passes, the next screened
+    sequences are refined and checked (``ocp.policy.EXTRA_FINALISTS`` at most)."""
+    from ocp.policy import choose_answer, verify_outcomes
+
+    options = state.options
+    verify_outcomes(state.refined, options, state.verifications, state.extra)
+    tried = 0
+    limit = state.settings.policy.extra_finalists
+    while (
+        options.verify
+        and tried < limit
+        and choose_answer(state.refined, state.verifications, options.verify)[0] is None
+    ):
+        batch = min(options.workers, limit - tried)
+        extra = more_finalists(state, batch)
+        if not extra:
+            break
+        tried += len(extra)
+        state.outcomes.extend(extra)
+        verify_outcomes(extra, options, state.verifications, state.extra)
+
+
+def choose(state: SearchState) -> None:
+    from ocp.policy import candidate_list, choose_answer
+
+    answer, verdicts = choose_answer(state.refined, state.verifications, state.options.verify)
+    state.answer = answer
+    state.extra = [*candidate_list(state.outcomes, verdicts), *state.extra]
+
+
+def align(state: SearchState) -> None:
+    answer, options = state.answer, state.options
+    if answer is None or not (options.align_switches and answer.verified):
+        return
+    state.answer, state.extra = align_candidates(
+        options,
+        answer,
+        state.refined,
+        state.extra,
+        state.deadline,
+        task_builder(state, "align"),
+        state.started,
+    )
+
+
+def polish(state: SearchState) -> None:
+    if state.answer is None or not (state.options.polish_control and state.answer.verified):
+        return
+    from ocp.polish import polish_answer
+
+    state.answer, state.extra = polish_answer(state.answer, state.options, state.extra)
+
+
+def report(state: SearchState) -> None:
+    """The result: the answer, or a status saying why there is none; then the figures."""
+    problem, options, outcomes = state.problem, state.options, state.outcomes
+    stages = [*state.stages, *(o.stage for o in outcomes)]
+    stages.extend(c for c in state.extra if isinstance(c, StageStats))
+    candidates = tuple(c for c in state.extra if isinstance(c, Candidate))
+    result = state.answer if state.answer is not None else _no_answer(state, candidates)
+    result = _keep_warm_start(state, result, stages)
+    if options.formulation is Formulation.SMOOTHED and result.converged:
+        result = smoothed_polish(problem, result, options, stages)
+        if options.verify and result.converged:
+            from ocp.verify import verify
+
+            verification = verify(result, periods=options.verify_periods)
+            result = result.replace(verification=verification)
+            if not verification.passed:
+                result = result.replace(
+                    status=Status.VERIFICATION_FAILED,
+                    message=f"smoothed optimum: {verification.message}",
+                )
+    result = result.replace(stages=list(stages), candidates=candidates)
+    result = result.with_constant_speed(state.reference)
+    if problem.free_period:
+        speed, vp = best_constant_speed(problem)
+        result = result.replace(best_constant_speed=speed, Vp_best_constant_speed=vp)
+    if result.converged:
+        from ocp.energy import optimum_energy
+
+        result = result.replace(energy=optimum_energy(result))
+    state.result = result
+
+
+PIPELINE: tuple[Stage, ...] = (
+    Stage("bounds", check_bounds),
+    Stage("rotor feasibility", check_rotor_feasibility),
+    Stage("screen", screen, uses_workers=True),
+    Stage("grow", grow, uses_workers=True),
+    Stage("refine", refine, uses_workers=True),
+    Stage("verify", verify_candidates, uses_workers=True),
+    Stage("choose", choose, uses_workers=True),
+    Stage("align", align, uses_workers=True),
+    Stage("polish", polish),
+    Stage("report", report),
+)
+"""The stages of ``ocp.solve``, in order (module docstring)."""
+
+
+def run(state: SearchState, pipeline: tuple[Stage, ...] = PIPELINE) -> OcpResult:
+    """Run the stages in order until one sets ``state.result``; the shared worker pool
+    is open from the first stage that ``uses_workers`` to the last.
+
+    A ``TimeLimitReached`` of any stage ends the solve with status ``time_limit``; the
+    pool is then terminated, as on Ctrl-C or SIGTERM (which propagate).
+    """
+    last = max((i for i, s in enumerate(pipeline) if s.uses_workers), default=-1)
+    try:
+        with contextlib.ExitStack() as pool:
+            opened = False
+            for index, stage in enumerate(pipeline):
+                if stage.uses_workers and not opened:
+                    pool.enter_context(shared_workers(state.options.workers))
+                    opened = True
+                stage.run(state)
+                if index == last:
+                    pool.close()
+                if state.result is not None:
+                    return state.result
+    except TimeLimitReached:
+        return _failed(
+            state.problem,
+            Status.TIME_LIMIT,
+            f"wall-clock limit time_limit_s = {state.options.time_limit_s:g} s reached: no result",
+            state.stages,
+        ).with_constant_speed(state.reference)
+    raise RuntimeError("the pipeline ended without a result")  # the last stage sets one
+
+
+# -- what the stages share -------------------------------------------------------------------
+def task_builder(state: SearchState, stage: str):
+    """``build(sequence, label, start, trajectory, durations) -> Task`` for one stage,
+    with the stage's mesh and IPOPT settings (``ocp.settings``)."""
+    return stage_task_builder(state.problem, state.options, stage)
+
+
+def stage_task_builder(problem: RotorProblem, options, stage: str):
+    """The task builder of ``stage`` (screen, grow, refine, align) for ``problem``."""
+    s = options.settings
+    if stage in ("screen", "grow"):
+        intervals = min(options.screen_intervals, options.intervals)
+        checks, max_iter = s.screen.checks_per_interval, options.screen_max_iter
+    elif stage == "refine":
+        intervals, checks, max_iter = options.intervals, None, options.max_iter
+    elif stage == "align":
+        intervals, checks = options.intervals, None
+        max_iter = min(options.max_iter, s.align.max_iter)
+    else:
+        raise ValueError(f"no task stage {stage!r}")
+    ipopt = options.ipopt(max_iter)
+    if stage == "align":
+        ipopt.update(dict(s.align.warm_start_ipopt))
+    if stage in ("refine", "align"):
+        ipopt["ipopt.tol"] = max(float(options.tol), s.candidate.tol)
+        ipopt.setdefault("ipopt.constr_viol_tol", s.candidate.constraint_tol)
+    if stage in ("screen", "grow"):
+        ipopt["ipopt.tol"] = max(float(options.tol), s.screen.tol)
+        ipopt["ipopt.acceptable_tol"] = max(float(options.tol), s.screen.acceptable_tol)
+        if s.screen.expand:
+            ipopt["expand"] = True
+    settings_items = tuple(sorted(ipopt.items()))
+
+    def build(sequence, label, start, trajectory, durations):
+        return Task(
+            problem, sequence, label, start, trajectory, durations, intervals,
+            options.degree, checks, settings_items, stage,
+        )  # fmt: skip
+
+    return build
+
+
+def more_finalists(state: SearchState, count: int) -> list[Outcome]:
+    """Refine the next ``count`` screened sequences not refined yet (for the policy)."""
+    outcomes = state.outcomes
+    refined = {o.task.label for o in outcomes if o.task.stage == "refine"}
+    pool = [o for o in outcomes if o.task.stage != "refine" and o.task.label not in refined]
+    finalists = best_distinct(pool, count)
+    if not finalists:
+        return []
+    build = task_builder(state, "refine")
+    return run_tasks(
+        [refine_task(o, build) for o in finalists], state.options.workers, state.deadline
+    )
+
+
+def _no_answer(state: SearchState, candidates) -> OcpResult:
+    outcomes, refined = state.outcomes, state.refined
+    best = min(refined or outcomes, key=lambda o: (-o.result.objective, o.task.label))
+    converged = [o for o in outcomes if o.ok]
+    if not converged and all(o.status in INFEASIBLE for o in outcomes):
+        status, why = Status.INFEASIBLE, "every candidate: IPOPT infeasible"
+    elif any(o.ok for o in refined):
+        status = Status.VERIFICATION_FAILED
+        why = "no converged candidate passed the exact re-simulation: " + "; ".join(
+            f"{c.sequence} {c.reason}" for c in candidates if c.status == "rejected"
+        )
+    else:
+        status, why = Status.NOT_CONVERGED, f"no candidate converged ({best.status})"
+    return best.result.replace(status=status, message=why)
+
+
+def _keep_warm_start(state: SearchState, result: OcpResult, stages) -> OcpResult:
+    """A warm start this problem relaxes is feasible here: never report less than it."""
+    problem, warm_start = state.problem, state.warm_start
+    if (
+        state.options.keep_best_of_warm_start
+        and warm_start is not None
+        and warm_start.converged
+        and problem.relaxes(warm_start.problem)
+        and (not result.converged or warm_start.objective > result.objective + 1e-9)
+    ):
+        stages.append(
+            StageStats(
+                "kept warm start (relaxed solve found less)", 0, 0.0, "kept", warm_start.objective
+            )
+        )
+        return warm_start.replace(problem=problem, origin="kept_warm_start")
+    return result
+
+
+def smoothed_polish(
+    problem: RotorProblem,
+    exact_result: OcpResult,
+    options,
+    stages: list[StageStats],
+    fixed_control: tuple[float, float] | None = None,
+) -> OcpResult:
+    """The smoothed (arctan, eta) optimum on the exact optimum's mode-adapted mesh."""
+    raw = exact_result.raw
+    counts = raw["counts"]
+    # The solved phase structure (split phases of the align stage included).
+    solved_durations = raw.get("durations", exact_result.durations)
+    transcription = Transcription(
+        problem,
+        raw.get("modes", exact_result.modes),
+        counts,
+        options.degree,
+        Formulation.SMOOTHED,
+        fixed_durations=solved_durations,
+        fixed_control=fixed_control,
+        ipopt_options=options.ipopt(),
+    )
+    traj = trajectory_of(exact_result)
+    guess = traj.guess(solved_durations)
+    forces = numpy_functions()["forces"]
+    exact_V, control = guess.V, guess.u
+
+    def creeping_V(t):
+        # Where the exact solution sticks, the smoothed law creeps at the velocity that
+        # balances the force, FX = (2/pi) bound arctan(eta V) with the law's static bound
+        # (mu N for Coulomb friction): a far better start for
+        # Newton than V = 0, where arctan(eta V) is steepest.
+        t = np.asarray(t, float)
+        v = exact_V(t)
+        fx, normal = forces(guess.alpha(t), guess.w(t), control(t), problem.beta)
+        hold = problem.model.static_bound(normal)
+        ratio = np.clip(fx / np.maximum(hold, 1e-12), -0.999, 0.999)
+        creep = np.tan(0.5 * np.pi * ratio) / problem.eta
+        return np.where(np.abs(v) < 1e-9, creep, v)
+
+    guess.V = creeping_V
+    result, stage, _, _ = solve_to_result(
+        problem,
+        transcription,
+        guess,
+        f"smoothed eta={problem.eta:g}",
+        failed_note=" (smoothed solve; last iterate, not a result)",
+    )
+    stage.name = f"smoothed eta={problem.eta:g} on mode-adapted mesh"
+    stages.append(stage)
+    return result.replace(verification=exact_result.verification)
