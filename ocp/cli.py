@@ -17,8 +17,12 @@ gives no valid number there. ``gain_over_constant_speed`` is in the objective's 
 also reports ``best_constant_speed``, ``Vp_best_constant_speed`` and
 ``gain_over_best_constant_speed`` (``--omega`` only seeds the guess there). A failed or
 infeasible solve is a result (exit 0, ``status`` says so, figures of merit null), not an
-error; bad options exit 2 (``--out`` is checked before the solve); Ctrl-C exits 130
-with no result. ``candidates`` lists every solve of the search with its fate.
+error; bad options exit 2 (``--out`` is checked before the solve: it ends in ``.nc``,
+and an existing FILE.nc or FILE.png is kept unless ``--overwrite``); Ctrl-C exits 130
+with no result. A file that cannot be written after the solve (a full disk) does not
+lose the result: it is printed all the same, naming only the files written, with
+``write_error``, and the exit status is 1. ``candidates`` lists every solve of the
+search with its fate.
 """
 
 from __future__ import annotations

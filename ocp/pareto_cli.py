@@ -11,7 +11,10 @@ radius ``--radius`` (their ratio is ``beta``). Prints the front (mean velocity `
 ``r omega0`` and m/s, cost of transport ``E / ((M + 2m) g d)``), which points are
 verified by exact re-simulation, and the constant-speed curve; ``--out`` writes NetCDF
 (variables ``mean_velocity``, ``cost_of_transport`` along ``point``) and the figure next
-to it (``FILE.png``). Bad options exit 2 (``--out`` is checked before the work).
+to it (``FILE.png``). Bad options exit 2 (``--out`` is checked before the work: it ends
+in ``.nc``, and an existing FILE.nc or FILE.png is kept unless ``--overwrite``); a file
+that cannot be written afterwards is named in ``write_error`` (exit 1), the front is
+printed all the same.
 """
 
 from __future__ import annotations

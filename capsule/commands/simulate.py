@@ -10,9 +10,13 @@ Examples::
 Batch lines are JSON objects with the keys of the flags (``mu``, ``beta``, ``omega``,
 ``friction``, ``delta``, ``solver``, ``eta``, ``k``, ``alpha0``, ``v0``, plus ``x0``,
 ``periods``, ``steady_state``); keys a line leaves out take the values of the flags.
-Each result line carries ``line`` (1-based); a bad line (not JSON, unknown key, value out
-of range, blank) yields ``{"line": N, "error": ...}`` and the other lines still run.
-The exit status is 1 if any line failed. Progress goes to stderr.
+Each result line carries ``line`` (1-based); a bad line (not UTF-8, not JSON, unknown key,
+value out of range, blank) yields ``{"line": N, "error": ...}`` and the other lines still
+run. Lines end at ``\\n`` only (a form feed or U+2028 inside a line never shifts the
+numbers of the lines after it); a UTF-8 byte order mark is accepted; a file holding NUL
+bytes is refused whole (a binary file). ``--batch -`` reads standard input line by line
+and prints each result as soon as it is computed. The exit status is 1 if any line
+failed. Progress goes to stderr.
 """
 
 from __future__ import annotations
@@ -171,6 +175,7 @@ def _batch(args: argparse.Namespace) -> int:
         # Line by line as it arrives: a producer writing one case at a time gets each
         # result before it sends the next (a pipe, not a file read to its end first).
         lines = _numbered_lines(sys.stdin.buffer)
+        total = None  # not known before the end of the input
     else:
         path = Path(args.batch)
         where = f"--batch {args.batch}"
@@ -184,7 +189,9 @@ def _batch(args: argparse.Namespace) -> int:
                 f"{where} is not UTF-8 text (a binary file: it holds NUL bytes); "
                 "expected one JSON object per line"
             )
-        lines = _numbered_lines(_split_on_newline(data))
+        pieces = _split_on_newline(data)
+        lines = _numbered_lines(pieces)
+        total = len(pieces)
     defaults = _flag_values(args)
     failed = 0
     count = 0
@@ -202,7 +209,8 @@ def _batch(args: argparse.Namespace) -> int:
             failed += 1
             data = _error_record(number, f"{type(error).__name__}: {error}")
         print(to_json({"line": number, **data}), flush=True)
-        step(f"simulate: {number} line(s) done" + (f" ({failed} failed)" if failed else ""))
+        done = f"{number}/{total}" if total is not None else f"{number} line(s)"
+        step(f"simulate: {done} done" + (f" ({failed} failed)" if failed else ""))
     if count == 0:
         raise CommandError(f"{where} is empty; expected one JSON object per line")
     return 1 if failed else 0
