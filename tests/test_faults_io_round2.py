@@ -300,16 +300,21 @@ def test_overwrite_replaces_a_result_and_its_figure(quick_optimum, tmp_path, cap
         (["ocp", "--quick", "--w-max", "1e300"], "--w-max", "at most"),
         (["pareto", "--u-max", "1e300"], "--u-max", "at most"),
         (["design", "--radius", "1e-320"], "--radius", "subnormal"),
+        ([*COMMANDS["sweep"], "--omega", "1:2:1e-321", "--out", "x.nc"], "--omega", "subnormal"),
+        ([*COMMANDS["sweep"], "--omega", "1e300", "--out", "x.nc"], "--omega", "at most"),
+        ([*COMMANDS["sweep"], "--workers", "9" * 22, "--out", "x.nc"], "--workers", "[1, 64]"),
     ],
 )
 def test_numbers_are_checked_after_conversion(
-    argv, option, fragment, capsys, no_solve, monkeypatch
+    argv, option, fragment, tmp_path, capsys, no_solve, monkeypatch
 ):
     import capsule.simulation
 
     monkeypatch.setattr(capsule.simulation, "simulate", _must_not_run)
+    monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     _one_line_error(capsys, option, fragment)
+    assert list(tmp_path.iterdir()) == []
 
 
 # --- a damaged or string-valued sweep file given to map ----------------------------------

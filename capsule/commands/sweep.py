@@ -109,6 +109,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=_sweep)
 
 
+MAX_WORKERS = 64
+"""Most local Dask worker processes (as ``capsule ocp --workers``); more use --scheduler."""
+
+
+def _check_axis_numbers(args: argparse.Namespace) -> None:
+    """Each number of the axis options (``A:B:STEP`` or ``A``) passes ``check_number``:
+    a subnormal STEP or a value whose products overflow is refused as the flags are."""
+    from capsule.cli import check_number
+
+    axes = ["mu", "beta", "omega", "alpha0", *_law_axis_names()]
+    for name in axes:
+        text = getattr(args, name, None)
+        if not isinstance(text, str):
+            continue
+        for part in text.split(":"):
+            try:
+                number = float(part)
+            except ValueError:
+                continue  # not a number: capsule.sweep.parse_axis names the malformed range
+            check_number(f"--{name.replace('_', '-')}", number)
+
+
+def _law_axis_names() -> list[str]:
+    """The friction law parameters that are sweep axes (``--delta``, ``--mu-static``)."""
+    from capsule.model import all_law_parameters
+
+    return [name for name in all_law_parameters() if name != "mu"]
+
+
 def _sweep(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -124,8 +153,11 @@ def _sweep(args: argparse.Namespace) -> int:
         write_sweep,
     )
 
-    if args.workers is not None and args.workers < 1:
-        raise CommandError("--workers must be >= 1")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise CommandError(
+            f"--workers must be an integer in [1, {MAX_WORKERS}], got {args.workers}"
+        )
+    _check_axis_numbers(args)
     # Before computing: a bad --out must not waste the sweep. Whether an existing file may
     # be replaced is write_sweep's decision (a file of the same grid, or --overwrite).
     check_output_path(args.out, "--out", suffixes=(RESULT_SUFFIX,))
