@@ -90,8 +90,9 @@ def solve_sequence(
         motion the box reaches from rest.
 
     >>> from ocp import RotorProblem, solve_sequence
-    >>> first = solve_sequence(RotorProblem(), "+0-", mesh=60)
-    >>> nearby = solve_sequence(RotorProblem(mu=0.42), "+0-", mesh=60, start=first)
+    >>> coarse = solve_sequence(RotorProblem(), "+0-", mesh=24)
+    >>> coarse.status.value, coarse.verified, len(coarse.stages)
+    ('converged', True, 1)
     """
     from ocp.baselines import constant_speed_steady_state
     from ocp.bound import upper_bound
