@@ -142,28 +142,27 @@ class FourierPeer:
 
 def settings_against_alternatives(problem: RotorProblem, result) -> None:
     """SX expansion per IPOPT iteration by stage; the replay's DOP853 tolerance."""
-    import ocp.solver as solver_module
+    import dataclasses
+
     import ocp.verify as verify_module
     from capsule.solvers.exact import ExactOptions
+    from ocp.settings import SETTINGS
 
     # The whole default search, in this process (its mix of coarse NLPs: every sequence
-    # and start), with the expanded stages as set and with none: time (build included)
+    # and start), with the coarse stages expanded as set and not: time (build included)
     # per IPOPT iteration by stage kind.
-    options = SolverOptions(workers=1)
-    expanded = solver_module.EXPANDED_STAGES
     per_iteration: dict[bool, dict[str, float]] = {}
-    try:
-        for expand in (True, False):
-            solver_module.EXPANDED_STAGES = expanded if expand else set()
-            stages: dict[str, list[float]] = {}
-            for stage in solve(problem, options).stages:
-                kind = stage.name.split(" ")[0]
-                total = stages.setdefault(kind, [0.0, 0])
-                total[0] += stage.wall_time_s
-                total[1] += stage.iterations
-            per_iteration[expand] = {k: w / max(n, 1) for k, (w, n) in stages.items()}
-    finally:
-        solver_module.EXPANDED_STAGES = expanded
+    for expand in (True, False):
+        screen = dataclasses.replace(SETTINGS.screen, expand=expand)
+        options = SolverOptions(workers=1, settings=dataclasses.replace(SETTINGS, screen=screen))
+        stages: dict[str, list[float]] = {}
+        for stage in solve(problem, options).stages:
+            kind = stage.name.split(" ")[0]
+            total = stages.setdefault(kind, [0.0, 0])
+            total[0] += stage.wall_time_s
+            total[1] += stage.iterations
+        per_iteration[expand] = {k: w / max(n, 1) for k, (w, n) in stages.items()}
+    expanded = {"screen", "grow"} if SETTINGS.screen.expand else set()
     print(f"SX expansion (stages expanded in the solver: {', '.join(sorted(expanded))}):")
     for kind, on in per_iteration[True].items():
         off = per_iteration[False].get(kind, math.nan)

@@ -117,7 +117,7 @@ class SolverOptions:
             control's variation (``ocp.polish``): it replaces the answer when it
             converges, verifies and keeps Xp within ``ocp.polish.MAX_RELATIVE_LOSS``.
         max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves (the
-            refine and align solves stop at ``CANDIDATE_TOL`` if ``tol`` is smaller;
+            refine and align solves stop at ``settings.candidate.tol`` if ``tol`` is smaller;
             the polish of the answer and the fixed-rotor solves use ``tol``).
         time_limit_s: optional wall-clock limit of the whole solve; when it runs out
             the solve stops with status ``time_limit`` and no result (it never picks

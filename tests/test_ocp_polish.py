@@ -107,7 +107,7 @@ QUICK_ONE_START = dataclasses.replace(QUICK, pumped_start=False, max_iter=400)
 def test_polish_basic_problem_quick():
     # Refined to the full tolerance the control chatters: the endgame iterations move u
     # on the singular and boundary arcs at no gain in Xp (the search's candidates stop
-    # earlier, at CANDIDATE_TOL, and chatter less).
+    # earlier, at settings.candidate.tol, and chatter less).
     from ocp.settings import SETTINGS
 
     candidate = dataclasses.replace(SETTINGS.candidate, tol=QUICK_ONE_START.tol)
