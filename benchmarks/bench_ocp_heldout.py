@@ -95,6 +95,28 @@ def headline(result) -> float:
     return float(v.Xp_from_rest) if result.verified and v is not None else math.nan
 
 
+def without(name: str, full, problem: RotorProblem, options: SolverOptions) -> float:
+    """The headline with stage ``name`` removed; read off the full solve where it shows
+    it exactly, else solved again.
+
+    The polish acts last, on the verified answer: without it the answer is the candidate
+    it polished (listed with its Xp reached from rest). The extra finalists run only
+    when no refined candidate passes verification: when every refined candidate
+    converged and none was rejected, removing them changes nothing.
+    """
+    if name == "polish" and full.polish is not None:
+        if full.polish.status != "applied":
+            return headline(full)
+        polished = [c for c in full.candidates if c.reason == "passed; control polished"]
+        if len(polished) == 1:
+            return float(polished[0].Xp_from_rest)
+    if name == "extra":
+        refined = [c for c in full.candidates if c.start.startswith("refine")]
+        if refined and not any(c.status in ("rejected", "not_converged") for c in refined):
+            return headline(full)
+    return headline(solve(problem, options))
+
+
 def describe(problem: RotorProblem) -> str:
     law = problem.friction.value
     short = {"delta": "d", "mu_static": "ms"}
@@ -130,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         reference = headline(full)
         gaps = []
         for name in names:
-            value = headline(solve(problem, variants[name]))
+            value = without(name, full, problem, variants[name])
             gap = 100.0 * (value - reference) / abs(reference) if reference else math.nan
             gaps.append(gap)
             if math.isfinite(gap):
