@@ -38,6 +38,7 @@ def test_every_layer_is_a_package() -> None:
         assert (ROOT / layer / "__init__.py").is_file()
 
 
+@pytest.mark.slow
 def test_every_legend_names_its_location() -> None:
     """Matplotlib warns when a default-placed legend takes over a second of wall time to
     place; with warnings as errors, a figure would then fail only on a loaded machine.
@@ -166,6 +167,7 @@ KNOWN_CYCLES = [
 ]  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=f"known import cycles remain: {KNOWN_CYCLES}")
 def test_no_import_cycles_function_level_imports_included() -> None:
     cycles = import_cycles(import_graph())
@@ -180,6 +182,7 @@ def test_no_import_cycle_but_the_known_ones() -> None:
     assert [c for c in KNOWN_CYCLES if c not in cycles] == []
 
 
+@pytest.mark.slow
 def test_capsule_ocp_quick_does_not_import_sympy(tmp_path: Path) -> None:
     """``capsule ocp --quick`` runs on the generated numpy and CasADi code: SymPy (the
     derivation's symbolic engine) is never imported, not even lazily."""

@@ -24,6 +24,7 @@ def beta_curves():
     return boundary_curves(Parameters(), "omega,beta", other_range=(0.1, 1.0), samples=10, seeds=2)
 
 
+@pytest.mark.slow
 def test_boundary_curves_follow_omega1_omega2_omegamax(beta_curves):
     by_modes = {(c.modes_before, c.modes_after): c for c in beta_curves}
     for modes, name in ((("0", "+0"), "omega1"), (("+0", "+0-0"), "omega2")):
@@ -40,6 +41,7 @@ def test_boundary_curves_follow_omega1_omega2_omegamax(beta_curves):
     assert all(r["max_gap"] < 1e-8 for r in rows)
 
 
+@pytest.mark.slow
 def test_boundary_curve_points_separate_their_modes(beta_curves):
     # Off the curve along omega, the steady state from rest has the modes on each side.
     curve = next(c for c in beta_curves if c.kind == "stick_vanishes")

@@ -109,6 +109,7 @@ def test_stribeck_branch_in_delta_with_multiplier_checked_against_differences():
         assert branch.multiplier[i] == pytest.approx(fd, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_continue_command_json_and_netcdf(tmp_path, capsys):
     out = tmp_path / "branch.nc"
     code = main(

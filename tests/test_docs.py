@@ -35,6 +35,7 @@ def test_there_are_docstring_examples() -> None:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", modules_with_examples())
 def test_docstring_examples_pass(name: str) -> None:
     module = importlib.import_module(name)

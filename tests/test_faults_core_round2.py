@@ -78,6 +78,7 @@ def _source_hash_of(install: Path) -> str:
     ).stdout.strip()
 
 
+@pytest.mark.slow
 def test_chunks_of_edited_code_of_the_same_version_are_recomputed(
     spec, reference, tmp_path, monkeypatch, capsys
 ):
@@ -102,6 +103,7 @@ def test_chunks_of_edited_code_of_the_same_version_are_recomputed(
     assert "chunk-000000.npz" in err and "chunk-000001.npz" in err and "sources" in err
 
 
+@pytest.mark.slow
 def test_the_source_hash_is_that_of_the_package_files(tmp_path) -> None:
     pristine = _install(tmp_path, "pristine", edited=False)
     edited = _install(tmp_path, "edited")
@@ -185,6 +187,7 @@ def _round_trip(value):
     return pickle.loads(pickle.dumps(value))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "params, solver",
     [

@@ -45,12 +45,14 @@ def test_map_at_outside_the_grid_is_refused(sweeps, tmp_path, capsys, at, fragme
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_map_at_inside_the_grid_takes_the_nearest_value(sweeps, tmp_path, capsys) -> None:
     out = tmp_path / "map.pdf"
     assert main(["map", str(sweeps[0]), "--at", "mu=0.44", "--out", str(out), "--json"]) == 0
     assert "mu = 0.4" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_an_all_nan_panel_is_warned_about(sweeps, tmp_path, capsys) -> None:
     out = tmp_path / "map.pdf"
     assert main(["map", str(sweeps[1]), "--plane", "mu,beta", "--out", str(out)]) == 0

@@ -353,6 +353,7 @@ def test_a_malformed_sweep_file_is_one_line(variant, sweep_file, tmp_path, capsy
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_bit_flipped_sweep_file_is_one_line(sweep_file, tmp_path, capsys) -> None:
     data = sweep_file.read_bytes()
     flipped = tmp_path / "flipped.nc"
@@ -425,6 +426,7 @@ def _read_line(process, timeout_s: float) -> dict:
     return json.loads(process.stdout.readline())
 
 
+@pytest.mark.slow
 def test_batch_from_stdin_answers_each_line_before_the_next_arrives(tmp_path) -> None:
     argv = [sys.executable, "-m", "capsule", "--quiet", "simulate", "--batch", "-", "--json"]
     with subprocess.Popen(

@@ -248,6 +248,7 @@ for omega, periods in ((1.7, 8), (1.2, 8)):
 """
 
 
+@pytest.mark.slow
 def test_fixed_rotor_solves_drop_their_redundant_rows_and_warn_nothing():
     # Each phase sequence of the fixed rotor (F0-0 at 1.7, 0F at 1.2) had more equality
     # constraints than variables (u fixed: w and the revolution return by construction;
@@ -319,6 +320,7 @@ def test_no_energy_nlp_has_more_equalities_than_variables():
             assert nlp.buildable and nlp.n_equalities <= nlp.n_variables, code
 
 
+@pytest.mark.slow
 def test_a_stick_heavy_energy_candidate_solves_without_a_casadi_warning(capfd):
     from ocp.problem import Formulation
     from ocp.search import modes_of

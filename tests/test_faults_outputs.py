@@ -51,6 +51,7 @@ def test_map_out_path_is_checked_first(sweep_file, tmp_path, capsys, monkeypatch
     assert "--out" in err and fragment in err and "\n" not in err
 
 
+@pytest.mark.slow
 def test_missing_parent_folders_are_created(sweep_file, tmp_path, capsys) -> None:
     plot = tmp_path / "new" / "deeper" / "history.pdf"
     figure = tmp_path / "other" / "map.svg"

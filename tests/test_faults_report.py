@@ -52,6 +52,7 @@ def test_a_folder_the_report_did_not_make_is_never_touched(tmp_path, capsys, mon
     assert _siblings(tmp_path) == ["paper_files"]
 
 
+@pytest.mark.slow
 def test_a_rebuild_replaces_the_previous_report_folder(tmp_path):
     out = tmp_path / "paper.pdf"
     first = build_report(out, sections=[small_section])
@@ -65,6 +66,7 @@ def test_a_rebuild_replaces_the_previous_report_folder(tmp_path):
     assert _siblings(tmp_path) == ["paper.json", "paper.pdf", "paper_files"]
 
 
+@pytest.mark.slow
 def test_an_interrupted_build_leaves_the_previous_report_intact(tmp_path):
     out = tmp_path / "paper.pdf"
     build_report(out, sections=[small_section])

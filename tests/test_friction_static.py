@@ -53,6 +53,7 @@ def moreau_xp(omega, mu, mu_static, beta, delta=0.0, k=5, steps_per_period=20000
     return x - x_k
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("omega", "delta"),
     [(1.3, 0.0), (1.7, 0.0), (1.7, 2.0)],
@@ -102,6 +103,7 @@ def test_static_friction_holds_until_the_static_limit() -> None:
     assert static.Xp == 0.0 and static.regime.value == "rest"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", ["exact", "smoothed"])
 @pytest.mark.parametrize(("friction", "delta"), [("coulomb", 0.0), ("stribeck", 2.0)])
 def test_equal_coefficients_give_the_existing_law(solver: str, friction: str, delta: float) -> None:

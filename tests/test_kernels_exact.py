@@ -60,6 +60,7 @@ def test_coulomb_kernel_matches_simulator_at_random_points() -> None:
     _compare("coulomb", 0.0, 40, RNG_SEED)
 
 
+@pytest.mark.slow
 def test_stribeck_kernel_matches_simulator_at_random_points() -> None:
     _compare("stribeck", 2.0, 16, RNG_SEED + 1)
 
@@ -96,6 +97,7 @@ def test_lift_off_points_are_nan_with_regime() -> None:
     assert np.all(got["min_normal_reaction"] < 0)
 
 
+@pytest.mark.slow
 def test_exit_angles_are_zeros_of_the_generated_margin() -> None:
     """Static exits are zeros of FX -/+ mu_static N, kinetic ones of FX -/+ mu N."""
     static = friction_laws()["static"]

@@ -88,6 +88,7 @@ def test_fig_13_relative_differences_match_the_paper() -> None:
     assert rel["relative_Vp"]["2"][0] == pytest.approx(expected, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_plane_maps_have_captions_and_limit_curves(sweeps, tmp_path) -> None:
     _, coulomb, stribeck = sweeps
     fig = maps.plane_map(coulomb, "omega,beta", "Xp")
@@ -120,6 +121,7 @@ def test_steady_values_map_needs_them(sweeps) -> None:
         maps.plane_map(coulomb, "mu,omega", use_steady=True)
 
 
+@pytest.mark.slow
 def test_map_cli(sweeps, tmp_path, capsys, monkeypatch) -> None:
     import json
 
@@ -181,6 +183,7 @@ def test_map_on_a_single_valued_axis_names_the_axis(tmp_path, capsys) -> None:
     assert not (tmp_path / "x.pdf").exists()
 
 
+@pytest.mark.slow
 def test_limit_labels_stay_inside_their_panel_clear_of_the_title(sweeps) -> None:
     """Drawn: every limit-curve label lies inside its axes and below the panel title."""
     _, coulomb, _ = sweeps

@@ -28,6 +28,7 @@ def test_fixed_rotor_reproduces_exact_steady_state_coulomb():
     assert result.Xp == pytest.approx(smoothed.Xp, rel=2e-4)
 
 
+@pytest.mark.slow
 def test_fixed_rotor_stribeck_matches_simulator():
     problem = RotorProblem(friction="stribeck", delta=2.0)
     result = solve_fixed_rotor(problem, options=SolverOptions(intervals=200))

@@ -13,6 +13,7 @@ from ocp.problem import RotorProblem
 from ocp.verify import dense_checks, replay, rotor_states, run_kernel
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("friction", "delta"), [("coulomb", 0.0), ("stribeck", 2.0)], ids=["coulomb", "stribeck"]
 )

@@ -70,6 +70,7 @@ def test_constraints_hold_on_the_profile(basic_optimum):
     assert np.max(np.abs(r.FX)) > 0.5  # while FX itself is large
 
 
+@pytest.mark.slow
 def test_cli_json_and_netcdf(tmp_path, capsys):
     out = tmp_path / "opt.nc"
     code = main(
@@ -177,6 +178,7 @@ def test_grid_dataset_records_provenance_and_separates_timing():
     assert float(ds["Xp_constant_speed"].sel(mu=0.5)) < float(ds["Xp_constant_speed"].sel(mu=0.4))
 
 
+@pytest.mark.slow
 def test_backoff_changes_xp_by_less_than_half_a_permille():
     # The one regularisation of the NLP: N >= margin + 1e-4. Re-solving the optimum's
     # own NLP (same sequence and mesh; no align stage, so the mesh is the recorded

@@ -143,6 +143,7 @@ def test_polish_basic_problem_default_options():
     _check(plain, polished, must_chatter=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("free_period", [False, True])
 def test_the_variation_without_an_nlp_is_the_transcriptions(free_period):
     # ``control_variation`` (numpy, on ``variable_layout``) against the CasADi expression

@@ -68,6 +68,7 @@ def test_relaxing_an_active_bound_strictly_improves_by_a_solve():
     assert any(s.name.startswith("kept warm start") for s in kept.stages)
 
 
+@pytest.mark.slow
 def test_omega_above_omega_max_with_tight_u_max_is_infeasible():
     # Omega_max = 1.94 at beta = 0.3: at alpha = pi/4 the speed must be below it, which a
     # mean of 2.3 cannot allow with |u| <= 0.2.
@@ -78,6 +79,7 @@ def test_omega_above_omega_max_with_tight_u_max_is_infeasible():
     assert not result.constant_speed_feasible
 
 
+@pytest.mark.slow
 def test_infeasible_is_confirmed_on_the_problems_own_mesh():
     # The 60-interval feasibility NLP's verdict is local and mesh dependent: it is
     # retried on the OCP's mesh (here 80 intervals, degree 3) before "infeasible".
@@ -92,6 +94,7 @@ def test_infeasible_is_confirmed_on_the_problems_own_mesh():
     assert "at 60 intervals" in result.message and "at 80 intervals" in result.message
 
 
+@pytest.mark.slow
 def test_coarse_feasibility_failure_alone_does_not_declare_infeasible(monkeypatch):
     # A spurious failure on the coarse mesh only (simulated): the retry on the OCP's own
     # mesh succeeds and the search runs.
@@ -119,6 +122,7 @@ def test_omega_above_w_max_is_infeasible():
     assert "w_max" in result.message
 
 
+@pytest.mark.slow
 def test_cli_reports_infeasible_status(capsys):
     code = main(["ocp", "--omega", "2.3", "--u-max", "0.2", "--quick", "--json"])
     assert code == 0
@@ -130,6 +134,7 @@ def test_bad_option_is_an_error(capsys):
     assert main(["ocp", "--u-max", "-1", "--json"]) == 2
 
 
+@pytest.mark.slow
 def test_constant_speed_above_omega_max_reports_no_xp(capsys):
     # Omega_max = 1.94 at the basic dataset (characteristic_limits): the constant speed
     # 2.5 lifts off, so the planar model's Xp there (1.3067, past its validity) must not

@@ -165,6 +165,7 @@ def test_no_search_nlp_has_more_equalities_than_variables(alpha0):
         assert nlp.n_equalities <= nlp.n_variables, (code, nlp.n_equalities, nlp.n_variables)
 
 
+@pytest.mark.slow
 def test_a_stick_heavy_candidate_prints_no_casadi_warning(capfd):
     nlp = Transcription(
         RotorProblem(), modes_of("+0"), [2, 30], 3, Formulation.EXACT,
@@ -184,6 +185,7 @@ def test_a_stick_heavy_candidate_prints_no_casadi_warning(capfd):
     assert "overconstrained" not in capfd.readouterr().err
 
 
+@pytest.mark.slow
 def test_nlps_of_one_problem_share_their_interval_functions_and_solve_the_same():
     # The interval functions are cached per problem, mode and mesh; a transcription built
     # on cached ones must be the same NLP as one built on fresh ones, to the last bit.

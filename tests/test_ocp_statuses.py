@@ -48,6 +48,7 @@ def test_large_mesh_needs_the_override():
     assert SolverOptions(intervals=8.0).intervals == 8
 
 
+@pytest.mark.slow
 def test_cli_limits_intervals_and_checks_out_before_solving(tmp_path, capsys):
     assert main(["ocp", "--intervals", "5000", "--json"]) == 2
     assert "1000" in capsys.readouterr().err
@@ -91,6 +92,7 @@ def test_eight_intervals_is_an_honest_result():
         assert all(summary[key] is None for key in FIGURES)
 
 
+@pytest.mark.slow
 def test_not_converged_has_no_figures_of_merit():
     # One IPOPT iteration: nothing converges; the last iterate is kept, labelled.
     options = SolverOptions(**SMALL, max_iter=1, screen_max_iter=1)
@@ -102,6 +104,7 @@ def test_not_converged_has_no_figures_of_merit():
     assert all(c.status == "not_converged" for c in result.candidates)
 
 
+@pytest.mark.slow
 def test_smoothed_solve_that_fails_reports_no_figures(monkeypatch):
     # The smoothed polish stopped after two iterations cannot converge: its last
     # iterate (once Xp = 9.3e9 with N < 0) is not reported as a result.
@@ -121,6 +124,7 @@ def test_smoothed_solve_that_fails_reports_no_figures(monkeypatch):
     assert result.summary()["Xp"] is None
 
 
+@pytest.mark.slow
 def test_verification_failure_is_a_status(monkeypatch):
     import ocp.verify
 
@@ -149,6 +153,7 @@ def test_verification_failure_is_a_status(monkeypatch):
     assert rejected and all("not reached" in c.reason for c in rejected)
 
 
+@pytest.mark.slow
 def test_time_limit_aborts_without_a_result():
     result = solve(RotorProblem(w_max=2.0, u_max=3.0), SolverOptions(time_limit_s=1e-3))
     assert result.status is Status.TIME_LIMIT
@@ -199,6 +204,7 @@ def test_ctrl_c_exits_130_without_figures(tmp_path, stage):
     assert not out.strip() or json.loads(out).get("Xp") is None
 
 
+@pytest.mark.slow
 def test_registering_the_command_imports_no_solver():
     # `capsule --help` must stay fast: the ocp command's parser needs no heavy module.
     code = (

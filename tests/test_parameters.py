@@ -118,6 +118,7 @@ def _ocp_problem(law: str, values: dict[str, float]):
     return problem_from_args(build_parser().parse_args(["ocp", "--friction", law, *flags]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", LAWS)
 @pytest.mark.parametrize("given", ["defaults", "changed"])
 def test_one_default_for_api_cli_and_files(capsys, law: str, given: str) -> None:
@@ -143,6 +144,7 @@ def test_one_default_for_api_cli_and_files(capsys, law: str, given: str) -> None
     assert {n: problem.as_dict()[n] for n in expected} == expected
 
 
+@pytest.mark.slow
 def test_stribeck_default_is_the_registry_decay() -> None:
     """``Parameters(friction="stribeck")`` decays with the registry's delta = 2, as the CLI:
     the exact run at Omega = 1.7 gives the Stribeck Xp, not the Coulomb one (0.7559)."""

@@ -25,6 +25,7 @@ def test_every_public_name_resolves_and_has_a_docstring(package: str) -> None:
         module.not_a_name  # noqa: B018
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("package", PACKAGES)
 def test_importing_a_package_top_loads_no_heavy_library(package: str) -> None:
     heavy = ("numba", "casadi", "sympy", "xarray", "dask", "matplotlib", "scipy")

@@ -49,11 +49,13 @@ def build(tmp_path_factory: pytest.TempPathFactory):
     return build_report(out, sections=[tiny_section, missing_function, broken])
 
 
+@pytest.mark.slow
 def test_status_of_each_section(build) -> None:
     assert build.status == {"tiny": "ok", "missing_function": "failed", "broken": "failed"}
     assert build.failed == ["missing_function", "broken"]
 
 
+@pytest.mark.slow
 def test_report_json_summary_has_an_integer_status(build) -> None:
     from reports.cli import json_summary
 
@@ -64,6 +66,7 @@ def test_report_json_summary_has_an_integer_status(build) -> None:
     assert summary["section_status"] == build.status
 
 
+@pytest.mark.slow
 def test_gaps_are_labelled_in_the_pdf(build) -> None:
     text = " ".join(
         " ".join(page.extract_text() for page in pypdf.PdfReader(build.pdf).pages).split()
@@ -74,6 +77,7 @@ def test_gaps_are_labelled_in_the_pdf(build) -> None:
     assert "A tiny section" in text
 
 
+@pytest.mark.slow
 def test_json_records_numbers_figures_and_gaps(build) -> None:
     record = json.loads(Path(build.json_path).read_text())
     tiny = record["sections"]["tiny"]
@@ -102,6 +106,7 @@ def test_background_jobs_run_in_a_worker(tmp_path: Path) -> None:
         ctx.shutdown()
 
 
+@pytest.mark.slow
 def test_figures_are_deterministic(tmp_path: Path) -> None:
     paths = []
     for name in ("one", "two"):
@@ -361,6 +366,7 @@ def test_smoothed_measures_agree_with_the_simulator(tmp_path: Path) -> None:
     assert lifted.regime.value == "lift_off" and lifted.status == 1
 
 
+@pytest.mark.slow
 def test_exact_measures_agree_with_the_simulator(tmp_path: Path) -> None:
     """The tables' exact measures come from the compiled exact kernel (closed-form Coulomb
     arcs, compiled DOP853 Stribeck arcs); the simulator (SciPy-integrated slip arcs)
@@ -443,6 +449,7 @@ def test_energy_and_atlas_findings_need_their_numbers() -> None:
     assert "never sticks" not in line
 
 
+@pytest.mark.slow
 def test_figure_row_sets_related_figures_side_by_side(tmp_path: Path) -> None:
     ctx = BuildContext(files_dir=tmp_path)
     figures = []
@@ -524,3 +531,18 @@ def test_quick_build_sequence_is_the_quick_searchs_optimum(case: str) -> None:
     assert best.success and single.success, (best.message, single.message)
     assert code_of(best.modes) == QUICK_SEQUENCES[case]
     assert single.Xp == pytest.approx(best.Xp, rel=1e-9)
+
+
+def test_a_prime_in_a_full_build_figure_logs_no_font_warning(tmp_path: Path, caplog) -> None:
+    """matplotlib draws ``$w'$`` with a bundled font whose timestamps fontTools warns
+    about when the full build embeds it (Type 42): the report's save says nothing."""
+    import logging
+
+    from reports.sections import save_figure
+
+    fig, ax = plt.subplots(figsize=(2, 1.5))
+    ax.set_xlabel(r"$w'$ and $\alpha''$")
+    with caplog.at_level(logging.WARNING):
+        save_figure(fig, tmp_path / "prime.pdf", quick=False)
+    assert [r.getMessage() for r in caplog.records if r.name.startswith("fontTools")] == []
+    assert (tmp_path / "prime.pdf").read_bytes().startswith(b"%PDF")

@@ -59,6 +59,7 @@ def test_exact_grid_keeps_every_distinct_time(exact):
     assert np.array_equal(exact.tau, np.unique(raw))
 
 
+@pytest.mark.slow
 def test_exact_sample_matches_an_independent_arc_integration(exact):
     # Closed-form Coulomb arcs against DOP853-integrated arcs of the same model.
     integrated = simulate(BASIC, exact_options=ExactOptions(arc_method="integrate"))
@@ -69,6 +70,7 @@ def test_exact_sample_matches_an_independent_arc_integration(exact):
     assert np.allclose(a.alpha.values, BASIC.omega * times)
 
 
+@pytest.mark.slow
 def test_smoothed_sample_interpolates_to_a_finer_record(smoothed):
     fine = simulate(BASIC, solver="smoothed", samples_per_period=2000)
     inside = (fine.tau > 0) & (fine.tau < fine.tau[-1])
@@ -139,6 +141,7 @@ def test_status_is_an_integer_with_a_name(exact):
     assert summary["status"] == 0 and summary["merit_valid"] is True
 
 
+@pytest.mark.slow
 def test_plot_returns_the_figure_and_saves_only_when_asked(exact, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     fig = exact.plot(["X", "V", "N"])

@@ -71,6 +71,7 @@ def test_other_parameters_and_bad_input():
         line(BASIC, "mu")
 
 
+@pytest.mark.slow
 def test_plot_shades_every_band_and_saves_only_when_asked(omega_line, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     fig = plot_sweep_line(omega_line, "Vp")

@@ -28,6 +28,7 @@ def test_json_defaults_are_the_basic_dataset(capsys):
     assert data["provenance"]["version"]
 
 
+@pytest.mark.slow
 def test_flags_reach_the_simulation(capsys):
     code, out, _ = run(
         capsys, "--omega", "1.3", "--solver", "smoothed", "--eta", "1e4", "--k", "2", "--json"
@@ -63,6 +64,7 @@ def test_errors_exit_2_with_one_line(capsys, argv):
     assert len(err.strip().splitlines()) == 1 and "error" in err
 
 
+@pytest.mark.slow
 def test_batch_one_result_per_line_in_order(capsys, tmp_path):
     lines = [
         '{"omega": 1.3, "k": 2}',
@@ -96,6 +98,7 @@ def test_batch_all_good_exits_0(capsys, tmp_path):
     assert code == 0 and len(out.splitlines()) == 2
 
 
+@pytest.mark.slow
 def test_plot_writes_a_pdf(capsys, tmp_path):
     target = tmp_path / "history.pdf"
     code, _, _ = run(capsys, "--omega", "1.3", "--plot", str(target))
@@ -103,6 +106,7 @@ def test_plot_writes_a_pdf(capsys, tmp_path):
     assert target.read_bytes().startswith(b"%PDF")
 
 
+@pytest.mark.slow
 def test_entry_point_runs_as_a_process():
     proc = subprocess.run(
         [sys.executable, "-m", "capsule", "simulate", "--omega", "0.9", "--json"],

@@ -28,6 +28,7 @@ def test_simulated_figures(number, tmp_path):
     assert figures.save_figure(fig, tmp_path / "f.pdf").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_fig5_panels_at_the_characteristic_speeds():
     fig = figures.fig_5()
     titles = [ax.get_title() for ax in fig.axes]
@@ -68,6 +69,7 @@ def test_generated_friction_closes_the_motion_equation():
     assert np.all(gap <= 2 / (np.pi * eta * np.abs(v)) + 1e-12)
 
 
+@pytest.mark.slow
 def test_fig6_curves_are_the_friction_laws():
     """Fig. 6: T/(mu N) saturates at sgn V for Coulomb (eta = 1e4, Eq. 14) and falls to
     1/(1 + delta) at |V| = 1 for Stribeck (Eq. 15)."""
@@ -83,6 +85,7 @@ def test_fig6_curves_are_the_friction_laws():
         assert np.all(np.abs(y) <= 1.0)
 
 
+@pytest.mark.slow
 def test_fig5_custom_speeds_are_not_named_as_the_limits():
     fig = figures.fig_5(omegas=[1.2, 1.4, 1.6, 1.8])
     titles = [ax.get_title() for ax in fig.axes if ax.get_visible()]

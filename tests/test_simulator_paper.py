@@ -24,6 +24,7 @@ from capsule.paper_cases import (
 from capsule.simulation import simulate
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", TABLE1_CASES, ids=lambda c: c.label)
 def test_table1_smoothed_reproduces_the_printed_digits(case):
     row = evaluate(case, "smoothed")
@@ -62,6 +63,7 @@ def test_table1_exact_differs_from_smoothed_where_the_box_sticks_long():
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", FIGURE10_CASES, ids=lambda c: c.note)
 def test_figure10_quotes_are_reproduced(case):
     row = evaluate(case, "smoothed")
@@ -69,6 +71,7 @@ def test_figure10_quotes_are_reproduced(case):
     assert row["regime"] != "lift_off"
 
 
+@pytest.mark.slow
 def test_figure10_vp_over_xp_reveals_the_speed():
     """The quote labelled Omegamax ~ 1.94 was computed at Omega = 1.90: its printed
     Xp / Vp is tau_p of a simulation at 1.90, not at Omegamax (characteristic_limits)."""

@@ -116,6 +116,7 @@ def frictionless_displacement_per_period():
     return sp.lambdify((w, b, a0, v0), xp), xp
 
 
+@pytest.mark.slow
 def test_frictionless_closed_form_is_two_pi_c_from_rest():
     _, xp = frictionless_displacement_per_period()
     b = sp.Symbol("beta", positive=True)
@@ -125,6 +126,7 @@ def test_frictionless_closed_form_is_two_pi_c_from_rest():
     assert sp.simplify(from_rest - 2 * sp.pi * b / (1 + 2 * b)) == 0  # independent of Omega
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("omega", "beta", "alpha0", "v0"),
     [
@@ -147,6 +149,7 @@ def test_frictionless_solvers_match_the_closed_form(omega, beta, alpha0, v0):
     assert smoothed.displacement_per_period == pytest.approx(expected, abs=1e-7)
 
 
+@pytest.mark.slow
 def test_frictionless_profile_matches_quadrature():
     # A speed-varying profile with mu = 0: V(tau) = int FX / (1 + 2 beta), by quadrature.
     knots = (0.0, 1.0, 2.0, 3.0, 4.0)
@@ -174,6 +177,7 @@ def _split(a, b, knots):
 
 
 # -- mirror symmetry --------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("omega", [1.3, 1.7, 1.9])
 @pytest.mark.parametrize("solver", ["exact", "smoothed"])
 def test_mirror_image_reverses_the_displacement(omega, solver):
@@ -196,6 +200,7 @@ RANDOM_POINTS = np.random.default_rng(20250517).uniform(
 )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("point", RANDOM_POINTS.tolist())
 def test_closed_form_and_event_driven_integration_agree(point):
     mu, beta, speed_ratio, alpha0, v0 = point
@@ -210,6 +215,7 @@ def test_closed_form_and_event_driven_integration_agree(point):
     assert np.allclose(integrated.boundary_V, closed.boundary_V, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_piecewise_constant_speed_profile_reproduces_constant_speed():
     p = Parameters(omega=1.7, alpha0=0.4)
     reference = simulate(p)
@@ -220,6 +226,7 @@ def test_piecewise_constant_speed_profile_reproduces_constant_speed():
 
 
 # -- eta -> infinity ----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_smoothed_converges_to_exact_as_eta_grows():
     exact = simulate(Parameters(omega=1.3)).displacement_per_period
     gaps = [
@@ -232,6 +239,7 @@ def test_smoothed_converges_to_exact_as_eta_grows():
     assert all(a / b > 3 for a, b in itertools.pairwise(gaps)), gaps
 
 
+@pytest.mark.slow
 def test_stribeck_exact_is_the_smoothed_limit():
     p = Parameters(friction="stribeck", delta=2.0, omega=1.7, eta=1e6)
     exact = simulate(p)

@@ -16,6 +16,7 @@ def test_sticking_box_is_steady_after_one_period():
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("omega", [1.3, 1.7])
 def test_small_mu_k5_is_a_transient_and_the_fixed_point_is_the_long_run(omega):
     p = Parameters(mu=0.05, omega=omega)
@@ -31,6 +32,7 @@ def test_small_mu_k5_is_a_transient_and_the_fixed_point_is_the_long_run(omega):
     assert result.steady_periods < 40  # the fixed point costs a few dozen period maps
 
 
+@pytest.mark.slow
 def test_smoothed_steady_state_matches_exact_one_at_small_mu():
     p = Parameters(mu=0.05, omega=1.3)
     exact = simulate(p, steady_state=True, record=False)

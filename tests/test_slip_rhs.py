@@ -42,6 +42,7 @@ def test_compiled_slip_acceleration_matches_the_drive(drive):
             assert compiled(float(tau), float(v)) == pytest.approx(reference, rel=1e-12, abs=1e-14)
 
 
+@pytest.mark.slow
 def test_a_rotor_program_replays_alike_with_the_compiled_slip_acceleration():
     params = Parameters(friction="stribeck", delta=2.0)
     options = ExactOptions(rtol=1e-10, atol=1e-12)

@@ -42,6 +42,7 @@ def _probe(*argv: str, cwd: Path = ROOT) -> dict:
     return json.loads(done.stdout.splitlines()[-1])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "argv",
     [
@@ -118,6 +119,7 @@ def test_quiet_silences_progress_before_or_after_the_subcommand(monkeypatch, cap
     assert progress.is_quiet() is False  # restored after each quiet call
 
 
+@pytest.mark.slow
 def test_quiet_reaches_spawned_worker_processes(monkeypatch) -> None:
     import multiprocessing
     import os
@@ -137,6 +139,7 @@ def test_quiet_reaches_spawned_worker_processes(monkeypatch) -> None:
     assert "CAPSULE_QUIET" not in os.environ
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("argv", "lines"),
     [
@@ -191,6 +194,7 @@ def test_continuation_reports_its_points(monkeypatch, capsys) -> None:
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.slow
 def test_sweep_without_a_terminal_reports_points_done(monkeypatch, capsys, tmp_path) -> None:
     """stderr is not a terminal here, so no bar: lines of the points done instead."""
     from capsule import progress

@@ -184,6 +184,7 @@ print(json.dumps([len(light) - before, sorted(set(registered) - light)]))
 """
 
 
+@pytest.mark.slow
 def test_cached_load_registers_every_symbol_the_refresh_would() -> None:
     """The cached kernels load without numba's registry refresh: sound only while that
     refresh registers no run-time symbol (``llvmlite.binding.add_symbol``) or library the
@@ -197,6 +198,7 @@ def test_cached_load_registers_every_symbol_the_refresh_would() -> None:
     assert light_count > 0  # the NRT's symbols and the hash secrets: the logging works
 
 
+@pytest.mark.slow
 def test_cache_folder_rules(tmp_path: Path) -> None:
     """XDG_CACHE_HOME when set; never creates a missing home; NUMBA_CACHE_DIR wins."""
     probe = "from capsule.kernels.cache import cache_directory; print(cache_directory())"

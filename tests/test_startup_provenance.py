@@ -121,6 +121,7 @@ print(json.dumps(records))
 """
 
 
+@pytest.mark.slow
 def test_a_report_built_in_a_clean_clone_records_a_clean_checkout(tmp_path) -> None:
     """The README's build, in the top folder of a fresh clone: ``dirty`` is false while
     the build's own staging folder and, on a rebuild, its earlier outputs are there; an

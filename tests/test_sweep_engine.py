@@ -104,6 +104,7 @@ def test_chunking_does_not_change_the_file(tmp_path) -> None:
     assert a.read_bytes() == b.read_bytes()
 
 
+@pytest.mark.slow
 def test_sweep_file_decodes_as_the_xarray_written_dataset(tmp_path) -> None:
     """The sweep's own NetCDF writer (no xarray) and xarray's ``to_netcdf`` of the returned
     Dataset give files that open to identical Datasets with identical encodings."""
@@ -134,6 +135,7 @@ def test_swept_delta_is_a_dimension(tmp_path) -> None:
     assert "delta" not in ds.attrs
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_identical_results(tmp_path) -> None:
     import dask
     import distributed
