@@ -25,6 +25,7 @@ import re
 import shutil
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -224,7 +225,7 @@ def build_report(
     staging.chmod(0o777 & ~umask)  # mkdtemp makes it private; the report folder is not
     try:
         (staging / FILES_MARKER).write_text(_marker_text(out), encoding="utf-8")
-        builders = list(default_sections() if sections is None else sections)
+        builders = document_order(list(default_sections() if sections is None else sections))
         ctx = BuildContext(files_dir=staging, quick=quick, log=log)
         ctx.shared["provenance"] = provenance
         mode = "quick build (coarse grids)" if quick else "full build"
@@ -234,17 +235,23 @@ def build_report(
         status: dict[str, str] = {}
         built: list[Section] = []
         finished = False
-        try:
-            _prefetch(builders, ctx)
-            with exact_simulation_defaults():  # as in the background jobs
-                built = _build_sections(builders, ctx, run_times, status)
-            finished = True
-        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (capsule.lifecycle.Terminated)
-            log("[report] stopping: ending the background jobs and removing the staging folder")
-            raise
-        finally:
-            ctx.shutdown(stop=not finished)
-        return _write_outputs(out, files_dir, staging, ctx, built, run_times, status, mode, start)
+        heartbeat = _Heartbeat(log, ctx)
+        ctx.log = heartbeat.log
+        with heartbeat:
+            try:
+                _prefetch(builders, ctx)
+                with exact_simulation_defaults():  # as in the background jobs
+                    built = _build_sections(builders, ctx, run_times, status, heartbeat)
+                finished = True
+            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (capsule.lifecycle.Terminated)
+                ctx.log("[report] stopping: ending the background jobs, removing the staging")
+                raise
+            finally:
+                ctx.shutdown(stop=not finished)
+            heartbeat.now_building("compiling Typst")
+            return _write_outputs(
+                out, files_dir, staging, ctx, built, run_times, status, mode, start
+            )
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # gone already after a successful move
 
@@ -363,23 +370,22 @@ def _build_sections(
     ctx: BuildContext,
     run_times: dict[str, float],
     status: dict[str, str],
+    heartbeat: _Heartbeat,
 ) -> list[Section]:
+    """Build the sections one after the other in the order they are printed in the PDF
+    (``document_order``), logging each as it starts and ends."""
     log = ctx.log
-    built: dict[int, Section] = {}
-    # Sections waiting on background workers (a module's BUILD_ORDER > 0) are built after
-    # the others, so the main process keeps computing while the workers finish; the PDF
-    # keeps the given order.
-    order = sorted(range(len(builders)), key=lambda i: (_build_order(builders[i]), i))
-    for index in order:
-        builder, number = builders[index], index + 1
+    built: list[Section] = []
+    for number, builder in enumerate(builders, 1):
         key, _ = _section_identity(builder)
+        heartbeat.now_building(f"{number}/{len(builders)} {key}")
         log(f"[report] {number}/{len(builders)} {key} ...")
         section_start, cpu_start = time.perf_counter(), time.process_time()
         section, state = _run_section(builder, ctx)
         if section.key in ctx.results:
             raise ValueError(f"two sections have the key {section.key!r}")
         ctx.results[section.key] = section
-        built[index] = section
+        built.append(section)
         run_times[section.key] = round(time.perf_counter() - section_start, 3)
         ctx.shared.setdefault("cpu_times", {})[section.key] = round(
             time.process_time() - cpu_start, 3
@@ -392,15 +398,77 @@ def _build_sections(
         )
         for gap in section.missing:
             log(f"[report]     missing: {gap}")
-    return [built[index] for index in sorted(built)]
+    return built
 
 
-def _build_order(builder: SectionBuilder) -> int:
-    """A section module's ``BUILD_ORDER`` (default 0: built first, in the given order)."""
-    module = sys.modules.get(getattr(builder, "__module__", ""))
-    if getattr(builder, "__name__", "") != "build" or module is None:
-        return 0
-    return int(getattr(module, "BUILD_ORDER", 0))
+def document_order(builders: Sequence[SectionBuilder]) -> list[SectionBuilder]:
+    """``builders`` in the order their sections appear in the PDF: by part (model,
+    reproduction, new results, appendix; ``reports.document.PARTS``), and within a part
+    in the given order. The default sections are in that order already."""
+    ranks = {part: rank for rank, (part, _, _) in enumerate(document.PARTS)}
+    ranks["appendix"] = len(ranks)
+
+    def rank(index: int) -> tuple[int, int]:
+        key, _ = _section_identity(builders[index])
+        return ranks.get(document.part_of(key), ranks["new"]), index
+
+    return [builders[i] for i in sorted(range(len(builders)), key=rank)]
+
+
+HEARTBEAT_S = 8.0
+"""Longest stretch without a progress line: after it the build says what it is doing."""
+
+
+class _Heartbeat:
+    """A progress line whenever the build has printed nothing for ``HEARTBEAT_S`` seconds:
+    the section being built, the background job it waits for and the jobs still running,
+    each by its own name."""
+
+    def __init__(self, log: Callable[[str], None], ctx: BuildContext) -> None:
+        self._log, self._ctx = log, ctx
+        self._last = time.monotonic()
+        self._what = "starting"
+        self._since = self._last
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def log(self, message: str) -> None:
+        with self._lock:
+            self._last = time.monotonic()
+        self._log(message)
+
+    def now_building(self, what: str) -> None:
+        with self._lock:
+            self._what, self._since = what, time.monotonic()
+
+    def __enter__(self) -> _Heartbeat:
+        self._thread = threading.Thread(target=self._run, name="report-heartbeat", daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.5):
+            with self._lock:
+                now = time.monotonic()
+                if now - self._last < HEARTBEAT_S:
+                    continue
+                what, since = self._what, self._since
+            self.log(self._line(what, now - since))
+
+    def _line(self, what: str, elapsed: float) -> str:
+        waiting = self._ctx.waiting_for
+        running = [key for key in self._ctx.running_jobs() if key != waiting]
+        line = f"[report] {what}: " + (f"waiting for {waiting}" if waiting else "working")
+        line += f" ({elapsed:.0f} s)"
+        if running:
+            line += "; running: " + ", ".join(running)
+        return line
 
 
 def _write_outputs(

@@ -25,7 +25,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import threading
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,6 +115,9 @@ class BuildContext:
     _lanes: dict[str, str] = field(default_factory=dict)
     _starter: Any = None
     _closing: bool = False
+    _lane_jobs: dict[str, list[str]] = field(default_factory=dict)
+    _finished: set[str] = field(default_factory=set)
+    waiting_for: str | None = None  # the background job the build waits for now
     _executors_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
     job_times: dict[str, dict[str, Any]] = field(default_factory=dict)
     _figures: list[FigureFile] = field(default_factory=list)
@@ -144,16 +147,27 @@ class BuildContext:
         job: Future = Future()
         self._jobs[key] = job
         self._lanes[key] = lane
+        self._lane_jobs.setdefault(lane, []).append(key)
         if self._starter is None:
             from concurrent.futures import ThreadPoolExecutor
 
             _start_worker_server()
             self._starter = ThreadPoolExecutor(1, thread_name_prefix="report-jobs")
-        self._starter.submit(self._start, job, lane, function, args, kwargs)
+        self._starter.submit(self._start, job, key, lane, function, args, kwargs)
+
+    def running_jobs(self) -> list[str]:
+        """The background jobs running now: the first unfinished job of each lane."""
+        running = []
+        for keys in list(self._lane_jobs.values()):
+            first = next((key for key in keys if key not in self._finished), None)
+            if first is not None:
+                running.append(first)
+        return running
 
     def _start(
         self,
         job: Future,
+        key: str,
         lane: str,
         function: Callable[..., Any],
         args: tuple[Any, ...],
@@ -176,11 +190,16 @@ class BuildContext:
             return
 
         def forward(done: Future) -> None:
+            self._finished.add(key)
             if done.cancelled():
                 job.set_exception(RuntimeError("background job cancelled at shutdown"))
             elif done.exception() is not None:
+                if not self._closing:
+                    self.log(f"[report]     background {key}: failed")
                 job.set_exception(done.exception())
             else:
+                wall = done.result()[1]["wall_s"]
+                self.log(f"[report]     background {key}: done ({wall:.1f} s in its worker)")
                 job.set_result(done.result())
 
         running.add_done_callback(forward)
@@ -194,7 +213,11 @@ class BuildContext:
             if function is None:
                 raise KeyError(f"no background job {key!r}")
             return function(*args, **kwargs)
-        result, times = job.result()
+        self.waiting_for = None if job.done() else key
+        try:
+            result, times = job.result()
+        finally:
+            self.waiting_for = None
         self.job_times[key] = {"lane": self._lanes.get(key), **times}
         return result
 
@@ -466,8 +489,30 @@ def save_figure(fig: matplotlib.figure.Figure, target: Path, *, quick: bool) -> 
     from capsule.figures import save_figure as save_deterministic
 
     rc = {**FIGURE_RC, "pdf.fonttype": 3} if quick else FIGURE_RC
-    save_deterministic(fig, target, rc=rc)  # the toolkit's one way to save a figure
+    with _font_timestamps_unread():
+        save_deterministic(fig, target, rc=rc)  # the toolkit's one way to save a figure
     plt.close(fig)
+
+
+@contextlib.contextmanager
+def _font_timestamps_unread() -> Iterator[None]:
+    """Without fontTools' "'created' timestamp seems very low" warnings while a figure is
+    saved.
+
+    matplotlib's mathtext draws a prime (``$w'$``) with its bundled Computer Modern
+    symbol font, whose ``head`` table has zero timestamps; fontTools warns about them
+    when it reads that font to embed a Type 42 subset. The timestamps are never written
+    to the report (the figures carry no dates), so the warning says nothing about it.
+    """
+    import logging
+
+    logger = logging.getLogger("fontTools.ttLib.tables._h_e_a_d")
+    previous = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(previous)
 
 
 def exact_simulation_defaults() -> contextlib.AbstractContextManager[None]:

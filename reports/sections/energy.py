@@ -21,7 +21,6 @@ from reports.sections import BuildContext, Section
 
 KEY = "energy"
 TITLE = "Energy-optimal gaits: the speed-energy Pareto front"
-BUILD_ORDER = 1  # built after the others: it waits on its worker, the longest of the quick build
 
 FULL = {"points": 20, "constant_points": 40}
 QUICK_SETTINGS = {"points": 3, "constant_points": 8}

@@ -28,7 +28,6 @@ from reports.sections import MAP_KERNELS_JOB, BuildContext, Section, load_map_ke
 
 KEY = "maps"
 TITLE = "Parameter maps"
-BUILD_ORDER = 1  # built after the others: it waits on the sweeps' worker
 
 QUICK_GRID = {"mu": "0.1:1:0.1", "beta": "0.1:1.5:0.1", "omega": "0.5:2.5:0.1"}
 PLANE_GRIDS = {  # the paper's Table 2 steps on the planes through the basic dataset

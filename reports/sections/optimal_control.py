@@ -26,7 +26,6 @@ from reports.sections import BuildContext, Section
 
 KEY = "optimal_control"
 TITLE = "Optimal rotor-speed profiles"
-BUILD_ORDER = 1  # built after the others: it waits on the OCP worker
 
 CASES = {
     "coulomb": BASIC_DATASET,

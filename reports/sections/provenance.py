@@ -20,7 +20,6 @@ from reports.sections import BuildContext, Section
 
 KEY = "provenance"
 TITLE = "Provenance"
-BUILD_ORDER = 2  # built after the others: it lists every other section's status and run time
 
 LIBRARIES = ("numpy", "scipy", "sympy", "casadi", "numba", "xarray", "matplotlib", "typst")
 
