@@ -7,6 +7,7 @@ exact simplification to zero.
 
 from __future__ import annotations
 
+import pytest
 import sympy as sp
 
 from derivation.drive import (
@@ -49,6 +50,7 @@ def test_box_equation_is_the_prescribed_angle_model() -> None:
     assert sp.simplify(_box_acceleration() - prescribed_angle_acceleration()) == 0
 
 
+@pytest.mark.slow
 def test_prescribed_angle_is_the_motion_under_the_inverse_dynamics_torque() -> None:
     # Forward dynamics: at a given torque Q both equations are linear in (x'', a''), with
     # a nonsingular mass matrix. With Q the inverse-dynamics torque for a wanted a'' = u,
@@ -71,6 +73,7 @@ def test_prescribed_angle_is_the_motion_under_the_inverse_dynamics_torque() -> N
     assert J in eqs.drive_torque.free_symbols
 
 
+@pytest.mark.slow
 def test_energy_rate_is_drive_power_minus_friction_power() -> None:
     eqs = rotor_coordinate_equations()
     x, a = eqs.box_x, eqs.rotor_angle
@@ -80,6 +83,7 @@ def test_energy_rate_is_drive_power_minus_friction_power() -> None:
     assert sp.simplify(balance) == 0
 
 
+@pytest.mark.slow
 def test_constant_speed_period_mean_of_torque_times_speed_is_friction_dissipation() -> None:
     # At a = omega t: Q omega - T x' = dE/dt identically, and E is 2 pi periodic in the
     # angle, so over a period on which x' returns the drive's work is the dissipation.
@@ -100,6 +104,7 @@ def test_constant_speed_period_mean_of_torque_times_speed_is_friction_dissipatio
     assert sp.simplify(sp.integrate(frictionless * omega, (t, 0, period))) == 0
 
 
+@pytest.mark.slow
 def test_dimensionless_forms_in_the_paper_groups() -> None:
     drive = dimensionless_drive()
     assert sp.simplify(drive.drive_torque - paper_form_torque()) == 0

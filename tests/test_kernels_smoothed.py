@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import pytest
 
 from capsule.kernels import KernelOptions, compute_points
 from capsule.parameters import Parameters
@@ -19,6 +20,7 @@ RNG_SEED = 4
 TOLERANCE = 1e-6
 
 
+@pytest.mark.slow
 def test_smoothed_kernel_matches_simulator_at_random_points() -> None:
     rng = np.random.default_rng(RNG_SEED)
     n = 10
@@ -66,6 +68,7 @@ def test_smoothed_tends_to_exact_as_eta_grows() -> None:
 CREEP_CASES = [(1.3, Regime.FORWARD), (1.55, Regime.FORWARD), (1.7, Regime.FORWARD_BACKWARD)]
 
 
+@pytest.mark.slow
 def test_smoothed_creep_is_not_backward_slip_in_simulate_and_kernels() -> None:
     from capsule.limits import characteristic_limits
 
