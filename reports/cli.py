@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,19 +42,20 @@ REPORT_JSON_KEYS = ("report", "files_dir", "sections", "paper_index")
 """Keys every ``STEM.json`` of ``reports.build`` holds: how a build knows its own JSON."""
 
 
-def check_report_paths(out: str) -> None:
+def check_report_paths(out: str) -> Path:
     """Refuse, before the build, an ``--out`` whose derived files cannot be written.
 
     ``STEM.json`` beside the PDF must not be a directory, and an existing one must be a
     report's own JSON (all of ``REPORT_JSON_KEYS``): a user's file of that name is never
     replaced. ``STEM_files/`` is checked by ``reports.build`` before it computes.
+    Returns the PDF's path (``~`` expanded, absolute).
     """
     from capsule.outputs import OutputPathError, check_output_path, derived_path
 
     pdf = check_output_path(out, "--out", suffixes=(".pdf",)).resolve()
     json_path = derived_path(pdf, ".json", "--out")
     if not (json_path.exists() or json_path.is_symlink()):
-        return
+        return pdf
     try:
         record = json.loads(json_path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError):
@@ -63,14 +65,15 @@ def check_report_paths(out: str) -> None:
             f"--out {out}: {json_path} exists and was not written by capsule report "
             "(not a report JSON); move it or choose another --out"
         )
+    return pdf
 
 
 def run(args: argparse.Namespace) -> int:
     from capsule.cli import to_json
     from reports.build import build_report
 
-    check_report_paths(args.out)  # before paper_files/ is touched or anything computed
-    result = build_report(args.out, quick=args.quick)
+    pdf = check_report_paths(args.out)  # before STEM_files/ is touched or anything computed
+    result = build_report(pdf, quick=args.quick)
     if args.json:
         print(to_json(json_summary(result)))
     if result.failed:

@@ -160,7 +160,7 @@ def _sweep(args: argparse.Namespace) -> int:
     _check_axis_numbers(args)
     # Before computing: a bad --out must not waste the sweep. Whether an existing file may
     # be replaced is write_sweep's decision (a file of the same grid, or --overwrite).
-    check_output_path(args.out, "--out", suffixes=(RESULT_SUFFIX,))
+    out = check_output_path(args.out, "--out", suffixes=(RESULT_SUFFIX,))
     if args.scheduler is not None:
         from capsule.sweep import remote_scheduler_warning
 
@@ -189,11 +189,11 @@ def _sweep(args: argparse.Namespace) -> int:
         max_periods=args.max_periods,
     )
 
-    resumed = len(finished_chunks(spec, args.out))
+    resumed = len(finished_chunks(spec, out))
     start = time.perf_counter()
     results = write_sweep(
         spec,
-        args.out,
+        out,
         scheduler=args.scheduler,
         workers=args.workers,
         progress=args.progress,
