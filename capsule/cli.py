@@ -34,10 +34,11 @@ class CommandError(Exception):
 
 
 MAGNITUDE_LIMIT = 1e12
-"""Largest magnitude of a number option. Every value of the toolkit is dimensionless
-(or in SI units for the motor) of order one; powers and products of a number beyond
-this overflow double precision inside the models (``1e300`` squared is infinite), so
-it is refused when read, not found as an overflow after the work."""
+"""Largest magnitude of a number option. The options are dimensionless model values
+(the largest in use is the smoothing steepness, ``--eta`` 1e4 by default) or motor
+data in SI units; powers and products of a number far beyond them overflow double
+precision inside the models (``1e300`` squared is infinite), so such a number is refused
+when read, not found as an overflow after the work."""
 
 
 def check_number(option: str, value: float) -> float:
