@@ -445,3 +445,19 @@ def test_batch_from_stdin_answers_each_line_before_the_next_arrives(tmp_path) ->
         finally:
             if process.poll() is None:
                 process.kill()
+
+
+@pytest.mark.parametrize(("stdin", "fragment"), [("empty", "is empty"), ("closed", "is closed")])
+def test_batch_from_an_empty_or_closed_stdin_is_one_line(stdin, fragment, tmp_path) -> None:
+    argv = [sys.executable, "-m", "capsule", "--quiet", "simulate", "--batch", "-", "--json"]
+    done = subprocess.run(
+        argv,
+        stdin=subprocess.DEVNULL if stdin == "empty" else None,
+        preexec_fn=(lambda: os.close(0)) if stdin == "closed" else None,
+        capture_output=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert done.returncode == 2 and done.stdout == b""
+    err = done.stderr.decode().strip()
+    assert "\n" not in err and "--batch -" in err and fragment in err

@@ -172,6 +172,8 @@ def _batch(args: argparse.Namespace) -> int:
 
     if args.batch == "-":
         where = "--batch - (standard input)"
+        if sys.stdin is None:  # started with standard input closed
+            raise CommandError(f"{where} is closed; expected one JSON object per line")
         # Line by line as it arrives: a producer writing one case at a time gets each
         # result before it sends the next (a pipe, not a file read to its end first).
         lines = _numbered_lines(sys.stdin.buffer)
