@@ -229,6 +229,8 @@ def _sweep_problem(ds) -> str | None:
         if dim not in ds.coords:
             return f"the axis {dim!r} has no values"
         axis = np.asarray(ds[dim].values)
+        if axis.size == 0:
+            return f"the axis {dim!r} has no values"
         if not _is_real(axis):
             return f"the axis {dim!r} holds {axis.dtype} values, not numbers"
         if not np.all(np.isfinite(axis)) or np.unique(axis).size != axis.size:
@@ -240,6 +242,9 @@ def _sweep_problem(ds) -> str | None:
                 return f"{name} holds {values.dtype} values, not numbers"
             if ds[name].dims != ds["Xp"].dims:
                 return f"{name} is not on the axes of Xp {ds['Xp'].dims}"
+    for name in ("regime", "steady"):
+        if name in ds.data_vars and ds[name].dims != ds["Xp"].dims:
+            return f"{name} is not on the axes of Xp {ds['Xp'].dims}"
     regime = np.asarray(ds["regime"].values)
     if regime.dtype.kind not in "iu":
         return f"regime holds {regime.dtype} values, not integer codes"

@@ -339,6 +339,8 @@ VARIANTS = {
     "regime out of range": lambda ds: ds.assign(regime=ds["regime"] + 40),
     "string axis": lambda ds: ds.assign_coords(omega=[str(v) for v in ds["omega"].values]),
     "repeated axis value": lambda ds: ds.assign_coords(omega=np.zeros(ds.sizes["omega"])),
+    "empty axis": lambda ds: ds.isel(omega=slice(0, 0)),
+    "Vp on other axes": lambda ds: ds.assign(Vp=ds["Vp"].isel(mu=0)),
     "string attribute": _with_attribute("delta", "abc"),
     "number friction": _with_attribute("friction", 5),
 }
