@@ -34,6 +34,15 @@ kernel cache, matplotlib's cache) lives in one temporary folder, removed at the 
 
     python benchmarks/bench_startup.py [--repeat 3] [--skip-cube] [--skip-report] [--skip-figures]
 
+``--cold-compile REF`` measures only the cold compilation of every kernel the report uses
+(the map kernels of both solvers, the period map of the steady-state atlas, the rotor
+program of the OCP verification, the compiled slip accelerations), each stage in a new
+process on an empty ``NUMBA_CACHE_DIR``, for this tree and for ``git archive REF`` (the
+baseline, in the same run, alternating ``--repeat`` times), with the ratio of the medians
+against the target (at most half of the baseline); ``--workers 2`` also times two
+processes compiling the same kernels at once on one empty cache (each kernel compiled
+once: the other waits for it).
+
 Timings on a shared machine vary with its load; the load averages at start and end are
 printed (``os.getloadavg``) beside the figures.
 """
@@ -92,11 +101,104 @@ def main() -> None:
     parser.add_argument("--skip-cube", action="store_true", help="no Table 2 cube sweep")
     parser.add_argument("--skip-report", action="store_true", help="no report --quick")
     parser.add_argument("--skip-figures", action="store_true", help="no figure-saving timings")
+    parser.add_argument(
+        "--cold-compile",
+        metavar="REF",
+        help="only the cold compile of the report's kernels, against git revision REF",
+    )
+    parser.add_argument(
+        "--workers", type=int, default=1, help="--cold-compile: processes started together"
+    )
     args = parser.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="capsule-bench-startup-") as folder:
-        failed = _measure(args, Path(folder))
+        if args.cold_compile:
+            failed = _cold_compile(args, Path(folder))
+        else:
+            failed = _measure(args, Path(folder))
     raise SystemExit(1 if failed else 0)
+
+
+# Every kernel the report uses, one stage at a time (seconds printed as JSON).
+REPORT_KERNELS = """
+import json, time
+import numpy as np
+times = {}
+start = time.perf_counter()
+from capsule.kernels import KernelOptions, compute_points
+for solver in ("exact", "smoothed"):
+    compute_points(0.4, 0.3, np.array([1.7]), KernelOptions(solver=solver))
+    times["map " + solver] = time.perf_counter() - start; start = time.perf_counter()
+from capsule.parameters import BASIC_DATASET
+from capsule.steady_state import steady_orbit
+steady_orbit(BASIC_DATASET.model, 1.7)
+times["period map"] = time.perf_counter() - start; start = time.perf_counter()
+from capsule.kernels import slip_rhs
+from ocp.problem import RotorProblem
+from ocp.verify import run_kernel
+for physics in (BASIC_DATASET, BASIC_DATASET.replace(friction="stribeck", delta=2.0)):
+    problem = RotorProblem.from_parameters(physics)
+    run_kernel(problem, np.array([0.0, problem.T]), np.array([0.0]), 0.0, 1.7, 0.0, 2)
+    q = np.asarray(problem.model.friction, dtype=float)
+    law, beta = problem.model.law.code, float(problem.model.beta)
+    slip_rhs.constant_speed(0.0, 0.0, 1, 1.7, 0.0, law, q, beta, 1.0)
+    knots, zero = np.array([0.0, problem.T]), np.zeros(1)
+    slip_rhs.program(0.0, 0.0, 1, knots, zero, zero, zero + 1.7, 6.28, law, q, beta, 1.0)
+times["rotor program, slip"] = time.perf_counter() - start
+print(json.dumps(times))
+"""
+
+
+def _cold_compile(args: argparse.Namespace, work: Path) -> int:
+    """Cold compile of the report's kernels here and at ``args.cold_compile``; 1 if over target."""
+    baseline = work / "baseline"
+    baseline.mkdir()
+    archive = subprocess.run(
+        ["git", "archive", args.cold_compile], cwd=ROOT, capture_output=True, check=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(baseline)], input=archive, check=True)
+    print(f"load average at start: {_load()} on {os.cpu_count()} cpus")
+    totals: dict[str, list[float]] = {"baseline": [], "this tree": []}
+    for i in range(max(1, args.repeat)):
+        for label, tree in (("baseline", baseline), ("this tree", ROOT)):
+            cache = work / f"cache-{label.replace(' ', '-')}-{i}"
+            cache.mkdir()
+            env = {k: v for k, v in os.environ.items() if k not in ("CAPSULE_QUIET",)}
+            env.update(NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(tree))
+            start = time.perf_counter()
+            started = [
+                subprocess.Popen(
+                    [sys.executable, "-c", REPORT_KERNELS],
+                    cwd=tree,
+                    env=env,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    text=True,
+                )
+                for _ in range(max(1, args.workers))
+            ]
+            outputs = [process.communicate() for process in started]
+            wall = time.perf_counter() - start
+            for process, (_, err) in zip(started, outputs, strict=True):
+                if process.returncode != 0:
+                    raise SystemExit(f"{label}: the kernels failed to compile:\n{err[-2000:]}")
+            stages = json.loads(outputs[0][0])
+            compiles = sum(err.count("capsule: compiling") for _, err in outputs)
+            totals[label].append(wall)
+            detail = ", ".join(f"{name} {seconds:.1f}" for name, seconds in stages.items())
+            print(
+                f"{label:>9} run {i + 1}: {wall:6.1f} s wall for {args.workers} process(es) "
+                f"({compiles} compile announcements); first process: {detail}",
+                flush=True,
+            )
+    base, here = (statistics.median(totals[k]) for k in ("baseline", "this tree"))
+    ok = here <= 0.5 * base
+    print(
+        f"cold compile of the report's kernels: this tree {here:.1f} s, baseline "
+        f"({args.cold_compile}) {base:.1f} s, ratio {here / base:.2f} (target <= 0.50): "
+        f"{'pass' if ok else 'FAIL'}; load average at end: {_load()}"
+    )
+    return 0 if ok else 1
 
 
 def _measure(args: argparse.Namespace, work: Path) -> int:
