@@ -463,3 +463,11 @@ def test_batch_from_an_empty_or_closed_stdin_is_one_line(stdin, fragment, tmp_pa
     assert done.returncode == 2 and done.stdout == b""
     err = done.stderr.decode().strip()
     assert "\n" not in err and "--batch -" in err and fragment in err
+
+
+def test_a_nul_byte_after_the_start_fails_only_its_line(tmp_path, capsys) -> None:
+    many = [GOOD] * 400  # more than the 8000 bytes in which a NUL means a binary file
+    code, out = _batch(tmp_path, capsys, b"\n".join([*many, b'{"k": 1,\x00}', GOOD]))
+    assert code == 1 and len(out) == 402 and out[-1]["line"] == 402
+    assert out[400]["status"] == -1 and out[400]["error"].startswith("line 401: ")
+    assert out[-1]["status"] == 0

@@ -13,10 +13,10 @@ Batch lines are JSON objects with the keys of the flags (``mu``, ``beta``, ``ome
 Each result line carries ``line`` (1-based); a bad line (not UTF-8, not JSON, unknown key,
 value out of range, blank) yields ``{"line": N, "error": ...}`` and the other lines still
 run. Lines end at ``\\n`` only (a form feed or U+2028 inside a line never shifts the
-numbers of the lines after it); a UTF-8 byte order mark is accepted; a file holding NUL
-bytes is refused whole (a binary file). ``--batch -`` reads standard input line by line
-and prints each result as soon as it is computed. The exit status is 1 if any line
-failed. Progress goes to stderr.
+numbers of the lines after it); a UTF-8 byte order mark is accepted; a file with a NUL
+byte near its start is refused whole (a binary file). ``--batch -`` reads standard input
+line by line and prints each result as soon as it is computed. The exit status is 1 if
+any line failed. Progress goes to stderr.
 """
 
 from __future__ import annotations
@@ -186,7 +186,9 @@ def _batch(args: argparse.Namespace) -> int:
         if not path.exists():
             raise CommandError(f"{where}: no such file")
         data = path.read_bytes()
-        if b"\x00" in data:  # a binary file, not JSON lines with one damaged byte
+        # A binary file, not JSON lines with one damaged byte: a NUL byte near the start
+        # (git's and grep's test for binary files); a NUL further on fails its line only.
+        if b"\x00" in data[:BINARY_PROBE_BYTES]:
             raise CommandError(
                 f"{where} is not UTF-8 text (a binary file: it holds NUL bytes); "
                 "expected one JSON object per line"
@@ -216,6 +218,10 @@ def _batch(args: argparse.Namespace) -> int:
     if count == 0:
         raise CommandError(f"{where} is empty; expected one JSON object per line")
     return 1 if failed else 0
+
+
+BINARY_PROBE_BYTES = 8000
+"""A batch file with a NUL byte among its first bytes is refused whole (binary)."""
 
 
 def _split_on_newline(data: bytes) -> list[bytes]:
