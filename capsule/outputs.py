@@ -3,7 +3,9 @@
 Every command that writes a result calls :func:`check_output_path` before it computes
 anything, so an unwritable, missing or directory path fails in a second instead of after
 the work, and :func:`atomic_output` to write, so an interrupted write never leaves a
-half-written file where a previous good one stood.
+half-written file where a previous good one stood. After the work, :func:`write_files`
+writes a command's files so that one that cannot be written (a full disk) is reported in
+the printed result instead of losing it.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -231,6 +233,28 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
         os.replace(temporary, target)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def write_files(
+    summary: dict[str, Any], writers: list[tuple[str, Callable[[], Any]]]
+) -> str | None:
+    """Run ``writers`` (``(key, function returning the path written)``) in order, adding
+    each path to ``summary`` under its key; stop at the first OSError (a full disk, a
+    folder removed meanwhile) and return its one-line message, else None.
+
+    The command prints its result after this whatever happens: a computed result is never
+    lost because a file could not be written, and the printed result names only the
+    files that were written (``write_error`` says what was not).
+    """
+    for key, write in writers:
+        try:
+            summary[key] = str(write())
+        except OSError as error:
+            reason = error.strerror or str(error) or type(error).__name__
+            message = f"could not write the {key} file: {reason}"
+            summary["write_error"] = message
+            return message
+    return None
 
 
 def attach_caption(fig: Any, caption: str) -> Any:

@@ -206,30 +206,11 @@ def output_paths(args: argparse.Namespace) -> tuple[Path, Path] | tuple[None, No
     return out, derived_path(out, ".png", "--out", overwrite=args.overwrite)
 
 
-def write_files(summary: dict, writers) -> str | None:
-    """Run ``writers`` (``(key, function returning the path written)``) in order, adding
-    each path to ``summary`` under its key; stop at the first OSError (a full disk, a
-    folder removed meanwhile) and return its one-line message, else None.
-
-    The command prints its result after this whatever happens: a computed result is never
-    lost because a file could not be written, and the printed result names only the
-    files that were written (``write_error`` says what was not).
-    """
-    for key, write in writers:
-        try:
-            summary[key] = str(write())
-        except OSError as error:
-            reason = error.strerror or str(error) or type(error).__name__
-            message = f"could not write the {key} file: {reason}"
-            summary["write_error"] = message
-            return message
-    return None
-
-
 def _ocp(args: argparse.Namespace) -> int:
     import sys
 
     from capsule.cli import to_json
+    from capsule.outputs import write_files
     from ocp.solver import solve
 
     problem = problem_from_args(args)

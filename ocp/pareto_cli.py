@@ -84,8 +84,9 @@ def _pareto(args: argparse.Namespace) -> int:
     import sys
 
     from capsule.cli import to_json
+    from capsule.outputs import write_files
     from capsule.provenance import provenance
-    from ocp.cli import output_paths, write_files
+    from ocp.cli import output_paths
     from ocp.pareto import front_figure, pareto_front, write_front
 
     problem, motor = problem_from_args(args)

@@ -471,3 +471,18 @@ def test_a_nul_byte_after_the_start_fails_only_its_line(tmp_path, capsys) -> Non
     assert code == 1 and len(out) == 402 and out[-1]["line"] == 402
     assert out[400]["status"] == -1 and out[400]["error"].startswith("line 401: ")
     assert out[-1]["status"] == 0
+
+
+@pytest.mark.slow
+def test_a_full_disk_does_not_lose_the_branch(tmp_path, capsys, monkeypatch) -> None:
+    monkeypatch.setattr(capsule.continuation, "write_branch", _full_disk)
+    out = tmp_path / "branch.nc"
+    argv = ["continue", "--param", "omega", "--from", "1", "--to", "1.2", "--points", "4"]
+    assert main([*argv, "--json", "--out", str(out)]) == 1
+    captured = capsys.readouterr()
+    branch = json.loads(captured.out)
+    assert branch["success"] is True and branch["points"] >= 5
+    assert "No space left" in branch["write_error"] and "out" not in branch
+    err = captured.err.strip().splitlines()[-1]
+    assert "--out" in err and "No space left" in err
+    assert list(tmp_path.iterdir()) == []

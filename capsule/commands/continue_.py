@@ -117,12 +117,13 @@ def _continue(args: argparse.Namespace) -> int:
             max_step=abs(args.stop - args.start) / args.points, max_points=args.max_points,
         )  # fmt: skip
     step(f"continue: {len(branch)} points, {len(branch.boundaries)} boundaries; {branch.end}")
-    if out is not None:
-        from capsule.continuation import write_branch
-
-        write_branch(branch, out)
-        print(f"capsule continue: wrote {args.out}", file=sys.stderr)
     data = {**branch.as_dict(), "provenance": provenance()}
+    write_error = None
+    if out is not None:  # a file that cannot be written does not lose the printed branch
+        from capsule.continuation import write_branch
+        from capsule.outputs import write_files
+
+        write_error = write_files(data, [("out", lambda: write_branch(branch, out) or out)])
     if args.json:
         print(to_json(data))
     else:
@@ -130,4 +131,9 @@ def _continue(args: argparse.Namespace) -> int:
         for b in branch.boundaries:
             print(f"{b['kind']:>18} at {b['param']} = {b['value']:.12g}: "
                   f"{b['modes_before']} -> {b['modes_after']}")  # fmt: skip
+    if write_error is not None:
+        print(f"capsule continue: error: --out {args.out}: {write_error}", file=sys.stderr)
+        return 1
+    if out is not None:
+        print(f"capsule continue: wrote {args.out}", file=sys.stderr)
     return 0 if branch.success else 1
