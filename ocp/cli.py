@@ -261,6 +261,7 @@ def _ocp(args: argparse.Namespace) -> int:
             "candidate_count",
             "out",
             "plot",
+            "write_error",
         )
         for key in keys:
             if key in summary:

@@ -119,7 +119,7 @@ def _pareto(args: argparse.Namespace) -> int:
     else:
         for key in ("points", "verified_points", "monotone", "min_cost_of_transport",
                     "speed_optimum_mean_velocity", "constant_speed_best_cost_of_transport",
-                    "out", "plot"):  # fmt: skip
+                    "out", "plot", "write_error"):  # fmt: skip
             if key in summary:
                 print(f"{key:>38}: {summary[key]}")
     if write_error is not None:
