@@ -54,7 +54,17 @@ def _name_limit(folder: Path) -> int:
     return NAME_MAX
 
 
+PATH_MAX = 4096
+"""Longest path (bytes, with its final NUL) the system calls take (Linux ``PATH_MAX``)."""
+
+
 def _check_name_lengths(target: Path, option: str) -> None:
+    length = len(os.fsencode(str(target.absolute())))
+    if length >= PATH_MAX:
+        raise OutputPathError(
+            f"{option} {str(target)[:60]!r}...: the path is {length} bytes long; "
+            f"the system allows fewer than {PATH_MAX}"
+        )
     limit = _name_limit(target.parent if str(target.parent) else Path("."))
     for part in target.parts:
         if len(os.fsencode(part)) > limit:

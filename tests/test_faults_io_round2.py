@@ -163,6 +163,14 @@ def test_a_too_long_file_name_is_one_line(tmp_path, capsys, no_solve, monkeypatc
         _one_line_error(capsys, "bytes long", "at most")
 
 
+def test_a_too_long_path_is_one_line(tmp_path, capsys) -> None:
+    deep = tmp_path.joinpath(*["d" * 200] * 25)  # each name fits, the path does not
+    for argv in (["simulate", "--plot", str(deep / "h.pdf")], ["derive", "--out", str(deep)]):
+        assert main(argv) == 2
+        _one_line_error(capsys, "the path is", "bytes long")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_derive_onto_a_file_is_one_line(tmp_path, capsys) -> None:
     blocker = tmp_path / "derivation-out"
     blocker.write_text("a file")
