@@ -174,6 +174,7 @@ def test_no_import_cycles_function_level_imports_included() -> None:
     assert not cycles, "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
 
 
+@pytest.mark.slow
 def test_no_import_cycle_but_the_known_ones() -> None:
     """The OCP engine (``ocp`` but its command-line modules) is free of cycles, function-level
     imports included, and no new cycle appears anywhere."""

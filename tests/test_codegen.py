@@ -58,6 +58,7 @@ def _sample(arguments: tuple[str, ...], rng: np.random.Generator) -> dict[str, n
     return sample
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(derive_sources()))
 def test_numpy_casadi_sympy_agree(name: str) -> None:
     src = derive_sources()[name]

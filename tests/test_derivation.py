@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import sympy as sp
 
 from derivation import friction, paper
@@ -120,6 +121,7 @@ def test_extremes_of_propelling_force() -> None:
         assert sp.sign(curvature) == sign
 
 
+@pytest.mark.slow
 def test_beta_limits_invert_speed_limits() -> None:
     """beta1, beta2, betamax solve the same conditions as Omega1, Omega2, Omegamax."""
     lim = characteristic_limits()
@@ -140,6 +142,7 @@ def test_characteristic_values_match_paper_digits() -> None:
     assert all(c.passed for c in checks), [c for c in checks if not c.passed]
 
 
+@pytest.mark.slow
 def test_friction_laws() -> None:
     """Every registry law: its smoothed form tends to its kinetic law as eta -> oo
     (for V != 0), vanishes at V = 0 (the drawback the paper names), and the static
@@ -164,6 +167,7 @@ def test_friction_laws() -> None:
     assert sp.simplify((friction.STATIC.kinetic - friction.STRIBECK.kinetic).subs(equal)) == 0
 
 
+@pytest.mark.slow
 def test_stored_derivation_is_fresh() -> None:
     """``derivation/generated_expressions.py`` (what the report reads) equals a fresh
     derivation, and rebuilds expressions equal to the derived ones (run derivation.generate)."""

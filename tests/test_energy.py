@@ -64,6 +64,7 @@ def test_constant_speed_limit_two_integrators_agree() -> None:
     assert integrated.energy_balance_residual <= BALANCE_TOLERANCE
 
 
+@pytest.mark.slow
 def test_smoothed_solver_balance() -> None:
     result = simulate(Parameters(omega=1.7), solver="smoothed", k=1)
     assert result.energy.energy_balance_residual <= BALANCE_TOLERANCE

@@ -68,6 +68,7 @@ def test_stribeck_gives_higher_values_in_the_working_region(sweeps) -> None:
         assert stats["max_ratio_whole_plane"] == pytest.approx(1.25, abs=0.1), plane
 
 
+@pytest.mark.slow
 def test_fig_13_relative_differences_match_the_paper() -> None:
     """Paper: delta = 2 vs 0 differ by about 50% at Omega = 1.3 and about 20% at Omega ~ 1.94;
     values grow with delta."""
@@ -173,6 +174,7 @@ def test_map_of_a_netcdf_that_is_not_a_sweep_is_a_one_line_error(tmp_path, capsy
     assert "not a capsule sweep file" in err and "Xp" in err
 
 
+@pytest.mark.slow
 def test_map_on_a_single_valued_axis_names_the_axis(tmp_path, capsys) -> None:
     sweep = tmp_path / "line.nc"
     run_sweep(grid_from_strings(mu="0.4", beta="0.3", omega="1.0:2.0:0.5"), sweep, progress=False)

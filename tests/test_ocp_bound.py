@@ -99,6 +99,7 @@ def test_the_relaxations_facts_hold_on_an_optimum(verified_optima):
     assert 0.0 < forward <= r.upper_bound.forward_time
 
 
+@pytest.mark.slow
 def test_cli_json_reports_bound_and_gap(capsys):
     code = main(["ocp", "--quick", "--w-max", "2", "--u-max", "3", "--modes", "+0-0", "--json"])
     assert code == 0

@@ -533,6 +533,7 @@ def test_quick_build_sequence_is_the_quick_searchs_optimum(case: str) -> None:
     assert single.Xp == pytest.approx(best.Xp, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_a_prime_in_a_full_build_figure_logs_no_font_warning(tmp_path: Path, caplog) -> None:
     """matplotlib draws ``$w'$`` with a bundled font whose timestamps fontTools warns
     about when the full build embeds it (Type 42): the report's save says nothing."""

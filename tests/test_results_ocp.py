@@ -51,6 +51,7 @@ def test_rotor_program_goes_straight_back_into_simulate(optimum):
     assert replay.merit_valid
 
 
+@pytest.mark.slow
 def test_sample_agrees_with_the_exact_replay_between_grid_points(optimum):
     replay = simulate(optimum.parameters, rotor=optimum.rotor, k=0)
     grid = optimum.tau
@@ -91,6 +92,7 @@ def test_repr_is_short(optimum):
     assert "<table>" in optimum._repr_html_()
 
 
+@pytest.mark.slow
 def test_plot_returns_the_figure_and_saves_only_when_asked(optimum, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     fig = optimum.plot(constant=False)

@@ -44,6 +44,7 @@ def test_table1_labels_are_the_unrounded_characteristic_speeds():
         assert not rounds_to(xp, published[params.omega]), (params.omega, xp)
 
 
+@pytest.mark.slow
 def test_table1_exact_differs_from_smoothed_where_the_box_sticks_long():
     # At Omega = 1.3 the box sticks ~57 % of the period; the smoothed law creeps then.
     case = TABLE1_CASES[0]

@@ -70,6 +70,7 @@ def _small_spec(chunk_size: int = 7, **options):
     )  # fmt: skip
 
 
+@pytest.mark.slow
 def test_netcdf_contents_and_provenance(tmp_path) -> None:
     spec = _small_spec()
     out = tmp_path / "map.nc"
@@ -96,6 +97,7 @@ def test_netcdf_contents_and_provenance(tmp_path) -> None:
     assert ds["regime"].attrs["flag_meanings"].split()[REGIME_CODES[Regime.LIFT_OFF]] == "lift_off"
 
 
+@pytest.mark.slow
 def test_chunking_does_not_change_the_file(tmp_path) -> None:
     """Deterministic output: different chunk sizes give byte-identical NetCDF files."""
     a, b = tmp_path / "a.nc", tmp_path / "b.nc"
