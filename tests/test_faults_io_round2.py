@@ -235,11 +235,11 @@ def quick_optimum():
     from ocp.cli import options_from_args, problem_from_args
     from ocp.solver import solve
 
-    parser_args = _ocp_args(["ocp", "--quick", "--modes", "+0-", "--workers", "1"])
-    return solve(problem_from_args(parser_args), options_from_args(parser_args))
+    args = _parsed(["ocp", "--quick", "--modes", "+0-", "--workers", "1"])
+    return solve(problem_from_args(args), options_from_args(args))
 
 
-def _ocp_args(argv):
+def _parsed(argv):
     from capsule.cli import build_parser
 
     return build_parser().parse_args(argv)
@@ -266,7 +266,7 @@ def test_a_full_disk_does_not_lose_the_ocp_result(quick_optimum, failing, tmp_pa
     assert main(["ocp", "--quick", "--json", "--out", str(out)]) == 1
     captured = capsys.readouterr()
     summary = json.loads(captured.out)
-    assert summary["Xp"] == pytest.approx(quick_optimum.summary()["Xp"], rel=0, abs=0)
+    assert summary["Xp"] == quick_optimum.summary()["Xp"]  # JSON keeps every digit
     assert "No space left" in summary["write_error"]
     err = captured.err.strip().splitlines()[-1]
     assert "--out" in err and "No space left" in err
