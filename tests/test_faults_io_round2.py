@@ -143,6 +143,24 @@ def test_report_never_replaces_a_users_own_json(tmp_path, capsys, monkeypatch) -
     check_report_paths(str(tmp_path / "paper.pdf"))
 
 
+def test_a_report_accepts_the_json_of_its_own_earlier_build(tmp_path) -> None:
+    import matplotlib.pyplot as plt
+
+    from reports.build import build_report
+    from reports.cli import check_report_paths
+    from reports.sections import BuildContext, Section
+
+    def small_section(ctx: BuildContext) -> Section:
+        fig, ax = plt.subplots()
+        ax.plot([0, 1], [0, 1])
+        return Section("small", "A small section", ctx.figure(fig, "line", caption="a line"))
+
+    out = tmp_path / "paper.pdf"
+    first = build_report(out, sections=[small_section], log=lambda line: None)
+    assert check_report_paths(str(out)) == out  # what the build wrote is its own
+    assert first.json_path.is_file()
+
+
 @pytest.mark.parametrize("command", ["ocp", "sweep", "continue"])
 def test_an_unknown_user_in_out_is_one_line(command, capsys, no_solve) -> None:
     assert main([*COMMANDS[command], "--out", "~nosuchuser_capsule/x.nc"]) == 2
