@@ -452,10 +452,6 @@ def _open_parts(spec: SweepSpec, folder: Path, *, overwrite: bool = False) -> No
         raise ParameterError(
             f"{manifest} is a folder, not a sweep manifest; remove it or choose another --out"
         )
-    if manifest.exists() and not any(folder.glob("chunk-*.npz")):
-        # A manifest without chunks holds no work: a sweep refused or stopped before its
-        # first chunk (e.g. for an invalid law value) must not block the corrected one.
-        manifest.unlink()
     if manifest.exists():
         try:
             existing = json.loads(manifest.read_text())
@@ -465,12 +461,16 @@ def _open_parts(spec: SweepSpec, folder: Path, *, overwrite: bool = False) -> No
         else:
             problem = f"{folder} holds chunks of a different sweep"
         if existing != json.loads(json.dumps(description)):
-            if not overwrite:
+            # The manifest of another sweep without any chunk holds no work (a sweep
+            # refused or stopped before its first chunk): it does not block this one.
+            unused = existing is not None and not any(folder.glob("chunk-*.npz"))
+            if not overwrite and not unused:
                 raise ParameterError(
                     f"{problem}; pass --overwrite to start this sweep afresh, "
                     "or choose another --out"
                 )
-            _clear_parts(folder)
+            with _writing(folder):
+                _clear_parts(folder)
         else:
             return
     text = json.dumps(description, indent=1, sort_keys=True).encode()
