@@ -36,6 +36,8 @@ MODULES = (
     "capsule.maps",
     "capsule.sweep",
     "capsule.design",
+    "capsule.atlas",
+    "capsule.continuation",
     "ocp.solver",
     "ocp.search",
     "ocp.align",
@@ -50,6 +52,7 @@ MODULES = (
     "reports.sections.energy",
     "reports.sections.maps",
     "reports.sections.optimal_control",
+    "reports.sections.steady_atlas",
 )
 
 

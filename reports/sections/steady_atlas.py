@@ -71,7 +71,7 @@ def _diagram(ctx, continuation, limits):
     data, rows = {}, []
     for case, colour in ((BASIC, "C0"), (SMALL_MU, "C1")):
         mu = case.mu
-        branch = continuation.continue_steady_state(case, "omega", 0.5, 2.5)
+        branch = ctx.result(*_branch_job(case))
         ax.plot(branch.values, branch.Vp, color=colour, label=f"μ = {mu:g}")
         bx.plot(branch.values, branch.multiplier, color=colour)
         for b in branch.boundaries:
@@ -124,9 +124,8 @@ def _diagram(ctx, continuation, limits):
 
 
 def _stability(ctx, atlas, kernels):
-    omegas = np.linspace(0.5, 2.5, 21 if ctx.quick else 61)
-    mus = np.linspace(0.02, 1.0, 12 if ctx.quick else 50)
-    result = atlas.stability_map(BASIC, omegas, mus, "mu")
+    _, _, _, omegas, mus, _ = _stability_job(ctx.quick)
+    result = ctx.result(*_stability_job(ctx.quick))
     w, m = np.meshgrid(omegas, mus)
     k5 = kernels.compute_points(m, np.full_like(w, BASIC.beta), w, kernels.KernelOptions())
     gap = np.abs(k5["Vp"] - result["Vp"])
@@ -188,7 +187,6 @@ def _stability(ctx, atlas, kernels):
 
 
 def _atlas(ctx, atlas, kernels):
-    samples = 16 if ctx.quick else 60
     data = {}
     # The two planes side by side, one legend: a boundary has one colour in both panels,
     # and the regime colours are one categorical scale.
@@ -201,8 +199,8 @@ def _atlas(ctx, atlas, kernels):
     lines: dict[str, Any] = {}
     planes = (("omega,beta", "beta", "β"), ("omega,mu", "mu", "μ"))
     for ax, (plane, other, label) in zip(axes, planes, strict=True):
-        curves = atlas.boundary_curves(BASIC, plane, samples=samples,
-                                       seeds=4 if ctx.quick else 8)  # fmt: skip
+        key, function, physics, plane, options = _curves_job(plane, ctx.quick)
+        curves = ctx.result(key, function, physics, plane, **options)
         others = np.linspace(*((0.05, 1.5) if other == "beta" else (0.02, 1.0)), 40)
         omegas = np.linspace(0.5, 2.5, 41)
         w, x = np.meshgrid(omegas, others)
@@ -281,6 +279,45 @@ def _atlas(ctx, atlas, kernels):
         label="tab-steady-atlas",
     )  # fmt: skip
     return text + table + "".join(figures), data
+
+
+# The section's computations run in a background worker of their own ("atlas" lane),
+# started before the first section is built: the PDF's order puts this section after the
+# maps, whose sweeps the build waits for, and the main process would otherwise compute
+# it alone at the end. ``ctx.result`` computes a job here if it was never submitted.
+ATLAS_LANE = "atlas"
+
+
+def _branch_job(case: Parameters) -> tuple[Any, ...]:
+    from capsule.continuation import continue_steady_state
+
+    return f"atlas:branch mu={case.mu:g}", continue_steady_state, case, "omega", 0.5, 2.5
+
+
+def _stability_job(quick: bool) -> tuple[Any, ...]:
+    from capsule.atlas import stability_map
+
+    omegas = np.linspace(0.5, 2.5, 21 if quick else 61)
+    mus = np.linspace(0.02, 1.0, 12 if quick else 50)
+    return "atlas:stability", stability_map, BASIC, omegas, mus, "mu"
+
+
+def _curves_job(plane: str, quick: bool) -> tuple[Any, ...]:
+    from capsule.atlas import boundary_curves
+
+    options = {"samples": 16 if quick else 60, "seeds": 4 if quick else 8}
+    return f"atlas:curves {plane}", boundary_curves, BASIC, plane, options
+
+
+def prefetch(ctx: BuildContext) -> None:
+    """Start the continuations, the stability map and the boundary curves in the
+    background, in the order the section uses them."""
+    for case in (BASIC, SMALL_MU):
+        ctx.submit(*_branch_job(case), lane=ATLAS_LANE)
+    ctx.submit(*_stability_job(ctx.quick), lane=ATLAS_LANE)
+    for plane in ("omega,beta", "omega,mu"):
+        key, function, physics, plane, options = _curves_job(plane, ctx.quick)
+        ctx.submit(key, function, physics, plane, lane=ATLAS_LANE, **options)
 
 
 def build(ctx: BuildContext) -> Section:
