@@ -143,6 +143,7 @@ def test_report_never_replaces_a_users_own_json(tmp_path, capsys, monkeypatch) -
     check_report_paths(str(tmp_path / "paper.pdf"))
 
 
+@pytest.mark.slow
 def test_a_report_accepts_the_json_of_its_own_earlier_build(tmp_path) -> None:
     import matplotlib.pyplot as plt
 
@@ -492,11 +493,11 @@ def test_batch_from_an_empty_or_closed_stdin_is_one_line(stdin, fragment, tmp_pa
 
 
 def test_a_nul_byte_after_the_start_fails_only_its_line(tmp_path, capsys) -> None:
-    many = [GOOD] * 400  # more than the 8000 bytes in which a NUL means a binary file
-    code, out = _batch(tmp_path, capsys, b"\n".join([*many, b'{"k": 1,\x00}', GOOD]))
-    assert code == 1 and len(out) == 402 and out[-1]["line"] == 402
-    assert out[400]["status"] == -1 and out[400]["error"].startswith("line 401: ")
-    assert out[-1]["status"] == 0
+    padded = GOOD + b" " * 8000  # past the 8000 bytes in which a NUL means a binary file
+    code, out = _batch(tmp_path, capsys, b"\n".join([padded, b'{"k": 1,\x00}', GOOD]))
+    assert code == 1 and [record["line"] for record in out] == [1, 2, 3]
+    assert out[1]["status"] == -1 and out[1]["error"].startswith("line 2: ")
+    assert out[0]["status"] == 0 and out[2]["status"] == 0
 
 
 @pytest.mark.slow
