@@ -5,7 +5,8 @@ process in a temporary folder, with the user's kernel cache (the targets are for
 cache: a run that announces a compilation is repeated once, and marked ``cold`` if it
 compiles again). Prints, from the build's JSON record:
 
-* each section's wall and CPU seconds in the main process (in build order);
+* each section's wall and CPU seconds in the main process (in the PDF's order, which is
+  the build's);
 * each background job's wall and CPU seconds in its worker process, by lane;
 * the whole process's wall time and CPU seconds (main process and every worker), and
   ``CPU / 2``: on this two-core machine no schedule finishes in less wall time;

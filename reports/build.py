@@ -11,7 +11,14 @@
 * ``report.json`` — every table number by section, the figure list, the paper-item
   index, and the machine-dependent facts kept out of the PDF (run times per section).
 
-Progress goes to stderr, one line per section.
+Sections are built in the order the PDF prints them. Progress goes to stderr: a line as
+each section starts and ends and as each background job ends (by its name), and, after
+``HEARTBEAT_S`` seconds without one, a line naming what the build is doing and waiting for.
+
+Ctrl-C or SIGTERM stops the build: the background workers are ended and the staging
+folder removed (the command line exits 130 or 143). The worker server and its workers die
+with the build's process even after a SIGKILL, and a later build of the same report
+removes the staging folders such a build left (their names hold its process id).
 """
 
 from __future__ import annotations
