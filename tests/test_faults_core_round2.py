@@ -4,6 +4,7 @@ damaged kernel caches and concurrent first compilations."""
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import re
@@ -163,7 +164,6 @@ def test_the_command_limits_are_the_library_s() -> None:
 
 
 def test_a_cut_branch_exits_1_with_success_false(monkeypatch, capsys) -> None:
-    import json
 
     from capsule import continuation
     from capsule.cli import main
@@ -356,7 +356,6 @@ def test_run_sweep_needs_a_path(out, tmp_path, monkeypatch) -> None:
 
 
 def test_a_gait_above_the_supply_voltage_is_infeasible(capsys) -> None:
-    import json
 
     from capsule.cli import main
 
@@ -373,7 +372,6 @@ def test_a_gait_above_the_supply_voltage_is_infeasible(capsys) -> None:
 
 
 def test_a_gait_above_the_current_limit_is_infeasible(capsys) -> None:
-    import json
 
     from capsule.cli import main
 
@@ -441,3 +439,19 @@ def test_a_damaged_cache_entry_is_discarded_and_compiled_again(
     assert len(lines) == 1 and str(entry.parent) in lines[0], first.stderr
     again = _leaf_run(cache)  # repaired: loaded, nothing said
     assert again.returncode == 0 and again.stdout == expected and again.stderr == ""
+
+
+@pytest.mark.slow
+def test_an_optimal_control_result_pickles() -> None:
+    from ocp import RotorProblem, SolverOptions, Status, solve
+
+    problem = RotorProblem(mu=0.4, beta=0.3, omega=1.7, w_max=2.0, u_max=3.0)
+    result = solve(problem, SolverOptions(intervals=40, mode_sequences=("+0-0",), workers=1))
+    assert result.status is Status.CONVERGED, result.message
+    copy = _round_trip(result)
+    assert copy.status is Status.CONVERGED and copy.Xp == result.Xp
+    as_text = {"sort_keys": True, "default": str}  # NaN == NaN as text
+    assert json.dumps(copy.summary(), **as_text) == json.dumps(result.summary(), **as_text)
+    np.testing.assert_array_equal(
+        copy.sample([0.5, 1.5]).X.values, result.sample([0.5, 1.5]).X.values
+    )
