@@ -164,7 +164,6 @@ def test_the_command_limits_are_the_library_s() -> None:
 
 
 def test_a_cut_branch_exits_1_with_success_false(monkeypatch, capsys) -> None:
-
     from capsule import continuation
     from capsule.cli import main
 
@@ -356,7 +355,6 @@ def test_run_sweep_needs_a_path(out, tmp_path, monkeypatch) -> None:
 
 
 def test_a_gait_above_the_supply_voltage_is_infeasible(capsys) -> None:
-
     from capsule.cli import main
 
     assert main(["design", "--voltage", "0.1", "--json"]) == 1
@@ -372,7 +370,6 @@ def test_a_gait_above_the_supply_voltage_is_infeasible(capsys) -> None:
 
 
 def test_a_gait_above_the_current_limit_is_infeasible(capsys) -> None:
-
     from capsule.cli import main
 
     assert main(["design", "--current", "0.01", "--json"]) == 1
