@@ -39,9 +39,10 @@ kernel cache, matplotlib's cache) lives in one temporary folder, removed at the 
 program of the OCP verification, the compiled slip accelerations), each stage in a new
 process on an empty ``NUMBA_CACHE_DIR``, for this tree and for ``git archive REF`` (the
 baseline, in the same run, alternating ``--repeat`` times), with the ratio of the medians
-against the target (at most half of the baseline); ``--workers 2`` also times two
-processes compiling the same kernels at once on one empty cache (each kernel compiled
-once: the other waits for it).
+against the target (at most half of the baseline); ``--workers 2`` starts two processes
+together on one empty cache, as a build's workers: one warms the exact map kernel, the
+other the rest (each kernel is compiled once; a process needing one being compiled
+waits for it).
 
 Timings on a shared machine vary with its load; the load averages at start and end are
 printed (``os.getloadavg``) beside the figures.
@@ -119,34 +120,52 @@ def main() -> None:
     raise SystemExit(1 if failed else 0)
 
 
-# Every kernel the report uses, one stage at a time (seconds printed as JSON).
+# Every kernel the report uses, one stage at a time (the stages named on the command
+# line; seconds printed as JSON).
 REPORT_KERNELS = """
-import json, time
+import json, sys, time
 import numpy as np
-times = {}
-start = time.perf_counter()
-from capsule.kernels import KernelOptions, compute_points
-for solver in ("exact", "smoothed"):
-    compute_points(0.4, 0.3, np.array([1.7]), KernelOptions(solver=solver))
-    times["map " + solver] = time.perf_counter() - start; start = time.perf_counter()
 from capsule.parameters import BASIC_DATASET
-from capsule.steady_state import steady_orbit
-steady_orbit(BASIC_DATASET.model, 1.7)
-times["period map"] = time.perf_counter() - start; start = time.perf_counter()
-from capsule.kernels import slip_rhs
-from ocp.problem import RotorProblem
-from ocp.verify import run_kernel
-for physics in (BASIC_DATASET, BASIC_DATASET.replace(friction="stribeck", delta=2.0)):
-    problem = RotorProblem.from_parameters(physics)
-    run_kernel(problem, np.array([0.0, problem.T]), np.array([0.0]), 0.0, 1.7, 0.0, 2)
-    q = np.asarray(problem.model.friction, dtype=float)
-    law, beta = problem.model.law.code, float(problem.model.beta)
-    slip_rhs.constant_speed(0.0, 0.0, 1, 1.7, 0.0, law, q, beta, 1.0)
-    knots, zero = np.array([0.0, problem.T]), np.zeros(1)
-    slip_rhs.program(0.0, 0.0, 1, knots, zero, zero, zero + 1.7, 6.28, law, q, beta, 1.0)
-times["rotor program, slip"] = time.perf_counter() - start
+times = {}
+
+def map_kernel(solver):
+    from capsule.kernels import KernelOptions, compute_points
+    compute_points(0.4, 0.3, np.array([1.7]), KernelOptions(solver=solver))
+
+def period_map():
+    from capsule.steady_state import steady_orbit
+    steady_orbit(BASIC_DATASET.model, 1.7)
+
+def rotor_program():
+    from capsule.kernels import slip_rhs
+    from ocp.problem import RotorProblem
+    from ocp.verify import run_kernel
+    for physics in (BASIC_DATASET, BASIC_DATASET.replace(friction="stribeck", delta=2.0)):
+        problem = RotorProblem.from_parameters(physics)
+        run_kernel(problem, np.array([0.0, problem.T]), np.array([0.0]), 0.0, 1.7, 0.0, 2)
+        q = np.asarray(problem.model.friction, dtype=float)
+        law, beta = problem.model.law.code, float(problem.model.beta)
+        slip_rhs.constant_speed(0.0, 0.0, 1, 1.7, 0.0, law, q, beta, 1.0)
+        knots, zero = np.array([0.0, problem.T]), np.zeros(1)
+        slip_rhs.program(0.0, 0.0, 1, knots, zero, zero, zero + 1.7, 6.28, law, q, beta, 1.0)
+
+stages = {"exact": lambda: map_kernel("exact"), "smoothed": lambda: map_kernel("smoothed"),
+          "period": period_map, "rotor": rotor_program}
+for name in sys.argv[1:]:
+    start = time.perf_counter()
+    stages[name]()
+    times[name] = time.perf_counter() - start
 print(json.dumps(times))
 """
+STAGES = ("exact", "smoothed", "period", "rotor")
+
+
+def _shares(workers: int) -> list[list[str]]:
+    """The stages of each of ``workers`` processes: one alone does all of them; two split
+    them as a build's workers would (one the exact map, the other the rest)."""
+    if workers <= 1:
+        return [list(STAGES)]
+    return [["exact"], ["smoothed", "period", "rotor"], *[list(STAGES)] * (workers - 2)]
 
 
 def _cold_compile(args: argparse.Namespace, work: Path) -> int:
@@ -168,27 +187,29 @@ def _cold_compile(args: argparse.Namespace, work: Path) -> int:
             start = time.perf_counter()
             started = [
                 subprocess.Popen(
-                    [sys.executable, "-c", REPORT_KERNELS],
+                    [sys.executable, "-c", REPORT_KERNELS, *share],
                     cwd=tree,
                     env=env,
                     stdout=subprocess.PIPE,
                     stderr=subprocess.PIPE,
                     text=True,
                 )
-                for _ in range(max(1, args.workers))
+                for share in _shares(args.workers)
             ]
             outputs = [process.communicate() for process in started]
             wall = time.perf_counter() - start
             for process, (_, err) in zip(started, outputs, strict=True):
                 if process.returncode != 0:
                     raise SystemExit(f"{label}: the kernels failed to compile:\n{err[-2000:]}")
-            stages = json.loads(outputs[0][0])
+            details = []
+            for out, _ in outputs:
+                stages = json.loads(out)
+                details.append(", ".join(f"{name} {t:.1f}" for name, t in stages.items()))
             compiles = sum(err.count("capsule: compiling") for _, err in outputs)
             totals[label].append(wall)
-            detail = ", ".join(f"{name} {seconds:.1f}" for name, seconds in stages.items())
             print(
-                f"{label:>9} run {i + 1}: {wall:6.1f} s wall for {args.workers} process(es) "
-                f"({compiles} compile announcements); first process: {detail}",
+                f"{label:>9} run {i + 1}: {wall:6.1f} s wall for {len(started)} process(es) "
+                f"({compiles} compile announcements); seconds: {' | '.join(details)}",
                 flush=True,
             )
     base, here = (statistics.median(totals[k]) for k in ("baseline", "this tree"))
