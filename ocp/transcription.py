@@ -19,10 +19,10 @@ interval's ``u``, since ``N`` jumps where ``u`` does):
   ``V_start = 0`` instead pins a variable at its bound ``V >= 0``, which MUMPS
   factorises far more slowly. Those of the later stick intervals (all their V fixed)
   are dropped (with energy terms only where they would outnumber the variables): the
-  NLP never has more equalities, fixed variables included, than variables, and one
-  that would is not handed to IPOPT. With the rotor fixed (``fixed_control``) the
-  entering interval keeps one V row, and the rotor's periodicity rows (implied by
-  ``u = 0`` and ``w0 T = 2 pi``) are dropped.
+  NLP of the search never has more equalities, fixed variables included, than
+  variables. (The fixed-rotor BVP, ``fixed_control``, keeps every row: its stick
+  durations are bounded by inequalities only, and with fewer rows IPOPT returns
+  another point of that family, from which the smoothed polish fails.)
 * at a slip start after another mode, ``FX >=`` bound (forward) or ``FX <= -`` bound
   (backward): static friction must fail where a slip starts or reverses.
 
@@ -307,14 +307,9 @@ class Transcription:
             # short mesh with long stick phases): there they are dropped.
             self._drop_stick_rows = True
             self._build()
-        # Past that an NLP has fewer variables than independent equalities: it cannot be
-        # solved, and is not handed to IPOPT (``solve`` reports it unsolved at once).
-        self.buildable = self.n_equalities <= self.n_variables
         options = ipopt_defaults(ipopt_options or {})  # ocp.settings.IPOPT_DEFAULTS
-        self.solver = (
-            casadi.nlpsol("rotor_ocp", "ipopt", {"x": self._x, "f": self._f, "g": self._g}, options)
-            if self.buildable
-            else None
+        self.solver = casadi.nlpsol(
+            "rotor_ocp", "ipopt", {"x": self._x, "f": self._f, "g": self._g}, options
         )
         self.build_time_s = time.perf_counter() - started
 
@@ -430,12 +425,7 @@ class Transcription:
                 # set up with them, and without them its slowest front point converges
                 # to a profile whose re-simulated motor current exceeds the limit.)
                 entering = 1 if p > 0 else 0
-                if entering and self._fixed_control is not None:
-                    # With the rotor fixed there is no search to speed up: the d V rows
-                    # of the entering interval all read V_start = 0, and one is kept.
-                    first = [i for i in range(4 * d) if i % 4 != 1 or i == 1]
-                    con(residual[first, 0], 0.0, 0.0)
-                elif entering:
+                if entering:
                     con(residual[:, 0], 0.0, 0.0)
                 if n > entering:
                     kept = [i for i in range(4 * d) if i % 4 != 1]
@@ -460,20 +450,10 @@ class Transcription:
                 fx, normal = forces(z_b[2], z_b[3], u_first[q], beta)
                 sign = 1.0 if mode is Mode.FORWARD else -1.0
                 con(sign * fx - static_bound(normal, *law), 0.0, inf)
-        # Periodicity: one revolution per period; V and w periodic. A fixed rotor at rest
-        # in acceleration (u = 0, w = w0) returns w by construction, and makes one
-        # revolution exactly when w0 T = 2 pi (the phase durations sum to T): those two
-        # rows would be redundant equalities, which CasADi reports as "overconstrained".
+        # Periodicity: one revolution per period; V and w periodic.
         con(z_end[1] - z0[1], 0.0, 0.0)
-        rotor_fixed_periodic = (
-            self._fixed_control is not None
-            and self._fixed_control[0] == 0.0
-            and not pr.free_period
-            and abs(self._fixed_control[1] * pr.T - 2.0 * np.pi) <= 1e-12 * 2.0 * np.pi
-        )
-        if not rotor_fixed_periodic:
-            con(z_end[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
-            con(z_end[3] - z0[3], 0.0, 0.0)
+        con(z_end[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
+        con(z_end[3] - z0[3], 0.0, 0.0)
         displacement = z_end[0] - z0[0]
         objective = displacement / period if pr.free_period else displacement
         self.mean_velocity_row = None
@@ -565,8 +545,6 @@ class Transcription:
             args["lam_x0"] = lam_x0
         if lam_g0 is not None:
             args["lam_g0"] = lam_g0
-        if self.solver is None:
-            return self._not_solved(np.asarray(x0, float))
         with interruptible():
             sol = self.solver(**args)
         stats = self.solver.stats()
@@ -578,27 +556,6 @@ class Transcription:
             "objective": self._speed_objective(x, float(sol["f"])),
             "stats": stats,
             "constraint_violation": self.constraint_violation(x, np.array(sol["g"]).ravel()),
-        }
-        out.update(self.profiles(x))
-        return out
-
-    def _not_solved(self, x: np.ndarray) -> dict:
-        """``solve``'s answer for an NLP that is not buildable: its start, unsolved."""
-        evaluate = casadi.Function("start", [self._x], [self._f, self._g])
-        f, g = (np.array(v).ravel() for v in evaluate(x))
-        equalities, variables = self.n_equalities, self.n_variables
-        out = {
-            "x": x,
-            "lam_x": np.zeros(x.size),
-            "lam_g": np.zeros(g.size),
-            "objective": self._speed_objective(x, float(f[0])),
-            "stats": {
-                "return_status": "Not_Enough_Degrees_Of_Freedom",
-                "iter_count": 0,
-                "success": False,
-                "message": f"not solved: {equalities} equalities for {variables} variables",
-            },
-            "constraint_violation": self.constraint_violation(x, g),
         }
         out.update(self.profiles(x))
         return out

@@ -6,7 +6,8 @@
 * values beyond the numerically safe ranges (``u_max``, ``w_max``, ``omega``, ``period``)
   are refused up front, and the closed-form bound never overflows or loses area;
 * a result that did not converge claims no verification;
-* no CasADi "overconstrained" warning from a fixed-rotor solve or ``ocp --quick``.
+* no CasADi "overconstrained" warning from ``ocp --quick`` or the drive-limited
+  (energy) NLPs of a stick-heavy candidate.
 """
 
 from __future__ import annotations
@@ -235,35 +236,6 @@ def test_converged_and_verification_failed_results_keep_their_verification():
 
 # -- 4. no CasADi warning on stderr ---------------------------------------------------------
 
-FIXED_ROTOR = """
-from capsule.parameters import Parameters
-from capsule.simulation import simulate
-from ocp.problem import RotorProblem
-from ocp.solver import QUICK, solve_fixed_rotor
-for omega, periods in ((1.7, 8), (1.2, 8)):
-    r = solve_fixed_rotor(RotorProblem(), omega=omega, options=QUICK)
-    ref = simulate(Parameters(omega=omega), solver="exact", k=periods - 1, periods=periods,
-                   steady_state=True).steady_displacement_per_period
-    print(omega, r.status.value, r.Xp, ref)
-"""
-
-
-@pytest.mark.slow
-def test_fixed_rotor_solves_drop_their_redundant_rows_and_warn_nothing():
-    # Each phase sequence of the fixed rotor (F0-0 at 1.7, 0F at 1.2) had more equality
-    # constraints than variables (u fixed: w and the revolution return by construction;
-    # the entering stick interval's d V rows repeat V = 0): CasADi warned on stderr.
-    run = subprocess.run(
-        [sys.executable, "-c", FIXED_ROTOR], capture_output=True, text=True, timeout=300
-    )
-    assert run.returncode == 0, run.stderr
-    assert "CasADi" not in run.stderr and "overconstrained" not in run.stderr, run.stderr
-    rows = [line.split() for line in run.stdout.strip().splitlines()]
-    assert [row[1] for row in rows] == ["converged", "converged"]
-    for _, _, xp, reference in rows:
-        # The periodic BVP is the simulator's steady state (collocation error ~1e-7).
-        assert float(xp) == pytest.approx(float(reference), rel=1e-5)
-
 
 @pytest.mark.slow
 def test_the_documented_quick_ocp_prints_no_casadi_warning():
@@ -317,7 +289,7 @@ def test_no_energy_nlp_has_more_equalities_than_variables():
         for code in cyclic_sequences(4):
             counts = [40 if letter == "0" else 1 for letter in code]
             nlp = Transcription(problem, modes_of(code), counts, 3, Formulation.EXACT)
-            assert nlp.buildable and nlp.n_equalities <= nlp.n_variables, code
+            assert nlp.n_equalities <= nlp.n_variables, code
 
 
 @pytest.mark.slow
@@ -341,21 +313,3 @@ def test_a_stick_heavy_energy_candidate_solves_without_a_casadi_warning(capfd):
         < sol["displacement"]
         <= upper_bound(RotorProblem(mu=problem.mu, beta=problem.beta)).value
     )
-
-
-def test_an_nlp_with_too_few_variables_is_not_handed_to_ipopt(capfd):
-    # A fixed rotor whose speed does not make one revolution in T (1.0 T != 2 pi) keeps
-    # its rotor periodicity rows, which a single stick phase cannot meet: more
-    # equalities than variables. It is reported unsolved at once, without CasADi.
-    from ocp.problem import Formulation, Mode
-    from ocp.transcription import Transcription
-
-    problem = RotorProblem()
-    nlp = Transcription(problem, [Mode.STICK], [10], 3, Formulation.EXACT, fixed_control=(0.0, 1.0))
-    assert not nlp.buildable and nlp.n_equalities > nlp.n_variables
-    sol = nlp.solve(nlp.initial_vector(_constant_speed_guess([problem.T], 1.0)))
-    assert "CasADi" not in capfd.readouterr().err
-    assert sol["stats"]["return_status"] == "Not_Enough_Degrees_Of_Freedom"
-    assert sol["stats"]["iter_count"] == 0
-    # The revolution row is violated by the start: 2 pi - 1.0 T.
-    assert sol["constraint_violation"] == pytest.approx(abs(2 * math.pi - problem.T), rel=1e-9)
