@@ -184,6 +184,7 @@ def test_no_import_cycle_but_the_known_ones() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.slow
 def test_capsule_ocp_quick_does_not_import_sympy(tmp_path: Path) -> None:
     """``capsule ocp --quick`` runs on the generated numpy and CasADi code: SymPy (the
     derivation's symbolic engine) is never imported, not even lazily."""
