@@ -20,6 +20,7 @@ def test_canonical_rotation() -> None:
     assert cyclic_code([0, 1, 1, 0, -1, -1, 0]) == "+0-0"  # the cyclic repeats merged
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("omega", "expected"), [(1.2, "+0"), (1.7, "+0-0")])
 def test_steady_orbit_and_ocp_name_one_motion_alike(omega: float, expected: str) -> None:
     """The steady orbit (``capsule.steady_state``) and the OCP's constant-speed reference
