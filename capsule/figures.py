@@ -16,18 +16,15 @@ region; 6 friction characteristics; 7, 10, 12 time histories; 8 phase portraits.
 
 from __future__ import annotations
 
-import io
 import itertools
 import math
-import re
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from capsule.limits import characteristic_limits
-from capsule.outputs import attach_caption
+from capsule.outputs import attach_caption, save_figure  # noqa: F401  (re-exported)
 from capsule.parameters import Parameters
 from capsule.simulation import SimulationResult, simulate
 from derivation.model import numpy_functions
@@ -46,47 +43,6 @@ ACTIVE_COLOR = "#f5d76e"  # yellow: active phase (FM, BM)
 REST_COLOR = "#d0d0d0"  # grey: rest phase
 BASIC_COLOR = "0.55"  # the basic solution is solid grey in the paper
 LINE_STYLES = ("-", "--", ":", "-.")
-
-
-def save_figure(fig: Figure, path: str | Path, *, rc: dict | None = None) -> Path:
-    """Write ``fig`` to ``path`` (.pdf, .svg or .png) deterministically; returns the path.
-
-    The file is written beside ``path`` and renamed into place (``capsule.outputs``), so an
-    interrupted save never leaves a truncated figure where a previous one stood. ``rc``:
-    matplotlib settings for the save (the report's fonts). The toolkit's one way to save
-    a figure: the command line and the report both use it.
-    """
-    import matplotlib
-
-    from capsule.outputs import FIGURE_SUFFIXES, atomic_output
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    suffix = path.suffix.lower()
-    if suffix not in FIGURE_SUFFIXES:
-        raise ValueError(f"figure format must be {', '.join(FIGURE_SUFFIXES)}, got {path.name!r}")
-    metadata = {
-        ".pdf": {"CreationDate": None, "ModDate": None, "Producer": None, "Creator": None},
-        ".svg": {"Date": None, "Creator": None},
-        ".png": {"Software": None},
-    }[suffix]
-    with (
-        matplotlib.rc_context({"svg.hashsalt": "capsule", "pdf.compression": 6, **(rc or {})}),
-        atomic_output(path) as temporary,
-    ):
-        if suffix != ".svg":
-            fig.savefig(temporary, format=suffix[1:], metadata=metadata)
-            return path
-        buffer = io.StringIO()
-        fig.savefig(buffer, format="svg", metadata=metadata)
-        # Clip-path ids hash object ids (memory addresses): renumber them in order of use.
-        text = buffer.getvalue()
-        ids: dict[str, str] = {}
-        for match in re.finditer(r"\bp[0-9a-f]{10}\b", text):
-            ids.setdefault(match.group(0), f"clip{len(ids) + 1}")
-        text = re.sub(r"\bp[0-9a-f]{10}\b", lambda m: ids[m.group(0)], text)
-        temporary.write_text(text, encoding="utf-8")
-    return path
 
 
 def _figure(width: float = 7.0, height: float = 4.0) -> Figure:

@@ -11,11 +11,16 @@ the printed result instead of losing it.
 from __future__ import annotations
 
 import contextlib
+import io
 import os
+import re
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # matplotlib is imported only when a figure is saved
+    from matplotlib.figure import Figure
 
 FIGURE_SUFFIXES = (".pdf", ".svg", ".png")
 """The figure formats every command and ``capsule.figures.save_figure`` write."""
@@ -191,6 +196,18 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
+def result_and_figure_paths(
+    out: str | os.PathLike | None, option: str = "--out", *, overwrite: bool = False
+) -> tuple[Path, Path] | tuple[None, None]:
+    """``(FILE.nc, FILE.png)`` of a command's ``--out`` (``(None, None)`` without one), both
+    checked before the work: the result must end in ``.nc``, so its figure beside it is
+    another file; an existing result or figure is refused unless ``overwrite``."""
+    if not out:
+        return None, None
+    result = check_result_path(out, option, overwrite=overwrite)
+    return result, derived_path(result, ".png", option, overwrite=overwrite)
+
+
 def derived_path(
     result: Path, suffix: str, option: str = "--out", *, overwrite: bool = True
 ) -> Path:
@@ -283,3 +300,42 @@ def caption_of(fig: Any) -> str:
         return fig.caption
     except AttributeError:
         raise ValueError("the figure has no caption (capsule.outputs.attach_caption)") from None
+
+
+def save_figure(fig: Figure, path: str | Path, *, rc: dict | None = None) -> Path:
+    """Write ``fig`` to ``path`` (.pdf, .svg or .png) deterministically; returns the path.
+
+    The file is written beside ``path`` and renamed into place (``capsule.outputs``), so an
+    interrupted save never leaves a truncated figure where a previous one stood. ``rc``:
+    matplotlib settings for the save (the report's fonts). The toolkit's one way to save
+    a figure: the command line and the report both use it.
+    """
+    import matplotlib
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    suffix = path.suffix.lower()
+    if suffix not in FIGURE_SUFFIXES:
+        raise ValueError(f"figure format must be {', '.join(FIGURE_SUFFIXES)}, got {path.name!r}")
+    metadata = {
+        ".pdf": {"CreationDate": None, "ModDate": None, "Producer": None, "Creator": None},
+        ".svg": {"Date": None, "Creator": None},
+        ".png": {"Software": None},
+    }[suffix]
+    with (
+        matplotlib.rc_context({"svg.hashsalt": "capsule", "pdf.compression": 6, **(rc or {})}),
+        atomic_output(path) as temporary,
+    ):
+        if suffix != ".svg":
+            fig.savefig(temporary, format=suffix[1:], metadata=metadata)
+            return path
+        buffer = io.StringIO()
+        fig.savefig(buffer, format="svg", metadata=metadata)
+        # Clip-path ids hash object ids (memory addresses): renumber them in order of use.
+        text = buffer.getvalue()
+        ids: dict[str, str] = {}
+        for match in re.finditer(r"\bp[0-9a-f]{10}\b", text):
+            ids.setdefault(match.group(0), f"clip{len(ids) + 1}")
+        text = re.sub(r"\bp[0-9a-f]{10}\b", lambda m: ids[m.group(0)], text)
+        temporary.write_text(text, encoding="utf-8")
+    return path

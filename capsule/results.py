@@ -179,7 +179,7 @@ def figure_and_axes(ax: Any, count: int, *, height: float = 2.2) -> tuple[Any, l
 def finish_figure(fig: Any, path: str | os.PathLike | None) -> Any:
     """Save ``fig`` to ``path`` (``capsule.figures.save_figure``) only when a path is given."""
     if path is not None:
-        from capsule.figures import save_figure
+        from capsule.outputs import save_figure
 
         save_figure(fig, path)
     return fig

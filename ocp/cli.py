@@ -192,30 +192,16 @@ def write_netcdf(result, path: str | Path) -> Path:
     return path
 
 
-def output_paths(args: argparse.Namespace) -> tuple[Path, Path] | tuple[None, None]:
-    """``(FILE.nc, FILE.png)`` of ``--out``, both checked before the work.
-
-    The result must end in ``.nc``, so its figure beside it is another file; an existing
-    result or figure is refused unless ``--overwrite`` (as ``capsule sweep``).
-    """
-    if not args.out:
-        return None, None
-    from capsule.outputs import check_result_path, derived_path
-
-    out = check_result_path(args.out, "--out", overwrite=args.overwrite)
-    return out, derived_path(out, ".png", "--out", overwrite=args.overwrite)
-
-
 def _ocp(args: argparse.Namespace) -> int:
     import sys
 
     from capsule.cli import to_json
-    from capsule.outputs import write_files
+    from capsule.outputs import result_and_figure_paths, write_files
     from ocp.solver import solve
 
     problem = problem_from_args(args)
     options = options_from_args(args)
-    out_path, plot_path = output_paths(args)
+    out_path, plot_path = result_and_figure_paths(args.out, overwrite=args.overwrite)
     result = solve(problem, options)
     summary = result.summary()
     write_error = None

@@ -84,13 +84,12 @@ def _pareto(args: argparse.Namespace) -> int:
     import sys
 
     from capsule.cli import to_json
-    from capsule.outputs import write_files
+    from capsule.outputs import result_and_figure_paths, write_files
     from capsule.provenance import provenance
-    from ocp.cli import output_paths
     from ocp.pareto import front_figure, pareto_front, write_front
 
     problem, motor = problem_from_args(args)
-    out_path, figure_path = output_paths(args)
+    out_path, figure_path = result_and_figure_paths(args.out, overwrite=args.overwrite)
     front = pareto_front(problem, points=args.points)
     summary = front.summary()
     speed_scale = args.radius * math.sqrt(9.81 / args.radius)

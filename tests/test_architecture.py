@@ -157,9 +157,6 @@ def test_the_cycle_finder_finds_a_cycle() -> None:
 # test below fails until none is left; the ratchet fails on any cycle not listed and on a
 # listed one that is gone (so the list only shrinks).
 KNOWN_CYCLES = [
-    ["capsule.figures", "capsule.paper_cases", "capsule.results", "capsule.simulation"],
-    ["capsule.kernels", "capsule.kernels.points"],
-    ["ocp.cli", "ocp.pareto_cli"],
     ["reports.sections", *(f"reports.sections.{name}" for name in (
         "beyond", "derivation", "energy", "maps", "optimal_control", "paper_figures",
         "provenance", "steady_atlas", "table1",

@@ -31,24 +31,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from capsule.kernels.fields import OUTPUT_FIELDS, STEADY_PERIODS  # noqa: F401  (re-exported)
 from capsule.model import friction_law
 from capsule.parameters import FrictionLaw, ParameterError, check_range, parse_friction
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
 SOLVERS = ("exact", "smoothed")
-OUTPUT_FIELDS = (
-    "Xp",
-    "Vp",
-    "stick_fraction",
-    "steady",
-    "failed",
-    "Xp_steady",
-    "regime",
-    "min_normal_reaction",
-    "Vp_steady",
-)
-STEADY_PERIODS = 400
-"""Extra periods allowed when looking for the steady state (``steady_values=True``)."""
 
 
 @dataclass(frozen=True)

@@ -10,8 +10,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from capsule.kernels import OUTPUT_FIELDS, STEADY_PERIODS, cache, exact, smoothed
+from capsule.kernels import cache, exact, smoothed
 from capsule.kernels.cache import call_compiled
+from capsule.kernels.fields import OUTPUT_FIELDS, STEADY_PERIODS
 from capsule.kernels.model import LIFT_OFF_TOLERANCE, minimum_normal_reaction
 from capsule.results import REGIME_CODES, Regime
 
