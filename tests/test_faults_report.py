@@ -182,7 +182,7 @@ def test_sigterm_stops_the_workers_removes_the_staging_and_exits_143(tmp_path) -
     _, err = build.communicate(timeout=60)
     assert build.returncode == 143, err.decode()[-2000:]
     assert "capsule report: terminated" in err.decode()
-    assert "Traceback" not in err.decode()
+    assert "Traceback" not in err.decode(), err.decode()[-6000:]
     assert _gone_within(workers, 10) == set()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["napping_report.py"]
 
