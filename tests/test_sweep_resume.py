@@ -14,7 +14,6 @@ import subprocess
 import sys
 import time
 
-import pytest
 import xarray as xr
 
 from capsule.cli import main
@@ -34,7 +33,6 @@ def _sweep_command(out) -> list[str]:
     return [sys.executable, "-m", "capsule", "sweep", *ARGS, "--out", str(out)]
 
 
-@pytest.mark.slow
 def test_kill_and_resume_gives_identical_results(tmp_path, capsys) -> None:
     spec = grid_from_strings(
         **GRID, delta="2", options=KernelOptions(friction="stribeck"), chunk_size=CHUNK
