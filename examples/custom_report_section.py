@@ -24,7 +24,8 @@ import numpy as np
 from derivation.model import numpy_functions
 from reports import markup
 from reports.build import build_report
-from reports.sections import BuildContext, Section, default_sections
+from reports.contents import default_sections
+from reports.sections import BuildContext, Section
 
 
 def forces_section(ctx: BuildContext) -> Section:

@@ -45,11 +45,11 @@ import typst
 
 from capsule.outputs import atomic_output, check_output_path
 from reports import document, markup
+from reports.contents import default_sections
 from reports.sections import (
     BuildContext,
     Section,
     SectionBuilder,
-    default_sections,
     exact_simulation_defaults,
 )
 from reports.sections import provenance as provenance_section

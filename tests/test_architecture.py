@@ -153,34 +153,13 @@ def test_the_cycle_finder_finds_a_cycle() -> None:
     assert import_cycles({"a": {"b"}, "b": set()}) == []
 
 
-# Cycles outside the optimal-control engine, each left to its module's owner. The strict
-# test below fails until none is left; the ratchet fails on any cycle not listed and on a
-# listed one that is gone (so the list only shrinks).
-KNOWN_CYCLES = [
-    ["reports.sections", *(f"reports.sections.{name}" for name in (
-        "beyond", "derivation", "energy", "maps", "optimal_control", "paper_figures",
-        "provenance", "steady_atlas", "table1",
-    ))],
-]  # fmt: skip
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"known import cycles remain: {KNOWN_CYCLES}")
 def test_no_import_cycles_function_level_imports_included() -> None:
+    """No module of ``derivation``, ``capsule``, ``ocp`` or ``reports`` imports, through any
+    chain of imports (lazy ones inside functions included), a module that imports it."""
     cycles = import_cycles(import_graph())
     assert not cycles, "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
 
 
-@pytest.mark.slow
-def test_no_import_cycle_but_the_known_ones() -> None:
-    """The OCP engine (``ocp`` but its command-line modules) is free of cycles, function-level
-    imports included, and no new cycle appears anywhere."""
-    cycles = import_cycles(import_graph())
-    assert [c for c in cycles if c not in KNOWN_CYCLES] == []
-    assert [c for c in KNOWN_CYCLES if c not in cycles] == []
-
-
-@pytest.mark.slow
 @pytest.mark.slow
 def test_capsule_ocp_quick_does_not_import_sympy(tmp_path: Path) -> None:
     """``capsule ocp --quick`` runs on the generated numpy and CasADi code: SymPy (the

@@ -15,7 +15,7 @@ import pytest
 
 from derivation import paper
 from reports.build import PAPER_ITEMS
-from reports.sections import default_sections
+from reports.contents import default_sections
 
 
 @pytest.fixture(scope="module")

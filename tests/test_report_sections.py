@@ -16,7 +16,8 @@ import typst
 
 from reports import markup
 from reports.build import build_report
-from reports.sections import BuildContext, Section, default_sections
+from reports.contents import default_sections
+from reports.sections import BuildContext, Section
 
 
 def _square(x: float) -> float:

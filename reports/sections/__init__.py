@@ -17,6 +17,8 @@ A custom section (see ``examples/custom_report_section.py``)::
         markup = ctx.figure(fig, "my-figure", caption="What it shows, with parameters")
         return Section("mine", "My section", markup, numbers={"answer": 42})
 
+    from reports.contents import default_sections
+
     build_report("report.pdf", sections=[*default_sections(), my_section])
 """
 
@@ -670,30 +672,3 @@ SectionBuilder = Callable[[BuildContext], Section]
 """A section: ``build(ctx) -> Section``. A section module may also define
 ``prefetch(ctx)``, called before any section is built, to start background jobs
 (``ctx.submit``) whose results ``build`` collects with ``ctx.result``."""
-
-
-def default_sections() -> list[SectionBuilder]:
-    """The report's sections, in order."""
-    from reports.sections import (
-        beyond,
-        derivation,
-        energy,
-        maps,
-        optimal_control,
-        paper_figures,
-        provenance,
-        steady_atlas,
-        table1,
-    )
-
-    return [
-        derivation.build,
-        table1.build,
-        paper_figures.build,
-        maps.build,
-        beyond.build,
-        steady_atlas.build,
-        optimal_control.build,
-        energy.build,
-        provenance.build,
-    ]
