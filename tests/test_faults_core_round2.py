@@ -382,7 +382,7 @@ def test_design_radius_is_range_checked(radius, capsys) -> None:
     from capsule.cli import main
 
     assert main(["design", "--radius", radius]) == 2
-    _one_error_line(capsys, "radius_m must satisfy 1e-06 <= radius_m <= 1000.0")
+    _one_error_line(capsys, "--radius must satisfy 1e-06 <= --radius <= 1000.0")
 
 
 # --- a damaged kernel cache is discarded and recompiled -----------------------------------

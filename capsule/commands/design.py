@@ -17,6 +17,9 @@ false, ``status`` -2 (``infeasible``), the message says which limit; exit status
 from __future__ import annotations
 
 import argparse
+import re
+
+from capsule.parameters import ParameterError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -74,6 +77,15 @@ def motor_from_args(args: argparse.Namespace):
     )
 
 
+DESIGN_FLAGS = {
+    "box_mass_kg": "--box-mass",
+    "particle_mass_kg": "--particle-mass",
+    "radius_m": "--radius",
+    "mu": "--mu",
+}
+"""The command-line flag of each :class:`capsule.design.RobotDesign` field it sets."""
+
+
 def _design(args: argparse.Namespace) -> int:
     from capsule.cli import to_json
     from capsule.design import DesignStatus, RobotDesign, drive_limits_exceeded
@@ -82,13 +94,20 @@ def _design(args: argparse.Namespace) -> int:
     from capsule.simulation import simulate
 
     motor = motor_from_args(args)
-    design = RobotDesign(
-        box_mass_kg=args.box_mass,
-        particle_mass_kg=args.particle_mass,
-        radius_m=args.radius,
-        mu=args.mu,
-        motor=motor,
-    )
+    try:
+        design = RobotDesign(
+            box_mass_kg=args.box_mass,
+            particle_mass_kg=args.particle_mass,
+            radius_m=args.radius,
+            mu=args.mu,
+            motor=motor,
+        )
+    except ParameterError as error:
+        # The design's fields carry their units in their names; the user typed the flags.
+        message = str(error)
+        for field, flag in DESIGN_FLAGS.items():
+            message = re.sub(rf"\b{field}\b", flag, message)
+        raise ParameterError(message) from None
     params = design.parameters(args.rpm)
     groups = design.motor_groups()
     with running("design"):
