@@ -349,8 +349,8 @@ TIMED = "import time, sympy; start = time.perf_counter(); {}; print(time.perf_co
 STORED = "from derivation.artifacts import stored_derivation; stored_derivation()"
 FRESH = (
     "from derivation.artifacts import equations; from derivation.checks import run_checks; "
-    "from derivation.limits import characteristic_limits, constant_speed_forces; "
-    "equations(); characteristic_limits(); constant_speed_forces(); run_checks()"
+    "from derivation.limits import limit_expressions, constant_speed_forces; "
+    "equations(); limit_expressions(); constant_speed_forces(); run_checks()"
 )
 
 

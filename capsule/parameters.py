@@ -6,8 +6,9 @@ Defaults are the paper's basic dataset (Eq. 8): ``r = 0.2 m``, ``mu = 0.4``,
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from enum import StrEnum
 from typing import Any
 
@@ -213,7 +214,8 @@ class Parameters:
         return math.sqrt(self.g / self.r)
 
     def replace(self, **changes: Any) -> Parameters:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again; an unknown name is a
+        ``ParameterError`` listing the fields)."""
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
@@ -283,6 +285,31 @@ class Parameters:
             v0=v0_m_s / (r * omega0),
             **others,
         )
+
+
+def _check_names(names: Any) -> None:
+    """Refuse a keyword that is not a field of ``Parameters`` (one line naming them all)."""
+    allowed = [f.name for f in fields(Parameters)]
+    unknown = [name for name in names if name not in allowed]
+    if unknown:
+        raise ParameterError(
+            f"{unknown[0]!r} is not a parameter of Parameters; the parameters are "
+            f"{', '.join(allowed)}"
+        )
+
+
+_DATACLASS_INIT = Parameters.__init__
+
+
+@functools.wraps(_DATACLASS_INIT)
+def _checked_init(self: Parameters, *args: Any, **kwargs: Any) -> None:
+    _check_names(kwargs)
+    _DATACLASS_INIT(self, *args, **kwargs)
+
+
+# ``Parameters(Mu=1)`` and ``params.replace(Mu=1)`` name the allowed fields instead of
+# Python's "unexpected keyword argument".
+Parameters.__init__ = _checked_init  # type: ignore[method-assign]
 
 
 BASIC_DATASET = Parameters()

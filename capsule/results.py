@@ -117,6 +117,9 @@ class Result(Protocol):
     def plot(self, *args: Any, **kwargs: Any) -> Any: ...
 
 
+REPR_LIMIT = 300
+"""Longest ``repr`` of a result (characters): the leading figures, then ``...``."""
+
 MERIT_VALID_DOC = (
     "True when the figures of merit (Xp, Vp) are numbers of the model inside its validity: "
     "the run succeeded and the box never lifts off."
@@ -136,9 +139,17 @@ class NotebookDisplay:
         raise NotImplementedError
 
     def __repr__(self) -> str:
+        """``Name(label=value, ...)``, the leading items that fit in ``REPR_LIMIT`` characters."""
         name = self._display_name or type(self).__name__
-        body = ", ".join(f"{label}={value}" for label, value in self._summary_items())
-        return f"{name}({body})"
+        shown: list[str] = []
+        budget = REPR_LIMIT - len(name) - len("(, ...)")
+        for label, value in self._summary_items():
+            piece = f"{label}={value}"
+            if len(", ".join([*shown, piece])) > budget:
+                shown.append("...")
+                break
+            shown.append(piece)
+        return f"{name}({', '.join(shown)})"
 
     def _repr_html_(self) -> str:
         name = html.escape(self._display_name or type(self).__name__)
@@ -151,11 +162,89 @@ class NotebookDisplay:
 
 
 def number(value: float | None, digits: int = 6) -> str:
-    """A figure for a summary: ``:.{digits}g``, or ``nan`` / ``None`` as such."""
+    """A figure for a summary: ``:.{digits}g`` (``nan``, ``inf``, ``-inf`` as such; ``None``
+    as ``None``)."""
     if value is None:
         return "None"
     value = float(value)
-    return f"{value:.{digits}g}" if math.isfinite(value) else "nan"
+    return f"{value:.{digits}g}" if math.isfinite(value) else str(value)
+
+
+MISSING_TEXT = "n/a"
+"""How text output shows a missing value (``None`` in Python, ``null`` in JSON)."""
+
+
+def format_value(value: Any, digits: int = 6) -> str:
+    """One value for text output: numbers to ``digits`` significant digits, ``None`` as
+    ``n/a``, sequences comma-separated, statuses and enums by name."""
+    if value is None:
+        return MISSING_TEXT
+    if isinstance(value, bool | np.bool_):
+        return str(bool(value))
+    if isinstance(value, Enum):
+        return str(value)
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return number(value, digits)
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, list | tuple):
+        return ", ".join(format_value(v, digits) for v in value) or "(none)"
+    return str(value)
+
+
+def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested dicts (and lists of dicts) as one level, keys joined: ``a.b``, ``a[0].b``."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{name}."))
+        elif isinstance(value, list | tuple) and value and all(isinstance(v, dict) for v in value):
+            for index, item in enumerate(value):
+                flat.update(flatten(item, f"{name}[{index}]."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def text_lines(data: dict[str, Any], keys: Any = None, digits: int = 6) -> list[str]:
+    """``key: value`` lines of ``data`` for text (non-JSON) output, keys right-aligned.
+
+    Nested dicts are flattened (``flatten``), values formatted by ``format_value``
+    (``digits`` significant digits, ``n/a`` for ``None``); ``keys`` keeps only those keys
+    (and the flattened keys under them), in their order.
+    """
+    if keys is not None:
+        data = {key: data[key] for key in keys if key in data}
+    rows = [(key, format_value(value, digits)) for key, value in flatten(data).items()]
+    width = max((len(key) for key, _ in rows), default=0)
+    return [f"{key:>{width}}: {text}" for key, text in rows]
+
+
+class Summary(dict):
+    """The figures of a result: a dict (JSON-ready, every key) that prints as a short text.
+
+    ``str(summary)`` (and ``repr``) is the title line and ``key: value`` lines of the
+    ``headline`` keys, numbers to 6 significant digits (``text_lines``); the dict holds
+    everything the result reports, for ``--json`` and scripts.
+    """
+
+    def __init__(self, data: dict[str, Any], *, title: str, headline: Any = ()) -> None:
+        super().__init__(data)
+        self.title = title
+        self.headline = tuple(headline)
+
+    @property
+    def text(self) -> str:
+        """The short text: the title and the headline figures, one per line."""
+        return "\n".join([self.title, *("  " + line for line in text_lines(self, self.headline))])
+
+    def __str__(self) -> str:
+        return self.text
+
+    __repr__ = __str__
 
 
 def figure_and_axes(ax: Any, count: int, *, height: float = 2.2) -> tuple[Any, list[Any]]:

@@ -16,7 +16,7 @@ from derivation.lazy import lazy_exports
 # Public names loaded on first use: name -> module.
 _LAZY = {
     "casadi_functions": "derivation.model",
-    "characteristic_limits": "derivation.limits",
+    "limit_expressions": "derivation.limits",
     "constant_speed_forces": "derivation.limits",
     "dimensional_equations": "derivation.mechanics",
     "dimensionless_equations": "derivation.mechanics",

@@ -15,7 +15,7 @@ from sympy.printing.repr import ReprPrinter
 
 from derivation import friction
 from derivation.checks import Check, run_checks
-from derivation.limits import CharacteristicLimits, characteristic_limits, constant_speed_forces
+from derivation.limits import CharacteristicLimits, constant_speed_forces, limit_expressions
 from derivation.mechanics import dimensional_equations, dimensionless_equations, friction_force
 from derivation.model import model_sources
 
@@ -24,7 +24,7 @@ def equations() -> dict[str, sp.Expr]:
     """The derived equations by name, for documents and JSON."""
     dim = dimensional_equations()
     eqs = dimensionless_equations()
-    lim = characteristic_limits()
+    lim = limit_expressions()
     return {
         "dimensional_acceleration": dim.acceleration,
         "dimensional_normal_reaction": dim.normal_reaction,
@@ -121,7 +121,7 @@ def render_stored_module() -> str:
     fx, normal = constant_speed_forces()
     groups = {
         "EQUATIONS": equations(),
-        "LIMITS": characteristic_limits().as_dict(),
+        "LIMITS": limit_expressions().as_dict(),
         "CONSTANT_SPEED_FORCES": {"propelling_force": fx, "normal_reaction": normal},
     }
     printer = _Repr()
@@ -161,7 +161,7 @@ class StoredDerivation:
     """What the derivation gives documents, as stored by ``python -m derivation.generate``."""
 
     equations: dict[str, sp.Expr]  # as ``equations()``
-    limits: CharacteristicLimits  # as ``characteristic_limits()``
+    limits: CharacteristicLimits  # as ``limit_expressions()``
     constant_speed_forces: tuple[sp.Expr, sp.Expr]  # as ``constant_speed_forces()``
     checks: list[Check]  # as ``run_checks()``
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from derivation import paper
-from derivation.limits import characteristic_limits, constant_speed_forces
+from derivation.limits import constant_speed_forces, limit_expressions
 from derivation.mechanics import (
     V,
     alpha0,
@@ -47,7 +47,7 @@ def symbolic_checks() -> list[Check]:
     eqs = dimensionless_equations()
     dim = dimensional_equations()
     fx, normal = constant_speed_forces()
-    lim = characteristic_limits()
+    lim = limit_expressions()
     a = dim.rotor_angle
     constant = {a.diff(t, 2): 0, a.diff(t): paper.omega}
     eq2_x = dim.horizontal_inertial_force.subs(constant).subs(a, paper.omega * t)
@@ -117,7 +117,7 @@ def symbolic_checks() -> list[Check]:
 
 def numeric_checks() -> list[Check]:
     """Characteristic values for the basic dataset against the paper's printed digits."""
-    lim = characteristic_limits().as_dict()
+    lim = limit_expressions().as_dict()
     values = {name: float(lim[name].subs(paper.BASIC)) for name in paper.PRINTED_LIMITS}
     labels = {
         "omega1": ("Sec. 3: Omega1 (basic dataset)", "Sec. 3: $Omega_1$ (basic dataset)"),

@@ -66,8 +66,13 @@ def _positive_root(equation: sp.Expr, symbol: sp.Symbol) -> sp.Expr:
 
 
 @cache
-def characteristic_limits() -> CharacteristicLimits:
-    """Solve the three boundary conditions for ``Omega`` and for ``beta``."""
+def limit_expressions() -> CharacteristicLimits:
+    """The characteristic speeds and mass ratios as SymPy expressions (Eqs. 10-12).
+
+    Solves the three boundary conditions (start of motion, start of backward slip,
+    lift-off) for ``Omega`` and for ``beta``; ``capsule.characteristic_limits`` evaluates
+    the generated numeric form of these expressions at given ``mu``, ``beta``, ``Omega``.
+    """
     fx, normal = constant_speed_forces()
     alpha_max, alpha_min = propelling_force_extremes()
     onset = fx.subs(alpha, alpha_max) - mu * normal.subs(alpha, alpha_max)

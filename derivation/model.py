@@ -55,7 +55,7 @@ from derivation import friction
 from derivation.codegen import GeneratedSource, generate_source, render_numpy_module
 from derivation.drive import Xdd, dimensionless_drive, iota
 from derivation.friction import COULOMB, FRICTION_LAWS, Law
-from derivation.limits import characteristic_limits
+from derivation.limits import limit_expressions
 from derivation.mechanics import (
     Omega,
     V,
@@ -176,7 +176,7 @@ def derive_sources() -> dict[str, GeneratedSource]:
     """Derive and print every function of the model (slow: several seconds of SymPy)."""
     eqs = dimensionless_equations()
     fx, normal = eqs.propelling_force, eqs.normal_reaction
-    lim = characteristic_limits()
+    lim = limit_expressions()
     drive = dimensionless_drive()
     sources = [
         generate_source(

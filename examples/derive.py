@@ -14,7 +14,7 @@ from __future__ import annotations
 import sympy as sp
 
 from derivation.artifacts import equations
-from derivation.limits import characteristic_limits
+from derivation.limits import limit_expressions
 from derivation.mechanics import Omega, alpha, alpha_d, alpha_dd, beta, mu
 from derivation.model import numpy_functions
 from derivation.typst import typst_math
@@ -26,7 +26,7 @@ def main() -> None:
         print(f"{name}:\n  sympy: {eqs[name]}\n  latex: {sp.latex(eqs[name])}")
         print(f"  typst: {typst_math(eqs[name])}")
 
-    limits = characteristic_limits()
+    limits = limit_expressions()
     basic = {mu: sp.Rational(2, 5), beta: sp.Rational(3, 10), Omega: sp.Rational(17, 10)}
     for name in ("omega1", "omega2", "omega_max", "beta2", "beta_max"):
         expr = getattr(limits, name)

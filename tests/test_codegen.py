@@ -91,7 +91,7 @@ def _floats(out) -> list[float]:
 def _reference_expressions(name: str) -> list[sp.Expr]:
     """The derived SymPy expressions behind each generated function."""
     from derivation import friction
-    from derivation.limits import characteristic_limits
+    from derivation.limits import limit_expressions
     from derivation.mechanics import V, dimensionless_equations, friction_force
     from derivation.model import LIMIT_NAMES, coulomb_arc_expressions, slip
 
@@ -100,7 +100,7 @@ def _reference_expressions(name: str) -> list[sp.Expr]:
     if name == "forces":
         return [fx, normal]
     if name == "limits":
-        lim = characteristic_limits().as_dict()
+        lim = limit_expressions().as_dict()
         return [lim[n] for n in LIMIT_NAMES]
     if name == "drive_energy":
         from derivation.drive import dimensionless_drive

@@ -23,10 +23,10 @@ def omega_branch():
 @pytest.fixture(scope="module")
 def derived_limits():
     # The symbolic limits of the derivation (Eqs. 11-12), evaluated by SymPy.
-    from derivation.limits import characteristic_limits
+    from derivation.limits import limit_expressions
     from derivation.mechanics import beta, mu
 
-    limits = characteristic_limits()
+    limits = limit_expressions()
     at = {mu: 0.4, beta: 0.3}
     return {
         name: float(getattr(limits, name).subs(at)) for name in ("omega1", "omega2", "omega_max")
@@ -127,10 +127,10 @@ def test_continue_command_json_and_netcdf(tmp_path, capsys):
     # Backward slip ends where Omega2(mu) = 1.7: the derivation's Omega2 solved for mu.
     import sympy as sp
 
-    from derivation.limits import characteristic_limits
+    from derivation.limits import limit_expressions
     from derivation.mechanics import beta, mu
 
-    (root,) = sp.solve(sp.Eq(characteristic_limits().omega2.subs(beta, 0.3) ** 2, 1.7**2), mu)
+    (root,) = sp.solve(sp.Eq(limit_expressions().omega2.subs(beta, 0.3) ** 2, 1.7**2), mu)
     (vanishes,) = [b for b in data["boundaries"] if b["kind"] == "backward_vanishes"]
     assert abs(vanishes["value"] - float(root)) < 1e-8
     import xarray as xr

@@ -7,7 +7,7 @@ import sympy as sp
 
 from derivation import friction, paper
 from derivation.checks import is_zero, numeric_checks
-from derivation.limits import characteristic_limits, constant_speed_forces
+from derivation.limits import constant_speed_forces, limit_expressions
 from derivation.mechanics import (
     M,
     Omega,
@@ -92,19 +92,19 @@ def test_time_varying_rotor_adds_angular_acceleration_terms() -> None:
 
 
 def test_eq11_omega1() -> None:
-    assert is_zero(characteristic_limits().omega1 - paper.eq11_omega1)
+    assert is_zero(limit_expressions().omega1 - paper.eq11_omega1)
 
 
 def test_eq11_omega2() -> None:
-    assert is_zero(characteristic_limits().omega2 - paper.eq11_omega2)
+    assert is_zero(limit_expressions().omega2 - paper.eq11_omega2)
 
 
 def test_eq12_omega_max() -> None:
-    assert is_zero(characteristic_limits().omega_max - paper.eq12_omega_max)
+    assert is_zero(limit_expressions().omega_max - paper.eq12_omega_max)
 
 
 def test_omega2_meets_omega_max_at_half_friction_for_every_beta() -> None:
-    lim = characteristic_limits()
+    lim = limit_expressions()
     assert sp.simplify(lim.omega2.subs(mu, sp.Rational(1, 2)) - lim.omega_max) == 0
     crossing = sp.solve(sp.Eq(lim.omega2**2, lim.omega_max**2), mu)
     assert crossing == [sp.Rational(1, 2)]
@@ -113,7 +113,7 @@ def test_omega2_meets_omega_max_at_half_friction_for_every_beta() -> None:
 def test_extremes_of_propelling_force() -> None:
     """pi/4 is the maximum and 5 pi/4 the minimum: FX' = 0 there and FX'' has the right sign."""
     fx, _ = constant_speed_forces()
-    lim = characteristic_limits()
+    lim = limit_expressions()
     assert (lim.alpha_max, lim.alpha_min) == (sp.pi / 4, 5 * sp.pi / 4)
     for angle, sign in ((sp.pi / 4, -1), (5 * sp.pi / 4, 1)):
         assert sp.simplify(fx.diff(alpha).subs(alpha, angle)) == 0
@@ -124,7 +124,7 @@ def test_extremes_of_propelling_force() -> None:
 @pytest.mark.slow
 def test_beta_limits_invert_speed_limits() -> None:
     """beta1, beta2, betamax solve the same conditions as Omega1, Omega2, Omegamax."""
-    lim = characteristic_limits()
+    lim = limit_expressions()
     for beta_limit, omega_limit in (
         (lim.beta1, lim.omega1),
         (lim.beta2, lim.omega2),
@@ -178,12 +178,12 @@ def test_stored_derivation_is_fresh() -> None:
         stored_derivation,
     )
     from derivation.checks import run_checks
-    from derivation.limits import characteristic_limits, constant_speed_forces
+    from derivation.limits import constant_speed_forces, limit_expressions
 
     assert STORED_MODULE.read_text() == render_stored_module()
     stored = stored_derivation()
     assert stored.equations == equations()
-    assert stored.limits == characteristic_limits()
+    assert stored.limits == limit_expressions()
     assert stored.constant_speed_forces == constant_speed_forces()
     assert stored.checks == run_checks()
     # Assumptions survive: the rotor angle alpha(t) is real in the stored expressions too.
