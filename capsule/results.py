@@ -31,6 +31,8 @@ class Regime(StrEnum):
     ``forward_backward``: forward and backward slip (Omega > Omega2).
     ``lift_off``: the normal reaction becomes negative somewhere (Omega > Omegamax, Eq. 12);
     the planar model no longer holds and no displacement is reported.
+    ``hopping``: the same, with lift-off allowed: the box flies and lands
+    (``simulate(allow_lift_off=True)``, ``capsule.solvers.hopping``).
     """
 
     REST = "rest"
@@ -38,6 +40,7 @@ class Regime(StrEnum):
     FORWARD_BACKWARD = "forward_backward"
     BACKWARD = "backward"  # only for mirrored or reversed drives
     LIFT_OFF = "lift_off"
+    HOPPING = "hopping"
 
 
 REGIME_CODES = {regime: code for code, regime in enumerate(Regime)}

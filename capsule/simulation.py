@@ -146,6 +146,10 @@ class SimulationResult(NotebookDisplay):
     @classmethod
     def without_measures(
         cls, *, regime: Regime | None, status: int, message: str, **common: Any
+    # Lift-off allowed (simulate(allow_lift_off=True)): flight, hop height, impacts, and
+    # the height Y on the time grid (capsule.hopping.HoppingFigures); None otherwise.
+    hopping: Any = field(default=None, repr=False)
+    Y: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     ) -> SimulationResult:
         """A result with NaN measures (lift-off, ``status = 1``; failure, ``status = -1``)."""
         nan = math.nan
@@ -264,6 +268,7 @@ class SimulationResult(NotebookDisplay):
 
         attrs: dict[str, Any] = {
             "title": "capsule simulation: time histories of one run (Eq. 16)",
+            **(self.hopping.json_keys() if self.hopping is not None else {}),
             **{f"parameter_{k}": v for k, v in self.parameters.as_dict().items()},
             "solver": self.solver,
             "rotor": _rotor_text(self.rotor),
@@ -398,6 +403,8 @@ def simulate(
             integer from 1 to ``STEADY_PERIOD_LIMIT``.
         ignore_lift_off: integrate the planar model even where ``N < 0`` (for reproducing
             published numbers computed that way). The regime stays ``lift_off`` and the
+    allow_lift_off: bool = False,
+    restitution: float = 0.0,
             message says the numbers are outside the model's validity.
         mirror: simulate the mirror-image robot (propelling force reversed, normal
             reaction unchanged); its motion is the original's with ``X -> -X``.
@@ -430,6 +437,11 @@ def simulate(
     check_range("liftoff_tolerance", liftoff_tolerance, low=0.0)
     if rotor is None:
         rotor = ConstantSpeed(params.omega, params.alpha0)
+        allow_lift_off: where ``N`` would become negative the box flies and lands
+            (``capsule.solvers.hopping``; exact solver, constant speed): regime ``hopping``
+            with ``result.hopping`` (flight fraction, hop height, landing loss). Where it
+            stays on the floor the result is the planar one.
+        restitution: ``e`` in ``[0, 1]`` of the landings, ``W+ = -e W-`` (0: plastic).
     elif not isinstance(rotor, RotorProfile):
         raise ParameterError("rotor must be a RotorProfile (ConstantSpeed, PiecewiseAcceleration)")
     drive = Drive(params.model, rotor, mirror=bool(mirror))
@@ -451,6 +463,7 @@ def simulate(
         "rotor": rotor,
         "mirror": bool(mirror),
     }
+    _check_lift_off_options(allow_lift_off, restitution, solver, ignore_lift_off)
     nan = math.nan
     lifts_off = min_n < -liftoff_tolerance
     if lifts_off and not ignore_lift_off:
@@ -476,6 +489,9 @@ def simulate(
         except EngineFailure as failure:
             return SimulationResult.without_measures(
                 **common, regime=None, status=-1, message=f"{solver} solver failed: {failure}"
+    if lifts_off and allow_lift_off:
+        return _hopping(drive, common, k, periods, record, samples_per_period, restitution,
+                        exact_options, liftoff_tolerance, steady_state, motor, energy)  # fmt: skip
             )
     bx, bv = run.boundary_X, run.boundary_V
     if not (np.all(np.isfinite(bx)) and np.all(np.isfinite(bv))):
@@ -553,6 +569,10 @@ def simulate(
 
 SAMPLES_LIMIT = 100_000
 """Largest ``samples_per_period`` of ``simulate``."""
+    if allow_lift_off:  # on the floor throughout: the planar result, with zero flight
+        from capsule.hopping import HoppingFigures
+
+        extra["hopping"] = HoppingFigures(restitution=float(restitution))
 STEADY_PERIOD_LIMIT = 1_000_000
 """Largest ``max_steady_periods`` of ``simulate``."""
 
@@ -577,6 +597,104 @@ def _strictly_increasing(tau, x, v):
     keep[1:] = np.diff(tau) > 0.0
     # A zero-length step can hide a later step backwards; no solver produces one.
     return tau[keep], np.asarray(x, dtype=float)[keep], np.asarray(v, dtype=float)[keep]
+def _check_lift_off_options(allow: Any, restitution: Any, solver: str, ignore: bool) -> None:
+    if not isinstance(allow, bool):
+        raise ParameterError(f"allow_lift_off must be True or False, got {allow!r}")
+    check_range("restitution", restitution, low=0.0, high=1.0)
+    if allow and solver != "exact":
+        raise ParameterError(f"allow_lift_off needs solver='exact', got solver={solver!r}")
+    if allow and ignore:
+        raise ParameterError("allow_lift_off and ignore_lift_off exclude each other")
+
+
+def _hopping(drive, common, k, periods, record, samples_per_period, restitution,
+             exact_options, liftoff_tolerance, steady_state, motor, energy) -> SimulationResult:  # fmt: skip
+    """The run with flight and landings (``capsule.solvers.hopping``), regime ``hopping``."""
+    from capsule.hopping import HoppingFigures, hopping_energy
+    from capsule.solvers.hopping import HoppingOptions, HoppingSolver
+
+    if not drive.constant_speed:
+        raise ParameterError(
+            "allow_lift_off needs a constant rotor speed (rotor=None or ConstantSpeed)"
+        )
+    options = HoppingOptions(
+        restitution=float(restitution), takeoff_tolerance=liftoff_tolerance, exact=exact_options
+    )
+    engine = HoppingSolver(drive, options)
+    period = drive.period
+    with np.errstate(over="ignore", invalid="ignore"):
+        try:
+            run = engine.trajectory(
+                common["parameters"].x0, common["parameters"].v0, periods,
+                (k * period, (k + 1) * period), record, samples_per_period,
+            )  # fmt: skip
+        except EngineFailure as failure:
+            return SimulationResult.without_measures(
+                **common, regime=None, status=-1, message=f"hopping solver failed: {failure}"
+            )
+    bx, bv = run.boundary_X, run.boundary_V
+    if not (np.all(np.isfinite(bx)) and np.all(np.isfinite(bv))):
+        return SimulationResult.without_measures(
+            **common, regime=None, status=-1,
+            message="hopping solver failed: X or V is not finite by the end of the run",
+        )  # fmt: skip
+    xp = float(bx[k + 1] - bx[k])
+    previous = float(bx[k] - bx[k - 1]) if k >= 1 else math.nan
+    steady = k >= 1 and all(
+        abs(q[k] - q[k - 1]) <= engine.steady_tolerance
+        for q in (bx[1:] - bx[:-1], bv[1:], run.boundary_Y[1:], run.boundary_W[1:])
+    )
+    message = "success"
+    if steady_state:
+        message = "no steady state computed for hopping motion (its period map acts on V, Y, W)"
+    hopping = HoppingFigures(
+        restitution=float(restitution),
+        flight_fraction=float(run.flight),
+        max_hop_height=float(run.max_height),
+        landing_loss_per_period=float(run.landing_loss),
+        landings_per_period=int(run.landings),
+        boundary_Y=run.boundary_Y,
+        boundary_W=run.boundary_W,
+        impacts=run.impacts,
+    )
+    tau = np.asarray(run.tau, dtype=float)
+    keep = np.ones(tau.size, dtype=bool)
+    keep[1:] = np.diff(tau) > 0.0
+    tau, x, v, y = (np.asarray(q, dtype=float)[keep] for q in (tau, run.X, run.V, run.Y))
+    histories = _rotor_and_forces(drive, tau) if tau.size else {}
+
+    def energy_figures():
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                return hopping_energy(drive, run.arcs, run.impacts, k, motor)
+        except (ArithmeticError, ValueError):
+            return None
+
+    return SimulationResult(
+        **common,
+        **histories,
+        energy_source=energy_figures if energy else None,
+        displacement_per_period=xp,
+        mean_velocity=xp / period,
+        regime=Regime.HOPPING,
+        steady=bool(steady),
+        stick_fraction=float(run.stick),
+        forward_fraction=float(run.forward),
+        backward_fraction=float(run.backward),
+        status=0,
+        message=message,
+        previous_displacement_per_period=previous,
+        boundary_X=bx,
+        boundary_V=bv,
+        tau=tau,
+        X=x,
+        V=v,
+        arcs=run.arcs,
+        hopping=hopping,
+        Y=y,
+    )
+
+
 
 
 def _rotor_and_forces(drive: Drive, tau: np.ndarray) -> dict[str, np.ndarray]:

@@ -9,6 +9,7 @@ expressions and the checks, which the report reads instead of re-deriving).
 
 from pathlib import Path
 
+from derivation import hopping
 from derivation.artifacts import STORED_MODULE, render_stored_module
 from derivation.model import (
     GENERATED_MODULE,
@@ -28,6 +29,7 @@ def main() -> None:
     print(f"wrote {GENERATED_NUMPY_MODULE}")
     STORED_MODULE.write_text(render_stored_module())
     print(f"wrote {STORED_MODULE}")
+    hopping.main()  # derivation/generated_hopping.py (flight, landing, free-body energy)
 
 
 if __name__ == "__main__":
