@@ -38,10 +38,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from capsule.progress import step
-from derivation.numeric import numpy_functions
 from ocp.align import align_candidates, align_task
 from ocp.baselines import (
     best_constant_speed,
@@ -67,12 +64,11 @@ from ocp.search import (
     screen_starts,
     second_start,
     shared_workers,
-    solve_to_result,
     start_fits,
     start_task,
 )
+from ocp.sequence import headline, solve_sequence
 from ocp.settings import StageSettings
-from ocp.transcription import Transcription
 
 
 @dataclass
@@ -89,6 +85,7 @@ class SearchState:
     verifications: dict = field(default_factory=dict)  # id(outcome) -> Verification
     extra: list = field(default_factory=list)  # candidates and stages after the search
     answer: OcpResult | None = None
+    warm_answer: bool = False  # the answer is the warm start's re-solve: no search
     started: dict = field(default_factory=dict)  # align solves started ahead
     result: OcpResult | None = None  # set: the solve ends with it
 
@@ -142,7 +139,57 @@ def check_rotor_feasibility(state: SearchState) -> None:
         ).with_constant_speed(state.reference)
 
 
+def warm(state: SearchState) -> None:
+    """A warm start's own sequence and mesh solved from it first (primal and dual,
+    ``ocp.sequence.solve_sequence``); verified, it is the answer and no candidate is
+    searched. Otherwise (it fails to converge or to verify) the search runs as without it
+    (the warm start is one of the refined candidates)."""
+    options, warm_start = state.options, state.warm_start
+    if not (
+        options.warm_first
+        and options.verify
+        and warm_start is not None
+        and warm_start.converged
+        and warm_start.tau.size
+        and (warm_start.raw or {}).get("x") is not None
+        and warm_start.formulation == Formulation.EXACT.value
+    ):
+        return
+    raw = warm_start.raw
+    modes = raw.get("modes", warm_start.modes)
+    step(f"ocp: solving from the warm start ({code_of(modes)}, {sum(raw['counts'])} intervals)")
+    result = solve_sequence(
+        state.problem,
+        modes,
+        mesh=list(raw["counts"]),
+        start=warm_start,
+        options=options,
+        checks_per_interval=raw.get("checks_per_interval"),
+        figures=False,
+        name=f"warm {code_of(warm_start.modes)} from the warm start",
+    )
+    state.stages.extend(result.stages)
+    listed = Candidate(
+        sequence=canonical(code_of(warm_start.modes)),
+        start="warm: the warm start, its own mesh",
+        intervals=result.intervals,
+        value=float(result.objective),
+        status="accepted" if result.verified else "rejected",
+        reason="verified" if result.verified else result.message,
+        iterations=result.stages[0].iterations,
+        Xp_from_rest=result.verification.Xp_from_rest if result.verification else math.nan,
+        floquet_multiplier=(
+            result.verification.floquet_multiplier if result.verification else math.nan
+        ),
+    )
+    state.extra.append(listed)
+    if result.converged and result.verified:
+        state.answer, state.warm_answer = result.replace(origin="warm start"), True
+
+
 def screen(state: SearchState) -> None:
+    if state.warm_answer:
+        return
     problem, options = state.problem, state.options
     sequences = options.sequences
     build = task_builder(state, "screen")
@@ -160,7 +207,7 @@ def screen(state: SearchState) -> None:
 
 def grow(state: SearchState) -> None:
     options = state.options
-    if not options.grow:
+    if not options.grow or state.warm_answer:
         return
     build = task_builder(state, "grow")
     sequences = options.sequences
@@ -177,6 +224,8 @@ def refine(state: SearchState) -> None:
     """The best distinct sequences on the full mesh, the first capped one's second start
     (``ocp.search.second_start``) and the warm start; the best screened sequence's align
     solve is started as soon as its refined optimum verifies (used if it is the answer)."""
+    if state.warm_answer:
+        return
     options, warm_start = state.options, state.warm_start
     build = task_builder(state, "refine")
     finalists = best_distinct(state.outcomes, options.refine)
@@ -241,6 +290,8 @@ def verify_candidates(state: SearchState) -> None:
     sequences are refined and checked (``ocp.policy.EXTRA_FINALISTS`` at most)."""
     from ocp.policy import choose_answer, verify_outcomes
 
+    if state.warm_answer:
+        return
     options = state.options
     verify_outcomes(state.refined, options, state.verifications, state.extra)
     tried = 0
@@ -262,6 +313,8 @@ def verify_candidates(state: SearchState) -> None:
 def choose(state: SearchState) -> None:
     from ocp.policy import candidate_list, choose_answer
 
+    if state.warm_answer:
+        return
     answer, verdicts = choose_answer(state.refined, state.verifications, state.options.verify)
     state.answer = answer
     state.extra = [*candidate_list(state.outcomes, verdicts), *state.extra]
@@ -269,7 +322,7 @@ def choose(state: SearchState) -> None:
 
 def align(state: SearchState) -> None:
     answer, options = state.answer, state.options
-    if answer is None or not (options.align_switches and answer.verified):
+    if answer is None or state.warm_answer or not (options.align_switches and answer.verified):
         return
     state.answer, state.extra = align_candidates(
         options,
@@ -280,14 +333,6 @@ def align(state: SearchState) -> None:
         task_builder(state, "align"),
         state.started,
     )
-
-
-def polish(state: SearchState) -> None:
-    if state.answer is None or not (state.options.polish_control and state.answer.verified):
-        return
-    from ocp.polish import polish_answer
-
-    state.answer, state.extra = polish_answer(state.answer, state.options, state.extra)
 
 
 def report(state: SearchState) -> None:
@@ -310,7 +355,7 @@ def report(state: SearchState) -> None:
                     status=Status.VERIFICATION_FAILED,
                     message=f"smoothed optimum: {verification.message}",
                 )
-    result = result.replace(stages=list(stages), candidates=candidates)
+    result = headline(result.replace(stages=list(stages), candidates=candidates))
     result = result.with_constant_speed(state.reference)
     if problem.free_period:
         speed, vp = best_constant_speed(problem)
@@ -325,13 +370,13 @@ def report(state: SearchState) -> None:
 PIPELINE: tuple[Stage, ...] = (
     Stage("bounds", check_bounds),
     Stage("rotor feasibility", check_rotor_feasibility),
+    Stage("warm start", warm),
     Stage("screen", screen, uses_workers=True),
     Stage("grow", grow, uses_workers=True),
     Stage("refine", refine, uses_workers=True),
     Stage("verify", verify_candidates, uses_workers=True),
     Stage("choose", choose, uses_workers=True),
     Stage("align", align, uses_workers=True),
-    Stage("polish", polish),
     Stage("report", report),
 )
 """The stages of ``ocp.solve``, in order (module docstring)."""
@@ -465,47 +510,27 @@ def smoothed_polish(
     stages: list[StageStats],
     fixed_control: tuple[float, float] | None = None,
 ) -> OcpResult:
-    """The smoothed (arctan, eta) optimum on the exact optimum's mode-adapted mesh."""
+    """The smoothed (arctan, eta) optimum on the exact optimum's mode-adapted mesh: its
+    solved phases (split ones too), intervals and durations (fixed, so the switch times
+    are mesh nodes), from the exact solution with the creeping stick velocity."""
+    import dataclasses
+
     raw = exact_result.raw
-    counts = raw["counts"]
-    # The solved phase structure (split phases of the align stage included).
-    solved_durations = raw.get("durations", exact_result.durations)
-    transcription = Transcription(
+    result = solve_sequence(
         problem,
         raw.get("modes", exact_result.modes),
-        counts,
-        options.degree,
-        Formulation.SMOOTHED,
-        fixed_durations=solved_durations,
+        mesh=list(raw["counts"]),
+        start=exact_result,
+        options=dataclasses.replace(options, verify=False),
+        formulation=Formulation.SMOOTHED,
+        fixed_durations=True,
         fixed_control=fixed_control,
-        ipopt_options=options.ipopt(),
+        figures=False,
+        name=f"smoothed eta={problem.eta:g} on mode-adapted mesh",
     )
-    traj = trajectory_of(exact_result)
-    guess = traj.guess(solved_durations)
-    forces = numpy_functions()["forces"]
-    exact_V, control = guess.V, guess.u
-
-    def creeping_V(t):
-        # Where the exact solution sticks, the smoothed law creeps at the velocity that
-        # balances the force, FX = (2/pi) bound arctan(eta V) with the law's static bound
-        # (mu N for Coulomb friction): a far better start for
-        # Newton than V = 0, where arctan(eta V) is steepest.
-        t = np.asarray(t, float)
-        v = exact_V(t)
-        fx, normal = forces(guess.alpha(t), guess.w(t), control(t), problem.beta)
-        hold = problem.model.static_bound(normal)
-        ratio = np.clip(fx / np.maximum(hold, 1e-12), -0.999, 0.999)
-        creep = np.tan(0.5 * np.pi * ratio) / problem.eta
-        return np.where(np.abs(v) < 1e-9, creep, v)
-
-    guess.V = creeping_V
-    result, stage, _, _ = solve_to_result(
-        problem,
-        transcription,
-        guess,
-        f"smoothed eta={problem.eta:g}",
-        failed_note=" (smoothed solve; last iterate, not a result)",
-    )
-    stage.name = f"smoothed eta={problem.eta:g} on mode-adapted mesh"
-    stages.append(stage)
+    if not result.converged:
+        result = result.replace(
+            message=f"{result.message} (smoothed solve; last iterate, not a result)"
+        )
+    stages.extend(result.stages)
     return result.replace(verification=exact_result.verification)

@@ -3,7 +3,7 @@
 What an ``OcpResult`` computes about itself (its rotor program, the simulator's
 parameters, the chattering measures of its control, the motor limits its energy figures
 exceed) lives here, so that ``ocp.result`` imports no solver, verifier or figure
-module; ``ocp.verify``, ``ocp.polish`` and ``ocp.energy`` re-export these names.
+module; ``ocp.verify`` and ``ocp.energy`` re-export these names.
 Imports numpy and ``capsule`` only.
 """
 
@@ -52,7 +52,7 @@ def clean_knots(knots, u) -> tuple[np.ndarray, np.ndarray]:
     return new_knots, u[keep]
 
 
-REVERSAL_THRESHOLD = SETTINGS.polish.reversal_threshold  # ocp.settings.PolishSettings
+REVERSAL_THRESHOLD = SETTINGS.control.reversal_threshold  # ocp.settings.ControlSettings
 
 
 def live_controls(knots, u) -> np.ndarray:

@@ -240,8 +240,12 @@ class OcpResult(NotebookDisplay):
     # ``ocp.bound.UpperBound`` of the problem (a relaxation: valid for every admissible
     # rotor program and mode sequence), None when not computed.
     upper_bound: Any = None
-    # ``ocp.polish.PolishReport`` of the final control-variation polish, None when not run.
+    # A control-variation polish report of older results; the search no longer polishes
+    # (its effect on Xp was below 1e-5 on the held-out set): None.
     polish: Any = None
+    # The NLP's (collocation) value of Xp; ``Xp`` itself is the motion the box reaches
+    # from rest when the verification passed (``ocp.sequence.headline``). NaN: not set.
+    Xp_collocation: float = math.nan
 
     def with_constant_speed(self, reference: Any) -> OcpResult:
         """A copy recording an ``ocp.baselines.ConstantSpeedSteadyState``."""
@@ -383,6 +387,7 @@ class OcpResult(NotebookDisplay):
         }
         if self.converged:
             attrs["Xp"] = float(self.Xp)
+            attrs["Xp_collocation"] = float(self.Xp_of_collocation)
             attrs["Vp"] = float(self.Vp)
             attrs["optimality_gap"] = float(self.optimality_gap)
         if self.upper_bound is not None:
@@ -542,7 +547,7 @@ class OcpResult(NotebookDisplay):
 
     @property
     def control_measures(self) -> dict[str, float | int]:
-        """``control_total_variation`` and ``control_switches`` (``ocp.polish``)."""
+        """``control_total_variation`` and ``control_switches`` (``ocp.profiles``)."""
         from ocp.profiles import control_measures
 
         if not self.u_intervals.size:
@@ -609,6 +614,11 @@ class OcpResult(NotebookDisplay):
             return math.nan
         return self.Vp / self.Vp_best_constant_speed
 
+    @property
+    def Xp_of_collocation(self) -> float:
+        """The NLP's value of Xp (``Xp_collocation``; ``Xp`` when that is not set)."""
+        return self.Xp_collocation if math.isfinite(self.Xp_collocation) else self.Xp
+
     def summary(self) -> dict[str, Any]:
         """The flat figures the CLI prints (``--json``).
 
@@ -632,6 +642,7 @@ class OcpResult(NotebookDisplay):
             "merit_valid": self.merit_valid,
             "message": self.message,
             "Xp": merit(self.Xp),
+            "Xp_collocation": merit(self.Xp_of_collocation),
             "Vp": merit(self.Vp),
             "T": self.T,
             "objective": merit(self.objective),

@@ -54,15 +54,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from capsule.modes import canonical, rotations
-from ocp.guesses import Trajectory, contact_segments, durations_for, pumped_trajectory
-from ocp.problem import SEQUENCE_LETTERS, Formulation, Mode, RotorProblem
+from ocp.guesses import Trajectory, contact_segments, pumped_trajectory
+from ocp.problem import SEQUENCE_LETTERS, Mode, RotorProblem
 from ocp.result import Candidate, OcpResult, StageStats, Status
+from ocp.sequence import (  # noqa: F401  (the one-NLP call and its pieces)
+    FEASIBILITY_TOL,
+    SUCCESS,
+    merged_phases,
+    result_from,
+    solve_nlp,
+    solve_sequence,
+)
 from ocp.settings import SETTINGS
-from ocp.transcription import Transcription, split_intervals
 
-SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 INFEASIBLE = {"Infeasible_Problem_Detected"}
-FEASIBILITY_TOL = 1e-6
 SEED_FEASIBILITY_TOL = SETTINGS.screen.seed_feasibility_tol
 ITERATION_LIMIT = "Maximum_Iterations_Exceeded"
 SECOND_START_FEASIBILITY_TOL = SETTINGS.candidate.second_start_feasibility_tol
@@ -186,144 +191,31 @@ class Outcome:
         )
 
 
-def solve_nlp(transcription: Transcription, guess, name: str):
-    """IPOPT from ``guess``: ``(solution, StageStats, converged, IPOPT status)``."""
-    x0 = transcription.initial_vector(guess)
-    start = time.perf_counter()
-    sol = transcription.solve(x0)
-    wall = time.perf_counter() - start + transcription.build_time_s
-    status = str(sol["stats"].get("return_status", "unknown"))
-    stage = StageStats(name, int(sol["stats"].get("iter_count", 0)), wall, status, sol["objective"])
-    ok = status in SUCCESS and sol["constraint_violation"] < FEASIBILITY_TOL
-    return sol, stage, ok, status
-
-
-def solve_to_result(
-    problem: RotorProblem, transcription: Transcription, guess, name: str, failed_note: str = ""
-) -> tuple[OcpResult, StageStats, bool, str]:
-    """``solve_nlp`` and its ``OcpResult``: converged or not, with IPOPT's status as message.
-
-    ``failed_note`` is appended to the message of a solve that did not converge.
-    """
-    result, stage, ok, status, _ = _solve_to_result(
-        problem, transcription, guess, name, failed_note
-    )
-    return result, stage, ok, status
-
-
-def _solve_to_result(problem, transcription, guess, name, failed_note=""):
-    sol, stage, ok, status = solve_nlp(transcription, guess, name)
-    message = f"IPOPT: {status}" + ("" if ok else failed_note)
-    status_value = Status.CONVERGED if ok else Status.NOT_CONVERGED
-    result = result_from(problem, transcription, sol, status_value, message)
-    return result, stage, ok, status, float(sol["constraint_violation"])
-
-
-def result_from(
-    problem: RotorProblem, transcription: Transcription, sol: dict, status: Status, message: str
-) -> OcpResult:
-    """An ``OcpResult`` from one NLP solution (profiles without vanished intervals)."""
-    from derivation.numeric import numpy_functions
-    from ocp.verify import clean_knots
-
-    forces = numpy_functions()["forces"]
-    # Points of vanished (zero-duration) intervals repeat a time: drop them, so that
-    # tau increases strictly from 0 to T.
-    widths = np.diff(sol["knots"])
-    alive = widths > 1e-12 * max(1.0, sol["period"])
-    keep = np.concatenate([[True], np.repeat(alive, transcription.degree)])
-    pick = {k: np.asarray(sol[k])[keep] for k in ("tau", "X", "V", "alpha", "w", "u_grid")}
-    knots, u_intervals = clean_knots(sol["knots"], sol["u"])
-    fx, normal = forces(pick["alpha"], pick["w"], pick["u_grid"], problem.beta)
-    return OcpResult(
-        problem=problem,
-        status=status,
-        message=message,
-        objective=sol["objective"],
-        Xp=sol["displacement"],
-        T=sol["period"],
-        modes=transcription.modes,
-        durations=sol["durations"],
-        tau=pick["tau"],
-        X=pick["X"],
-        V=pick["V"],
-        alpha=pick["alpha"],
-        w=pick["w"],
-        u=pick["u_grid"],
-        FX=np.asarray(fx, float) * np.ones_like(pick["tau"]),
-        N=np.asarray(normal, float) * np.ones_like(pick["tau"]),
-        knots=knots,
-        u_intervals=u_intervals,
-        formulation=transcription.formulation.value,
-        degree=transcription.degree,
-        intervals=int(sum(transcription.counts)),
-        raw={
-            "x": sol["x"],
-            "lam_x": sol["lam_x"],
-            "lam_g": sol["lam_g"],
-            "counts": transcription.counts,
-            "knots": np.asarray(sol["knots"], float),  # with vanished intervals
-            "u": np.asarray(sol["u"], float),
-        },
-    )
-
-
 def run_task(task: Task) -> Outcome:
-    """Solve one candidate NLP (in this process)."""
-    problem = task.problem
-    modes = modes_of(task.sequence)
-    traj = task.trajectory
-    if task.durations is None:
-        durations, shift = durations_for(modes, contact_segments(traj.tau, traj.V), problem.T)
-        if problem.alpha0 is not None:
-            shift = 0.0
-        traj = traj.shifted(shift)
-    else:
-        durations = np.asarray(task.durations, float)
-    if task.counts is not None:
-        counts = list(task.counts)
-    else:
-        counts = split_intervals(np.maximum(durations, 1e-3 * problem.T), task.intervals)
-    transcription = Transcription(
-        problem,
-        modes,
-        counts,
-        task.degree,
-        Formulation.EXACT,
-        checks_per_interval=task.checks_per_interval,
-        ipopt_options=dict(task.ipopt),
+    """Solve one candidate NLP (in this process): ``ocp.sequence.solve_sequence``."""
+    from ocp.solver import SolverOptions
+
+    name = f"{task.stage} {task.label} from {task.start}"
+    result = solve_sequence(
+        task.problem,
+        task.sequence,
+        # At least 4 intervals per phase (a coarse mesh of many phases grows to that).
+        mesh=list(task.counts)
+        if task.counts is not None
+        else max(task.intervals, 4 * len(task.sequence)),
+        start=task.trajectory,
+        durations=task.durations,
         duration_bounds=task.duration_bounds,
+        checks_per_interval=task.checks_per_interval,
+        options=SolverOptions(degree=task.degree, verify=False),
+        ipopt=dict(task.ipopt),
+        figures=False,
     )
-    name = f"{task.stage} {task.label} from {task.start} ({sum(counts)} intervals)"
-    result, stage, ok, status, violation = _solve_to_result(
-        problem, transcription, traj.guess(durations), name
-    )
-    return Outcome(task, merged_phases(result), stage, ok, status, violation)
-
-
-def merged_phases(result: OcpResult) -> OcpResult:
-    """Consecutive phases of one mode (split by the "align" stage) as one phase.
-
-    ``raw`` keeps the solved structure (``modes``, ``counts``, ``durations`` of the
-    split phases), so that ``raw["x"]`` still warm-starts a transcription built from
-    ``raw["modes"]`` and ``raw["counts"]``.
-    """
-    modes, durations = [], []
-    for mode, h in zip(result.modes, result.durations, strict=True):
-        if modes and modes[-1] is mode:
-            durations[-1] += float(h)
-        else:
-            modes.append(mode)
-            durations.append(float(h))
-    if len(modes) == len(result.modes):
-        return result
-    raw = dict(
-        result.raw or {},
-        modes=tuple(result.modes),
-        durations=np.asarray(result.durations, float),
-        uniform_phases=False,
-    )
-    return result.replace(modes=tuple(modes), durations=np.array(durations), raw=raw)
+    stage = result.stages[0]
+    stage.name = f"{name} ({result.intervals} intervals)"
+    raw = result.raw or {}
+    ok = result.status is Status.CONVERGED
+    return Outcome(task, result, stage, ok, stage.return_status, raw["constraint_violation"])
 
 
 def _worker_started() -> None:

@@ -1,7 +1,7 @@
 """Every constant that shapes the OCP's search, grouped per stage, each with its reason.
 
 ``SETTINGS`` holds one frozen value per stage of ``ocp.pipeline.PIPELINE``; the modules
-of the stages (``ocp.search``, ``ocp.align``, ``ocp.polish``, ``ocp.policy``) read their
+of the stages (``ocp.search``, ``ocp.align``, ``ocp.policy``, ``ocp.profiles``) read their
 constants from it, so each is defined once, here. ``IPOPT_DEFAULTS`` are the IPOPT
 options every NLP of ``ocp`` starts from (``ocp.transcription``); a stage changes only
 what it lists. The user's knobs (mesh, counts of candidates, tolerances, workers) are
@@ -73,8 +73,8 @@ class CandidateSettings:
 
     tol: float = 1e-6
     """The refined and aligned candidates are ranked against each other and
-    re-simulated (verification to 0.5 %); the answer's last solve, the polish, converges
-    to ``SolverOptions.tol``. At this tolerance their Xp moves by a few 1e-6 of itself
+    re-simulated (verification to 0.5 %); a warm start's re-solve converges to
+    ``SolverOptions.tol``. At this tolerance their Xp moves by a few 1e-6 of itself
     and the endgame iterations (a quarter of those solves' on the basic problem) are
     saved."""
     constraint_tol: float = 1e-7
@@ -139,30 +139,11 @@ class AlignSettings:
 
 
 @dataclass(frozen=True)
-class PolishSettings:
-    """The control polish of the answer (``ocp.polish``)."""
+class ControlSettings:
+    """The chattering measures of a piecewise-constant control (``ocp.profiles``)."""
 
-    loss_budget: float = 2e-4
-    """Penalty of the unpolished control, as a share of its Xp: the polished optimum
-    then loses at most this share of Xp."""
-    max_relative_loss: float = 5e-4
-    """A polish losing more Xp than this share is not reported."""
-    max_iter: int = 300
-    fixed_durations: bool = True
-    """With free durations the NLP of a Stribeck optimum on 200 intervals needs more than
-    ``max_iter`` iterations; with the answer's durations fixed, a few dozen."""
     reversal_threshold: float = 0.05
     """Of 2 u_max: smaller wiggles of the control are not direction reversals."""
-    ipopt: Options = (
-        ("ipopt.warm_start_init_point", "yes"),
-        ("ipopt.mu_init", 1e-6),
-        ("ipopt.bound_push", 1e-8),
-        ("ipopt.bound_frac", 1e-8),
-        ("ipopt.warm_start_bound_push", 1e-8),
-        ("ipopt.warm_start_mult_bound_push", 1e-8),
-    )
-    """Started at a converged optimum (primal and dual): a small barrier parameter
-    keeps IPOPT near it."""
 
 
 @dataclass(frozen=True)
@@ -173,7 +154,7 @@ class StageSettings:
     candidate: CandidateSettings = field(default_factory=CandidateSettings)
     policy: PolicySettings = field(default_factory=PolicySettings)
     align: AlignSettings = field(default_factory=AlignSettings)
-    polish: PolishSettings = field(default_factory=PolishSettings)
+    control: ControlSettings = field(default_factory=ControlSettings)
 
 
 SETTINGS = StageSettings()

@@ -26,6 +26,7 @@ exact solution with the stick velocity replaced by the creeping velocity.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import time
@@ -46,9 +47,10 @@ from ocp.guesses import contact_segments, durations_for
 from ocp.pipeline import SearchState, run, smoothed_polish
 from ocp.problem import Formulation, Mode, RotorProblem, as_problem
 from ocp.result import OcpResult
-from ocp.search import canonical, code_of, cyclic_sequences, solve_to_result
+from ocp.search import canonical, code_of, cyclic_sequences
+from ocp.sequence import solve_sequence
 from ocp.settings import IPOPT_DEFAULTS, SETTINGS, StageSettings
-from ocp.transcription import Transcription, split_intervals
+from ocp.transcription import split_intervals
 
 if TYPE_CHECKING:
     from capsule.model import Model
@@ -113,9 +115,10 @@ class SolverOptions:
             side by side) with their largest control jumps on free phase boundaries
             (``ocp.search.align_task``); an aligned optimum is reported when it
             verifies and reaches more from rest.
-        polish_control: re-solve the verified answer with a small penalty on the
-            control's variation (``ocp.polish``): it replaces the answer when it
-            converges, verifies and keeps Xp within ``ocp.polish.MAX_RELATIVE_LOSS``.
+        warm_first: with a ``warm_start`` (``solve(..., warm_start=previous)``), solve
+            its own sequence and mesh from it first (primal and dual); when that
+            verifies it is the answer and no candidate is searched (the pipeline's
+            ``warm start`` stage). Off: the warm start is only one refined candidate.
         max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves (the
             refine and align solves stop at ``settings.candidate.tol`` if ``tol`` is smaller;
             the polish of the answer and the fixed-rotor solves use ``tol``).
@@ -145,7 +148,7 @@ class SolverOptions:
     refine: int = 3
     workers: int = 2
     align_switches: bool = True
-    polish_control: bool = True
+    warm_first: bool = True
     max_iter: int = _IPOPT["ipopt.max_iter"]
     tol: float = _IPOPT["ipopt.tol"]
     time_limit_s: float | None = None
@@ -276,20 +279,18 @@ def solve_fixed_rotor(
     durations, shift = durations_for(sequence, segments, problem.T)
     if problem.alpha0 is not None:
         shift = 0.0
-    counts = split_intervals(durations, options.intervals)
-    transcription = Transcription(
+    result = solve_sequence(
         problem,
         sequence,
-        counts,
-        options.degree,
-        Formulation.EXACT,
+        mesh=split_intervals(durations, options.intervals),
+        start=reference.shifted(shift),
+        durations=durations,
+        options=dataclasses.replace(options, verify=False),
         fixed_control=(0.0, omega),
-        ipopt_options=options.ipopt(),
+        figures=False,
+        name="fixed rotor " + "-".join(m.value for m in sequence),
     )
-    guess = reference.shifted(shift).guess(durations)
-    result, stage, _, _ = solve_to_result(
-        problem, transcription, guess, "fixed rotor " + "-".join(m.value for m in sequence)
-    )
+    stage = result.stages[0]
     stages = [stage]
     if options.formulation is Formulation.SMOOTHED and result.converged:
         result = smoothed_polish(problem, result, options, stages, fixed_control=(0.0, omega))

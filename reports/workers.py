@@ -42,7 +42,6 @@ MODULES = (
     "ocp.search",
     "ocp.align",
     "ocp.policy",
-    "ocp.polish",
     "ocp.verify",
     "ocp.baselines",
     "ocp.bound",

@@ -183,8 +183,7 @@ def test_backoff_changes_xp_by_less_than_half_a_permille():
     # The one regularisation of the NLP: N >= margin + 1e-4. Re-solving the optimum's
     # own NLP (same sequence and mesh; no align stage, so the mesh is the recorded
     # one) with a backoff 100 times smaller, from the optimum, moves Xp by less than
-    # 0.05 %; and it can only raise it (a relaxation). Unpolished: the optimum is then
-    # that NLP's own (the control polish is tested in test_ocp_polish.py).
+    # 0.05 %; and it can only raise it (a relaxation).
     from ocp.guesses import trajectory_of
     from ocp.problem import Formulation
     from ocp.search import solve_nlp
@@ -192,7 +191,7 @@ def test_backoff_changes_xp_by_less_than_half_a_permille():
 
     r = solve(
         RotorProblem(w_max=2.0, u_max=3.0),
-        dataclasses.replace(OPTIONS, align_switches=False, polish_control=False),
+        dataclasses.replace(OPTIONS, align_switches=False),
     )
     assert r.converged, r.message
     values = {}
@@ -205,9 +204,8 @@ def test_backoff_changes_xp_by_less_than_half_a_permille():
             Formulation.EXACT,
             normal_reaction_backoff=backoff,
         )
-        sol, _, ok, status = solve_nlp(
-            transcription, trajectory_of(r).guess(r.durations), f"backoff {backoff:g}"
-        )
+        guess = transcription.initial_vector(trajectory_of(r).guess(r.durations))
+        sol, _, ok, status = solve_nlp(transcription, guess, f"backoff {backoff:g}")
         assert ok, status
         values[backoff] = sol["objective"]
     assert values[1e-6] >= values[1e-4] - 1e-9

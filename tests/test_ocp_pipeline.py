@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_the_stages_are_listed_once_in_order() -> None:
     names = [stage.name for stage in PIPELINE]
     assert names == [
-        "bounds", "rotor feasibility", "screen", "grow", "refine", "verify", "choose",
-        "align", "polish", "report",
+        "bounds", "rotor feasibility", "warm start", "screen", "grow", "refine", "verify",
+        "choose", "align", "report",
     ]  # fmt: skip
     assert len(set(names)) == len(names)
     # The worker pool spans one contiguous run of stages: opened once, closed once.
@@ -96,11 +96,9 @@ def test_the_settings_are_frozen_values_per_stage() -> None:
     # The stage modules read their constants from the settings (one definition).
     import ocp.align
     import ocp.policy
-    import ocp.polish
     import ocp.search
 
     assert ocp.align.ALIGN_MAX_ITER == SETTINGS.align.max_iter
-    assert ocp.polish.LOSS_BUDGET == SETTINGS.polish.loss_budget
     assert ocp.policy.EXTRA_FINALISTS == SETTINGS.policy.extra_finalists
     assert ocp.search.SEED_FEASIBILITY_TOL == SETTINGS.screen.seed_feasibility_tol
 

@@ -371,29 +371,11 @@ def _searched(options: dict[str, Any]) -> str:
     return text
 
 
-def polish_text(summary: dict[str, Any]) -> str:
-    """The control polish (``ocp.polish``) in words: its effect on X_p and on chattering."""
-    from ocp.polish import MAX_RELATIVE_LOSS
-
-    report = summary.get("polish")
-    if not report or report.get("status") == "skipped":
-        return ""
-    n = markup.number
-    before, after = report.get("before") or {}, report.get("after") or {}
-    measures = (
-        f"direction reversals of $u$ {before.get('control_switches')} → "
-        f"{after.get('control_switches')}, total variation "
-        f"{n(before.get('control_total_variation'), 3)} → "
-        f"{n(after.get('control_total_variation'), 3)} full swings"
-    )
-    if report.get("status") == "applied":
-        return (
-            f"; the control was polished (variation penalty, {report['iterations']} IPOPT "
-            f"iterations): $X_p$ changed by a relative "
-            f"{markup.scientific(report['relative_change'])} (accepted below "
-            f"{markup.scientific(MAX_RELATIVE_LOSS)}), {measures}"
-        )
-    return f"; the control polish was not applied ({markup.text(report.get('reason', ''))})"
+def collocation_xp(summary: dict[str, Any]) -> float | None:
+    """The OCP's (collocation) X_p of a summary; its headline ``Xp`` is the motion the
+    box reaches from rest."""
+    value = summary.get("Xp_collocation")
+    return value if value is not None else summary.get("Xp")
 
 
 def solver_message(summary: dict[str, Any]) -> str:
@@ -407,8 +389,7 @@ def solver_message(summary: dict[str, Any]) -> str:
         c
         for c in summary.get("candidates") or []
         if c.get("status") == "rejected"
-        and not str(c.get("start", "")).startswith("polish:")
-        and (c.get("value") or -math.inf) > (summary.get("Xp") or 0)
+        and (c.get("value") or -math.inf) > (collocation_xp(summary) or 0)
     ]
     if rejected:
         settled = [c["Xp_from_rest"] for c in rejected if isinstance(c.get("Xp_from_rest"), float)]
@@ -493,7 +474,7 @@ def build(ctx: BuildContext) -> Section:
         rows.append(
             [
                 markup.text(CASE_NAMES[key]),
-                n(s["Xp"], 4),
+                n(collocation_xp(s), 4),
                 n(s["Xp_verified"], 4),
                 n(s["Xp_verified_from_rest"], 4),
                 markup.scientific(s["verification_error"]),
@@ -545,7 +526,7 @@ def build(ctx: BuildContext) -> Section:
             f"- {markup.text(CASE_NAMES[key])}: status {markup.symbols(s['status_name'])}, "
             f"{markup.text(sequence_text(s))}; {s.get('candidate_count', 0)} candidates "
             f"searched ({_searched(case['options'])}), {s['iterations']} IPOPT iterations over "
-            f"{len(s['stages'])} stages; {solver_message(s)}{polish_text(s)}.\n"
+            f"{len(s['stages'])} stages; {solver_message(s)}.\n"
         )
     out.append("".join(details) + "\n")
     out.append("== What the optimal stroke does\n")
@@ -557,7 +538,7 @@ def build(ctx: BuildContext) -> Section:
     out.append(_gains_and_certificates(data))
     for key, case in data.items():
         s = case["summary"]
-        xp, replay, rest = s["Xp"], s["Xp_verified"], s["Xp_verified_from_rest"]
+        xp, replay, rest = collocation_xp(s), s["Xp_verified"], s["Xp_verified_from_rest"]
         if None in (xp, replay, rest) or not all(map(math.isfinite, (xp, replay, rest))):
             continue
         if abs(replay - xp) <= 0.005 * abs(xp) < abs(rest - xp):

@@ -1,0 +1,146 @@
+"""CPU time of the OCP search against a baseline commit, and warm start against cold.
+
+Prints, in one run:
+
+1. the basic problem (``RotorProblem()``: mu 0.4, beta 0.3, mean speed 1.7, Coulomb,
+   w_max 3, u_max 10): the full ``ocp.solve`` of this tree and of a baseline checkout
+   (``--baseline /tmp/ocp-base``, a ``git worktree`` of the baseline commit, run with
+   ``PYTHONPATH`` set to it), ``--repeat`` alternate runs of each, each run in a fresh
+   process after a warm-up solve (imports and compiled kernels outside the timing); CPU
+   time is ``time.process_time()`` plus the CPU of the finished children (the search's
+   workers). Then this tree's full search against one single-sequence solve (the
+   answer's sequence from the constant speed, same mesh, one refinement, no grow, no
+   pumped start, no align), run alternately, with the ratio of every run;
+2. with ``--warm``: the same problem at ``mu + --step`` solved cold and warm-started
+   from the optimum at ``mu`` (``solve(problem, warm_start=previous)``): CPU times,
+   their ratio and the relative difference of the two headline Xp.
+
+Run: ``nice python benchmarks/bench_ocp_speed.py [--baseline /tmp/ocp-base] [--repeat 3]
+[--warm] [--step 0.02]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TREE = os.path.dirname(HERE)
+
+
+def cpu_seconds() -> float:
+    """``time.process_time()`` of this process plus the CPU of its finished children."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
+def child(kind: str, step: float) -> dict:
+    """One measured run in this process (``kind``: full, single or warm)."""
+    from ocp.problem import RotorProblem
+    from ocp.solver import SolverOptions, solve
+
+    problem = RotorProblem()
+    solve(problem, SolverOptions(intervals=40, mode_sequences=("+0",), refine=1, grow=0))
+    letters = {"forward": "+", "stick": "0", "backward": "-"}
+    if kind == "warm":
+        neighbour = problem.replace(mu=problem.mu + step)
+        previous = solve(problem)
+        started, cpu = time.perf_counter(), cpu_seconds()
+        cold = solve(neighbour)
+        cold_cpu, cold_wall = cpu_seconds() - cpu, time.perf_counter() - started
+        started, cpu = time.perf_counter(), cpu_seconds()
+        warm = solve(neighbour, warm_start=previous)
+        warm_cpu, warm_wall = cpu_seconds() - cpu, time.perf_counter() - started
+        return {
+            "cold_cpu": cold_cpu, "cold_wall": cold_wall, "cold_Xp": cold.Xp,
+            "warm_cpu": warm_cpu, "warm_wall": warm_wall, "warm_Xp": warm.Xp,
+            "warm_stages": [s.name for s in warm.stages],
+        }  # fmt: skip
+    options = SolverOptions()
+    if kind == "single":
+        sequence = os.environ["BENCH_OCP_SEQUENCE"]
+        options = SolverOptions(
+            mode_sequences=(sequence,), grow=0, refine=1, pumped_start=False,
+            align_switches=False,
+        )  # fmt: skip
+    started, cpu = time.perf_counter(), cpu_seconds()
+    result = solve(problem, options)
+    return {
+        "cpu": cpu_seconds() - cpu,
+        "wall": time.perf_counter() - started,
+        "Xp": result.Xp,
+        "status": result.status.value,
+        "modes": "".join(letters[m.value] for m in result.modes),
+    }
+
+
+def run(tree: str, kind: str, step: float = 0.02, sequence: str = "") -> dict:
+    env = dict(os.environ, PYTHONPATH=tree, BENCH_OCP_SEQUENCE=sequence)
+    out = subprocess.run(
+        [sys.executable, os.path.abspath(__file__), "--child", kind, "--step", str(step)],
+        env=env, cwd=tree, capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--baseline", default="/tmp/ocp-base")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--warm", action="store_true")
+    parser.add_argument("--step", type=float, default=0.02)
+    parser.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--skip-baseline", action="store_true")
+    args = parser.parse_args()
+    if args.child:
+        print(json.dumps(child(args.child, args.step)))
+        return 0
+    print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    if not args.skip_baseline:
+        print(f"full search, this tree ({TREE}) against the baseline ({args.baseline})")
+        rows = []
+        for k in range(args.repeat):
+            new = run(TREE, "full")
+            base = run(args.baseline, "full")
+            rows.append((new, base))
+            print(
+                f"  run {k + 1}: this tree CPU {new['cpu']:.2f} s (wall {new['wall']:.2f}) "
+                f"Xp {new['Xp']!r} {new['modes']}; baseline CPU {base['cpu']:.2f} s (wall "
+                f"{base['wall']:.2f}) Xp {base['Xp']!r} {base['modes']}; CPU ratio "
+                f"{new['cpu'] / base['cpu']:.2f}",
+                flush=True,
+            )
+        total = sum(r[0]["cpu"] for r in rows) / sum(r[1]["cpu"] for r in rows)
+        print(f"  CPU ratio of the sums: {total:.2f} (target at most 0.60)")
+    print("full search against the single-sequence solve (this tree)")
+    for k in range(args.repeat):
+        full = run(TREE, "full")
+        single = run(TREE, "single", sequence=full["modes"])
+        print(
+            f"  run {k + 1}: full wall {full['wall']:.2f} s CPU {full['cpu']:.2f} s Xp "
+            f"{full['Xp']!r}; single {single['modes']} wall {single['wall']:.2f} s CPU "
+            f"{single['cpu']:.2f} s Xp {single['Xp']!r}; wall ratio "
+            f"{full['wall'] / single['wall']:.2f}, CPU ratio {full['cpu'] / single['cpu']:.2f} "
+            "(target: at most 3)",
+            flush=True,
+        )
+    if args.warm:
+        w = run(TREE, "warm", step=args.step)
+        rel = abs(w["warm_Xp"] - w["cold_Xp"]) / abs(w["cold_Xp"])
+        print(
+            f"mu step {args.step:g}: cold CPU {w['cold_cpu']:.2f} s (wall {w['cold_wall']:.2f}) "
+            f"Xp {w['cold_Xp']!r}; warm CPU {w['warm_cpu']:.2f} s (wall {w['warm_wall']:.2f}) Xp "
+            f"{w['warm_Xp']!r}; cold / warm CPU {w['cold_cpu'] / w['warm_cpu']:.2f} (target at "
+            f"least 3), relative difference {rel:.2e} (target at most 1e-6)"
+        )
+        print("  warm stages: " + "; ".join(w["warm_stages"]))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
