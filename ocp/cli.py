@@ -7,6 +7,7 @@ Examples::
     capsule ocp --quick --json                           # coarser meshes, same search
     capsule ocp --modes +0- --modes +-0+- --json         # search these sequences only
     capsule ocp --out results/optimum.nc                 # NetCDF + optimum.png plot
+    capsule ocp --mu 0.3:0.5 --robust worst --json       # one program for a mu range
 
 Prints ``status`` (the integer code of ``ocp.Status``; ``status_name`` is its name), ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
 ``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more.
@@ -58,7 +59,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--margin", type=float, default=0.0, help="normal reaction margin N >= margin (default 0)"
     )
-    add_friction_arguments(p)
+    from ocp.robust_cli import UNCERTAIN, add_uncertain_arguments
+
+    add_friction_arguments(p, skip=UNCERTAIN)
+    add_uncertain_arguments(p)  # --mu etc. also as LO:HI or a,b,c, and --robust
     p.add_argument(
         "--eta", type=float, default=1e4, help="arctan steepness of --formulation smoothed"
     )
@@ -133,11 +137,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def problem_from_args(args: argparse.Namespace):
     from ocp.problem import RotorProblem
+    from ocp.robust_cli import law_values
 
     return RotorProblem(
         beta=args.beta,
         friction=args.friction,
-        **friction_values(args.friction, vars(args)),
+        **friction_values(args.friction, law_values(vars(args))),
         eta=args.eta,
         omega=args.omega,
         period=args.period,
@@ -200,6 +205,10 @@ def _ocp(args: argparse.Namespace) -> int:
     from ocp.solver import solve
 
     problem = problem_from_args(args)
+    if args.robust or problem.uncertain:
+        from ocp.robust_cli import run
+
+        return run(args, problem)
     options = options_from_args(args)
     out_path, plot_path = result_and_figure_paths(args.out, overwrite=args.overwrite)
     result = solve(problem, options)

@@ -166,6 +166,11 @@ class RotorProblem:
         motor: the drive (``capsule.motor.MotorGroups``): its losses price the energy, its
             voltage and current limits constrain every collocation point (beside
             ``u_max``); ``None`` is the ideal drive (no limits).
+        uncertain: the friction parameters given as a range instead of one number
+            (``mu=(0.3, 0.5)`` or ``"0.3:0.5"`` an interval, ``mu=[0.3, 0.4]`` or
+            ``"0.3,0.4"`` a list; ``ocp.uncertain``), as sorted ``(name, range)`` pairs;
+            ``model`` then holds each range's midpoint (the nominal problem that
+            ``ocp.solve`` solves) and ``ocp.robust.solve_robust`` the whole range.
     """
 
     model: Model = BASIC_MODEL
@@ -182,9 +187,11 @@ class RotorProblem:
     target_mean_velocity: float | None = None
     energy_weight: float = 0.0
     motor: MotorGroups | None = None
+    uncertain: tuple = ()
 
     def __init__(self, model: Model | None = None, **values: Any) -> None:
         physics = {k: values.pop(k) for k in list(values) if k in PHYSICS_NAMES}
+        uncertain = _uncertain_physics(physics, values.pop("uncertain", ()), model)
         _check_fields(values)
         if model is None:
             model = BASIC_MODEL
@@ -193,8 +200,9 @@ class RotorProblem:
         if physics:
             model = _changed_model(model, physics)
         object.__setattr__(self, "model", model)
+        object.__setattr__(self, "uncertain", _checked_uncertain(model, uncertain))
         for f in fields(self):
-            if f.name != "model":
+            if f.name not in ("model", "uncertain"):
                 object.__setattr__(self, f.name, values.get(f.name, f.default))
         self.__post_init__()
 
@@ -316,7 +324,11 @@ class RotorProblem:
         data: dict[str, Any] = {"beta": self.beta, "friction": self.friction.value}
         data.update(self.model.friction_parameters)
         data["eta"] = self.eta
-        data.update({f.name: getattr(self, f.name) for f in fields(self) if f.name != "model"})
+        data.update(
+            {f.name: getattr(self, f.name) for f in fields(self) if f.name not in _NOT_IN_DICT}
+        )
+        if self.uncertain:  # e.g. "mu=0.3:0.5" (ocp.uncertain); absent when all are exact
+            data["uncertain"] = ";".join(f"{k}={v.text()}" for k, v in self.uncertain)
         data["T"] = self.T
         motor = data.pop("motor")
         motor = None if motor is None else asdict(motor)
@@ -349,6 +361,7 @@ class RotorProblem:
             and self.target_mean_velocity == other.target_mean_velocity
             and self.energy_weight == other.energy_weight
             and self.motor == other.motor
+            and self.uncertain == other.uncertain
             and (
                 not self.free_period
                 or (self.period_min <= other.period_min and self.period_max >= other.period_max)
@@ -381,6 +394,59 @@ def _changed_model(model: Model, physics: dict[str, Any]) -> Model:
     if "eta" in physics:
         changes["eta"] = check_range("eta", physics["eta"], low=0.0, low_inclusive=False)
     return model.replace(friction=law, **changes)
+
+
+_NOT_IN_DICT = ("model", "uncertain")
+
+
+def _uncertain_physics(physics: dict[str, Any], given: Any, model: Model | None) -> dict[str, Any]:
+    """Ranges given for physics keywords (``ocp.uncertain``), replaced by their midpoints.
+
+    ``given``: the ranges the problem already had (``replace``); a number given for one
+    of them makes that parameter exact again.
+    """
+    from ocp.uncertain import UncertaintyError, is_uncertain, parse_uncertain
+
+    uncertain = dict(given or ())
+    for name, value in list(physics.items()):
+        if not is_uncertain(value):
+            uncertain.pop(name, None)
+            continue
+        if name not in all_law_parameters():
+            raise UncertaintyError(
+                f"{name} must be one number: only the friction law's parameters "
+                f"({', '.join(all_law_parameters())}) may be an interval or a list"
+            )
+        uncertain[name] = parse_uncertain(name, value)
+        physics[name] = uncertain[name].nominal
+    law = friction_law(parse_friction(physics.get("friction", (model or BASIC_MODEL).law.name)))
+    _check_law_has(law, uncertain)
+    return uncertain
+
+
+def _check_law_has(law, uncertain: dict[str, Any]) -> None:
+    from ocp.uncertain import UncertaintyError
+
+    for name in uncertain:
+        if name not in law.parameter_names:
+            raise UncertaintyError(
+                f"{name} is uncertain but the {law.name} friction law has no {name} "
+                f"(its parameters: {', '.join(law.parameter_names)})"
+            )
+
+
+def _checked_uncertain(model: Model, uncertain: dict[str, Any]) -> tuple:
+    """The ranges as sorted ``(name, range)`` pairs, each end a valid value of the law."""
+    from ocp.uncertain import UncertaintyError
+
+    _check_law_has(model.law, uncertain)
+    for name, spec in uncertain.items():
+        for end in spec.ends:
+            try:
+                _changed_model(model, {name: end})
+            except ParameterError as error:
+                raise UncertaintyError(f"{name} range {spec.text()}: {error}") from None
+    return tuple(sorted(uncertain.items()))
 
 
 def _install_law_properties() -> None:

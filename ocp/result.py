@@ -243,6 +243,8 @@ class OcpResult(NotebookDisplay):
     # A control-variation polish report of older results; the search no longer polishes
     # (its effect on Xp was below 1e-5 on the held-out set): None.
     polish: Any = None
+    # Quantities derived on first use (``sensitivities``); not copied by ``replace``.
+    _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
     # The NLP's (collocation) value of Xp; ``Xp`` itself is the motion the box reaches
     # from rest when the verification passed (``ocp.sequence.headline``). NaN: not set.
     Xp_collocation: float = math.nan
@@ -618,6 +620,41 @@ class OcpResult(NotebookDisplay):
     def Xp_of_collocation(self) -> float:
         """The NLP's value of Xp (``Xp_collocation``; ``Xp`` when that is not set)."""
         return self.Xp_collocation if math.isfinite(self.Xp_collocation) else self.Xp
+
+    @property
+    def sensitivities(self) -> dict[str, float]:
+        """``{"mu": dXp/dmu, "beta": dXp/dbeta, ...}`` at this optimum (``ocp.sensitivity``).
+
+        The envelope theorem with the NLP's multipliers: the derivative of the optimal
+        (collocation) Xp when the physics moves and the optimum follows, for ``beta``
+        and the friction law's parameters; NaN unless converged (exact, fixed period,
+        displacement objective). Computed on first use, then kept.
+        """
+        if "sensitivities" not in self._derived:
+            from ocp.sensitivity import sensitivities
+
+            self._derived["sensitivities"] = sensitivities(self)
+        return dict(self._derived["sensitivities"])
+
+    @property
+    def dXp_dmu(self) -> float:
+        """``dXp/dmu`` of the optimum (``sensitivities``)."""
+        return self.sensitivities.get("mu", math.nan)
+
+    @property
+    def dXp_dbeta(self) -> float:
+        """``dXp/dbeta`` of the optimum (``sensitivities``)."""
+        return self.sensitivities.get("beta", math.nan)
+
+    @property
+    def dXp_ddelta(self) -> float:
+        """``dXp/ddelta`` (Stribeck law; NaN for a law without ``delta``)."""
+        return self.sensitivities.get("delta", math.nan)
+
+    @property
+    def dXp_dmu_static(self) -> float:
+        """``dXp/dmu_static`` (static-friction law; NaN for a law without it)."""
+        return self.sensitivities.get("mu_static", math.nan)
 
     def summary(self) -> dict[str, Any]:
         """The flat figures the CLI prints (``--json``).
