@@ -48,6 +48,8 @@ BATCH_KEYS = (
     "steady_state",
 )
 
+    "allow_lift_off",
+    "restitution",
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -79,6 +81,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
     p.add_argument("--plot", metavar="FILE", help="save the time history X(tau), V(tau)")
+    p.add_argument(
+        "--allow-lift-off",
+        action="store_true",
+        help="above Omegamax let the box fly and land (regime hopping) instead of stopping at "
+        "lift-off; adds flight_fraction, max_hop_height, landing_loss_per_period",
+    )
+    p.add_argument(
+        "--restitution",
+        type=float,
+        default=0.0,
+        help="restitution e of the landings, 0 <= e <= 1 (default 0, plastic)",
+    )
     p.add_argument("--batch", metavar="FILE", help="JSON lines of parameter sets ('-' = stdin)")
     p.set_defaults(handler=_simulate)
 
@@ -130,7 +144,12 @@ def _run_case(values: dict[str, Any], record: bool = False) -> tuple[dict[str, A
     if kwargs["steady_state"]:
         from capsule.steady_state import floquet_multiplier_of
 
+    allow_lift_off = values.get("allow_lift_off", False)
+    if not isinstance(allow_lift_off, bool):
+        raise ParameterError(f"allow_lift_off must be true or false, got {allow_lift_off!r}")
         data["floquet_multiplier"] = floquet_multiplier_of(result)
+        "allow_lift_off": allow_lift_off,
+        "restitution": values.get("restitution", 0.0),
     data["provenance"] = provenance()
     return data, result
 
