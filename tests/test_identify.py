@@ -1,0 +1,182 @@
+"""Friction from a measured run (``capsule.identify``, ``capsule identify``).
+
+Reference values: the parameters that generated a synthetic record (the fit must give
+them back from noiseless data to 1e-6), the energy identity ``W / X = mu / (1 + mu)``
+(checked against the simulator's own energy figures), and the paper's basic dataset.
+Coverage of the intervals under noise is measured in ``benchmarks/bench_identify.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+from capsule import Parameters, simulate
+from capsule.cli import main
+from capsule.identify import DataError, identify, synthetic_record
+
+BETA = 0.3
+
+
+def _record(law: str, periods: int = 3, samples: int = 40, noise: float = 0.0, **values):
+    """A synthetic record of ``law`` at Omega = 1.5 from rest (columns tau, X, alpha)."""
+    params = Parameters(omega=1.5, beta=BETA, friction=law, **values)
+    result = simulate(params, k=periods - 1)
+    tau, x, alpha = synthetic_record(result, samples, noise, seed=3)
+    return {"tau": tau, "X": x, "alpha": alpha}
+
+
+@pytest.mark.parametrize(
+    ("law", "truth"),
+    [
+        ("coulomb", {"mu": 0.35}),
+        ("stribeck", {"mu": 0.35, "delta": 1.5}),
+        ("static", {"mu": 0.35, "mu_static": 0.5}),
+    ],
+)
+def test_noiseless_record_gives_the_parameters_back(law, truth) -> None:
+    fit = identify(
+        _record(law, **truth), beta=BETA, friction=law, intervals="wald", profile_curves=False
+    )
+    assert fit.law == law
+    for name, value in truth.items():
+        assert abs(fit.estimates[name] - value) <= 1e-6, (name, fit.estimates[name])
+    assert abs(fit.estimates["v0"]) <= 1e-6 and abs(fit.estimates["x0"]) <= 1e-6
+    assert fit.residual_rms < 1e-9
+    assert all(fit.identifiable[name]["identifiable"] for name in truth)
+
+
+def test_energy_identity_against_the_simulators_energy_figures() -> None:
+    # On a forward-only periodic orbit the drive's work per distance is mu / (1 + mu)
+    # (capsule.identify's docstring); the simulator computes W by its own quadrature of
+    # the rotor torque (capsule.energy), an independent route.
+    for mu in (0.4, 0.5):
+        result = simulate(Parameters(mu=mu, omega=1.3), k=4)
+        assert result.backward_fraction == 0.0 and result.steady
+        ratio = result.energy.mechanical_work_per_period / result.Xp
+        assert ratio == pytest.approx(mu / (1.0 + mu), rel=1e-8)
+
+
+def test_closed_form_cross_check_from_the_record() -> None:
+    # Forward-only gait (Omega = 1.3 < Omega2 = 1.59): mu from the record's work per
+    # distance (Simpson's rule, 100 samples per period: error ~1e-5).
+    params = Parameters(mu=0.4, omega=1.3)
+    result = simulate(params, k=3)
+    tau, x, alpha = synthetic_record(result, 100)
+    fit = identify({"tau": tau, "X": x, "alpha": alpha}, beta=0.3, intervals="wald")
+    check = fit.closed_form
+    assert check["applies"], check
+    assert check["mu_energy"] == pytest.approx(0.4, abs=1e-4)
+    assert fit.estimates["mu"] == pytest.approx(0.4, abs=1e-6)
+
+
+def test_mu_static_is_not_identifiable_when_the_box_never_sticks() -> None:
+    # mu = 0.05 at Omega = 1.5: the box slips all the time (no stick phase).
+    data = _record("static", mu=0.05, mu_static=0.05)
+    fit = identify(data, beta=BETA, friction="static", intervals="wald", profile_curves=False)
+    assert fit.motion["stick_exits"] == 0
+    assert fit.estimates["mu_static"] is None and fit.intervals["mu_static"] is None
+    assert not fit.identifiable["mu_static"]["identifiable"]
+    assert "stick" in fit.identifiable["mu_static"]["reason"]
+    assert fit.estimates["mu"] == pytest.approx(0.05, abs=1e-6)
+
+
+def test_noisy_record_interval_and_result_object() -> None:
+    fit = identify(_record("coulomb", noise=1e-3, mu=0.35), beta=BETA)
+    low, high = fit.intervals["mu"]
+    assert low < fit.estimates["mu"] < high
+    assert low <= 0.35 <= high  # seed 3: covered (coverage over replicas: the benchmark)
+    w_low, w_high = fit.wald_intervals["mu"]
+    # A near-linear problem: the profile and Wald intervals agree to a few per cent.
+    assert (high - low) == pytest.approx(w_high - w_low, rel=0.1)
+    assert fit.noise_sigma == pytest.approx(1e-3, rel=0.2)
+    assert "mu" in fit.profiles and min(fit.profiles["mu"]["statistic"]) < 1e-6
+    again = pickle.loads(pickle.dumps(fit))
+    assert again.estimates == fit.estimates and repr(again) == repr(fit)
+    assert repr(fit).startswith("Identification(law='coulomb', mu=")
+    ds = fit.to_xarray()
+    assert ds.attrs["law"] == "coulomb" and "profile_mu" in ds
+    np.testing.assert_allclose(ds["residual"].values, fit.X - fit.X_fit)
+
+
+def test_auto_prefers_stribeck_on_stribeck_data() -> None:
+    data = _record("stribeck", noise=1e-4, mu=0.35, delta=2.0)
+    fit = identify(data, beta=BETA, friction="auto", intervals="wald", profile_curves=False)
+    assert fit.law == "stribeck"
+    assert fit.selection["chosen"] == "stribeck" and fit.selection["delta_bic"] > 10
+    assert set(fit.selection["scores"]) == {"coulomb", "stribeck", "static"}
+
+
+def test_cli_round_trip_through_a_csv_record(tmp_path, capsys) -> None:
+    path = tmp_path / "run.csv"
+    assert main(["simulate", "--omega", "1.5", "--k", "2", "--csv", str(path),
+                 "--samples-per-period", "40", "--json"]) == 0  # fmt: skip
+    capsys.readouterr()
+    text = path.read_text()
+    assert text.startswith("# ") and "tau,X,alpha" in text and '"version"' in text
+    assert main(["identify", str(path), "--beta", "0.3", "--intervals", "wald", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["law"] == "coulomb" and abs(data["mu"] - 0.4) <= 1e-6
+    assert len(data["mu_ci"]) == 2 and data["delta"] is None and data["mu_static_ci"] is None
+    for key in ("residual_rms", "identifiable", "success", "status", "message", "merit_valid"):
+        assert key in data
+
+
+def test_csv_record_is_deterministic_for_a_seed(tmp_path, capsys) -> None:
+    texts = []
+    for name in ("a.csv", "b.csv"):
+        path = tmp_path / name
+        args = ["simulate", "--k", "1", "--csv", str(path), "--noise", "0.01", "--seed", "7"]
+        assert main(args) == 0
+        texts.append([line for line in path.read_text().splitlines() if line[0] != "#"])
+    capsys.readouterr()
+    assert texts[0] == texts[1]
+
+
+def _write(path, text: str):
+    path.write_text(text)
+    return str(path)
+
+
+def _rows(tau, x) -> str:
+    return "".join(f"{float(t)!r},{float(v)!r}\n" for t, v in zip(tau, x, strict=True))
+
+
+PERIOD = 2 * np.pi / 1.5
+
+
+@pytest.mark.parametrize(
+    ("name", "make", "expected"),
+    [
+        ("columns", lambda: "time,pos\n0,0\n1,1\n", "missing columns"),
+        ("order", lambda: "tau,X\n0,0\n2,1\n1,2\n" + _rows(np.arange(3, 40), np.arange(3, 40)),
+         "time must increase"),
+        ("nan", lambda: "tau,X\n0,0\n1,nan\n" + _rows(np.arange(2, 40), np.arange(2, 40)),
+         "NaN"),
+        ("short", lambda: "tau,X\n" + _rows(np.linspace(0, 1.5 * PERIOD, 50), np.linspace(0, 1, 50)),
+         "fewer than two rotor periods"),
+        ("still", lambda: "tau,X\n" + _rows(np.linspace(0, 3 * PERIOD, 90), np.zeros(90)),
+         "never moves"),
+    ],
+)  # fmt: skip
+def test_bad_records_are_one_line_errors(tmp_path, capsys, name, make, expected) -> None:
+    path = _write(tmp_path / f"{name}.csv", make())
+    assert main(["identify", path, "--beta", "0.3", "--omega", "1.5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expected in err and "Traceback" not in err
+    with pytest.raises(DataError, match=expected):
+        identify(path, beta=0.3, omega=1.5)
+
+
+def test_si_columns_need_the_radius(tmp_path, capsys) -> None:
+    data = _record("coulomb", mu=0.35)
+    r, g = 0.2, 9.81
+    t = data["tau"] / np.sqrt(g / r)
+    path = _write(tmp_path / "si.csv", "t,x\n" + _rows(t, data["X"] * r))
+    assert main(["identify", path, "--beta", "0.3", "--omega", "1.5"]) == 2
+    assert "--r" in capsys.readouterr().err
+    fit = identify(path, beta=0.3, omega=1.5, r=r, g=g, intervals="wald", profile_curves=False)
+    assert abs(fit.estimates["mu"] - 0.35) <= 1e-6
