@@ -6,6 +6,8 @@ Examples::
     capsule simulate --friction stribeck --delta 2 --solver smoothed --json
     capsule simulate --batch cases.jsonl --json      # one JSON result line per input line
     capsule simulate --omega 1.7 --plot history.pdf  # X(tau), V(tau)
+    capsule simulate --omega 1.5 --periods 4 --csv run.csv --samples-per-period 100 \\
+        --noise 1e-3 --seed 1                        # a synthetic record for capsule identify
 
 Batch lines are JSON objects with the keys of the flags (``mu``, ``beta``, ``omega``,
 ``friction``, ``delta``, ``solver``, ``eta``, ``k``, ``alpha0``, ``v0``, plus ``x0``,
@@ -46,10 +48,10 @@ BATCH_KEYS = (
     "x0",
     "periods",
     "steady_state",
-)
-
     "allow_lift_off",
     "restitution",
+)
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -79,8 +81,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="also compute the periodic steady state (fixed point of the period map)",
     )
-    p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
-    p.add_argument("--plot", metavar="FILE", help="save the time history X(tau), V(tau)")
     p.add_argument(
         "--allow-lift-off",
         action="store_true",
@@ -93,7 +93,28 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=0.0,
         help="restitution e of the landings, 0 <= e <= 1 (default 0, plastic)",
     )
+    p.add_argument("--json", action="store_true", help="print JSON (one object per line)")
+    p.add_argument("--plot", metavar="FILE", help="save the time history X(tau), V(tau)")
     p.add_argument("--batch", metavar="FILE", help="JSON lines of parameter sets ('-' = stdin)")
+    p.add_argument(
+        "--rotor", metavar="FILE.nc", help="drive the rotor by a program (a capsule ocp --out file)"
+    )
+    p.add_argument(
+        "--csv",
+        metavar="FILE",
+        help="write a synthetic record tau, X, alpha (with # lines of parameters and version) "
+        "for capsule identify",
+    )
+    p.add_argument(
+        "--samples-per-period",
+        type=int,
+        default=100,
+        help="samples per rotor period in --csv (default 100)",
+    )
+    p.add_argument(
+        "--noise", type=float, default=0.0, help="standard deviation of noise on X in --csv"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the --csv noise (default 0)")
     p.set_defaults(handler=_simulate)
 
 
@@ -123,7 +144,12 @@ def _case_from(values: dict[str, Any]):
     steady = values.get("steady_state", False)
     if not isinstance(steady, bool):
         raise ParameterError(f"steady_state must be true or false, got {steady!r}")
+    allow_lift_off = values.get("allow_lift_off", False)
+    if not isinstance(allow_lift_off, bool):
+        raise ParameterError(f"allow_lift_off must be true or false, got {allow_lift_off!r}")
     kwargs = {
+        "allow_lift_off": allow_lift_off,
+        "restitution": values.get("restitution", 0.0),
         "solver": solver,
         "k": values["k"],
         "periods": values.get("periods"),
@@ -133,23 +159,20 @@ def _case_from(values: dict[str, Any]):
     return params, kwargs
 
 
-def _run_case(values: dict[str, Any], record: bool = False) -> tuple[dict[str, Any], Any]:
+def _run_case(
+    values: dict[str, Any], record: bool = False, rotor: Any = None
+) -> tuple[dict[str, Any], Any]:
     from capsule.provenance import provenance
     from capsule.simulation import simulate
 
     params, kwargs = _case_from(values)
     with running("simulate"):
-        result = simulate(params, record=record, **kwargs)
+        result = simulate(params, record=record, rotor=rotor, **kwargs)
     data = result.as_dict()
     if kwargs["steady_state"]:
         from capsule.steady_state import floquet_multiplier_of
 
-    allow_lift_off = values.get("allow_lift_off", False)
-    if not isinstance(allow_lift_off, bool):
-        raise ParameterError(f"allow_lift_off must be true or false, got {allow_lift_off!r}")
         data["floquet_multiplier"] = floquet_multiplier_of(result)
-        "allow_lift_off": allow_lift_off,
-        "restitution": values.get("restitution", 0.0),
     data["provenance"] = provenance()
     return data, result
 
@@ -164,14 +187,28 @@ def _simulate(args: argparse.Namespace) -> int:
     from capsule.cli import CommandError, to_json
 
     if args.batch:
-        if args.plot:
-            raise CommandError("--plot cannot be combined with --batch")
+        for option in ("plot", "csv", "rotor"):
+            if getattr(args, option):
+                raise CommandError(f"--{option} cannot be combined with --batch")
         return _batch(args)
     if args.plot:
         from capsule.outputs import FIGURE_SUFFIXES, check_output_path
 
         plot = check_output_path(args.plot, "--plot", suffixes=FIGURE_SUFFIXES)  # before the run
-    data, result = _run_case(_flag_values(args), record=bool(args.plot))
+    record_csv = _check_record_options(args)
+    rotor = None
+    if args.rotor:
+        from capsule.identify import read_rotor_program
+
+        rotor = read_rotor_program(args.rotor)
+    data, result = _run_case(_flag_values(args), record=bool(args.plot or args.csv), rotor=rotor)
+    if record_csv is not None:
+        if not result.merit_valid:
+            raise CommandError(f"--csv: no record written: {result.message}")
+        from capsule.identify import write_record_csv
+
+        write_record_csv(record_csv, result, args.samples_per_period, args.noise, args.seed)
+        print(f"capsule simulate: wrote {args.csv}", file=sys.stderr)
     if args.plot:
         from capsule.figures import save_figure, time_history_figure
 
@@ -180,10 +217,35 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json(data))
     else:
-        for key, value in data.items():
-            if key not in ("parameters", "provenance"):
-                print(f"{key:>20}: {value}")
+        from capsule.results import text_lines
+
+        print(
+            "\n".join(
+                text_lines({k: v for k, v in data.items() if k not in ("parameters", "provenance")})
+            )
+        )
     return 0 if result.success else 1
+
+
+def _check_record_options(args: argparse.Namespace):
+    """The ``--csv`` path (checked before the run) or None; its options' ranges."""
+    from capsule.cli import CommandError
+
+    if not args.csv:
+        return None
+    from capsule.outputs import check_output_path
+    from capsule.simulation import SAMPLES_LIMIT
+
+    if not 2 <= args.samples_per_period <= SAMPLES_LIMIT:
+        raise CommandError(
+            f"--samples-per-period must be an integer from 2 to {SAMPLES_LIMIT}, "
+            f"got {args.samples_per_period}"
+        )
+    if not (args.noise >= 0.0 and args.noise < float("inf")):
+        raise CommandError(f"--noise must satisfy 0 <= --noise, got {args.noise}")
+    if args.seed < 0:
+        raise CommandError(f"--seed must be an integer >= 0, got {args.seed}")
+    return check_output_path(args.csv, "--csv")
 
 
 def _batch(args: argparse.Namespace) -> int:
