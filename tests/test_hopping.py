@@ -96,6 +96,12 @@ def test_coulomb_landing_rule() -> None:
             assert hit.loss == pytest.approx(0.5 * (v * v - expected**2 + (1 - e * e) * w * w))
 
 
+def test_frictionless_landing_keeps_the_sliding_velocity() -> None:
+    engine = solver(2.2, 0.5, friction="coulomb", mu=0.0)
+    hit = engine.impact(1.0, 0.7, -0.4)
+    assert hit.v_plus == 0.7 and hit.loss == pytest.approx(0.5 * (1 - 0.25) * 0.16)
+
+
 def test_stribeck_landing_follows_the_kinetic_ratio_along_the_impulse() -> None:
     """dV/dp = -mu / (1 + delta V) integrated by solve_ivp, against the engine's inversion."""
     from scipy.integrate import solve_ivp

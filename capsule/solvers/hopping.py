@@ -194,7 +194,7 @@ class HoppingSolver:
         self.contact = ExactSolver(drive, self.options.exact)
         law = drive.model.law
         self._impact_friction = generated_hopping.FUNCTIONS[f"{law.name}__impact_friction"]
-        self._law_values = tuple(float(q) for q in drive.model.friction)
+        self._law_values = tuple(np.float64(q) for q in drive.model.friction)
 
     # -- events -----------------------------------------------------------------------
     def normal_reaction(self, t: float) -> float:
@@ -264,21 +264,24 @@ class HoppingSolver:
     def friction_impulse(self, v: float, impulse: float) -> float:
         """``V+`` after a normal impulse ``impulse`` with ``V-`` = ``v``: the slide's measure
         ``G(|V|)`` falls by the impulse (``derivation.hopping.impulse_measure``)."""
-        q = self._law_values
-        if v == 0.0 or impulse <= 0.0 or float(self._impact_friction(0.0, *q)[0]) == 0.0:
-            return v
+        if v == 0.0 or impulse <= 0.0 or self._friction(0.0)[0] == 0.0:
+            return v  # no friction (mu = 0): the impulse leaves V as it is
         speed = abs(v)
-        target = float(self._impact_friction(speed, *q)[1]) - impulse
+        target = self._friction(speed)[1] - impulse
         if target <= 0.0:
             return 0.0
+        return math.copysign(_root(lambda u: self._friction(u)[1] - target, 0.0, speed), v)
 
-        def gap(u: float) -> float:
-            return float(self._impact_friction(u, *q)[1]) - target
-
-        return math.copysign(_root(gap, 0.0, speed), v)
+    def _friction(self, speed: float) -> tuple[float, float]:
+        """The law's ``(k(speed), G(speed))``; ``G = inf`` where ``k`` vanishes."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio, measure = self._impact_friction(np.float64(speed), *self._law_values)
+        return float(ratio), float(measure)
 
     # -- driver -----------------------------------------------------------------------
-    def run(self, start: float, x0: float, v0: float, periods: int, y0: float = 0.0, w0: float = 0.0):
+    def run(
+        self, start: float, x0: float, v0: float, periods: int, y0: float = 0.0, w0: float = 0.0
+    ):
         """Integrate ``periods`` periods; ``(arcs, impacts, boundary X, V, Y, W)``."""
         drive, contact, opt = self.drive, self.contact, self.options
         period = drive.period
