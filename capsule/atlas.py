@@ -27,6 +27,7 @@ import numpy as np
 
 from capsule.continuation import _Family, _locate_boundary, continue_steady_state
 from capsule.model import Model, as_model, check_model, model_at
+from capsule.results import NotebookDisplay, Summary, figure_and_axes, finish_figure
 from capsule.steady_state import PeriodMap, min_normal_reaction, steady_orbit
 
 PLANES = {"omega,beta": "beta", "omega,mu": "mu"}
@@ -34,7 +35,8 @@ PLANES = {"omega,beta": "beta", "omega,mu": "mu"}
 
 @dataclass
 class BoundaryCurve:
-    """One mode boundary over a plane: ``omega`` as a function of ``other``."""
+    """One mode boundary over a plane: ``omega`` (units ``omega0``) as a function of
+    ``other`` (``beta`` or ``mu``, dimensionless) at the points ``other_values``."""
 
     kind: str
     modes_before: str  # for omega just below the curve
@@ -44,6 +46,7 @@ class BoundaryCurve:
     omega: list[float] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, object]:
+        """JSON-ready: ``kind``, the mode change, the points (``other`` and ``omega``)."""
         return {
             "kind": self.kind,
             "modes_before": self.modes_before,
@@ -51,6 +54,116 @@ class BoundaryCurve:
             self.other: self.other_values,
             "omega": self.omega,
         }
+
+
+class Atlas(NotebookDisplay, list):
+    """The mode-boundary curves of ``boundary_curves``: a list of ``BoundaryCurve``.
+
+    ``plane`` (``omega,beta`` or ``omega,mu``), ``other`` its second parameter, ``model``
+    the physics at the other values. Each curve gives ``omega`` (units ``omega0``,
+    Eq. 6) as a function of ``other`` (dimensionless); the last is the lift-off curve
+    ``min N = 0`` (Eq. 12). For scripts: ``to_xarray()``, ``plot(ax=None)``,
+    ``summary()``, ``compare_with_paper()``.
+    """
+
+    _display_name = "Atlas"
+
+    def __init__(self, curves=(), *, plane: str = "omega,beta", model: Model | None = None):
+        super().__init__(curves)
+        self.plane = plane
+        self.other = PLANES.get(plane, plane.split(",")[-1])
+        self.model = model
+
+    def to_xarray(self):
+        """The curves as an ``xarray.Dataset``: their points along ``point``.
+
+        ``omega`` [omega0] and the plane's second parameter along ``point``, with
+        ``curve`` (the index of each point's curve); ``kind``, ``modes_before``,
+        ``modes_after`` along ``curve``; the model, plane and provenance as attributes.
+        """
+        import xarray as xr
+
+        from capsule.provenance import netcdf_attributes
+
+        omega = [w for c in self for w in c.omega]
+        other = [x for c in self for x in c.other_values]
+        index = [i for i, c in enumerate(self) for _ in c.omega]
+        model = {} if self.model is None else {
+            "beta": self.model.beta, **self.model.attributes()
+        }  # fmt: skip
+        model.pop(self.other, None)
+        return xr.Dataset(
+            {
+                "omega": ("point", np.asarray(omega, float),
+                          {"long_name": "rotor speed Omega on the curve", "units": "omega0"}),
+                self.other: ("point", np.asarray(other, float),
+                             {"long_name": f"{self.other} on the curve", "units": "1"}),
+                "curve": ("point", np.asarray(index, np.int32),
+                          {"long_name": "index of the point's curve", "units": "1"}),
+                "kind": ("curve", np.asarray([c.kind for c in self], str)),
+                "modes_before": ("curve", np.asarray([c.modes_before for c in self], str),
+                                 {"long_name": "mode sequence at smaller omega"}),
+                "modes_after": ("curve", np.asarray([c.modes_after for c in self], str),
+                                {"long_name": "mode sequence at larger omega"}),
+            },
+            attrs={
+                "title": "capsule steady-state atlas: mode-boundary curves",
+                "plane": self.plane,
+                **{f"parameter_{k}": v for k, v in model.items()},
+                "success": 1,
+                "status": 0,
+                "message": self.message,
+                **netcdf_attributes(),
+            },
+        )  # fmt: skip
+
+    @property
+    def message(self) -> str:
+        """How many curves of each kind."""
+        kinds: dict[str, int] = {}
+        for curve in self:
+            kinds[curve.kind] = kinds.get(curve.kind, 0) + 1
+        return f"{len(self)} curves: " + ", ".join(f"{n} {k}" for k, n in kinds.items())
+
+    def plot(self, *, ax=None, path=None):
+        """Every curve in the ``(omega, other)`` plane, lift-off dashed.
+
+        ``ax``: an Axes to draw into (its title is kept; default a new Figure). Returns
+        the Figure; writes ``path`` only when given.
+        """
+        fig, (axis,) = figure_and_axes(ax, 1, height=3.5)
+        for i, curve in enumerate(self):
+            style = "--" if curve.kind == "lift_off" else "-"
+            label = curve.kind if curve.kind == "lift_off" else (
+                f"{curve.modes_before} -> {curve.modes_after}"
+            )  # fmt: skip
+            color = "k" if curve.kind == "lift_off" else f"C{i % 10}"
+            axis.plot(curve.omega, curve.other_values, style, color=color, label=label)
+        axis.set_xlabel("omega")
+        axis.set_ylabel(self.other)
+        axis.grid(alpha=0.3)
+        if len(self):
+            axis.legend(fontsize=7)
+        return finish_figure(fig, path)
+
+    def summary(self) -> Summary:
+        """The curves (kind, mode change, point count) as a ``Summary`` (prints as text)."""
+        data = {
+            "plane": self.plane,
+            "curves": len(self),
+            "kinds": [c.kind for c in self],
+            "mode_changes": [f"{c.modes_before}->{c.modes_after}" for c in self],
+            "points": [len(c.omega) for c in self],
+        }
+        return Summary(data, title=f"atlas over {self.plane}: {self.message}",
+                       headline=("curves", "kinds", "points"))  # fmt: skip
+
+    def compare_with_paper(self) -> list[dict]:
+        """``compare_with_paper(self, model)``: the largest gap to Omega1, Omega2, Omegamax."""
+        return compare_with_paper(list(self), self.model)
+
+    def _summary_items(self) -> list[tuple[str, str]]:
+        return [("plane", self.plane), ("curves", str(len(self))), ("message", self.message)]
 
 
 class _Line:
@@ -145,7 +258,7 @@ def boundary_curves(
     other_range: tuple[float, float] | None = None,
     samples: int = 60,
     seeds: int = 4,
-) -> list[BoundaryCurve]:
+) -> Atlas:
     """Mode-boundary curves of the steady state over ``plane`` (``omega,beta`` or ``omega,mu``).
 
     ``physics``: a Model or Parameters (its model); the plane's second parameter varies,
@@ -155,6 +268,7 @@ def boundary_curves(
     other parameter; each seed not already on a curve is continued both ways with steps
     of ``1 / samples`` of the box (scaled coordinates). ``modes_before`` is the side of
     smaller ``omega`` (of the smaller other parameter for a seed found along it).
+    Returns an ``Atlas`` (a list of the curves, lift-off last).
     """
     if plane not in PLANES:
         raise ValueError(f"plane must be one of {', '.join(PLANES)}, got {plane!r}")
@@ -207,7 +321,7 @@ def boundary_curves(
             lift.other_values.append(float(x))
             lift.omega.append(float(w))
     curves.append(lift)
-    return curves
+    return Atlas(curves, plane=plane, model=model)
 
 
 def _without_repeats(curves: list[BoundaryCurve], scale, distance: float) -> list[BoundaryCurve]:

@@ -27,9 +27,16 @@ import numpy as np
 from capsule.model import Model, as_model, check_model, model_at
 from capsule.parameters import ParameterError, check_range
 from capsule.progress import advance
-from capsule.results import SimulationStatus
+from capsule.results import (
+    NotebookDisplay,
+    SimulationStatus,
+    Summary,
+    figure_and_axes,
+    finish_figure,
+    number,
+)
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
-from capsule.steady_state import Orbit, PeriodMap, min_normal_reaction, steady_orbit
+from capsule.steady_state import Orbit, PeriodMap, held_value, min_normal_reaction, steady_orbit
 
 BOUNDARY_TOLERANCE = 1e-11
 """Bracket width (in the parameter) at which a mode boundary counts as located."""
@@ -40,10 +47,12 @@ MAX_POINTS = 20_000
 --max-points``): a branch cut there has not reached its end and is reported as failed."""
 MAX_POINTS_LIMIT = 1_000_000
 """Largest ``max_points`` accepted (a branch point costs a few period maps)."""
+PARAMETER_UNITS = {"omega": "omega0", "beta": "1", "mu": "1", "mu_static": "1", "delta": "r omega0"}
+"""Units of the continued parameters (Eq. 6; ``delta`` scales a velocity, Eq. 15)."""
 
 
-@dataclass
-class Branch:
+@dataclass(repr=False)
+class Branch(NotebookDisplay):
     """A continued branch: arrays along it, the boundaries on it, why it ended.
 
     Status as a simulation's (``capsule.results.SimulationStatus``): ``status`` is -1
@@ -53,6 +62,12 @@ class Branch:
     ``start`` after a fold); ``success`` is ``status >= 0``;
     ``message`` says why the branch ended (``end``); ``merit_valid``: the branch was
     traced and every point has a finite ``Xp``.
+
+    Along the branch: ``values`` of ``param``, ``velocity`` (``V*`` at phase 0, units
+    ``r omega0``), ``Xp`` (units ``r``), ``Vp`` (``r omega0``), ``multiplier`` (the
+    Floquet multiplier ``P'(V*)``, 1) and ``modes``; ``boundaries`` as
+    ``continue_steady_state`` describes. For scripts: ``to_xarray()``, ``plot(ax=None)``,
+    ``summary()``.
     """
 
     param: str
@@ -69,23 +84,153 @@ class Branch:
     steps_rejected: int = 0
     status: SimulationStatus = SimulationStatus.SUCCESS
 
+    _display_name = "Branch"
+
     def __post_init__(self) -> None:
         self.status = SimulationStatus(self.status)
 
     @property
     def success(self) -> bool:
+        """The continuation finished (``status >= 0``): ending at lift-off is a finding."""
         return self.status >= 0
 
     @property
     def message(self) -> str:
+        """Why the branch ended (``end``)."""
         return self.end
 
     @property
     def merit_valid(self) -> bool:
+        """The branch was traced and every point's ``Xp`` is a number of the model."""
         finite = len(self.Xp) > 0 and all(math.isfinite(x) for x in self.Xp)
         return self.success and finite
 
+    @property
+    def stable(self) -> list[bool]:
+        """Per point: the Floquet multiplier is below 1 (the orbit attracts)."""
+        return [bool(m < 1.0) for m in self.multiplier]
+
+    def to_xarray(self):
+        """The branch as an ``xarray.Dataset``: dimensions ``point`` and ``boundary``.
+
+        Variables ``V_star`` [r omega0], ``Xp`` [r], ``Vp`` [r omega0],
+        ``floquet_multiplier`` [1], ``stable``, ``modes`` along ``point`` (coordinate
+        ``param``); ``boundary_value``, ``boundary_kind``, ``modes_before``,
+        ``modes_after`` along ``boundary``; the fixed parameters, status and provenance
+        as attributes. ``write_branch`` writes this Dataset.
+        """
+        import xarray as xr
+
+        from capsule.provenance import netcdf_attributes
+
+        bounds = self.boundaries
+
+        def along(name, values, dtype, long_name, units):
+            data = np.asarray(values, dtype=dtype)
+            return (name, data, {"long_name": long_name, "units": units})
+
+        point, boundary = "point", "boundary"
+        return xr.Dataset(
+            {
+                "V_star": along(point, self.velocity, float, "V at phase 0 on the orbit", "r omega0"),
+                "Xp": along(point, self.Xp, float, "displacement per period (Eq. 16)", "r"),
+                "Vp": along(point, self.Vp, float, "mean velocity Xp / tau_p", "r omega0"),
+                "floquet_multiplier": along(
+                    point, self.multiplier, float, "Floquet multiplier P'(V*)", "1"
+                ),
+                "stable": along(point, self.stable, bool, "multiplier below 1", "1"),
+                "modes": along(point, self.modes, str, "cyclic mode sequence (+ 0 -)", "1"),
+                "boundary_value": along(
+                    boundary, [b["value"] for b in bounds], float,
+                    f"{self.param} where the mode sequence changes", PARAMETER_UNITS.get(self.param, "1"),
+                ),
+                "boundary_kind": along(boundary, [b["kind"] for b in bounds], str, "kind", "1"),
+                "modes_before": along(
+                    boundary, [b["modes_before"] for b in bounds], str,
+                    f"mode sequence at the smaller {self.param}", "1",
+                ),
+                "modes_after": along(
+                    boundary, [b["modes_after"] for b in bounds], str,
+                    f"mode sequence at the larger {self.param}", "1",
+                ),
+            },
+            coords={
+                self.param: (
+                    point, np.asarray(self.values, dtype=float),
+                    {"long_name": f"continued parameter {self.param}",
+                     "units": PARAMETER_UNITS.get(self.param, "1")},
+                )
+            },
+            attrs={
+                **netcdf_attributes(),
+                "content": "periodic steady state continued in one parameter (exact stick-slip)",
+                "param": self.param,
+                "friction": self.friction,
+                "end": self.end,
+                "success": int(self.success),
+                "status": int(self.status),
+                "status_name": str(self.status),
+                "message": self.message,
+                "merit_valid": int(self.merit_valid),
+                **{name: float(value) for name, value in self.fixed.items() if value is not None},
+            },
+        )  # fmt: skip
+
+    def plot(self, y: str = "Xp", *, ax=None, path=None):
+        """``y`` (``Xp``, ``Vp``, ``V_star`` or ``floquet_multiplier``) along the branch.
+
+        Stable points solid, unstable dashed, the mode boundaries as dotted vertical
+        lines. ``ax``: an Axes to draw into (its title is kept; default a new Figure).
+        Returns the Figure; writes ``path`` only when given.
+        """
+        columns = {"Xp": self.Xp, "Vp": self.Vp, "V_star": self.velocity,
+                   "floquet_multiplier": self.multiplier}  # fmt: skip
+        if y not in columns:
+            raise ParameterError(f"y must be one of {', '.join(columns)}, got {y!r}")
+        fig, (axis,) = figure_and_axes(ax, 1)
+        x = np.asarray(self.values, float)
+        values = np.asarray(columns[y], float)
+        stable = np.asarray(self.stable, bool)
+        axis.plot(x, np.where(stable, values, np.nan), "-", color="C0", label="stable")
+        if not stable.all():
+            axis.plot(x, np.where(~stable, values, np.nan), "--", color="C3", label="unstable")
+        for b in self.boundaries:
+            axis.axvline(b["value"], color="0.5", lw=0.6, ls=":")
+        axis.set_xlabel(self.param)
+        axis.set_ylabel(y)
+        axis.grid(alpha=0.3)
+        return finish_figure(fig, path)
+
+    def summary(self) -> Summary:
+        """``as_dict()`` as a ``Summary`` (a dict that prints as a short text)."""
+        data = self.as_dict()
+        finite = [x for x in self.Xp if math.isfinite(x)]
+        data["Xp_min"] = min(finite, default=math.nan)
+        data["Xp_max"] = max(finite, default=math.nan)
+        data["boundary_values"] = [b["value"] for b in self.boundaries]
+        data["boundary_kinds"] = [b["kind"] for b in self.boundaries]
+        return Summary(
+            data,
+            title=f"branch in {self.param} ({self.friction}): {self.message}",
+            headline=("points", "Xp_min", "Xp_max", "boundary_kinds", "boundary_values"),
+        )
+
+    def _summary_items(self) -> list[tuple[str, str]]:
+        lo, hi = (min(self.values), max(self.values)) if self.values else (math.nan, math.nan)
+        return [
+            ("status", str(self.status)),
+            ("param", self.param),
+            ("from", number(lo)),
+            ("to", number(hi)),
+            ("points", str(len(self))),
+            ("boundaries", str(len(self.boundaries))),
+            ("friction", self.friction),
+            *((k, number(v)) for k, v in self.fixed.items() if v is not None),
+            ("message", self.message),
+        ]
+
     def add(self, value: float, orbit: Orbit) -> None:
+        """Append the orbit at ``param = value``."""
         self.values.append(float(value))
         self.velocity.append(orbit.velocity)
         self.Xp.append(orbit.Xp)
@@ -97,7 +242,8 @@ class Branch:
         return len(self.values)
 
     def as_dict(self) -> dict[str, object]:
-        stable = [bool(m < 1.0) for m in self.multiplier]
+        """JSON-ready: status, the fixed parameters, the boundaries and the branch's arrays."""
+        stable = self.stable
         return {
             "success": self.success,
             "status": int(self.status),
@@ -206,8 +352,9 @@ def continue_steady_state(
 
     ``physics``: a Model or Parameters (its model); ``param``: ``"omega"``, ``"beta"``
     or a parameter of the model's friction law (``mu``, ``delta``, ...), the others
-    staying at the model's values; ``omega``: the fixed rotor speed, required unless
-    ``param`` is ``"omega"``.
+    staying at the model's values; ``omega``: the fixed rotor speed (dimensionless,
+    Eq. 6) unless ``param`` is ``"omega"``: by default that of ``physics`` when it is a
+    ``Parameters``, required for a ``Model``; given, it overrides the Parameters'.
 
     ``max_step`` (default ``|stop - start| / 100``) bounds the arclength step in the
     ``(p, V*)`` plane; ``min_step`` (default ``1e-9 |stop - start|``) is where the
@@ -230,9 +377,8 @@ def continue_steady_state(
     if param == "omega":
         if omega is not None:
             raise ParameterError("omega is the continued parameter: give --from/--to only")
-    elif omega is None:
-        raise ParameterError(f"omega (the fixed rotor speed) is needed to continue in {param}")
     else:
+        omega = held_value(physics, "omega", omega, f"the fixed rotor speed to continue in {param}")
         omega = check_range("omega", omega, low=0.0, low_inclusive=False)
     if (
         isinstance(max_points, bool)
@@ -496,42 +642,10 @@ def _locate_fold(family: _Family, v: float, p: float):
 
 
 def write_branch(branch: Branch, path) -> None:
-    """The branch as NetCDF (``point`` and ``boundary`` dimensions, provenance attributes)."""
-    import xarray as xr
-
+    """The branch as NetCDF (``Branch.to_xarray()``: ``point`` and ``boundary`` dimensions,
+    provenance attributes)."""
     from capsule.outputs import atomic_output
-    from capsule.provenance import netcdf_attributes
 
-    bounds = branch.boundaries
-    dataset = xr.Dataset(
-        {
-            "V_star": ("point", np.asarray(branch.velocity, dtype=float)),
-            "Xp": ("point", np.asarray(branch.Xp, dtype=float)),
-            "Vp": ("point", np.asarray(branch.Vp, dtype=float)),
-            "floquet_multiplier": ("point", np.asarray(branch.multiplier, dtype=float)),
-            "modes": ("point", np.asarray(branch.modes, dtype=str)),
-            "boundary_value": ("boundary", np.asarray([b["value"] for b in bounds], dtype=float)),
-            "boundary_kind": ("boundary", np.asarray([b["kind"] for b in bounds], dtype=str)),
-            "modes_before": (
-                "boundary",
-                np.asarray([b["modes_before"] for b in bounds], dtype=str),
-            ),
-            "modes_after": ("boundary", np.asarray([b["modes_after"] for b in bounds], dtype=str)),
-        },
-        coords={branch.param: ("point", np.asarray(branch.values, dtype=float))},
-        attrs={
-            **netcdf_attributes(),
-            "content": "periodic steady state continued in one parameter (exact stick-slip)",
-            "param": branch.param,
-            "friction": branch.friction,
-            "end": branch.end,
-            "success": int(branch.success),
-            "status": int(branch.status),
-            "status_name": str(branch.status),
-            "message": branch.message,
-            "merit_valid": int(branch.merit_valid),
-            **{name: float(value) for name, value in branch.fixed.items()},
-        },
-    )
+    dataset = branch.to_xarray()
     with atomic_output(path) as temporary:
         dataset.to_netcdf(temporary, engine="h5netcdf")

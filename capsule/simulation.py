@@ -44,6 +44,7 @@ from capsule.results import (
     NotebookDisplay,
     Regime,
     SimulationStatus,
+    Summary,
     figure_and_axes,
     finish_figure,
     number,
@@ -98,6 +99,12 @@ class SimulationResult(NotebookDisplay):
     True
     >>> simulate(Parameters(omega=2.2)).merit_valid
     False
+
+    With ``steady_state=True`` it also carries the periodic steady state and its Floquet
+    multiplier ``P'(V*)`` (0 here: the orbit sticks, which forgets the velocity):
+
+    >>> simulate(Parameters(omega=1.7), steady_state=True).floquet_multiplier
+    0.0
     """
 
     parameters: Parameters
@@ -121,6 +128,8 @@ class SimulationResult(NotebookDisplay):
     steady_mean_velocity: float | None = None
     steady_velocity: float | None = None  # V at the start of a period on the periodic orbit
     steady_periods: int | None = None  # period maps evaluated to find it
+    # P'(V*) of the period map at the steady state (Floquet multiplier; None without one)
+    floquet_multiplier: float | None = None
     boundary_X: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     boundary_V: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     tau: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
@@ -137,6 +146,10 @@ class SimulationResult(NotebookDisplay):
     # Computes the energy figures of the measured period on first use (``energy``).
     energy_source: Any = field(default=None, repr=False, compare=False)
     _energy: tuple = field(default=(), repr=False, compare=False)
+    # Lift-off allowed (simulate(allow_lift_off=True)): flight, hop height, impacts, and
+    # the height Y on the time grid (capsule.hopping.HoppingFigures); None otherwise.
+    hopping: Any = field(default=None, repr=False)
+    Y: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
 
     _display_name = "SimulationResult"
 
@@ -146,10 +159,6 @@ class SimulationResult(NotebookDisplay):
     @classmethod
     def without_measures(
         cls, *, regime: Regime | None, status: int, message: str, **common: Any
-    # Lift-off allowed (simulate(allow_lift_off=True)): flight, hop height, impacts, and
-    # the height Y on the time grid (capsule.hopping.HoppingFigures); None otherwise.
-    hopping: Any = field(default=None, repr=False)
-    Y: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     ) -> SimulationResult:
         """A result with NaN measures (lift-off, ``status = 1``; failure, ``status = -1``)."""
         nan = math.nan
@@ -202,8 +211,8 @@ class SimulationResult(NotebookDisplay):
             ("min_N", number(self.min_normal_reaction)),
             ("samples", str(self.tau.size)),
         ]
-        if self.message != "success":
-            items.append(("message", self.message))
+        if self.message != "success":  # what happened first: the repr keeps the leading items
+            items.insert(1, ("message", self.message))
         return items
 
     @property
@@ -259,6 +268,7 @@ class SimulationResult(NotebookDisplay):
             "merit_valid": self.merit_valid,
             "parameters": self.parameters.as_dict(),
             **energy_json(self.energy),
+            **(self.hopping.json_keys() if self.hopping is not None else {}),
         }
 
     # -- notebooks -------------------------------------------------------------------
@@ -268,7 +278,6 @@ class SimulationResult(NotebookDisplay):
 
         attrs: dict[str, Any] = {
             "title": "capsule simulation: time histories of one run (Eq. 16)",
-            **(self.hopping.json_keys() if self.hopping is not None else {}),
             **{f"parameter_{k}": v for k, v in self.parameters.as_dict().items()},
             "solver": self.solver,
             "rotor": _rotor_text(self.rotor),
@@ -336,8 +345,9 @@ class SimulationResult(NotebookDisplay):
     def plot(self, variables=("X", "V"), *, ax=None, path=None, label=None):
         """Time histories of ``variables`` (any of ``X V alpha w u FX N``) against tau.
 
-        ``ax``: an Axes or one per variable to draw into (default: a new Figure). Returns
-        the Figure; writes it to ``path`` (.pdf, .svg, .png) only when ``path`` is given.
+        ``ax``: one Axes (every variable drawn into it) or one per variable (default: a
+        new Figure, titled with the regime and ``Xp``; given Axes keep their titles).
+        Returns the Figure; writes it to ``path`` (.pdf, .svg, .png) only when given.
         """
         variables = (variables,) if isinstance(variables, str) else tuple(variables)
         unknown = [v for v in variables if v not in HISTORY_NAMES]
@@ -345,19 +355,32 @@ class SimulationResult(NotebookDisplay):
             raise ParameterError(
                 f"variables must be among {', '.join(HISTORY_NAMES)}, got {unknown[0]!r}"
             )
-        fig, axes = figure_and_axes(ax, len(variables))
+        shared = hasattr(ax, "plot")  # one Axes for every variable
+        fig, axes = figure_and_axes([ax] * len(variables) if shared else ax, len(variables))
         label = label or f"{self.solver}, {self.parameters.friction.value}"
         for axis, name in zip(axes, variables, strict=True):
-            axis.plot(self.tau, getattr(self, name), label=label)
-            axis.set_ylabel(name)
+            axis.plot(self.tau, getattr(self, name), label=f"{name}, {label}" if shared else label)
+            axis.set_ylabel(", ".join(variables) if shared else name)
             axis.grid(alpha=0.3)
         axes[-1].set_xlabel("tau")
-        axes[0].set_title(
-            f"regime {self.regime.value if self.regime else 'none'}, Xp = "
-            f"{number(self.displacement_per_period, 4)}",
-            fontsize=9,
-        )
+        if ax is None:  # given Axes keep their titles
+            axes[0].set_title(
+                f"regime {self.regime.value if self.regime else 'none'}, Xp = "
+                f"{number(self.displacement_per_period, 4)}",
+                fontsize=9,
+            )
         return finish_figure(fig, path)
+
+    def summary(self) -> Summary:
+        """The run's figures (``as_dict()``, with ``floquet_multiplier``) as a ``Summary``:
+        a dict that prints as a short text (regime, ``Xp`` [r], ``Vp`` [r omega0], ...)."""
+        data = {**self.as_dict(), "floquet_multiplier": self.floquet_multiplier}
+        return Summary(
+            data,
+            title=f"simulation ({self.solver}, {self.parameters.friction.value}): {self.message}",
+            headline=("regime", "Xp", "Vp", "tau_p", "steady_Xp", "floquet_multiplier",
+                      "merit_valid", "min_normal_reaction"),
+        )  # fmt: skip
 
 
 def simulate(
@@ -380,6 +403,8 @@ def simulate(
     max_periods: int = PERIOD_LIMIT,
     motor: MotorGroups | None = None,
     energy: bool = True,
+    allow_lift_off: bool = False,
+    restitution: float = 0.0,
 ) -> SimulationResult:
     """Simulate ``periods`` rotor periods from ``(params.x0, params.v0)`` at ``tau = 0``.
 
@@ -403,8 +428,6 @@ def simulate(
             integer from 1 to ``STEADY_PERIOD_LIMIT``.
         ignore_lift_off: integrate the planar model even where ``N < 0`` (for reproducing
             published numbers computed that way). The regime stays ``lift_off`` and the
-    allow_lift_off: bool = False,
-    restitution: float = 0.0,
             message says the numbers are outside the model's validity.
         mirror: simulate the mirror-image robot (propelling force reversed, normal
             reaction unchanged); its motion is the original's with ``X -> -X``.
@@ -414,6 +437,11 @@ def simulate(
             energy figures; ``None`` is the ideal (lossless, regenerative) drive.
         energy: give the result its energy figures of the measured period
             (``capsule.energy``; computed when ``result.energy`` is first read).
+        allow_lift_off: where ``N`` would become negative the box flies and lands
+            (``capsule.solvers.hopping``; exact solver, constant speed): regime ``hopping``
+            with ``result.hopping`` (flight fraction, hop height, landing loss). Where it
+            stays on the floor the result is the planar one.
+        restitution: ``e`` in ``[0, 1]`` of the landings, ``W+ = -e W-`` (0: plastic).
     """
     if not isinstance(params, Parameters):
         raise ParameterError(f"params must be a capsule.Parameters, got {params!r}")
@@ -435,13 +463,9 @@ def simulate(
     periods = int(periods)
     check_periods(k, periods, max_periods)
     check_range("liftoff_tolerance", liftoff_tolerance, low=0.0)
+    _check_lift_off_options(allow_lift_off, restitution, solver, ignore_lift_off)
     if rotor is None:
         rotor = ConstantSpeed(params.omega, params.alpha0)
-        allow_lift_off: where ``N`` would become negative the box flies and lands
-            (``capsule.solvers.hopping``; exact solver, constant speed): regime ``hopping``
-            with ``result.hopping`` (flight fraction, hop height, landing loss). Where it
-            stays on the floor the result is the planar one.
-        restitution: ``e`` in ``[0, 1]`` of the landings, ``W+ = -e W-`` (0: plastic).
     elif not isinstance(rotor, RotorProfile):
         raise ParameterError("rotor must be a RotorProfile (ConstantSpeed, PiecewiseAcceleration)")
     drive = Drive(params.model, rotor, mirror=bool(mirror))
@@ -463,9 +487,11 @@ def simulate(
         "rotor": rotor,
         "mirror": bool(mirror),
     }
-    _check_lift_off_options(allow_lift_off, restitution, solver, ignore_lift_off)
     nan = math.nan
     lifts_off = min_n < -liftoff_tolerance
+    if lifts_off and allow_lift_off:
+        return _hopping(drive, common, k, periods, record, samples_per_period, restitution,
+                        exact_options, liftoff_tolerance, steady_state, motor, energy)  # fmt: skip
     if lifts_off and not ignore_lift_off:
         return SimulationResult.without_measures(
             **common,
@@ -489,9 +515,6 @@ def simulate(
         except EngineFailure as failure:
             return SimulationResult.without_measures(
                 **common, regime=None, status=-1, message=f"{solver} solver failed: {failure}"
-    if lifts_off and allow_lift_off:
-        return _hopping(drive, common, k, periods, record, samples_per_period, restitution,
-                        exact_options, liftoff_tolerance, steady_state, motor, energy)  # fmt: skip
             )
     bx, bv = run.boundary_X, run.boundary_V
     if not (np.all(np.isfinite(bx)) and np.all(np.isfinite(bv))):
@@ -529,11 +552,14 @@ def simulate(
                 message = "steady state not found within max_steady_periods"
             else:
                 v_star, xp_star, evaluations = found
+                from capsule.steady_state import floquet_multiplier_at
+
                 extra = {
                     "steady_displacement_per_period": xp_star,
                     "steady_mean_velocity": xp_star / period,
                     "steady_velocity": v_star,
                     "steady_periods": evaluations,
+                    "floquet_multiplier": floquet_multiplier_at(params, rotor, solver, v_star),
                 }
                 steady = abs(xp - xp_star) <= steady_tolerance
     tau, x, v = _strictly_increasing(run.tau, run.X, run.V)
@@ -543,6 +569,10 @@ def simulate(
         if energy
         else None
     )
+    if allow_lift_off:  # on the floor throughout: the planar result, with zero flight
+        from capsule.hopping import HoppingFigures
+
+        extra["hopping"] = HoppingFigures(restitution=float(restitution))
     return SimulationResult(
         **common,
         **histories,
@@ -567,36 +597,6 @@ def simulate(
     )
 
 
-SAMPLES_LIMIT = 100_000
-"""Largest ``samples_per_period`` of ``simulate``."""
-    if allow_lift_off:  # on the floor throughout: the planar result, with zero flight
-        from capsule.hopping import HoppingFigures
-
-        extra["hopping"] = HoppingFigures(restitution=float(restitution))
-STEADY_PERIOD_LIMIT = 1_000_000
-"""Largest ``max_steady_periods`` of ``simulate``."""
-
-
-def _count(name: str, value: Any, low: int, high: int) -> int:
-    """An integer option in ``[low, high]``, or ``ParameterError`` naming it and the range."""
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | np.integer)
-        or not low <= value <= high
-    ):
-        raise ParameterError(f"{name} must be an integer from {low} to {high}, got {value!r}")
-    return int(value)
-
-
-def _strictly_increasing(tau, x, v):
-    """Drop repeated times (the exact solver samples both ends of every phase)."""
-    tau = np.asarray(tau, dtype=float)
-    if tau.size < 2:
-        return tau, np.asarray(x, dtype=float), np.asarray(v, dtype=float)
-    keep = np.ones(tau.size, dtype=bool)
-    keep[1:] = np.diff(tau) > 0.0
-    # A zero-length step can hide a later step backwards; no solver produces one.
-    return tau[keep], np.asarray(x, dtype=float)[keep], np.asarray(v, dtype=float)[keep]
 def _check_lift_off_options(allow: Any, restitution: Any, solver: str, ignore: bool) -> None:
     if not isinstance(allow, bool):
         raise ParameterError(f"allow_lift_off must be True or False, got {allow!r}")
@@ -695,6 +695,32 @@ def _hopping(drive, common, k, periods, record, samples_per_period, restitution,
     )
 
 
+SAMPLES_LIMIT = 100_000
+"""Largest ``samples_per_period`` of ``simulate``."""
+STEADY_PERIOD_LIMIT = 1_000_000
+"""Largest ``max_steady_periods`` of ``simulate``."""
+
+
+def _count(name: str, value: Any, low: int, high: int) -> int:
+    """An integer option in ``[low, high]``, or ``ParameterError`` naming it and the range."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer)
+        or not low <= value <= high
+    ):
+        raise ParameterError(f"{name} must be an integer from {low} to {high}, got {value!r}")
+    return int(value)
+
+
+def _strictly_increasing(tau, x, v):
+    """Drop repeated times (the exact solver samples both ends of every phase)."""
+    tau = np.asarray(tau, dtype=float)
+    if tau.size < 2:
+        return tau, np.asarray(x, dtype=float), np.asarray(v, dtype=float)
+    keep = np.ones(tau.size, dtype=bool)
+    keep[1:] = np.diff(tau) > 0.0
+    # A zero-length step can hide a later step backwards; no solver produces one.
+    return tau[keep], np.asarray(x, dtype=float)[keep], np.asarray(v, dtype=float)[keep]
 
 
 def _rotor_and_forces(drive: Drive, tau: np.ndarray) -> dict[str, np.ndarray]:

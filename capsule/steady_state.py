@@ -32,8 +32,8 @@ import numpy as np
 
 from capsule.model import Model, as_model, check_model
 from capsule.modes import cyclic_code
-from capsule.parameters import check_range
-from capsule.results import SimulationStatus
+from capsule.parameters import ParameterError, check_range
+from capsule.results import NotebookDisplay, SimulationStatus, Summary, number
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
 
 NEWTON_ITERATIONS = 60
@@ -49,8 +49,8 @@ ORBIT_MESSAGES = {
 """The default ``message`` of an orbit by its status."""
 
 
-@dataclass(frozen=True)
-class Orbit:
+@dataclass(frozen=True, repr=False)
+class Orbit(NotebookDisplay):
     """A periodic steady state (dimensionless), with the status convention of simulations.
 
     ``model``: the physics (``capsule.model.Model``); ``omega``: the constant rotor speed.
@@ -62,7 +62,18 @@ class Orbit:
     ``velocity``: ``V*`` at phase ``tau0`` of the period map; ``multiplier``: ``P'(V*)``;
     ``modes``: the cyclic mode sequence (``S`` stick, ``F`` forward, ``B`` backward slip),
     rotated to its least rotation; ``margin``: the least grazing margin (>= 0, 0 on a
-    mode boundary; see :func:`grazing_margin`).
+    mode boundary; see :func:`grazing_margin`); ``alpha0``: the rotor angle at ``tau = 0``
+    [rad], ``tau0`` the phase (units ``1 / omega0``) where the period map starts.
+
+    For scripts: ``simulation()`` (one period from ``V*``, a ``SimulationResult``),
+    ``to_xarray()``, ``plot(ax=None)``, ``summary()``.
+
+    Examples
+    --------
+    >>> from capsule import Parameters, steady_orbit
+    >>> orbit = steady_orbit(Parameters(omega=1.7))
+    >>> orbit.modes, round(orbit.Xp, 6), orbit.multiplier, orbit.stable
+    ('+0-0', 0.755907, 0.0, True)
     """
 
     model: Model
@@ -76,6 +87,9 @@ class Orbit:
     tau0: float = 0.0
     arcs: np.ndarray = field(default_factory=lambda: np.empty((0, 4)), repr=False)
     message: str = ""
+    alpha0: float = 0.0
+
+    _display_name = "Orbit"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", SimulationStatus(self.status))
@@ -84,10 +98,12 @@ class Orbit:
 
     @property
     def period(self) -> float:
+        """The rotor period ``tau_p = 2 pi / omega`` (units ``1 / omega0``, Eq. 16)."""
         return 2.0 * math.pi / self.omega
 
     @property
     def Vp(self) -> float:
+        """Mean velocity ``Xp / tau_p`` on the orbit (units ``r omega0``, Eq. 16)."""
         return self.Xp / self.period
 
     @property
@@ -102,9 +118,110 @@ class Orbit:
 
     @property
     def stable(self) -> bool | None:
+        """The multiplier is below 1 (the orbit attracts); None when there is no orbit."""
         return None if not self.merit_valid else bool(self.multiplier < 1.0)
 
+    @property
+    def parameters(self):
+        """``capsule.Parameters`` of the orbit: the model, ``omega`` and ``v0 = V*`` at
+        ``alpha0 + omega tau0`` (simulated from ``tau = 0`` it runs along the orbit)."""
+        from capsule.parameters import Parameters
+
+        v0 = self.velocity if math.isfinite(self.velocity) else 0.0
+        return Parameters(
+            beta=self.model.beta, omega=self.omega, eta=self.model.eta,
+            alpha0=self.alpha0 + self.omega * self.tau0, v0=v0, **self.model.attributes(),
+        )  # fmt: skip
+
+    def simulation(self, samples_per_period: int = 400):
+        """One period of the orbit from ``V*`` by the exact simulator (``SimulationResult``)."""
+        from capsule.simulation import simulate
+
+        return simulate(self.parameters, k=0, samples_per_period=samples_per_period)
+
+    def attributes(self) -> dict[str, object]:
+        """The orbit's figures, status, model and provenance as NetCDF attributes."""
+        from capsule.provenance import netcdf_attributes
+
+        return {
+            "title": "capsule periodic steady state at constant rotor speed (Eq. 16)",
+            **{f"parameter_{k}": v for k, v in self._model_values().items()},
+            "tau0": self.tau0,
+            "V_star": self.velocity,
+            "Xp": self.Xp,
+            "Vp": self.Vp,
+            "floquet_multiplier": self.multiplier,
+            "stable": "none" if self.stable is None else int(self.stable),
+            "modes": self.modes,
+            "grazing_margin": self.margin,
+            "success": int(self.success),
+            "status": int(self.status),
+            "status_name": str(self.status),
+            "merit_valid": int(self.merit_valid),
+            "message": self.message,
+            **netcdf_attributes(),
+        }
+
+    def _model_values(self) -> dict[str, object]:
+        return {
+            "beta": self.model.beta, "omega": self.omega, "alpha0": self.alpha0,
+            "friction": self.model.law.name, **self.model.friction_parameters,
+        }  # fmt: skip
+
+    def to_xarray(self):
+        """One period of the orbit as an ``xarray.Dataset`` over ``tau`` (from 0 to ``tau_p``).
+
+        The time histories ``X, V, alpha, w, u, FX, N`` of ``simulation()`` (units of
+        Eq. 6 in their attributes; ``X`` from 0), the orbit's figures (``V_star`` [r
+        omega0], ``Xp`` [r], ``floquet_multiplier``, ``modes``), status and provenance
+        as attributes. No time (``tau`` empty) when there is no orbit (lift-off, failed).
+        """
+        from capsule.simulation import HISTORY_NAMES, _history_dataset
+
+        if not self.merit_valid:
+            empty = {name: np.empty(0) for name in HISTORY_NAMES}
+            return _history_dataset(np.empty(0), empty, self.attributes())
+        dataset = self.simulation().to_xarray()
+        dataset.attrs = self.attributes()
+        return dataset
+
+    def plot(self, variables=("X", "V"), *, ax=None, path=None):
+        """``variables`` (any of ``X V alpha w u FX N``) over one period of the orbit.
+
+        ``ax``: an Axes or one per variable (default: a new Figure); given Axes keep their
+        titles. Returns the Figure; writes ``path`` only when given.
+        """
+        if not self.merit_valid:
+            raise ParameterError(f"no orbit to plot: {self.message}")
+        return self.simulation().plot(variables, ax=ax, path=path, label=f"orbit {self.modes}")
+
+    def summary(self) -> Summary:
+        """``as_dict()`` as a ``Summary``: a dict that prints as a short text."""
+        return Summary(
+            {**self.as_dict(), **self._model_values()},
+            title=f"steady orbit at omega = {number(self.omega)}: {self.message}",
+            headline=("modes", "Xp", "Vp", "V_star", "floquet_multiplier", "stable"),
+        )
+
+    def _summary_items(self) -> list[tuple[str, str]]:
+        items = [
+            ("status", str(self.status)),
+            ("modes", self.modes or "none"),
+            ("Xp", number(self.Xp)),
+            ("Vp", number(self.Vp)),
+            ("V_star", number(self.velocity)),
+            ("multiplier", number(self.multiplier)),
+            ("omega", number(self.omega)),
+            ("beta", number(self.model.beta)),
+            ("friction", self.model.law.name),
+            *((k, number(v)) for k, v in self.model.friction_parameters.items()),
+        ]
+        if self.status != SimulationStatus.SUCCESS:
+            items.append(("message", self.message))
+        return items
+
     def as_dict(self) -> dict[str, object]:
+        """JSON-ready figures: status, ``V_star``, ``Xp``, ``Vp``, multiplier, ``modes``."""
         return {
             "success": self.success,
             "status": int(self.status),
@@ -166,13 +283,15 @@ class PeriodMap:
 
         v1, x1, d, n, failed = orbit.period_orbit(self.p, self.tau0, float(velocity), self.arcs)
         if failed:
-            return Orbit(self.model, self.omega, SimulationStatus.FAILED, tau0=self.tau0)
+            return Orbit(
+                self.model, self.omega, SimulationStatus.FAILED, tau0=self.tau0, alpha0=self.alpha0
+            )
         arcs = self.arcs[:n].copy()
         return Orbit(
             self.model, self.omega, SimulationStatus.SUCCESS, velocity=v1, Xp=x1, multiplier=d,
             modes=mode_sequence(arcs),
             margin=grazing_margin(arcs, self.model, self.omega, self.alpha0), tau0=self.tau0,
-            arcs=arcs,
+            arcs=arcs, alpha0=self.alpha0,
         )  # fmt: skip
 
     def newton(self, guess: float, iterations: int = NEWTON_ITERATIONS) -> float | None:
@@ -229,23 +348,45 @@ class PeriodMap:
 
 
 def steady_orbit(
-    physics, omega: float, *, guess: float | None = None, alpha0: float = 0.0
+    physics,
+    omega: float | None = None,
+    *,
+    guess: float | None = None,
+    alpha0: float | None = None,
 ) -> Orbit:
     """The periodic steady state of ``physics`` (a Model or Parameters) at rotor speed ``omega``.
 
-    The one reached from rest by default; with ``guess`` a Newton solve from that
+    ``omega`` (dimensionless, Eq. 6) and ``alpha0`` (rad) default to those of
+    ``physics`` when it is a ``Parameters`` (a ``Model`` holds no speed: then ``omega``
+    is required, ``alpha0`` 0); given, they override it. The orbit reached from rest by
+    default; with ``guess`` (a velocity, units ``r omega0``) a Newton solve from that
     velocity (it may return an unstable orbit, as continuation needs); without, the
     attractor reached from ``V = 0`` at phase 0.
     """
     model = as_model(physics)
+    omega = held_value(physics, "omega", omega, "the constant rotor speed")
+    alpha0 = float(getattr(physics, "alpha0", 0.0) if alpha0 is None else alpha0)
     check_point(model, omega)
     if min_normal_reaction(omega, model.beta) < -LIFT_OFF_TOLERANCE:
-        return Orbit(model, float(omega), SimulationStatus.LIFT_OFF)
+        return Orbit(model, float(omega), SimulationStatus.LIFT_OFF, alpha0=alpha0)
     pmap = PeriodMap(model, omega, alpha0=alpha0)
     v = pmap.attractor(0.0) if guess is None else pmap.newton(guess)
     if v is None:
-        return Orbit(model, pmap.omega, SimulationStatus.FAILED)
+        return Orbit(model, pmap.omega, SimulationStatus.FAILED, alpha0=alpha0)
     return pmap.orbit(v)
+
+
+def held_value(physics, name: str, given: float | None, what: str) -> float:
+    """``given``, else the ``name`` a ``Parameters`` holds; a ``Model`` holds none: then
+    ``ParameterError`` asking for it."""
+    if given is not None:
+        return given
+    held = getattr(physics, name, None)
+    if held is None:
+        raise ParameterError(
+            f"{name} ({what}) is needed: give {name}=..., or Parameters that hold it"
+        )
+    return float(held)
 
 
 def mode_sequence(arcs: np.ndarray) -> str:
@@ -313,23 +454,38 @@ def period_map_derivative_fd(pmap: PeriodMap, velocity: float, step: float = 1e-
 def floquet_multiplier_of(result) -> float | None:
     """``P'(V*)`` of a ``SimulationResult`` computed with ``steady_state=True``.
 
-    Exact solver at constant speed: the compiled exact map at the result's ``V*``.
-    Smoothed solver: a central difference of its own period map (the smoothed law is
-    smooth). ``None`` where no steady state exists (lift-off, a rotor program, not found).
+    The multiplier the result carries (``result.floquet_multiplier``), else
+    :func:`floquet_multiplier_at` its steady state. ``None`` where no steady state
+    exists (lift-off, a rotor program, not found).
     """
     from capsule.rotor import ConstantSpeed
 
+    if result.floquet_multiplier is not None:
+        return result.floquet_multiplier
     v_star = result.steady_velocity
     if v_star is None or not result.success or not isinstance(result.rotor, ConstantSpeed):
         return None
-    p = result.parameters
-    if result.solver == "exact":
-        pmap = PeriodMap(p.model, p.omega, alpha0=result.rotor.alpha0)
+    return floquet_multiplier_at(result.parameters, result.rotor, result.solver, v_star)
+
+
+def floquet_multiplier_at(params, rotor, solver: str, v_star: float) -> float | None:
+    """``P'(V*)`` (dimensionless) of the period map of ``solver`` at the fixed point ``V*``.
+
+    Exact solver at constant speed: the compiled exact map's own derivative. Smoothed
+    solver: a central difference of its own period map (the smoothed law is smooth).
+    ``None`` for a rotor program that is not a constant speed.
+    """
+    from capsule.rotor import ConstantSpeed
+
+    if not isinstance(rotor, ConstantSpeed):
+        return None
+    if solver == "exact":
+        pmap = PeriodMap(params.model, rotor.omega, alpha0=rotor.alpha0)
         return float(pmap(v_star)[2])
     from capsule.solvers.drive import Drive
     from capsule.solvers.smoothed import SmoothedSolver
 
-    engine = SmoothedSolver(Drive(p.model, result.rotor))
+    engine = SmoothedSolver(Drive(params.model, rotor))
     step = 1e-5 * max(1.0, abs(v_star))
     up = engine.period_map(v_star + step)[0]
     down = engine.period_map(v_star - step)[0]

@@ -267,4 +267,8 @@ def test_a_model_and_its_parameters_give_the_same_branch():
     with pytest.raises(ParameterError, match="physics must be"):
         continue_steady_state({"mu": 0.1}, "omega", 1.0, 1.5)
     with pytest.raises(ParameterError, match="omega"):
-        continue_steady_state(params, "mu", 0.1, 0.2)  # the fixed speed is missing
+        continue_steady_state(params.model, "mu", 0.1, 0.2)  # a Model holds no speed
+    # Parameters hold the fixed speed; an explicit omega overrides it.
+    held = continue_steady_state(params.replace(omega=1.3), "mu", 0.1, 0.12)
+    given = continue_steady_state(params.replace(omega=1.9), "mu", 0.1, 0.12, omega=1.3)
+    assert held.fixed["omega"] == given.fixed["omega"] == 1.3 and held.Xp == given.Xp

@@ -127,9 +127,11 @@ def _continue(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json(data))
     else:
+        from capsule.results import number
+
         print(f"{len(branch)} points; {branch.end}")
         for b in branch.boundaries:
-            print(f"{b['kind']:>18} at {b['param']} = {b['value']:.12g}: "
+            print(f"{b['kind']:>18} at {b['param']} = {number(b['value'])}: "
                   f"{b['modes_before']} -> {b['modes_after']}")  # fmt: skip
     if write_error is not None:
         print(f"capsule continue: error: --out {args.out}: {write_error}", file=sys.stderr)

@@ -133,10 +133,8 @@ def _design(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json(data))
     else:
-        if exceeded:
-            print(f"{'status':>36}: {data['message']}")
-        for key, value in data["si"].items():
-            print(f"{key:>36}: {value}")
-        for key, value in data["groups"].items():
-            print(f"{key:>36}: {value}")
+        from capsule.results import text_lines
+
+        shown = {"status": data["message"]} if exceeded else {}
+        print("\n".join(text_lines({**shown, **data["si"], **data["groups"]})))
     return 0 if data["success"] else 1

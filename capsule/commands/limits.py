@@ -27,6 +27,7 @@ def _limits(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json(result))
     else:
-        for name, value in result.items():
-            print(f"{name:>16}: {value}")
+        from capsule.results import text_lines
+
+        print("\n".join(text_lines(result)))
     return 0
