@@ -374,42 +374,30 @@ class _Forward:
         return self._program(q, float(values["v0"]), float(values["x0"]))
 
     def _compiled(self, q, v0, x0):
+        from capsule import identify_kernels
         from capsule.kernels import exact as kernel
         from capsule.kernels.cache import call_compiled
 
         rotor = self.run.rotor
-        p = call_compiled(
-            kernel.make_parameters,
-            "the exact stick-slip kernels",
-            rotor.omega,
-            self.law.code,
-            q,
-            self.run.beta,
-            rotor.alpha0,
-        )
+        p = kernel.make_parameters(rotor.omega, self.law.code, q, self.run.beta, rotor.alpha0)
         acc = np.zeros(kernel.N_ACC)
         acc[kernel.A_STEP] = 0.05 * p[kernel.P_PERIOD]
         tau = self.tau
         acc[kernel.A_W0], acc[kernel.A_W1] = tau[0], tau[-1]
         exits = np.empty((kernel.EXIT_CAPACITY, 3))
-        t, x, v = float(tau[0]), x0, v0
-        mode = 1 if v > 0 else -1 if v < 0 else kernel.mode_at_rest(p, t)
         xs = np.empty(tau.size)
         vs = np.empty(tau.size)
-        xs[0], vs[0] = x, v
-        first_exit = math.nan
-        for i in range(1, tau.size):
-            t, x, v, mode = kernel.advance(p, t, x, v, mode, float(tau[i]), acc, exits)
-            xs[i], vs[i] = x, v
-            if math.isnan(first_exit) and acc[kernel.A_NEXITS] > 0:
-                first_exit = float(exits[0, 0])
+        arguments = (p, tau, x0, v0, acc, exits, xs, vs)
+        first_exit = call_compiled(
+            identify_kernels.sample_motion, "the sampled stick-slip motion", *arguments
+        )
         if acc[kernel.A_FAILED] != 0.0 or not np.all(np.isfinite(xs)):
             raise _ModelFailure("the exact kernel failed (too many events)")
         motion = {
             "stick": float(acc[kernel.A_STICK]),
             "backward": float(acc[kernel.A_BWD]),
             "stick_exits": int(acc[kernel.A_NEXITS]),
-            "first_stick_exit": first_exit,
+            "first_stick_exit": float(first_exit),
         }
         return xs, vs, motion
 
