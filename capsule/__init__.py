@@ -24,11 +24,14 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 
 # Public names loaded on first use: name -> module.
 _LAZY = {
+    "Atlas": "capsule.atlas",
+    "Branch": "capsule.continuation",
     "ConstantSpeed": "capsule.rotor",
     "DCMotor": "capsule.motor",
     "EnergyFigures": "capsule.energy",
     "KernelOptions": "capsule.kernels",
     "MotorGroups": "capsule.motor",
+    "Orbit": "capsule.steady_state",
     "PiecewiseAcceleration": "capsule.rotor",
     "RobotDesign": "capsule.design",
     "SimulationResult": "capsule.simulation",

@@ -91,10 +91,12 @@ class RobotDesign:
 
     @property
     def beta(self) -> float:
+        """Mass ratio ``m / M`` of one particle to the box (dimensionless, Eq. 6)."""
         return self.particle_mass_kg / self.box_mass_kg
 
     @property
     def total_mass_kg(self) -> float:
+        """Total mass ``M + 2 m`` [kg]."""
         return self.box_mass_kg + 2.0 * self.particle_mass_kg
 
     @property
@@ -104,17 +106,21 @@ class RobotDesign:
 
     @property
     def energy_scale_j(self) -> float:
+        """Energy unit ``(M + 2m) g r`` [J] of the dimensionless energies."""
         return self.total_mass_kg * self.g * self.radius_m
 
     @property
     def power_scale_w(self) -> float:
+        """Power unit ``(M + 2m) g r omega0`` [W]."""
         return self.energy_scale_j * self.omega0
 
     @property
     def velocity_scale_m_s(self) -> float:
+        """Velocity unit ``r omega0`` [m/s] (Eq. 6)."""
         return self.radius_m * self.omega0
 
     def motor_groups(self) -> MotorGroups:
+        """The motor's dimensionless groups for this robot (``capsule.motor.MotorGroups``)."""
         return self.motor.groups(
             total_mass_kg=self.total_mass_kg,
             r=self.radius_m,

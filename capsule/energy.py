@@ -72,6 +72,7 @@ class EnergyFigures:
 
     @property
     def balance_closed(self) -> bool:
+        """Both energy balances close to ``BALANCE_TOLERANCE`` (relative)."""
         return (
             self.energy_balance_residual <= BALANCE_TOLERANCE
             and self.electrical_balance_residual <= BALANCE_TOLERANCE
@@ -79,9 +80,11 @@ class EnergyFigures:
 
     @property
     def mean_electrical_power(self) -> float:
+        """Electrical energy per period over the period (units ``M g r omega0``)."""
         return self.electrical_energy_per_period / self.period
 
     def as_dict(self) -> dict[str, Any]:
+        """JSON-ready figures (units ``M g r`` per period), with the balance check."""
         data = asdict(self)
         data["energy_balance_closed"] = self.balance_closed
         data["balance_tolerance"] = BALANCE_TOLERANCE

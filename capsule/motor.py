@@ -136,9 +136,11 @@ class DCMotor:
         set_("regeneration", bool(self.regeneration))
 
     def replace(self, **changes: Any) -> DCMotor:
+        """A copy with some fields changed (SI units as the fields)."""
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
+        """The motor's data sheet by field name (SI units: V, A, ohm, N m / A, ...)."""
         return asdict(self)
 
     def groups(
@@ -210,6 +212,7 @@ class MotorGroups:
 
     @property
     def ideal(self) -> bool:
+        """A lossless, regenerative drive: no copper loss, full back-EMF, a lossless gear."""
         return (
             self.copper == 0.0
             and self.back_emf_ratio == 1.0
@@ -219,9 +222,11 @@ class MotorGroups:
 
     @property
     def limited(self) -> bool:
+        """A voltage or current limit is finite."""
         return math.isfinite(self.voltage_limit) or math.isfinite(self.current_limit)
 
     def as_dict(self) -> dict[str, Any]:
+        """The dimensionless groups by field name."""
         return asdict(self)
 
     # -- power flow (numpy; elementwise) -----------------------------------------------

@@ -60,22 +60,28 @@ class ConstantSpeed:
 
     @property
     def period(self) -> float:
+        """Period ``T = 2 pi / omega`` of the rotor (units ``1 / omega0``)."""
         return TWO_PI / self.omega
 
     @property
     def angle_per_period(self) -> float:
+        """``2 pi`` [rad]: one revolution per period."""
         return TWO_PI
 
     def angle(self, tau):
+        """Rotor angle ``alpha0 + omega tau`` [rad] at ``tau`` (units ``1 / omega0``)."""
         return self.alpha0 + self.omega * np.asarray(tau, dtype=float)
 
     def speed(self, tau):
+        """Rotor speed ``omega`` (units ``omega0``) at every ``tau``."""
         return np.full_like(np.asarray(tau, dtype=float), self.omega)
 
     def acceleration(self, tau):
+        """Angular acceleration, 0 (units ``omega0^2``) at every ``tau``."""
         return np.zeros_like(np.asarray(tau, dtype=float))
 
     def breakpoints(self, start: float, stop: float) -> np.ndarray:
+        """No jumps of the acceleration: an empty array."""
         return np.empty(0)
 
 
@@ -139,10 +145,12 @@ class PiecewiseAcceleration:
 
     @property
     def period(self) -> float:
+        """Period ``T``: the span of the knots (units ``1 / omega0``)."""
         return self.tau_knots[-1] - self.tau_knots[0]
 
     @property
     def angle_per_period(self) -> float:
+        """``A(tau + T) - A(tau)`` [rad]: the angle the rotor turns per period."""
         return float(self._angles[-1] - self._angles[0])
 
     def _scalar(self, tau: float) -> tuple[int, int, float]:
@@ -165,6 +173,7 @@ class PiecewiseAcceleration:
         return n_period, index, local - knots[index]
 
     def angle(self, tau):
+        """Rotor angle ``A(tau)`` [rad] at ``tau`` (units ``1 / omega0``; number or array)."""
         if isinstance(tau, float | int):
             n, i, s = self._scalar(float(tau))
             return (
@@ -183,6 +192,7 @@ class PiecewiseAcceleration:
         )
 
     def speed(self, tau):
+        """Rotor speed ``A'(tau)`` (units ``omega0``) at ``tau``."""
         if isinstance(tau, float | int):
             _, i, s = self._scalar(float(tau))
             return float(self._speeds[i]) + self.u[i] * s
@@ -190,12 +200,14 @@ class PiecewiseAcceleration:
         return self._speeds[i] + np.asarray(self.u)[i] * s
 
     def acceleration(self, tau):
+        """Angular acceleration ``A''(tau)`` (units ``omega0^2``): the interval's constant."""
         if isinstance(tau, float | int):
             return self.u[self._scalar(float(tau))[1]]
         _, i, _ = self._locate(tau)
         return np.asarray(self.u)[i] * np.ones_like(np.asarray(tau, dtype=float))
 
     def breakpoints(self, start: float, stop: float) -> np.ndarray:
+        """Knot times in ``(start, stop)`` (units ``1 / omega0``), where ``A''`` jumps."""
         knots = np.asarray(self.tau_knots)
         first = math.floor((start - knots[0]) / self.period) - 1
         last = math.ceil((stop - knots[0]) / self.period) + 1

@@ -227,14 +227,17 @@ class SimulationResult(NotebookDisplay):
     # Short aliases in the paper's notation.
     @property
     def Xp(self) -> float:
+        """Displacement per period ``Xp`` (units ``r``, Eq. 16); NaN at lift-off or failure."""
         return self.displacement_per_period
 
     @property
     def Vp(self) -> float:
+        """Mean velocity ``Vp = Xp / tau_p`` (units ``r omega0``, Eq. 16)."""
         return self.mean_velocity
 
     @property
     def tau_p(self) -> float:
+        """Rotor period ``tau_p`` (units ``1 / omega0``, Eq. 16)."""
         return self.period
 
     def as_dict(self) -> dict[str, Any]:

@@ -290,18 +290,22 @@ class SweepSpec:
 
     @property
     def dims(self) -> tuple[str, ...]:
+        """The swept dimensions, in the grid's order."""
         return tuple(n for n in GRID_DIMS if n in self.axes)
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """Points along each swept dimension."""
         return tuple(self.axes[n].size for n in self.dims)
 
     @property
     def n_points(self) -> int:
+        """Grid points in all."""
         return math.prod(self.shape)
 
     @property
     def n_chunks(self) -> int:
+        """Chunks of ``chunk_size`` points (the last may be shorter)."""
         return -(-self.n_points // self.chunk_size)
 
     @property
