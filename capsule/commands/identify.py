@@ -27,7 +27,7 @@ from capsule.progress import running
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "identify",
-        help="fit the stick-slip model to a measured run: mu, delta, mu_static with 95% intervals",
+        help="fit the stick-slip model to a measured run: mu, delta, mu_static with 95%% intervals",
         description=__doc__.split("\n\n")[0],
     )
     p.add_argument("data", metavar="DATA.csv", help="the record: tau, X (or t, x); alpha")
