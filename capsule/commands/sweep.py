@@ -104,6 +104,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="progress bar on stderr (default: when a terminal)",
     )
+    p.add_argument(
+        "--allow-lift-off",
+        action="store_true",
+        help="continue the map above Omegamax: every lift-off point simulated again with the "
+        "box free to fly and land (regime hopping; adds flight_fraction, max_hop_height, "
+        "landing_loss_per_period; exact solver; this pass is not resumable)",
+    )
+    p.add_argument(
+        "--restitution",
+        type=float,
+        default=0.0,
+        help="restitution e of the landings with --allow-lift-off, 0 <= e <= 1 (default 0)",
+    )
     p.add_argument("--keep-parts", action="store_true", help="keep OUT.parts/ after writing OUT")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(handler=_sweep)
@@ -167,6 +180,12 @@ def _sweep(args: argparse.Namespace) -> int:
         warning = remote_scheduler_warning(args.scheduler)
         if warning:
             print(f"capsule sweep: warning: {warning}", file=sys.stderr)
+    if args.allow_lift_off:
+        from capsule.parameters import check_range
+
+        check_range("restitution", args.restitution, low=0.0, high=1.0)
+        if args.solver != "exact":
+            raise CommandError(f"--allow-lift-off needs --solver exact, got {args.solver}")
     law_ranges = friction_values(args.friction, vars(args))
     law_ranges.pop("mu", None)
     options = KernelOptions(
@@ -200,6 +219,16 @@ def _sweep(args: argparse.Namespace) -> int:
         keep_parts=args.keep_parts,
         overwrite=args.overwrite,
     )
+    if args.allow_lift_off:
+        from capsule.hopping import continue_above_lift_off
+        from capsule.sweep import open_sweep, write_netcdf
+
+        hopping = continue_above_lift_off(
+            open_sweep(out), args.restitution, progress=bool(args.progress)
+        )
+        write_netcdf(hopping, out)
+        results = {name: hopping[name].values for name in ("regime", "Xp", "steady")}
+        results["failed"] = hopping["status"].values < 0
     elapsed = time.perf_counter() - start
     codes = results["regime"].ravel()
     counts = {r.value: int(np.sum(codes == i)) for i, r in enumerate(Regime)}
