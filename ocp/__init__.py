@@ -32,6 +32,11 @@
 * ``ocp.pareto`` -- ``pareto_front``: the speed-energy front by continuation
   (``capsule pareto``, ``ocp.pareto_cli``).
 * ``ocp.plots``, ``ocp.cli`` -- figure, ``capsule ocp`` and its NetCDF file.
+* ``ocp.uncertain``, ``ocp.robust``, ``ocp.robust_cli`` -- friction known to a range
+  (``RotorProblem(mu=(0.3, 0.5))``): one program for the worst case or the mean over
+  scenarios, verified over the range (``solve_robust``, ``capsule ocp --robust``).
+* ``ocp.sensitivity`` -- ``dXp/dmu``, ``dXp/dbeta``, ... of an optimum (envelope theorem),
+  ``OcpResult.sensitivities``.
 
 The names a script needs import from here, each loaded on first use (so registering the
 ``capsule ocp`` command imports no solver)::
@@ -52,9 +57,12 @@ _LAZY = {
     "OcpResult": "ocp.result",
     "ParetoFront": "ocp.pareto",
     "QUICK": "ocp.solver",
+    "RobustResult": "ocp.robust",
+    "RobustSettings": "ocp.robust",
     "RotorProblem": "ocp.problem",
     "SolverOptions": "ocp.solver",
     "Status": "ocp.result",
+    "UncertaintyError": "ocp.uncertain",
     "Verification": "ocp.result",
     "best_constant_speed": "ocp.baselines",
     "constant_speed_steady_state": "ocp.baselines",
@@ -64,6 +72,7 @@ _LAZY = {
     "solve_family": "ocp.families",
     "solve_fixed_rotor": "ocp.solver",
     "solve_grid": "ocp.families",
+    "solve_robust": "ocp.robust",
     "solve_sequence": "ocp.sequence",
 }
 

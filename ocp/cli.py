@@ -23,7 +23,8 @@ and an existing FILE.nc or FILE.png is kept unless ``--overwrite``); Ctrl-C exit
 with no result. A file that cannot be written after the solve (a full disk) does not
 lose the result: it is printed all the same, naming only the files written, with
 ``write_error``, and the exit status is 1. ``candidates`` lists every solve of the
-search with its fate.
+search with its fate. ``dXp_dmu``, ``dXp_dbeta`` (and ``dXp_ddelta``, ``dXp_dmu_static``
+for the laws that have them) are the optimum's sensitivities (``ocp.sensitivity``).
 """
 
 from __future__ import annotations
@@ -213,6 +214,9 @@ def _ocp(args: argparse.Namespace) -> int:
     out_path, plot_path = result_and_figure_paths(args.out, overwrite=args.overwrite)
     result = solve(problem, options)
     summary = result.summary()
+    from ocp.sensitivity import sensitivity_keys
+
+    summary.update(sensitivity_keys(result.sensitivities))  # dXp_dmu, dXp_dbeta, ...
     write_error = None
     if out_path is not None and result.tau.size:
         from ocp.plots import plot_result

@@ -19,8 +19,9 @@ on ``alpha, w, u`` only): the rotor's periodicity and ``N >= margin`` are stated
 the copies ``alpha_s, w_s`` start from the shared ``alpha(0), w(0)`` and follow the
 same ``u``, hence are equal. The worst case is an epigraph variable ``t``: maximise
 ``t`` subject to ``Xp_s >= t``; the mean maximises ``sum_s Xp_s / S``. With one
-scenario the NLP is that of ``ocp.sequence.solve_sequence`` (the epigraph adds ``t``
-alone).
+scenario both objectives are its Xp, and the NLP is that of
+``ocp.sequence.solve_sequence`` (the same variables, rows and row order; a one-point
+range starts it at the nominal optimum's primal-dual solution).
 
 The segment table comes from the motion itself: the current program (first the
 nominal optimum at the range's midpoint, ``ocp.sequence.solve_sequence``) is
@@ -91,7 +92,8 @@ class RobustSettings:
     max_scenarios: int = 6
     tolerance: float = 1e-3
     max_iter: int = 600
-    compare: bool = True  # the nominal, constant-speed and per-point optima curves
+    compare: bool = True  # the nominal program's and the constant speed's curves
+    own_optima: bool = True  # with compare: each check point's own optimum (the regret)
     ipopt: tuple = (
         ("ipopt.tol", 1e-8),
         ("ipopt.acceptable_tol", 1e-6),
@@ -261,6 +263,11 @@ class ScenarioTranscription:
     def scenarios(self) -> int:
         return len(self.problems)
 
+    @property
+    def epigraph(self) -> bool:
+        """The worst case of several scenarios (of one, it is its Xp: no ``t``)."""
+        return self.objective == "worst" and self.scenarios > 1
+
     def _build(self) -> None:
         from derivation.numeric import casadi_functions
 
@@ -271,7 +278,7 @@ class ScenarioTranscription:
         self.tau_root = np.array(tau_root)
         inf = np.inf
         sizes = [("h", n_seg)]
-        if self.objective == "worst":
+        if self.epigraph:
             sizes.append(("t", 1))
         sizes.append(("rotor0", 2))
         sizes += [(f"box0_{s}", 2) for s in range(S)]
@@ -371,7 +378,7 @@ class ScenarioTranscription:
                 con(z_prev[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
                 con(z_prev[3] - z0[3], 0.0, 0.0)
             displacements.append(z_prev[0] - z0[0])
-        if self.objective == "worst":
+        if self.epigraph:
             t = x[index["t"]]
             for xp in displacements:
                 con(xp - t, 0.0, inf)
@@ -818,11 +825,30 @@ def _solve_scenarios(problems, program, robust, settings, nominal):
             minimum = 4 if len(problems) == 1 else MIN_INTERVALS
             counts = split_intervals(durations, total, minimum)
         started = time.perf_counter()
-        transcription = ScenarioTranscription(problems, table, counts, robust, ipopt_options=ipopt)
-        x0 = transcription.initial_vector(program, motions, durations)
+        warm = None
         if nominal is not None and _nominal_fits(nominal, table):
-            x0 = _from_nominal(transcription, nominal, motions)
-        solution = transcription.solve(x0)
+            # One scenario: the nominal NLP itself, started at its primal-dual solution
+            # with the toolkit's tolerance (ocp.sequence's warm start of the same NLP).
+            from ocp.sequence import WARM_START_IPOPT
+
+            transcription = ScenarioTranscription(
+                problems,
+                table,
+                counts,
+                robust,
+                ipopt_options={**WARM_START_IPOPT, "ipopt.max_iter": settings.max_iter},
+            )
+            warm = _from_nominal(transcription, nominal)
+        else:
+            transcription = ScenarioTranscription(
+                problems, table, counts, robust, ipopt_options=ipopt
+            )
+        x0 = transcription.initial_vector(program, motions, durations)
+        if warm is not None:
+            x0 = warm[0]
+            solution = transcription.solve(*warm)
+        else:
+            solution = transcription.solve(x0)
         if not solution["ok"]:  # once more with the toolkit's own IPOPT options
             transcription = ScenarioTranscription(
                 problems, table, counts, robust, ipopt_options={"ipopt.max_iter": settings.max_iter}
@@ -864,25 +890,40 @@ def _nominal_fits(nominal: OcpResult, table) -> bool:
     )
 
 
-def _from_nominal(transcription: ScenarioTranscription, nominal: OcpResult, motions) -> np.ndarray:
-    """One scenario: the nominal NLP's solution in the scenario NLP's layout."""
+def _from_nominal(transcription: ScenarioTranscription, nominal: OcpResult):
+    """One scenario: the nominal NLP's primal-dual solution in the scenario NLP's layout.
+
+    ``(x, lam_x, lam_g)``; the rows are in the same order (the epigraph row of the worst
+    case last, its multiplier -1: ``t`` takes the place of Xp in the objective), the
+    multipliers ``None`` if the row counts differ.
+    """
     from ocp.transcription import variable_layout
 
     raw = nominal.raw
     own = variable_layout(raw["counts"], transcription.degree, False, True)
-    xs = np.asarray(raw["x"], float)
     ix = transcription._index
-    x = np.zeros(transcription._x.numel())
-    x[ix["h"]] = xs[own["h"]]
-    z0 = xs[own["z0"]]
-    x[ix["rotor0"]] = z0[2:]
-    x[ix["box0_0"]] = z0[:2]
+    size = transcription._x.numel()
+
+    def mapped(values, t_value):
+        values = np.asarray(values, float)
+        out = np.zeros(size)
+        out[ix["h"]] = values[own["h"]]
+        z0 = values[own["z0"]]
+        out[ix["rotor0"]], out[ix["box0_0"]] = z0[2:], z0[:2]
+        if "t" in ix:
+            out[ix["t"]] = t_value
+        for p in range(len(raw["counts"])):
+            out[ix[f"u{p}"]] = values[own[f"u{p}"]]
+            out[ix[f"zc0_{p}"]] = values[own[f"zc{p}"]]
+        return out
+
+    x = np.clip(mapped(raw["x"], float(nominal.objective)), transcription._lbx, transcription._ubx)
+    lam_g = np.asarray(raw["lam_g"], float)
     if "t" in ix:
-        x[ix["t"]] = float(nominal.objective)
-    for p in range(len(raw["counts"])):
-        x[ix[f"u{p}"]] = xs[own[f"u{p}"]]
-        x[ix[f"zc0_{p}"]] = xs[own[f"zc{p}"]]
-    return np.clip(x, transcription._lbx, transcription._ubx)
+        lam_g = np.concatenate([lam_g, [-1.0]])
+    if lam_g.size != transcription._lbg.size:
+        return x, None, None
+    return x, mapped(raw["lam_x"], 0.0), lam_g
 
 
 def _as_result(problem, transcription, solution, s, status, message) -> OcpResult:
@@ -951,9 +992,10 @@ def _compared(result: RobustResult, problems, nominal: OcpResult, settings) -> R
     constant_Xp = curve(problems, constant)
     # Each point's own optimum: the nominal sequence and mesh, warm-started outward
     # from the middle of the grid (neighbouring optima are close).
-    own = np.full(len(problems), math.nan)
+    own = np.full(len(problems) if settings.own_optima else 0, math.nan)
     middle = len(problems) // 2
-    for order in (range(middle, len(problems)), range(middle - 1, -1, -1)):
+    orders = (range(middle, len(problems)), range(middle - 1, -1, -1))
+    for order in orders if settings.own_optima else ():
         previous = nominal
         for i in order:
             solved = solve_sequence(problems[i], settings.modes, mesh=settings.mesh, start=previous)

@@ -112,7 +112,7 @@ def run(args: argparse.Namespace, problem) -> int:
             summary,
             [
                 ("out", lambda: write_netcdf(result, out_path)),
-                ("plot", lambda: result.plot(path=plot_path)),
+                ("plot", lambda: write_plot(result, plot_path)),
             ],
         )
     if args.json:
@@ -140,6 +140,19 @@ def run(args: argparse.Namespace, problem) -> int:
         print(f"capsule ocp: error: --out {args.out}: {write_error}", file=sys.stderr)
         return 1
     return 0
+
+
+def write_plot(result, path):
+    """``RobustResult.figure`` as PNG (the curves over the range); returns the path."""
+    import matplotlib.pyplot as plt
+
+    from capsule.outputs import save_figure
+
+    figure = result.figure()
+    try:
+        return save_figure(figure, path)
+    finally:
+        plt.close(figure)
 
 
 def write_netcdf(result, path):

@@ -36,7 +36,7 @@ import numpy as np
 
 from ocp.problem import Formulation, Mode, RotorProblem
 from ocp.result import OcpResult
-from ocp.transcription import Transcription, default_checks
+from ocp.transcription import Transcription, default_checks, variable_layout
 
 PARAMETERS = ("mu", "beta", "delta", "mu_static")
 """The physics an optimum is differentiated by (``beta`` and the law's own parameters)."""
@@ -47,7 +47,7 @@ STATIONARITY_TOLERANCE = 1e-5  # max |grad_x L| (relative to max |grad f|, 1) ac
 class _Rows(Transcription):
     """The constraint rows of ``Transcription`` as CasADi functions, no IPOPT instance."""
 
-    def __init__(self, problem, modes, counts, degree, checks, weight=0.0):
+    def __init__(self, problem, modes, counts, degree, checks, weight=0.0, durations=None):
         self.problem = problem
         self.control_variation_weight = float(weight)
         self.normal_reaction_backoff = 1e-4  # Transcription's default
@@ -56,7 +56,7 @@ class _Rows(Transcription):
         self.checks_per_interval = max(2, int(checks))
         self.degree = int(degree)
         self.formulation = Formulation.EXACT
-        self._fixed_durations = None
+        self._fixed_durations = durations
         self._fixed_control = None
         self._duration_bounds = None
         self._drop_stick_rows = False
@@ -99,16 +99,20 @@ def sensitivities(result: OcpResult) -> dict[str, float]:
     modes = tuple(raw.get("modes", result.modes))
     counts = tuple(raw["counts"])
     weight = _polish_weight(result)
-    rows = _matching_rows(problem, modes, counts, result.degree, lam_g.size, weight)
+    # Free phase durations, or fixed ones (a polish on the optimum's durations): the
+    # envelope theorem holds for both, the durations being optimal already.
+    if x.size == variable_layout(counts, result.degree, False, True)["end"].start:
+        durations = None
+    elif x.size == variable_layout(counts, result.degree, False, False)["end"].start:
+        durations = tuple(float(h) for h in raw.get("durations", result.durations))
+    else:
+        return nan
+    shape = (modes, counts, result.degree)
+    rows = _matching_rows(problem, *shape, lam_g.size, weight, durations)
     if rows is None or not _stationary(rows, x, lam_g, lam_x):
         return nan
-    checks = rows.checks_per_interval
-    out = {}
-    for name in names:
-        out[name] = -_lagrangian_slope(
-            problem, name, modes, counts, result.degree, checks, x, lam_g
-        )
-    return out
+    layout = (*shape, rows.checks_per_interval, durations)
+    return {name: -_lagrangian_slope(problem, name, layout, x, lam_g) for name in names}
 
 
 def _polish_weight(result: OcpResult) -> float:
@@ -118,14 +122,14 @@ def _polish_weight(result: OcpResult) -> float:
     return 0.0
 
 
-def _matching_rows(problem, modes, counts, degree, n_rows, weight):
+def _matching_rows(problem, modes, counts, degree, n_rows, weight, durations):
     """The rows of the solved NLP: the N checks per interval giving ``n_rows`` rows."""
     tried = []
     for checks in (default_checks(sum(counts)), 3, 4, 5, *range(2, 12)):
         if checks in tried:
             continue
         tried.append(checks)
-        rows = _Rows(problem, modes, counts, degree, checks, weight)
+        rows = _Rows(problem, modes, counts, degree, checks, weight, durations)
         if rows.rows == n_rows:
             return rows
     return None
@@ -142,17 +146,19 @@ def _stationary(rows: _Rows, x, lam_g, lam_x) -> bool:
     return float(np.max(residual)) <= STATIONARITY_TOLERANCE * scale
 
 
-def _lagrangian_slope(problem, name, modes, counts, degree, checks, x, lam_g) -> float:
+def _lagrangian_slope(problem, name, layout, x, lam_g) -> float:
     """``d/dp (lam_g . g(x, p))`` by the fourth-order central difference in ``p = name``."""
     value = float(getattr(problem, name))
     h = RELATIVE_STEP * max(abs(value), 0.1)
-    if name != "beta" and value - 2 * h < 0.0:
-        h = value / 2.0 if value > 0 else h  # stay in the law's range p >= 0
-    weights = {2: -1.0, 1: 8.0, -1: -8.0, -2: 1.0}
+    if value - 2 * h >= 0.0 or name == "beta":
+        weights = {2: -1.0, 1: 8.0, -1: -8.0, -2: 1.0}
+    else:  # at the law's bound p >= 0 (delta = 0): the one-sided fourth-order stencil
+        weights = {0: -25.0, 1: 48.0, 2: -36.0, 3: 16.0, 4: -3.0}
     total = 0.0
     for k, c in weights.items():
         changed = _changed(problem, name, value + k * h)
-        rows = _Rows(changed, modes, counts, degree, checks)
+        modes, counts, degree, checks, durations = layout
+        rows = _Rows(changed, modes, counts, degree, checks, durations=durations)
         g = casadi.Function("g", [rows._x], [rows._g])
         total += c * float(np.dot(lam_g, np.asarray(g(x), float).ravel()))
     return total / (12.0 * h)

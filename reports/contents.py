@@ -19,6 +19,7 @@ def default_sections() -> list[SectionBuilder]:
         optimal_control,
         paper_figures,
         provenance,
+        robust,
         steady_atlas,
         table1,
     )
@@ -31,6 +32,7 @@ def default_sections() -> list[SectionBuilder]:
         beyond.build,
         steady_atlas.build,
         optimal_control.build,
+        robust.build,
         energy.build,
         provenance.build,
     ]
