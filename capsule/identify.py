@@ -415,15 +415,8 @@ class _Forward:
             arcs, _, _ = solver.run(float(tau[0]), x0, v0, periods)
         except EngineFailure as failure:
             raise _ModelFailure(str(failure)) from None
+        xs, vs = evaluate_arcs(arcs, tau)
         kept = [arc for arc in arcs if arc.duration > 0.0]
-        starts = np.array([arc.start for arc in kept])
-        index = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(kept) - 1)
-        xs, vs = np.empty(tau.size), np.empty(tau.size)
-        for i in np.unique(index):
-            where = index == i
-            xi, vi = kept[i].evaluate(tau[where])
-            xs[where] = np.broadcast_to(xi, tau[where].shape)
-            vs[where] = np.broadcast_to(vi, tau[where].shape)
         end = tau[-1]
         sticks = [a for a in kept if a.mode == STICK and a.start < end]
         exits = [a.stop for a in sticks if a.stop < end]
@@ -442,6 +435,21 @@ class _Forward:
 
 class _ModelFailure(RuntimeError):
     pass
+
+
+def evaluate_arcs(arcs, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``X, V`` at ``tau`` from the exact solver's phases of motion (each its own closed
+    form or dense output)."""
+    kept = [arc for arc in arcs if arc.duration > 0.0]
+    starts = np.array([arc.start for arc in kept])
+    index = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(kept) - 1)
+    xs, vs = np.empty(tau.size), np.empty(tau.size)
+    for i in np.unique(index):
+        where = index == i
+        xi, vi = kept[i].evaluate(tau[where])
+        xs[where] = np.broadcast_to(xi, tau[where].shape)
+        vs[where] = np.broadcast_to(vi, tau[where].shape)
+    return xs, vs
 
 
 # -- least squares -------------------------------------------------------------------------
@@ -760,9 +768,10 @@ def _rotor_text(rotor) -> str:
 
 # -- the fit of one law --------------------------------------------------------------------
 def _t_quantile(dof: int) -> float:
-    from scipy.stats import t
+    """The ``(1 + CONFIDENCE) / 2`` quantile of Student's t with ``dof`` degrees of freedom."""
+    from scipy.special import stdtrit
 
-    return float(t.ppf(0.5 + CONFIDENCE / 2.0, dof))
+    return float(stdtrit(dof, 0.5 + CONFIDENCE / 2.0))
 
 
 def _fit_law(run: MeasuredRun, law: str, intervals: str, profile_curves: bool) -> Identification:
@@ -1089,12 +1098,15 @@ def identify(
     run = measured_run(data, beta=beta, omega=omega, alpha0=alpha0, rotor=rotor, r=r, g=g)
     if choice != "auto":
         return _fit_law(run, choice, intervals, profile_curves)
-    fits = {law: _fit_law(run, law, intervals, profile_curves) for law in LAWS}
-    return _select(fits)
+    # The comparison needs the least-squares fits only; the intervals and profiles are
+    # computed for the chosen law alone.
+    fits = {law: _fit_law(run, law, "wald", False) for law in LAWS}
+    return _select(fits, lambda law: _fit_law(run, law, intervals, profile_curves))
 
 
-def _select(fits: Mapping[str, Identification]) -> Identification:
-    """The fit of least BIC, with every law's AIC and BIC and the margins."""
+def _select(fits: Mapping[str, Identification], refit=None) -> Identification:
+    """The fit of least BIC, with every law's AIC and BIC and the margins (``refit(law)``:
+    the chosen law's fit with its intervals, else its fit in ``fits``)."""
     import dataclasses
 
     scores = {}
@@ -1122,7 +1134,8 @@ def _select(fits: Mapping[str, Identification]) -> Identification:
         "verdict": f"{chosen} preferred over {runner_up} by Delta BIC = {margin:.3g}"
         + (" (strong evidence)" if margin > 10 else " (weak evidence)" if margin < 2 else ""),
     }
-    return dataclasses.replace(fits[chosen], selection=selection)
+    final = fits[chosen] if refit is None else refit(chosen)
+    return dataclasses.replace(final, selection=selection)
 
 
 # -- synthetic records -----------------------------------------------------------------------
@@ -1140,11 +1153,16 @@ def synthetic_record(result, samples_per_period: int, noise: float = 0.0, seed: 
         )
     count = result.periods * samples_per_period + 1
     tau = np.linspace(0.0, result.periods * result.period, count)
-    sampled = result.sample(tau)
-    x = np.asarray(sampled["X"].values, float)
+    if result.arcs:  # the exact solver: its own phases of motion, no Dataset built
+        x, _ = evaluate_arcs(result.arcs, tau)
+        alpha = np.broadcast_to(result.rotor.angle(tau), tau.shape).astype(float)
+    else:
+        sampled = result.sample(tau)
+        x = np.asarray(sampled["X"].values, float)
+        alpha = np.asarray(sampled["alpha"].values, float)
     if noise > 0.0:
         x = x + np.random.default_rng(seed).normal(0.0, noise, size=x.size)
-    return tau, x, np.asarray(sampled["alpha"].values, float)
+    return tau, x, alpha
 
 
 def write_record_csv(path, result, samples_per_period: int, noise: float, seed: int) -> Path:

@@ -15,6 +15,7 @@ def default_sections() -> list[SectionBuilder]:
         beyond,
         derivation,
         energy,
+        identification,
         maps,
         optimal_control,
         paper_figures,
@@ -34,5 +35,6 @@ def default_sections() -> list[SectionBuilder]:
         optimal_control.build,
         robust.build,
         energy.build,
+        identification.build,
         provenance.build,
     ]
