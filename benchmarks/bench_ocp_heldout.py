@@ -14,7 +14,6 @@ For each problem it solves with the default ``SolverOptions`` (the full pipeline
 * ``grow``: no phase inserted (``grow=0``);
 * ``pumped``: no pumped-rotor screening start (``pumped_start=False``);
 * ``align``: no align stage (``align_switches=False``);
-* ``polish``: no control polish (``polish_control=False``);
 * ``extra``: no extra finalists when verification rejects the refined ones
   (``settings.policy.extra_finalists = 0``).
 
@@ -53,7 +52,6 @@ def ablations(base: SolverOptions) -> dict[str, SolverOptions]:
         "grow": dataclasses.replace(base, grow=0),
         "pumped": dataclasses.replace(base, pumped_start=False),
         "align": dataclasses.replace(base, align_switches=False),
-        "polish": dataclasses.replace(base, polish_control=False),
         "extra": dataclasses.replace(base, settings=no_extra),
     }
 
@@ -99,17 +97,21 @@ def without(name: str, full, problem: RotorProblem, options: SolverOptions) -> f
     """The headline with stage ``name`` removed; read off the full solve where it shows
     it exactly, else solved again.
 
-    The polish acts last, on the verified answer: without it the answer is the candidate
-    it polished (listed with its Xp reached from rest). The extra finalists run only
-    when no refined candidate passes verification: when every refined candidate
-    converged and none was rejected, removing them changes nothing.
+    The align stage acts last, on the verified answer: without it the answer is the
+    candidate it aligned (listed with its Xp reached from rest). The extra finalists run
+    only when no refined candidate passes verification: when
+    every refined candidate converged and none was rejected, removing them changes
+    nothing.
     """
-    if name == "polish" and full.polish is not None:
-        if full.polish.status != "applied":
+    if name == "align":
+        aligned = [
+            c for c in full.candidates if c.start.startswith("align") and c.status == "accepted"
+        ]
+        if not aligned:
             return headline(full)
-        polished = [c for c in full.candidates if c.reason == "passed; control polished"]
-        if len(polished) == 1:
-            return float(polished[0].Xp_from_rest)
+        chosen = [c for c in full.candidates if c.reason == "passed; switch times aligned"]
+        if len(chosen) == 1:
+            return float(chosen[0].Xp_from_rest)
     if name == "extra":
         refined = [c for c in full.candidates if c.start.startswith("refine")]
         if refined and not any(c.status in ("rejected", "not_converged") for c in refined):
@@ -158,8 +160,10 @@ def main(argv: list[str] | None = None) -> int:
             if math.isfinite(gap):
                 worst[name] = max(worst[name], abs(gap))
         shown = " ".join(f"{g:7.3f}" if math.isfinite(g) else f"{'nan':>7}" for g in gaps)
+        accepted = [c for c in full.candidates if c.status == "accepted"]
+        answer = f"{accepted[0].sequence} ({accepted[0].start})" if accepted else full.status.value
         print(
-            f"{index:2d} {describe(problem):58} {reference:9.5f} {seconds:5.0f} {shown}",
+            f"{index:2d} {describe(problem):58} {reference:9.5f} {seconds:5.0f} {shown}  {answer}",
             flush=True,
         )
     print("largest |gap| per stage removed (%): " + ", ".join(f"{n} {worst[n]:.3f}" for n in names))

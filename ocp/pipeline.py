@@ -201,8 +201,19 @@ def screen(state: SearchState) -> None:
         for label, traj, strokes in starts
         if start_fits(code, strokes, at_rest)
     ]
-    step(f"ocp: screening {len(tasks)} candidates ({len(sequences)} mode sequences)")
-    state.outcomes += run_tasks(tasks, options.workers, state.deadline)
+    # The constant-speed start first; a sequence it brought to a coarse optimum (IPOPT
+    # converged: a KKT point that ranks the sequence) is not screened again from a
+    # pumped start, which serves the sequences the constant speed leaves far from their
+    # basin (stopped at the iteration limit, or failed).
+    first = [t for t in tasks if t.start == "constant speed" or at_rest]
+    step(f"ocp: screening {len(first)} candidates ({len(sequences)} mode sequences)")
+    state.outcomes += run_tasks(first, options.workers, state.deadline)
+    settled = {o.task.label for o in state.outcomes if o.ok}
+    again = [t for t in tasks if not (t.start == "constant speed" or at_rest)]
+    again = [t for t in again if t.label not in settled]
+    if again:
+        step(f"ocp: screening {len(again)} of them from a pumped start")
+        state.outcomes += run_tasks(again, options.workers, state.deadline)
 
 
 def grow(state: SearchState) -> None:
