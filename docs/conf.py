@@ -12,6 +12,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+# Extensions of this documentation (docs/_ext): the command-line reference.
+sys.path.insert(0, str(ROOT / "docs" / "_ext"))
 # The tutorial's kernel runs in its own process: it must import this checkout too.
 os.environ["PYTHONPATH"] = os.pathsep.join(
     [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]
@@ -30,6 +32,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    "capsule_cli",  # docs/_ext: the CLI page written from capsule's argparse parser
 ]
 
 # MathJax loads in the reader's browser; the build itself needs no network.

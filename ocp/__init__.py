@@ -54,6 +54,7 @@ _LAZY = {
     "Certificates": "ocp.result",
     "Formulation": "ocp.problem",
     "Mode": "ocp.problem",
+    "OcpFamily": "ocp.result",
     "OcpResult": "ocp.result",
     "ParetoFront": "ocp.pareto",
     "QUICK": "ocp.solver",

@@ -213,6 +213,8 @@ def _ocp(args: argparse.Namespace) -> int:
     options = options_from_args(args)
     out_path, plot_path = result_and_figure_paths(args.out, overwrite=args.overwrite)
     result = solve(problem, options)
+    if args.quick:
+        result = result.marked_coarse()
     summary = result.summary()
     from ocp.sensitivity import sensitivity_keys
 
@@ -262,9 +264,9 @@ def _ocp(args: argparse.Namespace) -> int:
             "plot",
             "write_error",
         )
-        for key in keys:
-            if key in summary:
-                print(f"{key:>26}: {summary[key]}")
+        from capsule.results import text_lines
+
+        print("\n".join(text_lines(summary, keys)))
     if write_error is not None:
         print(f"capsule ocp: error: --out {args.out}: {write_error}", file=sys.stderr)
         return 1

@@ -39,6 +39,7 @@ from capsule.parameters import ParameterError
 from capsule.results import (
     CodedStatus,
     NotebookDisplay,
+    Summary,
     figure_and_axes,
     finish_figure,
     number,
@@ -93,9 +94,11 @@ class Certificates:
 
     @property
     def passed(self) -> bool:
+        """No check failed."""
         return not self.failures
 
     def as_dict(self) -> dict[str, Any]:
+        """JSON-ready checks, with ``failures`` and ``passed``."""
         data = {k: getattr(self, k) for k in self.__dataclass_fields__}
         data["failures"] = list(self.failures)
         data["passed"] = self.passed
@@ -122,6 +125,7 @@ class Candidate:
     floquet_multiplier: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
+        """JSON-ready fields."""
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
@@ -160,6 +164,7 @@ class Verification:
         return max(self.mismatch_from_ocp_state, self.mismatch_from_rest)
 
     def as_dict(self) -> dict[str, Any]:
+        """JSON-ready figures, with ``error`` and the certificates."""
         data = {k: getattr(self, k) for k in self.__dataclass_fields__} | {"error": self.error}
         data["certificates"] = self.certificates.as_dict() if self.certificates else None
         return data
@@ -260,10 +265,12 @@ class OcpResult(NotebookDisplay):
         )
 
     def replace(self, **changes: Any) -> OcpResult:
+        """A copy with some fields changed."""
         return dataclasses.replace(self, **changes)
 
     @property
     def verified(self) -> bool:
+        """A verification ran and passed."""
         return self.verification is not None and self.verification.passed
 
     @property
@@ -284,6 +291,7 @@ class OcpResult(NotebookDisplay):
 
     @property
     def converged(self) -> bool:
+        """The solve converged and the re-simulation verified it (``status == 0``)."""
         return self.status is Status.CONVERGED
 
     @property
@@ -347,7 +355,7 @@ class OcpResult(NotebookDisplay):
             ("Vp", number(self.Vp) if self.merit_valid else "nan"),
             ("T", number(self.T)),
             ("merit_valid", str(self.merit_valid)),
-            ("modes", _sequence_text(self.modes)),
+            ("modes", _sequence_text([m for m, _ in self.lasting_phases])),
             ("effective_modes", _sequence_text([m for m, _ in self.effective_phases])),
             ("Xp_constant_speed", number(self.Xp_constant_speed)),
             ("gain", number(self.gain_over_constant_speed, 4)),
@@ -361,8 +369,9 @@ class OcpResult(NotebookDisplay):
             ("intervals", str(self.intervals)),
             ("candidates", str(len(self.candidates))),
         ]
-        if not self.converged:
-            items.append(("message", self.message))
+        if not self.converged:  # what happened first (shortened: the repr keeps 300 characters)
+            text = self.message if len(self.message) <= 120 else self.message[:117] + "..."
+            items.insert(1, ("message", text))
         return items
 
     def attributes(self) -> dict[str, Any]:
@@ -379,8 +388,8 @@ class OcpResult(NotebookDisplay):
             "message": self.message,
             "Xp_constant_speed": float(self.Xp_constant_speed),  # NaN at lift-off
             "constant_speed_regime": self.constant_speed_regime,
-            "modes": ",".join(m.value for m in self.modes),
-            "durations": np.asarray(self.durations, float),
+            "modes": ",".join(m.value for m, _ in self.lasting_phases),
+            "durations": np.asarray([h for _, h in self.lasting_phases], float),
             "effective_modes": ",".join(m.value for m, _ in self.effective_phases),
             **self.control_measures,
             "formulation": self.formulation,
@@ -512,18 +521,56 @@ class OcpResult(NotebookDisplay):
     def plot(self, *, ax=None, path=None, constant: bool | dict = True):
         """Six panels (w, u, FX, N, V, X against tau), the constant speed dashed.
 
-        ``ax``: six Axes to draw into (default: a new Figure); ``constant``: False for
-        no constant-speed reference, or its profiles (``ocp.plots.constant_speed_profiles``).
-        Returns the Figure; writes it to ``path`` (.pdf, .svg, .png) only when given.
+        ``ax``: six Axes to draw the panels into, or one Axes for the rotor speed ``w``
+        (units ``omega0``) against ``tau`` alone (default: a new Figure); given Axes
+        keep their titles. ``constant``: False for no constant-speed reference, or its
+        profiles (``ocp.plots.constant_speed_profiles``). Returns the Figure; writes it
+        to ``path`` (.pdf, .svg, .png) only when given.
         """
         from ocp.plots import result_figure
 
+        if hasattr(ax, "plot"):  # one Axes: the optimal rotor speed
+            ax.plot(self.tau, self.w, label="optimal rotor speed w")
+            if constant is not False and math.isfinite(self.constant_speed_omega):
+                ax.axhline(self.constant_speed_omega, ls="--", color="0.4", label="constant speed")
+            ax.set_xlabel("tau")
+            ax.set_ylabel("w")
+            ax.grid(alpha=0.3)
+            return finish_figure(ax.figure, path)
         if ax is None:
             fig = result_figure(self, constant=constant)
         else:
             _, axes = figure_and_axes(ax, 6)
             fig = result_figure(self, constant=constant, axes=axes)
         return finish_figure(fig, path)
+
+    @property
+    def lasting_phases(self) -> list[tuple[Mode, float]]:
+        """``(mode, duration)`` of the phases in their solved order, vanished ones dropped.
+
+        A phase lasting at most ``1e-6 T`` (a zero-length phase of the mode sequence) is
+        not a phase of the motion: it never appears in the ``modes`` the summary, the
+        text output and the files print. Durations in units of ``1 / omega0``.
+        """
+        floor = 1e-6 * max(float(self.T), 1e-12)
+        durations = np.asarray(self.durations, float)
+        return [
+            (Mode(m), float(h)) for m, h in zip(self.modes, durations, strict=False) if h > floor
+        ]
+
+    def marked_coarse(self) -> OcpResult:
+        """A copy whose ``message`` says the answer is coarse (``QUICK`` settings).
+
+        ``QUICK`` (``capsule ocp --quick``) solves a coarse mesh without the align stage:
+        a first look, about 1% below the full answer on the basic problem.
+        """
+        note = (
+            f"coarse answer (QUICK settings: {self.intervals} intervals, switch times not "
+            "aligned); solve with the default SolverOptions to refine"
+        )
+        if note in self.message:
+            return self
+        return self.replace(message=f"{self.message}; {note}")
 
     @property
     def effective_phases(self) -> list[tuple[Mode, float]]:
@@ -563,10 +610,12 @@ class OcpResult(NotebookDisplay):
 
     @property
     def solve_time_s(self) -> float:
+        """Wall time of the solve stages [s], verification excluded (machine dependent)."""
         return float(sum(s.wall_time_s for s in self.stages if not s.name.startswith("verify")))
 
     @property
     def iterations(self) -> int:
+        """IPOPT iterations of every stage."""
         return int(sum(s.iterations for s in self.stages))
 
     @property
@@ -656,8 +705,10 @@ class OcpResult(NotebookDisplay):
         """``dXp/dmu_static`` (static-friction law; NaN for a law without it)."""
         return self.sensitivities.get("mu_static", math.nan)
 
-    def summary(self) -> dict[str, Any]:
-        """The flat figures the CLI prints (``--json``).
+    def summary(self) -> Summary:
+        """The flat figures the CLI prints (``--json``), as a ``capsule.results.Summary``:
+        a dict of every figure that prints as a short text (status, ``Xp`` [r], ``Vp``
+        [r omega0], ``T`` [1 / omega0], modes, gain, verification).
 
         Figures of merit (``Xp``, ``Vp``, ``objective``, gains) are None unless the status
         is ``converged``; a failed solve's last iterate is under ``last_iterate``. The
@@ -672,7 +723,8 @@ class OcpResult(NotebookDisplay):
         def merit(value: float) -> float | None:
             return value if good else None
 
-        return {
+        lasting = self.lasting_phases
+        data = {
             "status": int(self.status),
             "status_name": self.status.value,
             "success": self.success,
@@ -688,7 +740,7 @@ class OcpResult(NotebookDisplay):
             else {
                 "label": "last iterate of the best candidate: not a result",
                 "Xp": self.Xp,
-                "modes": [m.value for m in self.modes],
+                "modes": [m.value for m, _ in lasting],
                 # Its re-simulation, if one ran: it verifies an iterate, not an optimum.
                 "verification": self.verification.as_dict()
                 if self.verification is not None and ver is None
@@ -715,8 +767,8 @@ class OcpResult(NotebookDisplay):
             "origin": self.origin,
             "solve_time_s": self.solve_time_s,
             "iterations": self.iterations,
-            "modes": [m.value for m in self.modes],
-            "durations": [float(h) for h in self.durations],
+            "modes": [m.value for m, _ in lasting],
+            "durations": [h for _, h in lasting],
             "effective_modes": [m.value for m, _ in self.effective_phases],
             "effective_durations": [h for _, h in self.effective_phases],
             **self.control_measures,
@@ -737,6 +789,12 @@ class OcpResult(NotebookDisplay):
             "problem": self.problem.as_dict(),
             **self._energy_summary(),
         }
+        return Summary(
+            data,
+            title=f"optimal rotor program: {self.status} ({self.message})",
+            headline=("Xp", "Vp", "T", "effective_modes", "gain_over_constant_speed",
+                      "verification_passed", "floquet_multiplier", "optimality_gap"),
+        )  # fmt: skip
 
     def _energy_summary(self) -> dict[str, Any]:
         from capsule.energy import json_keys
@@ -760,3 +818,132 @@ def provenance_attributes() -> dict[str, str]:
     from capsule.provenance import netcdf_attributes
 
     return netcdf_attributes()
+
+
+class OcpFamily(NotebookDisplay, list):
+    """Optima along one parameter (``ocp.solve_family``'s results): a list of ``OcpResult``.
+
+    ``param``: the parameter that varies (``mu``, ``beta``, ``w_max``, ...); its value
+    at each member is read from the member's problem (``values``). For scripts:
+    ``to_xarray()``, ``plot(ax=None)``, ``summary()``.
+    """
+
+    _display_name = "OcpFamily"
+
+    def __init__(self, results=(), *, param: str) -> None:
+        super().__init__(results)
+        self.param = param
+
+    @property
+    def values(self) -> list[float]:
+        """The parameter's value at each member (from its problem)."""
+        return [float(r.problem.as_dict()[self.param]) for r in self]
+
+    @property
+    def success(self) -> bool:
+        """Every member converged and was verified."""
+        return bool(self) and all(r.success for r in self)
+
+    @property
+    def message(self) -> str:
+        """How many members ended in each status."""
+        counts = {s.value: sum(r.status == s for r in self) for s in Status}
+        return f"{len(self)} optima: " + ", ".join(f"{n} {k}" for k, n in counts.items() if n)
+
+    def to_xarray(self):
+        """The family as an ``xarray.Dataset`` along the parameter (coordinate ``param``).
+
+        ``Xp`` [r], ``Vp`` [r omega0], ``T`` [1 / omega0] (NaN unless ``merit_valid``),
+        ``gain_over_constant_speed`` [1], ``floquet_multiplier`` [1], ``status``
+        (``ocp.Status`` codes, CF flags), ``merit_valid``, ``effective_modes``; the
+        first member's problem and provenance as attributes.
+        """
+        import xarray as xr
+
+        def merit(name: str) -> np.ndarray:
+            return np.array([getattr(r, name) if r.merit_valid else math.nan for r in self], float)
+
+        multipliers = [
+            r.verification.floquet_multiplier if r.verification is not None else math.nan
+            for r in self
+        ]
+        dim = self.param
+        ds = xr.Dataset(
+            {
+                "Xp": (dim, merit("Xp"), {"long_name": "displacement per period", "units": "r"}),
+                "Vp": (dim, merit("Vp"), {"long_name": "mean velocity", "units": "r omega0"}),
+                "T": (dim, np.array([r.T for r in self], float), {"units": "1 / omega0"}),
+                "gain_over_constant_speed": (dim, merit("gain_over_constant_speed"),
+                                             {"units": "1"}),
+                "floquet_multiplier": (dim, np.array(multipliers, float), {"units": "1"}),
+                "status": (dim, np.array([int(r.status) for r in self], np.int8), {
+                    "long_name": "status of the solve (ocp.Status)",
+                    "flag_values": np.array([int(c) for c in Status], np.int8),
+                    "flag_meanings": " ".join(c.value for c in Status),
+                }),
+                "merit_valid": (dim, np.array([r.merit_valid for r in self], np.int8),
+                                {"long_name": "Xp and the gains may be quoted", "units": "1"}),
+                "effective_modes": (dim, np.array(
+                    [_sequence_text([m for m, _ in r.effective_phases]) for r in self], str)),
+            },
+            coords={dim: (dim, np.array(self.values, float))},
+        )  # fmt: skip
+        attrs: dict[str, Any] = {
+            "title": f"capsule optimal rotor programs along {self.param}",
+            "param": self.param,
+            "success": int(self.success),
+            "message": self.message,
+        }
+        if self:
+            for key, value in self[0].problem.as_dict().items():
+                if key != self.param:
+                    attrs[f"problem_{key}"] = (
+                        "none"
+                        if value is None
+                        else (int(value) if isinstance(value, bool) else value)
+                    )
+        attrs.update(provenance_attributes())
+        ds.attrs.update(attrs)
+        return ds
+
+    def plot(self, y: str = "Xp", *, ax=None, path=None):
+        """``y`` (``Xp``, ``Vp`` or ``gain_over_constant_speed``) against the parameter;
+        members whose figures may not be quoted are left out.
+
+        ``ax``: an Axes to draw into (its title is kept; default a new Figure). Returns the
+        Figure; writes ``path`` only when given.
+        """
+        choices = ("Xp", "Vp", "gain_over_constant_speed")
+        if y not in choices:
+            raise ParameterError(f"y must be one of {', '.join(choices)}, got {y!r}")
+        fig, (axis,) = figure_and_axes(ax, 1)
+        data = self.to_xarray()
+        axis.plot(data[self.param].values, data[y].values, "o-", ms=3)
+        axis.set_xlabel(self.param)
+        axis.set_ylabel(y)
+        axis.grid(alpha=0.3)
+        return finish_figure(fig, path)
+
+    def summary(self) -> Summary:
+        """Per member: the parameter, ``Xp``, status; as a ``Summary`` (prints as text)."""
+        data = {
+            "param": self.param,
+            "success": self.success,
+            "message": self.message,
+            "values": self.values,
+            "Xp": [r.Xp if r.merit_valid else None for r in self],
+            "status": [int(r.status) for r in self],
+            "effective_modes": [_sequence_text([m for m, _ in r.effective_phases]) for r in self],
+        }
+        return Summary(data, title=f"optima along {self.param}: {self.message}",
+                       headline=("values", "Xp", "effective_modes"))  # fmt: skip
+
+    def _summary_items(self) -> list[tuple[str, str]]:
+        values = self.values
+        return [
+            ("param", self.param),
+            ("members", str(len(self))),
+            ("from", number(min(values)) if values else "nan"),
+            ("to", number(max(values)) if values else "nan"),
+            ("message", self.message),
+        ]
