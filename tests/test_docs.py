@@ -1,10 +1,13 @@
-"""The documentation: docstring examples run, the API reference lists every public name,
-and one docs command is named by the README, run by CI and installable from the extra."""
+"""The documentation: docstring examples run, the API reference lists every public name
+with its methods and properties (each with a docstring), the CLI page is written from the
+parser, and one docs command is named by the README, run by CI and installable from the
+extra."""
 
 from __future__ import annotations
 
 import doctest
 import importlib
+import inspect
 import os
 import re
 import runpy
@@ -57,6 +60,94 @@ def test_api_reference_lists_every_public_name(package: str) -> None:
     assert not missing, f"docs/api.md does not document {sorted(missing)}"
 
 
+def _members(cls: type) -> dict[str, object]:
+    """Public methods and properties a class defines (not those of builtins or enum)."""
+    found = {}
+    for name in dir(cls):
+        if name.startswith("_"):
+            continue
+        owner = next((k for k in cls.__mro__ if name in vars(k)), None)
+        if owner is None or owner.__module__ in ("builtins", "enum", "typing"):
+            continue
+        raw = vars(owner)[name]
+        if isinstance(raw, staticmethod | classmethod):
+            raw = raw.__func__
+        if isinstance(raw, property) or inspect.isfunction(raw):
+            found[name] = raw
+    return found
+
+
+def _public_classes(package: str) -> dict[str, type]:
+    module = importlib.import_module(package)
+    return {
+        name: getattr(module, name)
+        for name in module.__all__
+        if not name.startswith("_") and inspect.isclass(getattr(module, name))
+    }
+
+
+@pytest.mark.parametrize("package", ("capsule", "ocp"))
+def test_every_public_name_method_and_property_has_a_docstring(package: str) -> None:
+    module = importlib.import_module(package)
+    missing = []
+    for name in module.__all__:
+        value = getattr(module, name)
+        if callable(value) and not (value.__doc__ or "").strip():
+            missing.append(name)
+        if inspect.isclass(value):
+            for member, raw in _members(value).items():
+                doc = raw.__doc__  # a property's own, else its getter's
+                if not (doc or "").strip():
+                    missing.append(f"{name}.{member}")
+    assert not missing, f"{package}: no docstring on {missing}"
+
+
+def _directives(text: str) -> dict[str, str | None]:
+    """``target -> members option`` of the autodoc directives of the API reference
+    (``""`` for a bare ``:members:``, None without one)."""
+    found: dict[str, str | None] = {}
+    for match in re.finditer(r"\.\. auto\w+:: ([\w.]+)\n((?:   :[^\n]*\n)*)", text):
+        option = re.search(r":members:(.*)", match.group(2))
+        found[match.group(1)] = None if option is None else option.group(1).strip()
+    return found
+
+
+@pytest.mark.parametrize("package", ("capsule", "ocp"))
+def test_api_reference_lists_every_method_and_property(package: str) -> None:
+    directives = _directives((ROOT / "docs" / "api.md").read_text(encoding="utf-8"))
+    for name, cls in _public_classes(package).items():
+        members = set(_members(cls))
+        if not members:
+            continue
+        option = directives.get(f"{package}.{name}")
+        assert option is not None, f"docs/api.md: {package}.{name} lists no members"
+        listed = {m.strip() for m in option.split(",") if m.strip()}
+        assert not listed or members <= listed, (
+            f"docs/api.md: {package}.{name} leaves out {sorted(members - listed)}"
+        )
+
+
+def test_cli_reference_is_written_from_the_parser() -> None:
+    import argparse
+    import sys
+
+    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+    try:
+        import capsule_cli
+    finally:
+        sys.path.pop(0)
+    from capsule.cli import build_parser
+
+    assert "```{capsule-cli}" in (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
+    text = "\n".join(capsule_cli.reference_lines())
+    action = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert len(action.choices) >= 10
+    for name, sub in action.choices.items():
+        assert f"capsule {name}\n" in text, name
+        for option in (o for a in sub._actions for o in a.option_strings):
+            assert option in text, f"capsule {name} {option}"
+
+
 def test_one_docs_command_in_readme_and_ci() -> None:
     assert DOCS_COMMAND in (ROOT / "README.md").read_text(encoding="utf-8")
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
@@ -75,7 +166,10 @@ def test_docs_extra_installs_what_the_configuration_loads() -> None:
         os.environ.clear()
         os.environ.update(saved)
     needed = {"sphinx", "ipykernel", conf["html_theme"]}
-    needed |= {ext.split(".")[0].replace("_", "-") for ext in conf["extensions"]}
+    local = {path.stem for path in (ROOT / "docs" / "_ext").glob("*.py")}  # docs/_ext
+    needed |= {
+        ext.split(".")[0].replace("_", "-") for ext in conf["extensions"] if ext not in local
+    }
     for package in needed:
         assert re.search(rf"\b{re.escape(package)}\b", docs), f"docs extra lacks {package}"
     # A failing tutorial cell must fail the build, and the build must execute it.
