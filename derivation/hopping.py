@@ -244,7 +244,10 @@ def hopping_sources() -> dict[str, GeneratedSource]:
         generate_source(
             "flight_acceleration",
             (*kinematics, beta),
-            {"x_acceleration": eqs.flight_x_acceleration, "y_acceleration": eqs.flight_y_acceleration},
+            {
+                "x_acceleration": eqs.flight_x_acceleration,
+                "y_acceleration": eqs.flight_y_acceleration,
+            },
         ),
         generate_source(
             "flight_arc",
