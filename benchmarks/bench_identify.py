@@ -1,4 +1,4 @@
-"""Benchmark: friction identification from synthetic runs (``capsule.identify``).
+"""Benchmark: friction identification from synthetic runs (``capsule.identification``).
 
 For each friction law (Coulomb mu; Stribeck mu, delta; static mu, mu_static) on a record
 of ``--periods`` rotor periods at Omega = 1.5, beta = 0.3, ``--samples`` samples per
@@ -29,7 +29,7 @@ import numpy as np
 from timing import best_of
 
 from capsule import Parameters, simulate
-from capsule.identify import _Forward, identify, measured_run, synthetic_record
+from capsule.identification import _Forward, identify, measured_run, synthetic_record
 
 BETA, OMEGA = 0.3, 1.5
 TRUTHS = {

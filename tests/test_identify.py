@@ -1,4 +1,4 @@
-"""Friction from a measured run (``capsule.identify``, ``capsule identify``).
+"""Friction from a measured run (``capsule.identification``, ``capsule identify``).
 
 Reference values: the parameters that generated a synthetic record (the fit must give
 them back from noiseless data to 1e-6), the energy identity ``W / X = mu / (1 + mu)``
@@ -16,7 +16,7 @@ import pytest
 
 from capsule import Parameters, simulate
 from capsule.cli import main
-from capsule.identify import DataError, identify, synthetic_record
+from capsule.identification import DataError, identify, synthetic_record
 
 BETA = 0.3
 
@@ -51,7 +51,7 @@ def test_noiseless_record_gives_the_parameters_back(law, truth) -> None:
 
 def test_energy_identity_against_the_simulators_energy_figures() -> None:
     # On a forward-only periodic orbit the drive's work per distance is mu / (1 + mu)
-    # (capsule.identify's docstring); the simulator computes W by its own quadrature of
+    # (capsule.identification's docstring); the simulator computes W by its own quadrature of
     # the rotor torque (capsule.energy), an independent route.
     for mu in (0.4, 0.5):
         result = simulate(Parameters(mu=mu, omega=1.3), k=4)

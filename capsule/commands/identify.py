@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _identify(args: argparse.Namespace) -> int:
     from capsule.cli import to_json
-    from capsule.identify import identify
+    from capsule.identification import identify
     from capsule.parameters import STANDARD_GRAVITY
 
     out = None

@@ -198,14 +198,14 @@ def _simulate(args: argparse.Namespace) -> int:
     record_csv = _check_record_options(args)
     rotor = None
     if args.rotor:
-        from capsule.identify import read_rotor_program
+        from capsule.identification import read_rotor_program
 
         rotor = read_rotor_program(args.rotor)
     data, result = _run_case(_flag_values(args), record=bool(args.plot or args.csv), rotor=rotor)
     if record_csv is not None:
         if not result.merit_valid:
             raise CommandError(f"--csv: no record written: {result.message}")
-        from capsule.identify import write_record_csv
+        from capsule.identification import write_record_csv
 
         write_record_csv(record_csv, result, args.samples_per_period, args.noise, args.seed)
         print(f"capsule simulate: wrote {args.csv}", file=sys.stderr)

@@ -2,7 +2,7 @@
 
 A synthetic run with static friction above kinetic (``mu = 0.35``, ``mu_static = 0.5``,
 ``beta = 0.3``, ``Omega = 1.5``, from rest) is sampled with Gaussian noise on ``X`` and
-handed to ``capsule.identify`` with ``friction="auto"``: Coulomb, Stribeck and static
+handed to ``capsule.identification`` with ``friction="auto"``: Coulomb, Stribeck and static
 friction are each fitted (exact stick-slip model, least squares on ``X``, the initial
 velocity and offset estimated too) and compared by BIC; the chosen law's parameters
 come with 95 % profile-likelihood intervals, drawn as curves beside the Wald intervals of
@@ -33,7 +33,7 @@ ENERGY_CASE = {"mu": 0.4, "omega": 1.3, "periods": 4, "samples": 100}
 def compute(quick: bool) -> dict[str, Any]:
     """The fits as plain data (picklable)."""
     from capsule import Parameters, simulate
-    from capsule.identify import identify, synthetic_record
+    from capsule.identification import identify, synthetic_record
 
     settings = QUICK if quick else FULL
     params = Parameters(omega=OMEGA, beta=BETA, friction="static", **TRUTH)

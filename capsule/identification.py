@@ -104,6 +104,7 @@ class MeasuredRun:
         return float((self.tau[-1] - self.tau[0]) / self.rotor.period)
 
     def rotor_text(self) -> str:
+        """The drive in words (constant speed and angle, or a program's period)."""
         if isinstance(self.rotor, ConstantSpeed):
             return f"constant speed Omega={self.rotor.omega:.12g} alpha0={self.rotor.alpha0:.12g}"
         return f"rotor program, period {self.rotor.period:.12g}"
@@ -374,7 +375,7 @@ class _Forward:
         return self._program(q, float(values["v0"]), float(values["x0"]))
 
     def _compiled(self, q, v0, x0):
-        from capsule import identify_kernels
+        from capsule import identification_kernels
         from capsule.kernels import exact as kernel
         from capsule.kernels.cache import call_compiled
 
@@ -389,7 +390,7 @@ class _Forward:
         vs = np.empty(tau.size)
         arguments = (p, tau, x0, v0, acc, exits, xs, vs)
         first_exit = call_compiled(
-            identify_kernels.sample_motion, "the sampled stick-slip motion", *arguments
+            identification_kernels.sample_motion, "the sampled stick-slip motion", *arguments
         )
         if acc[kernel.A_FAILED] != 0.0 or not np.all(np.isfinite(xs)):
             raise _ModelFailure("the exact kernel failed (too many events)")
@@ -657,6 +658,7 @@ class Identification:
 
     @property
     def success(self) -> bool:
+        """The least-squares fit converged (a tolerance met within its evaluation count)."""
         return bool(self.fit.get("success"))
 
     def summary(self) -> dict[str, Any]:

@@ -1,10 +1,10 @@
-"""The compiled forward model of ``capsule.identify``: the exact motion sampled at given times.
+"""The compiled forward model of ``capsule.identification``: the exact motion sampled at given times.
 
 ``sample_motion`` runs the simulator's own stick-slip kernel (``capsule.kernels.exact.advance``:
 closed-form Coulomb arcs, DOP853 arcs with located events otherwise; paper Eqs. 4, 7, 9,
 13, 15 with ``eta -> infinity``) from sample to sample in one compiled call, so a fit's
 thousands of evaluations pay no per-sample interpreter cost. Importing this module loads
-numba; ``capsule.identify`` imports it on first use.
+numba; ``capsule.identification`` imports it on first use.
 """
 
 from __future__ import annotations
