@@ -202,6 +202,8 @@ class SolverOptions:
         return tuple(dict.fromkeys(canonical(s) for s in self.mode_sequences))
 
     def ipopt(self, max_iter: int | None = None) -> dict:
+        """CasADi's IPOPT options: ``max_iter`` (default ``self.max_iter``), ``tol``, and
+        ``ipopt_options`` on top."""
         opts = {
             "ipopt.max_iter": int(self.max_iter if max_iter is None else max_iter),
             "ipopt.tol": float(self.tol),
