@@ -24,68 +24,74 @@ def hopping_forces(alpha, alpha_d, alpha_dd, beta):
 
 
 def flight_acceleration(alpha, alpha_d, alpha_dd, beta):
-    _cse0 = 2.0*beta + 1.0
-    _cse1 = (1.0/((_cse0)))
-    _cse2 = alpha + (0.25)*3.141592653589793
-    _cse3 = alpha_dd*np.cos(_cse2)
-    _cse4 = ((alpha_d)*(alpha_d))
-    _cse5 = np.sin(_cse2)
-    _cse6 = np.sqrt(2.0)
-    _cse7 = _cse6*beta
-    x_acceleration = _cse1*_cse7*(-_cse3 + _cse4*_cse5)
-    y_acceleration = _cse1*(-_cse0 - _cse3*_cse7 + _cse4*_cse5*_cse6*beta)
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = np.sin(alpha)
+    _cse3 = _cse2*alpha_dd
+    _cse4 = np.cos(alpha)
+    _cse5 = _cse4*alpha_dd
+    _cse6 = ((alpha_d)*(alpha_d))
+    _cse7 = _cse2*_cse6
+    _cse8 = _cse4*_cse6
+    x_acceleration = _cse1*beta*(_cse3 - _cse5 + _cse7 + _cse8)
+    y_acceleration = _cse1*(-_cse0 + _cse3*beta - _cse5*beta + _cse7*beta + _cse8*beta - 1.0)
     return x_acceleration, y_acceleration
 
 
 def flight_arc(tau, tau0, X0, V0, Y0, W0, Omega, alpha0, beta):
     _cse0 = 2.0*beta
-    _cse1 = _cse0 + 1.0
-    _cse2 = (1.0/((_cse1)))
-    _cse3 = Omega*tau0
-    _cse4 = alpha0 + (0.25)*3.141592653589793
-    _cse5 = _cse3 + _cse4
-    _cse6 = np.sqrt(2.0)*beta
-    _cse7 = _cse6*np.sin(_cse5)
-    _cse8 = Omega*tau
-    _cse9 = _cse4 + _cse8
-    _cse10 = _cse6*np.sin(_cse9)
-    _cse11 = np.cos(_cse5)
-    _cse12 = _cse11*_cse6
-    _cse13 = _cse12*_cse8
-    _cse14 = _cse12*_cse3
-    _cse15 = Omega*_cse6
-    _cse16 = _cse11*_cse15 - _cse15*np.cos(_cse9)
-    _cse17 = tau*tau0
-    _cse18 = ((tau)*(tau))
-    _cse19 = ((tau0)*(tau0))
-    _cse20 = ((Omega)*(Omega))*_cse10
-    X = _cse2*(_cse1*(V0*tau - V0*tau0 + X0) - _cse10 + _cse13 - _cse14 + _cse7)
-    V = _cse2*(V0*_cse0 + V0 + _cse16)
-    Y = -_cse2*(-_cse0*_cse17 - _cse1*(W0*tau - W0*tau0 + Y0) + _cse10 - _cse13 + _cse14 - _cse17 + _cse18*beta + (0.5)*_cse18 + _cse19*beta + (0.5)*_cse19 - _cse7)
-    W = _cse2*(W0*_cse0 + W0 - _cse0*tau + _cse0*tau0 + _cse16 - tau + tau0)
-    x_acceleration = _cse2*_cse20
-    y_acceleration = -_cse2*(_cse1 - _cse20)
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = V0*tau
+    _cse3 = V0*tau0
+    _cse4 = Omega*tau0
+    _cse5 = _cse4 + alpha0
+    _cse6 = np.sin(_cse5)
+    _cse7 = _cse6*beta
+    _cse8 = np.cos(_cse5)
+    _cse9 = _cse8*beta
+    _cse10 = Omega*tau
+    _cse11 = _cse10 + alpha0
+    _cse12 = np.sin(_cse11)
+    _cse13 = _cse12*beta
+    _cse14 = np.cos(_cse11)
+    _cse15 = _cse14*beta
+    _cse16 = Omega*_cse13 - Omega*_cse15 - Omega*_cse7 + Omega*_cse9
+    _cse17 = ((tau)*(tau))
+    _cse18 = ((tau0)*(tau0))
+    _cse19 = 2.0*tau
+    _cse20 = W0*tau0
+    _cse21 = 4.0*beta
+    _cse22 = _cse21*tau
+    _cse23 = _cse0*_cse6
+    _cse24 = _cse0*_cse8
+    _cse25 = ((Omega)*(Omega))
+    X = _cse1*(X0*_cse0 + X0 + _cse0*_cse2 - _cse0*_cse3 - _cse10*_cse7 + _cse10*_cse9 - _cse13 - _cse15 + _cse2 - _cse3 + _cse4*_cse7 - _cse4*_cse9 + _cse7 + _cse9)
+    V = _cse1*(V0*_cse0 + V0 + _cse16)
+    Y = -0.5*_cse1*(-W0*_cse19 - W0*_cse22 - Y0*_cse21 - 2.0*Y0 + _cse0*_cse12 + _cse0*_cse14 + _cse0*_cse17 + _cse0*_cse18 + _cse10*_cse23 - _cse10*_cse24 + _cse17 + _cse18 - _cse19*tau0 + _cse20*_cse21 + 2.0*_cse20 - _cse22*tau0 - _cse23*_cse4 - _cse23 + _cse24*_cse4 - _cse24)
+    W = _cse1*(W0*_cse0 + W0 - _cse0*tau + _cse0*tau0 + _cse16 - tau + tau0)
+    x_acceleration = _cse1*_cse25*beta*(_cse12 + _cse14)
+    y_acceleration = _cse1*(-_cse0 + _cse13*_cse25 + _cse15*_cse25 - 1.0)
     return X, V, Y, W, x_acceleration, y_acceleration
 
 
 def hopping_drive_energy(V, W, Y, alpha, alpha_d, alpha_dd, Xdd, Ydd, T, beta, iota):
     _cse0 = 2.0*beta
     _cse1 = (1.0/((_cse0 + 1.0)))
-    _cse2 = np.sin(alpha)
-    _cse3 = np.cos(alpha)
-    _cse4 = beta*(_cse2 - _cse3)
-    _cse5 = _cse0*iota + _cse0 + iota
-    _cse6 = Xdd*_cse4 + Ydd*_cse4 + _cse4 - _cse5*alpha_dd
-    _cse7 = _cse1*alpha_d
-    drive_torque = -_cse1*_cse6
-    drive_power = -_cse6*_cse7
+    _cse2 = beta*(np.sin(alpha) - np.cos(alpha))
+    _cse3 = _cse0*iota + _cse0 + iota
+    _cse4 = Xdd*_cse2 + Ydd*_cse2 + _cse2 - _cse3*alpha_dd
+    _cse5 = _cse1*alpha_d
+    _cse6 = alpha + (0.25)*3.141592653589793
+    _cse7 = np.sqrt(2.0)*beta
+    drive_torque = -_cse1*_cse4
+    drive_power = -_cse4*_cse5
     friction_power = T*V*_cse1
-    mechanical_energy = (0.5)*((V)*(V)) + (0.5)*((W)*(W)) + (0.5)*_cse1*_cse5*((alpha_d)*(alpha_d)) + _cse1*(Y*_cse0 + Y + _cse2*beta + _cse3*beta) - _cse4*_cse7*(V + W)
+    mechanical_energy = (0.5)*((V)*(V)) + (0.5)*((W)*(W)) + (0.5)*_cse1*_cse3*((alpha_d)*(alpha_d)) + _cse1*(Y*_cse0 + Y + _cse7*np.sin(_cse6)) + _cse5*_cse7*(V + W)*np.cos(_cse6)
     return drive_torque, drive_power, friction_power, mechanical_energy
 
 
 def impact(V_minus, W_minus, V_plus, W_plus, alpha, alpha_d, beta, iota):
-    drive_work = -np.sqrt(2.0)*alpha_d*beta*(V_minus - V_plus + W_minus - W_plus)*np.cos(alpha + (0.25)*3.141592653589793)/(2.0*beta + 1.0)
+    drive_work = alpha_d*beta*(np.sin(alpha) - np.cos(alpha))*(V_minus - V_plus + W_minus - W_plus)/(2.0*beta + 1.0)
     loss = (0.5)*(((V_minus)*(V_minus)) - ((V_plus)*(V_plus)) + ((W_minus)*(W_minus)) - ((W_plus)*(W_plus)))
     return drive_work, loss
 

@@ -131,7 +131,9 @@ def free_body_equations() -> FreeBodyEquations:
 
     def to_dimensionless(expr, unit):
         expr = expr.subs(derivatives).subs({x: r * X, y: r * Y}).subs(a, alpha)
-        return sp.simplify(expr.subs(scale) / unit.subs(scale))
+        # cancel() is enough here (polynomial in the states, the scales cancel) and far
+        # cheaper than simplify().
+        return sp.expand(sp.cancel(sp.expand(expr.subs(scale) / unit.subs(scale))))
 
     force_unit = M * g
     # Equations of the box per M g: EL_x = -T, EL_y = N (T, N in units of M g).
@@ -145,7 +147,7 @@ def free_body_equations() -> FreeBodyEquations:
     )
     contact = {Y: 0, W: 0, Ydd: 0}
     contact_normal = sp.expand(sp.solve(box_y.subs(contact), normal_symbol)[0])
-    contact_acc = sp.simplify(solved[Xdd].subs(normal_symbol, contact_normal))
+    contact_acc = sp.factor(solved[Xdd].subs(normal_symbol, contact_normal))
     flight = {normal_symbol: 0, friction_force: 0}
     energy_unit = (M + 2 * m) * g * r
     rotor = to_dimensionless(euler_lagrange(a), energy_unit)
@@ -157,7 +159,7 @@ def free_body_equations() -> FreeBodyEquations:
     energy = sp.collect(
         sp.expand(sp.expand_trig(to_dimensionless(kinetic + potential, energy_unit))),
         [alpha_d, V, W],
-        sp.factor,
+        lambda coefficient: sp.factor(sp.trigsimp(coefficient)),
     )
 
     # Impulses: Delta(dL/dq') between the states just before and after an impact (the
@@ -167,7 +169,9 @@ def free_body_equations() -> FreeBodyEquations:
 
     def jump(q, unit):
         p = to_dimensionless(momentum(q), unit)
-        return sp.simplify(p.subs({V: V_plus, W: W_plus}) - p.subs({V: V_minus, W: W_minus}))
+        return sp.cancel(
+            sp.expand(p.subs({V: V_plus, W: W_plus}) - p.subs({V: V_minus, W: W_minus}))
+        )
 
     rotor_jump = sp.factor(jump(a, rotor_unit))
     drive_work = sp.factor(alpha_d * rotor_jump)
@@ -178,8 +182,8 @@ def free_body_equations() -> FreeBodyEquations:
         vertical_force=vertical,
         contact_normal_reaction=contact_normal,
         contact_acceleration=contact_acc,
-        flight_x_acceleration=sp.simplify(solved[Xdd].subs(flight)),
-        flight_y_acceleration=sp.expand(sp.simplify(solved[Ydd].subs(flight))),
+        flight_x_acceleration=sp.factor(solved[Xdd].subs(flight)),
+        flight_y_acceleration=sp.factor(solved[Ydd].subs(flight)),
         drive_torque=torque,
         mechanical_energy=energy,
         friction_power=friction_force * V / (1 + 2 * beta),
@@ -218,9 +222,9 @@ def flight_arc_expressions() -> tuple[sp.Expr, ...]:
         (eqs.flight_y_acceleration, (Y0, W0)),
     ):
         acc = acceleration.subs(at_speed).subs(alpha, alpha0 + Omega * tau)
-        velocity = v0 + sp.integrate(acc.subs(tau, s), (s, tau0, tau))
-        position = q0 + sp.integrate(velocity.subs(tau, s), (s, tau0, tau))
-        results.append((sp.simplify(position), sp.simplify(velocity), sp.simplify(acc)))
+        velocity = v0 + sp.integrate(sp.expand(acc.subs(tau, s)), (s, tau0, tau))
+        position = q0 + sp.integrate(sp.expand(velocity.subs(tau, s)), (s, tau0, tau))
+        results.append(tuple(sp.factor(sp.expand(q)) for q in (position, velocity, acc)))
     (x_, v_, ax), (y_, w_, ay) = results
     return x_, v_, y_, w_, ax, ay
 

@@ -9,6 +9,12 @@ import sympy as sp
 pytestmark = pytest.mark.slow  # SymPy derivation of the free box, several seconds
 
 
+def vanishes(expr) -> bool:
+    """``expr`` is identically zero (trigonometric sums expanded, fractions cancelled)."""
+    expanded = sp.expand(sp.expand_trig(expr))
+    return sp.cancel(expanded) == 0 or sp.simplify(expanded) == 0
+
+
 @pytest.fixture(scope="module")
 def eqs():
     from derivation.hopping import free_body_equations
@@ -23,13 +29,13 @@ def test_contact_limit_is_the_prescribed_angle_model(eqs) -> None:
     from derivation.mechanics import dimensionless_equations
 
     planar = dimensionless_equations()
-    assert sp.simplify(eqs.contact_normal_reaction - planar.normal_reaction) == 0
-    assert sp.simplify(eqs.contact_acceleration - planar.acceleration) == 0
-    assert sp.simplify(eqs.horizontal_force - planar.propelling_force) == 0
+    assert vanishes(eqs.contact_normal_reaction - planar.normal_reaction)
+    assert vanishes(eqs.contact_acceleration - planar.acceleration)
+    assert vanishes(eqs.horizontal_force - planar.propelling_force)
     drive = dimensionless_drive()
     on_floor = {Y: 0, W: 0, Ydd: 0}
-    assert sp.simplify(eqs.drive_torque.subs(on_floor) - drive.drive_torque) == 0
-    assert sp.simplify(eqs.mechanical_energy.subs(on_floor) - drive.mechanical_energy) == 0
+    assert vanishes(eqs.drive_torque.subs(on_floor) - drive.drive_torque)
+    assert vanishes(eqs.mechanical_energy.subs(on_floor) - drive.mechanical_energy)
 
 
 def test_take_off_phase_at_constant_speed_is_eq_12(eqs) -> None:
@@ -40,7 +46,7 @@ def test_take_off_phase_at_constant_speed_is_eq_12(eqs) -> None:
     normal = eqs.contact_normal_reaction.subs({alpha_dd: 0, alpha_d: Omega})
     omega_max = limit_expressions().omega_max
     scaled = normal / (sp.sqrt(2) * beta * Omega**2)
-    assert sp.simplify(scaled - ((omega_max / Omega) ** 2 - sp.sin(alpha + sp.pi / 4))) == 0
+    assert vanishes(scaled - ((omega_max / Omega) ** 2 - sp.sin(alpha + sp.pi / 4)))
 
 
 def test_flight_accelerations(eqs) -> None:
@@ -48,9 +54,9 @@ def test_flight_accelerations(eqs) -> None:
     from derivation.mechanics import beta
 
     fx, fy = eqs.horizontal_force, eqs.vertical_force
-    assert sp.simplify(eqs.flight_x_acceleration - fx / (1 + 2 * beta)) == 0
-    assert sp.simplify(eqs.flight_y_acceleration - (fy / (1 + 2 * beta) - 1)) == 0
-    assert sp.simplify(fy - fx) == 0  # the counter-rotating pair: F_Y = F_X (paper, Eq. 2)
+    assert vanishes(eqs.flight_x_acceleration - fx / (1 + 2 * beta))
+    assert vanishes(eqs.flight_y_acceleration - (fy / (1 + 2 * beta) - 1))
+    assert vanishes(fy - fx)  # the counter-rotating pair: F_Y = F_X (paper, Eq. 2)
 
 
 def test_flight_arc_solves_the_flight_equations(eqs) -> None:
@@ -60,14 +66,10 @@ def test_flight_arc_solves_the_flight_equations(eqs) -> None:
     x, v, y, w, ax, ay = flight_arc_expressions()
     at_speed = {alpha_dd: 0, alpha_d: Omega}
     angle = alpha0 + Omega * tau
-    assert sp.simplify(x.diff(tau) - v) == 0 and sp.simplify(y.diff(tau) - w) == 0
-    assert (
-        sp.simplify(v.diff(tau) - eqs.flight_x_acceleration.subs(at_speed).subs(alpha, angle)) == 0
-    )
-    assert (
-        sp.simplify(w.diff(tau) - eqs.flight_y_acceleration.subs(at_speed).subs(alpha, angle)) == 0
-    )
-    assert sp.simplify(v.diff(tau) - ax) == 0 and sp.simplify(w.diff(tau) - ay) == 0
+    assert vanishes(x.diff(tau) - v) and vanishes(y.diff(tau) - w)
+    assert vanishes(v.diff(tau) - eqs.flight_x_acceleration.subs(at_speed).subs(alpha, angle))
+    assert vanishes(w.diff(tau) - eqs.flight_y_acceleration.subs(at_speed).subs(alpha, angle))
+    assert vanishes(v.diff(tau) - ax) and vanishes(w.diff(tau) - ay)
     start = {tau: tau0}
     assert [sp.simplify(q.subs(start)) for q in (x, v, y, w)] == [X0, V0, Y0, W0]
 
@@ -78,10 +80,10 @@ def test_impact_impulses_and_loss(eqs) -> None:
     the box's velocity jump removes."""
     from derivation.hopping import V_minus, V_plus, W_minus, W_plus
 
-    assert sp.simplify(eqs.horizontal_impulse - (V_plus - V_minus)) == 0
-    assert sp.simplify(eqs.vertical_impulse - (W_plus - W_minus)) == 0
+    assert vanishes(eqs.horizontal_impulse - (V_plus - V_minus))
+    assert vanishes(eqs.vertical_impulse - (W_plus - W_minus))
     kinetic = (V_minus**2 - V_plus**2 + W_minus**2 - W_plus**2) / 2
-    assert sp.simplify(eqs.impact_loss - kinetic) == 0
+    assert vanishes(eqs.impact_loss - kinetic)
 
 
 def test_friction_impulse_measure() -> None:
@@ -90,9 +92,9 @@ def test_friction_impulse_measure() -> None:
     from derivation.hopping import impulse_measure, kinetic_ratio, speed
     from derivation.mechanics import delta, mu
 
-    assert sp.simplify(impulse_measure(COULOMB) - speed / mu) == 0
-    assert sp.simplify(kinetic_ratio(STRIBECK) - mu / (1 + delta * speed)) == 0
-    assert sp.simplify(impulse_measure(STRIBECK).diff(speed) - (1 + delta * speed) / mu) == 0
+    assert vanishes(impulse_measure(COULOMB) - speed / mu)
+    assert vanishes(kinetic_ratio(STRIBECK) - mu / (1 + delta * speed))
+    assert vanishes(impulse_measure(STRIBECK).diff(speed) - (1 + delta * speed) / mu)
 
 
 def test_generated_hopping_module_is_fresh() -> None:
