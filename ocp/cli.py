@@ -215,10 +215,10 @@ def _ocp(args: argparse.Namespace) -> int:
     result = solve(problem, options)
     if args.quick:
         result = result.marked_coarse()
-    summary = result.summary()
-    from ocp.sensitivity import sensitivity_keys
+    from ocp.sensitivity import with_sensitivities
 
-    summary.update(sensitivity_keys(result.sensitivities))  # dXp_dmu, dXp_dbeta, ...
+    result = with_sensitivities(result)  # dXp_dmu, dXp_dbeta, ... in the summary
+    summary = result.summary()
     write_error = None
     if out_path is not None and result.tau.size:
         from ocp.plots import plot_result

@@ -248,8 +248,9 @@ class OcpResult(NotebookDisplay):
     # A control-variation polish report of older results; the search no longer polishes
     # (its effect on Xp was below 1e-5 on the held-out set): None.
     polish: Any = None
-    # Quantities derived on first use (``sensitivities``); not copied by ``replace``.
-    _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    # ``{"mu": dXp/dmu, "beta": dXp/dbeta, ...}`` of the optimum by the envelope theorem
+    # (``ocp.sensitivity.with_sensitivities``), None until computed.
+    sensitivities: dict | None = None
     # The NLP's (collocation) value of Xp; ``Xp`` itself is the motion the box reaches
     # from rest when the verification passed (``ocp.sequence.headline``). NaN: not set.
     Xp_collocation: float = math.nan
@@ -671,39 +672,32 @@ class OcpResult(NotebookDisplay):
         return self.Xp_collocation if math.isfinite(self.Xp_collocation) else self.Xp
 
     @property
-    def sensitivities(self) -> dict[str, float]:
-        """``{"mu": dXp/dmu, "beta": dXp/dbeta, ...}`` at this optimum (``ocp.sensitivity``).
-
-        The envelope theorem with the NLP's multipliers: the derivative of the optimal
-        (collocation) Xp when the physics moves and the optimum follows, for ``beta``
-        and the friction law's parameters; NaN unless converged (exact, fixed period,
-        displacement objective). Computed on first use, then kept.
-        """
-        if "sensitivities" not in self._derived:
-            from ocp.sensitivity import sensitivities
-
-            self._derived["sensitivities"] = sensitivities(self)
-        return dict(self._derived["sensitivities"])
-
-    @property
     def dXp_dmu(self) -> float:
-        """``dXp/dmu`` of the optimum (``sensitivities``)."""
-        return self.sensitivities.get("mu", math.nan)
+        """``dXp/dmu`` of the optimum (``sensitivities``; NaN until computed or if undefined).
+
+        ``ocp.sensitivity.with_sensitivities(result)`` computes them: the derivative of
+        the optimal (collocation) Xp when the physics moves and the optimum follows, from
+        the NLP's multipliers (envelope theorem).
+        """
+        return self._sensitivity("mu")
 
     @property
     def dXp_dbeta(self) -> float:
-        """``dXp/dbeta`` of the optimum (``sensitivities``)."""
-        return self.sensitivities.get("beta", math.nan)
+        """``dXp/dbeta`` of the optimum (``sensitivities``; NaN until computed)."""
+        return self._sensitivity("beta")
 
     @property
     def dXp_ddelta(self) -> float:
         """``dXp/ddelta`` (Stribeck law; NaN for a law without ``delta``)."""
-        return self.sensitivities.get("delta", math.nan)
+        return self._sensitivity("delta")
 
     @property
     def dXp_dmu_static(self) -> float:
         """``dXp/dmu_static`` (static-friction law; NaN for a law without it)."""
-        return self.sensitivities.get("mu_static", math.nan)
+        return self._sensitivity("mu_static")
+
+    def _sensitivity(self, name: str) -> float:
+        return float((self.sensitivities or {}).get(name, math.nan))
 
     def summary(self) -> Summary:
         """The flat figures the CLI prints (``--json``), as a ``capsule.results.Summary``:
@@ -788,6 +782,7 @@ class OcpResult(NotebookDisplay):
             "stages": [s.as_dict() for s in self.stages],
             "problem": self.problem.as_dict(),
             **self._energy_summary(),
+            **self._sensitivity_summary(),
         }
         return Summary(
             data,
@@ -795,6 +790,15 @@ class OcpResult(NotebookDisplay):
             headline=("Xp", "Vp", "T", "effective_modes", "gain_over_constant_speed",
                       "verification_passed", "floquet_multiplier", "optimality_gap"),
         )  # fmt: skip
+
+    def _sensitivity_summary(self) -> dict[str, Any]:
+        """``dXp_dmu``, ``dXp_dbeta``, ... once computed (None where undefined)."""
+        if self.sensitivities is None:
+            return {}
+        return {
+            f"dXp_d{name}": value if self.converged and math.isfinite(value) else None
+            for name, value in self.sensitivities.items()
+        }
 
     def _energy_summary(self) -> dict[str, Any]:
         from capsule.energy import json_keys

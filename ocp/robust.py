@@ -125,6 +125,7 @@ class Program:
 
     @classmethod
     def of(cls, result: OcpResult) -> Program:
+        """The rotor program of an optimum (knots from 0, its ``alpha(0)``, ``w(0)``)."""
         return cls(
             np.asarray(result.knots, float) - float(result.knots[0]),
             np.asarray(result.u_intervals, float),
@@ -134,6 +135,7 @@ class Program:
 
     @property
     def T(self) -> float:
+        """The period (the last knot)."""
         return float(self.knots[-1])
 
 
@@ -261,6 +263,7 @@ class ScenarioTranscription:
 
     @property
     def scenarios(self) -> int:
+        """The number of scenarios (box motions) of the NLP."""
         return len(self.problems)
 
     @property
@@ -373,7 +376,8 @@ class ScenarioTranscription:
                 fx, normal = forces(z_b[2], z_b[3], x[index[f"u{q}"]][0], problem.beta)
                 sign = 1.0 if mode is Mode.FORWARD else -1.0
                 con(sign * fx - static_bound(normal, *law), 0.0, inf)
-            con(z_prev[1] - z0[1], 0.0, 0.0)
+            if not modes[0] is modes[-1] is Mode.STICK:  # else both V are fixed at 0
+                con(z_prev[1] - z0[1], 0.0, 0.0)
             if s == 0:
                 con(z_prev[2] - z0[2] - 2.0 * np.pi, 0.0, 0.0)
                 con(z_prev[3] - z0[3], 0.0, 0.0)
@@ -433,6 +437,7 @@ class ScenarioTranscription:
         return np.clip(x, self._lbx, self._ubx)
 
     def solve(self, x0, lam_x0=None, lam_g0=None) -> dict:
+        """IPOPT from ``x0`` (and multipliers): solution, status, Xp of every scenario."""
         from ocp.transcription import interruptible
 
         args = dict(x0=x0, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
@@ -460,6 +465,7 @@ class ScenarioTranscription:
         }
 
     def program(self, xs: np.ndarray) -> Program:
+        """The shared rotor program of a variable vector."""
         ix = self._index
         durations = np.maximum(xs[ix["h"]], 0.0)
         knots = np.concatenate([[0.0], np.cumsum(np.repeat(durations / self.counts, self.counts))])
@@ -471,6 +477,7 @@ class ScenarioTranscription:
         return Program(np.asarray(knots, float), np.asarray(u, float), float(a0), float(w0))
 
     def durations(self, xs: np.ndarray) -> np.ndarray:
+        """The segment durations of a variable vector."""
         return np.maximum(xs[self._index["h"]], 0.0)
 
 
@@ -510,30 +517,38 @@ class RobustResult:
 
     @property
     def converged(self) -> bool:
+        """The last scenario NLP converged and the check grid met the tolerance."""
         return self.status is Status.CONVERGED
 
     @property
     def worst_index(self) -> int:
+        """Index of the check point of the lowest re-simulated Xp."""
         values = np.where(np.isfinite(self.check_Xp), self.check_Xp, -np.inf)
         return int(np.argmin(values))
 
     @property
     def worst_case_Xp(self) -> float:
+        """The lowest Xp re-simulated from rest over the check grid (units of ``r``);
+        NaN when a point does not settle or the program lifts off."""
         if self.lift_off or not np.all(np.isfinite(self.check_Xp)):
             return math.nan
         return float(np.min(self.check_Xp))
 
     @property
     def worst_case_values(self) -> dict[str, float]:
+        """The uncertain values of the worst case (``{"mu": 0.34}``)."""
         return dict(self.check_values[self.worst_index])
 
     @property
     def regret(self) -> np.ndarray:
+        """``own_Xp - check_Xp``: what each check point's own optimum gains over the
+        robust program there (empty without ``RobustSettings.own_optima``)."""
         if not self.own_Xp.size:
             return np.zeros(0)
         return self.own_Xp - self.check_Xp
 
     def check(self, name: str) -> list[float]:
+        """The check grid's values of one uncertain parameter."""
         return [v[name] for v in self.check_values]
 
     def summary(self) -> dict[str, Any]:
@@ -580,7 +595,9 @@ class RobustResult:
             # The price of robustness: what the robust program gives up at the nominal
             # floor (the middle check point) against the nominal optimum there.
             data["price_of_robustness"] = float(self.nominal_Xp[middle] - self.check_Xp[middle])
-        data.update(sensitivity_keys(self.nominal.sensitivities))
+        # The nominal optimum's sensitivities (envelope theorem): nominal_dXp_dmu, ...
+        nominal = sensitivity_keys(self.nominal.sensitivities or {})
+        data.update({f"nominal_{key}": value for key, value in nominal.items()})
         data["nominal_Xp_midpoint"] = (
             float(self.nominal.objective) if self.nominal.converged else None
         )
@@ -655,10 +672,16 @@ class RobustResult:
                 "worst_case_Xp": float(summary["worst_case_Xp"] or math.nan),
             }
         )
-        if not self.converged:
-            ds.attrs.pop("Xp", None)
-        else:
+        profiles = self.optimum.problem
+        for name in self.names:  # the scenario whose box motion the profiles show
+            ds.attrs[f"profiles_{name}"] = float(getattr(profiles, name))
+            ds.attrs[f"problem_{name}"] = float(getattr(self.problem, name))
+        ds.attrs["problem_uncertain"] = ds.attrs["uncertain"]
+        for key in ("Xp", "Vp", "Xp_collocation", "optimality_gap"):
+            ds.attrs.pop(key, None)  # those of one scenario: replaced by the worst case
+        if self.converged:
             ds.attrs["Xp"] = float(self.worst_case_Xp)
+            ds.attrs["Vp"] = float(self.worst_case_Xp / self.optimum.T)
         return ds
 
 
@@ -726,6 +749,10 @@ def solve_robust(
         if start is not None
         else solve_sequence(nominal_problem, settings.modes, mesh=settings.mesh)
     )
+    if nominal.converged and nominal.sensitivities is None:
+        from ocp.sensitivity import with_sensitivities
+
+        nominal = with_sensitivities(nominal)
     names, checks = check_grid(problem, settings.check_points)
     check_problems = [at(problem, v) for v in checks]
     stages = list(nominal.stages)

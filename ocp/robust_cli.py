@@ -11,7 +11,8 @@ Examples::
 Prints the usual keys of ``capsule ocp`` with ``Xp`` the verified worst case, and
 ``robust``, ``worst_case_Xp``, ``worst_case_mu``, ``check_mu``, ``check_Xp`` (the
 curve re-simulated from rest), ``scenario_mu``, ``nominal_Xp``,
-``constant_speed_Xp``, ``regret`` (``ocp.robust.RobustResult.summary``). ``--out``
+``constant_speed_Xp``, ``regret``, ``nominal_dXp_dmu`` (the nominal optimum's
+sensitivity) (``ocp.robust.RobustResult.summary``). ``--out``
 writes the program and the curve as NetCDF and FILE.png, the curves. Bad ranges exit
 2 with a one-line message naming the parameter.
 """

@@ -1,5 +1,9 @@
 """Sensitivities of an optimum to the physics: ``dXp/dmu``, ``dXp/dbeta``, ... (envelope theorem).
 
+``with_sensitivities(result)`` gives a copy carrying them (``OcpResult.sensitivities``,
+``dXp_dmu``, ``dXp_dbeta``, ``dXp_ddelta``, ``dXp_dmu_static``); ``capsule ocp --json``
+and ``ocp.robust.solve_robust`` (for the nominal optimum) report them.
+
 At a KKT point of ``min f(x) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx`` the optimal
 value ``f*(p)`` has the derivative ``df*/dp = d/dp [f + lam_g . g](x*, p)``, the partial
 derivative of the Lagrangian at the optimum with its multipliers fixed (the envelope
@@ -30,13 +34,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import casadi
 import numpy as np
 
 from ocp.problem import Formulation, Mode, RotorProblem
-from ocp.result import OcpResult
 from ocp.transcription import Transcription, default_checks, variable_layout
+
+if TYPE_CHECKING:
+    from ocp.result import OcpResult
 
 PARAMETERS = ("mu", "beta", "delta", "mu_static")
 """The physics an optimum is differentiated by (``beta`` and the law's own parameters)."""
@@ -171,6 +178,18 @@ def _changed(problem: RotorProblem, name: str, value: float) -> RotorProblem:
     if name == "mu" and "mu_static" in problem.model.law.parameter_names:
         changes["mu_static"] = problem.mu_static
     return problem.replace(uncertain=(), **changes)
+
+
+def with_sensitivities(result: OcpResult) -> OcpResult:
+    """A copy of ``result`` carrying its ``sensitivities`` (``OcpResult.dXp_dmu``, ...).
+
+    Example (the basic dataset's ``+0-`` optimum on 24 intervals: dXp/dmu = 0.716,
+    dXp/dbeta = 2.978)::
+
+        optimum = with_sensitivities(solve_sequence(RotorProblem(), "+0-", mesh=24))
+        optimum.dXp_dmu, optimum.dXp_dbeta
+    """
+    return result.replace(sensitivities=sensitivities(result))
 
 
 def sensitivity_keys(values: dict[str, float], names: Sequence[str] = PARAMETERS) -> dict:

@@ -40,6 +40,7 @@ class Interval:
 
     @property
     def ends(self) -> tuple[float, ...]:
+        """The smallest and largest value (one value for a single point)."""
         return (self.low,) if self.low == self.high else (self.low, self.high)
 
     def grid(self, points: int) -> tuple[float, ...]:
@@ -50,6 +51,7 @@ class Interval:
         return tuple([self.low + k * step for k in range(points - 1)] + [self.high])
 
     def text(self) -> str:
+        """As written on the command line (``0.3:0.5``, ``0.3,0.4``)."""
         return f"{self.low:g}:{self.high:g}"
 
 
@@ -61,10 +63,12 @@ class Values:
 
     @property
     def low(self) -> float:
+        """The smallest value."""
         return self.values[0]
 
     @property
     def high(self) -> float:
+        """The largest value."""
         return self.values[-1]
 
     @property
@@ -74,6 +78,7 @@ class Values:
 
     @property
     def ends(self) -> tuple[float, ...]:
+        """The smallest and largest value (one value for a single point)."""
         return (self.low,) if self.low == self.high else (self.low, self.high)
 
     def grid(self, points: int) -> tuple[float, ...]:
@@ -81,6 +86,7 @@ class Values:
         return self.values
 
     def text(self) -> str:
+        """As written on the command line (``0.3:0.5``, ``0.3,0.4``)."""
         return ",".join(f"{v:g}" for v in self.values)
 
 

@@ -72,10 +72,11 @@ def test_cli_bad_ranges_exit_2_without_traceback(argv, capsys):
 
 @pytest.mark.slow
 def test_sensitivities_match_central_differences_of_re_solves():
+    from ocp.sensitivity import with_sensitivities
     from ocp.sequence import solve_sequence
 
     problem = RotorProblem()
-    optimum = solve_sequence(problem, "+0-", mesh=MESH)
+    optimum = with_sensitivities(solve_sequence(problem, "+0-", mesh=MESH))
     assert optimum.converged
     sensitivities = optimum.sensitivities
     assert set(sensitivities) == {"mu", "beta"}
@@ -93,6 +94,8 @@ def test_sensitivities_match_central_differences_of_re_solves():
         assert sensitivities[name] == pytest.approx(difference, rel=1e-4)
     assert optimum.dXp_dmu == sensitivities["mu"] and optimum.dXp_dbeta == sensitivities["beta"]
     assert np.isnan(optimum.dXp_ddelta)  # Coulomb friction has no delta
+    summary = optimum.summary()
+    assert summary["dXp_dmu"] == sensitivities["mu"] and "dXp_ddelta" not in summary
 
 
 @pytest.mark.slow
@@ -128,3 +131,32 @@ def test_robust_worst_case_is_not_below_the_nominal_programs():
     summary = result.summary()
     assert summary["Xp"] == summary["worst_case_Xp"] == result.worst_case_Xp
     assert summary["check_mu"] == result.check("mu") and len(summary["scenario_mu"]) >= 2
+
+
+@pytest.mark.slow
+def test_cli_robust_json_and_netcdf_hold_the_verified_curve(tmp_path, capsys):
+    import json
+
+    import xarray as xr
+
+    out = tmp_path / "robust.nc"
+    argv = ["ocp", "--mu", "0.35:0.45", "--robust", "worst", "--json", "--out", str(out)]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["robust"] == "worst" and data["status_name"] == "converged"
+    assert data["Xp"] == data["worst_case_Xp"] == min(data["check_Xp"])
+    assert len(data["check_mu"]) == len(data["check_Xp"]) == len(data["regret"]) == 21
+    assert data["worst_case_mu"] in data["check_mu"] and data["scenario_mu"][0] == 0.35
+    # Compared over the same grid: the robust worst case is the best of the three.
+    assert data["worst_case_Xp"] >= data["nominal_worst_case_Xp"] - 1e-12
+    assert data["worst_case_Xp"] > data["constant_speed_worst_case_Xp"]
+    assert data["nominal_dXp_dmu"] > 0  # the nominal optimum's sensitivity
+    # Regret against each point's own optimum (its nominal sequence, warm-started).
+    regret = np.array(data["own_optimum_Xp"]) - np.array(data["check_Xp"])
+    assert data["regret"] == pytest.approx(list(regret), abs=1e-15)
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        for name in ("knot", "u_interval", "tau", "w", "alpha", "check_mu", "check_Xp"):
+            assert name in ds.variables
+        assert list(ds["check_Xp"].values) == pytest.approx(data["check_Xp"])
+        assert ds.attrs["Xp"] == pytest.approx(data["worst_case_Xp"])
+        assert ds.attrs["uncertain"] == "mu=0.35:0.45" and "version" in ds.attrs
