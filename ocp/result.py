@@ -849,6 +849,13 @@ class OcpFamily(NotebookDisplay, list):
         return bool(self) and all(r.success for r in self)
 
     @property
+    def status(self) -> int:
+        """0 when every member converged and was verified, 1 when only some did, -1 when
+        none did (as ``ParetoFront.status``); each member's own is in ``to_xarray()``."""
+        good = sum(r.success for r in self)
+        return 0 if self and good == len(self) else 1 if good else -1
+
+    @property
     def message(self) -> str:
         """How many members ended in each status."""
         counts = {s.value: sum(r.status == s for r in self) for s in Status}
@@ -896,6 +903,7 @@ class OcpFamily(NotebookDisplay, list):
             "title": f"capsule optimal rotor programs along {self.param}",
             "param": self.param,
             "success": int(self.success),
+            "status": self.status,
             "message": self.message,
         }
         if self:
@@ -933,10 +941,11 @@ class OcpFamily(NotebookDisplay, list):
         data = {
             "param": self.param,
             "success": self.success,
+            "status": self.status,
             "message": self.message,
             "values": self.values,
             "Xp": [r.Xp if r.merit_valid else None for r in self],
-            "status": [int(r.status) for r in self],
+            "member_status": [int(r.status) for r in self],
             "effective_modes": [_sequence_text([m for m, _ in r.effective_phases]) for r in self],
         }
         return Summary(data, title=f"optima along {self.param}: {self.message}",
