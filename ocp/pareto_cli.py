@@ -9,12 +9,13 @@ The drive is a DC gear motor in SI units (``capsule.motor.DCMotor``; defaults do
 there) on a robot of box mass ``--box-mass``, particle mass ``--particle-mass`` and arm
 radius ``--radius`` (their ratio is ``beta``). Prints the front (mean velocity ``Vp`` in
 ``r omega0`` and m/s, cost of transport ``E / ((M + 2m) g d)``), which points are
-verified by exact re-simulation, and the constant-speed curve; ``--out`` writes NetCDF
-(variables ``mean_velocity``, ``cost_of_transport`` along ``point``) and the figure next
-to it (``FILE.png``). Bad options exit 2 (``--out`` is checked before the work: it ends
-in ``.nc``, and an existing FILE.nc or FILE.png is kept unless ``--overwrite``); a file
-that cannot be written afterwards is named in ``write_error`` (exit 1), the front is
-printed all the same.
+verified by exact re-simulation and which are Pareto-optimal (``pareto_optimal``: no
+verified point is as fast and cheaper), and the constant-speed curve; ``--out`` writes
+NetCDF (variables ``mean_velocity``, ``cost_of_transport``, ``pareto_optimal`` along
+``point``) and the figure next to it (``FILE.png``). Bad options exit 2 (``--out`` is
+checked before the work: it ends in ``.nc``, and an existing FILE.nc or FILE.png is kept
+unless ``--overwrite``); a file that cannot be written afterwards is named in
+``write_error`` (exit 1), the front is printed all the same.
 """
 
 from __future__ import annotations
@@ -46,7 +47,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--w-max", type=float, default=3.0, help="rotor speed bound (default 3)")
     p.add_argument("--u-max", type=float, default=10.0, help="angular acceleration bound")
     add_motor_arguments(p)
-    p.add_argument("--points", type=int, default=24, help="points of the front (default 24)")
+    p.add_argument(
+        "--points",
+        type=int,
+        default=24,
+        help="Pareto-optimal points sought (default 24); the trace stops a little past the "
+        "cheapest point, dominated points are marked pareto_optimal = 0",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--out",
@@ -116,11 +123,12 @@ def _pareto(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json(summary))
     else:
-        for key in ("points", "verified_points", "monotone", "min_cost_of_transport",
-                    "speed_optimum_mean_velocity", "constant_speed_best_cost_of_transport",
-                    "out", "plot", "write_error"):  # fmt: skip
-            if key in summary:
-                print(f"{key:>38}: {summary[key]}")
+        from capsule.results import text_lines
+
+        keys = ("points", "verified_points", "pareto_points", "monotone",
+                "min_cost_of_transport", "speed_optimum_mean_velocity",
+                "constant_speed_best_cost_of_transport", "out", "plot", "write_error")  # fmt: skip
+        print("\n".join(text_lines(summary, keys)))
     if write_error is not None:
         print(f"capsule pareto: error: --out {args.out}: {write_error}", file=sys.stderr)
         return 1
