@@ -188,6 +188,9 @@ def test_tutorial_covers_the_workflow() -> None:
         "warm_start=optimum",
         "rotor=optimum.rotor",
         "optimum.plot()",
+        "steady_orbit(basic)",
+        "continue_steady_state(basic,",
+        ".summary()",
         "capsule report",
     ):
         assert step in text, step
