@@ -223,6 +223,28 @@ def _regime_summary(ds: Any) -> dict[str, Any]:
     return summary
 
 
+def _regime_agreement(coulomb: Any, stribeck: Any) -> str:
+    """Whether the two laws give each cube point the same regime, and why they may."""
+    same = coulomb["regime"].values == stribeck["regime"].values
+    differ = int(same.size - np.count_nonzero(same))
+    if differ == 0:
+        lead = (
+            f"The regime counts of the two laws coincide because the regimes do, point for "
+            f"point (all {same.size} points):"
+        )
+    else:
+        lead = f"The regimes differ at {differ} of {same.size} points; elsewhere they agree:"
+    return markup.paragraph(
+        lead,
+        "every slip starts from $V = 0$, when $|F_X| > mu N$ with the friction coefficient",
+        "at $V = 0$, where Stribeck's $mu slash (1 + delta |V|)$ equals Coulomb's $mu$; and",
+        "lift-off, $N < 0$, involves no friction. The decay $delta$ changes how far the box",
+        "slides once it slips, hence $X_p$, $V_p$ and the periods it needs to settle (the",
+        'column "not steady"); on this grid it never changes whether the box slips forward',
+        "or back.",
+    )
+
+
 def _summary_table(summaries: dict[str, dict[str, Any]]) -> str:
     names = [r.value for r in REGIME_CODES] + ["failed"]
     rows = []
@@ -253,40 +275,58 @@ def _summary_table(summaries: dict[str, dict[str, Any]]) -> str:
 
 
 def _gain_table(maps: Any, coulomb: Any, stribeck: Any, grid: str) -> tuple[str, dict[str, Any]]:
+    """Stribeck's gain over Coulomb in the working region, per point and of the maxima.
+
+    ``V_p = X_p / tau_p`` with the period ``tau_p = 2 pi / Omega`` of both laws, so the
+    pointwise gains in ``V_p`` equal those in ``X_p``: the table gives them once, and
+    for ``V_p`` only the gain of its maximum, reached at another speed than that of
+    ``X_p``. Both are kept in ``gains`` (report.json).
+    """
     gains = {}
-    rows = []
     for variable in ("Xp", "Vp"):
         for no_backward in (True, False):
             g = maps.stribeck_gain(coulomb, stribeck, variable=variable, no_backward=no_backward)
-            key = f"{variable}, {'no backward' if no_backward else 'up to Omegamax'}"
-            gains[key] = g
-            if g.get("points", 0) == 0:
-                rows.append([f"${variable[0]}_p$", markup.text(key), "0", "–", "–", "–"])
-                continue
-            rows.append(
-                [
-                    f"${variable[0]}_p$",
-                    '$Omega_1 < Omega < min(Omega_2, Omega_"max")$'
-                    if no_backward
-                    else '$Omega_1 < Omega < Omega_"max"$',
-                    str(g["points"]),
-                    markup.number(100 * (g["median_ratio"] - 1), 1),
-                    f"{markup.number(100 * (g['q25_ratio'] - 1), 1)} to "
-                    f"{markup.number(100 * (g['q75_ratio'] - 1), 1)}",
-                    markup.number(100 * (g["max_ratio"] - 1), 1),
-                ]
-            )
+            gains[f"{variable}, {'no backward' if no_backward else 'up to Omegamax'}"] = g
+    pct = lambda g, key: markup.number(100 * (g[key] - 1), 1) if g.get("points") else "–"  # noqa: E731
+    rows = []
+    for no_backward in (True, False):
+        suffix = "no backward" if no_backward else "up to Omegamax"
+        xp, vp = gains[f"Xp, {suffix}"], gains[f"Vp, {suffix}"]
+        quartiles = f"{pct(xp, 'q25_ratio')} to {pct(xp, 'q75_ratio')}" if xp.get("points") else "–"
+        rows.append(
+            [
+                '$Omega_1 < Omega < min(Omega_2, Omega_"max")$'
+                if no_backward
+                else '$Omega_1 < Omega < Omega_"max"$',
+                str(xp.get("points", 0)),
+                pct(xp, "median_ratio"),
+                quartiles,
+                pct(xp, "max_ratio"),
+                pct(vp, "max_ratio"),
+            ]
+        )
     table = markup.table(
-        ["", "region", "points", "median gain [%]", "quartiles [%]", "gain of the maximum [%]"],
+        [
+            "region",
+            "points",
+            "median gain [%]",
+            "quartiles [%]",
+            "gain of the largest $X_p$ [%]",
+            "gain of the largest $V_p$ [%]",
+        ],
         rows,
         caption="Stribeck ($delta = 2$) against Coulomb over the working region of the "
-        f'{grid} (exact solver, $k = 5$): the paper says "higher by about 25%".',
+        f"{grid} (exact solver, $k = 5$), pointwise (median, quartiles) and of the largest "
+        "values. Pointwise the gains in $V_p = X_p slash tau_p$ are those in $X_p$: both laws "
+        'share the period $tau_p = 2 pi slash Omega$. The paper says "higher by about 25%".',
         label="tab-stribeck-gain",
     )
     return table, gains
 
 
 def _plane_gain_table(planes_gain: dict[str, dict[str, Any]], grid: str) -> str:
+    """Table 8 per map plane; as there, ``V_p`` only where it differs from ``X_p``: the
+    gain of the plane's largest value."""
     names = {
         "omega,beta": "$(Omega, beta)$",
         "mu,omega": "$(mu, Omega)$",
@@ -294,37 +334,38 @@ def _plane_gain_table(planes_gain: dict[str, dict[str, Any]], grid: str) -> str:
     }
     pct = lambda ratio: markup.number(100 * (ratio - 1), 1)  # noqa: E731
     rows = []
-    for variable, planes in planes_gain.items():
-        for plane, g in planes.items():
-            if not g.get("points"):
-                rows.append([f"${variable[0]}_p$", names.get(plane, plane), "", "0", "–", "–", "–"])
-                continue
-            fixed = ", ".join(f"{k} = {v:g}" for k, v in g["fixed"].items())
-            rows.append(
-                [
-                    f"${variable[0]}_p$",
-                    names.get(plane, plane),
-                    markup.symbols(fixed),
-                    str(g["points"]),
-                    pct(g["median_ratio"]),
-                    pct(g["max_ratio_in_region"]),
-                    pct(g["max_ratio_whole_plane"]),
-                ]
-            )
+    for plane, g in planes_gain["Xp"].items():
+        vp = planes_gain.get("Vp", {}).get(plane, {})
+        if not g.get("points"):
+            rows.append([names.get(plane, plane), "", "0", "–", "–", "–", "–"])
+            continue
+        fixed = ", ".join(f"{k} = {v:g}" for k, v in g["fixed"].items())
+        rows.append(
+            [
+                names.get(plane, plane),
+                markup.symbols(fixed),
+                str(g["points"]),
+                pct(g["median_ratio"]),
+                pct(g["max_ratio_in_region"]),
+                pct(g["max_ratio_whole_plane"]),
+                pct(vp["max_ratio_whole_plane"]) if vp.get("points") else "–",
+            ]
+        )
     return markup.table(
         [
-            "",
             "plane",
             "at",
             "points",
             "median gain [%]",
-            "gain of the maximum [%]",
-            "gain of the plane's maximum [%]",
+            "gain of the largest $X_p$ [%]",
+            "plane: largest $X_p$ [%]",
+            "plane: largest $V_p$ [%]",
         ],
         rows,
         caption="The same per map plane (others at the basic dataset), in the working region "
-        '$Omega_1 < Omega < min(Omega_2, Omega_"max")$; the last column compares the '
-        f"maxima over the whole plane, the tops of the colour scales of the paper's Figs. 9 and 11 ({grid}).",
+        '$Omega_1 < Omega < min(Omega_2, Omega_"max")$; the last two columns compare the '
+        "largest values over the whole plane, the tops of the colour scales of the paper's "
+        f"Figs. 9 and 11 ({grid}).",
         label="tab-stribeck-gain-planes",
     )
 
@@ -362,8 +403,20 @@ def draw_map_figures(files_dir: str, quick: bool) -> dict[str, Any]:
     slice_mus = [m for m in SLICE_MUS if np.any(np.isclose(coulomb["mu"].values, m))]
     fig = Figure(figsize=(9.0, 2.6 * ((len(slice_mus) + 1) // 2)), layout="constrained")
     axes = fig.subplots((len(slice_mus) + 1) // 2, 2, squeeze=False).ravel()
+    # One colour scale for every slice: the panels are read against each other across mu.
+    finite = []
+    for mu in slice_mus:
+        sliced, _ = maps.select_plane(coulomb, ("omega", "beta"), {"mu": mu})
+        values = np.asarray(sliced["Vp"].values, dtype=float)
+        finite.append(values[np.isfinite(values)])
+    values = np.concatenate(finite) if finite else np.empty(0)
+    slice_levels = (
+        MaxNLocator(12).tick_values(min(0.0, values.min()), values.max())
+        if values.size and values.max() > min(0.0, values.min())
+        else 12
+    )
     for ax, mu in zip(axes, slice_mus, strict=False):
-        maps.plane_map(coulomb, ("omega", "beta"), "Vp", at={"mu": mu}, ax=ax)
+        maps.plane_map(coulomb, ("omega", "beta"), "Vp", at={"mu": mu}, levels=slice_levels, ax=ax)
     for ax in axes[len(slice_mus) :]:
         ax.set_visible(False)
     save_figure(fig, folder / figure_path("cube-slices"), quick=quick)
@@ -478,6 +531,7 @@ def build(ctx: BuildContext) -> Section:
         )
     )
     out.append(_summary_table(summaries))
+    out.append(_regime_agreement(coulomb, stribeck))
     grid = (
         f"coarse quick-build cube ({shape} points)"
         if ctx.quick

@@ -101,7 +101,8 @@ def solve_case(
             "max_phases": options.max_phases,
             "sequences": len(options.sequences),
             "pumped_start": options.pumped_start,
-            "mode_sequences": list(options.mode_sequences or ()),
+            # None: every sequence of up to max_phases phases is searched.
+            "mode_sequences": list(options.mode_sequences) if options.mode_sequences else "all",
             "searched_sequences": len(dataclasses.replace(options, mode_sequences=None).sequences),
         },
         "profiles": {
@@ -277,11 +278,12 @@ def stroke_description(case: dict[str, Any], u_max: float) -> str:
         )
     knots, u = np.asarray(case["knots"]), np.asarray(case["u_intervals"])
     if knots.size > 1 and u.size:
-        braking = float(np.sum(np.diff(knots)[u < -0.99 * u_max]))
-        if braking > 0:
+        braking = 100 * float(np.sum(np.diff(knots)[u < -0.99 * u_max])) / period
+        # A share that rounds to 0 % at the printed digits is not a braking stroke to describe.
+        if braking >= 0.05:
             parts.append(
                 f"The rotor then brakes at the bound $u = -{u_max:g}$ for "
-                f"{n(100 * braking / period, 0)}~% of the period, which presses the box down "
+                f"{n(braking, 1 if braking < 10 else 0)}~% of the period, which presses the box down "
                 f"(the normal reaction reaches {n(p['N'].max(), 2)} $M g$, against "
                 f"{n(1 + 2 * summary['problem']['beta'], 2)} $M g$ at rest) so that friction is high "
                 "while the box is pulled back."
@@ -358,7 +360,7 @@ def _searched(options: dict[str, Any]) -> str:
         f"every mode sequence of up to {options['max_phases']} phases, "
         f"{options['searched_sequences']} sequences"
     )
-    if options.get("mode_sequences"):
+    if options.get("mode_sequences") not in (None, "all"):
         codes = ", ".join(markup.text(code) for code in options["mode_sequences"])
         return (
             f"the mode sequence {codes} only, started from the constant-speed steady state: "

@@ -114,10 +114,10 @@ PARAMETER_SYMBOLS = {
 def setting_value(value: Any) -> str:
     """A parameter or solver setting as Typst markup: numbers as numbers, no Python repr.
 
-    ``None`` is "none", booleans "yes"/"no", powers of ten are typeset as such, lists and
+    ``None`` and empty values are "none", booleans "yes"/"no", powers of ten are typeset as such, lists and
     mappings are spelled out item by item.
     """
-    if value is None:
+    if value is None or (isinstance(value, list | tuple | dict | str) and len(value) == 0):
         return "none"
     if isinstance(value, bool):
         return "yes" if value else "no"

@@ -106,29 +106,47 @@ def _table1_markup(rows: list[dict[str, Any]]) -> str:
         "(Filippov), the limit $eta -> infinity$.",
         label="tab-table1",
     )
+    # The smoothed values rounded to the paper's digits: a column of zeros says nothing a
+    # sentence cannot, so the table shows the difference only where one is left.
+    paper_differences = [
+        (_diff(round(r["smoothed"]["Xp"], 3), r["paper"]["Xp"]),
+         _diff(round(r["smoothed"]["Vp"], 3), r["paper"]["Vp"]))
+        for r in rows
+    ]  # fmt: skip
+    all_digits = all(d == 0 for pair in paper_differences for d in pair)
     diff_rows = []
-    for row in rows:
-        p, s, e = row["paper"], row["smoothed"], row["exact"]
+    for row, (xp_paper, vp_paper) in zip(rows, paper_differences, strict=True):
+        s_, e = row["smoothed"], row["exact"]
         at_label = row.get("smoothed_at_label")
-        diff_rows.append(
-            [
-                n(row["label"], 2),
-                n(_diff(round(s["Xp"], 3), p["Xp"]), 3, signed=True),
-                n(_diff(round(s["Vp"], 3), p["Vp"]), 3, signed=True),
-                markup.scientific(_diff(e["Xp"], s["Xp"])),
-                markup.scientific(_diff(e["Vp"], s["Vp"])),
-                n(at_label["tau_p"], 2) if at_label else "(same)",
-                n(at_label["Xp"], 3) if at_label else "(same)",
-            ]
+        cells = [n(row["label"], 2)]
+        if not all_digits:
+            cells += [n(xp_paper, 3, signed=True), n(vp_paper, 3, signed=True)]
+        cells += [
+            markup.scientific(_diff(e["Xp"], s_["Xp"])),
+            markup.scientific(_diff(e["Vp"], s_["Vp"])),
+            n(at_label["tau_p"], 2) if at_label else "(same)",
+            n(at_label["Xp"], 3) if at_label else "(same)",
+        ]
+        diff_rows.append(cells)
+    header = ["label", "$X_p$", "$V_p$", "$tau_p$", "$X_p$"]
+    groups = [("", 1), ("exact − smoothed", 2), ("at the label", 2)]
+    if all_digits:
+        lead = (
+            "Differences. The smoothed values, rounded to the paper's digits, equal the "
+            "paper's in every row (a difference of 0 in $X_p$ and $V_p$); "
         )
+    else:
+        header[1:1] = ["$X_p$", "$V_p$"]
+        groups[1:1] = [("smoothed − paper", 2)]
+        lead = "Differences. The smoothed values rounded to the paper's digits, minus the paper's; "
     out += markup.table(
-        ["label", "$X_p$", "$V_p$", "$X_p$", "$V_p$", "$tau_p$", "$X_p$"],
+        header,
         diff_rows,
-        groups=[("", 1), ("smoothed − paper", 2), ("exact − smoothed", 2), ("at the label", 2)],
-        caption="Differences. The smoothed values rounded to the paper's digits, minus the "
-        "paper's; exact minus smoothed (the cost of the smoothing: the smoothed box creeps "
-        "where the exact one sticks); and, for the rows labelled 1.59 and 1.94, the smoothed "
-        "run at the labelled speed itself, to compare with the paper's $tau_p$ and $X_p$.",
+        groups=groups,
+        caption=lead + "exact minus smoothed (the cost of the smoothing: the smoothed box "
+        "creeps where the exact one sticks); and, for the rows labelled 1.59 and 1.94, the "
+        "smoothed run at the labelled speed itself, to compare with the paper's $tau_p$ and "
+        "$X_p$.",
         label="tab-table1-diff",
     )
     return out
