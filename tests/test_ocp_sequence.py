@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import ast
+import math
+from pathlib import Path
+
 import pytest
 
 from capsule.parameters import ParameterError
 from ocp import RotorProblem, solve, solve_sequence
 from ocp.problem import Mode
+from ocp.solver import SolverOptions
+
+OCP = Path(__file__).resolve().parents[1] / "ocp"
 
 
 @pytest.mark.parametrize(
@@ -28,8 +35,8 @@ def test_bad_input_names_the_parameter(kwargs: dict, name: str) -> None:
 def test_reproduces_the_search_optimum_of_its_sequence() -> None:
     """Given the full search's winning sequence, two calls (24 intervals from constant
     speed, then the full mesh from that optimum) reach the search's refined optimum of
-    that sequence to 1e-4 of Xp, verified; the search's answer adds the align stage and
-    the control polish on top, which on the basic problem gain less than 0.5 %."""
+    that sequence to 1e-4 of Xp, verified; the search's answer adds the align stage on
+    top, which on the basic problem gains less than 0.5 %."""
     answer = solve(RotorProblem())
     assert answer.verified
     code = "".join(
@@ -62,3 +69,44 @@ def test_warm_start_at_a_neighbouring_mu_needs_fewer_iterations() -> None:
     assert warm.problem.mu == 0.42 and first.problem.mu == 0.4
     assert warm.iterations < cold.iterations
     assert warm.Xp >= cold.Xp - 2e-3 * cold.Xp
+
+
+def test_the_headline_xp_is_the_verified_motion_reached_from_rest() -> None:
+    """Verified: ``Xp`` is the exact simulator's periodic motion reached from rest, the
+    collocation value beside it as ``Xp_collocation`` (the NLP's objective, within the
+    verification's 0.5 %); unverified, both are the collocation value."""
+    coarse = solve_sequence(RotorProblem(), "+0-", mesh=24)
+    assert coarse.verified
+    assert coarse.Xp == coarse.verification.Xp_from_rest
+    assert coarse.Xp_collocation == coarse.objective == coarse.verification.Xp_ocp
+    assert coarse.Xp != coarse.Xp_collocation
+    assert abs(coarse.Xp - coarse.Xp_collocation) <= 0.005 * coarse.Xp_collocation
+    summary = coarse.summary()
+    assert summary["Xp"] == coarse.Xp and summary["Xp_collocation"] == coarse.Xp_collocation
+    assert summary["Xp_verified_from_rest"] == coarse.Xp
+    assert coarse.to_xarray().attrs["Xp_collocation"] == coarse.Xp_collocation
+    unverified = solve_sequence(
+        RotorProblem(), "+0-", mesh=24, options=SolverOptions(verify=False), figures=False
+    )
+    assert unverified.verification is None
+    assert unverified.Xp == unverified.Xp_collocation == unverified.objective
+    assert math.isnan(unverified.Xp_constant_speed) and unverified.energy is None
+
+
+def test_only_solve_sequence_builds_and_solves_an_nlp_of_the_search() -> None:
+    """The search is a strategy over ``solve_sequence``: no module of the solve (the
+    search, its stages, policy, align, solver, families, verification) builds a
+    ``Transcription`` or calls IPOPT itself."""
+    strategy = ("search", "pipeline", "policy", "align", "solver", "families", "verify")
+    offenders = []
+    for name in strategy:
+        tree = ast.parse((OCP / f"{name}.py").read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call):
+                func = node.func
+                called = getattr(func, "id", None) or getattr(func, "attr", None)
+                if called in ("Transcription", "nlpsol", "solve_nlp"):
+                    offenders.append(f"{name}.py:{node.lineno} {called}")
+    assert offenders == []
+    source = (OCP / "sequence.py").read_text(encoding="utf-8")
+    assert "Transcription(" in source and ".solve(" in source
