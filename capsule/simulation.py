@@ -555,7 +555,7 @@ def simulate(
                 message = "steady state not found within max_steady_periods"
             else:
                 v_star, xp_star, evaluations = found
-                from capsule.steady_state import floquet_multiplier_at
+                from capsule.floquet import floquet_multiplier_at
 
                 extra = {
                     "steady_displacement_per_period": xp_star,

@@ -455,7 +455,7 @@ def floquet_multiplier_of(result) -> float | None:
     """``P'(V*)`` of a ``SimulationResult`` computed with ``steady_state=True``.
 
     The multiplier the result carries (``result.floquet_multiplier``), else
-    :func:`floquet_multiplier_at` its steady state. ``None`` where no steady state
+    ``capsule.floquet.floquet_multiplier_at`` its steady state. ``None`` where no steady state
     exists (lift-off, a rotor program, not found).
     """
     from capsule.rotor import ConstantSpeed
@@ -465,28 +465,6 @@ def floquet_multiplier_of(result) -> float | None:
     v_star = result.steady_velocity
     if v_star is None or not result.success or not isinstance(result.rotor, ConstantSpeed):
         return None
+    from capsule.floquet import floquet_multiplier_at
+
     return floquet_multiplier_at(result.parameters, result.rotor, result.solver, v_star)
-
-
-def floquet_multiplier_at(params, rotor, solver: str, v_star: float) -> float | None:
-    """``P'(V*)`` (dimensionless) of the period map of ``solver`` at the fixed point ``V*``.
-
-    Exact solver at constant speed: the compiled exact map's own derivative. Smoothed
-    solver: a central difference of its own period map (the smoothed law is smooth).
-    ``None`` for a rotor program that is not a constant speed.
-    """
-    from capsule.rotor import ConstantSpeed
-
-    if not isinstance(rotor, ConstantSpeed):
-        return None
-    if solver == "exact":
-        pmap = PeriodMap(params.model, rotor.omega, alpha0=rotor.alpha0)
-        return float(pmap(v_star)[2])
-    from capsule.solvers.drive import Drive
-    from capsule.solvers.smoothed import SmoothedSolver
-
-    engine = SmoothedSolver(Drive(params.model, rotor))
-    step = 1e-5 * max(1.0, abs(v_star))
-    up = engine.period_map(v_star + step)[0]
-    down = engine.period_map(v_star - step)[0]
-    return float((up - down) / (2.0 * step))
