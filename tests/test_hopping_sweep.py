@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from capsule import Parameters, simulate, sweep_dataset
-from capsule.hopping import continue_above_lift_off
+from capsule.hopping_map import continue_above_lift_off
 from capsule.results import REGIME_CODES, Regime
 
 OMEGAS = [1.7, 2.2, 2.6]

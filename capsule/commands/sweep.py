@@ -220,7 +220,7 @@ def _sweep(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
     )
     if args.allow_lift_off:
-        from capsule.hopping import continue_above_lift_off
+        from capsule.hopping_map import continue_above_lift_off
         from capsule.sweep import open_sweep, write_netcdf
 
         hopping = continue_above_lift_off(
