@@ -28,7 +28,7 @@ import numpy as np
 from capsule.continuation import _Family, _locate_boundary, continue_steady_state
 from capsule.model import Model, as_model, check_model, model_at
 from capsule.results import NotebookDisplay, Summary, figure_and_axes, finish_figure
-from capsule.steady_state import PeriodMap, min_normal_reaction, steady_orbit
+from capsule.steady_state import PeriodMap, held_value, min_normal_reaction, steady_orbit
 
 PLANES = {"omega,beta": "beta", "omega,mu": "mu"}
 
@@ -420,10 +420,14 @@ class Motion:
 
 
 def coexisting_motions(
-    physics, omega: float, *, velocities: int = 9, phases: int = 4,
+    physics, omega: float | None = None, *, velocities: int = 9, phases: int = 4,
     velocity_span: float = 1.0, tolerance: float = 1e-8,
 ) -> list[Motion]:  # fmt: skip
     """Attracting steady states of ``physics`` (a Model or Parameters) at speed ``omega``.
+
+    ``omega`` (units ``omega0``) defaults to that of ``physics`` when it is a
+    ``Parameters``; a ``Model`` needs it. ``Motion``: ``Xp`` [r], ``Vp`` [r omega0], the
+    Floquet multiplier, the mode sequence and the share of starts reaching it.
 
     Starts: rest, and ``V0`` evenly in ``[-velocity_span, velocity_span]`` at phases
     ``2 pi k / phases`` (``velocities x phases`` of them); each start iterates its own
@@ -431,6 +435,7 @@ def coexisting_motions(
     agree to ``tolerance``. Empty at lift-off.
     """
     model = check_model(as_model(physics))
+    omega = held_value(physics, "omega", omega, "the constant rotor speed")
     if min_normal_reaction(omega, model.beta) < 0.0:
         return []
     period = 2.0 * math.pi / omega

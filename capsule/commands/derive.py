@@ -33,6 +33,20 @@ def _derive(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json({"out": str(folder), "checks": [c.__dict__ for c in checks]}))
     else:
-        print(format_table(checks))
+        print(format_table([_six_digits(c) for c in checks]))
         print(f"wrote {folder / 'equations.tex'} and {folder / 'derivation.json'}")
     return 0 if all(c.passed for c in checks) else 1
+
+
+def _six_digits(check):
+    """A check whose derived value, when a number, shows 6 significant digits (text output;
+    ``--json`` and the files keep every digit)."""
+    from dataclasses import replace
+
+    from capsule.results import number
+
+    try:
+        value = float(check.derived)
+    except ValueError:
+        return check
+    return replace(check, derived=number(value))
