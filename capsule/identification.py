@@ -69,6 +69,10 @@ PROFILE_POINTS = 15
 CONSTANT_SPEED_TOLERANCE = 1e-2
 """Largest rms deviation [rad] of an ``alpha`` column from a straight line for which the
 drive counts as constant speed (an encoder of some 600 counts per turn)."""
+PROGRAM_STEPS_PER_PERIOD = 2000
+"""Runge-Kutta steps per period of the rotor-program kernel (its error ~1e-10 in X)."""
+PROGRAM_STATIC_TOLERANCE = 1e-12
+"""Static friction holds while ``FX - bound <= tol`` under a rotor program (units of M g)."""
 UPPER_BOUNDS = {"mu": 10.0, "delta": 1e3, "excess": 10.0, "mu_static": 20.0}
 MU_FLOOR = 1e-9
 
@@ -403,35 +407,78 @@ class _Forward:
         return xs, vs, motion
 
     def _program(self, q, v0, x0):
-        from capsule.model import Model
-        from capsule.solvers.drive import BACKWARD, STICK, Drive
-        from capsule.solvers.exact import ExactOptions, ExactSolver
-        from capsule.solvers.trajectory import EngineFailure
+        """A rotor program: the compiled stick-slip kernel of the optimal control's
+        verification (``capsule.kernels.rotor_program.run_program``: Runge-Kutta steps
+        inside the control intervals, events located by bisection), one period per call,
+        from ``(x0, v0)`` at the program's ``tau = 0``; ``X, V`` at the record's times by
+        cubic Hermite interpolation of the steps (slope ``V``, and ``V`` by its chords)."""
+        from capsule.kernels import rotor_program as kernel
+        from capsule.kernels.cache import call_compiled
 
-        model = Model(beta=self.run.beta, law=self.law, friction=tuple(q))
-        solver = ExactSolver(Drive(model, self.run.rotor), ExactOptions(compiled_rhs=True))
+        rotor = self.run.rotor
+        knots = np.ascontiguousarray(np.asarray(rotor.tau_knots, float) - rotor.tau_knots[0])
+        u = np.ascontiguousarray(np.asarray(rotor.u, float))
+        period = rotor.period
         tau = self.tau
-        periods = math.ceil((tau[-1] - tau[0]) / self.run.rotor.period * (1 + 1e-12)) + 1
-        try:
-            arcs, _, _ = solver.run(float(tau[0]), x0, v0, periods)
-        except EngineFailure as failure:
-            raise _ModelFailure(str(failure)) from None
-        xs, vs = evaluate_arcs(arcs, tau)
-        kept = [arc for arc in arcs if arc.duration > 0.0]
-        end = tau[-1]
-        sticks = [a for a in kept if a.mode == STICK and a.start < end]
-        exits = [a.stop for a in sticks if a.stop < end]
+        periods = math.floor(tau[-1] / period) + 1
+        rows = kernel.trace_rows(knots, PROGRAM_STEPS_PER_PERIOD)
+        record = np.zeros((1, kernel.N_RECORD))
+        trace = np.zeros((rows, 3))
+        times, xs, vs = [], [], []
+        x, v, stick, exits, first_exit = x0, v0, 0.0, 0, math.nan
+        backward = 0.0
+        for k in range(periods):
+            call_compiled(
+                kernel.run_program,
+                "the stick-slip motion under a rotor program",
+                knots,
+                u,
+                float(rotor.alpha0 + k * rotor.angle_per_period),
+                float(rotor.w0),
+                float(v),
+                self.law.code,
+                q,
+                float(self.run.beta),
+                1,
+                PROGRAM_STEPS_PER_PERIOD,
+                0.0,
+                PROGRAM_STATIC_TOLERANCE,
+                record,
+                trace,
+            )
+            t_k = k * period + trace[:, 0]
+            times.append(t_k)
+            xs.append(x + trace[:, 1])
+            vs.append(trace[:, 2].copy())
+            resting = trace[:, 2] == 0.0
+            moves = np.flatnonzero(resting[:-1] & ~resting[1:])
+            if k == 0:  # a start from rest is no stick exit (as the constant-speed kernel)
+                moves = moves[moves > 0]
+            exits += moves.size
+            if math.isnan(first_exit) and moves.size:
+                first_exit = float(t_k[moves[0]])
+            widths = np.diff(t_k)
+            stick += float(np.sum(widths[resting[1:] & resting[:-1]]))
+            backward += float(np.sum(widths[(trace[1:, 2] < 0.0) | (trace[:-1, 2] < 0.0)]))
+            x, v = x + record[0, kernel.R_XP], record[0, kernel.R_V_END]
+        t_all = np.concatenate(times)
+        keep = np.concatenate([[True], np.diff(t_all) > 0.0])
+        t_all = t_all[keep]
+        x_all = np.concatenate(xs)[keep]
+        v_all = np.concatenate(vs)[keep]
+        if not (np.all(np.isfinite(x_all)) and np.all(np.isfinite(v_all))):
+            raise _ModelFailure("the rotor-program kernel gave non-finite states")
+        from scipy.interpolate import CubicHermiteSpline
+
+        x_s = CubicHermiteSpline(t_all, x_all, v_all)(tau)
+        v_s = np.interp(tau, t_all, v_all)
         motion = {
-            "stick": float(sum(min(a.stop, end) - a.start for a in sticks)),
-            "backward": float(
-                sum(
-                    min(a.stop, end) - a.start for a in kept if a.mode == BACKWARD and a.start < end
-                )
-            ),
-            "stick_exits": len(exits),
-            "first_stick_exit": exits[0] if exits else math.nan,
+            "stick": stick,
+            "backward": backward,
+            "stick_exits": exits,
+            "first_stick_exit": first_exit,
         }
-        return xs, vs, motion
+        return x_s, v_s, motion
 
 
 class _ModelFailure(RuntimeError):

@@ -180,3 +180,49 @@ def test_si_columns_need_the_radius(tmp_path, capsys) -> None:
     assert "--r" in capsys.readouterr().err
     fit = identify(path, beta=0.3, omega=1.5, r=r, g=g, intervals="wald", profile_curves=False)
     assert abs(fit.estimates["mu"] - 0.35) <= 1e-6
+
+
+def _program_file(path):
+    """A rotor program in the layout of ``capsule ocp --out`` (knots, accelerations,
+    alpha and w over tau): speed 1.4 +- 0.3 T / 4 over the period T = 2 pi / 1.5."""
+    import xarray as xr
+
+    period = 2 * np.pi / 1.5
+    knots = np.linspace(0.0, period, 5)
+    u = np.array([0.3, -0.3, -0.3, 0.3])
+    xr.Dataset(
+        {
+            "u_interval": ("interval", u),
+            "knot": ("knot", knots),
+            "alpha": ("tau", [0.0, 1.0]),
+            "w": ("tau", [1.4, 1.4]),
+        },
+        coords={"tau": ("tau", [0.0, 0.1])},
+    ).to_netcdf(path)
+    return path
+
+
+@pytest.mark.slow
+def test_rotor_program_record_gives_mu_back(tmp_path, capsys) -> None:
+    rotor = _program_file(tmp_path / "program.nc")
+    record = tmp_path / "run.csv"
+    args = ["simulate", "--rotor", str(rotor), "--k", "2", "--csv", str(record)]
+    assert main([*args, "--samples-per-period", "40", "--mu", "0.35"]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(record), "--beta", "0.3", "--rotor", str(rotor),
+                 "--intervals", "wald", "--json"]) == 0  # fmt: skip
+    data = json.loads(capsys.readouterr().out)
+    assert abs(data["mu"] - 0.35) <= 1e-6
+    assert data["rotor"].startswith("rotor program")
+
+
+def test_rotor_program_file_is_read_and_a_varying_encoder_angle_is_refused(tmp_path) -> None:
+    from capsule.identification import read_rotor_program
+
+    rotor = read_rotor_program(_program_file(tmp_path / "program.nc"))
+    assert rotor.u == (0.3, -0.3, -0.3, 0.3) and rotor.w0 == 1.4
+    assert rotor.period == pytest.approx(2 * np.pi / 1.5, rel=1e-15)
+    result = simulate(Parameters(mu=0.35), rotor=rotor, k=2)
+    tau, x, alpha = synthetic_record(result, 40)
+    with pytest.raises(DataError, match="--rotor"):
+        identify({"tau": tau, "X": x, "alpha": alpha}, beta=BETA)
