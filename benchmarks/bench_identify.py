@@ -61,6 +61,10 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=40)
     parser.add_argument("--intervals", choices=("profile", "wald"), default="profile")
     parser.add_argument("--laws", default=",".join(TRUTHS))
+    parser.add_argument("--first-seed", type=int, default=0, help="seed of the first replica")
+    parser.add_argument(
+        "--sections", default="1,2,3,4", help="which of the four measurements to run"
+    )
     args = parser.parse_args()
     laws = args.laws.split(",")
     print(
@@ -68,8 +72,10 @@ def main() -> None:
         f"beta = {BETA}, from rest; intervals: {args.intervals}"
     )
 
-    print("\n1. noiseless recovery (target: error <= 1e-6)")
-    for law in laws:
+    sections = {int(n) for n in args.sections.split(",")}
+    if 1 in sections:
+        print("\n1. noiseless recovery (target: error <= 1e-6)")
+    for law in laws if 1 in sections else ():
         data, _ = record(law, args.periods, args.samples, 0.0, 0)
         start = time.perf_counter()
         found = fit(data, law, args.intervals)
@@ -80,12 +86,17 @@ def main() -> None:
             f"{found.fit['evaluations']} evaluations, {seconds:.2f} s)"
         )
 
-    print(f"\n2. coverage of the 95 % intervals, noise {args.noise:g}, {args.replicas} replicas")
-    for law in laws:
+    seeds = range(args.first_seed, args.first_seed + args.replicas)
+    if 2 in sections:
+        print(
+            f"\n2. coverage of the 95 % intervals, noise {args.noise:g}, {args.replicas} "
+            f"replicas (seeds {seeds.start} to {seeds.stop - 1})"
+        )
+    for law in laws if 2 in sections else ():
         covered = dict.fromkeys(TRUTHS[law], 0)
         widths = {n: [] for n in TRUTHS[law]}
         start = time.perf_counter()
-        for seed in range(args.replicas):
+        for seed in seeds:
             data, _ = record(law, args.periods, args.samples, args.noise, seed)
             found = fit(data, law, args.intervals)
             for name, truth in TRUTHS[law].items():
@@ -100,10 +111,11 @@ def main() -> None:
                 f"mean width {np.nanmean(widths[name]):.3e}  ({seconds:.2f} s per fit)"
             )
 
-    print(f"\n3. mean interval width against the noise level ({args.width_replicas} replicas)")
-    header = "  law       parameter " + "".join(f"{f'noise {s:g}':>14s}" for s in WIDTH_LEVELS)
-    print(header + "   width / noise")
-    for law in laws:
+    if 3 in sections:
+        print(f"\n3. mean interval width against the noise level ({args.width_replicas} replicas)")
+        header = "  law       parameter " + "".join(f"{f'noise {s:g}':>14s}" for s in WIDTH_LEVELS)
+        print(header + "   width / noise")
+    for law in laws if 3 in sections else ():
         table = {n: [] for n in TRUTHS[law]}
         for sigma in WIDTH_LEVELS:
             collected = {n: [] for n in TRUTHS[law]}
@@ -119,8 +131,9 @@ def main() -> None:
             ratios = ", ".join(f"{w / s:.3g}" for w, s in zip(values, WIDTH_LEVELS, strict=True))
             print(f"  {law:9s} {name:9s} " + "".join(f"{w:14.3e}" for w in values) + f"   {ratios}")
 
-    print("\n4. one forward evaluation: compiled sampled kernel vs simulate + sample")
-    for law in laws:
+    if 4 in sections:
+        print("\n4. one forward evaluation: compiled sampled kernel vs simulate + sample")
+    for law in laws if 4 in sections else ():
         data, result = record(law, args.periods, args.samples, 0.0, 0)
         run = measured_run(data, beta=BETA)
         forward = _Forward(run, law)
