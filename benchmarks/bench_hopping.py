@@ -1,6 +1,7 @@
 """Benchmark: the event-driven hopping engine against an independent solve_ivp scheme.
 
-For a few hopping cases above Omegamax (Coulomb friction, beta = 0.3, mu = 0.4), runs
+For a few hopping cases above Omegamax (Coulomb or Stribeck friction, beta = 0.3,
+mu = 0.4), runs
 ``simulate(..., allow_lift_off=True, restitution=e)`` (closed-form flight, bracketed
 events; ``capsule.solvers.hopping``) and ``capsule.hopping.reference_hopping`` (DOP853
 with event functions, rtol 1e-12) in this process, and prints for each: ``Xp``, the flight
@@ -23,7 +24,9 @@ from capsule.parameters import Parameters
 from capsule.simulation import simulate
 
 BETA, MU = 0.3, 0.4
-CASES = ((2.2, 0.0), (2.2, 0.5), (2.6, 0.0), (2.6, 0.5), (3.0, 0.3))  # (Omega, e)
+# (Omega, e, Stribeck delta; 0: Coulomb)
+CASES = ((2.2, 0.0, 0.0), (2.2, 0.5, 0.0), (2.6, 0.0, 0.0), (2.6, 0.5, 0.0), (3.0, 0.3, 0.0))
+CASES += ((2.4, 0.3, 1.0), (2.6, 0.5, 2.0))
 
 
 def main() -> None:
@@ -33,15 +36,16 @@ def main() -> None:
     args = parser.parse_args()
     k = args.periods - 1
     header = (
-        f"{'Omega':>5} {'e':>4} | {'Xp event':>10} {'Xp ivp':>10} | {'flight':>8} {'hop':>8} "
+        f"{'Omega':>5} {'e':>4} {'delta':>5} | {'Xp event':>10} {'Xp ivp':>10} | {'flight':>8} {'hop':>8} "
         f"{'loss':>8} | {'max |d state|':>13} | {'t event':>8} {'t ivp':>8} {'ratio':>6} | "
         f"{'balance':>8}"
     )
     print(header)
     print("-" * len(header))
     worst = 0.0
-    for omega, e in CASES:
-        params = Parameters(beta=BETA, mu=MU, omega=omega)
+    for omega, e, delta in CASES:
+        law = {"friction": "stribeck", "delta": delta} if delta else {}
+        params = Parameters(beta=BETA, mu=MU, omega=omega, **law)
         t_event, result = best_of(
             lambda params=params, e=e: simulate(
                 params, allow_lift_off=True, restitution=e, k=k, record=False
@@ -49,8 +53,8 @@ def main() -> None:
             args.repeat,
         )
         t_ivp, ref = best_of(
-            lambda omega=omega, e=e: reference_hopping(
-                beta=BETA, mu=MU, omega=omega, periods=args.periods, restitution=e
+            lambda omega=omega, e=e, delta=delta: reference_hopping(
+                beta=BETA, mu=MU, omega=omega, periods=args.periods, restitution=e, delta=delta
             ),
             args.repeat,
         )
@@ -73,7 +77,7 @@ def main() -> None:
         worst = max(worst, gap)
         ref_xp = ref.boundary_X[-1] - ref.boundary_X[-2]
         print(
-            f"{omega:5.2f} {e:4.2f} | {result.Xp:10.6f} {ref_xp:10.6f} | "
+            f"{omega:5.2f} {e:4.2f} {delta:5.2f} | {result.Xp:10.6f} {ref_xp:10.6f} | "
             f"{hop.flight_fraction:8.4f} {hop.max_hop_height:8.4f} "
             f"{hop.landing_loss_per_period:8.4f} | {gap:13.2e} | "
             f"{t_event:8.4f} {t_ivp:8.4f} {t_ivp / t_event:6.1f} | "

@@ -196,15 +196,19 @@ def reference_hopping(
     restitution: float = 0.0,
     rest_speed: float = REST_SPEED,
     alpha0: float = 0.0,
+    delta: float = 0.0,
     rtol: float = 1e-12,
     atol: float = 1e-13,
 ) -> ReferenceRun:
-    """Hopping under Coulomb friction at constant speed by ``solve_ivp`` with events.
+    """Hopping under Coulomb (``delta = 0``) or Stribeck friction at constant speed by
+    ``solve_ivp`` with events.
 
     From rest on the floor at ``tau = 0``; the figures are those of the last period.
-    Modes: stick (events: ``FX -+ mu N`` reaching 0), slip (``V = 0``, ``N = 0``),
-    flight (``Y = 0`` falling, terminal; ``W = 0``, the apex). Landing: ``W+ = -e W-``
-    and ``V+ = sgn V max(|V| - mu (1 + e)|W-|, 0)``, plastic below ``rest_speed``.
+    Modes: stick (events: ``FX -+ mu N`` reaching 0), slip (kinetic friction
+    ``mu N / (1 + delta |V|)``; events ``V = 0``, ``N = 0``), flight (``Y = 0`` falling,
+    terminal; ``W = 0``, the apex). Landing: ``W+ = -e W-``, plastic below ``rest_speed``;
+    along the normal impulse ``p = (1 + e)|W-|`` the slide's ``|V| + delta V^2 / 2`` falls
+    by ``mu p`` (``|V| - mu p`` for Coulomb), solved as a quadratic, clipped at rest.
     """
     from scipy.integrate import solve_ivp
 
@@ -220,7 +224,7 @@ def reference_hopping(
     def slip_rhs(slip):
         def rhs(t, y):
             fx, _, n = fn(t)
-            return [y[1], (fx - mu * n * slip) / c]
+            return [y[1], (fx - mu * n * slip / (1.0 + delta * abs(y[1]))) / c]
 
         return rhs
 
@@ -280,7 +284,7 @@ def reference_hopping(
                 t, (x, v, y, w) = float(sol.t[-1]), sol.y[:, -1]
                 if landed:
                     e = restitution if -w >= rest_speed else 0.0
-                    v_plus = math.copysign(max(abs(v) - mu * (1.0 + e) * -w, 0.0), v)
+                    v_plus = math.copysign(_slide_after(abs(v), mu * (1.0 + e) * -w, delta), v)
                     w_plus = -e * w
                     if window[0] <= t < window[1]:
                         losses.append(0.5 * (v * v - v_plus * v_plus + w * w - w_plus * w_plus))
@@ -325,6 +329,15 @@ def reference_hopping(
         landing_loss=float(sum(losses)),
         landings=len(losses),
     )
+
+
+def _slide_after(speed: float, friction_impulse: float, delta: float) -> float:
+    """``|V+|`` from ``|V+| + delta |V+|^2 / 2 = |V-| + delta |V-|^2 / 2 - mu p`` (>= 0)."""
+    measure = speed + 0.5 * delta * speed * speed - friction_impulse
+    if measure <= 0.0:
+        return 0.0
+    # The positive root of delta u^2 / 2 + u - measure, in the form exact at delta = 0.
+    return 2.0 * measure / (1.0 + math.sqrt(1.0 + 2.0 * delta * measure))
 
 
 __all__ = ["HoppingFigures", "ReferenceRun", "hopping_energy", "reference_hopping"]

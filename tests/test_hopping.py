@@ -113,12 +113,19 @@ def test_stribeck_landing_follows_the_kinetic_ratio_along_the_impulse() -> None:
     assert engine.impact(0.5, v, w).v_plus == pytest.approx(sol.y[0, -1], abs=1e-10)
 
 
-@pytest.mark.parametrize(("omega", "e"), [(2.2, 0.5), (2.6, 0.0)])
-def test_event_driven_against_independent_solve_ivp_scheme(omega: float, e: float) -> None:
-    """Boundary states, flight fraction, hop height and landing loss agree to 1e-5."""
+@pytest.mark.parametrize(
+    ("omega", "e", "delta"), [(2.2, 0.5, 0.0), (2.6, 0.0, 0.0), (2.4, 0.3, 1.0)]
+)
+def test_event_driven_against_independent_solve_ivp_scheme(omega: float, e: float, delta) -> None:
+    """Boundary states, flight fraction, hop height and landing loss agree to 1e-5
+    (Coulomb, and Stribeck with delta = 1)."""
     periods = 4
-    result = simulate(Parameters(omega=omega), allow_lift_off=True, restitution=e, k=periods - 1)
-    ref = reference_hopping(beta=BETA, mu=MU, omega=omega, periods=periods, restitution=e)
+    law = {"friction": "stribeck", "delta": delta} if delta else {}
+    params = Parameters(omega=omega, **law)
+    result = simulate(params, allow_lift_off=True, restitution=e, k=periods - 1)
+    ref = reference_hopping(
+        beta=BETA, mu=MU, omega=omega, periods=periods, restitution=e, delta=delta
+    )
     hop = result.hopping
     assert np.allclose(result.boundary_X, ref.boundary_X, atol=1e-5, rtol=0)
     assert np.allclose(result.boundary_V, ref.boundary_V, atol=1e-5, rtol=0)
