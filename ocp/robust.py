@@ -74,10 +74,16 @@ from ocp.transcription import default_checks, interval_function, split_intervals
 from ocp.uncertain import Interval, UncertaintyError
 
 OBJECTIVES = ("worst", "mean")
+AXIS_LABELS = {
+    "mu": r"friction coefficient $\mu$",
+    "delta": r"Stribeck decay $\delta$",
+    "mu_static": r"static friction coefficient $\mu_s$",
+}
 DEFAULT_MODES = "+0-"
 MIN_SEGMENT = 2e-3  # of T: shorter merged segments are absorbed by a neighbour
 MIN_INTERVALS = 3  # per segment of a scenario NLP with several scenarios
 MAX_REBUILDS = 3
+MAX_CHECKS = 400  # N checks per interval at most (ScenarioTranscription)
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 FEASIBILITY_TOL = 1e-6
 
@@ -246,6 +252,7 @@ class ScenarioTranscription:
         objective: str = "worst",
         degree: int = 3,
         ipopt_options: dict | None = None,
+        durations: Sequence[float] | None = None,
     ) -> None:
         self.problems = tuple(problems)
         self.table = tuple(tuple(Mode(m) for m in row) for row in table)
@@ -253,6 +260,12 @@ class ScenarioTranscription:
         self.objective = objective
         self.degree = int(degree)
         self.checks = default_checks(sum(self.counts))
+        if durations is not None and len(self.problems) > 1:
+            # N dips between check points by ~ (spacing)^2: keep the spacing about T / 1000
+            # on the longest interval too (segments are uneven), with room to grow 2x.
+            longest = float(np.max(np.asarray(durations, float) / self.counts))
+            spacing = self.problems[0].T / 1000.0
+            self.checks = min(MAX_CHECKS, max(self.checks, math.ceil(2 * longest / spacing) + 1))
         self._build()
         self.solver = casadi.nlpsol(
             "robust_ocp",
@@ -589,7 +602,7 @@ class RobustResult:
         if self.own_Xp.size:
             data["own_optimum_Xp"] = [float(v) for v in self.own_Xp]
             data["regret"] = [float(v) for v in self.regret]
-            data["max_regret"] = float(np.max(self.regret))
+            data["max_regret"] = float(np.nanmax(self.regret))  # NaN: own optimum failed
         middle = len(self.check_values) // 2
         if self.nominal_Xp.size:
             # The price of robustness: what the robust program gives up at the nominal
@@ -612,7 +625,9 @@ class RobustResult:
         import matplotlib.pyplot as plt
 
         name = self.names[0]
-        values = self.check(name)
+        # One uncertain parameter: against its value; several: against the check point.
+        one = len(self.names) == 1
+        values = self.check(name) if one else list(range(len(self.check_values)))
         fig, ax = plt.subplots(figsize=(4.2, 3.2), layout="constrained")
         if self.own_Xp.size:
             ax.plot(values, self.own_Xp, ":", color="0.4", label="own optimum at each point")
@@ -621,14 +636,15 @@ class RobustResult:
             ax.plot(values, self.nominal_Xp, "--", label="nominal optimum (midpoint)")
         if self.constant_speed_Xp.size:
             ax.plot(values, self.constant_speed_Xp, "-.", label="constant speed")
-        ax.plot(
-            [v[name] for v in self.scenarios],
-            curve([at(self.problem, v) for v in self.scenarios], Program.of(self.optimum)),
-            "k^",
-            ms=5,
-            label="scenarios",
-        )
-        ax.set_xlabel(name)
+        if one:
+            ax.plot(
+                [v[name] for v in self.scenarios],
+                curve([at(self.problem, v) for v in self.scenarios], Program.of(self.optimum)),
+                "k^",
+                ms=5,
+                label="scenarios",
+            )
+        ax.set_xlabel(AXIS_LABELS.get(name, name) if one else "check point")
         ax.set_ylabel("$X_p$ (units of $r$)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
@@ -848,7 +864,8 @@ def _solve_scenarios(problems, program, robust, settings, nominal):
             counts = list(nominal.raw["counts"])
             durations = np.asarray(nominal.durations, float)
         else:
-            total = max(settings.mesh, MIN_INTERVALS * len(table))
+            # the mesh's share by duration on top of the segments' minimum
+            total = settings.mesh + MIN_INTERVALS * len(table)
             minimum = 4 if len(problems) == 1 else MIN_INTERVALS
             counts = split_intervals(durations, total, minimum)
         started = time.perf_counter()
@@ -868,7 +885,7 @@ def _solve_scenarios(problems, program, robust, settings, nominal):
             warm = _from_nominal(transcription, nominal)
         else:
             transcription = ScenarioTranscription(
-                problems, table, counts, robust, ipopt_options=ipopt
+                problems, table, counts, robust, ipopt_options=ipopt, durations=durations
             )
         x0 = transcription.initial_vector(program, motions, durations)
         if warm is not None:
@@ -878,7 +895,12 @@ def _solve_scenarios(problems, program, robust, settings, nominal):
             solution = transcription.solve(x0)
         if not solution["ok"]:  # once more with the toolkit's own IPOPT options
             transcription = ScenarioTranscription(
-                problems, table, counts, robust, ipopt_options={"ipopt.max_iter": settings.max_iter}
+                problems,
+                table,
+                counts,
+                robust,
+                ipopt_options={"ipopt.max_iter": settings.max_iter},
+                durations=durations,
             )
             solution = transcription.solve(x0)
         stage = StageStats(
@@ -1019,10 +1041,12 @@ def _compared(result: RobustResult, problems, nominal: OcpResult, settings) -> R
     constant_Xp = curve(problems, constant)
     # Each point's own optimum: the nominal sequence and mesh, warm-started outward
     # from the middle of the grid (neighbouring optima are close).
-    own = np.full(len(problems) if settings.own_optima else 0, math.nan)
+    # (one uncertain parameter only: a grid over several would need hundreds of solves)
+    wanted = settings.own_optima and len(result.names) == 1
+    own = np.full(len(problems) if wanted else 0, math.nan)
     middle = len(problems) // 2
     orders = (range(middle, len(problems)), range(middle - 1, -1, -1))
-    for order in orders if settings.own_optima else ():
+    for order in orders if wanted else ():
         previous = nominal
         for i in order:
             solved = solve_sequence(problems[i], settings.modes, mesh=settings.mesh, start=previous)

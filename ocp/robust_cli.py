@@ -37,14 +37,18 @@ def add_uncertain_arguments(parser: argparse.ArgumentParser) -> None:
             for own in law.parameters:
                 if own.name == name:
                     shown = f"--{own.default_from}" if own.default_from else f"{own.default:g}"
-                    defaults.append(f"{shown} for {law.name}")
+                    defaults.append((shown, law.name))
+        if len({shown for shown, _ in defaults}) == 1:  # as capsule.model's options
+            default_text = defaults[0][0]
+        else:
+            default_text = ", ".join(f"{shown} for {law}" for shown, law in defaults)
         parser.add_argument(
             p.flag,
             type=str,
             default=None,
             help=(
                 f"{p.doc} ({p.range_text()}; a value, LO:HI an interval or a,b,c a list "
-                f"with --robust; default {', '.join(dict.fromkeys(defaults))})"
+                f"with --robust; default {default_text})"
             ),
         )
     parser.add_argument(
