@@ -45,13 +45,15 @@ mean speed (the only constant speed with a fixed period), and the regret of the 
 program against each check point's own optimum (the nominal mode sequence and mesh,
 warm-started along the grid).
 
-Defaults (``RobustSettings``): 24 collocation intervals over the period (the coarse
-screening mesh of ``ocp.SolverOptions``; a scenario NLP grows with the scenarios and
-the segments their switches make, and 24 intervals keep the default robust problem
-to some seconds per scenario NLP), one retry of a failed scenario NLP with the
-toolkit's IPOPT defaults, the nominal sequence ``+0-`` (forward slip,
-stick, backward slip: the optimum's sequence of the basic dataset at the default
-bounds), 21 check points, at most 6 scenarios.
+Defaults (``RobustSettings``), chosen to keep the default robust problem (``mu`` in
+``[0.3, 0.5]``, the basic dataset's bounds) small on one core (its cost against a
+nominal solve: ``benchmarks/bench_robust.py``): the nominal optimum on 24 intervals (the coarse
+screening mesh of ``ocp.SolverOptions``) with the sequence ``+0-`` (forward slip,
+stick, backward slip: the basic dataset's optimum at the default bounds); each
+scenario NLP on 24 intervals shared out by segment duration plus ``MIN_INTERVALS``
+per segment, with ``N`` checked about ``T / 1000`` apart on its longest interval too;
+IPOPT to ``1e-8`` (one retry of a failed scenario NLP with the toolkit's defaults);
+21 check points, at most 6 scenarios, the 0.1 % tolerance.
 """
 
 from __future__ import annotations
