@@ -69,6 +69,8 @@ PROFILE_POINTS = 15
 CONSTANT_SPEED_TOLERANCE = 1e-2
 """Largest rms deviation [rad] of an ``alpha`` column from a straight line for which the
 drive counts as constant speed (an encoder of some 600 counts per turn)."""
+BREAKAWAY_WINDOW = 0.06
+"""Slip after the first stick exit (periods) fitted to locate the break-away."""
 PROGRAM_STEPS_PER_PERIOD = 2000
 """Runge-Kutta steps per period of the rotor-program kernel (its error ~1e-10 in X)."""
 PROGRAM_STATIC_TOLERANCE = 1e-12
@@ -938,7 +940,10 @@ def _fit_law(run: MeasuredRun, law: str, intervals: str, profile_curves: bool) -
         covariance_names=tuple(names),
         selection=None,
         profiles=profiles,
-        closed_form=energy_cross_check(run, values, x_fit, v_fit, motion, law),
+        closed_form={
+            **energy_cross_check(run, values, x_fit, v_fit, motion, law),
+            "breakaway": breakaway_cross_check(run, values, v_fit, motion),
+        },
         motion={**motion, "first_stick_exit": _num(motion["first_stick_exit"])},
         fit={
             "success": best.status > 0,
@@ -1108,6 +1113,71 @@ def energy_cross_check(run, values, x_fit, v_fit, motion, law) -> dict[str, Any]
         "difference": mu_energy - values["mu"],
         "applies": True,
         "reason": "Coulomb kinetic friction, no backward slip: W / X = mu / (1 + mu)",
+    }
+
+
+def breakaway_cross_check(run, values, v_fit, motion) -> dict[str, Any]:
+    """The static coefficient from the break-away of the first slip out of stick.
+
+    The box leaves stick where the propelling force reaches the static bound,
+    ``|FX| = mu_static N`` (Eqs. 4, 9), so ``mu_static = |FX| / N`` at the break-away
+    time ``tau_b``. ``tau_b`` is read from the record alone: near the first stick exit
+    the samples are fitted by ``X = c`` before ``tau_b`` and ``c + A s^2 + B s^3``,
+    ``s = tau - tau_b``, after it (the acceleration jumps from 0 to ``A``: zero for
+    Coulomb friction, ``(mu_static - mu) N / (1 + 2 beta)`` above it), ``tau_b`` by a
+    bounded search; the fit only says where to look. Compared with the fitted static
+    bound (``mu_static``, or ``mu`` for Coulomb and Stribeck friction).
+    """
+    from scipy.optimize import minimize_scalar
+
+    from capsule.model import Model
+    from capsule.solvers.drive import Drive
+
+    first = motion["first_stick_exit"]
+    if not math.isfinite(first):
+        return {"applies": False, "reason": "the box never leaves a stick phase"}
+    period = run.rotor.period
+    tau, x = run.tau, run.X
+    before = np.flatnonzero((tau < first) & (v_fit == 0.0))
+    if before.size < 3:
+        return {"applies": False, "reason": "fewer than 3 samples of stick before break-away"}
+    start = int(before[-1])  # back over the stick phase, at most 0.2 periods
+    while start > 0 and v_fit[start - 1] == 0.0 and tau[start - 1] >= first - 0.2 * period:
+        start -= 1
+    window = (tau >= tau[start]) & (tau <= first + BREAKAWAY_WINDOW * period)
+    tw, xw = tau[window], x[window]
+    if np.count_nonzero(tw > first) < 4:
+        return {"applies": False, "reason": "fewer than 4 samples of slip after break-away"}
+
+    def rss(tb: float) -> float:
+        s_ = np.clip(tw - tb, 0.0, None)
+        design = np.column_stack([np.ones_like(tw), s_**2, s_**3, s_**4])
+        coef, *_ = np.linalg.lstsq(design, xw, rcond=None)
+        r = design @ coef - xw
+        return float(r @ r)
+
+    step = float(np.mean(np.diff(tw)))
+    grid = np.linspace(first - 2.0 * step, first + 2.0 * step, 41)
+    best = float(grid[np.argmin([rss(t) for t in grid])])
+    found = minimize_scalar(
+        rss,
+        bounds=(best - 0.1 * step, best + 0.1 * step),
+        method="bounded",
+        options={"xatol": 1e-9 * period, "maxiter": 200},
+    )
+    tb = float(found.x)
+    drive = Drive(Model.create("coulomb", beta=run.beta), run.rotor)
+    fx, normal = (float(np.asarray(f)) for f in drive.forces(tb))
+    coefficient = abs(fx) / normal
+    fitted = values.get("mu_static", values["mu"])
+    return {
+        "applies": True,
+        "tau_breakaway": tb,
+        "tau_breakaway_fit": first,
+        "static_coefficient": coefficient,
+        "difference": coefficient - fitted,
+        "reason": "break-away at |FX| = mu_static N (Eqs. 4, 9), located in the record: "
+        "a check for records of low noise (the onset of slip is smooth, s^2 or s^3)",
     }
 
 

@@ -226,3 +226,15 @@ def test_rotor_program_file_is_read_and_a_varying_encoder_angle_is_refused(tmp_p
     tau, x, alpha = synthetic_record(result, 40)
     with pytest.raises(DataError, match="--rotor"):
         identify({"tau": tau, "X": x, "alpha": alpha}, beta=BETA)
+
+
+def test_breakaway_cross_check_on_a_noiseless_record() -> None:
+    # The first break-away located in the record by a local polynomial (over 0.06 of a
+    # period at 100 samples per period: error ~1e-4 in the coefficient) against the
+    # truth mu_static = 0.5, through |FX| = mu_static N at that time (Eqs. 4, 9).
+    data = _record("static", samples=100, mu=0.35, mu_static=0.5)
+    fit = identify(data, beta=BETA, friction="static", intervals="wald", profile_curves=False)
+    check = fit.closed_form["breakaway"]
+    assert check["applies"], check
+    assert check["static_coefficient"] == pytest.approx(0.5, abs=1e-3)
+    assert check["tau_breakaway"] == pytest.approx(check["tau_breakaway_fit"], abs=1e-3)
