@@ -334,7 +334,22 @@ class SimulationResult(NotebookDisplay):
         end = self.periods * self.period
         if not np.all(np.isfinite(times)) or times.min() < 0.0 or times.max() > end * (1 + 1e-9):
             raise ParameterError(f"tau must lie in [0, {end:.6g}] (periods * tau_p)")
-        return _history_dataset(times, self._evaluate(times), self.attributes())
+        return self._with_height(_history_dataset(times, self._evaluate(times), self.attributes()))
+
+    def _with_height(self, dataset):
+        """With lift-off allowed: the height ``Y`` and its rate ``W`` beside ``X, V``."""
+        if self.hopping is None or not self.arcs or not dataset.sizes.get("tau"):
+            return dataset
+        from capsule.solvers.hopping import heights
+
+        y, w = heights(self.arcs, np.asarray(dataset["tau"].values, dtype=float))
+        dataset["Y"] = ("tau", y, {"long_name": "box height Y = y / r (hopping)", "units": "r"})
+        dataset["W"] = (
+            "tau",
+            w,
+            {"long_name": "vertical velocity W = dY / dtau", "units": "r omega0"},
+        )
+        return dataset
 
     def _evaluate(self, times: np.ndarray) -> dict[str, np.ndarray]:
         rotor = self.rotor or ConstantSpeed(self.parameters.omega, self.parameters.alpha0)

@@ -189,6 +189,13 @@ def test_hopping_result_keys_and_regime() -> None:
     assert data["max_hop_height"] > 0.0 and data["landing_loss_per_period"] > 0.0
     assert result.Y.shape == result.tau.shape and result.Y.min() >= -1e-12
     assert result.Y.max() == pytest.approx(data["max_hop_height"], rel=1e-2)
+    history = result.to_xarray()
+    assert np.allclose(history["Y"].values, result.Y, atol=1e-12)
+    assert history["Y"].attrs["units"] == "r"
+    tau = result.tau[::37]
+    sampled = result.sample(tau)
+    assert np.allclose(sampled["Y"].values, result.Y[::37], atol=1e-12)
+    assert np.allclose(sampled["X"].values, result.X[::37], atol=1e-12)
 
 
 def test_bad_restitution_and_combinations_are_one_line_errors() -> None:

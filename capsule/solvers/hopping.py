@@ -400,6 +400,19 @@ class HoppingSolver:
         return float(bv[-1]), float(bx[-1] - bx[0])
 
 
+def heights(arcs, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``Y, W`` at ``times`` from the phases of motion (0 on the floor)."""
+    kept = [arc for arc in arcs if arc.duration > 0.0]
+    starts = np.array([arc.start for arc in kept])
+    index = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(kept) - 1)
+    y, w = np.zeros(times.size), np.zeros(times.size)
+    for i in np.unique(index):
+        if isinstance(kept[i], FlightArc):
+            where = index == i
+            _, _, y[where], w[where], _, _ = kept[i].evaluate.state(times[where])
+    return y, w
+
+
 def _sample(arcs, period: float, per_period: int) -> tuple[np.ndarray, ...]:
     """``(tau, X, V, Y)`` at ~``per_period`` points per period plus the phase ends."""
     taus, xs, vs, ys = [], [], [], []
@@ -432,4 +445,5 @@ __all__ = [
     "HoppingSolver",
     "HoppingTrajectory",
     "Impact",
+    "heights",
 ]
