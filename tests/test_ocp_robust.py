@@ -71,6 +71,24 @@ def test_cli_bad_ranges_exit_2_without_traceback(argv, capsys):
 
 
 @pytest.mark.slow
+def test_stribeck_sensitivity_to_delta_matches_central_differences():
+    from ocp.sensitivity import with_sensitivities
+    from ocp.sequence import solve_sequence
+
+    problem = RotorProblem(friction="stribeck", delta=2.0)
+    optimum = with_sensitivities(solve_sequence(problem, "+0-", mesh=MESH))
+    assert optimum.converged and set(optimum.sensitivities) == {"mu", "beta", "delta"}
+    step = 1e-3
+    up, down = (
+        solve_sequence(problem.replace(delta=2.0 + h), "+0-", mesh=MESH, start=optimum)
+        for h in (step, -step)
+    )
+    assert up.modes == down.modes == optimum.modes
+    difference = (up.objective - down.objective) / (2 * step)
+    assert optimum.dXp_ddelta == pytest.approx(difference, rel=1e-4)
+
+
+@pytest.mark.slow
 def test_sensitivities_match_central_differences_of_re_solves():
     from ocp.sensitivity import with_sensitivities
     from ocp.sequence import solve_sequence
