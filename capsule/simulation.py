@@ -312,7 +312,7 @@ class SimulationResult(NotebookDisplay):
         values = {name: getattr(self, name) for name in HISTORY_NAMES}
         if self.tau.size and any(values[n].size != self.tau.size for n in HISTORY_NAMES):
             values = self._evaluate(self.tau)
-        return _history_dataset(self.tau, values, self.attributes())
+        return self._with_height(_history_dataset(self.tau, values, self.attributes()))
 
     def sample(self, tau):
         """The solution at the times ``tau`` (1-D, inside ``[0, periods tau_p]``), a Dataset.
