@@ -40,9 +40,12 @@ def number_label(value: float) -> str:
 
 
 ACTIVE_COLOR = "#f5d76e"  # yellow: active phase (FM, BM)
+BACKWARD_COLOR = "#e8a33d"  # orange: the part of the working region with backward motion
 REST_COLOR = "#d0d0d0"  # grey: rest phase
 BASIC_COLOR = "0.55"  # the basic solution is solid grey in the paper
 LINE_STYLES = ("-", "--", ":", "-.")
+FX_LABEL = r"$\hat F_X$"  # the propelling force over M g (the paper's Eq. 9)
+TMAX_LABEL = r"$\hat T_{\max}$"  # the largest static friction, mu N sgn FX, over M g
 
 
 def _figure(width: float = 7.0, height: float = 4.0) -> Figure:
@@ -80,10 +83,15 @@ def _shade_phases(ax, alpha, fx, normal, mu) -> None:
     active = np.abs(fx) > mu * normal + 1e-9  # touching (at Omega1, Omega2) is not active
     edges = np.flatnonzero(np.diff(active.astype(int))) + 1
     bounds = [0, *edges.tolist(), alpha.size - 1]
-    for i0, i1 in itertools.pairwise(bounds):
+    spans = list(itertools.pairwise(bounds))
+    span_of = alpha[-1] - alpha[0]
+    # A tag needs room: on a phase cut by the panel's edge (it continues on the other
+    # side, the angle being periodic) or a narrow one, it would be clipped or overlap.
+    room = 0.08 * span_of
+    for i0, i1 in spans:
         color = ACTIVE_COLOR if active[i0] else REST_COLOR
         ax.axvspan(alpha[i0], alpha[i1], color=color, alpha=0.6, lw=0)
-        if active[i0]:
+        if active[i0] and alpha[i1] - alpha[i0] >= room:
             label = "FM" if fx[(i0 + i1) // 2] > 0 else "BM"
             ax.text(
                 0.5 * (alpha[i0] + alpha[i1]),
@@ -99,7 +107,7 @@ def _shade_phases(ax, alpha, fx, normal, mu) -> None:
 def _angle_axis(ax) -> None:
     ax.set_xlim(0.0, 2.0 * math.pi)
     ax.set_xticks(np.arange(5) * 0.5 * math.pi, ["0", "π/2", "π", "3π/2", "2π"])
-    ax.set_xlabel("α")
+    ax.set_xlabel(r"$\alpha$")
 
 
 def fig_3(mu: float = 0.4, beta: float = 0.3, omega: float = 1.7) -> Figure:
@@ -108,8 +116,8 @@ def fig_3(mu: float = 0.4, beta: float = 0.3, omega: float = 1.7) -> Figure:
     fig = _figure(6.0, 3.6)
     ax = fig.add_subplot()
     _shade_phases(ax, alpha, fx, normal, mu)
-    ax.plot(alpha, fx, "k-", label="F̂X")
-    ax.plot(alpha, t_max, "k--", label="T̂max")
+    ax.plot(alpha, fx, "k-", label=FX_LABEL)
+    ax.plot(alpha, t_max, "k--", label=TMAX_LABEL)
     ax.axhline(0.0, color="k", lw=0.5)
     _angle_axis(ax)
     ax.set_ylabel("force / (M g)")
@@ -129,7 +137,7 @@ def fig_5(mu: float = 0.4, beta: float = 0.3, omegas: Sequence[float] | None = N
     default_speeds = omegas is None
     if default_speeds:
         omegas = [limits["omega1"], limits["omega2"], limits["omega_max"], 1.3]
-    names = ["Ω1", "Ω2", "Ωmax", ""] if default_speeds else []
+    names = [r"$\Omega_1$", r"$\Omega_2$", r"$\Omega_{\max}$", ""] if default_speeds else []
     fig = _figure(8.0, 6.0)
     axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
     for i, (ax, omega) in enumerate(zip(axes, omegas, strict=False)):
@@ -138,14 +146,20 @@ def fig_5(mu: float = 0.4, beta: float = 0.3, omegas: Sequence[float] | None = N
             continue
         alpha, fx, normal, t_max = _forces_over_angle(mu, beta, omega)
         _shade_phases(ax, alpha, fx, normal, mu)
-        ax.plot(alpha, fx, "k-", label="F̂X")
-        ax.plot(alpha, t_max, "k--", label="T̂max")
-        ax.plot(alpha, normal, "b-", lw=1.0, label="N̂")
-        ax.axhline(1.0 + 2.0 * beta, color="b", ls=":", lw=1.0, label="Ĝ = 1 + 2β")
+        ax.plot(alpha, fx, "k-", label=FX_LABEL)
+        ax.plot(alpha, t_max, "k--", label=TMAX_LABEL)
+        ax.plot(alpha, normal, "b-", lw=1.0, label=r"$\hat N$")
+        ax.axhline(1.0 + 2.0 * beta, color="b", ls=":", lw=1.0, label=r"$\hat G = 1 + 2\beta$")
         ax.axhline(0.0, color="k", lw=0.5)
         name = names[i] if i < len(names) else ""
-        ax.set_title(f"({'abcd'[i]}) Ω = {omega:.4g}" + (f" = {name}" if name else ""), fontsize=9)
+        ax.set_title(
+            f"({'abcd'[i]}) $\\Omega$ = {omega:.4g}" + (f" = {name}" if name else ""), fontsize=9
+        )
         _angle_axis(ax)
+    for ax in axes[::2]:
+        ax.set_ylabel("force / (M g)")
+    for ax in axes[:2]:
+        ax.set_xlabel("")  # the shared angle axis is labelled once, under the bottom row
     axes[0].legend(fontsize=7, loc="lower left")
     listed = ", ".join(f"{w:.4g}" for w in omegas if w is not None)
     return _with_caption(
@@ -166,30 +180,49 @@ def fig_4(beta: float = 0.3, mu_max: float = 1.0, omega_top: float = 4.0) -> Fig
     omega2 = np.where(mus < 1.0, omega2, np.nan)
     fig = _figure(6.0, 4.0)
     ax = fig.add_subplot()
+    # The working region in the paper's two parts: forward motion only (FM) below Omega2,
+    # forward and backward motion (FM + BM) between Omega2 and Omegamax (mu < 1/2).
+    forward_top = np.fmin(omega2, omega_max)
     ax.fill_between(
         mus,
         omega1,
-        omega_max,
-        where=omega_max > omega1,
+        forward_top,
+        where=forward_top > omega1,
         color=ACTIVE_COLOR,
         alpha=0.6,
         lw=0,
-        label="working region Ω1 < Ω < Ωmax",
+        label=r"FM: $\Omega_1 < \Omega < \min(\Omega_2, \Omega_{\max})$",
     )
-    ax.plot(mus, omega1, "k-", label="Ω1")
-    ax.plot(mus, omega2, "k--", label="Ω2")
-    ax.plot(mus, omega_max, "k:", label="Ωmax")
+    ax.fill_between(
+        mus,
+        omega2,
+        omega_max,
+        where=omega2 < omega_max,
+        color=BACKWARD_COLOR,
+        alpha=0.6,
+        lw=0,
+        label=r"FM + BM: $\Omega_2 < \Omega < \Omega_{\max}$",
+    )
+    middle = 0.5 * (omega1 + forward_top)
+    at = int(np.argmin(np.abs(mus - 0.75 * mu_max)))
+    ax.text(mus[at], middle[at], "FM", ha="center", va="center", fontsize=8)
+    ax.text(0.3 * mu_max, 0.5 * (np.interp(0.3 * mu_max, mus, omega2) + omega_max[0]),
+            "FM + BM", ha="center", va="center", fontsize=8)  # fmt: skip
+    ax.plot(mus, omega1, "k-", label=r"$\Omega_1$")
+    ax.plot(mus, omega2, "k--", label=r"$\Omega_2$")
+    ax.plot(mus, omega_max, "k:", label=r"$\Omega_{\max}$")
     ax.axvline(0.5, color="0.4", lw=0.5)
     ax.set_xlim(0.0, mu_max)
     ax.set_ylim(0.0, omega_top)
-    ax.set_xlabel("μ")
-    ax.set_ylabel("Ω")
+    ax.set_xlabel(r"$\mu$")
+    ax.set_ylabel(r"$\Omega$")
     ax.legend(loc="upper left", fontsize=8)
     return _with_caption(
         fig,
         f"Characteristic speeds Ω1 (motion starts), Ω2 (backward motion starts) and Ωmax "
         f"(lift-off) against μ for β = {beta} (the paper's Eqs. 11-12); Ω2 and Ωmax cross at μ = 1/2. "
-        "Working region yellow.",
+        "Working region shaded: forward motion only (FM) yellow, forward and backward motion "
+        "(FM + BM) orange.",
     )
 
 

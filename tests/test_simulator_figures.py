@@ -32,8 +32,28 @@ def test_simulated_figures(number, tmp_path):
 def test_fig5_panels_at_the_characteristic_speeds():
     fig = figures.fig_5()
     titles = [ax.get_title() for ax in fig.axes]
-    assert any("Ω1" in t for t in titles) and any("Ωmax" in t for t in titles)
+    assert any(r"$\Omega_1$" in t for t in titles) and any(r"$\Omega_{\max}$" in t for t in titles)
     assert any("1.3" in t for t in titles)
+    # Every row of panels says what its values are; symbols are typeset (mathtext).
+    assert [ax.get_ylabel() for ax in fig.axes[::2]] == ["force / (M g)"] * 2
+    labels = [line.get_label() for line in fig.axes[0].get_lines() if line.get_label()[0] != "_"]
+    assert labels and all(label.startswith("$") for label in labels), labels
+
+
+@pytest.mark.slow
+def test_phase_tags_stay_clear_of_the_panel_edges():
+    """A phase cut by the panel's edge is tagged where it is wide enough, never clipped:
+    every FM/BM tag lies inside its panel, at least 4 % of its width from either edge."""
+    fig = figures.fig_5()
+    tags = 0
+    for ax in fig.axes:
+        low, high = ax.get_xlim()
+        for text in ax.texts:
+            if text.get_text() in ("FM", "BM"):
+                tags += 1
+                x = text.get_position()[0]
+                assert low + 0.04 * (high - low) <= x <= high - 0.04 * (high - low), x
+    assert tags >= 4
 
 
 def test_save_rejects_unknown_format(tmp_path):
@@ -89,5 +109,5 @@ def test_fig6_curves_are_the_friction_laws():
 def test_fig5_custom_speeds_are_not_named_as_the_limits():
     fig = figures.fig_5(omegas=[1.2, 1.4, 1.6, 1.8])
     titles = [ax.get_title() for ax in fig.axes if ax.get_visible()]
-    assert [t.split("Ω = ")[1] for t in titles] == ["1.2", "1.4", "1.6", "1.8"]
+    assert [t.split("$\\Omega$ = ")[1] for t in titles] == ["1.2", "1.4", "1.6", "1.8"]
     assert not any(name in fig.caption for name in ("Ω1", "Ω2", "Ωmax"))
