@@ -664,7 +664,22 @@ def _hopping(drive, common, k, periods, record, samples_per_period, restitution,
     )
     message = "success"
     if steady_state:
-        message = "no steady state computed for hopping motion (its period map acts on V, Y, W)"
+        start = (float(bv[-1]), float(run.boundary_Y[-1]), float(run.boundary_W[-1]))
+        try:
+            found = _hopping_steady_state(engine, start, max_steady_periods)
+        except EngineFailure:
+            found = None
+        if found is None:
+            message = "steady state not found within max_steady_periods (hopping: V, Y, W)"
+        else:
+            v_star, xp_star, evaluations = found
+            extra = {
+                "steady_displacement_per_period": xp_star,
+                "steady_mean_velocity": xp_star / period,
+                "steady_velocity": v_star,
+                "steady_periods": evaluations,
+            }
+            steady = abs(xp - xp_star) <= steady_tolerance
     hopping = HoppingFigures(
         restitution=float(restitution),
         flight_fraction=float(run.flight),
@@ -717,6 +732,19 @@ SAMPLES_LIMIT = 100_000
 """Largest ``samples_per_period`` of ``simulate``."""
 STEADY_PERIOD_LIMIT = 1_000_000
 """Largest ``max_steady_periods`` of ``simulate``."""
+
+
+def _hopping_steady_state(engine, state: tuple[float, float, float], max_periods: int):
+    """Periodic hopping: plain iteration of the period map on ``(V, Y, W)`` at phase 0 until
+    it repeats (to ``fixed_point_tolerance``); ``(V*, Xp*, evaluations)`` or None."""
+    tol = engine.fixed_point_tolerance
+    for count in range(1, max_periods + 1):
+        _, _, bx, bv, by, bw = engine.run(0.0, 0.0, state[0], 1, state[1], state[2])
+        after = (float(bv[-1]), float(by[-1]), float(bw[-1]))
+        if all(abs(a - b) <= tol * (1.0 + abs(b)) for a, b in zip(after, state, strict=True)):
+            return after[0], float(bx[-1] - bx[0]), count
+        state = after
+    return None
 
 
 def _count(name: str, value: Any, low: int, high: int) -> int:

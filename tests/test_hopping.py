@@ -223,3 +223,13 @@ def test_cli_allow_lift_off_and_restitution() -> None:
     )
     assert bad.returncode == 2 and "restitution" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_periodic_hopping_steady_state() -> None:
+    """The period map's fixed point on (V, Y, W): the run from rest approaches it."""
+    params = Parameters(omega=2.6)
+    found = simulate(params, allow_lift_off=True, steady_state=True, max_steady_periods=200)
+    assert found.message == "success" and found.steady_periods < 200
+    late = simulate(params, allow_lift_off=True, k=14)
+    assert late.Xp == pytest.approx(found.steady_displacement_per_period, abs=1e-9)
+    assert late.steady
