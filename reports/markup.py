@@ -150,3 +150,30 @@ def symbols(value: object) -> str:
     parts = _SYMBOL_PATTERN.split(str(value))
     # re.split with one group alternates: text, symbol, text, symbol, ...
     return "".join(_SYMBOLS[part] if i % 2 else text(part) for i, part in enumerate(parts))
+
+
+# The same symbols as the figure functions write them in their captions (Unicode, for a
+# figure saved on its own), and their typeset form.
+_UNICODE_SYMBOLS = {
+    "Ωmax": '$Omega_"max"$',
+    "Ω1": "$Omega_1$",
+    "Ω2": "$Omega_2$",
+    "βmax": '$beta_"max"$',
+    "β1": "$beta_1$",
+    "β2": "$beta_2$",
+    "F̂X": "$hat(F)_X$",
+    "T̂max": '$hat(T)_"max"$',
+    "N̂": "$hat(N)$",
+    "Ĝ": "$hat(G)$",
+    "α0": "$alpha_0$",
+}
+_UNICODE_PATTERN = re.compile(
+    "(" + "|".join(re.escape(k) for k in sorted(_UNICODE_SYMBOLS, key=len, reverse=True)) + ")"
+)
+
+
+def caption_symbols(value: object) -> str:
+    """A figure function's plain caption as markup: its subscripted and hatted symbols
+    (``Ω1``, ``Ωmax``, ``F̂X``, ...) typeset as math, the rest escaped text."""
+    parts = _UNICODE_PATTERN.split(str(value))
+    return "".join(_UNICODE_SYMBOLS[part] if i % 2 else text(part) for i, part in enumerate(parts))

@@ -91,3 +91,13 @@ def test_the_gain_table_gives_the_pointwise_gains_once_and_both_maxima() -> None
     }  # report.json keeps all four
     assert table.count("40.0") == 2  # the median gain, once per region, not once per variable
     assert "25.0" in table and "60.0" in table  # the two maxima: V_p's and X_p's
+
+
+def test_figure_captions_typeset_subscripted_and_hatted_symbols() -> None:
+    from reports.markup import caption_symbols
+
+    markup_text = caption_symbols("F̂X against α; Ω1 < Ω < Ωmax; T̂max = μN̂; β2 ≈ 0.24")
+    for typeset in ("$hat(F)_X$", "$Omega_1$", '$Omega_"max"$', '$hat(T)_"max"$', "$beta_2$"):
+        assert typeset in markup_text
+    for plain in ("Ω1", "Ωmax", "F̂X", "T̂max", "β2"):
+        assert plain not in markup_text

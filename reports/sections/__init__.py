@@ -317,7 +317,7 @@ class BuildContext:
         if caption is None:
             from capsule.outputs import caption_of
 
-            caption = markup.text(caption_of(fig))
+            caption = markup.caption_symbols(caption_of(fig))
         self._check_figure_name(name)
         save_figure(fig, self.files_dir / figure_path(name), quick=self.quick)
         return self.saved_figure(name, caption, paper_item=paper_item, width=width)

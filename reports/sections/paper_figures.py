@@ -39,7 +39,9 @@ PAPER_CAPTIONS = {
 def _caption(number: str, fig: Any, solver: str = "smoothed") -> str:
     from capsule.outputs import caption_of
 
-    described = _fig10_caption(solver) if number == "10" else markup.text(caption_of(fig))
+    described = (
+        _fig10_caption(solver) if number == "10" else markup.caption_symbols(caption_of(fig))
+    )
     return f"*Paper Fig. {number}* regenerated. {described}"
 
 
