@@ -508,8 +508,9 @@ def simulate(
     nan = math.nan
     lifts_off = min_n < -liftoff_tolerance
     if lifts_off and allow_lift_off:
+        steady_search = (steady_state, steady_tolerance, max_steady_periods)
         return _hopping(drive, common, k, periods, record, samples_per_period, restitution,
-                        exact_options, liftoff_tolerance, steady_state, motor, energy)  # fmt: skip
+                        exact_options, liftoff_tolerance, steady_search, motor, energy)  # fmt: skip
     if lifts_off and not ignore_lift_off:
         return SimulationResult.without_measures(
             **common,
@@ -626,7 +627,7 @@ def _check_lift_off_options(allow: Any, restitution: Any, solver: str, ignore: b
 
 
 def _hopping(drive, common, k, periods, record, samples_per_period, restitution,
-             exact_options, liftoff_tolerance, steady_state, motor, energy) -> SimulationResult:  # fmt: skip
+             exact_options, liftoff_tolerance, steady_search, motor, energy) -> SimulationResult:  # fmt: skip
     """The run with flight and landings (``capsule.solvers.hopping``), regime ``hopping``."""
     from capsule.hopping import HoppingFigures, hopping_energy
     from capsule.solvers.hopping import HoppingOptions, HoppingSolver
@@ -658,11 +659,15 @@ def _hopping(drive, common, k, periods, record, samples_per_period, restitution,
         )  # fmt: skip
     xp = float(bx[k + 1] - bx[k])
     previous = float(bx[k] - bx[k - 1]) if k >= 1 else math.nan
+    message = "success"
+    steady_state, steady_tolerance, max_steady_periods = steady_search
+    if steady_tolerance is None:
+        steady_tolerance = engine.steady_tolerance
     steady = k >= 1 and all(
-        abs(q[k] - q[k - 1]) <= engine.steady_tolerance
+        abs(q[k] - q[k - 1]) <= steady_tolerance
         for q in (bx[1:] - bx[:-1], bv[1:], run.boundary_Y[1:], run.boundary_W[1:])
     )
-    message = "success"
+    extra: dict[str, Any] = {}
     if steady_state:
         start = (float(bv[-1]), float(run.boundary_Y[-1]), float(run.boundary_W[-1]))
         try:
@@ -725,13 +730,8 @@ def _hopping(drive, common, k, periods, record, samples_per_period, restitution,
         arcs=run.arcs,
         hopping=hopping,
         Y=y,
+        **extra,
     )
-
-
-SAMPLES_LIMIT = 100_000
-"""Largest ``samples_per_period`` of ``simulate``."""
-STEADY_PERIOD_LIMIT = 1_000_000
-"""Largest ``max_steady_periods`` of ``simulate``."""
 
 
 def _hopping_steady_state(engine, state: tuple[float, float, float], max_periods: int):
@@ -745,6 +745,12 @@ def _hopping_steady_state(engine, state: tuple[float, float, float], max_periods
             return after[0], float(bx[-1] - bx[0]), count
         state = after
     return None
+
+
+SAMPLES_LIMIT = 100_000
+"""Largest ``samples_per_period`` of ``simulate``."""
+STEADY_PERIOD_LIMIT = 1_000_000
+"""Largest ``max_steady_periods`` of ``simulate``."""
 
 
 def _count(name: str, value: Any, low: int, high: int) -> int:
