@@ -829,7 +829,10 @@ class OcpFamily(NotebookDisplay, list):
 
     ``param``: the parameter that varies (``mu``, ``beta``, ``w_max``, ...); its value
     at each member is read from the member's problem (``values``). For scripts:
-    ``to_xarray()``, ``plot(ax=None)``, ``summary()``.
+    ``to_xarray()``, ``plot(ax=None)``, ``summary()``::
+
+        family = OcpFamily(solve_family(problem, "mu", [0.3, 0.4, 0.5]), param="mu")
+        family.to_xarray()  # Xp, Vp, T, status, ... along mu
     """
 
     _display_name = "OcpFamily"
