@@ -112,13 +112,19 @@ class RobustSettings:
     iterations for digits far below the check grid's 0.1 %."""
 
     def __post_init__(self) -> None:
-        from ocp.solver import _integer, _positive
-
-        _integer("mesh", self.mesh, 8, 1000)
-        _integer("check_points", self.check_points, 21, 1001)
-        _integer("max_scenarios", self.max_scenarios, 2, 50)
-        _integer("max_iter", self.max_iter, 1)
-        _positive("tolerance", self.tolerance, high=1.0)
+        for name, low, high in (
+            ("mesh", 8, 1000),
+            ("check_points", 21, 1001),  # at least 21 verified points per parameter
+            ("max_scenarios", 2, 50),
+            ("max_iter", 1, 100_000),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise UncertaintyError(
+                    f"{name} must be an integer in [{low}, {high}], got {value!r}"
+                )
+        if not 0.0 < self.tolerance < 1.0:
+            raise UncertaintyError(f"tolerance must be in (0, 1), got {self.tolerance!r}")
         parse_mode_sequence(self.modes)
 
 
