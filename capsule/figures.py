@@ -288,8 +288,10 @@ def time_history_figure(
     *,
     basic_index: int | None = None,
     velocity: bool = True,
+    tau_end: float | None = None,
 ) -> Figure:
-    """X(tau) (and V(tau)) of several simulations; ``basic_index`` is drawn solid grey."""
+    """X(tau) (and V(tau)) of several simulations; ``basic_index`` is drawn solid grey;
+    ``tau_end``: the common end of the time axis (each run drawn up to it)."""
     fig = _figure(7.0, 5.0 if velocity else 3.2)
     axes = fig.subplots(2 if velocity else 1, 1, sharex=True)
     axes = np.atleast_1d(axes)
@@ -301,15 +303,18 @@ def time_history_figure(
         else:
             kw = {"color": "tab:blue", "ls": LINE_STYLES[style % 4], "lw": 1.2}
             style += 1
-        axes[0].plot(result.tau, result.X, label=label, **kw)
+        shown = slice(None) if tau_end is None else result.tau <= tau_end * (1 + 1e-12)
+        axes[0].plot(result.tau[shown], result.X[shown], label=label, **kw)
         if velocity:
-            axes[1].plot(result.tau, result.V, **kw)
+            axes[1].plot(result.tau[shown], result.V[shown], **kw)
     axes[0].set_ylabel("X")
     axes[0].legend(loc="best", fontsize=8)
     if velocity:
         axes[1].set_ylabel("V")
         axes[1].axhline(0, color="k", lw=0.4)
     axes[-1].set_xlabel("τ")
+    if tau_end is not None:
+        axes[-1].set_xlim(0.0, tau_end)
     first = results[0]
     return _with_caption(
         fig,
@@ -350,9 +355,22 @@ def fig_7(
     if omegas is None:
         omegas = [1.7, limits["omega2"], limits["omega_max"], 1.3]
     base = Parameters(mu=mu, beta=beta)
-    results = [simulate(base.replace(omega=w), solver=solver, k=periods - 1) for w in omegas]
+    # One time axis for all: ``periods`` revolutions of the slowest rotor; the faster ones
+    # run for as many whole periods as cover it, so that no curve stops short of the others.
+    tau_end = periods * 2.0 * math.pi / min(omegas)
+    results = [
+        simulate(
+            base.replace(omega=w),
+            solver=solver,
+            k=max(periods, math.ceil(tau_end * w / (2.0 * math.pi) - 1e-9)) - 1,
+        )
+        for w in omegas
+    ]
     fig = time_history_figure(
-        results, [f"Ω = {w:.4g}" for w in omegas], basic_index=_basic_index(omegas, 1.7)
+        results,
+        [f"Ω = {w:.4g}" for w in omegas],
+        basic_index=_basic_index(omegas, 1.7),
+        tau_end=tau_end,
     )
     return _with_caption(
         fig,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from capsule import figures
@@ -111,3 +113,14 @@ def test_fig5_custom_speeds_are_not_named_as_the_limits():
     titles = [ax.get_title() for ax in fig.axes if ax.get_visible()]
     assert [t.split("$\\Omega$ = ")[1] for t in titles] == ["1.2", "1.4", "1.6", "1.8"]
     assert not any(name in fig.caption for name in ("Ω1", "Ω2", "Ωmax"))
+
+
+@pytest.mark.slow
+def test_fig7_time_histories_share_one_time_axis():
+    """Every speed is drawn over the same tau range (three periods of the slowest rotor):
+    no curve stops where another goes on."""
+    fig = figures.fig_7(solver="exact")
+    for ax in fig.axes:
+        ends = [line.get_xdata()[-1] for line in ax.get_lines() if len(line.get_xdata()) > 2]
+        assert ends and max(ends) - min(ends) < 0.02 * max(ends), ends
+        assert ax.get_xlim()[1] == pytest.approx(3 * 2 * math.pi / 1.3)
