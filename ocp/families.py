@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ocp.problem import RotorProblem
-from ocp.result import OcpResult
+from ocp.result import OcpFamily, OcpResult
 from ocp.solver import SolverOptions, solve
 
 if TYPE_CHECKING:
@@ -24,8 +24,9 @@ def solve_family(
     values: Iterable[float],
     options: SolverOptions | None = None,
     progress: Callable[[OcpResult], None] | None = None,
-) -> list[OcpResult]:
-    """The optimum along one parameter (``mu``, ``beta``, ``w_max``, ...), by continuation.
+) -> OcpFamily:
+    """The optimum along one parameter (``mu``, ``beta``, ``w_max``, ...), by continuation:
+    an :class:`ocp.OcpFamily` (a list of ``OcpResult`` with ``to_xarray``, ``plot``, ``summary``).
 
     ``problem``: the problem at the other values, or a ``capsule.Parameters`` (``Model``)
     for its physics. Each solve is warm-started from the previous solution (its mode
@@ -43,7 +44,7 @@ def solve_family(
             progress(result)
         if result.converged:
             previous = result
-    return results
+    return OcpFamily(results, param=name)
 
 
 def solve_bounds_path(

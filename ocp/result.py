@@ -831,7 +831,7 @@ class OcpFamily(NotebookDisplay, list):
     at each member is read from the member's problem (``values``). For scripts:
     ``to_xarray()``, ``plot(ax=None)``, ``summary()``::
 
-        family = OcpFamily(solve_family(problem, "mu", [0.3, 0.4, 0.5]), param="mu")
+        family = solve_family(problem, "mu", [0.3, 0.4, 0.5])  # an OcpFamily
         family.to_xarray()  # Xp, Vp, T, status, ... along mu
     """
 
