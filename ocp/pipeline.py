@@ -7,7 +7,12 @@
 ``rotor feasibility``       a periodic rotor profile meets N, w, u
                             (``ocp.baselines``; else ``infeasible``), and the
                             constant-speed reference
-``screen``                  every mode sequence x start on the coarse mesh
+``warm start``              with a warm start: its sequence solved coarse,
+                            refined and aligned from it; verified, the answer
+                            (the stages up to ``align`` then do nothing)
+``screen``                  every mode sequence from the constant speed on the
+                            coarse mesh; from pumped starts those it left
+                            unconverged
 ``grow``                    one more phase in the best screened sequences
 ``refine``                  the best distinct sequences on the full mesh
 ``verify``                  the refined candidates re-simulated exactly; more
@@ -15,11 +20,15 @@
 ``choose``                  the answer: a pure function of the candidates and
                             their verifications (``ocp.policy.choose_answer``)
 ``align``                   the answer's switch times on free phase boundaries
-``polish``                  the control variation penalised (``ocp.polish``)
+                            (free element lengths at the switches, ``ocp.align``)
 ``report``                  the status when no candidate is the answer, the warm
                             start kept if better, the smoothed formulation, the
+                            headline Xp (the verified motion from rest), the
                             constant-speed figures and the energy
 ==========================  ====================================================
+
+Every NLP of every stage is one ``ocp.sequence.solve_sequence`` call (through
+``ocp.search.run_task``): the stages are a strategy over that call.
 
 A stage reads and writes ``SearchState`` and may end the solve (``state.result``
 set). Which stages run on the shared worker pool is declared with them
@@ -140,10 +149,17 @@ def check_rotor_feasibility(state: SearchState) -> None:
 
 
 def warm(state: SearchState) -> None:
-    """A warm start's own sequence and mesh solved from it first (primal and dual,
-    ``ocp.sequence.solve_sequence``); verified, it is the answer and no candidate is
-    searched. Otherwise (it fails to converge or to verify) the search runs as without it
-    (the warm start is one of the refined candidates)."""
+    """A warm start's sequence solved from it first, the way the search solves its best
+    candidate: on the coarse mesh, refined on the full mesh (intervals in proportion to
+    the coarse durations), its switch times aligned (``ocp.align``), each solve an
+    ``ocp.sequence.solve_sequence`` call. The coarse step puts the refinement on the mesh
+    the search would give that optimum, so a verified answer is the search's own optimum
+    of that sequence; it is then the answer and no candidate is searched. When the
+    refinement fails to converge or to verify, the search runs as without it (the warm
+    start is one of the refined candidates)."""
+    from ocp.align import align_task
+    from ocp.verify import verify
+
     options, warm_start = state.options, state.warm_start
     if not (
         options.warm_first
@@ -151,40 +167,95 @@ def warm(state: SearchState) -> None:
         and warm_start is not None
         and warm_start.converged
         and warm_start.tau.size
-        and (warm_start.raw or {}).get("x") is not None
         and warm_start.formulation == Formulation.EXACT.value
     ):
         return
-    raw = warm_start.raw
-    modes = raw.get("modes", warm_start.modes)
-    step(f"ocp: solving from the warm start ({code_of(modes)}, {sum(raw['counts'])} intervals)")
-    result = solve_sequence(
-        state.problem,
-        modes,
-        mesh=list(raw["counts"]),
-        start=warm_start,
-        options=options,
-        checks_per_interval=raw.get("checks_per_interval"),
-        figures=False,
-        name=f"warm {code_of(warm_start.modes)} from the warm start",
-    )
-    state.stages.extend(result.stages)
-    listed = Candidate(
-        sequence=canonical(code_of(warm_start.modes)),
-        start="warm: the warm start, its own mesh",
-        intervals=result.intervals,
-        value=float(result.objective),
-        status="accepted" if result.verified else "rejected",
-        reason="verified" if result.verified else result.message,
-        iterations=result.stages[0].iterations,
-        Xp_from_rest=result.verification.Xp_from_rest if result.verification else math.nan,
-        floquet_multiplier=(
-            result.verification.floquet_multiplier if result.verification else math.nan
-        ),
-    )
-    state.extra.append(listed)
-    if result.converged and result.verified:
-        state.answer, state.warm_answer = result.replace(origin="warm start"), True
+    problem, code = state.problem, code_of(warm_start.modes)
+    step(f"ocp: solving {code} from the warm start")
+    screen_build = task_builder(state, "screen")
+    coarse_tasks = [
+        screen_build(
+            oriented(code, problem, trajectory_of(warm_start)),
+            canonical(code),
+            "warm start",
+            trajectory_of(warm_start),
+            tuple(float(h) for h in warm_start.durations),
+        )
+    ]
+    # The named start the warm start's optimum came from: the coarse optimum it leads
+    # to here is the one the search would refine, when it is the better of the two.
+    origin = _origin_start(warm_start)
+    if origin is not None:
+        named = dict((label, traj) for label, traj, _ in _named_starts(state, origin))
+        if origin in named:
+            traj = named[origin]
+            coarse_tasks.append(
+                screen_build(oriented(code, problem, traj), canonical(code), origin, traj, None)
+            )
+    tried = run_tasks(coarse_tasks, options.workers, state.deadline)
+    coarse = min(tried, key=lambda o: _coarse_rank(o))
+    outcomes = [*tried]
+    if coarse.seeds:
+        outcomes += run_tasks(
+            [refine_task(coarse, task_builder(state, "refine"))], 1, state.deadline
+        )
+    refined = outcomes[-1] if len(outcomes) > len(tried) else coarse
+    verification = verify(refined.result, periods=options.verify_periods) if refined.ok else None
+    best = (refined, verification) if verification is not None and verification.passed else None
+    if best is not None and options.align_switches:
+        task = align_task(refined.result, refined.task.sequence, task_builder(state, "align"))
+        if task is not None:
+            [aligned] = run_tasks([task], 1, state.deadline)
+            outcomes.append(aligned)
+            if aligned.ok:
+                checked = verify(aligned.result, periods=options.verify_periods)
+                if checked.passed and checked.Xp_from_rest > verification.Xp_from_rest:
+                    best = (aligned, checked)
+    state.stages.extend(o.stage for o in outcomes)
+    for outcome in outcomes:
+        chosen = best is not None and outcome is best[0]
+        status = "accepted" if chosen else ("converged" if outcome.ok else "not_converged")
+        reason = "verified" if chosen else outcome.result.message
+        v = best[1] if chosen else None
+        if best is not None and not chosen and outcome is refined:
+            status, reason, v = "verified", "passed; switch times aligned", verification
+        state.extra.append(
+            outcome.candidate(
+                status,
+                reason,
+                v.Xp_from_rest if v else math.nan,
+                v.floquet_multiplier if v else math.nan,
+            )
+        )
+    if best is not None:
+        outcome, checked = best
+        state.answer = outcome.result.replace(verification=checked, origin="warm start")
+        state.warm_answer = True
+
+
+def _origin_start(result: OcpResult) -> str | None:
+    """The named screening start (constant speed, pumped, pumped twice) of the refined
+    candidate a search's answer descends from; ``None`` when it came from another
+    optimum (grow, a warm start) or is not recorded."""
+    from ocp.sequence import STARTS
+
+    for candidate in result.candidates:
+        if candidate.status == "accepted" or candidate.reason == "passed; switch times aligned":
+            name = candidate.start.removeprefix("refine: ").removesuffix(", refined")
+            if candidate.start.startswith("refine: ") and name in STARTS:
+                return name
+    return None
+
+
+def _named_starts(state: SearchState, name: str):
+    if name == "constant speed":
+        return [("constant speed", state.reference.trajectory, 0)]
+    return screen_starts(state.problem, state.reference.trajectory, True)
+
+
+def _coarse_rank(outcome: Outcome) -> tuple:
+    value = outcome.result.objective if outcome.seeds else -math.inf
+    return (-value, outcome.task.start)
 
 
 def screen(state: SearchState) -> None:
@@ -381,7 +452,7 @@ def report(state: SearchState) -> None:
 PIPELINE: tuple[Stage, ...] = (
     Stage("bounds", check_bounds),
     Stage("rotor feasibility", check_rotor_feasibility),
-    Stage("warm start", warm),
+    Stage("warm start", warm, uses_workers=True),
     Stage("screen", screen, uses_workers=True),
     Stage("grow", grow, uses_workers=True),
     Stage("refine", refine, uses_workers=True),

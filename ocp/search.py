@@ -7,7 +7,8 @@ on the start. The search therefore runs many small NLPs and keeps the best:
 1. **screen**: every cyclic mode sequence of up to ``max_phases`` phases (``+`` forward
    slip, ``0`` stick, ``-`` backward slip; 15 sequences for five phases, rotations
    identified) from the constant-speed steady state (aligned at its matching segment)
-   and, for sequences of four or more phases, from a "pumped" rotor program (the speed
+   and, for sequences of four or more phases that it leaves unconverged, from a
+   "pumped" rotor program (the speed
    oscillating about its mean once per revolution for one forward phase, twice for
    two; the only start, for every sequence, where the constant speed leaves the box at
    rest), on a
@@ -27,14 +28,14 @@ on the start. The search therefore runs many small NLPs and keeps the best:
    its iteration limit from its next start too (``second_start``: such an iterate
    does not rank its sequence's starts); their verification decides the answer
    (``ocp.policy``);
-4. **align** (``ocp.align``, run by ``ocp.solver`` on the best verified candidates,
-   side by side): a candidate's largest control switches and its boundary arcs (``N``
+4. **align** (``ocp.align``, run by ``ocp.pipeline`` on the best verified candidate): a candidate's largest control switches and its boundary arcs (``N``
    at the margin) become phase boundaries of their own (same mode, free durations
    within a trust region, the arcs' intervals halved), removing the first-order mesh
    loss of a switch between knots; started from the candidate itself (same intervals
    and control). The aligned optimum is reported when it verifies and reaches more
    from rest.
 
+Each candidate is one ``ocp.sequence.solve_sequence`` call (``run_task``).
 Candidates run on ``workers`` processes (fork); the result never depends on the
 schedule: every candidate is an independent deterministic solve, and lists are sorted
 by (value, sequence, start) with exact ties broken by name.

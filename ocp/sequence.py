@@ -6,7 +6,15 @@ duration, multi-phase Radau collocation, ``ocp.transcription``), solves it once 
 IPOPT and returns an ordinary ``OcpResult``: converged or not, verified by the exact
 re-simulation (``ocp.verify``), with the closed-form upper bound (``ocp.bound``) and
 the constant-speed reference. It makes no choice of sequence or start: that is the
-strategy of ``ocp.solve`` (the candidate search), or the caller's.
+strategy of ``ocp.solve`` (the candidate search), or the caller's. It is the one place
+of ``ocp.solve`` that builds and solves an NLP: the search's screen, grow, refine and
+align solves, the warm start's, the smoothed and the fixed-rotor solves all call it
+(options: a trajectory start with given phase durations, a duration trust region, fixed
+durations or rotor, the smoothed formulation, N checks, IPOPT settings, no figures).
+
+The headline ``Xp`` of a verified result is the motion the box reaches from rest (the
+exact simulator's periodic orbit from ``X = V = 0``), the NLP's value beside it as
+``Xp_collocation`` (``headline``).
 
 A start is the constant-speed steady state (default), a pumped rotor program, or a
 previous ``OcpResult`` (a warm start, e.g. the optimum at a neighbouring ``mu``). A
