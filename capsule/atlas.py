@@ -143,7 +143,7 @@ class Atlas(NotebookDisplay, list):
         axis.set_ylabel(self.other)
         axis.grid(alpha=0.3)
         if len(self):
-            axis.legend(fontsize=7)
+            axis.legend(fontsize=7, loc="best")
         return finish_figure(fig, path)
 
     def summary(self) -> Summary:
