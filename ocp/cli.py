@@ -10,7 +10,9 @@ Examples::
     capsule ocp --mu 0.3:0.5 --robust worst --json       # one program for a mu range
 
 Prints ``status`` (the integer code of ``ocp.Status``; ``status_name`` is its name), ``Xp``, ``Vp``, ``Xp_constant_speed``, ``Xp_verified``,
-``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more.
+``verification_error``, ``min_normal_reaction``, ``solve_time_s`` and more. ``Xp`` is
+the motion the box reaches from rest, verified by the exact simulator;
+``Xp_collocation`` is the collocation NLP's value.
 ``Xp_constant_speed`` is null when the constant mean speed lifts off
 (``constant_speed_regime: "lift_off"``, ``--omega`` above Omegamax): the planar model
 gives no valid number there. ``gain_over_constant_speed`` is in the objective's measure
@@ -238,6 +240,7 @@ def _ocp(args: argparse.Namespace) -> int:
             "status_name",
             "message",
             "Xp",
+            "Xp_collocation",
             "Vp",
             "Xp_constant_speed",
             "constant_speed_regime",
