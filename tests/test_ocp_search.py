@@ -283,7 +283,7 @@ def test_candidate_solves_stop_at_the_candidate_tolerance_with_the_constraints_m
         loose = SolverOptions(tol=1e-4, ipopt_options={"ipopt.constr_viol_tol": 1e-9})
         assert ipopt(stage, loose)["ipopt.tol"] == 1e-4
         assert ipopt(stage, loose)["ipopt.constr_viol_tol"] == 1e-9
-    # The screening keeps its own tolerance; the polish of the answer solves to ``tol``.
+    # The screening keeps its own tolerance; the fixed-rotor and smoothed solves use ``tol``.
     assert ipopt("screen", SolverOptions())["ipopt.tol"] == SETTINGS.screen.tol
     assert "ipopt.constr_viol_tol" not in ipopt("screen", SolverOptions())
     assert SolverOptions().ipopt()["ipopt.tol"] == SolverOptions().tol == 1e-9
