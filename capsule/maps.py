@@ -59,6 +59,9 @@ VARIABLE_LABELS = {
     "Xp_steady": r"$X_p$ (steady)",
     "Vp_steady": r"$V_p$ (steady)",
     "stick_fraction": "stick fraction",
+    "flight_fraction": "flight fraction",  # sweeps continued past lift-off (hopping)
+    "max_hop_height": r"highest hop $Y_{max}$ [r]",
+    "landing_loss_per_period": "landing loss per period [(M + 2m) g r]",
 }
 LIMIT_LABELS = {
     "omega1": r"$\Omega_1$",
@@ -380,8 +383,13 @@ def plane_map(
     caption = (
         f"{VARIABLE_LABELS.get(name, name)} on the {_plane_text(plane)} plane at "
         f"{_describe_fixed(ds, fixed)}; {_describe_run(ds)}. Dashed, dash-dotted, dotted: "
-        f"the limit curves {_limit_names(plane)} (the paper's Eqs. 11, 12); blank: lift-off "
-        r"($\min N < 0$)"
+        f"the limit curves {_limit_names(plane)} (the paper's Eqs. 11, 12); "
+        + (
+            "past the lift-off curve the box hops (lift-off allowed, restitution "
+            f"$e = {float(ds.attrs.get('restitution', 0.0)):g}$)"
+            if ds.attrs.get("allow_lift_off")
+            else r"blank: lift-off ($\min N < 0$)"
+        )
         + ("; hatched: the measured period is not yet steady" if mark_unsteady else "")
         + "."
     )

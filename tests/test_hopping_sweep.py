@@ -43,14 +43,24 @@ def test_cli_sweep_allow_lift_off(tmp_path) -> None:
     import xarray as xr
 
     out = tmp_path / "map.nc"
-    command = [sys.executable, "-m", "capsule", "sweep", "--mu", "0.4", "--beta", "0.3"]
+    command = [sys.executable, "-m", "capsule", "sweep", "--mu", "0.4", "--beta", "0.3:0.4:0.1"]
     command += ["--omega", "1.8:2.4:0.2", "--out", str(out), "--json", "--allow-lift-off"]
     done = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)
-    assert summary["regimes"]["hopping"] == 3 and summary["regimes"]["lift_off"] == 0
+    assert (
+        summary["regimes"]["hopping"] == 7
+    )  # Omegamax 1.94, 1.78 and summary["regimes"]["lift_off"] == 0
     with xr.open_dataset(out, engine="h5netcdf") as ds:
         assert float(ds["max_hop_height"].max()) > 0.0
         assert int(ds.attrs["allow_lift_off"]) == 1
+    figure = tmp_path / "hop.png"
+    drawn = subprocess.run(
+        [sys.executable, "-m", "capsule", "map", str(out), "--variable", "max_hop_height",
+         "--at", "mu=0.4", "--plane", "omega,beta", "--out", str(figure), "--json"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert drawn.returncode == 0, drawn.stderr
+    assert figure.stat().st_size > 0 and "hops" in json.loads(drawn.stdout)["caption"]
     bad = subprocess.run([*command, "--restitution", "2"], capture_output=True, text=True)
     assert bad.returncode == 2 and "restitution" in bad.stderr

@@ -19,7 +19,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="omega,beta",
         help="omega,beta | mu,omega | mu,beta | all (the 3 x 2 layout of Figs. 9/11)",
     )
-    p.add_argument("--variable", default="both", choices=("Xp", "Vp", "both"))
+    p.add_argument(
+        "--variable",
+        default="both",
+        choices=(
+            "Xp",
+            "Vp",
+            "both",
+            "flight_fraction",
+            "max_hop_height",
+            "landing_loss_per_period",
+        ),
+        help="what to draw; the last three need a sweep made with --allow-lift-off",
+    )
     p.add_argument(
         "--at",
         default="",
@@ -64,6 +76,11 @@ def _map(args: argparse.Namespace) -> int:
     unknown = set(at) - set(maps.BASIC_POINT)
     if unknown:
         raise CommandError(f"--at: unknown parameter {sorted(unknown)[0]!r}")
+    if args.variable not in ("Xp", "Vp", "both") and args.variable not in ds:
+        raise CommandError(
+            f"--variable {args.variable}: {args.file} has none; make it with capsule sweep "
+            "--allow-lift-off"
+        )
     hatch = not args.no_hatch
     planes = tuple(maps.PLANES) if args.plane == "all" else (maps.parse_plane(args.plane),)
     for plane in planes:  # bad --at values or axes: one error line, before any progress line
