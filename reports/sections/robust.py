@@ -18,6 +18,7 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from reports import markup
 from reports.sections import BuildContext, Section
@@ -70,10 +71,20 @@ def _curves_figure(summary: dict[str, Any]):
     ax.plot(mu, summary["check_Xp"], "-o", ms=2.5, label="robust (worst case)")
     ax.plot(mu, summary["nominal_Xp"], "--", label=r"nominal ($\mu = 0.4$)")
     ax.plot(mu, summary["constant_speed_Xp"], "-.", label="constant speed")
+    # The scenarios the solver chose are points of the check grid: marked on the curve.
+    chosen = [i for i, m in enumerate(mu) if any(np.isclose(m, v) for v in summary["scenario_mu"])]
+    ax.plot(
+        [mu[i] for i in chosen],
+        [summary["check_Xp"][i] for i in chosen],
+        "k^",
+        ms=5,
+        label="scenarios",
+    )
+    ax.xaxis.set_major_locator(MaxNLocator(5))
     ax.set_xlabel(r"friction coefficient $\mu$")
     ax.set_ylabel(r"$X_p$ (units of $r$)")
     ax.grid(alpha=0.3)
-    fig.legend(loc="outside lower center", ncol=2, fontsize=6.5, frameon=False)
+    fig.legend(loc="outside lower center", ncol=3, fontsize=6.5, frameon=False)
     return fig
 
 
@@ -115,8 +126,8 @@ def build(ctx: BuildContext) -> Section:
             "worst case), the nominal optimum for $mu = 0.4$, constant speed "
             "$Omega = 1.7$"
             + (", and each value's own optimum (dotted)" if "own_optimum_Xp" in s else "")
-            + ". The robust curve is flatter: it gives up some $X_p$ at the nominal floor "
-            "to lift its lowest point. (b) Rotor speed $w = alpha'$ over one period $T$ of the "
+            + "; triangles: the scenarios the solver chose. The robust curve is flatter: it "
+            "gives up some $X_p$ at the nominal floor to lift its lowest point. (b) Rotor speed $w = alpha'$ over one period $T$ of the "
             "robust and the nominal program. Basic dataset $beta = 0.3$, "
             '$0 <= w <= w_"max" = 3$, $abs(u) <= u_"max" = 10$, '
             f"{data['mesh']} collocation intervals, sequence {markup.text(data['modes'])}."
