@@ -32,7 +32,7 @@ def test_design_command_reports_si_figures_consistent_with_the_dimensionless_run
 
 @pytest.mark.parametrize(
     ("argv", "words"),
-    [(["--box-mass", "-1"], "box_mass_kg"), (["--gear-ratio", "0"], "gear_ratio")],
+    [(["--box-mass", "-1"], "--box-mass"), (["--gear-ratio", "0"], "gear_ratio")],
 )
 def test_design_bad_input_exits_2(capsys, argv, words):
     assert main(["design", *argv]) == 2
