@@ -29,8 +29,11 @@ def solve_family(
     an :class:`ocp.OcpFamily` (a list of ``OcpResult`` with ``to_xarray``, ``plot``, ``summary``).
 
     ``problem``: the problem at the other values, or a ``capsule.Parameters`` (``Model``)
-    for its physics. Each solve is warm-started from the previous solution (its mode
-    sequence first, its profile as the guess); the constant-speed guesses are still tried.
+    for its physics. Each solve is warm-started from the previous solution: with
+    verification on, its mode sequence is solved from it (coarse, refined, aligned) and,
+    verified, is the answer without a search (``SolverOptions.warm_first``; where the
+    optimum changes its mode sequence between two values this keeps the old one, and
+    ``warm_first=False`` searches every point, the warm start one of its candidates).
     """
     from ocp.problem import as_problem
 
