@@ -166,14 +166,34 @@ _UNICODE_SYMBOLS = {
     "N̂": "$hat(N)$",
     "Ĝ": "$hat(G)$",
     "α0": "$alpha_0$",
+    "μs": "$mu_s$",
+    "τp": "$tau_p$",
+    "Xp": "$X_p$",
+    "Vp": "$V_p$",
+    "≈": "$approx$",
+    # Single letters last (the pattern tries longer names first).
+    "α": "$alpha$",
+    "β": "$beta$",
+    "δ": "$delta$",
+    "η": "$eta$",
+    "μ": "$mu$",
+    "τ": "$tau$",
+    "ω": "$omega$",
+    "Ω": "$Omega$",
 }
 _UNICODE_PATTERN = re.compile(
-    "(" + "|".join(re.escape(k) for k in sorted(_UNICODE_SYMBOLS, key=len, reverse=True)) + ")"
+    "("
+    + "|".join(
+        (r"\b" + re.escape(k) + r"\b" if k.isascii() else re.escape(k))
+        for k in sorted(_UNICODE_SYMBOLS, key=len, reverse=True)
+    )
+    + ")"
 )
 
 
 def caption_symbols(value: object) -> str:
-    """A figure function's plain caption as markup: its subscripted and hatted symbols
-    (``Ω1``, ``Ωmax``, ``F̂X``, ...) typeset as math, the rest escaped text."""
+    """A figure function's plain caption (or any label in Unicode) as markup: its Greek
+    letters, subscripted and hatted symbols (``μ``, ``Ω1``, ``Ωmax``, ``F̂X``, ``Xp``, ...)
+    typeset as math, the rest escaped text."""
     parts = _UNICODE_PATTERN.split(str(value))
     return "".join(_UNICODE_SYMBOLS[part] if i % 2 else text(part) for i, part in enumerate(parts))

@@ -72,6 +72,10 @@
   show table: set text(size: 9pt)
   set figure(gap: 0.8em)
   show figure: set block(breakable: false)
+  // A table taller than what is left of a page continues on the next one (its header
+  // repeated) rather than leaving a blank band above it; headers and cells never hyphenate.
+  show figure.where(kind: table): set block(breakable: true)
+  show table: set text(hyphenate: false)
   show link: set text(fill: rgb("#1f4e79"))
 
   align(center)[

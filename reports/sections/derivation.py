@@ -65,8 +65,38 @@ def _collected(expr: sp.Expr) -> sp.Expr:
 
 
 def _limit_form(expr: sp.Expr) -> sp.Expr:
-    """``sqrt(factored square)``: the derived limit in the paper's shape."""
-    return sp.Pow(sp.factor(expr**2), sp.Rational(1, 2), evaluate=False)
+    """``sqrt(factored square)``: the derived limit in the paper's shape, a factor
+    ``mu - 1`` of the denominator written ``1 - mu`` with the sign taken into the
+    numerator (for ``mu < 1`` nothing under the root is then negative)."""
+    numerator, denominator = sp.fraction(sp.factor(expr**2))
+    factors = sp.Mul.make_args(denominator)
+    if mu - 1 in factors:
+        numerator = -numerator
+        factors = tuple(sp.Add(1, -mu, evaluate=False) if f == mu - 1 else f for f in factors)
+    quotient = sp.Mul(
+        numerator, sp.Pow(sp.Mul(*factors, evaluate=False), -1, evaluate=False), evaluate=False
+    )
+    return sp.Pow(quotient, sp.Rational(1, 2), evaluate=False)
+
+
+def _ratio_form(expr: sp.Expr) -> sp.Expr:
+    """``mu / (sqrt(2) Omega^2 (1 -+ mu) -+ 2 mu)``: a mass-ratio limit with its
+    denominator grouped in ``Omega^2`` and a leading minus sign taken into it."""
+    numerator, denominator = sp.fraction(sp.together(expr))
+    denominator = sp.expand(denominator)
+    if numerator.could_extract_minus_sign():
+        numerator, denominator = -numerator, -denominator
+    grouped = sp.collect(denominator, Omega**2, evaluate=False)
+    if set(grouped) - {Omega**2, sp.S.One}:
+        return expr
+    coefficient = sp.expand(grouped.get(Omega**2, sp.S.Zero) / sp.sqrt(2))
+    if coefficient.has(mu):  # 1 + mu or 1 - mu, in that order
+        sign = 1 if coefficient.coeff(mu) > 0 else -1
+        coefficient = sp.Add(coefficient - sign * mu, sign * mu, evaluate=False)
+    factors = (sp.sqrt(2), Omega**2) + (() if coefficient == 1 else (coefficient,))
+    term = sp.Mul(*factors, evaluate=False)
+    denominator = sp.Add(term, grouped.get(sp.S.One, sp.S.Zero), evaluate=False)
+    return sp.Mul(numerator, sp.Pow(denominator, -1, evaluate=False), evaluate=False)
 
 
 def build(ctx: BuildContext) -> Section:
@@ -107,7 +137,8 @@ def build(ctx: BuildContext) -> Section:
             "two particles (blue) on their circles of radius $r$ about axes fixed to the box, "
             "at $alpha = pi\\/4, 3pi\\/4, 5pi\\/4, 7pi\\/4$ (the paper's Fig. 2a-d); red: the inertial "
             "forces $F_1, F_2$ on the axes; black: their horizontal resultant, the "
-            f"propelling force at constant speed $F_X = {_math(fx_constant)}$ (the paper's Eq. 9a).",
+            "propelling force (zero in (b) and (d), where the two forces cancel along $x$) "
+            f"at constant speed $F_X = {_math(fx_constant)}$ (the paper's Eq. 9a).",
             paper_item="Fig. 1",
             width="95%",
         ),
@@ -147,7 +178,9 @@ def build(ctx: BuildContext) -> Section:
         markup.paragraph(
             f"$F_X$ peaks at $alpha_1 = {_math(lim.alpha_max)}$ and is least at",
             f"$alpha_2 = {_math(lim.alpha_min)}$. Motion starts when",
-            "$F_X(alpha_1) > mu N(alpha_1)$, backward slip when $-F_X(alpha_2) > mu N(alpha_2)$,",
+            # A space before the argument: Typst reads ``F_X(a)`` as the subscript ``X(a)``.
+            "$F_X (alpha_1) > mu N(alpha_1)$, backward slip when",
+            "$-F_X (alpha_2) > mu N(alpha_2)$,",
             "lift-off when $N(alpha_1) < 0$. SymPy solves each for $Omega$ and for $beta$",
             "(the paper's Eqs. 11, 12):",
         ),
@@ -160,7 +193,7 @@ def build(ctx: BuildContext) -> Section:
     for lhs, expr, _ in limit_rows:
         out.append(_display(lhs, _verified(_limit_form(expr), expr)))
     for lhs, expr in (("beta_1", lim.beta1), ("beta_2", lim.beta2), ('beta_"max"', lim.beta_max)):
-        out.append(_display(lhs, expr))
+        out.append(_display(lhs, _verified(_ratio_form(expr), expr)))
 
     basic = {mu: sp.Rational(2, 5), beta: sp.Rational(3, 10), Omega: sp.Rational(17, 10)}
     values = {name: float(expr.subs(basic)) for name, expr in lim.as_dict().items()}
@@ -285,12 +318,15 @@ def schematic_figure() -> Any:
         # The horizontal resultant at unit speed and unit mass ratio, from the generated
         # model (Eq. 9a at alpha' = 1, alpha'' = 0, beta = 1): proportional to F_X.
         fx = float(forces(a, 1.0, 0.0, 1.0)[0])
-        ax.annotate(
-            "",
-            xy=(0.9 * fx, 1.9),
-            xytext=(0.0, 1.9),
-            arrowprops={"arrowstyle": "->", "color": "k", "linewidth": 1.4},
-        )
+        if abs(fx) > 1e-9:
+            ax.annotate(
+                "",
+                xy=(0.9 * fx, 1.9),
+                xytext=(0.0, 1.9),
+                arrowprops={"arrowstyle": "->", "color": "k", "linewidth": 1.4},
+            )
+        else:  # the forces cancel horizontally: a zero-length arrow would draw a dot
+            ax.text(0.0, 1.9, r"$F_X = 0$", fontsize=7, ha="center", va="center")
         ax.set_title(f"{tag} α = {a / np.pi:.2f}π", fontsize=8)
         ax.set_xlim(-3.0, 3.0)
         ax.set_ylim(-1.8, 2.3)

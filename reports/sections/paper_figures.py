@@ -49,7 +49,7 @@ def _fig10_runs() -> str:
     from capsule.paper_cases import FIGURE10_CASES
 
     return "; ".join(
-        f"{markup.text(case.label)}: $Omega = {case.parameters.omega:g}$, "
+        f"{markup.caption_symbols(case.label)}: $Omega = {case.parameters.omega:g}$, "
         f"$beta = {case.parameters.beta:g}$"
         for case in FIGURE10_CASES
     )

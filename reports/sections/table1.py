@@ -186,7 +186,7 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
         }
         # The list under the verdict names exactly the runs the verdict counts.
         if case.note and label_differs:
-            notes.append(f"- {markup.text(case.label)}: {markup.symbols(case.note)}\n")
+            notes.append(f"- {markup.caption_symbols(case.label)}: {markup.symbols(case.note)}\n")
         label_cell = "–"
         if at_label is not None:
             label_cell = (
@@ -196,7 +196,7 @@ def _figure10_markup(ctx: BuildContext, simulate: Any) -> tuple[str, dict[str, A
             )
         rows.append(
             [
-                markup.text(case.label),
+                markup.caption_symbols(case.label),
                 f"{n(params.omega, 2)}, {n(params.beta, 2)}",
                 n(case.Xp, 3),
                 n(smoothed["Xp"], 4),
