@@ -294,6 +294,7 @@ def _overlay_limits(ax, ds, plane: tuple[str, str], fixed: dict[str, float]) -> 
     else:  # (mu, omega): Omega limits against mu at fixed beta
         limits = limit_values(x, _fixed_value(ds, "beta", fixed), 1.0)
         names = ("omega1", "omega2", "omega_max")
+    ends = []  # (name, x at the curve's end, label centre in axes fraction)
     for name in names:
         curve = np.asarray(limits[name], dtype=float)
         curve = np.where((curve >= y_min) & (curve <= y_max), curve, np.nan)
@@ -302,15 +303,18 @@ def _overlay_limits(ax, ds, plane: tuple[str, str], fixed: dict[str, float]) -> 
         ax.plot(x, curve, LIMIT_STYLES[name], color="k", lw=1.0, label=LIMIT_LABELS[name])
         last = np.flatnonzero(np.isfinite(curve))[-1]
         # The label sits inside the axes at the curve's end, so it never runs into the
-        # panel title (a curve leaving through the top) or the colour bar (the right edge).
-        near_top = curve[last] > y_min + 0.85 * (y_max - y_min)
+        # panel title (a curve leaving through the top) or the colour bar (the right edge):
+        # just above the end, or just below it near the top.
+        height = (curve[last] - y_min) / (y_max - y_min)
+        centre = height - LIMIT_LABEL_GAP if height > 0.85 else height + LIMIT_LABEL_GAP
+        ends.append((name, float(x[last]), centre))
+    for name, x_end, centre in _spread_labels(ends, x[-1] - x[0]):
         ax.annotate(
             LIMIT_LABELS[name],
-            (x[last], curve[last]),
-            textcoords="offset points",
-            xytext=(-3, -3 if near_top else 3),
+            (x_end - 0.01 * (x[-1] - x[0]), centre),
+            xycoords=("data", "axes fraction"),
             ha="right",
-            va="top" if near_top else "bottom",
+            va="center",
             fontsize=7,
             bbox={
                 "boxstyle": "round,pad=0.1",
@@ -320,6 +324,35 @@ def _overlay_limits(ax, ds, plane: tuple[str, str], fixed: dict[str, float]) -> 
             },
             annotation_clip=True,
         )
+
+
+LIMIT_LABEL_GAP = 0.04
+"""Distance of a limit curve's label from the curve's end, in axes heights."""
+
+LIMIT_LABEL_HEIGHT = 0.075
+"""Least distance between the centres of two limit labels at nearby ends (axes heights):
+a 7-point label's height with its box on the maps' panels."""
+
+
+def _spread_labels(
+    ends: list[tuple[str, float, float]], width: float
+) -> list[tuple[str, float, float]]:
+    """Labels ``(name, x_end, centre)`` moved apart vertically where two curves end close
+    together (within a fifth of the axis width), so that no label covers another: each
+    is pushed up from the one below it, and the stack down again if it leaves the axes."""
+    ordered = sorted(ends, key=lambda end: end[2])
+    placed: list[list[Any]] = []
+    for name, x_end, centre in ordered:
+        for other in placed:
+            if abs(other[1] - x_end) < 0.2 * width:
+                centre = max(centre, other[2] + LIMIT_LABEL_HEIGHT)
+        placed.append([name, x_end, centre])
+    top = 1.0 - LIMIT_LABEL_HEIGHT / 2
+    for index in range(len(placed) - 1, -1, -1):
+        if placed[index][2] > top:
+            placed[index][2] = top
+            top -= LIMIT_LABEL_HEIGHT
+    return [(name, x_end, centre) for name, x_end, centre in placed]
 
 
 def plane_map(

@@ -46,10 +46,11 @@ def _caption(number: str, fig: Any, solver: str = "smoothed") -> str:
 
 
 def _fig10_runs() -> str:
+    """Each case's label (the limit it is named after) and the values it is run at."""
     from capsule.paper_cases import FIGURE10_CASES
 
     return "; ".join(
-        f"{markup.caption_symbols(case.label)}: $Omega = {case.parameters.omega:g}$, "
+        f"{markup.caption_symbols(case.label)}: run at $Omega = {case.parameters.omega:g}$, "
         f"$beta = {case.parameters.beta:g}$"
         for case in FIGURE10_CASES
     )
@@ -58,9 +59,12 @@ def _fig10_runs() -> str:
 def _fig10_caption(solver: str) -> str:
     """Fig. 10's runs with each one's own Omega and beta (``capsule.paper_cases``).
 
-    ``capsule.figures.fig_10`` captions the common settings with the basic dataset's
-    beta = 0.3, which two of the cases do not use; this caption gives every run's values.
+    The legend names each case as the paper does, by the limit it approaches
+    (``beta_max ~ 0.48``); the run itself sits just below it (``beta = 0.47``: at 0.48 the
+    box would lift off). The caption says both, so that a label and the value it is run at
+    are not read as two values of one parameter.
     """
+    from capsule.paper_cases import FIGURE10_CASES
     from capsule.parameters import Parameters
 
     base = Parameters()
@@ -68,11 +72,15 @@ def _fig10_caption(solver: str) -> str:
     exponent = round(math.log10(base.eta))
     eta = f"10^({exponent})" if math.isclose(base.eta, 10.0**exponent) else f"{base.eta:g}"
     method = f"smoothed with $eta = {eta}$" if solver == "smoothed" else "exact stick-slip"
+    changed_beta = sum(case.parameters.beta != base.beta for case in FIGURE10_CASES)
     return (
         f"$X$ and $V$ against $tau$, Coulomb friction, $mu = {base.mu:g}$, {method}, from "
-        f"rest: the basic dataset ($Omega = {base.omega:g}$, $beta = {base.beta:g}$; solid "
-        f"grey) and the cases of the paper's Sec. 4, each run at its own values ({runs}). Their "
-        f"measures against the quotes: {markup.xref('tab-figure10', 'the Table 1 section')}."
+        f"rest: the basic dataset (solid grey: $Omega = {base.omega:g}$, $beta = {base.beta:g}$) "
+        f"and the {len(FIGURE10_CASES)} cases of the paper's Sec. 4. Each case is labelled, as in "
+        "the paper, by the characteristic value it approaches and is run at the value beside "
+        f"the label, just short of it ({runs}): {changed_beta} of them change $beta$, the others "
+        f"keep $beta = {base.beta:g}$ and change $Omega$. Their measures against the paper's "
+        f"quotes: {markup.xref('tab-figure10', 'the Table 1 section')}."
     )
 
 
