@@ -7,7 +7,8 @@ re-simulated from rest (exact stick-slip) on 21 evenly spaced values of mu: the 
 program, the nominal optimum at the midpoint ``mu = 0.4``, the constant speed, and
 each value's own optimum (for the regret). The solves use the robust default's coarse
 mesh (24 intervals, sequence ``+0-``) in both builds; the quick build skips the 21
-own optima (their continuation is most of the cost) and so shows no regret. Nothing
+own optima (their continuation is most of the cost), so it shows no regret, and
+stops adding scenarios at 0.5 % (``QUICK_TOLERANCE``). Nothing
 is cached: the solve runs in the build's background worker.
 """
 
@@ -26,6 +27,9 @@ from reports.sections import BuildContext, Section
 KEY = "robust"
 TITLE = "Gaits for an uncertain floor"
 MU_RANGE = (0.3, 0.5)
+QUICK_TOLERANCE = 5e-3
+"""The quick build's scenario tolerance (the worst case over the check grid within 0.5 %
+of the scenarios'; the full build uses the solver's default, 0.1 %)."""
 
 
 def compute(quick: bool) -> dict[str, Any]:
@@ -37,13 +41,17 @@ def compute(quick: bool) -> dict[str, Any]:
 
     numba.set_num_threads(1)
     problem = RotorProblem(mu=MU_RANGE)
-    # The quick build skips each point's own optimum (21 more solves: the regret).
-    settings = RobustSettings(own_optima=not quick)
+    # The quick build skips each point's own optimum (21 more solves: the regret) and
+    # stops adding scenarios at a looser tolerance (fewer, smaller scenario NLPs).
+    settings = (
+        RobustSettings(own_optima=False, tolerance=QUICK_TOLERANCE) if quick else RobustSettings()
+    )
     result = solve_robust(problem, "worst", settings=settings)
     summary = result.summary()
     return {
         "summary": {k: v for k, v in summary.items() if k not in ("stages", "candidates")},
         "mesh": settings.mesh,
+        "tolerance": settings.tolerance,
         "modes": settings.modes,
         "robust_profile": _profile(result.optimum),
         "nominal_profile": _profile(result.nominal),
@@ -163,7 +171,9 @@ def build(ctx: BuildContext) -> Section:
         f"$X_p$. Scenarios used: $mu = $ {', '.join(n(v, 3) for v in s['scenario_mu'])}.",
         f"Over the range the robust program keeps $X_p >= {n(worst['robust'], 4)}$ (at",
         f"$mu = {n(s['worst_case_mu'], 3)}$), against {n(worst['nominal'], 4)} for the",
-        f"nominal optimum and {n(worst['constant'], 4)} at constant speed: a worst-case",
+        f"nominal optimum and {n(worst['constant'], 4)} at constant speed",
+        f"({markup.xref('fig-robust-curves', 'the figure below')},",
+        f"{markup.xref('tab-robust', 'the table below')}): a worst-case",
         f"gain of {n(100 * gain / worst['nominal'], 1)} % over the nominal program. The",
         f"price of robustness at the nominal floor is {n(price, 4)}",
         f"({n(100 * price / nominal_mid, 2)} % of the nominal optimum's $X_p$).",
@@ -178,8 +188,10 @@ def build(ctx: BuildContext) -> Section:
         )
     else:
         text += markup.paragraph(
-            "This quick build does not solve each value's own optimum, so it shows no",
-            "regret; the full build does.",
+            "This quick build stops adding scenarios once the worst case over the check",
+            f"points is within {n(100 * data['tolerance'], 1)} % of the scenarios' (the full",
+            "build: 0.1 %), and it does not solve each value's own optimum, so it shows",
+            "no regret; the full build does.",
         )
     numbers = {
         "summary": {k: v for k, v in s.items() if k != "problem"},
