@@ -48,7 +48,9 @@ class Interval:
         if self.low == self.high:
             return (self.low,)
         step = (self.high - self.low) / (points - 1)
-        return tuple([self.low + k * step for k in range(points - 1)] + [self.high])
+        # 12 significant digits: 0.34, not 0.33999999999999997 (far below any tolerance)
+        inner = [float(f"{self.low + k * step:.12g}") for k in range(1, points - 1)]
+        return (self.low, *inner, self.high)
 
     def text(self) -> str:
         """As written on the command line (``0.3:0.5``, ``0.3,0.4``)."""
