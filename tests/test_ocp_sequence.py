@@ -110,3 +110,24 @@ def test_only_solve_sequence_builds_and_solves_an_nlp_of_the_search() -> None:
     assert offenders == []
     source = (OCP / "sequence.py").read_text(encoding="utf-8")
     assert "Transcription(" in source and ".solve(" in source
+
+
+@pytest.mark.slow
+def test_a_warm_start_at_a_neighbouring_mu_solves_its_sequence_without_the_search() -> None:
+    """``solve(problem, warm_start=previous)`` at mu + 0.02 solves the previous answer's
+    sequence only (coarse from the warm start and from its optimum's own start, refined,
+    aligned) and reaches the cold search's optimum: the same floats, a handful of NLPs.
+    (Where the optimum changes its mode sequence between the two problems the warm path
+    keeps the old one: ``warm_first=False`` searches.)"""
+    options = SolverOptions(mode_sequences=("+0-", "+0-0", "+-0-0"), grow=0, refine=1)
+    basic = RotorProblem()
+    first = solve(basic, options)
+    rougher = basic.replace(mu=0.42)
+    cold = solve(rougher, options)
+    warm = solve(rougher, options, warm_start=first)
+    assert first.verified and cold.verified and warm.verified
+    assert warm.origin == "warm start" and warm.problem.mu == 0.42
+    solves = [s for s in warm.stages if not s.name.startswith(("verify", "rotor"))]
+    assert 2 <= len(solves) <= 4 < len([s for s in cold.stages if not s.name.startswith("verify")])
+    assert tuple(warm.modes) == tuple(cold.modes)
+    assert warm.Xp == pytest.approx(cold.Xp, rel=1e-6)
