@@ -308,7 +308,11 @@ def _overlay_limits(ax, ds, plane: tuple[str, str], fixed: dict[str, float]) -> 
         height = (curve[last] - y_min) / (y_max - y_min)
         centre = height - LIMIT_LABEL_GAP if height > 0.85 else height + LIMIT_LABEL_GAP
         ends.append((name, float(x[last]), centre))
-    for name, x_end, centre in _spread_labels(ends, x[-1] - x[0]):
+    # The least distance of two labels' centres, in axes heights: a 7-point label with
+    # its box is about 10 points tall, whatever the panel's size.
+    height_pt = ax.get_position().height * ax.figure.get_figheight() * 72.0
+    spacing = max(LIMIT_LABEL_HEIGHT, LIMIT_LABEL_POINTS / max(height_pt, 1.0))
+    for name, x_end, centre in _spread_labels(ends, x[-1] - x[0], spacing):
         ax.annotate(
             LIMIT_LABELS[name],
             (x_end - 0.01 * (x[-1] - x[0]), centre),
@@ -330,12 +334,14 @@ LIMIT_LABEL_GAP = 0.04
 """Distance of a limit curve's label from the curve's end, in axes heights."""
 
 LIMIT_LABEL_HEIGHT = 0.075
-"""Least distance between the centres of two limit labels at nearby ends (axes heights):
-a 7-point label's height with its box on the maps' panels."""
+"""Least distance between the centres of two limit labels at nearby ends (axes heights)."""
+
+LIMIT_LABEL_POINTS = 11.0
+"""The same in points: a 7-point label with its box and a little air (small panels)."""
 
 
 def _spread_labels(
-    ends: list[tuple[str, float, float]], width: float
+    ends: list[tuple[str, float, float]], width: float, spacing: float = LIMIT_LABEL_HEIGHT
 ) -> list[tuple[str, float, float]]:
     """Labels ``(name, x_end, centre)`` moved apart vertically where two curves end close
     together (within a fifth of the axis width), so that no label covers another: each
@@ -345,13 +351,13 @@ def _spread_labels(
     for name, x_end, centre in ordered:
         for other in placed:
             if abs(other[1] - x_end) < 0.2 * width:
-                centre = max(centre, other[2] + LIMIT_LABEL_HEIGHT)
+                centre = max(centre, other[2] + spacing)
         placed.append([name, x_end, centre])
-    top = 1.0 - LIMIT_LABEL_HEIGHT / 2
+    top = 1.0 - spacing / 2
     for index in range(len(placed) - 1, -1, -1):
         if placed[index][2] > top:
             placed[index][2] = top
-            top -= LIMIT_LABEL_HEIGHT
+            top -= spacing
     return [(name, x_end, centre) for name, x_end, centre in placed]
 
 
