@@ -157,7 +157,7 @@ def warm(state: SearchState) -> None:
     of that sequence; it is then the answer and no candidate is searched. When the
     refinement fails to converge or to verify, the search runs as without it (the warm
     start is one of the refined candidates)."""
-    from ocp.align import align_task
+    from ocp.align import ALIGN_RETRIES, align_task, retry_task
     from ocp.verify import verify
 
     options, warm_start = state.options, state.warm_start
@@ -207,6 +207,11 @@ def warm(state: SearchState) -> None:
         if task is not None:
             [aligned] = run_tasks([task], 1, state.deadline)
             outcomes.append(aligned)
+            for attempt, settings in enumerate(ALIGN_RETRIES, start=1):
+                if aligned.ok:
+                    break  # as the align stage: a failed solve retried more interior
+                [aligned] = run_tasks([retry_task(task, settings, attempt)], 1, state.deadline)
+                outcomes.append(aligned)
             if aligned.ok:
                 checked = verify(aligned.result, periods=options.verify_periods)
                 if checked.passed and checked.Xp_from_rest > verification.Xp_from_rest:
