@@ -218,3 +218,22 @@ def test_spread_labels_keeps_far_apart_labels_where_they_are() -> None:
     assert placed["a"] == 0.10 and placed["c"] == 0.11 and placed["d"] == 0.60
     assert placed["b"] == pytest.approx(0.10 + LIMIT_LABEL_HEIGHT)
     assert np.isfinite(list(placed.values())).all()
+
+
+def test_bang_switching_and_its_ramp_keep_the_rotor_speed_and_angle() -> None:
+    """The stretch where u jumps +10, -10, +10, -10 is found (3 switches); the ramp put
+    in its place has the same integral (speed change) and first moment (angle), and the
+    intervals outside are untouched."""
+    from reports.sections.optimal_control import bang_switching, ramp_replacement
+
+    knots = np.linspace(0.0, 1.0, 11)
+    u = np.array([0.5, 1.0, 10.0, -10.0, 10.0, -9.5, 2.0, 10.0, 0.0, -1.0])
+    start, end, switches = bang_switching(knots, u, 10.0)
+    assert (start, end, switches) == (pytest.approx(0.2), pytest.approx(0.6), 3)
+    ramp = ramp_replacement(knots, u, start, end)
+    a, b = knots[:-1], knots[1:]
+    for weight in (b - a, (b**2 - a**2) / 2):
+        assert np.sum(ramp * weight) == pytest.approx(np.sum(u * weight), abs=1e-12)
+    inside = (a >= start - 1e-12) & (b <= end + 1e-12)
+    assert np.array_equal(ramp[~inside], u[~inside])
+    assert np.ptp(np.diff(ramp[inside])) == pytest.approx(0.0, abs=1e-12)  # a straight line

@@ -84,6 +84,8 @@ class Section:
         figures: files written by ``ctx.figure`` (filled in by the build if empty).
         missing: why the section failed, one line each (filled in by the build).
         paper_items: ``{"Table 1": "tab-table1", ...}`` paper items shown, by label.
+        appendix: Typst markup for the appendix (how a result was computed: solver
+            counts, searches), printed there under the section's title; empty for none.
     """
 
     key: str
@@ -93,6 +95,7 @@ class Section:
     figures: list[FigureFile] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
     paper_items: dict[str, str] = field(default_factory=dict)
+    appendix: str = ""
 
 
 @dataclass

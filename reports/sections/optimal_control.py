@@ -172,27 +172,46 @@ def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
                 )
             elif p[name]:
                 ax.plot(p["tau"], p[name], color=colors[key], label=f"optimal, {CASE_NAMES[key]}")
-            ref = case["reference"]
-            if ref.get(name):
+        references = [case["reference"] for case in data.values()]
+        if name == "u" or not all(ref.get(name) for ref in references):
+            ax.axhline(0.0, color="0.5", linestyle=":", linewidth=1.0)
+        elif _same_reference(references, name):
+            # The constant-speed w, F_X and N do not depend on the friction law: one curve.
+            ax.plot(
+                references[0]["tau"], references[0][name], color="0.35", linestyle=":",
+                linewidth=1.2, label="constant speed, both laws",
+            )  # fmt: skip
+        else:
+            for key, ref in zip(data, references, strict=True):
                 ax.plot(
-                    ref["tau"],
-                    ref[name],
-                    color=colors[key],
-                    linestyle=":",
-                    linewidth=1.0,
+                    ref["tau"], ref[name], color=colors[key], linestyle=":", linewidth=1.0,
                     label=f"constant speed, {CASE_NAMES[key]}",
-                )
-            elif name == "u":
-                ax.axhline(0.0, color="0.5", linestyle=":", linewidth=1.0)
+                )  # fmt: skip
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[1, 1].axhline(0.0, color="k", linewidth=0.5)
     _mark_phases(axes, next(iter(data.values())))
     for ax in axes[-1]:
         ax.set_xlabel("τ")
-    axes[0, 0].legend(loc="lower left", fontsize=7)
+    handles = {}
+    for ax in axes.ravel():  # each label once; the per-law references are on V's and X's axes
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    axes[0, 0].legend(handles.values(), handles.keys(), loc="lower left", fontsize=7)
     _phase_legend(axes[2, 1], next(iter(data.values())))
     return fig
+
+
+def _same_reference(references: list[dict[str, Any]], name: str) -> bool:
+    """Whether every case's constant-speed curve ``name`` is the same (to 1e-9)."""
+    first = np.asarray(references[0][name], dtype=float)
+    tau = np.asarray(references[0]["tau"], dtype=float)
+    return all(
+        np.shape(ref[name]) == first.shape
+        and np.allclose(ref["tau"], tau, rtol=0, atol=1e-9)
+        and np.allclose(ref[name], first, rtol=0, atol=1e-9)
+        for ref in references[1:]
+    )
 
 
 def _phase_legend(ax: Any, case: dict[str, Any]) -> None:
@@ -304,6 +323,90 @@ def stroke_description(case: dict[str, Any], u_max: float) -> str:
     return " ".join(parts)
 
 
+def bang_switching(knots: np.ndarray, u: np.ndarray, u_max: float) -> tuple[float, float, int]:
+    """The stretch ``(start, end, switches)`` where the control jumps between its two
+    bounds (within 10 % of ``u_max``) most often in a row; ``switches`` 0 if nowhere."""
+    level = np.where(u >= 0.9 * u_max, 1, np.where(u <= -0.9 * u_max, -1, 0))
+    best = (math.nan, math.nan, 0)
+    start, last, switches = None, 0, 0
+    for index, side in enumerate(level):
+        if side == 0:
+            continue
+        # A new run after an interval of positive width inside the bounds (the mesh has
+        # intervals of zero width at phase boundaries: they do not end a run).
+        if start is None or knots[index] - knots[last + 1] > 1e-9 * (knots[-1] - knots[0]):
+            start, switches = index, 0
+        elif side != level[last]:
+            switches += 1
+        last = index
+        if switches > best[2]:
+            best = (float(knots[start]), float(knots[index + 1]), switches)
+    return best
+
+
+def ramp_replacement(knots: np.ndarray, u: np.ndarray, start: float, end: float) -> np.ndarray:
+    """``u`` with its intervals inside ``[start, end]`` replaced by a straight ramp with
+    the same integral and first moment: the same rotor speed and angle after the
+    stretch, the rest of the period unchanged."""
+    inside = (knots[:-1] >= start - 1e-12) & (knots[1:] <= end + 1e-12)
+    a, b = knots[:-1][inside], knots[1:][inside]
+    middle, width, moment = (a + b) / 2, b - a, (b**2 - a**2) / 2
+    # The control stays constant on each interval (as the OCP's): value c0 + c1 * middle,
+    # with c0, c1 such that the integral and first moment are those of ``u``.
+    moments = np.array(
+        [[np.sum(width), np.sum(middle * width)], [np.sum(moment), np.sum(middle * moment)]]
+    )
+    target = np.array([np.sum(u[inside] * width), np.sum(u[inside] * moment)])
+    c0, c1 = np.linalg.solve(moments, target)
+    ramp = u.copy()
+    ramp[inside] = c0 + c1 * middle
+    return ramp
+
+
+def switching_sentence(case: dict[str, Any], physics: Parameters, u_max: float) -> str:
+    """Where the optimum's acceleration jumps between its bounds several times, what a
+    smooth ramp in its place (same speed and angle after it) costs in X_p: one period
+    of the exact simulation from the optimum's own state."""
+    from ocp.problem import RotorProblem
+    from ocp.verify import run_kernel
+
+    knots, u = np.asarray(case["knots"], float), np.asarray(case["u_intervals"], float)
+    p = case["profiles"]
+    if knots.size < 3 or not p["tau"]:
+        return ""
+    start, end, switches = bang_switching(knots, u, u_max)
+    if switches < 3:
+        return ""
+    ramp = ramp_replacement(knots, u, start, end)
+    if np.abs(ramp).max() > u_max * (1 + 1e-9):
+        return ""  # no admissible ramp to compare with
+    problem = RotorProblem.from_parameters(physics)
+    state = (p["alpha"][0], p["w"][0], p["V"][0])
+    xp = [float(run_kernel(problem, knots, c, *state, 1)[1][0, 0]) for c in (u, ramp)]
+    n = markup.number
+    change = 100 * (xp[1] - xp[0]) / xp[0]
+    forward_ends = [
+        stop for mode, _, stop in _phases(case["summary"]) if mode == "forward"
+    ]  # where the box stops sliding forward
+    stops = any(abs(stop - end) <= 0.02 * case["summary"]["T"] for stop in forward_ends)
+    return (
+        f"Between $tau = {n(start, 2)}$ and {n(end, 2)} the acceleration jumps between its "
+        f"bounds {switches} times"
+        + (", up to where the forward slip ends and the box comes to rest; " if stops else "; ")
+        + "$F_X$ and $N$, linear in $alpha''$, swing with it. A straight ramp in its place, "
+        "with the same rotor speed and angle at its end and within the same bound, changes "
+        f"$X_p$ over one period from the optimum's state by {n(change, 3, signed=True)}~% "
+        "(exact simulation)"
+        + (
+            ": along this stretch $X_p$ hardly depends on how the acceleration is "
+            "distributed (a nearly singular arc), and the switching is the solver's choice "
+            "among almost equal controls, not a feature the stroke needs."
+            if abs(change) <= 0.1
+            else ": the switching is worth that much of the stroke."
+        )
+    )
+
+
 # The certificate's checks not already in the verification table (periodicity, least N).
 CERTIFICATES = (
     ("fx_period_mean", "mean $F_X$"),
@@ -326,7 +429,7 @@ def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
         over_best = (s.get("Vp") or math.nan) / best["Vp"] if best.get("Vp", 0) > 0 else math.nan
         rows.append(
             [
-                markup.text(CASE_NAMES[key]),
+                markup.caption_symbols(CASE_NAMES[key]),
                 gain(s.get("gain_over_constant_speed")),
                 gain(over_best)
                 + (f" ($Omega = {n(best['speed'], 3)}$)" if math.isfinite(over_best) else ""),
@@ -429,7 +532,7 @@ def bound_sentence(data: dict[str, dict[str, Any]]) -> str:
             and math.isfinite(gap)
         ):
             parts.append(
-                f"{markup.text(CASE_NAMES[key])}: $X_p <= {n(bound, 3)}$, of which the optimum "
+                f"{markup.caption_symbols(CASE_NAMES[key])}: $X_p <= {n(bound, 3)}$, of which the optimum "
                 f"reaches {n(100 * (1 - gap), 0)}~%"
             )
     if not parts:
@@ -461,11 +564,23 @@ def build(ctx: BuildContext) -> Section:
             "$alpha''$ terms of the derived $N$), $0 <= w = alpha' <=",
             f"{problem['w_max']:g}$ and $abs(u) = abs(alpha'') <= {problem['u_max']:g}$.",
             "The period mean of $F_X$ is zero, so the objective alone is bounded only",
-            "through these constraints. Solved by `ocp` (CasADi, Radau collocation of degree",
-            f"{opts['degree']} on {opts['intervals']} intervals, IPOPT, {opts['formulation']}",
-            "formulation: stick and slip phases with free durations, the mode sequence",
-            "searched), then re-simulated by the exact stick-slip simulator.",
-        )
+            "through these constraints. Solved by direct collocation (`ocp`: CasADi,",
+            "IPOPT) with stick and slip phases of free durations, then re-simulated by the",
+            "exact stick-slip simulator; the solver's records are in",
+            f"{markup.xref('sec-records-optimal_control', 'the appendix')}.",
+        ),
+        markup.paragraph(
+            "Why a varying speed helps: the derived reactions give $N = 1 + 2 beta - F_X$,",
+            "so the forward push of the rotating masses also lightens the box and lowers the",
+            "friction limit $mu N$, while a backward push presses it down and raises the limit.",
+            "At constant speed both pushes grow together with $Omega^2$ and the backward one",
+            "sets the speed at which the box starts to slip back ($Omega_2$). A rotor that",
+            "turns fast through the half revolution of forward push and slowly through the half",
+            "of backward push slides the box forward hard and holds it still on the way back;",
+            "the terms in $alpha''$ add a push of their own, forward or backward with the sign of",
+            "$alpha''(sin alpha - cos alpha)$. Lift-off ($N >= 0$) caps the forward push, the",
+            "bounds on $w$ and $u$ cap how fast the speed can change.",
+        ),
     ]
     rows = []
     numbers: dict[str, Any] = {}
@@ -475,7 +590,7 @@ def build(ctx: BuildContext) -> Section:
         passed = s["verification_passed"]
         rows.append(
             [
-                markup.text(CASE_NAMES[key]),
+                markup.caption_symbols(CASE_NAMES[key]),
                 n(collocation_xp(s), 4),
                 n(s["Xp_verified"], 4),
                 n(s["Xp_verified_from_rest"], 4),
@@ -521,21 +636,15 @@ def build(ctx: BuildContext) -> Section:
             label="tab-ocp",
         )
     )
-    details = []
-    for key, case in data.items():
-        s = case["summary"]
-        details.append(
-            f"- {markup.text(CASE_NAMES[key])}: status {markup.symbols(s['status_name'])}, "
-            f"{markup.text(sequence_text(s))}; {s.get('candidate_count', 0)} candidates "
-            f"searched ({_searched(case['options'])}), {s['iterations']} IPOPT iterations over "
-            f"{len(s['stages'])} stages; {solver_message(s)}.\n"
-        )
-    out.append("".join(details) + "\n")
     out.append("== What the optimal stroke does\n")
     for key, case in data.items():
         description = stroke_description(case, problem["u_max"])
+        switching = switching_sentence(case, CASES[key], problem["u_max"])
+        description = f"{description} {switching}".strip()
         if description:
-            out.append(markup.paragraph(f"*{markup.text(CASE_NAMES[key])}.*", description))
+            out.append(
+                markup.paragraph(f"*{markup.caption_symbols(CASE_NAMES[key])}.*", description)
+            )
     out.append(bound_sentence(data))
     out.append(_gains_and_certificates(data))
     for key, case in data.items():
@@ -546,7 +655,7 @@ def build(ctx: BuildContext) -> Section:
         if abs(replay - xp) <= 0.005 * abs(xp) < abs(rest - xp):
             out.append(
                 markup.paragraph(
-                    f"{markup.text(CASE_NAMES[key])}: replayed from the OCP's own initial state the",
+                    f"{markup.caption_symbols(CASE_NAMES[key])}: replayed from the OCP's own initial state the",
                     f"optimal control gives $X_p = {n(replay, 4)}$, within 0.5 % of the optimum; started",
                     f"from rest, the last of {case['options']['verify_periods']} simulated periods gives",
                     f"$X_p = {n(rest, 4)}$: within that time the box does not reach the optimal",
@@ -558,7 +667,8 @@ def build(ctx: BuildContext) -> Section:
             _profile_figure(data),
             "ocp-profiles",
             "The optimal profiles over one period (solid) against constant speed "
-            f"$Omega = {problem['omega']:g}$ (dotted), Coulomb and Stribeck ($delta = 2$) "
+            f"$Omega = {problem['omega']:g}$ (dotted: one grey curve where it does not depend "
+            "on the friction law, coloured where it does), Coulomb and Stribeck ($delta = 2$) "
             "friction, $mu = 0.4$, $beta = 0.3$: rotor speed and acceleration, propelling "
             "force and normal reaction (scaled by $M g$), velocity and displacement of the box. "
             "Shaded: the phases of the Coulomb optimum (green forward slip, grey stick, red "
@@ -567,4 +677,44 @@ def build(ctx: BuildContext) -> Section:
         )
     )
     numbers["settings"] = {"ocp": opts}
-    return Section(KEY, TITLE, "".join(out), numbers=numbers)
+    return Section(KEY, TITLE, "".join(out), numbers=numbers, appendix=solver_records(data))
+
+
+def solver_records(data: dict[str, dict[str, Any]]) -> str:
+    """The optimal-control solves' bookkeeping (appendix): the transcription, and per case
+    the solver's status, the mode sequence found, the search and the IPOPT iterations."""
+    opts = next(iter(data.values()))["options"]
+    rows = []
+    for key, case in data.items():
+        s = case["summary"]
+        rows.append(
+            [
+                markup.caption_symbols(CASE_NAMES[key]),
+                markup.symbols(s["status_name"]),
+                str(s.get("candidate_count", 0)),
+                str(s["iterations"]),
+                str(len(s["stages"])),
+            ]
+        )
+    details = "".join(
+        f"- {markup.caption_symbols(CASE_NAMES[key])}: {markup.text(sequence_text(case['summary']))}; "
+        f"searched {_searched(case['options'])}; {solver_message(case['summary'])}.\n"
+        for key, case in data.items()
+    )
+    return (
+        markup.paragraph(
+            f"Radau collocation of degree {opts['degree']} on {opts['intervals']} intervals,",
+            f"{markup.text(opts['formulation'])} formulation, IPOPT with at most",
+            f"{opts['max_iter']} iterations per solve; each candidate mode sequence is solved",
+            "in stages (coarse to fine meshes) and the best verified candidate is kept.",
+        )
+        + markup.table(
+            ["friction", "status", "candidates", "IPOPT iterations", "stages"],
+            rows,
+            caption="The optimal-control solves of @sec-optimal_control: the solver's status, "
+            "the candidate mode sequences solved, and the IPOPT iterations over all stages.",
+            label="tab-ocp-solver",
+        )
+        + details
+        + "\n"
+    )
