@@ -90,6 +90,18 @@ def _figures(data: dict[str, Any]):
     return fit_fig, prof_fig
 
 
+LAW_NAMES = {
+    "coulomb": "Coulomb friction",
+    "stribeck": "Stribeck friction",
+    "static": "static friction above kinetic",
+}
+"""The friction laws as the text names them (``derivation.friction``'s registry keys)."""
+
+
+def _law(name: str) -> str:
+    return markup.text(LAW_NAMES.get(name, name))
+
+
 def build(ctx: BuildContext) -> Section:
     data = ctx.result(KEY, compute, ctx.quick)
     n = markup.number
@@ -114,7 +126,7 @@ def build(ctx: BuildContext) -> Section:
     for law, score in selection["scores"].items():
         rows.append(
             [
-                markup.text(law),
+                _law(law),
                 str(score["parameters"]),
                 markup.scientific(score["rss"], 3),
                 n(score["aic"], 1),
@@ -152,7 +164,7 @@ def build(ctx: BuildContext) -> Section:
         ["parameter", "truth", "estimate", "95 % profile", "95 % Wald"],
         estimate_rows,
         caption=(
-            f"Estimates of the chosen law ({markup.text(summary['law'])}) with 95 % intervals "
+            f"Estimates of the chosen law ({_law(summary['law'])}) with 95 % intervals "
             "from the profile likelihood and from the Fisher information (Wald)."
         ),
         label="tab-identification-estimates",
@@ -162,8 +174,9 @@ def build(ctx: BuildContext) -> Section:
         "The way back from motion to friction: `capsule identify` fits the exact stick-slip",
         "model to a position record by least squares on $X$, with the initial velocity and an",
         "offset of $X$ unknown, and gives the friction parameters with 95 % intervals.",
-        f"On the record of the figure the BIC keeps {markup.text(selection['chosen'])}",
-        f"(over {markup.text(selection['runner_up'])} by $Delta$BIC =",
+        "Of the three laws the Bayesian information criterion (BIC: the misfit plus a",
+        "penalty per free parameter) keeps, on the record of the figure,",
+        f"{_law(selection['chosen'])} (over {_law(selection['runner_up'])} by $Delta$BIC =",
         f"{n(selection['delta_bic'], 1)}); the residual rms is",
         f"{markup.scientific(summary['residual_rms'], 2)} against the noise",
         f"{markup.scientific(NOISE, 0)}.",
@@ -174,7 +187,7 @@ def build(ctx: BuildContext) -> Section:
             "propelling force per distance is $W slash X = mu slash (1 + mu)$. From a noiseless",
             f"record ($mu = {ENERGY_CASE['mu']}$, $Omega = {ENERGY_CASE['omega']}$,",
             f"{ENERGY_CASE['samples']} samples per period) the work gives",
-            f"$mu = {n(energy['mu_energy'], 6)}$, the fit $mu = {n(energy['mu_fit'], 8)}$.",
+            f"$mu = {n(energy['mu_energy'], 6)}$, the fit $mu = {n(energy['mu_fit'], 6)}$.",
         )
     if ctx.quick:
         text += markup.paragraph(
