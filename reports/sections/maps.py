@@ -251,7 +251,7 @@ def _summary_table(summaries: dict[str, dict[str, Any]]) -> str:
     for label, s in summaries.items():
         best = s["best_Vp"]
         rows.append(
-            [markup.text(label), str(s["points"])]
+            [markup.caption_symbols(label), str(s["points"])]
             + [str(s["regimes"].get(n, 0)) for n in names]
             + [
                 str(s["unsteady_at_k"]),
