@@ -170,6 +170,8 @@ _UNICODE_SYMBOLS = {
     "τp": "$tau_p$",
     "Xp": "$X_p$",
     "Vp": "$V_p$",
+    "Xₚ": "$X_p$",
+    "Vₚ": "$V_p$",
     "≈": "$approx$",
     # Single letters last (the pattern tries longer names first).
     "α": "$alpha$",

@@ -306,6 +306,10 @@ def test_no_raw_values_or_ascii_symbol_names_in_the_text(builds: tuple) -> None:
         "repr float": r"\d[eE][+-]?\d",
         "Python bool": r"\b(True|False)\b",
         "ASCII symbol": r"\b(Omega\w*|omega|beta\w*|mu|eta|delta|Xp|Vp|alpha0?|tau)\b",
+        # A Greek letter outside math is set upright in the text font ("μ = 0.4"): the
+        # figure functions' Unicode captions and case labels go through caption_symbols.
+        "plain Greek": r"[\u0391-\u03a9\u03b1-\u03c9]",
+        "ASCII approximation": r"\w ~ \d",
         # Code names typeset as words ("lift_off", "motion_starts", a solver's status):
         # the text names them, or sets them as code.
         "identifier": r"\b[A-Za-z]+(?:\\?_[A-Za-z0-9]+)+\b",
