@@ -234,7 +234,7 @@ def warm(state: SearchState) -> None:
         )
     if best is not None:
         outcome, checked = best
-        state.answer = outcome.result.replace(verification=checked, origin="warm start")
+        state.answer = outcome.result.replace(verification=checked)
         state.warm_answer = True
 
 

@@ -654,10 +654,13 @@ class OcpResult(NotebookDisplay):
 
     @property
     def optimality_gap(self) -> float:
-        """``(bound - objective) / bound`` for the upper bound; NaN without one."""
+        """``(bound - value) / bound`` for the upper bound (the value in its measure: the
+        headline ``Xp``, or ``Vp``, otherwise the objective); NaN without one."""
         if self.upper_bound is None:
             return math.nan
-        return self.upper_bound.gap(self.objective)
+        measure = getattr(self.upper_bound, "measure", None)
+        value = {"Xp": self.Xp, "Vp": self.Vp}.get(measure, self.objective)
+        return self.upper_bound.gap(value)
 
     @property
     def gain_over_best_constant_speed(self) -> float:

@@ -197,7 +197,9 @@ def solve_sequence(
         sol, stage, ok, status = solve_nlp(transcription, transcription.initial_vector(guess), name)
     value = Status.CONVERGED if ok else Status.NOT_CONVERGED
     result = result_from(problem, transcription, sol, value, f"IPOPT: {status}")
-    result = merged_phases(result).replace(stages=[stage], origin=_start_name(start))
+    result = merged_phases(result).replace(stages=[stage])
+    if not isinstance(start, Trajectory):  # a search's candidate (a trajectory): "solved"
+        result = result.replace(origin=_start_name(start))
     if result.converged and options.verify:
         from ocp.verify import verify
 

@@ -126,7 +126,7 @@ def test_a_warm_start_at_a_neighbouring_mu_solves_its_sequence_without_the_searc
     cold = solve(rougher, options)
     warm = solve(rougher, options, warm_start=first)
     assert first.verified and cold.verified and warm.verified
-    assert warm.origin == "warm start" and warm.problem.mu == 0.42
+    assert warm.problem.mu == 0.42 and warm.stages[1].name.startswith("screen +0- from warm")
     solves = [s for s in warm.stages if not s.name.startswith(("verify", "rotor"))]
     assert 2 <= len(solves) <= 4 < len([s for s in cold.stages if not s.name.startswith("verify")])
     assert tuple(warm.modes) == tuple(cold.modes)
