@@ -75,6 +75,8 @@
   // A table taller than what is left of a page continues on the next one (its header
   // repeated) rather than leaving a blank band above it; headers and cells never hyphenate.
   show figure.where(kind: table): set block(breakable: true)
+  // ... but its caption (above it) never stays behind at the foot of a page.
+  show figure.caption.where(kind: table): it => block(sticky: true, it)
   show table: set text(hyphenate: false)
   show link: set text(fill: rgb("#1f4e79"))
 
