@@ -44,7 +44,6 @@ by (value, sequence, start) with exact ties broken by name.
 from __future__ import annotations
 
 import contextlib
-import itertools
 import math
 import multiprocessing
 import signal
@@ -55,8 +54,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from capsule.modes import canonical, rotations
+from ocp.codes import (  # noqa: F401  (the codes of the search, re-exported)
+    _RANK,
+    CODES,
+    LETTERS,
+    code_of,
+    cyclic_sequences,
+    is_cyclic_sequence,
+    modes_of,
+)
 from ocp.guesses import Trajectory, contact_segments, pumped_trajectory
-from ocp.problem import SEQUENCE_LETTERS, Mode, RotorProblem
+from ocp.problem import RotorProblem
 from ocp.result import Candidate, OcpResult, StageStats, Status
 from ocp.sequence import (  # noqa: F401  (the one-NLP call and its pieces)
     FEASIBILITY_TOL,
@@ -74,44 +82,12 @@ ITERATION_LIMIT = "Maximum_Iterations_Exceeded"
 SECOND_START_FEASIBILITY_TOL = SETTINGS.candidate.second_start_feasibility_tol
 COARSE_STAGES = ("screen", "grow")
 
-LETTERS = SEQUENCE_LETTERS  # the one alphabet (capsule.modes): + forward, 0 stick, - backward
-CODES = {mode: letter for letter, mode in LETTERS.items()}
-_RANK = {"-": 0, "0": 1, "+": 2}  # the canonical order of capsule.modes, for sorting
+
 NEW_PHASE_FRACTION = SETTINGS.screen.new_phase_fraction
 
 
 class TimeLimitReached(Exception):
     """The optional wall-clock limit of the search ran out (status ``time_limit``)."""
-
-
-def code_of(modes: Sequence[Mode]) -> str:
-    return "".join(CODES[Mode(m)] for m in modes)
-
-
-def modes_of(code: str) -> tuple[Mode, ...]:
-    return tuple(LETTERS[c] for c in code)
-
-
-def is_cyclic_sequence(code: str) -> bool:
-    """No two cyclically adjacent phases of the same mode, at least one slip phase."""
-    n = len(code)
-    return (
-        n >= 1
-        and set(code) <= set(LETTERS)
-        and any(c != "0" for c in code)
-        and (n == 1 or all(code[i] != code[(i + 1) % n] for i in range(n)))
-    )
-
-
-def cyclic_sequences(max_phases: int = 5) -> tuple[str, ...]:
-    """All cyclic sequences of 2..``max_phases`` phases with a forward slip, canonical."""
-    found = set()
-    for n in range(2, max_phases + 1):
-        for letters in itertools.product("+0-", repeat=n):
-            code = "".join(letters)
-            if "+" in code and is_cyclic_sequence(code):
-                found.add(canonical(code))
-    return tuple(sorted(found, key=lambda c: (len(c), [_RANK[x] for x in c])))
 
 
 def insertions(code: str, allowed: Sequence[str]) -> list[tuple[str, int, str]]:
@@ -194,7 +170,7 @@ class Outcome:
 
 def run_task(task: Task) -> Outcome:
     """Solve one candidate NLP (in this process): ``ocp.sequence.solve_sequence``."""
-    from ocp.solver import SolverOptions
+    from ocp.options import SolverOptions
 
     name = f"{task.stage} {task.label} from {task.start}"
     result = solve_sequence(

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ocp.codes import code_of
 from ocp.guesses import contact_segments, durations_for, pumped_trajectory, trajectory_of
 from ocp.problem import Formulation, Mode, RotorProblem, as_problem, parse_mode_sequence
 from ocp.result import OcpResult, Status
@@ -139,8 +140,7 @@ def solve_sequence(
     >>> coarse.status.value, coarse.verified, len(coarse.stages)
     ('converged', True, 1)
     """
-    from ocp.search import code_of
-    from ocp.solver import SolverOptions
+    from ocp.options import SolverOptions
 
     problem = as_problem(problem, **changes)
     options = options or SolverOptions()

@@ -3,8 +3,6 @@ from a clean one; the control-variation penalty of the transcription is the meas
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
