@@ -82,6 +82,9 @@ AXIS_LABELS = {
     "mu_static": r"static friction coefficient $\mu_s$",
 }
 DEFAULT_MODES = "+0-"
+DETAILED_PHASE = 0.0  # first try: every contact phase of every scenario
+DETAILED_MAX_ITER = 150  # its IPOPT iterations (the converging solves take far fewer)
+MIN_PHASE = 2e-2  # of T: then a scenario's shorter contact phases are absorbed
 MIN_SEGMENT = 2e-3  # of T: shorter merged segments are absorbed by a neighbour
 MIN_INTERVALS = 3  # per segment of a scenario NLP with several scenarios
 MAX_REBUILDS = 3
@@ -205,13 +208,18 @@ def lift_off(problem: RotorProblem, program: Program) -> bool:
 # -- the scenario NLP -----------------------------------------------------------------
 
 
-def segment_table(motions: Sequence[Motion], T: float) -> tuple[list[tuple[Mode, ...]], np.ndarray]:
+def segment_table(
+    motions: Sequence[Motion], T: float, min_phase: float = 0.0
+) -> tuple[list[tuple[Mode, ...]], np.ndarray]:
     """Segments with one mode per scenario, from each scenario's re-simulated motion.
 
-    Returns the table (one tuple of modes per segment, in time order from ``tau = 0``)
-    and the segment durations (summing to ``T``).
+    Each scenario's contact phases shorter than ``min_phase`` of the period (a slip
+    blip where the program holds the force on the static limit of another scenario's
+    friction) are absorbed by a neighbour first: the NLP then decides whether the
+    phase exists. Returns the table (one tuple of modes per segment, in time order
+    from ``tau = 0``) and the segment durations (summing to ``T``).
     """
-    timelines = [contact_segments(m.tau, m.V) for m in motions]
+    timelines = [_without_blips(contact_segments(m.tau, m.V), min_phase * T) for m in motions]
     cuts = {0.0, T}
     for segments in timelines:
         cuts.update(min(max(b, 0.0), T) for _, _, b in segments)
@@ -242,6 +250,29 @@ def segment_table(motions: Sequence[Motion], T: float) -> tuple[list[tuple[Mode,
             table.append(row)
             durations.append(b - a)
     return table, np.asarray(durations, float)
+
+
+def _without_blips(segments, floor: float) -> list[tuple[Mode, float, float]]:
+    """``(mode, start, end)`` phases with those shorter than ``floor`` merged into a
+    neighbour (the previous one; the next for the first), shortest first."""
+    phases = [[m, float(a), float(b)] for m, a, b in segments]
+    while len(phases) > 1:
+        shortest = min(range(len(phases)), key=lambda i: phases[i][2] - phases[i][1])
+        if phases[shortest][2] - phases[shortest][1] >= floor:
+            break
+        if shortest > 0:
+            phases[shortest - 1][2] = phases[shortest][2]
+        else:
+            phases[1][1] = phases[0][1]
+        del phases[shortest]
+        merged = [phases[0]]
+        for phase in phases[1:]:
+            if phase[0] is merged[-1][0]:
+                merged[-1][2] = phase[2]
+            else:
+                merged.append(phase)
+        phases = merged
+    return [(m, a, b) for m, a, b in phases]
 
 
 class ScenarioTranscription:
@@ -789,10 +820,10 @@ def solve_robust(
     check_Xp = curve(check_problems, program)
     while True:
         problems = [at(problem, v) for v in scenarios]
-        solution, transcription, program, stage = _solve_scenarios(
+        solution, transcription, program, tried = _solve_scenarios(
             problems, program, robust, settings, nominal if single else None
         )
-        stages.append(stage)
+        stages.extend(tried)
         scenario_Xp = solution["Xp"]
         if not solution["ok"]:
             status, message = Status.NOT_CONVERGED, f"scenario NLP: IPOPT {solution['status']}"
@@ -858,83 +889,85 @@ def _nearest(scenarios, values, names):
 
 
 def _solve_scenarios(problems, program, robust, settings, nominal):
-    """Solve the scenario NLP from ``program``; rebuild the segments if the modes moved."""
-    import time
+    """Solve the scenario NLP from ``program``; rebuild the segments if the modes moved.
 
-    ipopt = {**dict(settings.ipopt), "ipopt.max_iter": settings.max_iter}
-    best = None
+    Each build tries, until one converges: the segments of every contact phase the
+    scenarios' motions have (``DETAILED_PHASE``; the better optima, when IPOPT finds
+    them within ``DETAILED_MAX_ITER``), then those without the short phases
+    (``MIN_PHASE``), then the latter with the toolkit's own IPOPT options.
+    """
+    robust_ipopt = {**dict(settings.ipopt), "ipopt.max_iter": settings.max_iter}
+    attempts = (
+        (DETAILED_PHASE, {**robust_ipopt, "ipopt.max_iter": DETAILED_MAX_ITER}),
+        (MIN_PHASE, robust_ipopt),
+        (MIN_PHASE, {"ipopt.max_iter": settings.max_iter}),
+    )
+    best, tried = None, []
     for _ in range(MAX_REBUILDS):
         motions = [motion_from_rest(p, program, trace=True) for p in problems]
         if not all(m.settled for m in motions):
             break
-        table, durations = segment_table(motions, program.T)
-        if nominal is not None and _nominal_fits(nominal, table):
-            counts = list(nominal.raw["counts"])
-            durations = np.asarray(nominal.durations, float)
-        else:
-            # the mesh's share by duration on top of the segments' minimum
-            total = settings.mesh + MIN_INTERVALS * len(table)
-            minimum = 4 if len(problems) == 1 else MIN_INTERVALS
-            counts = split_intervals(durations, total, minimum)
-        started = time.perf_counter()
-        warm = None
-        if nominal is not None and _nominal_fits(nominal, table):
-            # One scenario: the nominal NLP itself, started at its primal-dual solution
-            # with the toolkit's tolerance (ocp.sequence's warm start of the same NLP).
-            from ocp.sequence import WARM_START_IPOPT
-
-            transcription = ScenarioTranscription(
-                problems,
-                table,
-                counts,
-                robust,
-                ipopt_options={**WARM_START_IPOPT, "ipopt.max_iter": settings.max_iter},
+        for min_phase, ipopt in attempts:
+            table, durations = segment_table(motions, program.T, min_phase)
+            best = _one_solve(
+                problems, program, robust, settings, nominal, motions, table, durations, ipopt
             )
-            warm = _from_nominal(transcription, nominal)
-        else:
-            transcription = ScenarioTranscription(
-                problems, table, counts, robust, ipopt_options=ipopt, durations=durations
-            )
-        x0 = transcription.initial_vector(program, motions, durations)
-        if warm is not None:
-            x0 = warm[0]
-            solution = transcription.solve(*warm)
-        else:
-            solution = transcription.solve(x0)
-        if not solution["ok"]:  # once more with the toolkit's own IPOPT options
-            transcription = ScenarioTranscription(
-                problems,
-                table,
-                counts,
-                robust,
-                ipopt_options={"ipopt.max_iter": settings.max_iter},
-                durations=durations,
-            )
-            solution = transcription.solve(x0)
-        stage = StageStats(
-            f"scenario NLP ({len(problems)} scenarios, {len(table)} segments, "
-            f"{sum(counts)} intervals)",
-            solution["iterations"],
-            time.perf_counter() - started,
-            solution["status"],
-            solution["objective"],
-        )
-        new_program = transcription.program(solution["x"])
-        best = (solution, transcription, new_program, stage)
+            tried.append(best[3])
+            if best[0]["ok"]:
+                break
+        solution, transcription, new_program, _ = best
         if not solution["ok"]:
             break
         # The modes the new program produces: the same table, or rebuild from them.
         after = [motion_from_rest(p, new_program, trace=True) for p in problems]
         if not all(m.settled for m in after):
             break
-        new_table, _ = segment_table(after, new_program.T)
+        new_table, _ = segment_table(after, new_program.T, min_phase)
         shrunk = np.min(transcription.durations(solution["x"])) < MIN_SEGMENT * program.T
         if new_table == list(table) and not shrunk:
             break
         program = new_program
     if best is None:
         raise UncertaintyError("the nominal program does not settle on a periodic motion")
-    return best
+    return (*best[:3], tried)
+
+
+def _one_solve(problems, program, robust, settings, nominal, motions, table, durations, ipopt):
+    """One scenario NLP: ``(solution, transcription, its program, StageStats)``."""
+    import time
+
+    started = time.perf_counter()
+    if nominal is not None and _nominal_fits(nominal, table):
+        # One scenario: the nominal NLP itself, started at its primal-dual solution
+        # with the toolkit's tolerance (ocp.sequence's warm start of the same NLP).
+        from ocp.sequence import WARM_START_IPOPT
+
+        counts = list(nominal.raw["counts"])
+        transcription = ScenarioTranscription(
+            problems,
+            table,
+            counts,
+            robust,
+            ipopt_options={**WARM_START_IPOPT, "ipopt.max_iter": settings.max_iter},
+        )
+        solution = transcription.solve(*_from_nominal(transcription, nominal))
+    else:
+        # the mesh's share by duration on top of the segments' minimum
+        total = settings.mesh + MIN_INTERVALS * len(table)
+        minimum = 4 if len(problems) == 1 else MIN_INTERVALS
+        counts = split_intervals(durations, total, minimum)
+        transcription = ScenarioTranscription(
+            problems, table, counts, robust, ipopt_options=ipopt, durations=durations
+        )
+        solution = transcription.solve(transcription.initial_vector(program, motions, durations))
+    stage = StageStats(
+        f"scenario NLP ({len(problems)} scenarios, {len(table)} segments, {sum(counts)} intervals)",
+        solution["iterations"],
+        time.perf_counter() - started,
+        solution["status"],
+        solution["objective"],
+    )
+    return solution, transcription, transcription.program(solution["x"]), stage
 
 
 def _nominal_fits(nominal: OcpResult, table) -> bool:
