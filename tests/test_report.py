@@ -251,8 +251,9 @@ def test_abstract_and_conclusions_give_the_new_results_in_numbers(builds: tuple)
 
 @pytest.mark.slow
 def test_no_page_is_more_than_half_empty(builds: tuple) -> None:
-    """Rendered pages: at most two (the last aside) have a blank band over half of the text
-    area, whether below the last line or between floats and text."""
+    """Rendered pages: none (the last aside) has a blank band over half of the text area,
+    whether below the last line or between floats and text (tables continue on the next
+    page rather than leave a band above them)."""
     import io
 
     import matplotlib.image
@@ -277,7 +278,7 @@ def test_no_page_is_more_than_half_empty(builds: tuple) -> None:
         ink = np.concatenate(([-1], inked.nonzero()[0], [inked.size]))
         fills.append(1.0 - (np.diff(ink) - 1).max() / inked.size)  # 1 - the largest gap
     half_empty = [number for number, fill in enumerate(fills[:-1], 1) if fill < 0.5]
-    assert len(half_empty) <= 2, (half_empty, [round(f, 2) for f in fills])
+    assert half_empty == [], (half_empty, [round(f, 2) for f in fills])
 
 
 def _prose(source: str) -> str:

@@ -83,7 +83,9 @@ def test_figures_and_tables_are_numbered_in_the_order_they_appear(quick_report) 
     once and in order (a float never lands before one numbered below it)."""
     text = "\n".join(body_text(quick_report.pdf))
     for kind in ("Figure", "Table"):
-        numbers = [int(n) for n in re.findall(rf"{kind}\s(\d+):", text)]
+        # A caption's "Figure 3:" has a no-break space (Typst's supplement); a quote in
+        # the text ("the paper's Table 2: ...") has a plain one.
+        numbers = [int(n) for n in re.findall(rf"{kind}\u00a0(\d+):", text)]
         assert numbers == list(range(1, len(numbers) + 1)), (kind, numbers)
         assert len(numbers) >= 5
 
@@ -142,7 +144,8 @@ def test_solver_bookkeeping_is_in_the_appendix(quick_report) -> None:
     assert "IPOPT iterations" not in section.markup
     assert "IPOPT iterations" in section.appendix
     source = (quick_report.files_dir / "report.typ").read_text(encoding="utf-8")
-    assert source.index("#bibliography(") < source.index("<sec-records-optimal_control>")
+    heading = source.index("<sec-records-optimal_control>\n")  # not the section's reference
+    assert source.index("#bibliography(") < heading
 
 
 def test_the_limits_are_printed_without_a_minus_sign_under_the_root() -> None:
