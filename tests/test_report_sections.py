@@ -169,8 +169,12 @@ def test_schematic_arrow_is_the_generated_propelling_force() -> None:
         for ax, a in zip(fig.axes, np.pi / 4 * np.array([1, 3, 5, 7]), strict=True):
             arrows = [t for t in ax.texts if getattr(t, "arrow_patch", None) is not None]
             black = [t for t in arrows if t.arrow_patch.get_edgecolor()[:3] == (0.0, 0.0, 0.0)]
+            expected = 0.9 * (np.sin(a) + np.cos(a))
+            if abs(expected) < 1e-9:  # (b), (d): no arrow of zero length, F_X = 0 written
+                assert black == [] and any(t.get_text() == "$F_X = 0$" for t in ax.texts)
+                continue
             assert len(black) == 1
-            assert black[0].xy[0] == pytest.approx(0.9 * (np.sin(a) + np.cos(a)), abs=1e-12)
+            assert black[0].xy[0] == pytest.approx(expected, abs=1e-12)
     finally:
         plt.close(fig)
 
@@ -282,7 +286,7 @@ def test_fig10_caption_gives_each_case_its_own_beta() -> None:
     caption = _caption("10", None, "smoothed")
     for case in FIGURE10_CASES:
         values = f"$Omega = {case.parameters.omega:g}$, $beta = {case.parameters.beta:g}$"
-        assert f"{markup.text(case.label)}: {values}" in caption
+        assert f"{markup.caption_symbols(case.label)}: run at {values}" in caption
     assert {case.parameters.beta for case in FIGURE10_CASES} - {0.3}  # the point of it
     assert "smoothed with $eta = 10^(4)$" in caption
     assert "exact stick-slip" in _caption("10", None, "exact")
