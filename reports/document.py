@@ -714,12 +714,12 @@ def document_markup(
     for section in by_part.get("appendix", []):
         body.append(f"= {section.title} <sec-{section.key}>\n")
         body.append(section.markup.rstrip() + "\n\n")
+    body.append("= Where the paper's figures and tables appear <sec-paper-index>\n")
+    body.append(paper_index)
     records = [s for s in sections if s.appendix.strip() and part_of(s.key) != "appendix"]
-    if records:
+    if records:  # last: what only a reader who reruns the computations needs
         body.append("= How the results were computed <sec-records>\n")
         for section in records:
             body.append(f"== {section.title} <sec-records-{section.key}>\n")
             body.append(section.appendix.rstrip() + "\n\n")
-    body.append("= Where the paper's figures and tables appear <sec-paper-index>\n")
-    body.append(paper_index)
     return "\n".join(body)

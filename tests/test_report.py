@@ -382,6 +382,7 @@ def test_coulomb_and_stribeck_maps_share_one_colour_scale_per_panel(builds: tupl
 @pytest.mark.slow
 def test_fig12_caption_lists_the_fig10_cases_once(builds: tuple) -> None:
     from capsule.paper_cases import FIGURE10_CASES
+    from reports import markup
 
     source = (builds[0].files_dir / "report.typ").read_text()
     (caption,) = [
@@ -390,10 +391,13 @@ def test_fig12_caption_lists_the_fig10_cases_once(builds: tuple) -> None:
         if line.startswith("#figure(") and line.endswith("<fig-paper-fig12>")
     ]
     for case in FIGURE10_CASES:
-        assert caption.count(case.label) == 1, case.label
         # Panel (b) reruns the cases at their own beta, not all at the basic 0.3.
+        label = markup.caption_symbols(case.label)
+        assert caption.count(label) == 1, case.label
         assert (
-            f"{case.label}: Ω \\= {case.parameters.omega:g}, β \\= {case.parameters.beta:g}"
+            markup.caption_symbols(
+                f"{case.label}: Ω = {case.parameters.omega:g}, β = {case.parameters.beta:g}"
+            )
             in caption
         )
 
