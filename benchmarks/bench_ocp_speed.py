@@ -76,7 +76,22 @@ def child(kind: str, step: float) -> dict:
         "Xp": result.Xp,
         "status": result.status.value,
         "modes": "".join(letters[m.value] for m in result.modes),
+        **nlp_work(result),
     }
+
+
+def nlp_work(result) -> dict:
+    """The load-independent measure of a solve's work: its NLPs and the sum over them
+    of IPOPT iterations times collocation intervals (the CPU time of a loaded machine
+    varies by tens of per cent from run to run)."""
+    import re
+
+    solved = [s for s in result.stages if s.iterations > 0]
+    sizes = [re.search(r"\((\d+) intervals", s.name) for s in solved]
+    work = sum(
+        s.iterations * (int(m.group(1)) if m else 60) for s, m in zip(solved, sizes, strict=True)
+    )
+    return {"nlps": len(solved), "iteration_intervals": work}
 
 
 def run(tree: str, kind: str, step: float = 0.02, sequence: str = "") -> dict:
@@ -112,7 +127,10 @@ def main() -> int:
                 f"  run {k + 1}: this tree CPU {new['cpu']:.2f} s (wall {new['wall']:.2f}) "
                 f"Xp {new['Xp']!r} {new['modes']}; baseline CPU {base['cpu']:.2f} s (wall "
                 f"{base['wall']:.2f}) Xp {base['Xp']!r} {base['modes']}; CPU ratio "
-                f"{new['cpu'] / base['cpu']:.2f}",
+                f"{new['cpu'] / base['cpu']:.2f}; NLPs {new['nlps']} vs {base['nlps']}, "
+                f"iterations x intervals {new['iteration_intervals']} vs "
+                f"{base['iteration_intervals']} (ratio "
+                f"{new['iteration_intervals'] / base['iteration_intervals']:.2f})",
                 flush=True,
             )
         total = sum(r[0]["cpu"] for r in rows) / sum(r[1]["cpu"] for r in rows)
