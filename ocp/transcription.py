@@ -42,12 +42,13 @@ Regularisation. The NLP's objective is Xp alone unless ``control_variation_weigh
 is set. Its optimum is not piecewise smooth by structure: on singular arcs Xp is nearly
 flat in ``u``, and on boundary arcs (``N`` at the margin) ``u`` is pinned only at the
 ``N`` check points of each interval, so IPOPT may return a control that jumps between
-``+-u_max`` from interval to interval (chattering) at no measurable gain. The search
-therefore ends with a polish (``ocp.polish``): the verified answer re-solved with the
-penalty ``weight * sum_k ((u_(k+1) - u_k) / (2 u_max))^2``, the weight chosen so that
-the penalty of the unpolished control is 0.02 % of its Xp, accepted only if it verifies
-and loses less than 0.05 % of Xp (tested: ``tests/test_ocp_polish.py``, which also
-bounds the chattering measures ``control_total_variation`` and ``control_switches``).
+``+-u_max`` from interval to interval (chattering) at no measurable gain. The search's
+candidates stop at a tolerance of 1e-6 (``ocp.settings.CandidateSettings``), before the
+endgame iterations that chatter most; ``control_variation_weight`` subtracts
+``weight * sum_k ((u_(k+1) - u_k) / (2 u_max))^2`` for a caller who wants a smoother
+control (the search no longer polishes its answer with it: on the held-out set that
+moved Xp by at most 2e-5; on the basic problem it took the control's direction
+reversals from 8 to 6). The chattering measures are ``ocp.profiles.control_measures``.
 The other regularisation is ``normal_reaction_backoff`` (``1e-4``): the NLP asks for
 ``N >= margin + 1e-4`` so that the dense re-simulation's ``N >= margin`` holds between
 check points; it lowers Xp by less than 0.05 % (tested:
