@@ -42,6 +42,15 @@ last digit as the search, which costs several times as much."""
 CASE_NAMES = {"coulomb": "Coulomb", "stribeck2": "Stribeck, δ = 2"}
 
 
+CASE_MARKUP = {"coulomb": "Coulomb", "stribeck2": "Stribeck, #box[$delta = 2$]"}
+"""``CASE_NAMES`` as Typst markup: ``delta = 2`` typeset, in a box so that a narrow table
+column does not break it at the equals sign."""
+
+
+def case_markup(key: str) -> str:
+    return CASE_MARKUP[key]
+
+
 def _array(values: Any) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=float).ravel()]
 
@@ -429,7 +438,7 @@ def _gains_and_certificates(data: dict[str, dict[str, Any]]) -> str:
         over_best = (s.get("Vp") or math.nan) / best["Vp"] if best.get("Vp", 0) > 0 else math.nan
         rows.append(
             [
-                markup.caption_symbols(CASE_NAMES[key]),
+                case_markup(key),
                 gain(s.get("gain_over_constant_speed")),
                 gain(over_best)
                 + (f" ($Omega = {n(best['speed'], 3)}$)" if math.isfinite(over_best) else ""),
@@ -532,7 +541,7 @@ def bound_sentence(data: dict[str, dict[str, Any]]) -> str:
             and math.isfinite(gap)
         ):
             parts.append(
-                f"{markup.caption_symbols(CASE_NAMES[key])}: $X_p <= {n(bound, 3)}$, of which the optimum "
+                f"{case_markup(key)}: $X_p <= {n(bound, 3)}$, of which the optimum "
                 f"reaches {n(100 * (1 - gap), 0)}~%"
             )
     if not parts:
@@ -590,7 +599,7 @@ def build(ctx: BuildContext) -> Section:
         passed = s["verification_passed"]
         rows.append(
             [
-                markup.caption_symbols(CASE_NAMES[key]),
+                case_markup(key),
                 n(collocation_xp(s), 4),
                 n(s["Xp_verified"], 4),
                 n(s["Xp_verified_from_rest"], 4),
@@ -642,9 +651,7 @@ def build(ctx: BuildContext) -> Section:
         switching = switching_sentence(case, CASES[key], problem["u_max"])
         description = f"{description} {switching}".strip()
         if description:
-            out.append(
-                markup.paragraph(f"*{markup.caption_symbols(CASE_NAMES[key])}.*", description)
-            )
+            out.append(markup.paragraph(f"*{case_markup(key)}.*", description))
     out.append(bound_sentence(data))
     out.append(_gains_and_certificates(data))
     for key, case in data.items():
@@ -655,7 +662,7 @@ def build(ctx: BuildContext) -> Section:
         if abs(replay - xp) <= 0.005 * abs(xp) < abs(rest - xp):
             out.append(
                 markup.paragraph(
-                    f"{markup.caption_symbols(CASE_NAMES[key])}: replayed from the OCP's own initial state the",
+                    f"{case_markup(key)}: replayed from the OCP's own initial state the",
                     f"optimal control gives $X_p = {n(replay, 4)}$, within 0.5 % of the optimum; started",
                     f"from rest, the last of {case['options']['verify_periods']} simulated periods gives",
                     f"$X_p = {n(rest, 4)}$: within that time the box does not reach the optimal",
@@ -689,7 +696,7 @@ def solver_records(data: dict[str, dict[str, Any]]) -> str:
         s = case["summary"]
         rows.append(
             [
-                markup.caption_symbols(CASE_NAMES[key]),
+                case_markup(key),
                 markup.symbols(s["status_name"]),
                 str(s.get("candidate_count", 0)),
                 str(s["iterations"]),
@@ -697,7 +704,7 @@ def solver_records(data: dict[str, dict[str, Any]]) -> str:
             ]
         )
     details = "".join(
-        f"- {markup.caption_symbols(CASE_NAMES[key])}: {markup.text(sequence_text(case['summary']))}; "
+        f"- {case_markup(key)}: {markup.text(sequence_text(case['summary']))}; "
         f"searched {_searched(case['options'])}; {solver_message(case['summary'])}.\n"
         for key, case in data.items()
     )
