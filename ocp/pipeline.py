@@ -192,7 +192,8 @@ def warm(state: SearchState) -> None:
             coarse_tasks.append(
                 screen_build(oriented(code, problem, traj), canonical(code), origin, traj, None)
             )
-    tried = run_tasks(coarse_tasks, options.workers, state.deadline)
+    # In this process: a worker pool's fork costs more than two coarse solves share.
+    tried = run_tasks(coarse_tasks, 1, state.deadline)
     coarse = min(tried, key=lambda o: _coarse_rank(o))
     outcomes = [*tried]
     if coarse.seeds:
