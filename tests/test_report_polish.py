@@ -240,3 +240,19 @@ def test_bang_switching_and_its_ramp_keep_the_rotor_speed_and_angle() -> None:
     inside = (a >= start - 1e-12) & (b <= end + 1e-12)
     assert np.array_equal(ramp[~inside], u[~inside])
     assert np.ptp(np.diff(ramp[inside])) == pytest.approx(0.0, abs=1e-12)  # a straight line
+
+
+def test_each_fig10_case_runs_just_short_of_the_limit_it_is_named_after() -> None:
+    """The Fig. 10 caption says each case runs just short of the characteristic value of
+    its label (``beta_max ~ 0.48`` at beta = 0.47): below it, within 0.05."""
+    from capsule import maps
+    from capsule.paper_cases import FIGURE10_CASES
+
+    names = {"Ωmax": "omega_max", "Ω2": "omega2", "βmax": "beta_max", "β2": "beta2"}
+    for case in FIGURE10_CASES:
+        name = names[case.label.split()[0]]
+        p = case.parameters
+        # A mass-ratio limit at the case's speed; a speed limit at the case's mass ratio.
+        limit = float(maps.limit_values(p.mu, p.beta, p.omega)[name])
+        value = p.omega if name.startswith("omega") else p.beta
+        assert limit - 0.05 < value < limit, (case.label, value, limit)
