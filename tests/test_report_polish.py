@@ -256,3 +256,17 @@ def test_each_fig10_case_runs_just_short_of_the_limit_it_is_named_after() -> Non
         limit = float(maps.limit_values(p.mu, p.beta, p.omega)[name])
         value = p.omega if name.startswith("omega") else p.beta
         assert limit - 0.05 < value < limit, (case.label, value, limit)
+
+
+def test_a_constant_speed_reference_shared_by_both_laws_is_recognised() -> None:
+    """F_X at constant speed, sampled on two different time grids, is one curve (drawn
+    once); shifted by a tenth of a radian it is another."""
+    from reports.sections.optimal_control import _same_reference
+
+    def reference(points: int, phase: float) -> dict:
+        tau = np.linspace(0.0, 2 * np.pi / 1.7, points)
+        alpha = 1.7 * tau + phase
+        return {"tau": list(tau), "FX": list(0.3 * 1.7**2 * (np.sin(alpha) + np.cos(alpha)))}
+
+    assert _same_reference([reference(404, 0.0), reference(403, 0.0)], "FX")
+    assert not _same_reference([reference(404, 0.0), reference(403, 0.1)], "FX")

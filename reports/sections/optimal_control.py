@@ -205,22 +205,28 @@ def _profile_figure(data: dict[str, dict[str, Any]]) -> Any:
     handles = {}
     for ax in axes.ravel():  # each label once; the per-law references are on V's and X's axes
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
-            handles.setdefault(label, handle)
+            if label.startswith(("optimal", "constant speed")):  # N = 0: the phase legend's
+                handles.setdefault(label, handle)
     axes[0, 0].legend(handles.values(), handles.keys(), loc="lower left", fontsize=7)
     _phase_legend(axes[2, 1], next(iter(data.values())))
     return fig
 
 
 def _same_reference(references: list[dict[str, Any]], name: str) -> bool:
-    """Whether every case's constant-speed curve ``name`` is the same (to 1e-9)."""
-    first = np.asarray(references[0][name], dtype=float)
+    """Whether every case's constant-speed curve ``name`` is the same function of time,
+    each read (linearly interpolated) on the first case's time points: equal to 1e-3 of
+    its range, far below what the plot resolves and far above the interpolation error."""
     tau = np.asarray(references[0]["tau"], dtype=float)
-    return all(
-        np.shape(ref[name]) == first.shape
-        and np.allclose(ref["tau"], tau, rtol=0, atol=1e-9)
-        and np.allclose(ref[name], first, rtol=0, atol=1e-9)
-        for ref in references[1:]
-    )
+    first = np.asarray(references[0][name], dtype=float)
+    scale = max(float(np.ptp(first)), 1.0)
+    for ref in references[1:]:
+        other_tau = np.asarray(ref["tau"], dtype=float)
+        if other_tau.size < 2 or other_tau[0] > tau[0] + 1e-9 or other_tau[-1] < tau[-1] - 1e-9:
+            return False
+        other = np.interp(tau, other_tau, np.asarray(ref[name], dtype=float))
+        if np.max(np.abs(other - first)) > 1e-3 * scale:
+            return False
+    return True
 
 
 def _phase_legend(ax: Any, case: dict[str, Any]) -> None:
