@@ -686,7 +686,7 @@ class RobustResult:
         ax.set_xlabel(AXIS_LABELS.get(name, name) if one else "check point")
         ax.set_ylabel("$X_p$ (units of $r$)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="best")
         return fig
 
     def plot(self, *, path=None):
