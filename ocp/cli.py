@@ -217,9 +217,6 @@ def _ocp(args: argparse.Namespace) -> int:
     result = solve(problem, options)
     if args.quick:
         result = result.marked_coarse()
-    from ocp.sensitivity import with_sensitivities
-
-    result = with_sensitivities(result)  # dXp_dmu, dXp_dbeta, ... in the summary
     summary = result.summary()
     write_error = None
     if out_path is not None and result.tau.size:

@@ -122,8 +122,9 @@ def solve_sequence(
         checks_per_interval: ``N`` checks per interval (default: about ``T / 1000``
             apart, ``ocp.transcription.default_checks``).
         ipopt: IPOPT options over ``options.ipopt()`` (no wall-clock limits).
-        figures: also the constant-speed reference, the closed-form upper bound and the
-            energy of a converged optimum (off for the candidates of a search).
+        figures: also the constant-speed reference, the closed-form upper bound, the
+            energy and the sensitivities (``dXp_dmu``, ...: ``ocp.sensitivity``) of a
+            converged optimum (off for the candidates of a search).
         name: the stage's name in ``stages`` (default from sequence, start and mesh).
 
     Returns:
@@ -217,8 +218,9 @@ def solve_sequence(
         result = result.with_constant_speed(reference).replace(upper_bound=upper_bound(problem))
         if result.converged:
             from ocp.energy import optimum_energy
+            from ocp.sensitivity import with_sensitivities
 
-            result = result.replace(energy=optimum_energy(result))
+            result = with_sensitivities(result.replace(energy=optimum_energy(result)))
     return result
 
 

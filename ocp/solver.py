@@ -75,14 +75,20 @@ def solve(
 
     Never raises for solver failures (they are statuses); raises ``KeyboardInterrupt``
     on Ctrl-C. Every result carries the closed-form upper bound of ``ocp.bound`` (a
-    relaxation, valid whatever the mode sequence) and, when converged, the gap to it.
+    relaxation, valid whatever the mode sequence) and, when converged, the gap to it and
+    its sensitivities (``dXp_dmu``, ``dXp_dbeta``, ...: ``ocp.sensitivity``). An answer
+    of the ``QUICK`` settings says in its message that it is coarse.
     """
     from ocp.bound import upper_bound
+    from ocp.sensitivity import with_sensitivities
 
     problem = as_problem(problem, **changes)
 
     result = _solve(problem, options, warm_start)
-    return result.replace(upper_bound=upper_bound(problem))
+    result = result.replace(upper_bound=upper_bound(problem))
+    if options is not None and dataclasses.replace(options, workers=QUICK.workers) == QUICK:
+        result = result.marked_coarse()
+    return with_sensitivities(result) if result.converged else result
 
 
 def _solve(
