@@ -12,7 +12,7 @@ Prints, in one run:
    answer's sequence from the constant speed, same mesh, one refinement, no grow, no
    pumped start, no align), run alternately, with the ratio of every run;
 2. with ``--warm``: the same problem at ``mu + --step`` solved cold and warm-started
-   from the optimum at ``mu`` (``solve(problem, warm_start=previous)``): CPU times,
+   from the optimum at ``mu`` (``solve(problem, SolverOptions(warm_first=True), warm_start=previous)``): CPU times,
    their ratio and the relative difference of the two headline Xp.
 
 Run: ``nice python benchmarks/bench_ocp_speed.py [--baseline /tmp/ocp-base] [--repeat 3]
@@ -54,7 +54,7 @@ def child(kind: str, step: float) -> dict:
         cold = solve(neighbour)
         cold_cpu, cold_wall = cpu_seconds() - cpu, time.perf_counter() - started
         started, cpu = time.perf_counter(), cpu_seconds()
-        warm = solve(neighbour, warm_start=previous)
+        warm = solve(neighbour, SolverOptions(warm_first=True), warm_start=previous)
         warm_cpu, warm_wall = cpu_seconds() - cpu, time.perf_counter() - started
         return {
             "cold_cpu": cold_cpu, "cold_wall": cold_wall, "cold_Xp": cold.Xp,

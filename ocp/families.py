@@ -29,11 +29,12 @@ def solve_family(
     an :class:`ocp.OcpFamily` (a list of ``OcpResult`` with ``to_xarray``, ``plot``, ``summary``).
 
     ``problem``: the problem at the other values, or a ``capsule.Parameters`` (``Model``)
-    for its physics. Each solve is warm-started from the previous solution: with
-    verification on, its mode sequence is solved from it (coarse, refined, aligned) and,
-    verified, is the answer without a search (``SolverOptions.warm_first``; where the
-    optimum changes its mode sequence between two values this keeps the old one, and
-    ``warm_first=False`` searches every point, the warm start one of its candidates).
+    for its physics. Each solve is warm-started from the previous solution: by default
+    the full search, the warm start one of its candidates; with
+    ``SolverOptions(warm_first=True)`` the previous mode sequence is solved from it
+    (coarse, refined, aligned) and, verified, is the answer without a search — faster,
+    but where the optimum changes its mode sequence between two values it keeps the old
+    one.
     """
     from ocp.problem import as_problem
 

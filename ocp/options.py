@@ -79,7 +79,10 @@ class SolverOptions:
         warm_first: with a ``warm_start`` (``solve(..., warm_start=previous)``), solve
             its own sequence and mesh from it first (primal and dual); when that
             verifies it is the answer and no candidate is searched (the pipeline's
-            ``warm start`` stage). Off: the warm start is only one refined candidate.
+            ``warm start`` stage): a few times faster, but it keeps the previous mode
+            sequence where the optimum changes its sequence (on 60 intervals from mu 0.40
+            to 0.42: 2.1 % below the search). Off (the default): the full search, with
+            the warm start one of its refined candidates.
         max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves (the
             refine and align solves stop at ``settings.candidate.tol`` if ``tol`` is smaller;
             the polish of the answer and the fixed-rotor solves use ``tol``).
@@ -109,7 +112,7 @@ class SolverOptions:
     refine: int = 3
     workers: int = 2
     align_switches: bool = True
-    warm_first: bool = True
+    warm_first: bool = False
     max_iter: int = _IPOPT["ipopt.max_iter"]
     tol: float = _IPOPT["ipopt.tol"]
     time_limit_s: float | None = None

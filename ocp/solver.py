@@ -7,8 +7,8 @@ stages of ``ocp.pipeline.PIPELINE`` in order. In outline:
    depend on the rotor alone, so the OCP is feasible iff a periodic rotor profile
    meets them; otherwise ``infeasible`` with the reason; then, with a ``warm_start``
    (e.g. the optimum at a neighbouring ``mu``), its sequence solved from it (coarse,
-   refined, aligned): when that verifies it is the answer and nothing is searched
-   (``SolverOptions.warm_first``);
+   refined, aligned) with ``SolverOptions(warm_first=True)``: when that verifies it is
+   the answer and nothing is searched;
 2. the **candidate search** (``ocp.search``): every cyclic mode sequence up to five
    phases from several starts on a coarse mesh, phases grown from the best, the best
    few refined on the full mesh, the best verified ones with their switch times

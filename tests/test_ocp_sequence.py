@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import dataclasses
 import math
 from pathlib import Path
 
@@ -118,13 +119,13 @@ def test_a_warm_start_at_a_neighbouring_mu_solves_its_sequence_without_the_searc
     sequence only (coarse from the warm start and from its optimum's own start, refined,
     aligned) and reaches the cold search's optimum: the same floats, a handful of NLPs.
     (Where the optimum changes its mode sequence between the two problems the warm path
-    keeps the old one: ``warm_first=False`` searches.)"""
+    keeps the old one: off by default, the full search.)"""
     options = SolverOptions(mode_sequences=("+0-", "+0-0", "+-0-0"), grow=0, refine=1)
     basic = RotorProblem()
     first = solve(basic, options)
     rougher = basic.replace(mu=0.42)
     cold = solve(rougher, options)
-    warm = solve(rougher, options, warm_start=first)
+    warm = solve(rougher, dataclasses.replace(options, warm_first=True), warm_start=first)
     assert first.verified and cold.verified and warm.verified
     assert warm.problem.mu == 0.42 and warm.stages[1].name.startswith("screen +0- from warm")
     solves = [s for s in warm.stages if not s.name.startswith(("verify", "rotor"))]
