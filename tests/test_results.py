@@ -150,8 +150,11 @@ def test_plot_returns_the_figure_and_saves_only_when_asked(exact, tmp_path, monk
     own = Figure()
     ax = own.add_subplot()
     assert exact.plot("FX", ax=ax) is own and len(ax.lines) == 1
+    # One Axes takes every variable; a sequence of Axes must hold one per variable.
+    assert exact.plot(["X", "V"], ax=ax) is own and len(ax.lines) == 3
+    three = own.subplots(3, 1)
     with pytest.raises(ParameterError, match="ax must hold 2 Axes"):
-        exact.plot(["X", "V"], ax=ax)
+        exact.plot(["X", "V"], ax=three)
     with pytest.raises(ParameterError, match="variables must be among"):
         exact.plot("Xp")
     exact.plot(path=tmp_path / "history.svg")
