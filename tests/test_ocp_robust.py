@@ -89,6 +89,24 @@ def test_stribeck_sensitivity_to_delta_matches_central_differences():
 
 
 @pytest.mark.slow
+def test_static_friction_sensitivity_to_mu_static_matches_central_differences():
+    from ocp.sequence import solve_sequence
+
+    problem = RotorProblem(friction="static", mu_static=0.6)
+    optimum = solve_sequence(problem, "+0-", mesh=MESH)
+    assert optimum.converged and "mu_static" in optimum.sensitivities
+    step = 1e-3
+    up, down = (
+        solve_sequence(problem.replace(mu_static=0.6 + h), "+0-", mesh=MESH, start=optimum)
+        for h in (step, -step)
+    )
+    assert up.modes == down.modes == optimum.modes
+    difference = (up.objective - down.objective) / (2 * step)
+    # abs: a static bound that is not active at the optimum gives a zero derivative.
+    assert optimum.dXp_dmu_static == pytest.approx(difference, rel=1e-4, abs=1e-7)
+
+
+@pytest.mark.slow
 def test_sensitivities_match_central_differences_of_re_solves():
     from ocp.sensitivity import with_sensitivities
     from ocp.sequence import solve_sequence
