@@ -99,8 +99,13 @@ def napping(ctx):
     return Section("nap", "Napping", "never reached")
 
 reports.build.default_sections = lambda: [napping]
-from capsule.cli import main
-sys.exit(main(["report", "--out", sys.argv[1]]))
+
+# The multiprocessing idiom (the ``capsule`` entry point has it too): the worker server
+# may import this file as its main module; only the process started as a script builds.
+if __name__ == "__main__":
+    from capsule.cli import main
+
+    sys.exit(main(["report", "--out", sys.argv[1]]))
 """
 
 
