@@ -77,8 +77,9 @@ def test_sigterm_ends_a_continuation_with_143_and_one_line(tmp_path) -> None:
             stderr=stderr,
             text=True,
         )  # fmt: skip
-    # The first branch point is printed once the kernels are loaded and the work runs.
-    _wait_for(lambda: "1 points, omega" in log.read_text(), process)
+    # The command names the branch once its SIGTERM handler is in place, before the work
+    # (a quiet machine may finish the whole branch before its first progress line).
+    _wait_for(lambda: "continue: omega from" in log.read_text(), process)
     process.send_signal(signal.SIGTERM)
     process.wait(timeout=120)
     text = log.read_text()
