@@ -592,10 +592,22 @@ def simulate(
         from capsule.hopping import HoppingFigures
 
         extra["hopping"] = HoppingFigures(restitution=float(restitution))
+    return _moving_result(
+        common, histories, run, xp, period, regime, steady, message, previous,
+        (bx, bv, tau, x, v), energy_source=source, **extra,
+    )  # fmt: skip
+
+
+def _moving_result(
+    common, histories, run, xp, period, regime, steady, message, previous, motion, **fields
+) -> SimulationResult:
+    """The result of a run that moved (sliding or hopping): its measures per period
+    (``xp`` [r] over ``period``), the run's phase shares and arcs, and ``motion``
+    (period boundaries X, V and the recorded tau, X, V)."""
+    bx, bv, tau, x, v = motion
     return SimulationResult(
         **common,
         **histories,
-        energy_source=source,
         displacement_per_period=xp,
         mean_velocity=xp / period,
         regime=regime,
@@ -612,7 +624,7 @@ def simulate(
         X=x,
         V=v,
         arcs=run.arcs,
-        **extra,
+        **fields,
     )
 
 
@@ -708,30 +720,11 @@ def _hopping(drive, common, k, periods, record, samples_per_period, restitution,
         except (ArithmeticError, ValueError):
             return None
 
-    return SimulationResult(
-        **common,
-        **histories,
-        energy_source=energy_figures if energy else None,
-        displacement_per_period=xp,
-        mean_velocity=xp / period,
-        regime=Regime.HOPPING,
-        steady=bool(steady),
-        stick_fraction=float(run.stick),
-        forward_fraction=float(run.forward),
-        backward_fraction=float(run.backward),
-        status=0,
-        message=message,
-        previous_displacement_per_period=previous,
-        boundary_X=bx,
-        boundary_V=bv,
-        tau=tau,
-        X=x,
-        V=v,
-        arcs=run.arcs,
-        hopping=hopping,
-        Y=y,
-        **extra,
-    )
+    return _moving_result(
+        common, histories, run, xp, period, Regime.HOPPING, steady, message, previous,
+        (bx, bv, tau, x, v), energy_source=energy_figures if energy else None,
+        hopping=hopping, Y=y, **extra,
+    )  # fmt: skip
 
 
 def _hopping_steady_state(engine, state: tuple[float, float, float], max_periods: int):
