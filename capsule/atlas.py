@@ -16,6 +16,23 @@
   velocities and phases (and from rest), with the share of starts ending on each. For
   Coulomb friction without lift-off the answer is provably one motion
   (``capsule.steady_state``: the period map's ``P(V) - V`` is nonincreasing with one zero).
+
+Above Omegamax (``allow_lift_off=True``) the atlas continues with the box free to fly and
+land (``capsule.solvers.hopping``, restitution ``e``):
+
+* ``hopping_orbit``: the periodic hopping motion, a fixed point of the hopping engine's
+  one-period map. The section is the start of a rotor period, ``tau = j tau_p`` (rotor
+  angle ``alpha0``), and the state there ``(V, Y, W)`` (``X`` drops out: the map commutes
+  with a shift of ``X``). Where the box is on the floor at the section, ``Y = W = 0`` and
+  a neighbourhood of the orbit stays there (a plastic landing, ``e = 0``, forgets ``W``),
+  so the map acts on ``V`` alone; in flight it acts on all three. The fixed point of
+  ``P^m`` (``m`` rotor periods, ``m = 1`` first) is found by iterating the map from rest
+  and then by Newton's method on the components that are not identically 0;
+* ``stability_map(..., allow_lift_off=True)``: ``Xp``, flight fraction and hop height
+  of that orbit beside the multiplier where the planar model would lift off;
+* ``boundary_curves(..., allow_lift_off=True)``: the curve ``min N = 0`` (Eq. 12) is the
+  take-off boundary (kind ``take_off``, ``modes_after`` ``hopping``) instead of the end of
+  the model.
 """
 
 from __future__ import annotations
@@ -27,8 +44,22 @@ import numpy as np
 
 from capsule.continuation import _Family, _locate_boundary, continue_steady_state
 from capsule.model import Model, as_model, check_model, model_at
-from capsule.results import NotebookDisplay, Summary, figure_and_axes, finish_figure
-from capsule.steady_state import PeriodMap, held_value, min_normal_reaction, steady_orbit
+from capsule.parameters import check_range
+from capsule.results import (
+    NotebookDisplay,
+    SimulationStatus,
+    Summary,
+    figure_and_axes,
+    finish_figure,
+)
+from capsule.solvers.drive import LIFT_OFF_TOLERANCE
+from capsule.steady_state import (
+    PeriodMap,
+    check_point,
+    held_value,
+    min_normal_reaction,
+    steady_orbit,
+)
 
 PLANES = {"omega,beta": "beta", "omega,mu": "mu"}
 
@@ -126,18 +157,19 @@ class Atlas(NotebookDisplay, list):
         return f"{len(self)} curves: " + ", ".join(f"{n} {k}" for k, n in kinds.items())
 
     def plot(self, *, ax=None, path=None):
-        """Every curve in the ``(omega, other)`` plane, lift-off dashed.
+        """Every curve in the ``(omega, other)`` plane, lift-off (or take-off) dashed.
 
         ``ax``: an Axes to draw into (its title is kept; default a new Figure). Returns
         the Figure; writes ``path`` only when given.
         """
         fig, (axis,) = figure_and_axes(ax, 1, height=3.5)
         for i, curve in enumerate(self):
-            style = "--" if curve.kind == "lift_off" else "-"
-            label = curve.kind if curve.kind == "lift_off" else (
-                f"{curve.modes_before} -> {curve.modes_after}"
-            )  # fmt: skip
-            color = "k" if curve.kind == "lift_off" else f"C{i % 10}"
+            edge = curve.kind in ("lift_off", "take_off")
+            style = "--" if edge else "-"
+            label = {"lift_off": "lift_off", "take_off": r"take-off ($\Omega_{max}$)"}.get(
+                curve.kind, f"{curve.modes_before} -> {curve.modes_after}"
+            )
+            color = "k" if edge else f"C{i % 10}"
             axis.plot(curve.omega, curve.other_values, style, color=color, label=label)
         axis.set_xlabel("omega")
         axis.set_ylabel(self.other)
@@ -258,6 +290,7 @@ def boundary_curves(
     other_range: tuple[float, float] | None = None,
     samples: int = 60,
     seeds: int = 4,
+    allow_lift_off: bool = False,
 ) -> Atlas:
     """Mode-boundary curves of the steady state over ``plane`` (``omega,beta`` or ``omega,mu``).
 
@@ -268,7 +301,10 @@ def boundary_curves(
     other parameter; each seed not already on a curve is continued both ways with steps
     of ``1 / samples`` of the box (scaled coordinates). ``modes_before`` is the side of
     smaller ``omega`` (of the smaller other parameter for a seed found along it).
-    Returns an ``Atlas`` (a list of the curves, lift-off last).
+    Returns an ``Atlas`` (a list of the curves, lift-off last). With ``allow_lift_off``
+    the last curve, ``min N = 0`` at the same points, is the take-off boundary (kind
+    ``take_off``, ``modes_after`` ``hopping``): past it the box hops
+    (``hopping_orbit``) instead of leaving the model; the curves below it are unchanged.
     """
     if plane not in PLANES:
         raise ValueError(f"plane must be one of {', '.join(PLANES)}, got {plane!r}")
@@ -314,7 +350,11 @@ def boundary_curves(
             BoundaryCurve(b["kind"], b["modes_before"], b["modes_after"], other, others, omegas)
         )
     curves = _without_repeats(curves, scale, 2.0 * step)
-    lift = BoundaryCurve("lift_off", "", "lift_off", other)
+    lift = (
+        BoundaryCurve("take_off", "", "hopping", other)
+        if allow_lift_off
+        else BoundaryCurve("lift_off", "", "lift_off", other)
+    )
     for x in np.linspace(*other_range, samples):
         w = _Family(model_at(model, other, float(x)), "omega").lift_off_value()
         if w is not None and omega_range[0] <= w <= omega_range[1]:
@@ -368,7 +408,7 @@ def paper_limits(physics, other: str, values) -> dict:
 def compare_with_paper(curves: list[BoundaryCurve], physics) -> list[dict]:
     """Largest ``|omega_curve - Omega_paper|`` for the curves that the paper's limits describe."""
     rows = []
-    match = {"motion_starts": "omega1", "lift_off": "omega_max"}
+    match = {"motion_starts": "omega1", "lift_off": "omega_max", "take_off": "omega_max"}
     for curve in curves:
         name = match.get(curve.kind)
         if curve.kind == "backward_appears" and "0" in curve.modes_before:
@@ -384,27 +424,282 @@ def compare_with_paper(curves: list[BoundaryCurve], physics) -> list[dict]:
     return rows
 
 
+HOPPING_TOLERANCE = 1e-12
+"""Fixed point of the hopping period map: ``|P^m(s) - s| <= HOPPING_TOLERANCE (1 + |s|)``
+in each component of ``s = (V, Y, W)`` (units ``r omega0``, ``r``, ``r omega0``)."""
+
+HOPPING_PERIOD_LIMIT = 400
+"""Rotor periods the hopping period map is iterated from rest before giving up."""
+
+
+@dataclass(frozen=True)
+class HoppingOrbit:
+    """A periodic hopping motion at constant rotor speed (``hopping_orbit``), dimensionless.
+
+    ``state``: ``(V, Y, W)`` at the section ``tau = j tau_p`` (units ``r omega0``, ``r``,
+    ``r omega0``; ``Y = W = 0`` on the floor); ``multiple``: the orbit's period in rotor
+    periods ``m`` (a fixed point of ``P^m``); ``Xp``: displacement per rotor period
+    averaged over the ``m`` (units ``r``, Eq. 16); ``multiplier``: the spectral radius of
+    ``D P^m`` by central differences on the components that are not identically 0 (0
+    when the orbit forgets its state in a stick); ``flight_fraction``: share of the orbit
+    in flight; ``max_hop_height``: its highest ``Y`` (units ``r``);
+    ``landing_loss_per_period``: impacts' energy loss per rotor period (units ``(M + 2m) g
+    r``); ``landings_per_period``: landings per rotor period; ``sticks``: the orbit has a
+    stick phase; ``status``: a ``SimulationStatus`` (0 found, -1 no orbit of up to
+    ``max_multiple`` periods within the iteration limit); ``message`` says which.
+    """
+
+    model: Model
+    omega: float
+    restitution: float
+    status: SimulationStatus
+    state: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    multiple: int = 0
+    Xp: float = math.nan
+    multiplier: float = math.nan
+    flight_fraction: float = math.nan
+    max_hop_height: float = math.nan
+    landing_loss_per_period: float = math.nan
+    landings_per_period: float = math.nan
+    sticks: bool = False
+    iterations: int = 0
+    alpha0: float = 0.0
+    message: str = ""
+
+    @property
+    def period(self) -> float:
+        """The rotor period ``tau_p = 2 pi / omega`` (units ``1 / omega0``, Eq. 16)."""
+        return 2.0 * math.pi / self.omega
+
+    @property
+    def Vp(self) -> float:
+        """Mean velocity ``Xp / tau_p`` (units ``r omega0``, Eq. 16)."""
+        return self.Xp / self.period
+
+    @property
+    def merit_valid(self) -> bool:
+        """An orbit was found and its figures may be quoted."""
+        return self.status == SimulationStatus.SUCCESS and math.isfinite(self.Xp)
+
+    @property
+    def hops(self) -> bool:
+        """The orbit leaves the floor (flight fraction above 0)."""
+        return self.merit_valid and self.flight_fraction > 0.0
+
+
+class HoppingPeriodMap:
+    """The one-period map of the hopping engine at constant speed: ``(V, Y, W)`` at the
+    start of a rotor period to the state one period later (module docstring).
+
+    ``physics``: a Model or Parameters; ``omega`` (units ``omega0``); ``restitution``
+    ``e`` in ``[0, 1]``; ``alpha0`` the rotor angle at the section [rad].
+    """
+
+    def __init__(self, physics, omega: float, *, restitution: float = 0.0, alpha0: float = 0.0):
+        from capsule.rotor import ConstantSpeed
+        from capsule.solvers.drive import Drive
+        from capsule.solvers.hopping import HoppingOptions, HoppingSolver
+
+        self.model = as_model(physics)
+        self.omega, self.restitution, self.alpha0 = float(omega), float(restitution), alpha0
+        drive = Drive(self.model, ConstantSpeed(self.omega, float(alpha0)))
+        self.engine = HoppingSolver(drive, HoppingOptions(restitution=self.restitution))
+        self.period = drive.period
+
+    def run(self, state, periods: int = 1):
+        """``periods`` rotor periods from ``state``: the engine's ``(arcs, impacts, X, V, Y,
+        W)`` with ``X`` from 0 at the period boundaries."""
+        v, y, w = (float(q) for q in state)
+        return self.engine.run(0.0, 0.0, v, periods, y, w)
+
+    def __call__(self, state, periods: int = 1) -> tuple[tuple[float, float, float], float]:
+        """``(P^periods(state), X after)``: the state and displacement ``periods`` later."""
+        _, _, bx, bv, by, bw = self.run(state, periods)
+        return (float(bv[-1]), float(by[-1]), float(bw[-1])), float(bx[-1])
+
+    def newton(self, state, multiple: int, iterations: int = 8):
+        """Newton's method on ``P^multiple(s) - s`` from ``state`` over the components that
+        are not 0 (central-difference Jacobian); ``(state, residual, jacobian)``."""
+        s = np.asarray(state, float)
+        active = [0] + [i for i in (1, 2) if s[i] != 0.0]
+        residual, jacobian = self._residual(s, multiple), None
+        for _ in range(iterations):
+            if _converged(residual, s):
+                break
+            jacobian = self._jacobian(s, multiple, active)
+            try:
+                step = np.linalg.solve(jacobian - np.eye(len(active)), -residual[active])
+            except np.linalg.LinAlgError:
+                break
+            trial = s.copy()
+            trial[active] += step
+            if trial[1] < 0.0:  # below the floor: not a state of the map
+                break
+            trial_residual = self._residual(trial, multiple)
+            if np.max(np.abs(trial_residual)) >= np.max(np.abs(residual)):
+                break
+            s, residual = trial, trial_residual
+        jacobian = self._jacobian(s, multiple, active)
+        return s, residual, jacobian
+
+    def _residual(self, s: np.ndarray, multiple: int) -> np.ndarray:
+        after, _ = self(s, multiple)
+        return np.asarray(after) - s
+
+    def _jacobian(self, s: np.ndarray, multiple: int, active: list[int]) -> np.ndarray:
+        jacobian = np.empty((len(active), len(active)))
+        for column, i in enumerate(active):
+            h = 1e-6 * (1.0 + abs(s[i]))
+            if i == 1:
+                h = min(h, 0.5 * s[1])  # keep Y >= 0
+            plus, minus = s.copy(), s.copy()
+            plus[i] += h
+            minus[i] -= h
+            forward = np.asarray(self(plus, multiple)[0])[active]
+            backward = np.asarray(self(minus, multiple)[0])[active]
+            jacobian[:, column] = (forward - backward) / (2.0 * h)
+        return jacobian
+
+
+def _converged(residual: np.ndarray, state: np.ndarray) -> bool:
+    return bool(np.all(np.abs(residual) <= HOPPING_TOLERANCE * (1.0 + np.abs(state))))
+
+
+def hopping_orbit(
+    physics,
+    omega: float | None = None,
+    *,
+    restitution: float = 0.0,
+    alpha0: float | None = None,
+    max_periods: int = HOPPING_PERIOD_LIMIT,
+    max_multiple: int = 4,
+) -> HoppingOrbit:
+    """The periodic motion of ``physics`` (a Model or Parameters) at rotor speed ``omega``
+    with lift-off allowed: the attractor of the hopping period map reached from rest.
+
+    ``omega`` (units ``omega0``) and ``alpha0`` (rad) default to those of a ``Parameters``;
+    ``restitution``: ``e`` in ``[0, 1]`` of the landings. The map is iterated from rest at
+    the section (module docstring) until a state repeats after ``m <= max_multiple``
+    periods to ``1e-8``, then Newton's method on ``P^m`` finishes the fixed point to
+    ``HOPPING_TOLERANCE`` (plain iteration goes on where Newton stalls), all within
+    ``max_periods`` rotor periods. Below Omegamax the box never leaves the floor and the
+    orbit is the planar steady state (``steady_orbit``) with flight fraction 0.
+    """
+    model = as_model(physics)
+    omega = held_value(physics, "omega", omega, "the constant rotor speed")
+    alpha0 = float(getattr(physics, "alpha0", 0.0) if alpha0 is None else alpha0)
+    check_point(model, omega)
+    check_range("restitution", restitution, low=0.0, high=1.0)
+    pmap = HoppingPeriodMap(model, omega, restitution=restitution, alpha0=alpha0)
+    common = {"model": model, "omega": float(omega), "restitution": float(restitution),
+              "alpha0": alpha0}  # fmt: skip
+    history = [np.zeros(3)]
+    found = None
+    try:
+        while len(history) <= max_periods and found is None:
+            after, _ = pmap(history[-1])
+            history.append(np.asarray(after))
+            for m in range(1, min(max_multiple, len(history) - 1) + 1):
+                gap = np.abs(history[-1] - history[-1 - m])
+                if np.all(gap <= 1e-8 * (1.0 + np.abs(history[-1]))):
+                    found = m
+                    break
+        if found is None:
+            return HoppingOrbit(
+                **common, status=SimulationStatus.FAILED, iterations=len(history) - 1,
+                message=f"no periodic motion of up to {max_multiple} rotor periods within "
+                f"{max_periods} periods from rest",
+            )  # fmt: skip
+        state, residual, jacobian = pmap.newton(history[-1], found)
+        while not _converged(residual, state) and len(history) <= max_periods:
+            after, _ = pmap(state, found)
+            history.append(np.asarray(after))
+            residual, state = np.asarray(after) - state, np.asarray(after)
+        if not _converged(residual, state):
+            return HoppingOrbit(
+                **common, status=SimulationStatus.FAILED, iterations=len(history) - 1,
+                message=f"the hopping period map's fixed point not resolved to "
+                f"{HOPPING_TOLERANCE:g} within {max_periods} periods",
+            )  # fmt: skip
+        return _hopping_figures(pmap, state, found, jacobian, len(history) - 1, common)
+    except ArithmeticError as failure:  # the engine's SolverFailure is one
+        return HoppingOrbit(
+            **common, status=SimulationStatus.FAILED, iterations=len(history) - 1,
+            message=f"hopping solver failed: {failure}",
+        )  # fmt: skip
+
+
+def _hopping_figures(pmap, state, multiple, jacobian, iterations, common) -> HoppingOrbit:
+    """The orbit's figures over its ``multiple`` rotor periods from the fixed ``state``."""
+    from capsule.solvers.drive import STICK
+    from capsule.solvers.hopping import FLIGHT
+
+    arcs, impacts, bx, *_ = pmap.run(state, multiple)
+    span = multiple * pmap.period
+    flight = sum(arc.stop - arc.start for arc in arcs if arc.mode == FLIGHT)
+    sticks = any(arc.mode == STICK and arc.stop > arc.start for arc in arcs)
+    height = max(float(state[1]), pmap.engine.max_height(arcs, 0.0, span))
+    radius = float(np.max(np.abs(np.linalg.eigvals(jacobian)))) if jacobian.size else 0.0
+    return HoppingOrbit(
+        **common,
+        status=SimulationStatus.SUCCESS,
+        state=tuple(float(q) for q in state),
+        multiple=int(multiple),
+        Xp=float(bx[-1] - bx[0]) / multiple,
+        multiplier=radius,
+        flight_fraction=float(flight / span),
+        max_hop_height=height,
+        landing_loss_per_period=float(sum(h.loss for h in impacts)) / multiple,
+        landings_per_period=len(impacts) / multiple,
+        sticks=bool(sticks),
+        iterations=int(iterations),
+        message="success" if multiple == 1 else f"success: a motion of {multiple} rotor periods",
+    )
+
+
 def stability_map(
-    physics, omega: np.ndarray, other: np.ndarray, other_name: str
-) -> dict[str, np.ndarray]:
+    physics, omega: np.ndarray, other: np.ndarray, other_name: str, *,
+    allow_lift_off: bool = False, restitution: float = 0.0,
+) -> dict[str, np.ndarray]:  # fmt: skip
     """Floquet multiplier and mode count of the steady state (from rest) on a grid.
 
     ``physics``: a Model or Parameters; ``other_name`` (``beta`` or a law parameter)
     takes the values ``other``. Returns arrays of shape ``(len(other), len(omega))``:
     ``multiplier`` (NaN at lift-off), ``Vp``, ``sticks`` (1 if the orbit has a stick
     phase).
+
+    With ``allow_lift_off`` the map goes on past ``min N = 0`` (Eq. 12) with the periodic
+    hopping motion (``hopping_orbit``, restitution ``e = restitution``) and adds ``Xp``
+    (units ``r``; per rotor period), ``flight_fraction``, ``max_hop_height`` (units ``r``)
+    and ``hopping`` (1 where the box flies); the points below are the planar ones,
+    unchanged, with flight 0. NaN where no periodic motion was found.
     """
     model = as_model(physics)
     shape = (len(other), len(omega))
     mult, vp, sticks = np.full(shape, np.nan), np.full(shape, np.nan), np.zeros(shape)
+    xp, flight, height = np.full(shape, np.nan), np.full(shape, np.nan), np.full(shape, np.nan)
+    hops = np.zeros(shape)
+    if allow_lift_off:
+        check_range("restitution", restitution, low=0.0, high=1.0)
     for i, x in enumerate(other):
         here = model_at(model, other_name, float(x))
         for j, w in enumerate(omega):
+            if allow_lift_off and min_normal_reaction(float(w), here.beta) < -LIFT_OFF_TOLERANCE:
+                hop = hopping_orbit(here, float(w), restitution=restitution)
+                if hop.merit_valid:
+                    mult[i, j], vp[i, j], xp[i, j] = hop.multiplier, hop.Vp, hop.Xp
+                    flight[i, j], height[i, j] = hop.flight_fraction, hop.max_hop_height
+                    sticks[i, j], hops[i, j] = float(hop.sticks), float(hop.hops)
+                continue
             orbit = steady_orbit(here, float(w))
             if orbit.merit_valid:
                 mult[i, j], vp[i, j] = orbit.multiplier, orbit.Vp
                 sticks[i, j] = 1.0 if "0" in orbit.modes else 0.0
-    return {"multiplier": mult, "Vp": vp, "sticks": sticks}
+                xp[i, j], flight[i, j], height[i, j] = orbit.Xp, 0.0, 0.0
+    out = {"multiplier": mult, "Vp": vp, "sticks": sticks}
+    if allow_lift_off:
+        out.update(Xp=xp, flight_fraction=flight, max_hop_height=height, hopping=hops)
+    return out
 
 
 @dataclass(frozen=True)
