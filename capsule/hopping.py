@@ -191,7 +191,7 @@ def reference_hopping(
     *,
     beta: float,
     mu: float,
-    omega: float,
+    omega: float | None = None,
     periods: int,
     restitution: float = 0.0,
     rest_speed: float = REST_SPEED,
@@ -199,9 +199,17 @@ def reference_hopping(
     delta: float = 0.0,
     rtol: float = 1e-12,
     atol: float = 1e-13,
+    rotor=None,
 ) -> ReferenceRun:
     """Hopping under Coulomb (``delta = 0``) or Stribeck friction at constant speed by
     ``solve_ivp`` with events.
+
+    ``rotor``: a rotor program (``capsule.rotor.RotorProfile``, e.g.
+    ``PiecewiseAcceleration``) instead of the constant speed ``omega`` (then ignored, as
+    ``alpha0``): the accelerations take its ``A, A', A''`` and every integration stops
+    at its breakpoints (where ``A''`` and ``N`` jump), with steps of at most 1/64 period;
+    at each breakpoint the mode is decided afresh (a stick may fail, ``N`` may jump below
+    zero: a take-off there).
 
     From rest on the floor at ``tau = 0``; the figures are those of the last period.
     Modes: stick (events: ``FX -+ mu N`` reaching 0), slip (kinetic friction
@@ -212,13 +220,32 @@ def reference_hopping(
     """
     from scipy.integrate import solve_ivp
 
-    period = 2.0 * math.pi / omega
+    if rotor is None:
+        from capsule.rotor import ConstantSpeed
+
+        rotor = ConstantSpeed(omega, alpha0)
+        options_extra = {}
+
+        def next_stop(t, t_end):
+            return t_end
+
+    else:
+        options_extra = {"max_step": rotor.period / 64.0}
+
+        def next_stop(t, t_end):
+            breaks = rotor.breakpoints(t, t_end)
+            return float(breaks[0]) if breaks.size else t_end
+
+    period = float(rotor.period)
     forces = generated_hopping.hopping_forces
     flight_acc = generated_hopping.flight_acceleration
     c = 1.0 + 2.0 * beta
 
+    def kinematics(t):
+        return float(rotor.angle(t)), float(rotor.speed(t)), float(rotor.acceleration(t))
+
     def fn(t):
-        fx, fy, n = forces(alpha0 + omega * t, omega, 0.0, beta)
+        fx, fy, n = forces(*kinematics(t), beta)
         return float(fx), float(fy), float(n)
 
     def slip_rhs(slip):
@@ -229,7 +256,7 @@ def reference_hopping(
         return rhs
 
     def flight_rhs(t, y):
-        ax, ay = flight_acc(alpha0 + omega * t, omega, 0.0, beta)
+        ax, ay = flight_acc(*kinematics(t), beta)
         return [y[1], float(ax), y[3], float(ay)]
 
     def event(f, direction, terminal=True):
@@ -247,6 +274,7 @@ def reference_hopping(
         return 0
 
     options = {"method": "DOP853", "rtol": rtol, "atol": atol, "dense_output": True}
+    options.update(options_extra)
     t, x, v, y, w = 0.0, 0.0, 0.0, 0.0, 0.0
     flying = fn(t)[2] < 0.0  # the floor cannot hold the box at the start
     mode = contact_mode(t, v)
@@ -256,6 +284,7 @@ def reference_hopping(
     for j in range(periods):
         t_end = (j + 1) * period
         while t < t_end:
+            t_stop = next_stop(t, t_end)
             if flying:
                 start = t
                 # From the floor, up to the apex (W = 0 falling) without the landing event:
@@ -264,12 +293,12 @@ def reference_hopping(
                 state, t_fall = [x, v, y, w], t
                 if y == 0.0:
                     apex = [event(lambda t, s: s[3], -1.0)]
-                    sol = solve_ivp(flight_rhs, (t, t_end), state, events=apex, **options)
+                    sol = solve_ivp(flight_rhs, (t, t_stop), state, events=apex, **options)
                     parts.append(sol)
                     state, t_fall = sol.y[:, -1], sol.t[-1]
-                if t_fall < t_end:
+                if t_fall < t_stop:
                     fall = [event(lambda t, s: s[2], -1.0), event(lambda t, s: s[3], -1.0, False)]
-                    sol = solve_ivp(flight_rhs, (t_fall, t_end), state, events=fall, **options)
+                    sol = solve_ivp(flight_rhs, (t_fall, t_stop), state, events=fall, **options)
                     parts.append(sol)
                     landed = sol.status == 1
                 for part in parts:
@@ -295,20 +324,25 @@ def reference_hopping(
                         if fn(t)[2] < 0.0:
                             flying = True
                 continue
+            if fn(t)[2] < 0.0:  # N jumped below zero (a breakpoint): the box leaves here
+                flying, y, w = True, 0.0, 0.0
+                continue
+            if mode == 0:
+                mode = contact_mode(t, 0.0)  # a stick may fail at a breakpoint
             takeoff = event(lambda t, s: fn(t)[2], -1.0)
             if mode == 0:
                 exits = [
                     event(lambda t, s: fn(t)[0] - mu * fn(t)[2], 1.0),
                     event(lambda t, s: fn(t)[0] + mu * fn(t)[2], -1.0),
                 ]
-                sol = solve_ivp(lambda t, s: [0.0], (t, t_end), [x], events=exits, **options)
+                sol = solve_ivp(lambda t, s: [0.0], (t, t_stop), [x], events=exits, **options)
                 t = float(sol.t[-1])
                 if sol.status == 1:
                     mode = 1 if sol.t_events[0].size else -1
                 continue
             slip = mode
             stops = [event(lambda t, s: s[1], -float(slip)), takeoff]
-            sol = solve_ivp(slip_rhs(slip), (t, t_end), [x, v], events=stops, **options)
+            sol = solve_ivp(slip_rhs(slip), (t, t_stop), [x, v], events=stops, **options)
             t, (x, v) = float(sol.t[-1]), sol.y[:, -1]
             if sol.status == 1:
                 if sol.t_events[1].size and (not sol.t_events[0].size):

@@ -74,6 +74,39 @@ def flight_arc(tau, tau0, X0, V0, Y0, W0, Omega, alpha0, beta):
     return X, V, Y, W, x_acceleration, y_acceleration
 
 
+def flight_program(tau, tau0, X0, V0, Y0, W0, alpha, alpha_d, alpha_start, alpha_d_start, beta):
+    _cse0 = 2.0*beta
+    _cse1 = (1.0/((_cse0 + 1.0)))
+    _cse2 = V0*tau
+    _cse3 = V0*tau0
+    _cse4 = np.sin(alpha_start)
+    _cse5 = _cse4*beta
+    _cse6 = np.cos(alpha_start)
+    _cse7 = _cse6*beta
+    _cse8 = np.sin(alpha)
+    _cse9 = _cse8*beta
+    _cse10 = np.cos(alpha)
+    _cse11 = _cse10*beta
+    _cse12 = _cse7*alpha_d_start
+    _cse13 = _cse5*alpha_d_start
+    _cse14 = -_cse11*alpha_d + _cse12 - _cse13 + _cse9*alpha_d
+    _cse15 = 2.0*W0
+    _cse16 = 4.0*beta
+    _cse17 = tau*tau0
+    _cse18 = ((tau)*(tau))
+    _cse19 = ((tau0)*(tau0))
+    _cse20 = _cse0*_cse4
+    _cse21 = _cse0*_cse6
+    _cse22 = W0*_cse16
+    _cse23 = alpha_d_start*tau
+    _cse24 = alpha_d_start*tau0
+    X = _cse1*(X0*_cse0 + X0 + _cse0*_cse2 - _cse0*_cse3 - _cse11 + _cse12*tau - _cse12*tau0 - _cse13*tau + _cse13*tau0 + _cse2 - _cse3 + _cse5 + _cse7 - _cse9)
+    V = _cse1*(V0*_cse0 + V0 + _cse14)
+    Y = (0.5)*_cse1*(Y0*_cse16 + 2.0*Y0 - _cse0*_cse10 - _cse0*_cse18 - _cse0*_cse19 - _cse0*_cse8 + _cse15*tau - _cse15*tau0 + _cse16*_cse17 + 2.0*_cse17 - _cse18 - _cse19 - _cse20*_cse23 + _cse20*_cse24 + _cse20 + _cse21*_cse23 - _cse21*_cse24 + _cse21 + _cse22*tau - _cse22*tau0)
+    W = _cse1*(W0*_cse0 + W0 - _cse0*tau + _cse0*tau0 + _cse14 - tau + tau0)
+    return X, V, Y, W
+
+
 def hopping_drive_energy(V, W, Y, alpha, alpha_d, alpha_dd, Xdd, Ydd, T, beta, iota):
     _cse0 = 2.0*beta
     _cse1 = (1.0/((_cse0 + 1.0)))
@@ -120,6 +153,7 @@ ARGUMENTS = {
     'hopping_forces': ('alpha', 'alpha_d', 'alpha_dd', 'beta'),
     'flight_acceleration': ('alpha', 'alpha_d', 'alpha_dd', 'beta'),
     'flight_arc': ('tau', 'tau0', 'X0', 'V0', 'Y0', 'W0', 'Omega', 'alpha0', 'beta'),
+    'flight_program': ('tau', 'tau0', 'X0', 'V0', 'Y0', 'W0', 'alpha', 'alpha_d', 'alpha_start', 'alpha_d_start', 'beta'),
     'hopping_drive_energy': ('V', 'W', 'Y', 'alpha', 'alpha_d', 'alpha_dd', 'Xdd', 'Ydd', 'T', 'beta', 'iota'),
     'impact': ('V_minus', 'W_minus', 'V_plus', 'W_plus', 'alpha', 'alpha_d', 'beta', 'iota'),
     'coulomb__impact_friction': ('speed', 'mu'),
@@ -130,6 +164,7 @@ OUTPUTS = {
     'hopping_forces': ('horizontal_force', 'vertical_force', 'normal_reaction'),
     'flight_acceleration': ('x_acceleration', 'y_acceleration'),
     'flight_arc': ('X', 'V', 'Y', 'W', 'x_acceleration', 'y_acceleration'),
+    'flight_program': ('X', 'V', 'Y', 'W'),
     'hopping_drive_energy': ('drive_torque', 'drive_power', 'friction_power', 'mechanical_energy'),
     'impact': ('drive_work', 'loss'),
     'coulomb__impact_friction': ('kinetic_ratio', 'impulse_measure'),
@@ -140,12 +175,43 @@ FUNCTIONS = {
     'hopping_forces': hopping_forces,
     'flight_acceleration': flight_acceleration,
     'flight_arc': flight_arc,
+    'flight_program': flight_program,
     'hopping_drive_energy': hopping_drive_energy,
     'impact': impact,
     'coulomb__impact_friction': coulomb__impact_friction,
     'stribeck__impact_friction': stribeck__impact_friction,
     'static__impact_friction': static__impact_friction,
 }
+
+
+SOURCES = {
+    'hopping_forces': 'def hopping_forces(alpha, alpha_d, alpha_dd, beta):\n    _cse0 = np.sin(alpha)\n    _cse1 = np.cos(alpha)\n    _cse2 = ((alpha_d)*(alpha_d))\n    _cse3 = beta*(_cse0*_cse2 + _cse0*alpha_dd + _cse1*_cse2 - _cse1*alpha_dd)\n    _cse4 = alpha + (0.25)*3.141592653589793\n    _cse5 = np.sqrt(2.0)*beta\n    horizontal_force = _cse3\n    vertical_force = _cse3\n    normal_reaction = -_cse2*_cse5*np.sin(_cse4) + _cse5*alpha_dd*np.cos(_cse4) + 2.0*beta + 1.0\n    return horizontal_force, vertical_force, normal_reaction\n',
+    'flight_acceleration': 'def flight_acceleration(alpha, alpha_d, alpha_dd, beta):\n    _cse0 = 2.0*beta\n    _cse1 = (1.0/((_cse0 + 1.0)))\n    _cse2 = np.sin(alpha)\n    _cse3 = _cse2*alpha_dd\n    _cse4 = np.cos(alpha)\n    _cse5 = _cse4*alpha_dd\n    _cse6 = ((alpha_d)*(alpha_d))\n    _cse7 = _cse2*_cse6\n    _cse8 = _cse4*_cse6\n    x_acceleration = _cse1*beta*(_cse3 - _cse5 + _cse7 + _cse8)\n    y_acceleration = _cse1*(-_cse0 + _cse3*beta - _cse5*beta + _cse7*beta + _cse8*beta - 1.0)\n    return x_acceleration, y_acceleration\n',
+    'flight_arc': 'def flight_arc(tau, tau0, X0, V0, Y0, W0, Omega, alpha0, beta):\n    _cse0 = 2.0*beta\n    _cse1 = (1.0/((_cse0 + 1.0)))\n    _cse2 = V0*tau\n    _cse3 = V0*tau0\n    _cse4 = Omega*tau0\n    _cse5 = _cse4 + alpha0\n    _cse6 = np.sin(_cse5)\n    _cse7 = _cse6*beta\n    _cse8 = np.cos(_cse5)\n    _cse9 = _cse8*beta\n    _cse10 = Omega*tau\n    _cse11 = _cse10 + alpha0\n    _cse12 = np.sin(_cse11)\n    _cse13 = _cse12*beta\n    _cse14 = np.cos(_cse11)\n    _cse15 = _cse14*beta\n    _cse16 = Omega*_cse13 - Omega*_cse15 - Omega*_cse7 + Omega*_cse9\n    _cse17 = ((tau)*(tau))\n    _cse18 = ((tau0)*(tau0))\n    _cse19 = 2.0*tau\n    _cse20 = W0*tau0\n    _cse21 = 4.0*beta\n    _cse22 = _cse21*tau\n    _cse23 = _cse0*_cse6\n    _cse24 = _cse0*_cse8\n    _cse25 = ((Omega)*(Omega))\n    X = _cse1*(X0*_cse0 + X0 + _cse0*_cse2 - _cse0*_cse3 - _cse10*_cse7 + _cse10*_cse9 - _cse13 - _cse15 + _cse2 - _cse3 + _cse4*_cse7 - _cse4*_cse9 + _cse7 + _cse9)\n    V = _cse1*(V0*_cse0 + V0 + _cse16)\n    Y = -0.5*_cse1*(-W0*_cse19 - W0*_cse22 - Y0*_cse21 - 2.0*Y0 + _cse0*_cse12 + _cse0*_cse14 + _cse0*_cse17 + _cse0*_cse18 + _cse10*_cse23 - _cse10*_cse24 + _cse17 + _cse18 - _cse19*tau0 + _cse20*_cse21 + 2.0*_cse20 - _cse22*tau0 - _cse23*_cse4 - _cse23 + _cse24*_cse4 - _cse24)\n    W = _cse1*(W0*_cse0 + W0 - _cse0*tau + _cse0*tau0 + _cse16 - tau + tau0)\n    x_acceleration = _cse1*_cse25*beta*(_cse12 + _cse14)\n    y_acceleration = _cse1*(-_cse0 + _cse13*_cse25 + _cse15*_cse25 - 1.0)\n    return X, V, Y, W, x_acceleration, y_acceleration\n',
+    'flight_program': 'def flight_program(tau, tau0, X0, V0, Y0, W0, alpha, alpha_d, alpha_start, alpha_d_start, beta):\n    _cse0 = 2.0*beta\n    _cse1 = (1.0/((_cse0 + 1.0)))\n    _cse2 = V0*tau\n    _cse3 = V0*tau0\n    _cse4 = np.sin(alpha_start)\n    _cse5 = _cse4*beta\n    _cse6 = np.cos(alpha_start)\n    _cse7 = _cse6*beta\n    _cse8 = np.sin(alpha)\n    _cse9 = _cse8*beta\n    _cse10 = np.cos(alpha)\n    _cse11 = _cse10*beta\n    _cse12 = _cse7*alpha_d_start\n    _cse13 = _cse5*alpha_d_start\n    _cse14 = -_cse11*alpha_d + _cse12 - _cse13 + _cse9*alpha_d\n    _cse15 = 2.0*W0\n    _cse16 = 4.0*beta\n    _cse17 = tau*tau0\n    _cse18 = ((tau)*(tau))\n    _cse19 = ((tau0)*(tau0))\n    _cse20 = _cse0*_cse4\n    _cse21 = _cse0*_cse6\n    _cse22 = W0*_cse16\n    _cse23 = alpha_d_start*tau\n    _cse24 = alpha_d_start*tau0\n    X = _cse1*(X0*_cse0 + X0 + _cse0*_cse2 - _cse0*_cse3 - _cse11 + _cse12*tau - _cse12*tau0 - _cse13*tau + _cse13*tau0 + _cse2 - _cse3 + _cse5 + _cse7 - _cse9)\n    V = _cse1*(V0*_cse0 + V0 + _cse14)\n    Y = (0.5)*_cse1*(Y0*_cse16 + 2.0*Y0 - _cse0*_cse10 - _cse0*_cse18 - _cse0*_cse19 - _cse0*_cse8 + _cse15*tau - _cse15*tau0 + _cse16*_cse17 + 2.0*_cse17 - _cse18 - _cse19 - _cse20*_cse23 + _cse20*_cse24 + _cse20 + _cse21*_cse23 - _cse21*_cse24 + _cse21 + _cse22*tau - _cse22*tau0)\n    W = _cse1*(W0*_cse0 + W0 - _cse0*tau + _cse0*tau0 + _cse14 - tau + tau0)\n    return X, V, Y, W\n',
+    'hopping_drive_energy': 'def hopping_drive_energy(V, W, Y, alpha, alpha_d, alpha_dd, Xdd, Ydd, T, beta, iota):\n    _cse0 = 2.0*beta\n    _cse1 = (1.0/((_cse0 + 1.0)))\n    _cse2 = beta*(np.sin(alpha) - np.cos(alpha))\n    _cse3 = _cse0*iota + _cse0 + iota\n    _cse4 = Xdd*_cse2 + Ydd*_cse2 + _cse2 - _cse3*alpha_dd\n    _cse5 = _cse1*alpha_d\n    _cse6 = alpha + (0.25)*3.141592653589793\n    _cse7 = np.sqrt(2.0)*beta\n    drive_torque = -_cse1*_cse4\n    drive_power = -_cse4*_cse5\n    friction_power = T*V*_cse1\n    mechanical_energy = (0.5)*((V)*(V)) + (0.5)*((W)*(W)) + (0.5)*_cse1*_cse3*((alpha_d)*(alpha_d)) + _cse1*(Y*_cse0 + Y + _cse7*np.sin(_cse6)) + _cse5*_cse7*(V + W)*np.cos(_cse6)\n    return drive_torque, drive_power, friction_power, mechanical_energy\n',
+    'impact': 'def impact(V_minus, W_minus, V_plus, W_plus, alpha, alpha_d, beta, iota):\n    drive_work = alpha_d*beta*(np.sin(alpha) - np.cos(alpha))*(V_minus - V_plus + W_minus - W_plus)/(2.0*beta + 1.0)\n    loss = (0.5)*(((V_minus)*(V_minus)) - ((V_plus)*(V_plus)) + ((W_minus)*(W_minus)) - ((W_plus)*(W_plus)))\n    return drive_work, loss\n',
+    'coulomb__impact_friction': 'def coulomb__impact_friction(speed, mu):\n    kinetic_ratio = mu\n    impulse_measure = speed/mu\n    return kinetic_ratio, impulse_measure\n',
+    'stribeck__impact_friction': 'def stribeck__impact_friction(speed, mu, delta):\n    _cse0 = delta*speed\n    kinetic_ratio = mu/(_cse0 + 1.0)\n    impulse_measure = (0.5)*speed*(_cse0 + 2.0)/mu\n    return kinetic_ratio, impulse_measure\n',
+    'static__impact_friction': 'def static__impact_friction(speed, mu, mu_static, delta):\n    _cse0 = delta*speed\n    kinetic_ratio = mu/(_cse0 + 1.0)\n    impulse_measure = (0.5)*speed*(_cse0 + 2.0)/mu\n    return kinetic_ratio, impulse_measure\n',
+}
+
+
+def casadi_functions():
+    """The same functions as ``casadi.Function`` objects (the sources bound to CasADi by
+    ``derivation.numeric.casadi_function``; names with ``__`` get one ``_``). Cached."""
+    global _CASADI
+    if _CASADI is None:
+        from derivation.numeric import GeneratedSource, casadi_function
+
+        _CASADI = {
+            name: casadi_function(GeneratedSource(name, ARGUMENTS[name], OUTPUTS[name], text))
+            for name, text in SOURCES.items()
+        }
+    return _CASADI
+
+
+_CASADI = None
 
 
 def numpy_functions():

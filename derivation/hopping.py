@@ -68,6 +68,9 @@ Y, W, Ydd = sp.symbols("Y W Ydd", real=True)
 restitution = sp.Symbol("e", nonnegative=True)
 V_minus, W_minus, V_plus, W_plus = sp.symbols("V_minus W_minus V_plus W_plus", real=True)
 tau0, X0, V0, Y0, W0 = sp.symbols("tau0 X0 V0 Y0 W0", real=True)
+# The rotor's angle and speed at the start ``tau0`` of a flight (``alpha``, ``alpha_d``
+# are their values at ``tau``).
+alpha_start, alpha_d_start = sp.symbols("alpha_start alpha_d_start", real=True)
 speed = sp.Symbol("speed", nonnegative=True)  # |V| along a friction impulse
 normal_symbol = sp.Symbol("N", real=True)
 
@@ -94,6 +97,8 @@ class FreeBodyEquations:
     rotor_impulse: sp.Expr  # Delta(dL/da') per (M + 2m) g r / omega0
     impact_drive_work: sp.Expr  # A' * rotor_impulse, units (M + 2m) g r
     impact_loss: sp.Expr  # impact_drive_work - Delta E
+    horizontal_momentum: sp.Expr  # dL/dx' per (M + 2m) r omega0, in V, alpha, alpha_d
+    vertical_momentum: sp.Expr  # dL/dy' per (M + 2m) r omega0, in W, alpha, alpha_d
 
 
 @cache
@@ -173,6 +178,9 @@ def free_body_equations() -> FreeBodyEquations:
             sp.expand(p.subs({V: V_plus, W: W_plus}) - p.subs({V: V_minus, W: W_minus}))
         )
 
+    def dimensionless_momentum(q):
+        return sp.expand(sp.expand_trig(to_dimensionless(momentum(q), impulse_unit)))
+
     rotor_jump = sp.factor(jump(a, rotor_unit))
     drive_work = sp.factor(alpha_d * rotor_jump)
     energy_jump = energy.subs({V: V_plus, W: W_plus}) - energy.subs({V: V_minus, W: W_minus})
@@ -192,6 +200,8 @@ def free_body_equations() -> FreeBodyEquations:
         rotor_impulse=rotor_jump,
         impact_drive_work=drive_work,
         impact_loss=sp.factor(sp.expand(sp.expand_trig(drive_work - energy_jump))),
+        horizontal_momentum=dimensionless_momentum(x),
+        vertical_momentum=dimensionless_momentum(y),
     )
 
 
@@ -230,6 +240,66 @@ def flight_arc_expressions() -> tuple[sp.Expr, ...]:
 
 
 @cache
+def flight_program_expressions() -> tuple[sp.Expr, ...]:
+    """``X, V, Y, W`` in flight under any rotor program ``alpha(tau)``, in closed form.
+
+    In flight ``Q_x = 0`` and ``Q_y = N = 0``: the horizontal momentum ``dL/dx'`` is
+    conserved and the vertical one falls at the rate of the weight (``-1`` per unit of
+    ``tau`` in units of ``(M + 2m) r omega0``). Both are ``V`` (``W``) plus a term
+    ``alpha_d h(alpha)`` of the particles, so the velocities depend on the rotor's state
+    at ``tau`` and at the flight's start only, and the positions on ``H(alpha) = int h``:
+    no integration of the ``alpha''`` terms is needed (``flight_program_check`` verifies
+    the second derivatives against ``flight_x_acceleration`` and ``flight_y_acceleration``).
+    Arguments: ``tau, tau0, X0, V0, Y0, W0`` and the rotor's ``alpha, alpha_d`` at ``tau``
+    and ``alpha_start, alpha_d_start`` at ``tau0``.
+    """
+    eqs = free_body_equations()
+    results = []
+    for momentum, (q0, v0, speed_symbol, gravity) in (
+        (eqs.horizontal_momentum, (X0, V0, V, 0)),
+        (eqs.vertical_momentum, (Y0, W0, W, 1)),
+    ):
+        coefficient = sp.diff(momentum, speed_symbol)  # 1 per unit of total mass
+        offset = sp.expand(momentum - coefficient * speed_symbol)
+        h = sp.diff(offset, alpha_d)
+        if sp.simplify(offset - h * alpha_d) != 0 or sp.diff(coefficient, alpha) != 0:
+            raise ValueError("the momentum is not speed + alpha_d h(alpha)")
+        antiderivative = sp.integrate(h, alpha)
+        start = {alpha: alpha_start, alpha_d: alpha_d_start}
+        elapsed = tau - tau0
+        velocity = v0 + (offset.subs(start) - offset) / coefficient - gravity * elapsed
+        position = (
+            q0
+            + (v0 + offset.subs(start) / coefficient) * elapsed
+            - (antiderivative - antiderivative.subs(start)) / coefficient
+            - gravity * elapsed**2 / 2
+        )
+        results.append((sp.factor(sp.expand(position)), sp.factor(sp.expand(velocity))))
+    (x_, v_), (y_, w_) = results
+    return x_, v_, y_, w_
+
+
+def flight_program_check() -> tuple[sp.Expr, sp.Expr, sp.Expr, sp.Expr]:
+    """Residuals of ``flight_program_expressions`` along a symbolic rotor ``a(tau)``.
+
+    ``(X' - V, V' - X''_flight, Y' - W, W' - Y''_flight)`` with ``alpha = a(tau)``,
+    ``alpha_d = a'``, ``alpha_dd = a''``; each simplifies to 0 if the closed form is right.
+    At ``tau = tau0`` the states equal ``X0, V0, Y0, W0`` (checked by the test).
+    """
+    eqs = free_body_equations()
+    a = sp.Function("a", real=True)(tau)
+    along = {alpha: a, alpha_d: a.diff(tau)}
+    rates = {alpha_dd: a.diff(tau, 2), alpha_d: a.diff(tau), alpha: a}
+    x_, v_, y_, w_ = (q.subs(along) for q in flight_program_expressions())
+    ax = eqs.flight_x_acceleration.subs(rates)
+    ay = eqs.flight_y_acceleration.subs(rates)
+    return tuple(
+        sp.simplify(sp.expand(residual))
+        for residual in (x_.diff(tau) - v_, v_.diff(tau) - ax, y_.diff(tau) - w_, w_.diff(tau) - ay)
+    )
+
+
+@cache
 def hopping_sources() -> dict[str, GeneratedSource]:
     """Every function of the hopping model, printed from the derivation."""
     eqs = free_body_equations()
@@ -257,6 +327,11 @@ def hopping_sources() -> dict[str, GeneratedSource]:
             "flight_arc",
             (tau, tau0, X0, V0, Y0, W0, Omega, alpha0, beta),
             dict(zip(("X", "V", "Y", "W", "x_acceleration", "y_acceleration"), arc, strict=True)),
+        ),
+        generate_source(
+            "flight_program",
+            (tau, tau0, X0, V0, Y0, W0, alpha, alpha_d, alpha_start, alpha_d_start, beta),
+            dict(zip(("X", "V", "Y", "W"), flight_program_expressions(), strict=True)),
         ),
         generate_source(
             "hopping_drive_energy",
@@ -299,9 +374,36 @@ import numpy as np
 '''
 
 
+CASADI_BINDING = '''
+def casadi_functions():
+    """The same functions as ``casadi.Function`` objects (the sources bound to CasADi by
+    ``derivation.numeric.casadi_function``; names with ``__`` get one ``_``). Cached."""
+    global _CASADI
+    if _CASADI is None:
+        from derivation.numeric import GeneratedSource, casadi_function
+
+        _CASADI = {
+            name: casadi_function(GeneratedSource(name, ARGUMENTS[name], OUTPUTS[name], text))
+            for name, text in SOURCES.items()
+        }
+    return _CASADI
+
+
+_CASADI = None
+'''
+
+
 def hopping_module_text() -> str:
-    """The text of ``generated_hopping.py`` from a fresh derivation."""
-    text = _render_numpy_module(hopping_sources())
+    """The text of ``generated_hopping.py`` from a fresh derivation.
+
+    Beside the numpy functions it holds their source text (``SOURCES``) and
+    ``casadi_functions()``, which binds that text to CasADi for the optimal control
+    (the same printed expressions, one source of truth).
+    """
+    sources = hopping_sources()
+    texts = "".join(f"    {name!r}: {src.source!r},\n" for name, src in sources.items())
+    extra = f"SOURCES = {{\n{texts}}}\n\n{CASADI_BINDING}"
+    text = _render_numpy_module(sources, extra)
     return HOPPING_MODULE_HEADER + text[len(NUMPY_MODULE_HEADER) :]
 
 

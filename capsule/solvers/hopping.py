@@ -1,7 +1,8 @@
 """Event-driven hopping: stick-slip on the floor, flight above it, impacts on landing.
 
 The box's height ``Y >= 0`` is free and the floor a unilateral constraint
-(``derivation.hopping``). Phases of motion, at constant rotor speed:
+(``derivation.hopping``). Phases of motion, at constant rotor speed (a rotor program
+below):
 
 * contact (``Y = W = 0``): the exact stick-slip of ``capsule.solvers.exact``, unchanged,
   run up to the next take-off;
@@ -20,6 +21,20 @@ The box's height ``Y >= 0`` is free and the floor a unilateral constraint
   (chattering): a landing with ``|W-| < rest_speed`` is taken as plastic and ends the hop
   sequence, which shifts the settling time by ``O(rest_speed)``.
 
+Under a rotor program ``A(tau)`` (``capsule.rotor.PiecewiseAcceleration`` or any
+``RotorProfile``) the same phases, with:
+
+* flight in the closed form ``flight_program`` of the derivation: the horizontal
+  momentum is conserved and the vertical one falls with the weight, so ``X, V, Y, W``
+  depend on the rotor's angle and speed at the flight's start and at ``tau`` only (the
+  ``A''`` terms integrate exactly; no quadrature);
+* events on the drive's pieces (its breakpoints, where ``A''`` and so ``N`` jump, and a
+  grid of ``grid_per_period`` points): on a piece ``N`` is smooth but not monotone, so
+  each piece is split at the interior extremes of ``N`` (bounded Brent searches) before
+  the take-off root is bracketed; since ``Y'' = -N / (1 + 2 beta)`` in flight, the same
+  split makes ``Y''`` monotone and the landing is bracketed as at constant speed. A jump
+  of ``N`` below zero at a breakpoint is a take-off at the breakpoint.
+
 ``Arc`` objects of the contact phases are the exact solver's; flight phases are
 ``FlightArc`` (mode ``FLIGHT``), with the same ``evaluate(tau) -> (X, V)`` and a
 ``state(tau)`` that also gives ``Y, W`` and the accelerations. Each landing is an
@@ -37,12 +52,24 @@ import numpy as np
 
 from capsule.progress import advance
 from capsule.solvers.drive import BACKWARD, FORWARD, LIFT_OFF_TOLERANCE, STICK, Drive
-from capsule.solvers.exact import Arc, ExactOptions, ExactSolver, SolverFailure, _root, _stick_arc
+from capsule.solvers.exact import (
+    Arc,
+    ExactOptions,
+    ExactSolver,
+    SolverFailure,
+    _interior_extreme,
+    _root,
+    _stick_arc,
+)
 from capsule.solvers.trajectory import Trajectory
 from derivation import generated_hopping
 
 FLIGHT = 2
 """Mode code of a flight phase (beside ``STICK``, ``FORWARD``, ``BACKWARD``)."""
+
+HEIGHT_RESOLUTION = 1e-12
+"""Heights and climb rates within this of zero (units of ``r``, ``r omega0``) are rounding
+noise of the closed-form flight under a rotor program (a sum of ``O(1)`` terms)."""
 
 REST_SPEED = 1e-6
 """Default ``rest_speed``: a landing slower than this (units of ``r omega0``) is plastic."""
@@ -77,7 +104,8 @@ class HoppingOptions:
 
 @dataclass(frozen=True, eq=False)
 class FlightState:
-    """The closed-form flight from ``(start, x0, v0, y0, w0)`` (``derivation.hopping``)."""
+    """The closed-form flight from ``(start, x0, v0, y0, w0)`` (``derivation.hopping``):
+    ``flight_arc`` at constant speed, ``flight_program`` under a rotor program."""
 
     drive: Drive
     start: float
@@ -89,13 +117,27 @@ class FlightState:
     def state(self, tau):
         """``(X, V, Y, W, X'', Y'')`` at ``tau`` (local time, phase reduced mod 2 pi)."""
         drive = self.drive
-        omega = drive.rotor.omega
-        phase = math.fmod(drive.rotor.alpha0 + omega * self.start, 2.0 * math.pi)
         local = np.asarray(tau, dtype=float) - self.start
         s = drive.sign  # mirror image: x -> -x, the vertical motion unchanged
+        beta = drive.model.beta
+        if not drive.constant_speed:
+            return self._program_state(np.asarray(tau, dtype=float), local)
+        omega = drive.rotor.omega
+        phase = math.fmod(drive.rotor.alpha0 + omega * self.start, 2.0 * math.pi)
         x, v, y, w, ax, ay = generated_hopping.flight_arc(
-            local, 0.0, s * self.x0, s * self.v0, self.y0, self.w0, omega, phase, drive.model.beta
+            local, 0.0, s * self.x0, s * self.v0, self.y0, self.w0, omega, phase, beta
         )
+        return s * x, s * v, y, w, s * ax, ay
+
+    def _program_state(self, tau: np.ndarray, local: np.ndarray):
+        """``state`` under a rotor program: the momentum balance of ``flight_program``."""
+        drive, s, beta = self.drive, self.drive.sign, self.drive.model.beta
+        a, w_rotor, u = drive.kinematics(tau)
+        a0, w0_rotor, _ = drive.kinematics(self.start)
+        x, v, y, w = generated_hopping.flight_program(
+            local, 0.0, s * self.x0, s * self.v0, self.y0, self.w0, a, w_rotor, a0, w0_rotor, beta
+        )
+        ax, ay = generated_hopping.flight_acceleration(a, w_rotor, u, beta)
         return s * x, s * v, y, w, s * ax, ay
 
     def __call__(self, tau):
@@ -180,15 +222,24 @@ def _split(f: Callable[[float], float], a: float, b: float) -> Iterator[tuple[fl
     yield a, b
 
 
+def _smooth_pieces(
+    f: Callable[[float], float], a: float, b: float
+) -> Iterator[tuple[float, float]]:
+    """``[a, b]`` split at the interior minimum and maximum of the smooth ``f``."""
+    cuts = {_interior_extreme(f, a, b, largest=False), _interior_extreme(f, a, b, largest=True)}
+    scale = 1e-12 * max(1.0, abs(b))
+    ends = [a, *sorted(c for c in cuts if a + scale < c < b - scale), b]
+    yield from itertools.pairwise(ends)
+
+
 class HoppingSolver:
-    """Event-driven stick-slip, flight and impacts of one ``Drive`` at constant speed."""
+    """Event-driven stick-slip, flight and impacts of one ``Drive``: a constant rotor
+    speed or a rotor program (module docstring)."""
 
     steady_tolerance = 1e-10
     fixed_point_tolerance = 1e-13
 
     def __init__(self, drive: Drive, options: HoppingOptions | None = None) -> None:
-        if not drive.constant_speed:
-            raise ValueError("hopping needs a constant rotor speed (ConstantSpeed)")
         self.drive = drive
         self.options = options or HoppingOptions()
         self.contact = ExactSolver(drive, self.options.exact)
@@ -198,7 +249,21 @@ class HoppingSolver:
 
     # -- events -----------------------------------------------------------------------
     def normal_reaction(self, t: float) -> float:
+        """``N`` (Eq. 9b with ``A''``, units of ``M g``) at ``tau = t`` on the floor."""
         return float(self.drive.forces(t)[1])
+
+    def monotone_normal_pieces(self, start: float, stop: float) -> Iterator[tuple[float, float]]:
+        """Pieces of ``[start, stop]`` on which ``N`` is monotone (up to a jump at an end).
+
+        Constant speed: between extrema of ``FX`` (``N`` is affine in it). A rotor program:
+        the drive's pieces split at their interior extremes of ``N``.
+        """
+        ends = [start, *self.drive.segment_ends(start, stop).tolist(), stop]
+        for a, b in itertools.pairwise(ends):
+            if self.drive.constant_speed:
+                yield a, b
+            else:
+                yield from _smooth_pieces(self.normal_reaction, a, b)
 
     def next_takeoff(self, start: float, stop: float) -> float | None:
         """First ``tau`` in ``[start, stop]`` where the box leaves the floor, or None."""
@@ -206,18 +271,20 @@ class HoppingSolver:
         n = self.normal_reaction
         if n(start) < -tol:
             return start
-        ends = [start, *self.drive.segment_ends(start, stop).tolist(), stop]
-        for a, b in itertools.pairwise(ends):
-            if n(b) < -tol:  # N is monotone on the piece (affine in FX)
+        for a, b in self.monotone_normal_pieces(start, stop):
+            if n(b) < -tol:  # N is monotone on the piece (a jump at b: the root is b)
                 return a if n(a) <= 0.0 else max(_root(n, a, b), start)
         return None
 
     def monotone_height_pieces(
         self, flight: FlightState, start: float, stop: float
     ) -> Iterator[tuple[float, float]]:
-        """Pieces of ``[start, stop]`` on which the flight's ``Y`` is monotone."""
-        ends = [start, *self.drive.segment_ends(start, stop).tolist(), stop]
-        for a, b in itertools.pairwise(ends):
+        """Pieces of ``[start, stop]`` on which the flight's ``Y`` is monotone.
+
+        ``Y'' = -N / (1 + 2 beta)`` is monotone on the pieces of ``monotone_normal_pieces``;
+        split at its zero, ``W`` is monotone; split at the zero of ``W``, ``Y`` is.
+        """
+        for a, b in self.monotone_normal_pieces(start, stop):
             for c, d in _split(flight.vertical_acceleration, a, b):
                 yield from _split(flight.climb, c, d)
 
@@ -229,10 +296,21 @@ class HoppingSolver:
         end, landed = stop, False
         # A take-off from rest where N = 0 starts with Y'' = 0 up to rounding: the split
         # at that zero may leave a sliver of "descent" at the start, which is no landing.
-        guard = start + self.contact.options.start_guard if y0 == 0.0 and w0 == 0.0 else start
+        at_rest = y0 == 0.0 and w0 == 0.0
+        guard = start + self.contact.options.start_guard if at_rest else start
+        # Under a rotor program Y is a difference of O(1) terms (the momentum balance),
+        # so just after a take-off from rest its sign is rounding noise: until Y or W
+        # leaves HEIGHT_RESOLUTION of zero the box has neither risen nor fallen.
+        noise = 0.0 if self.drive.constant_speed else HEIGHT_RESOLUTION
+        risen = not at_rest
         for a, b in self.monotone_height_pieces(flight, start, stop):
             if b <= guard and b < stop:
                 continue
+            if not risen:
+                yb, wb = flight.height(b), flight.climb(b)
+                risen = yb > noise or yb < -noise or wb < -noise
+                if not risen:
+                    continue
             if flight.height(b) <= 0.0:
                 landed = True
                 # From the floor (y0 = 0) Y rises on the first piece; Y <= 0 at its end
