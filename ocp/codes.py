@@ -1,5 +1,10 @@
 """Mode-sequence codes of the rotor OCP: ``+`` forward slip, ``0`` stick, ``-`` backward.
 
+With lift-off allowed (``ocp.hopping``, ``capsule ocp --allow-lift-off``) a fourth letter,
+``^`` (``FLIGHT_LETTER``), is a flight phase: the box off the floor (``N = T = 0``), from
+a take-off at its start (``Y = W = 0``, ``N <= 0``) to a landing at its end (``Y = 0``,
+the impact of ``derivation.hopping``). ``is_hopping_sequence`` checks such codes.
+
 Pure helpers below every solver module of ``ocp`` (``ocp.sequence``, ``ocp.options``,
 ``ocp.search`` use them): the letters of a sequence, its modes, and the cyclic
 sequences the search covers (``capsule.modes.canonical`` identifies rotations).
@@ -46,3 +51,19 @@ def cyclic_sequences(max_phases: int = 5) -> tuple[str, ...]:
             if "+" in code and is_cyclic_sequence(code):
                 found.add(canonical(code))
     return tuple(sorted(found, key=lambda c: (len(c), [_RANK[x] for x in c])))
+
+
+FLIGHT_LETTER = "^"
+"""The flight phase's letter in hopping mode sequences (``ocp.hopping``)."""
+
+
+def is_hopping_sequence(code: str) -> bool:
+    """Letters ``+ 0 - ^``, no two cyclically adjacent phases of the same mode (so no two
+    flights in a row: a bounce is not a phase), at least one phase that is not a stick."""
+    n = len(code)
+    return (
+        n >= 1
+        and set(code) <= {*LETTERS, FLIGHT_LETTER}
+        and any(c != "0" for c in code)
+        and (n == 1 or all(code[i] != code[(i + 1) % n] for i in range(n)))
+    )
