@@ -122,6 +122,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="skip the exact re-simulation (no candidate is then confirmed: figures null)",
     )
+    p.add_argument(
+        "--allow-lift-off",
+        action="store_true",
+        help="let the box hop: flight phases (^ in --modes) between contact phases, every "
+        "optimum verified by the hopping simulator from rest, printed beside the "
+        "no-lift-off optimum (ocp.hopping; Coulomb, fixed period)",
+    )
+    p.add_argument(
+        "--restitution",
+        type=float,
+        default=0.0,
+        help="with --allow-lift-off: restitution e of the landings, 0..1 (default 0: plastic)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--out",
@@ -208,6 +221,12 @@ def _ocp(args: argparse.Namespace) -> int:
     from ocp.solver import solve
 
     problem = problem_from_args(args)
+    if args.allow_lift_off:
+        from ocp.hopping_cli import run as run_hopping
+
+        return run_hopping(args, problem)
+    if args.restitution != 0.0:
+        raise ValueError("--restitution needs --allow-lift-off")
     if args.robust or problem.uncertain:
         from ocp.robust_cli import run
 
