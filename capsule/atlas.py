@@ -53,6 +53,7 @@ from capsule.results import (
     finish_figure,
 )
 from capsule.solvers.drive import LIFT_OFF_TOLERANCE
+from capsule.solvers.trajectory import EngineFailure
 from capsule.steady_state import (
     PeriodMap,
     check_point,
@@ -431,6 +432,9 @@ in each component of ``s = (V, Y, W)`` (units ``r omega0``, ``r``, ``r omega0``)
 HOPPING_PERIOD_LIMIT = 400
 """Rotor periods the hopping period map is iterated from rest before giving up."""
 
+NEWTON_AFTER = 4
+"""Maps of ``m`` periods tried after a repeat is seen, before Newton's method takes over."""
+
 
 @dataclass(frozen=True)
 class HoppingOrbit:
@@ -445,7 +449,8 @@ class HoppingOrbit:
     in flight; ``max_hop_height``: its highest ``Y`` (units ``r``);
     ``landing_loss_per_period``: impacts' energy loss per rotor period (units ``(M + 2m) g
     r``); ``landings_per_period``: landings per rotor period; ``sticks``: the orbit has a
-    stick phase; ``status``: a ``SimulationStatus`` (0 found, -1 no orbit of up to
+    stick phase; ``iterations``: maps evaluated from rest (of one period until the repeat,
+    then of ``m``); ``status``: a ``SimulationStatus`` (0 found, -1 no orbit of up to
     ``max_multiple`` periods within the iteration limit); ``message`` says which.
     """
 
@@ -522,7 +527,7 @@ class HoppingPeriodMap:
         are not 0 (central-difference Jacobian); ``(state, residual, jacobian)``."""
         s = np.asarray(state, float)
         active = [0] + [i for i in (1, 2) if s[i] != 0.0]
-        residual, jacobian = self._residual(s, multiple), None
+        residual = self._residual(s, multiple)
         for _ in range(iterations):
             if _converged(residual, s):
                 break
@@ -539,8 +544,14 @@ class HoppingPeriodMap:
             if np.max(np.abs(trial_residual)) >= np.max(np.abs(residual)):
                 break
             s, residual = trial, trial_residual
-        jacobian = self._jacobian(s, multiple, active)
-        return s, residual, jacobian
+        return s, residual, self.jacobian(s, multiple)
+
+    def jacobian(self, state, multiple: int = 1) -> np.ndarray:
+        """``D P^multiple`` at ``state`` by central differences, over ``V`` and the
+        components of ``(Y, W)`` that are not 0 (those that are stay 0 near a state on
+        the floor: the map acts on ``V`` alone there)."""
+        s = np.asarray(state, float)
+        return self._jacobian(s, multiple, [0] + [i for i in (1, 2) if s[i] != 0.0])
 
     def _residual(self, s: np.ndarray, multiple: int) -> np.ndarray:
         after, _ = self(s, multiple)
@@ -573,6 +584,7 @@ def hopping_orbit(
     alpha0: float | None = None,
     max_periods: int = HOPPING_PERIOD_LIMIT,
     max_multiple: int = 4,
+    multiplier: bool = True,
 ) -> HoppingOrbit:
     """The periodic motion of ``physics`` (a Model or Parameters) at rotor speed ``omega``
     with lift-off allowed: the attractor of the hopping period map reached from rest.
@@ -580,10 +592,12 @@ def hopping_orbit(
     ``omega`` (units ``omega0``) and ``alpha0`` (rad) default to those of a ``Parameters``;
     ``restitution``: ``e`` in ``[0, 1]`` of the landings. The map is iterated from rest at
     the section (module docstring) until a state repeats after ``m <= max_multiple``
-    periods to ``1e-8``, then Newton's method on ``P^m`` finishes the fixed point to
-    ``HOPPING_TOLERANCE`` (plain iteration goes on where Newton stalls), all within
-    ``max_periods`` rotor periods. Below Omegamax the box never leaves the floor and the
+    periods to ``1e-8``; up to ``NEWTON_AFTER`` more maps of ``m`` periods, else Newton's
+    method on ``P^m``, finish the fixed point to ``HOPPING_TOLERANCE`` (plain iteration
+    goes on where Newton stalls), within ``max_periods`` maps. Below Omegamax the box never leaves the floor and the
     orbit is the planar steady state (``steady_orbit``) with flight fraction 0.
+    ``multiplier``: estimate the orbit's multiplier (central differences, up to six more
+    maps of ``m`` periods); without, it is NaN.
     """
     model = as_model(physics)
     omega = held_value(physics, "omega", omega, "the constant rotor speed")
@@ -610,7 +624,17 @@ def hopping_orbit(
                 message=f"no periodic motion of up to {max_multiple} rotor periods within "
                 f"{max_periods} periods from rest",
             )  # fmt: skip
-        state, residual, jacobian = pmap.newton(history[-1], found)
+        # A strongly contracting map (a stick or a plastic landing forgets the state)
+        # converges in a few more periods; Newton's method where it does not.
+        state = history[-1]
+        for _ in range(NEWTON_AFTER):
+            after, _ = pmap(state, found)
+            history.append(np.asarray(after))
+            residual, state = np.asarray(after) - state, np.asarray(after)
+            if _converged(residual, state):
+                break
+        else:
+            state, residual, _ = pmap.newton(state, found)
         while not _converged(residual, state) and len(history) <= max_periods:
             after, _ = pmap(state, found)
             history.append(np.asarray(after))
@@ -621,8 +645,9 @@ def hopping_orbit(
                 message=f"the hopping period map's fixed point not resolved to "
                 f"{HOPPING_TOLERANCE:g} within {max_periods} periods",
             )  # fmt: skip
+        jacobian = pmap.jacobian(state, found) if multiplier else None
         return _hopping_figures(pmap, state, found, jacobian, len(history) - 1, common)
-    except ArithmeticError as failure:  # the engine's SolverFailure is one
+    except EngineFailure as failure:  # e.g. a chattering sequence of bounces
         return HoppingOrbit(
             **common, status=SimulationStatus.FAILED, iterations=len(history) - 1,
             message=f"hopping solver failed: {failure}",
@@ -639,7 +664,7 @@ def _hopping_figures(pmap, state, multiple, jacobian, iterations, common) -> Hop
     flight = sum(arc.stop - arc.start for arc in arcs if arc.mode == FLIGHT)
     sticks = any(arc.mode == STICK and arc.stop > arc.start for arc in arcs)
     height = max(float(state[1]), pmap.engine.max_height(arcs, 0.0, span))
-    radius = float(np.max(np.abs(np.linalg.eigvals(jacobian)))) if jacobian.size else 0.0
+    radius = math.nan if jacobian is None else float(np.max(np.abs(np.linalg.eigvals(jacobian))))
     return HoppingOrbit(
         **common,
         status=SimulationStatus.SUCCESS,

@@ -1,0 +1,420 @@
+"""Section: when the box hops — the motion above Omegamax with lift-off allowed.
+
+The paper's model ends at Omegamax (Eq. 12): above it the normal reaction would become
+negative. With the box free to fly and land (``capsule.solvers.hopping``: stick-slip on
+the floor, take-off where ``N = 0``, closed-form flight, landing with restitution ``e``
+and a friction impulse) the motion goes on. Everything here is the periodic steady state
+of the hopping period map (``capsule.atlas.hopping_orbit``; below Omegamax the planar
+steady state) or a run of ``capsule.simulate(..., allow_lift_off=True)``:
+
+* ``Xp``, flight fraction and highest hop against ``Omega`` from below Omegamax to twice
+  it, for a plastic landing (``e = 0``) and a bouncing one (``e = E_BOUNCE``);
+* a hopping run from rest, ``X`` and ``Y`` against ``tau``, its flights shaded;
+* the map over ``(Omega, beta)`` at ``mu = 0.4``: ``Xp`` and flight fraction, with the
+  take-off boundary Omegamax(beta).
+
+The hopping engine is plain Python on generated closed forms (no compiled kernels to
+load): the quick build uses coarse grids (13 speeds, a 7 x 4 map), the full build twice
+as fine in each direction.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from capsule.limits import characteristic_limits
+from capsule.parameters import Parameters
+from reports import markup
+from reports.sections import BuildContext, Section
+
+KEY = "hopping"
+TITLE = "When the box hops"
+
+BASIC = Parameters()  # the paper's basic dataset (Eq. 8): Coulomb, mu 0.4, beta 0.3
+OMEGA_MAX = characteristic_limits(BASIC.mu, BASIC.beta)["omega_max"]
+E_BOUNCE = 0.2
+"""The bouncing landing's restitution (the other curve is plastic, ``e = 0``)."""
+RESTITUTIONS = (0.0, E_BOUNCE)
+MAX_MULTIPLE = 4
+"""Longest periodic motion looked for, in rotor periods."""
+TABLE_MULTIPLES = (1.25, 1.5, 1.75, 2.0)
+"""Speeds of the table, in units of Omegamax."""
+TRAJECTORY = {"omega": 2.8, "restitution": 0.0, "k": 3}
+"""The run drawn from rest: four periods at Omega = 2.8 (1.44 Omegamax), plastic."""
+
+
+def settings(quick: bool) -> dict[str, Any]:
+    """Grids and limits of the build (``quick``: coarse)."""
+    step = 0.2 if quick else 0.1
+    return {
+        "omega_curve": (1.5, 3.9, step),
+        "max_periods": 60 if quick else 100,
+        "map_omega": (1.0, 4.0, 0.5 if quick else 0.25),
+        "map_beta": (0.1, 1.0, 0.3 if quick else 0.15),
+        "map_restitution": 0.0,
+        "max_multiple": MAX_MULTIPLE,
+        "restitutions": list(RESTITUTIONS),
+        "trajectory": dict(TRAJECTORY),
+    }
+
+
+def _grid(spec: tuple[float, float, float]) -> np.ndarray:
+    low, high, step = spec
+    count = round((high - low) / step) + 1
+    return np.round(low + step * np.arange(count), 6)
+
+
+def curve_speeds(quick: bool) -> np.ndarray:
+    """The speeds of the curves: the grid, Omegamax and the table's multiples of it."""
+    grid = _grid(settings(quick)["omega_curve"])
+    extra = [OMEGA_MAX, *(m * OMEGA_MAX for m in TABLE_MULTIPLES)]
+    return np.unique(np.concatenate([grid, np.asarray(extra)]))
+
+
+def _orbit(params: Parameters, restitution: float, max_periods: int):
+    from capsule.atlas import hopping_orbit
+
+    return hopping_orbit(
+        params, restitution=restitution, max_periods=max_periods, max_multiple=MAX_MULTIPLE
+    )
+
+
+def _value(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def compute_curves(quick: bool) -> dict[str, Any]:
+    """The steady state against Omega for each restitution (plain data, None: no orbit)."""
+    options = settings(quick)
+    omegas = curve_speeds(quick)
+    out: dict[str, Any] = {"omega": omegas.tolist(), "by_restitution": {}}
+    for e in RESTITUTIONS:
+        rows = {k: [] for k in ("Xp", "flight_fraction", "max_hop_height",
+                                "landing_loss_per_period", "multiple", "state")}  # fmt: skip
+        for omega in omegas:
+            orbit = _orbit(BASIC.replace(omega=float(omega)), e, options["max_periods"])
+            ok = orbit.merit_valid
+            rows["Xp"].append(_value(orbit.Xp) if ok else None)
+            rows["flight_fraction"].append(_value(orbit.flight_fraction) if ok else None)
+            rows["max_hop_height"].append(_value(orbit.max_hop_height) if ok else None)
+            rows["landing_loss_per_period"].append(
+                _value(orbit.landing_loss_per_period) if ok else None
+            )
+            rows["multiple"].append(int(orbit.multiple))
+            rows["state"].append(list(orbit.state) if ok else None)
+        out["by_restitution"][f"{e:g}"] = rows
+    return out
+
+
+def _as_array(values) -> np.ndarray:
+    return np.array([math.nan if v is None else v for v in values], dtype=float)
+
+
+def _curves_figure(curves: dict[str, Any]):
+    omegas = np.asarray(curves["omega"])
+    # Fixed margins: a layout engine costs more CPU than the rest of a figure.
+    fig, axes = plt.subplots(3, 1, figsize=(5.2, 5.4), sharex=True)
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.98, bottom=0.08, hspace=0.1)
+    names = (
+        ("Xp", r"$X_p$ (units of $r$)"),
+        ("flight_fraction", "flight fraction"),
+        ("max_hop_height", r"highest hop $Y$ (units of $r$)"),
+    )
+    for e, style in zip(RESTITUTIONS, ("-o", "--s"), strict=True):
+        rows = curves["by_restitution"][f"{e:g}"]
+        for ax, (name, _) in zip(axes, names, strict=True):
+            values = _as_array(rows[name])
+            ax.plot(omegas, values, style, ms=2.5, lw=1.0, label=f"$e = {e:g}$")
+            longer = np.asarray(rows["multiple"]) > 1
+            if np.any(longer):  # motions of several rotor periods: their mean
+                ax.plot(omegas[longer], values[longer], "k+", ms=6)
+    for ax, (_, label) in zip(axes, names, strict=True):
+        ax.axvline(OMEGA_MAX, color="0.4", linestyle=":", linewidth=1.0)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].text(OMEGA_MAX, 0.02, r" $\Omega_{max}$", transform=axes[0].get_xaxis_transform(),
+                 fontsize=8, color="0.3")  # fmt: skip
+    axes[-1].set_xlabel(r"rotor speed $\Omega$")
+    axes[0].legend(loc="upper left", fontsize=7)
+    return fig
+
+
+def _trajectory(simulate) -> tuple[Any, dict[str, Any]]:
+    from capsule.solvers.hopping import FLIGHT
+
+    params = BASIC.replace(omega=TRAJECTORY["omega"])
+    run = simulate(
+        params, k=TRAJECTORY["k"], allow_lift_off=True,
+        restitution=TRAJECTORY["restitution"], samples_per_period=200, energy=False,
+    )  # fmt: skip
+    flights = [(a.start, a.stop) for a in run.arcs if a.mode == FLIGHT and a.stop > a.start]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(5.2, 3.6), sharex=True)
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.97, bottom=0.12, hspace=0.1)
+    top.plot(run.tau, run.X, color="C0")
+    bottom.plot(run.tau, run.Y, color="C1")
+    for ax in (top, bottom):
+        for a, b in flights:
+            ax.axvspan(a, b, color="C1", alpha=0.15, linewidth=0)
+        for j in range(1, TRAJECTORY["k"] + 1):
+            ax.axvline(j * run.period, color="0.6", linestyle=":", linewidth=0.8)
+        ax.grid(alpha=0.3)
+    landings = [h.tau for h in run.hopping.impacts]
+    orbit = _orbit(params, TRAJECTORY["restitution"], 100)
+    steps = np.diff(run.boundary_X)
+    settled = [j for j in range(steps.size) if np.all(np.abs(steps[j:] - orbit.Xp) <= 1e-9)]
+    bottom.plot(landings, np.zeros(len(landings)), "kv", ms=3.5, label="landing")
+    bottom.legend(loc="upper right", fontsize=7)
+    top.set_ylabel(r"$X$ (units of $r$)")
+    bottom.set_ylabel(r"$Y$ (units of $r$)")
+    bottom.set_xlabel(r"$\tau$")
+    data = {
+        "omega": params.omega,
+        "restitution": TRAJECTORY["restitution"],
+        "periods": TRAJECTORY["k"] + 1,
+        "Xp_per_period": np.diff(run.boundary_X).tolist(),
+        "flights": len(flights),
+        "landings": len(landings),
+        "flight_fraction_last": float(run.hopping.flight_fraction),
+        "max_hop_height_last": float(run.hopping.max_hop_height),
+        "Xp_last": float(run.Xp),
+        "orbit_Xp": float(orbit.Xp),
+        "settled_from_period": settled[0] + 1 if settled else None,
+    }
+    return fig, data
+
+
+def compute_map(quick: bool) -> dict[str, Any]:
+    """``Xp`` and flight fraction of the steady state over ``(Omega, beta)``, ``mu = 0.4``."""
+    options = settings(quick)
+    omegas, betas = _grid(options["map_omega"]), _grid(options["map_beta"])
+    shape = (len(betas), len(omegas))
+    xp, flight = np.full(shape, math.nan), np.full(shape, math.nan)
+    for i, beta in enumerate(betas):
+        for j, omega in enumerate(omegas):
+            params = BASIC.replace(beta=float(beta), omega=float(omega))
+            orbit = _orbit(params, options["map_restitution"], options["max_periods"])
+            if orbit.merit_valid:
+                xp[i, j], flight[i, j] = orbit.Xp, orbit.flight_fraction
+    return {
+        "omega": omegas.tolist(),
+        "beta": betas.tolist(),
+        "Xp": [[_value(v) for v in row] for row in xp],
+        "flight_fraction": [[_value(v) for v in row] for row in flight],
+    }
+
+
+def _edges(centres: np.ndarray) -> np.ndarray:
+    step = centres[1] - centres[0]
+    return np.concatenate([centres - 0.5 * step, [centres[-1] + 0.5 * step]])
+
+
+def _map_figures(plane: dict[str, Any]):
+    omegas, betas = np.asarray(plane["omega"]), np.asarray(plane["beta"])
+    fine = np.linspace(max(betas[0] - 0.5 * (betas[1] - betas[0]), 0.02), betas[-1], 60)
+    take_off = np.array(  # Omegamax(beta), Eq. 12, from the derivation
+        [characteristic_limits(BASIC.mu, float(b))["omega_max"] for b in fine]
+    )
+    figures = []
+    for name, label, cmap in (
+        ("Xp", r"$X_p$ (units of $r$)", "viridis"),
+        ("flight_fraction", "flight fraction", "magma"),
+    ):
+        values = np.ma.masked_invalid(_as_array([v for row in plane[name] for v in row]))
+        values = values.reshape(len(betas), len(omegas))
+        fig, ax = plt.subplots(figsize=(3.5, 2.9))
+        fig.subplots_adjust(left=0.15, right=0.86, top=0.96, bottom=0.15)
+        mesh = ax.pcolormesh(_edges(omegas), _edges(betas), values, cmap=cmap, shading="flat")
+        fig.colorbar(mesh, ax=ax, label=label, fraction=0.08, pad=0.03)
+        keep = take_off <= omegas[-1] + 0.5 * (omegas[1] - omegas[0])
+        ax.plot(take_off[keep], fine[keep], "w--", linewidth=1.2,
+                label=r"take-off $\Omega_{max}(\beta)$")  # fmt: skip
+        ax.legend(loc="lower right", fontsize=6.5, framealpha=0.85)
+        ax.set_xlabel(r"$\Omega$")
+        ax.set_ylabel(r"$\beta$")
+        figures.append(fig)
+    return figures
+
+
+def _best(omegas: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    index = int(np.nanargmax(values))
+    return float(omegas[index]), float(values[index])
+
+
+def build(ctx: BuildContext) -> Section:
+    from capsule.simulation import simulate
+
+    n = markup.number
+    options = settings(ctx.quick)
+    curves = compute_curves(ctx.quick)
+    omegas = np.asarray(curves["omega"])
+    plastic = curves["by_restitution"]["0"]
+    bouncing = curves["by_restitution"][f"{E_BOUNCE:g}"]
+    xp0 = _as_array(plastic["Xp"])
+    at_max = float(xp0[np.argmin(np.abs(omegas - OMEGA_MAX))])
+    best_omega, best_xp = _best(omegas, xp0)
+    twice = float(xp0[np.argmin(np.abs(omegas - 2.0 * OMEGA_MAX))])
+    missing = [float(w) for w, v in zip(omegas, bouncing["Xp"], strict=True) if v is None]
+    longer = {
+        f"{e:g}": [
+            (float(w), m)
+            for w, m in zip(omegas, curves["by_restitution"][f"{e:g}"]["multiple"], strict=True)
+            if m > 1
+        ]
+        for e in RESTITUTIONS
+    }
+    first = next(
+        (float(w) for w, f in zip(omegas, plastic["flight_fraction"], strict=True) if f and f > 0),
+        None,
+    )
+    out = ["== Displacement, flight and hop height against $Omega$\n"]
+    gaps = (
+        f"For $e = {E_BOUNCE:g}$ no motion of up to {MAX_MULTIPLE} rotor periods settles "
+        f"within {options['max_periods']} periods from rest at {len(missing)} of the "
+        f"{len(omegas)} speeds (from $Omega = {n(min(missing), 2)}$ to "
+        f"${n(max(missing), 2)}$): the bounces stay irregular and the curve has gaps there."
+        if missing
+        else f"For $e = {E_BOUNCE:g}$ every speed settles on a periodic motion."
+    )
+    several = longer["0"]
+    out.append(
+        markup.paragraph(
+            "With lift-off allowed the box leaves the floor where the normal reaction",
+            "reaches zero, flies along the closed-form ballistic arc of the derivation and",
+            "lands with restitution $e$ (an impact with a friction impulse along the",
+            "floor). Each point is the periodic steady state: the fixed point of the",
+            "one-period map of the hopping engine on $(V, Y, W)$ at the start of a rotor",
+            "period, iterated from rest and finished by Newton's method",
+            "(@fig-hopping-curves). The box flies at the grid's first speed above",
+            f'$Omega_"max" = {n(OMEGA_MAX, 4)}$, $Omega = {n(first, 2)}$; at $Omega_"max"$ the planar model',
+            f"ends with $X_p = {n(at_max, 4)}$. With plastic landings ($e = 0$) $X_p$ keeps",
+            f"growing past it, to ${n(best_xp, 4)}$ at $Omega = {n(best_omega, 2)}$",
+            f"({n(100 * (best_xp / at_max - 1), 0)} % above the last planar value), and is",
+            f'${n(twice, 4)}$ at $2 Omega_"max"$'
+            + (
+                f", where the motion repeats only every {several[-1][1]} rotor periods"
+                " (marked +; $X_p$ is then the mean per period)."
+                if several
+                else "."
+            ),
+            gaps,
+        )
+    )
+    out.append(
+        ctx.figure(
+            _curves_figure(curves),
+            "hopping-curves",
+            caption="The steady state with lift-off allowed against the rotor speed: "
+            "displacement per period $X_p$, share of the period in flight and highest hop "
+            f"$Y$, for plastic ($e = 0$) and bouncing ($e = {E_BOUNCE:g}$) landings. "
+            f"Coulomb, $mu = {BASIC.mu:g}$, $beta = {BASIC.beta:g}$; dotted: "
+            f'$Omega_"max" = {n(OMEGA_MAX, 4)}$ (Eq. 12), below it the planar steady state; '
+            "+: a motion of several rotor periods (mean per period); gaps: no periodic "
+            f"motion of up to {MAX_MULTIPLE} periods.",
+            width="80%",
+        )
+    )
+    rows = []
+    for multiple in TABLE_MULTIPLES:
+        index = int(np.argmin(np.abs(omegas - multiple * OMEGA_MAX)))
+        for e in RESTITUTIONS:
+            r = curves["by_restitution"][f"{e:g}"]
+            rows.append([
+                n(multiple, 2), n(omegas[index], 4), n(e, 1), n(r["Xp"][index], 4),
+                n(r["flight_fraction"][index], 3), n(r["max_hop_height"][index], 4),
+                n(r["landing_loss_per_period"][index], 4),
+                str(r["multiple"][index]) if r["Xp"][index] is not None else "–",
+            ])  # fmt: skip
+    out.append(
+        markup.table(
+            ["$Omega \\/ Omega_\"max\"$", "$Omega$", "$e$", "$X_p$", "flight fraction",
+             "highest $Y$", "landing loss", "period [rotor periods]"],
+            rows,
+            caption="The hopping steady state above $Omega_\"max\"$ (Coulomb, "
+            f"$mu = {BASIC.mu:g}$, $beta = {BASIC.beta:g}$): $X_p$ and the highest hop in "
+            "units of $r$, the landings' energy loss per rotor period in units of "
+            "$(M + 2m) g r$; a dash: no periodic motion found.",
+            label="tab-hopping",
+        )
+    )  # fmt: skip
+
+    out.append("== A hopping run\n")
+    fig, trajectory = _trajectory(lambda p, **kw: ctx.simulate(simulate, p, **kw))
+    steps = trajectory["Xp_per_period"]
+    out.append(
+        markup.paragraph(
+            f"@fig-hopping-run shows the run from rest at $Omega = {n(TRAJECTORY['omega'], 1)}$",
+            f"($e = {TRAJECTORY['restitution']:g}$): the box takes off in the first",
+            f"revolution and lands {trajectory['landings']} times in {trajectory['periods']}",
+            "periods (triangles), each landing followed by stick-slip on the floor until the",
+            f"next take-off. Its displacement per period is {', '.join(n(s, 4) for s in steps)}",
+            (
+                f"(units of $r$): from period {trajectory['settled_from_period']} on it is the "
+                f"steady state's ${n(trajectory['orbit_Xp'], 4)}$ to $10^(-9)$,"
+                if trajectory["settled_from_period"]
+                else f"(units of $r$), not yet the steady state's ${n(trajectory['orbit_Xp'], 4)}$;"
+            ),
+            f"the box in flight {n(100 * trajectory['flight_fraction_last'], 0)} % of the last",
+            "period.",
+        )
+    )
+    out.append(
+        ctx.figure(
+            fig,
+            "hopping-run",
+            caption=f"A hopping run from rest, $Omega = {n(TRAJECTORY['omega'], 1)}$ "
+            f'($approx {n(TRAJECTORY["omega"] / OMEGA_MAX, 2)} Omega_"max"$), '
+            f"$e = {TRAJECTORY['restitution']:g}$, Coulomb, $mu = {BASIC.mu:g}$, "
+            f"$beta = {BASIC.beta:g}$: position $X$ and height $Y$ (units of $r$) against "
+            "$tau$; shaded: the flights, triangles: the landings, dotted: the period ends.",
+            width="80%",
+        )
+    )
+
+    out.append('== The map beyond $Omega_"max"$\n')
+    plane = compute_map(ctx.quick)
+    xp_map = _as_array([v for row in plane["Xp"] for v in row])
+    flights = _as_array([v for row in plane["flight_fraction"] for v in row])
+    points = xp_map.size
+    hopping_points = int(np.sum(flights > 0))
+    map_best = float(np.nanmax(xp_map))
+    where = np.unravel_index(int(np.nanargmax(xp_map)), (len(plane["beta"]), len(plane["omega"])))
+    out.append(
+        markup.paragraph(
+            "Over the plane of rotor speed and mass ratio the take-off boundary",
+            '$Omega_"max" (beta)$ of Eq. (12) no longer ends the map; it separates the',
+            f"planar motion from hopping (@fig-hopping-map-xp). Of the {points} grid points,",
+            f"{hopping_points} hop; the largest $X_p$ on the grid, ${n(map_best, 3)}$, is at",
+            f"$Omega = {n(plane['omega'][where[1]], 2)}$, $beta = {n(plane['beta'][where[0]], 2)}$,",
+            f"in flight {n(100 * flights[int(np.nanargmax(xp_map))], 0)} % of the period. Heavier",
+            "rotors (larger $beta$) lift the box at lower speed.",
+        )
+    )
+    figures = _map_figures(plane)
+    out.append(
+        ctx.figure_row(
+            [(figures[0], "hopping-map-xp"), (figures[1], "hopping-map-flight")],
+            caption="The steady state over $(Omega, beta)$ with lift-off allowed: (a) "
+            "$X_p$ (units of $r$), (b) the share of the period in flight; Coulomb, "
+            f"$mu = {BASIC.mu:g}$, plastic landings ($e = 0$); dashed: the take-off "
+            'boundary $Omega_"max" (beta)$ (Eq. 12); blank cells: no periodic motion of up '
+            f"to {MAX_MULTIPLE} rotor periods.",
+        )
+    )
+    numbers = {
+        "omega_max": OMEGA_MAX,
+        "curves": curves,
+        "first_flying_omega": first,
+        "planar_Xp_at_omega_max": at_max,
+        "best_plastic": {"omega": best_omega, "Xp": best_xp},
+        "Xp_at_twice_omega_max": twice,
+        "irregular_omegas": missing,
+        "longer_motions": longer,
+        "trajectory": trajectory,
+        "map": plane,
+        "settings": {**options, "table_multiples": list(TABLE_MULTIPLES)},
+    }
+    return Section(KEY, TITLE, "".join(out), numbers=numbers)
