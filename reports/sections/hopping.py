@@ -78,9 +78,10 @@ def curve_speeds(quick: bool) -> np.ndarray:
 def _orbit(params: Parameters, restitution: float, max_periods: int):
     from capsule.atlas import hopping_orbit
 
-    return hopping_orbit(
-        params, restitution=restitution, max_periods=max_periods, max_multiple=MAX_MULTIPLE
-    )
+    return hopping_orbit(  # no multiplier: the section does not show it
+        params, restitution=restitution, max_periods=max_periods, max_multiple=MAX_MULTIPLE,
+        multiplier=False,
+    )  # fmt: skip
 
 
 def _value(x: float) -> float | None:
