@@ -15,7 +15,9 @@ intervals (``Identification``):
 * **Fit.** Least squares on ``X`` (``scipy.optimize.least_squares``, trust-region with
   bounds ``mu > 0``, ``delta >= 0``, ``mu_static >= mu``), its Jacobian by central
   differences through the event-located simulation: the stick and slip events move with
-  the parameters, so the sensitivities include the shifts of the event times. Starts
+  the parameters, so the sensitivities include the shifts of the event times. ``X`` has
+  a kink at ``v0 = 0`` (a switch of the Filippov motion), so the ``v0`` difference near
+  it is one-sided, on ``v0``'s side (``_Problem.initial_velocity_sensitivity``). Starts
   from the best point of a coarse grid; every iteration limit is a count.
 * **Intervals.** Profile likelihood (default): ``(RSS(theta_i = c) - RSS_min) / s^2 <=
   t^2`` with ``s^2 = RSS_min / (n - p)`` and ``t`` the 97.5 % Student quantile of
@@ -605,11 +607,18 @@ class _Problem:
         return start[name]
 
     def natural_jacobian(self, values: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
-        """Central differences of ``X`` in the natural parameters ``names`` at ``values``."""
+        """Central differences of ``X`` in the natural parameters ``names`` at ``values``.
+
+        ``v0`` within one step of zero takes a one-sided second-order difference on its
+        own side (``initial_velocity_sensitivity``): ``X`` has a kink at ``v0 = 0``.
+        """
         columns = []
         base = dict(values)
         for name in names:
             h = 1e-6 * max(1.0, abs(base[name]))
+            if name == "v0" and abs(base["v0"]) < h:
+                columns.append(self.initial_velocity_sensitivity(base, h))
+                continue
             lo, hi = self._bounds(name, base)
             up = dict(base)
             down = dict(base)
@@ -624,6 +633,22 @@ class _Problem:
                 continue
             columns.append((self.residuals(up) - self.residuals(down)) / step)
         return np.column_stack(columns)
+
+    def initial_velocity_sensitivity(self, values: Mapping[str, float], h: float) -> np.ndarray:
+        """``dX / dv0`` at the samples from differences on the side of ``v0``'s sign only.
+
+        ``v0 = 0`` is a switch of the Filippov motion: a start with ``V`` against the
+        drive is a short slip the other way that friction stops, so ``X`` is
+        continuous in ``v0`` but its slope jumps there (from a start at rest into
+        forward slip the two slopes are in the ratio of the slip accelerations the two
+        ways, near 3 on the benchmark's records). A central
+        difference across zero averages the two slopes; this is the second-order
+        one-sided difference ``(-3 X(v0) + 4 X(v0 + s h) - X(v0 + 2 s h)) / (2 s h)``,
+        ``s = +1`` for ``v0 >= 0`` and ``-1`` below, whose points all lie on one side.
+        """
+        side = 1.0 if values["v0"] >= 0.0 else -1.0
+        points = [self.residuals({**values, "v0": values["v0"] + k * side * h}) for k in (0, 1, 2)]
+        return (-3.0 * points[0] + 4.0 * points[1] - points[2]) / (2.0 * side * h)
 
     def starting_points(self, count: int = 2) -> list[dict[str, float]]:
         """The best points of a coarse grid of the law's parameters (``x0`` projected)."""

@@ -9,6 +9,7 @@ Coverage of the intervals under noise is measured in ``benchmarks/bench_identify
 from __future__ import annotations
 
 import json
+import math
 import pickle
 
 import numpy as np
@@ -238,3 +239,82 @@ def test_breakaway_cross_check_on_a_noiseless_record() -> None:
     assert check["applies"], check
     assert check["static_coefficient"] == pytest.approx(0.5, abs=1e-3)
     assert check["tau_breakaway"] == pytest.approx(check["tau_breakaway_fit"], abs=1e-3)
+
+
+class _LinearProblem:
+    """A stand-in for ``_Problem`` with the linear model ``X = mu a + v0 b + x0``, whose
+    profile-likelihood interval has a closed form: ``mu_hat +- t SE``, ``t`` the 97.5 %
+    Student quantile of ``n - 3`` degrees of freedom and ``SE^2 = s^2 (A^T A)^-1_00``,
+    ``s^2 = RSS / (n - 3)`` (the profile of a linear model is its Wald interval)."""
+
+    law_names = ("mu",)
+
+    def __init__(self, seed: int = 5) -> None:
+        rng = np.random.default_rng(seed)
+        t = np.linspace(0.0, 3.0, 40)
+        self.design = np.column_stack([np.sin(2.0 * t) + t, t**2, np.ones_like(t)])
+        self.x = self.design @ [0.35, 0.2, -0.1] + rng.normal(0.0, 1e-3, t.size)
+
+    def _bounds(self, name, fixed):
+        return (-np.inf, np.inf)
+
+    def solve(self, start, free, fixed=None, max_evaluations=0, tolerance=0.0):
+        from capsule.identification import _Solve
+
+        names = ("mu", "v0", "x0")
+        fixed = dict(fixed or {})
+        held = [names.index(n) for n in fixed]
+        loose = [names.index(n) for n in free]
+        target = self.x - self.design[:, held] @ [fixed[n] for n in fixed]
+        coef, *_ = np.linalg.lstsq(self.design[:, loose], target, rcond=None)
+        residual = self.design[:, loose] @ coef - target
+        values = {**fixed, **{names[i]: float(c) for i, c in zip(loose, coef, strict=True)}}
+        return _Solve(values, float(residual @ residual), self.design[:, loose], tuple(free),
+                      1, 1, "linear")  # fmt: skip
+
+
+def test_profile_interval_of_a_linear_model_is_the_closed_form_t_interval() -> None:
+    # The threshold t^2 = F(0.95; 1, n - p) on (RSS(c) - RSS_min) / s^2, s^2 = RSS_min /
+    # (n - p), reproduces the exact t interval of a linear model (to the root finder's
+    # 1e-4 SE); a wrong quantile (normal 1.96, or n dof) or s^2 (RSS / n) moves an end
+    # by more than 5e-3 SE.
+    from scipy import stats
+
+    from capsule.identification import _Profile, _t_quantile
+
+    problem = _LinearProblem()
+    best = problem.solve({}, ("mu", "v0", "x0"))
+    n, p = problem.x.size, 3
+    s2 = best.rss / (n - p)
+    se = math.sqrt(s2 * np.linalg.inv(problem.design.T @ problem.design)[0, 0])
+    t = _t_quantile(n - p)
+    assert t == pytest.approx(stats.t.ppf(0.975, n - p), rel=1e-12)
+    assert t * t == pytest.approx(stats.f.ppf(0.95, 1, n - p), rel=1e-10)
+    low, high = _Profile(problem, best, "mu", s2, t * t, se).interval()
+    mu = best.values["mu"]
+    assert low == pytest.approx(mu - t * se, abs=1e-3 * se)
+    assert high == pytest.approx(mu + t * se, abs=1e-3 * se)
+
+
+def test_initial_velocity_sensitivity_stays_on_one_side_of_the_kink_at_rest() -> None:
+    # From rest the box slips forward: a small v0 < 0 is a backward slip friction stops,
+    # so dX/dv0 jumps at v0 = 0. The sensitivity at |v0| below the difference step must
+    # be the slope of its own side, as a difference that does not straddle zero
+    # (v0 = +-1e-4 and +-2e-4: error O(1e-4) relative); a central difference across zero
+    # gives the mean of the two slopes, off by a quarter of their gap or more.
+    from capsule.identification import _Problem, measured_run
+
+    run = measured_run(_record("stribeck", mu=0.35, delta=1.5), beta=BETA)
+    problem = _Problem(run, "stribeck")
+    base = {"mu": 0.35, "delta": 1.5, "v0": 0.0, "x0": 0.0}
+
+    def x_at(v0):
+        return problem.residuals({**base, "v0": v0})
+
+    right = (x_at(2e-4) - x_at(1e-4)) / 1e-4
+    left = (x_at(-1e-4) - x_at(-2e-4)) / 1e-4
+    gap = np.linalg.norm(right - left)
+    assert gap > 0.5 * np.linalg.norm(right)  # a kink, not rounding
+    for v0, slope in ((3e-7, right), (0.0, right), (-3e-7, left)):
+        column = problem.natural_jacobian({**base, "v0": v0}, ["v0"])[:, 0]
+        assert np.linalg.norm(column - slope) <= 1e-2 * gap, v0
