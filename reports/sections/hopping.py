@@ -118,8 +118,8 @@ def _as_array(values) -> np.ndarray:
 def _curves_figure(curves: dict[str, Any]):
     omegas = np.asarray(curves["omega"])
     # Fixed margins: a layout engine costs more CPU than the rest of a figure.
-    fig, axes = plt.subplots(3, 1, figsize=(5.2, 5.4), sharex=True)
-    fig.subplots_adjust(left=0.12, right=0.97, top=0.98, bottom=0.08, hspace=0.1)
+    fig, axes = plt.subplots(3, 1, figsize=(5.2, 4.8), sharex=True)
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.98, bottom=0.09, hspace=0.1)
     names = (
         ("Xp", r"$X_p$ (units of $r$)"),
         ("flight_fraction", "flight fraction"),
@@ -253,12 +253,10 @@ def build(ctx: BuildContext) -> Section:
     curves = compute_curves(ctx.quick)
     omegas = np.asarray(curves["omega"])
     plastic = curves["by_restitution"]["0"]
-    bouncing = curves["by_restitution"][f"{E_BOUNCE:g}"]
     xp0 = _as_array(plastic["Xp"])
     at_max = float(xp0[np.argmin(np.abs(omegas - OMEGA_MAX))])
     best_omega, best_xp = _best(omegas, xp0)
     twice = float(xp0[np.argmin(np.abs(omegas - 2.0 * OMEGA_MAX))])
-    missing = [float(w) for w, v in zip(omegas, bouncing["Xp"], strict=True) if v is None]
     longer = {
         f"{e:g}": [
             (float(w), m)
@@ -272,13 +270,27 @@ def build(ctx: BuildContext) -> Section:
         None,
     )
     out = ["== Displacement, flight and hop height against $Omega$\n"]
+    unsettled = {
+        e: [float(w) for w, v in zip(omegas, rows["Xp"], strict=True) if v is None]
+        for e, rows in ((e, curves["by_restitution"][f"{e:g}"]) for e in RESTITUTIONS)
+    }
+
+    def where(speeds: list[float]) -> str:
+        if len(speeds) == 1:
+            return f"$Omega = {n(speeds[0], 2)}$"
+        return f"between $Omega = {n(min(speeds), 2)}$ and ${n(max(speeds), 2)}$"
+
+    parts = [
+        f"at {len(speeds)} of the {len(omegas)} speeds for $e = {e:g}$ ({where(speeds)})"
+        for e, speeds in unsettled.items()
+        if speeds
+    ]
     gaps = (
-        f"For $e = {E_BOUNCE:g}$ no motion of up to {MAX_MULTIPLE} rotor periods settles "
-        f"within {options['max_periods']} periods from rest at {len(missing)} of the "
-        f"{len(omegas)} speeds (from $Omega = {n(min(missing), 2)}$ to "
-        f"${n(max(missing), 2)}$): the bounces stay irregular and the curve has gaps there."
-        if missing
-        else f"For $e = {E_BOUNCE:g}$ every speed settles on a periodic motion."
+        f"No motion of up to {MAX_MULTIPLE} rotor periods settles within "
+        f"{options['max_periods']} periods from rest {' and '.join(parts)}: the bounces stay "
+        "irregular there, and the curves have gaps."
+        if parts
+        else "Every speed settles on a periodic motion."
     )
     several = longer["0"]
     out.append(
@@ -288,7 +300,7 @@ def build(ctx: BuildContext) -> Section:
             "lands with restitution $e$ (an impact with a friction impulse along the",
             "floor). Each point is the periodic steady state: the fixed point of the",
             "one-period map of the hopping engine on $(V, Y, W)$ at the start of a rotor",
-            "period, iterated from rest and finished by Newton's method",
+            "period, iterated from rest (Newton's method where the iteration converges slowly)",
             "(@fig-hopping-curves). The box flies at the grid's first speed above",
             f'$Omega_"max" = {n(OMEGA_MAX, 4)}$, $Omega = {n(first, 2)}$; at $Omega_"max"$ the planar model',
             f"ends with $X_p = {n(at_max, 4)}$. With plastic landings ($e = 0$) $X_p$ keeps",
@@ -412,7 +424,7 @@ def build(ctx: BuildContext) -> Section:
         "planar_Xp_at_omega_max": at_max,
         "best_plastic": {"omega": best_omega, "Xp": best_xp},
         "Xp_at_twice_omega_max": twice,
-        "irregular_omegas": missing,
+        "unsettled_omegas": {f"{e:g}": v for e, v in unsettled.items()},
         "longer_motions": longer,
         "trajectory": trajectory,
         "map": plane,
