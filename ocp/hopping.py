@@ -66,7 +66,11 @@ VERIFY_TOLERANCE = 1e-3
 """The verified ``Xp`` (from rest) must equal the collocation ``Xp`` within this
 (absolute, units of ``r``) for the verification to pass."""
 
-SETTLE_TOLERANCE = 1e-9  # two consecutive periods from rest agree in Xp, V, Y, W to this
+# Two consecutive periods from rest agree in Xp and the boundary V, Y, W to this: the
+# no-lift-off verification's periodicity tolerance (ocp.verify). The replayed program's
+# angle per period is 2 pi only to the NLP's tolerance, so the forces drift by ~1e-8 per
+# period and a motion with a flight at a period end (no friction to damp V) follows.
+SETTLE_TOLERANCE = 1e-6
 MAX_VERIFY_PERIODS = 60
 DEFAULT_MESH = 120
 DEFAULT_MAX_ITER = 3000
@@ -471,7 +475,17 @@ def verify_hopping(
     from capsule.solvers.hopping import FLIGHT, HoppingOptions, HoppingSolver
 
     rotor = hopping_program(knots, u, alpha0, w0)
-    exact = ExactOptions(rtol=1e-11, atol=1e-13, max_step_fraction=0.5, compiled_rhs=True)
+    from ocp.verify import STATIC_TOLERANCE
+
+    # An optimum holds FX on the static limit in stick to the NLP's tolerance: that must
+    # count as stick (as in ocp.verify), or the stick phase chatters with slips of V ~ 1e-8.
+    exact = ExactOptions(
+        rtol=1e-11,
+        atol=1e-13,
+        max_step_fraction=0.5,
+        compiled_rhs=True,
+        margin_tolerance=STATIC_TOLERANCE,
+    )
     engine = HoppingSolver(
         Drive(problem.model, rotor), HoppingOptions(restitution=restitution, exact=exact)
     )
