@@ -12,11 +12,14 @@ Prints, in one run:
    answer's sequence from the constant speed, same mesh, one refinement, no grow, no
    pumped start, no align), run alternately, with the ratio of every run;
 2. with ``--warm``: the same problem at ``mu + --step`` solved cold and warm-started
-   from the optimum at ``mu`` (``solve(problem, SolverOptions(warm_first=True), warm_start=previous)``): CPU times,
-   their ratio and the relative difference of the two headline Xp.
+   from the optimum at ``mu`` (``solve(problem, warm_start=previous)``: the warm start
+   re-solved and certified, ``SolverOptions.warm_first``), in one process after a
+   warm-up solve: CPU times, their ratio (target at least 3), the relative difference
+   of the two headline Xp (target: the warm Xp at least the cold one, or within 1e-6),
+   the certificate's verdict and the warm path's NLPs.
 
 Run: ``nice python benchmarks/bench_ocp_speed.py [--baseline /tmp/ocp-base] [--repeat 3]
-[--warm] [--step 0.02]``.
+[--warm] [--only-warm] [--step 0.02]`` (``--only-warm``: the warm comparison alone).
 """
 
 from __future__ import annotations
@@ -54,12 +57,15 @@ def child(kind: str, step: float) -> dict:
         cold = solve(neighbour)
         cold_cpu, cold_wall = cpu_seconds() - cpu, time.perf_counter() - started
         started, cpu = time.perf_counter(), cpu_seconds()
-        warm = solve(neighbour, SolverOptions(warm_first=True), warm_start=previous)
+        warm = solve(neighbour, warm_start=previous)
         warm_cpu, warm_wall = cpu_seconds() - cpu, time.perf_counter() - started
         return {
             "cold_cpu": cold_cpu, "cold_wall": cold_wall, "cold_Xp": cold.Xp,
             "warm_cpu": warm_cpu, "warm_wall": warm_wall, "warm_Xp": warm.Xp,
-            "warm_stages": [s.name for s in warm.stages],
+            "cold_modes": "".join(letters[m.value] for m in cold.modes),
+            "warm_modes": "".join(letters[m.value] for m in warm.modes),
+            "warm_stages": [s.name for s in warm.stages if not s.name.startswith("verify")],
+            "cold_work": nlp_work(cold), "warm_work": nlp_work(warm),
         }  # fmt: skip
     options = SolverOptions()
     if kind == "single":
@@ -111,11 +117,14 @@ def main() -> int:
     parser.add_argument("--step", type=float, default=0.02)
     parser.add_argument("--child", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--skip-baseline", action="store_true")
+    parser.add_argument("--only-warm", action="store_true", help="the warm comparison alone")
     args = parser.parse_args()
     if args.child:
         print(json.dumps(child(args.child, args.step)))
         return 0
     print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    if args.only_warm:
+        args.skip_baseline, args.warm, args.repeat = True, True, 0
     if not args.skip_baseline:
         print(f"full search, this tree ({TREE}) against the baseline ({args.baseline})")
         rows = []
@@ -149,12 +158,15 @@ def main() -> int:
         )
     if args.warm:
         w = run(TREE, "warm", step=args.step)
-        rel = abs(w["warm_Xp"] - w["cold_Xp"]) / abs(w["cold_Xp"])
+        rel = (w["warm_Xp"] - w["cold_Xp"]) / abs(w["cold_Xp"])
         print(
-            f"mu step {args.step:g}: cold CPU {w['cold_cpu']:.2f} s (wall {w['cold_wall']:.2f}) "
-            f"Xp {w['cold_Xp']!r}; warm CPU {w['warm_cpu']:.2f} s (wall {w['warm_wall']:.2f}) Xp "
-            f"{w['warm_Xp']!r}; cold / warm CPU {w['cold_cpu'] / w['warm_cpu']:.2f} (target at "
-            f"least 3), relative difference {rel:.2e} (target at most 1e-6)"
+            f"mu step {args.step:g}: cold {w['cold_modes']} CPU {w['cold_cpu']:.2f} s (wall "
+            f"{w['cold_wall']:.2f}) Xp {w['cold_Xp']!r}; warm {w['warm_modes']} CPU "
+            f"{w['warm_cpu']:.2f} s (wall {w['warm_wall']:.2f}) Xp {w['warm_Xp']!r}; cold / "
+            f"warm CPU {w['cold_cpu'] / w['warm_cpu']:.2f} (target at least 3); warm - cold "
+            f"{rel:+.2e} of Xp (target: >= 0 or within 1e-6); NLPs {w['warm_work']['nlps']} vs "
+            f"{w['cold_work']['nlps']}, iterations x intervals "
+            f"{w['warm_work']['iteration_intervals']} vs {w['cold_work']['iteration_intervals']}"
         )
         print("  warm stages: " + "; ".join(w["warm_stages"]))
     return 0

@@ -29,12 +29,18 @@ def solve_family(
     an :class:`ocp.OcpFamily` (a list of ``OcpResult`` with ``to_xarray``, ``plot``, ``summary``).
 
     ``problem``: the problem at the other values, or a ``capsule.Parameters`` (``Model``)
-    for its physics. Each solve is warm-started from the previous solution: by default
-    the full search, the warm start one of its candidates; with
-    ``SolverOptions(warm_first=True)`` the previous mode sequence is solved from it
-    (coarse, refined, aligned) and, verified, is the answer without a search — faster,
-    but where the optimum changes its mode sequence between two values it keeps the old
-    one.
+    for its physics. Each solve is warm-started from the previous solution
+    (``SolverOptions.warm_first``, on by default): the previous optimum's own NLP is
+    re-solved at the next value from its primal and dual solution and, when it verifies
+    and its certificate passes (``ocp.pipeline.warm_certificate``: the sequences whose
+    coarse value could come within ``SolverOptions.warm_margin`` of it, at first order
+    in the step by the previous optimum's sensitivities, are screened again and none
+    does), it is the answer without a search; otherwise the full search runs, the warm
+    start one of its candidates. Where the optimum changes its mode sequence between two
+    values the certificate sends that solve to the search (on 60 intervals from mu 0.40
+    to 0.42: ``+-0-0`` to ``+-+0-``). The certificate needs the physics
+    (``ocp.sensitivity.parameter_names``) to be what changes: along ``w_max``, ``u_max``
+    or ``omega`` every value is searched. ``warm_first=False``: every value searched.
     """
     from ocp.problem import as_problem
 

@@ -76,13 +76,19 @@ class SolverOptions:
             side by side) with their largest control jumps on free phase boundaries
             (``ocp.search.align_task``); an aligned optimum is reported when it
             verifies and reaches more from rest.
-        warm_first: with a ``warm_start`` (``solve(..., warm_start=previous)``), solve
-            its own sequence and mesh from it first (primal and dual); when that
-            verifies it is the answer and no candidate is searched (the pipeline's
-            ``warm start`` stage): a few times faster, but it keeps the previous mode
-            sequence where the optimum changes its sequence (on 60 intervals from mu 0.40
-            to 0.42: 2.1 % below the search). Off (the default): the full search, with
-            the warm start one of its refined candidates.
+        warm_first: with a ``warm_start`` (``solve(..., warm_start=previous)``, e.g. the
+            optimum at a neighbouring ``mu``), re-solve its own NLP first (its phases and
+            intervals, from its primal and dual solution) and certify that no other mode
+            sequence can overtake it (``ocp.pipeline.warm_certificate``: the sequences
+            whose coarse value could come within ``warm_margin`` are screened again);
+            when the re-solve verifies and the certificate passes it is the answer and
+            nothing is searched, otherwise the full search runs (the warm start one of
+            its refined candidates). On by default; off: always the full search.
+        warm_margin: the certificate's margin, a share of the warm sequence's coarse
+            value (0 < warm_margin < 1): another sequence this close to it on the coarse
+            mesh, at the new parameters, sends the solve to the full search (the
+            refinement of a close sequence can gain more than the warm one's; up to
+            1.5 % on the basic problem).
         max_iter, tol: IPOPT iteration limit and tolerance of the full-mesh solves (the
             refine and align solves stop at ``settings.candidate.tol`` if ``tol`` is smaller;
             the polish of the answer and the fixed-rotor solves use ``tol``).
@@ -112,7 +118,8 @@ class SolverOptions:
     refine: int = 3
     workers: int = 2
     align_switches: bool = True
-    warm_first: bool = False
+    warm_first: bool = True
+    warm_margin: float = 0.01
     max_iter: int = _IPOPT["ipopt.max_iter"]
     tol: float = _IPOPT["ipopt.tol"]
     time_limit_s: float | None = None
@@ -145,6 +152,7 @@ class SolverOptions:
         if self.time_limit_s is not None:
             set_("time_limit_s", _positive("time_limit_s", self.time_limit_s))
         set_("verify_periods", _integer("verify_periods", self.verify_periods, 2))
+        set_("warm_margin", _positive("warm_margin", self.warm_margin, high=1.0))
         for key in self.ipopt_options:
             if str(key).removeprefix("ipopt.") in WALL_CLOCK_IPOPT_OPTIONS:
                 raise ParameterError(

@@ -6,10 +6,13 @@
 ``bounds``                  the mean speed within ``w_max`` (else ``infeasible``)
 ``rotor feasibility``       a periodic rotor profile meets N, w, u
                             (``ocp.baselines``; else ``infeasible``), and the
-                            constant-speed reference
-``warm start``              with a warm start: its sequence solved coarse,
-                            refined and aligned from it; verified, the answer
-                            (the stages up to ``align`` then do nothing)
+                            constant-speed reference; with a warm start, left to the
+                            warm path (its verified re-solve proves it)
+``warm start``              with a warm start (``SolverOptions.warm_first``): its
+                            own NLP re-solved from its primal and dual solution,
+                            verified and certified (``warm_certificate``: no other
+                            sequence can overtake it); then the answer (the stages
+                            up to ``align`` do nothing), else the search runs
 ``screen``                  every mode sequence from the constant speed on the
                             coarse mesh; from pumped starts those it left
                             unconverged
@@ -24,7 +27,9 @@
 ``report``                  the status when no candidate is the answer, the warm
                             start kept if better, the smoothed formulation, the
                             headline Xp (the verified motion from rest), the
-                            constant-speed figures and the energy
+                            constant-speed figures, the energy, and the coarse
+                            values a warm start's certificate reads
+                            (``raw["screen_record"]``, ``screen_record``)
 ==========================  ====================================================
 
 Every NLP of every stage is one ``ocp.sequence.solve_sequence`` call (through
@@ -42,6 +47,7 @@ with one worker or several.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -96,6 +102,8 @@ class SearchState:
     answer: OcpResult | None = None
     warm_answer: bool = False  # the answer is the warm start's re-solve: no search
     started: dict = field(default_factory=dict)  # align solves started ahead
+    screened: dict = field(default_factory=dict)  # (label, start) -> the certificate's
+    feasibility_deferred: bool = False  # to the warm path: its verified re-solve proves it
     result: OcpResult | None = None  # set: the solve ends with it
 
     @property
@@ -134,6 +142,12 @@ def check_bounds(state: SearchState) -> None:
 
 def check_rotor_feasibility(state: SearchState) -> None:
     problem, options = state.problem, state.options
+    if warm_applicable(state) and not state.feasibility_deferred and state.reference is None:
+        # A verified re-solve of the warm start is a feasible rotor profile: the check
+        # runs only if the warm path does not end the solve (``_decide_feasibility``).
+        state.reference = constant_speed_steady_state(problem)
+        state.feasibility_deferred = True
+        return
     feasible, message, stages = decide_rotor_feasibility(problem, options.intervals, options.degree)
     state.stages.extend(stages)
     state.reference = constant_speed_steady_state(problem)
@@ -149,126 +163,319 @@ def check_rotor_feasibility(state: SearchState) -> None:
 
 
 def warm(state: SearchState) -> None:
-    """A warm start's sequence solved from it first, the way the search solves its best
-    candidate: on the coarse mesh, refined on the full mesh (intervals in proportion to
-    the coarse durations), its switch times aligned (``ocp.align``), each solve an
-    ``ocp.sequence.solve_sequence`` call. The coarse step puts the refinement on the mesh
-    the search would give that optimum, so a verified answer is the search's own optimum
-    of that sequence; it is then the answer and no candidate is searched. When the
-    refinement fails to converge or to verify, the search runs as without it (the warm
-    start is one of the refined candidates)."""
-    from ocp.align import ALIGN_RETRIES, align_task, retry_task
-    from ocp.verify import verify
+    """A warm start from a neighbouring optimum solved first, then certified.
 
+    1. **Re-solve**: the warm start's own NLP (its solved phases, split ones too, and its
+       intervals per phase) at the new parameters from its primal and dual solution
+       (``ocp.sequence.solve_sequence``), the durations within the align stage's trust
+       region (``ocp.align.ALIGN_TRUST``) and no interval longer than the warm mesh's
+       longest one by more than that share; verified by the exact re-simulation.
+    2. **Certificate** (``warm_certificate``): no other mode sequence can overtake the
+       warm start's at the new parameters. Only the sequences that could come within
+       ``SolverOptions.warm_margin`` of it on the coarse mesh are screened again (the
+       search's own screening NLPs).
+
+    When both pass the re-solve is the answer and nothing is searched; otherwise the
+    search runs as without it (the warm start one of its refined candidates, the
+    screening solves of the certificate reused: the same tasks, the same floats).
+    """
+    if not warm_applicable(state):
+        missing = _warm_inputs_missing(state)
+        if missing and state.warm_start is not None and state.options.warm_first:
+            state.extra.append(StageStats(f"warm certificate: not applicable ({missing})",
+                                          0, 0.0, "failed"))  # fmt: skip
+        return
+    code = code_of(state.warm_start.modes)
+    step(f"ocp: re-solving {code} from the warm start")
+    resolved = _resolve_warm_start(state)
+    state.stages.extend(resolved.stages)
+    verification = resolved.verification
+    if not (resolved.converged and verification is not None and verification.passed):
+        state.extra.append(
+            StageStats("warm certificate: not tried (the re-solve did not verify)", 0, 0.0,
+                       "failed")
+        )  # fmt: skip
+        _decide_feasibility(state)
+        return
+    certificate = warm_certificate(state, resolved)
+    state.extra.append(certificate.stage)
+    if not certificate.passed:
+        # The search's screen takes these solves (the same tasks) instead of repeating them.
+        step(f"ocp: warm certificate failed ({certificate.reason}): searching")
+        state.screened.update({(o.task.label, o.task.start): o for o in certificate.outcomes})
+        _decide_feasibility(state)
+        return
+    state.extra.extend(o.stage for o in certificate.outcomes)
+    state.extra.extend(
+        o.candidate("screened", "coarse mesh; screened again by the warm certificate")
+        for o in certificate.outcomes
+    )
+    state.extra.append(
+        Candidate(
+            sequence=canonical(code),
+            start="warm start: re-solved",
+            intervals=resolved.intervals,
+            value=float(resolved.objective),
+            status="accepted",
+            reason=f"verified; certified ({certificate.reason})",
+            iterations=resolved.stages[0].iterations,
+            Xp_from_rest=float(verification.Xp_from_rest),
+            floquet_multiplier=float(verification.floquet_multiplier),
+        )
+    )
+    raw = dict(resolved.raw or {})
+    raw["screen_record"] = certificate.record
+    state.answer = resolved.replace(raw=raw)
+    state.warm_answer = True
+
+
+def warm_applicable(state: SearchState) -> bool:
+    """Whether the warm path runs: ``warm_first``, verification on, a converged exact
+    warm start with its solved NLP (``raw``), and what its certificate reads
+    (``warm_certificate``): the warm start's screening record on this coarse mesh, its
+    sensitivities, and no problem field changed but the physics they differentiate."""
     options, warm_start = state.options, state.warm_start
-    if not (
+    basic = bool(
         options.warm_first
         and options.verify
         and warm_start is not None
         and warm_start.converged
         and warm_start.tau.size
         and warm_start.formulation == Formulation.EXACT.value
-    ):
-        return
-    problem, code = state.problem, code_of(warm_start.modes)
-    step(f"ocp: solving {code} from the warm start")
-    screen_build = task_builder(state, "screen")
-    coarse_tasks = [
-        screen_build(
-            oriented(code, problem, trajectory_of(warm_start)),
-            canonical(code),
-            "warm start",
-            trajectory_of(warm_start),
-            tuple(float(h) for h in warm_start.durations),
-        )
-    ]
-    # The named start the warm start's optimum came from: the coarse optimum it leads
-    # to here is the one the search would refine, when it is the better of the two.
-    origin = _origin_start(warm_start)
-    if origin is not None:
-        named = dict((label, traj) for label, traj, _ in _named_starts(state, origin))
-        if origin in named:
-            traj = named[origin]
-            coarse_tasks.append(
-                screen_build(oriented(code, problem, traj), canonical(code), origin, traj, None)
-            )
-    # In this process: a worker pool's fork costs more than two coarse solves share.
-    tried = run_tasks(coarse_tasks, 1, state.deadline)
-    coarse = min(tried, key=lambda o: _coarse_rank(o))
-    outcomes = [*tried]
-    if coarse.seeds:
-        outcomes += run_tasks(
-            [refine_task(coarse, task_builder(state, "refine"))], 1, state.deadline
-        )
-    refined = outcomes[-1] if len(outcomes) > len(tried) else coarse
-    verification = verify(refined.result, periods=options.verify_periods) if refined.ok else None
-    best = (refined, verification) if verification is not None and verification.passed else None
-    if best is not None and options.align_switches:
-        task = align_task(refined.result, refined.task.sequence, task_builder(state, "align"))
-        if task is not None:
-            [aligned] = run_tasks([task], 1, state.deadline)
-            outcomes.append(aligned)
-            for attempt, settings in enumerate(ALIGN_RETRIES, start=1):
-                if aligned.ok:
-                    break  # as the align stage: a failed solve retried more interior
-                [aligned] = run_tasks([retry_task(task, settings, attempt)], 1, state.deadline)
-                outcomes.append(aligned)
-            if aligned.ok:
-                checked = verify(aligned.result, periods=options.verify_periods)
-                if checked.passed and checked.Xp_from_rest > verification.Xp_from_rest:
-                    best = (aligned, checked)
-    state.stages.extend(o.stage for o in outcomes)
-    for outcome in outcomes:
-        chosen = best is not None and outcome is best[0]
-        status = "accepted" if chosen else ("converged" if outcome.ok else "not_converged")
-        reason = "verified" if chosen else outcome.result.message
-        v = best[1] if chosen else None
-        if best is not None and not chosen and outcome is refined:
-            status, reason, v = "verified", "passed; switch times aligned", verification
-        state.extra.append(
-            outcome.candidate(
-                status,
-                reason,
-                v.Xp_from_rest if v else math.nan,
-                v.floquet_multiplier if v else math.nan,
-            )
-        )
-    if best is not None:
-        outcome, checked = best
-        state.answer = outcome.result.replace(verification=checked)
-        state.warm_answer = True
+        and (warm_start.raw or {}).get("x") is not None
+        and (warm_start.raw or {}).get("counts") is not None
+    )
+    return basic and _warm_inputs_missing(state) is None
 
 
-def _origin_start(result: OcpResult) -> str | None:
-    """The named screening start (constant speed, pumped, pumped twice) of the refined
-    candidate a search's answer descends from; ``None`` when it came from another
-    optimum (grow, a warm start) or is not recorded."""
-    from ocp.sequence import STARTS
+def _warm_inputs_missing(state: SearchState) -> str | None:
+    """Why the certificate cannot be evaluated (``None``: it can)."""
+    from ocp.sensitivity import parameter_names
 
-    for candidate in result.candidates:
-        if candidate.status == "accepted" or candidate.reason == "passed; switch times aligned":
-            name = candidate.start.removeprefix("refine: ").removesuffix(", refined")
-            if candidate.start.startswith("refine: ") and name in STARTS:
-                return name
+    problem, warm_start = state.problem, state.warm_start
+    if warm_start is None:
+        return "no warm start"
+    names = parameter_names(problem)
+    record = (warm_start.raw or {}).get("screen_record")
+    slopes = warm_start.sensitivities or {}
+    if record is None:
+        return "the warm start has no screening record"
+    if record.get("screen") != _screen_key(state):
+        return "the warm start was screened on another coarse mesh"
+    if _other_fields(warm_start.problem, names) != _other_fields(problem, names):
+        return "problem fields other than the physics changed"
+    if not all(math.isfinite(slopes.get(n, math.nan)) for n in names):
+        return "the warm start has no sensitivities"
     return None
 
 
-def _named_starts(state: SearchState, name: str):
-    if name == "constant speed":
-        return [("constant speed", state.reference.trajectory, 0)]
-    return screen_starts(state.problem, state.reference.trajectory, True)
+def _resolve_warm_start(state: SearchState) -> OcpResult:
+    """The warm start's own NLP at the new parameters, from its primal and dual solution."""
+    import dataclasses
+
+    import numpy as np
+
+    from ocp.align import ALIGN_TRUST
+
+    problem, options, warm_start = state.problem, state.options, state.warm_start
+    raw = warm_start.raw
+    counts = [int(c) for c in raw["counts"]]
+    modes = raw.get("modes", warm_start.modes)
+    knots = np.asarray(raw.get("knots", warm_start.knots), float)
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    durations = [float(knots[b] - knots[a]) for a, b in itertools.pairwise(bounds)]
+    # The align stage's trust region: the switch times move, no interval grows much
+    # longer than the warm mesh's longest one (a long interval is less accurate, and
+    # the optimiser would exploit it).
+    longest = (1.0 + ALIGN_TRUST) * float(np.max(np.diff(knots)))
+    slack = [ALIGN_TRUST * h + 0.01 * problem.T for h in durations]
+    lower = tuple(max(0.0, h - s) for h, s in zip(durations, slack, strict=True))
+    upper = tuple(min(h + s, n * longest) for h, s, n in zip(durations, slack, counts, strict=True))
+    build = task_builder(state, "refine")
+    ipopt = dict(build(code_of(warm_start.modes), "", "", None, None).ipopt)
+    return solve_sequence(
+        problem,
+        modes,
+        mesh=counts,
+        start=warm_start,
+        options=dataclasses.replace(options, verify=True),
+        duration_bounds=(lower, upper),
+        ipopt=ipopt,
+        figures=False,
+        name=f"warm start {code_of(warm_start.modes)} re-solved ({sum(counts)} intervals)",
+    ).replace(origin="solved")
 
 
-def _coarse_rank(outcome: Outcome) -> tuple:
-    value = outcome.result.objective if outcome.seeds else -math.inf
-    return (-value, outcome.task.start)
+def _decide_feasibility(state: SearchState) -> None:
+    """The rotor feasibility that ``check_rotor_feasibility`` left to the warm path (a
+    verified re-solve proves it) when the search runs after all."""
+    if state.feasibility_deferred:
+        state.feasibility_deferred = False
+        check_rotor_feasibility(state)
 
 
-def screen(state: SearchState) -> None:
-    if state.warm_answer:
-        return
+@dataclass
+class WarmCertificate:
+    """The verdict of ``warm_certificate``: passed, why, its screening solves, the
+    coarse values it leaves for the next warm start (``record``) and its stage."""
+
+    passed: bool
+    reason: str
+    outcomes: list
+    record: dict | None
+    stage: StageStats
+
+
+def warm_certificate(state: SearchState, resolved: OcpResult) -> WarmCertificate:
+    """No other mode sequence can overtake the warm start's at the new parameters.
+
+    The previous search left its coarse screening values (``raw["screen_record"]``: the
+    best ranked coarse value of every sequence, and the parameters it was screened at).
+    The warm sequence ``w`` is screened again at the new parameters ``p`` (the search's
+    own screening NLPs: constant speed, then the pumped starts that fit where it leaves
+    a sequence unconverged): ``S(w)``. The lead of ``w`` over another sequence ``s``
+    changes at first order by ``(dS_s/dp - dS_w/dp) . dp``; the certificate bounds that
+    difference by the warm optimum's own sensitivities (``|dXp_w/dp_i|``, envelope
+    theorem, ``ocp.sensitivity``), so ``s`` recorded at ``p_s`` may have gained at most
+    ``G_s = sum_i |dXp_w/dp_i| |p_i - p_s,i|``. A sequence is screened again when its
+    record ``S_s`` could come within the margin, ``S_s + G_s >= (1 - warm_margin) S(w)``
+    (and when it has no ranked record); the certificate fails when one of them, its
+    fresh value or its lowest first-order prediction ``S_s - G_s``, comes that close.
+
+    ``warm_margin`` (1 % by default) stands for what the coarse rank leaves open: the
+    refinement of a sequence close behind can gain more than ``w``'s (up to 1.5 % on
+    the basic problem). Not applicable (failed) without a record, with other problem
+    fields changed than the physics of ``ocp.sensitivity.parameter_names``, another
+    screening mesh, or undefined sensitivities: the search then runs.
+    """
+    import time as _time
+
+    from ocp.sensitivity import parameter_names
+
+    started = _time.perf_counter()
+    problem, options, warm_start = state.problem, state.options, state.warm_start
+    names = parameter_names(problem)
+    record = (warm_start.raw or {}).get("screen_record")
+    here = _screen_key(state)
+    slopes = warm_start.sensitivities or {}
+
+    def verdict(passed: bool, reason: str, outcomes=(), new_record=None) -> WarmCertificate:
+        stage = StageStats(
+            f"warm certificate: {reason}",
+            0,
+            _time.perf_counter() - started,
+            "passed" if passed else "failed",
+            float(resolved.objective),
+        )
+        return WarmCertificate(passed, reason, list(outcomes), new_record, stage)
+
+    missing = _warm_inputs_missing(state)
+    if missing is not None:
+        return verdict(False, missing)
+    point = _parameters(problem, names)
+    w = canonical(code_of(warm_start.modes))
+    entries = dict(record["entries"])
+    sequences = tuple(dict.fromkeys((w, *options.sequences)))
+
+    def gain(at: tuple) -> float:
+        old = dict(at)
+        return sum(abs(slopes[n]) * abs(point_dict[n] - old.get(n, point_dict[n])) for n in names)
+
+    point_dict = dict(point)
+    own = _rescreen(state, [w])
+    fresh = _best_values(own)
+    if not math.isfinite(fresh.get(w, -math.inf)):
+        return verdict(False, f"{w} not ranked on the coarse mesh", own)
+    threshold = (1.0 - options.warm_margin) * fresh[w]
+    selected = []
+    for s in sequences:
+        if s == w:
+            continue
+        value, at = entries.get(s, (-math.inf, ()))
+        if not math.isfinite(value) or not at or value + gain(at) >= threshold:
+            selected.append(s)
+    outcomes = own + _rescreen(state, selected)
+    fresh = _best_values(outcomes)
+    new_entries = dict(entries)
+    rivals = []
+    for s in sequences:
+        if s == w:
+            new_entries[s] = (fresh[w], point)
+            continue
+        if s not in selected:
+            continue
+        value, at = entries.get(s, (-math.inf, ()))
+        lowest = value - gain(at) if math.isfinite(value) and at else -math.inf
+        estimate = max(fresh.get(s, -math.inf), lowest)
+        new_entries[s] = (estimate, point)
+        if estimate >= threshold:
+            rivals.append(f"{s} {estimate:.6g}")
+    new_record = {"screen": here, "entries": tuple(sorted(new_entries.items()))}
+    counts = f"{len(selected)} of {len(sequences) - 1} other sequences screened again"
+    if rivals:
+        return verdict(
+            False,
+            f"{counts}; within {options.warm_margin:g} of {w} {fresh[w]:.6g}: " + ", ".join(rivals),
+            outcomes,
+        )
+    return verdict(True, f"{counts}; {w} {fresh[w]:.6g} leads by the margin", outcomes, new_record)
+
+
+def _screen_key(state: SearchState) -> tuple:
+    """What a coarse value depends on besides the problem: the screening mesh and limits."""
+    options = state.options
+    return (
+        min(options.screen_intervals, options.intervals),
+        options.degree,
+        options.screen_max_iter,
+        options.pumped_start,
+    )
+
+
+def _parameters(problem: RotorProblem, names) -> tuple:
+    return tuple((n, float(getattr(problem, n))) for n in names)
+
+
+def _other_fields(problem: RotorProblem, names) -> dict:
+    data = problem.as_dict()
+    return {k: v for k, v in data.items() if k not in names}
+
+
+def _best_values(outcomes) -> dict:
+    """Per sequence, its best coarse value that ranks it (``Outcome.seeds``)."""
+    best: dict = {}
+    for o in outcomes:
+        if o.seeds and o.task.stage in ("screen", "grow"):
+            best[o.task.label] = max(best.get(o.task.label, -math.inf), o.result.objective)
+    return best
+
+
+def screen_record(state: SearchState) -> dict:
+    """The coarse values a search leaves for a warm start's certificate (``warm_certificate``)."""
+    from ocp.sensitivity import parameter_names
+
+    point = _parameters(state.problem, parameter_names(state.problem))
+    values = _best_values(state.outcomes)
+    entries = {s: (values.get(s, -math.inf), point) for s in state.options.sequences}
+    return {"screen": _screen_key(state), "entries": tuple(sorted(entries.items()))}
+
+
+def _rescreen(state: SearchState, sequences) -> list[Outcome]:
+    """The search's own screening solves of ``sequences`` (``screen_tasks``), in this process."""
+    if not sequences:
+        return []
+    first, again = screen_tasks(state, tuple(sequences))
+    outcomes = run_tasks(first, 1, state.deadline)
+    settled = {o.task.label for o in outcomes if o.ok}
+    again = [t for t in again if t.label not in settled]
+    return outcomes + run_tasks(again, 1, state.deadline)
+
+
+def screen_tasks(state: SearchState, sequences) -> tuple[list[Task], list[Task]]:
+    """The screening tasks of ``sequences``: those from the constant speed (every start
+    when the box rests there), then those from a pumped start, run for the sequences
+    the first ones leave unconverged."""
     problem, options = state.problem, state.options
-    sequences = options.sequences
     build = task_builder(state, "screen")
     starts = screen_starts(problem, state.reference.trajectory, options.pumped_start)
     at_rest = all(strokes for _, _, strokes in starts)
@@ -278,19 +485,37 @@ def screen(state: SearchState) -> None:
         for label, traj, strokes in starts
         if start_fits(code, strokes, at_rest)
     ]
+    first = [t for t in tasks if t.start == "constant speed" or at_rest]
+    again = [t for t in tasks if not (t.start == "constant speed" or at_rest)]
+    return first, again
+
+
+def _run_screening(state: SearchState, tasks: list[Task]) -> list[Outcome]:
+    """``tasks`` run, those the warm certificate solved already taken from it."""
+    todo = [t for t in tasks if (t.label, t.start) not in state.screened]
+    solved = iter(run_tasks(todo, state.options.workers, state.deadline))
+    return [
+        state.screened[(t.label, t.start)] if (t.label, t.start) in state.screened else next(solved)
+        for t in tasks
+    ]
+
+
+def screen(state: SearchState) -> None:
+    if state.warm_answer:
+        return
+    sequences = state.options.sequences
+    first, again = screen_tasks(state, sequences)
     # The constant-speed start first; a sequence it brought to a coarse optimum (IPOPT
     # converged: a KKT point that ranks the sequence) is not screened again from a
     # pumped start, which serves the sequences the constant speed leaves far from their
     # basin (stopped at the iteration limit, or failed).
-    first = [t for t in tasks if t.start == "constant speed" or at_rest]
     step(f"ocp: screening {len(first)} candidates ({len(sequences)} mode sequences)")
-    state.outcomes += run_tasks(first, options.workers, state.deadline)
+    state.outcomes += _run_screening(state, first)
     settled = {o.task.label for o in state.outcomes if o.ok}
-    again = [t for t in tasks if not (t.start == "constant speed" or at_rest)]
     again = [t for t in again if t.label not in settled]
     if again:
         step(f"ocp: screening {len(again)} of them from a pumped start")
-        state.outcomes += run_tasks(again, options.workers, state.deadline)
+        state.outcomes += _run_screening(state, again)
 
 
 def grow(state: SearchState) -> None:
@@ -412,15 +637,27 @@ def align(state: SearchState) -> None:
     answer, options = state.answer, state.options
     if answer is None or state.warm_answer or not (options.align_switches and answer.verified):
         return
+    build = task_builder(state, "align")
     state.answer, state.extra = align_candidates(
-        options,
-        answer,
-        state.refined,
-        state.extra,
-        state.deadline,
-        task_builder(state, "align"),
-        state.started,
+        options, answer, state.refined, state.extra, state.deadline, build, state.started
     )
+    # The warm start's refined candidate, chosen, may align to less than the candidate
+    # the search without it would have chosen aligns to: that one is aligned as well
+    # (its solve often started ahead) and reported if it reaches more, so that a warm
+    # start never ends below the cold search.
+    from ocp.policy import choose_answer
+
+    searched = [o for o in state.refined if o.task.start != "warm start"]
+    if len(searched) == len(state.refined):
+        return
+    cold, _ = choose_answer(searched, state.verifications, options.verify)
+    if cold is not None and (cold.objective, cold.verification.Xp_from_rest) != (
+        answer.objective,
+        answer.verification.Xp_from_rest,
+    ):
+        state.answer, state.extra = align_candidates(
+            options, state.answer, searched, state.extra, state.deadline, build, state.started
+        )
 
 
 def report(state: SearchState) -> None:
@@ -431,6 +668,8 @@ def report(state: SearchState) -> None:
     candidates = tuple(c for c in state.extra if isinstance(c, Candidate))
     result = state.answer if state.answer is not None else _no_answer(state, candidates)
     result = _keep_warm_start(state, result, stages)
+    if result.converged and result.raw is not None and state.outcomes and not state.warm_answer:
+        result = result.replace(raw={**result.raw, "screen_record": screen_record(state)})
     if options.formulation is Formulation.SMOOTHED and result.converged:
         result = smoothed_polish(problem, result, options, stages)
         if options.verify and result.converged:

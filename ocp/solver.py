@@ -5,10 +5,11 @@ stages of ``ocp.pipeline.PIPELINE`` in order. In outline:
 
 1. bounds and **rotor feasibility** first (``ocp.baselines``): ``N``, ``w`` and ``u``
    depend on the rotor alone, so the OCP is feasible iff a periodic rotor profile
-   meets them; otherwise ``infeasible`` with the reason; then, with a ``warm_start``
-   (e.g. the optimum at a neighbouring ``mu``), its sequence solved from it (coarse,
-   refined, aligned) with ``SolverOptions(warm_first=True)``: when that verifies it is
-   the answer and nothing is searched;
+   meets them; otherwise ``infeasible`` with the reason; with a ``warm_start`` (e.g.
+   the optimum at a neighbouring ``mu``) its own NLP re-solved from it first
+   (``SolverOptions.warm_first``, the default): when that verifies and its certificate
+   passes (no other mode sequence can come within ``warm_margin`` on the coarse mesh,
+   ``ocp.pipeline.warm_certificate``) it is the answer and nothing is searched;
 2. the **candidate search** (``ocp.search``): every cyclic mode sequence up to five
    phases from several starts on a coarse mesh, phases grown from the best, the best
    few refined on the full mesh, the best verified ones with their switch times

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import ast
-import dataclasses
 import math
 from pathlib import Path
 
@@ -115,20 +114,22 @@ def test_only_solve_sequence_builds_and_solves_an_nlp_of_the_search() -> None:
 
 @pytest.mark.slow
 def test_a_warm_start_at_a_neighbouring_mu_solves_its_sequence_without_the_search() -> None:
-    """``solve(problem, warm_start=previous)`` at mu + 0.02 solves the previous answer's
-    sequence only (coarse from the warm start and from its optimum's own start, refined,
-    aligned) and reaches the cold search's optimum: the same floats, a handful of NLPs.
-    (Where the optimum changes its mode sequence between the two problems the warm path
-    keeps the old one: off by default, the full search.)"""
+    """``solve(problem, warm_start=previous)`` at mu + 0.02 re-solves the previous
+    answer's own NLP (from its primal and dual solution), certifies it
+    (``ocp.pipeline.warm_certificate``) and searches nothing else: a handful of NLPs, and
+    the cold search's optimum or better (the re-solve keeps the warm start's aligned
+    mesh). Where the optimum changes its mode sequence the certificate fails and the
+    solve searches (tests/test_ocp_warm_start.py)."""
     options = SolverOptions(mode_sequences=("+0-", "+0-0", "+-0-0"), grow=0, refine=1)
     basic = RotorProblem()
     first = solve(basic, options)
     rougher = basic.replace(mu=0.42)
     cold = solve(rougher, options)
-    warm = solve(rougher, dataclasses.replace(options, warm_first=True), warm_start=first)
+    warm = solve(rougher, options, warm_start=first)
     assert first.verified and cold.verified and warm.verified
-    assert warm.problem.mu == 0.42 and warm.stages[1].name.startswith("screen +0- from warm")
-    solves = [s for s in warm.stages if not s.name.startswith(("verify", "rotor"))]
-    assert 2 <= len(solves) <= 4 < len([s for s in cold.stages if not s.name.startswith("verify")])
+    assert warm.problem.mu == 0.42 and warm.stages[0].name.startswith("warm start +0- re-solved")
+    solves = [s for s in warm.stages if s.iterations > 0]
+    assert 2 <= len(solves) <= 6 and len(solves) < len([s for s in cold.stages if s.iterations > 0])
+    assert not any(s.name.startswith(("refine", "align")) for s in warm.stages)
     assert tuple(warm.modes) == tuple(cold.modes)
-    assert warm.Xp == pytest.approx(cold.Xp, rel=1e-6)
+    assert warm.Xp >= cold.Xp - 1e-6 * cold.Xp
