@@ -224,7 +224,10 @@ def _ocp(args: argparse.Namespace) -> int:
     if args.allow_lift_off:
         from ocp.hopping_cli import run as run_hopping
 
-        return run_hopping(args, problem)
+        # The no-lift-off search it compares with: the command's options, all sequences
+        # (--modes then names the hopping sequences, with ^ for flight).
+        planar = options_from_args(argparse.Namespace(**{**vars(args), "modes": None}))
+        return run_hopping(args, problem, planar)
     if args.restitution != 0.0:
         raise ValueError("--restitution needs --allow-lift-off")
     if args.robust or problem.uncertain:

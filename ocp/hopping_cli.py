@@ -64,18 +64,17 @@ def summary(comparison) -> dict:
     return data
 
 
-def run(args: argparse.Namespace, problem) -> int:
-    """Solve, compare and print (``capsule ocp --allow-lift-off``)."""
+def run(args: argparse.Namespace, problem, options) -> int:
+    """Solve, compare and print (``capsule ocp --allow-lift-off``); ``options``: the
+    ``ocp.SolverOptions`` of the no-lift-off search."""
     from capsule.cli import to_json
     from capsule.results import text_lines
-    from ocp.cli import options_from_args
     from ocp.hopping import DEFAULT_MESH, check_hopping_code, compare_with_no_lift_off
     from ocp.solver import solve
 
     check_arguments(args)
     sequences = tuple(check_hopping_code(m) for m in args.modes) if args.modes else None
-    planar_args = argparse.Namespace(**{**vars(args), "modes": None})
-    no_lift_off = solve(problem, options_from_args(planar_args))
+    no_lift_off = solve(problem, options)
     comparison = compare_with_no_lift_off(
         problem,
         no_lift_off=no_lift_off,
