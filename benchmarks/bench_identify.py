@@ -7,13 +7,21 @@ period, from rest:
 1. noiseless recovery: the largest error of the estimates (the target is 1e-6);
 2. coverage: the fraction of ``--replicas`` noisy replicas (noise ``--noise`` on X, seeds
    0, 1, ...) whose 95 % intervals hold the truth (the target: at least 90 of 100), with
-   the mean interval width;
-3. interval width against the noise level (``--width-replicas`` replicas per level);
+   the mean interval width, the Wald intervals' coverage, the binomial chance of so few
+   covered at the nominal 95 %, and the bias check ``z = (estimate - truth) / SE``;
+3. interval width and coverage against the noise level (``--width-replicas`` replicas
+   per level);
 4. speed: one evaluation of the forward model (the compiled sampled kernel) against the
    baseline run in the same process, ``capsule.simulate`` plus ``sample`` at the record's
    times (the exact solver of the library), with the ratio.
 
     python benchmarks/bench_identify.py [--replicas 100] [--intervals profile|wald]
+
+A coverage of 100 replicas has a binomial sd of 2.2 at 95 %; the diagnostic run of
+many more replicas on other seeds tells a sampling low from a method that undercovers::
+
+    python benchmarks/bench_identify.py --sections 2 --laws stribeck --replicas 1000 \
+        --first-seed 2000
 
 Everything is deterministic (seeds, iteration counts); only the timings vary with the
 machine's load.
@@ -26,10 +34,17 @@ import math
 import time
 
 import numpy as np
+from scipy.stats import binom
 from timing import best_of
 
 from capsule import Parameters, simulate
-from capsule.identification import _Forward, identify, measured_run, synthetic_record
+from capsule.identification import (
+    CONFIDENCE,
+    _Forward,
+    identify,
+    measured_run,
+    synthetic_record,
+)
 
 BETA, OMEGA = 0.3, 1.5
 TRUTHS = {
@@ -92,44 +107,74 @@ def main() -> None:
             f"\n2. coverage of the 95 % intervals, noise {args.noise:g}, {args.replicas} "
             f"replicas (seeds {seeds.start} to {seeds.stop - 1})"
         )
+        print(
+            "  beside: the Wald intervals' coverage from the same fits; P(<= k), the binomial\n"
+            "  chance of at most k covered at the nominal 95 %; z = (estimate - truth) / SE\n"
+            "  (SE from the Fisher information): mean 0 and sd 1 for an unbiased estimator\n"
+            "  with a right SE"
+        )
     for law in laws if 2 in sections else ():
         covered = dict.fromkeys(TRUTHS[law], 0)
+        wald_covered = dict.fromkeys(TRUTHS[law], 0)
         widths = {n: [] for n in TRUTHS[law]}
+        scores = {n: [] for n in TRUTHS[law]}
         start = time.perf_counter()
         for seed in seeds:
             data, _ = record(law, args.periods, args.samples, args.noise, seed)
             found = fit(data, law, args.intervals)
+            errors = dict(
+                zip(found.covariance_names, np.sqrt(np.diag(found.covariance)), strict=True)
+            )
             for name, truth in TRUTHS[law].items():
                 low, high = found.intervals[name] or (math.nan, math.nan)
                 covered[name] += bool(low <= truth <= high)
                 widths[name].append(high - low)
+                w_low, w_high = found.wald_intervals[name] or (math.nan, math.nan)
+                wald_covered[name] += bool(w_low <= truth <= w_high)
+                scores[name].append((found.estimates[name] - truth) / errors.get(name, math.nan))
         seconds = (time.perf_counter() - start) / args.replicas
         for name in TRUTHS[law]:
             verdict = "pass" if covered[name] >= math.ceil(0.9 * args.replicas) else "FAIL"
+            tail = binom.cdf(covered[name], args.replicas, CONFIDENCE)
+            z = np.asarray(scores[name], float)
             print(
-                f"  {law:9s} {name:9s} covered {covered[name]:3d}/{args.replicas} ({verdict}), "
-                f"mean width {np.nanmean(widths[name]):.3e}  ({seconds:.2f} s per fit)"
+                f"  {law:9s} {name:9s} covered {covered[name]:4d}/{args.replicas} ({verdict}; "
+                f"P(<= k) {tail:.3f}), Wald {wald_covered[name]:4d}, mean width "
+                f"{np.nanmean(widths[name]):.3e}; z mean {np.nanmean(z):+.3f} "
+                f"+- {np.nanstd(z) / math.sqrt(z.size):.3f}, sd {np.nanstd(z):.3f}  "
+                f"({seconds:.2f} s per fit)"
             )
 
     if 3 in sections:
-        print(f"\n3. mean interval width against the noise level ({args.width_replicas} replicas)")
-        header = "  law       parameter " + "".join(f"{f'noise {s:g}':>14s}" for s in WIDTH_LEVELS)
+        print(
+            f"\n3. mean interval width and coverage against the noise level "
+            f"({args.width_replicas} replicas, seeds 1000 on)"
+        )
+        header = "  law       parameter " + "".join(f"{f'noise {s:g}':>20s}" for s in WIDTH_LEVELS)
         print(header + "   width / noise")
     for law in laws if 3 in sections else ():
         table = {n: [] for n in TRUTHS[law]}
+        hits = {n: [] for n in TRUTHS[law]}
         for sigma in WIDTH_LEVELS:
             collected = {n: [] for n in TRUTHS[law]}
+            covered = dict.fromkeys(TRUTHS[law], 0)
             for seed in range(args.width_replicas):
                 data, _ = record(law, args.periods, args.samples, sigma, 1000 + seed)
                 found = fit(data, law, args.intervals)
-                for name in TRUTHS[law]:
+                for name, truth in TRUTHS[law].items():
                     low, high = found.intervals[name] or (math.nan, math.nan)
                     collected[name].append(high - low)
+                    covered[name] += bool(low <= truth <= high)
             for name in TRUTHS[law]:
                 table[name].append(float(np.nanmean(collected[name])))
+                hits[name].append(covered[name])
         for name, values in table.items():
             ratios = ", ".join(f"{w / s:.3g}" for w, s in zip(values, WIDTH_LEVELS, strict=True))
-            print(f"  {law:9s} {name:9s} " + "".join(f"{w:14.3e}" for w in values) + f"   {ratios}")
+            cells = "".join(
+                f"{f'{w:.3e} ({k}/{args.width_replicas})':>20s}"
+                for w, k in zip(values, hits[name], strict=True)
+            )
+            print(f"  {law:9s} {name:9s} " + cells + f"   {ratios}")
 
     if 4 in sections:
         print("\n4. one forward evaluation: compiled sampled kernel vs simulate + sample")
