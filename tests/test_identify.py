@@ -95,6 +95,12 @@ def test_noisy_record_interval_and_result_object() -> None:
     assert (high - low) == pytest.approx(w_high - w_low, rel=0.1)
     assert fit.noise_sigma == pytest.approx(1e-3, rel=0.2)
     assert "mu" in fit.profiles and min(fit.profiles["mu"]["statistic"]) < 1e-6
+    # The profile's threshold: F(0.95; 1, n - p) with p = 3 (mu, v0, x0), s^2 = RSS / (n - p).
+    from scipy import stats
+
+    assert fit.dof == fit.samples - 3
+    assert fit.noise_sigma**2 == pytest.approx(fit.rss / fit.dof, rel=1e-12)
+    assert fit.profiles["mu"]["threshold"] == pytest.approx(stats.f.ppf(0.95, 1, fit.dof), rel=1e-9)
     again = pickle.loads(pickle.dumps(fit))
     assert again.estimates == fit.estimates and repr(again) == repr(fit)
     assert repr(fit).startswith("Identification(law='coulomb', mu=")
