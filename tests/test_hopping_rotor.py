@@ -135,3 +135,14 @@ def test_flight_program_solves_the_flight_equations() -> None:
     from derivation.hopping import flight_program_check
 
     assert all(residual == 0 for residual in flight_program_check())
+
+
+def test_mirror_image_program_moves_the_other_way() -> None:
+    """The mirrored robot (FX -> -FX, N unchanged) under the same program: X -> -X, the
+    vertical motion unchanged (the flight's momentum balance in the mirrored frame)."""
+    rotor = program(*CASES[2][:3])
+    ahead = HoppingSolver(Drive(MODEL, rotor)).run(0.0, 0.0, 0.0, 3)
+    mirrored = HoppingSolver(Drive(MODEL, rotor, mirror=True)).run(0.0, 0.0, 0.0, 3)
+    for a, b, sign in zip(ahead[2:], mirrored[2:], (-1.0, -1.0, 1.0, 1.0), strict=True):
+        np.testing.assert_allclose(b, sign * a, rtol=0.0, atol=1e-12)
+    assert np.max(ahead[4]) > 0.0  # a flight crosses a period end: Y compared too
