@@ -966,10 +966,14 @@ def compare_with_no_lift_off(
     ``problem``: default the basic problem at ``w_max = 3``, ``u_max = 3`` (mu 0.4,
     beta 0.3, mean speed 1.7, Coulomb). ``no_lift_off``: its ``ocp.OcpResult`` if already
     solved; otherwise ``ocp.solve(problem, SolverOptions(workers=1))`` runs here (the
-    full no-lift-off search: about 10 s of CPU on the development machine; the hopping
-    part, two sequences on 120 intervals and one refinement on 200, about 5 s more).
-    Every ``Xp`` is verified from rest (the exact simulator for the no-lift-off one, the
-    hopping simulator for the other).
+    full no-lift-off search: 10-14 s of CPU on the shared 2-core development machine).
+    The hopping part (two sequences on 120 intervals, one refinement on 200, each
+    verified from rest over 3 periods; 87 IPOPT iterations in all at w_max 3, u_max 3)
+    takes 5-9 s of CPU more. Every ``Xp`` is verified from rest (the exact simulator for
+    the no-lift-off one, the hopping simulator for the other).
+
+    At w_max 3, u_max 3: ``Xp_hopping`` 1.74531 (``+0-^``, flight 1.678 of the period
+    3.696; collocation 1.74532) against ``Xp_no_lift_off`` 1.47825 (``+0-``): gain 1.181.
     """
     from ocp.codes import code_of
 
