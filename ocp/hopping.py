@@ -433,7 +433,9 @@ class HoppingVerification:
     ``periods``: periods simulated; ``settled``: two consecutive periods agreed in ``Xp``
     and the boundary ``V, Y, W`` to ``SETTLE_TOLERANCE``; ``gap``: ``|Xp_from_rest -
     Xp_collocation|``; ``passed``: settled and ``gap <= VERIFY_TOLERANCE``;
-    ``flight_fraction``, ``landings``: of the last period; ``message``: why not passed.
+    ``flight_fraction``, ``landings``: of the last period; ``max_height``: its highest
+    ``Y`` (units of ``r``); ``landing_speed``: ``|W-|`` of its last landing (units of
+    ``r omega0``; 0 without one); ``message``: why not passed.
     """
 
     Xp_from_rest: float
@@ -444,6 +446,8 @@ class HoppingVerification:
     flight_fraction: float = 0.0
     landings: int = 0
     message: str = ""
+    max_height: float = 0.0
+    landing_speed: float = 0.0
 
 
 def hopping_program(knots, u, alpha0: float, w0: float):
@@ -493,6 +497,7 @@ def verify_hopping(
     state = (0.0, 0.0, 0.0, 0.0)
     previous = None
     xp, settled, periods, flight, landings = math.nan, False, 0, 0.0, 0
+    height, landing_speed = 0.0, 0.0
     try:
         for j in range(max_periods):
             x0, v0, y0, w0_ = state
@@ -502,6 +507,8 @@ def verify_hopping(
             periods = j + 1
             flight = sum(a.stop - a.start for a in arcs if a.mode == FLIGHT) / period
             landings = len(impacts)
+            height = engine.max_height(arcs, j * period, (j + 1) * period)
+            landing_speed = -impacts[-1].w_minus if impacts else 0.0
             figures = np.array([xp, *state[1:]])
             if previous is not None and np.max(np.abs(figures - previous)) < SETTLE_TOLERANCE:
                 settled = True
@@ -518,7 +525,9 @@ def verify_hopping(
         if not settled
         else f"Xp from rest {xp:.6g} differs from the collocation {Xp_collocation:.6g} by {gap:.2g}"
     )
-    return HoppingVerification(xp, periods, settled, gap, passed, flight, landings, message)
+    return HoppingVerification(
+        xp, periods, settled, gap, passed, flight, landings, message, height, landing_speed
+    )
 
 
 # -- one sequence -----------------------------------------------------------------------

@@ -45,6 +45,8 @@ def summary(comparison) -> dict:
         "restitution": comparison.restitution,
         "periods_from_rest": verification.periods if verification else None,
         "verification_gap": verification.gap if verification else math.nan,
+        "max_hop_height": verification.max_height if verification else math.nan,
+        "landing_speed": verification.landing_speed if verification else math.nan,
         "Xp_no_lift_off": comparison.Xp_no_lift_off,
         "modes_no_lift_off": comparison.code_no_lift_off,
         "gain_over_no_lift_off": comparison.gain,

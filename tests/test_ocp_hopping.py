@@ -70,6 +70,10 @@ def test_hopping_optimum_is_verified_from_rest(w3_u3) -> None:
     assert best is not None and FLIGHT_LETTER in best.code
     v = best.verification
     assert v.passed and v.settled and v.landings == 1 and v.flight_fraction > 0.1
+    assert v.max_height > 1e-3 and v.landing_speed > 1e-3  # a real hop, a real impact
+    # The simulator's flight (its own take-off and landing events) lasts what the NLP's does.
+    assert v.flight_fraction * problem.T == pytest.approx(best.flight_time, abs=1e-3)
+    assert v.max_height == pytest.approx(np.max(best.Y), rel=1e-2)
     # The simulator's Xp from rest (flight and landing located by the engine) equals the
     # collocation value.
     assert abs(best.Xp - best.Xp_collocation) <= VERIFY_TOLERANCE
