@@ -85,6 +85,12 @@ from ocp.search import (
 from ocp.sequence import headline, solve_sequence
 from ocp.settings import StageSettings
 
+WARM_RESOLVE_MAX_ITER = 100
+"""IPOPT iterations of the warm start's re-solve at most: from a neighbouring optimum it
+converged in 19 to 94 on the steps of mu and beta measured (basic problem, 60 and 200
+intervals); one that needs more has left the warm start's basin (a Stribeck step took
+164), and the search runs instead."""
+
 
 @dataclass
 class SearchState:
@@ -293,6 +299,7 @@ def _resolve_warm_start(state: SearchState) -> OcpResult:
     upper = tuple(min(h + s, n * longest) for h, s, n in zip(durations, slack, counts, strict=True))
     build = task_builder(state, "refine")
     ipopt = dict(build(code_of(warm_start.modes), "", "", None, None).ipopt)
+    ipopt["ipopt.max_iter"] = min(int(ipopt["ipopt.max_iter"]), WARM_RESOLVE_MAX_ITER)
     return solve_sequence(
         problem,
         modes,
