@@ -57,7 +57,7 @@ def w3_u3():
     """A coarse no-lift-off optimum (60 intervals, constant-speed start) and the hopping
     search from it on the same mesh."""
     problem = RotorProblem(w_max=3.0, u_max=3.0)
-    base = solve_sequence(problem, "+0-", mesh=60)
+    base = solve_sequence(problem, "+0-", mesh=60, figures=False)
     search = solve_hopping(problem, base, mesh=60, refine_mesh=None)
     return problem, base, search
 
@@ -101,7 +101,7 @@ def test_bounds_that_forbid_lift_off_give_the_no_lift_off_optimum() -> None:
     take-off can exist: a flight sequence is infeasible, and the search returns the
     no-lift-off optimum (its own sequence)."""
     problem = RotorProblem(w_max=1.8, u_max=0.5)
-    base = solve_sequence(problem, "+0", mesh=60)
+    base = solve_sequence(problem, "+0", mesh=60, figures=False)
     assert default_sequences(base, problem.beta) == ("+0",)  # no arc near N = 0
     flight = solve_hopping_sequence(problem, "+0^", base, mesh=60, max_iter=300)
     assert not flight.converged
@@ -110,12 +110,12 @@ def test_bounds_that_forbid_lift_off_give_the_no_lift_off_optimum() -> None:
     assert comparison.Xp_hopping == pytest.approx(comparison.Xp_no_lift_off, rel=1e-3)
 
 
-def test_restitution_lands_softly() -> None:
+def test_restitution_lands_softly(w3_u3) -> None:
     """With e > 0 a landing into contact needs W- = 0 (no bounce phase): the optimum is
     verified from rest with bouncing landings in the simulator, and below the plastic one."""
-    problem = RotorProblem(w_max=3.0, u_max=3.0)
-    base = solve_sequence(problem, "+0-", mesh=60)
-    plastic = solve_hopping_sequence(problem, "+^+0-", base, mesh=60)
+    problem, base, search = w3_u3
+    plastic = search.best
+    assert plastic.code == "+^+0-"
     bouncy = solve_hopping_sequence(problem, "+^+0-", base, mesh=60, restitution=0.5)
     assert plastic.verified and bouncy.verified
     p = bouncy.code.index(FLIGHT_LETTER)
