@@ -133,7 +133,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--restitution",
         type=float,
         default=0.0,
-        help="with --allow-lift-off: restitution e of the landings, 0..1 (default 0: plastic)",
+        help="with --allow-lift-off: restitution e of the landings, 0..1 (default 0: "
+        "plastic; e > 0 admits only landings with W- = 0, since a bounce is no phase)",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
