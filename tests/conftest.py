@@ -92,16 +92,36 @@ def _progress(config: pytest.Config, what: str):
 
 @pytest.fixture(scope="session")
 def quick_report(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Any:
-    """The ``--quick`` build of the default report, once per session (what the report's
-    tests read), in a session temp folder; it prints its progress."""
+    """The ``--quick`` build of the default report, once per test run (what the report's
+    tests read), in the run's temp folder; it prints its progress. Under pytest-xdist the
+    first worker that asks builds it, holding a lock in the folder the workers share, and
+    the others wait for it and read the same build (it is a third of the suite's work)."""
     from reports.build import build_report
 
-    return build_report(
-        tmp_path_factory.mktemp("report_a") / "report.pdf",
-        quick=True,
-        provenance=_provenance(),
-        log=_progress(request.config, "quick report"),
-    )
+    def build(folder):
+        return build_report(
+            folder / "report.pdf",
+            quick=True,
+            provenance=_provenance(),
+            log=_progress(request.config, "quick report"),
+        )
+
+    if not hasattr(request.config, "workerinput"):  # one process: nothing to share
+        return build(tmp_path_factory.mktemp("report_a"))
+    import fcntl
+    import pickle
+
+    shared = tmp_path_factory.getbasetemp().parent  # the run's folder, above each worker's
+    saved = shared / "quick_report.pickle"
+    with open(shared / "quick_report.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if saved.is_file():
+            return pickle.loads(saved.read_bytes())
+        folder = shared / "quick_report"
+        folder.mkdir()
+        result = build(folder)
+        saved.write_bytes(pickle.dumps(result))
+        return result
 
 
 @pytest.fixture(scope="session")
