@@ -153,3 +153,16 @@ def test_no_number_in_the_text_is_missing(built) -> None:
         for rows in section.numbers["curves"]["by_restitution"].values()
         for v in rows["Xp"]
     )
+
+
+@pytest.mark.slow
+def test_the_hopping_optimum_beats_the_no_lift_off_optimum() -> None:
+    """The full build's optimum (two NLPs, ocp.hopping): both verified from rest; the
+    no-lift-off sequence gives the full search's optimum (1.47825, ocp.solve at w_max 3,
+    u_max 3); flying part of the period beats it and any constant speed at Omega = 1.7."""
+    data = hopping.compute_optimum()
+    assert data["verified_hopping"] and data["verified_no_lift_off"]
+    assert data["Xp_no_lift_off"] == pytest.approx(1.47825, abs=1e-4)
+    assert "^" in data["modes_hopping"] and 0.0 < data["flight_share"] < 1.0
+    assert data["Xp_hopping"] > data["Xp_no_lift_off"] > simulate(BASIC, k=9).Xp
+    assert data["gain"] == pytest.approx(data["Xp_hopping"] / data["Xp_no_lift_off"], rel=1e-12)

@@ -13,9 +13,13 @@ steady state) or a run of ``capsule.simulate(..., allow_lift_off=True)``:
 * the map over ``(Omega, beta)`` at ``mu = 0.4``: ``Xp`` and flight fraction, with the
   take-off boundary Omegamax(beta).
 
+* the hopping optimum (full builds only): the rotor program of largest verified ``Xp``
+  with flight phases allowed (``ocp.hopping.compare_with_no_lift_off``) beside the
+  no-lift-off optimum at the same bounds, solved in a background worker.
+
 The hopping engine is plain Python on generated closed forms (no compiled kernels to
-load): the quick build uses coarse grids (13 speeds, a 7 x 4 map), the full build twice
-as fine in each direction.
+load): the quick build uses coarse grids (18 speeds, a 7 x 4 map), the full build finer
+ones (30 speeds, an 11 x 7 map) and adds the optimum.
 """
 
 from __future__ import annotations
@@ -47,13 +51,112 @@ TRAJECTORY = {"omega": 2.8, "restitution": 0.0, "k": 3}
 """The run drawn from rest: four periods at Omega = 2.8 (1.44 Omegamax), plastic."""
 
 
+OPTIMUM_BOUNDS = {"w_max": 3.0, "u_max": 3.0}
+"""The optimal-control bounds of the hopping optimum (the basic dataset, mean speed 1.7)."""
+OPTIMUM_SEQUENCES = {"no_lift_off": "+0-", "hopping": "+0-^"}
+"""The mode sequences the section solves: the optima of the full searches at
+``OPTIMUM_BOUNDS`` (``ocp.solve``: ``+0-``, verified ``Xp = 1.47825``; ``ocp.hopping``'s
+default search: ``+0-^``, a flight after the backward slip, 1.74531 on 200 intervals).
+Solved alone each gives the search's optimum at a fraction of its cost."""
+OPTIMUM_MESH = 120
+"""Collocation intervals of the hopping NLP (``ocp.hopping.DEFAULT_MESH``; the search's
+refinement on 200 changes the verified ``Xp`` by about 1e-4)."""
+OPTIMUM_JOB = "hopping:optimum"
+
+
+def compute_optimum() -> dict[str, Any]:
+    """The hopping optimum beside the no-lift-off one at ``OPTIMUM_BOUNDS`` (plain data;
+    worker side). Both verified from rest: the exact simulator without lift-off, the
+    hopping simulator with it."""
+    import numba
+
+    from ocp.hopping import compare_with_no_lift_off
+    from ocp.options import SolverOptions
+    from ocp.problem import RotorProblem
+    from ocp.solver import solve
+
+    numba.set_num_threads(1)
+    problem = RotorProblem(**OPTIMUM_BOUNDS)
+    options = SolverOptions(
+        workers=1, mode_sequences=(OPTIMUM_SEQUENCES["no_lift_off"],), max_iter=400,
+        pumped_start=False, grow=0, refine=1,
+    )  # fmt: skip
+    no_lift_off = solve(problem, options)
+    comparison = compare_with_no_lift_off(
+        problem, no_lift_off=no_lift_off, sequences=(OPTIMUM_SEQUENCES["hopping"],),
+        mesh=OPTIMUM_MESH, refine_mesh=None,
+    )  # fmt: skip
+    best = comparison.hopping.best
+    verification = no_lift_off.verification
+    return {
+        **comparison.as_dict(),
+        "period": float(problem.T),
+        "mean_speed": float(problem.omega),
+        "verified_hopping": bool(best is not None and best.verification.passed),
+        "verified_no_lift_off": bool(verification is not None and verification.passed),
+        "landings_hopping": int(best.verification.landings) if best is not None else 0,
+        "intervals": {"no_lift_off": options.intervals, "hopping": OPTIMUM_MESH},
+    }
+
+
+def prefetch(ctx: BuildContext) -> None:
+    if not ctx.quick:  # the two NLPs cost more than the rest of the section
+        ctx.submit(OPTIMUM_JOB, compute_optimum, lane="hopping")
+
+
+AFTER = {"+": "after the forward slip", "-": "after the backward slip", "0": "after a stick"}
+
+
+def _flight_place(code: str) -> str:
+    """Where the flight of a hopping sequence is: after which contact phase."""
+    index = code.index("^")
+    return AFTER[code[index - 1]]
+
+
+def _optimum(ctx: BuildContext) -> tuple[str, dict[str, Any]]:
+    n = markup.number
+    data = ctx.result(OPTIMUM_JOB, compute_optimum)
+    if not (data["verified_hopping"] and data["verified_no_lift_off"]):
+        raise RuntimeError("the hopping optimum or the no-lift-off optimum did not verify")
+    period = data["period"]
+    rows = [
+        ["no lift-off ($N >= 0$)", markup.raw(data["modes_no_lift_off"]),
+         n(data["Xp_no_lift_off"], 4), n(data["Xp_no_lift_off"] / period, 4), n(0.0, 3)],
+        ["lift-off allowed", markup.raw(data["modes_hopping"]), n(data["Xp_hopping"], 4),
+         n(data["Xp_hopping"] / period, 4), n(data["flight_share"], 3)],
+    ]  # fmt: skip
+    text = markup.paragraph(
+        "The optimal-control problem with flight phases (`^` in a mode sequence: take-off",
+        "at $N <= 0$, the ballistic flight, a plastic Coulomb landing) asks how far the box",
+        "gets per period when the rotor program may lift it. At the bounds",
+        f"$w <= {OPTIMUM_BOUNDS['w_max']:g}$, $abs(u) <= {OPTIMUM_BOUNDS['u_max']:g}$ and the",
+        f"mean speed ${data['mean_speed']:g}$ (period $T = {n(period, 4)}$) the best program flies",
+        f"{n(100 * data['flight_share'], 0)} % of the period, {_flight_place(data['modes_hopping'])}, and",
+        f"gives $X_p = {n(data['Xp_hopping'], 4)}$ against ${n(data['Xp_no_lift_off'], 4)}$",
+        f"without lift-off: {n(100 * (data['gain'] - 1), 1)} % more (@tab-hopping-optimum).",
+        "Both are verified from rest, by the hopping simulator and by the exact one.",
+    )
+    table = markup.table(
+        ["", "mode sequence", "$X_p$", "$V_p$", "flight fraction"],
+        rows,
+        caption="The optimal rotor program with and without lift-off at the same bounds "
+        f"(Coulomb, $mu = {BASIC.mu:g}$, $beta = {BASIC.beta:g}$, $w <= "
+        f"{OPTIMUM_BOUNDS['w_max']:g}$, $abs(u) <= {OPTIMUM_BOUNDS['u_max']:g}$, mean speed "
+        f"{data['mean_speed']:g}, plastic landings): $X_p$ verified from rest (units of $r$), $V_p = X_p \\/ T$ "
+        "(units of $r omega_0$); the sequences: `+` forward, `-` backward slip, `0` stick, "
+        "`^` flight.",
+        label="tab-hopping-optimum",
+    )
+    return text + table, data
+
+
 def settings(quick: bool) -> dict[str, Any]:
     """Grids and limits of the build (``quick``: coarse)."""
     step = 0.2 if quick else 0.1
     return {
         "omega_curve": (1.5, 3.9, step),
-        "max_periods": 60 if quick else 100,
-        "map_omega": (1.0, 4.0, 0.5 if quick else 0.25),
+        "max_periods": 60,
+        "map_omega": (1.0, 4.0, 0.5 if quick else 0.3),
         "map_beta": (0.1, 1.0, 0.3 if quick else 0.15),
         "map_restitution": 0.0,
         "max_multiple": MAX_MULTIPLE,
@@ -417,7 +520,13 @@ def build(ctx: BuildContext) -> Section:
             f"to {MAX_MULTIPLE} rotor periods.",
         )
     )
+    optimum = None
+    if not ctx.quick:
+        out.append("== The hopping optimum\n")
+        body, optimum = _optimum(ctx)
+        out.append(body)
     numbers = {
+        "optimum": optimum,
         "omega_max": OMEGA_MAX,
         "curves": curves,
         "first_flying_omega": first,
@@ -428,6 +537,18 @@ def build(ctx: BuildContext) -> Section:
         "longer_motions": longer,
         "trajectory": trajectory,
         "map": plane,
-        "settings": {**options, "table_multiples": list(TABLE_MULTIPLES)},
+        "settings": {
+            **options,
+            "table_multiples": list(TABLE_MULTIPLES),
+            **(
+                {}
+                if ctx.quick
+                else {
+                    "optimum_bounds": dict(OPTIMUM_BOUNDS),
+                    "optimum_sequences": dict(OPTIMUM_SEQUENCES),
+                    "optimum_mesh": OPTIMUM_MESH,
+                }
+            ),
+        },
     }
     return Section(KEY, TITLE, "".join(out), numbers=numbers)
