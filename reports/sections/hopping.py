@@ -155,7 +155,10 @@ def settings(quick: bool) -> dict[str, Any]:
     step = 0.2 if quick else 0.1
     return {
         "omega_curve": (1.5, 3.9, step),
-        "max_periods": 60,
+        # Plastic landings settle within ~80 periods where they settle at all; the
+        # bouncing ones that settle do so within ~40, and the rest never do (their
+        # period maps are the cost): a shorter limit for them.
+        "max_periods": {"0": 100, f"{E_BOUNCE:g}": 60},
         "map_omega": (1.0, 4.0, 0.5 if quick else 0.3),
         "map_beta": (0.1, 1.0, 0.3 if quick else 0.15),
         "map_restitution": 0.0,
@@ -200,7 +203,8 @@ def compute_curves(quick: bool) -> dict[str, Any]:
         rows = {k: [] for k in ("Xp", "flight_fraction", "max_hop_height",
                                 "landing_loss_per_period", "multiple", "state")}  # fmt: skip
         for omega in omegas:
-            orbit = _orbit(BASIC.replace(omega=float(omega)), e, options["max_periods"])
+            limit = options["max_periods"][f"{e:g}"]
+            orbit = _orbit(BASIC.replace(omega=float(omega)), e, limit)
             ok = orbit.merit_valid
             rows["Xp"].append(_value(orbit.Xp) if ok else None)
             rows["flight_fraction"].append(_value(orbit.flight_fraction) if ok else None)
@@ -300,7 +304,8 @@ def compute_map(quick: bool) -> dict[str, Any]:
     for i, beta in enumerate(betas):
         for j, omega in enumerate(omegas):
             params = BASIC.replace(beta=float(beta), omega=float(omega))
-            orbit = _orbit(params, options["map_restitution"], options["max_periods"])
+            limit = options["max_periods"][f"{options['map_restitution']:g}"]
+            orbit = _orbit(params, options["map_restitution"], limit)
             if orbit.merit_valid:
                 xp[i, j], flight[i, j] = orbit.Xp, orbit.flight_fraction
     return {
@@ -384,14 +389,14 @@ def build(ctx: BuildContext) -> Section:
         return f"between $Omega = {n(min(speeds), 2)}$ and ${n(max(speeds), 2)}$"
 
     parts = [
-        f"at {len(speeds)} of the {len(omegas)} speeds for $e = {e:g}$ ({where(speeds)})"
+        f"for $e = {e:g}$ within {options['max_periods'][f'{e:g}']} periods from rest at "
+        f"{len(speeds)} of the {len(omegas)} speeds ({where(speeds)})"
         for e, speeds in unsettled.items()
         if speeds
     ]
     gaps = (
-        f"No motion of up to {MAX_MULTIPLE} rotor periods settles within "
-        f"{options['max_periods']} periods from rest {' and '.join(parts)}: the bounces stay "
-        "irregular there, and the curves have gaps."
+        f"No motion of up to {MAX_MULTIPLE} rotor periods settles {' and '.join(parts)}: "
+        "the bounces stay irregular there, and the curves have gaps."
         if parts
         else "Every speed settles on a periodic motion."
     )
