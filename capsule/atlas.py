@@ -27,7 +27,8 @@ land (``capsule.solvers.hopping``, restitution ``e``):
   a neighbourhood of the orbit stays there (a plastic landing, ``e = 0``, forgets ``W``),
   so the map acts on ``V`` alone; in flight it acts on all three. The fixed point of
   ``P^m`` (``m`` rotor periods, ``m = 1`` first) is found by iterating the map from rest
-  and then by Newton's method on the components that are not identically 0;
+  (a stick or a plastic landing contracts it strongly), finished by Newton's method on
+  the components that are not identically 0 where the iteration converges slowly;
 * ``stability_map(..., allow_lift_off=True)``: ``Xp``, flight fraction and hop height
   of that orbit beside the multiplier where the planar model would lift off;
 * ``boundary_curves(..., allow_lift_off=True)``: the curve ``min N = 0`` (Eq. 12) is the
