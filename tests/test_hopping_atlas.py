@@ -141,3 +141,18 @@ def test_an_irregular_bouncing_motion_is_reported_as_no_orbit():
     orbit = hopping_orbit(BASIC.replace(omega=3.0), restitution=0.5, max_periods=120)
     assert not orbit.merit_valid and math.isnan(orbit.Xp)
     assert "no periodic motion" in orbit.message
+
+
+def test_newton_on_the_period_map_finds_the_orbit_in_flight():
+    """At Omega = 2.6 the section catches the box in the air (the map acts on V, Y, W)
+    and the map contracts by about 0.2 per period: Newton's method from a start 1e-4 off
+    in each component lands on the orbit, where the iteration would need ~15 periods."""
+    orbit = hopping_orbit(BASIC.replace(omega=2.6))
+    assert 0.1 < orbit.multiplier < 0.5 and orbit.state[1] > 0.0
+    pmap = HoppingPeriodMap(BASIC, 2.6)
+    start = np.asarray(orbit.state) + 1e-4
+    state, residual, jacobian = pmap.newton(start, 1)
+    assert np.max(np.abs(residual)) < 1e-11
+    assert state == pytest.approx(orbit.state, abs=1e-10)
+    assert jacobian.shape == (3, 3)
+    assert np.max(np.abs(np.linalg.eigvals(jacobian))) == pytest.approx(orbit.multiplier, abs=1e-4)
