@@ -45,7 +45,7 @@ import numpy as np
 
 from capsule.continuation import _Family, _locate_boundary, continue_steady_state
 from capsule.model import Model, as_model, check_model, model_at
-from capsule.parameters import check_range
+from capsule.parameters import ParameterError, check_range
 from capsule.results import (
     NotebookDisplay,
     SimulationStatus,
@@ -586,6 +586,7 @@ def hopping_orbit(
     max_periods: int = HOPPING_PERIOD_LIMIT,
     max_multiple: int = 4,
     multiplier: bool = True,
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> HoppingOrbit:
     """The periodic motion of ``physics`` (a Model or Parameters) at rotor speed ``omega``
     with lift-off allowed: the attractor of the hopping period map reached from rest.
@@ -598,7 +599,8 @@ def hopping_orbit(
     goes on where Newton stalls), within ``max_periods`` maps. Below Omegamax the box never leaves the floor and the
     orbit is the planar steady state (``steady_orbit``) with flight fraction 0.
     ``multiplier``: estimate the orbit's multiplier (central differences, up to six more
-    maps of ``m`` periods); without, it is NaN.
+    maps of ``m`` periods); without, it is NaN. ``start``: the state ``(V, Y, W)`` at the
+    section to iterate from (units ``r omega0``, ``r``, ``r omega0``; default rest).
     """
     model = as_model(physics)
     omega = held_value(physics, "omega", omega, "the constant rotor speed")
@@ -608,7 +610,9 @@ def hopping_orbit(
     pmap = HoppingPeriodMap(model, omega, restitution=restitution, alpha0=alpha0)
     common = {"model": model, "omega": float(omega), "restitution": float(restitution),
               "alpha0": alpha0}  # fmt: skip
-    history = [np.zeros(3)]
+    history = [np.asarray(start, float)]
+    if history[0].shape != (3,) or history[0][1] < 0.0:
+        raise ParameterError(f"start must be (V, Y, W) with Y >= 0, got {start!r}")
     found = None
     try:
         while len(history) <= max_periods and found is None:
@@ -742,7 +746,8 @@ class Motion:
 
 def coexisting_motions(
     physics, omega: float | None = None, *, velocities: int = 9, phases: int = 4,
-    velocity_span: float = 1.0, tolerance: float = 1e-8,
+    velocity_span: float = 1.0, tolerance: float = 1e-8, allow_lift_off: bool = False,
+    restitution: float = 0.0,
 ) -> list[Motion]:  # fmt: skip
     """Attracting steady states of ``physics`` (a Model or Parameters) at speed ``omega``.
 
@@ -753,19 +758,26 @@ def coexisting_motions(
     Starts: rest, and ``V0`` evenly in ``[-velocity_span, velocity_span]`` at phases
     ``2 pi k / phases`` (``velocities x phases`` of them); each start iterates its own
     period map to the attractor; two attractors are the same motion when their ``Xp``
-    agree to ``tolerance``. Empty at lift-off.
+    agree to ``tolerance``. Empty at lift-off, unless ``allow_lift_off``: then the
+    attractors of the hopping period map (``hopping_orbit``, restitution ``restitution``)
+    from the same starts on the floor, ``modes`` ``hopping`` (``hopping/m`` for a motion
+    of ``m`` rotor periods, ``Xp`` its mean per period); starts that settle on no motion
+    of up to four periods are not counted.
     """
     model = check_model(as_model(physics))
     omega = held_value(physics, "omega", omega, "the constant rotor speed")
-    if min_normal_reaction(omega, model.beta) < 0.0:
-        return []
     period = 2.0 * math.pi / omega
-    found: list[list] = []  # [Xp, multiplier, modes, count, from_rest]
     starts = [(0.0, 0.0, True)] + [
         (k * period / phases, float(v), False)
         for k in range(phases)
         for v in np.linspace(-velocity_span, velocity_span, velocities)
     ]
+    if min_normal_reaction(omega, model.beta) < 0.0:
+        if not allow_lift_off:
+            return []
+        check_range("restitution", restitution, low=0.0, high=1.0)
+        return _hopping_motions(model, omega, restitution, starts, tolerance)
+    found: list[list] = []  # [Xp, multiplier, modes, count, from_rest]
     for tau0, v0, rest in starts:
         pmap = PeriodMap(model, omega, tau0=tau0)
         v = pmap.attractor(v0)
@@ -779,6 +791,28 @@ def coexisting_motions(
                 break
         else:
             found.append([orbit.Xp, orbit.multiplier, orbit.modes, 1, rest])
+    total = sum(e[3] for e in found)
+    return [Motion(e[0], e[0] / period, e[1], e[2], e[3] / total, e[4]) for e in found]
+
+
+def _hopping_motions(model, omega, restitution, starts, tolerance) -> list[Motion]:
+    """``coexisting_motions`` past lift-off: the hopping attractors from ``starts``."""
+    period = 2.0 * math.pi / omega
+    found: list[list] = []  # [Xp, multiplier, modes, count, from_rest]
+    for tau0, v0, rest in starts:
+        orbit = hopping_orbit(
+            model, omega, restitution=restitution, alpha0=omega * tau0, start=(v0, 0.0, 0.0)
+        )
+        if not orbit.merit_valid:
+            continue
+        modes = "hopping" if orbit.multiple == 1 else f"hopping/{orbit.multiple}"
+        for entry in found:
+            if abs(entry[0] - orbit.Xp) <= tolerance and entry[2] == modes:
+                entry[3] += 1
+                entry[4] = entry[4] or rest
+                break
+        else:
+            found.append([orbit.Xp, orbit.multiplier, modes, 1, rest])
     total = sum(e[3] for e in found)
     return [Motion(e[0], e[0] / period, e[1], e[2], e[3] / total, e[4]) for e in found]
 

@@ -11,6 +11,7 @@ import pytest
 from capsule.atlas import (
     HoppingPeriodMap,
     boundary_curves,
+    coexisting_motions,
     hopping_orbit,
     stability_map,
 )
@@ -156,3 +157,31 @@ def test_newton_on_the_period_map_finds_the_orbit_in_flight():
     assert state == pytest.approx(orbit.state, abs=1e-10)
     assert jacobian.shape == (3, 3)
     assert np.max(np.abs(np.linalg.eigvals(jacobian))) == pytest.approx(orbit.multiplier, abs=1e-4)
+
+
+@pytest.mark.parametrize(("omega", "restitution"), [(2.6, 0.0), (3.0, 0.0), (2.3, 0.5)])
+def test_one_hopping_motion_attracts_every_start(omega, restitution):
+    """From rest and from V0 in [-1, 1] at three phases the hopping period map reaches
+    one motion (plastic landings, and bounces that die out within the period), the one
+    hopping_orbit finds from rest; without lift-off allowed there is none."""
+    params = BASIC.replace(omega=omega)
+    assert coexisting_motions(params, velocities=5, phases=3) == []
+    motions = coexisting_motions(
+        params, velocities=5, phases=3, allow_lift_off=True, restitution=restitution
+    )
+    assert len(motions) == 1
+    (motion,) = motions
+    assert motion.share == 1.0 and motion.from_rest and motion.modes == "hopping"
+    orbit = hopping_orbit(params, restitution=restitution)
+    assert motion.Xp == pytest.approx(orbit.Xp, abs=1e-9)
+
+
+def test_below_omega_max_coexisting_motions_are_unchanged_by_allow_lift_off():
+    params = BASIC.replace(omega=1.7)
+    planar = coexisting_motions(params, velocities=3, phases=2)
+    assert coexisting_motions(params, velocities=3, phases=2, allow_lift_off=True) == planar
+
+
+def test_a_start_below_the_floor_is_refused():
+    with pytest.raises(ParameterError, match="start"):
+        hopping_orbit(BASIC.replace(omega=2.6), start=(0.0, -0.1, 0.0))
