@@ -1090,7 +1090,11 @@ def _compared(result: RobustResult, problems, nominal: OcpResult, settings) -> R
     for order in orders if wanted else ():
         previous = nominal
         for i in order:
-            solved = solve_sequence(problems[i], settings.modes, mesh=settings.mesh, start=previous)
+            # Only the verified Xp is used: no energy, bound or sensitivities (figures),
+            # which would cost more than the solve itself.
+            solved = solve_sequence(
+                problems[i], settings.modes, mesh=settings.mesh, start=previous, figures=False
+            )
             if solved.converged:
                 own[i] = solved.verification.Xp_from_rest if solved.verification else math.nan
                 previous = solved
