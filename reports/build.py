@@ -45,6 +45,7 @@ import typst
 
 from capsule.outputs import atomic_output, check_output_path
 from reports import document, markup
+from reports.cache import ResultCache
 from reports.contents import default_sections
 from reports.sections import (
     BuildContext,
@@ -202,11 +203,14 @@ def build_report(
     sections: Sequence[SectionBuilder] | None = None,
     log: Callable[[str], None] = _stderr,
     provenance: dict[str, Any] | None = None,
+    cache: ResultCache | None = None,
 ) -> BuildResult:
     """Build the report at ``out`` (and ``<stem>_files/``, ``<stem>.json`` beside it).
 
     ``provenance`` (version, commit, libraries; default: collected now) is printed in the
     PDF; pass the same record to two builds to compare them across a commit in between.
+    ``cache`` (``reports.cache.ResultCache``; default none: everything computed) keeps the
+    background jobs' results for a later build of the same code, and reads them back.
     """
     start = time.perf_counter()
     out = Path(out).resolve()
@@ -233,7 +237,7 @@ def build_report(
     try:
         (staging / FILES_MARKER).write_text(_marker_text(out), encoding="utf-8")
         builders = document_order(list(default_sections() if sections is None else sections))
-        ctx = BuildContext(files_dir=staging, quick=quick, log=log)
+        ctx = BuildContext(files_dir=staging, quick=quick, log=log, cache=cache)
         ctx.shared["provenance"] = provenance
         mode = "quick build (coarse grids)" if quick else "full build"
         log(f"[report] {mode}: {len(builders)} sections -> {out}")

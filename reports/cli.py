@@ -33,6 +33,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the same sections on coarse grids with fewer stages (for tests and a first look)",
     )
     parser.add_argument(
+        "--recompute",
+        action="store_true",
+        help="compute every background job (OCP searches, robust solve, Pareto front, exact "
+        "cubes) again instead of reusing the results an earlier build of the same code "
+        "stored in ~/.cache/capsule/report (or $XDG_CACHE_HOME/capsule/report)",
+    )
+    parser.add_argument(
         "--json", action="store_true", help="print a JSON summary of the build on stdout"
     )
     parser.set_defaults(handler=run)
@@ -73,7 +80,11 @@ def run(args: argparse.Namespace) -> int:
     from reports.build import build_report
 
     pdf = check_report_paths(args.out)  # before STEM_files/ is touched or anything computed
-    result = build_report(pdf, quick=args.quick)
+    from reports.cache import ResultCache, default_folder
+
+    folder = default_folder()
+    cache = ResultCache(folder, read=not args.recompute) if folder is not None else None
+    result = build_report(pdf, quick=args.quick, cache=cache)
     if args.json:
         print(to_json(json_summary(result)))
     if result.failed:

@@ -56,6 +56,10 @@ def _kept_numba_cache() -> str:
 if "NUMBA_CACHE_DIR" not in os.environ:
     os.environ["NUMBA_CACHE_DIR"] = _kept_numba_cache()
 
+# `capsule report` keeps its background jobs' results under $HOME (reports.cache): the
+# tests' builds compute everything (what they test), and write nothing there.
+os.environ["CAPSULE_REPORT_CACHE"] = "off"
+
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """The kernel-cache tests first: while the tests' kernel cache is still empty (the

@@ -127,6 +127,7 @@ class BuildContext:
     job_times: dict[str, dict[str, Any]] = field(default_factory=dict)
     _figures: list[FigureFile] = field(default_factory=list)
     _paper_items: dict[str, str] = field(default_factory=dict)
+    cache: Any = None  # a reports.cache.ResultCache: finished jobs of the same code, reused
 
     def submit(
         self,
@@ -134,6 +135,7 @@ class BuildContext:
         function: Callable[..., Any],
         *args: Any,
         lane: str = "default",
+        reusable: bool = True,
         **kwargs: Any,
     ) -> None:
         """Start ``function(*args, **kwargs)`` in a background worker process.
@@ -145,7 +147,10 @@ class BuildContext:
         ``function`` must be a module-level function and its result picklable (a
         matplotlib Figure is). Returns at once: the workers are started by a thread of
         this process (the first waits for the worker server to load ``reports.workers``),
-        in the order the jobs were submitted.
+        in the order the jobs were submitted. With a ``cache`` (``reports.cache``) the
+        result of a ``reusable`` job is stored, and read back by a later build of the same
+        code instead of computing it; a job that writes files (its result alone does not
+        replay it) is ``reusable=False``.
         """
         if key in self._jobs:
             raise ValueError(f"background job {key!r} submitted twice")
@@ -153,12 +158,21 @@ class BuildContext:
         self._jobs[key] = job
         self._lanes[key] = lane
         self._lane_jobs.setdefault(lane, []).append(key)
+        use_cache = self.cache is not None and reusable
+        entry = self.cache.key(key, function, args, kwargs) if use_cache else None
+        found, stored = self.cache.load(entry) if use_cache else (False, None)
+        if found:
+            self._finished.add(key)
+            job.set_running_or_notify_cancel()
+            job.set_result((stored, {"reused": True, "wall_s": 0.0, "cpu_s": 0.0}))
+            self.log(f"[report]     background {key}: reused (a finished job of this code)")
+            return
         if self._starter is None:
             from concurrent.futures import ThreadPoolExecutor
 
             _start_worker_server()
             self._starter = ThreadPoolExecutor(1, thread_name_prefix="report-jobs")
-        self._starter.submit(self._start, job, key, lane, function, args, kwargs)
+        self._starter.submit(self._start, job, key, lane, function, args, kwargs, entry)
 
     def running_jobs(self) -> list[str]:
         """The background jobs running now: the first unfinished job of each lane."""
@@ -177,8 +191,10 @@ class BuildContext:
         function: Callable[..., Any],
         args: tuple[Any, ...],
         kwargs: dict[str, Any],
+        entry: str | None = None,
     ) -> None:
-        """Hand ``job`` to its lane's worker (on the starter thread); ``job`` takes its result."""
+        """Hand ``job`` to its lane's worker (on the starter thread); ``job`` takes its
+        result, which is stored in the cache under ``entry``."""
         if not job.set_running_or_notify_cancel():
             return  # cancelled by shutdown before it was started
         try:
@@ -205,6 +221,8 @@ class BuildContext:
             else:
                 wall = done.result()[1]["wall_s"]
                 self.log(f"[report]     background {key}: done ({wall:.1f} s in its worker)")
+                if self.cache is not None and entry is not None:
+                    self.cache.store(entry, done.result()[0])
                 job.set_result(done.result())
 
         running.add_done_callback(forward)

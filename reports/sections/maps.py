@@ -102,16 +102,27 @@ def sweep_plan(quick: bool) -> dict[str, tuple[dict[str, str], dict[str, Any]]]:
 def prefetch(ctx: BuildContext) -> None:
     """Start the sweeps and Fig. 13 in the background worker (second core)."""
     # First in the lane: the kernels every sweep (and the tables' smoothed measures) use.
-    ctx.submit(MAP_KERNELS_JOB, load_map_kernels, lane="maps")
+    # (Not reusable: the job is the loading of the kernels into the lane's worker; the
+    # sweeps and the figures write files into the build's folder.)
+    ctx.submit(MAP_KERNELS_JOB, load_map_kernels, lane="maps", reusable=False)
     for name, (axes, options) in sweep_plan(ctx.quick).items():
         # The full build's exact Stribeck cube is its longest sweep, and no figure of this
         # lane needs it: a worker of its own, so that the lane is not the build's last chain.
         lane = "maps:stribeck" if name == "cube_stribeck2_exact" and not ctx.quick else "maps"
         ctx.submit(
-            f"maps:{name}", compute_sweep, str(ctx.files_dir), axes, name, options, lane=lane
+            f"maps:{name}",
+            compute_sweep,
+            str(ctx.files_dir),
+            axes,
+            name,
+            options,
+            lane=lane,
+            reusable=False,
         )
     ctx.submit("maps:fig13", compute_fig13, "exact" if ctx.quick else "smoothed", lane="maps")
-    ctx.submit("maps:figures", draw_map_figures, str(ctx.files_dir), ctx.quick, lane="maps")
+    ctx.submit(
+        "maps:figures", draw_map_figures, str(ctx.files_dir), ctx.quick, lane="maps", reusable=False
+    )
 
 
 def _sweep(ctx: BuildContext, sweep: Any, name: str) -> Any:

@@ -8,8 +8,8 @@ program, the nominal optimum at the midpoint ``mu = 0.4``, the constant speed, a
 each value's own optimum (for the regret). The solves use the robust default's coarse
 mesh (24 intervals, sequence ``+0-``) in both builds; the quick build skips the 21
 own optima (their continuation is most of the cost), so it shows no regret, and
-stops adding scenarios at 0.5 % (``QUICK_TOLERANCE``). Nothing
-is cached: the solve runs in the build's background worker.
+stops adding scenarios at 0.5 % (``QUICK_TOLERANCE``). The solve runs in the build's
+background worker (its result kept by ``reports.cache`` for a later build of the same code).
 """
 
 from __future__ import annotations
