@@ -17,8 +17,8 @@ Prints, in one run:
    warm-up solve: CPU times, their ratio (target at least 3), the relative difference
    of the two headline Xp (target: the warm Xp at least the cold one, or within 1e-6),
    the certificate's verdict and the warm path's NLPs; and, as the yardstick of "the
-   same optimum", the cold search at the next float of ``mu`` (its floats move by
-   about 1e-4 of Xp there: another path of its coarse solves, another mesh).
+   same optimum", the cold search one float of ``mu`` below and above (its floats move
+   by up to 1e-4 of Xp there: other paths of its coarse solves, other meshes).
 
 Run: ``nice python benchmarks/bench_ocp_speed.py [--baseline /tmp/ocp-base] [--repeat 3]
 [--warm] [--only-warm] [--step 0.02]`` (``--only-warm``: the warm comparison alone).
@@ -62,9 +62,12 @@ def child(kind: str, step: float) -> dict:
         started, cpu = time.perf_counter(), cpu_seconds()
         warm = solve(neighbour, warm_start=previous)
         warm_cpu, warm_wall = cpu_seconds() - cpu, time.perf_counter() - started
-        # The cold search's own spread: the same step to the next float of mu (its coarse
-        # solves take another path there, and its mesh and answer move with them).
-        nudged = solve(neighbour.replace(mu=math.nextafter(neighbour.mu, math.inf)))
+        # The cold search's own spread: the same step to the floats of mu next to it (its
+        # coarse solves take other paths there, and its mesh and answer move with them).
+        nudged = [
+            solve(neighbour.replace(mu=math.nextafter(neighbour.mu, side)))
+            for side in (-math.inf, math.inf)
+        ]
         return {
             "cold_cpu": cold_cpu, "cold_wall": cold_wall, "cold_Xp": cold.Xp,
             "warm_cpu": warm_cpu, "warm_wall": warm_wall, "warm_Xp": warm.Xp,
@@ -72,7 +75,7 @@ def child(kind: str, step: float) -> dict:
             "warm_modes": "".join(letters[m.value] for m in warm.modes),
             "warm_stages": [s.name for s in warm.stages if not s.name.startswith("verify")],
             "cold_work": nlp_work(cold), "warm_work": nlp_work(warm),
-            "nudged_Xp": nudged.Xp, "mu": neighbour.mu,
+            "nudged_Xp": [r.Xp for r in nudged], "mu": neighbour.mu,
         }  # fmt: skip
     options = SolverOptions()
     if kind == "single":
@@ -175,10 +178,12 @@ def main() -> int:
             f"{w['cold_work']['nlps']}, iterations x intervals "
             f"{w['warm_work']['iteration_intervals']} vs {w['cold_work']['iteration_intervals']}"
         )
-        spread = (w["nudged_Xp"] - w["cold_Xp"]) / abs(w["cold_Xp"])
+        below, above = (x / w["cold_Xp"] - 1.0 for x in w["nudged_Xp"])
+        low = min(w["cold_Xp"], *w["nudged_Xp"])
         print(
-            f"  the cold search at mu = {w['mu']!r} and at the next float up: Xp "
-            f"{w['cold_Xp']!r} and {w['nudged_Xp']!r} ({spread:+.2e} of Xp, its own spread)"
+            f"  the cold search one float of mu below and above {w['mu']!r}: Xp "
+            f"{w['nudged_Xp'][0]!r} ({below:+.2e}) and {w['nudged_Xp'][1]!r} ({above:+.2e}): "
+            f"warm at least the lowest of the three: {w['warm_Xp'] >= low}"
         )
         print("  warm stages: " + "; ".join(w["warm_stages"]))
     return 0

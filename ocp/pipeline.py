@@ -171,19 +171,22 @@ def check_rotor_feasibility(state: SearchState) -> None:
 def warm(state: SearchState) -> None:
     """A warm start from a neighbouring optimum solved first, then certified.
 
-    1. **Re-solve**: the warm start's own NLP (its solved phases, split ones too, and its
-       intervals per phase) at the new parameters from its primal and dual solution
-       (``ocp.sequence.solve_sequence``), the durations within the align stage's trust
-       region (``ocp.align.ALIGN_TRUST``) and no interval longer than the warm mesh's
-       longest one by more than that share; verified by the exact re-simulation.
-    2. **Certificate** (``warm_certificate``): no other mode sequence can overtake the
+    1. **Certificate** (``warm_certificate``): no other mode sequence can overtake the
        warm start's at the new parameters. Only the sequences that could come within
        ``SolverOptions.warm_margin`` of it on the coarse mesh are screened again (the
        search's own screening NLPs).
+    2. **Re-solve**: the warm start's own NLP (its solved phases, split ones too, and its
+       intervals per phase) at the new parameters from its primal and dual solution
+       (``ocp.sequence.solve_sequence``, at most ``WARM_RESOLVE_MAX_ITER`` iterations),
+       the durations within the align stage's trust region (``ocp.align.ALIGN_TRUST``)
+       and no interval longer than the warm mesh's longest one by more than that share;
+       verified by the exact re-simulation.
 
     When both pass the re-solve is the answer and nothing is searched; otherwise the
     search runs as without it (the warm start one of its refined candidates, the
-    screening solves of the certificate reused: the same tasks, the same floats).
+    screening solves of the certificate reused: the same tasks, the same floats; where
+    the warm start's candidate is chosen, the candidate the search would have chosen
+    without it is aligned too, ``align``).
     """
     if not warm_applicable(state):
         missing = _warm_inputs_missing(state)
@@ -192,18 +195,9 @@ def warm(state: SearchState) -> None:
                                           0, 0.0, "failed"))  # fmt: skip
         return
     code = code_of(state.warm_start.modes)
-    step(f"ocp: re-solving {code} from the warm start")
-    resolved = _resolve_warm_start(state)
-    state.stages.extend(resolved.stages)
-    verification = resolved.verification
-    if not (resolved.converged and verification is not None and verification.passed):
-        state.extra.append(
-            StageStats("warm certificate: not tried (the re-solve did not verify)", 0, 0.0,
-                       "failed")
-        )  # fmt: skip
-        _decide_feasibility(state)
-        return
-    certificate = warm_certificate(state, resolved)
+    # The certificate first: when it fails, the re-solve would not be the answer.
+    step(f"ocp: certifying {code}, the warm start's sequence")
+    certificate = warm_certificate(state)
     state.extra.append(certificate.stage)
     if not certificate.passed:
         # The search's screen takes these solves (the same tasks) instead of repeating them.
@@ -211,6 +205,17 @@ def warm(state: SearchState) -> None:
         state.screened.update({(o.task.label, o.task.start): o for o in certificate.outcomes})
         _decide_feasibility(state)
         return
+    step(f"ocp: re-solving {code} from the warm start")
+    resolved = _resolve_warm_start(state)
+    verification = resolved.verification
+    if not (resolved.converged and verification is not None and verification.passed):
+        # Its screening solves are the search's own: reused, and listed there.
+        step("ocp: the warm start's re-solve did not verify: searching")
+        state.stages.extend(resolved.stages)
+        state.screened.update({(o.task.label, o.task.start): o for o in certificate.outcomes})
+        _decide_feasibility(state)
+        return
+    state.stages.extend(resolved.stages)
     state.extra.extend(o.stage for o in certificate.outcomes)
     state.extra.extend(
         o.candidate("screened", "coarse mesh; screened again by the warm certificate")
@@ -333,7 +338,7 @@ class WarmCertificate:
     stage: StageStats
 
 
-def warm_certificate(state: SearchState, resolved: OcpResult) -> WarmCertificate:
+def warm_certificate(state: SearchState) -> WarmCertificate:
     """No other mode sequence can overtake the warm start's at the new parameters.
 
     The previous search left its coarse screening values (``raw["screen_record"]``: the
@@ -372,7 +377,6 @@ def warm_certificate(state: SearchState, resolved: OcpResult) -> WarmCertificate
             0,
             _time.perf_counter() - started,
             "passed" if passed else "failed",
-            float(resolved.objective),
         )
         return WarmCertificate(passed, reason, list(outcomes), new_record, stage)
 

@@ -62,7 +62,7 @@ def _certify(monkeypatch, entries, fresh, **kwargs):
     asked: list = []
     state, rescreen = _state(entries, fresh, asked, **kwargs)
     monkeypatch.setattr(pipeline, "_rescreen", rescreen)
-    return warm_certificate(state, SimpleNamespace(objective=1.5)), asked
+    return warm_certificate(state), asked
 
 
 def test_only_the_sequences_that_could_come_within_the_margin_are_screened_again(
@@ -137,7 +137,7 @@ def test_the_certificate_catches_the_change_of_mode_sequence_from_mu_040_to_042(
     rougher = RotorProblem(mu=0.42)
     state = SearchState(rougher, options, before, None)
     state.reference = constant_speed_steady_state(rougher)
-    certificate = warm_certificate(state, before)
+    certificate = warm_certificate(state)
     assert not certificate.passed
     assert "+-+0- 1.4414" in certificate.reason
     cold = solve(rougher, options)
