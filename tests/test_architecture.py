@@ -170,7 +170,8 @@ def test_capsule_ocp_quick_does_not_import_sympy(tmp_path: Path) -> None:
     script = (
         "import sys\n"
         "from capsule.cli import main\n"
-        "code = main(['ocp', '--quick', '--workers', '1', '--json', '--quiet'])\n"
+        # One mode sequence: the same modules as the whole quick search, in half the time.
+        "code = main(['ocp', '--quick', '--modes', '+0-', '--workers', '1', '--json', '--quiet'])\n"
         "assert code == 0, code\n"
         "print('SYMPY', any(n == 'sympy' or n.startswith('sympy.') for n in sys.modules))\n"
     )

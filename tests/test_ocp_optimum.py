@@ -158,7 +158,7 @@ def test_grid_dataset_records_provenance_and_separates_timing():
     from capsule.provenance import provenance
     from ocp.families import grid_dataset
 
-    options = dataclasses.replace(OPTIONS, intervals=60, verify=False)
+    options = dataclasses.replace(OPTIONS, intervals=24, verify=False)
     # The physics from Parameters (mu 0.4, beta 0.3, omega 1.7), the bounds beside it.
     base = RotorProblem.from_parameters(Parameters(), w_max=2.0, u_max=3.0)
     ds = grid_dataset(base, {"mu": [0.4, 0.5]}, options)
@@ -166,7 +166,7 @@ def test_grid_dataset_records_provenance_and_separates_timing():
     for key in ("package", "version", "commit", "model"):
         assert ds.attrs[key] == str(info[key])
     assert ds.attrs["dirty"] in {"true", "false", "unknown"}
-    assert ds.attrs["problem_u_max"] == "3.0" and ds.attrs["solver_intervals"] == "60"
+    assert ds.attrs["problem_u_max"] == "3.0" and ds.attrs["solver_intervals"] == "24"
     assert "solve_time_s" not in ds
     assert ds["wall_time_s"].attrs["deterministic"].startswith("no")
     assert (ds["converged"] == 1).all()
