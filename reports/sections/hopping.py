@@ -290,6 +290,7 @@ def _trajectory(simulate) -> tuple[Any, dict[str, Any]]:
         "max_hop_height_last": float(run.hopping.max_hop_height),
         "Xp_last": float(run.Xp),
         "orbit_Xp": float(orbit.Xp),
+        "orbit_sticks": bool(orbit.sticks),
         "settled_from_period": settled[0] + 1 if settled else None,
     }
     return fig, data
@@ -400,7 +401,7 @@ def build(ctx: BuildContext) -> Section:
         if parts
         else "Every speed settles on a periodic motion."
     )
-    several = longer["0"]
+    twice_multiple = plastic["multiple"][int(np.argmin(np.abs(omegas - 2.0 * OMEGA_MAX)))]
     out.append(
         markup.paragraph(
             "With lift-off allowed the box leaves the floor where the normal reaction",
@@ -416,9 +417,9 @@ def build(ctx: BuildContext) -> Section:
             f"({n(100 * (best_xp / at_max - 1), 0)} % above the last planar value), and is",
             f'${n(twice, 4)}$ at $2 Omega_"max"$'
             + (
-                f", where the motion repeats only every {several[-1][1]} rotor periods"
+                f", where the motion repeats only every {twice_multiple} rotor periods"
                 " (marked +; $X_p$ is then the mean per period)."
-                if several
+                if twice_multiple > 1
                 else "."
             ),
             gaps,
@@ -470,7 +471,8 @@ def build(ctx: BuildContext) -> Section:
             f"@fig-hopping-run shows the run from rest at $Omega = {n(TRAJECTORY['omega'], 1)}$",
             f"($e = {TRAJECTORY['restitution']:g}$): the box takes off in the first",
             f"revolution and lands {trajectory['landings']} times in {trajectory['periods']}",
-            "periods (triangles), each landing followed by stick-slip on the floor until the",
+            "periods (triangles), each landing followed by",
+            f"{'stick-slip' if trajectory['orbit_sticks'] else 'slip'} on the floor until the",
             f"next take-off. Its displacement per period is {', '.join(n(s, 4) for s in steps)}",
             (
                 f"(units of $r$): from period {trajectory['settled_from_period']} on it is the "
