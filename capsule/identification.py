@@ -18,7 +18,9 @@ intervals (``Identification``):
   the parameters, so the sensitivities include the shifts of the event times. ``X`` has
   a kink at ``v0 = 0`` (a switch of the Filippov motion), so the ``v0`` difference near
   it is one-sided, on ``v0``'s side (``_Problem.initial_velocity_sensitivity``). Starts
-  from the best point of a coarse grid; every iteration limit is a count.
+  from the best point of each shape of the law on a coarse grid (each ``delta``, each
+  ``mu_static / mu``; ``_Problem.starting_points``), the least RSS kept; every iteration
+  limit is a count.
 * **Intervals.** Profile likelihood (default): ``(RSS(theta_i = c) - RSS_min) / s^2 <=
   t^2`` with ``s^2 = RSS_min / (n - p)`` and ``t`` the 97.5 % Student quantile of
   ``n - p`` degrees of freedom (the F test of a nested fit, exact for a linear model);
@@ -651,7 +653,15 @@ class _Problem:
         return (-3.0 * points[0] + 4.0 * points[1] - points[2]) / (2.0 * side * h)
 
     def starting_points(self, count: int = 2) -> list[dict[str, float]]:
-        """The best points of a coarse grid of the law's parameters (``x0`` projected)."""
+        """Starts from a coarse grid of the law's parameters (``x0`` projected): the best
+        point of each shape of the law (each ``delta``, each ratio ``mu_static / mu``),
+        then the next best points up to ``count``, least RSS first.
+
+        One start per shape because the best grid points may all lie in one wrong basin:
+        from ``mu_static = mu`` (the Coulomb end of the static law) a fit to a record of
+        ``mu_static / mu = 1.43`` can end at ``mu_static = 0.37`` instead of 0.5, or stall
+        at the bound ``mu_static >= mu`` without converging.
+        """
         tau, x = self.run.tau, self.run.X
         window = tau <= tau[0] + 0.05 * self.run.rotor.period
         if np.count_nonzero(window) >= 3:
@@ -663,7 +673,7 @@ class _Problem:
         candidates = []
         for mu in mus:
             options = extra.get(self.law) or [{"mu_static": mu * f} for f in (1.0, 1.2, 1.6)]
-            for more in options:
+            for shape, more in enumerate(options):
                 for v0 in (slope, 0.0):
                     values = {"mu": float(mu), **more, "v0": v0, "x0": 0.0}
                     try:
@@ -672,9 +682,20 @@ class _Problem:
                         continue
                     offset = float(np.mean(x - xs))
                     rss = float(np.sum((xs + offset - x) ** 2))
-                    candidates.append((rss, {**values, "x0": offset}))
+                    candidates.append((rss, shape, {**values, "x0": offset}))
         candidates.sort(key=lambda item: item[0])
-        return [values for _, values in candidates[:count]]
+        chosen: list[int] = []
+        shapes: set[int] = set()
+        for i, (_, shape, _) in enumerate(candidates):
+            if shape not in shapes:
+                shapes.add(shape)
+                chosen.append(i)
+        for i in range(len(candidates)):
+            if len(chosen) >= max(count, len(shapes)):
+                break
+            if i not in chosen:
+                chosen.append(i)
+        return [candidates[i][2] for i in sorted(chosen)]
 
 
 # -- the result ----------------------------------------------------------------------------

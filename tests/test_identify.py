@@ -324,3 +324,26 @@ def test_initial_velocity_sensitivity_stays_on_one_side_of_the_kink_at_rest() ->
     for v0, slope in ((3e-7, right), (0.0, right), (-3e-7, left)):
         column = problem.natural_jacobian({**base, "v0": v0}, ["v0"])[:, 0]
         assert np.linalg.norm(column - slope) <= 1e-2 * gap, v0
+
+
+def test_static_fit_starts_from_every_shape_of_the_law() -> None:
+    # A replica (seed 2429 of the benchmark's design) whose two best grid points both
+    # have mu_static = mu: fitted from those alone the fit stalled at the evaluation
+    # limit at mu_static = 0.374 (545 SE below the truth 0.5). With a start per ratio
+    # mu_static / mu it converges to the least-squares fit reached from the truth.
+    from capsule.identification import _Problem, measured_run
+
+    result = simulate(Parameters(omega=1.5, beta=BETA, friction="static", mu=0.35,
+                                 mu_static=0.5), k=2)  # fmt: skip
+    tau, x, alpha = synthetic_record(result, 40, 1e-3, seed=2429)
+    data = {"tau": tau, "X": x, "alpha": alpha}
+    fit = identify(data, beta=BETA, friction="static", intervals="wald", profile_curves=False)
+    problem = _Problem(measured_run(data, beta=BETA), "static")
+    from_truth = problem.solve(
+        {"mu": 0.35, "mu_static": 0.5, "v0": 0.0, "x0": 0.0}, ["mu", "excess", "v0", "x0"]
+    )
+    assert fit.success
+    assert fit.rss == pytest.approx(from_truth.rss, rel=1e-9)
+    assert fit.estimates["mu_static"] == pytest.approx(from_truth.values["mu_static"], abs=1e-7)
+    low, high = fit.wald_intervals["mu_static"]
+    assert low <= 0.5 <= high
