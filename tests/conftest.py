@@ -94,12 +94,33 @@ def _progress(config: pytest.Config, what: str):
     return log
 
 
+def _once_per_run(request: pytest.FixtureRequest, tmp_path_factory, name: str, compute):
+    """``compute(folder)`` once per test run: under pytest-xdist the first worker that asks
+    computes it, holding a lock in the folder the workers share, and the others wait for
+    it and read the pickled result; in one process it is simply computed."""
+    if not hasattr(request.config, "workerinput"):  # one process: nothing to share
+        return compute(tmp_path_factory.mktemp(name))
+    import fcntl
+    import pickle
+
+    shared = tmp_path_factory.getbasetemp().parent  # the run's folder, above each worker's
+    saved = shared / f"{name}.pickle"
+    with open(shared / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if saved.is_file():
+            return pickle.loads(saved.read_bytes())
+        folder = shared / name
+        folder.mkdir(exist_ok=True)
+        result = compute(folder)
+        saved.write_bytes(pickle.dumps(result))
+        return result
+
+
 @pytest.fixture(scope="session")
 def quick_report(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Any:
     """The ``--quick`` build of the default report, once per test run (what the report's
-    tests read), in the run's temp folder; it prints its progress. Under pytest-xdist the
-    first worker that asks builds it, holding a lock in the folder the workers share, and
-    the others wait for it and read the same build (it is a third of the suite's work)."""
+    tests read; a third of the suite's work), in the run's temp folder; it prints its
+    progress."""
     from reports.build import build_report
 
     def build(folder):
@@ -110,22 +131,24 @@ def quick_report(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPa
             log=_progress(request.config, "quick report"),
         )
 
-    if not hasattr(request.config, "workerinput"):  # one process: nothing to share
-        return build(tmp_path_factory.mktemp("report_a"))
-    import fcntl
-    import pickle
+    return _once_per_run(request, tmp_path_factory, "quick_report", build)
 
-    shared = tmp_path_factory.getbasetemp().parent  # the run's folder, above each worker's
-    saved = shared / "quick_report.pickle"
-    with open(shared / "quick_report.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if saved.is_file():
-            return pickle.loads(saved.read_bytes())
-        folder = shared / "quick_report"
-        folder.mkdir()
-        result = build(folder)
-        saved.write_bytes(pickle.dumps(result))
-        return result
+
+@pytest.fixture(scope="session")
+def search_optimum_w3_u3(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Any:
+    """The full default search of the basic problem with ``w_max = 3``, ``u_max = 3``
+    (``ocp.solve``), once per test run: the search's tests and the one-sequence call's
+    read the same answer."""
+    from ocp import RotorProblem, solve
+
+    return _once_per_run(
+        request,
+        tmp_path_factory,
+        "search_optimum_w3_u3",
+        lambda folder: solve(RotorProblem(w_max=3.0, u_max=3.0)),
+    )
 
 
 @pytest.fixture(scope="session")

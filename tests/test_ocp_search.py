@@ -69,8 +69,8 @@ def test_a_slip_grown_inside_the_stick_phase_reaches_the_two_slip_gait():
 
 
 @pytest.fixture(scope="module")
-def coulomb_w3_u3():
-    return solve(RotorProblem(w_max=3.0, u_max=3.0))
+def coulomb_w3_u3(search_optimum_w3_u3):
+    return search_optimum_w3_u3  # conftest.py: one search per test run
 
 
 @pytest.mark.slow

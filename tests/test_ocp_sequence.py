@@ -32,20 +32,22 @@ def test_bad_input_names_the_parameter(kwargs: dict, name: str) -> None:
 
 
 @pytest.mark.slow
-def test_reproduces_the_search_optimum_of_its_sequence() -> None:
-    """Given the full search's winning sequence, two calls (24 intervals from constant
+def test_reproduces_the_search_optimum_of_its_sequence(search_optimum_w3_u3) -> None:
+    """Given the full search's winning sequence (``w_max = 3``, ``u_max = 3``: the search
+    the search's own tests read, conftest.py), two calls (24 intervals from constant
     speed, then the full mesh from that optimum) reach the search's refined optimum of
     that sequence to 1e-4 of Xp, verified; the search's answer adds the align stage on
-    top, which on the basic problem gains less than 0.5 %."""
-    answer = solve(RotorProblem())
+    top, which gains less than 0.5 %."""
+    answer = search_optimum_w3_u3
+    problem = answer.problem
     assert answer.verified
     code = "".join(
         {Mode.FORWARD: "+", Mode.STICK: "0", Mode.BACKWARD: "-"}[m] for m in answer.modes
     )
     refined = [c for c in answer.candidates if c.sequence == code and c.start.startswith("refine")]
     assert refined
-    coarse = solve_sequence(RotorProblem(), code, mesh=24)
-    fine = solve_sequence(RotorProblem(), code, mesh=200, start=coarse)
+    coarse = solve_sequence(problem, code, mesh=24)
+    fine = solve_sequence(problem, code, mesh=200, start=coarse)
     assert fine.verified and fine.verification.passed
     assert tuple(fine.modes) == tuple(answer.modes)
     best_refined = max(c.value for c in refined)
