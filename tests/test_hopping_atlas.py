@@ -185,3 +185,15 @@ def test_below_omega_max_coexisting_motions_are_unchanged_by_allow_lift_off():
 def test_a_start_below_the_floor_is_refused():
     with pytest.raises(ParameterError, match="start"):
         hopping_orbit(BASIC.replace(omega=2.6), start=(0.0, -0.1, 0.0))
+
+
+def test_stribeck_hopping_orbit_is_the_long_run_s_limit():
+    """Stribeck friction (delta = 2) at Omega = 2.6: the map contracts by only ~0.6 per
+    period (plain iteration would reach 1e-9 after ~40 periods), the orbit still equals a
+    100-period run's last period to 1e-9."""
+    params = BASIC.replace(omega=2.6, friction="stribeck", delta=2.0)
+    orbit = hopping_orbit(params)
+    assert orbit.merit_valid and 0.3 < orbit.multiplier < 1.0
+    run = simulate(params, k=99, allow_lift_off=True, record=False, energy=False)
+    assert orbit.Xp == pytest.approx(run.Xp, abs=1e-9)
+    assert orbit.flight_fraction == pytest.approx(run.hopping.flight_fraction, abs=1e-9)
