@@ -57,7 +57,8 @@ OPTIMUM_SEQUENCES = {"no_lift_off": "+0-", "hopping": "+0-^"}
 """The mode sequences the section solves: the optima of the full searches at
 ``OPTIMUM_BOUNDS`` (``ocp.solve``: ``+0-``, verified ``Xp = 1.47825``; ``ocp.hopping``'s
 default search: ``+0-^``, a flight after the backward slip, 1.74531 on 200 intervals).
-Solved alone each gives the search's optimum at a fraction of its cost."""
+Solved alone: the same verified 1.47825 without lift-off, and 1.74522 with it on
+``OPTIMUM_MESH`` intervals (no refinement); the searches take several more NLPs."""
 OPTIMUM_MESH = 120
 """Collocation intervals of the hopping NLP (``ocp.hopping.DEFAULT_MESH``; the search's
 refinement on 200 changes the verified ``Xp`` by about 1e-4)."""
