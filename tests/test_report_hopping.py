@@ -39,10 +39,10 @@ def test_the_section_builds_with_its_figures_and_table(built) -> None:
     section = built.sections[hopping.KEY]
     assert not section.missing
     names = {f.name for f in section.figures}
-    assert names == {"hopping-curves", "hopping-run", "hopping-map-xp", "hopping-map-flight"}
+    assert names == {"hopping-curves", "hopping-run", "hopping-map"}
     for figure in section.figures:
         assert (built.files_dir / figure.path).stat().st_size > 1000
-    for label in ("@fig-hopping-curves", "@fig-hopping-run", "@fig-hopping-map-xp"):
+    for label in ("@fig-hopping-curves", "@fig-hopping-run", "@fig-hopping-map"):
         assert label in section.markup  # every figure is referred to from the text
     assert "<tab-hopping>" in section.markup
 
@@ -138,7 +138,7 @@ def test_the_text_typesets_every_symbol(built) -> None:
     assert hits == []
     section = built.sections[hopping.KEY]
     captions = {f.name: f.caption for f in section.figures}
-    assert '$Omega_"max" (beta)$' in captions["hopping-map-xp"]
+    assert '$Omega_"max" (beta)$' in captions["hopping-map"]
     assert "$X_p$" in captions["hopping-curves"] and "$e = 0$" in captions["hopping-curves"]
     assert "$tau$" in captions["hopping-run"]
 

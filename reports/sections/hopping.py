@@ -323,31 +323,32 @@ def _edges(centres: np.ndarray) -> np.ndarray:
     return np.concatenate([centres - 0.5 * step, [centres[-1] + 0.5 * step]])
 
 
-def _map_figures(plane: dict[str, Any]):
+def _map_figure(plane: dict[str, Any]):
+    """Both panels in one figure (one file: a full build's font subset is written once)."""
     omegas, betas = np.asarray(plane["omega"]), np.asarray(plane["beta"])
     fine = np.linspace(max(betas[0] - 0.5 * (betas[1] - betas[0]), 0.02), betas[-1], 60)
     take_off = np.array(  # Omegamax(beta), Eq. 12, from the derivation
         [characteristic_limits(BASIC.mu, float(b))["omega_max"] for b in fine]
     )
-    figures = []
-    for name, label, cmap in (
-        ("Xp", r"$X_p$ (units of $r$)", "viridis"),
-        ("flight_fraction", "flight fraction", "magma"),
-    ):
+    fig, axes = plt.subplots(1, 2, figsize=(7.4, 2.9))
+    fig.subplots_adjust(left=0.07, right=0.92, top=0.91, bottom=0.15, wspace=0.5)
+    panels = (
+        ("Xp", r"$X_p$ (units of $r$)", "viridis", "(a)"),
+        ("flight_fraction", "flight fraction", "magma", "(b)"),
+    )
+    for ax, (name, label, cmap, letter) in zip(axes, panels, strict=True):
         values = np.ma.masked_invalid(_as_array([v for row in plane[name] for v in row]))
         values = values.reshape(len(betas), len(omegas))
-        fig, ax = plt.subplots(figsize=(3.5, 2.9))
-        fig.subplots_adjust(left=0.15, right=0.86, top=0.96, bottom=0.15)
         mesh = ax.pcolormesh(_edges(omegas), _edges(betas), values, cmap=cmap, shading="flat")
         fig.colorbar(mesh, ax=ax, label=label, fraction=0.08, pad=0.03)
         keep = take_off <= omegas[-1] + 0.5 * (omegas[1] - omegas[0])
         ax.plot(take_off[keep], fine[keep], "w--", linewidth=1.2,
                 label=r"take-off $\Omega_{max}(\beta)$")  # fmt: skip
         ax.legend(loc="lower right", fontsize=6.5, framealpha=0.85)
+        ax.set_title(letter, loc="left")
         ax.set_xlabel(r"$\Omega$")
         ax.set_ylabel(r"$\beta$")
-        figures.append(fig)
-    return figures
+    return fig
 
 
 def _best(omegas: np.ndarray, values: np.ndarray) -> tuple[float, float]:
@@ -510,17 +511,17 @@ def build(ctx: BuildContext) -> Section:
         markup.paragraph(
             "Over the plane of rotor speed and mass ratio the take-off boundary",
             '$Omega_"max" (beta)$ of Eq. (12) no longer ends the map; it separates the',
-            f"planar motion from hopping (@fig-hopping-map-xp). Of the {points} grid points,",
+            f"planar motion from hopping (@fig-hopping-map). Of the {points} grid points,",
             f"{hopping_points} hop; the largest $X_p$ on the grid, ${n(map_best, 3)}$, is at",
             f"$Omega = {n(plane['omega'][where[1]], 2)}$, $beta = {n(plane['beta'][where[0]], 2)}$,",
             f"in flight {n(100 * flights[int(np.nanargmax(xp_map))], 0)} % of the period. Heavier",
             "rotors (larger $beta$) lift the box at lower speed.",
         )
     )
-    figures = _map_figures(plane)
     out.append(
-        ctx.figure_row(
-            [(figures[0], "hopping-map-xp"), (figures[1], "hopping-map-flight")],
+        ctx.figure(
+            _map_figure(plane),
+            "hopping-map",
             caption="The steady state over $(Omega, beta)$ with lift-off allowed: (a) "
             "$X_p$ (units of $r$), (b) the share of the period in flight; Coulomb, "
             f"$mu = {BASIC.mu:g}$, plastic landings ($e = 0$); dashed: the take-off "
