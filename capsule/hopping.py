@@ -73,7 +73,8 @@ def hopping_energy(
     torques, speeds = [], []
     for arc in arcs:
         a, b = max(arc.start, start), min(arc.stop, stop)
-        pieces = quadrature_pieces([], a, b, period) if b > a else []
+        # Split at the rotor program's knots, where u (and so the torque) jumps.
+        pieces = quadrature_pieces(drive.rotor.breakpoints(a, b), a, b, period) if b > a else []
         if not pieces:
             continue
         tau, weights = _nodes(pieces)

@@ -456,7 +456,8 @@ def simulate(
         energy: give the result its energy figures of the measured period
             (``capsule.energy``; computed when ``result.energy`` is first read).
         allow_lift_off: where ``N`` would become negative the box flies and lands
-            (``capsule.solvers.hopping``; exact solver, constant speed): regime ``hopping``
+            (``capsule.solvers.hopping``; exact solver, constant speed or a rotor
+            program): regime ``hopping``
             with ``result.hopping`` (flight fraction, hop height, landing loss). Where it
             stays on the floor the result is the planar one.
         restitution: ``e`` in ``[0, 1]`` of the landings, ``W+ = -e W-`` (0: plastic).
@@ -644,10 +645,6 @@ def _hopping(drive, common, k, periods, record, samples_per_period, restitution,
     from capsule.hopping import HoppingFigures, hopping_energy
     from capsule.solvers.hopping import HoppingOptions, HoppingSolver
 
-    if not drive.constant_speed:
-        raise ParameterError(
-            "allow_lift_off needs a constant rotor speed (rotor=None or ConstantSpeed)"
-        )
     options = HoppingOptions(
         restitution=float(restitution), takeoff_tolerance=liftoff_tolerance, exact=exact_options
     )
