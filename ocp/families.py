@@ -37,8 +37,8 @@ def solve_family(
     in the step by the previous optimum's sensitivities, are screened again and none
     does), it is the answer without a search; otherwise the full search runs, the warm
     start one of its candidates. Where the optimum changes its mode sequence between two
-    values the certificate sends that solve to the search (on 60 intervals from mu 0.40
-    to 0.42: ``+-0-0`` to ``+-+0-``). The certificate needs the physics
+    values the certificate sends that solve to the search (60 intervals, screen 20,
+    grow 1, refine 1, mu 0.40 to 0.42: ``+-0-0`` to ``+-+0-``). The certificate needs the physics
     (``ocp.sensitivity.parameter_names``) to be what changes: along ``w_max``, ``u_max``
     or ``omega`` every value is searched. ``warm_first=False``: every value searched.
     """

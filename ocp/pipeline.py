@@ -610,8 +610,9 @@ def _align_ahead(state: SearchState, outcome: Outcome, build_align) -> None:
 
 
 def verify_candidates(state: SearchState) -> None:
-    """The refined candidates re-simulated; while none passes, the next screened
-    sequences are refined and checked (``ocp.policy.EXTRA_FINALISTS`` at most)."""
+    """The refined candidates re-simulated; while none passes (none of the search's own:
+    the warm start's candidate does not stop it), the next screened sequences are
+    refined and checked (``ocp.policy.EXTRA_FINALISTS`` at most)."""
     from ocp.policy import choose_answer, verify_outcomes
 
     if state.warm_answer:
@@ -620,10 +621,12 @@ def verify_candidates(state: SearchState) -> None:
     verify_outcomes(state.refined, options, state.verifications, state.extra)
     tried = 0
     limit = state.settings.policy.extra_finalists
+    # Without the warm start's candidate: the search goes as far as it would without it
+    # (which ``align`` then aligns too), so that a warm start never ends below it.
     while (
         options.verify
         and tried < limit
-        and choose_answer(state.refined, state.verifications, options.verify)[0] is None
+        and choose_answer(_searched(state.refined), state.verifications, options.verify)[0] is None
     ):
         batch = min(options.workers, limit - tried)
         extra = more_finalists(state, batch)
@@ -632,6 +635,11 @@ def verify_candidates(state: SearchState) -> None:
         tried += len(extra)
         state.outcomes.extend(extra)
         verify_outcomes(extra, options, state.verifications, state.extra)
+
+
+def _searched(refined: list[Outcome]) -> list[Outcome]:
+    """The refined candidates of the search itself (not the warm start's)."""
+    return [o for o in refined if o.task.start != "warm start"]
 
 
 def choose(state: SearchState) -> None:
@@ -658,7 +666,7 @@ def align(state: SearchState) -> None:
     # start never ends below the cold search.
     from ocp.policy import choose_answer
 
-    searched = [o for o in state.refined if o.task.start != "warm start"]
+    searched = _searched(state.refined)
     if len(searched) == len(state.refined):
         return
     cold, _ = choose_answer(searched, state.verifications, options.verify)
@@ -795,7 +803,8 @@ def stage_task_builder(problem: RotorProblem, options, stage: str):
 def more_finalists(state: SearchState, count: int) -> list[Outcome]:
     """Refine the next ``count`` screened sequences not refined yet (for the policy)."""
     outcomes = state.outcomes
-    refined = {o.task.label for o in outcomes if o.task.stage == "refine"}
+    # A sequence refined only from the warm start is still one the search would refine.
+    refined = {o.task.label for o in _searched([o for o in outcomes if o.task.stage == "refine"])}
     pool = [o for o in outcomes if o.task.stage != "refine" and o.task.label not in refined]
     finalists = best_distinct(pool, count)
     if not finalists:
