@@ -102,3 +102,29 @@ def test_the_folder_is_private_and_can_be_moved_or_turned_off(tmp_path, monkeypa
     open_folder.chmod(0o777)  # others may write: pickles from it are never read
     monkeypatch.setenv("CAPSULE_REPORT_CACHE", str(open_folder))
     assert default_folder() is None
+
+
+@pytest.mark.slow
+def test_a_map_sweep_kept_between_builds_is_assembled_not_computed(tmp_path, monkeypatch):
+    """The maps' sweeps keep their chunks in the cache's folder (the sweep engine's own
+    resume): the second build's file is the first's, byte for byte, without one chunk
+    computed; a grid never kept is computed."""
+    import capsule.sweep
+    from reports.sections.maps import compute_sweep
+
+    axes = {"mu": "0.2:0.6:0.1", "beta": "0.3", "omega": "1.0:2.0:0.25"}
+    options = {"solver": "exact", "k": 5, "steady_values": True}
+    kept = str(tmp_path / "kept")
+    for build in ("first", "second"):
+        (tmp_path / build).mkdir()
+    compute_sweep(str(tmp_path / "first"), axes, "cube", options, kept)
+
+    def no_chunk(*args, **kwargs):
+        raise AssertionError("a kept chunk was computed again")
+
+    monkeypatch.setattr(capsule.sweep, "compute_chunk", no_chunk)
+    compute_sweep(str(tmp_path / "second"), axes, "cube", options, kept)
+    first, second = ((tmp_path / b / "cube.nc").read_bytes() for b in ("first", "second"))
+    assert first == second
+    with pytest.raises(AssertionError, match="computed again"):
+        compute_sweep(str(tmp_path / "second"), {**axes, "beta": "0.4"}, "cube", options, kept)

@@ -45,9 +45,26 @@ def _one_thread() -> None:
     numba.set_num_threads(1)
 
 
-def compute_sweep(files_dir: str, axes: dict[str, str], name: str, options: dict[str, Any]) -> str:
-    """Run one sweep and write ``<files_dir>/<name>.nc``; returns the path (worker side)."""
+def compute_sweep(
+    files_dir: str,
+    axes: dict[str, str],
+    name: str,
+    options: dict[str, Any],
+    kept: str | None = None,
+) -> str:
+    """Run one sweep and write ``<files_dir>/<name>.nc``; returns the path (worker side).
+
+    ``kept``: a folder (the report cache's, ``reports.cache``) where the sweep keeps its
+    chunks from one build to the next: the sweep engine's own resume, whose chunks carry
+    the code's stamp, so a later build of the same code only assembles them (a chunk of
+    other code is computed again). Without it, or while another build holds that sweep,
+    it is computed in the build's folder alone.
+    """
+    import hashlib
+    import shutil
+
     from capsule.kernels import KernelOptions
+    from capsule.model import ParameterError
     from capsule.sweep import SweepSpec, run_sweep
 
     _one_thread()
@@ -55,6 +72,19 @@ def compute_sweep(files_dir: str, axes: dict[str, str], name: str, options: dict
     law_values = {"delta": options.pop("delta")} if "delta" in options else {}
     spec = SweepSpec(axes=dict(axes), options=KernelOptions(**options), law_values=law_values)
     out = Path(files_dir) / f"{name}.nc"
+    if kept is not None:
+        grid = hashlib.sha256(
+            repr((sorted(axes.items()), sorted(options.items()), law_values)).encode()
+        )
+        stored = Path(kept) / f"{name}-{grid.hexdigest()[:16]}.nc"
+        try:
+            stored.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+            run_sweep(spec, stored, progress=False, keep_parts=True)
+        except (ParameterError, OSError):  # held by another build, or not writable
+            pass
+        else:
+            shutil.copyfile(stored, out)
+            return str(out)
     run_sweep(spec, out, progress=False)
     return str(out)
 
@@ -105,6 +135,8 @@ def prefetch(ctx: BuildContext) -> None:
     # (Not reusable: the job is the loading of the kernels into the lane's worker; the
     # sweeps and the figures write files into the build's folder.)
     ctx.submit(MAP_KERNELS_JOB, load_map_kernels, lane="maps", reusable=False)
+    cache = ctx.cache
+    kept = str(cache.folder / "sweeps") if cache is not None and cache.read else None
     for name, (axes, options) in sweep_plan(ctx.quick).items():
         # The full build's exact Stribeck cube is its longest sweep, and no figure of this
         # lane needs it: a worker of its own, so that the lane is not the build's last chain.
@@ -116,6 +148,7 @@ def prefetch(ctx: BuildContext) -> None:
             axes,
             name,
             options,
+            kept,
             lane=lane,
             reusable=False,
         )
