@@ -23,7 +23,9 @@ intervals (``Identification``):
   limit is a count.
 * **Intervals.** Profile likelihood (default): ``(RSS(theta_i = c) - RSS_min) / s^2 <=
   t^2`` with ``s^2 = RSS_min / (n - p)`` and ``t`` the 97.5 % Student quantile of
-  ``n - p`` degrees of freedom (the F test of a nested fit, exact for a linear model);
+  ``n - p`` degrees of freedom (the F test of a nested fit, exact for a linear model),
+  continued through the basin of the fit and through that of any other local minimum
+  the starts found within the threshold (the interval is the hull of both);
   or Wald intervals from the Fisher information ``J^T J / s^2``.
 * **Law choice.** ``friction="auto"`` fits Coulomb, Stribeck and static friction and
   keeps the least BIC (``n log(RSS / n) + k log n``); AIC is reported beside it.
@@ -881,8 +883,10 @@ def _fit_law(run: MeasuredRun, law: str, intervals: str, profile_curves: bool) -
         "x0",
     ]
     best: _Solve | None = None
+    solves = []
     for start in problem.starting_points():
         solved = problem.solve(start, free_main)
+        solves.append(solved)
         if best is None or solved.rss < best.rss:
             best = solved
     assert best is not None
@@ -937,6 +941,7 @@ def _fit_law(run: MeasuredRun, law: str, intervals: str, profile_curves: bool) -
             wald[name] = None
     threshold = tq * tq
     chosen = dict(wald)
+    basins = _other_basins(solves, best, s2, threshold, problem.law_names)
     profiles: dict[str, dict] = {}
     if s2 > 0.0:
         for name in problem.law_names:
@@ -945,6 +950,9 @@ def _fit_law(run: MeasuredRun, law: str, intervals: str, profile_curves: bool) -
             curve = _Profile(problem, best, name, s2, threshold, standard[name])
             if intervals == "profile":
                 chosen[name] = curve.interval()
+                for other in basins:
+                    side = _Profile(problem, other, name, s2, threshold, standard[name], best.rss)
+                    chosen[name] = _hull(chosen[name], side.interval())
             if profile_curves:
                 profiles[name] = curve.curve(chosen[name])
     elif intervals == "profile":
@@ -997,6 +1005,7 @@ def _fit_law(run: MeasuredRun, law: str, intervals: str, profile_curves: bool) -
             "message": best.message,
             "evaluations": problem.forward.evaluations,
             "parameters": len(free_main),
+            "other_minima": len(basins),
         },
         beta=run.beta,
         rotor=run.rotor,
@@ -1021,12 +1030,46 @@ def _reason(name: str, motion: Mapping[str, Any], law: str) -> str:
     return "the offset of X shifts every sample"
 
 
-class _Profile:
-    """The profile-likelihood statistic of one parameter, ``(RSS(c) - RSS_min) / s^2``."""
+def _other_basins(solves, best: _Solve, s2: float, threshold: float, names) -> list[_Solve]:
+    """Converged fits from other starts at other local minima whose RSS is within the
+    profile threshold of the least (``(RSS - RSS_min) / s^2 < t^2``): the confidence set
+    then reaches into their basins too (a bimodal likelihood: at high noise, static
+    friction's break-away can be placed at two stick exits)."""
+    found: list[_Solve] = []
+    if not s2 > 0.0:
+        return found
+    for solved in solves:
+        if solved.status <= 0 or (solved.rss - best.rss) / s2 >= threshold:
+            continue
+        if all(
+            any(
+                abs(solved.values[n] - kept.values[n]) > 1e-5 * max(1.0, abs(kept.values[n]))
+                for n in names
+            )
+            for kept in (best, *found)
+        ):
+            found.append(solved)
+    return found
 
-    def __init__(self, problem: _Problem, best: _Solve, name: str, s2, threshold, se) -> None:
+
+def _hull(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    """The least interval holding ``a`` and ``b`` (an end NaN, unbounded, stays NaN)."""
+    low = math.nan if math.isnan(a[0]) or math.isnan(b[0]) else min(a[0], b[0])
+    high = math.nan if math.isnan(a[1]) or math.isnan(b[1]) else max(a[1], b[1])
+    return low, high
+
+
+class _Profile:
+    """The profile-likelihood statistic of one parameter, ``(RSS(c) - RSS_min) / s^2``,
+    continued from the least-squares fit ``best`` through its basin (``rss_min``: the
+    least RSS of all basins; ``best.rss`` by default)."""
+
+    def __init__(
+        self, problem: _Problem, best: _Solve, name: str, s2, threshold, se, rss_min=None
+    ) -> None:
         self.problem = problem
         self.best = best
+        self.rss_min = best.rss if rss_min is None else rss_min
         self.name = name
         self.s2 = s2
         self.threshold = threshold
@@ -1048,7 +1091,7 @@ class _Profile:
             max_evaluations=PROFILE_SOLVE_EVALUATIONS,
             tolerance=1e-10,
         )
-        stat = max((solved.rss - self.best.rss) / self.s2, 0.0)
+        stat = max((solved.rss - self.rss_min) / self.s2, 0.0)
         self.cache[value] = (stat, solved.values)
         return stat
 

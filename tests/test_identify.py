@@ -347,3 +347,30 @@ def test_static_fit_starts_from_every_shape_of_the_law() -> None:
     assert fit.estimates["mu_static"] == pytest.approx(from_truth.values["mu_static"], abs=1e-7)
     low, high = fit.wald_intervals["mu_static"]
     assert low <= 0.5 <= high
+
+
+def test_profile_interval_spans_a_second_basin_within_the_threshold() -> None:
+    # At noise 1e-2 the record of seed 3004 (the benchmark's design) has two local
+    # minima: mu_static = 0.369 (least RSS) and 0.471, whose RSS is higher by 0.83 s^2,
+    # inside the threshold t^2 = 3.92. mu = 0.347 held, the fit from the second basin
+    # stays inside the threshold, so it belongs to the 95 % profile set: the interval
+    # must hold it (continued through the first basin alone the interval began at 0.352,
+    # missing it and the truth 0.35).
+    from capsule.identification import _Problem, measured_run
+
+    result = simulate(Parameters(omega=1.5, beta=BETA, friction="static", mu=0.35,
+                                 mu_static=0.5), k=2)  # fmt: skip
+    tau, x, alpha = synthetic_record(result, 40, 1e-2, seed=3004)
+    data = {"tau": tau, "X": x, "alpha": alpha}
+    fit = identify(data, beta=BETA, friction="static", profile_curves=False)
+    assert fit.fit["other_minima"] == 1
+    problem = _Problem(measured_run(data, beta=BETA), "static")
+    start = {"mu": 0.35, "mu_static": 0.47, "v0": 0.0, "x0": 0.0}
+    other = problem.solve(start, ["mu", "excess", "v0", "x0"])
+    s2 = fit.noise_sigma**2
+    assert 0.0 < (other.rss - fit.rss) / s2 < 3.92
+    assert abs(other.values["mu_static"] - 0.471) < 0.01
+    held = problem.solve({**other.values, "mu": 0.347}, ["mu_static", "v0", "x0"], {"mu": 0.347})
+    assert (held.rss - fit.rss) / s2 < 3.92
+    low, high = fit.intervals["mu"]
+    assert low < 0.347 < 0.35 < high
