@@ -14,7 +14,8 @@ Prints, in one run:
 2. with ``--warm``: the same problem at ``mu + --step`` solved cold and warm-started
    from the optimum at ``mu`` (``solve(problem, warm_start=previous)``: the warm start
    re-solved and certified, ``SolverOptions.warm_first``), in one process after a
-   warm-up solve: CPU times, their ratio (target at least 3), the relative difference
+   warm-up solve, ``--repeat`` cold and warm solves alternately: CPU times, each pair's
+   ratio and that of the sums (target at least 3), the relative difference
    of the two headline Xp (target: the warm Xp at least the cold one, or within 1e-6),
    the certificate's verdict and the warm path's NLPs; and, as the yardstick of "the
    same optimum", the cold search one float of ``mu`` below and above (its floats move
@@ -45,8 +46,9 @@ def cpu_seconds() -> float:
     return time.process_time() + children.ru_utime + children.ru_stime
 
 
-def child(kind: str, step: float) -> dict:
-    """One measured run in this process (``kind``: full, single or warm)."""
+def child(kind: str, step: float, repeat: int = 3) -> dict:
+    """One measured run in this process (``kind``: full, single or warm; warm: ``repeat``
+    cold and warm solves, alternately)."""
     from ocp.problem import RotorProblem
     from ocp.solver import SolverOptions, solve
 
@@ -56,12 +58,15 @@ def child(kind: str, step: float) -> dict:
     if kind == "warm":
         neighbour = problem.replace(mu=problem.mu + step)
         previous = solve(problem)
-        started, cpu = time.perf_counter(), cpu_seconds()
-        cold = solve(neighbour)
-        cold_cpu, cold_wall = cpu_seconds() - cpu, time.perf_counter() - started
-        started, cpu = time.perf_counter(), cpu_seconds()
-        warm = solve(neighbour, warm_start=previous)
-        warm_cpu, warm_wall = cpu_seconds() - cpu, time.perf_counter() - started
+        pairs = []
+        for _ in range(repeat):  # alternately, so that a change of load hits both
+            started, cpu = time.perf_counter(), cpu_seconds()
+            cold = solve(neighbour)
+            cold_cpu, cold_wall = cpu_seconds() - cpu, time.perf_counter() - started
+            started, cpu = time.perf_counter(), cpu_seconds()
+            warm = solve(neighbour, warm_start=previous)
+            warm_cpu, warm_wall = cpu_seconds() - cpu, time.perf_counter() - started
+            pairs.append((cold_cpu, cold_wall, warm_cpu, warm_wall))
         # The cold search's own spread: the same step to the floats of mu next to it (its
         # coarse solves take other paths there, and its mesh and answer move with them).
         nudged = [
@@ -69,8 +74,7 @@ def child(kind: str, step: float) -> dict:
             for side in (-math.inf, math.inf)
         ]
         return {
-            "cold_cpu": cold_cpu, "cold_wall": cold_wall, "cold_Xp": cold.Xp,
-            "warm_cpu": warm_cpu, "warm_wall": warm_wall, "warm_Xp": warm.Xp,
+            "pairs": pairs, "cold_Xp": cold.Xp, "warm_Xp": warm.Xp,
             "cold_modes": "".join(letters[m.value] for m in cold.modes),
             "warm_modes": "".join(letters[m.value] for m in warm.modes),
             "warm_stages": [s.name for s in warm.stages if not s.name.startswith("verify")],
@@ -110,10 +114,11 @@ def nlp_work(result) -> dict:
     return {"nlps": len(solved), "iteration_intervals": work}
 
 
-def run(tree: str, kind: str, step: float = 0.02, sequence: str = "") -> dict:
+def run(tree: str, kind: str, step: float = 0.02, sequence: str = "", repeat: int = 3) -> dict:
     env = dict(os.environ, PYTHONPATH=tree, BENCH_OCP_SEQUENCE=sequence)
     out = subprocess.run(
-        [sys.executable, os.path.abspath(__file__), "--child", kind, "--step", str(step)],
+        [sys.executable, os.path.abspath(__file__), "--child", kind, "--step", str(step),
+         "--repeat", str(repeat)],
         env=env, cwd=tree, capture_output=True, text=True, check=True,
     )  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -130,15 +135,16 @@ def main() -> int:
     parser.add_argument("--only-warm", action="store_true", help="the warm comparison alone")
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(child(args.child, args.step)))
+        print(json.dumps(child(args.child, args.step, max(args.repeat, 1))))
         return 0
     print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    sections_repeat = args.repeat
     if args.only_warm:
-        args.skip_baseline, args.warm, args.repeat = True, True, 0
+        args.skip_baseline, args.warm, sections_repeat = True, True, 0
     if not args.skip_baseline:
         print(f"full search, this tree ({TREE}) against the baseline ({args.baseline})")
         rows = []
-        for k in range(args.repeat):
+        for k in range(sections_repeat):
             new = run(TREE, "full")
             base = run(args.baseline, "full")
             rows.append((new, base))
@@ -154,8 +160,9 @@ def main() -> int:
             )
         total = sum(r[0]["cpu"] for r in rows) / sum(r[1]["cpu"] for r in rows)
         print(f"  CPU ratio of the sums: {total:.2f} (target at most 0.60)")
-    print("full search against the single-sequence solve (this tree)")
-    for k in range(args.repeat):
+    if sections_repeat:
+        print("full search against the single-sequence solve (this tree)")
+    for k in range(sections_repeat):
         full = run(TREE, "full")
         single = run(TREE, "single", sequence=full["modes"])
         print(
@@ -167,16 +174,23 @@ def main() -> int:
             flush=True,
         )
     if args.warm:
-        w = run(TREE, "warm", step=args.step)
+        w = run(TREE, "warm", step=args.step, repeat=max(args.repeat, 1))
         rel = (w["warm_Xp"] - w["cold_Xp"]) / abs(w["cold_Xp"])
+        print(f"mu step {args.step:g}, {len(w['pairs'])} cold and warm solves alternately:")
+        for k, (cold_cpu, cold_wall, warm_cpu, warm_wall) in enumerate(w["pairs"], start=1):
+            print(
+                f"  pair {k}: cold CPU {cold_cpu:.2f} s (wall {cold_wall:.2f}), warm CPU "
+                f"{warm_cpu:.2f} s (wall {warm_wall:.2f}): cold / warm {cold_cpu / warm_cpu:.2f}"
+            )
+        cold_sum = sum(p[0] for p in w["pairs"])
+        warm_sum = sum(p[2] for p in w["pairs"])
         print(
-            f"mu step {args.step:g}: cold {w['cold_modes']} CPU {w['cold_cpu']:.2f} s (wall "
-            f"{w['cold_wall']:.2f}) Xp {w['cold_Xp']!r}; warm {w['warm_modes']} CPU "
-            f"{w['warm_cpu']:.2f} s (wall {w['warm_wall']:.2f}) Xp {w['warm_Xp']!r}; cold / "
-            f"warm CPU {w['cold_cpu'] / w['warm_cpu']:.2f} (target at least 3); warm - cold "
-            f"{rel:+.2e} of Xp (target: >= 0 or within 1e-6); NLPs {w['warm_work']['nlps']} vs "
-            f"{w['cold_work']['nlps']}, iterations x intervals "
-            f"{w['warm_work']['iteration_intervals']} vs {w['cold_work']['iteration_intervals']}"
+            f"  cold / warm CPU of the sums {cold_sum / warm_sum:.2f} (target at least 3); cold "
+            f"{w['cold_modes']} Xp {w['cold_Xp']!r}, warm {w['warm_modes']} Xp "
+            f"{w['warm_Xp']!r}: warm - cold {rel:+.2e} of Xp (target: >= 0 or within 1e-6); "
+            f"NLPs {w['warm_work']['nlps']} vs {w['cold_work']['nlps']}, iterations x "
+            f"intervals {w['warm_work']['iteration_intervals']} vs "
+            f"{w['cold_work']['iteration_intervals']}"
         )
         below, above = (x / w["cold_Xp"] - 1.0 for x in w["nudged_Xp"])
         low = min(w["cold_Xp"], *w["nudged_Xp"])
