@@ -233,3 +233,15 @@ def test_periodic_hopping_steady_state() -> None:
     late = simulate(params, allow_lift_off=True, k=14)
     assert late.Xp == pytest.approx(found.steady_displacement_per_period, abs=1e-9)
     assert late.steady
+
+
+def test_a_long_hopping_run_passes_a_take_off_where_the_box_cannot_rise() -> None:
+    """At Omega = 3.5 the normal reaction touches zero and returns once in a while: a
+    take-off there is a flight of zero length, and a long run goes on (it used to repeat
+    that flight until the phase limit). The motion is periodic from the third period, so
+    period 60 measures what period 5 does."""
+    from capsule import Parameters, simulate
+
+    early, late = (simulate(Parameters(omega=3.5), k=k, allow_lift_off=True) for k in (5, 60))
+    assert late.status == 0 and late.regime.value == "hopping", late.message
+    assert late.Xp == pytest.approx(early.Xp, rel=1e-12)

@@ -370,6 +370,7 @@ class HoppingSolver:
         flying = y > 0.0 or w > 0.0
         mode = FORWARD if v > 0 else BACKWARD if v < 0 else STICK
         search_from = t
+        takeoff_after = -math.inf  # no take-off at or before this time (see below)
         for j in range(periods):
             t_end = start + (j + 1) * period
             count = 0
@@ -382,6 +383,12 @@ class HoppingSolver:
                     )
                 if flying:
                     arc = self.flight_arc(t, x, v, y, w, t_end)
+                    if arc.landed and arc.stop == arc.start and y == 0.0 and w == 0.0:
+                        # A take-off from rest where the box cannot rise (N touches zero
+                        # and returns): no flight, and no take-off again at this instant,
+                        # which would repeat this zero-length flight without end.
+                        flying, takeoff_after = False, t
+                        continue
                     arcs.append(arc)
                     t, x, v, y, w = arc.stop, arc.x_stop, arc.v_stop, arc.y_stop, arc.w_stop
                     if arc.landed:
@@ -393,7 +400,13 @@ class HoppingSolver:
                             mode = FORWARD if v > 0 else BACKWARD if v < 0 else STICK
                             search_from = t
                     continue
-                takeoff = self.next_takeoff(t, t_end)
+                takeoff = (
+                    self.next_takeoff(t, t_end)
+                    if t > takeoff_after
+                    else self.next_takeoff(t + contact.options.start_guard, t_end)
+                    if t + contact.options.start_guard < t_end
+                    else None
+                )
                 stop = t_end if takeoff is None else takeoff
                 while t < stop:
                     count += 1
