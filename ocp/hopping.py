@@ -51,7 +51,12 @@ from capsule.parameters import ParameterError
 from ocp.codes import FLIGHT_LETTER, is_hopping_sequence
 from ocp.problem import Formulation, Mode, RotorProblem
 from ocp.settings import ipopt_options as ipopt_defaults
-from ocp.transcription import default_checks, interval_function, split_intervals
+from ocp.transcription import (
+    default_checks,
+    interval_function,
+    named_slices,
+    split_intervals,
+)
 
 CONTACT_STATES = ("X", "V", "alpha", "w")
 FLIGHT_STATES = ("X", "V", "Y", "W", "alpha", "w")
@@ -190,10 +195,8 @@ class HoppingTranscription:
         for p, n in enumerate(self.counts):
             k = self.dimension(p)
             sizes += [(f"zs{p}", k), (f"u{p}", n), (f"zc{p}", k * d * n)]
-        index, offset = {}, 0
-        for name, n in sizes:
-            index[name] = slice(offset, offset + n)
-            offset += n
+        index = named_slices(sizes)
+        offset = index["end"].stop
         x = casadi.MX.sym("x", offset)
         lbx, ubx = np.full(offset, -inf), np.full(offset, inf)
         gs, lbg, ubg = [], [], []

@@ -72,7 +72,12 @@ from ocp.guesses import contact_segments
 from ocp.problem import Formulation, Mode, RotorProblem, parse_mode_sequence
 from ocp.result import OcpResult, StageStats, Status
 from ocp.settings import ipopt_options as ipopt_defaults
-from ocp.transcription import default_checks, interval_function, split_intervals
+from ocp.transcription import (
+    default_checks,
+    interval_function,
+    named_slices,
+    split_intervals,
+)
 from ocp.uncertain import Interval, UncertaintyError
 
 OBJECTIVES = ("worst", "mean")
@@ -340,10 +345,8 @@ class ScenarioTranscription:
         for p, n in enumerate(self.counts):
             sizes.append((f"u{p}", n))
             sizes += [(f"zc{s}_{p}", 4 * d * n) for s in range(S)]
-        index, offset = {}, 0
-        for name, n in sizes:
-            index[name] = slice(offset, offset + n)
-            offset += n
+        index = named_slices(sizes)
+        offset = index["end"].stop
         x = casadi.MX.sym("x", offset)
         lbx, ubx = np.full(offset, -inf), np.full(offset, inf)
         gs, lbg, ubg = [], [], []

@@ -144,6 +144,12 @@ def variable_layout(
     sizes.append(("z0", 4))
     for p, n in enumerate(counts):
         sizes.extend([(f"u{p}", int(n)), (f"zc{p}", 4 * degree * int(n))])
+    return named_slices(sizes)
+
+
+def named_slices(sizes: Sequence[tuple[str, int]]) -> dict[str, slice]:
+    """Consecutive slices of one vector, one per ``(name, size)`` in order; ``"end"`` is
+    the empty slice at its end (``index["end"].stop`` is the vector's length)."""
     index, offset = {}, 0
     for name, n in sizes:
         index[name] = slice(offset, offset + n)
